@@ -1,0 +1,115 @@
+//! The run SUMMARY of API.md from a simulated series (MODEL.md sections 4 and 8):
+//! per motor mean |I|, RMS, peak, charge, revolutions, U·mean|I| and energy; totals; cost.
+//! Means are time averages, (1/T)∫|I| dt with the trapezoidal rule, so that they do not
+//! depend on where the samples fall.
+
+use serde::{Deserialize, Serialize};
+
+use super::cost::{CostForm, CostWeights, cost, duration, integrate_abs};
+use crate::model::series::Series;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MotorSummary {
+    pub motor: String,
+    pub mean_abs_current_a: f64,
+    pub rms_current_a: f64,
+    pub peak_current_a: f64,
+    pub charge_as: f64,
+    pub revolutions: f64,
+    /// supply_v · mean|I|, W (the papers' 12 V input-power estimate).
+    pub mean_power_w: f64,
+    pub energy_j: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TotalSummary {
+    pub mean_abs_current_a: f64,
+    pub mean_power_w: f64,
+    pub peak_power_w: f64,
+    pub energy_j: f64,
+    pub charge_as: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CostSummary {
+    pub value: f64,
+    pub weights: CostWeights,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Tracking {
+    pub rms_error_m: f64,
+    pub max_error_m: f64,
+    pub final_error_m: f64,
+    pub max_heading_error_rad: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub duration_s: f64,
+    pub distance_m: f64,
+    pub motors: Vec<MotorSummary>,
+    pub total: TotalSummary,
+    pub cost: CostSummary,
+    pub tracking: Option<Tracking>,
+}
+
+/// ∫ x² dt, trapezoidal.
+fn integrate_sq(t: &[f64], x: &[f64]) -> f64 {
+    t.windows(2)
+        .zip(x.windows(2))
+        .map(|(t, x)| 0.5 * (x[0] * x[0] + x[1] * x[1]) * (t[1] - t[0]))
+        .sum()
+}
+
+pub fn summarize(series: &Series, supply_v: f64, weights: CostWeights) -> Summary {
+    let t = &series.t_s;
+    let duration_s = duration(series);
+    let per_time = |x: f64| if duration_s > 0.0 { x / duration_s } else { 0.0 };
+    let motors: Vec<MotorSummary> = series
+        .current_a
+        .iter()
+        .zip(&series.wheel_rad_s)
+        .enumerate()
+        .map(|(i, (current, rate))| {
+            let charge_as = integrate_abs(t, current);
+            let mean_abs = per_time(charge_as);
+            MotorSummary {
+                motor: format!("M{}", i + 1),
+                mean_abs_current_a: mean_abs,
+                rms_current_a: per_time(integrate_sq(t, current)).sqrt(),
+                peak_current_a: current.iter().fold(0.0, |m, c| f64::max(m, c.abs())),
+                charge_as,
+                revolutions: integrate_abs(t, rate) / (2.0 * std::f64::consts::PI),
+                mean_power_w: supply_v * mean_abs,
+                energy_j: supply_v * charge_as,
+            }
+        })
+        .collect();
+    let total_mean: f64 = motors.iter().map(|m| m.mean_abs_current_a).sum();
+    let distance_m = series
+        .x_m
+        .windows(2)
+        .zip(series.y_m.windows(2))
+        .map(|(x, y)| (x[1] - x[0]).hypot(y[1] - y[0]))
+        .sum();
+    let total = TotalSummary {
+        mean_abs_current_a: total_mean,
+        mean_power_w: supply_v * total_mean,
+        peak_power_w: series.power_w.iter().fold(0.0, |m, &p| f64::max(m, p)),
+        energy_j: integrate_abs(t, &series.power_w),
+        charge_as: motors.iter().map(|m| m.charge_as).sum(),
+    };
+    let c = cost(series, weights, CostForm::Integral);
+    Summary {
+        duration_s,
+        distance_m,
+        motors,
+        total,
+        cost: CostSummary {
+            value: c.value,
+            weights,
+        },
+        tracking: None,
+    }
+}

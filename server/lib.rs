@@ -1,0 +1,10 @@
+//! omnisim: current, power and energy of four-wheel skid-steer, Mecanum and omni robots.
+//!
+//! `model` and `analysis` are the physics and its evaluation (MODEL.md); they know
+//! nothing of the web or the database. `simulation` runs one request end to end and
+//! `scenarios` holds the bundled experiments of the source papers.
+
+pub mod analysis;
+pub mod model;
+pub mod scenarios;
+pub mod simulation;

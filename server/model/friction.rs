@@ -1,0 +1,267 @@
+//! Friction (MODEL.md section 3): the normal-force split and the two friction models,
+//! `seed` (the papers' body-level law) and `contact` (per wheel, from the contact speeds).
+//! Every force and torque here is what the robot must *supply* against friction.
+
+use serde::{Deserialize, Serialize};
+
+use super::kinematics::{hub_velocity, roller_speed, slip_speed};
+use super::robot::{Architecture, GRAVITY_M_S2, Robot};
+
+/// Which friction law a run uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FrictionModel {
+    /// The papers' component-wise law (paper B eq. 13-25, paper A eq. 15-27).
+    #[default]
+    Seed,
+    /// Per-wheel rolling, roller and sliding resistance from the contact velocities.
+    Contact,
+}
+
+impl FrictionModel {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FrictionModel::Seed => "seed",
+            FrictionModel::Contact => "contact",
+        }
+    }
+}
+
+/// sgn with sgn(0) = 0, as the quasi-static model wants (MODEL.md 3).
+#[inline]
+pub fn sgn(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// Speeds below this are treated as exactly zero by `sgn` in the quasi-static model, so
+/// that round-off (1e-17 m/s of a "held" heading) does not switch friction on. 1 µm/s.
+pub const SPEED_DEADBAND: f64 = 1e-6;
+
+#[inline]
+fn sgn_q(v: f64) -> f64 {
+    if v.abs() < SPEED_DEADBAND { 0.0 } else { sgn(v) }
+}
+
+/// The static normal-force split and the load transfer of one robot (MODEL.md 3).
+#[derive(Debug, Clone)]
+pub struct NormalForces {
+    /// Static share per wheel, N.
+    static_n: Vec<f64>,
+    /// Per wheel, the change of N per unit of m·a_x·h and m·a_y·h, 1/m.
+    transfer_per_moment: Vec<[f64; 2]>,
+    mass_kg: f64,
+    com_height_m: f64,
+}
+
+impl NormalForces {
+    pub fn new(robot: &Robot) -> NormalForces {
+        let n = robot.wheels.len();
+        let weight = robot.mass_kg * GRAVITY_M_S2;
+        let [cx, cy] = robot.com_offset_m;
+        if let Some((lx, ly)) = rectangle(robot) {
+            // Bilinear split: N_i = m g (½ + sx cx / 2lx)(½ + sy cy / 2ly); the transfer
+            // m a h / (4 lx) and m a h / (4 ly) per wheel, toward the rear / the right
+            // under forward / leftward acceleration.
+            let static_n = robot
+                .wheels
+                .iter()
+                .map(|w| {
+                    let (sx, sy) = (w.x_m.signum(), w.y_m.signum());
+                    weight * (0.5 + sx * cx / (2.0 * lx)) * (0.5 + sy * cy / (2.0 * ly))
+                })
+                .collect();
+            let transfer_per_moment = robot
+                .wheels
+                .iter()
+                .map(|w| [-w.x_m.signum() / (4.0 * lx), -w.y_m.signum() / (4.0 * ly)])
+                .collect();
+            return NormalForces {
+                static_n,
+                transfer_per_moment,
+                mass_kg: robot.mass_kg,
+                com_height_m: robot.com_height_m,
+            };
+        }
+        // Any other wheel set: the least-norm N with Σ N = m g, Σ N x = m g cx − m a_x h,
+        // Σ N y = m g cy − m a_y h (equal shares for a symmetric set without offset).
+        let a = nalgebra::DMatrix::from_fn(3, n, |r, c| match r {
+            0 => 1.0,
+            1 => robot.wheels[c].x_m,
+            _ => robot.wheels[c].y_m,
+        });
+        let pinv = a
+            .clone()
+            .pseudo_inverse(1e-12)
+            .unwrap_or_else(|_| nalgebra::DMatrix::zeros(n, 3));
+        let static_n = (0..n)
+            .map(|i| pinv[(i, 0)] * weight + pinv[(i, 1)] * weight * cx + pinv[(i, 2)] * weight * cy)
+            .collect();
+        let transfer_per_moment = (0..n).map(|i| [-pinv[(i, 1)], -pinv[(i, 2)]]).collect();
+        NormalForces {
+            static_n,
+            transfer_per_moment,
+            mass_kg: robot.mass_kg,
+            com_height_m: robot.com_height_m,
+        }
+    }
+
+    /// Normal force per wheel under the body acceleration (a_x, a_y), N; a wheel that
+    /// would be pulled (N < 0) has lifted and carries 0.
+    pub fn at_into(&self, accel_body: [f64; 2], out: &mut [f64]) {
+        let mx = self.mass_kg * accel_body[0] * self.com_height_m;
+        let my = self.mass_kg * accel_body[1] * self.com_height_m;
+        for ((o, &s), t) in out.iter_mut().zip(&self.static_n).zip(&self.transfer_per_moment) {
+            *o = (s + t[0] * mx + t[1] * my).max(0.0);
+        }
+    }
+
+    pub fn at(&self, accel_body: [f64; 2]) -> Vec<f64> {
+        let mut out = vec![0.0; self.static_n.len()];
+        self.at_into(accel_body, &mut out);
+        out
+    }
+
+    /// Whether load transfer changes anything (com_height > 0).
+    pub fn has_transfer(&self) -> bool {
+        self.com_height_m > 0.0
+    }
+}
+
+/// (lx, ly) when the wheels sit at (±lx, ±ly), one per quadrant.
+pub fn rectangle(robot: &Robot) -> Option<(f64, f64)> {
+    if robot.wheels.len() != 4 {
+        return None;
+    }
+    let lx = robot.wheels[0].x_m.abs();
+    let ly = robot.wheels[0].y_m.abs();
+    if lx <= 0.0 || ly <= 0.0 {
+        return None;
+    }
+    let tol = 1e-9 * (lx + ly);
+    let mut quadrants = [false; 4];
+    for w in &robot.wheels {
+        if (w.x_m.abs() - lx).abs() > tol || (w.y_m.abs() - ly).abs() > tol {
+            return None;
+        }
+        let q = usize::from(w.x_m < 0.0) * 2 + usize::from(w.y_m < 0.0);
+        quadrants[q] = true;
+    }
+    quadrants.iter().all(|&q| q).then_some((lx, ly))
+}
+
+/// Which law a run really uses: `seed` has no row for omni or mixed wheel sets, so those
+/// fall back to `contact` with a warning (MODEL.md 3).
+pub fn effective_model(robot: &Robot, requested: FrictionModel) -> (FrictionModel, Option<String>) {
+    match (requested, robot.architecture) {
+        (FrictionModel::Seed, Architecture::Omni | Architecture::Mixed) => (
+            FrictionModel::Contact,
+            Some(format!(
+                "the seed friction law has no row for a {} wheel set; this run uses the contact \
+                 model",
+                robot.architecture.as_str()
+            )),
+        ),
+        (m, _) => (m, None),
+    }
+}
+
+/// The `seed` law's constants for one robot (MODEL.md 3 table).
+#[derive(Debug, Clone, Copy)]
+pub struct SeedFriction {
+    /// Fx magnitude, N.
+    fx_n: f64,
+    /// Fy magnitude, N.
+    fy_n: f64,
+    /// Mz magnitude, N·m.
+    mz_nm: f64,
+}
+
+impl SeedFriction {
+    pub fn new(robot: &Robot) -> SeedFriction {
+        let weight = robot.mass_kg * GRAVITY_M_S2;
+        let b = robot.contact_distance_m();
+        let (mu_r, mu_s) = (robot.friction.mu_rolling, robot.friction.mu_sliding);
+        let (cos_a, sin_a) = match robot.architecture {
+            Architecture::Differential => (1.0, 1.0),
+            _ => {
+                let alpha = robot.roller_angle_abs_rad();
+                (alpha.cos(), alpha.sin())
+            }
+        };
+        SeedFriction {
+            fx_n: mu_r * weight * cos_a,
+            fy_n: mu_s * weight * sin_a,
+            mz_nm: (mu_r * cos_a + mu_s * sin_a) * weight * b,
+        }
+    }
+
+    /// The body force (Fx, Fy, Mz) the robot supplies against friction at this twist.
+    #[inline]
+    pub fn force(&self, twist: [f64; 3]) -> [f64; 3] {
+        [
+            self.fx_n * sgn_q(twist[0]),
+            self.fy_n * sgn_q(twist[1]),
+            self.mz_nm * sgn_q(twist[2]),
+        ]
+    }
+}
+
+/// What the `contact` law asks of the robot at one instant.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactTerms {
+    /// Sum of the contact forces as a body generalised force (Fx, Fy, Mz), mapped by Jᵀ.
+    pub body_force: [f64; 3],
+}
+
+/// The `contact` law (MODEL.md 3). Fills `wheel_torque_nm` with the torques that add
+/// directly at the wheels, returns the body force from the forces at the contact points.
+/// `sign` is the sign function to use (exact in the quasi-static model, smooth in the
+/// dynamic one).
+#[inline]
+pub fn contact_friction(
+    robot: &Robot,
+    twist: [f64; 3],
+    wheel_rates: &[f64],
+    normal_n: &[f64],
+    sign: impl Fn(f64) -> f64,
+    wheel_torque_nm: &mut [f64],
+) -> ContactTerms {
+    let fr = &robot.friction;
+    let mut body = [0.0; 3];
+    for (i, w) in robot.wheels.iter().enumerate() {
+        let n = normal_n[i];
+        let rate = wheel_rates[i];
+        let v = hub_velocity(w, twist);
+        // Rolling resistance of the wheel itself and the optional viscous term.
+        let mut torque = fr.mu_rolling * n * w.radius_m * sign(rate) + fr.viscous_nm_s_per_rad * rate;
+        let force = if w.is_conventional() {
+            let slip = slip_speed(w, v);
+            let a = w.axle_dir();
+            let k = fr.mu_sliding * n * sign(slip);
+            [k * a[0], k * a[1]]
+        } else {
+            let s = roller_speed(w, v, rate);
+            let f = w.roller_roll_dir();
+            let k = fr.mu_roller * n * sign(s);
+            // The force's component along d acts at the lever r about the axle.
+            torque -= w.radius_m * w.roller_angle_rad.cos() * k;
+            [k * f[0], k * f[1]]
+        };
+        body[0] += force[0];
+        body[1] += force[1];
+        body[2] += w.x_m * force[1] - w.y_m * force[0];
+        wheel_torque_nm[i] = torque;
+    }
+    ContactTerms { body_force: body }
+}
+
+/// The exact sign used by the quasi-static model, with the round-off deadband.
+pub fn quasi_static_sign(v: f64) -> f64 {
+    sgn_q(v)
+}

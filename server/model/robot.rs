@@ -1,0 +1,592 @@
+//! The robot document (MODEL.md section 1, parameters of sections 3-5 and 9) and its
+//! validated form. A robot is a rigid body on n ≥ 3 wheels, each described by the same
+//! four numbers (contact point, drive angle β, signed roller angle γ, radius), so one
+//! code path serves skid-steer, Mecanum, omni and any other wheel set.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::{Checker, ModelError, from_json_value, join_path};
+use super::kinematics::Kinematics;
+
+/// Gravity, m/s². The papers' value (paper A: G = 29.43 N for 3 kg), not the standard
+/// 9.80665, so that their arithmetic is reproduced exactly.
+pub const GRAVITY_M_S2: f64 = 9.81;
+
+/// The robot as a user writes it. Exactly one of `layout` and `wheels` is given.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RobotDoc {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Total mass including wheels, kg.
+    pub mass_kg: f64,
+    /// Yaw moment of inertia about the centre, kg·m². Default: a uniform box of `size_m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yaw_inertia_kgm2: Option<f64>,
+    /// Body size, used for the default yaw inertia. Default: the wheels' bounding box.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size_m: Option<BoxSize>,
+    /// Centre of mass offset from the geometric centre, forward, m.
+    #[serde(default)]
+    pub com_offset_x_m: f64,
+    /// Centre of mass offset from the geometric centre, to the left, m.
+    #[serde(default)]
+    pub com_offset_y_m: f64,
+    /// Height of the centre of mass above the ground, m (load transfer; 0 = none).
+    #[serde(default)]
+    pub com_height_m: f64,
+    /// A shorthand wheel layout that expands to `wheels`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layout: Option<Layout>,
+    /// The general wheel description of MODEL.md section 1, in motor order M1..Mn.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheels: Option<Vec<WheelDoc>>,
+    #[serde(default)]
+    pub friction: FrictionParams,
+    pub motor: MotorParams,
+    /// Nominal supply voltage, V.
+    #[serde(default = "default_supply_v")]
+    pub supply_v: f64,
+}
+
+fn default_supply_v() -> f64 {
+    12.0
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSize {
+    pub length_m: f64,
+    pub width_m: f64,
+    #[serde(default)]
+    pub height_m: f64,
+}
+
+/// One wheel in the body frame (x forward, y left).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WheelDoc {
+    pub x_m: f64,
+    pub y_m: f64,
+    /// β: spinning the wheel forward moves its hub along (cos β, sin β). Degrees.
+    #[serde(default)]
+    pub drive_angle_deg: f64,
+    /// γ: signed angle between roller axis and axle; 0 conventional, ±45 Mecanum, 90 omni.
+    #[serde(default)]
+    pub roller_angle_deg: f64,
+    pub radius_m: f64,
+    #[serde(default)]
+    pub mass_kg: f64,
+}
+
+/// Shorthand layouts (MODEL.md sections 1-2).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Layout {
+    /// Four Mecanum wheels at (±lx, ±ly), β = 0, γ = (−45°, +45°, +45°, −45°) for M1..M4
+    /// (rollers forming an X seen from above: MODEL.md 2's closed form).
+    MecanumRect {
+        lx_m: f64,
+        ly_m: f64,
+        wheel_radius_m: f64,
+        #[serde(default)]
+        wheel_mass_kg: f64,
+    },
+    /// Four conventional wheels at (±lx, ±ly) driven by side (skid-steer).
+    SkidRect {
+        lx_m: f64,
+        ly_m: f64,
+        wheel_radius_m: f64,
+        #[serde(default)]
+        wheel_mass_kg: f64,
+    },
+    /// Four omni wheels (γ = 90°) on a circle of radius L at 45°, −45°, 135°, −135°,
+    /// driving tangentially.
+    OmniX {
+        mount_radius_m: f64,
+        wheel_radius_m: f64,
+        #[serde(default)]
+        wheel_mass_kg: f64,
+    },
+    /// n omni wheels evenly on a circle, driving tangentially; n = 3 is the "kiwi" robot.
+    /// The first wheel (M1) sits at `first_angle_deg` from the x axis (default 0°: straight
+    /// ahead), the others follow counter-clockwise.
+    OmniRing {
+        count: usize,
+        mount_radius_m: f64,
+        wheel_radius_m: f64,
+        #[serde(default)]
+        first_angle_deg: f64,
+        #[serde(default)]
+        wheel_mass_kg: f64,
+    },
+}
+
+/// Friction coefficients (MODEL.md section 3).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionParams {
+    /// μr, rolling resistance of the wheel (papers A, B: 0.05).
+    #[serde(default = "default_mu_rolling")]
+    pub mu_rolling: f64,
+    /// μs, sideways sliding of conventional wheels (papers A, B: 0.3).
+    #[serde(default = "default_mu_sliding")]
+    pub mu_sliding: f64,
+    /// μroller, rolling resistance of the free rollers (contact model only). Not in the
+    /// papers; the default is an assumption of the same order as μr.
+    #[serde(default = "default_mu_roller")]
+    pub mu_roller: f64,
+    /// b_w, viscous loss per wheel, N·m·s/rad (contact model only).
+    #[serde(default)]
+    pub viscous_nm_s_per_rad: f64,
+}
+
+fn default_mu_rolling() -> f64 {
+    0.05
+}
+fn default_mu_sliding() -> f64 {
+    0.3
+}
+fn default_mu_roller() -> f64 {
+    0.03
+}
+
+impl Default for FrictionParams {
+    fn default() -> Self {
+        FrictionParams {
+            mu_rolling: default_mu_rolling(),
+            mu_sliding: default_mu_sliding(),
+            mu_roller: default_mu_roller(),
+            viscous_nm_s_per_rad: 0.0,
+        }
+    }
+}
+
+/// The DC motor and its driver, referred to the wheel (constants include the gear).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MotorParams {
+    /// Torque constant at the wheel, N·m/A.
+    pub kt_nm_per_a: f64,
+    /// Back-EMF constant at the wheel, V·s/rad. Default: equal to Kt (SI motor).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ke_v_s_per_rad: Option<f64>,
+    /// Winding resistance, Ω.
+    #[serde(default = "default_resistance")]
+    pub resistance_ohm: f64,
+    /// Winding inductance, H.
+    #[serde(default = "default_inductance")]
+    pub inductance_h: f64,
+    /// No-load current I0, A: the motor's own Coulomb loss is Kt·I0.
+    #[serde(default)]
+    pub no_load_current_a: f64,
+    /// Viscous loss of motor and gear at the wheel, N·m·s/rad.
+    #[serde(default)]
+    pub viscous_nm_s_per_rad: f64,
+    /// The driver's current limit, A (none if absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_limit_a: Option<f64>,
+    /// Gear ratio G (motor turns per wheel turn), for the reflected rotor inertia G²·Jm.
+    #[serde(default = "one")]
+    pub gear_ratio: f64,
+    /// Rotor inertia Jm at the motor shaft, kg·m².
+    #[serde(default)]
+    pub rotor_inertia_kgm2: f64,
+    /// Gear efficiency in (0, 1] (dynamic model).
+    #[serde(default = "one")]
+    pub gear_efficiency: f64,
+    /// Whether the driver feeds braking energy back to the supply (dynamic model).
+    #[serde(default)]
+    pub regeneration: bool,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn default_resistance() -> f64 {
+    1.0
+}
+fn default_inductance() -> f64 {
+    0.001
+}
+
+impl MotorParams {
+    pub fn ke(&self) -> f64 {
+        self.ke_v_s_per_rad.unwrap_or(self.kt_nm_per_a)
+    }
+}
+
+/// The architecture, from the roller angles (selects the `seed` friction row, MODEL.md 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Architecture {
+    /// All wheels conventional (γ = 0): skid-steer / differential.
+    Differential,
+    /// All rollers at the same |γ| strictly between 0 and 90°.
+    Mecanum,
+    /// All rollers at 90°.
+    Omni,
+    /// Anything else.
+    Mixed,
+}
+
+impl Architecture {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Architecture::Differential => "differential",
+            Architecture::Mecanum => "mecanum",
+            Architecture::Omni => "omni",
+            Architecture::Mixed => "mixed",
+        }
+    }
+}
+
+/// A wheel in SI units with its derived directions (MODEL.md section 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wheel {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub drive_angle_rad: f64,
+    pub roller_angle_rad: f64,
+    pub radius_m: f64,
+    pub mass_kg: f64,
+}
+
+impl Wheel {
+    /// d_i: hub motion when the wheel spins forward.
+    pub fn drive_dir(&self) -> [f64; 2] {
+        [self.drive_angle_rad.cos(), self.drive_angle_rad.sin()]
+    }
+    /// a_i: the axle direction.
+    pub fn axle_dir(&self) -> [f64; 2] {
+        [-self.drive_angle_rad.sin(), self.drive_angle_rad.cos()]
+    }
+    /// u_i = cos γ a_i + sin γ d_i: roller axis at the contact.
+    pub fn roller_axis(&self) -> [f64; 2] {
+        let (d, a) = (self.drive_dir(), self.axle_dir());
+        let (s, c) = self.roller_angle_rad.sin_cos();
+        [c * a[0] + s * d[0], c * a[1] + s * d[1]]
+    }
+    /// f_i = −sin γ a_i + cos γ d_i: the direction the roller rolls along.
+    pub fn roller_roll_dir(&self) -> [f64; 2] {
+        let (d, a) = (self.drive_dir(), self.axle_dir());
+        let (s, c) = self.roller_angle_rad.sin_cos();
+        [-s * a[0] + c * d[0], -s * a[1] + c * d[1]]
+    }
+    /// Whether the wheel is conventional (γ = 0, no rollers).
+    pub fn is_conventional(&self) -> bool {
+        self.roller_angle_rad.abs() < ROLLER_EPS_RAD
+    }
+}
+
+/// Roller angles below this are treated as conventional wheels.
+pub const ROLLER_EPS_RAD: f64 = 1e-9;
+
+/// A validated robot in SI units, with its kinematics computed once.
+#[derive(Debug, Clone)]
+pub struct Robot {
+    pub name: String,
+    pub mass_kg: f64,
+    pub yaw_inertia_kgm2: f64,
+    pub com_offset_m: [f64; 2],
+    pub com_height_m: f64,
+    pub wheels: Vec<Wheel>,
+    pub friction: FrictionParams,
+    pub motor: MotorParams,
+    pub supply_v: f64,
+    pub architecture: Architecture,
+    pub kinematics: Kinematics,
+}
+
+impl Robot {
+    /// Parses and validates a robot from JSON; paths in errors are relative to the robot.
+    pub fn from_json(value: &serde_json::Value) -> Result<Robot, ModelError> {
+        let doc: RobotDoc = from_json_value(value)?;
+        Robot::from_doc(&doc)
+    }
+
+    /// Validates a document, listing every bad field with its JSON path.
+    pub fn from_doc(doc: &RobotDoc) -> Result<Robot, ModelError> {
+        let mut check = Checker::default();
+        check.positive("mass_kg", doc.mass_kg);
+        if let Some(iz) = doc.yaw_inertia_kgm2 {
+            check.positive("yaw_inertia_kgm2", iz);
+        }
+        if let Some(size) = doc.size_m {
+            check.positive("size_m.length_m", size.length_m);
+            check.positive("size_m.width_m", size.width_m);
+            check.non_negative("size_m.height_m", size.height_m);
+        }
+        check.finite("com_offset_x_m", doc.com_offset_x_m);
+        check.finite("com_offset_y_m", doc.com_offset_y_m);
+        check.non_negative("com_height_m", doc.com_height_m);
+        let f = &doc.friction;
+        check.non_negative("friction.mu_rolling", f.mu_rolling);
+        check.non_negative("friction.mu_sliding", f.mu_sliding);
+        check.non_negative("friction.mu_roller", f.mu_roller);
+        check.non_negative("friction.viscous_nm_s_per_rad", f.viscous_nm_s_per_rad);
+        let m = &doc.motor;
+        check.positive("motor.kt_nm_per_a", m.kt_nm_per_a);
+        if let Some(ke) = m.ke_v_s_per_rad {
+            check.positive("motor.ke_v_s_per_rad", ke);
+        }
+        check.positive("motor.resistance_ohm", m.resistance_ohm);
+        check.positive("motor.inductance_h", m.inductance_h);
+        check.non_negative("motor.no_load_current_a", m.no_load_current_a);
+        check.non_negative("motor.viscous_nm_s_per_rad", m.viscous_nm_s_per_rad);
+        if let Some(limit) = m.current_limit_a {
+            check.positive("motor.current_limit_a", limit);
+        }
+        check.positive("motor.gear_ratio", m.gear_ratio);
+        check.non_negative("motor.rotor_inertia_kgm2", m.rotor_inertia_kgm2);
+        check.positive("motor.gear_efficiency", m.gear_efficiency);
+        if m.gear_efficiency > 1.0 {
+            check.fail("motor.gear_efficiency", "must be at most 1");
+        }
+        check.positive("supply_v", doc.supply_v);
+
+        let wheels = expand_wheels(doc, &mut check);
+        // Stop before the kinematics if the wheels themselves are bad.
+        if !check.is_empty() {
+            return check.finish().map(|_| unreachable!());
+        }
+        let wheels = wheels.unwrap_or_default();
+        let kinematics = Kinematics::new(&wheels);
+        if kinematics.rank < 2 {
+            check.fail(
+                if doc.layout.is_some() { "layout" } else { "wheels" },
+                format!(
+                    "the wheel set can produce only {} independent body motion(s); at least 2 \
+                     (forward and turning) are needed",
+                    kinematics.rank
+                ),
+            );
+        }
+        check.finish()?;
+
+        let yaw_inertia_kgm2 = doc.yaw_inertia_kgm2.unwrap_or_else(|| {
+            let (length, width) = match doc.size_m {
+                Some(s) => (s.length_m, s.width_m),
+                None => footprint(&wheels),
+            };
+            // A uniform box: Iz = m (l² + w²) / 12.
+            doc.mass_kg * (length * length + width * width) / 12.0
+        });
+        let architecture = classify(&wheels);
+        Ok(Robot {
+            name: doc.name.clone().unwrap_or_else(|| "robot".to_string()),
+            mass_kg: doc.mass_kg,
+            yaw_inertia_kgm2,
+            com_offset_m: [doc.com_offset_x_m, doc.com_offset_y_m],
+            com_height_m: doc.com_height_m,
+            wheels,
+            friction: doc.friction,
+            motor: doc.motor,
+            supply_v: doc.supply_v,
+            architecture,
+            kinematics,
+        })
+    }
+
+    pub fn wheel_count(&self) -> usize {
+        self.wheels.len()
+    }
+
+    /// Whether every body twist can be driven (rank H = 3).
+    pub fn is_holonomic(&self) -> bool {
+        self.kinematics.rank == 3
+    }
+
+    /// Wheel inertia about its axle, with the reflected rotor: ½ m_w r² + G² Jm (MODEL.md 4).
+    pub fn wheel_inertia_kgm2(&self, wheel: usize) -> f64 {
+        let w = &self.wheels[wheel];
+        0.5 * w.mass_kg * w.radius_m * w.radius_m
+            + self.motor.gear_ratio * self.motor.gear_ratio * self.motor.rotor_inertia_kgm2
+    }
+
+    /// b of the `seed` model: the mean distance from the centre to the contact points
+    /// (`sqrt(lx² + ly²)` for a rectangle, MODEL.md 3).
+    pub fn contact_distance_m(&self) -> f64 {
+        self.wheels.iter().map(|w| w.x_m.hypot(w.y_m)).sum::<f64>() / self.wheels.len() as f64
+    }
+
+    /// The roller angle |γ| of a Mecanum robot (mean over the wheels).
+    pub fn roller_angle_abs_rad(&self) -> f64 {
+        self.wheels.iter().map(|w| w.roller_angle_rad.abs()).sum::<f64>()
+            / self.wheels.len() as f64
+    }
+}
+
+fn footprint(wheels: &[Wheel]) -> (f64, f64) {
+    let max_x = wheels.iter().map(|w| w.x_m.abs()).fold(0.0, f64::max);
+    let max_y = wheels.iter().map(|w| w.y_m.abs()).fold(0.0, f64::max);
+    (2.0 * max_x, 2.0 * max_y)
+}
+
+fn classify(wheels: &[Wheel]) -> Architecture {
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-6;
+    let first = wheels[0].roller_angle_rad.abs();
+    if !wheels.iter().all(|w| close(w.roller_angle_rad.abs(), first)) {
+        return Architecture::Mixed;
+    }
+    if first < ROLLER_EPS_RAD {
+        Architecture::Differential
+    } else if close(first, std::f64::consts::FRAC_PI_2) {
+        Architecture::Omni
+    } else {
+        Architecture::Mecanum
+    }
+}
+
+/// Expands `layout` or checks `wheels`; records errors with their paths.
+fn expand_wheels(doc: &RobotDoc, check: &mut Checker) -> Option<Vec<Wheel>> {
+    match (&doc.layout, &doc.wheels) {
+        (Some(_), Some(_)) => {
+            check.fail("layout", "give either `layout` or `wheels`, not both");
+            None
+        }
+        (None, None) => {
+            check.fail("wheels", "missing: give `wheels` or a `layout`");
+            None
+        }
+        (Some(layout), None) => expand_layout(layout, check),
+        (None, Some(list)) => {
+            if list.len() < 3 {
+                check.fail(
+                    "wheels",
+                    format!("a robot needs at least 3 wheels, got {}", list.len()),
+                );
+                return None;
+            }
+            let mut wheels = Vec::with_capacity(list.len());
+            for (i, w) in list.iter().enumerate() {
+                let p = |field: &str| join_path(&format!("wheels[{i}]"), field);
+                check.finite(p("x_m"), w.x_m);
+                check.finite(p("y_m"), w.y_m);
+                check.finite(p("drive_angle_deg"), w.drive_angle_deg);
+                check.finite(p("roller_angle_deg"), w.roller_angle_deg);
+                if w.roller_angle_deg.abs() > 90.0 {
+                    check.fail(
+                        p("roller_angle_deg"),
+                        format!("must lie in [-90, 90] degrees, got {}", w.roller_angle_deg),
+                    );
+                }
+                check.positive(p("radius_m"), w.radius_m);
+                check.non_negative(p("mass_kg"), w.mass_kg);
+                wheels.push(Wheel {
+                    x_m: w.x_m,
+                    y_m: w.y_m,
+                    drive_angle_rad: w.drive_angle_deg.to_radians(),
+                    roller_angle_rad: w.roller_angle_deg.to_radians(),
+                    radius_m: w.radius_m,
+                    mass_kg: w.mass_kg,
+                });
+            }
+            Some(wheels)
+        }
+    }
+}
+
+fn expand_layout(layout: &Layout, check: &mut Checker) -> Option<Vec<Wheel>> {
+    let wheel = |x: f64, y: f64, beta_deg: f64, gamma_deg: f64, r: f64, m: f64| Wheel {
+        x_m: x,
+        y_m: y,
+        drive_angle_rad: beta_deg.to_radians(),
+        roller_angle_rad: gamma_deg.to_radians(),
+        radius_m: r,
+        mass_kg: m,
+    };
+    match *layout {
+        Layout::MecanumRect {
+            lx_m,
+            ly_m,
+            wheel_radius_m,
+            wheel_mass_kg,
+        }
+        | Layout::SkidRect {
+            lx_m,
+            ly_m,
+            wheel_radius_m,
+            wheel_mass_kg,
+        } => {
+            check.positive("layout.lx_m", lx_m);
+            check.positive("layout.ly_m", ly_m);
+            check.positive("layout.wheel_radius_m", wheel_radius_m);
+            check.non_negative("layout.wheel_mass_kg", wheel_mass_kg);
+            let gammas = if matches!(layout, Layout::MecanumRect { .. }) {
+                [-45.0, 45.0, 45.0, -45.0]
+            } else {
+                [0.0; 4]
+            };
+            let signs = [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)];
+            Some(
+                signs
+                    .iter()
+                    .zip(gammas)
+                    .map(|(&(sx, sy), g)| {
+                        wheel(sx * lx_m, sy * ly_m, 0.0, g, wheel_radius_m, wheel_mass_kg)
+                    })
+                    .collect(),
+            )
+        }
+        Layout::OmniX {
+            mount_radius_m,
+            wheel_radius_m,
+            wheel_mass_kg,
+        } => {
+            check.positive("layout.mount_radius_m", mount_radius_m);
+            check.positive("layout.wheel_radius_m", wheel_radius_m);
+            check.non_negative("layout.wheel_mass_kg", wheel_mass_kg);
+            Some(
+                [45.0_f64, -45.0, 135.0, -135.0]
+                    .iter()
+                    .map(|&theta_deg| {
+                        let t = theta_deg.to_radians();
+                        wheel(
+                            mount_radius_m * t.cos(),
+                            mount_radius_m * t.sin(),
+                            theta_deg + 90.0,
+                            90.0,
+                            wheel_radius_m,
+                            wheel_mass_kg,
+                        )
+                    })
+                    .collect(),
+            )
+        }
+        Layout::OmniRing {
+            count,
+            mount_radius_m,
+            wheel_radius_m,
+            first_angle_deg,
+            wheel_mass_kg,
+        } => {
+            if count < 3 {
+                check.fail(
+                    "layout.count",
+                    format!("a robot needs at least 3 wheels, got {count}"),
+                );
+            }
+            check.positive("layout.mount_radius_m", mount_radius_m);
+            check.positive("layout.wheel_radius_m", wheel_radius_m);
+            check.finite("layout.first_angle_deg", first_angle_deg);
+            check.non_negative("layout.wheel_mass_kg", wheel_mass_kg);
+            Some(
+                (0..count)
+                    .map(|i| {
+                        let theta_deg = first_angle_deg + 360.0 * i as f64 / count as f64;
+                        let t = theta_deg.to_radians();
+                        wheel(
+                            mount_radius_m * t.cos(),
+                            mount_radius_m * t.sin(),
+                            theta_deg + 90.0,
+                            90.0,
+                            wheel_radius_m,
+                            wheel_mass_kg,
+                        )
+                    })
+                    .collect(),
+            )
+        }
+    }
+}

@@ -1,0 +1,149 @@
+//! One simulation request end to end: parse and validate the robot and the trajectory,
+//! run the chosen model, summarise. The CLI and the service both call `simulate`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::cost::CostWeights;
+use crate::analysis::summary::{Summary, summarize};
+use crate::model::error::{ModelError, from_json_value};
+use crate::model::friction::FrictionModel;
+use crate::model::quasistatic::{self, QuasiStaticOptions};
+use crate::model::robot::Robot;
+use crate::model::series::Series;
+use crate::model::trajectory::{DrivingMode, Trajectory};
+
+/// Which model computes the currents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// The papers' method (MODEL.md 4).
+    #[default]
+    QuasiStatic,
+    /// Motors, control and supply integrated in time (MODEL.md 5).
+    Dynamic,
+}
+
+/// A request: documents plus the overrides of API.md's `POST /api/runs`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SimRequest {
+    pub robot: serde_json::Value,
+    pub trajectory: serde_json::Value,
+    #[serde(default)]
+    pub model: Option<ModelKind>,
+    #[serde(default)]
+    pub friction: Option<FrictionModel>,
+    #[serde(default)]
+    pub supply_v: Option<f64>,
+    #[serde(default)]
+    pub sample_hz: Option<f64>,
+    /// Replaces the trajectory's driving mode.
+    #[serde(default)]
+    pub mode: Option<DrivingMode>,
+}
+
+/// Default sampling rate, Hz (the papers' logs and the benchmark: 1 kHz).
+pub const DEFAULT_SAMPLE_HZ: f64 = 1000.0;
+/// Highest sampling rate accepted, Hz.
+pub const MAX_SAMPLE_HZ: f64 = 100_000.0;
+/// Most samples one run may produce (memory guard: 10 minutes at 10 kHz).
+pub const MAX_SAMPLES: usize = 6_000_000;
+
+#[derive(Debug, Clone)]
+pub struct SimResult {
+    pub robot: Robot,
+    pub series: Series,
+    pub summary: Summary,
+    pub model: ModelKind,
+    pub friction: FrictionModel,
+    pub supply_v: f64,
+    pub sample_hz: f64,
+    pub warnings: Vec<String>,
+}
+
+/// Parsed and validated inputs, ready to run.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    pub robot: Robot,
+    pub trajectory: Trajectory,
+    pub model: ModelKind,
+    pub friction: FrictionModel,
+    pub supply_v: f64,
+    pub sample_hz: f64,
+}
+
+/// Validates a request; error paths are relative to the request (`robot.mass_kg`).
+pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
+    let robot = Robot::from_json(&request.robot).map_err(|e| e.prefixed("robot"))?;
+    let mut trajectory_value = request.trajectory.clone();
+    if let (Some(mode), Some(obj)) = (request.mode, trajectory_value.as_object_mut()) {
+        obj.insert("mode".into(), serde_json::to_value(mode).expect("mode serialises"));
+    }
+    let trajectory = Trajectory::from_json(&trajectory_value).map_err(|e| e.prefixed("trajectory"))?;
+    let supply_v = request.supply_v.unwrap_or(robot.supply_v);
+    let sample_hz = request.sample_hz.unwrap_or(DEFAULT_SAMPLE_HZ);
+    let mut check = crate::model::error::Checker::default();
+    check.positive("supply_v", supply_v);
+    check.positive("sample_hz", sample_hz);
+    if sample_hz > MAX_SAMPLE_HZ {
+        check.fail("sample_hz", format!("must be at most {MAX_SAMPLE_HZ} Hz, got {sample_hz}"));
+    }
+    check.finish()?;
+    let samples = trajectory.sample_count(sample_hz);
+    if samples > MAX_SAMPLES {
+        return Err(ModelError::Invalid(vec![crate::model::FieldError {
+            path: "sample_hz".into(),
+            message: format!(
+                "{:.1} s at {sample_hz} Hz is {samples} samples, more than the {MAX_SAMPLES} a run \
+                 may hold; lower sample_hz",
+                trajectory.duration_s()
+            ),
+        }]));
+    }
+    Ok(Prepared {
+        robot,
+        trajectory,
+        model: request.model.unwrap_or_default(),
+        friction: request.friction.unwrap_or_default(),
+        supply_v,
+        sample_hz,
+    })
+}
+
+/// Runs a prepared request.
+pub fn run(p: Prepared) -> Result<SimResult, ModelError> {
+    match p.model {
+        ModelKind::QuasiStatic => {
+            let options = QuasiStaticOptions {
+                friction: p.friction,
+                sample_hz: p.sample_hz,
+                supply_v: p.supply_v,
+            };
+            let out = quasistatic::run(&p.robot, &p.trajectory, &options)?;
+            let summary = summarize(&out.series, p.supply_v, CostWeights::default());
+            Ok(SimResult {
+                robot: p.robot,
+                series: out.series,
+                summary,
+                model: p.model,
+                friction: out.friction_used,
+                supply_v: p.supply_v,
+                sample_hz: p.sample_hz,
+                warnings: out.warnings,
+            })
+        }
+        ModelKind::Dynamic => Err(ModelError::Invalid(vec![crate::model::FieldError {
+            path: "model".into(),
+            message: "the dynamic model is not built yet (issue 5); use `quasi_static`".into(),
+        }])),
+    }
+}
+
+/// Parses, validates and runs.
+pub fn simulate(request: &SimRequest) -> Result<SimResult, ModelError> {
+    run(prepare(request)?)
+}
+
+/// Reads a request from JSON text (a scenario file or an API body).
+pub fn request_from_value(value: &serde_json::Value) -> Result<SimRequest, ModelError> {
+    from_json_value(value)
+}
