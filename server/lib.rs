@@ -8,3 +8,13 @@ pub mod analysis;
 pub mod model;
 pub mod scenarios;
 pub mod simulation;
+
+// The service (issue 3).
+pub mod config;
+pub mod db;
+pub mod error;
+pub mod jobs;
+pub mod routes;
+pub mod startup;
+pub mod state;
+pub mod telemetry;

@@ -1,23 +1,44 @@
-//! The omnisim command line: `omnisim simulate FILE|NAME` runs one simulation and prints
-//! its SUMMARY as JSON.
+//! The omnisim command line: `omnisim` (or `omnisim serve`) runs the web service;
+//! `omnisim simulate FILE|NAME` runs one simulation and prints its SUMMARY as JSON;
+//! `omnisim healthcheck` asks a running server whether it is healthy (for containers).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use omnisim::config::ServeConfig;
 use omnisim::model::friction::FrictionModel;
 use omnisim::scenarios::{self, Scenario};
 use omnisim::simulation::{self, ModelKind, SimResult};
 
 #[derive(Parser)]
-#[command(name = "omnisim", version, about = "Current, power and energy of four-wheel mobile robots")]
+#[command(
+    name = "omnisim",
+    version,
+    about = "Current, power and energy of four-wheel mobile robots"
+)]
+#[command(args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// With no subcommand, `serve` with these flags.
+    #[command(flatten)]
+    serve: ServeConfig,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Serve the REST API (the default command).
+    Serve(ServeConfig),
+    /// Exit 0 if the server at ADDR answers `GET /api/health` with 200, else 1.
+    Healthcheck {
+        /// host:port of the server.
+        #[arg(long, env = "OMNISIM_ADDR", default_value = "127.0.0.1:8080")]
+        addr: String,
+        /// Seconds to wait for the answer.
+        #[arg(long, default_value_t = 3.0)]
+        timeout_s: f64,
+    },
     /// Simulate a scenario (a file, or the name of a bundled scenario) and print its summary.
     Simulate {
         /// A scenario JSON file, or a bundled scenario's name (see `omnisim scenarios`).
@@ -83,7 +104,10 @@ fn load_scenario(arg: &str) -> anyhow::Result<Scenario> {
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
+    let command = cli.command.unwrap_or(Command::Serve(cli.serve));
+    match command {
+        Command::Serve(config) => serve(config),
+        Command::Healthcheck { addr, timeout_s } => healthcheck(&addr, timeout_s),
         Command::Scenarios => {
             for s in scenarios::all() {
                 println!("{:40} {}", s.name, s.title);
@@ -145,7 +169,10 @@ fn print_table(name: &str, r: &SimResult) {
         "{name}: {:.2} s, {:.3} m, {} model, {} friction, {} V",
         s.duration_s,
         s.distance_m,
-        serde_json::to_value(r.model).unwrap_or_default().as_str().unwrap_or(""),
+        serde_json::to_value(r.model)
+            .unwrap_or_default()
+            .as_str()
+            .unwrap_or(""),
         r.friction.as_str(),
         r.supply_v
     );
@@ -171,8 +198,57 @@ fn print_table(name: &str, r: &SimResult) {
         "{:6} {:>12.3} {:>10} {:>10} {:>10.3} {:>8} {:>12.2} {:>10.1}",
         "total", t.mean_abs_current_a, "", "", t.charge_as, "", t.mean_power_w, t.energy_j
     );
-    println!("peak power {:.2} W, cost {:.2}", t.peak_power_w, s.cost.value);
+    println!(
+        "peak power {:.2} W, cost {:.2}",
+        t.peak_power_w, s.cost.value
+    );
     for w in &r.warnings {
         println!("warning: {w}");
+    }
+}
+
+fn serve(config: ServeConfig) -> anyhow::Result<()> {
+    omnisim::telemetry::init();
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?;
+    runtime.block_on(async move {
+        let app = omnisim::startup::Application::build(config).await?;
+        // The first line on stdout, for scripts and tests that start us on port 0.
+        {
+            use std::io::Write;
+            let mut out = std::io::stdout().lock();
+            writeln!(out, "listening on http://{}", app.local_addr())?;
+            out.flush()?;
+        }
+        tracing::info!(addr = %app.local_addr(), "listening");
+        app.run_until(omnisim::startup::shutdown_signal()).await
+    })
+}
+
+/// A minimal HTTP/1.1 GET of /api/health, so a container image needs no curl.
+fn healthcheck(addr: &str, timeout_s: f64) -> anyhow::Result<()> {
+    use std::io::{Read, Write};
+    use std::net::ToSocketAddrs;
+    let timeout = std::time::Duration::from_secs_f64(timeout_s.max(0.1));
+    let target = addr
+        .to_socket_addrs()?
+        .next()
+        .ok_or_else(|| anyhow::anyhow!("`{addr}` resolves to no address"))?;
+    let mut stream = std::net::TcpStream::connect_timeout(&target, timeout)?;
+    stream.set_read_timeout(Some(timeout))?;
+    stream.set_write_timeout(Some(timeout))?;
+    write!(
+        stream,
+        "GET /api/health HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+    )?;
+    let mut answer = String::new();
+    stream.read_to_string(&mut answer)?;
+    let status_line = answer.lines().next().unwrap_or("");
+    if status_line.split_whitespace().nth(1) == Some("200") {
+        println!("ok");
+        Ok(())
+    } else {
+        anyhow::bail!("unhealthy: {status_line}")
     }
 }

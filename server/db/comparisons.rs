@@ -1,0 +1,99 @@
+//! The `comparisons` and `comparison_rows` tables: which runs make up a comparison.
+
+use sqlx::{FromRow, SqliteConnection, SqlitePool};
+
+use super::now;
+
+#[derive(Debug, Clone, FromRow)]
+pub struct ComparisonRow {
+    pub id: String,
+    pub created_at: String,
+    pub label: Option<String>,
+    pub request: String,
+}
+
+#[derive(Debug, Clone, FromRow)]
+pub struct RowRef {
+    pub position: i64,
+    pub run_id: String,
+    pub robot: String,
+    pub architecture: String,
+    pub mode: String,
+}
+
+pub async fn insert(
+    conn: &mut SqliteConnection,
+    id: &str,
+    label: Option<&str>,
+    request: &str,
+) -> sqlx::Result<()> {
+    sqlx::query("INSERT INTO comparisons (id, created_at, label, request) VALUES (?, ?, ?, ?)")
+        .bind(id)
+        .bind(now())
+        .bind(label)
+        .bind(request)
+        .execute(conn)
+        .await?;
+    Ok(())
+}
+
+pub async fn insert_row(
+    conn: &mut SqliteConnection,
+    comparison_id: &str,
+    row: &RowRef,
+) -> sqlx::Result<()> {
+    sqlx::query(
+        "INSERT INTO comparison_rows (comparison_id, position, run_id, robot, architecture, mode) \
+         VALUES (?, ?, ?, ?, ?, ?)",
+    )
+    .bind(comparison_id)
+    .bind(row.position)
+    .bind(&row.run_id)
+    .bind(&row.robot)
+    .bind(&row.architecture)
+    .bind(&row.mode)
+    .execute(conn)
+    .await?;
+    Ok(())
+}
+
+pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<ComparisonRow>> {
+    sqlx::query_as("SELECT id, created_at, label, request FROM comparisons WHERE id = ?")
+        .bind(id)
+        .fetch_optional(pool)
+        .await
+}
+
+pub async fn rows(pool: &SqlitePool, id: &str) -> sqlx::Result<Vec<RowRef>> {
+    sqlx::query_as(
+        "SELECT position, run_id, robot, architecture, mode FROM comparison_rows \
+         WHERE comparison_id = ? ORDER BY position",
+    )
+    .bind(id)
+    .fetch_all(pool)
+    .await
+}
+
+/// Deletes a comparison and its runs (not while one of them is running).
+pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<u64>> {
+    let mut tx = pool.begin().await?;
+    let exists: Option<String> = sqlx::query_scalar("SELECT id FROM comparisons WHERE id = ?")
+        .bind(id)
+        .fetch_optional(&mut *tx)
+        .await?;
+    if exists.is_none() {
+        return Ok(None);
+    }
+    let queued: i64 = sqlx::query_scalar(
+        "SELECT COUNT(*) FROM runs WHERE comparison_id = ? AND status = 'queued'",
+    )
+    .bind(id)
+    .fetch_one(&mut *tx)
+    .await?;
+    sqlx::query("DELETE FROM comparisons WHERE id = ?")
+        .bind(id)
+        .execute(&mut *tx)
+        .await?;
+    tx.commit().await?;
+    Ok(Some(queued as u64))
+}

@@ -1,0 +1,286 @@
+//! The `runs` table: the runs and, through their status, the job queue.
+
+use sqlx::{FromRow, SqlitePool};
+
+use super::now;
+use super::series::{self, Channel};
+
+#[derive(Debug, Clone, FromRow)]
+pub struct RunRow {
+    pub seq: i64,
+    pub id: String,
+    pub status: String,
+    pub label: Option<String>,
+    pub scenario: Option<String>,
+    pub comparison_id: Option<String>,
+    pub request: String,
+    pub progress: f64,
+    pub attempts: i64,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+    pub compute_ms: Option<f64>,
+    pub error: Option<String>,
+    pub summary: Option<String>,
+    pub result_meta: Option<String>,
+}
+
+const COLUMNS: &str = "seq, id, status, label, scenario, comparison_id, request, progress, attempts, \
+                       created_at, started_at, finished_at, compute_ms, error, summary, result_meta";
+
+/// A run to queue.
+#[derive(Debug, Clone)]
+pub struct NewRun {
+    pub id: String,
+    pub label: Option<String>,
+    pub scenario: Option<String>,
+    pub comparison_id: Option<String>,
+    pub request: String,
+}
+
+pub async fn insert(conn: &mut sqlx::SqliteConnection, run: &NewRun) -> sqlx::Result<i64> {
+    sqlx::query_scalar(
+        "INSERT INTO runs (id, status, label, scenario, comparison_id, request, created_at) \
+         VALUES (?, 'queued', ?, ?, ?, ?, ?) RETURNING seq",
+    )
+    .bind(&run.id)
+    .bind(&run.label)
+    .bind(&run.scenario)
+    .bind(&run.comparison_id)
+    .bind(&run.request)
+    .bind(now())
+    .fetch_one(conn)
+    .await
+}
+
+pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<RunRow>> {
+    sqlx::query_as(sqlx::AssertSqlSafe(format!(
+        "SELECT {COLUMNS} FROM runs WHERE id = ?"
+    )))
+    .bind(id)
+    .fetch_optional(pool)
+    .await
+}
+
+pub async fn by_comparison(pool: &SqlitePool, comparison_id: &str) -> sqlx::Result<Vec<RunRow>> {
+    sqlx::query_as(sqlx::AssertSqlSafe(format!(
+        "SELECT {COLUMNS} FROM runs WHERE comparison_id = ? ORDER BY seq"
+    )))
+    .bind(comparison_id)
+    .fetch_all(pool)
+    .await
+}
+
+/// Newest first; `before` is the cursor (a `seq`).
+pub async fn list(
+    pool: &SqlitePool,
+    status: Option<&str>,
+    label: Option<&str>,
+    before: Option<i64>,
+    limit: i64,
+) -> sqlx::Result<Vec<RunRow>> {
+    let mut q =
+        sqlx::QueryBuilder::<sqlx::Sqlite>::new(format!("SELECT {COLUMNS} FROM runs WHERE 1 = 1"));
+    if let Some(status) = status {
+        q.push(" AND status = ").push_bind(status);
+    }
+    if let Some(label) = label {
+        q.push(" AND label = ").push_bind(label);
+    }
+    if let Some(before) = before {
+        q.push(" AND seq < ").push_bind(before);
+    }
+    q.push(" ORDER BY seq DESC LIMIT ").push_bind(limit);
+    q.build_query_as().fetch_all(pool).await
+}
+
+/// A run a worker took from the queue.
+#[derive(Debug, Clone, FromRow)]
+pub struct Claimed {
+    pub seq: i64,
+    pub id: String,
+    pub request: String,
+}
+
+/// Takes the oldest queued run and marks it running.
+pub async fn claim_next(pool: &SqlitePool) -> sqlx::Result<Option<Claimed>> {
+    sqlx::query_as(
+        "UPDATE runs SET status = 'running', started_at = ?, progress = 0, attempts = attempts + 1 \
+         WHERE seq = (SELECT seq FROM runs WHERE status = 'queued' ORDER BY seq LIMIT 1) \
+         RETURNING seq, id, request",
+    )
+    .bind(now())
+    .fetch_optional(pool)
+    .await
+}
+
+/// Stores a finished run's results and series in one transaction; false (and nothing
+/// stored) when the run is no longer running (cancelled or deleted meanwhile).
+pub async fn finish_done(
+    pool: &SqlitePool,
+    seq: i64,
+    summary: &str,
+    meta: &str,
+    compute_ms: f64,
+    channels: &[Channel],
+) -> sqlx::Result<bool> {
+    let mut tx = pool.begin().await?;
+    let updated = sqlx::query(
+        "UPDATE runs SET status = 'done', progress = 1, finished_at = ?, summary = ?, result_meta = ?, \
+         compute_ms = ? WHERE seq = ? AND status = 'running'",
+    )
+    .bind(now())
+    .bind(summary)
+    .bind(meta)
+    .bind(compute_ms)
+    .bind(seq)
+    .execute(&mut *tx)
+    .await?
+    .rows_affected();
+    if updated == 0 {
+        tx.rollback().await?;
+        return Ok(false);
+    }
+    // A re-run after a crash replaces whatever an earlier attempt stored.
+    sqlx::query("DELETE FROM run_series WHERE run_seq = ?")
+        .bind(seq)
+        .execute(&mut *tx)
+        .await?;
+    series::insert(&mut tx, seq, channels).await?;
+    tx.commit().await?;
+    Ok(true)
+}
+
+pub async fn finish_failed(
+    pool: &SqlitePool,
+    seq: i64,
+    error: &str,
+    compute_ms: f64,
+) -> sqlx::Result<bool> {
+    let updated = sqlx::query(
+        "UPDATE runs SET status = 'failed', finished_at = ?, error = ?, compute_ms = ? \
+         WHERE seq = ? AND status = 'running'",
+    )
+    .bind(now())
+    .bind(error)
+    .bind(compute_ms)
+    .bind(seq)
+    .execute(pool)
+    .await?
+    .rows_affected();
+    Ok(updated == 1)
+}
+
+pub async fn set_progress(pool: &SqlitePool, seq: i64, progress: f64) -> sqlx::Result<()> {
+    sqlx::query("UPDATE runs SET progress = ? WHERE seq = ? AND status = 'running'")
+        .bind(progress)
+        .bind(seq)
+        .execute(pool)
+        .await?;
+    Ok(())
+}
+
+/// What cancelling did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Cancel {
+    WasQueued,
+    WasRunning,
+    NotFound,
+    /// Already finished: the status it has.
+    Finished(String),
+}
+
+pub async fn cancel(pool: &SqlitePool, id: &str) -> sqlx::Result<Cancel> {
+    let mut tx = pool.begin().await?;
+    let status: Option<String> = sqlx::query_scalar("SELECT status FROM runs WHERE id = ?")
+        .bind(id)
+        .fetch_optional(&mut *tx)
+        .await?;
+    let outcome = match status.as_deref() {
+        None => Cancel::NotFound,
+        Some(s @ ("queued" | "running")) => {
+            sqlx::query("UPDATE runs SET status = 'cancelled', finished_at = ? WHERE id = ?")
+                .bind(now())
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+            if s == "queued" {
+                Cancel::WasQueued
+            } else {
+                Cancel::WasRunning
+            }
+        }
+        Some(other) => Cancel::Finished(other.to_string()),
+    };
+    tx.commit().await?;
+    Ok(outcome)
+}
+
+/// What deleting did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Delete {
+    Deleted { was_queued: bool },
+    NotFound,
+    Running,
+    InComparison(String),
+}
+
+pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Delete> {
+    let mut tx = pool.begin().await?;
+    let row: Option<(String, Option<String>)> =
+        sqlx::query_as("SELECT status, comparison_id FROM runs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&mut *tx)
+            .await?;
+    let outcome = match row {
+        None => Delete::NotFound,
+        Some((status, _)) if status == "running" => Delete::Running,
+        Some((_, Some(comparison))) => Delete::InComparison(comparison),
+        Some((status, None)) => {
+            sqlx::query("DELETE FROM runs WHERE id = ?")
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+            Delete::Deleted {
+                was_queued: status == "queued",
+            }
+        }
+    };
+    tx.commit().await?;
+    Ok(outcome)
+}
+
+/// Puts runs a dead process left `running` back in the queue; returns how many.
+pub async fn requeue_running(pool: &SqlitePool) -> sqlx::Result<u64> {
+    Ok(
+        sqlx::query("UPDATE runs SET status = 'queued', progress = 0, started_at = NULL WHERE status = 'running'")
+            .execute(pool)
+            .await?
+            .rows_affected(),
+    )
+}
+
+pub async fn requeue(pool: &SqlitePool, seq: i64) -> sqlx::Result<bool> {
+    Ok(sqlx::query(
+        "UPDATE runs SET status = 'queued', progress = 0, started_at = NULL WHERE seq = ? AND status = 'running'",
+    )
+    .bind(seq)
+    .execute(pool)
+    .await?
+    .rows_affected()
+        == 1)
+}
+
+pub async fn count_status(pool: &SqlitePool, status: &str) -> sqlx::Result<i64> {
+    sqlx::query_scalar("SELECT COUNT(*) FROM runs WHERE status = ?")
+        .bind(status)
+        .fetch_one(pool)
+        .await
+}
+
+pub async fn seq_of(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<(i64, String)>> {
+    sqlx::query_as("SELECT seq, status FROM runs WHERE id = ?")
+        .bind(id)
+        .fetch_optional(pool)
+        .await
+}

@@ -1,0 +1,210 @@
+//! The one error type of the API: every 4xx/5xx answer is
+//! `{"error": {"code", "message", "details"}}` (API.md, Errors). 500s are logged with their
+//! cause and hidden from the client.
+
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+use serde_json::{Value, json};
+
+use crate::model::error::ModelError;
+
+pub type Result<T, E = ApiError> = std::result::Result<T, E>;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ApiError {
+    /// 400: the request is malformed (not JSON, a bad query parameter).
+    #[error("{message}")]
+    BadRequest {
+        code: &'static str,
+        message: String,
+        details: Value,
+    },
+    /// 404: no such run, comparison, scenario or route.
+    #[error("{message}")]
+    NotFound {
+        code: &'static str,
+        message: String,
+        details: Value,
+    },
+    /// 405: the route exists but not with this method.
+    #[error("method not allowed")]
+    MethodNotAllowed,
+    /// 409: the resource is in the wrong state (cancelling a finished run).
+    #[error("{message}")]
+    Conflict {
+        code: &'static str,
+        message: String,
+        details: Value,
+    },
+    /// 413: the body is larger than the limit.
+    #[error("the request body is larger than {limit_bytes} bytes")]
+    TooLarge { limit_bytes: usize },
+    /// 415: the body is not `application/json`.
+    #[error("{message}")]
+    UnsupportedMediaType { message: String },
+    /// 422: well-formed but invalid; `details.path` is the JSON path of the (first) bad field.
+    #[error("{message}")]
+    Invalid {
+        code: &'static str,
+        message: String,
+        details: Value,
+    },
+    /// 429: the queue is full; `Retry-After` says when to try again.
+    #[error("the run queue is full ({limit} runs waiting)")]
+    QueueFull { limit: usize, retry_after_s: u64 },
+    /// 503: the server is shutting down and takes no new work.
+    #[error("the server is shutting down")]
+    ShuttingDown,
+    /// 500: a bug or a broken database; the cause goes to the log, not to the client.
+    #[error(transparent)]
+    Internal(#[from] anyhow::Error),
+}
+
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct ErrorBody {
+    pub error: ErrorObject,
+}
+
+/// API.md's error object.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct ErrorObject {
+    /// A stable snake_case code, e.g. `invalid_field`, `queue_full`.
+    pub code: String,
+    /// One human sentence.
+    pub message: String,
+    /// Where the problem is: `path` (a JSON path such as `robot.mass_kg`), `line`/`column`,
+    /// `errors` (every bad field), `id`, `status`.
+    #[schema(value_type = Object)]
+    pub details: Value,
+}
+
+impl ApiError {
+    pub fn not_found(what: &str, id: &str) -> ApiError {
+        ApiError::NotFound {
+            code: "not_found",
+            message: format!("no {what} with id `{id}`"),
+            details: json!({ "id": id }),
+        }
+    }
+
+    pub fn bad_query(path: &str, message: impl Into<String>) -> ApiError {
+        ApiError::BadRequest {
+            code: "bad_query",
+            message: message.into(),
+            details: json!({ "path": path }),
+        }
+    }
+
+    /// A 422 about one field.
+    pub fn invalid(path: &str, message: impl Into<String>) -> ApiError {
+        let message = message.into();
+        ApiError::Invalid {
+            code: "invalid_field",
+            details: json!({ "path": path, "errors": [{"path": path, "message": message}] }),
+            message: format!("{path}: {message}"),
+        }
+    }
+
+    pub fn status(&self) -> StatusCode {
+        match self {
+            ApiError::BadRequest { .. } => StatusCode::BAD_REQUEST,
+            ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
+            ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+            ApiError::Conflict { .. } => StatusCode::CONFLICT,
+            ApiError::TooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
+            ApiError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            ApiError::Invalid { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::QueueFull { .. } => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    /// The error object as stored with a failed run and as sent to clients.
+    pub fn to_object(&self) -> ErrorObject {
+        let (code, details) = match self {
+            ApiError::BadRequest { code, details, .. }
+            | ApiError::NotFound { code, details, .. }
+            | ApiError::Conflict { code, details, .. }
+            | ApiError::Invalid { code, details, .. } => (code.to_string(), details.clone()),
+            ApiError::MethodNotAllowed => ("method_not_allowed".into(), json!({})),
+            ApiError::TooLarge { limit_bytes } => {
+                ("too_large".into(), json!({ "limit_bytes": limit_bytes }))
+            }
+            ApiError::UnsupportedMediaType { .. } => (
+                "unsupported_media_type".into(),
+                json!({ "expected": "application/json" }),
+            ),
+            ApiError::QueueFull {
+                limit,
+                retry_after_s,
+            } => (
+                "queue_full".into(),
+                json!({ "queue_limit": limit, "retry_after_s": retry_after_s }),
+            ),
+            ApiError::ShuttingDown => ("shutting_down".into(), json!({})),
+            ApiError::Internal(_) => ("internal".into(), json!({})),
+        };
+        let message = match self {
+            ApiError::Internal(_) => "an internal error occurred; it has been logged".to_string(),
+            other => other.to_string(),
+        };
+        ErrorObject {
+            code,
+            message,
+            details,
+        }
+    }
+}
+
+impl From<ModelError> for ApiError {
+    fn from(e: ModelError) -> ApiError {
+        let (code, errors) = match &e {
+            ModelError::Parse { path, message } => (
+                "invalid_document",
+                json!([{"path": path, "message": message}]),
+            ),
+            ModelError::Invalid(fields) => (
+                "invalid_field",
+                serde_json::to_value(fields).unwrap_or_default(),
+            ),
+            ModelError::NotDrivable { path, message } => {
+                ("not_drivable", json!([{"path": path, "message": message}]))
+            }
+        };
+        ApiError::Invalid {
+            code,
+            message: e.to_string(),
+            details: json!({ "path": e.path(), "errors": errors }),
+        }
+    }
+}
+
+impl From<sqlx::Error> for ApiError {
+    fn from(e: sqlx::Error) -> ApiError {
+        ApiError::Internal(anyhow::Error::new(e).context("database"))
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let status = self.status();
+        if let ApiError::Internal(cause) = &self {
+            tracing::error!(error = ?cause, "internal error");
+        }
+        let mut response = (
+            status,
+            axum::Json(ErrorBody {
+                error: self.to_object(),
+            }),
+        )
+            .into_response();
+        if let ApiError::QueueFull { retry_after_s, .. } = self {
+            response
+                .headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from(retry_after_s));
+        }
+        response
+    }
+}

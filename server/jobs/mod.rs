@@ -1,0 +1,131 @@
+//! The job queue and the worker pool. The queue itself is the `runs` table; this module
+//! keeps the counts that bound it (429 when full), wakes workers when work arrives and
+//! broadcasts run events to SSE clients.
+
+pub mod worker;
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use tokio::sync::{Notify, broadcast};
+
+use crate::error::ApiError;
+
+/// Something that happened to a run, for `GET /api/runs/{id}/events`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunEvent {
+    pub run_id: String,
+    pub kind: EventKind,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EventKind {
+    Running,
+    Progress(f64),
+    Done,
+    Failed,
+    Cancelled,
+    Queued,
+}
+
+pub struct Queue {
+    /// Runs with status `queued` (the bounded part).
+    queued: AtomicUsize,
+    /// Runs a worker of this process is executing.
+    running: AtomicUsize,
+    pub limit: usize,
+    pub workers: usize,
+    wake: Notify,
+    events: broadcast::Sender<RunEvent>,
+    /// Simulated samples per second of wall time, a moving estimate used to report the
+    /// progress of a running run (the core reports none while it runs).
+    samples_per_s: Mutex<f64>,
+}
+
+impl Queue {
+    pub fn new(limit: usize, workers: usize, queued_now: usize) -> Queue {
+        Queue {
+            queued: AtomicUsize::new(queued_now),
+            running: AtomicUsize::new(0),
+            limit,
+            workers,
+            wake: Notify::new(),
+            events: broadcast::channel(4096).0,
+            samples_per_s: Mutex::new(2.0e6),
+        }
+    }
+
+    pub fn queued(&self) -> usize {
+        self.queued.load(Ordering::SeqCst)
+    }
+
+    pub fn running(&self) -> usize {
+        self.running.load(Ordering::SeqCst)
+    }
+
+    /// Makes room for `n` more queued runs, all or none; 429 when they do not fit.
+    pub fn reserve(&self, n: usize) -> Result<(), ApiError> {
+        self.queued
+            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |q| {
+                (q + n <= self.limit).then_some(q + n)
+            })
+            .map(|_| ())
+            .map_err(|_| ApiError::QueueFull {
+                limit: self.limit,
+                retry_after_s: self.retry_after_s(),
+            })
+    }
+
+    /// Gives back room: a reservation not used, or a queued run cancelled or deleted.
+    pub fn release(&self, n: usize) {
+        let _ = self
+            .queued
+            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |q| {
+                Some(q.saturating_sub(n))
+            });
+    }
+
+    /// A worker took a queued run.
+    fn claimed(&self) {
+        self.release(1);
+        self.running.fetch_add(1, Ordering::SeqCst);
+    }
+
+    fn finished(&self) {
+        self.running.fetch_sub(1, Ordering::SeqCst);
+    }
+
+    /// Wakes a worker: new runs are in the table.
+    pub fn notify(&self, runs: usize) {
+        for _ in 0..runs.min(self.workers.max(1)) {
+            self.wake.notify_one();
+        }
+    }
+
+    pub fn subscribe(&self) -> broadcast::Receiver<RunEvent> {
+        self.events.subscribe()
+    }
+
+    pub fn publish(&self, run_id: &str, kind: EventKind) {
+        // No subscriber is the common case and not an error.
+        let _ = self.events.send(RunEvent {
+            run_id: run_id.to_string(),
+            kind,
+        });
+    }
+
+    fn retry_after_s(&self) -> u64 {
+        1
+    }
+
+    fn samples_per_s(&self) -> f64 {
+        *self.samples_per_s.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn observe_rate(&self, samples: usize, seconds: f64) {
+        if seconds > 1e-4 && samples > 0 {
+            let mut rate = self.samples_per_s.lock().unwrap_or_else(|e| e.into_inner());
+            *rate = 0.8 * *rate + 0.2 * (samples as f64 / seconds);
+        }
+    }
+}

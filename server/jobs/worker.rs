@@ -1,0 +1,209 @@
+//! The worker loop: take the oldest queued run, simulate it on a blocking thread, store
+//! the summary and the series in one transaction. A run cancelled or deleted meanwhile is
+//! simulated to the end (the core cannot be interrupted) and its results are dropped.
+
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use serde_json::json;
+use tokio::sync::watch;
+use tokio::task::JoinHandle;
+use tracing::Instrument;
+
+use super::EventKind;
+use crate::db::{runs, series};
+use crate::error::ApiError;
+use crate::simulation::{self, SimRequest};
+use crate::state::AppState;
+
+/// What one turn of the loop did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// The queue was empty.
+    Empty,
+    Done,
+    Failed,
+    /// The run was cancelled or deleted while it ran.
+    Discarded,
+}
+
+/// Starts `n` workers; each stops when `shutdown` turns true (after its current run).
+pub fn spawn(state: &AppState, n: usize, shutdown: watch::Receiver<bool>) -> Vec<JoinHandle<()>> {
+    (0..n)
+        .map(|k| {
+            let state = state.clone();
+            let shutdown = shutdown.clone();
+            tokio::spawn(worker_loop(state, shutdown).instrument(tracing::info_span!("worker", k)))
+        })
+        .collect()
+}
+
+async fn worker_loop(state: AppState, mut shutdown: watch::Receiver<bool>) {
+    loop {
+        if *shutdown.borrow() {
+            return;
+        }
+        match try_execute_next(&state).await {
+            Ok(Outcome::Empty) => {
+                tokio::select! {
+                    _ = state.queue.wake.notified() => {}
+                    // A safety net: runs queued by another process on the same file.
+                    _ = tokio::time::sleep(Duration::from_secs(2)) => {}
+                    _ = shutdown.changed() => {}
+                }
+            }
+            Ok(_) => {}
+            Err(e) => {
+                tracing::error!(error = ?e, "worker turn failed");
+                tokio::time::sleep(Duration::from_millis(500)).await;
+            }
+        }
+    }
+}
+
+/// Runs the oldest queued run, if any.
+pub async fn try_execute_next(state: &AppState) -> anyhow::Result<Outcome> {
+    let Some(claimed) = runs::claim_next(&state.db.writer)
+        .await
+        .context("claiming a run")?
+    else {
+        return Ok(Outcome::Empty);
+    };
+    state.queue.claimed();
+    let queue = state.queue.clone();
+    let _running = scopeguard(move || queue.finished());
+    state.queue.publish(&claimed.id, EventKind::Running);
+    let span = tracing::info_span!("run", id = %claimed.id);
+    execute(state, claimed).instrument(span).await
+}
+
+/// Calls `f` when dropped, so the running count stays right on every path.
+fn scopeguard(f: impl FnOnce()) -> impl Drop {
+    struct Guard<F: FnOnce()>(Option<F>);
+    impl<F: FnOnce()> Drop for Guard<F> {
+        fn drop(&mut self) {
+            if let Some(f) = self.0.take() {
+                f();
+            }
+        }
+    }
+    Guard(Some(f))
+}
+
+struct Computed {
+    summary: String,
+    meta: String,
+    channels: Vec<series::Channel>,
+}
+
+async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Outcome> {
+    let started = Instant::now();
+    let request: Result<SimRequest, _> = serde_json::from_str(&claimed.request);
+    let prepared = match request {
+        Ok(request) => simulation::prepare(&request).map_err(ApiError::from),
+        Err(e) => Err(ApiError::Internal(
+            anyhow::Error::new(e).context("stored request"),
+        )),
+    };
+    let prepared = match prepared {
+        Ok(p) => p,
+        Err(e) => return fail(state, &claimed, &e, started).await,
+    };
+    let samples = prepared.trajectory.sample_count(prepared.sample_hz);
+    let progress = tokio::spawn(report_progress(
+        state.clone(),
+        claimed.seq,
+        claimed.id.clone(),
+        samples,
+        started,
+    ));
+    let span = tracing::Span::current();
+    let computed = tokio::task::spawn_blocking(move || {
+        let _enter = span.enter();
+        let result = simulation::run(prepared)?;
+        let channels = series::encode(&result.series);
+        let summary = serde_json::to_string(&result.summary).expect("a summary serialises");
+        let meta = json!({
+            "model": result.model,
+            "friction": result.friction,
+            "supply_v": result.supply_v,
+            "sample_hz": result.sample_hz,
+            "samples": result.series.len(),
+            "architecture": result.robot.architecture.as_str(),
+            "warnings": result.warnings,
+        })
+        .to_string();
+        Ok::<_, crate::model::error::ModelError>(Computed {
+            summary,
+            meta,
+            channels,
+        })
+    })
+    .await;
+    progress.abort();
+    let compute_s = started.elapsed().as_secs_f64();
+    match computed {
+        Ok(Ok(c)) => {
+            state.queue.observe_rate(samples, compute_s);
+            let stored = runs::finish_done(
+                &state.db.writer,
+                claimed.seq,
+                &c.summary,
+                &c.meta,
+                compute_s * 1e3,
+                &c.channels,
+            )
+            .await
+            .context("storing a run's results")?;
+            if stored {
+                tracing::debug!(samples, ms = compute_s * 1e3, "run done");
+                state.queue.publish(&claimed.id, EventKind::Done);
+                Ok(Outcome::Done)
+            } else {
+                tracing::info!("run cancelled or deleted while running; results dropped");
+                Ok(Outcome::Discarded)
+            }
+        }
+        Ok(Err(model_error)) => fail(state, &claimed, &ApiError::from(model_error), started).await,
+        Err(join_error) => {
+            // A panic in the core fails this run, not the server.
+            tracing::error!(error = %join_error, "simulation panicked");
+            let e = ApiError::Internal(anyhow::anyhow!("the simulation panicked"));
+            fail(state, &claimed, &e, started).await
+        }
+    }
+}
+
+async fn fail(
+    state: &AppState,
+    claimed: &runs::Claimed,
+    e: &ApiError,
+    started: Instant,
+) -> anyhow::Result<Outcome> {
+    let body = serde_json::to_string(&e.to_object()).context("error object")?;
+    let ms = started.elapsed().as_secs_f64() * 1e3;
+    if runs::finish_failed(&state.db.writer, claimed.seq, &body, ms).await? {
+        state.queue.publish(&claimed.id, EventKind::Failed);
+        Ok(Outcome::Failed)
+    } else {
+        Ok(Outcome::Discarded)
+    }
+}
+
+/// Writes an estimated progress (elapsed time over the expected time, at most 0.95) every
+/// 250 ms while a long run computes. Short runs never write one.
+async fn report_progress(state: AppState, seq: i64, id: String, samples: usize, started: Instant) {
+    let expected_s = samples as f64 / state.queue.samples_per_s();
+    let mut last = 0.0;
+    loop {
+        tokio::time::sleep(Duration::from_millis(250)).await;
+        let p = (started.elapsed().as_secs_f64() / expected_s.max(1e-3)).min(0.95);
+        if p - last >= 0.01 {
+            last = p;
+            let p = (p * 100.0).round() / 100.0;
+            if runs::set_progress(&state.db.writer, seq, p).await.is_ok() {
+                state.queue.publish(&id, EventKind::Progress(p));
+            }
+        }
+    }
+}

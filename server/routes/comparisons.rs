@@ -1,0 +1,436 @@
+//! `/api/comparisons`: one trajectory, several robots and driving modes; one run per
+//! (robot, mode) the robot can drive, and the table with reduction percentages relative to
+//! the first row, `(P_a − P_b)/P_a · 100` (MODEL.md 7).
+
+use std::collections::HashMap;
+
+use axum::extract::{Path, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use utoipa::ToSchema;
+
+use super::ApiJson;
+use super::runs::{StoredRequest, check_label, find_scenario};
+use crate::analysis::summary::Summary;
+use crate::db::{comparisons, runs};
+use crate::error::{ApiError, ErrorBody, Result};
+use crate::model::error::ModelError;
+use crate::model::friction::FrictionModel;
+use crate::model::robot::Robot;
+use crate::model::trajectory::DrivingMode;
+use crate::simulation::{self, ModelKind, SimRequest};
+use crate::state::AppState;
+
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateComparison {
+    /// The trajectory document (or give `scenario`).
+    #[schema(value_type = Option<Object>)]
+    pub trajectory: Option<Value>,
+    /// A bundled scenario whose trajectory (and model, friction, sample rate) to use.
+    pub scenario: Option<String>,
+    /// Robot documents or bundled scenario names (whose robot, model and friction are used).
+    #[schema(value_type = Vec<Object>)]
+    pub robots: Vec<Value>,
+    /// Driving modes to try; default: the trajectory's (`differential` for a
+    /// non-holonomic robot).
+    #[schema(value_type = Option<Vec<crate::routes::schemas::DrivingModeSchema>>)]
+    pub modes: Option<Vec<DrivingMode>>,
+    pub supply_v: Option<f64>,
+    pub sample_hz: Option<f64>,
+    #[schema(value_type = Option<crate::routes::schemas::ModelKindSchema>)]
+    pub model: Option<ModelKind>,
+    #[schema(value_type = Option<crate::routes::schemas::FrictionSchema>)]
+    pub friction: Option<FrictionModel>,
+    pub label: Option<String>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct ComparisonCreated {
+    pub id: String,
+    /// One run per row, in table order.
+    pub runs: Vec<String>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct ComparisonRowView {
+    pub run_id: String,
+    /// The robot's scenario name, its `name`, or `robots[i]`.
+    pub robot: String,
+    pub architecture: String,
+    pub mode: String,
+    #[schema(value_type = crate::routes::schemas::RunStatusSchema)]
+    pub status: String,
+    pub total_mean_power_w: Option<f64>,
+    pub energy_j: Option<f64>,
+    pub total_mean_abs_current_a: Option<f64>,
+    /// The run's cost value (paper B).
+    pub cost: Option<f64>,
+    /// Reduction of `total_mean_power_w` relative to the first row, %.
+    pub reduction_pct: Option<f64>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct ComparisonView {
+    pub id: String,
+    /// `queued`, `running`, `done`, or `failed` when a run failed or was cancelled.
+    pub status: String,
+    pub created_at: String,
+    pub label: Option<String>,
+    pub rows: Vec<ComparisonRowView>,
+    /// Per metric, run id → `(first − row)/first · 100` for every finished row, relative
+    /// to the first row (`baseline_run_id`).
+    #[schema(value_type = Object)]
+    pub reduction_pct: Value,
+}
+
+struct Planned {
+    robot: String,
+    architecture: String,
+    mode: DrivingMode,
+    request: SimRequest,
+}
+
+/// Plans the runs of a comparison: 404 for an unknown scenario, 422 for a bad document or
+/// a robot that can drive none of the modes.
+fn plan(body: &CreateComparison) -> Result<Vec<Planned>> {
+    if body.robots.is_empty() {
+        return Err(ApiError::invalid("robots", "give at least one robot"));
+    }
+    if body.robots.len() > 64 {
+        return Err(ApiError::invalid("robots", "at most 64 robots"));
+    }
+    let base = body
+        .scenario
+        .as_deref()
+        .map(|n| find_scenario(n, "scenario"))
+        .transpose()?;
+    let trajectory = body
+        .trajectory
+        .clone()
+        .or_else(|| base.as_ref().map(|s| s.trajectory.clone()))
+        .ok_or_else(|| {
+            ApiError::invalid(
+                "trajectory",
+                "give a `trajectory` document or a `scenario` name",
+            )
+        })?;
+    let trajectory_mode: DrivingMode = trajectory
+        .get("mode")
+        .cloned()
+        .map(serde_json::from_value)
+        .transpose()
+        .map_err(|e| ApiError::invalid("trajectory.mode", e.to_string()))?
+        .unwrap_or_default();
+    if let Some(modes) = &body.modes
+        && modes.is_empty()
+    {
+        return Err(ApiError::invalid(
+            "modes",
+            "give at least one mode, or leave `modes` out",
+        ));
+    }
+    let mut planned = Vec::new();
+    for (i, robot_ref) in body.robots.iter().enumerate() {
+        let path = format!("robots[{i}]");
+        let (name, doc, robot_scenario) = match robot_ref {
+            Value::String(name) => {
+                let s = find_scenario(name, &path)?;
+                (name.clone(), s.robot.clone(), Some(s))
+            }
+            Value::Object(obj) => {
+                let name = obj
+                    .get("name")
+                    .and_then(Value::as_str)
+                    .map(str::to_string)
+                    .unwrap_or_else(|| path.clone());
+                (name, robot_ref.clone(), None)
+            }
+            _ => {
+                return Err(ApiError::invalid(
+                    &path,
+                    "must be a robot document or a scenario name",
+                ));
+            }
+        };
+        let robot = Robot::from_json(&doc).map_err(|e| ApiError::from(e.prefixed(&path)))?;
+        let modes: Vec<DrivingMode> = match (&body.modes, robot.is_holonomic()) {
+            (None, true) => vec![trajectory_mode],
+            (None, false) => vec![DrivingMode::Differential],
+            (Some(modes), true) => modes.clone(),
+            (Some(modes), false) => modes
+                .iter()
+                .copied()
+                .filter(|m| *m == DrivingMode::Differential)
+                .collect(),
+        };
+        if modes.is_empty() {
+            return Err(ApiError::invalid(
+                &path,
+                format!(
+                    "this {} robot is not holonomic and drives only in `differential` mode, which `modes` leaves out",
+                    robot.architecture.as_str()
+                ),
+            ));
+        }
+        let option = |f: fn(&crate::scenarios::Scenario) -> Option<f64>| {
+            base.as_ref()
+                .and_then(f)
+                .or_else(|| robot_scenario.as_ref().and_then(f))
+        };
+        for mode in modes {
+            let request = SimRequest {
+                robot: doc.clone(),
+                trajectory: trajectory.clone(),
+                model: body
+                    .model
+                    .or(base.as_ref().and_then(|s| s.model))
+                    .or(robot_scenario.as_ref().and_then(|s| s.model)),
+                friction: body
+                    .friction
+                    .or(base.as_ref().and_then(|s| s.friction))
+                    .or(robot_scenario.as_ref().and_then(|s| s.friction)),
+                supply_v: body.supply_v.or(option(|s| s.supply_v)),
+                sample_hz: body.sample_hz.or(option(|s| s.sample_hz)),
+                mode: Some(mode),
+            };
+            simulation::prepare(&request).map_err(|e| ApiError::from(reroot(e, &path)))?;
+            planned.push(Planned {
+                robot: name.clone(),
+                architecture: robot.architecture.as_str().to_string(),
+                mode,
+                request,
+            });
+        }
+    }
+    Ok(planned)
+}
+
+/// A `robot.…` path of a per-run error becomes `robots[i].…`.
+fn reroot(e: ModelError, robot_path: &str) -> ModelError {
+    let fix = |p: String| match p.strip_prefix("robot") {
+        Some(rest) if rest.is_empty() || rest.starts_with('.') || rest.starts_with('[') => {
+            format!("{robot_path}{rest}")
+        }
+        _ => p,
+    };
+    match e {
+        ModelError::Parse { path, message } => ModelError::Parse {
+            path: fix(path),
+            message,
+        },
+        ModelError::NotDrivable { path, message } => ModelError::NotDrivable {
+            path: fix(path),
+            message,
+        },
+        ModelError::Invalid(errors) => ModelError::Invalid(
+            errors
+                .into_iter()
+                .map(|mut f| {
+                    f.path = fix(f.path);
+                    f
+                })
+                .collect(),
+        ),
+    }
+}
+
+/// Queue a comparison.
+#[utoipa::path(post, path = "/api/comparisons", tag = "comparisons", request_body = CreateComparison,
+    responses(
+        (status = 202, description = "Queued", body = ComparisonCreated),
+        (status = 400, body = ErrorBody), (status = 404, description = "Unknown scenario", body = ErrorBody),
+        (status = 413, body = ErrorBody), (status = 415, body = ErrorBody),
+        (status = 422, description = "Invalid field; details.path locates it", body = ErrorBody),
+        (status = 429, description = "Queue full", body = ErrorBody)))]
+pub async fn create_comparison(
+    State(state): State<AppState>,
+    ApiJson(body): ApiJson<CreateComparison>,
+) -> Result<Response> {
+    if *state.shutdown.borrow() {
+        return Err(ApiError::ShuttingDown);
+    }
+    check_label(body.label.as_deref(), "label")?;
+    let planned = plan(&body)?;
+    let id = uuid::Uuid::now_v7().to_string();
+    let request_text = json!({
+        "scenario": body.scenario, "trajectory": body.trajectory, "robots": body.robots,
+        "modes": body.modes, "supply_v": body.supply_v, "sample_hz": body.sample_hz,
+        "model": body.model, "friction": body.friction, "label": body.label,
+    })
+    .to_string();
+    let mut new_runs = Vec::with_capacity(planned.len());
+    for p in &planned {
+        let request = serde_json::to_string(&StoredRequest {
+            scenario: None,
+            label: body.label.as_deref(),
+            sim: &p.request,
+        })
+        .map_err(|e| ApiError::Internal(e.into()))?;
+        new_runs.push(runs::NewRun {
+            id: uuid::Uuid::now_v7().to_string(),
+            label: body.label.clone(),
+            scenario: None,
+            comparison_id: Some(id.clone()),
+            request,
+        });
+    }
+    state.queue.reserve(new_runs.len())?;
+    let stored: Result<(), sqlx::Error> = async {
+        let mut tx = state.db.writer.begin().await?;
+        comparisons::insert(&mut tx, &id, body.label.as_deref(), &request_text).await?;
+        for (position, (run, p)) in new_runs.iter().zip(&planned).enumerate() {
+            runs::insert(&mut tx, run).await?;
+            let row = comparisons::RowRef {
+                position: position as i64,
+                run_id: run.id.clone(),
+                robot: p.robot.clone(),
+                architecture: p.architecture.clone(),
+                mode: p.mode.as_str().to_string(),
+            };
+            comparisons::insert_row(&mut tx, &id, &row).await?;
+        }
+        tx.commit().await
+    }
+    .await;
+    if let Err(e) = stored {
+        state.queue.release(new_runs.len());
+        return Err(e.into());
+    }
+    state.queue.notify(new_runs.len());
+    Ok((
+        StatusCode::ACCEPTED,
+        [(header::LOCATION, format!("/api/comparisons/{id}"))],
+        axum::Json(ComparisonCreated {
+            id,
+            runs: new_runs.into_iter().map(|r| r.id).collect(),
+        }),
+    )
+        .into_response())
+}
+
+/// A comparison's table.
+#[utoipa::path(get, path = "/api/comparisons/{id}", tag = "comparisons",
+    params(("id" = String, Path, description = "Comparison id")),
+    responses((status = 200, body = ComparisonView), (status = 404, body = ErrorBody)))]
+pub async fn get_comparison(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<axum::Json<ComparisonView>> {
+    let comparison = comparisons::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("comparison", &id))?;
+    let refs = comparisons::rows(&state.db.reader, &id).await?;
+    let runs: HashMap<String, runs::RunRow> = runs::by_comparison(&state.db.reader, &id)
+        .await?
+        .into_iter()
+        .map(|r| (r.id.clone(), r))
+        .collect();
+    let mut rows = Vec::with_capacity(refs.len());
+    for r in refs {
+        let run = runs.get(&r.run_id);
+        let summary: Option<Summary> = run
+            .and_then(|run| run.summary.as_deref())
+            .and_then(|s| serde_json::from_str(s).ok());
+        rows.push(ComparisonRowView {
+            run_id: r.run_id,
+            robot: r.robot,
+            architecture: r.architecture,
+            mode: r.mode,
+            status: run.map_or_else(|| "cancelled".to_string(), |r| r.status.clone()),
+            total_mean_power_w: summary.as_ref().map(|s| s.total.mean_power_w),
+            energy_j: summary.as_ref().map(|s| s.total.energy_j),
+            total_mean_abs_current_a: summary.as_ref().map(|s| s.total.mean_abs_current_a),
+            cost: summary.as_ref().map(|s| s.cost.value),
+            reduction_pct: None,
+        });
+    }
+    let reduction_pct = reductions(&mut rows);
+    Ok(axum::Json(ComparisonView {
+        id: comparison.id,
+        status: overall_status(&rows),
+        created_at: comparison.created_at,
+        label: comparison.label,
+        rows,
+        reduction_pct,
+    }))
+}
+
+/// `(a − b)/a · 100`, or none when the baseline is zero or a value is missing.
+fn reduction(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(a), Some(b)) if a != 0.0 => Some((a - b) / a * 100.0),
+        _ => None,
+    }
+}
+
+fn reductions(rows: &mut [ComparisonRowView]) -> Value {
+    let Some(first) = rows.first() else {
+        return json!({});
+    };
+    let baseline = (
+        first.total_mean_power_w,
+        first.energy_j,
+        first.total_mean_abs_current_a,
+        first.cost,
+    );
+    let mut out = json!({
+        "baseline_run_id": first.run_id,
+        "total_mean_power_w": {}, "energy_j": {}, "total_mean_abs_current_a": {}, "cost": {},
+    });
+    for row in rows.iter_mut() {
+        let metrics = [
+            (
+                "total_mean_power_w",
+                reduction(baseline.0, row.total_mean_power_w),
+            ),
+            ("energy_j", reduction(baseline.1, row.energy_j)),
+            (
+                "total_mean_abs_current_a",
+                reduction(baseline.2, row.total_mean_abs_current_a),
+            ),
+            ("cost", reduction(baseline.3, row.cost)),
+        ];
+        row.reduction_pct = metrics[0].1;
+        for (name, value) in metrics {
+            if let Some(v) = value {
+                out[name][row.run_id.as_str()] = json!(v);
+            }
+        }
+    }
+    out
+}
+
+fn overall_status(rows: &[ComparisonRowView]) -> String {
+    let count = |s: &str| rows.iter().filter(|r| r.status == s).count();
+    let (queued, running, done) = (count("queued"), count("running"), count("done"));
+    if done == rows.len() {
+        "done"
+    } else if queued == rows.len() {
+        "queued"
+    } else if queued + running > 0 {
+        "running"
+    } else {
+        "failed"
+    }
+    .to_string()
+}
+
+/// Delete a comparison and its runs.
+#[utoipa::path(delete, path = "/api/comparisons/{id}", tag = "comparisons",
+    params(("id" = String, Path, description = "Comparison id")),
+    responses((status = 204, description = "Deleted"), (status = 404, body = ErrorBody)))]
+pub async fn delete_comparison(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode> {
+    match comparisons::delete(&state.db.writer, &id).await? {
+        Some(queued) => {
+            state.queue.release(queued as usize);
+            Ok(StatusCode::NO_CONTENT)
+        }
+        None => Err(ApiError::not_found("comparison", &id)),
+    }
+}

@@ -1,0 +1,52 @@
+//! `GET /api/health`: liveness, the database and the queue.
+
+use axum::Json;
+use axum::extract::State;
+use axum::http::StatusCode;
+use serde::Serialize;
+use utoipa::ToSchema;
+
+use crate::state::AppState;
+
+#[derive(Serialize, ToSchema)]
+pub struct Health {
+    /// `ok`, or `degraded` when the database does not answer.
+    pub status: String,
+    pub version: String,
+    pub db: String,
+    pub queue: QueueHealth,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct QueueHealth {
+    pub queued: usize,
+    pub running: usize,
+    pub workers: usize,
+    pub limit: usize,
+}
+
+/// Health of the service.
+#[utoipa::path(get, path = "/api/health", tag = "meta",
+    responses((status = 200, body = Health), (status = 503, description = "Database down", body = Health)))]
+pub async fn health(State(state): State<AppState>) -> (StatusCode, Json<Health>) {
+    let db_ok = state.db.ping().await;
+    let status = if db_ok {
+        StatusCode::OK
+    } else {
+        StatusCode::SERVICE_UNAVAILABLE
+    };
+    (
+        status,
+        Json(Health {
+            status: if db_ok { "ok" } else { "degraded" }.into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            db: if db_ok { "ok" } else { "unavailable" }.into(),
+            queue: QueueHealth {
+                queued: state.queue.queued(),
+                running: state.queue.running(),
+                workers: state.queue.workers,
+                limit: state.queue.limit,
+            },
+        }),
+    )
+}

@@ -1,0 +1,624 @@
+//! `/api/runs`: create (from a scenario or an inline robot and trajectory), list, get,
+//! series (JSON or CSV, downsampled), events (SSE), cancel, delete.
+
+use std::convert::Infallible;
+use std::time::Duration;
+
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use serde_json::value::RawValue;
+use serde_json::{Value, json};
+use tokio_stream::wrappers::ReceiverStream;
+use utoipa::{IntoParams, ToSchema};
+
+use super::ApiJson;
+use super::downsample;
+use crate::db::{runs, series};
+use crate::error::{ApiError, ErrorBody, Result};
+use crate::jobs::EventKind;
+use crate::model::friction::FrictionModel;
+use crate::model::trajectory::DrivingMode;
+use crate::scenarios;
+use crate::simulation::{self, ModelKind, SimRequest};
+use crate::state::AppState;
+
+/// `POST /api/runs`: a bundled scenario, or an inline robot and trajectory, plus overrides.
+/// With both, the inline documents replace the scenario's.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateRun {
+    /// A bundled scenario's name (`GET /api/scenarios`).
+    pub scenario: Option<String>,
+    /// A robot document (README: Documents).
+    #[schema(value_type = Option<Object>)]
+    pub robot: Option<Value>,
+    /// A trajectory document.
+    #[schema(value_type = Option<Object>)]
+    pub trajectory: Option<Value>,
+    #[schema(value_type = Option<crate::routes::schemas::ModelKindSchema>)]
+    pub model: Option<ModelKind>,
+    #[schema(value_type = Option<crate::routes::schemas::FrictionSchema>)]
+    pub friction: Option<FrictionModel>,
+    /// Supply voltage, V (default: the robot's).
+    pub supply_v: Option<f64>,
+    /// Sampling rate, Hz (default 1000).
+    pub sample_hz: Option<f64>,
+    /// Replaces the trajectory's driving mode.
+    #[schema(value_type = Option<crate::routes::schemas::DrivingModeSchema>)]
+    pub mode: Option<DrivingMode>,
+    /// A free label to filter runs by (at most 200 characters).
+    pub label: Option<String>,
+}
+
+/// The request as stored with the run: the resolved simulation request, the scenario it
+/// came from and the label.
+#[derive(Debug, Serialize)]
+pub struct StoredRequest<'a> {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub label: Option<&'a str>,
+    #[serde(flatten)]
+    pub sim: &'a SimRequest,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct Created {
+    pub id: String,
+    /// Always `queued`.
+    pub status: String,
+}
+
+/// A run (API.md `GET /api/runs/{id}`).
+#[derive(Serialize, ToSchema)]
+pub struct RunView {
+    pub id: String,
+    #[schema(value_type = crate::routes::schemas::RunStatusSchema)]
+    pub status: String,
+    /// 0..1; an estimate while running (elapsed over expected time).
+    pub progress: f64,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+    pub label: Option<String>,
+    pub scenario: Option<String>,
+    pub comparison_id: Option<String>,
+    /// Attempts so far (more than 1 when a restart re-ran it).
+    pub attempts: i64,
+    /// Wall time of the simulation and of storing its results, ms.
+    pub compute_ms: Option<f64>,
+    /// The resolved request: robot, trajectory and overrides.
+    #[schema(value_type = Object)]
+    pub request: Box<RawValue>,
+    #[schema(value_type = Option<crate::error::ErrorObject>)]
+    pub error: Option<Box<RawValue>>,
+    #[schema(value_type = Option<crate::routes::schemas::SummarySchema>)]
+    pub summary: Option<Box<RawValue>>,
+    /// What the run used: model, friction, supply_v, sample_hz, samples, architecture, warnings.
+    #[schema(value_type = Option<Object>)]
+    pub result: Option<Box<RawValue>>,
+}
+
+fn raw(text: String) -> Box<RawValue> {
+    RawValue::from_string(text)
+        .unwrap_or_else(|_| RawValue::from_string("null".into()).expect("null is JSON"))
+}
+
+impl From<runs::RunRow> for RunView {
+    fn from(r: runs::RunRow) -> RunView {
+        RunView {
+            id: r.id,
+            status: r.status,
+            progress: r.progress,
+            created_at: r.created_at,
+            started_at: r.started_at,
+            finished_at: r.finished_at,
+            label: r.label,
+            scenario: r.scenario,
+            comparison_id: r.comparison_id,
+            attempts: r.attempts,
+            compute_ms: r.compute_ms,
+            request: raw(r.request),
+            error: r.error.map(raw),
+            summary: r.summary.map(raw),
+            result: r.result_meta.map(raw),
+        }
+    }
+}
+
+/// Resolves a body to a simulation request: the scenario's documents and options, then the
+/// body's. 404 for an unknown scenario, 422 for missing documents.
+pub fn resolve(body: &CreateRun) -> Result<SimRequest> {
+    let mut request = match &body.scenario {
+        Some(name) => find_scenario(name, "scenario")?.request(),
+        None => SimRequest {
+            robot: Value::Null,
+            trajectory: Value::Null,
+            model: None,
+            friction: None,
+            supply_v: None,
+            sample_hz: None,
+            mode: None,
+        },
+    };
+    if let Some(robot) = &body.robot {
+        request.robot = robot.clone();
+    }
+    if let Some(trajectory) = &body.trajectory {
+        request.trajectory = trajectory.clone();
+    }
+    if request.robot.is_null() {
+        return Err(ApiError::invalid(
+            "robot",
+            "give a `scenario` name or a `robot` document",
+        ));
+    }
+    if request.trajectory.is_null() {
+        return Err(ApiError::invalid(
+            "trajectory",
+            "give a `scenario` name or a `trajectory` document",
+        ));
+    }
+    request.model = body.model.or(request.model);
+    request.friction = body.friction.or(request.friction);
+    request.supply_v = body.supply_v.or(request.supply_v);
+    request.sample_hz = body.sample_hz.or(request.sample_hz);
+    request.mode = body.mode.or(request.mode);
+    Ok(request)
+}
+
+pub fn find_scenario(name: &str, path: &str) -> Result<scenarios::Scenario> {
+    scenarios::find(name).ok_or_else(|| ApiError::NotFound {
+        code: "unknown_scenario",
+        message: format!("no bundled scenario named `{name}`"),
+        details: json!({ "path": path, "name": name, "known": scenarios::file_names() }),
+    })
+}
+
+pub fn check_label(label: Option<&str>, path: &str) -> Result<()> {
+    match label {
+        Some(l) if l.chars().count() > 200 => {
+            Err(ApiError::invalid(path, "must be at most 200 characters"))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Queue a run.
+#[utoipa::path(post, path = "/api/runs", tag = "runs", request_body = CreateRun,
+    responses(
+        (status = 202, description = "Queued", body = Created, headers(("Location" = String, description = "/api/runs/{id}"))),
+        (status = 400, description = "Not JSON", body = ErrorBody),
+        (status = 404, description = "Unknown scenario", body = ErrorBody),
+        (status = 413, description = "Body too large", body = ErrorBody),
+        (status = 415, description = "Not application/json", body = ErrorBody),
+        (status = 422, description = "Invalid field; details.path locates it", body = ErrorBody),
+        (status = 429, description = "Queue full; see Retry-After", body = ErrorBody),
+    ))]
+pub async fn create_run(
+    State(state): State<AppState>,
+    ApiJson(body): ApiJson<CreateRun>,
+) -> Result<Response> {
+    if *state.shutdown.borrow() {
+        return Err(ApiError::ShuttingDown);
+    }
+    check_label(body.label.as_deref(), "label")?;
+    let request = resolve(&body)?;
+    // Validation is cheap: a bad robot is a 422 now, not a failed run later.
+    simulation::prepare(&request)?;
+    let stored = serde_json::to_string(&StoredRequest {
+        scenario: body.scenario.as_deref(),
+        label: body.label.as_deref(),
+        sim: &request,
+    })
+    .map_err(|e| ApiError::Internal(e.into()))?;
+    let id = uuid::Uuid::now_v7().to_string();
+    state.queue.reserve(1)?;
+    let new = runs::NewRun {
+        id: id.clone(),
+        label: body.label.clone(),
+        scenario: body.scenario.clone(),
+        comparison_id: None,
+        request: stored,
+    };
+    let inserted = async {
+        let mut conn = state.db.writer.acquire().await?;
+        runs::insert(&mut conn, &new).await
+    }
+    .await;
+    if let Err(e) = inserted {
+        state.queue.release(1);
+        return Err(e.into());
+    }
+    state.queue.notify(1);
+    let location = format!("/api/runs/{id}");
+    Ok((
+        StatusCode::ACCEPTED,
+        [(header::LOCATION, location)],
+        axum::Json(Created {
+            id,
+            status: "queued".into(),
+        }),
+    )
+        .into_response())
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct ListParams {
+    /// Only runs with this status.
+    pub status: Option<String>,
+    /// Only runs with this label.
+    pub label: Option<String>,
+    /// Page size, 1..=500 (default 50).
+    pub limit: Option<i64>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct RunPage {
+    pub items: Vec<RunView>,
+    /// Pass as `cursor` for the next page; null on the last.
+    pub next_cursor: Option<String>,
+}
+
+const STATUSES: [&str; 5] = ["queued", "running", "done", "failed", "cancelled"];
+
+/// List runs, newest first.
+#[utoipa::path(get, path = "/api/runs", tag = "runs", params(ListParams),
+    responses((status = 200, body = RunPage), (status = 400, description = "Bad parameter", body = ErrorBody)))]
+pub async fn list_runs(
+    State(state): State<AppState>,
+    params: std::result::Result<Query<ListParams>, QueryRejection>,
+) -> Result<axum::Json<RunPage>> {
+    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    if let Some(s) = params.status.as_deref()
+        && !STATUSES.contains(&s)
+    {
+        return Err(ApiError::bad_query(
+            "status",
+            format!("status must be one of {}", STATUSES.join(", ")),
+        ));
+    }
+    let limit = params.limit.unwrap_or(50);
+    if !(1..=500).contains(&limit) {
+        return Err(ApiError::bad_query(
+            "limit",
+            "limit must be between 1 and 500",
+        ));
+    }
+    let before =
+        match params.cursor.as_deref() {
+            None | Some("") => None,
+            Some(c) => Some(c.parse::<i64>().map_err(|_| {
+                ApiError::bad_query("cursor", "cursor must be a `next_cursor` value")
+            })?),
+        };
+    let rows = runs::list(
+        &state.db.reader,
+        params.status.as_deref(),
+        params.label.as_deref(),
+        before,
+        limit + 1,
+    )
+    .await?;
+    let more = rows.len() as i64 > limit;
+    let rows: Vec<runs::RunRow> = rows.into_iter().take(limit as usize).collect();
+    let next_cursor = if more {
+        rows.last().map(|r| r.seq.to_string())
+    } else {
+        None
+    };
+    Ok(axum::Json(RunPage {
+        items: rows.into_iter().map(RunView::from).collect(),
+        next_cursor,
+    }))
+}
+
+/// One run.
+#[utoipa::path(get, path = "/api/runs/{id}", tag = "runs", params(("id" = String, Path, description = "Run id")),
+    responses((status = 200, body = RunView), (status = 404, description = "Unknown id", body = ErrorBody)))]
+pub async fn get_run(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<axum::Json<RunView>> {
+    let row = runs::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("run", &id))?;
+    Ok(axum::Json(row.into()))
+}
+
+/// Delete a run and its series (not while it runs: cancel it first).
+#[utoipa::path(delete, path = "/api/runs/{id}", tag = "runs", params(("id" = String, Path, description = "Run id")),
+    responses((status = 204, description = "Deleted"), (status = 404, body = ErrorBody),
+              (status = 409, description = "Running, or part of a comparison", body = ErrorBody)))]
+pub async fn delete_run(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode> {
+    match runs::delete(&state.db.writer, &id).await? {
+        runs::Delete::Deleted { was_queued } => {
+            if was_queued {
+                state.queue.release(1);
+            }
+            Ok(StatusCode::NO_CONTENT)
+        }
+        runs::Delete::NotFound => Err(ApiError::not_found("run", &id)),
+        runs::Delete::Running => Err(ApiError::Conflict {
+            code: "run_running",
+            message: "the run is running; cancel it first".into(),
+            details: json!({ "id": id, "status": "running" }),
+        }),
+        runs::Delete::InComparison(c) => Err(ApiError::Conflict {
+            code: "run_in_comparison",
+            message: format!("the run belongs to comparison {c}; delete the comparison"),
+            details: json!({ "id": id, "comparison_id": c }),
+        }),
+    }
+}
+
+/// Cancel a queued or running run.
+#[utoipa::path(post, path = "/api/runs/{id}/cancel", tag = "runs", params(("id" = String, Path, description = "Run id")),
+    responses((status = 200, body = RunView), (status = 404, body = ErrorBody),
+              (status = 409, description = "Already finished", body = ErrorBody)))]
+pub async fn cancel_run(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<axum::Json<RunView>> {
+    let outcome = runs::cancel(&state.db.writer, &id).await?;
+    match &outcome {
+        runs::Cancel::WasQueued => state.queue.release(1),
+        runs::Cancel::WasRunning => {}
+        runs::Cancel::NotFound => return Err(ApiError::not_found("run", &id)),
+        runs::Cancel::Finished(status) => {
+            return Err(ApiError::Conflict {
+                code: "run_finished",
+                message: format!("the run is already {status}"),
+                details: json!({ "id": id, "status": status }),
+            });
+        }
+    }
+    if let Some(row) = runs::get(&state.db.writer, &id).await? {
+        state.queue.publish(&id, EventKind::Cancelled);
+        return Ok(axum::Json(row.into()));
+    }
+    Err(ApiError::not_found("run", &id))
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+pub struct SeriesParams {
+    /// `json` (default) or `csv`.
+    pub format: Option<String>,
+    /// At most this many samples (at least the ends and every column's extremes).
+    pub max_points: Option<usize>,
+}
+
+/// A series as JSON: columns by name, in API.md order.
+#[derive(Serialize, ToSchema)]
+pub struct SeriesJson {
+    pub run_id: String,
+    /// Samples in this answer.
+    pub samples: usize,
+    /// Samples of the run.
+    pub total_samples: usize,
+    pub downsampled: bool,
+    /// `t_s, x_m, y_m, theta_rad, w1..wn, tau1..taun, i1..in, p_w`.
+    pub columns: Vec<String>,
+    /// Column name → values.
+    #[schema(value_type = Object)]
+    pub data: OrderedColumns,
+}
+
+/// Serialises as a JSON object keyed by column name, in column order.
+pub struct OrderedColumns(Vec<(String, Vec<f64>)>);
+
+impl Serialize for OrderedColumns {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for (name, values) in &self.0 {
+            map.serialize_entry(name, values)?;
+        }
+        map.end()
+    }
+}
+
+/// The time series of a finished run.
+#[utoipa::path(get, path = "/api/runs/{id}/series", tag = "runs",
+    params(("id" = String, Path, description = "Run id"), SeriesParams),
+    responses(
+        (status = 200, description = "JSON (`SeriesJson`) or CSV with a header row", 
+         content((SeriesJson = "application/json"), (String = "text/csv"))),
+        (status = 400, body = ErrorBody), (status = 404, body = ErrorBody),
+        (status = 409, description = "Not done yet", body = ErrorBody)))]
+pub async fn get_series(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    params: std::result::Result<Query<SeriesParams>, QueryRejection>,
+) -> Result<Response> {
+    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let csv = match params.format.as_deref() {
+        None | Some("json") => false,
+        Some("csv") => true,
+        Some(_) => {
+            return Err(ApiError::bad_query(
+                "format",
+                "format must be `json` or `csv`",
+            ));
+        }
+    };
+    let (seq, status) = runs::seq_of(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("run", &id))?;
+    if status != "done" {
+        return Err(ApiError::Conflict {
+            code: "run_not_done",
+            message: format!("the run is {status}; its series exists once it is done"),
+            details: json!({ "id": id, "status": status }),
+        });
+    }
+    let raw = series::load_raw(&state.db.reader, seq).await?;
+    let max_points = params.max_points;
+    let body = tokio::task::spawn_blocking(move || render_series(&id, raw, max_points, csv))
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))??;
+    let content_type = if csv {
+        "text/csv; charset=utf-8"
+    } else {
+        "application/json"
+    };
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
+}
+
+type RawChannels = Vec<(String, String, i64, Vec<u8>)>;
+
+fn render_series(
+    id: &str,
+    raw: RawChannels,
+    max_points: Option<usize>,
+    csv: bool,
+) -> Result<Vec<u8>> {
+    let stored = series::decode(raw)?;
+    let total = stored.len();
+    let key = stored.names.iter().position(|n| n == "p_w").unwrap_or(0);
+    let rows: Option<Vec<usize>> = max_points
+        .filter(|&m| m < total)
+        .map(|m| downsample::pick(&stored.columns, key, m));
+    if csv {
+        return Ok(write_csv(&stored.names, &stored.columns, rows.as_deref()));
+    }
+    let data = stored
+        .names
+        .iter()
+        .cloned()
+        .zip(stored.columns)
+        .map(|(name, col)| match &rows {
+            Some(rows) => (name, rows.iter().map(|&k| col[k]).collect()),
+            None => (name, col),
+        })
+        .collect();
+    let body = SeriesJson {
+        run_id: id.to_string(),
+        samples: rows.as_ref().map_or(total, Vec::len),
+        total_samples: total,
+        downsampled: rows.is_some(),
+        columns: stored.names,
+        data: OrderedColumns(data),
+    };
+    serde_json::to_vec(&body).map_err(|e| ApiError::Internal(e.into()))
+}
+
+/// CSV with a header row; numbers in the shortest form that reads back to the same f64
+/// (the same digits as the JSON answer).
+pub fn write_csv(names: &[String], columns: &[Vec<f64>], rows: Option<&[usize]>) -> Vec<u8> {
+    let n = columns.first().map_or(0, Vec::len);
+    let count = rows.map_or(n, <[usize]>::len);
+    let mut out = Vec::with_capacity(64 + count * columns.len() * 12);
+    out.extend_from_slice(names.join(",").as_bytes());
+    out.push(b'\n');
+    let mut buffer = ryu::Buffer::new();
+    let mut write_row = |out: &mut Vec<u8>, k: usize| {
+        for (c, col) in columns.iter().enumerate() {
+            if c > 0 {
+                out.push(b',');
+            }
+            let v = col[k];
+            if v.is_finite() {
+                out.extend_from_slice(buffer.format_finite(v).as_bytes());
+            } else {
+                out.extend_from_slice(buffer.format(v).as_bytes());
+            }
+        }
+        out.push(b'\n');
+    };
+    match rows {
+        Some(rows) => rows.iter().for_each(|&k| write_row(&mut out, k)),
+        None => (0..n).for_each(|k| write_row(&mut out, k)),
+    }
+    out
+}
+
+/// Server-Sent Events: `status` first, then `progress` while running, then one final
+/// `done`, `failed` or `cancelled` whose data is the run.
+#[utoipa::path(get, path = "/api/runs/{id}/events", tag = "runs", params(("id" = String, Path, description = "Run id")),
+    responses((status = 200, description = "text/event-stream", content_type = "text/event-stream"),
+              (status = 404, body = ErrorBody)))]
+pub async fn run_events(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+) -> Result<Response> {
+    let _ = headers;
+    // Subscribe before reading the state, so no event falls in between.
+    let mut events = state.queue.subscribe();
+    let first = runs::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("run", &id))?;
+    let (tx, rx) = tokio::sync::mpsc::channel::<std::result::Result<Event, Infallible>>(16);
+    let mut shutdown = state.shutdown.clone();
+    tokio::spawn(async move {
+        let mut row = first;
+        let mut last_progress = -1.0;
+        loop {
+            if let Some(kind) = final_event(&row.status) {
+                let data = serde_json::to_string(&RunView::from(row)).unwrap_or_default();
+                let _ = tx.send(Ok(Event::default().event(kind).data(data))).await;
+                return;
+            }
+            if row.progress != last_progress {
+                last_progress = row.progress;
+                let data = json!({"id": row.id, "status": row.status, "progress": row.progress})
+                    .to_string();
+                if tx
+                    .send(Ok(Event::default().event("progress").data(data)))
+                    .await
+                    .is_err()
+                {
+                    return;
+                }
+            }
+            // Wait for news of this run (or re-read every second in case events were lost).
+            let deadline = tokio::time::sleep(Duration::from_secs(1));
+            tokio::pin!(deadline);
+            loop {
+                tokio::select! {
+                    event = events.recv() => match event {
+                        Ok(e) if e.run_id == row.id => break,
+                        Ok(_) => continue,
+                        Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => break,
+                        Err(_) => return,
+                    },
+                    _ = &mut deadline => break,
+                    _ = shutdown.changed() => return,
+                    _ = tx.closed() => return,
+                }
+            }
+            row = match runs::get(&state.db.reader, &row.id).await {
+                Ok(Some(r)) => r,
+                _ => return,
+            };
+        }
+    });
+    let mut response = Sse::new(ReceiverStream::new(rx))
+        .keep_alive(KeepAlive::new().interval(Duration::from_secs(15)))
+        .into_response();
+    response
+        .headers_mut()
+        .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
+    Ok(response)
+}
+
+fn final_event(status: &str) -> Option<&'static str> {
+    match status {
+        "done" => Some("done"),
+        "failed" => Some("failed"),
+        "cancelled" => Some("cancelled"),
+        _ => None,
+    }
+}
