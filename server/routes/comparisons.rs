@@ -20,7 +20,7 @@ use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
 use crate::model::robot::Robot;
 use crate::model::trajectory::DrivingMode;
-use crate::simulation::{self, ModelKind, SimRequest};
+use crate::simulation::{ModelKind, SimRequest};
 use crate::state::AppState;
 
 #[derive(Debug, Deserialize, ToSchema)]
@@ -196,7 +196,7 @@ fn plan(body: &CreateComparison) -> Result<Vec<Planned>> {
                 sample_hz: body.sample_hz.or(option(|s| s.sample_hz)),
                 mode: Some(mode),
             };
-            simulation::prepare(&request).map_err(|e| ApiError::from(reroot(e, &path)))?;
+            super::runs::validate(&request).map_err(|e| ApiError::from(reroot(e, &path)))?;
             planned.push(Planned {
                 robot: name.clone(),
                 architecture: robot.architecture.as_str().to_string(),

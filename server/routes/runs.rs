@@ -20,6 +20,7 @@ use super::downsample;
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::EventKind;
+use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
 use crate::model::trajectory::DrivingMode;
 use crate::scenarios;
@@ -171,6 +172,22 @@ pub fn resolve(body: &CreateRun) -> Result<SimRequest> {
     Ok(request)
 }
 
+/// Everything the core can check before running: the documents, the overrides, and that
+/// the robot can drive the trajectory (a skid-steer robot cannot move sideways).
+pub fn validate(request: &SimRequest) -> std::result::Result<simulation::Prepared, ModelError> {
+    let prepared = simulation::prepare(request)?;
+    crate::model::quasistatic::check_drivable(&prepared.robot, &prepared.trajectory).map_err(
+        |e| {
+            if e.path().starts_with("trajectory") {
+                e
+            } else {
+                e.prefixed("trajectory")
+            }
+        },
+    )?;
+    Ok(prepared)
+}
+
 pub fn find_scenario(name: &str, path: &str) -> Result<scenarios::Scenario> {
     scenarios::find(name).ok_or_else(|| ApiError::NotFound {
         code: "unknown_scenario",
@@ -209,7 +226,7 @@ pub async fn create_run(
     check_label(body.label.as_deref(), "label")?;
     let request = resolve(&body)?;
     // Validation is cheap: a bad robot is a 422 now, not a failed run later.
-    simulation::prepare(&request)?;
+    validate(&request)?;
     let stored = serde_json::to_string(&StoredRequest {
         scenario: body.scenario.as_deref(),
         label: body.label.as_deref(),

@@ -1,0 +1,250 @@
+//! The harness of the `api_*` tests: the real server on a random loopback port, with a
+//! fresh SQLite file in a temp dir, and one helper per endpoint.
+
+#![allow(dead_code)]
+
+use std::time::{Duration, Instant};
+
+use omnisim::config::ServeConfig;
+use omnisim::startup::Application;
+use serde_json::{Value, json};
+
+pub struct TestApp {
+    pub base: String,
+    pub client: reqwest::Client,
+    pub db_url: String,
+    shutdown: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+    _dir: tempfile::TempDir,
+}
+
+/// Starts a server with default settings (2 workers).
+pub fn spawn_app() -> TestApp {
+    spawn_app_with(|_| {})
+}
+
+/// Starts a server on its own runtime thread, after `tweak` adjusts its config.
+pub fn spawn_app_with(tweak: impl FnOnce(&mut ServeConfig)) -> TestApp {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let db_url = format!("sqlite://{}", dir.path().join("omnisim.db").display());
+    let mut config = ServeConfig::local(db_url.clone());
+    config.workers = Some(2);
+    config.shutdown_grace_s = 0.5;
+    tweak(&mut config);
+    let (addr_tx, addr_rx) = std::sync::mpsc::channel();
+    let (shutdown_tx, shutdown_rx) = tokio::sync::oneshot::channel::<()>();
+    let thread = std::thread::spawn(move || {
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()
+            .expect("a runtime");
+        runtime.block_on(async move {
+            let app = Application::build(config).await.expect("the server starts");
+            addr_tx.send(app.local_addr()).expect("the test waits");
+            app.run_until(async {
+                let _ = shutdown_rx.await;
+            })
+            .await
+            .expect("the server stops cleanly");
+        });
+    });
+    let addr = addr_rx
+        .recv_timeout(Duration::from_secs(30))
+        .expect("the server reports its address");
+    TestApp {
+        base: format!("http://{addr}"),
+        client: reqwest::Client::new(),
+        db_url,
+        shutdown: Some(shutdown_tx),
+        thread: Some(thread),
+        _dir: dir,
+    }
+}
+
+impl Drop for TestApp {
+    fn drop(&mut self) {
+        if let Some(tx) = self.shutdown.take() {
+            let _ = tx.send(());
+        }
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+/// A response: status, headers and body text.
+pub struct Answer {
+    pub status: u16,
+    pub headers: reqwest::header::HeaderMap,
+    pub text: String,
+}
+
+impl Answer {
+    pub fn json(&self) -> Value {
+        serde_json::from_str(&self.text).unwrap_or_else(|e| panic!("not JSON ({e}): {}", self.text))
+    }
+
+    /// The `details.path` of an error answer.
+    pub fn error_path(&self) -> String {
+        self.json()["error"]["details"]["path"]
+            .as_str()
+            .unwrap_or("<none>")
+            .to_string()
+    }
+
+    pub fn error_code(&self) -> String {
+        self.json()["error"]["code"]
+            .as_str()
+            .unwrap_or("<none>")
+            .to_string()
+    }
+}
+
+impl TestApp {
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    async fn answer(response: reqwest::Response) -> Answer {
+        let status = response.status().as_u16();
+        let headers = response.headers().clone();
+        let text = response.text().await.expect("a body");
+        Answer {
+            status,
+            headers,
+            text,
+        }
+    }
+
+    pub async fn get(&self, path: &str) -> Answer {
+        Self::answer(self.client.get(self.url(path)).send().await.expect("GET")).await
+    }
+
+    pub async fn delete(&self, path: &str) -> Answer {
+        Self::answer(
+            self.client
+                .delete(self.url(path))
+                .send()
+                .await
+                .expect("DELETE"),
+        )
+        .await
+    }
+
+    pub async fn post_json(&self, path: &str, body: &Value) -> Answer {
+        self.post_raw(path, "application/json", body.to_string())
+            .await
+    }
+
+    pub async fn post_raw(
+        &self,
+        path: &str,
+        content_type: &str,
+        body: impl Into<reqwest::Body>,
+    ) -> Answer {
+        let request = self
+            .client
+            .post(self.url(path))
+            .header(reqwest::header::CONTENT_TYPE, content_type)
+            .body(body);
+        Self::answer(request.send().await.expect("POST")).await
+    }
+
+    /// `POST /api/runs`; panics unless 202. Returns the id.
+    pub async fn create_run(&self, body: &Value) -> String {
+        let answer = self.post_json("/api/runs", body).await;
+        assert_eq!(answer.status, 202, "{}", answer.text);
+        answer.json()["id"].as_str().expect("an id").to_string()
+    }
+
+    pub async fn get_run(&self, id: &str) -> Value {
+        let answer = self.get(&format!("/api/runs/{id}")).await;
+        assert_eq!(answer.status, 200, "{}", answer.text);
+        answer.json()
+    }
+
+    /// Polls until the run is finished; returns the run's raw JSON text.
+    pub async fn wait_finished(&self, id: &str, timeout: Duration) -> String {
+        let start = Instant::now();
+        loop {
+            let answer = self.get(&format!("/api/runs/{id}")).await;
+            assert_eq!(answer.status, 200, "{}", answer.text);
+            let status = answer.json()["status"].as_str().unwrap_or("").to_string();
+            if ["done", "failed", "cancelled"].contains(&status.as_str()) {
+                return answer.text;
+            }
+            assert!(
+                start.elapsed() < timeout,
+                "run {id} still {status} after {timeout:?}"
+            );
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+
+    pub async fn cancel(&self, id: &str) -> Answer {
+        self.post_raw(&format!("/api/runs/{id}/cancel"), "application/json", "")
+            .await
+    }
+}
+
+/// The `summary` member of a run's JSON, byte for byte as the server sent it.
+pub fn raw_summary(run_text: &str) -> String {
+    #[derive(serde::Deserialize)]
+    struct Run<'a> {
+        #[serde(borrow)]
+        summary: Option<&'a serde_json::value::RawValue>,
+    }
+    let run: Run = serde_json::from_str(run_text).expect("a run");
+    run.summary.expect("a summary").get().to_string()
+}
+
+/// The summary the core computes for a request, serialised as the service stores it.
+pub fn core_summary(request: &omnisim::simulation::SimRequest) -> String {
+    let result = omnisim::simulation::simulate(request).expect("the core simulates");
+    serde_json::to_string(&result.summary).expect("a summary serialises")
+}
+
+/// A bundled scenario's request with a coarser sampling rate, so tests stay fast.
+pub fn scenario_request(name: &str, sample_hz: f64) -> omnisim::simulation::SimRequest {
+    let mut request = omnisim::scenarios::find(name)
+        .unwrap_or_else(|| panic!("scenario {name} is bundled"))
+        .request();
+    request.sample_hz = Some(sample_hz);
+    request
+}
+
+/// A paper C style inline robot (the test does not depend on the scenario files).
+pub fn inline_robot() -> Value {
+    json!({
+        "name": "inline mecanum",
+        "mass_kg": 23.0,
+        "size_m": {"length_m": 0.493, "width_m": 0.454},
+        "layout": {"type": "mecanum_rect", "lx_m": 0.19, "ly_m": 0.2, "wheel_radius_m": 0.05},
+        "friction": {"mu_rolling": 0.05, "mu_sliding": 0.3, "mu_roller": 0.03},
+        "motor": {"kt_nm_per_a": 0.573, "resistance_ohm": 0.94, "no_load_current_a": 0.1},
+        "supply_v": 12.0
+    })
+}
+
+pub fn square_trajectory() -> Value {
+    json!({
+        "mode": "omni",
+        "limits": {"v_max_m_s": 0.5, "a_max_m_s2": 1.0},
+        "segments": [
+            {"type": "line", "dx_m": 1.0, "dy_m": 0.0},
+            {"type": "line", "dx_m": 0.0, "dy_m": 1.0},
+            {"type": "line", "dx_m": -1.0, "dy_m": 0.0},
+            {"type": "line", "dx_m": 0.0, "dy_m": -1.0}
+        ]
+    })
+}
+
+/// A trajectory that takes long to simulate (for cancelling a running run).
+pub fn long_trajectory() -> Value {
+    json!({
+        "mode": "omni",
+        "limits": {"v_max_m_s": 0.5, "a_max_m_s2": 1.0},
+        "segments": [{"type": "line", "dx_m": 0.5, "dy_m": 0.0}, {"type": "hold", "duration_s": 60.0}]
+    })
+}
