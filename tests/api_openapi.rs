@@ -1,0 +1,98 @@
+//! The OpenAPI document parses and lists every route the router serves, and nothing else.
+
+mod common;
+
+use common::*;
+use serde_json::Value;
+
+/// Every (method, path) the service serves (API.md plus the extensions).
+const ROUTES: [(&str, &str); 14] = [
+    ("get", "/api/scenarios"),
+    ("get", "/api/scenarios/{name}"),
+    ("post", "/api/runs"),
+    ("get", "/api/runs"),
+    ("get", "/api/runs/{id}"),
+    ("delete", "/api/runs/{id}"),
+    ("get", "/api/runs/{id}/series"),
+    ("get", "/api/runs/{id}/events"),
+    ("post", "/api/runs/{id}/cancel"),
+    ("post", "/api/comparisons"),
+    ("get", "/api/comparisons/{id}"),
+    ("delete", "/api/comparisons/{id}"),
+    ("get", "/api/health"),
+    ("get", "/api/openapi.json"),
+];
+
+#[tokio::test]
+async fn the_openapi_document_parses_and_lists_every_route() {
+    let app = spawn_app();
+    let answer = app.get("/api/openapi.json").await;
+    assert_eq!(answer.status, 200);
+    let doc: Value = answer.json();
+    assert!(doc["openapi"].as_str().unwrap().starts_with("3."));
+    let paths = doc["paths"].as_object().unwrap();
+    let mut documented: Vec<(String, String)> = paths
+        .iter()
+        .flat_map(|(path, item)| {
+            item.as_object()
+                .unwrap()
+                .keys()
+                .filter(|k| ["get", "post", "put", "patch", "delete"].contains(&k.as_str()))
+                .map(|m| (m.clone(), path.clone()))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    documented.sort();
+    let mut expected: Vec<(String, String)> = ROUTES
+        .iter()
+        .map(|(m, p)| (m.to_string(), p.to_string()))
+        .collect();
+    expected.sort();
+    expected.dedup();
+    assert_eq!(documented, expected);
+    for schema in [
+        "RunView",
+        "CreateRun",
+        "Summary",
+        "ErrorBody",
+        "ComparisonView",
+        "Health",
+        "SeriesJson",
+    ] {
+        assert!(
+            doc["components"]["schemas"][schema].is_object(),
+            "schema {schema} missing"
+        );
+    }
+}
+
+#[tokio::test]
+async fn every_documented_route_is_served() {
+    let app = spawn_app();
+    let doc: Value = app.get("/api/openapi.json").await.json();
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        let concrete = path
+            .replace("{id}", "01a2bcde-0000-7000-8000-000000000000")
+            .replace("{name}", "paperC-omni-square");
+        for method in item.as_object().unwrap().keys() {
+            let request = match method.as_str() {
+                "get" => app.client.get(app.url(&concrete)),
+                "post" => app
+                    .client
+                    .post(app.url(&concrete))
+                    .header("content-type", "application/json")
+                    .body("{}"),
+                "delete" => app.client.delete(app.url(&concrete)),
+                _ => continue,
+            };
+            let response = request.send().await.unwrap();
+            let status = response.status().as_u16();
+            let text = response.text().await.unwrap();
+            // Our fallback answers `no_route` and axum's method filter 405: neither may appear.
+            assert!(
+                !text.contains("\"no_route\"") && status != 405,
+                "{method} {path}: {status} {text}"
+            );
+        }
+    }
+}
