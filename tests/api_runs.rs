@@ -314,8 +314,8 @@ async fn events_stream_ends_with_done_and_the_run() {
     let data = answer
         .text
         .lines()
-        .filter_map(|l| l.strip_prefix("data: "))
-        .last()
+        .rev()
+        .find_map(|l| l.strip_prefix("data: "))
         .unwrap();
     let run: Value = serde_json::from_str(data).unwrap();
     assert_eq!(run["status"], "done");
