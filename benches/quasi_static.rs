@@ -1,1 +1,64 @@
-fn main(){}
+//! Issue 2's performance target: the paper C Mecanum square (10 s at 1 kHz, quasi-static,
+//! seed friction) in ≤ 0.5 ms per run on one core. Run with
+//! `cargo bench --bench quasi_static`. The baseline in the same command, sampling the
+//! trajectory alone into the same number of columns, shows what the physics costs on
+//! top of the unavoidable memory traffic, so the ratio survives a noisy machine.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use omnisim::analysis::{cost::CostWeights, summary::summarize};
+use omnisim::model::friction::FrictionModel;
+use omnisim::model::quasistatic::{QuasiStaticOptions, run};
+use omnisim::scenarios;
+use omnisim::simulation::{prepare, simulate};
+
+fn bench(c: &mut Criterion) {
+    let scenario = scenarios::find("paperC-mecanum-square").expect("bundled scenario");
+    let request = scenario.request();
+    let prepared = prepare(&request).expect("valid scenario");
+    let (robot, trajectory) = (&prepared.robot, &prepared.trajectory);
+    let seed = QuasiStaticOptions {
+        friction: FrictionModel::Seed,
+        sample_hz: 1000.0,
+        supply_v: 12.0,
+    };
+    let contact = QuasiStaticOptions {
+        friction: FrictionModel::Contact,
+        ..seed
+    };
+    let columns = 4 + 3 * robot.wheel_count() + 1;
+
+    let mut group = c.benchmark_group("paperC_mecanum_square_10s_1kHz");
+    group.bench_function("baseline_sample_trajectory_only", |b| {
+        b.iter(|| {
+            let mut cols: Vec<Vec<f64>> =
+                (0..columns).map(|_| Vec::with_capacity(10_001)).collect();
+            trajectory.sample(1000.0, |s| {
+                for (i, col) in cols.iter_mut().enumerate() {
+                    col.push(s.pose[i % 3] + s.twist[i % 3]);
+                }
+            });
+            black_box(cols)
+        })
+    });
+    group.bench_function("quasi_static_seed", |b| {
+        b.iter(|| black_box(run(robot, trajectory, &seed).unwrap()))
+    });
+    group.bench_function("quasi_static_contact", |b| {
+        b.iter(|| black_box(run(robot, trajectory, &contact).unwrap()))
+    });
+    group.bench_function("quasi_static_seed_with_summary", |b| {
+        b.iter(|| {
+            let out = run(robot, trajectory, &seed).unwrap();
+            black_box(summarize(&out.series, 12.0, CostWeights::default()))
+        })
+    });
+    group.bench_function("simulate_from_json_request", |b| {
+        b.iter(|| black_box(simulate(&request).unwrap()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

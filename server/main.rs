@@ -10,7 +10,11 @@ use omnisim::scenarios::{self, Scenario};
 use omnisim::simulation::{self, ModelKind, SimResult};
 
 #[derive(Parser)]
-#[command(name = "omnisim", version, about = "Current, power and energy of four-wheel mobile robots")]
+#[command(
+    name = "omnisim",
+    version,
+    about = "Current, power and energy of four-wheel mobile robots"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -145,7 +149,10 @@ fn print_table(name: &str, r: &SimResult) {
         "{name}: {:.2} s, {:.3} m, {} model, {} friction, {} V",
         s.duration_s,
         s.distance_m,
-        serde_json::to_value(r.model).unwrap_or_default().as_str().unwrap_or(""),
+        serde_json::to_value(r.model)
+            .unwrap_or_default()
+            .as_str()
+            .unwrap_or(""),
         r.friction.as_str(),
         r.supply_v
     );
@@ -171,7 +178,10 @@ fn print_table(name: &str, r: &SimResult) {
         "{:6} {:>12.3} {:>10} {:>10} {:>10.3} {:>8} {:>12.2} {:>10.1}",
         "total", t.mean_abs_current_a, "", "", t.charge_as, "", t.mean_power_w, t.energy_j
     );
-    println!("peak power {:.2} W, cost {:.2}", t.peak_power_w, s.cost.value);
+    println!(
+        "peak power {:.2} W, cost {:.2}",
+        t.peak_power_w, s.cost.value
+    );
     for w in &r.warnings {
         println!("warning: {w}");
     }

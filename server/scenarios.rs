@@ -63,7 +63,11 @@ pub fn all() -> Vec<Scenario> {
     let mut out: Vec<Scenario> = Files::iter()
         .filter(|path| path.ends_with(".json"))
         .filter_map(|path| Files::get(&path))
-        .filter_map(|file| std::str::from_utf8(&file.data).ok().and_then(|t| Scenario::parse(t).ok()))
+        .filter_map(|file| {
+            std::str::from_utf8(&file.data)
+                .ok()
+                .and_then(|t| Scenario::parse(t).ok())
+        })
         .collect();
     out.sort_by(|a, b| a.name.cmp(&b.name));
     out

@@ -76,28 +76,35 @@ pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
     let robot = Robot::from_json(&request.robot).map_err(|e| e.prefixed("robot"))?;
     let mut trajectory_value = request.trajectory.clone();
     if let (Some(mode), Some(obj)) = (request.mode, trajectory_value.as_object_mut()) {
-        obj.insert("mode".into(), serde_json::to_value(mode).expect("mode serialises"));
+        obj.insert(
+            "mode".into(),
+            serde_json::to_value(mode).expect("mode serialises"),
+        );
     }
-    let trajectory = Trajectory::from_json(&trajectory_value).map_err(|e| e.prefixed("trajectory"))?;
+    let trajectory =
+        Trajectory::from_json(&trajectory_value).map_err(|e| e.prefixed("trajectory"))?;
     let supply_v = request.supply_v.unwrap_or(robot.supply_v);
     let sample_hz = request.sample_hz.unwrap_or(DEFAULT_SAMPLE_HZ);
     let mut check = crate::model::error::Checker::default();
     check.positive("supply_v", supply_v);
     check.positive("sample_hz", sample_hz);
     if sample_hz > MAX_SAMPLE_HZ {
-        check.fail("sample_hz", format!("must be at most {MAX_SAMPLE_HZ} Hz, got {sample_hz}"));
+        check.fail(
+            "sample_hz",
+            format!("must be at most {MAX_SAMPLE_HZ} Hz, got {sample_hz}"),
+        );
     }
     check.finish()?;
     let samples = trajectory.sample_count(sample_hz);
     if samples > MAX_SAMPLES {
-        return Err(ModelError::Invalid(vec![crate::model::FieldError {
-            path: "sample_hz".into(),
-            message: format!(
+        return Err(ModelError::invalid(
+            "sample_hz",
+            format!(
                 "{:.1} s at {sample_hz} Hz is {samples} samples, more than the {MAX_SAMPLES} a run \
                  may hold; lower sample_hz",
                 trajectory.duration_s()
             ),
-        }]));
+        ));
     }
     Ok(Prepared {
         robot,
@@ -131,10 +138,10 @@ pub fn run(p: Prepared) -> Result<SimResult, ModelError> {
                 warnings: out.warnings,
             })
         }
-        ModelKind::Dynamic => Err(ModelError::Invalid(vec![crate::model::FieldError {
-            path: "model".into(),
-            message: "the dynamic model is not built yet (issue 5); use `quasi_static`".into(),
-        }])),
+        ModelKind::Dynamic => Err(ModelError::invalid(
+            "model",
+            "the dynamic model is not built yet (issue 5); use `quasi_static`",
+        )),
     }
 }
 

@@ -3,7 +3,7 @@
 
 mod support;
 
-use omnisim::model::friction::{NormalForces, SeedFriction, contact_friction, sgn};
+use omnisim::model::friction::{ContactModel, NormalForces, SeedFriction, sgn};
 use omnisim::model::kinematics::{Kinematics, hub_velocity, roller_speed, slip_speed};
 use omnisim::model::robot::{GRAVITY_M_S2, Robot, Wheel};
 use proptest::prelude::*;
@@ -14,15 +14,18 @@ fn contact_at(robot: &Robot, twist: [f64; 3]) -> ([f64; 3], Vec<f64>) {
     let rates = robot.kinematics.wheel_rates(twist);
     let normals = NormalForces::new(robot).at([0.0, 0.0]);
     let mut torques = vec![0.0; robot.wheel_count()];
-    let c = contact_friction(robot, twist, &rates, &normals, sgn, &mut torques);
-    (c.body_force, torques)
+    let force = ContactModel::new(robot).terms(twist, &rates, &normals, sgn, &mut torques);
+    (force, torques)
 }
 
 #[test]
 fn mecanum_forward_contact_friction_has_no_lateral_or_yaw_part() {
     let robot = mecanum(0.2, 0.15, 0.05);
     let (force, _) = contact_at(&robot, [0.4, 0.0, 0.0]);
-    assert!(force[1].abs() < 1e-12, "lateral terms must cancel: {force:?}");
+    assert!(
+        force[1].abs() < 1e-12,
+        "lateral terms must cancel: {force:?}"
+    );
     assert!(force[2].abs() < 1e-12, "yaw terms must cancel: {force:?}");
 }
 
@@ -30,9 +33,15 @@ fn mecanum_forward_contact_friction_has_no_lateral_or_yaw_part() {
 fn mecanum_lateral_contact_friction_has_no_longitudinal_or_yaw_part() {
     let robot = mecanum(0.2, 0.15, 0.05);
     let (force, torques) = contact_at(&robot, [0.0, 0.4, 0.0]);
-    assert!(force[0].abs() < 1e-12, "longitudinal terms must cancel: {force:?}");
+    assert!(
+        force[0].abs() < 1e-12,
+        "longitudinal terms must cancel: {force:?}"
+    );
     assert!(force[2].abs() < 1e-12, "yaw terms must cancel: {force:?}");
-    assert!(force[1] > 0.0, "the robot pushes against the rollers' resistance");
+    assert!(
+        force[1] > 0.0,
+        "the robot pushes against the rollers' resistance"
+    );
     assert!(torques.iter().all(|t| t.abs() > 0.0));
 }
 
@@ -66,9 +75,19 @@ fn normal_forces_split_bilinearly_with_offset_and_transfer_load() {
     let rest = nf.at([0.0, 0.0]);
     assert_close(rest.iter().sum::<f64>(), w, 1e-12, "ΣN = mg");
     // Front-left: (½ + cx/2lx)(½ + cy/2ly).
-    assert_close(rest[0], w * (0.5 + 0.02 / 0.4) * (0.5 - 0.01 / 0.2), 1e-12, "N1");
+    assert_close(
+        rest[0],
+        w * (0.5 + 0.02 / 0.4) * (0.5 - 0.01 / 0.2),
+        1e-12,
+        "N1",
+    );
     // Moments balance at the centre of mass.
-    let mx: f64 = robot.wheels.iter().zip(&rest).map(|(wh, n)| wh.x_m * n).sum();
+    let mx: f64 = robot
+        .wheels
+        .iter()
+        .zip(&rest)
+        .map(|(wh, n)| wh.x_m * n)
+        .sum();
     assert_close(mx, w * 0.02, 1e-12, "Σ N x = m g cx");
     // Accelerating forward moves m a h / (4 lx) to each rear wheel.
     let accel = nf.at([2.0, 0.0]);
@@ -77,7 +96,12 @@ fn normal_forces_split_bilinearly_with_offset_and_transfer_load() {
     assert_close(accel[2], rest[2] + shift, 1e-12, "rear-left loads");
     let lateral = nf.at([0.0, 1.0]);
     let shift_y = 10.0 * 1.0 * 0.1 / (4.0 * 0.1);
-    assert_close(lateral[1], rest[1] + shift_y, 1e-12, "accelerating left loads the right wheels");
+    assert_close(
+        lateral[1],
+        rest[1] + shift_y,
+        1e-12,
+        "accelerating left loads the right wheels",
+    );
 }
 
 fn wheel_strategy() -> impl Strategy<Value = Wheel> {
@@ -85,7 +109,13 @@ fn wheel_strategy() -> impl Strategy<Value = Wheel> {
         -0.5..0.5f64,
         -0.5..0.5f64,
         -3.2..3.2f64,
-        prop_oneof![Just(0.0), Just(45.0), Just(-45.0), Just(90.0), 10.0..80.0f64],
+        prop_oneof![
+            Just(0.0),
+            Just(45.0),
+            Just(-45.0),
+            Just(90.0),
+            10.0..80.0f64
+        ],
         0.02..0.2f64,
     )
         .prop_map(|(x, y, beta, g, r)| Wheel {
@@ -127,8 +157,8 @@ proptest! {
         };
         let rates = robot.kinematics.wheel_rates(twist);
         let mut torques = vec![0.0; robot.wheel_count()];
-        let c = contact_friction(&robot, twist, &rates, &normals, sgn, &mut torques);
-        let supplied: f64 = c.body_force.iter().zip(twist).map(|(f, q)| f * q).sum::<f64>()
+        let force = ContactModel::new(&robot).terms(twist, &rates, &normals, sgn, &mut torques);
+        let supplied: f64 = force.iter().zip(twist).map(|(f, q)| f * q).sum::<f64>()
             + torques.iter().zip(&rates).map(|(t, w)| t * w).sum::<f64>();
         let mut expected = 0.0;
         for (i, w) in robot.wheels.iter().enumerate() {

@@ -15,10 +15,20 @@ fn mecanum_h_and_j_match_the_closed_form_of_model_md() {
     let (lx, ly, r) = (0.195, 0.2, 0.05);
     let robot = mecanum(lx, ly, r);
     let k = lx + ly;
-    let h = [[1.0, -1.0, -k], [1.0, 1.0, k], [1.0, 1.0, -k], [1.0, -1.0, k]];
+    let h = [
+        [1.0, -1.0, -k],
+        [1.0, 1.0, k],
+        [1.0, 1.0, -k],
+        [1.0, -1.0, k],
+    ];
     for (i, row) in h.iter().enumerate() {
         for c in 0..3 {
-            assert_close(robot.kinematics.h[(i, c)], row[c] / r, 1e-12, &format!("H[{i},{c}]"));
+            assert_close(
+                robot.kinematics.h[(i, c)],
+                row[c] / r,
+                1e-12,
+                &format!("H[{i},{c}]"),
+            );
         }
     }
     let inv_k = 1.0 / k;
@@ -29,7 +39,12 @@ fn mecanum_h_and_j_match_the_closed_form_of_model_md() {
     ];
     for (row, expected) in j.iter().enumerate() {
         for (col, e) in expected.iter().enumerate() {
-            assert_close(robot.kinematics.j[(row, col)], r / 4.0 * e, 1e-12, &format!("J[{row},{col}]"));
+            assert_close(
+                robot.kinematics.j[(row, col)],
+                r / 4.0 * e,
+                1e-12,
+                &format!("J[{row},{col}]"),
+            );
         }
     }
 }
@@ -83,7 +98,14 @@ fn wheel_strategy() -> impl Strategy<Value = Wheel> {
         -0.5..0.5f64,
         -0.5..0.5f64,
         -3.2..3.2f64,
-        prop_oneof![Just(0.0), Just(45.0), Just(-45.0), Just(90.0), 10.0..80.0f64, -80.0..-10.0f64],
+        prop_oneof![
+            Just(0.0),
+            Just(45.0),
+            Just(-45.0),
+            Just(90.0),
+            10.0..80.0f64,
+            -80.0..-10.0f64
+        ],
         0.02..0.2f64,
     )
         .prop_map(|(x, y, beta, gamma_deg, r)| Wheel {

@@ -11,22 +11,50 @@ use support::{assert_close, traj};
 
 #[test]
 fn every_square_scenario_closes_on_its_start_pose() {
-    let squares: Vec<_> = scenarios::all().into_iter().filter(|s| s.name.contains("square")).collect();
+    let squares: Vec<_> = scenarios::all()
+        .into_iter()
+        .filter(|s| s.name.contains("square"))
+        .collect();
     assert!(squares.len() >= 5, "the bundled squares: {}", squares.len());
     for s in squares {
         let t = Trajectory::from_json(&s.trajectory).unwrap();
         let samples = t.samples(1000.0);
         let (first, last) = (samples[0], samples[samples.len() - 1]);
         for k in 0..2 {
-            assert!((first.pose[k] - last.pose[k]).abs() < 1e-9, "{}: {:?} vs {:?}", s.name, first.pose, last.pose);
+            assert!(
+                (first.pose[k] - last.pose[k]).abs() < 1e-9,
+                "{}: {:?} vs {:?}",
+                s.name,
+                first.pose,
+                last.pose
+            );
         }
-        assert!(wrap_angle(first.pose[2] - last.pose[2]).abs() < 1e-9, "{} heading", s.name);
-        assert!(last.twist.iter().all(|v| v.abs() < 1e-9), "{} ends at rest", s.name);
-        let distance: f64 = samples.windows(2).map(|w| (w[1].pose[0] - w[0].pose[0]).hypot(w[1].pose[1] - w[0].pose[1])).sum();
+        assert!(
+            wrap_angle(first.pose[2] - last.pose[2]).abs() < 1e-9,
+            "{} heading",
+            s.name
+        );
+        assert!(
+            last.twist.iter().all(|v| v.abs() < 1e-9),
+            "{} ends at rest",
+            s.name
+        );
+        let distance: f64 = samples
+            .windows(2)
+            .map(|w| (w[1].pose[0] - w[0].pose[0]).hypot(w[1].pose[1] - w[0].pose[1]))
+            .sum();
         assert_close(distance, 4.0, 1e-6, &format!("{} path length", s.name));
-        let turns = t.primitives().iter().filter(|p| matches!(p.geometry, Geometry::Rotate { .. })).count();
+        let turns = t
+            .primitives()
+            .iter()
+            .filter(|p| matches!(p.geometry, Geometry::Rotate { .. }))
+            .count();
         if t.mode == omnisim::model::DrivingMode::Differential {
-            assert_eq!(turns, 4, "{}: the differential square turns four times", s.name);
+            assert_eq!(
+                turns, 4,
+                "{}: the differential square turns four times",
+                s.name
+            );
         } else {
             assert_eq!(turns, 0, "{}: the omni square holds its heading", s.name);
         }
@@ -36,7 +64,8 @@ fn every_square_scenario_closes_on_its_start_pose() {
 #[test]
 fn the_benchmark_square_lasts_ten_seconds() {
     // 4 sides of 1 m at 0.5 m/s and 1 m/s²: 0.5 s up, 1.5 s cruise, 0.5 s down.
-    let t = Trajectory::from_json(&scenarios::find("paperC-mecanum-square").unwrap().trajectory).unwrap();
+    let t = Trajectory::from_json(&scenarios::find("paperC-mecanum-square").unwrap().trajectory)
+        .unwrap();
     assert_close(t.duration_s(), 10.0, 1e-12, "duration");
     assert_eq!(t.sample_count(1000.0), 10_001);
 }
@@ -72,7 +101,9 @@ fn triangular_profile_when_the_line_is_too_short_for_v_max() {
 
 #[test]
 fn arc_in_differential_mode_turns_the_heading_with_the_tangent() {
-    let t = traj(json!({"mode": "differential", "segments": [{"type": "arc", "radius_m": 0.5, "angle_deg": 90.0}]}));
+    let t = traj(
+        json!({"mode": "differential", "segments": [{"type": "arc", "radius_m": 0.5, "angle_deg": 90.0}]}),
+    );
     let samples = t.samples(2000.0);
     let last = samples.last().unwrap();
     assert_close(last.pose[0], 0.5, 1e-9, "x");
@@ -82,12 +113,19 @@ fn arc_in_differential_mode_turns_the_heading_with_the_tangent() {
     let mid = samples[samples.len() / 2];
     assert!(mid.twist[1].abs() < 1e-12);
     assert_close(mid.twist[2], mid.twist[0] / 0.5, 1e-9, "ω = v / R");
-    assert_close(mid.accel_body[1], mid.twist[0].powi(2) / 0.5, 1e-9, "a_y = v² / R");
+    assert_close(
+        mid.accel_body[1],
+        mid.twist[0].powi(2) / 0.5,
+        1e-9,
+        "a_y = v² / R",
+    );
 }
 
 #[test]
 fn arc_in_omni_mode_holds_the_heading() {
-    let t = traj(json!({"mode": "omni", "segments": [{"type": "arc", "radius_m": 0.5, "angle_deg": -180.0}]}));
+    let t = traj(
+        json!({"mode": "omni", "segments": [{"type": "arc", "radius_m": 0.5, "angle_deg": -180.0}]}),
+    );
     let last = *t.samples(1000.0).last().unwrap();
     assert_close(last.pose[0], 0.0, 1e-9, "x");
     assert_close(last.pose[1], -1.0, 1e-9, "y");
@@ -108,13 +146,24 @@ fn commanded_series_integrates_to_the_pose() {
 
 #[test]
 fn differential_mode_faces_each_side_and_restores_the_heading() {
-    let t = traj(json!({"mode": "differential", "segments": [{"type": "line", "dx_m": 0.0, "dy_m": 1.0}]}));
-    let turns: Vec<f64> = t.primitives().iter().filter_map(|p| match p.geometry {
-        Geometry::Rotate { sign, .. } => Some(sign * p.profile.distance),
-        _ => None,
-    }).collect();
+    let t = traj(
+        json!({"mode": "differential", "segments": [{"type": "line", "dx_m": 0.0, "dy_m": 1.0}]}),
+    );
+    let turns: Vec<f64> = t
+        .primitives()
+        .iter()
+        .filter_map(|p| match p.geometry {
+            Geometry::Rotate { sign, .. } => Some(sign * p.profile.distance),
+            _ => None,
+        })
+        .collect();
     assert_eq!(turns.len(), 2);
-    assert_close(turns[0], std::f64::consts::FRAC_PI_2, 1e-12, "turn to face +y");
+    assert_close(
+        turns[0],
+        std::f64::consts::FRAC_PI_2,
+        1e-12,
+        "turn to face +y",
+    );
     assert_close(turns[1], -std::f64::consts::FRAC_PI_2, 1e-12, "turn back");
 }
 
@@ -127,17 +176,50 @@ fn error_path(v: serde_json::Value) -> String {
 
 #[test]
 fn invalid_trajectories_name_the_bad_field() {
-    assert_eq!(error_path(json!({"segments": [{"type": "line", "length_m": 1.0}, {"type": "line", "length_m": -1.0}]})), "segments[1].length_m");
-    assert_eq!(error_path(json!({"segments": [{"type": "arc", "radius_m": 0.0, "angle_deg": 90.0}]})), "segments[0].radius_m");
-    assert_eq!(error_path(json!({"limits": {"v_max_m_s": -0.5}, "segments": [{"type": "line", "length_m": 1.0}]})), "limits.v_max_m_s");
+    assert_eq!(
+        error_path(
+            json!({"segments": [{"type": "line", "length_m": 1.0}, {"type": "line", "length_m": -1.0}]})
+        ),
+        "segments[1].length_m"
+    );
+    assert_eq!(
+        error_path(json!({"segments": [{"type": "arc", "radius_m": 0.0, "angle_deg": 90.0}]})),
+        "segments[0].radius_m"
+    );
+    assert_eq!(
+        error_path(
+            json!({"limits": {"v_max_m_s": -0.5}, "segments": [{"type": "line", "length_m": 1.0}]})
+        ),
+        "limits.v_max_m_s"
+    );
     assert_eq!(error_path(json!({"segments": []})), "segments");
-    assert_eq!(error_path(json!({"segments": [{"type": "hold", "duration_s": -1.0}]})), "segments[0].duration_s");
-    assert_eq!(error_path(json!({"segments": [{"type": "line"}]})), "segments[0].length_m");
-    assert_eq!(error_path(json!({"commanded": [{"t_s": 0.0}, {"t_s": 1.0}, {"t_s": 0.5}]})), "commanded[2].t_s");
-    assert_eq!(error_path(json!({"segments": [{"type": "line", "length_m": 1.0}], "commanded": [{"t_s": 0.0}, {"t_s": 1.0}]})), "commanded");
-    assert_eq!(error_path(json!({"segments": [{"type": "line", "length_m": "far"}]})), "segments[0]");
+    assert_eq!(
+        error_path(json!({"segments": [{"type": "hold", "duration_s": -1.0}]})),
+        "segments[0].duration_s"
+    );
+    assert_eq!(
+        error_path(json!({"segments": [{"type": "line"}]})),
+        "segments[0].length_m"
+    );
+    assert_eq!(
+        error_path(json!({"commanded": [{"t_s": 0.0}, {"t_s": 1.0}, {"t_s": 0.5}]})),
+        "commanded[2].t_s"
+    );
+    assert_eq!(
+        error_path(
+            json!({"segments": [{"type": "line", "length_m": 1.0}], "commanded": [{"t_s": 0.0}, {"t_s": 1.0}]})
+        ),
+        "commanded"
+    );
+    assert_eq!(
+        error_path(json!({"segments": [{"type": "line", "length_m": "far"}]})),
+        "segments[0]"
+    );
     let e = Trajectory::from_json(&json!({"segments": [{"type": "jump"}]})).unwrap_err();
     assert!(matches!(e, ModelError::Parse { .. }));
     assert!(e.to_string().contains("jump"), "{e}");
-    assert_eq!(error_path(json!({"mode": "sideways", "segments": []})), "mode");
+    assert_eq!(
+        error_path(json!({"mode": "sideways", "segments": []})),
+        "mode"
+    );
 }

@@ -89,14 +89,20 @@ pub fn cost(series: &Series, weights: CostWeights, form: CostForm) -> Cost {
         .iter()
         .map(|w| integrate_abs(&series.t_s, w) / (2.0 * std::f64::consts::PI))
         .sum();
-    let time_s = duration(series);
     let terms = CostTerms {
         current,
         rotations,
-        time_s,
+        time_s: duration(series),
     };
+    weighted(terms, weights, form)
+}
+
+/// C = w_I · current + w_R · rotations + w_T · T.
+pub fn weighted(terms: CostTerms, weights: CostWeights, form: CostForm) -> Cost {
     Cost {
-        value: weights.current * current + weights.rotations * rotations + weights.time * time_s,
+        value: weights.current * terms.current
+            + weights.rotations * terms.rotations
+            + weights.time * terms.time_s,
         weights,
         form,
         terms,

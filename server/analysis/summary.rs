@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::cost::{CostForm, CostWeights, cost, duration, integrate_abs};
+use super::cost::{CostForm, CostTerms, CostWeights, duration, integrate_abs, weighted};
 use crate::model::series::Series;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -65,7 +65,13 @@ fn integrate_sq(t: &[f64], x: &[f64]) -> f64 {
 pub fn summarize(series: &Series, supply_v: f64, weights: CostWeights) -> Summary {
     let t = &series.t_s;
     let duration_s = duration(series);
-    let per_time = |x: f64| if duration_s > 0.0 { x / duration_s } else { 0.0 };
+    let per_time = |x: f64| {
+        if duration_s > 0.0 {
+            x / duration_s
+        } else {
+            0.0
+        }
+    };
     let motors: Vec<MotorSummary> = series
         .current_a
         .iter()
@@ -100,7 +106,13 @@ pub fn summarize(series: &Series, supply_v: f64, weights: CostWeights) -> Summar
         energy_j: integrate_abs(t, &series.power_w),
         charge_as: motors.iter().map(|m| m.charge_as).sum(),
     };
-    let c = cost(series, weights, CostForm::Integral);
+    // The integral form of the cost from the motors' own charge and revolutions.
+    let terms = CostTerms {
+        current: total.charge_as,
+        rotations: motors.iter().map(|m| m.revolutions).sum(),
+        time_s: duration_s,
+    };
+    let c = weighted(terms, weights, CostForm::Integral);
     Summary {
         duration_s,
         distance_m,

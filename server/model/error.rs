@@ -33,6 +33,14 @@ fn render_fields(errors: &[FieldError]) -> String {
 }
 
 impl ModelError {
+    /// One invalid field.
+    pub fn invalid(path: impl Into<String>, message: impl fmt::Display) -> ModelError {
+        ModelError::Invalid(vec![FieldError {
+            path: path.into(),
+            message: message.to_string(),
+        }])
+    }
+
     /// The JSON path of the (first) field the error is about.
     pub fn path(&self) -> &str {
         match self {
@@ -124,6 +132,11 @@ impl Checker {
         self.errors.is_empty()
     }
 
+    /// The errors so far as one error (call only when there are some).
+    pub fn into_error(self) -> ModelError {
+        ModelError::Invalid(self.errors)
+    }
+
     pub fn finish(self) -> Result<(), ModelError> {
         if self.errors.is_empty() {
             Ok(())
@@ -137,9 +150,12 @@ impl Checker {
 pub fn from_json_value<T: serde::de::DeserializeOwned>(
     value: &serde_json::Value,
 ) -> Result<T, ModelError> {
-    serde_path_to_error::deserialize(value).map_err(|e| ModelError::Parse {
-        path: clean_serde_path(&e.path().to_string()),
-        message: e.inner().to_string(),
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let message = e.inner().to_string();
+        ModelError::Parse {
+            path: serde_error_path(&e.path().to_string(), &message),
+            message,
+        }
     })
 }
 
@@ -147,18 +163,22 @@ pub fn from_json_value<T: serde::de::DeserializeOwned>(
 pub fn from_json_str<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, ModelError> {
     let mut de = serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let path = clean_serde_path(&e.path().to_string());
+        let message = e.inner().to_string();
         ModelError::Parse {
-            path,
-            message: e.inner().to_string(),
+            path: serde_error_path(&e.path().to_string(), &message),
+            message,
         }
     })
 }
 
-fn clean_serde_path(path: &str) -> String {
-    if path == "." {
-        String::new()
-    } else {
-        path.to_string()
+/// serde reports a missing field at its parent; the path should name the field itself.
+fn serde_error_path(path: &str, message: &str) -> String {
+    let parent = if path == "." { "" } else { path };
+    match message
+        .strip_prefix("missing field `")
+        .and_then(|rest| rest.split('`').next())
+    {
+        Some(field) => join_path(parent, field),
+        None => parent.to_string(),
     }
 }

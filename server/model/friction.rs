@@ -4,7 +4,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::kinematics::{hub_velocity, roller_speed, slip_speed};
 use super::robot::{Architecture, GRAVITY_M_S2, Robot};
 
 /// Which friction law a run uses.
@@ -45,7 +44,11 @@ pub const SPEED_DEADBAND: f64 = 1e-6;
 
 #[inline]
 fn sgn_q(v: f64) -> f64 {
-    if v.abs() < SPEED_DEADBAND { 0.0 } else { sgn(v) }
+    if v.abs() < SPEED_DEADBAND {
+        0.0
+    } else {
+        sgn(v)
+    }
 }
 
 /// The static normal-force split and the load transfer of one robot (MODEL.md 3).
@@ -100,7 +103,9 @@ impl NormalForces {
             .pseudo_inverse(1e-12)
             .unwrap_or_else(|_| nalgebra::DMatrix::zeros(n, 3));
         let static_n = (0..n)
-            .map(|i| pinv[(i, 0)] * weight + pinv[(i, 1)] * weight * cx + pinv[(i, 2)] * weight * cy)
+            .map(|i| {
+                pinv[(i, 0)] * weight + pinv[(i, 1)] * weight * cx + pinv[(i, 2)] * weight * cy
+            })
             .collect();
         let transfer_per_moment = (0..n).map(|i| [-pinv[(i, 1)], -pinv[(i, 2)]]).collect();
         NormalForces {
@@ -116,7 +121,11 @@ impl NormalForces {
     pub fn at_into(&self, accel_body: [f64; 2], out: &mut [f64]) {
         let mx = self.mass_kg * accel_body[0] * self.com_height_m;
         let my = self.mass_kg * accel_body[1] * self.com_height_m;
-        for ((o, &s), t) in out.iter_mut().zip(&self.static_n).zip(&self.transfer_per_moment) {
+        for ((o, &s), t) in out
+            .iter_mut()
+            .zip(&self.static_n)
+            .zip(&self.transfer_per_moment)
+        {
             *o = (s + t[0] * mx + t[1] * my).max(0.0);
         }
     }
@@ -201,6 +210,11 @@ impl SeedFriction {
         }
     }
 
+    /// |Fx|, |Fy| (N) and |Mz| (N·m) while moving along each.
+    pub fn magnitudes(&self) -> [f64; 3] {
+        [self.fx_n, self.fy_n, self.mz_nm]
+    }
+
     /// The body force (Fx, Fy, Mz) the robot supplies against friction at this twist.
     #[inline]
     pub fn force(&self, twist: [f64; 3]) -> [f64; 3] {
@@ -212,53 +226,102 @@ impl SeedFriction {
     }
 }
 
-/// What the `contact` law asks of the robot at one instant.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct ContactTerms {
-    /// Sum of the contact forces as a body generalised force (Fx, Fy, Mz), mapped by Jᵀ.
-    pub body_force: [f64; 3],
+/// One wheel's directions, computed once per robot so the per-sample loop does no
+/// trigonometry (MODEL.md 1: d, a, f and the lever r cos γ).
+#[derive(Debug, Clone, Copy)]
+struct ContactWheel {
+    x_m: f64,
+    y_m: f64,
+    radius_m: f64,
+    conventional: bool,
+    drive: [f64; 2],
+    axle: [f64; 2],
+    roll: [f64; 2],
+    /// r cos γ: the lever of the roller force's drive-direction component about the axle.
+    lever_m: f64,
 }
 
-/// The `contact` law (MODEL.md 3). Fills `wheel_torque_nm` with the torques that add
-/// directly at the wheels, returns the body force from the forces at the contact points.
-/// `sign` is the sign function to use (exact in the quasi-static model, smooth in the
-/// dynamic one).
-#[inline]
-pub fn contact_friction(
-    robot: &Robot,
-    twist: [f64; 3],
-    wheel_rates: &[f64],
-    normal_n: &[f64],
-    sign: impl Fn(f64) -> f64,
-    wheel_torque_nm: &mut [f64],
-) -> ContactTerms {
-    let fr = &robot.friction;
-    let mut body = [0.0; 3];
-    for (i, w) in robot.wheels.iter().enumerate() {
-        let n = normal_n[i];
-        let rate = wheel_rates[i];
-        let v = hub_velocity(w, twist);
-        // Rolling resistance of the wheel itself and the optional viscous term.
-        let mut torque = fr.mu_rolling * n * w.radius_m * sign(rate) + fr.viscous_nm_s_per_rad * rate;
-        let force = if w.is_conventional() {
-            let slip = slip_speed(w, v);
-            let a = w.axle_dir();
-            let k = fr.mu_sliding * n * sign(slip);
-            [k * a[0], k * a[1]]
-        } else {
-            let s = roller_speed(w, v, rate);
-            let f = w.roller_roll_dir();
-            let k = fr.mu_roller * n * sign(s);
-            // The force's component along d acts at the lever r about the axle.
-            torque -= w.radius_m * w.roller_angle_rad.cos() * k;
-            [k * f[0], k * f[1]]
-        };
-        body[0] += force[0];
-        body[1] += force[1];
-        body[2] += w.x_m * force[1] - w.y_m * force[0];
-        wheel_torque_nm[i] = torque;
+/// The `contact` law (MODEL.md 3) for one robot.
+#[derive(Debug, Clone)]
+pub struct ContactModel {
+    wheels: Vec<ContactWheel>,
+    mu_rolling: f64,
+    mu_sliding: f64,
+    mu_roller: f64,
+    viscous_nm_s_per_rad: f64,
+}
+
+impl ContactModel {
+    pub fn new(robot: &Robot) -> ContactModel {
+        let wheels = robot
+            .wheels
+            .iter()
+            .map(|w| ContactWheel {
+                x_m: w.x_m,
+                y_m: w.y_m,
+                radius_m: w.radius_m,
+                conventional: w.is_conventional(),
+                drive: w.drive_dir(),
+                axle: w.axle_dir(),
+                roll: w.roller_roll_dir(),
+                lever_m: w.radius_m * w.roller_angle_rad.cos(),
+            })
+            .collect();
+        let f = &robot.friction;
+        ContactModel {
+            wheels,
+            mu_rolling: f.mu_rolling,
+            mu_sliding: f.mu_sliding,
+            mu_roller: f.mu_roller,
+            viscous_nm_s_per_rad: f.viscous_nm_s_per_rad,
+        }
     }
-    ContactTerms { body_force: body }
+
+    /// Fills `wheel_torque_nm` with the torques that add directly at the wheels and returns
+    /// the contact forces summed into a body generalised force (Fx, Fy, Mz), to be mapped
+    /// by Jᵀ. `sign` is exact in the quasi-static model and smooth in the dynamic one.
+    #[inline]
+    pub fn terms(
+        &self,
+        twist: [f64; 3],
+        wheel_rates: &[f64],
+        normal_n: &[f64],
+        sign: impl Fn(f64) -> f64,
+        wheel_torque_nm: &mut [f64],
+    ) -> [f64; 3] {
+        let mut body = [0.0; 3];
+        for (i, w) in self.wheels.iter().enumerate() {
+            let n = normal_n[i];
+            let rate = wheel_rates[i];
+            // Hub velocity v = (vx − ω y, vy + ω x).
+            let v = [twist[0] - twist[2] * w.y_m, twist[1] + twist[2] * w.x_m];
+            // Rolling resistance of the wheel itself and the optional viscous term.
+            let mut torque =
+                self.mu_rolling * n * w.radius_m * sign(rate) + self.viscous_nm_s_per_rad * rate;
+            let force = if w.conventional {
+                // Lateral sliding at a · v.
+                let slip = w.axle[0] * v[0] + w.axle[1] * v[1];
+                let k = self.mu_sliding * n * sign(slip);
+                [k * w.axle[0], k * w.axle[1]]
+            } else {
+                // Roller spin s = f · (v − r φ̇ d).
+                let rel = [
+                    v[0] - w.radius_m * rate * w.drive[0],
+                    v[1] - w.radius_m * rate * w.drive[1],
+                ];
+                let s = w.roll[0] * rel[0] + w.roll[1] * rel[1];
+                let k = self.mu_roller * n * sign(s);
+                // The force's component along d acts at the lever r about the axle.
+                torque -= w.lever_m * k;
+                [k * w.roll[0], k * w.roll[1]]
+            };
+            body[0] += force[0];
+            body[1] += force[1];
+            body[2] += w.x_m * force[1] - w.y_m * force[0];
+            wheel_torque_nm[i] = torque;
+        }
+        body
+    }
 }
 
 /// The exact sign used by the quasi-static model, with the round-off deadband.

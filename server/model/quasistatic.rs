@@ -5,10 +5,8 @@ use serde::{Deserialize, Serialize};
 
 use super::error::ModelError;
 use super::friction::{
-    FrictionModel, NormalForces, SeedFriction, contact_friction, effective_model,
-    quasi_static_sign,
+    ContactModel, FrictionModel, NormalForces, SeedFriction, effective_model, quasi_static_sign,
 };
-use super::kinematics::dot3;
 use super::robot::Robot;
 use super::series::Series;
 use super::trajectory::Trajectory;
@@ -78,71 +76,117 @@ pub fn run(
 
     let n = robot.wheel_count();
     let kin = &robot.kinematics;
-    let seed = SeedFriction::new(robot);
-    let normals = NormalForces::new(robot);
-    let wheel_inertia: Vec<f64> = (0..n).map(|i| robot.wheel_inertia_kgm2(i)).collect();
     let m = &robot.motor;
-    let inv_kt = 1.0 / m.kt_nm_per_a;
     let (mass, iz, u) = (robot.mass_kg, robot.yaw_inertia_kgm2, options.supply_v);
 
-    let samples = trajectory.sample_count(options.sample_hz);
-    let mut series = Series::with_capacity(n, samples);
-    let mut rates = vec![0.0; n];
-    let mut normal_n = normals.at([0.0, 0.0]);
-    let mut wheel_torque = vec![0.0; n];
-    let mut over_limit = 0usize;
-    let limit = m.current_limit_a.unwrap_or(f64::INFINITY);
+    // Step 1: the imposed motion, as columns so the passes below vectorise.
+    let motion = trajectory.sample_columns(options.sample_hz);
+    let len = motion.len();
+    let [vx, vy, omega] = &motion.twist;
+    let [ax, ay] = &motion.accel_body;
 
-    trajectory.sample(options.sample_hz, |s| {
-        kin.wheel_rates_into(s.twist, &mut rates);
-        // Step 2: inertial force; step 3: friction.
-        let mut force = [mass * s.accel_body[0], mass * s.accel_body[1], iz * s.twist_rate[2]];
-        match friction_used {
-            FrictionModel::Seed => {
-                let f = seed.force(s.twist);
-                force = [force[0] + f[0], force[1] + f[1], force[2] + f[2]];
-                wheel_torque.fill(0.0);
+    // Steps 2-3: the body force F_in + F_f, and (contact model) the direct wheel torques.
+    let mut force: [Vec<f64>; 3] = [
+        ax.iter().map(|a| mass * a).collect(),
+        ay.iter().map(|a| mass * a).collect(),
+        motion.twist_rate[2].iter().map(|a| iz * a).collect(),
+    ];
+    let mut wheel_torque: Vec<Vec<f64>> = Vec::new();
+    match friction_used {
+        FrictionModel::Seed => {
+            let seed = SeedFriction::new(robot);
+            let [fx, fy, mz] = seed.magnitudes();
+            for (f, v) in force[0].iter_mut().zip(vx) {
+                *f += fx * quasi_static_sign(*v);
             }
-            FrictionModel::Contact => {
+            for (f, v) in force[1].iter_mut().zip(vy) {
+                *f += fy * quasi_static_sign(*v);
+            }
+            for (f, v) in force[2].iter_mut().zip(omega) {
+                *f += mz * quasi_static_sign(*v);
+            }
+        }
+        FrictionModel::Contact => {
+            let contact = ContactModel::new(robot);
+            let normals = NormalForces::new(robot);
+            let mut normal_n = normals.at([0.0, 0.0]);
+            let mut rates = vec![0.0; n];
+            let mut torque_k = vec![0.0; n];
+            wheel_torque = vec![vec![0.0; len]; n];
+            for k in 0..len {
+                let twist = motion.twist_at(k);
+                kin.wheel_rates_into(twist, &mut rates);
                 if normals.has_transfer() {
-                    normals.at_into(s.accel_body, &mut normal_n);
+                    normals.at_into([ax[k], ay[k]], &mut normal_n);
                 }
-                let c = contact_friction(
-                    robot,
-                    s.twist,
-                    &rates,
-                    &normal_n,
-                    quasi_static_sign,
-                    &mut wheel_torque,
-                );
-                let f = c.body_force;
-                force = [force[0] + f[0], force[1] + f[1], force[2] + f[2]];
+                let f = contact.terms(twist, &rates, &normal_n, quasi_static_sign, &mut torque_k);
+                for c in 0..3 {
+                    force[c][k] += f[c];
+                }
+                for (col, t) in wheel_torque.iter_mut().zip(&torque_k) {
+                    col[k] = *t;
+                }
             }
         }
-        let mut power = 0.0;
-        for i in 0..n {
-            // Step 4: τ_i = [Jᵀ F]_i + I_w φ̈_i + contact wheel torques.
-            let accel = dot3(kin.h_rows[i], s.twist_rate);
-            let tau = dot3(kin.j_cols[i], force) + wheel_inertia[i] * accel + wheel_torque[i];
-            // Step 5: I = τ / Kt + I0 sgn(φ̇) (+ the motor's viscous loss, 0 by default).
-            let rate = rates[i];
-            let current = tau * inv_kt
-                + m.no_load_current_a * quasi_static_sign(rate)
-                + m.viscous_nm_s_per_rad * rate * inv_kt;
-            if current.abs() > limit {
-                over_limit += 1;
+    }
+
+    // Steps 4-6 per wheel: τ_i = [Jᵀ F]_i + I_w φ̈_i (+ contact torque), I_i = τ_i / Kt +
+    // I0 sgn(φ̇_i) (+ the motor's viscous loss, 0 by default), P = U Σ |I_i|.
+    let inv_kt = 1.0 / m.kt_nm_per_a;
+    let limit = m.current_limit_a.unwrap_or(f64::INFINITY);
+    let mut over_limit = 0usize;
+    let mut power = vec![0.0; len];
+    let mut series = Series {
+        wheel_rad_s: Vec::with_capacity(n),
+        torque_nm: Vec::with_capacity(n),
+        current_a: Vec::with_capacity(n),
+        ..Series::default()
+    };
+    // Slices of one known length let the compiler drop the bounds checks and vectorise.
+    let [dvx, dvy, domega] = &motion.twist_rate;
+    let (vx, vy, omega) = (&vx[..len], &vy[..len], &omega[..len]);
+    let (dvx, dvy, domega) = (&dvx[..len], &dvy[..len], &domega[..len]);
+    let (fx, fy, mz) = (&force[0][..len], &force[1][..len], &force[2][..len]);
+    for i in 0..n {
+        let h = kin.h_rows[i];
+        let j = kin.j_cols[i];
+        let inertia = robot.wheel_inertia_kgm2(i);
+        let rate: Vec<f64> = (0..len)
+            .map(|k| h[0] * vx[k] + h[1] * vy[k] + h[2] * omega[k])
+            .collect();
+        let mut tau: Vec<f64> = (0..len)
+            .map(|k| {
+                let accel = h[0] * dvx[k] + h[1] * dvy[k] + h[2] * domega[k];
+                j[0] * fx[k] + j[1] * fy[k] + j[2] * mz[k] + inertia * accel
+            })
+            .collect();
+        if let Some(direct) = wheel_torque.get(i) {
+            for (t, d) in tau.iter_mut().zip(direct) {
+                *t += d;
             }
-            power += u * current.abs();
-            series.wheel_rad_s[i].push(rate);
-            series.torque_nm[i].push(tau);
-            series.current_a[i].push(current);
         }
-        series.t_s.push(s.t_s);
-        series.x_m.push(s.pose[0]);
-        series.y_m.push(s.pose[1]);
-        series.theta_rad.push(s.pose[2]);
-        series.power_w.push(power);
-    });
+        let current: Vec<f64> = tau
+            .iter()
+            .zip(&rate)
+            .map(|(t, w)| {
+                t * inv_kt
+                    + m.no_load_current_a * quasi_static_sign(*w)
+                    + m.viscous_nm_s_per_rad * w * inv_kt
+            })
+            .collect();
+        for (p, c) in power.iter_mut().zip(&current) {
+            *p += u * c.abs();
+        }
+        over_limit += current.iter().filter(|c| c.abs() > limit).count();
+        series.wheel_rad_s.push(rate);
+        series.torque_nm.push(tau);
+        series.current_a.push(current);
+    }
+    series.t_s = motion.t_s;
+    series.x_m = motion.x_m;
+    series.y_m = motion.y_m;
+    series.theta_rad = motion.theta_rad;
+    series.power_w = power;
     if over_limit > 0 {
         warnings.push(format!(
             "the current exceeds the driver's limit of {limit} A in {over_limit} motor samples; \

@@ -348,13 +348,17 @@ impl Robot {
         let wheels = expand_wheels(doc, &mut check);
         // Stop before the kinematics if the wheels themselves are bad.
         if !check.is_empty() {
-            return check.finish().map(|_| unreachable!());
+            return Err(check.into_error());
         }
         let wheels = wheels.unwrap_or_default();
         let kinematics = Kinematics::new(&wheels);
         if kinematics.rank < 2 {
             check.fail(
-                if doc.layout.is_some() { "layout" } else { "wheels" },
+                if doc.layout.is_some() {
+                    "layout"
+                } else {
+                    "wheels"
+                },
                 format!(
                     "the wheel set can produce only {} independent body motion(s); at least 2 \
                      (forward and turning) are needed",
@@ -412,7 +416,10 @@ impl Robot {
 
     /// The roller angle |γ| of a Mecanum robot (mean over the wheels).
     pub fn roller_angle_abs_rad(&self) -> f64 {
-        self.wheels.iter().map(|w| w.roller_angle_rad.abs()).sum::<f64>()
+        self.wheels
+            .iter()
+            .map(|w| w.roller_angle_rad.abs())
+            .sum::<f64>()
             / self.wheels.len() as f64
     }
 }
@@ -426,7 +433,10 @@ fn footprint(wheels: &[Wheel]) -> (f64, f64) {
 fn classify(wheels: &[Wheel]) -> Architecture {
     let close = |a: f64, b: f64| (a - b).abs() < 1e-6;
     let first = wheels[0].roller_angle_rad.abs();
-    if !wheels.iter().all(|w| close(w.roller_angle_rad.abs(), first)) {
+    if !wheels
+        .iter()
+        .all(|w| close(w.roller_angle_rad.abs(), first))
+    {
         return Architecture::Mixed;
     }
     if first < ROLLER_EPS_RAD {

@@ -62,7 +62,9 @@ impl Series {
     /// Column names in API.md's order.
     pub fn column_names(&self) -> Vec<String> {
         let n = self.wheel_count();
-        let mut names: Vec<String> = ["t_s", "x_m", "y_m", "theta_rad"].map(String::from).to_vec();
+        let mut names: Vec<String> = ["t_s", "x_m", "y_m", "theta_rad"]
+            .map(String::from)
+            .to_vec();
         names.extend((1..=n).map(|i| format!("w{i}")));
         names.extend((1..=n).map(|i| format!("tau{i}")));
         names.extend((1..=n).map(|i| format!("i{i}")));

@@ -187,7 +187,11 @@ impl Profile {
         if tau < ta {
             (0.5 * a * tau * tau, a * tau, a)
         } else if tau < ta + tc {
-            (0.5 * a * ta * ta + self.peak_speed * (tau - ta), self.peak_speed, 0.0)
+            (
+                0.5 * a * ta * ta + self.peak_speed * (tau - ta),
+                self.peak_speed,
+                0.0,
+            )
         } else {
             let rest = (self.duration_s() - tau).max(0.0);
             (self.distance - 0.5 * a * rest * rest, a * rest, -a)
@@ -203,9 +207,15 @@ pub enum Geometry {
         start: [f64; 2],
         dir: [f64; 2],
         heading: f64,
+        /// `dir` in the body frame, Rᵀ(θ) dir (computed once).
+        body_dir: [f64; 2],
     },
     /// Rotation in place by `sign` × s.
-    Rotate { pos: [f64; 2], heading: f64, sign: f64 },
+    Rotate {
+        pos: [f64; 2],
+        heading: f64,
+        sign: f64,
+    },
     /// Arc about `center`; the angle about the centre is `phi0 + sign s / radius`.
     Arc {
         center: [f64; 2],
@@ -246,6 +256,64 @@ pub struct MotionState {
     pub segment: usize,
 }
 
+/// Sampled motion, one vector per quantity (see `MotionState` for the meanings).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MotionColumns {
+    pub t_s: Vec<f64>,
+    pub x_m: Vec<f64>,
+    pub y_m: Vec<f64>,
+    pub theta_rad: Vec<f64>,
+    /// Body twist (vx, vy, ω).
+    pub twist: [Vec<f64>; 3],
+    /// Its time derivative (v̇x, v̇y, ω̇).
+    pub twist_rate: [Vec<f64>; 3],
+    /// Body-frame acceleration (a_x, a_y).
+    pub accel_body: [Vec<f64>; 2],
+}
+
+impl MotionColumns {
+    fn zeroed(n: usize) -> MotionColumns {
+        let col = || vec![0.0; n];
+        MotionColumns {
+            t_s: col(),
+            x_m: col(),
+            y_m: col(),
+            theta_rad: col(),
+            twist: [col(), col(), col()],
+            twist_rate: [col(), col(), col()],
+            accel_body: [col(), col()],
+        }
+    }
+
+    #[inline]
+    fn set(&mut self, k: usize, s: &MotionState) {
+        self.t_s[k] = s.t_s;
+        self.x_m[k] = s.pose[0];
+        self.y_m[k] = s.pose[1];
+        self.theta_rad[k] = s.pose[2];
+        for c in 0..3 {
+            self.twist[c][k] = s.twist[c];
+            self.twist_rate[c][k] = s.twist_rate[c];
+        }
+        self.accel_body[0][k] = s.accel_body[0];
+        self.accel_body[1][k] = s.accel_body[1];
+    }
+
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    /// The body twist at sample k.
+    #[inline]
+    pub fn twist_at(&self, k: usize) -> [f64; 3] {
+        [self.twist[0][k], self.twist[1][k], self.twist[2][k]]
+    }
+}
+
 /// A validated trajectory, ready to sample.
 #[derive(Debug, Clone)]
 pub struct Trajectory {
@@ -277,15 +345,25 @@ impl Trajectory {
         check.finite("start.x_m", doc.start.x_m);
         check.finite("start.y_m", doc.start.y_m);
         check.finite("start.theta_deg", doc.start.theta_deg);
-        let start = [doc.start.x_m, doc.start.y_m, doc.start.theta_deg.to_radians()];
+        let start = [
+            doc.start.x_m,
+            doc.start.y_m,
+            doc.start.theta_deg.to_radians(),
+        ];
         match (&doc.commanded, doc.segments.is_empty()) {
             (Some(_), false) => {
-                check.fail("commanded", "give either `segments` or `commanded`, not both");
-                return check.finish().map(|_| unreachable!());
+                check.fail(
+                    "commanded",
+                    "give either `segments` or `commanded`, not both",
+                );
+                Err(check.into_error())
             }
             (None, true) => {
-                check.fail("segments", "the trajectory has no segments and no commanded series");
-                return check.finish().map(|_| unreachable!());
+                check.fail(
+                    "segments",
+                    "the trajectory has no segments and no commanded series",
+                );
+                Err(check.into_error())
             }
             (Some(commands), true) => {
                 let samples = check_commands(commands, &mut check);
@@ -303,10 +381,10 @@ impl Trajectory {
                 check.finish()?;
                 let primitives = plan(doc, start);
                 if primitives.iter().all(|p| p.duration_s <= 0.0) {
-                    return Err(ModelError::Invalid(vec![super::error::FieldError {
-                        path: "segments".into(),
-                        message: "the trajectory does not move and lasts no time".into(),
-                    }]));
+                    return Err(ModelError::invalid(
+                        "segments",
+                        "the trajectory does not move and lasts no time",
+                    ));
                 }
                 Ok(Trajectory {
                     mode: doc.mode,
@@ -350,7 +428,13 @@ impl Trajectory {
     pub fn sample(&self, sample_hz: f64, mut visit: impl FnMut(&MotionState)) {
         let total = self.duration_s();
         let count = self.sample_count(sample_hz);
-        let time = |k: usize| if k + 1 == count { total } else { k as f64 / sample_hz };
+        let time = |k: usize| {
+            if k + 1 == count {
+                total
+            } else {
+                k as f64 / sample_hz
+            }
+        };
         match &self.kind {
             Kind::Profiled(prims) => {
                 let mut cursor = 0;
@@ -382,7 +466,11 @@ impl Trajectory {
                         a[2] + w * (b[2] - a[2]),
                         a[3] + w * (b[3] - a[3]),
                     ];
-                    let rate = [(b[1] - a[1]) / span, (b[2] - a[2]) / span, (b[3] - a[3]) / span];
+                    let rate = [
+                        (b[1] - a[1]) / span,
+                        (b[2] - a[2]) / span,
+                        (b[3] - a[3]) / span,
+                    ];
                     if k > 0 {
                         // Midpoint rule on the interpolated twist.
                         let dt = t - last_t;
@@ -412,6 +500,63 @@ impl Trajectory {
         }
     }
 
+    /// All samples as columns, the layout the models compute on.
+    pub fn sample_columns(&self, sample_hz: f64) -> MotionColumns {
+        let count = self.sample_count(sample_hz);
+        let mut c = MotionColumns::zeroed(count);
+        match &self.kind {
+            // The hot path of the benchmark: write in place, no per-sample push.
+            Kind::Profiled(prims) => {
+                let total = self.duration_s();
+                let mut cursor = 0;
+                let MotionColumns {
+                    t_s,
+                    x_m,
+                    y_m,
+                    theta_rad,
+                    twist,
+                    twist_rate,
+                    accel_body,
+                } = &mut c;
+                let [vx, vy, om] = twist;
+                let [dvx, dvy, dom] = twist_rate;
+                let [ax, ay] = accel_body;
+                let rows = t_s
+                    .iter_mut()
+                    .zip(x_m.iter_mut().zip(y_m.iter_mut().zip(theta_rad.iter_mut())))
+                    .zip(vx.iter_mut().zip(vy.iter_mut().zip(om.iter_mut())))
+                    .zip(dvx.iter_mut().zip(dvy.iter_mut().zip(dom.iter_mut())))
+                    .zip(ax.iter_mut().zip(ay.iter_mut()));
+                for (k, ((((t, (x, (y, th))), (v0, (v1, v2))), (d0, (d1, d2))), (a0, a1))) in
+                    rows.enumerate()
+                {
+                    let time = if k + 1 == count {
+                        total
+                    } else {
+                        k as f64 / sample_hz
+                    };
+                    while cursor + 1 < prims.len() && time >= prims[cursor + 1].t0_s {
+                        cursor += 1;
+                    }
+                    let s = eval_primitive(&prims[cursor], time);
+                    *t = s.t_s;
+                    (*x, *y, *th) = (s.pose[0], s.pose[1], s.pose[2]);
+                    (*v0, *v1, *v2) = (s.twist[0], s.twist[1], s.twist[2]);
+                    (*d0, *d1, *d2) = (s.twist_rate[0], s.twist_rate[1], s.twist_rate[2]);
+                    (*a0, *a1) = (s.accel_body[0], s.accel_body[1]);
+                }
+            }
+            Kind::Commanded(_) => {
+                let mut k = 0;
+                self.sample(sample_hz, |s| {
+                    c.set(k, s);
+                    k += 1;
+                });
+            }
+        }
+        c
+    }
+
     /// All samples in a vector (tests and plots; the simulation streams instead).
     pub fn samples(&self, sample_hz: f64) -> Vec<MotionState> {
         let mut out = Vec::with_capacity(self.sample_count(sample_hz));
@@ -428,7 +573,11 @@ impl Trajectory {
                 .filter(|p| p.duration_s > 0.0)
                 .flat_map(|p| {
                     let mid = p.t0_s + 0.5 * p.duration_s;
-                    let probes = [p.t0_s + 0.25 * p.duration_s, mid, p.t0_s + 0.75 * p.duration_s];
+                    let probes = [
+                        p.t0_s + 0.25 * p.duration_s,
+                        mid,
+                        p.t0_s + 0.75 * p.duration_s,
+                    ];
                     probes.map(|t| (p.segment, eval_primitive(p, t).twist))
                 })
                 .collect(),
@@ -449,7 +598,10 @@ fn accel_from_rate(twist: [f64; 3], rate: [f64; 3]) -> [f64; 2] {
 
 fn check_commands(commands: &[CommandDoc], check: &mut Checker) -> Vec<[f64; 4]> {
     if commands.len() < 2 {
-        check.fail("commanded", format!("needs at least 2 samples, got {}", commands.len()));
+        check.fail(
+            "commanded",
+            format!("needs at least 2 samples, got {}", commands.len()),
+        );
     }
     let mut out = Vec::with_capacity(commands.len());
     for (i, c) in commands.iter().enumerate() {
@@ -457,7 +609,11 @@ fn check_commands(commands: &[CommandDoc], check: &mut Checker) -> Vec<[f64; 4]>
         check.finite(format!("commanded[{i}].vx_m_s"), c.vx_m_s);
         check.finite(format!("commanded[{i}].vy_m_s"), c.vy_m_s);
         check.finite(format!("commanded[{i}].omega_rad_s"), c.omega_rad_s);
-        if i > 0 && c.t_s.is_finite() && commands[i - 1].t_s.is_finite() && c.t_s <= commands[i - 1].t_s {
+        if i > 0
+            && c.t_s.is_finite()
+            && commands[i - 1].t_s.is_finite()
+            && c.t_s <= commands[i - 1].t_s
+        {
             check.fail(
                 format!("commanded[{i}].t_s"),
                 format!(
@@ -475,7 +631,11 @@ fn check_commands(commands: &[CommandDoc], check: &mut Checker) -> Vec<[f64; 4]>
 fn check_segment(i: usize, seg: &SegmentDoc, check: &mut Checker) {
     let p = |field: &str| format!("segments[{i}].{field}");
     match *seg {
-        SegmentDoc::Line { length_m, dx_m, dy_m } => match (length_m, dx_m.is_some() || dy_m.is_some()) {
+        SegmentDoc::Line {
+            length_m,
+            dx_m,
+            dy_m,
+        } => match (length_m, dx_m.is_some() || dy_m.is_some()) {
             (Some(_), true) => check.fail(
                 format!("segments[{i}]"),
                 "a line takes `length_m` or `dx_m`/`dy_m`, not both",
@@ -491,7 +651,10 @@ fn check_segment(i: usize, seg: &SegmentDoc, check: &mut Checker) {
             }
         },
         SegmentDoc::Rotate { angle_deg } => check.finite(p("angle_deg"), angle_deg),
-        SegmentDoc::Arc { radius_m, angle_deg } => {
+        SegmentDoc::Arc {
+            radius_m,
+            angle_deg,
+        } => {
             check.positive(p("radius_m"), radius_m);
             check.finite(p("angle_deg"), angle_deg);
         }
@@ -537,7 +700,11 @@ impl Planner {
         if angle.abs() <= HEADING_TOLERANCE_RAD {
             return;
         }
-        let profile = Profile::new(angle, self.limits.omega_max_rad_s, self.limits.alpha_max_rad_s2);
+        let profile = Profile::new(
+            angle,
+            self.limits.omega_max_rad_s,
+            self.limits.alpha_max_rad_s2,
+        );
         let geometry = Geometry::Rotate {
             pos: self.pos,
             heading: self.heading,
@@ -549,10 +716,12 @@ impl Planner {
 
     fn translate(&mut self, dir: [f64; 2], length: f64, segment: usize) {
         let profile = Profile::new(length, self.limits.v_max_m_s, self.limits.a_max_m_s2);
+        let (sin, cos) = self.heading.sin_cos();
         let geometry = Geometry::Translate {
             start: self.pos,
             dir,
             heading: self.heading,
+            body_dir: [cos * dir[0] + sin * dir[1], -sin * dir[0] + cos * dir[1]],
         };
         self.push(profile, geometry, segment);
         self.pos = [self.pos[0] + dir[0] * length, self.pos[1] + dir[1] * length];
@@ -571,7 +740,10 @@ impl Planner {
             (l.v_max_m_s, l.a_max_m_s2)
         };
         let (sh, ch) = self.heading.sin_cos();
-        let center = [self.pos[0] - sign * radius * sh, self.pos[1] + sign * radius * ch];
+        let center = [
+            self.pos[0] - sign * radius * sh,
+            self.pos[1] + sign * radius * ch,
+        ];
         let phi0 = (self.pos[1] - center[1]).atan2(self.pos[0] - center[0]);
         let geometry = Geometry::Arc {
             center,
@@ -581,9 +753,16 @@ impl Planner {
             heading: self.heading,
             follow_tangent,
         };
-        self.push(Profile::new(radius * angle.abs(), v_lim, a_lim), geometry, segment);
+        self.push(
+            Profile::new(radius * angle.abs(), v_lim, a_lim),
+            geometry,
+            segment,
+        );
         let phi1 = phi0 + angle;
-        self.pos = [center[0] + radius * phi1.cos(), center[1] + radius * phi1.sin()];
+        self.pos = [
+            center[0] + radius * phi1.cos(),
+            center[1] + radius * phi1.sin(),
+        ];
         if follow_tangent {
             self.heading += angle;
         }
@@ -618,7 +797,10 @@ fn plan(doc: &TrajectoryDoc, start: [f64; 3]) -> Vec<Primitive> {
     let mut turned = false;
     for (i, seg) in doc.segments.iter().enumerate() {
         match *seg {
-            SegmentDoc::Line { length_m: Some(len), .. } => {
+            SegmentDoc::Line {
+                length_m: Some(len),
+                ..
+            } => {
                 if len > 0.0 {
                     p.translate([p.heading.cos(), p.heading.sin()], len, i);
                 }
@@ -639,7 +821,10 @@ fn plan(doc: &TrajectoryDoc, start: [f64; 3]) -> Vec<Primitive> {
                 p.translate([dx / len, dy / len], len, i);
             }
             SegmentDoc::Rotate { angle_deg } => p.rotate(angle_deg.to_radians(), i),
-            SegmentDoc::Arc { radius_m, angle_deg } => {
+            SegmentDoc::Arc {
+                radius_m,
+                angle_deg,
+            } => {
                 if angle_deg != 0.0 {
                     p.arc(radius_m, angle_deg.to_radians(), differential, i);
                 }
@@ -663,24 +848,31 @@ fn eval_primitive(p: &Primitive, t: f64) -> MotionState {
     let tau = (t - p.t0_s).clamp(0.0, p.duration_s);
     let (s, sd, sdd) = p.profile.at(tau);
     let (pose, twist, rate, accel_body) = match p.geometry {
-        Geometry::Translate { start, dir, heading } => {
-            let (sin, cos) = heading.sin_cos();
-            // Rᵀ(θ) applied to the world direction.
-            let body = [cos * dir[0] + sin * dir[1], -sin * dir[0] + cos * dir[1]];
-            (
-                [start[0] + dir[0] * s, start[1] + dir[1] * s, heading],
-                [body[0] * sd, body[1] * sd, 0.0],
-                [body[0] * sdd, body[1] * sdd, 0.0],
-                [body[0] * sdd, body[1] * sdd],
-            )
-        }
+        Geometry::Translate {
+            start,
+            dir,
+            heading,
+            body_dir: body,
+        } => (
+            [start[0] + dir[0] * s, start[1] + dir[1] * s, heading],
+            [body[0] * sd, body[1] * sd, 0.0],
+            [body[0] * sdd, body[1] * sdd, 0.0],
+            [body[0] * sdd, body[1] * sdd],
+        ),
         Geometry::Rotate { pos, heading, sign } => (
             [pos[0], pos[1], heading + sign * s],
             [0.0, 0.0, sign * sd],
             [0.0, 0.0, sign * sdd],
             [0.0, 0.0],
         ),
-        Geometry::Arc { center, radius, phi0, sign, heading, follow_tangent } => {
+        Geometry::Arc {
+            center,
+            radius,
+            phi0,
+            sign,
+            heading,
+            follow_tangent,
+        } => {
             let phi = phi0 + sign * s / radius;
             let (sp, cp) = phi.sin_cos();
             let tangent = [-sign * sp, sign * cp];
@@ -690,7 +882,11 @@ fn eval_primitive(p: &Primitive, t: f64) -> MotionState {
                 sdd * tangent[1] - sd * sd / radius * sp,
             ];
             let (theta, omega, omega_dot) = if follow_tangent {
-                (heading + sign * s / radius, sign * sd / radius, sign * sdd / radius)
+                (
+                    heading + sign * s / radius,
+                    sign * sd / radius,
+                    sign * sdd / radius,
+                )
             } else {
                 (heading, 0.0, 0.0)
             };
@@ -708,7 +904,9 @@ fn eval_primitive(p: &Primitive, t: f64) -> MotionState {
                 ab,
             )
         }
-        Geometry::Hold { pos, heading } => ([pos[0], pos[1], heading], [0.0; 3], [0.0; 3], [0.0; 2]),
+        Geometry::Hold { pos, heading } => {
+            ([pos[0], pos[1], heading], [0.0; 3], [0.0; 3], [0.0; 2])
+        }
     };
     MotionState {
         t_s: t,

@@ -1,0 +1,97 @@
+//! The command line: `omnisim simulate NAME|FILE` prints the SUMMARY as JSON.
+
+use std::process::Command;
+
+fn omnisim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_omnisim"))
+}
+
+#[test]
+fn simulate_a_bundled_scenario_prints_its_summary_and_writes_the_csv() {
+    let dir = std::env::temp_dir().join(format!("omnisim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("series.csv");
+    let out = omnisim()
+        .args(["simulate", "paperC-mecanum-square", "--csv"])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["summary"]["motors"].as_array().unwrap().len(), 4);
+    assert_eq!(v["friction"], "seed");
+    let expected = omnisim::simulation::simulate(
+        &omnisim::scenarios::find("paperC-mecanum-square")
+            .unwrap()
+            .request(),
+    )
+    .unwrap();
+    assert_eq!(
+        v["summary"],
+        serde_json::to_value(&expected.summary).unwrap()
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t_s,x_m,y_m,theta_rad,w1,w2,w3,w4,tau1,tau2,tau3,tau4,i1,i2,i3,i4,p_w"
+    );
+    assert_eq!(lines.count(), 10_001);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn simulate_with_overrides_and_table() {
+    let out = omnisim()
+        .args([
+            "simulate",
+            "paperC-mecanum-square",
+            "--friction",
+            "contact",
+            "--supply-v",
+            "24",
+            "--table",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("contact friction") && text.contains("24 V") && text.contains("M4"),
+        "{text}"
+    );
+}
+
+#[test]
+fn an_unknown_scenario_fails_and_lists_the_bundled_ones() {
+    let out = omnisim()
+        .args(["simulate", "no-such-scenario"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.contains("no-such-scenario") && err.contains("paperC-omni-square"),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_invalid_scenario_file_names_the_bad_field() {
+    let dir = std::env::temp_dir().join(format!("omnisim-cli-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut s: serde_json::Value =
+        serde_json::from_str(&omnisim::scenarios::raw("paperC-omni-square").unwrap()).unwrap();
+    s["robot"]["mass_kg"] = serde_json::json!(-23.0);
+    let file = dir.join("bad.json");
+    std::fs::write(&file, s.to_string()).unwrap();
+    let out = omnisim().arg("simulate").arg(&file).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("robot.mass_kg"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
