@@ -22,10 +22,10 @@ fn mecanum_h_and_j_match_the_closed_form_of_model_md() {
         [1.0, -1.0, k],
     ];
     for (i, row) in h.iter().enumerate() {
-        for c in 0..3 {
+        for (c, value) in row.iter().enumerate() {
             assert_close(
                 robot.kinematics.h[(i, c)],
-                row[c] / r,
+                value / r,
                 1e-12,
                 &format!("H[{i},{c}]"),
             );
