@@ -1,1 +1,338 @@
-fn main() {}
+//! End-to-end benchmark of the service on loopback (issue 3, Performance):
+//! sustained throughput of paper C square runs (submit, simulate, store series, summary
+//! readable), p50/p99 latency of `POST /api/runs` and `GET /api/runs/{id}` under 50
+//! concurrent clients, and the time to serve a 10 000-sample series as CSV.
+//!
+//! `cargo bench --bench service` (set `OMNISIM_BENCH_RUNS` to change the run count).
+
+use std::time::{Duration, Instant};
+
+use omnisim::config::ServeConfig;
+use omnisim::startup::Application;
+use serde_json::{Value, json};
+
+struct Server {
+    base: String,
+    shutdown: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+    _dir: tempfile::TempDir,
+}
+
+impl Server {
+    fn start(queue_limit: usize) -> Server {
+        let dir = tempfile::tempdir().unwrap();
+        let mut config = ServeConfig::local(format!(
+            "sqlite://{}",
+            dir.path().join("bench.db").display()
+        ));
+        config.queue_limit = queue_limit;
+        let (addr_tx, addr_rx) = std::sync::mpsc::channel();
+        let (shutdown_tx, shutdown_rx) = tokio::sync::oneshot::channel::<()>();
+        let thread = std::thread::spawn(move || {
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .enable_all()
+                .build()
+                .unwrap();
+            runtime.block_on(async move {
+                let app = Application::build(config).await.unwrap();
+                addr_tx.send(app.local_addr()).unwrap();
+                app.run_until(async {
+                    let _ = shutdown_rx.await;
+                })
+                .await
+                .unwrap();
+            });
+        });
+        let addr = addr_rx.recv().unwrap();
+        Server {
+            base: format!("http://{addr}"),
+            shutdown: Some(shutdown_tx),
+            thread: Some(thread),
+            _dir: dir,
+        }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        if let Some(tx) = self.shutdown.take() {
+            let _ = tx.send(());
+        }
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn percentile(sorted: &[Duration], p: f64) -> Duration {
+    if sorted.is_empty() {
+        return Duration::ZERO;
+    }
+    let k = ((sorted.len() as f64 - 1.0) * p).round() as usize;
+    sorted[k]
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+async fn wait_idle(client: &reqwest::Client, base: &str) {
+    loop {
+        let h: Value = client
+            .get(format!("{base}/api/health"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        if h["queue"]["queued"] == 0 && h["queue"]["running"] == 0 {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+}
+
+/// Submits `n` paper C square runs from 8 clients (retrying on 429), waits until all are
+/// done and their summaries readable.
+async fn throughput(n: usize) {
+    let server = Server::start(100_000);
+    let base = server.base.clone();
+    let client = reqwest::Client::new();
+    let body = json!({"scenario": "paperC-omni-square"});
+    // Warm up (page cache, allocator, connections).
+    for _ in 0..20 {
+        client
+            .post(format!("{base}/api/runs"))
+            .json(&body)
+            .send()
+            .await
+            .unwrap();
+    }
+    wait_idle(&client, &base).await;
+
+    let start = Instant::now();
+    let clients = 8;
+    let mut tasks = Vec::new();
+    for c in 0..clients {
+        let client = client.clone();
+        let base = base.clone();
+        let body = body.clone();
+        tasks.push(tokio::spawn(async move {
+            let mut ids = Vec::new();
+            for _ in (c..n).step_by(clients) {
+                loop {
+                    let r = client
+                        .post(format!("{base}/api/runs"))
+                        .json(&body)
+                        .send()
+                        .await
+                        .unwrap();
+                    if r.status().as_u16() == 202 {
+                        let v: Value = r.json().await.unwrap();
+                        ids.push(v["id"].as_str().unwrap().to_string());
+                        break;
+                    }
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                }
+            }
+            ids
+        }));
+    }
+    let mut ids = Vec::new();
+    for t in tasks {
+        ids.extend(t.await.unwrap());
+    }
+    let submitted = start.elapsed();
+    wait_idle(&client, &base).await;
+    let finished = start.elapsed();
+    // Every summary readable (not part of the timed window).
+    let mut checked = 0;
+    for id in ids.iter().step_by(10) {
+        let run: Value = client
+            .get(format!("{base}/api/runs/{id}"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        assert_eq!(run["status"], "done");
+        assert!(run["summary"]["total"]["energy_j"].is_number());
+        checked += 1;
+    }
+    let compute: Vec<f64> = {
+        let page: Value = client
+            .get(format!("{base}/api/runs?limit=500"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        page["items"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|r| r["compute_ms"].as_f64())
+            .collect()
+    };
+    let mean_compute = compute.iter().sum::<f64>() / compute.len().max(1) as f64;
+    println!(
+        "throughput: {n} paper C square runs (10 001 samples each) submitted in {:.2} s, all done in {:.2} s: {:.0} runs/s \
+         (simulate + encode per run {:.2} ms mean; {checked} summaries checked)",
+        submitted.as_secs_f64(),
+        finished.as_secs_f64(),
+        n as f64 / finished.as_secs_f64(),
+        mean_compute
+    );
+}
+
+/// 50 clients, each: POST a run, GET it, repeat; workers simulate meanwhile.
+async fn latency(rounds: usize) {
+    let server = Server::start(100_000);
+    let base = server.base.clone();
+    let body = json!({"scenario": "paperC-omni-square"});
+    let mut tasks = Vec::new();
+    let start = Instant::now();
+    for _ in 0..50 {
+        let base = base.clone();
+        let body = body.clone();
+        tasks.push(tokio::spawn(async move {
+            let client = reqwest::Client::new();
+            let (mut post, mut get) = (Vec::new(), Vec::new());
+            for _ in 0..rounds {
+                let t = Instant::now();
+                let r = client
+                    .post(format!("{base}/api/runs"))
+                    .json(&body)
+                    .send()
+                    .await
+                    .unwrap();
+                assert_eq!(r.status().as_u16(), 202);
+                let v: Value = r.json().await.unwrap();
+                post.push(t.elapsed());
+                let id = v["id"].as_str().unwrap().to_string();
+                let t = Instant::now();
+                let r = client
+                    .get(format!("{base}/api/runs/{id}"))
+                    .send()
+                    .await
+                    .unwrap();
+                assert_eq!(r.status().as_u16(), 200);
+                let _ = r.bytes().await.unwrap();
+                get.push(t.elapsed());
+            }
+            (post, get)
+        }));
+    }
+    let (mut post, mut get) = (Vec::new(), Vec::new());
+    for t in tasks {
+        let (p, g) = t.await.unwrap();
+        post.extend(p);
+        get.extend(g);
+    }
+    let elapsed = start.elapsed();
+    post.sort();
+    get.sort();
+    println!(
+        "latency, 50 clients, {} POST + {} GET in {:.2} s while 2 workers simulate:\n  POST /api/runs      p50 {:.2} ms  p99 {:.2} ms  max {:.2} ms\n  GET /api/runs/{{id}}  p50 {:.2} ms  p99 {:.2} ms  max {:.2} ms",
+        post.len(),
+        get.len(),
+        elapsed.as_secs_f64(),
+        ms(percentile(&post, 0.5)),
+        ms(percentile(&post, 0.99)),
+        ms(percentile(&post, 1.0)),
+        ms(percentile(&get, 0.5)),
+        ms(percentile(&get, 0.99)),
+        ms(percentile(&get, 1.0)),
+    );
+    drop(server);
+}
+
+/// Time to serve one 10 001-sample, 17-column series as CSV, idle server.
+async fn csv(repeats: usize) {
+    let server = Server::start(100);
+    let base = server.base.clone();
+    let client = reqwest::Client::new();
+    let v: Value = client
+        .post(format!("{base}/api/runs"))
+        .json(&json!({"scenario": "paperC-mecanum-square"}))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let id = v["id"].as_str().unwrap().to_string();
+    wait_idle(&client, &base).await;
+    let url = format!("{base}/api/runs/{id}/series?format=csv");
+    let mut times = Vec::new();
+    let mut bytes = 0;
+    for _ in 0..repeats {
+        let t = Instant::now();
+        let body = client
+            .get(&url)
+            .send()
+            .await
+            .unwrap()
+            .bytes()
+            .await
+            .unwrap();
+        times.push(t.elapsed());
+        bytes = body.len();
+    }
+    let lines = client
+        .get(&url)
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap()
+        .lines()
+        .count();
+    times.sort();
+    println!(
+        "series CSV: {} samples, {:.1} MB: p50 {:.2} ms  p99 {:.2} ms  min {:.2} ms (request to last byte, {repeats} requests)",
+        lines - 1,
+        bytes as f64 / 1e6,
+        ms(percentile(&times, 0.5)),
+        ms(percentile(&times, 0.99)),
+        ms(percentile(&times, 0.0)),
+    );
+    let json_url = format!("{base}/api/runs/{id}/series?format=json");
+    let mut jt = Vec::new();
+    for _ in 0..repeats / 4 {
+        let t = Instant::now();
+        let _ = client
+            .get(&json_url)
+            .send()
+            .await
+            .unwrap()
+            .bytes()
+            .await
+            .unwrap();
+        jt.push(t.elapsed());
+    }
+    jt.sort();
+    println!("series JSON: p50 {:.2} ms", ms(percentile(&jt, 0.5)));
+}
+
+fn main() {
+    // `cargo test --benches` runs bench binaries with `--bench` absent: keep it quick.
+    let quick = !std::env::args().any(|a| a == "--bench");
+    let runs: usize = std::env::var("OMNISIM_BENCH_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(if quick { 20 } else { 2000 });
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        throughput(runs).await;
+        latency(if quick { 1 } else { 40 }).await;
+        csv(if quick { 4 } else { 200 }).await;
+    });
+}

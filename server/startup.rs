@@ -44,6 +44,8 @@ impl Application {
         let (shutdown_tx, shutdown_rx) = watch::channel(false);
         let grace = Duration::from_secs_f64(config.shutdown_grace_s.max(0.0));
         let state = AppState {
+            intake: crate::jobs::intake::Intake::start(db.writer.clone()),
+            series_cache: Arc::new(crate::routes::cache::SeriesCache::new(64 * 1024 * 1024)),
             db,
             queue: Arc::new(Queue::new(config.queue_limit, workers, queued)),
             config: Arc::new(config),

@@ -7,12 +7,18 @@ use tokio::sync::watch;
 use crate::config::ServeConfig;
 use crate::db::Db;
 use crate::jobs::Queue;
+use crate::jobs::intake::Intake;
+use crate::routes::cache::SeriesCache;
 
 #[derive(Clone)]
 pub struct AppState {
     pub db: Db,
     pub queue: Arc<Queue>,
     pub config: Arc<ServeConfig>,
+    /// Writes submitted runs in batches.
+    pub intake: Intake,
+    /// Rendered series of done runs (they never change).
+    pub series_cache: Arc<SeriesCache>,
     /// Turns true when the server starts shutting down (SSE streams end, workers stop).
     pub shutdown: watch::Receiver<bool>,
 }

@@ -53,6 +53,28 @@ pub async fn insert(conn: &mut sqlx::SqliteConnection, run: &NewRun) -> sqlx::Re
     .await
 }
 
+/// Queues several runs in one statement (atomic: all or none).
+pub async fn insert_many(pool: &SqlitePool, new_runs: &[NewRun]) -> sqlx::Result<()> {
+    if new_runs.is_empty() {
+        return Ok(());
+    }
+    let created_at = now();
+    let mut q = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
+        "INSERT INTO runs (id, status, label, scenario, comparison_id, request, created_at) ",
+    );
+    q.push_values(new_runs, |mut b, run| {
+        b.push_bind(&run.id)
+            .push_bind("queued")
+            .push_bind(&run.label)
+            .push_bind(&run.scenario)
+            .push_bind(&run.comparison_id)
+            .push_bind(&run.request)
+            .push_bind(&created_at);
+    });
+    q.build().execute(pool).await?;
+    Ok(())
+}
+
 pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<RunRow>> {
     sqlx::query_as(sqlx::AssertSqlSafe(format!(
         "SELECT {COLUMNS} FROM runs WHERE id = ?"
@@ -141,11 +163,8 @@ pub async fn finish_done(
         tx.rollback().await?;
         return Ok(false);
     }
-    // A re-run after a crash replaces whatever an earlier attempt stored.
-    sqlx::query("DELETE FROM run_series WHERE run_seq = ?")
-        .bind(seq)
-        .execute(&mut *tx)
-        .await?;
+    // No earlier attempt can have left series: they are stored in the same transaction
+    // that marks the run done, and a done run is never claimed again.
     series::insert(&mut tx, seq, channels).await?;
     tx.commit().await?;
     Ok(true)

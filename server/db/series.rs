@@ -38,14 +38,19 @@ impl StoredSeries {
 
 pub fn encode_column(values: &[f64]) -> Vec<u8> {
     let n = values.len();
-    let mut planes = vec![0u8; n * 8];
+    let mut xored = Vec::with_capacity(n);
     let mut previous = 0u64;
-    for (k, v) in values.iter().enumerate() {
+    for v in values {
         let bits = v.to_bits();
-        let x = (bits ^ previous).to_le_bytes();
+        xored.push(bits ^ previous);
         previous = bits;
-        for (plane, byte) in x.iter().enumerate() {
-            planes[plane * n + k] = *byte;
+    }
+    // Plane by plane, so each pass is a simple, vectorisable loop.
+    let mut planes = vec![0u8; n * 8];
+    for (plane, out) in planes.chunks_exact_mut(n.max(1)).enumerate().take(8) {
+        let shift = 8 * plane as u32;
+        for (byte, x) in out.iter_mut().zip(&xored) {
+            *byte = (x >> shift) as u8;
         }
     }
     lz4_flex::compress_prepend_size(&planes)
@@ -60,18 +65,21 @@ pub fn decode_column(data: &[u8], samples: usize) -> anyhow::Result<Vec<f64>> {
             samples * 8
         );
     }
-    let mut out = Vec::with_capacity(samples);
-    let mut previous = 0u64;
-    for k in 0..samples {
-        let mut x = [0u8; 8];
-        for (plane, byte) in x.iter_mut().enumerate() {
-            *byte = planes[plane * samples + k];
+    let mut xored = vec![0u64; samples];
+    for (plane, bytes) in planes.chunks_exact(samples.max(1)).enumerate().take(8) {
+        let shift = 8 * plane as u32;
+        for (x, &byte) in xored.iter_mut().zip(bytes) {
+            *x |= u64::from(byte) << shift;
         }
-        let bits = u64::from_le_bytes(x) ^ previous;
-        previous = bits;
-        out.push(f64::from_bits(bits));
     }
-    Ok(out)
+    let mut previous = 0u64;
+    Ok(xored
+        .into_iter()
+        .map(|x| {
+            previous ^= x;
+            f64::from_bits(previous)
+        })
+        .collect())
 }
 
 /// Encodes every column of a series (CPU work: call it on a blocking thread).

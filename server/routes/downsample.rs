@@ -57,8 +57,8 @@ mod tests {
         let t: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
         let a: Vec<f64> = t.iter().map(|t| (t * 7.0).sin()).collect();
         let mut p: Vec<f64> = t.iter().map(|t| 10.0 + (t * 3.0).cos()).collect();
-        p[1234] = 99.0; // a one-sample spike
-        p[4321] = -5.0;
+        p[n / 8] = 99.0; // one-sample spikes
+        p[n / 3] = -5.0;
         vec![t, a, p]
     }
 
@@ -68,7 +68,7 @@ mod tests {
         let keep = pick(&cols, 2, 200);
         assert!(keep.len() <= 200, "{}", keep.len());
         assert!(keep.windows(2).all(|w| w[0] < w[1]));
-        for required in [0, 9_999, 1234, 4321] {
+        for required in [0, 9_999, 10_000 / 8, 10_000 / 3] {
             assert!(keep.contains(&required), "missing {required}");
         }
         let max_a = cols[1].iter().cloned().fold(f64::MIN, f64::max);
@@ -85,7 +85,7 @@ mod tests {
     fn a_tiny_budget_still_keeps_the_extremes() {
         let cols = series(1000);
         let keep = pick(&cols, 2, 1);
-        assert!(keep.contains(&1234) && keep.contains(&0) && keep.contains(&999));
+        assert!(keep.contains(&(1000 / 8)) && keep.contains(&0) && keep.contains(&999));
         assert!(keep.len() <= 6);
     }
 }

@@ -2,6 +2,7 @@
 //! registered through utoipa-axum's `routes!`, so `GET /api/openapi.json` lists exactly
 //! what the router serves.
 
+pub mod cache;
 pub mod comparisons;
 pub mod downsample;
 pub mod health;

@@ -188,12 +188,27 @@ pub fn validate(request: &SimRequest) -> std::result::Result<simulation::Prepare
     Ok(prepared)
 }
 
-pub fn find_scenario(name: &str, path: &str) -> Result<scenarios::Scenario> {
-    scenarios::find(name).ok_or_else(|| ApiError::NotFound {
-        code: "unknown_scenario",
-        message: format!("no bundled scenario named `{name}`"),
-        details: json!({ "path": path, "name": name, "known": scenarios::file_names() }),
+/// The bundled scenarios, parsed once.
+fn bundled() -> &'static std::collections::HashMap<String, scenarios::Scenario> {
+    static SCENARIOS: std::sync::OnceLock<std::collections::HashMap<String, scenarios::Scenario>> =
+        std::sync::OnceLock::new();
+    SCENARIOS.get_or_init(|| {
+        scenarios::all()
+            .into_iter()
+            .map(|s| (s.name.clone(), s))
+            .collect()
     })
+}
+
+pub fn find_scenario(name: &str, path: &str) -> Result<scenarios::Scenario> {
+    bundled()
+        .get(name)
+        .cloned()
+        .ok_or_else(|| ApiError::NotFound {
+            code: "unknown_scenario",
+            message: format!("no bundled scenario named `{name}`"),
+            details: json!({ "path": path, "name": name, "known": scenarios::file_names() }),
+        })
 }
 
 pub fn check_label(label: Option<&str>, path: &str) -> Result<()> {
@@ -242,12 +257,7 @@ pub async fn create_run(
         comparison_id: None,
         request: stored,
     };
-    let inserted = async {
-        let mut conn = state.db.writer.acquire().await?;
-        runs::insert(&mut conn, &new).await
-    }
-    .await;
-    if let Err(e) = inserted {
+    if let Err(e) = state.intake.submit(new).await {
         state.queue.release(1);
         return Err(e.into());
     }
@@ -480,11 +490,21 @@ pub async fn get_series(
             details: json!({ "id": id, "status": status }),
         });
     }
-    let raw = series::load_raw(&state.db.reader, seq).await?;
     let max_points = params.max_points;
-    let body = tokio::task::spawn_blocking(move || render_series(&id, raw, max_points, csv))
-        .await
-        .map_err(|e| ApiError::Internal(e.into()))??;
+    let key = (seq, csv, max_points);
+    let body = match state.series_cache.get(&key) {
+        Some(body) => body,
+        None => {
+            let raw = series::load_raw(&state.db.reader, seq).await?;
+            let body =
+                tokio::task::spawn_blocking(move || render_series(&id, raw, max_points, csv))
+                    .await
+                    .map_err(|e| ApiError::Internal(e.into()))??;
+            let body = bytes::Bytes::from(body);
+            state.series_cache.put(key, body.clone());
+            body
+        }
+    };
     let content_type = if csv {
         "text/csv; charset=utf-8"
     } else {
@@ -532,15 +552,54 @@ fn render_series(
 }
 
 /// CSV with a header row; numbers in the shortest form that reads back to the same f64
-/// (the same digits as the JSON answer).
+/// (zmij, as serde_json uses: the same digits as the JSON answer). Large series are
+/// formatted in row blocks on several threads.
 pub fn write_csv(names: &[String], columns: &[Vec<f64>], rows: Option<&[usize]>) -> Vec<u8> {
     let n = columns.first().map_or(0, Vec::len);
-    let count = rows.map_or(n, <[usize]>::len);
-    let mut out = Vec::with_capacity(64 + count * columns.len() * 12);
+    let all: Vec<usize>;
+    let rows: &[usize] = match rows {
+        Some(rows) => rows,
+        None => {
+            all = (0..n).collect();
+            &all
+        }
+    };
+    let mut out = Vec::with_capacity(64 + rows.len() * columns.len() * 20);
     out.extend_from_slice(names.join(",").as_bytes());
     out.push(b'\n');
-    let mut buffer = ryu::Buffer::new();
-    let mut write_row = |out: &mut Vec<u8>, k: usize| {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |t| t.get())
+        .min(8);
+    if threads < 2 || rows.len() < 4096 {
+        write_rows(&mut out, columns, rows);
+        return out;
+    }
+    let chunk = rows.len().div_ceil(threads);
+    let parts: Vec<Vec<u8>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = rows
+            .chunks(chunk)
+            .map(|block| {
+                scope.spawn(move || {
+                    let mut part = Vec::with_capacity(block.len() * columns.len() * 20);
+                    write_rows(&mut part, columns, block);
+                    part
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("CSV formatting does not panic"))
+            .collect()
+    });
+    for part in parts {
+        out.extend_from_slice(&part);
+    }
+    out
+}
+
+fn write_rows(out: &mut Vec<u8>, columns: &[Vec<f64>], rows: &[usize]) {
+    let mut buffer = zmij::Buffer::new();
+    for &k in rows {
         for (c, col) in columns.iter().enumerate() {
             if c > 0 {
                 out.push(b',');
@@ -553,12 +612,7 @@ pub fn write_csv(names: &[String], columns: &[Vec<f64>], rows: Option<&[usize]>)
             }
         }
         out.push(b'\n');
-    };
-    match rows {
-        Some(rows) => rows.iter().for_each(|&k| write_row(&mut out, k)),
-        None => (0..n).for_each(|k| write_row(&mut out, k)),
     }
-    out
 }
 
 /// Server-Sent Events: `status` first, then `progress` while running, then one final
