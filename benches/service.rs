@@ -188,8 +188,9 @@ async fn throughput(n: usize) {
     );
 }
 
-/// 50 clients, each: POST a run, GET it, repeat; workers simulate meanwhile.
-async fn latency(rounds: usize) {
+/// 50 clients, each: POST a run, GET it, repeat (every `pace`, or at once when `None`:
+/// a closed loop that saturates the machine); workers simulate meanwhile.
+async fn latency(rounds: usize, pace: Option<Duration>) {
     let server = Server::start(100_000);
     let base = server.base.clone();
     let body = json!({"scenario": "paperC-omni-square"});
@@ -201,7 +202,15 @@ async fn latency(rounds: usize) {
         tasks.push(tokio::spawn(async move {
             let client = reqwest::Client::new();
             let (mut post, mut get) = (Vec::new(), Vec::new());
+            let mut tick = pace.map(|p| {
+                let mut i = tokio::time::interval(p);
+                i.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+                i
+            });
             for _ in 0..rounds {
+                if let Some(tick) = tick.as_mut() {
+                    tick.tick().await;
+                }
                 let t = Instant::now();
                 let r = client
                     .post(format!("{base}/api/runs"))
@@ -235,8 +244,12 @@ async fn latency(rounds: usize) {
     let elapsed = start.elapsed();
     post.sort();
     get.sort();
+    let mode = match pace {
+        Some(p) => format!("each every {:.0} ms", ms(p)),
+        None => "closed loop, no pause".to_string(),
+    };
     println!(
-        "latency, 50 clients, {} POST + {} GET in {:.2} s while 2 workers simulate:\n  POST /api/runs      p50 {:.2} ms  p99 {:.2} ms  max {:.2} ms\n  GET /api/runs/{{id}}  p50 {:.2} ms  p99 {:.2} ms  max {:.2} ms",
+        "latency, 50 clients ({mode}), {} POST + {} GET in {:.2} s while 2 workers simulate:\n  POST /api/runs      p50 {:.2} ms  p99 {:.2} ms  max {:.2} ms\n  GET /api/runs/{{id}}  p50 {:.2} ms  p99 {:.2} ms  max {:.2} ms",
         post.len(),
         get.len(),
         elapsed.as_secs_f64(),
@@ -320,6 +333,10 @@ async fn csv(repeats: usize) {
 }
 
 fn main() {
+    // Test runners list tests first (nextest: `--list --format terse`): there are none.
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
     // `cargo test --benches` runs bench binaries with `--bench` absent: keep it quick.
     let quick = !std::env::args().any(|a| a == "--bench");
     let runs: usize = std::env::var("OMNISIM_BENCH_RUNS")
@@ -332,7 +349,8 @@ fn main() {
         .unwrap();
     runtime.block_on(async {
         throughput(runs).await;
-        latency(if quick { 1 } else { 40 }).await;
+        latency(if quick { 1 } else { 40 }, Some(Duration::from_millis(100))).await;
+        latency(if quick { 1 } else { 40 }, None).await;
         csv(if quick { 4 } else { 200 }).await;
     });
 }

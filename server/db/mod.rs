@@ -53,7 +53,10 @@ impl Db {
             let options = options
                 .journal_mode(SqliteJournalMode::Wal)
                 .synchronous(SqliteSynchronous::Normal)
-                .pragma("journal_size_limit", (64 * 1024 * 1024).to_string());
+                .pragma("journal_size_limit", (64 * 1024 * 1024).to_string())
+                // Checkpoints (and their fsync) run on a background task, not in the
+                // middle of a request's commit: see `checkpoint_loop`.
+                .pragma("wal_autocheckpoint", "0");
             let writer = SqlitePoolOptions::new()
                 .max_connections(1)
                 .min_connections(1)
@@ -67,7 +70,9 @@ impl Db {
                 .connect_with(options)
                 .await
                 .with_context(|| format!("opening the database `{url}` for reading"))?;
-            Db { writer, reader }
+            let db = Db { writer, reader };
+            tokio::spawn(checkpoint_loop(db.reader.clone()));
+            db
         };
         MIGRATOR
             .run(&db.writer)
@@ -96,4 +101,26 @@ pub fn now() -> String {
         "[year]-[month]-[day]T[hour]:[minute]:[second].[subsecond digits:3]Z"
     );
     now.format(&format).unwrap_or_default()
+}
+
+/// Copies the WAL into the database file four times a second. PASSIVE never blocks the
+/// writer; once a checkpoint has caught up, the next write starts the WAL file over.
+async fn checkpoint_loop(reader: SqlitePool) {
+    let mut tick = tokio::time::interval(Duration::from_millis(250));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        tick.tick().await;
+        if reader.is_closed() {
+            return;
+        }
+        if let Err(e) = sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
+            .execute(&reader)
+            .await
+        {
+            if reader.is_closed() {
+                return;
+            }
+            tracing::warn!(error = %e, "WAL checkpoint failed");
+        }
+    }
 }

@@ -3,6 +3,7 @@
 //! broadcasts run events to SSE clients.
 
 pub mod intake;
+pub mod pool;
 pub mod worker;
 
 use std::sync::Mutex;
@@ -41,6 +42,8 @@ pub struct Queue {
     /// Simulated samples per second of wall time, a moving estimate used to report the
     /// progress of a running run (the core reports none while it runs).
     samples_per_s: Mutex<f64>,
+    /// The threads that run the simulations.
+    pub sims: pool::SimPool,
 }
 
 impl Queue {
@@ -53,6 +56,7 @@ impl Queue {
             wake: Notify::new(),
             events: broadcast::channel(4096).0,
             samples_per_s: Mutex::new(2.0e6),
+            sims: pool::SimPool::new(workers),
         }
     }
 

@@ -27,9 +27,13 @@ pub enum Outcome {
     Discarded,
 }
 
-/// Starts `n` workers; each stops when `shutdown` turns true (after its current run).
+/// Starts the loops that feed `n` simulation threads; each stops when `shutdown` turns
+/// true (after its current run). There is one loop more than threads, so that a thread
+/// finds its next run waiting while a loop stores the previous one (a claimed run may
+/// wait that long for a thread: it shows `running` meanwhile).
 pub fn spawn(state: &AppState, n: usize, shutdown: watch::Receiver<bool>) -> Vec<JoinHandle<()>> {
-    (0..n)
+    let loops = if n == 0 { 0 } else { n + 1 };
+    (0..loops)
         .map(|k| {
             let state = state.clone();
             let shutdown = shutdown.clone();
@@ -94,6 +98,8 @@ struct Computed {
     summary: String,
     meta: String,
     channels: Vec<series::Channel>,
+    /// Time on the simulation thread: simulate, summarise, encode the series.
+    compute_s: f64,
 }
 
 async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Outcome> {
@@ -118,45 +124,49 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
         started,
     ));
     let span = tracing::Span::current();
-    let computed = tokio::task::spawn_blocking(move || {
-        let _enter = span.enter();
-        let result = simulation::run(prepared)?;
-        let channels = series::encode(&result.series);
-        let summary = serde_json::to_string(&result.summary).expect("a summary serialises");
-        let meta = json!({
-            "model": result.model,
-            "friction": result.friction,
-            "supply_v": result.supply_v,
-            "sample_hz": result.sample_hz,
-            "samples": result.series.len(),
-            "architecture": result.robot.architecture.as_str(),
-            "warnings": result.warnings,
+    let computed = state
+        .queue
+        .sims
+        .run(move || {
+            let _enter = span.enter();
+            let on_thread = Instant::now();
+            let result = simulation::run(prepared)?;
+            let channels = series::encode(&result.series);
+            let summary = serde_json::to_string(&result.summary).expect("a summary serialises");
+            let meta = json!({
+                "model": result.model,
+                "friction": result.friction,
+                "supply_v": result.supply_v,
+                "sample_hz": result.sample_hz,
+                "samples": result.series.len(),
+                "architecture": result.robot.architecture.as_str(),
+                "warnings": result.warnings,
+            })
+            .to_string();
+            Ok::<_, crate::model::error::ModelError>(Computed {
+                summary,
+                meta,
+                channels,
+                compute_s: on_thread.elapsed().as_secs_f64(),
+            })
         })
-        .to_string();
-        Ok::<_, crate::model::error::ModelError>(Computed {
-            summary,
-            meta,
-            channels,
-        })
-    })
-    .await;
+        .await;
     progress.abort();
-    let compute_s = started.elapsed().as_secs_f64();
     match computed {
         Ok(Ok(c)) => {
-            state.queue.observe_rate(samples, compute_s);
+            state.queue.observe_rate(samples, c.compute_s);
             let stored = runs::finish_done(
                 &state.db.writer,
                 claimed.seq,
                 &c.summary,
                 &c.meta,
-                compute_s * 1e3,
+                c.compute_s * 1e3,
                 &c.channels,
             )
             .await
             .context("storing a run's results")?;
             if stored {
-                tracing::debug!(samples, ms = compute_s * 1e3, "run done");
+                tracing::debug!(samples, ms = c.compute_s * 1e3, "run done");
                 state.queue.publish(&claimed.id, EventKind::Done);
                 Ok(Outcome::Done)
             } else {
@@ -165,9 +175,9 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
             }
         }
         Ok(Err(model_error)) => fail(state, &claimed, &ApiError::from(model_error), started).await,
-        Err(join_error) => {
+        Err(panicked) => {
             // A panic in the core fails this run, not the server.
-            tracing::error!(error = %join_error, "simulation panicked");
+            tracing::error!(error = %panicked, "simulation panicked");
             let e = ApiError::Internal(anyhow::anyhow!("the simulation panicked"));
             fail(state, &claimed, &e, started).await
         }

@@ -90,7 +90,7 @@ pub struct RunView {
     pub comparison_id: Option<String>,
     /// Attempts so far (more than 1 when a restart re-ran it).
     pub attempts: i64,
-    /// Wall time of the simulation and of storing its results, ms.
+    /// Time the simulation took on its thread (simulate, summarise, encode the series), ms.
     pub compute_ms: Option<f64>,
     /// The resolved request: robot, trajectory and overrides.
     #[schema(value_type = Object)]
