@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use axum::extract::rejection::QueryRejection;
 use axum::extract::{Path, Query, State};
-use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -620,12 +620,7 @@ fn write_rows(out: &mut Vec<u8>, columns: &[Vec<f64>], rows: &[usize]) {
 #[utoipa::path(get, path = "/api/runs/{id}/events", tag = "runs", params(("id" = String, Path, description = "Run id")),
     responses((status = 200, description = "text/event-stream", content_type = "text/event-stream"),
               (status = 404, body = ErrorBody)))]
-pub async fn run_events(
-    State(state): State<AppState>,
-    Path(id): Path<String>,
-    headers: HeaderMap,
-) -> Result<Response> {
-    let _ = headers;
+pub async fn run_events(State(state): State<AppState>, Path(id): Path<String>) -> Result<Response> {
     // Subscribe before reading the state, so no event falls in between.
     let mut events = state.queue.subscribe();
     let first = runs::get(&state.db.reader, &id)
