@@ -20,12 +20,17 @@ struct Server {
 
 impl Server {
     fn start(queue_limit: usize) -> Server {
+        Server::start_with(queue_limit, None)
+    }
+
+    fn start_with(queue_limit: usize, workers: Option<usize>) -> Server {
         let dir = tempfile::tempdir().unwrap();
         let mut config = ServeConfig::local(format!(
             "sqlite://{}",
             dir.path().join("bench.db").display()
         ));
         config.queue_limit = queue_limit;
+        config.workers = workers;
         let (addr_tx, addr_rx) = std::sync::mpsc::channel();
         let (shutdown_tx, shutdown_rx) = tokio::sync::oneshot::channel::<()>();
         let thread = std::thread::spawn(move || {
@@ -190,17 +195,22 @@ async fn throughput(n: usize) {
 
 /// 50 clients, each: POST a run, GET it, repeat (every `pace`, or at once when `None`:
 /// a closed loop that saturates the machine); workers simulate meanwhile.
-async fn latency(rounds: usize, pace: Option<Duration>) {
-    let server = Server::start(100_000);
+async fn latency(rounds: usize, pace: Option<Duration>, workers: Option<usize>) {
+    let server = Server::start_with(100_000, workers);
     let base = server.base.clone();
     let body = json!({"scenario": "paperC-omni-square"});
     let mut tasks = Vec::new();
     let start = Instant::now();
-    for _ in 0..50 {
+    for c in 0..50u32 {
         let base = base.clone();
         let body = body.clone();
         tasks.push(tokio::spawn(async move {
             let client = reqwest::Client::new();
+            // Paced clients start out of phase, as independent clients would, instead of
+            // all firing in the same millisecond every period.
+            if let Some(p) = pace {
+                tokio::time::sleep(p * c / 50).await;
+            }
             let (mut post, mut get) = (Vec::new(), Vec::new());
             let mut tick = pace.map(|p| {
                 let mut i = tokio::time::interval(p);
@@ -248,8 +258,12 @@ async fn latency(rounds: usize, pace: Option<Duration>) {
         Some(p) => format!("each every {:.0} ms", ms(p)),
         None => "closed loop, no pause".to_string(),
     };
+    let background = match workers {
+        Some(0) => "with no workers (the API alone)".to_string(),
+        _ => "while 2 workers simulate".to_string(),
+    };
     println!(
-        "latency, 50 clients ({mode}), {} POST + {} GET in {:.2} s while 2 workers simulate:\n  POST /api/runs      p50 {:.2} ms  p99 {:.2} ms  max {:.2} ms\n  GET /api/runs/{{id}}  p50 {:.2} ms  p99 {:.2} ms  max {:.2} ms",
+        "latency, 50 clients ({mode}), {} POST + {} GET in {:.2} s {background}:\n  POST /api/runs      p50 {:.2} ms  p99 {:.2} ms  max {:.2} ms\n  GET /api/runs/{{id}}  p50 {:.2} ms  p99 {:.2} ms  max {:.2} ms",
         post.len(),
         get.len(),
         elapsed.as_secs_f64(),
@@ -349,8 +363,10 @@ fn main() {
         .unwrap();
     runtime.block_on(async {
         throughput(runs).await;
-        latency(if quick { 1 } else { 40 }, Some(Duration::from_millis(100))).await;
-        latency(if quick { 1 } else { 40 }, None).await;
+        let rounds = if quick { 1 } else { 40 };
+        latency(rounds, Some(Duration::from_millis(100)), None).await;
+        latency(rounds, None, None).await;
+        latency(rounds, Some(Duration::from_millis(100)), Some(0)).await;
         csv(if quick { 4 } else { 200 }).await;
     });
 }
