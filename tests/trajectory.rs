@@ -86,7 +86,10 @@ proptest! {
             prop_assert!(now.1 <= v_max * (1.0 + 1e-12) && now.2.abs() <= a_max * (1.0 + 1e-12));
             prev = now;
         }
-        prop_assert!((integral - distance).abs() < 1e-6 * (1.0 + distance), "∫v dt = {integral}");
+        // The trapezoidal rule is exact on each phase; at the two kinks of v(t) it errs by
+        // at most a dt² each.
+        let tolerance = 2.0 * a_max * dt * dt + 1e-12;
+        prop_assert!((integral - distance).abs() < tolerance, "∫v dt = {integral} vs {distance}");
         prop_assert!((prev.0 - distance).abs() < 1e-12 * (1.0 + distance));
         prop_assert!(prev.1.abs() < 1e-9, "ends at rest");
     }
