@@ -2,4 +2,6 @@
 //! Like `model`, nothing here knows about the web server or the database.
 
 pub mod cost;
+pub mod decision;
+pub mod fuzzy;
 pub mod summary;
