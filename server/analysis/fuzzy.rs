@@ -575,7 +575,7 @@ fn clip(v: &[(f64, f64)], s: f64) -> Vec<(f64, f64)> {
 /// Where two segments' lines cross strictly inside both x ranges.
 fn crossing(a: &[(f64, f64)], b: &[(f64, f64)]) -> Option<f64> {
     let (lo, hi) = (a[0].0.max(b[0].0), a[1].0.min(b[1].0));
-    if !(hi > lo) || a[1].0 <= a[0].0 || b[1].0 <= b[0].0 {
+    if hi <= lo || a[1].0 <= a[0].0 || b[1].0 <= b[0].0 {
         return None;
     }
     let line =
