@@ -6,6 +6,7 @@
 
 pub mod analysis;
 pub mod model;
+pub mod planning;
 pub mod scenarios;
 pub mod simulation;
 

@@ -133,6 +133,10 @@ pub struct TrajectoryDoc {
     /// the start heading at the end (so the square turns four times, MODEL.md 6).
     #[serde(default = "yes")]
     pub restore_heading: bool,
+    /// A driving mode per segment (a mixed-mode trajectory, e.g. from the mode planner);
+    /// `mode` applies where this is absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modes: Option<Vec<DrivingMode>>,
 }
 
 fn yes() -> bool {
@@ -378,6 +382,18 @@ impl Trajectory {
                 for (i, seg) in doc.segments.iter().enumerate() {
                     check_segment(i, seg, &mut check);
                 }
+                if let Some(modes) = &doc.modes
+                    && modes.len() != doc.segments.len()
+                {
+                    check.fail(
+                        "modes",
+                        format!(
+                            "gives {} modes for {} segments; give one per segment",
+                            modes.len(),
+                            doc.segments.len()
+                        ),
+                    );
+                }
                 check.finish()?;
                 let primitives = plan(doc, start);
                 if primitives.iter().all(|p| p.duration_s <= 0.0) {
@@ -408,6 +424,13 @@ impl Trajectory {
             Kind::Profiled(p) => p,
             Kind::Commanded(_) => &[],
         }
+    }
+
+    /// The pose where document segment `segment` begins (before any turn inserted for it),
+    /// or None for a commanded series or a segment that does not move.
+    pub fn segment_start_pose(&self, segment: usize) -> Option<[f64; 3]> {
+        let p = self.primitives().iter().find(|p| p.segment == segment)?;
+        Some(eval_primitive(p, p.t0_s).pose)
     }
 
     /// JSON path of the piece a sample belongs to, for error messages.
@@ -786,7 +809,12 @@ impl Planner {
 
 /// Turns the document into timed primitives (MODEL.md 6's driving modes).
 fn plan(doc: &TrajectoryDoc, start: [f64; 3]) -> Vec<Primitive> {
-    let differential = doc.mode == DrivingMode::Differential;
+    let mode_of = |i: usize| {
+        doc.modes
+            .as_ref()
+            .and_then(|m| m.get(i).copied())
+            .unwrap_or(doc.mode)
+    };
     let mut p = Planner {
         limits: doc.limits,
         out: Vec::new(),
@@ -796,6 +824,7 @@ fn plan(doc: &TrajectoryDoc, start: [f64; 3]) -> Vec<Primitive> {
     };
     let mut turned = false;
     for (i, seg) in doc.segments.iter().enumerate() {
+        let differential = mode_of(i) == DrivingMode::Differential;
         match *seg {
             SegmentDoc::Line {
                 length_m: Some(len),
@@ -836,7 +865,7 @@ fn plan(doc: &TrajectoryDoc, start: [f64; 3]) -> Vec<Primitive> {
             }
         }
     }
-    if differential && turned && doc.restore_heading {
+    if turned && doc.restore_heading {
         let back = wrap_angle(start[2] - p.heading);
         p.rotate(back, doc.segments.len().saturating_sub(1));
     }

@@ -1,0 +1,296 @@
+//! The driving-mode planner (issue 6, MODEL.md 6 and 8): paper B says a trajectory "can
+//! be divided into several sectors" with a mode each; this does it. Each segment is
+//! simulated in both modes, the fuzzy system decides per segment, and the mixed-mode
+//! trajectory is simulated and compared with the pure plans.
+//!
+//! The fuzzy system's `energy` and `time` inputs describe the omni mode on the segment:
+//! its energy (time) divided by the larger of the two modes' energies (times). 1 means the
+//! omni mode is no cheaper than the differential one; 0.25 that it needs a quarter. The
+//! `precision` and `maneuverability` inputs are the user's preferences for the whole path.
+//! An `undecided` segment takes the mode of lower cost.
+
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::cost::CostWeights;
+use crate::analysis::decision::{DEFAULT_MARGIN, Decision, Recommendation, decide};
+use crate::analysis::fuzzy::FuzzySystem;
+use crate::model::error::{Checker, ModelError, from_json_value};
+use crate::model::friction::FrictionModel;
+use crate::model::trajectory::{DrivingMode, PoseDoc, Trajectory, TrajectoryDoc};
+use crate::simulation::{ModelKind, SimRequest, SimResult, simulate};
+
+/// A mode-plan request (`POST /api/mode-plans`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ModePlanRequest {
+    pub robot: serde_json::Value,
+    pub trajectory: serde_json::Value,
+    /// Desired precision, in [0, 1].
+    pub precision: f64,
+    /// Desired maneuverability, in [0, 1].
+    pub maneuverability: f64,
+    #[serde(default)]
+    pub friction: Option<FrictionModel>,
+    #[serde(default)]
+    pub supply_v: Option<f64>,
+    #[serde(default)]
+    pub sample_hz: Option<f64>,
+    #[serde(default)]
+    pub weights: Option<CostWeights>,
+    /// Replaces paper B's fuzzy system.
+    #[serde(default)]
+    pub system: Option<serde_json::Value>,
+    #[serde(default)]
+    pub margin: Option<f64>,
+}
+
+/// One mode's figures on a segment or a whole path.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlanFigures {
+    pub energy_j: f64,
+    pub duration_s: f64,
+    pub cost: f64,
+    pub mean_power_w: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SegmentPlan {
+    pub segment: usize,
+    pub omni: PlanFigures,
+    pub differential: PlanFigures,
+    /// The four fuzzy inputs used for this segment.
+    pub inputs: FuzzyInputs,
+    pub decision: Decision,
+    pub mode: DrivingMode,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FuzzyInputs {
+    pub precision: f64,
+    pub energy: f64,
+    pub maneuverability: f64,
+    pub time: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Plans {
+    pub differential: PlanFigures,
+    pub omni: PlanFigures,
+    pub mixed: PlanFigures,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModePlan {
+    pub segments: Vec<SegmentPlan>,
+    pub plans: Plans,
+    /// The mixed-mode trajectory, ready to submit as a run.
+    pub mixed_trajectory: TrajectoryDoc,
+    /// Cost reduction of the mixed plan against each pure plan, %.
+    pub mixed_reduction_pct: ReductionPct,
+    pub warnings: Vec<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ReductionPct {
+    pub vs_differential: f64,
+    pub vs_omni: f64,
+}
+
+fn figures(r: &SimResult, weights: CostWeights) -> PlanFigures {
+    let s = &r.summary;
+    let revolutions: f64 = s.motors.iter().map(|m| m.revolutions).sum();
+    PlanFigures {
+        energy_j: s.total.energy_j,
+        duration_s: s.duration_s,
+        cost: weights.current * s.total.charge_as
+            + weights.rotations * revolutions
+            + weights.time * s.duration_s,
+        mean_power_w: s.total.mean_power_w,
+    }
+}
+
+/// omni / max(omni, differential), 1 when both are zero.
+fn relative(omni: f64, differential: f64) -> f64 {
+    let top = omni.max(differential);
+    if top > 0.0 {
+        (omni / top).clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
+}
+
+/// Plans the modes of a trajectory; `progress` is told the fraction done.
+pub fn plan(
+    request: &ModePlanRequest,
+    mut progress: impl FnMut(f64),
+) -> Result<ModePlan, ModelError> {
+    let mut check = Checker::default();
+    for (name, v) in [
+        ("precision", request.precision),
+        ("maneuverability", request.maneuverability),
+    ] {
+        if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+            check.fail(name, format!("must lie in [0, 1], got {v}"));
+        }
+    }
+    check.finish()?;
+    let system = match &request.system {
+        Some(v) => FuzzySystem::from_json(v).map_err(|e| e.prefixed("system"))?,
+        None => FuzzySystem::paper_b(),
+    };
+    let margin = request.margin.unwrap_or(DEFAULT_MARGIN);
+    let weights = request.weights.unwrap_or_default();
+    let doc: TrajectoryDoc =
+        from_json_value(&request.trajectory).map_err(|e| e.prefixed("trajectory"))?;
+    if doc.commanded.is_some() {
+        return Err(ModelError::invalid(
+            "trajectory.commanded",
+            "the mode planner needs segments, not a commanded series",
+        ));
+    }
+    let robot = crate::model::Robot::from_json(&request.robot).map_err(|e| e.prefixed("robot"))?;
+    if !robot.is_holonomic() {
+        return Err(ModelError::invalid(
+            "robot",
+            format!(
+                "a {} robot can only drive differentially; the mode planner needs a Mecanum or omni robot",
+                robot.architecture.as_str()
+            ),
+        ));
+    }
+
+    let run = |trajectory: &TrajectoryDoc| -> Result<SimResult, ModelError> {
+        simulate(&SimRequest {
+            robot: request.robot.clone(),
+            trajectory: serde_json::to_value(trajectory).expect("trajectory serialises"),
+            model: Some(ModelKind::QuasiStatic),
+            friction: request.friction,
+            supply_v: request.supply_v,
+            sample_hz: request.sample_hz,
+            mode: None,
+        })
+    };
+    let pure = |mode: DrivingMode| TrajectoryDoc {
+        mode,
+        modes: None,
+        ..doc.clone()
+    };
+    let pure_diff = pure(DrivingMode::Differential);
+    let pure_omni = pure(DrivingMode::Omni);
+    let planned_diff = Trajectory::from_doc(&pure_diff).map_err(|e| e.prefixed("trajectory"))?;
+    let planned_omni = Trajectory::from_doc(&pure_omni).map_err(|e| e.prefixed("trajectory"))?;
+
+    let total_steps = doc.segments.len() * 2 + 3;
+    let mut done = 0usize;
+    let mut step = |progress: &mut dyn FnMut(f64)| {
+        done += 1;
+        progress(done as f64 / total_steps as f64);
+    };
+
+    let mut segments = Vec::with_capacity(doc.segments.len());
+    let mut modes = Vec::with_capacity(doc.segments.len());
+    for (i, seg) in doc.segments.iter().enumerate() {
+        let (Some(start_diff), Some(start_omni)) = (
+            planned_diff.segment_start_pose(i),
+            planned_omni.segment_start_pose(i),
+        ) else {
+            // A segment that does not move keeps the path's mode.
+            modes.push(doc.mode);
+            continue;
+        };
+        let one = |mode: DrivingMode, start: [f64; 3]| TrajectoryDoc {
+            mode,
+            limits: doc.limits,
+            start: PoseDoc {
+                x_m: start[0],
+                y_m: start[1],
+                theta_deg: start[2].to_degrees(),
+            },
+            segments: vec![*seg],
+            commanded: None,
+            restore_heading: false,
+            modes: None,
+        };
+        let omni = figures(
+            &run(&one(DrivingMode::Omni, start_omni))
+                .map_err(|e| e.prefixed(&format!("trajectory.segments[{i}]")))?,
+            weights,
+        );
+        step(&mut progress);
+        let differential = figures(
+            &run(&one(DrivingMode::Differential, start_diff))
+                .map_err(|e| e.prefixed(&format!("trajectory.segments[{i}]")))?,
+            weights,
+        );
+        step(&mut progress);
+        let inputs = FuzzyInputs {
+            precision: request.precision,
+            energy: relative(omni.energy_j, differential.energy_j),
+            maneuverability: request.maneuverability,
+            time: relative(omni.duration_s, differential.duration_s),
+        };
+        let named = [
+            ("precision", inputs.precision),
+            ("energy", inputs.energy),
+            ("maneuverability", inputs.maneuverability),
+            ("time", inputs.time),
+        ]
+        .map(|(n, v)| (n.to_string(), v));
+        let decision = decide(&system, &named, margin).map_err(|e| e.prefixed("system"))?;
+        let mode = match decision.recommendation {
+            Recommendation::Omni => DrivingMode::Omni,
+            Recommendation::Differential => DrivingMode::Differential,
+            Recommendation::Undecided => {
+                if omni.cost <= differential.cost {
+                    DrivingMode::Omni
+                } else {
+                    DrivingMode::Differential
+                }
+            }
+        };
+        modes.push(mode);
+        segments.push(SegmentPlan {
+            segment: i,
+            omni,
+            differential,
+            inputs,
+            decision,
+            mode,
+        });
+    }
+    let mixed_trajectory = TrajectoryDoc {
+        modes: Some(modes),
+        ..doc.clone()
+    };
+    let diff_run = run(&pure_diff).map_err(|e| e.prefixed("trajectory"))?;
+    step(&mut progress);
+    let omni_run = run(&pure_omni).map_err(|e| e.prefixed("trajectory"))?;
+    step(&mut progress);
+    let mixed_run = run(&mixed_trajectory).map_err(|e| e.prefixed("trajectory"))?;
+    step(&mut progress);
+    let plans = Plans {
+        differential: figures(&diff_run, weights),
+        omni: figures(&omni_run, weights),
+        mixed: figures(&mixed_run, weights),
+    };
+    let reduction = |base: f64| {
+        if base > 0.0 {
+            (base - plans.mixed.cost) / base * 100.0
+        } else {
+            0.0
+        }
+    };
+    let mut warnings = mixed_run.warnings.clone();
+    warnings.sort();
+    warnings.dedup();
+    Ok(ModePlan {
+        mixed_reduction_pct: ReductionPct {
+            vs_differential: reduction(plans.differential.cost),
+            vs_omni: reduction(plans.omni.cost),
+        },
+        segments,
+        plans,
+        mixed_trajectory,
+        warnings,
+    })
+}
