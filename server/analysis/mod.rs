@@ -2,6 +2,9 @@
 //! Like `model`, nothing here knows about the web server or the database.
 
 pub mod cost;
+pub mod csvlog;
 pub mod decision;
 pub mod fuzzy;
+pub mod metrics;
 pub mod summary;
+pub mod validation;

@@ -1,0 +1,270 @@
+//! Simulated vs measured currents (MODEL.md section 7): alignment (interpolation onto the
+//! measured time stamps, lag by cross-correlation, offset removal, moving average) and the
+//! per-motor RMSE, MAE, Pearson r, bias and current/power balance of paper C Tables 3-6,
+//! and the architecture table of Table 7.
+
+use serde::{Deserialize, Serialize};
+
+/// Linear interpolation of (t, y) at `at` (t strictly increasing); None outside [t0, tn].
+pub fn interpolate(t: &[f64], y: &[f64], at: &[f64]) -> Vec<Option<f64>> {
+    let mut out = Vec::with_capacity(at.len());
+    let mut k = 0;
+    for &x in at {
+        if t.is_empty() || x < t[0] || x > t[t.len() - 1] {
+            out.push(None);
+            continue;
+        }
+        // `at` is usually increasing: walk forward, restart if it is not.
+        if k >= t.len() || t[k] > x {
+            k = 0;
+        }
+        while k + 1 < t.len() && t[k + 1] < x {
+            k += 1;
+        }
+        if k + 1 >= t.len() {
+            out.push(Some(y[t.len() - 1]));
+            continue;
+        }
+        let (t0, t1) = (t[k], t[k + 1]);
+        let w = if t1 > t0 {
+            ((x - t0) / (t1 - t0)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        out.push(Some(y[k] + w * (y[k + 1] - y[k])));
+    }
+    out
+}
+
+/// Centred moving average over `window` samples (odd; 1 = none), shrinking at the ends.
+pub fn moving_average(x: &[f64], window: usize) -> Vec<f64> {
+    if window <= 1 || x.is_empty() {
+        return x.to_vec();
+    }
+    let half = window / 2;
+    let mut prefix = Vec::with_capacity(x.len() + 1);
+    prefix.push(0.0);
+    for v in x {
+        prefix.push(prefix[prefix.len() - 1] + v);
+    }
+    (0..x.len())
+        .map(|k| {
+            let lo = k.saturating_sub(half);
+            let hi = (k + half + 1).min(x.len());
+            (prefix[hi] - prefix[lo]) / (hi - lo) as f64
+        })
+        .collect()
+}
+
+/// Waveform agreement of one channel.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Agreement {
+    pub rmse_a: f64,
+    pub mae_a: f64,
+    /// None when either series is constant (undefined).
+    pub pearson: Option<f64>,
+    /// mean(sim − meas), A.
+    pub bias_a: f64,
+}
+
+/// RMSE = sqrt(mean((s−m)²)), MAE = mean|s−m|, Pearson r, bias = mean(s−m).
+pub fn agreement(sim: &[f64], meas: &[f64]) -> Agreement {
+    let n = sim.len().min(meas.len());
+    if n == 0 {
+        return Agreement {
+            rmse_a: f64::NAN,
+            mae_a: f64::NAN,
+            pearson: None,
+            bias_a: f64::NAN,
+        };
+    }
+    let nf = n as f64;
+    let (mut se, mut ae, mut bias) = (0.0, 0.0, 0.0);
+    for k in 0..n {
+        let d = sim[k] - meas[k];
+        se += d * d;
+        ae += d.abs();
+        bias += d;
+    }
+    Agreement {
+        rmse_a: (se / nf).sqrt(),
+        mae_a: ae / nf,
+        pearson: pearson(&sim[..n], &meas[..n]),
+        bias_a: bias / nf,
+    }
+}
+
+/// Pearson's r, or None when either series has no variance.
+pub fn pearson(a: &[f64], b: &[f64]) -> Option<f64> {
+    let n = a.len().min(b.len());
+    if n < 2 {
+        return None;
+    }
+    let nf = n as f64;
+    let ma = a[..n].iter().sum::<f64>() / nf;
+    let mb = b[..n].iter().sum::<f64>() / nf;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for k in 0..n {
+        let (da, db) = (a[k] - ma, b[k] - mb);
+        sab += da * db;
+        saa += da * da;
+        sbb += db * db;
+    }
+    // Relative to the signal's own scale, a variance this small is round-off.
+    let scale_a = a[..n]
+        .iter()
+        .map(|v| v * v)
+        .sum::<f64>()
+        .max(f64::MIN_POSITIVE);
+    let scale_b = b[..n]
+        .iter()
+        .map(|v| v * v)
+        .sum::<f64>()
+        .max(f64::MIN_POSITIVE);
+    if saa <= 1e-24 * scale_a || sbb <= 1e-24 * scale_b {
+        return None;
+    }
+    Some((sab / (saa.sqrt() * sbb.sqrt())).clamp(-1.0, 1.0))
+}
+
+/// mean |x|.
+pub fn mean_abs(x: &[f64]) -> f64 {
+    if x.is_empty() {
+        0.0
+    } else {
+        x.iter().map(|v| v.abs()).sum::<f64>() / x.len() as f64
+    }
+}
+
+/// (a − b) / a · 100, the papers' error and reduction; None when a = 0.
+pub fn percent_drop(a: f64, b: f64) -> Option<f64> {
+    (a != 0.0).then(|| (a - b) / a * 100.0)
+}
+
+/// Paper C Tables 5-6 for one motor (or the total): mean |I| both ways, the current error
+/// `(meas − sim)/meas · 100 %`, the power U·mean|I| both ways and its error.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Balance {
+    pub measured_mean_abs_a: f64,
+    pub simulated_mean_abs_a: f64,
+    pub current_error_pct: Option<f64>,
+    pub measured_power_w: f64,
+    pub simulated_power_w: f64,
+    pub power_error_pct: Option<f64>,
+}
+
+pub fn balance(measured_mean_abs_a: f64, simulated_mean_abs_a: f64, supply_v: f64) -> Balance {
+    let (pm, ps) = (
+        supply_v * measured_mean_abs_a,
+        supply_v * simulated_mean_abs_a,
+    );
+    Balance {
+        measured_mean_abs_a,
+        simulated_mean_abs_a,
+        current_error_pct: percent_drop(measured_mean_abs_a, simulated_mean_abs_a),
+        measured_power_w: pm,
+        simulated_power_w: ps,
+        power_error_pct: percent_drop(pm, ps),
+    }
+}
+
+/// Finds the lag τ (s) in [−max_lag, +max_lag] that maximises the correlation between
+/// `sim(t − τ)` and the measurement, both sampled on the uniform step `dt` (s).
+/// Coarse-to-fine: a search on block means, then sample by sample around the best block,
+/// so a 1 M-sample log with ±0.5 s at 1 kHz costs ~3·10⁷ operations, not 10⁹.
+pub fn find_lag(sim: &[f64], meas: &[f64], dt: f64, max_lag_s: f64) -> (f64, Option<f64>) {
+    let n = sim.len().min(meas.len());
+    let max_shift = ((max_lag_s / dt).round() as i64).clamp(0, n as i64 / 2);
+    if max_shift == 0 || n < 4 {
+        return (0.0, pearson(&sim[..n], &meas[..n]));
+    }
+    let score = |a: &[f64], b: &[f64], shift: i64| -> f64 {
+        // sim delayed by `shift` samples: compare sim[k − shift] with meas[k].
+        let (sa, sb) = if shift >= 0 {
+            (&a[..a.len() - shift as usize], &b[shift as usize..])
+        } else {
+            (&a[(-shift) as usize..], &b[..b.len() - (-shift) as usize])
+        };
+        pearson(sa, sb).unwrap_or(f64::NEG_INFINITY)
+    };
+    let block = ((max_shift as f64).sqrt().floor() as usize).max(1);
+    let (best_coarse, span) = if block > 1 {
+        let mean_blocks = |x: &[f64]| -> Vec<f64> {
+            x[..n]
+                .chunks(block)
+                .map(|c| c.iter().sum::<f64>() / c.len() as f64)
+                .collect()
+        };
+        let (a, b) = (mean_blocks(sim), mean_blocks(meas));
+        let coarse_max = max_shift / block as i64;
+        let best = (-coarse_max..=coarse_max)
+            .map(|s| (s, score(&a, &b, s)))
+            .fold((0, f64::NEG_INFINITY), |m, c| if c.1 > m.1 { c } else { m });
+        (best.0 * block as i64, 2 * block as i64)
+    } else {
+        (0, max_shift)
+    };
+    let lo = (best_coarse - span).max(-max_shift);
+    let hi = (best_coarse + span).min(max_shift);
+    let (shift, r) = (lo..=hi)
+        .map(|s| (s, score(&sim[..n], &meas[..n], s)))
+        .fold((0i64, f64::NEG_INFINITY), |m, c| {
+            if c.1 > m.1 || (c.1 == m.1 && c.0.abs() < m.0.abs()) {
+                c
+            } else {
+                m
+            }
+        });
+    (shift as f64 * dt, r.is_finite().then_some(r))
+}
+
+/// One row of paper C Table 7.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArchitectureRow {
+    pub validation_id: String,
+    pub architecture: String,
+    pub measured_w: f64,
+    pub simulated_w: f64,
+    /// (measured − simulated) / measured · 100.
+    pub deviation_pct: Option<f64>,
+    /// Against the first row: (P_first − P_this) / P_first · 100, measured and simulated.
+    pub reduction_measured_pct: Option<f64>,
+    pub reduction_simulated_pct: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Reduction {
+    pub measured: Option<f64>,
+    pub simulated: Option<f64>,
+}
+
+/// Builds Table 7 from (id, architecture, measured W, simulated W) rows; the first row is
+/// the baseline and `reduction_pct` is that of the last row against it.
+pub fn architecture_table(
+    rows: &[(String, String, f64, f64)],
+) -> (Vec<ArchitectureRow>, Reduction) {
+    let base = rows.first().map(|r| (r.2, r.3));
+    let out: Vec<ArchitectureRow> = rows
+        .iter()
+        .map(|(id, arch, m, s)| ArchitectureRow {
+            validation_id: id.clone(),
+            architecture: arch.clone(),
+            measured_w: *m,
+            simulated_w: *s,
+            deviation_pct: percent_drop(*m, *s),
+            reduction_measured_pct: base.and_then(|b| percent_drop(b.0, *m)),
+            reduction_simulated_pct: base.and_then(|b| percent_drop(b.1, *s)),
+        })
+        .collect();
+    let reduction = match out.last() {
+        Some(last) if out.len() >= 2 => Reduction {
+            measured: last.reduction_measured_pct,
+            simulated: last.reduction_simulated_pct,
+        },
+        _ => Reduction {
+            measured: None,
+            simulated: None,
+        },
+    };
+    (out, reduction)
+}

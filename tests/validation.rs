@@ -1,0 +1,190 @@
+//! MODEL.md section 7: metrics with known answers, lag recovery, and paper C's arithmetic.
+
+use omnisim::analysis::csvlog::{LogOptions, parse_log};
+use omnisim::analysis::metrics::{agreement, architecture_table, balance, find_lag, pearson};
+use omnisim::analysis::validation::{Simulated, ValidationOptions, validate};
+use serde_json::Value;
+
+fn figures() -> Value {
+    serde_json::from_str(include_str!("data/seed-figures.json")).unwrap()
+}
+
+fn wave(n: usize, dt: f64) -> (Vec<f64>, Vec<f64>) {
+    let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+    let y = t
+        .iter()
+        .map(|t| (1.3 * t).sin() + 0.4 * (3.7 * t).cos() + 0.2 * (0.5 * t).sin())
+        .collect();
+    (t, y)
+}
+
+#[test]
+fn rmse_mae_and_pearson_have_their_known_answers() {
+    let (_, y) = wave(2000, 0.01);
+    let same = agreement(&y, &y);
+    assert_eq!((same.rmse_a, same.mae_a, same.bias_a), (0.0, 0.0, 0.0));
+    assert!((same.pearson.unwrap() - 1.0).abs() < 1e-12);
+    // Shifted by a constant c: RMSE = MAE = |c|, bias = c, r = 1.
+    let shifted: Vec<f64> = y.iter().map(|v| v + 0.3).collect();
+    let a = agreement(&shifted, &y);
+    assert!(
+        (a.rmse_a - 0.3).abs() < 1e-12
+            && (a.mae_a - 0.3).abs() < 1e-12
+            && (a.bias_a - 0.3).abs() < 1e-12
+    );
+    assert!((a.pearson.unwrap() - 1.0).abs() < 1e-12);
+    // Scaled by 2: the error is y itself; r = 1.
+    let scaled: Vec<f64> = y.iter().map(|v| 2.0 * v).collect();
+    let a = agreement(&scaled, &y);
+    let rms = (y.iter().map(|v| v * v).sum::<f64>() / y.len() as f64).sqrt();
+    assert!((a.rmse_a - rms).abs() < 1e-12);
+    assert!((a.pearson.unwrap() - 1.0).abs() < 1e-12);
+    // Anti-correlated: r = −1.
+    let neg: Vec<f64> = y.iter().map(|v| 0.5 - v).collect();
+    assert!((pearson(&neg, &y).unwrap() + 1.0).abs() < 1e-12);
+    // Constant: r undefined.
+    let flat = vec![0.42; y.len()];
+    assert_eq!(agreement(&flat, &y).pearson, None);
+    assert_eq!(pearson(&y, &flat), None);
+}
+
+#[test]
+fn a_log_delayed_by_a_quarter_second_is_found_within_one_sample() {
+    let dt = 0.001;
+    let (t, y) = wave(20_000, dt);
+    let delay = 0.25;
+    // meas(t) = sim(t − delay).
+    let meas: Vec<f64> = t
+        .iter()
+        .map(|t| {
+            let s = t - delay;
+            (1.3 * s).sin() + 0.4 * (3.7 * s).cos() + 0.2 * (0.5 * s).sin()
+        })
+        .collect();
+    let (lag, r) = find_lag(&y, &meas, dt, 0.5);
+    assert!((lag - delay).abs() <= dt + 1e-12, "lag {lag}");
+    assert!(r.unwrap() > 0.999);
+    let (lag, _) = find_lag(&meas, &y, dt, 0.5);
+    assert!((lag + delay).abs() <= dt + 1e-12, "negative lag {lag}");
+}
+
+#[test]
+fn validation_recovers_the_lag_and_the_balance_of_a_synthetic_log() {
+    // A simulated run and a "measurement" 10 % higher, 0.2 s late, with a 0.05 A offset.
+    let dt = 0.001;
+    let t: Vec<f64> = (0..10_001).map(|k| k as f64 * dt).collect();
+    let current = |t: f64, k: f64| 0.3 + 0.2 * (2.0 * t + k).sin() + 0.1 * (7.0 * t).cos();
+    let sim: Vec<Vec<f64>> = (0..4)
+        .map(|m| t.iter().map(|&t| current(t, m as f64)).collect())
+        .collect();
+    let mut csv = String::from("time_s;M1 [A];M2 [A];M3 [A];M4 [A]\n");
+    for &tm in &t {
+        let row: Vec<String> = (0..4)
+            .map(|m| format!("{:.6}", 1.1 * current(tm - 0.2, m as f64) + 0.05).replace('.', ","))
+            .collect();
+        csv.push_str(&format!(
+            "{};{}\n",
+            format!("{tm:.3}").replace('.', ","),
+            row.join(";")
+        ));
+    }
+    let log = parse_log(csv.as_bytes(), &LogOptions::default()).unwrap();
+    assert!(log.decimal_comma);
+    let v = validate(
+        &Simulated {
+            t_s: &t,
+            current_a: &sim,
+        },
+        &log,
+        &ValidationOptions::default(),
+    )
+    .unwrap();
+    assert!((v.lag_s - 0.2).abs() <= dt + 1e-9, "lag {}", v.lag_s);
+    for m in &v.motors {
+        assert!(m.pearson.unwrap() > 0.999, "{m:?}");
+        // meas = 1.1 sim + 0.05 and every current is positive: mean|meas| = 1.1 mean|sim| + 0.05.
+        assert!(
+            (m.measured_mean_abs_a - (1.1 * m.simulated_mean_abs_a + 0.05)).abs() < 2e-3,
+            "{m:?}"
+        );
+        assert!((m.measured_power_w - 12.0 * m.measured_mean_abs_a).abs() < 1e-12);
+    }
+    let total_meas: f64 = v.motors.iter().map(|m| m.measured_mean_abs_a).sum();
+    assert!((v.total.measured_mean_abs_a - total_meas).abs() < 1e-12);
+    assert!((v.overlap_s - (10.0 - 0.2)).abs() < 2e-3);
+}
+
+#[test]
+fn paper_c_tables_five_to_seven_follow_from_their_own_columns() {
+    let f = figures();
+    for table in [
+        "paperC_table5_omni_balance",
+        "paperC_table6_mecanum_balance",
+    ] {
+        let t = &f[table];
+        let u = t["supply_V"].as_f64().unwrap();
+        for m in ["M1", "M2", "M3", "M4"] {
+            let pm = t["measured_power_W"][m].as_f64().unwrap();
+            let ps = t["simulated_power_W"][m].as_f64().unwrap();
+            // The printed powers are 12 V × the (unrounded) currents.
+            let im = t["measured_current_A"][m].as_f64().unwrap();
+            let is = t["simulated_current_A"][m].as_f64().unwrap();
+            assert!(
+                (pm - u * im).abs() <= u * 0.005 + 1e-9,
+                "{table} {m} measured"
+            );
+            assert!(
+                (ps - u * is).abs() <= u * 0.005 + 1e-9,
+                "{table} {m} simulated"
+            );
+            // The error % is (meas − sim)/meas of the unrounded currents = of the powers.
+            let b = balance(pm / u, ps / u, u);
+            let printed = t["current_error_pct"][m].as_f64().unwrap();
+            assert!(
+                (b.current_error_pct.unwrap() - printed).abs() < 0.01,
+                "{table} {m}: {:?} vs {printed}",
+                b.current_error_pct
+            );
+            assert!((b.measured_power_w - pm).abs() < 1e-9);
+        }
+        // The total's error is the current error of the printed totals.
+        let b = balance(
+            t["measured_current_A"]["total"].as_f64().unwrap(),
+            t["simulated_current_A"]["total"].as_f64().unwrap(),
+            u,
+        );
+        assert!(
+            (b.current_error_pct.unwrap() - t["current_error_pct"]["total"].as_f64().unwrap())
+                .abs()
+                < 0.05
+        );
+    }
+    let t7 = &f["paperC_table7_architectures"];
+    let rows = vec![
+        (
+            "a".to_string(),
+            "omni".to_string(),
+            t7["omni"]["measured_W"].as_f64().unwrap(),
+            t7["omni"]["simulated_W"].as_f64().unwrap(),
+        ),
+        (
+            "b".to_string(),
+            "mecanum".to_string(),
+            t7["mecanum"]["measured_W"].as_f64().unwrap(),
+            t7["mecanum"]["simulated_W"].as_f64().unwrap(),
+        ),
+    ];
+    let (table, reduction) = architecture_table(&rows);
+    assert!(
+        (reduction.measured.unwrap()
+            - t7["measured_reduction_mecanum_vs_omni_pct"]
+                .as_f64()
+                .unwrap())
+        .abs()
+            < 0.05
+    );
+    // Recomputed deviations: omni 3.22 %, Mecanum 21.48 % (the paper prints 3.7 and 21.42).
+    assert!((table[0].deviation_pct.unwrap() - 3.22).abs() < 0.01);
+    assert!((table[1].deviation_pct.unwrap() - 21.48).abs() < 0.01);
+    assert_eq!(table[0].reduction_measured_pct, Some(0.0));
+}
