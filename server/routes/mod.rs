@@ -4,6 +4,7 @@
 
 pub mod cache;
 pub mod comparisons;
+pub mod decisions;
 pub mod downsample;
 pub mod health;
 pub mod runs;
@@ -83,6 +84,12 @@ pub fn api_router() -> OpenApiRouter<AppState> {
             comparisons::get_comparison,
             comparisons::delete_comparison
         ))
+        .routes(routes!(decisions::post_cost))
+        .routes(routes!(decisions::post_decision))
+        .routes(routes!(decisions::get_system))
+        .routes(routes!(decisions::post_mode_plan))
+        .routes(routes!(decisions::get_mode_plan))
+        .routes(routes!(decisions::post_sizing))
         .routes(routes!(health::health))
         .routes(routes!(openapi_json))
 }
