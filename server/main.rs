@@ -64,6 +64,32 @@ enum Command {
     },
     /// List the bundled scenarios.
     Scenarios,
+    /// Paper B's fuzzy driving-mode decision for four inputs in [0, 1] (MODEL.md 8).
+    Decide {
+        #[arg(long)]
+        precision: f64,
+        #[arg(long)]
+        energy: f64,
+        #[arg(long)]
+        maneuverability: f64,
+        #[arg(long)]
+        time: f64,
+        /// A fuzzy system JSON file replacing paper B's (see `GET /api/decisions/system`).
+        #[arg(long)]
+        system: Option<PathBuf>,
+        /// `undecided` when the outputs differ by less than this.
+        #[arg(long, default_value_t = omnisim::analysis::decision::DEFAULT_MARGIN)]
+        margin: f64,
+    },
+    /// Plan the driving mode per segment of a scenario's path (Mecanum or omni robots).
+    Plan {
+        /// A scenario JSON file, or a bundled scenario's name.
+        scenario: String,
+        #[arg(long)]
+        precision: f64,
+        #[arg(long)]
+        maneuverability: f64,
+    },
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -112,6 +138,56 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             for s in scenarios::all() {
                 println!("{:40} {}", s.name, s.title);
             }
+            Ok(())
+        }
+        Command::Decide {
+            precision,
+            energy,
+            maneuverability,
+            time,
+            system,
+            margin,
+        } => {
+            let system = match system {
+                Some(path) => {
+                    let value: serde_json::Value =
+                        serde_json::from_str(&std::fs::read_to_string(&path)?)?;
+                    omnisim::analysis::fuzzy::FuzzySystem::from_json(&value)
+                        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
+                }
+                None => omnisim::analysis::fuzzy::FuzzySystem::paper_b(),
+            };
+            let inputs = [
+                ("precision", precision),
+                ("energy", energy),
+                ("maneuverability", maneuverability),
+                ("time", time),
+            ]
+            .map(|(n, v)| (n.to_string(), v));
+            let decision = omnisim::analysis::decision::decide(&system, &inputs, margin)?;
+            println!("{}", serde_json::to_string_pretty(&decision)?);
+            Ok(())
+        }
+        Command::Plan {
+            scenario,
+            precision,
+            maneuverability,
+        } => {
+            let sc = load_scenario(&scenario)?;
+            let request = omnisim::planning::ModePlanRequest {
+                robot: sc.robot,
+                trajectory: sc.trajectory,
+                precision,
+                maneuverability,
+                friction: sc.friction,
+                supply_v: sc.supply_v,
+                sample_hz: sc.sample_hz,
+                weights: None,
+                system: None,
+                margin: None,
+            };
+            let plan = omnisim::planning::plan(&request, |_| {})?;
+            println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
         Command::Simulate {

@@ -95,3 +95,62 @@ fn an_invalid_scenario_file_names_the_bad_field() {
     assert!(err.contains("robot.mass_kg"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn decide_and_plan_print_json() {
+    let out = omnisim()
+        .args([
+            "decide",
+            "--precision",
+            "0.5",
+            "--energy",
+            "0.5",
+            "--maneuverability",
+            "0.8",
+            "--time",
+            "0.5",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["recommendation"], "omni");
+    let out = omnisim()
+        .args([
+            "decide",
+            "--precision",
+            "2",
+            "--energy",
+            "0.5",
+            "--maneuverability",
+            "0.8",
+            "--time",
+            "0.5",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("precision"));
+    let out = omnisim()
+        .args([
+            "plan",
+            "paperB-mecanum-square-omni",
+            "--precision",
+            "0.5",
+            "--maneuverability",
+            "0.8",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["segments"].as_array().unwrap().len(), 4);
+}
