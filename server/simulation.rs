@@ -106,6 +106,9 @@ pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
             ),
         ));
     }
+    // A skid-steer robot on a sideways path is refused here, before any queueing.
+    crate::model::quasistatic::check_drivable(&robot, &trajectory)
+        .map_err(|e| e.prefixed("trajectory"))?;
     Ok(Prepared {
         robot,
         trajectory,

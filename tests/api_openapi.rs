@@ -6,7 +6,7 @@ use common::*;
 use serde_json::Value;
 
 /// Every (method, path) the service serves (API.md plus the extensions).
-const ROUTES: [(&str, &str); 14] = [
+const ROUTES: [(&str, &str); 20] = [
     ("get", "/api/scenarios"),
     ("get", "/api/scenarios/{name}"),
     ("post", "/api/runs"),
@@ -21,6 +21,12 @@ const ROUTES: [(&str, &str); 14] = [
     ("delete", "/api/comparisons/{id}"),
     ("get", "/api/health"),
     ("get", "/api/openapi.json"),
+    ("post", "/api/cost"),
+    ("post", "/api/decisions"),
+    ("get", "/api/decisions/system"),
+    ("post", "/api/mode-plans"),
+    ("get", "/api/mode-plans/{id}"),
+    ("post", "/api/sizing"),
 ];
 
 #[tokio::test]

@@ -117,6 +117,13 @@ fn layout_errors_name_the_layout_field() {
     assert_eq!(paths(v), ["layout.count"]);
     let v = json!({"mass_kg": 5.0, "layout": {"type": "hexagon"}, "motor": {"kt_nm_per_a": 0.5}});
     assert_eq!(paths(v), ["layout.type"]);
+    // Shape errors inside a layout keep their path.
+    let v = json!({"mass_kg": 5.0, "layout": {"type": "omni_x", "mount_radius_m": 0.2, "wheel_radius_m": "big"}, "motor": {"kt_nm_per_a": 0.5}});
+    assert_eq!(paths(v), ["layout.wheel_radius_m"]);
+    let v = json!({"mass_kg": 5.0, "layout": {"type": "skid_rect", "lx_m": 0.2, "ly_m": 0.1}, "motor": {"kt_nm_per_a": 0.5}});
+    assert_eq!(paths(v), ["layout.wheel_radius_m"]);
+    let v = json!({"mass_kg": 5.0, "layout": {"type": "skid_rect", "lx_m": 0.2, "ly_m": 0.1, "wheel_radius_m": 0.03, "radius": 1}, "motor": {"kt_nm_per_a": 0.5}});
+    assert_eq!(paths(v), ["layout.radius"]);
 }
 
 #[test]
@@ -204,7 +211,7 @@ fn a_skid_steer_robot_cannot_drive_sideways() {
     let e = omnisim::simulation::simulate(&request).unwrap_err();
     match &e {
         ModelError::NotDrivable { path, message } => {
-            assert_eq!(path, "segments[1]");
+            assert_eq!(path, "trajectory.segments[1]");
             assert!(message.contains("differential"), "{message}");
         }
         other => panic!("{other:?}"),

@@ -79,47 +79,90 @@ pub struct WheelDoc {
     pub mass_kg: f64,
 }
 
-/// Shorthand layouts (MODEL.md sections 1-2).
+/// Shorthand layouts (MODEL.md sections 1-2), tagged by `type`.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "type", rename_all = "snake_case")]
 pub enum Layout {
     /// Four Mecanum wheels at (±lx, ±ly), β = 0, γ = (−45°, +45°, +45°, −45°) for M1..M4
     /// (rollers forming an X seen from above: MODEL.md 2's closed form).
-    MecanumRect {
-        lx_m: f64,
-        ly_m: f64,
-        wheel_radius_m: f64,
-        #[serde(default)]
-        wheel_mass_kg: f64,
-    },
+    MecanumRect(RectLayout),
     /// Four conventional wheels at (±lx, ±ly) driven by side (skid-steer).
-    SkidRect {
-        lx_m: f64,
-        ly_m: f64,
-        wheel_radius_m: f64,
-        #[serde(default)]
-        wheel_mass_kg: f64,
-    },
+    SkidRect(RectLayout),
     /// Four omni wheels (γ = 90°) on a circle of radius L at 45°, −45°, 135°, −135°,
     /// driving tangentially.
-    OmniX {
-        mount_radius_m: f64,
-        wheel_radius_m: f64,
-        #[serde(default)]
-        wheel_mass_kg: f64,
-    },
+    OmniX(OmniXLayout),
     /// n omni wheels evenly on a circle, driving tangentially; n = 3 is the "kiwi" robot.
-    /// The first wheel (M1) sits at `first_angle_deg` from the x axis (default 0°: straight
+    OmniRing(OmniRingLayout),
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RectLayout {
+    /// Half wheelbase, m (the papers' Lx is 2 lx).
+    pub lx_m: f64,
+    /// Half track, m.
+    pub ly_m: f64,
+    pub wheel_radius_m: f64,
+    #[serde(default)]
+    pub wheel_mass_kg: f64,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OmniXLayout {
+    /// L: distance of the contact points from the centre, m.
+    pub mount_radius_m: f64,
+    pub wheel_radius_m: f64,
+    #[serde(default)]
+    pub wheel_mass_kg: f64,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OmniRingLayout {
+    pub count: usize,
+    pub mount_radius_m: f64,
+    pub wheel_radius_m: f64,
+    /// The first wheel (M1) sits at this angle from the x axis (default 0°: straight
     /// ahead), the others follow counter-clockwise.
-    OmniRing {
-        count: usize,
-        mount_radius_m: f64,
-        wheel_radius_m: f64,
-        #[serde(default)]
-        first_angle_deg: f64,
-        #[serde(default)]
-        wheel_mass_kg: f64,
-    },
+    #[serde(default)]
+    pub first_angle_deg: f64,
+    #[serde(default)]
+    pub wheel_mass_kg: f64,
+}
+
+impl Layout {
+    /// Reads a layout with the path of a bad field inside it (`layout.wheel_radius_m`),
+    /// which serde's internally tagged enums lose.
+    pub fn from_json(value: &serde_json::Value) -> Result<Layout, ModelError> {
+        let prefix = |e: ModelError| e.prefixed("layout");
+        let Some(object) = value.as_object() else {
+            return Err(prefix(ModelError::Parse {
+                path: String::new(),
+                message: "a layout is an object with a `type`".into(),
+            }));
+        };
+        let mut rest = object.clone();
+        let kind = rest.remove("type");
+        let rest = serde_json::Value::Object(rest);
+        match kind.as_ref().and_then(|k| k.as_str()) {
+            Some("mecanum_rect") => from_json_value(&rest)
+                .map(Layout::MecanumRect)
+                .map_err(prefix),
+            Some("skid_rect") => from_json_value(&rest).map(Layout::SkidRect).map_err(prefix),
+            Some("omni_x") => from_json_value(&rest).map(Layout::OmniX).map_err(prefix),
+            Some("omni_ring") => from_json_value(&rest).map(Layout::OmniRing).map_err(prefix),
+            other => Err(ModelError::Parse {
+                path: "layout.type".into(),
+                message: format!(
+                    "unknown layout type {}; expected one of mecanum_rect, skid_rect, omni_x, omni_ring",
+                    other
+                        .map(|o| format!("`{o}`"))
+                        .unwrap_or_else(|| "(missing)".into())
+                ),
+            }),
+        }
+    }
 }
 
 /// Friction coefficients (MODEL.md section 3).
@@ -301,6 +344,10 @@ pub struct Robot {
 impl Robot {
     /// Parses and validates a robot from JSON; paths in errors are relative to the robot.
     pub fn from_json(value: &serde_json::Value) -> Result<Robot, ModelError> {
+        // The layout first, for the paths inside it.
+        if let Some(layout) = value.get("layout") {
+            Layout::from_json(layout)?;
+        }
         let doc: RobotDoc = from_json_value(value)?;
         Robot::from_doc(&doc)
     }
@@ -507,23 +554,23 @@ fn expand_layout(layout: &Layout, check: &mut Checker) -> Option<Vec<Wheel>> {
         mass_kg: m,
     };
     match *layout {
-        Layout::MecanumRect {
+        Layout::MecanumRect(RectLayout {
             lx_m,
             ly_m,
             wheel_radius_m,
             wheel_mass_kg,
-        }
-        | Layout::SkidRect {
+        })
+        | Layout::SkidRect(RectLayout {
             lx_m,
             ly_m,
             wheel_radius_m,
             wheel_mass_kg,
-        } => {
+        }) => {
             check.positive("layout.lx_m", lx_m);
             check.positive("layout.ly_m", ly_m);
             check.positive("layout.wheel_radius_m", wheel_radius_m);
             check.non_negative("layout.wheel_mass_kg", wheel_mass_kg);
-            let gammas = if matches!(layout, Layout::MecanumRect { .. }) {
+            let gammas = if matches!(layout, Layout::MecanumRect(_)) {
                 [-45.0, 45.0, 45.0, -45.0]
             } else {
                 [0.0; 4]
@@ -539,11 +586,11 @@ fn expand_layout(layout: &Layout, check: &mut Checker) -> Option<Vec<Wheel>> {
                     .collect(),
             )
         }
-        Layout::OmniX {
+        Layout::OmniX(OmniXLayout {
             mount_radius_m,
             wheel_radius_m,
             wheel_mass_kg,
-        } => {
+        }) => {
             check.positive("layout.mount_radius_m", mount_radius_m);
             check.positive("layout.wheel_radius_m", wheel_radius_m);
             check.non_negative("layout.wheel_mass_kg", wheel_mass_kg);
@@ -564,13 +611,13 @@ fn expand_layout(layout: &Layout, check: &mut Checker) -> Option<Vec<Wheel>> {
                     .collect(),
             )
         }
-        Layout::OmniRing {
+        Layout::OmniRing(OmniRingLayout {
             count,
             mount_radius_m,
             wheel_radius_m,
             first_angle_deg,
             wheel_mass_kg,
-        } => {
+        }) => {
             if count < 3 {
                 check.fail(
                     "layout.count",
