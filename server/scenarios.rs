@@ -31,6 +31,9 @@ pub struct Scenario {
     pub supply_v: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sample_hz: Option<f64>,
+    /// Settings of the dynamic model, used when the run asks for `model: dynamic`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamic: Option<crate::model::dynamic::DynamicOptions>,
     /// JSON path → why the value there was chosen (for values the paper does not give).
     #[serde(default)]
     pub assumptions: serde_json::Map<String, serde_json::Value>,
@@ -49,6 +52,7 @@ impl Scenario {
             supply_v: self.supply_v,
             sample_hz: self.sample_hz,
             mode: None,
+            dynamic: self.dynamic,
         }
     }
 

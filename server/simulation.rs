@@ -4,7 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::cost::CostWeights;
-use crate::analysis::summary::{Summary, summarize};
+use crate::analysis::summary::{Summary, summarize, tracking};
+use crate::model::dynamic::{self, DynamicOptions, DynamicRunOptions, SweepPoint};
 use crate::model::error::{ModelError, from_json_value};
 use crate::model::friction::FrictionModel;
 use crate::model::quasistatic::{self, QuasiStaticOptions};
@@ -39,6 +40,10 @@ pub struct SimRequest {
     /// Replaces the trajectory's driving mode.
     #[serde(default)]
     pub mode: Option<DrivingMode>,
+    /// Settings of the dynamic model (MODEL.md 5); defaults when absent. Ignored by the
+    /// quasi-static model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamic: Option<DynamicOptions>,
 }
 
 /// Default sampling rate, Hz (the papers' logs and the benchmark: 1 kHz).
@@ -69,6 +74,7 @@ pub struct Prepared {
     pub friction: FrictionModel,
     pub supply_v: f64,
     pub sample_hz: f64,
+    pub dynamic: DynamicOptions,
 }
 
 /// Validates a request; error paths are relative to the request (`robot.mass_kg`).
@@ -95,6 +101,10 @@ pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
         );
     }
     check.finish()?;
+    let dynamic = request.dynamic.unwrap_or_default();
+    dynamic
+        .validate(trajectory.duration_s())
+        .map_err(|e| e.prefixed("dynamic"))?;
     let samples = trajectory.sample_count(sample_hz);
     if samples > MAX_SAMPLES {
         return Err(ModelError::invalid(
@@ -113,6 +123,7 @@ pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
         friction: request.friction.unwrap_or_default(),
         supply_v,
         sample_hz,
+        dynamic,
     })
 }
 
@@ -138,11 +149,43 @@ pub fn run(p: Prepared) -> Result<SimResult, ModelError> {
                 warnings: out.warnings,
             })
         }
-        ModelKind::Dynamic => Err(ModelError::invalid(
-            "model",
-            "the dynamic model is not built yet (issue 5); use `quasi_static`",
-        )),
+        ModelKind::Dynamic => {
+            let out = dynamic::run(&p.robot, &p.trajectory, &dynamic_options(&p))?;
+            let mut summary = summarize(&out.series, p.supply_v, CostWeights::default());
+            summary.tracking = tracking(&out.series);
+            summary.supply = Some(out.supply);
+            Ok(SimResult {
+                robot: p.robot,
+                series: out.series,
+                summary,
+                model: p.model,
+                friction: out.friction_used,
+                supply_v: p.supply_v,
+                sample_hz: p.sample_hz,
+                warnings: out.warnings,
+            })
+        }
     }
+}
+
+fn dynamic_options(p: &Prepared) -> DynamicRunOptions {
+    DynamicRunOptions {
+        friction: p.friction,
+        sample_hz: p.sample_hz,
+        supply_v: p.supply_v,
+        dynamic: p.dynamic,
+    }
+}
+
+/// Paper A's current vs supply voltage: runs the request's robot and trajectory with the
+/// dynamic model at each voltage (its `dynamic` settings, e.g. `control: open_loop`).
+/// Error paths are relative to the request; the voltages are `voltages_v[i]`.
+pub fn voltage_sweep(
+    request: &SimRequest,
+    voltages_v: &[f64],
+) -> Result<Vec<SweepPoint>, ModelError> {
+    let p = prepare(request)?;
+    dynamic::voltage_sweep(&p.robot, &p.trajectory, &dynamic_options(&p), voltages_v)
 }
 
 /// Parses, validates and runs.

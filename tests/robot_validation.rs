@@ -166,6 +166,7 @@ fn a_request_prefixes_robot_and_trajectory_paths() {
         supply_v: None,
         sample_hz: None,
         mode: None,
+        dynamic: None,
     };
     let good_traj = json!({"segments": [{"type": "line", "length_m": 1.0}]});
     let e = prepare(&req(
@@ -200,6 +201,7 @@ fn a_skid_steer_robot_cannot_drive_sideways() {
         supply_v: None,
         sample_hz: None,
         mode: None,
+        dynamic: None,
     };
     let e = omnisim::simulation::simulate(&request).unwrap_err();
     match &e {

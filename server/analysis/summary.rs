@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::cost::{CostForm, CostTerms, CostWeights, duration, integrate_abs, weighted};
+use crate::model::dynamic::SupplyReport;
 use crate::model::series::Series;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -52,6 +53,9 @@ pub struct Summary {
     pub total: TotalSummary,
     pub cost: CostSummary,
     pub tracking: Option<Tracking>,
+    /// Dynamic runs only: the real bus energy and input power beside the papers' estimate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub supply: Option<SupplyReport>,
 }
 
 /// ∫ x² dt, trapezoidal.
@@ -123,5 +127,34 @@ pub fn summarize(series: &Series, supply_v: f64, weights: CostWeights) -> Summar
             weights,
         },
         tracking: None,
+        supply: None,
     }
+}
+
+/// The path error of a run with a reference (dynamic runs): the distance between the
+/// actual and the reference position, RMS over time (trapezoidal), largest and final,
+/// and the largest heading error wrapped to (−π, π]. None without a reference.
+pub fn tracking(series: &Series) -> Option<Tracking> {
+    let r = series.reference.as_ref()?;
+    let error: Vec<f64> = (0..series.len())
+        .map(|k| (series.x_m[k] - r.x_ref_m[k]).hypot(series.y_m[k] - r.y_ref_m[k]))
+        .collect();
+    let duration_s = duration(series);
+    let rms_error_m = if duration_s > 0.0 {
+        (integrate_sq(&series.t_s, &error) / duration_s).sqrt()
+    } else {
+        error.first().copied().unwrap_or(0.0)
+    };
+    let max_heading_error_rad = series
+        .theta_rad
+        .iter()
+        .zip(&r.theta_ref_rad)
+        .map(|(a, b)| crate::model::trajectory::wrap_angle(a - b).abs())
+        .fold(0.0, f64::max);
+    Some(Tracking {
+        rms_error_m,
+        max_error_m: error.iter().copied().fold(0.0, f64::max),
+        final_error_m: error.last().copied().unwrap_or(0.0),
+        max_heading_error_rad,
+    })
 }

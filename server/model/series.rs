@@ -17,7 +17,7 @@ pub struct Series {
     pub current_a: Vec<Vec<f64>>,
     /// Total input power, W: U·Σ|I| for the quasi-static model (the papers' estimate).
     pub power_w: Vec<f64>,
-    /// Reference pose and bus voltage (dynamic runs only).
+    /// Reference pose, bus voltage and duties (dynamic runs only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reference: Option<Reference>,
 }
@@ -29,6 +29,8 @@ pub struct Reference {
     pub y_ref_m: Vec<f64>,
     pub theta_ref_rad: Vec<f64>,
     pub u_v: Vec<f64>,
+    /// Per motor, the applied duty d in [−1, 1] (columns `d1..dn`).
+    pub duty: Vec<Vec<f64>>,
 }
 
 impl Series {
@@ -71,6 +73,7 @@ impl Series {
         names.push("p_w".into());
         if self.reference.is_some() {
             names.extend(["x_ref_m", "y_ref_m", "theta_ref_rad", "u_v"].map(String::from));
+            names.extend((1..=n).map(|i| format!("d{i}")));
         }
         names
     }
@@ -84,6 +87,7 @@ impl Series {
         cols.push(&self.power_w);
         if let Some(r) = &self.reference {
             cols.extend([r.x_ref_m.as_slice(), &r.y_ref_m, &r.theta_ref_rad, &r.u_v]);
+            cols.extend(r.duty.iter().map(Vec::as_slice));
         }
         cols
     }

@@ -564,6 +564,67 @@ impl Trajectory {
         out
     }
 
+    /// The reference body twist (vx, vy, ω) at any time t_s in [0, T], for integrators
+    /// whose stages fall between samples (the dynamic model, MODEL.md 5). Commanded
+    /// series are interpolated linearly, as `sample` does.
+    pub fn twist_at(&self, t_s: f64) -> [f64; 3] {
+        match &self.kind {
+            Kind::Profiled(prims) => {
+                // The last primitive starting at or before t (binary search: stages are
+                // not monotonic across calls from different runs, so keep no cursor).
+                let k = prims.partition_point(|p| p.t0_s <= t_s).saturating_sub(1);
+                eval_primitive(&prims[k], t_s).twist
+            }
+            Kind::Commanded(cmds) => {
+                let abs_t = cmds[0][0] + t_s;
+                let k = cmds
+                    .partition_point(|c| c[0] <= abs_t)
+                    .clamp(1, cmds.len() - 1);
+                let (a, b) = (cmds[k - 1], cmds[k]);
+                let w = ((abs_t - a[0]) / (b[0] - a[0])).clamp(0.0, 1.0);
+                [
+                    a[1] + w * (b[1] - a[1]),
+                    a[2] + w * (b[2] - a[2]),
+                    a[3] + w * (b[3] - a[3]),
+                ]
+            }
+        }
+    }
+
+    /// The same path with every piece's speed applied at once (MODEL.md 5's step
+    /// reference): each primitive runs at its profile's peak speed for distance / peak,
+    /// from the same start time, then rests for the rest of its slot. The path, the start
+    /// times and the end pose are the profiled ones; only the speed profile changes. A
+    /// commanded series already is a list of commanded speeds and is returned unchanged.
+    pub fn step_reference(&self) -> Trajectory {
+        let kind = match &self.kind {
+            Kind::Profiled(prims) => Kind::Profiled(
+                prims
+                    .iter()
+                    .map(|p| {
+                        let mut q = *p;
+                        if p.profile.peak_speed > 0.0 && p.profile.distance > 0.0 {
+                            q.profile = Profile {
+                                distance: p.profile.distance,
+                                peak_speed: p.profile.peak_speed,
+                                accel: 0.0,
+                                accel_time_s: 0.0,
+                                cruise_time_s: p.profile.distance / p.profile.peak_speed,
+                            };
+                        }
+                        q
+                    })
+                    .collect(),
+            ),
+            Kind::Commanded(c) => Kind::Commanded(c.clone()),
+        };
+        Trajectory {
+            mode: self.mode,
+            start: self.start,
+            kind,
+        }
+    }
+
     /// Representative body twists of each piece (unit speed), to check that a robot can
     /// drive them before simulating: (segment, twist direction).
     pub fn twist_directions(&self) -> Vec<(usize, [f64; 3])> {

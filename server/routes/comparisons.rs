@@ -195,6 +195,10 @@ fn plan(body: &CreateComparison) -> Result<Vec<Planned>> {
                 supply_v: body.supply_v.or(option(|s| s.supply_v)),
                 sample_hz: body.sample_hz.or(option(|s| s.sample_hz)),
                 mode: Some(mode),
+                dynamic: base
+                    .as_ref()
+                    .and_then(|s| s.dynamic)
+                    .or(robot_scenario.as_ref().and_then(|s| s.dynamic)),
             };
             super::runs::validate(&request).map_err(|e| ApiError::from(reroot(e, &path)))?;
             planned.push(Planned {

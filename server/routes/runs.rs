@@ -144,6 +144,7 @@ pub fn resolve(body: &CreateRun) -> Result<SimRequest> {
             supply_v: None,
             sample_hz: None,
             mode: None,
+            dynamic: None,
         },
     };
     if let Some(robot) = &body.robot {
