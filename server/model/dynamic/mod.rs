@@ -312,6 +312,11 @@ struct Model<'a> {
     ref_t_s: f64,
     ref_rates: Vec<f64>,
     ref_largest: f64,
+    /// (t, largest, rates) for the last three reference times.
+    ref_cache: [(f64, f64, Vec<f64>); 3],
+    ref_next: usize,
+    /// Each wheel's reference at the start of the step being reset.
+    reset_first: Vec<f64>,
     accel_body: [f64; 2],
     // Scratch, one entry per wheel.
     rates: Vec<f64>,
@@ -335,9 +340,18 @@ impl Model<'_> {
         CURRENT + 2 * self.n + ENERGIES
     }
 
-    /// Reference wheel rates at t (cached: RK4's two middle stages share a time).
+    /// Reference wheel rates at t. A step needs them at t, t + h/2 and t + h, first for the
+    /// integrator reset and then for RK4's four stages: three cached times save the
+    /// trajectory lookups.
     fn reference_at(&mut self, t_s: f64) {
         if t_s == self.ref_t_s {
+            return;
+        }
+        if let Some(slot) = self.ref_cache.iter().position(|c| c.0 == t_s) {
+            let (_, largest, rates) = &self.ref_cache[slot];
+            self.ref_t_s = t_s;
+            self.ref_largest = *largest;
+            self.ref_rates.copy_from_slice(rates);
             return;
         }
         self.ref_t_s = t_s;
@@ -352,31 +366,28 @@ impl Model<'_> {
             largest = largest.max(r.abs());
         }
         self.ref_largest = largest;
+        let slot = self.ref_next;
+        self.ref_next = (slot + 1) % self.ref_cache.len();
+        let entry = &mut self.ref_cache[slot];
+        entry.0 = if self.probe { f64::NAN } else { t_s };
+        entry.1 = largest;
+        entry.2.copy_from_slice(&self.ref_rates);
     }
 
     /// Resets the integrator of every wheel whose reference is zero or changes sign in
     /// [t, t + h] (MODEL.md 5: the driver idles at each stop).
     fn reset_integrators(&mut self, t_s: f64, h_s: f64, x: &mut [f64]) {
-        let mut stop = vec![false; self.n];
-        let mut first = vec![0.0; self.n];
+        let z = self.integ();
         for (j, t) in [t_s, t_s + 0.5 * h_s, t_s + h_s].into_iter().enumerate() {
             self.reference_at(t);
             for i in 0..self.n {
                 let r = self.ref_rates[i];
-                if r.abs() <= self.idle_rad_s[i] {
-                    stop[i] = true;
-                }
                 if j == 0 {
-                    first[i] = r;
-                } else if r * first[i] < 0.0 {
-                    stop[i] = true;
+                    self.reset_first[i] = r;
                 }
-            }
-        }
-        let z = self.integ();
-        for (i, s) in stop.into_iter().enumerate() {
-            if s {
-                x[z + i] = 0.0;
+                if r.abs() <= self.idle_rad_s[i] || r * self.reset_first[i] < 0.0 {
+                    x[z + i] = 0.0;
+                }
             }
         }
     }
@@ -582,6 +593,9 @@ pub fn run(
         ref_t_s: f64::NAN,
         ref_rates: vec![0.0; n],
         ref_largest: 0.0,
+        ref_cache: std::array::from_fn(|_| (f64::NAN, 0.0, vec![0.0; n])),
+        ref_next: 0,
+        reset_first: vec![0.0; n],
         accel_body: [0.0; 2],
         rates: vec![0.0; n],
         wheel_torque: vec![0.0; n],
