@@ -168,6 +168,7 @@ pub fn plan(
             supply_v: request.supply_v,
             sample_hz: request.sample_hz,
             mode: None,
+            dynamic: None,
         })
     };
     let pure = |mode: DrivingMode| TrajectoryDoc {

@@ -124,6 +124,7 @@ fn cost_terms_of_a_run_with_known_currents() {
         supply_v: None,
         sample_hz: Some(100.0),
         mode: None,
+        dynamic: None,
     })
     .unwrap();
     let current = 0.05 / 4.0 * 0.05 * 10.0 * 9.81 * std::f64::consts::FRAC_1_SQRT_2 / 0.5 + 0.2;
