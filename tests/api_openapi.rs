@@ -6,7 +6,7 @@ use common::*;
 use serde_json::Value;
 
 /// Every (method, path) the service serves (API.md plus the extensions).
-const ROUTES: [(&str, &str); 20] = [
+const ROUTES: [(&str, &str); 22] = [
     ("get", "/api/scenarios"),
     ("get", "/api/scenarios/{name}"),
     ("post", "/api/runs"),
@@ -27,6 +27,8 @@ const ROUTES: [(&str, &str); 20] = [
     ("post", "/api/mode-plans"),
     ("get", "/api/mode-plans/{id}"),
     ("post", "/api/sizing"),
+    ("post", "/api/voltage-sweeps"),
+    ("get", "/api/voltage-sweeps/{id}"),
 ];
 
 #[tokio::test]

@@ -10,6 +10,7 @@ pub mod health;
 pub mod runs;
 pub mod scenarios;
 pub mod schemas;
+pub mod sweeps;
 
 use std::sync::Arc;
 
@@ -90,6 +91,8 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(decisions::post_mode_plan))
         .routes(routes!(decisions::get_mode_plan))
         .routes(routes!(decisions::post_sizing))
+        .routes(routes!(sweeps::create_sweep))
+        .routes(routes!(sweeps::get_sweep))
         .routes(routes!(health::health))
         .routes(routes!(openapi_json))
 }

@@ -53,6 +53,10 @@ pub struct CreateRun {
     pub mode: Option<DrivingMode>,
     /// A free label to filter runs by (at most 200 characters).
     pub label: Option<String>,
+    /// Settings of the dynamic model (control, reference, supply, step; MODEL.md 5);
+    /// replaces the scenario's. Ignored by the quasi-static model.
+    #[schema(value_type = Option<Object>)]
+    pub dynamic: Option<crate::model::dynamic::DynamicOptions>,
 }
 
 /// The request as stored with the run: the resolved simulation request, the scenario it
@@ -170,6 +174,9 @@ pub fn resolve(body: &CreateRun) -> Result<SimRequest> {
     request.supply_v = body.supply_v.or(request.supply_v);
     request.sample_hz = body.sample_hz.or(request.sample_hz);
     request.mode = body.mode.or(request.mode);
+    if body.dynamic.is_some() {
+        request.dynamic = body.dynamic.clone();
+    }
     Ok(request)
 }
 
