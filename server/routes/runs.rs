@@ -175,7 +175,7 @@ pub fn resolve(body: &CreateRun) -> Result<SimRequest> {
     request.sample_hz = body.sample_hz.or(request.sample_hz);
     request.mode = body.mode.or(request.mode);
     if body.dynamic.is_some() {
-        request.dynamic = body.dynamic.clone();
+        request.dynamic = body.dynamic;
     }
     Ok(request)
 }
