@@ -22,6 +22,10 @@ pub struct ServeConfig {
     /// Largest request body, bytes (413 beyond).
     #[arg(long, env = "OMNISIM_BODY_LIMIT", default_value_t = 2 * 1024 * 1024)]
     pub body_limit: usize,
+    /// Largest measured log `POST /api/experiments` takes, bytes (413 beyond); the body
+    /// limit above does not apply to that route.
+    #[arg(long, env = "OMNISIM_UPLOAD_LIMIT", default_value_t = 64 * 1024 * 1024)]
+    pub upload_limit: usize,
     /// On SIGINT/SIGTERM, how long running jobs may take to finish before they are put
     /// back in the queue, seconds.
     #[arg(long, env = "OMNISIM_SHUTDOWN_GRACE_S", default_value_t = 10.0)]
@@ -37,6 +41,7 @@ impl ServeConfig {
             workers: None,
             queue_limit: 10_000,
             body_limit: 2 * 1024 * 1024,
+            upload_limit: 64 * 1024 * 1024,
             shutdown_grace_s: 10.0,
         }
     }

@@ -7,6 +7,7 @@ use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use serde_json::{Value, json};
 
+use crate::analysis::csvlog::CsvError;
 use crate::model::error::ModelError;
 
 pub type Result<T, E = ApiError> = std::result::Result<T, E>;
@@ -40,9 +41,12 @@ pub enum ApiError {
     /// 413: the body is larger than the limit.
     #[error("the request body is larger than {limit_bytes} bytes")]
     TooLarge { limit_bytes: usize },
-    /// 415: the body is not `application/json`.
+    /// 415: the body is not of a media type the route takes (`expected` lists them).
     #[error("{message}")]
-    UnsupportedMediaType { message: String },
+    UnsupportedMediaType {
+        message: String,
+        expected: &'static str,
+    },
     /// 422: well-formed but invalid; `details.path` is the JSON path of the (first) bad field.
     #[error("{message}")]
     Invalid {
@@ -132,9 +136,9 @@ impl ApiError {
             ApiError::TooLarge { limit_bytes } => {
                 ("too_large".into(), json!({ "limit_bytes": limit_bytes }))
             }
-            ApiError::UnsupportedMediaType { .. } => (
+            ApiError::UnsupportedMediaType { expected, .. } => (
                 "unsupported_media_type".into(),
-                json!({ "expected": "application/json" }),
+                json!({ "expected": expected }),
             ),
             ApiError::QueueFull {
                 limit,
@@ -177,6 +181,22 @@ impl From<ModelError> for ApiError {
             code,
             message: e.to_string(),
             details: json!({ "path": e.path(), "errors": errors }),
+        }
+    }
+}
+
+impl From<CsvError> for ApiError {
+    /// A rejected log: 422 with the line and column of the first bad cell.
+    fn from(e: CsvError) -> ApiError {
+        ApiError::Invalid {
+            code: "invalid_csv",
+            message: e.to_string(),
+            details: json!({
+                "line": e.line,
+                "column": e.column,
+                "column_name": e.column_name,
+                "expected": e.expected,
+            }),
         }
     }
 }

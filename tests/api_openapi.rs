@@ -6,7 +6,7 @@ use common::*;
 use serde_json::Value;
 
 /// Every (method, path) the service serves (API.md plus the extensions).
-const ROUTES: [(&str, &str); 14] = [
+const ROUTES: [(&str, &str); 29] = [
     ("get", "/api/scenarios"),
     ("get", "/api/scenarios/{name}"),
     ("post", "/api/runs"),
@@ -19,6 +19,21 @@ const ROUTES: [(&str, &str); 14] = [
     ("post", "/api/comparisons"),
     ("get", "/api/comparisons/{id}"),
     ("delete", "/api/comparisons/{id}"),
+    ("post", "/api/cost"),
+    ("post", "/api/decisions"),
+    ("get", "/api/decisions/system"),
+    ("post", "/api/mode-plans"),
+    ("get", "/api/mode-plans/{id}"),
+    ("post", "/api/sizing"),
+    ("post", "/api/experiments"),
+    ("get", "/api/experiments"),
+    ("get", "/api/experiments/{id}"),
+    ("delete", "/api/experiments/{id}"),
+    ("get", "/api/experiments/{id}/file"),
+    ("get", "/api/experiments/{id}/series"),
+    ("post", "/api/validations"),
+    ("get", "/api/validations/{id}"),
+    ("get", "/api/reports/architectures"),
     ("get", "/api/health"),
     ("get", "/api/openapi.json"),
 ];
@@ -58,6 +73,11 @@ async fn the_openapi_document_parses_and_lists_every_route() {
         "ComparisonView",
         "Health",
         "SeriesJson",
+        "ExperimentView",
+        "ExperimentList",
+        "ExperimentSeriesJson",
+        "CreateValidation",
+        "ArchitecturesReport",
     ] {
         assert!(
             doc["components"]["schemas"][schema].is_object(),

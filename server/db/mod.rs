@@ -3,6 +3,7 @@
 //! the pool avoids `SQLITE_BUSY`), reads through a small pool of their own.
 
 pub mod comparisons;
+pub mod experiments;
 pub mod runs;
 pub mod series;
 

@@ -6,10 +6,12 @@ pub mod cache;
 pub mod comparisons;
 pub mod decisions;
 pub mod downsample;
+pub mod experiments;
 pub mod health;
 pub mod runs;
 pub mod scenarios;
 pub mod schemas;
+pub mod validations;
 
 use std::sync::Arc;
 
@@ -90,6 +92,19 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(decisions::post_mode_plan))
         .routes(routes!(decisions::get_mode_plan))
         .routes(routes!(decisions::post_sizing))
+        .routes(routes!(
+            experiments::create_experiment,
+            experiments::list_experiments
+        ))
+        .routes(routes!(
+            experiments::get_experiment,
+            experiments::delete_experiment
+        ))
+        .routes(routes!(experiments::get_file))
+        .routes(routes!(experiments::get_experiment_series))
+        .routes(routes!(validations::create_validation))
+        .routes(routes!(validations::get_validation))
+        .routes(routes!(validations::architectures_report))
         .routes(routes!(health::health))
         .routes(routes!(openapi_json))
 }
@@ -128,6 +143,7 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
         if !is_json(req.headers()) {
             return Err(ApiError::UnsupportedMediaType {
                 message: "the body must be JSON with `Content-Type: application/json`".into(),
+                expected: "application/json",
             });
         }
         let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {

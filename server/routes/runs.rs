@@ -443,7 +443,7 @@ pub struct SeriesJson {
 }
 
 /// Serialises as a JSON object keyed by column name, in column order.
-pub struct OrderedColumns(Vec<(String, Vec<f64>)>);
+pub struct OrderedColumns(pub Vec<(String, Vec<f64>)>);
 
 impl Serialize for OrderedColumns {
     fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {

@@ -1,0 +1,813 @@
+//! `/api/experiments`: measured current logs (issue 4, API.md "Experiments", MODEL.md 7).
+//! An upload is a `multipart/form-data` body (a `file` part, an optional `meta` JSON part)
+//! or a raw `text/csv` body with the same options as query parameters. The body is read
+//! into one buffer under the upload limit (not the general body limit), parsed on a
+//! blocking thread, and stored with its parsed series in one transaction.
+
+use std::collections::BTreeMap;
+
+use axum::body::Body;
+use axum::extract::{Path, Query, Request, State};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use bytes::Bytes;
+use futures_util::StreamExt;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use utoipa::{IntoParams, ToSchema};
+
+use super::runs::{OrderedColumns, write_csv};
+use crate::analysis::csvlog::{CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log};
+use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
+use crate::db::series::{self, Channel, StoredSeries, encode_column};
+use crate::error::{ApiError, ErrorBody, Result};
+use crate::state::AppState;
+
+/// The options of an upload (the `meta` part, or the query of a raw upload).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentMeta {
+    /// A name for the log (default: the file name).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// The robot the log was taken on: a name or a robot document (kept as given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>)]
+    pub robot: Option<Value>,
+    /// The scenario the log reproduces (kept as given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<String>,
+    /// Supply voltage during the log, V: the default `supply_v` of its validations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub supply_v: Option<f64>,
+    /// Role (`time`, `M1`..`Mn`, `total`, `voltage`) → header; overrides detection.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub columns: Option<BTreeMap<String, String>>,
+    /// `A` or `mA` (default: from the headers, else A).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<String>)]
+    pub current_unit: Option<CurrentUnit>,
+    /// `s`, `ms` or `us` (default: from the header, else s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<String>)]
+    pub time_unit: Option<TimeUnit>,
+}
+
+/// The query of a raw `text/csv` upload: `meta`'s fields, `columns` as
+/// `role:header,role:header` or a JSON object, and the file name.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct UploadParams {
+    pub name: Option<String>,
+    /// A robot name.
+    pub robot: Option<String>,
+    pub scenario: Option<String>,
+    pub supply_v: Option<f64>,
+    /// `time:t [ms],M1:I1` or `{"time": "t [ms]", "M1": "I1"}`.
+    pub columns: Option<String>,
+    pub current_unit: Option<String>,
+    pub time_unit: Option<String>,
+    /// The file name to give the download.
+    pub filename: Option<String>,
+}
+
+/// What the parser read, as stored with the experiment.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct ParseInfo {
+    columns: BTreeMap<String, String>,
+    channels: Vec<String>,
+    units: Units,
+    delimiter: String,
+    decimal_comma: bool,
+    warnings: Vec<String>,
+}
+
+/// The units the file was read in (converted to s and A).
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct Units {
+    /// `s`, `ms`, `us`, or `clock` for hh:mm:ss time stamps.
+    pub time: String,
+    /// `A` or `mA`.
+    pub current: String,
+}
+
+/// An experiment (the answer of the upload and of `GET /api/experiments/{id}`).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ExperimentView {
+    pub id: String,
+    pub name: String,
+    pub created_at: String,
+    pub filename: Option<String>,
+    /// Of the original file, as uploaded.
+    pub content_type: String,
+    /// Of the original file.
+    pub size_bytes: i64,
+    pub samples: i64,
+    pub duration_s: f64,
+    /// Role → the header it was read from.
+    pub columns: BTreeMap<String, String>,
+    /// The series' columns (SI units): `t_s`, `M1_a`..`Mn_a`, `total_a`, `voltage_v`.
+    pub channels: Vec<String>,
+    pub units: Units,
+    pub delimiter: String,
+    pub decimal_comma: bool,
+    #[schema(value_type = Option<Object>)]
+    pub robot: Option<Value>,
+    pub scenario: Option<String>,
+    pub supply_v: Option<f64>,
+    /// What the parser accepted but a person should know (skipped lines, assumed units).
+    pub warnings: Vec<String>,
+}
+
+impl ExperimentView {
+    fn from_row(row: ExperimentRow) -> Result<ExperimentView> {
+        let meta: ExperimentMeta = serde_json::from_str(&row.meta)
+            .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("experiment meta")))?;
+        let parse: ParseInfo = serde_json::from_str(&row.parse)
+            .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("experiment parse")))?;
+        Ok(ExperimentView {
+            id: row.id,
+            name: row.name,
+            created_at: row.created_at,
+            filename: row.filename,
+            content_type: row.content_type,
+            size_bytes: row.size_bytes,
+            samples: row.samples,
+            duration_s: row.duration_s,
+            columns: parse.columns,
+            channels: parse.channels,
+            units: parse.units,
+            delimiter: parse.delimiter,
+            decimal_comma: parse.decimal_comma,
+            robot: meta.robot,
+            scenario: meta.scenario,
+            supply_v: meta.supply_v,
+            warnings: parse.warnings,
+        })
+    }
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct ExperimentList {
+    pub items: Vec<ExperimentView>,
+    /// Pass as `cursor` for the next page; null on the last.
+    pub next_cursor: Option<String>,
+}
+
+enum Upload {
+    Multipart(String),
+    Raw,
+}
+
+fn media_type(headers: &HeaderMap) -> Option<String> {
+    let value = headers.get(header::CONTENT_TYPE)?.to_str().ok()?;
+    Some(value.split(';').next()?.trim().to_ascii_lowercase())
+}
+
+fn upload_kind(headers: &HeaderMap) -> Result<Upload> {
+    let raw = headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
+    match media_type(headers).as_deref() {
+        Some("multipart/form-data") => Ok(Upload::Multipart(raw.to_string())),
+        Some(
+            "text/csv" | "application/csv" | "text/plain" | "text/tab-separated-values"
+            | "text/x-csv",
+        ) => Ok(Upload::Raw),
+        _ => Err(ApiError::UnsupportedMediaType {
+            message: "upload a log as `multipart/form-data` (a `file` part) or as a `text/csv` body"
+                .into(),
+            expected: "multipart/form-data or text/csv",
+        }),
+    }
+}
+
+fn content_length(headers: &HeaderMap) -> Option<usize> {
+    headers
+        .get(header::CONTENT_LENGTH)?
+        .to_str()
+        .ok()?
+        .parse()
+        .ok()
+}
+
+/// Reads a raw body into one buffer of at most `limit` bytes (413 beyond).
+async fn read_body(body: Body, limit: usize, hint: Option<usize>) -> Result<Vec<u8>> {
+    let mut out = Vec::with_capacity(hint.unwrap_or(0).min(limit));
+    let mut stream = body.into_data_stream();
+    while let Some(chunk) = stream.next().await {
+        let chunk = chunk.map_err(unreadable)?;
+        if out.len() + chunk.len() > limit {
+            return Err(ApiError::TooLarge { limit_bytes: limit });
+        }
+        out.extend_from_slice(&chunk);
+    }
+    Ok(out)
+}
+
+fn unreadable(e: impl std::fmt::Display) -> ApiError {
+    ApiError::BadRequest {
+        code: "unreadable_body",
+        message: format!("the body could not be read: {e}"),
+        details: json!({}),
+    }
+}
+
+/// The file, its name and content type, and the options, from a multipart body.
+struct Received {
+    file: Vec<u8>,
+    filename: Option<String>,
+    content_type: String,
+    meta: ExperimentMeta,
+}
+
+const META_LIMIT: usize = 64 * 1024;
+
+async fn read_multipart(
+    content_type: &str,
+    body: Body,
+    limit: usize,
+    hint: Option<usize>,
+) -> Result<Received> {
+    let boundary = multer::parse_boundary(content_type).map_err(|e| ApiError::BadRequest {
+        code: "malformed_multipart",
+        message: format!("the multipart body has no usable boundary: {e}"),
+        details: json!({}),
+    })?;
+    let constraints = multer::Constraints::new()
+        .size_limit(multer::SizeLimit::new().whole_stream(limit as u64 + 64 * 1024));
+    let mut parts =
+        multer::Multipart::with_constraints(body.into_data_stream(), boundary, constraints);
+    let mut file: Option<(Vec<u8>, Option<String>, String)> = None;
+    let mut meta = ExperimentMeta::default();
+    while let Some(mut field) = parts.next_field().await.map_err(multipart_error(limit))? {
+        match field.name() {
+            Some("file") => {
+                if file.is_some() {
+                    return Err(ApiError::invalid("file", "give one `file` part, not several"));
+                }
+                let filename = field.file_name().map(str::to_string);
+                let part_type = field
+                    .content_type()
+                    .map(|m| m.to_string())
+                    .filter(|m| m != "application/octet-stream")
+                    .unwrap_or_else(|| "text/csv".to_string());
+                let mut data = Vec::with_capacity(hint.unwrap_or(0).min(limit));
+                while let Some(chunk) = field.chunk().await.map_err(multipart_error(limit))? {
+                    if data.len() + chunk.len() > limit {
+                        return Err(ApiError::TooLarge { limit_bytes: limit });
+                    }
+                    data.extend_from_slice(&chunk);
+                }
+                file = Some((data, filename, part_type));
+            }
+            Some("meta") => {
+                let mut data = Vec::new();
+                while let Some(chunk) = field.chunk().await.map_err(multipart_error(limit))? {
+                    if data.len() + chunk.len() > META_LIMIT {
+                        return Err(ApiError::invalid(
+                            "meta",
+                            format!("the meta part is larger than {META_LIMIT} bytes"),
+                        ));
+                    }
+                    data.extend_from_slice(&chunk);
+                }
+                meta = parse_meta(&data)?;
+            }
+            other => {
+                let name = other.unwrap_or("");
+                return Err(ApiError::invalid(
+                    name,
+                    format!("unknown part `{name}`: the parts are `file` and `meta`"),
+                ));
+            }
+        }
+    }
+    let Some((file, filename, content_type)) = file else {
+        return Err(ApiError::invalid(
+            "file",
+            "the multipart body has no `file` part",
+        ));
+    };
+    Ok(Received {
+        file,
+        filename,
+        content_type,
+        meta,
+    })
+}
+
+fn multipart_error(limit: usize) -> impl Fn(multer::Error) -> ApiError {
+    move |e| match e {
+        multer::Error::StreamSizeExceeded { .. } | multer::Error::FieldSizeExceeded { .. } => {
+            ApiError::TooLarge { limit_bytes: limit }
+        }
+        other => ApiError::BadRequest {
+            code: "malformed_multipart",
+            message: format!("the multipart body is malformed: {other}"),
+            details: json!({}),
+        },
+    }
+}
+
+/// The `meta` part: 422 with the path (`meta.supply_v`) of a field of the wrong shape.
+fn parse_meta(bytes: &[u8]) -> Result<ExperimentMeta> {
+    let value: Value = serde_json::from_slice(bytes).map_err(|e| ApiError::Invalid {
+        code: "invalid_meta",
+        message: format!("the meta part is not JSON: {e}"),
+        details: json!({ "path": "meta", "line": e.line(), "column": e.column() }),
+    })?;
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let path = if path == "." {
+            "meta".to_string()
+        } else {
+            format!("meta.{path}")
+        };
+        ApiError::invalid(&path, e.inner().to_string())
+    })
+}
+
+fn query_meta(params: UploadParams) -> Result<(ExperimentMeta, Option<String>)> {
+    let time_unit = params
+        .time_unit
+        .map(|v| {
+            serde_json::from_value::<TimeUnit>(Value::String(v)).map_err(|_| {
+                ApiError::bad_query("time_unit", "time_unit must be `s`, `ms` or `us`")
+            })
+        })
+        .transpose()?;
+    let current_unit = params
+        .current_unit
+        .map(|v| {
+            serde_json::from_value::<CurrentUnit>(Value::String(v)).map_err(|_| {
+                ApiError::bad_query("current_unit", "current_unit must be `A` or `mA`")
+            })
+        })
+        .transpose()?;
+    let columns = params
+        .columns
+        .map(|text| parse_columns_param(&text))
+        .transpose()?;
+    Ok((
+        ExperimentMeta {
+            name: params.name,
+            robot: params.robot.map(Value::String),
+            scenario: params.scenario,
+            supply_v: params.supply_v,
+            columns,
+            current_unit,
+            time_unit,
+        },
+        params.filename,
+    ))
+}
+
+/// `time:t [ms],M1:I1` or a JSON object.
+fn parse_columns_param(text: &str) -> Result<BTreeMap<String, String>> {
+    if text.trim_start().starts_with('{') {
+        return serde_json::from_str(text).map_err(|e| {
+            ApiError::bad_query("columns", format!("columns is not a JSON object of strings: {e}"))
+        });
+    }
+    text.split(',')
+        .filter(|pair| !pair.trim().is_empty())
+        .map(|pair| {
+            let (role, header) = pair.split_once(':').ok_or_else(|| {
+                ApiError::bad_query(
+                    "columns",
+                    format!("`{pair}` is not `role:header` (e.g. `time:t [ms],M1:I1`)"),
+                )
+            })?;
+            Ok((role.trim().to_string(), header.trim().to_string()))
+        })
+        .collect()
+}
+
+fn check_meta(meta: &ExperimentMeta, prefix: &str) -> Result<()> {
+    if let Some(name) = &meta.name
+        && name.chars().count() > 200
+    {
+        return Err(ApiError::invalid(
+            &format!("{prefix}name"),
+            "at most 200 characters",
+        ));
+    }
+    if let Some(v) = meta.supply_v
+        && !(v.is_finite() && v > 0.0)
+    {
+        return Err(ApiError::invalid(
+            &format!("{prefix}supply_v"),
+            format!("must be a finite number > 0, got {v}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The series' column name of a role.
+fn channel_names(log: &ParsedLog) -> Vec<String> {
+    let mut names = vec!["t_s".to_string()];
+    names.extend(log.motors.iter().map(|(n, _)| format!("M{n}_a")));
+    if log.total_a.is_some() {
+        names.push("total_a".into());
+    }
+    if log.voltage_v.is_some() {
+        names.push("voltage_v".into());
+    }
+    names
+}
+
+/// Encodes a parsed log's channels, consuming it so that each column is freed once encoded.
+fn encode_log(log: ParsedLog) -> Vec<Channel> {
+    let names = channel_names(&log);
+    let mut columns = vec![log.time_s];
+    columns.extend(log.motors.into_iter().map(|(_, v)| v));
+    columns.extend(log.total_a);
+    columns.extend(log.voltage_v);
+    names
+        .into_iter()
+        .zip(columns)
+        .map(|(name, values)| Channel {
+            name,
+            samples: values.len(),
+            data: encode_column(&values),
+        })
+        .collect()
+}
+
+/// Rebuilds a parsed log (SI units) from a stored experiment's channels.
+pub fn log_from_series(stored: StoredSeries) -> ParsedLog {
+    let mut log = ParsedLog::default();
+    for (name, values) in stored.names.into_iter().zip(stored.columns) {
+        match name.as_str() {
+            "t_s" => log.time_s = values,
+            "total_a" => log.total_a = Some(values),
+            "voltage_v" => log.voltage_v = Some(values),
+            other => {
+                if let Some(n) = other
+                    .strip_prefix('M')
+                    .and_then(|s| s.strip_suffix("_a"))
+                    .and_then(|s| s.parse::<usize>().ok())
+                {
+                    log.motors.push((n, values));
+                }
+            }
+        }
+    }
+    log
+}
+
+fn parse_info(log: &ParsedLog) -> ParseInfo {
+    let time = if log.warnings.iter().any(|w| w.contains("clock times")) {
+        "clock".to_string()
+    } else {
+        match log.time_unit.unwrap_or(TimeUnit::S) {
+            TimeUnit::S => "s",
+            TimeUnit::Ms => "ms",
+            TimeUnit::Us => "us",
+        }
+        .to_string()
+    };
+    let current = match log.current_unit.unwrap_or(CurrentUnit::A) {
+        CurrentUnit::A => "A",
+        CurrentUnit::MA => "mA",
+    }
+    .to_string();
+    ParseInfo {
+        columns: log.columns.clone(),
+        channels: channel_names(log),
+        units: Units { time, current },
+        delimiter: log.delimiter.to_string(),
+        decimal_comma: log.decimal_comma,
+        warnings: log.warnings.clone(),
+    }
+}
+
+/// Upload a measured log.
+#[utoipa::path(post, path = "/api/experiments", tag = "experiments",
+    params(UploadParams),
+    request_body(description = "`multipart/form-data` with a `file` part (the CSV) and an optional `meta` part (JSON `ExperimentMeta`), or the CSV itself as `text/csv` with the options as query parameters",
+        content((String = "text/csv"), (Object = "multipart/form-data"))),
+    responses(
+        (status = 201, description = "Stored; `Location` names it", body = ExperimentView),
+        (status = 400, body = ErrorBody),
+        (status = 413, description = "Larger than the upload limit", body = ErrorBody),
+        (status = 415, body = ErrorBody),
+        (status = 422, description = "A bad file: `details` has `line`, `column`, `column_name` and `expected`; or a bad option (`details.path`)", body = ErrorBody)))]
+pub async fn create_experiment(State(state): State<AppState>, req: Request) -> Result<Response> {
+    let kind = upload_kind(req.headers())?;
+    let limit = state.config.upload_limit;
+    let hint = content_length(req.headers());
+    if let (Some(length), Upload::Raw) = (hint, &kind)
+        && length > limit
+    {
+        return Err(ApiError::TooLarge { limit_bytes: limit });
+    }
+    if let (Some(length), Upload::Multipart(_)) = (hint, &kind)
+        && length > limit + 64 * 1024
+    {
+        return Err(ApiError::TooLarge { limit_bytes: limit });
+    }
+    let received = match kind {
+        Upload::Raw => {
+            let params: UploadParams = Query::try_from_uri(req.uri())
+                .map(|Query(q)| q)
+                .map_err(|e| ApiError::bad_query("", e.body_text()))?;
+            let content_type = req
+                .headers()
+                .get(header::CONTENT_TYPE)
+                .and_then(|v| v.to_str().ok())
+                .unwrap_or("text/csv")
+                .to_string();
+            let (meta, filename) = query_meta(params)?;
+            check_meta(&meta, "")?;
+            let file = read_body(req.into_body(), limit, hint).await?;
+            Received {
+                file,
+                filename,
+                content_type,
+                meta,
+            }
+        }
+        Upload::Multipart(content_type) => {
+            if req.uri().query().is_some_and(|q| !q.is_empty()) {
+                return Err(ApiError::bad_query(
+                    "",
+                    "a multipart upload takes its options in the `meta` part, not the query",
+                ));
+            }
+            let received = read_multipart(&content_type, req.into_body(), limit, hint).await?;
+            check_meta(&received.meta, "meta.")?;
+            received
+        }
+    };
+    let Received {
+        file,
+        filename,
+        content_type,
+        meta,
+    } = received;
+    let options = LogOptions {
+        columns: meta.columns.clone(),
+        time_unit: meta.time_unit,
+        current_unit: meta.current_unit,
+    };
+    // Parse and encode off the async threads; the buffer goes there and comes back.
+    let (file, parsed) = tokio::task::spawn_blocking(move || {
+        let parsed = parse_log(&file[..], &options).map(|log| {
+            let info = parse_info(&log);
+            let samples = log.samples();
+            let duration_s = log.duration_s();
+            (info, samples, duration_s, encode_log(log))
+        });
+        (file, parsed)
+    })
+    .await
+    .map_err(|e| ApiError::Internal(e.into()))?;
+    let (info, samples, duration_s, channels) = parsed?;
+    let id = uuid::Uuid::now_v7().to_string();
+    let created_at = crate::db::now();
+    let name = meta
+        .name
+        .clone()
+        .or_else(|| filename.clone())
+        .unwrap_or_else(|| format!("experiment {created_at}"));
+    let new = NewExperiment {
+        id: id.clone(),
+        name,
+        created_at,
+        filename,
+        content_type,
+        samples,
+        duration_s,
+        meta: serde_json::to_string(&meta).map_err(|e| ApiError::Internal(e.into()))?,
+        parse: serde_json::to_string(&info).map_err(|e| ApiError::Internal(e.into()))?,
+    };
+    experiments::insert(&state.db.writer, &new, &file, channels).await?;
+    drop(file);
+    let row = experiments::get(&state.db.writer, &id)
+        .await?
+        .ok_or_else(|| ApiError::Internal(anyhow::anyhow!("a stored experiment is missing")))?;
+    let view = ExperimentView::from_row(row)?;
+    let location = HeaderValue::from_str(&format!("/api/experiments/{id}"))
+        .map_err(|e| ApiError::Internal(e.into()))?;
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        axum::Json(view),
+    )
+        .into_response())
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ListParams {
+    /// At most this many (default 100, at most 1000).
+    pub limit: Option<i64>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+/// The stored experiments, newest first.
+#[utoipa::path(get, path = "/api/experiments", tag = "experiments", params(ListParams),
+    responses((status = 200, body = ExperimentList), (status = 400, body = ErrorBody)))]
+pub async fn list_experiments(
+    State(state): State<AppState>,
+    params: std::result::Result<Query<ListParams>, axum::extract::rejection::QueryRejection>,
+) -> Result<axum::Json<ExperimentList>> {
+    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let limit = params.limit.unwrap_or(100);
+    if !(1..=1000).contains(&limit) {
+        return Err(ApiError::bad_query("limit", "limit must be in 1..=1000"));
+    }
+    let before = params
+        .cursor
+        .as_deref()
+        .map(|c| {
+            c.parse::<i64>()
+                .map_err(|_| ApiError::bad_query("cursor", "not a cursor of this list"))
+        })
+        .transpose()?;
+    let rows = experiments::list(&state.db.reader, before, limit + 1).await?;
+    let more = rows.len() as i64 > limit;
+    let rows: Vec<ExperimentRow> = rows.into_iter().take(limit as usize).collect();
+    let next_cursor = if more {
+        rows.last().map(|r| r.seq.to_string())
+    } else {
+        None
+    };
+    let items = rows
+        .into_iter()
+        .map(ExperimentView::from_row)
+        .collect::<Result<Vec<_>>>()?;
+    Ok(axum::Json(ExperimentList { items, next_cursor }))
+}
+
+async fn find(state: &AppState, id: &str) -> Result<ExperimentRow> {
+    experiments::get(&state.db.reader, id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("experiment", id))
+}
+
+/// One experiment.
+#[utoipa::path(get, path = "/api/experiments/{id}", tag = "experiments",
+    params(("id" = String, Path, description = "Experiment id")),
+    responses((status = 200, body = ExperimentView), (status = 404, body = ErrorBody)))]
+pub async fn get_experiment(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<axum::Json<ExperimentView>> {
+    Ok(axum::Json(ExperimentView::from_row(find(&state, &id).await?)?))
+}
+
+/// The original file, byte for byte, with its content type and name.
+#[utoipa::path(get, path = "/api/experiments/{id}/file", tag = "experiments",
+    params(("id" = String, Path, description = "Experiment id")),
+    responses((status = 200, description = "The bytes as uploaded", content_type = "text/csv"),
+              (status = 404, body = ErrorBody)))]
+pub async fn get_file(State(state): State<AppState>, Path(id): Path<String>) -> Result<Response> {
+    let row = find(&state, &id).await?;
+    let chunks = experiments::file_chunks(&state.db.reader, row.seq).await?;
+    let size: usize = chunks.iter().map(Vec::len).sum();
+    if size as i64 != row.size_bytes {
+        return Err(ApiError::Internal(anyhow::anyhow!(
+            "experiment {id}: the stored file has {size} bytes, expected {}",
+            row.size_bytes
+        )));
+    }
+    let filename = row.filename.clone().unwrap_or_else(|| format!("{id}.csv"));
+    let disposition = format!(
+        "attachment; filename=\"{}\"",
+        filename
+            .chars()
+            .map(|c| if c == '"' || c == '\\' || c.is_control() || !c.is_ascii() {
+                '_'
+            } else {
+                c
+            })
+            .collect::<String>()
+    );
+    let content_type =
+        HeaderValue::from_str(&row.content_type).unwrap_or(HeaderValue::from_static("text/csv"));
+    let stream = futures_util::stream::iter(
+        chunks
+            .into_iter()
+            .map(|c| Ok::<_, std::convert::Infallible>(Bytes::from(c))),
+    );
+    let mut response = Body::from_stream(stream).into_response();
+    let headers = response.headers_mut();
+    headers.insert(header::CONTENT_TYPE, content_type);
+    headers.insert(header::CONTENT_LENGTH, HeaderValue::from(size));
+    if let Ok(v) = HeaderValue::from_str(&disposition) {
+        headers.insert(header::CONTENT_DISPOSITION, v);
+    }
+    Ok(response)
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentSeriesParams {
+    /// `json` (default) or `csv`.
+    pub format: Option<String>,
+}
+
+/// An experiment's series as JSON.
+#[derive(Serialize, ToSchema)]
+pub struct ExperimentSeriesJson {
+    pub experiment_id: String,
+    pub samples: usize,
+    /// `t_s`, `M1_a`..`Mn_a`, `total_a`, `voltage_v` (those the log has).
+    pub columns: Vec<String>,
+    /// Column name → values, SI units.
+    #[schema(value_type = Object)]
+    pub data: OrderedColumns,
+}
+
+/// The parsed series in SI units.
+#[utoipa::path(get, path = "/api/experiments/{id}/series", tag = "experiments",
+    params(("id" = String, Path, description = "Experiment id"), ExperimentSeriesParams),
+    responses(
+        (status = 200, description = "JSON or CSV with a header row",
+         content((ExperimentSeriesJson = "application/json"), (String = "text/csv"))),
+        (status = 400, body = ErrorBody), (status = 404, body = ErrorBody)))]
+pub async fn get_experiment_series(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    params: std::result::Result<
+        Query<ExperimentSeriesParams>,
+        axum::extract::rejection::QueryRejection,
+    >,
+) -> Result<Response> {
+    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let csv = match params.format.as_deref() {
+        None | Some("json") => false,
+        Some("csv") => true,
+        Some(_) => {
+            return Err(ApiError::bad_query(
+                "format",
+                "format must be `json` or `csv`",
+            ));
+        }
+    };
+    let row = find(&state, &id).await?;
+    let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
+    let body = tokio::task::spawn_blocking(move || -> Result<Vec<u8>> {
+        let stored = series::decode(raw)?;
+        if csv {
+            return Ok(write_csv(&stored.names, &stored.columns, None));
+        }
+        let body = ExperimentSeriesJson {
+            experiment_id: id,
+            samples: stored.len(),
+            columns: stored.names.clone(),
+            data: OrderedColumns(stored.names.into_iter().zip(stored.columns).collect()),
+        };
+        serde_json::to_vec(&body).map_err(|e| ApiError::Internal(e.into()))
+    })
+    .await
+    .map_err(|e| ApiError::Internal(e.into()))??;
+    let content_type = if csv {
+        "text/csv; charset=utf-8"
+    } else {
+        "application/json"
+    };
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct DeleteParams {
+    /// Also delete the validations that use the experiment (default false: 409 instead).
+    pub cascade: Option<bool>,
+}
+
+/// Delete an experiment with its file and series.
+#[utoipa::path(delete, path = "/api/experiments/{id}", tag = "experiments",
+    params(("id" = String, Path, description = "Experiment id"), DeleteParams),
+    responses((status = 204, description = "Deleted"), (status = 400, body = ErrorBody),
+              (status = 404, body = ErrorBody),
+              (status = 409, description = "Validations use it (`details.validations`); pass `cascade=true` to delete them too", body = ErrorBody)))]
+pub async fn delete_experiment(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    params: std::result::Result<Query<DeleteParams>, axum::extract::rejection::QueryRejection>,
+) -> Result<StatusCode> {
+    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    match experiments::delete(&state.db.writer, &id, params.cascade.unwrap_or(false)).await? {
+        Deleted::Gone => Ok(StatusCode::NO_CONTENT),
+        Deleted::NotFound => Err(ApiError::not_found("experiment", &id)),
+        Deleted::InUse(validations) => Err(ApiError::Conflict {
+            code: "experiment_in_use",
+            message: format!(
+                "{} validation(s) use this experiment; delete with `?cascade=true` to remove them too",
+                validations.len()
+            ),
+            details: json!({ "id": id, "validations": validations }),
+        }),
+    }
+}

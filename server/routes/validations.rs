@@ -1,0 +1,254 @@
+//! `/api/validations` (a finished run against a measured log, MODEL.md 7, paper C Tables
+//! 3-6) and `/api/reports/architectures` (paper C Table 7 from stored validations).
+
+use axum::extract::{Path, Query, State};
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use utoipa::{IntoParams, ToSchema};
+
+use super::ApiJson;
+use super::decisions::load_done_series;
+use super::experiments::log_from_series;
+use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
+use crate::analysis::validation::{Simulated, ValidationOptions, validate};
+use crate::db::experiments::{self, NewValidation};
+use crate::db::{runs, series};
+use crate::error::{ApiError, ErrorBody, Result};
+use crate::state::AppState;
+
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateValidation {
+    /// A finished run.
+    pub run_id: String,
+    /// A stored experiment.
+    pub experiment_id: String,
+    /// `{"max_lag_s": 0.5, "remove_offset": false, "idle_window_s": [start, end],
+    /// "filter_window_s": 0, "supply_v": V}`; `supply_v` defaults to the experiment's,
+    /// then the run's, then 12 V.
+    #[serde(default)]
+    #[schema(value_type = Option<Object>)]
+    pub options: Option<Value>,
+}
+
+/// The options with `supply_v` filled in from the experiment or the run when absent.
+fn resolve_options(given: Option<Value>, default_supply_v: f64) -> Result<ValidationOptions> {
+    let mut value = given.unwrap_or_else(|| json!({}));
+    let Some(object) = value.as_object_mut() else {
+        return Err(ApiError::invalid("options", "must be an object"));
+    };
+    object
+        .entry("supply_v")
+        .or_insert_with(|| json!(default_supply_v));
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let path = if path == "." {
+            "options".to_string()
+        } else {
+            format!("options.{path}")
+        };
+        ApiError::invalid(&path, e.inner().to_string())
+    })
+}
+
+fn supply_of(json_text: Option<&str>) -> Option<f64> {
+    let v: Value = serde_json::from_str(json_text?).ok()?;
+    v["supply_v"].as_f64().filter(|v| v.is_finite() && *v > 0.0)
+}
+
+/// Compare a finished run with a measured log.
+#[utoipa::path(post, path = "/api/validations", tag = "validations", request_body = CreateValidation,
+    responses(
+        (status = 201, description = "`{id, run_id, experiment_id, architecture, lag_s, overlap_s, samples, lag_correlation, motors: [{motor, rmse_a, mae_a, pearson, bias_a, measured_mean_abs_a, simulated_mean_abs_a, current_error_pct, measured_power_w, simulated_power_w, power_error_pct}], total: {measured_mean_abs_a, simulated_mean_abs_a, current_error_pct, measured_power_w, simulated_power_w, power_error_pct, ...}, options, warnings}`", body = Object),
+        (status = 404, description = "No such run (`details.path` = `run_id`) or experiment (`experiment_id`)", body = ErrorBody),
+        (status = 409, description = "The run is not done", body = ErrorBody),
+        (status = 422, body = ErrorBody)))]
+pub async fn create_validation(
+    State(state): State<AppState>,
+    ApiJson(body): ApiJson<CreateValidation>,
+) -> Result<Response> {
+    let experiment = experiments::get(&state.db.reader, &body.experiment_id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound {
+            code: "not_found",
+            message: format!("no experiment with id `{}`", body.experiment_id),
+            details: json!({ "path": "experiment_id", "id": body.experiment_id }),
+        })?;
+    let sim = load_done_series(&state, &body.run_id, "run_id").await?;
+    let run = runs::get(&state.db.reader, &body.run_id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound {
+            code: "not_found",
+            message: format!("no run with id `{}`", body.run_id),
+            details: json!({ "path": "run_id", "id": body.run_id }),
+        })?;
+    let architecture = run
+        .result_meta
+        .as_deref()
+        .and_then(|m| serde_json::from_str::<Value>(m).ok())
+        .and_then(|m| m["architecture"].as_str().map(str::to_string))
+        .unwrap_or_else(|| "unknown".to_string());
+    let default_supply_v = supply_of(Some(&experiment.meta))
+        .or_else(|| supply_of(run.result_meta.as_deref()))
+        .unwrap_or(12.0);
+    let options = resolve_options(body.options, default_supply_v)?;
+    let raw = experiments::load_raw(&state.db.reader, experiment.seq).await?;
+    let result = state
+        .queue
+        .sims
+        .run(move || -> Result<_> {
+            let log = log_from_series(series::decode(raw)?);
+            let simulated = Simulated {
+                t_s: &sim.t_s,
+                current_a: &sim.current_a,
+            };
+            Ok(validate(&simulated, &log, &options)?)
+        })
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))??;
+    let id = uuid::Uuid::now_v7().to_string();
+    let mut view = serde_json::to_value(&result).map_err(|e| ApiError::Internal(e.into()))?;
+    if let Some(object) = view.as_object_mut() {
+        object.insert("id".into(), json!(id));
+        object.insert("run_id".into(), json!(body.run_id));
+        object.insert("experiment_id".into(), json!(experiment.id));
+        object.insert("architecture".into(), json!(architecture));
+    }
+    let text = serde_json::to_string(&view).map_err(|e| ApiError::Internal(e.into()))?;
+    let stored = experiments::insert_validation(
+        &state.db.writer,
+        &NewValidation {
+            id: &id,
+            run_id: &body.run_id,
+            experiment_seq: experiment.seq,
+            architecture: &architecture,
+            result: &text,
+        },
+    )
+    .await?;
+    if !stored {
+        return Err(ApiError::NotFound {
+            code: "not_found",
+            message: format!(
+                "the experiment `{}` was deleted during the validation",
+                experiment.id
+            ),
+            details: json!({ "path": "experiment_id", "id": experiment.id }),
+        });
+    }
+    let location = HeaderValue::from_str(&format!("/api/validations/{id}"))
+        .map_err(|e| ApiError::Internal(e.into()))?;
+    Ok((
+        StatusCode::CREATED,
+        [
+            (header::LOCATION, location),
+            (header::CONTENT_TYPE, HeaderValue::from_static("application/json")),
+        ],
+        text,
+    )
+        .into_response())
+}
+
+/// A stored validation, as `POST /api/validations` answered it.
+#[utoipa::path(get, path = "/api/validations/{id}", tag = "validations",
+    params(("id" = String, Path, description = "Validation id")),
+    responses((status = 200, description = "The validation", body = Object),
+              (status = 404, body = ErrorBody)))]
+pub async fn get_validation(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response> {
+    let row = experiments::get_validation(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("validation", &id))?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], row.result).into_response())
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ArchitecturesParams {
+    /// Validation ids, comma-separated; the first row is the baseline.
+    pub validations: Option<String>,
+}
+
+/// Paper C Table 7.
+#[derive(Serialize, ToSchema)]
+pub struct ArchitecturesReport {
+    /// One row per validation, in the order asked; each row's `reduction_*_pct` is against
+    /// the first.
+    #[schema(value_type = Vec<Object>)]
+    pub rows: Vec<ArchitectureRow>,
+    /// `{"measured", "simulated"}`: `(P_first − P_last)/P_first · 100`.
+    #[schema(value_type = Object)]
+    pub reduction_pct: Reduction,
+    pub baseline_validation_id: String,
+}
+
+/// Total measured and simulated power per validation, deviation %, and the reduction
+/// against the first row (paper C Table 7).
+#[utoipa::path(get, path = "/api/reports/architectures", tag = "validations",
+    params(ArchitecturesParams),
+    responses((status = 200, body = ArchitecturesReport),
+              (status = 400, description = "Fewer than two ids", body = ErrorBody),
+              (status = 404, description = "An unknown validation (`details.id`)", body = ErrorBody)))]
+pub async fn architectures_report(
+    State(state): State<AppState>,
+    params: std::result::Result<
+        Query<ArchitecturesParams>,
+        axum::extract::rejection::QueryRejection,
+    >,
+) -> Result<axum::Json<ArchitecturesReport>> {
+    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let ids: Vec<String> = params
+        .validations
+        .unwrap_or_default()
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(str::to_string)
+        .collect();
+    if ids.len() < 2 {
+        return Err(ApiError::bad_query(
+            "validations",
+            "give two or more validation ids: `?validations=ID,ID`",
+        ));
+    }
+    if ids.len() > 100 {
+        return Err(ApiError::bad_query(
+            "validations",
+            "at most 100 validations",
+        ));
+    }
+    let mut rows = Vec::with_capacity(ids.len());
+    for id in &ids {
+        let row = experiments::get_validation(&state.db.reader, id)
+            .await?
+            .ok_or_else(|| ApiError::NotFound {
+                code: "not_found",
+                message: format!("no validation with id `{id}`"),
+                details: json!({ "path": "validations", "id": id }),
+            })?;
+        let result: Value = serde_json::from_str(&row.result)
+            .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation")))?;
+        let power = |key: &str| {
+            result["total"][key].as_f64().ok_or_else(|| {
+                ApiError::Internal(anyhow::anyhow!("validation {id} has no total.{key}"))
+            })
+        };
+        rows.push((
+            row.id.clone(),
+            row.architecture.clone(),
+            power("measured_power_w")?,
+            power("simulated_power_w")?,
+        ));
+    }
+    let (rows, reduction_pct) = architecture_table(&rows);
+    Ok(axum::Json(ArchitecturesReport {
+        rows,
+        reduction_pct,
+        baseline_validation_id: ids[0].clone(),
+    }))
+}
