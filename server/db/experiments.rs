@@ -106,9 +106,8 @@ pub async fn list(
     before: Option<i64>,
     limit: i64,
 ) -> sqlx::Result<Vec<ExperimentRow>> {
-    let mut q = sqlx::QueryBuilder::<Sqlite>::new(format!(
-        "SELECT {COLUMNS} FROM experiments WHERE 1 = 1"
-    ));
+    let mut q =
+        sqlx::QueryBuilder::<Sqlite>::new(format!("SELECT {COLUMNS} FROM experiments WHERE 1 = 1"));
     if let Some(before) = before {
         q.push(" AND seq < ").push_bind(before);
     }

@@ -173,12 +173,16 @@ fn upload_kind(headers: &HeaderMap) -> Result<Upload> {
     match media_type(headers).as_deref() {
         Some("multipart/form-data") => Ok(Upload::Multipart(raw.to_string())),
         Some(
-            "text/csv" | "application/csv" | "text/plain" | "text/tab-separated-values"
+            "text/csv"
+            | "application/csv"
+            | "text/plain"
+            | "text/tab-separated-values"
             | "text/x-csv",
         ) => Ok(Upload::Raw),
         _ => Err(ApiError::UnsupportedMediaType {
-            message: "upload a log as `multipart/form-data` (a `file` part) or as a `text/csv` body"
-                .into(),
+            message:
+                "upload a log as `multipart/form-data` (a `file` part) or as a `text/csv` body"
+                    .into(),
             expected: "multipart/form-data or text/csv",
         }),
     }
@@ -246,7 +250,10 @@ async fn read_multipart(
         match field.name() {
             Some("file") => {
                 if file.is_some() {
-                    return Err(ApiError::invalid("file", "give one `file` part, not several"));
+                    return Err(ApiError::invalid(
+                        "file",
+                        "give one `file` part, not several",
+                    ));
                 }
                 let filename = field.file_name().map(str::to_string);
                 let part_type = field
@@ -369,7 +376,10 @@ fn query_meta(params: UploadParams) -> Result<(ExperimentMeta, Option<String>)> 
 fn parse_columns_param(text: &str) -> Result<BTreeMap<String, String>> {
     if text.trim_start().starts_with('{') {
         return serde_json::from_str(text).map_err(|e| {
-            ApiError::bad_query("columns", format!("columns is not a JSON object of strings: {e}"))
+            ApiError::bad_query(
+                "columns",
+                format!("columns is not a JSON object of strings: {e}"),
+            )
         });
     }
     text.split(',')
@@ -660,7 +670,9 @@ pub async fn get_experiment(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<axum::Json<ExperimentView>> {
-    Ok(axum::Json(ExperimentView::from_row(find(&state, &id).await?)?))
+    Ok(axum::Json(ExperimentView::from_row(
+        find(&state, &id).await?,
+    )?))
 }
 
 /// The original file, byte for byte, with its content type and name.
@@ -683,11 +695,13 @@ pub async fn get_file(State(state): State<AppState>, Path(id): Path<String>) -> 
         "attachment; filename=\"{}\"",
         filename
             .chars()
-            .map(|c| if c == '"' || c == '\\' || c.is_control() || !c.is_ascii() {
-                '_'
-            } else {
-                c
-            })
+            .map(
+                |c| if c == '"' || c == '\\' || c.is_control() || !c.is_ascii() {
+                    '_'
+                } else {
+                    c
+                }
+            )
             .collect::<String>()
     );
     let content_type =

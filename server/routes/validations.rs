@@ -144,7 +144,10 @@ pub async fn create_validation(
         StatusCode::CREATED,
         [
             (header::LOCATION, location),
-            (header::CONTENT_TYPE, HeaderValue::from_static("application/json")),
+            (
+                header::CONTENT_TYPE,
+                HeaderValue::from_static("application/json"),
+            ),
         ],
         text,
     )

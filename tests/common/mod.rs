@@ -248,3 +248,113 @@ pub fn long_trajectory() -> Value {
         "segments": [{"type": "line", "dx_m": 0.5, "dy_m": 0.0}, {"type": "hold", "duration_s": 60.0}]
     })
 }
+
+/// One part of a `multipart/form-data` body.
+pub struct Part<'a> {
+    pub name: &'a str,
+    pub filename: Option<&'a str>,
+    pub content_type: Option<&'a str>,
+    pub data: &'a [u8],
+}
+
+/// A `multipart/form-data` body written by hand (byte for byte what a browser sends), with
+/// its `Content-Type` header value.
+pub fn multipart_body(parts: &[Part<'_>]) -> (String, Vec<u8>) {
+    let boundary = "----omnisim-test-boundary-7MA4YWxkTrZu0gW";
+    let mut body = Vec::new();
+    for part in parts {
+        body.extend_from_slice(format!("--{boundary}\r\n").as_bytes());
+        let mut disposition = format!("Content-Disposition: form-data; name=\"{}\"", part.name);
+        if let Some(f) = part.filename {
+            disposition.push_str(&format!("; filename=\"{f}\""));
+        }
+        body.extend_from_slice(disposition.as_bytes());
+        body.extend_from_slice(b"\r\n");
+        if let Some(t) = part.content_type {
+            body.extend_from_slice(format!("Content-Type: {t}\r\n").as_bytes());
+        }
+        body.extend_from_slice(b"\r\n");
+        body.extend_from_slice(part.data);
+        body.extend_from_slice(b"\r\n");
+    }
+    body.extend_from_slice(format!("--{boundary}--\r\n").as_bytes());
+    (format!("multipart/form-data; boundary={boundary}"), body)
+}
+
+/// A response with its body as bytes (for byte-for-byte checks).
+pub struct RawAnswer {
+    pub status: u16,
+    pub headers: reqwest::header::HeaderMap,
+    pub body: Vec<u8>,
+}
+
+impl TestApp {
+    pub async fn get_bytes(&self, path: &str) -> RawAnswer {
+        let response = self.client.get(self.url(path)).send().await.expect("GET");
+        RawAnswer {
+            status: response.status().as_u16(),
+            headers: response.headers().clone(),
+            body: response.bytes().await.expect("a body").to_vec(),
+        }
+    }
+
+    /// `POST /api/experiments` as multipart with a `file` part and an optional `meta` part.
+    pub async fn upload_multipart(
+        &self,
+        filename: &str,
+        file: &[u8],
+        meta: Option<&Value>,
+    ) -> Answer {
+        let meta_text = meta.map(|m| m.to_string());
+        let mut parts = vec![Part {
+            name: "file",
+            filename: Some(filename),
+            content_type: Some("text/csv"),
+            data: file,
+        }];
+        if let Some(m) = &meta_text {
+            parts.push(Part {
+                name: "meta",
+                filename: None,
+                content_type: Some("application/json"),
+                data: m.as_bytes(),
+            });
+        }
+        let (content_type, body) = multipart_body(&parts);
+        self.post_raw("/api/experiments", &content_type, body).await
+    }
+
+    /// `POST /api/experiments` as a raw `text/csv` body; `query` without the `?`.
+    pub async fn upload_csv(&self, file: &[u8], query: &str) -> Answer {
+        let path = if query.is_empty() {
+            "/api/experiments".to_string()
+        } else {
+            format!("/api/experiments?{query}")
+        };
+        self.post_raw(&path, "text/csv", file.to_vec()).await
+    }
+
+    /// Rows of a table, counted in the SQLite file itself (not through the API).
+    pub async fn count_rows(&self, table: &str) -> i64 {
+        let pool = sqlx::SqlitePool::connect(&self.db_url)
+            .await
+            .expect("the test opens the database");
+        let n: i64 =
+            sqlx::query_scalar(sqlx::AssertSqlSafe(format!("SELECT COUNT(*) FROM {table}")))
+                .fetch_one(&pool)
+                .await
+                .expect("a count");
+        pool.close().await;
+        n
+    }
+
+    /// A run of a bundled scenario at `sample_hz`, waited for until done; its id.
+    pub async fn done_scenario_run(&self, scenario: &str, sample_hz: f64) -> String {
+        let id = self
+            .create_run(&json!({"scenario": scenario, "sample_hz": sample_hz}))
+            .await;
+        let run = self.wait_finished(&id, Duration::from_secs(60)).await;
+        assert!(run.contains("\"status\":\"done\""), "{run}");
+        id
+    }
+}
