@@ -6,11 +6,13 @@ pub mod cache;
 pub mod comparisons;
 pub mod decisions;
 pub mod downsample;
+pub mod experiments;
 pub mod health;
 pub mod runs;
 pub mod scenarios;
 pub mod schemas;
 pub mod sweeps;
+pub mod validations;
 
 use std::sync::Arc;
 
@@ -93,6 +95,19 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(decisions::post_sizing))
         .routes(routes!(sweeps::create_sweep))
         .routes(routes!(sweeps::get_sweep))
+        .routes(routes!(
+            experiments::create_experiment,
+            experiments::list_experiments
+        ))
+        .routes(routes!(
+            experiments::get_experiment,
+            experiments::delete_experiment
+        ))
+        .routes(routes!(experiments::get_file))
+        .routes(routes!(experiments::get_experiment_series))
+        .routes(routes!(validations::create_validation))
+        .routes(routes!(validations::get_validation))
+        .routes(routes!(validations::architectures_report))
         .routes(routes!(health::health))
         .routes(routes!(openapi_json))
 }
@@ -131,6 +146,7 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
         if !is_json(req.headers()) {
             return Err(ApiError::UnsupportedMediaType {
                 message: "the body must be JSON with `Content-Type: application/json`".into(),
+                expected: "application/json",
             });
         }
         let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
