@@ -1,8 +1,8 @@
 //! Issue 2's performance target: the paper C Mecanum square (10 s at 1 kHz, quasi-static,
 //! seed friction) in ≤ 0.5 ms per run on one core. Run with
 //! `cargo bench --bench quasi_static`. The baseline in the same command, sampling the
-//! trajectory alone into the same number of columns, shows what the physics costs on
-//! top of the unavoidable memory traffic, so the ratio survives a noisy machine.
+//! trajectory alone (the model's first stage), shows what the physics costs on top of
+//! it, so the ratio survives a noisy machine.
 
 use std::hint::black_box;
 
@@ -27,20 +27,10 @@ fn bench(c: &mut Criterion) {
         friction: FrictionModel::Contact,
         ..seed
     };
-    let columns = 4 + 3 * robot.wheel_count() + 1;
 
     let mut group = c.benchmark_group("paperC_mecanum_square_10s_1kHz");
     group.bench_function("baseline_sample_trajectory_only", |b| {
-        b.iter(|| {
-            let mut cols: Vec<Vec<f64>> =
-                (0..columns).map(|_| Vec::with_capacity(10_001)).collect();
-            trajectory.sample(1000.0, |s| {
-                for (i, col) in cols.iter_mut().enumerate() {
-                    col.push(s.pose[i % 3] + s.twist[i % 3]);
-                }
-            });
-            black_box(cols)
-        })
+        b.iter(|| black_box(trajectory.sample_columns(1000.0)))
     });
     group.bench_function("quasi_static_seed", |b| {
         b.iter(|| black_box(run(robot, trajectory, &seed).unwrap()))
