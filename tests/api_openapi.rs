@@ -6,7 +6,7 @@ use common::*;
 use serde_json::Value;
 
 /// Every (method, path) the service serves (API.md plus the extensions).
-const ROUTES: [(&str, &str); 29] = [
+const ROUTES: [(&str, &str); 31] = [
     ("get", "/api/scenarios"),
     ("get", "/api/scenarios/{name}"),
     ("post", "/api/runs"),
@@ -36,6 +36,8 @@ const ROUTES: [(&str, &str); 29] = [
     ("get", "/api/reports/architectures"),
     ("get", "/api/health"),
     ("get", "/api/openapi.json"),
+    ("post", "/api/voltage-sweeps"),
+    ("get", "/api/voltage-sweeps/{id}"),
 ];
 
 #[tokio::test]

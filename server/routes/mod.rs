@@ -11,6 +11,7 @@ pub mod health;
 pub mod runs;
 pub mod scenarios;
 pub mod schemas;
+pub mod sweeps;
 pub mod validations;
 
 use std::sync::Arc;
@@ -92,6 +93,8 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(decisions::post_mode_plan))
         .routes(routes!(decisions::get_mode_plan))
         .routes(routes!(decisions::post_sizing))
+        .routes(routes!(sweeps::create_sweep))
+        .routes(routes!(sweeps::get_sweep))
         .routes(routes!(
             experiments::create_experiment,
             experiments::list_experiments
