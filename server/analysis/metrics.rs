@@ -170,16 +170,18 @@ pub fn balance(measured_mean_abs_a: f64, simulated_mean_abs_a: f64, supply_v: f6
 
 /// Finds the lag τ (s) in [−max_lag, +max_lag] that maximises the correlation between
 /// `sim(t − τ)` and the measurement, both sampled on the uniform step `dt` (s).
-/// Coarse-to-fine: a search on block means, then sample by sample around the best block,
-/// so a 1 M-sample log with ±0.5 s at 1 kHz costs ~3·10⁷ operations, not 10⁹.
+/// Coarse to fine: the whole range is searched on block means (blocks of about
+/// √max_shift samples), then the block halves and only ±2 blocks around the best shift
+/// are searched again, down to single samples. A 1 M-sample log with ±0.5 s at 1 kHz
+/// then costs some 2·10⁷ operations instead of 10⁹.
 pub fn find_lag(sim: &[f64], meas: &[f64], dt: f64, max_lag_s: f64) -> (f64, Option<f64>) {
     let n = sim.len().min(meas.len());
     let max_shift = ((max_lag_s / dt).round() as i64).clamp(0, n as i64 / 2);
     if max_shift == 0 || n < 4 {
         return (0.0, pearson(&sim[..n], &meas[..n]));
     }
+    // Correlation of a[k − shift] with b[k] over their overlap.
     let score = |a: &[f64], b: &[f64], shift: i64| -> f64 {
-        // sim delayed by `shift` samples: compare sim[k − shift] with meas[k].
         let (sa, sb) = if shift >= 0 {
             (&a[..a.len() - shift as usize], &b[shift as usize..])
         } else {
@@ -187,35 +189,52 @@ pub fn find_lag(sim: &[f64], meas: &[f64], dt: f64, max_lag_s: f64) -> (f64, Opt
         };
         pearson(sa, sb).unwrap_or(f64::NEG_INFINITY)
     };
-    let block = ((max_shift as f64).sqrt().floor() as usize).max(1);
-    let (best_coarse, span) = if block > 1 {
-        let mean_blocks = |x: &[f64]| -> Vec<f64> {
-            x[..n]
-                .chunks(block)
-                .map(|c| c.iter().sum::<f64>() / c.len() as f64)
-                .collect()
-        };
-        let (a, b) = (mean_blocks(sim), mean_blocks(meas));
-        let coarse_max = max_shift / block as i64;
-        let best = (-coarse_max..=coarse_max)
-            .map(|s| (s, score(&a, &b, s)))
-            .fold((0, f64::NEG_INFINITY), |m, c| if c.1 > m.1 { c } else { m });
-        (best.0 * block as i64, 2 * block as i64)
-    } else {
-        (0, max_shift)
+    let block_means = |x: &[f64], block: usize| -> Vec<f64> {
+        x[..n]
+            .chunks(block)
+            .map(|c| c.iter().sum::<f64>() / c.len() as f64)
+            .collect()
     };
-    let lo = (best_coarse - span).max(-max_shift);
-    let hi = (best_coarse + span).min(max_shift);
-    let (shift, r) = (lo..=hi)
-        .map(|s| (s, score(&sim[..n], &meas[..n], s)))
-        .fold((0i64, f64::NEG_INFINITY), |m, c| {
-            if c.1 > m.1 || (c.1 == m.1 && c.0.abs() < m.0.abs()) {
-                c
-            } else {
-                m
-            }
-        });
-    (shift as f64 * dt, r.is_finite().then_some(r))
+    // The best shift in [lo, hi] (in samples of the given block size); ties go to the
+    // smaller |shift|.
+    let best_in = |a: &[f64], b: &[f64], lo: i64, hi: i64| -> (i64, f64) {
+        (lo..=hi)
+            .map(|s| (s, score(a, b, s)))
+            .fold((0i64, f64::NEG_INFINITY), |m, c| {
+                if c.1 > m.1 || (c.1 == m.1 && c.0.abs() < m.0.abs()) {
+                    c
+                } else {
+                    m
+                }
+            })
+    };
+    let mut block = (max_shift as f64).sqrt().floor().max(1.0) as usize;
+    let (a, b) = (block_means(sim, block), block_means(meas, block));
+    let coarse_max = max_shift / block as i64;
+    let (mut best, mut r) = best_in(&a, &b, -coarse_max, coarse_max);
+    let mut best_samples = best * block as i64;
+    while block > 1 {
+        block = (block / 2).max(1);
+        let (a, b);
+        let (sa, sb): (&[f64], &[f64]) = if block == 1 {
+            (&sim[..n], &meas[..n])
+        } else {
+            a = block_means(sim, block);
+            b = block_means(meas, block);
+            (&a, &b)
+        };
+        let centre = (best_samples as f64 / block as f64).round() as i64;
+        let limit = max_shift / block as i64;
+        let span = 3;
+        (best, r) = best_in(
+            sa,
+            sb,
+            (centre - span).max(-limit),
+            (centre + span).min(limit),
+        );
+        best_samples = best * block as i64;
+    }
+    (best_samples as f64 * dt, r.is_finite().then_some(r))
 }
 
 /// One row of paper C Table 7.
