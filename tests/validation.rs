@@ -188,3 +188,16 @@ fn paper_c_tables_five_to_seven_follow_from_their_own_columns() {
     assert!((table[1].deviation_pct.unwrap() - 21.48).abs() < 0.01);
     assert_eq!(table[0].reduction_measured_pct, Some(0.0));
 }
+
+#[test]
+fn an_interpolation_plan_gives_what_interpolate_gives() {
+    use omnisim::analysis::metrics::{InterpolationPlan, interpolate};
+    let t: Vec<f64> = (0..500).map(|k| (k as f64 * 0.013).powf(1.1)).collect();
+    let y: Vec<f64> = t.iter().map(|t| (3.0 * t).sin()).collect();
+    let last = t[t.len() - 1];
+    let at: Vec<f64> = (0..=997).map(|k| last * k as f64 / 997.0).collect();
+    let planned = InterpolationPlan::new(&t, &at).apply(&y);
+    for (p, d) in planned.iter().zip(interpolate(&t, &y, &at)) {
+        assert!((p - d.unwrap()).abs() < 1e-12, "{p} vs {d:?}");
+    }
+}

@@ -36,6 +36,49 @@ pub fn interpolate(t: &[f64], y: &[f64], at: &[f64]) -> Vec<Option<f64>> {
     out
 }
 
+/// Where each of the points `at` falls in the increasing time stamps `t`: the left
+/// neighbour and the weight of the right one. Computed once, applied to many channels.
+pub struct InterpolationPlan {
+    left: Vec<usize>,
+    weight: Vec<f64>,
+}
+
+impl InterpolationPlan {
+    /// Points outside [t0, tn] are clamped to the ends.
+    pub fn new(t: &[f64], at: &[f64]) -> InterpolationPlan {
+        let last = t.len().saturating_sub(1);
+        let mut left = Vec::with_capacity(at.len());
+        let mut weight = Vec::with_capacity(at.len());
+        let mut k = 0;
+        for &x in at {
+            if k > last || (k > 0 && t[k] > x) {
+                k = 0;
+            }
+            while k + 1 < last && t[k + 1] < x {
+                k += 1;
+            }
+            let (t0, t1) = (t[k], t[(k + 1).min(last)]);
+            let w = if t1 > t0 {
+                ((x - t0) / (t1 - t0)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            left.push(k);
+            weight.push(w);
+        }
+        InterpolationPlan { left, weight }
+    }
+
+    pub fn apply(&self, y: &[f64]) -> Vec<f64> {
+        let last = y.len().saturating_sub(1);
+        self.left
+            .iter()
+            .zip(&self.weight)
+            .map(|(&k, &w)| y[k] + w * (y[(k + 1).min(last)] - y[k]))
+            .collect()
+    }
+}
+
 /// Centred moving average over `window` samples (odd; 1 = none), shrinking at the ends.
 pub fn moving_average(x: &[f64], window: usize) -> Vec<f64> {
     if window <= 1 || x.is_empty() {

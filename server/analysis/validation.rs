@@ -7,7 +7,8 @@ use serde::{Deserialize, Serialize};
 
 use super::csvlog::ParsedLog;
 use super::metrics::{
-    Agreement, agreement, balance, find_lag, interpolate, mean_abs, moving_average, percent_drop,
+    Agreement, InterpolationPlan, agreement, balance, find_lag, interpolate, mean_abs,
+    moving_average, percent_drop,
 };
 use crate::model::error::{Checker, ModelError};
 
@@ -259,12 +260,9 @@ pub fn validate(
     let at: Vec<f64> = keep.iter().map(|&k| shifted[k]).collect();
     let overlap_s = t_meas[keep[keep.len() - 1]] - t_meas[keep[0]];
     let supply = options.supply_v;
-    let interp = |y: &[f64]| -> Vec<f64> {
-        interpolate(sim.t_s, y, &at)
-            .into_iter()
-            .map(|v| v.unwrap_or(0.0))
-            .collect()
-    };
+    // One search for the neighbours, shared by every channel.
+    let plan = InterpolationPlan::new(sim.t_s, &at);
+    let interp = |y: &[f64]| -> Vec<f64> { plan.apply(y) };
 
     let mut motors = Vec::new();
     let (mut meas_sum, mut sim_sum) = (0.0, 0.0);
