@@ -132,7 +132,7 @@ pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
 
 /// Runs a prepared request.
 pub fn run(p: Prepared) -> Result<SimResult, ModelError> {
-    match p.model {
+    let (series, summary, friction, warnings) = match p.model {
         ModelKind::QuasiStatic => {
             let options = QuasiStaticOptions {
                 friction: p.friction,
@@ -141,34 +141,26 @@ pub fn run(p: Prepared) -> Result<SimResult, ModelError> {
             };
             let out = quasistatic::run(&p.robot, &p.trajectory, &options)?;
             let summary = summarize(&out.series, p.supply_v, CostWeights::default());
-            Ok(SimResult {
-                robot: p.robot,
-                series: out.series,
-                summary,
-                model: p.model,
-                friction: out.friction_used,
-                supply_v: p.supply_v,
-                sample_hz: p.sample_hz,
-                warnings: out.warnings,
-            })
+            (out.series, summary, out.friction_used, out.warnings)
         }
         ModelKind::Dynamic => {
             let out = dynamic::run(&p.robot, &p.trajectory, &dynamic_options(&p))?;
             let mut summary = summarize(&out.series, p.supply_v, CostWeights::default());
             summary.tracking = tracking(&out.series);
             summary.supply = Some(out.supply);
-            Ok(SimResult {
-                robot: p.robot,
-                series: out.series,
-                summary,
-                model: p.model,
-                friction: out.friction_used,
-                supply_v: p.supply_v,
-                sample_hz: p.sample_hz,
-                warnings: out.warnings,
-            })
+            (out.series, summary, out.friction_used, out.warnings)
         }
-    }
+    };
+    Ok(SimResult {
+        robot: p.robot,
+        series,
+        summary,
+        model: p.model,
+        friction,
+        supply_v: p.supply_v,
+        sample_hz: p.sample_hz,
+        warnings,
+    })
 }
 
 fn dynamic_options(p: &Prepared) -> DynamicRunOptions {

@@ -757,16 +757,7 @@ pub async fn get_experiment_series(
     >,
 ) -> Result<Response> {
     let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
-    let csv = match params.format.as_deref() {
-        None | Some("json") => false,
-        Some("csv") => true,
-        Some(_) => {
-            return Err(ApiError::bad_query(
-                "format",
-                "format must be `json` or `csv`",
-            ));
-        }
-    };
+    let csv = super::runs::wants_csv(params.format.as_deref())?;
     let row = find(&state, &id).await?;
     let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
     let body = tokio::task::spawn_blocking(move || -> Result<Vec<u8>> {

@@ -478,16 +478,7 @@ pub async fn get_series(
     params: std::result::Result<Query<SeriesParams>, QueryRejection>,
 ) -> Result<Response> {
     let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
-    let csv = match params.format.as_deref() {
-        None | Some("json") => false,
-        Some("csv") => true,
-        Some(_) => {
-            return Err(ApiError::bad_query(
-                "format",
-                "format must be `json` or `csv`",
-            ));
-        }
-    };
+    let csv = wants_csv(params.format.as_deref())?;
     let (seq, status) = runs::seq_of(&state.db.reader, &id)
         .await?
         .ok_or_else(|| ApiError::not_found("run", &id))?;
@@ -562,6 +553,18 @@ fn render_series(
 /// CSV with a header row; numbers in the shortest form that reads back to the same f64
 /// (zmij, as serde_json uses: the same digits as the JSON answer). Large series are
 /// formatted in row blocks on several threads.
+/// `?format=json|csv` (JSON when absent): whether the answer is CSV; 400 otherwise.
+pub fn wants_csv(format: Option<&str>) -> Result<bool> {
+    match format {
+        None | Some("json") => Ok(false),
+        Some("csv") => Ok(true),
+        Some(_) => Err(ApiError::bad_query(
+            "format",
+            "format must be `json` or `csv`",
+        )),
+    }
+}
+
 pub fn write_csv(names: &[String], columns: &[Vec<f64>], rows: Option<&[usize]>) -> Vec<u8> {
     let n = columns.first().map_or(0, Vec::len);
     let all: Vec<usize>;
