@@ -13,3 +13,16 @@ else
 fi
 # Doc tests are not run by nextest.
 cargo test --doc --locked
+
+# The dashboard's tests: unit tests of its JavaScript, and end-to-end tests in Debian's
+# headless Chromium (driven by playwright-core from npm) against the real binary.
+if [ -z "${CHROMIUM_PATH:-}" ] && ! command -v chromium >/dev/null 2>&1; then
+  sudo=""
+  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq chromium
+fi
+(cd tests/browser && npm ci --no-audit --no-fund --loglevel=error)
+cargo build --locked --bin omnisim
+(cd tests/browser && node --test --test-concurrency=1 unit/ e2e/)
+echo "browser screenshots and timings: target/browser-tests/"

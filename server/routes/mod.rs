@@ -13,6 +13,7 @@ pub mod scenarios;
 pub mod schemas;
 pub mod sweeps;
 pub mod validations;
+pub mod web;
 
 use std::sync::Arc;
 
@@ -56,7 +57,7 @@ pub fn router(state: AppState) -> Router {
     ));
     let request_id = axum::http::HeaderName::from_static("x-request-id");
     router
-        .fallback(no_route)
+        .fallback(web::fallback)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(Extension(openapi))
         .layer(DefaultBodyLimit::max(state.config.body_limit))

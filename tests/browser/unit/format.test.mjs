@@ -1,0 +1,53 @@
+// The dashboard's number formatting: units beside values, sensible precision.
+import assert from 'node:assert/strict';
+import { test } from 'node:test';
+import { formatBytes, formatChange, formatDuration, formatNumber, formatPercent, formatQuantity, unitOfField } from '../../../web/lib/format.js';
+
+const NBSP = '\u00a0';
+
+test('numbers keep four significant digits and drop trailing zeros', () => {
+  assert.equal(formatNumber(1.19534), '1.195');
+  assert.equal(formatNumber(24.92), '24.92');
+  assert.equal(formatNumber(14.0), '14');
+  assert.equal(formatNumber(1234.5), '1235');
+  assert.equal(formatNumber(-0.05812), '-0.05812');
+  assert.equal(formatNumber(0), '0');
+  assert.equal(formatNumber(2.5e-6), '2.5e-6');
+  assert.equal(formatNumber(19411000), '1.941e+7');
+});
+
+test('missing values are a dash, never NaN or undefined', () => {
+  for (const v of [null, undefined, NaN, Infinity, 'x']) {
+    assert.equal(formatNumber(v), '—');
+    assert.equal(formatQuantity(v, 'A'), '—');
+    assert.equal(formatPercent(v), '—');
+  }
+});
+
+test('quantities carry their unit on the same line', () => {
+  assert.equal(formatQuantity(1.18, 'A'), `1.18${NBSP}A`);
+  assert.equal(formatQuantity(12, 'V'), `12${NBSP}V`);
+  assert.equal(formatPercent(30.6123), `30.6${NBSP}%`);
+  assert.equal(formatChange(-30.61), `\u221230.6${NBSP}%`);
+  assert.equal(formatChange(4.25), `+4.3${NBSP}%`);
+});
+
+test('durations and sizes read naturally', () => {
+  assert.equal(formatDuration(0.85), `850${NBSP}ms`);
+  assert.equal(formatDuration(12.5), `12.5${NBSP}s`);
+  assert.equal(formatDuration(200), `3${NBSP}min 20${NBSP}s`);
+  assert.equal(formatDuration(3900), `1${NBSP}h 05${NBSP}min`);
+  assert.equal(formatBytes(512), `512${NBSP}B`);
+  assert.equal(formatBytes(37_600_000), `37.6${NBSP}MB`);
+});
+
+test('field names give their units', () => {
+  assert.equal(unitOfField('energy_j'), 'J');
+  assert.equal(unitOfField('mean_power_w'), 'W');
+  assert.equal(unitOfField('mean_abs_current_a'), 'A');
+  assert.equal(unitOfField('charge_as'), 'A·s');
+  assert.equal(unitOfField('current_error_pct'), '%');
+  assert.equal(unitOfField('w1_rad_s'), 'rad/s');
+  assert.equal(unitOfField('duration_s'), 's');
+  assert.equal(unitOfField('revolutions'), '');
+});

@@ -1,0 +1,42 @@
+// How plots ask for downsampled windows of a series.
+import assert from 'node:assert/strict';
+import { test } from 'node:test';
+import { cumulativeIntegral, panWindow, pointBudget, windowQuery, zoomWindow } from '../../../web/lib/series.js';
+
+test('the point budget follows the plot width within bounds', () => {
+  assert.equal(pointBudget(800), 1600);
+  assert.equal(pointBudget(10), 200);
+  assert.equal(pointBudget(100_000), 8000);
+  assert.equal(pointBudget(undefined), 1600);
+});
+
+test('a window request sends from_s/to_s only when zoomed, and always max_points', () => {
+  const whole = windowQuery({ widthPx: 1000 });
+  assert.equal(whole.get('max_points'), '2000');
+  assert.equal(whole.has('from_s'), false);
+  const covering = windowQuery({ fromS: -1, toS: 20, fullFromS: 0, fullToS: 10, widthPx: 1000 });
+  assert.equal(covering.has('from_s'), false);
+  const zoomed = windowQuery({ fromS: 4, toS: 2, fullFromS: 0, fullToS: 10, widthPx: 500 });
+  assert.equal(zoomed.get('from_s'), '2.000000');
+  assert.equal(zoomed.get('to_s'), '4.000000');
+  assert.equal(zoomed.get('max_points'), '1000');
+  assert.equal(zoomed.get('format'), 'json');
+});
+
+test('panning and zooming stay inside the series and keep the width', () => {
+  assert.deepEqual(panWindow([2, 4], 0.5, [0, 10]), [3, 5]);
+  assert.deepEqual(panWindow([8, 10], 0.5, [0, 10]), [8, 10]);
+  assert.deepEqual(panWindow([0.5, 2.5], -0.5, [0, 10]), [0, 2]);
+  assert.deepEqual(zoomWindow([2, 4], 0.5, [0, 10]), [2.5, 3.5]);
+  assert.deepEqual(zoomWindow([2, 8], 4, [0, 10]), [0, 10]);
+});
+
+test('the cumulative integral of a constant power is power times time', () => {
+  const t = Array.from({ length: 101 }, (_, k) => k * 0.01);
+  const p = t.map(() => 12);
+  const e = cumulativeIntegral(t, p);
+  assert.equal(e[0], 0);
+  assert.ok(Math.abs(e[100] - 12) < 1e-12);
+  const ramp = cumulativeIntegral([0, 1, 2], [0, 1, 2]);
+  assert.deepEqual(Array.from(ramp), [0, 0.5, 2]);
+});

@@ -1,0 +1,85 @@
+// Numbers as people read them: a unit beside every value, a precision that suits the
+// quantity, and a dash for what is missing. Pure functions (unit-tested in Node).
+
+const DASH = '—';
+const NBSP = '\u00a0';
+
+/** `value` with `significant` digits, without exponent for everyday magnitudes. */
+export function formatNumber(value, significant = 4) {
+  if (value === null || value === undefined || typeof value !== 'number' || !Number.isFinite(value)) return DASH;
+  if (value === 0) return '0';
+  const magnitude = Math.abs(value);
+  if (magnitude >= 1e6 || magnitude < 1e-3) {
+    return value.toExponential(Math.max(0, significant - 1)).replace(/\.?0+e/, 'e');
+  }
+  const digits = Math.max(0, significant - 1 - Math.floor(Math.log10(magnitude)));
+  const fixed = value.toFixed(Math.min(digits, 10));
+  return fixed.includes('.') ? fixed.replace(/\.?0+$/, '') : fixed;
+}
+
+/** `1.195 A`: a number and its unit, kept on one line. */
+export function formatQuantity(value, unit, significant = 4) {
+  const number = formatNumber(value, significant);
+  if (number === DASH || !unit) return number;
+  return `${number}${NBSP}${unit}`;
+}
+
+/** A percentage with a fixed number of decimals: `30.6 %`. */
+export function formatPercent(value, decimals = 1) {
+  if (typeof value !== 'number' || !Number.isFinite(value)) return DASH;
+  return `${value.toFixed(decimals)}${NBSP}%`;
+}
+
+/** A signed percentage change: `−30.6 %` or `+4.2 %`. */
+export function formatChange(value, decimals = 1) {
+  if (typeof value !== 'number' || !Number.isFinite(value)) return DASH;
+  const sign = value > 0 ? '+' : value < 0 ? '\u2212' : '';
+  return `${sign}${Math.abs(value).toFixed(decimals)}${NBSP}%`;
+}
+
+/** A duration in seconds as `850 ms`, `12.5 s`, `3 min 20 s` or `1 h 05 min`. */
+export function formatDuration(seconds) {
+  if (typeof seconds !== 'number' || !Number.isFinite(seconds) || seconds < 0) return DASH;
+  if (seconds < 1) return `${formatNumber(seconds * 1000, 3)}${NBSP}ms`;
+  if (seconds < 60) return `${formatNumber(seconds, 3)}${NBSP}s`;
+  if (seconds < 3600) {
+    const m = Math.floor(seconds / 60);
+    return `${m}${NBSP}min ${Math.round(seconds - 60 * m)}${NBSP}s`;
+  }
+  const hours = Math.floor(seconds / 3600);
+  const minutes = Math.round((seconds - 3600 * hours) / 60);
+  return `${hours}${NBSP}h ${String(minutes).padStart(2, '0')}${NBSP}min`;
+}
+
+/** A byte count as `512 B`, `37.6 MB` (powers of 1000, as file managers show). */
+export function formatBytes(bytes) {
+  if (typeof bytes !== 'number' || !Number.isFinite(bytes) || bytes < 0) return DASH;
+  const units = ['B', 'kB', 'MB', 'GB'];
+  let value = bytes;
+  let unit = 0;
+  while (value >= 1000 && unit < units.length - 1) {
+    value /= 1000;
+    unit++;
+  }
+  return unit === 0 ? `${bytes}${NBSP}B` : `${formatNumber(value, 3)}${NBSP}${units[unit]}`;
+}
+
+/** An RFC 3339 time stamp in the reader's locale, to the second. */
+export function formatTimestamp(iso) {
+  if (!iso) return DASH;
+  const date = new Date(iso);
+  if (Number.isNaN(date.getTime())) return String(iso);
+  return date.toLocaleString(undefined, { year: 'numeric', month: 'short', day: 'numeric', hour: '2-digit', minute: '2-digit', second: '2-digit' });
+}
+
+/** The unit of an API field name: `energy_j` → `J`, `mean_power_w` → `W`, `t_s` → `s`. */
+export function unitOfField(name) {
+  const suffixes = [
+    ['_rad_s', 'rad/s'], ['_m_s2', 'm/s²'], ['_m_s', 'm/s'], ['_rad', 'rad'], ['_deg', '°'],
+    ['_pct', '%'], ['_as', 'A·s'], ['_ma', 'mA'], ['_a', 'A'], ['_w', 'W'], ['_j', 'J'], ['_v', 'V'],
+    ['_kg', 'kg'], ['_nm', 'N·m'], ['_n', 'N'], ['_ms', 'ms'], ['_s', 's'], ['_m', 'm'], ['_hz', 'Hz'],
+  ];
+  const lower = String(name).toLowerCase();
+  for (const [suffix, unit] of suffixes) if (lower.endsWith(suffix)) return unit;
+  return '';
+}

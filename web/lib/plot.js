@@ -1,0 +1,164 @@
+// Interactive time plots on the vendored uPlot (web/vendor/uplot, MIT). A plot owns a
+// `fetchData` callback and asks it again for every zoom or pan, with the visible window
+// and a point budget from its width: the server downsamples (`max_points`, peaks kept),
+// so a 10-minute 1 kHz log stays smooth. Drag to zoom, double-click or "Reset" to see
+// everything; the buttons zoom and pan from the keyboard.
+import { h } from './dom.js';
+import { panWindow, zoomWindow } from './series.js';
+
+/** Okabe-Ito: distinguishable with the common colour-vision deficiencies. */
+export const PALETTE = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F00', '#56B4E9', '#000000', '#F0E442'];
+
+/** Redraw timings the browser tests read (`window.omnisimPerf`). */
+function record(entry) {
+  (window.omnisimPerf ||= []).push(entry);
+}
+
+/** Links that download a server-rendered figure (plotters) as SVG and PNG. */
+export function figureLinks(url) {
+  if (!url) return null;
+  const sep = url.includes('?') ? '&' : '?';
+  return h('span', { class: 'figure-links' },
+    h('a', { href: `${url}${sep}format=svg&download=1`, download: '' }, 'SVG'),
+    ' · ',
+    h('a', { href: `${url}${sep}format=png&download=1`, download: '' }, 'PNG'));
+}
+
+/**
+ * Appends a plot to `container` and draws it.
+ * - `fetchData({ fromS, toS, widthPx, signal })` resolves to `{ x: number[], ys: number[][] }`
+ *   (`fromS`/`toS` undefined for the whole series).
+ * - `labels`: one per `ys` entry; `yLabel`/`xLabel` carry units (`current [A]`).
+ * - `figureUrl`: the server figure of the same plot, for the SVG/PNG links.
+ * Returns `{ element, plot, zoomTo(from, to), reset(), destroy() }`.
+ */
+export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, labels, fetchData, figureUrl, height = 280, id }) {
+  const area = h('div', { class: 'plot-area' });
+  const status = h('span', { class: 'plot-status', 'aria-live': 'polite' });
+  const buttons = {
+    zoomIn: h('button', { type: 'button', title: 'Zoom in (time)' }, 'Zoom in'),
+    zoomOut: h('button', { type: 'button', title: 'Zoom out (time)' }, 'Zoom out'),
+    left: h('button', { type: 'button', title: 'Pan left', 'aria-label': 'Pan left' }, '←'),
+    right: h('button', { type: 'button', title: 'Pan right', 'aria-label': 'Pan right' }, '→'),
+    reset: h('button', { type: 'button', title: 'Show the whole series' }, 'Reset'),
+  };
+  const element = h('figure', { class: 'plot', id, dataset: { plot: title } },
+    h('figcaption', {}, h('span', { class: 'plot-title', text: title }), figureLinks(figureUrl)),
+    h('div', { class: 'plot-toolbar', role: 'toolbar', 'aria-label': `${title}: zoom and pan` }, Object.values(buttons), status),
+    area);
+  container.append(element);
+
+  let controller = new AbortController();
+  const first = await fetchData({ widthPx: widthOf(area), signal: controller.signal });
+  if (!first.x.length) {
+    area.append(h('p', { class: 'empty-state', text: 'No samples to plot.' }));
+    return { element, plot: null, zoomTo() {}, reset() {}, destroy() {} };
+  }
+  const full = [first.x[0], first.x[first.x.length - 1]];
+  let view = full.slice();
+
+  const opts = {
+    width: widthOf(area),
+    height,
+    scales: { x: { time: false } },
+    axes: [
+      { label: xLabel, stroke: '#333', grid: { stroke: '#e4e4e4' } },
+      { label: yLabel, stroke: '#333', grid: { stroke: '#e4e4e4' }, size: 60 },
+    ],
+    series: [
+      { label: xLabel },
+      ...labels.map((label, k) => ({ label, stroke: PALETTE[k % PALETTE.length], width: 1.5 })),
+    ],
+    cursor: { drag: { x: true, y: false, setScale: false } },
+    hooks: {
+      setSelect: [(u) => {
+        if (u.select.width < 4) return;
+        const lo = u.posToVal(u.select.left, 'x');
+        const hi = u.posToVal(u.select.left + u.select.width, 'x');
+        u.setSelect({ left: 0, top: 0, width: 0, height: 0 }, false);
+        zoomTo(lo, hi);
+      }],
+    },
+  };
+  const plot = new window.uPlot(opts, [first.x, ...first.ys], area);
+  showStatus(first);
+  area.addEventListener('dblclick', () => reset());
+
+  async function zoomTo(lo, hi) {
+    lo = Math.max(full[0], lo);
+    hi = Math.min(full[1], hi);
+    if (!(hi > lo)) return;
+    controller.abort();
+    controller = new AbortController();
+    const started = performance.now();
+    let data;
+    try {
+      const whole = lo <= full[0] && hi >= full[1];
+      data = await fetchData({ fromS: whole ? undefined : lo, toS: whole ? undefined : hi, widthPx: widthOf(area), signal: controller.signal });
+    } catch (err) {
+      if (err.name !== 'AbortError') status.textContent = `Could not load: ${err.message}`;
+      return;
+    }
+    const fetched = performance.now();
+    view = [lo, hi];
+    plot.batch(() => {
+      plot.setData([data.x, ...data.ys], false);
+      plot.setScale('x', { min: lo, max: hi });
+    });
+    const drawn = performance.now();
+    record({ what: 'zoom', plot: title, points: data.x.length * data.ys.length, fetch_ms: fetched - started, redraw_ms: drawn - fetched, total_ms: drawn - started });
+    showStatus(data);
+    element.dataset.from = String(lo);
+    element.dataset.to = String(hi);
+  }
+
+  function reset() { return zoomTo(full[0], full[1]); }
+
+  function showStatus(data) {
+    const n = data.x.length;
+    status.textContent = data.totalSamples && data.totalSamples > n
+      ? `${n.toLocaleString()} of ${data.totalSamples.toLocaleString()} samples shown (peaks kept)`
+      : `${n.toLocaleString()} samples`;
+  }
+
+  buttons.zoomIn.addEventListener('click', () => zoomTo(...zoomWindow(view, 0.5, full)));
+  buttons.zoomOut.addEventListener('click', () => zoomTo(...zoomWindow(view, 2, full)));
+  buttons.left.addEventListener('click', () => zoomTo(...panWindow(view, -0.5, full)));
+  buttons.right.addEventListener('click', () => zoomTo(...panWindow(view, 0.5, full)));
+  buttons.reset.addEventListener('click', () => reset());
+
+  const resize = new ResizeObserver(() => plot.setSize({ width: widthOf(area), height }));
+  resize.observe(area);
+
+  return {
+    element, plot, zoomTo, reset,
+    destroy() { resize.disconnect(); controller.abort(); plot.destroy(); },
+  };
+}
+
+function widthOf(el) {
+  return Math.max(320, Math.floor(el.getBoundingClientRect().width || el.parentElement?.getBoundingClientRect().width || 800));
+}
+
+/**
+ * `fetchData` for a stored series route (`/api/runs/ID/series`, `/api/experiments/ID/series`):
+ * picks `columns` from the JSON answer, converted with `transform(values, column)` if given.
+ */
+export function seriesFetcher(url, columns, { transform, timeColumn = 't_s' } = {}) {
+  return async ({ fromS, toS, widthPx, signal }) => {
+    const { windowQuery } = await import('./series.js');
+    const query = windowQuery({ fromS, toS, widthPx });
+    const response = await fetch(`${url}?${query}`, { signal, headers: { Accept: 'application/json' } });
+    if (!response.ok) {
+      const body = await response.json().catch(() => ({}));
+      throw new Error(body?.error?.message || `HTTP ${response.status}`);
+    }
+    const body = await response.json();
+    const x = body.data[timeColumn] || [];
+    const ys = columns.map((c) => {
+      const values = body.data[c] || new Array(x.length).fill(null);
+      return transform ? transform(values, c, x) : values;
+    });
+    return { x, ys, totalSamples: body.total_samples ?? body.samples };
+  };
+}

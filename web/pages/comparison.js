@@ -1,0 +1,8 @@
+// Placeholder until this page is written: says so instead of pretending.
+import { emptyState } from '../lib/dom.js';
+
+export const name = 'comparison';
+
+export default async function render(main) {
+  main.append(emptyState('This page is being built.'));
+}

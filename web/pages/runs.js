@@ -1,0 +1,119 @@
+// Runs: every simulation with its status, live progress (SSE) for queued and running
+// work, filters by status and label, paging, delete.
+import { del, followRun, get } from '../lib/api.js';
+import { emptyState, errorState, field, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
+import { formatDuration, formatQuantity, formatTimestamp } from '../lib/format.js';
+
+export const name = 'runs';
+
+/** At most this many live event streams (browsers allow ~6 connections per host). */
+const MAX_STREAMS = 4;
+
+export default async function render(main, { query, signal }) {
+  const status = h('select', { name: 'status' },
+    ['', 'queued', 'running', 'done', 'failed', 'cancelled'].map((s) => h('option', { value: s }, s || 'any')));
+  status.value = query.get('status') || '';
+  const label = h('input', { type: 'search', name: 'label', value: query.get('label') || '', placeholder: 'exact label' });
+  const filters = h('form', { class: 'filters grid', role: 'search', 'aria-label': 'Filter runs' },
+    field('Status', status), field('Label', label),
+    h('div', { class: 'field' }, h('button', { type: 'submit' }, 'Filter')));
+  const list = h('div', { id: 'runs-list' });
+  main.append(pageHeader('Runs', h('a', { class: 'button primary', href: '#/new' }, 'New run or comparison')), filters, list);
+
+  filters.addEventListener('submit', (e) => {
+    e.preventDefault();
+    const q = new URLSearchParams();
+    if (status.value) q.set('status', status.value);
+    if (label.value.trim()) q.set('label', label.value.trim());
+    location.hash = `#/runs${q.toString() ? `?${q}` : ''}`;
+  });
+
+  const streams = new Map();
+  const closeAll = () => { for (const close of streams.values()) close(); streams.clear(); };
+  let pollTimer = null;
+
+  async function load(cursor) {
+    const q = new URLSearchParams({ limit: '50' });
+    if (status.value) q.set('status', status.value);
+    if (label.value.trim()) q.set('label', label.value.trim());
+    if (cursor) q.set('cursor', cursor);
+    let page;
+    try {
+      page = await get(`/api/runs?${q}`, { signal });
+    } catch (err) {
+      if (err.name === 'AbortError') return;
+      list.replaceChildren(errorState(`Could not load the runs: ${err.message}`));
+      return;
+    }
+    if (!cursor) list.replaceChildren();
+    if (!page.items.length && !cursor) {
+      list.append(emptyState('No runs yet. Launch one from a bundled scenario, or compare robots on a path.',
+        h('a', { class: 'button primary', href: '#/new' }, 'New run or comparison')));
+      return;
+    }
+    let tbody = list.querySelector('tbody');
+    if (!tbody) {
+      tbody = h('tbody');
+      list.append(h('table', { class: 'data', id: 'runs-table' },
+        h('caption', { text: 'Runs, newest first' }),
+        h('thead', {}, h('tr', {}, ['Run', 'Scenario / label', 'Status', 'Progress', 'Created', 'Compute', 'Energy', 'Mean power', ''].map((t, k) =>
+          h('th', { scope: 'col', class: k < 3 ? 'left' : null }, t)))),
+        tbody));
+    }
+    for (const run of page.items) tbody.append(row(run));
+    list.querySelector('.more')?.remove();
+    if (page.next_cursor) {
+      list.append(h('p', { class: 'more' }, h('button', { type: 'button', onclick: () => load(page.next_cursor) }, 'Show older runs')));
+    }
+  }
+
+  function row(run) {
+    const bar = progressBar(run.status === 'done' ? 1 : run.progress, `progress of run ${run.id}`);
+    const badge = h('span', { class: `status status-${run.status}`, text: run.status });
+    const energy = h('td', {}, formatQuantity(run.summary?.total?.energy_j, 'J'));
+    const power = h('td', {}, formatQuantity(run.summary?.total?.mean_power_w, 'W'));
+    const remove = h('button', { type: 'button', class: 'danger', 'aria-label': `Delete run ${run.id}` }, 'Delete');
+    const tr = h('tr', { dataset: { runId: run.id, status: run.status } },
+      h('td', { class: 'left' }, h('a', { href: `#/runs/${run.id}` }, run.id.slice(0, 8)),
+        run.comparison_id ? h('span', {}, ' · ', h('a', { href: `#/comparisons/${run.comparison_id}` }, 'comparison')) : null),
+      h('td', { class: 'left' }, run.scenario || h('span', { class: 'muted' }, 'inline robot'), run.label ? ` · ${run.label}` : ''),
+      h('td', { class: 'left' }, badge),
+      h('td', {}, bar),
+      h('td', {}, formatTimestamp(run.created_at)),
+      h('td', {}, run.compute_ms != null ? formatDuration(run.compute_ms / 1000) : '—'),
+      energy, power,
+      h('td', {}, remove));
+    remove.addEventListener('click', async () => {
+      if (!confirm(`Delete run ${run.id.slice(0, 8)} and its series?`)) return;
+      try {
+        await del(`/api/runs/${run.id}`);
+        streams.get(run.id)?.();
+        tr.remove();
+      } catch (err) {
+        alert(`Could not delete: ${err.message}`);
+      }
+    });
+    const live = run.status === 'queued' || run.status === 'running';
+    if (live && streams.size < MAX_STREAMS) {
+      streams.set(run.id, followRun(run.id, (kind, data) => {
+        if (!data) return;
+        if (kind === 'progress') {
+          setProgress(bar, data.progress);
+          badge.textContent = data.status;
+          badge.className = `status status-${data.status}`;
+          tr.dataset.status = data.status;
+          return;
+        }
+        streams.delete(run.id);
+        tr.replaceWith(row(data));
+      }));
+    } else if (live && !pollTimer) {
+      // Beyond the stream budget, refresh the page of runs every second.
+      pollTimer = setInterval(() => { if (!streams.size) { clearInterval(pollTimer); pollTimer = null; load(); } }, 1000);
+    }
+    return tr;
+  }
+
+  await load();
+  return () => { closeAll(); if (pollTimer) clearInterval(pollTimer); };
+}
