@@ -2,6 +2,9 @@
 //! rust-embed (a debug build reads them from disk, so editing a page needs no rebuild).
 //! Everything outside `/api` is served from here; the pages are a single-page app with
 //! hash routes, so `/` is the only HTML entry point.
+//!
+//! `OMNISIM_WEB_DIR=path/to/web` serves the pages from that folder instead, read at each
+//! request: for working on the dashboard against an already built binary.
 
 use axum::body::Body;
 use axum::extract::Request;
@@ -27,7 +30,7 @@ pub async fn fallback(req: Request) -> Response {
         "" => "index.html",
         other => other,
     };
-    let Some(file) = Assets::get(name) else {
+    let Some((data, etag)) = load(name) else {
         return (
             StatusCode::NOT_FOUND,
             [(header::CONTENT_TYPE, "text/plain; charset=utf-8")],
@@ -35,7 +38,6 @@ pub async fn fallback(req: Request) -> Response {
         )
             .into_response();
     };
-    let etag = format!("\"{}\"", hex(&file.metadata.sha256_hash()[..12]));
     let fresh = req
         .headers()
         .get(header::IF_NONE_MATCH)
@@ -44,7 +46,7 @@ pub async fn fallback(req: Request) -> Response {
     let mut response = if fresh {
         StatusCode::NOT_MODIFIED.into_response()
     } else {
-        Response::new(Body::from(file.data.into_owned()))
+        Response::new(Body::from(data))
     };
     let headers = response.headers_mut();
     if let Ok(v) = HeaderValue::from_str(&mime_of(name)) {
@@ -61,6 +63,32 @@ pub async fn fallback(req: Request) -> Response {
         HeaderValue::from_static("nosniff"),
     );
     response
+}
+
+/// A dashboard file and its entity tag, from `OMNISIM_WEB_DIR` when set, else embedded.
+fn load(name: &str) -> Option<(Vec<u8>, String)> {
+    if let Some(dir) = std::env::var_os("OMNISIM_WEB_DIR") {
+        // Only plain relative names: no way out of the folder.
+        let relative = std::path::Path::new(name);
+        if relative
+            .components()
+            .any(|c| !matches!(c, std::path::Component::Normal(_)))
+        {
+            return None;
+        }
+        let data = std::fs::read(std::path::Path::new(&dir).join(relative)).ok()?;
+        let etag = format!("\"dev-{:x}-{}\"", fnv1a(&data), data.len());
+        return Some((data, etag));
+    }
+    let file = Assets::get(name)?;
+    let etag = format!("\"{}\"", hex(&file.metadata.sha256_hash()[..12]));
+    Some((file.data.into_owned(), etag))
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 fn mime_of(name: &str) -> String {
