@@ -134,7 +134,7 @@ export function field(label, control, { unit, hint } = {}) {
 export function progressBar(fraction, label) {
   const pct = Math.round(Math.max(0, Math.min(1, fraction || 0)) * 100);
   return h('div', { class: 'progress', role: 'progressbar', 'aria-valuemin': 0, 'aria-valuemax': 100, 'aria-valuenow': pct, 'aria-label': label || 'progress' },
-    h('div', { class: 'bar', style: { width: `${pct}%` } }),
+    h('div', { class: 'track' }, h('div', { class: 'bar', style: { width: `${pct}%` } })),
     h('span', { class: 'pct', text: `${pct} %` }));
 }
 

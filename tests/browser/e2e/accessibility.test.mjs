@@ -1,0 +1,94 @@
+// What every page owes its readers: a heading, a label on every control, buttons and
+// links with names, and text contrast of at least 4.5:1 (WCAG AA) on what is shown.
+import assert from 'node:assert/strict';
+import { after, before, test } from 'node:test';
+import { api, launchBrowser, newPage, openPage, startServer, waitFor } from '../harness.mjs';
+
+let server;
+let browser;
+let runId;
+
+before(async () => {
+  server = await startServer();
+  browser = await launchBrowser();
+  const created = await api(server.base, 'POST', '/api/runs', { scenario: 'paperC-mecanum-square' });
+  runId = created.json.id;
+  await waitFor(server.base, `/api/runs/${runId}`, (run) => run.status === 'done');
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+/** Runs in the page: the problems found, as strings. */
+function audit() {
+  const problems = [];
+  const visible = (el) => el.getClientRects().length > 0 && getComputedStyle(el).visibility !== 'hidden';
+  if (!document.querySelector('main h1')) problems.push('no h1 in main');
+  for (const el of document.querySelectorAll('input, select, textarea')) {
+    if (el.type === 'hidden' || (!visible(el) && el.type !== 'file')) continue;
+    const named = el.labels?.length || el.getAttribute('aria-label') || el.getAttribute('aria-labelledby') || el.title;
+    if (!named) problems.push(`unlabelled ${el.tagName.toLowerCase()} ${el.name || el.id || el.outerHTML.slice(0, 80)}`);
+  }
+  for (const el of document.querySelectorAll('button, a[href]')) {
+    if (!visible(el)) continue;
+    const name = (el.textContent || '').trim() || el.getAttribute('aria-label') || el.title || el.querySelector('img[alt]')?.alt;
+    if (!name) problems.push(`nameless ${el.tagName.toLowerCase()} ${el.outerHTML.slice(0, 80)}`);
+  }
+  const rgb = (s) => (s.match(/[\d.]+/g) || []).map(Number);
+  const luminance = ([r, g, b]) => {
+    const f = (c) => { c /= 255; return c <= 0.03928 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4; };
+    return 0.2126 * f(r) + 0.7152 * f(g) + 0.0722 * f(b);
+  };
+  const background = (el) => {
+    for (let e = el; e; e = e.parentElement) {
+      const c = rgb(getComputedStyle(e).backgroundColor);
+      if (c.length === 3 || (c.length === 4 && c[3] > 0.9)) return c.slice(0, 3);
+    }
+    return [255, 255, 255];
+  };
+  let checked = 0;
+  for (const el of document.querySelectorAll('main *, header *')) {
+    if (!visible(el) || el.closest('.plot-area, svg, canvas')) continue;
+    const text = [...el.childNodes].filter((n) => n.nodeType === 3 && n.textContent.trim()).length;
+    if (!text) continue;
+    const style = getComputedStyle(el);
+    if (el.closest('button:disabled, [aria-disabled="true"]')) continue;
+    const fg = rgb(style.color).slice(0, 3);
+    const l1 = luminance(fg);
+    const l2 = luminance(background(el));
+    const ratio = (Math.max(l1, l2) + 0.05) / (Math.min(l1, l2) + 0.05);
+    checked++;
+    if (ratio < 4.5) problems.push(`contrast ${ratio.toFixed(2)}:1 for "${el.textContent.trim().slice(0, 40)}"`);
+  }
+  return { problems, checked };
+}
+
+for (const hash of ['#/runs', '#/new', '#/experiments', '#/validations', '#/decision', 'RUN', 'NOPAGE']) {
+  test(`page ${hash}: headings, labels, names and contrast`, async () => {
+    const page = await newPage(browser.context);
+    const target = hash === 'RUN' ? `#/runs/${runId}` : hash === 'NOPAGE' ? '#/nowhere' : hash;
+    await openPage(page, server.base, target);
+    const { problems, checked } = await page.evaluate(audit);
+    const allowed = hash === 'NOPAGE' ? problems.filter((p) => p !== 'no h1 in main') : problems;
+    assert.deepEqual(allowed, [], `${target}: ${allowed.join('\n')}`);
+    assert.ok(checked > 0, 'some text was checked');
+  });
+}
+
+test('the navigation and a form work from the keyboard alone', async () => {
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/runs');
+  // Tab from the top: the skip link first, then the brand and the pages.
+  await page.keyboard.press('Tab');
+  assert.equal(await page.evaluate(() => document.activeElement.textContent), 'Skip to content');
+  let reached = false;
+  for (let k = 0; k < 10 && !reached; k++) {
+    await page.keyboard.press('Tab');
+    reached = await page.evaluate(() => document.activeElement.textContent === 'Decision');
+  }
+  assert.ok(reached, 'Tab reaches the Decision link');
+  await page.keyboard.press('Enter');
+  await page.waitForURL((url) => url.hash === '#/decision');
+});
