@@ -176,3 +176,53 @@ async fn a_deleted_comparison_takes_its_runs_with_it() {
     assert_eq!(app.get(&format!("/api/comparisons/{id}")).await.status, 404);
     assert_eq!(app.get(&format!("/api/runs/{run}")).await.status, 404);
 }
+
+#[tokio::test]
+async fn comparisons_are_listed_newest_first_with_their_tables_and_pages() {
+    let app = spawn_app();
+    let mut ids = Vec::new();
+    for robot in [
+        "paperC-omni-square",
+        "paperC-mecanum-square",
+        "paperC-omni-square",
+    ] {
+        let answer = app
+            .post_json(
+                "/api/comparisons",
+                &json!({"scenario": "paperC-omni-square", "robots": [robot], "sample_hz": 100.0}),
+            )
+            .await;
+        assert_eq!(answer.status, 202, "{}", answer.text);
+        ids.push(answer.json()["id"].as_str().unwrap().to_string());
+    }
+    for id in &ids {
+        wait_comparison(&app, id).await;
+    }
+    let first = app.get("/api/comparisons?limit=2").await;
+    assert_eq!(first.status, 200, "{}", first.text);
+    let first = first.json();
+    let listed: Vec<&str> = first["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(listed, [ids[2].as_str(), ids[1].as_str()]);
+    // Each item is the same table GET /api/comparisons/{id} answers.
+    let one = app
+        .get(&format!("/api/comparisons/{}", ids[1]))
+        .await
+        .json();
+    assert_eq!(first["items"][1], one);
+    let cursor = first["next_cursor"].as_str().expect("a second page");
+    let second = app
+        .get(&format!("/api/comparisons?limit=2&cursor={cursor}"))
+        .await
+        .json();
+    assert_eq!(second["items"].as_array().unwrap().len(), 1);
+    assert_eq!(second["items"][0]["id"], ids[0].as_str());
+    assert!(second["next_cursor"].is_null());
+    let bad = app.get("/api/comparisons?limit=0").await;
+    assert_eq!(bad.status, 400, "{}", bad.text);
+    assert_eq!(bad.json()["error"]["details"]["path"], "limit");
+}

@@ -6,7 +6,7 @@ use common::*;
 use serde_json::Value;
 
 /// Every (method, path) the service serves (API.md plus the extensions).
-const ROUTES: [(&str, &str); 31] = [
+const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/scenarios"),
     ("get", "/api/scenarios/{name}"),
     ("post", "/api/runs"),
@@ -17,6 +17,7 @@ const ROUTES: [(&str, &str); 31] = [
     ("get", "/api/runs/{id}/events"),
     ("post", "/api/runs/{id}/cancel"),
     ("post", "/api/comparisons"),
+    ("get", "/api/comparisons"),
     ("get", "/api/comparisons/{id}"),
     ("delete", "/api/comparisons/{id}"),
     ("post", "/api/cost"),

@@ -64,6 +64,22 @@ pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<ComparisonR
         .await
 }
 
+/// Comparisons newest first (UUID v7 ids sort by creation), after the id `before`.
+pub async fn list(
+    pool: &SqlitePool,
+    before: Option<&str>,
+    limit: i64,
+) -> sqlx::Result<Vec<ComparisonRow>> {
+    sqlx::query_as(
+        "SELECT id, created_at, label, request FROM comparisons \
+         WHERE (?1 IS NULL OR id < ?1) ORDER BY id DESC LIMIT ?2",
+    )
+    .bind(before)
+    .bind(limit)
+    .fetch_all(pool)
+    .await
+}
+
 pub async fn rows(pool: &SqlitePool, id: &str) -> sqlx::Result<Vec<RowRef>> {
     sqlx::query_as(
         "SELECT position, run_id, robot, architecture, mode FROM comparison_rows \

@@ -4,12 +4,13 @@
 
 use std::collections::HashMap;
 
-use axum::extract::{Path, State};
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
-use utoipa::ToSchema;
+use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
 use super::runs::{StoredRequest, check_label, find_scenario};
@@ -326,6 +327,58 @@ pub async fn get_comparison(
     let comparison = comparisons::get(&state.db.reader, &id)
         .await?
         .ok_or_else(|| ApiError::not_found("comparison", &id))?;
+    Ok(axum::Json(view(&state, comparison).await?))
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ListParams {
+    /// Page size, 1..=100 (default 20).
+    pub limit: Option<i64>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct ComparisonPage {
+    pub items: Vec<ComparisonView>,
+    /// Pass as `cursor` for the next page; null on the last.
+    pub next_cursor: Option<String>,
+}
+
+/// List comparisons with their tables, newest first.
+#[utoipa::path(get, path = "/api/comparisons", tag = "comparisons", params(ListParams),
+    responses((status = 200, body = ComparisonPage), (status = 400, description = "Bad parameter", body = ErrorBody)))]
+pub async fn list_comparisons(
+    State(state): State<AppState>,
+    params: std::result::Result<Query<ListParams>, QueryRejection>,
+) -> Result<axum::Json<ComparisonPage>> {
+    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let limit = params.limit.unwrap_or(20);
+    if !(1..=100).contains(&limit) {
+        return Err(ApiError::bad_query(
+            "limit",
+            "limit must be between 1 and 100",
+        ));
+    }
+    let found = comparisons::list(&state.db.reader, params.cursor.as_deref(), limit + 1).await?;
+    let more = found.len() as i64 > limit;
+    let mut items = Vec::with_capacity(found.len());
+    for comparison in found.into_iter().take(limit as usize) {
+        items.push(view(&state, comparison).await?);
+    }
+    let next_cursor = if more {
+        items.last().map(|c| c.id.clone())
+    } else {
+        None
+    };
+    Ok(axum::Json(ComparisonPage { items, next_cursor }))
+}
+
+/// The table of a stored comparison, from its runs as they are now.
+async fn view(state: &AppState, comparison: comparisons::ComparisonRow) -> Result<ComparisonView> {
+    let id = comparison.id.clone();
     let refs = comparisons::rows(&state.db.reader, &id).await?;
     let runs: HashMap<String, runs::RunRow> = runs::by_comparison(&state.db.reader, &id)
         .await?
@@ -352,14 +405,14 @@ pub async fn get_comparison(
         });
     }
     let reduction_pct = reductions(&mut rows);
-    Ok(axum::Json(ComparisonView {
+    Ok(ComparisonView {
         id: comparison.id,
         status: overall_status(&rows),
         created_at: comparison.created_at,
         label: comparison.label,
         rows,
         reduction_pct,
-    }))
+    })
 }
 
 /// `(a − b)/a · 100`, or none when the baseline is zero or a value is missing.

@@ -83,7 +83,10 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(runs::get_series))
         .routes(routes!(runs::run_events))
         .routes(routes!(runs::cancel_run))
-        .routes(routes!(comparisons::create_comparison))
+        .routes(routes!(
+            comparisons::create_comparison,
+            comparisons::list_comparisons
+        ))
         .routes(routes!(
             comparisons::get_comparison,
             comparisons::delete_comparison

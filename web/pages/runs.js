@@ -74,7 +74,7 @@ export default async function render(main, { query, signal }) {
     const power = h('td', {}, formatQuantity(run.summary?.total?.mean_power_w, 'W'));
     const remove = h('button', { type: 'button', class: 'danger', 'aria-label': `Delete run ${run.id}` }, 'Delete');
     const tr = h('tr', { dataset: { runId: run.id, status: run.status } },
-      h('td', { class: 'left' }, h('a', { href: `#/runs/${run.id}` }, run.id.slice(0, 8)),
+      h('td', { class: 'left' }, h('a', { href: `#/runs/${run.id}` }, shortId(run.id)),
         run.comparison_id ? h('span', {}, ' · ', h('a', { href: `#/comparisons/${run.comparison_id}` }, 'comparison')) : null),
       h('td', { class: 'left' }, run.scenario || h('span', { class: 'muted' }, 'inline robot'), run.label ? ` · ${run.label}` : ''),
       h('td', { class: 'left' }, badge),
@@ -116,4 +116,9 @@ export default async function render(main, { query, signal }) {
 
   await load();
   return () => { closeAll(); if (pollTimer) clearInterval(pollTimer); };
+}
+
+/** Run ids are UUID v7: the first digits are the creation time, the last the random part. */
+export function shortId(id) {
+  return `${id.slice(0, 8)}…${id.slice(-4)}`;
 }
