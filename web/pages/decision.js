@@ -227,7 +227,7 @@ export default async function render(main, { query, signal }) {
     }
     const select = h('select', { name: 'scenario', dataset: { path: 'scenario' } },
       h('option', { value: '' }, 'choose a scenario…'),
-      scenarios.map((s) => h('option', { value: s.name }, `${s.name} (${s.robot?.layout?.type || 'robot'}, ${s.trajectory?.mode || '?'} mode)`)));
+      scenarios.map((s) => h('option', { value: s.name }, `${s.name}: ${s.title}`)));
     const weight = (key, value) => h('input', { type: 'number', name: `w_${key}`, min: 0, step: 'any', value, dataset: { path: `weights.${key}` }, class: 'decision-weight' });
     const wCurrent = weight('current', 1);
     const wRotations = weight('rotations', 1);
@@ -237,12 +237,13 @@ export default async function render(main, { query, signal }) {
       h('option', { value: 'sample_sum' }, 'sample sum: Σ|I| samples (A, paper B)'));
     const runButton = h('button', { type: 'submit', class: 'primary', disabled: true }, 'Run both modes and compare');
     const form = h('form', { class: 'decision-cost-form', 'aria-label': 'Cost comparison', novalidate: true },
+      field('Scenario (robot and trajectory)', select),
       h('div', { class: 'grid' },
-        field('Scenario (robot and trajectory)', select),
-        field('Current weight w_I', wCurrent, { unit: '1/(A·s)', hint: 'multiplies ΣQ_i = Σ∫|I_i| dt' }),
-        field('Rotation weight w_R', wRotations, { unit: '1/rev', hint: 'multiplies Σn_i, wheel revolutions' }),
-        field('Time weight w_T', wTime, { unit: '1/s', hint: 'multiplies the duration T' }),
-        field('Current term', costForm, { hint: 'paper B summed samples (grows with the sample rate)' })),
+        // Each field in its own cell, so an error placed after it stays under it.
+        h('div', {}, field('Current weight w_I', wCurrent, { unit: '1/(A·s)', hint: 'multiplies ΣQ_i = Σ∫|I_i| dt' })),
+        h('div', {}, field('Rotation weight w_R', wRotations, { unit: '1/rev', hint: 'multiplies Σn_i, wheel revolutions' })),
+        h('div', {}, field('Time weight w_T', wTime, { unit: '1/s', hint: 'multiplies the duration T' })),
+        h('div', {}, field('Current term', costForm, { hint: 'paper B summed samples (grows with the sample rate)' }))),
       h('div', { class: 'actions' }, runButton));
     const about = h('div', { class: 'decision-scenario' });
     const status = h('p', { class: 'decision-cost-status', role: 'status', 'aria-live': 'polite' });
@@ -258,8 +259,8 @@ export default async function render(main, { query, signal }) {
         '(its energy and time inputs are the omni mode\u2019s over the larger of the two), and prices the pure and mixed plans with the weights above ',
         '(current term: integral).'),
       h('div', { class: 'grid' },
-        field('Desired precision', planPrecision, { unit: '0–1' }),
-        field('Desired maneuverability', planManeuver, { unit: '0–1' })),
+        h('div', {}, field('Desired precision', planPrecision, { unit: '0–1' })),
+        h('div', {}, field('Desired maneuverability', planManeuver, { unit: '0–1' }))),
       h('div', { class: 'actions' }, planButton));
     const planOut = h('div', { class: 'decision-plan-result' });
     const planSection = h('section', { class: 'decision-plan', 'aria-labelledby': 'decision-plan-title' },
@@ -273,6 +274,7 @@ export default async function render(main, { query, signal }) {
     const weightsOf = () => ({ current: numberOrText(wCurrent.value), rotations: numberOrText(wRotations.value), time: numberOrText(wTime.value) });
 
     function onScenario() {
+      busy?.abort();
       const s = scenarios.find((x) => x.name === select.value);
       runButton.disabled = !s;
       planButton.disabled = !s;
@@ -291,8 +293,8 @@ export default async function render(main, { query, signal }) {
       }
       const layout = s.robot?.layout?.type || '';
       const holonomic = !/skid|diff/i.test(layout);
-      about.replaceChildren(h('p', {}, h('strong', {}, s.title), ' ', h('span', { class: 'muted' }, `· robot ${s.robot?.name || ''} (${layout}) · ${s.source || ''}`)),
-        holonomic ? null : h('p', { class: 'warnings' }, 'This robot has conventional wheels (skid-steer): it cannot drive sideways, so the server refuses the omni mode.'));
+      about.replaceChildren(...[h('p', {}, h('strong', {}, s.title), ' ', h('span', { class: 'muted' }, `· robot ${s.robot?.name || ''} (${layout}) · ${s.source || ''}`)),
+        holonomic ? null : h('p', { class: 'warnings' }, 'This robot has conventional wheels (skid-steer): it cannot drive sideways, so the server refuses the omni mode.')].filter(Boolean));
     }
     select.addEventListener('change', onScenario);
     const wanted = query.get('scenario');
@@ -396,6 +398,11 @@ export default async function render(main, { query, signal }) {
   }
 }
 
+/** A UUIDv7 shortened to what tells two apart (its head is a time stamp, its tail random). */
+function shortId(id) {
+  return id.length > 12 ? `${id.slice(0, 8)}…${id.slice(-4)}` : id;
+}
+
 /** A number input's value as a number, or as typed (so the API names what is wrong). */
 function numberOrText(value) {
   const v = Number(value);
@@ -421,7 +428,7 @@ function costTable(rows, refusals, costFormValue) {
       h('td', { dataset: { col: 'mean_power_w' } }, formatNumber(t.mean_power_w, 4)),
       h('td', { dataset: { col: 'cost_diff_pct' } }, r === base ? 'baseline' : formatChange(dCost)),
       h('td', { dataset: { col: 'energy_diff_pct' } }, r === base ? 'baseline' : formatChange(dEnergy)),
-      h('td', { class: 'left' }, h('a', { href: `#/runs/${r.run.id}` }, r.run.id.slice(0, 8))));
+      h('td', { class: 'left' }, h('a', { href: `#/runs/${r.run.id}`, title: r.run.id }, shortId(r.run.id))));
   });
   const refused = refusals.map((x) => h('tr', { class: 'refused', dataset: { mode: x.mode, refused: 'true' } },
     h('th', { scope: 'row', class: 'left' }, x.mode),
@@ -429,12 +436,12 @@ function costTable(rows, refusals, costFormValue) {
       x.error.code === 'not_drivable' ? 'Refused by the server (this robot cannot drive this mode): ' : 'Not available: ', x.error.message))));
   const parts = [];
   if (rows.length) {
-    parts.push(h('table', { class: 'data decision-cost-table', id: 'decision-cost-table' },
-      h('caption', {}, `Cost of each driving mode (C = w_I·ΣQ + w_R·Σn + w_T·T; weights ${JSON.stringify(rows[0].cost.weights)}; current term ${costFormValue})`),
+    parts.push(h('div', { class: 'decision-scroll' }, h('table', { class: 'data decision-cost-table', id: 'decision-cost-table' },
+      h('caption', {}, `Cost of each driving mode (C = w_I·ΣQ + w_R·Σn + w_T·T; weights w_I ${rows[0].cost.weights.current}, w_R ${rows[0].cost.weights.rotations}, w_T ${rows[0].cost.weights.time}; current term ${costFormValue})`),
       h('thead', {}, h('tr', {},
         ['Mode', 'Cost C [weighted]', `ΣQ [${currentUnit}]`, 'Σn [rev]', 'Energy [J]', 'Time [s]', 'Mean power [W]', `Cost vs ${base.mode} [%]`, `Energy vs ${base.mode} [%]`, 'Run']
           .map((label, k) => h('th', { scope: 'col', class: k === 0 || k === 9 ? 'left' : null }, label)))),
-      h('tbody', {}, body, refused)));
+      h('tbody', {}, body, refused))));
     if (rows.length > 1) {
       const cheapest = rows.reduce((a, b) => (b.cost.value < a.cost.value ? b : a));
       const others = rows.filter((r) => r !== cheapest);
@@ -468,14 +475,14 @@ function planView(plan) {
     h('td', {}, formatNumber(plans[k].mean_power_w, 4))));
   const red = plan.mixed_reduction_pct || {};
   return h('div', {},
-    h('table', { class: 'data decision-plan-segments', id: 'decision-plan-segments' },
-      h('caption', {}, `Segments and the mode chosen for each (plan ${plan.id ? plan.id.slice(0, 8) : ''})`),
+    h('div', { class: 'decision-scroll' }, h('table', { class: 'data decision-plan-segments', id: 'decision-plan-segments' },
+      h('caption', {}, `Segments and the mode chosen for each (plan ${plan.id ? shortId(plan.id) : ''})`),
       h('thead', {},
         h('tr', {}, h('th', { scope: 'col' }, ''), h('th', { scope: 'colgroup', colspan: 3 }, 'omni'), h('th', { scope: 'colgroup', colspan: 3 }, 'differential'),
           h('th', { scope: 'colgroup', colspan: 2 }, 'fuzzy inputs (omni / max)'), h('th', { scope: 'colgroup', colspan: 4 }, 'decision')),
         h('tr', {}, ['Segment', 'Energy [J]', 'Time [s]', 'Cost', 'Energy [J]', 'Time [s]', 'Cost', 'energy [0–1]', 'time [0–1]', 'omni drive [0–1]', 'differential drive [0–1]', 'Recommendation', 'Mode']
           .map((label, k) => h('th', { scope: 'col', class: k >= 11 ? 'left' : null }, label)))),
-      h('tbody', {}, segRows)),
+      h('tbody', {}, segRows))),
     h('table', { class: 'data decision-plan-totals', id: 'decision-plan-totals' },
       h('caption', {}, 'Total cost of the plans'),
       h('thead', {}, h('tr', {}, ['Plan', 'Cost [weighted]', 'Energy [J]', 'Time [s]', 'Mean power [W]'].map((label, k) => h('th', { scope: 'col', class: k === 0 ? 'left' : null }, label)))),

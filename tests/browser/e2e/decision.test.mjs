@@ -187,6 +187,10 @@ test('the cost of the modes on the paper B square equals POST /api/cost, and dif
   const plan = (await api(server.base, 'POST', '/api/mode-plans', { scenario: NAME, precision: 0.2, maneuverability: 0.9, weights })).json;
   assert.deepEqual(segs, plan.segments.map((x) => x.mode));
   for (const p of plans) assertShown(p.cost, plan.plans[p.plan].cost, `${p.plan} plan cost`);
+  // A decision that fires some rules, for the screenshot.
+  await page.getByLabel('Precision value').fill('0.3');
+  await page.getByLabel('Maneuverability value').fill('0.8');
+  await settled(page, (x) => x.inputs.maneuverability === 0.8 && x.recommendation === 'omni');
   await screenshot(page, 'decision');
   page.assertNoErrors();
 });
