@@ -1,8 +1,332 @@
-// Placeholder until this page is written: says so instead of pretending.
-import { emptyState } from '../lib/dom.js';
+// New run or comparison: a bundled scenario as shipped, or its robot and trajectory
+// edited in a generated form (units beside every number, `data-path` = the JSON path, so
+// the API's 4xx lands next to the field it names) or as JSON; options; then one progress
+// bar per queued run, fed by the runs' event streams, and a link to the result.
+import { followRun, get, post } from '../lib/api.js';
+import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, progressBar, setProgress, showFieldErrors } from '../lib/dom.js';
+import { comparisonPathToForm, describe, labelOfKey, mapErrorPaths, parseNumberText, setPath } from '../lib/robotform.js';
 
 export const name = 'new';
 
-export default async function render(main) {
-  main.append(emptyState('This page is being built.'));
+const DEFAULT_SCENARIO = 'paperC-omni-square';
+const DEFAULT_COMPARISON_ROBOTS = ['paperC-omni-square', 'paperC-mecanum-square'];
+/** Browsers allow ~6 connections per host: beyond this many runs, poll instead of SSE. */
+const MAX_STREAMS = 4;
+
+export default async function render(main, { query, signal }) {
+  main.append(pageHeader('New run or comparison'));
+  let scenarios;
+  try {
+    scenarios = await get('/api/scenarios', { signal });
+  } catch (err) {
+    if (err.name === 'AbortError') return undefined;
+    main.append(errorState(`Could not load the bundled scenarios: ${err.message}`));
+    return undefined;
+  }
+  if (!scenarios.length) {
+    main.append(emptyState('The server ships no scenarios, so there is nothing to start from.'));
+    return undefined;
+  }
+  const byName = new Map(scenarios.map((s) => [s.name, s]));
+  const wanted = query.get('scenario');
+  const state = {
+    kind: query.get('kind') === 'comparison' ? 'comparison' : 'single',
+    scenario: byName.has(wanted) ? wanted : byName.has(DEFAULT_SCENARIO) ? DEFAULT_SCENARIO : scenarios[0].name,
+    edited: false,
+    view: 'form',
+    docs: null, // {robot, trajectory} being edited (copies of the scenario's)
+    detail: null, // GET /api/scenarios/{name}: model, friction, sample_hz
+    robots: new Set(DEFAULT_COMPARISON_ROBOTS.filter((n) => byName.has(n))),
+    includeEdited: true,
+    modes: new Set(['omni']),
+  };
+  const closers = [];
+
+  const form = h('form', { id: 'new-form', class: 'new-form', novalidate: true, 'aria-label': 'New run or comparison' });
+  const progress = h('section', { id: 'launch-progress', 'aria-live': 'polite' });
+  main.append(form, progress);
+
+  // --- what to launch -----------------------------------------------------------------
+  const kindSet = h('fieldset', { class: 'kind' }, h('legend', {}, 'What to launch'),
+    ['single', 'comparison'].map((k) => h('label', { class: 'inline' },
+      h('input', { type: 'radio', name: 'kind', value: k, checked: state.kind === k, onchange: () => { state.kind = k; redraw(); } }),
+      k === 'single' ? ' Single run' : ' Comparison (one path, several robots and modes)')));
+
+  // --- scenario ---------------------------------------------------------------------------
+  const scenarioSelect = h('select', { name: 'scenario', 'data-path': 'scenario' },
+    scenarios.map((s) => h('option', { value: s.name }, `${s.name} — ${s.title}`)));
+  scenarioSelect.value = state.scenario;
+  const sourceNote = h('p', { class: 'hint scenario-source' });
+  const scenarioSet = h('fieldset', {}, h('legend', {}, 'Scenario'),
+    field('Bundled scenario', scenarioSelect, { hint: 'Its trajectory is the path; its robot is the one you can edit.' }), sourceNote);
+  scenarioSelect.addEventListener('change', () => loadScenario(scenarioSelect.value));
+
+  // --- robot and trajectory -------------------------------------------------------------
+  const editorSet = h('fieldset', { class: 'editor' }, h('legend', {}, 'Robot and trajectory'));
+  // --- comparison -------------------------------------------------------------------------
+  const comparisonSet = h('fieldset', { class: 'comparison-options' }, h('legend', {}, 'Comparison'));
+  // --- options ----------------------------------------------------------------------------
+  const model = h('select', { name: 'model', 'data-path': 'model' });
+  const friction = h('select', { name: 'friction', 'data-path': 'friction' });
+  const supply = h('input', { type: 'number', name: 'supply_v', step: 'any', min: '0', 'data-path': 'supply_v', placeholder: "robot's" });
+  const sampleHz = h('input', { type: 'number', name: 'sample_hz', step: 'any', min: '0', 'data-path': 'sample_hz' });
+  const label = h('input', { type: 'text', name: 'label', maxlength: '200', 'data-path': 'label' });
+  const optionsSet = h('fieldset', {}, h('legend', {}, 'Options'), h('div', { class: 'grid' },
+    field('Model', model, { hint: 'quasi_static: MODEL.md 1-4; dynamic: motor and body dynamics with tracking.' }),
+    field('Friction', friction, { hint: 'seed: the papers\' law; contact: per-wheel contact forces.' }),
+    field('Supply voltage', supply, { unit: 'V', hint: "Empty: the robot's supply_v." }),
+    field('Sample rate', sampleHz, { unit: 'Hz' }),
+    field('Label', label, { hint: 'Free text to find the run(s) again.' })));
+  const submit = h('button', { type: 'submit', class: 'primary' }, 'Launch');
+  form.append(kindSet, scenarioSet, editorSet, comparisonSet, optionsSet, h('p', {}, submit));
+
+  async function loadScenario(nameToLoad) {
+    state.scenario = nameToLoad;
+    const summary = byName.get(nameToLoad);
+    sourceNote.textContent = `Source: ${summary.source}`;
+    try {
+      state.detail = await get(`/api/scenarios/${encodeURIComponent(nameToLoad)}`, { signal });
+    } catch (err) {
+      if (err.name === 'AbortError') return;
+      state.detail = { robot: summary.robot, trajectory: summary.trajectory };
+      sourceNote.textContent += ` (details unavailable: ${err.message})`;
+    }
+    state.docs = {
+      robot: structuredClone(state.detail.robot ?? summary.robot),
+      trajectory: structuredClone(state.detail.trajectory ?? summary.trajectory),
+    };
+    fillOptions();
+    redraw();
+  }
+
+  function fillOptions() {
+    const d = state.detail || {};
+    const keep = (select) => select.value;
+    const was = { model: keep(model), friction: keep(friction) };
+    model.replaceChildren(h('option', { value: '' }, `as the scenario (${d.model || 'quasi_static'})`),
+      h('option', { value: 'quasi_static' }, 'quasi_static'), h('option', { value: 'dynamic' }, 'dynamic'));
+    friction.replaceChildren(h('option', { value: '' }, `as the scenario (${d.friction || 'seed'})`),
+      h('option', { value: 'seed' }, 'seed'), h('option', { value: 'contact' }, 'contact'));
+    model.value = was.model || '';
+    friction.value = was.friction || '';
+    sampleHz.placeholder = d.sample_hz ? `scenario's: ${d.sample_hz}` : '1000';
+  }
+
+  /** Re-draws the editor and the comparison block from `state` (only what is visible carries data-path). */
+  function redraw() {
+    clearFieldErrors(form);
+    drawEditor();
+    drawComparison();
+    submit.textContent = state.kind === 'comparison' ? 'Launch the comparison' : 'Launch the run';
+  }
+
+  function drawEditor() {
+    const choice = h('div', { class: 'choice', role: 'radiogroup', 'aria-label': 'Robot and trajectory source' },
+      h('label', { class: 'inline' }, h('input', { type: 'radio', name: 'source', value: 'scenario', checked: !state.edited, onchange: () => { state.edited = false; redraw(); } }), ' As shipped with the scenario'),
+      h('label', { class: 'inline' }, h('input', { type: 'radio', name: 'source', value: 'edited', checked: state.edited, onchange: () => { state.edited = true; redraw(); } }), ' Edited below'));
+    editorSet.replaceChildren(h('legend', {}, 'Robot and trajectory'), choice);
+    if (!state.edited || !state.docs) return;
+    const tabs = h('div', { class: 'tabs', role: 'tablist', 'aria-label': 'Editor view' },
+      ['form', 'json'].map((v) => h('button', {
+        type: 'button', role: 'tab', 'aria-selected': String(state.view === v), id: `editor-tab-${v}`,
+        onclick: () => switchView(v),
+      }, v === 'form' ? 'Form' : 'JSON')));
+    const panel = h('div', { role: 'tabpanel', 'aria-labelledby': `editor-tab-${state.view}`, class: `editor-${state.view}` });
+    editorSet.append(tabs, panel);
+    if (state.view === 'form') {
+      panel.append(h('div', { class: 'columns-2' },
+        documentFields(describe(state.docs.robot, 'robot'), 'Robot'),
+        documentFields(describe(state.docs.trajectory, 'trajectory'), 'Trajectory')),
+      h('p', { class: 'hint' }, 'To add or remove segments, wheels or fields, use the JSON view.'));
+    } else {
+      panel.append(h('div', { class: 'columns-2' },
+        jsonArea('robot', 'Robot (JSON)'), jsonArea('trajectory', 'Trajectory (JSON)')));
+    }
+  }
+
+  function jsonArea(which, text) {
+    const area = h('textarea', { name: `${which}-json`, rows: 24, spellcheck: 'false', 'data-path': which, dataset: { doc: which } });
+    area.value = JSON.stringify(state.docs[which], null, 2);
+    return field(text, area);
+  }
+
+  /** Reads the JSON view back into `state.docs`; shows the parse error on its textarea. */
+  function readJson() {
+    if (!(state.edited && state.view === 'json')) return true;
+    for (const area of editorSet.querySelectorAll('textarea[data-doc]')) {
+      try {
+        state.docs[area.dataset.doc] = JSON.parse(area.value);
+      } catch (err) {
+        showFieldErrors(form, { message: `${area.dataset.doc}: not valid JSON (${err.message})`, details: { errors: [{ path: area.dataset.doc, message: `Not valid JSON: ${err.message}` }] } });
+        area.focus();
+        return false;
+      }
+    }
+    return true;
+  }
+
+  function switchView(view) {
+    if (view === state.view) return;
+    if (!readJson()) return;
+    state.view = view;
+    redraw();
+    editorSet.querySelector(`#editor-tab-${view}`)?.focus();
+  }
+
+  function documentFields(node, title) {
+    const set = h('fieldset', { class: 'doc', 'data-path': node.path }, h('legend', {}, title));
+    set.append(...node.children.map(drawNode));
+    return set;
+  }
+
+  function drawNode(node) {
+    if (node.kind === 'group') {
+      const title = typeof node.key === 'number' ? `${labelOfKey(node.key)}${node.children.find((c) => c.key === 'type') ? ` (${node.children.find((c) => c.key === 'type').value})` : ''}` : labelOfKey(node.key);
+      const set = h('fieldset', { class: node.array ? 'doc-array' : 'doc-group', 'data-path': node.path }, h('legend', {}, title));
+      set.append(...node.children.map(drawNode));
+      if (!node.children.length) set.append(h('p', { class: 'hint' }, 'empty'));
+      return set;
+    }
+    let control;
+    if (node.kind === 'number') {
+      control = h('input', { type: 'text', inputmode: 'decimal', name: node.path, value: String(node.value), 'data-path': node.path, size: 10 });
+      control.addEventListener('input', () => setPath(state.docs, node.path, parseNumberText(control.value)));
+    } else if (node.kind === 'boolean') {
+      control = h('input', { type: 'checkbox', name: node.path, checked: node.value, 'data-path': node.path });
+      control.addEventListener('change', () => setPath(state.docs, node.path, control.checked));
+    } else {
+      control = h('input', { type: 'text', name: node.path, value: node.value ?? '', 'data-path': node.path });
+      control.addEventListener('input', () => setPath(state.docs, node.path, node.kind === 'null' ? parseNumberText(control.value) : control.value));
+    }
+    control.title = node.path;
+    return field(labelOfKey(node.key), control, { unit: node.unit || (node.kind === 'number' ? '–' : undefined) });
+  }
+
+  function drawComparison() {
+    comparisonSet.hidden = state.kind !== 'comparison';
+    comparisonSet.replaceChildren(h('legend', {}, 'Comparison'));
+    if (state.kind !== 'comparison') return;
+    const robots = h('fieldset', { class: 'robot-list', 'data-path': 'robots' }, h('legend', {}, 'Robots to compare (on the scenario\'s path)'),
+      scenarios.map((s) => h('label', { class: 'check' },
+        h('input', { type: 'checkbox', name: 'robots', value: s.name, checked: state.robots.has(s.name),
+          onchange: (e) => { if (e.target.checked) state.robots.add(s.name); else state.robots.delete(s.name); } }),
+        ` ${s.name}`, h('span', { class: 'muted' }, ` — ${s.robot?.name || ''}`))),
+      state.edited ? h('label', { class: 'check' },
+        h('input', { type: 'checkbox', name: 'robots-edited', checked: state.includeEdited, onchange: (e) => { state.includeEdited = e.target.checked; } }),
+        ' the edited robot above') : null);
+    const modes = h('fieldset', { class: 'mode-list', 'data-path': 'modes' }, h('legend', {}, 'Driving modes'),
+      ['omni', 'differential'].map((m) => h('label', { class: 'check' },
+        h('input', { type: 'checkbox', name: 'modes', value: m, checked: state.modes.has(m),
+          onchange: (e) => { if (e.target.checked) state.modes.add(m); else state.modes.delete(m); } }), ` ${m}`)),
+      h('p', { class: 'hint' }, 'None checked: the trajectory\'s mode (differential for robots that cannot drive omni). A robot runs only the modes it can drive.'));
+    comparisonSet.append(h('div', { class: 'columns-2' }, robots, modes));
+  }
+
+  /** The request body the form describes, and where the edited robot sits in `robots`. */
+  function body() {
+    const options = {};
+    if (model.value) options.model = model.value;
+    if (friction.value) options.friction = friction.value;
+    if (supply.value.trim() !== '') options.supply_v = parseNumberText(supply.value);
+    if (sampleHz.value.trim() !== '') options.sample_hz = parseNumberText(sampleHz.value);
+    if (label.value.trim() !== '') options.label = label.value.trim();
+    if (state.kind === 'single') {
+      const b = { scenario: state.scenario };
+      if (state.edited) { b.robot = state.docs.robot; b.trajectory = state.docs.trajectory; }
+      return { url: '/api/runs', body: { ...b, ...options }, editedIndex: -1 };
+    }
+    const robots = scenarios.map((s) => s.name).filter((n) => state.robots.has(n));
+    let editedIndex = -1;
+    if (state.edited && state.includeEdited) { editedIndex = robots.length; robots.push(state.docs.robot); }
+    const b = state.edited ? { trajectory: state.docs.trajectory } : { scenario: state.scenario };
+    b.robots = robots;
+    if (state.modes.size) b.modes = ['omni', 'differential'].filter((m) => state.modes.has(m));
+    return { url: '/api/comparisons', body: { ...b, ...options }, editedIndex };
+  }
+
+  form.addEventListener('submit', async (e) => {
+    e.preventDefault();
+    clearFieldErrors(form);
+    if (!readJson()) return;
+    const request = body();
+    submit.disabled = true;
+    let created;
+    try {
+      created = await post(request.url, request.body, { signal });
+    } catch (err) {
+      submit.disabled = false;
+      if (err.name === 'AbortError') return;
+      const mapped = request.url === '/api/comparisons' ? mapErrorPaths(err, (p) => comparisonPathToForm(p, request.editedIndex)) : err;
+      showFieldErrors(form, mapped);
+      (form.querySelector('[aria-invalid="true"]') || form.querySelector('.form-error'))?.focus?.();
+      return;
+    }
+    submit.disabled = false;
+    if (request.url === '/api/runs') await track([{ id: created.id, label: state.edited ? `${state.docs.robot?.name || 'edited robot'}` : state.scenario }], `#/runs/${created.id}`, 'Open the run');
+    else await trackComparison(created);
+  });
+
+  async function trackComparison(created) {
+    let rows = [];
+    try {
+      rows = (await get(`/api/comparisons/${created.id}`, { signal })).rows || [];
+    } catch { /* labels fall back to the run ids */ }
+    const items = created.runs.map((id, k) => {
+      const row = rows.find((r) => r.run_id === id) || rows[k];
+      return { id, label: row ? `${row.robot} · ${row.architecture} · ${row.mode}` : id.slice(0, 8) };
+    });
+    await track(items, `#/comparisons/${created.id}`, 'Open the comparison');
+  }
+
+  /** One progress bar per run, fed by its events; a link to `href` when all are finished. */
+  async function track(items, href, linkText) {
+    const list = h('ul', { class: 'launch-list' });
+    const done = h('p', { class: 'launch-done' });
+    progress.replaceChildren(h('h2', {}, items.length > 1 ? `${items.length} runs queued` : 'Run queued'), list, done);
+    let left = items.length;
+    let failed = 0;
+    const finish = () => {
+      if (--left > 0) return;
+      done.replaceChildren(
+        failed ? h('span', { class: 'warnings' }, `${failed} of ${items.length} did not finish. `) : 'All finished. ',
+        h('a', { class: 'button primary', href, id: 'open-result' }, linkText));
+      done.querySelector('a').focus();
+    };
+    items.forEach((item, k) => {
+      const bar = progressBar(0, `progress of ${item.label}`);
+      const badge = h('span', { class: 'status status-queued', text: 'queued' });
+      const note = h('span', { class: 'run-note' });
+      list.append(h('li', { dataset: { runId: item.id } }, h('a', { href: `#/runs/${item.id}` }, item.label), ' ', badge, bar, note));
+      let settled = false;
+      const update = (run) => {
+        if (!run || settled) return;
+        badge.textContent = run.status;
+        badge.className = `status status-${run.status}`;
+        setProgress(bar, run.status === 'done' ? 1 : run.progress);
+        if (['done', 'failed', 'cancelled'].includes(run.status)) {
+          settled = true;
+          if (run.status !== 'done') { failed++; note.textContent = ` ${run.error?.message || run.status}`; }
+          finish();
+        }
+      };
+      const poll = () => {
+        const timer = setInterval(async () => {
+          try { update(await get(`/api/runs/${item.id}`, { signal })); } catch { /* try again */ }
+          if (settled) clearInterval(timer);
+        }, 500);
+        closers.push(() => clearInterval(timer));
+      };
+      if (k < MAX_STREAMS) {
+        closers.push(followRun(item.id, (kind, data) => {
+          if (kind === 'error') { if (!settled) poll(); return; }
+          update(data);
+        }));
+      } else {
+        poll();
+      }
+    });
+  }
+
+  await loadScenario(state.scenario);
+  return () => { for (const close of closers) close(); };
 }
