@@ -1,8 +1,179 @@
-// Placeholder until this page is written: says so instead of pretending.
-import { emptyState } from '../lib/dom.js';
+// A comparison (paper C Table 7 style): one row per (robot, mode) run with mean power,
+// energy, mean |I| and cost, each row's reduction of mean power relative to the first,
+// the reductions of every metric, live progress while runs are going, the total power of
+// every run overlaid on one time plot, and the server's comparison figures.
+import { followRun, get } from '../lib/api.js';
+import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
+import { formatChange, formatNumber, formatPercent, formatTimestamp } from '../lib/format.js';
+import { figureLinks, timePlot } from '../lib/plot.js';
+import { windowQuery } from '../lib/series.js';
+import { mergeSeries } from '../lib/comparisonplot.js';
 
 export const name = 'comparison';
 
-export default async function render(main) {
-  main.append(emptyState('This page is being built.'));
+const FIGURES = [['power', 'Total input power'], ['currents', 'Motor currents'], ['energy', 'Cumulative energy'], ['path', 'Path']];
+const FINAL = ['done', 'failed', 'cancelled'];
+
+export default async function render(main, { params, signal }) {
+  const [id] = params;
+  const url = `/api/comparisons/${encodeURIComponent(id)}`;
+  let comparison;
+  try {
+    comparison = await get(url, { signal });
+  } catch (err) {
+    if (err.name === 'AbortError') return undefined;
+    main.append(pageHeader('Comparison'), errorState(err.status === 404 ? `There is no comparison ${id}.` : `Could not load the comparison: ${err.message}`,
+      h('a', { href: '#/runs' }, 'Back to the runs')));
+    return undefined;
+  }
+  const closers = [];
+  const statusBadge = h('span', { class: `status status-${comparison.status}`, id: 'comparison-status', text: comparison.status });
+  main.append(pageHeader(`Comparison ${id.slice(0, 8)}`, h('a', { class: 'button', href: '#/new?kind=comparison' }, 'New comparison')),
+    h('p', { class: 'muted' }, statusBadge, ` · created ${formatTimestamp(comparison.created_at)}`, comparison.label ? ` · ${comparison.label}` : ''));
+  const live = h('section', { id: 'comparison-progress', 'aria-live': 'polite' });
+  const tableBox = h('section', { id: 'comparison-table' });
+  const plots = h('section', { id: 'comparison-plots' });
+  main.append(live, tableBox, plots);
+
+  if (!comparison.rows.length) {
+    tableBox.append(emptyState('This comparison has no runs: no robot could drive any of the requested modes.', h('a', { href: '#/new?kind=comparison' }, 'Start another comparison')));
+    return undefined;
+  }
+
+  drawTable(comparison);
+  if (comparison.rows.some((r) => !FINAL.includes(r.status))) {
+    // The page is ready with the table and the bars; the plots follow when all runs end.
+    plots.append(h('p', { class: 'loading' }, 'The plots appear when every run has finished.'));
+    followAll(comparison, () => { if (!signal.aborted) drawPlots(comparison).catch(showPlotError); });
+  } else {
+    await drawPlots(comparison).catch(showPlotError);
+  }
+  return () => closers.forEach((c) => c());
+
+  function showPlotError(err) {
+    if (err.name !== 'AbortError') plots.append(errorState(`Could not draw the plots: ${err.message}`));
+  }
+
+  /** A progress bar per unfinished run; refreshes the comparison each time one ends. */
+  function followAll(initial, resolve) {
+    const list = h('ul', { class: 'launch-list' });
+    live.replaceChildren(h('h2', {}, 'Runs in progress'), list);
+    let pending = initial.rows.filter((r) => !FINAL.includes(r.status)).length;
+    for (const row of initial.rows) {
+      const done = FINAL.includes(row.status);
+      const bar = progressBar(done ? 1 : 0, `progress of ${row.robot} ${row.mode}`);
+      list.append(h('li', { dataset: { runId: row.run_id } }, h('a', { href: `#/runs/${row.run_id}` }, `${row.robot} · ${row.mode}`),
+        h('span', { class: `status status-${row.status}`, text: row.status }), bar, h('span')));
+      if (done) continue;
+      let settled = false;
+      const settle = async () => {
+        if (settled) return;
+        settled = true;
+        setProgress(bar, 1);
+        try {
+          comparison = await get(url, { signal });
+          drawTable(comparison);
+        } catch { /* keep the last table */ }
+        if (--pending === 0) {
+          live.replaceChildren();
+          resolve();
+        }
+      };
+      const onEvent = (kind, data) => {
+        if (kind === 'error') {
+          // The stream broke: poll the run instead.
+          const timer = setInterval(async () => {
+            const run = await get(`/api/runs/${row.run_id}`, { signal }).catch(() => null);
+            if (run && FINAL.includes(run.status)) { clearInterval(timer); settle(); }
+          }, 500);
+          closers.push(() => clearInterval(timer));
+          return;
+        }
+        if (!data) return;
+        setProgress(bar, data.status === 'done' ? 1 : data.progress);
+        const badge = bar.previousElementSibling;
+        badge.textContent = data.status;
+        badge.className = `status status-${data.status}`;
+        if (kind !== 'progress') settle();
+      };
+      closers.push(followRun(row.run_id, onEvent));
+    }
+  }
+
+  function drawTable(c) {
+    statusBadge.textContent = c.status;
+    statusBadge.className = `status status-${c.status}`;
+    const metrics = [
+      ['total_mean_power_w', 'Mean power [W]'], ['energy_j', 'Energy [J]'],
+      ['total_mean_abs_current_a', 'Mean |I| [A]'], ['cost', 'Cost [–]'],
+    ];
+    const head = h('tr', {}, ['Robot', 'Architecture', 'Mode', 'Status'].map((t) => h('th', { scope: 'col', class: 'left' }, t)),
+      metrics.map(([, t]) => h('th', { scope: 'col' }, t)), h('th', { scope: 'col' }, 'Power reduction [%]'), h('th', { scope: 'col', class: 'left' }, 'Run'));
+    const body = c.rows.map((row, k) => h('tr', { dataset: { runId: row.run_id } },
+      h('td', { class: 'left', dataset: { col: 'robot' } }, row.robot),
+      h('td', { class: 'left', dataset: { col: 'architecture' } }, row.architecture),
+      h('td', { class: 'left', dataset: { col: 'mode' } }, row.mode),
+      h('td', { class: 'left' }, h('span', { class: `status status-${row.status}`, text: row.status })),
+      metrics.map(([key]) => h('td', { dataset: { col: key } }, formatNumber(row[key], 4))),
+      h('td', { dataset: { col: 'reduction_pct' } }, k === 0 ? 'baseline' : formatPercent(row.reduction_pct, 1)),
+      h('td', { class: 'left' }, h('a', { href: `#/runs/${row.run_id}` }, row.run_id.slice(0, 8)))));
+    const main = h('table', { class: 'data comparison-table', id: 'architecture-table' },
+      h('caption', {}, 'Architectures on the same path. Power reduction: (first row − row) / first row of the mean input power.'),
+      h('thead', {}, head), h('tbody', {}, body));
+
+    // Every metric's change relative to the baseline (top-level reduction_pct).
+    const red = c.reduction_pct || {};
+    const baseline = red.baseline_run_id;
+    const redTable = baseline ? h('table', { class: 'data', id: 'reduction-table' },
+      h('caption', {}, `Reduction relative to the first row (${c.rows.find((r) => r.run_id === baseline)?.robot || baseline.slice(0, 8)}), %: positive = less than the baseline`),
+      h('thead', {}, h('tr', {}, h('th', { scope: 'col', class: 'left' }, 'Robot · mode'), metrics.map(([, t]) => h('th', { scope: 'col' }, t.replace(/\[.*\]/, '[%]'))))),
+      h('tbody', {}, c.rows.map((row) => h('tr', { dataset: { runId: row.run_id } },
+        h('td', { class: 'left' }, `${row.robot} · ${row.mode}`),
+        metrics.map(([key]) => h('td', { dataset: { col: key } }, formatChange(red[key]?.[row.run_id], 1))))))) : null;
+    tableBox.replaceChildren(h('h2', {}, 'Architecture table'), h('div', { class: 'table-scroll' }, main), redTable);
+  }
+
+  async function drawPlots(c) {
+    plots.replaceChildren(h('h2', {}, 'Total input power of each run'));
+    const finished = c.rows.filter((r) => r.status === 'done');
+    if (!finished.length) {
+      plots.append(emptyState('No run finished, so there is nothing to plot.'));
+      return;
+    }
+    const labels = finished.map((r) => `${r.robot} · ${r.mode} [W]`);
+    await timePlot(plots, {
+      title: 'Total input power', yLabel: 'power [W]', labels, id: 'plot-power-overlay',
+      figureUrl: `${url}/figures/power`,
+      fetchData: async ({ fromS, toS, widthPx, signal: s }) => {
+        // Each run gets the budget of a whole plot: the merge adds interpolated points only.
+        const query = windowQuery({ fromS, toS, widthPx });
+        const answers = await Promise.all(finished.map(async (r) => {
+          const res = await fetch(`/api/runs/${r.run_id}/series?${query}`, { signal: s, headers: { Accept: 'application/json' } });
+          if (!res.ok) throw new Error(`series of ${r.run_id.slice(0, 8)}: HTTP ${res.status}`);
+          const b = await res.json();
+          let x = b.data.t_s || [];
+          let y = b.data.p_w || [];
+          // Servers without windowed series send everything: cut the window here.
+          if (Number.isFinite(fromS) && Number.isFinite(toS)) {
+            const keep = x.map((t, k) => (t >= fromS && t <= toS ? k : -1)).filter((k) => k >= 0);
+            x = keep.map((k) => x[k]);
+            y = keep.map((k) => y[k]);
+          }
+          return { x, y, total: b.total_samples ?? b.samples };
+        }));
+        const merged = mergeSeries(answers);
+        return { ...merged, totalSamples: answers.reduce((s, a) => s + (a.total || 0), 0) };
+      },
+    });
+    plots.append(h('h2', {}, 'Server figures'), h('div', { class: 'figures-grid' }, FIGURES.map(([fig, title]) => serverFigure(`${url}/figures/${fig}`, title))));
+  }
+}
+
+/** A server-rendered SVG with its download links; a note instead if the server has none. */
+function serverFigure(figUrl, title) {
+  const note = h('p', { class: 'figure-note', hidden: true }, `The server did not render “${title}” (this build may predate the figure routes).`);
+  const img = h('img', { class: 'figure-img', src: `${figUrl}?format=svg`, alt: `${title} (server figure)`, loading: 'lazy' });
+  const links = figureLinks(figUrl);
+  img.addEventListener('error', () => { img.hidden = true; links.hidden = true; note.hidden = false; });
+  return h('figure', { class: 'server-figure' }, h('figcaption', {}, h('span', {}, title), links), img, note);
 }
