@@ -5,7 +5,8 @@
 import { followRun, get } from '../lib/api.js';
 import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
 import { formatChange, formatNumber, formatPercent, formatTimestamp } from '../lib/format.js';
-import { figureLinks, timePlot } from '../lib/plot.js';
+import { timePlot } from '../lib/plot.js';
+import { hasRoute, serverFigure } from '../lib/runfigures.js';
 import { windowQuery } from '../lib/series.js';
 import { mergeSeries } from '../lib/comparisonplot.js';
 
@@ -141,9 +142,10 @@ export default async function render(main, { params, signal }) {
       return;
     }
     const labels = finished.map((r) => `${r.robot} · ${r.mode} [W]`);
+    const figures = await hasRoute('/api/comparisons/{id}/figures/{name}');
     await timePlot(plots, {
       title: 'Total input power', yLabel: 'power [W]', labels, id: 'plot-power-overlay',
-      figureUrl: `${url}/figures/power`,
+      figureUrl: figures ? `${url}/figures/power` : undefined,
       fetchData: async ({ fromS, toS, widthPx, signal: s }) => {
         // Each run gets the budget of a whole plot: the merge adds interpolated points only.
         const query = windowQuery({ fromS, toS, widthPx });
@@ -165,15 +167,6 @@ export default async function render(main, { params, signal }) {
         return { ...merged, totalSamples: answers.reduce((s, a) => s + (a.total || 0), 0) };
       },
     });
-    plots.append(h('h2', {}, 'Server figures'), h('div', { class: 'figures-grid' }, FIGURES.map(([fig, title]) => serverFigure(`${url}/figures/${fig}`, title))));
+    plots.append(h('h2', {}, 'Server figures'), h('div', { class: 'figures-grid' }, FIGURES.map(([fig, title]) => serverFigure(`${url}/figures/${fig}`, title, { available: figures }))));
   }
-}
-
-/** A server-rendered SVG with its download links; a note instead if the server has none. */
-function serverFigure(figUrl, title) {
-  const note = h('p', { class: 'figure-note', hidden: true }, `The server did not render “${title}” (this build may predate the figure routes).`);
-  const img = h('img', { class: 'figure-img', src: `${figUrl}?format=svg`, alt: `${title} (server figure)`, loading: 'lazy' });
-  const links = figureLinks(figUrl);
-  img.addEventListener('error', () => { img.hidden = true; links.hidden = true; note.hidden = false; });
-  return h('figure', { class: 'server-figure' }, h('figcaption', {}, h('span', {}, title), links), img, note);
 }

@@ -1,8 +1,264 @@
-// Placeholder until this page is written: says so instead of pretending.
-import { emptyState } from '../lib/dom.js';
+// One run: status (live while it is queued or running), the summary (per motor and in
+// total, cost, tracking), the options it ran with, the path to scale, and time plots of
+// currents, power, cumulative energy, wheel speeds and torques that refetch a
+// downsampled window on every zoom.
+import { followRun, get } from '../lib/api.js';
+import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
+import { formatDuration, formatNumber, formatQuantity, formatTimestamp } from '../lib/format.js';
+import { seriesFetcher, timePlot } from '../lib/plot.js';
+import { cumulativeIntegral, pointBudget } from '../lib/series.js';
+import { hasRoute, serverFigure } from '../lib/runfigures.js';
+import { equalAspectBox, motorColumns, windowOf } from '../lib/runview.js';
 
 export const name = 'run';
 
-export default async function render(main) {
-  main.append(emptyState('This page is being built.'));
+const FINAL = ['done', 'failed', 'cancelled'];
+/** Above this many samples the energy is integrated on the downsampled window instead. */
+const FULL_RESOLUTION_LIMIT = 200_000;
+
+/** The per-motor columns of the summary table: key, header (with unit). */
+export const MOTOR_COLUMNS = [
+  ['mean_abs_current_a', 'Mean |I| [A]'], ['rms_current_a', 'RMS [A]'], ['peak_current_a', 'Peak [A]'],
+  ['charge_as', 'Charge [A·s]'], ['revolutions', 'Revolutions [–]'], ['mean_power_w', 'Mean power [W]'], ['energy_j', 'Energy [J]'],
+];
+
+export default async function render(main, { params, signal }) {
+  const [id] = params;
+  const url = `/api/runs/${encodeURIComponent(id)}`;
+  let run;
+  try {
+    run = await get(url, { signal });
+  } catch (err) {
+    if (err.name === 'AbortError') return undefined;
+    main.append(pageHeader('Run'), errorState(err.status === 404 ? `There is no run ${id}.` : `Could not load the run: ${err.message}`,
+      h('a', { href: '#/runs' }, 'Back to the runs')));
+    return undefined;
+  }
+  const closers = [];
+  const plots = [];
+  const csv = h('a', { class: 'button', href: `${url}/series?format=csv`, download: `run-${id}.csv` }, 'Download the series (CSV)');
+  main.append(pageHeader(`Run ${id.slice(0, 8)}`,
+    run.comparison_id ? h('a', { class: 'button', href: `#/comparisons/${run.comparison_id}` }, 'Its comparison') : null,
+    h('a', { class: 'button', href: `#/new${run.scenario ? `?scenario=${encodeURIComponent(run.scenario)}` : ''}` }, 'New run'),
+    csv));
+  const statusBox = h('section', { id: 'run-status' });
+  const content = h('div', { id: 'run-content' });
+  main.append(statusBox, content);
+
+  drawStatus(run);
+  if (FINAL.includes(run.status)) {
+    await drawContent(run);
+  } else {
+    csv.hidden = true;
+    content.append(h('p', { class: 'loading' }, 'The summary and the plots appear when the run has finished.'));
+    const bar = progressBar(run.progress, 'progress of the run');
+    statusBox.append(bar);
+    closers.push(followRun(id, async (kind, data) => {
+      if (kind === 'error') {
+        // The stream broke: read the run once more and show what it is now.
+        const now = await get(url, { signal }).catch(() => null);
+        if (now) { drawStatus(now); if (FINAL.includes(now.status)) finished(now); }
+        return;
+      }
+      if (!data) return;
+      if (kind === 'progress') {
+        setProgress(bar, data.progress);
+        statusBox.querySelector('.status').textContent = data.status;
+        return;
+      }
+      finished(data);
+    }));
+  }
+  return () => { closers.forEach((c) => c()); plots.forEach((p) => p.destroy()); };
+
+  async function finished(done) {
+    run = done;
+    drawStatus(run);
+    csv.hidden = run.status !== 'done';
+    content.replaceChildren();
+    await drawContent(run).catch((err) => { if (err.name !== 'AbortError') content.append(errorState(err.message)); });
+  }
+
+  function drawStatus(r) {
+    const times = [`created ${formatTimestamp(r.created_at)}`];
+    if (r.finished_at) times.push(`finished ${formatTimestamp(r.finished_at)}`);
+    if (r.compute_ms != null) times.push(`computed in ${formatDuration(r.compute_ms / 1000)}`);
+    statusBox.replaceChildren(h('p', {},
+      h('span', { class: `status status-${r.status}`, id: 'run-status-badge', text: r.status }),
+      ' ', h('span', { class: 'muted' }, times.join(' · ')),
+      r.label ? h('span', {}, ` · label “${r.label}”`) : null));
+    if (r.status === 'failed' || r.status === 'cancelled') {
+      statusBox.append(errorState(r.status === 'failed'
+        ? `The run failed: ${r.error?.message || 'no message'}`
+        : `The run was cancelled${r.error?.message ? `: ${r.error.message}` : '.'}`));
+    }
+  }
+
+  async function drawContent(r) {
+    content.append(optionsSection(r));
+    if (r.status !== 'done' || !r.summary) {
+      if (r.status === 'done') content.append(emptyState('This run has no summary.'));
+      return;
+    }
+    const s = r.summary;
+    const n = s.motors.length;
+    content.prepend(summarySection(s));
+    const figures = await hasRoute('/api/runs/{id}/figures/{name}');
+    const fig = (nm) => (figures ? `${url}/figures/${nm}` : undefined);
+
+    // The path, to scale: the server's figure, or drawn here from the series.
+    const pathBox = h('section', { id: 'run-path' }, h('h2', {}, 'Path'));
+    pathBox.append(serverFigure(`${url}/figures/path`, 'Path (to scale)', {
+      available: figures, className: 'path-figure',
+      fallback: () => pathFallback(r),
+    }));
+    content.append(pathBox);
+
+    const plotBox = h('section', { id: 'run-plots' }, h('h2', {}, 'Time series'));
+    content.append(plotBox);
+    const series = `${url}/series`;
+    const labels = (prefix, unit) => Array.from({ length: n }, (_, k) => `${s.motors[k]?.motor || `M${k + 1}`} ${prefix}[${unit}]`);
+    plots.push(await timePlot(plotBox, {
+      title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', labels: labels('', 'A'),
+      fetchData: seriesFetcher(series, motorColumns('i', n)), figureUrl: fig('currents'),
+    }));
+    plots.push(await timePlot(plotBox, {
+      title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', labels: ['p [W]'],
+      fetchData: seriesFetcher(series, ['p_w']), figureUrl: fig('power'),
+    }));
+    plots.push(await timePlot(plotBox, {
+      title: 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', labels: ['E [J]'],
+      fetchData: energyFetcher(series, s.total.energy_j, plotBox), figureUrl: fig('energy'),
+    }));
+    plots.push(await timePlot(plotBox, {
+      title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', labels: labels('ω ', 'rad/s'),
+      fetchData: seriesFetcher(series, motorColumns('w', n)), figureUrl: fig('wheel_speeds'),
+    }));
+    plots.push(await timePlot(plotBox, {
+      title: 'Wheel torques', yLabel: 'torque [N·m]', id: 'plot-torques', labels: labels('τ ', 'N·m'),
+      fetchData: seriesFetcher(series, motorColumns('tau', n)), figureUrl: fig('torques'),
+    }));
+  }
+
+  /**
+   * The cumulative energy. Integrating a downsampled window would be approximate (the
+   * peak-keeping samples are unevenly spaced; about 0.1 % low on the paper C square) and
+   * would restart at 0 at a zoomed window's start. So the full-resolution `p_w` is
+   * fetched once, integrated (trapezoid, the summary's own rule: the last value equals
+   * `summary.total.energy_j`), kept in memory, and windows are cut from it. Runs longer
+   * than FULL_RESOLUTION_LIMIT samples fall back to the downsampled window, said so.
+   */
+  function energyFetcher(series, summaryEnergy, box) {
+    let full = null;
+    const note = h('p', { class: 'hint', id: 'energy-note' });
+    return async ({ fromS, toS, widthPx, signal: s }) => {
+      if (!full) {
+        const probe = await fetch(`${series}?format=json&max_points=2`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
+        const total = probe.total_samples ?? probe.samples;
+        if (total <= FULL_RESOLUTION_LIMIT) {
+          const body = await fetch(`${series}?format=json`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
+          const x = body.data.t_s;
+          full = { x, e: Array.from(cumulativeIntegral(x, body.data.p_w)), total };
+          note.textContent = `Integrated in the browser over all ${total.toLocaleString()} samples: ${formatQuantity(full.e[full.e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;
+        } else {
+          full = { approximate: true, total };
+          note.textContent = `Approximate: integrated over the downsampled window (${total.toLocaleString()} samples are too many to load); the summary's energy is ${formatQuantity(summaryEnergy, 'J')}.`;
+        }
+        queueMicrotask(() => box.querySelector('#plot-energy')?.append(note));
+      }
+      if (full.approximate) {
+        const power = await seriesFetcher(series, ['p_w'])({ fromS, toS, widthPx, signal: s });
+        return { x: power.x, ys: [Array.from(cumulativeIntegral(power.x, power.ys[0]))], totalSamples: full.total };
+      }
+      const w = windowOf(full.x, [full.e], { fromS, toS, maxPoints: pointBudget(widthPx) });
+      return { x: w.x, ys: w.ys, totalSamples: full.total };
+    };
+  }
+}
+
+function summarySection(s) {
+  const t = s.total;
+  const card = (label, value) => h('div', { class: 'card' }, h('div', { class: 'value', text: value }), h('div', { class: 'label', text: label }));
+  const cards = h('div', { class: 'cards', id: 'summary-cards' },
+    card('Duration', formatQuantity(s.duration_s, 's')),
+    card('Distance', formatQuantity(s.distance_m, 'm')),
+    card('Energy', formatQuantity(t.energy_j, 'J')),
+    card('Mean input power', formatQuantity(t.mean_power_w, 'W')),
+    card('Peak input power', formatQuantity(t.peak_power_w, 'W')),
+    card('Total mean |I|', formatQuantity(t.mean_abs_current_a, 'A')),
+    card('Cost (paper B)', formatNumber(s.cost?.value)));
+  const head = h('tr', {}, h('th', { scope: 'col', class: 'left' }, 'Motor'), MOTOR_COLUMNS.map(([, label]) => h('th', { scope: 'col' }, label)));
+  const rows = s.motors.map((m) => h('tr', { dataset: { motor: m.motor } }, h('th', { scope: 'row', class: 'left' }, m.motor),
+    MOTOR_COLUMNS.map(([key]) => h('td', { dataset: { col: key } }, formatNumber(m[key], 4)))));
+  const totals = h('tr', { dataset: { motor: 'total' } }, h('th', { scope: 'row', class: 'left' }, 'Total'),
+    MOTOR_COLUMNS.map(([key]) => h('td', { dataset: { col: key } }, key in t ? formatNumber(t[key], 4) : '—')));
+  const table = h('table', { class: 'data summary-table', id: 'summary-table' },
+    h('caption', {}, 'Per motor (mean power = supply voltage · mean |I|, MODEL.md)'), h('thead', {}, head), h('tbody', {}, rows), h('tfoot', {}, totals));
+  const extra = [];
+  if (s.cost) {
+    const w = s.cost.weights || {};
+    extra.push(h('p', { id: 'summary-cost' }, h('strong', {}, 'Cost: '), formatNumber(s.cost.value, 6),
+      h('span', { class: 'muted' }, ` (weights: current ${formatNumber(w.current)}, rotations ${formatNumber(w.rotations)}, time ${formatNumber(w.time)})`)));
+  }
+  if (s.tracking) {
+    const tr = s.tracking;
+    extra.push(h('table', { class: 'data', id: 'tracking-table' }, h('caption', {}, 'Tracking (dynamic model)'),
+      h('thead', {}, h('tr', {}, ['RMS error [m]', 'Max error [m]', 'Final error [m]', 'Max heading error [rad]'].map((l) => h('th', { scope: 'col' }, l)))),
+      h('tbody', {}, h('tr', {}, ['rms_error_m', 'max_error_m', 'final_error_m', 'max_heading_error_rad'].map((k) => h('td', { dataset: { col: k } }, formatNumber(tr[k], 4)))))));
+  }
+  return h('section', { id: 'run-summary' }, h('h2', {}, 'Summary'), cards, h('div', { class: 'table-scroll' }, table), extra);
+}
+
+function optionsSection(r) {
+  const q = r.request || {};
+  const used = r.result || {};
+  const robot = q.robot || {};
+  const items = [
+    ['Scenario', r.scenario || 'inline robot and trajectory'],
+    ['Robot', `${robot.name || '—'}${robot.layout?.type ? ` (${robot.layout.type})` : ''}${used.architecture ? `, ${used.architecture}` : ''}`],
+    ['Model', q.model || used.model || '—'],
+    ['Friction', q.friction || used.friction || '—'],
+    ['Driving mode', q.mode || q.trajectory?.mode || '—'],
+    ['Supply voltage', q.supply_v != null ? formatQuantity(q.supply_v, 'V') : `${formatQuantity(used.supply_v ?? robot.supply_v, 'V')} (the robot's)`],
+    ['Sample rate', formatQuantity(q.sample_hz ?? used.sample_hz, 'Hz')],
+    ['Samples', used.samples != null ? used.samples.toLocaleString() : '—'],
+  ];
+  if (q.label) items.push(['Label', q.label]);
+  const warnings = used.warnings || [];
+  return h('section', { id: 'run-options' }, h('h2', {}, 'Options'),
+    h('dl', { class: 'options-list' }, items.flatMap(([k, v]) => [h('dt', {}, k), h('dd', { dataset: { option: k } }, v)])),
+    warnings.length ? h('ul', { class: 'warnings' }, warnings.map((w) => h('li', {}, typeof w === 'string' ? w : JSON.stringify(w)))) : null,
+    h('details', {}, h('summary', {}, 'The request as JSON'), h('pre', { class: 'request-json' }, JSON.stringify(q, null, 2))));
+}
+
+/** The path drawn in the browser, to scale, from the downsampled series (servers without figures). */
+function pathFallback(r) {
+  const box = h('div', { class: 'path-fallback' }, h('p', { class: 'loading' }, 'Loading the path…'));
+  fetch(`/api/runs/${encodeURIComponent(r.id)}/series?format=json&max_points=2000`, { headers: { Accept: 'application/json' } })
+    .then((res) => (res.ok ? res.json() : Promise.reject(new Error(`HTTP ${res.status}`))))
+    .then((body) => {
+      const d = body.data;
+      const refs = d.x_ref_m && d.y_ref_m;
+      const b = equalAspectBox([...d.x_m, ...(refs ? d.x_ref_m : [])], [...d.y_m, ...(refs ? d.y_ref_m : [])]);
+      const ns = 'http://www.w3.org/2000/svg';
+      const svg = document.createElementNS(ns, 'svg');
+      svg.setAttribute('viewBox', `${b.minX} ${-(b.minY + b.height)} ${b.width} ${b.height}`);
+      svg.setAttribute('width', '480');
+      svg.setAttribute('role', 'img');
+      svg.setAttribute('aria-label', `Path of the robot, ${formatNumber(b.width)} m × ${formatNumber(b.height)} m view, equal scale`);
+      const line = (xs, ys, color, dash) => {
+        const p = document.createElementNS(ns, 'polyline');
+        p.setAttribute('points', xs.map((x, k) => `${x},${-ys[k]}`).join(' '));
+        p.setAttribute('fill', 'none');
+        p.setAttribute('stroke', color);
+        p.setAttribute('stroke-width', String(b.width / 250));
+        if (dash) p.setAttribute('stroke-dasharray', `${b.width / 60} ${b.width / 90}`);
+        svg.append(p);
+      };
+      if (refs) line(d.x_ref_m, d.y_ref_m, '#D55E00', true);
+      line(d.x_m, d.y_m, '#0072B2', false);
+      box.replaceChildren(svg, h('p', { class: 'hint' }, `x to the right, y up, equal scale; ${refs ? 'dashed: the reference; ' : ''}view ${formatQuantity(b.width, 'm', 3)} × ${formatQuantity(b.height, 'm', 3)}.`));
+    })
+    .catch((err) => box.replaceChildren(h('p', { class: 'figure-note' }, `Could not draw the path: ${err.message}`)));
+  return box;
 }
