@@ -36,7 +36,7 @@ export default async function render(main, { query, signal }) {
     view: 'form',
     docs: null, // {robot, trajectory} being edited (copies of the scenario's)
     detail: null, // GET /api/scenarios/{name}: model, friction, sample_hz
-    robots: new Set(DEFAULT_COMPARISON_ROBOTS.filter((n) => byName.has(n))),
+    robots: new Set(DEFAULT_COMPARISON_ROBOTS.filter((n) => byName.has(n))), // a Set keeps insertion order
     includeEdited: true,
     modes: new Set(['omni']),
   };
@@ -206,7 +206,7 @@ export default async function render(main, { query, signal }) {
     comparisonSet.hidden = state.kind !== 'comparison';
     comparisonSet.replaceChildren(h('legend', {}, 'Comparison'));
     if (state.kind !== 'comparison') return;
-    const robots = h('fieldset', { class: 'robot-list', 'data-path': 'robots' }, h('legend', {}, 'Robots to compare (on the scenario\'s path)'),
+    const robots = h('fieldset', { class: 'robot-list', 'data-path': 'robots' }, h('legend', {}, 'Robots to compare (on the scenario\'s path; the first checked is the baseline)'),
       scenarios.map((s) => h('label', { class: 'check' },
         h('input', { type: 'checkbox', name: 'robots', value: s.name, checked: state.robots.has(s.name),
           onchange: (e) => { if (e.target.checked) state.robots.add(s.name); else state.robots.delete(s.name); } }),
@@ -235,7 +235,9 @@ export default async function render(main, { query, signal }) {
       if (state.edited) { b.robot = state.docs.robot; b.trajectory = state.docs.trajectory; }
       return { url: '/api/runs', body: { ...b, ...options }, editedIndex: -1 };
     }
-    const robots = scenarios.map((s) => s.name).filter((n) => state.robots.has(n));
+    // In the order they were checked: the first robot is the comparison's baseline
+    // (paper C Table 7: omni first, so the Mecanum row shows the reduction).
+    const robots = [...state.robots];
     let editedIndex = -1;
     if (state.edited && state.includeEdited) { editedIndex = robots.length; robots.push(state.docs.robot); }
     const b = state.edited ? { trajectory: state.docs.trajectory } : { scenario: state.scenario };

@@ -6,7 +6,7 @@ import { followRun, get } from '../lib/api.js';
 import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
 import { formatDuration, formatNumber, formatQuantity, formatTimestamp } from '../lib/format.js';
 import { seriesFetcher, timePlot } from '../lib/plot.js';
-import { cumulativeIntegral, pointBudget } from '../lib/series.js';
+import { cumulativeIntegral, pointBudget, windowQuery } from '../lib/series.js';
 import { hasRoute, serverFigure } from '../lib/runfigures.js';
 import { equalAspectBox, motorColumns, windowOf } from '../lib/runview.js';
 
@@ -118,26 +118,32 @@ export default async function render(main, { params, signal }) {
     content.append(plotBox);
     const series = `${url}/series`;
     const labels = (prefix, unit) => Array.from({ length: n }, (_, k) => `${s.motors[k]?.motor || `M${k + 1}`} ${prefix}[${unit}]`);
-    plots.push(await timePlot(plotBox, {
-      title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', labels: labels('', 'A'),
-      fetchData: seriesFetcher(series, motorColumns('i', n)), figureUrl: fig('currents'),
-    }));
-    plots.push(await timePlot(plotBox, {
-      title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', labels: ['p [W]'],
-      fetchData: seriesFetcher(series, ['p_w']), figureUrl: fig('power'),
-    }));
-    plots.push(await timePlot(plotBox, {
-      title: 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', labels: ['E [J]'],
-      fetchData: energyFetcher(series, s.total.energy_j, plotBox), figureUrl: fig('energy'),
-    }));
-    plots.push(await timePlot(plotBox, {
-      title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', labels: labels('ω ', 'rad/s'),
-      fetchData: seriesFetcher(series, motorColumns('w', n)), figureUrl: fig('wheel_speeds'),
-    }));
-    plots.push(await timePlot(plotBox, {
-      title: 'Wheel torques', yLabel: 'torque [N·m]', id: 'plot-torques', labels: labels('τ ', 'N·m'),
-      fetchData: seriesFetcher(series, motorColumns('tau', n)), figureUrl: fig('torques'),
-    }));
+    // One request per window for all four plots of stored columns (they ask for the same
+    // window and budget on first draw), drawn in parallel; timePlot appends its element
+    // before fetching, so the order on the page stays the one written here.
+    const shared = sharedSeries(series);
+    plots.push(...await Promise.all([
+      timePlot(plotBox, {
+        title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', labels: labels('', 'A'),
+        fetchData: shared(motorColumns('i', n)), figureUrl: fig('currents'),
+      }),
+      timePlot(plotBox, {
+        title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', labels: ['p [W]'],
+        fetchData: shared(['p_w']), figureUrl: fig('power'),
+      }),
+      timePlot(plotBox, {
+        title: 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', labels: ['E [J]'],
+        fetchData: energyFetcher(series, s.total.energy_j, plotBox, r.result?.samples), figureUrl: fig('energy'),
+      }),
+      timePlot(plotBox, {
+        title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', labels: labels('ω ', 'rad/s'),
+        fetchData: shared(motorColumns('w', n)), figureUrl: fig('wheel_speeds'),
+      }),
+      timePlot(plotBox, {
+        title: 'Wheel torques', yLabel: 'torque [N·m]', id: 'plot-torques', labels: labels('τ ', 'N·m'),
+        fetchData: shared(motorColumns('tau', n)), figureUrl: fig('torques'),
+      }),
+    ]));
   }
 
   /**
@@ -148,13 +154,16 @@ export default async function render(main, { params, signal }) {
    * `summary.total.energy_j`), kept in memory, and windows are cut from it. Runs longer
    * than FULL_RESOLUTION_LIMIT samples fall back to the downsampled window, said so.
    */
-  function energyFetcher(series, summaryEnergy, box) {
+  function energyFetcher(series, summaryEnergy, box, knownSamples) {
     let full = null;
     const note = h('p', { class: 'hint', id: 'energy-note' });
     return async ({ fromS, toS, widthPx, signal: s }) => {
       if (!full) {
-        const probe = await fetch(`${series}?format=json&max_points=2`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
-        const total = probe.total_samples ?? probe.samples;
+        let total = knownSamples;
+        if (!Number.isFinite(total)) {
+          const probe = await fetch(`${series}?format=json&max_points=2`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
+          total = probe.total_samples ?? probe.samples;
+        }
         if (total <= FULL_RESOLUTION_LIMIT) {
           const body = await fetch(`${series}?format=json`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
           const x = body.data.t_s;
@@ -174,6 +183,34 @@ export default async function render(main, { params, signal }) {
       return { x: w.x, ys: w.ys, totalSamples: full.total };
     };
   }
+}
+
+/**
+ * Like `seriesFetcher`, but plots asking for the same window share one request: the
+ * series answer carries every column, so the run page's four plots of stored columns
+ * cost one request on first draw instead of four. Only the latest answer is kept.
+ */
+function sharedSeries(url) {
+  let last = null; // { key, promise }
+  return (columns) => async ({ fromS, toS, widthPx, signal }) => {
+    const key = windowQuery({ fromS, toS, widthPx }).toString();
+    if (!last || last.key !== key) {
+      // Not tied to one plot's abort signal: another plot may be waiting on the same answer.
+      const promise = fetch(`${url}?${key}`, { headers: { Accept: 'application/json' } }).then(async (res) => {
+        if (!res.ok) {
+          const body = await res.json().catch(() => ({}));
+          throw new Error(body?.error?.message || `HTTP ${res.status}`);
+        }
+        return res.json();
+      });
+      last = { key, promise };
+      promise.catch(() => { if (last?.promise === promise) last = null; });
+    }
+    const body = await last.promise;
+    if (signal?.aborted) throw new DOMException('aborted', 'AbortError');
+    const x = body.data.t_s || [];
+    return { x, ys: columns.map((c) => body.data[c] || new Array(x.length).fill(null)), totalSamples: body.total_samples ?? body.samples };
+  };
 }
 
 function summarySection(s) {
