@@ -221,3 +221,33 @@ test('an unknown run and an unknown comparison show an error state', async () =>
   await page.getByRole('alert').filter({ hasText: 'There is no comparison no-such-comparison' }).waitFor();
   page.assertNoErrors([/status of 404/]); // the two 404 answers are what is under test
 });
+
+test('a running run updates live to its summary, and a cancelled run says so', async () => {
+  // 1 M samples (100 kHz on the 10 s square): long enough to be seen running.
+  const { json: long } = await api(server.base, 'POST', '/api/runs', { scenario: OMNI, sample_hz: 100_000, label: 'e2e live' });
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/runs/${long.id}`);
+  const status = await page.locator('#run-status-badge').textContent();
+  if (status !== 'done') {
+    // Seen while queued or running: a live bar, then the summary when the stream says done.
+    assert.ok(['queued', 'running'].includes(status), status);
+    assert.equal(await page.locator('#run-status [role="progressbar"]').count(), 1);
+  }
+  await page.locator('#summary-table').waitFor({ timeout: 60_000 });
+  await page.locator('#plot-energy canvas').first().waitFor({ timeout: 60_000 });
+  assert.equal(await page.locator('#run-status-badge').textContent(), 'done');
+  const { json: run } = await api(server.base, 'GET', `/api/runs/${long.id}`);
+  assert.equal(await page.locator('#summary-table tr[data-motor="M1"] td[data-col="energy_j"]').textContent(), formatNumber(run.summary.motors[0].energy_j, 4));
+  // Too many samples to integrate in the browser: the energy plot says it is approximate.
+  assert.match(await page.locator('#energy-note').textContent(), /Approximate/);
+  recordPerf('run_page_live', { samples: run.result?.samples, seen_status: status });
+
+  const { json: doomed } = await api(server.base, 'POST', '/api/runs', { scenario: OMNI, sample_hz: 100_000 });
+  const cancel = await api(server.base, 'POST', `/api/runs/${doomed.id}/cancel`);
+  assert.equal(cancel.status, 200, cancel.text);
+  await waitFor(server.base, `/api/runs/${doomed.id}`, (r) => r.status === 'cancelled');
+  await openPage(page, server.base, `#/runs/${doomed.id}`);
+  await page.getByRole('alert').filter({ hasText: 'The run was cancelled' }).waitFor();
+  assert.equal(await page.locator('#summary-table').count(), 0);
+  page.assertNoErrors();
+});
