@@ -241,6 +241,14 @@ export default async function render(main, { query, signal }) {
     let editedIndex = -1;
     if (state.edited && state.includeEdited) { editedIndex = robots.length; robots.push(state.docs.robot); }
     const b = state.edited ? { trajectory: state.docs.trajectory } : { scenario: state.scenario };
+    if (state.edited) {
+      // Without `scenario` the comparison would not take the scenario's model, friction
+      // and sample rate: send them, so "as the scenario" means the same either way.
+      const d = state.detail || {};
+      if (!options.model && d.model) options.model = d.model;
+      if (!options.friction && d.friction) options.friction = d.friction;
+      if (options.sample_hz === undefined && d.sample_hz) options.sample_hz = d.sample_hz;
+    }
     b.robots = robots;
     if (state.modes.size) b.modes = ['omni', 'differential'].filter((m) => state.modes.has(m));
     return { url: '/api/comparisons', body: { ...b, ...options }, editedIndex };
