@@ -83,3 +83,10 @@ export function unitOfField(name) {
   for (const [suffix, unit] of suffixes) if (lower.endsWith(suffix)) return unit;
   return '';
 }
+
+/** A run or comparison id, shortened: UUID v7 ids begin with their creation time, so
+ * ids made together share their first digits; the last ones are random. */
+export function shortId(id) {
+  const s = String(id ?? '');
+  return s.length > 12 ? `${s.slice(0, 8)}…${s.slice(-4)}` : s;
+}

@@ -4,7 +4,7 @@
 // every run overlaid on one time plot, and the server's comparison figures.
 import { followRun, get } from '../lib/api.js';
 import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
-import { formatChange, formatNumber, formatPercent, formatTimestamp } from '../lib/format.js';
+import { formatChange, formatNumber, formatPercent, formatTimestamp, shortId } from '../lib/format.js';
 import { timePlot } from '../lib/plot.js';
 import { hasRoute, serverFigure } from '../lib/runfigures.js';
 import { windowQuery } from '../lib/series.js';
@@ -29,7 +29,7 @@ export default async function render(main, { params, signal }) {
   }
   const closers = [];
   const statusBadge = h('span', { class: `status status-${comparison.status}`, id: 'comparison-status', text: comparison.status });
-  main.append(pageHeader(`Comparison ${id.slice(0, 8)}`, h('a', { class: 'button', href: '#/new?kind=comparison' }, 'New comparison')),
+  main.append(pageHeader(`Comparison ${shortId(id)}`, h('a', { class: 'button', href: '#/new?kind=comparison' }, 'New comparison')),
     h('p', { class: 'muted' }, statusBadge, ` · created ${formatTimestamp(comparison.created_at)}`, comparison.label ? ` · ${comparison.label}` : ''));
   const live = h('section', { id: 'comparison-progress', 'aria-live': 'polite' });
   const tableBox = h('section', { id: 'comparison-table' });
@@ -117,7 +117,7 @@ export default async function render(main, { params, signal }) {
       h('td', { class: 'left' }, h('span', { class: `status status-${row.status}`, text: row.status })),
       metrics.map(([key]) => h('td', { dataset: { col: key } }, formatNumber(row[key], 4))),
       h('td', { dataset: { col: 'reduction_pct' } }, k === 0 ? 'baseline' : formatPercent(row.reduction_pct, 1)),
-      h('td', { class: 'left' }, h('a', { href: `#/runs/${row.run_id}` }, row.run_id.slice(0, 8)))));
+      h('td', { class: 'left' }, h('a', { href: `#/runs/${row.run_id}` }, shortId(row.run_id)))));
     const main = h('table', { class: 'data comparison-table', id: 'architecture-table' },
       h('caption', {}, 'Architectures on the same path. Power reduction: (first row − row) / first row of the mean input power.'),
       h('thead', {}, head), h('tbody', {}, body));
@@ -126,7 +126,7 @@ export default async function render(main, { params, signal }) {
     const red = c.reduction_pct || {};
     const baseline = red.baseline_run_id;
     const redTable = baseline ? h('table', { class: 'data', id: 'reduction-table' },
-      h('caption', {}, `Reduction relative to the first row (${c.rows.find((r) => r.run_id === baseline)?.robot || baseline.slice(0, 8)}), %: positive = less than the baseline`),
+      h('caption', {}, `Reduction relative to the first row (${c.rows.find((r) => r.run_id === baseline)?.robot || shortId(baseline)}), %: positive = less than the baseline`),
       h('thead', {}, h('tr', {}, h('th', { scope: 'col', class: 'left' }, 'Robot · mode'), metrics.map(([, t]) => h('th', { scope: 'col' }, t.replace(/\[.*\]/, '[%]'))))),
       h('tbody', {}, c.rows.map((row) => h('tr', { dataset: { runId: row.run_id } },
         h('td', { class: 'left' }, `${row.robot} · ${row.mode}`),
@@ -151,7 +151,7 @@ export default async function render(main, { params, signal }) {
         const query = windowQuery({ fromS, toS, widthPx });
         const answers = await Promise.all(finished.map(async (r) => {
           const res = await fetch(`/api/runs/${r.run_id}/series?${query}`, { signal: s, headers: { Accept: 'application/json' } });
-          if (!res.ok) throw new Error(`series of ${r.run_id.slice(0, 8)}: HTTP ${res.status}`);
+          if (!res.ok) throw new Error(`series of ${shortId(r.run_id)}: HTTP ${res.status}`);
           const b = await res.json();
           let x = b.data.t_s || [];
           let y = b.data.p_w || [];

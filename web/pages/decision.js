@@ -14,7 +14,7 @@
 // `POST /api/mode-plans`, the only route that chooses a mode per segment.
 import { ApiError, get, pollUntil, post } from '../lib/api.js';
 import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
-import { formatChange, formatNumber } from '../lib/format.js';
+import { formatChange, formatNumber, shortId } from '../lib/format.js';
 import { grade, membershipPolyline, parseInput, percentDifference, polylinePath, rankFirings, valueToPx, words } from '../lib/fuzzy.js';
 
 export const name = 'decision';
@@ -398,10 +398,6 @@ export default async function render(main, { query, signal }) {
   }
 }
 
-/** A UUIDv7 shortened to what tells two apart (its head is a time stamp, its tail random). */
-function shortId(id) {
-  return id.length > 12 ? `${id.slice(0, 8)}…${id.slice(-4)}` : id;
-}
 
 /** A number input's value as a number, or as typed (so the API names what is wrong). */
 function numberOrText(value) {

@@ -3,6 +3,7 @@
 // the API's 4xx lands next to the field it names) or as JSON; options; then one progress
 // bar per queued run, fed by the runs' event streams, and a link to the result.
 import { followRun, get, post } from '../lib/api.js';
+import { shortId } from '../lib/format.js';
 import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, progressBar, setProgress, showFieldErrors } from '../lib/dom.js';
 import { comparisonPathToForm, describe, labelOfKey, mapErrorPaths, parseNumberText, setPath } from '../lib/robotform.js';
 
@@ -283,7 +284,7 @@ export default async function render(main, { query, signal }) {
     } catch { /* labels fall back to the run ids */ }
     const items = created.runs.map((id, k) => {
       const row = rows.find((r) => r.run_id === id) || rows[k];
-      return { id, label: row ? `${row.robot} · ${row.architecture} · ${row.mode}` : id.slice(0, 8) };
+      return { id, label: row ? `${row.robot} · ${row.architecture} · ${row.mode}` : shortId(id) };
     });
     await track(items, `#/comparisons/${created.id}`, 'Open the comparison');
   }

@@ -4,7 +4,7 @@
 // downsampled window on every zoom.
 import { followRun, get } from '../lib/api.js';
 import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
-import { formatDuration, formatNumber, formatQuantity, formatTimestamp } from '../lib/format.js';
+import { formatDuration, formatNumber, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
 import { seriesFetcher, timePlot } from '../lib/plot.js';
 import { cumulativeIntegral, pointBudget, windowQuery } from '../lib/series.js';
 import { hasRoute, serverFigure } from '../lib/runfigures.js';
@@ -37,7 +37,7 @@ export default async function render(main, { params, signal }) {
   const closers = [];
   const plots = [];
   const csv = h('a', { class: 'button', href: `${url}/series?format=csv`, download: `run-${id}.csv` }, 'Download the series (CSV)');
-  main.append(pageHeader(`Run ${id.slice(0, 8)}`,
+  main.append(pageHeader(`Run ${shortId(id)}`,
     run.comparison_id ? h('a', { class: 'button', href: `#/comparisons/${run.comparison_id}` }, 'Its comparison') : null,
     h('a', { class: 'button', href: `#/new${run.scenario ? `?scenario=${encodeURIComponent(run.scenario)}` : ''}` }, 'New run'),
     csv));

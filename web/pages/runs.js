@@ -2,7 +2,7 @@
 // work, filters by status and label, paging, delete.
 import { del, followRun, get } from '../lib/api.js';
 import { emptyState, errorState, field, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
-import { formatDuration, formatQuantity, formatTimestamp } from '../lib/format.js';
+import { formatDuration, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
 
 export const name = 'runs';
 
@@ -84,7 +84,7 @@ export default async function render(main, { query, signal }) {
       energy, power,
       h('td', {}, remove));
     remove.addEventListener('click', async () => {
-      if (!confirm(`Delete run ${run.id.slice(0, 8)} and its series?`)) return;
+      if (!confirm(`Delete run ${shortId(run.id)} and its series?`)) return;
       try {
         await del(`/api/runs/${run.id}`);
         streams.get(run.id)?.();
@@ -118,7 +118,3 @@ export default async function render(main, { query, signal }) {
   return () => { closeAll(); if (pollTimer) clearInterval(pollTimer); };
 }
 
-/** Run ids are UUID v7: the first digits are the creation time, the last the random part. */
-export function shortId(id) {
-  return `${id.slice(0, 8)}…${id.slice(-4)}`;
-}

@@ -51,3 +51,10 @@ test('field names give their units', () => {
   assert.equal(unitOfField('duration_s'), 's');
   assert.equal(unitOfField('revolutions'), '');
 });
+
+test('short ids keep the random tail that tells UUID v7 ids made together apart', async () => {
+  const { shortId } = await import('../../../web/lib/format.js');
+  assert.equal(shortId('01a2728d-a08a-761a-9494-7216e6ce7a6f'), '01a2728d…7a6f');
+  assert.notEqual(shortId('01a2728d-a08a-761a-9494-7216e6ce7a6f'), shortId('01a2728d-a08b-7000-8000-000000000001'));
+  assert.equal(shortId('abc'), 'abc');
+});
