@@ -1,0 +1,71 @@
+// The experiments page's pure helpers: roles, header units, mapping checks, the upload's
+// meta, CSV error text and the client-side window + min/max downsampling.
+import assert from 'node:assert/strict';
+import { test } from 'node:test';
+import {
+  buildMeta, cleanMapping, currentChannels, describeCsvError, headerUnit, lowerBound, mappingProblems,
+  roles, sameMapping, windowDownsample,
+} from '../../../web/lib/experiments.js';
+
+test('the roles of a four-motor log', () => {
+  assert.deepEqual(roles(), ['time', 'M1', 'M2', 'M3', 'M4', 'total', 'voltage']);
+  assert.deepEqual(roles(2), ['time', 'M1', 'M2', 'total', 'voltage']);
+});
+
+test('units are read from headers as the parser writes them', () => {
+  assert.equal(headerUnit('Zeit [ms]'), 'ms');
+  assert.equal(headerUnit('Strom M1 [mA]'), 'mA');
+  assert.equal(headerUnit('t (s)'), 's');
+  assert.equal(headerUnit('time_ms'), 'ms');
+  assert.equal(headerUnit('I1_mA'), 'mA');
+  assert.equal(headerUnit('M3 A'), 'A');
+  assert.equal(headerUnit('Kanal X'), '');
+  assert.equal(headerUnit(''), '');
+});
+
+test('a mapping needs time and a current, each header once', () => {
+  assert.deepEqual(cleanMapping({ time: 't', M1: '', M2: 'b' }), { time: 't', M2: 'b' });
+  assert.deepEqual(mappingProblems({ time: 't', M1: 'a' }), []);
+  assert.equal(mappingProblems({ M1: 'a' }).length, 1);
+  assert.match(mappingProblems({ time: 't', voltage: 'u' })[0], /current/);
+  assert.match(mappingProblems({ time: 't', M1: 'a', M2: 'a' })[0], /both M1 and M2/);
+  assert.equal(sameMapping({ time: 't', M1: '' }, { time: 't' }), true);
+  assert.equal(sameMapping({ time: 't', M1: 'a' }, { time: 't' }), false);
+});
+
+test('the meta part holds only what is set', () => {
+  assert.deepEqual(buildMeta({ name: '  ', supplyV: '', columns: {} }), {});
+  assert.deepEqual(buildMeta({ name: ' log ', robot: 'r', scenario: '', supplyV: '11,5', columns: { time: 't', M4: 'X', M1: '' }, timeUnit: 'ms', currentUnit: '' }),
+    { name: 'log', robot: 'r', supply_v: 11.5, columns: { time: 't', M4: 'X' }, time_unit: 'ms' });
+  assert.equal(buildMeta({ supplyV: 'abc' }).supply_v, undefined);
+});
+
+test('the current channels of a stored log, and a CSV error in words', () => {
+  assert.deepEqual(currentChannels(['t_s', 'M1_a', 'M2_a', 'total_a', 'voltage_v']), ['M1_a', 'M2_a', 'total_a']);
+  const text = describeCsvError({ message: 'not a number', details: { line: 6, column: 3, column_name: 'M2 [mA]', expected: 'a number' } });
+  assert.equal(text, 'line 6, column 3 (“M2 [mA]”): not a number Expected: a number.');
+  assert.equal(describeCsvError({ message: 'the file is empty', details: { line: 1, column: null } }), 'line 1: the file is empty');
+});
+
+test('downsampling keeps the window, its ends and every column’s peaks', () => {
+  const n = 100_000;
+  const x = Float64Array.from({ length: n }, (_, k) => k / 1000);
+  const a = Float64Array.from({ length: n }, (_, k) => Math.sin(k / 500));
+  const b = Float64Array.from({ length: n }, (_, k) => (k === 54_321 ? 9 : 0));
+  assert.equal(lowerBound(x, 10), 10_000);
+  assert.equal(lowerBound(x, -1), 0);
+  assert.equal(lowerBound(x, 1e9), n);
+  const all = windowDownsample(x, [a, b], { maxPoints: 1000 });
+  assert.ok(all.x.length <= 2 * 1000 + 2, `${all.x.length}`);
+  assert.equal(all.x[0], 0);
+  assert.equal(all.x[all.x.length - 1], x[n - 1]);
+  assert.ok(all.ys[1].includes(9), 'the spike survives');
+  assert.ok(Math.abs(Math.max(...all.ys[0]) - Math.max(...a)) < 1e-12);
+  for (let k = 1; k < all.x.length; k++) assert.ok(all.x[k] > all.x[k - 1], 'time order');
+  const win = windowDownsample(x, [a, b], { fromS: 50, toS: 60, maxPoints: 400 });
+  assert.ok(win.x[0] >= 50 && win.x[win.x.length - 1] <= 60.001);
+  assert.ok(win.ys[1].includes(9));
+  const small = windowDownsample(x, [a], { fromS: 1, toS: 1.01, maxPoints: 400 });
+  assert.equal(small.x.length, 11);
+  assert.equal(small.ys[0][0], a[1000]);
+});

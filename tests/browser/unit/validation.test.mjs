@@ -1,0 +1,64 @@
+// The validation page's pure helpers: request options, paper C's table rows, ids.
+import assert from 'node:assert/strict';
+import { test } from 'node:test';
+import {
+  addId, agreementRows, architectureRows, balanceRows, buildOptions, errorPct, overlayColumns, overlayMotors, parseIds, parseInput,
+} from '../../../web/lib/validation.js';
+
+test('the error is (measured − simulated) / measured', () => {
+  assert.ok(Math.abs(errorPct(25.75, 17.88) - 30.563) < 1e-3);
+  assert.equal(errorPct(0, 1), null);
+  assert.equal(errorPct(null, 1), null);
+});
+
+test('options: blanks go to the server defaults, bad numbers name their field', () => {
+  assert.equal(parseInput(''), undefined);
+  assert.equal(parseInput('0,25'), 0.25);
+  assert.ok(Number.isNaN(parseInput('x')));
+  assert.deepEqual(buildOptions({ maxLagS: '0.5', filterWindowS: '0', supplyV: '' }),
+    { options: { max_lag_s: 0.5, remove_offset: false, filter_window_s: 0 }, errors: [] });
+  assert.deepEqual(buildOptions({ removeOffset: true, idleFromS: '0', idleToS: '0.2', supplyV: '12' }).options,
+    { remove_offset: true, idle_window_s: [0, 0.2], supply_v: 12 });
+  assert.deepEqual(buildOptions({ removeOffset: true }).options, { remove_offset: true });
+  assert.equal(buildOptions({ removeOffset: true, idleFromS: '1', idleToS: '0.5' }).errors[0].path, 'options.idle_window_s');
+  assert.equal(buildOptions({ removeOffset: true, idleFromS: '1' }).errors[0].path, 'options.idle_window_s');
+  assert.equal(buildOptions({ supplyV: '0' }).errors[0].path, 'options.supply_v');
+  assert.equal(buildOptions({ maxLagS: '-1' }).errors[0].path, 'options.max_lag_s');
+  // The idle window is not sent without offset removal.
+  assert.equal(buildOptions({ removeOffset: false, idleFromS: '0', idleToS: '1' }).options.idle_window_s, undefined);
+});
+
+const validation = {
+  motors: [
+    { motor: 'M1', rmse_a: 0.1, mae_a: 0.08, pearson: 0.9, bias_a: -0.01, measured_mean_abs_a: 0.5, simulated_mean_abs_a: 0.45, current_error_pct: 10, measured_power_w: 6, simulated_power_w: 5.4 },
+    { motor: 'M2', rmse_a: 0.2, mae_a: 0.1, pearson: null, bias_a: 0, measured_mean_abs_a: 0.4, simulated_mean_abs_a: 0.5, current_error_pct: -25, measured_power_w: 4.8, simulated_power_w: 6 },
+  ],
+  total: { measured_mean_abs_a: 0.9, simulated_mean_abs_a: 0.95, current_error_pct: -5.5556, measured_power_w: 10.8, simulated_power_w: 11.4, power_error_pct: -5.5556 },
+};
+
+test('Tables 3-4 per motor, Tables 5-6 per motor with a total row', () => {
+  assert.deepEqual(agreementRows(validation).map((r) => [r.motor, r.pearson]), [['M1', 0.9], ['M2', null]]);
+  const rows = balanceRows(validation);
+  assert.deepEqual(rows.map((r) => r.motor), ['M1', 'M2', 'total']);
+  assert.ok(Math.abs(rows[0].power_error_pct - 10) < 1e-9, 'the motors’ power error is computed');
+  assert.ok(Math.abs(rows[1].power_error_pct + 25) < 1e-9);
+  assert.equal(rows[2].power_error_pct, -5.5556, 'the total’s is the API’s');
+  assert.deepEqual(agreementRows(null), []);
+});
+
+test('Table 7 rows: the first is the baseline', () => {
+  const rows = architectureRows({ rows: [
+    { validation_id: 'a', architecture: 'mecanum', measured_w: 25.75, simulated_w: 24, deviation_pct: 6.8, reduction_measured_pct: 0, reduction_simulated_pct: 0 },
+    { validation_id: 'b', architecture: 'omni', measured_w: 17.88, simulated_w: 17, deviation_pct: 4.9, reduction_measured_pct: 30.56, reduction_simulated_pct: 29.1 },
+  ] });
+  assert.equal(rows[0].reduction_measured_pct, null);
+  assert.equal(rows[1].reduction_measured_pct, 30.56);
+});
+
+test('overlay columns and pasted ids', () => {
+  assert.deepEqual(overlayColumns('M3'), ['M3_measured_a', 'M3_simulated_a']);
+  assert.deepEqual(overlayMotors(['t_s', 'M1_measured_a', 'M1_simulated_a', 'M2_measured_a', 'total_measured_a', 'total_simulated_a']), ['M1', 'total']);
+  assert.deepEqual(parseIds(' a, b\nc;a  '), ['a', 'b', 'c']);
+  assert.deepEqual(addId(['a'], 'a'), ['a']);
+  assert.deepEqual(addId(['a'], 'b'), ['a', 'b']);
+});

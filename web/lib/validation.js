@@ -1,0 +1,131 @@
+// Pure helpers of the validation page: paper C's tables from a validation (Tables 3-6)
+// and from an architectures report (Table 7), the request's options from the form, and
+// the ids of validations kept for the architectures table. Unit-tested in Node.
+
+/** `(measured − simulated) / measured · 100`, MODEL.md 7; null when undefined. */
+export function errorPct(measured, simulated) {
+  if (!Number.isFinite(measured) || !Number.isFinite(simulated) || measured === 0) return null;
+  return ((measured - simulated) / measured) * 100;
+}
+
+/** A number from an input's text ('' → undefined; a decimal comma is accepted). */
+export function parseInput(text) {
+  const s = String(text ?? '').trim().replace(',', '.');
+  if (s === '') return undefined;
+  const v = Number(s);
+  return Number.isFinite(v) ? v : NaN;
+}
+
+/**
+ * The `options` of `POST /api/validations` from the form's texts: what is blank is left
+ * to the server's defaults (supply voltage: the experiment's, then the run's, then 12 V).
+ * Returns `{options, errors: [{path, message}]}`.
+ */
+export function buildOptions({ maxLagS, removeOffset, idleFromS, idleToS, filterWindowS, supplyV } = {}) {
+  const options = {};
+  const errors = [];
+  const number = (text, path, { min = 0, strict = false } = {}) => {
+    const v = parseInput(text);
+    if (v === undefined) return undefined;
+    if (Number.isNaN(v) || v < min || (strict && v <= min)) {
+      errors.push({ path, message: `must be a number ${strict ? '>' : '≥'} ${min}` });
+      return undefined;
+    }
+    return v;
+  };
+  const lag = number(maxLagS, 'options.max_lag_s');
+  if (lag !== undefined) options.max_lag_s = lag;
+  options.remove_offset = Boolean(removeOffset);
+  if (removeOffset) {
+    const a = number(idleFromS, 'options.idle_window_s');
+    const b = number(idleToS, 'options.idle_window_s');
+    if (a !== undefined && b !== undefined) {
+      if (b > a) options.idle_window_s = [a, b];
+      else errors.push({ path: 'options.idle_window_s', message: 'the idle window must end after it starts' });
+    } else if ((a === undefined) !== (b === undefined)) {
+      errors.push({ path: 'options.idle_window_s', message: 'give both the start and the end of the idle window, or neither' });
+    }
+  }
+  const filter = number(filterWindowS, 'options.filter_window_s');
+  if (filter !== undefined) options.filter_window_s = filter;
+  const supply = number(supplyV, 'options.supply_v', { strict: true });
+  if (supply !== undefined) options.supply_v = supply;
+  return { options, errors };
+}
+
+/** Paper C Tables 3-4: per motor RMSE, MAE, Pearson r and bias. */
+export function agreementRows(validation) {
+  return (validation?.motors || []).map((m) => ({
+    motor: m.motor, rmse_a: m.rmse_a, mae_a: m.mae_a, pearson: m.pearson, bias_a: m.bias_a,
+  }));
+}
+
+/**
+ * Paper C Tables 5-6: per motor and in total, mean |I| measured and simulated, the
+ * current error %, power measured and simulated and the power error %. The API gives
+ * per-motor powers but only the total's power error, so the motors' is computed here.
+ */
+export function balanceRows(validation) {
+  const rows = (validation?.motors || []).map((m) => ({
+    motor: m.motor,
+    measured_mean_abs_a: m.measured_mean_abs_a,
+    simulated_mean_abs_a: m.simulated_mean_abs_a,
+    current_error_pct: m.current_error_pct ?? errorPct(m.measured_mean_abs_a, m.simulated_mean_abs_a),
+    measured_power_w: m.measured_power_w,
+    simulated_power_w: m.simulated_power_w,
+    power_error_pct: m.power_error_pct ?? errorPct(m.measured_power_w, m.simulated_power_w),
+  }));
+  const t = validation?.total;
+  if (t) {
+    rows.push({
+      motor: 'total',
+      measured_mean_abs_a: t.measured_mean_abs_a,
+      simulated_mean_abs_a: t.simulated_mean_abs_a,
+      current_error_pct: t.current_error_pct ?? errorPct(t.measured_mean_abs_a, t.simulated_mean_abs_a),
+      measured_power_w: t.measured_power_w,
+      simulated_power_w: t.simulated_power_w,
+      power_error_pct: t.power_error_pct ?? errorPct(t.measured_power_w, t.simulated_power_w),
+    });
+  }
+  return rows;
+}
+
+/** Paper C Table 7 rows from `GET /api/reports/architectures`. */
+export function architectureRows(report) {
+  return (report?.rows || []).map((r, k) => ({
+    validation_id: r.validation_id,
+    architecture: r.architecture,
+    measured_w: r.measured_w,
+    simulated_w: r.simulated_w,
+    deviation_pct: r.deviation_pct,
+    reduction_measured_pct: k === 0 ? null : r.reduction_measured_pct,
+    reduction_simulated_pct: k === 0 ? null : r.reduction_simulated_pct,
+  }));
+}
+
+/** The overlay columns of one motor in a validation series (`M1_measured_a`, `M1_simulated_a`). */
+export function overlayColumns(motor) {
+  return [`${motor}_measured_a`, `${motor}_simulated_a`];
+}
+
+/** The motors (and `total`) a validation series has columns for, in order. */
+export function overlayMotors(columns) {
+  const out = [];
+  for (const c of columns || []) {
+    const m = /^(.+)_measured_a$/.exec(c);
+    if (m && (columns || []).includes(`${m[1]}_simulated_a`)) out.push(m[1]);
+  }
+  return out;
+}
+
+/** Ids pasted by a person: separated by commas, spaces or new lines, each once, in order. */
+export function parseIds(text) {
+  const seen = new Set();
+  for (const id of String(text ?? '').split(/[\s,;]+/)) if (id) seen.add(id);
+  return [...seen];
+}
+
+/** `ids` with `id` added at the end (once). */
+export function addId(ids, id) {
+  return ids.includes(id) ? ids.slice() : [...ids, id];
+}
