@@ -6,7 +6,7 @@ use common::*;
 use serde_json::Value;
 
 /// Every (method, path) the service serves (API.md plus the extensions).
-const ROUTES: [(&str, &str); 31] = [
+const ROUTES: [(&str, &str); 32] = [
     ("get", "/api/scenarios"),
     ("get", "/api/scenarios/{name}"),
     ("post", "/api/runs"),
@@ -26,6 +26,7 @@ const ROUTES: [(&str, &str); 31] = [
     ("get", "/api/mode-plans/{id}"),
     ("post", "/api/sizing"),
     ("post", "/api/experiments"),
+    ("post", "/api/experiments/preview"),
     ("get", "/api/experiments"),
     ("get", "/api/experiments/{id}"),
     ("delete", "/api/experiments/{id}"),
@@ -78,6 +79,7 @@ async fn the_openapi_document_parses_and_lists_every_route() {
         "ExperimentView",
         "ExperimentList",
         "ExperimentSeriesJson",
+        "ExperimentPreview",
         "CreateValidation",
         "ArchitecturesReport",
     ] {

@@ -495,18 +495,9 @@ fn parse_info(log: &ParsedLog) -> ParseInfo {
     }
 }
 
-/// Upload a measured log.
-#[utoipa::path(post, path = "/api/experiments", tag = "experiments",
-    params(UploadParams),
-    request_body(description = "`multipart/form-data` with a `file` part (the CSV) and an optional `meta` part (JSON `ExperimentMeta`), or the CSV itself as `text/csv` with the options as query parameters",
-        content((String = "text/csv"), (Object = "multipart/form-data"))),
-    responses(
-        (status = 201, description = "Stored; `Location` names it", body = ExperimentView),
-        (status = 400, body = ErrorBody),
-        (status = 413, description = "Larger than the upload limit", body = ErrorBody),
-        (status = 415, body = ErrorBody),
-        (status = 422, description = "A bad file: `details` has `line`, `column`, `column_name` and `expected`; or a bad option (`details.path`)", body = ErrorBody)))]
-pub async fn create_experiment(State(state): State<AppState>, req: Request) -> Result<Response> {
+/// Reads an upload (multipart or raw, under the upload limit) and checks its options: the
+/// common part of `POST /api/experiments` and `POST /api/experiments/preview`.
+async fn receive(state: &AppState, req: Request) -> Result<Received> {
     let kind = upload_kind(req.headers())?;
     let limit = state.config.upload_limit;
     let hint = content_length(req.headers());
@@ -553,17 +544,38 @@ pub async fn create_experiment(State(state): State<AppState>, req: Request) -> R
             received
         }
     };
+    Ok(received)
+}
+
+/// The parser's options from an upload's meta.
+fn log_options(meta: &ExperimentMeta) -> LogOptions {
+    LogOptions {
+        columns: meta.columns.clone(),
+        time_unit: meta.time_unit,
+        current_unit: meta.current_unit,
+    }
+}
+
+/// Upload a measured log.
+#[utoipa::path(post, path = "/api/experiments", tag = "experiments",
+    params(UploadParams),
+    request_body(description = "`multipart/form-data` with a `file` part (the CSV) and an optional `meta` part (JSON `ExperimentMeta`), or the CSV itself as `text/csv` with the options as query parameters",
+        content((String = "text/csv"), (Object = "multipart/form-data"))),
+    responses(
+        (status = 201, description = "Stored; `Location` names it", body = ExperimentView),
+        (status = 400, body = ErrorBody),
+        (status = 413, description = "Larger than the upload limit", body = ErrorBody),
+        (status = 415, body = ErrorBody),
+        (status = 422, description = "A bad file: `details` has `line`, `column`, `column_name` and `expected`; or a bad option (`details.path`)", body = ErrorBody)))]
+pub async fn create_experiment(State(state): State<AppState>, req: Request) -> Result<Response> {
+    let received = receive(&state, req).await?;
     let Received {
         file,
         filename,
         content_type,
         meta,
     } = received;
-    let options = LogOptions {
-        columns: meta.columns.clone(),
-        time_unit: meta.time_unit,
-        current_unit: meta.current_unit,
-    };
+    let options = log_options(&meta);
     // Parse and encode off the async threads; the buffer goes there and comes back.
     let (file, parsed) = tokio::task::spawn_blocking(move || {
         let parsed = parse_log(&file[..], &options).map(|log| {
@@ -609,6 +621,161 @@ pub async fn create_experiment(State(state): State<AppState>, req: Request) -> R
         axum::Json(view),
     )
         .into_response())
+}
+
+/// Rows of the parsed series that a preview shows.
+const PREVIEW_ROWS: usize = 10;
+
+/// What an upload would store, without storing it (`POST /api/experiments/preview`).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ExperimentPreview {
+    /// Role → the header it would be read from (detected, or as `meta.columns` says).
+    pub columns: BTreeMap<String, String>,
+    /// Every header of the file's header row, in file order (for a headerless file, the
+    /// names the parser gives its columns: `time`, `M1`..).
+    pub headers: Vec<String>,
+    /// The series' columns it would store (SI units): `t_s`, `M1_a`..`Mn_a`, `total_a`, `voltage_v`.
+    pub channels: Vec<String>,
+    pub units: Units,
+    pub delimiter: String,
+    pub decimal_comma: bool,
+    pub samples: usize,
+    pub duration_s: f64,
+    pub warnings: Vec<String>,
+    /// The first rows (at most 10) as role → value in SI units (s, A, V).
+    #[schema(value_type = Vec<Object>)]
+    pub rows: Vec<BTreeMap<String, f64>>,
+    pub filename: Option<String>,
+    /// Of the file as received.
+    pub size_bytes: usize,
+}
+
+/// Splits a line on `delimiter`, `"quoted"` fields with `""` escapes, trimmed.
+fn split_line(line: &str, delimiter: char) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut field = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        if quoted {
+            if c == '"' {
+                if chars.peek() == Some(&'"') {
+                    field.push('"');
+                    chars.next();
+                } else {
+                    quoted = false;
+                }
+            } else {
+                field.push(c);
+            }
+        } else if c == '"' && field.trim().is_empty() {
+            quoted = true;
+            field.clear();
+        } else if c == delimiter {
+            out.push(field.trim().to_string());
+            field.clear();
+        } else {
+            field.push(c);
+        }
+    }
+    out.push(field.trim().to_string());
+    while out.len() > 1 && out.last().is_some_and(|f| f.is_empty()) {
+        out.pop();
+    }
+    out
+}
+
+/// The file's header row: the first of its first lines (past blank and comment lines)
+/// that holds every header the mapping names. A headerless file gets the parser's names.
+fn header_row(file: &[u8], log: &ParsedLog) -> Vec<String> {
+    let wanted: Vec<&String> = log.columns.values().collect();
+    let text = String::from_utf8_lossy(&file[..file.len().min(256 * 1024)]);
+    for line in text.lines().take(64) {
+        let line = line.trim_start_matches('\u{feff}').trim_end_matches('\r');
+        let t = line.trim_start();
+        if t.is_empty() || t.starts_with('#') || t.starts_with("//") {
+            continue;
+        }
+        let fields = split_line(line, log.delimiter);
+        if wanted.iter().all(|w| fields.contains(w)) {
+            return fields;
+        }
+    }
+    let mut width = log.motors.len() + 1;
+    width += usize::from(log.total_a.is_some()) + usize::from(log.voltage_v.is_some());
+    (0..width)
+        .map(|k| {
+            if k == 0 {
+                "time".to_string()
+            } else {
+                format!("M{k}")
+            }
+        })
+        .collect()
+}
+
+fn preview_rows(log: &ParsedLog) -> Vec<BTreeMap<String, f64>> {
+    (0..log.samples().min(PREVIEW_ROWS))
+        .map(|k| {
+            let mut row = BTreeMap::new();
+            row.insert("time".to_string(), log.time_s[k]);
+            for (n, values) in &log.motors {
+                row.insert(format!("M{n}"), values[k]);
+            }
+            if let Some(v) = &log.total_a {
+                row.insert("total".to_string(), v[k]);
+            }
+            if let Some(v) = &log.voltage_v {
+                row.insert("voltage".to_string(), v[k]);
+            }
+            row
+        })
+        .collect()
+}
+
+/// Parse a log as an upload would, store nothing, and say what was read.
+#[utoipa::path(post, path = "/api/experiments/preview", tag = "experiments",
+    params(UploadParams),
+    request_body(description = "The same body as `POST /api/experiments`: `multipart/form-data` with a `file` part and an optional `meta` part, or the CSV as `text/csv` with the options as query parameters",
+        content((String = "text/csv"), (Object = "multipart/form-data"))),
+    responses(
+        (status = 200, description = "What the upload would store; nothing is stored", body = ExperimentPreview),
+        (status = 400, body = ErrorBody),
+        (status = 413, description = "Larger than the upload limit", body = ErrorBody),
+        (status = 415, body = ErrorBody),
+        (status = 422, description = "A bad file: `details` has `line`, `column`, `column_name` and `expected`; or a bad option (`details.path`)", body = ErrorBody)))]
+pub async fn preview_experiment(
+    State(state): State<AppState>,
+    req: Request,
+) -> Result<axum::Json<ExperimentPreview>> {
+    let Received {
+        file,
+        filename,
+        meta,
+        ..
+    } = receive(&state, req).await?;
+    let options = log_options(&meta);
+    let preview = tokio::task::spawn_blocking(move || -> Result<ExperimentPreview> {
+        let log = parse_log(&file[..], &options)?;
+        let info = parse_info(&log);
+        Ok(ExperimentPreview {
+            headers: header_row(&file, &log),
+            rows: preview_rows(&log),
+            samples: log.samples(),
+            duration_s: log.duration_s(),
+            columns: info.columns,
+            channels: info.channels,
+            units: info.units,
+            delimiter: info.delimiter,
+            decimal_comma: info.decimal_comma,
+            warnings: info.warnings,
+            filename,
+            size_bytes: file.len(),
+        })
+    })
+    .await
+    .map_err(|e| ApiError::Internal(e.into()))??;
+    Ok(axum::Json(preview))
 }
 
 #[derive(Debug, Deserialize, IntoParams)]

@@ -104,6 +104,7 @@ pub fn api_router() -> OpenApiRouter<AppState> {
             experiments::get_experiment,
             experiments::delete_experiment
         ))
+        .routes(routes!(experiments::preview_experiment))
         .routes(routes!(experiments::get_file))
         .routes(routes!(experiments::get_experiment_series))
         .routes(routes!(validations::create_validation))
