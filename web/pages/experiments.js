@@ -1,8 +1,398 @@
-// Placeholder until this page is written: says so instead of pretending.
-import { emptyState } from '../lib/dom.js';
+// Experiments: measured current logs. Drop a CSV (or choose it), see what the parser
+// reads (`POST /api/experiments/preview`: roles, units, delimiter, first rows), correct
+// the column mapping and units, store it (multipart `file` + `meta`), and browse the
+// stored logs with their currents plotted on a windowed series.
+import { ApiError, del, get, post } from '../lib/api.js';
+import { emptyState, errorState, field, h, pageHeader } from '../lib/dom.js';
+import { formatBytes, formatDuration, formatNumber, formatTimestamp } from '../lib/format.js';
+import { figureLinks, timePlot } from '../lib/plot.js';
+import { windowQuery } from '../lib/series.js';
+import {
+  buildMeta, channelLabel, cleanMapping, currentChannels, describeCsvError, headerUnit,
+  mappingProblems, roleLabel, roleUnit, roles, sameMapping, windowDownsample,
+} from '../lib/experiments.js';
 
 export const name = 'experiments';
 
-export default async function render(main) {
-  main.append(emptyState('This page is being built.'));
+const NONE = '';
+
+export default async function render(main, { query, signal }) {
+  const selectedId = query.get('id');
+  const uploadSection = h('section', { id: 'upload', 'aria-labelledby': 'upload-title' });
+  const listSection = h('section', { id: 'stored', 'aria-labelledby': 'stored-title' },
+    h('h2', { id: 'stored-title', text: 'Stored logs' }));
+  const list = h('div', { id: 'experiments-list' });
+  const detail = h('section', { id: 'experiment-detail', 'aria-live': 'polite' });
+  listSection.append(list);
+  main.append(pageHeader('Measured logs'), uploadSection, listSection, detail);
+
+  const cleanups = [];
+  let scenarios = [];
+  try {
+    scenarios = await get('/api/scenarios', { signal });
+  } catch (err) {
+    if (err.name === 'AbortError') throw err;
+    // The optional scenario select stays a free text field.
+  }
+  buildUpload(uploadSection, { scenarios, onStored: (id) => { location.hash = `#/experiments?id=${encodeURIComponent(id)}`; } });
+  await loadList();
+  if (selectedId) await showExperiment(selectedId);
+  return () => { for (const c of cleanups) c(); };
+
+  async function loadList(cursor) {
+    let page;
+    try {
+      const q = new URLSearchParams({ limit: '50' });
+      if (cursor) q.set('cursor', cursor);
+      page = await get(`/api/experiments?${q}`, { signal });
+    } catch (err) {
+      if (err.name === 'AbortError') return;
+      list.replaceChildren(errorState(`Could not load the stored logs: ${err.message}`));
+      return;
+    }
+    if (!cursor) list.replaceChildren();
+    if (!page.items.length && !cursor) {
+      list.append(emptyState('No measured logs yet. Drop a CSV log above (a time column and motor currents) to store one.'));
+      return;
+    }
+    let tbody = list.querySelector('tbody');
+    if (!tbody) {
+      tbody = h('tbody');
+      list.append(h('table', { class: 'data', id: 'experiments-table' },
+        h('caption', { text: 'Stored logs, newest first' }),
+        h('thead', {}, h('tr', {}, [['Name', 'left'], ['Samples'], ['Duration [s]'], ['File size'], ['Created'], ['Columns', 'left'], ['Downloads', 'left'], ['']].map(([t, cls]) =>
+          h('th', { scope: 'col', class: cls || null }, t)))),
+        tbody));
+    }
+    for (const e of page.items) tbody.append(row(e));
+    list.querySelector('.more')?.remove();
+    if (page.next_cursor) list.append(h('p', { class: 'more' }, h('button', { type: 'button', onclick: () => loadList(page.next_cursor) }, 'Show older logs')));
+  }
+
+  function row(e) {
+    const remove = h('button', { type: 'button', class: 'danger', 'aria-label': `Delete log ${e.name}` }, 'Delete');
+    const message = h('div', { class: 'row-message', 'aria-live': 'polite' });
+    const tr = h('tr', { dataset: { experimentId: e.id }, 'aria-current': e.id === selectedId ? 'true' : null },
+      h('td', { class: 'left' }, h('a', { href: `#/experiments?id=${encodeURIComponent(e.id)}` }, e.name)),
+      h('td', { dataset: { col: 'samples' } }, e.samples.toLocaleString()),
+      h('td', { dataset: { col: 'duration_s' } }, formatNumber(e.duration_s, 5)),
+      h('td', { dataset: { col: 'size_bytes' }, title: `${e.size_bytes} bytes` }, formatBytes(e.size_bytes)),
+      h('td', {}, formatTimestamp(e.created_at)),
+      h('td', { class: 'left' }, Object.keys(e.columns || {}).join(', ')),
+      h('td', { class: 'left' },
+        h('a', { href: `/api/experiments/${e.id}/file`, download: e.filename || '' }, 'original file'), ' · ',
+        h('a', { href: `/api/experiments/${e.id}/series?format=csv`, download: `${e.id}-series.csv` }, 'series (CSV, SI)')),
+      h('td', {}, remove, message));
+    remove.addEventListener('click', async () => {
+      if (!confirm(`Delete the log “${e.name}” with its file and series?`)) return;
+      await remove_(false);
+    });
+    async function remove_(cascade) {
+      message.replaceChildren();
+      try {
+        await del(`/api/experiments/${e.id}${cascade ? '?cascade=true' : ''}`);
+        tr.remove();
+        if (e.id === selectedId) detail.replaceChildren();
+        if (!list.querySelector('tbody tr')) loadList();
+      } catch (err) {
+        if (err instanceof ApiError && err.status === 409) {
+          const n = (err.details.validations || []).length;
+          const cascadeButton = h('button', { type: 'button', class: 'danger' }, `Delete with its ${n} validation${n === 1 ? '' : 's'}`);
+          cascadeButton.addEventListener('click', () => {
+            if (confirm(`Delete the log “${e.name}” and the ${n} validation(s) that use it?`)) remove_(true);
+          });
+          message.append(h('p', { class: 'field-error', role: 'alert' }, err.message), cascadeButton);
+        } else {
+          message.append(h('p', { class: 'field-error', role: 'alert' }, `Could not delete: ${err.message}`));
+        }
+      }
+    }
+    return tr;
+  }
+
+  async function showExperiment(id) {
+    detail.replaceChildren(h('p', { class: 'loading', text: 'Loading the log…' }));
+    let e;
+    try {
+      e = await get(`/api/experiments/${encodeURIComponent(id)}`, { signal });
+    } catch (err) {
+      if (err.name === 'AbortError') return;
+      detail.replaceChildren(errorState(err.status === 404 ? `There is no stored log ${id}.` : `Could not load the log: ${err.message}`));
+      return;
+    }
+    const channels = currentChannels(e.channels);
+    const figureUrl = `/api/experiments/${e.id}/figures/currents`;
+    detail.replaceChildren(
+      h('h2', { text: `Log “${e.name}”` }),
+      h('div', { class: 'cards' },
+        card('Samples', e.samples.toLocaleString()),
+        card('Duration', formatDuration(e.duration_s)),
+        card('File size', formatBytes(e.size_bytes)),
+        card('Read as', `${e.delimiter === '\t' ? 'tab' : `“${e.delimiter}”`} delimited${e.decimal_comma ? ', decimal comma' : ''}; time in ${e.units?.time}, current in ${e.units?.current}`),
+        e.supply_v ? card('Supply voltage', `${formatNumber(e.supply_v)} V`) : null,
+        e.scenario ? card('Scenario', e.scenario) : null),
+      table2('Column mapping', ['Role', 'Header in the file'], Object.entries(e.columns || {}).map(([role, header]) => [role, header]), 'stored-mapping'),
+      e.warnings?.length ? h('ul', { class: 'warnings' }, e.warnings.map((w) => h('li', { text: w }))) : null,
+      h('p', {}, 'Server figure of the currents: ', figureLinks(figureUrl)),
+      h('p', {}, h('a', { class: 'button', href: `#/validations?experiment=${encodeURIComponent(e.id)}` }, 'Validate against a run')));
+    if (!channels.length) {
+      detail.append(emptyState('This log has no current columns to plot.'));
+      return;
+    }
+    const loading = h('p', { class: 'loading', text: `Loading the currents (${e.samples.toLocaleString()} samples)…` });
+    const plotBox = h('div', { id: 'experiment-plot' }, loading);
+    detail.append(plotBox);
+    // The plot loads after the page is ready: a long log must not hold the page.
+    let destroyed = false;
+    let plot = null;
+    cleanups.push(() => { destroyed = true; plot?.destroy(); });
+    timePlot(plotBox, {
+      title: 'Measured currents', yLabel: 'current [A]', labels: channels.map(channelLabel),
+      fetchData: experimentFetcher(`/api/experiments/${e.id}/series`, channels, signal), figureUrl, id: 'currents-plot',
+    }).then((p) => {
+      loading.remove();
+      if (destroyed) p.destroy(); else plot = p;
+    }, (err) => {
+      if (err.name === 'AbortError' || destroyed) return;
+      plotBox.replaceChildren(errorState(`Could not plot the currents: ${err.message}`));
+    });
+  }
+}
+
+function card(label, value) {
+  return h('div', { class: 'card' }, h('div', { class: 'value', text: value }), h('div', { class: 'label', text: label }));
+}
+
+function table2(caption, headers, rows, id) {
+  return h('table', { class: 'data', id },
+    h('caption', { text: caption }),
+    h('thead', {}, h('tr', {}, headers.map((t) => h('th', { scope: 'col', class: 'left' }, t)))),
+    h('tbody', {}, rows.map((r) => h('tr', {}, r.map((c) => h('td', { class: 'left' }, c))))));
+}
+
+/**
+ * `fetchData` for the experiment's series: the windowed route (`max_points`, `from_s`,
+ * `to_s`) when the server has it; otherwise the whole series once, cut and downsampled
+ * here (older servers refuse the unknown parameters with 400 `bad_query`).
+ */
+export function experimentFetcher(url, columns, pageSignal) {
+  let whole = null;
+  let windowed = true;
+  return async ({ fromS, toS, widthPx, signal: plotSignal }) => {
+    const signal = pageSignal && plotSignal && AbortSignal.any ? AbortSignal.any([pageSignal, plotSignal]) : plotSignal;
+    const q = windowQuery({ fromS, toS, widthPx });
+    if (windowed) {
+      const response = await fetch(`${url}?${q}`, { signal, headers: { Accept: 'application/json' } });
+      if (response.ok) {
+        const body = await response.json();
+        const x = body.data.t_s || [];
+        return { x, ys: columns.map((c) => body.data[c] || new Array(x.length).fill(null)), totalSamples: body.total_samples ?? body.samples };
+      }
+      const err = await response.json().catch(() => ({}));
+      if (response.status !== 400) throw new Error(err?.error?.message || `HTTP ${response.status}`);
+      windowed = false;
+    }
+    if (!whole) {
+      const response = await fetch(`${url}?format=json`, { signal, headers: { Accept: 'application/json' } });
+      if (!response.ok) {
+        const err = await response.json().catch(() => ({}));
+        throw new Error(err?.error?.message || `HTTP ${response.status}`);
+      }
+      const body = await response.json();
+      whole = { x: Float64Array.from(body.data.t_s || []), ys: columns.map((c) => Float64Array.from(body.data[c] || [])), samples: body.samples };
+    }
+    const cut = windowDownsample(whole.x, whole.ys, { fromS, toS, maxPoints: Number(q.get('max_points')) });
+    return { ...cut, totalSamples: whole.samples };
+  };
+}
+
+/** The upload form: drop zone and file input → preview → corrected mapping → store. */
+function buildUpload(section, { scenarios, onStored }) {
+  const input = h('input', { type: 'file', id: 'log-file', name: 'file', accept: '.csv,.txt,.tsv,text/csv,text/plain' });
+  const zone = h('div', { class: 'dropzone', id: 'dropzone', 'aria-describedby': 'dropzone-hint' },
+    h('p', {}, h('strong', { text: 'Drop a CSV log here' })),
+    h('p', {}, h('label', { for: 'log-file' }, 'or choose a file: '), input),
+    h('p', { class: 'hint', id: 'dropzone-hint', text: 'A time column and per-motor currents (M1..M4, or a total), any of , ; or tab as delimiter, decimal commas, units in the headers ([mA], (s)). Nothing is stored before you press Store.' }));
+  const status = h('div', { id: 'upload-status', 'aria-live': 'polite' });
+  const previewBox = h('div', { id: 'preview' });
+  section.append(h('h2', { id: 'upload-title', text: 'Add a measured log' }), zone, status, previewBox);
+
+  let file = null;
+  let preview = null;
+  let detected = null;
+
+  zone.addEventListener('dragover', (e) => { e.preventDefault(); zone.classList.add('dragover'); });
+  zone.addEventListener('dragenter', (e) => { e.preventDefault(); zone.classList.add('dragover'); });
+  zone.addEventListener('dragleave', () => zone.classList.remove('dragover'));
+  zone.addEventListener('drop', (e) => {
+    e.preventDefault();
+    zone.classList.remove('dragover');
+    const dropped = e.dataTransfer?.files?.[0];
+    if (dropped) choose(dropped);
+  });
+  input.addEventListener('change', () => { if (input.files?.[0]) choose(input.files[0]); });
+
+  async function choose(f) {
+    file = f;
+    preview = null;
+    detected = null;
+    previewBox.replaceChildren();
+    status.replaceChildren(h('p', { class: 'loading', text: `Reading ${f.name} (${formatBytes(f.size)})…` }));
+    await runPreview({});
+  }
+
+  function formData(meta) {
+    const data = new FormData();
+    data.append('file', file, file.name);
+    if (meta && Object.keys(meta).length) data.append('meta', new Blob([JSON.stringify(meta)], { type: 'application/json' }));
+    return data;
+  }
+
+  async function runPreview(meta) {
+    try {
+      const answer = await post('/api/experiments/preview', formData(meta));
+      preview = answer;
+      if (!detected) detected = answer;
+      status.replaceChildren();
+      renderPreview(meta);
+    } catch (err) {
+      showError(err, 'The file could not be read');
+    }
+  }
+
+  function showError(err, what) {
+    const text = err instanceof ApiError && err.code === 'invalid_csv' ? describeCsvError(err)
+      : err instanceof ApiError && err.status === 404 && err.code === 'no_route' ? 'This server has no preview route (POST /api/experiments/preview); store the file directly to see how it is read.'
+        : err.message;
+    status.replaceChildren(h('div', { class: 'error-state upload-error', role: 'alert', id: 'upload-error' },
+      h('p', {}, h('strong', { text: `${what}: ` }), text),
+      err instanceof ApiError && err.details?.line ? h('p', { class: 'hint', text: `HTTP ${err.status} ${err.code}` }) : null));
+  }
+
+  function renderPreview(meta) {
+    const p = preview;
+    const motorCount = Math.max(4, ...Object.keys(p.columns).filter((r) => /^M\d+$/.test(r)).map((r) => Number(r.slice(1))));
+    const allRoles = roles(motorCount);
+    const selects = {};
+    const mappingRows = allRoles.map((role) => {
+      const select = h('select', { id: `role-${role}`, name: `role-${role}`, 'data-path': `meta.columns.${role}`, 'aria-label': `Column for ${roleLabel(role)}` },
+        h('option', { value: NONE }, '— none —'),
+        p.headers.map((hd) => h('option', { value: hd }, hd)));
+      select.value = p.columns[role] || NONE;
+      selects[role] = select;
+      const unitCell = h('td', { class: 'left', dataset: { col: 'unit' } }, headerUnit(select.value) || (select.value ? h('span', { class: 'muted' }, 'none in header') : '—'));
+      select.addEventListener('change', () => {
+        unitCell.textContent = headerUnit(select.value) || (select.value ? 'none in header' : '—');
+        markChanged();
+      });
+      const detectedHeader = detected?.columns?.[role];
+      return h('tr', { dataset: { role } },
+        h('th', { scope: 'row', class: 'left' }, `${role}`, h('span', { class: 'muted' }, ` (${roleLabel(role)})`)),
+        h('td', { class: 'left' }, select),
+        unitCell,
+        h('td', { class: 'left muted' }, detectedHeader ? `detected: ${detectedHeader}` : 'not detected'));
+    });
+    const unmapped = p.headers.filter((hd) => !Object.values(p.columns).includes(hd));
+
+    const timeUnit = h('select', { id: 'time-unit', name: 'time_unit', 'data-path': 'meta.time_unit' },
+      h('option', { value: '' }, `as detected (${detected?.units?.time || p.units.time})`), h('option', { value: 's' }, 's'), h('option', { value: 'ms' }, 'ms'));
+    timeUnit.value = meta.time_unit || '';
+    const currentUnit = h('select', { id: 'current-unit', name: 'current_unit', 'data-path': 'meta.current_unit' },
+      h('option', { value: '' }, `as detected (${detected?.units?.current || p.units.current})`), h('option', { value: 'A' }, 'A'), h('option', { value: 'mA' }, 'mA'));
+    currentUnit.value = meta.current_unit || '';
+    const nameInput = h('input', { type: 'text', id: 'log-name', name: 'name', value: meta.name ?? (file.name || ''), maxlength: 200, 'data-path': 'meta.name', required: true });
+    const robotInput = h('input', { type: 'text', id: 'log-robot', name: 'robot', value: meta.robot || '', 'data-path': 'meta.robot', placeholder: 'e.g. mecanum test platform' });
+    const scenarioInput = scenarios.length
+      ? h('select', { id: 'log-scenario', name: 'scenario', 'data-path': 'meta.scenario' }, h('option', { value: '' }, '— none —'), scenarios.map((s) => h('option', { value: s.name }, `${s.name}${s.title ? ` — ${s.title}` : ''}`)))
+      : h('input', { type: 'text', id: 'log-scenario', name: 'scenario', 'data-path': 'meta.scenario' });
+    scenarioInput.value = meta.scenario || '';
+    const supplyInput = h('input', { type: 'number', id: 'log-supply', name: 'supply_v', step: 'any', min: 0, value: meta.supply_v ?? '', 'data-path': 'meta.supply_v', placeholder: 'from the validation' });
+    const problems = h('div', { id: 'mapping-problems', 'aria-live': 'polite' });
+    const refresh = h('button', { type: 'button', id: 'refresh-preview' }, 'Update preview');
+    const store = h('button', { type: 'submit', class: 'primary', id: 'store-log' }, 'Store');
+    const changedNote = h('span', { class: 'hint', id: 'changed-note' });
+
+    const form = h('form', { id: 'preview-form', 'aria-labelledby': 'preview-title', novalidate: true },
+      h('h3', { id: 'preview-title', text: `Preview of ${file.name}` }),
+      h('div', { class: 'cards', id: 'preview-facts' },
+        card('Delimiter', p.delimiter === '\t' ? 'tab' : `“${p.delimiter}”`),
+        card('Decimal comma', p.decimal_comma ? 'yes' : 'no'),
+        card('Samples', p.samples.toLocaleString()),
+        card('Duration', formatDuration(p.duration_s)),
+        card('Units read', `time ${p.units.time}, current ${p.units.current}`)),
+      p.warnings?.length ? h('ul', { class: 'warnings', id: 'preview-warnings' }, p.warnings.map((w) => h('li', { text: w }))) : null,
+      unmapped.length ? h('p', { class: 'warnings', id: 'unmapped' }, `Columns not used: ${unmapped.join(', ')}. Map them below if they hold a current.`) : null,
+      h('table', { class: 'data', id: 'mapping-table' },
+        h('caption', { text: 'Column mapping: the file’s column for each role' }),
+        h('thead', {}, h('tr', {}, ['Role', 'Column in the file', 'Unit in the header', 'Detected'].map((t) => h('th', { scope: 'col', class: 'left' }, t)))),
+        h('tbody', {}, mappingRows)),
+      problems,
+      h('fieldset', {}, h('legend', { text: 'Units and details' }),
+        h('div', { class: 'grid' },
+          field('Time unit', timeUnit, { hint: 'overrides the header' }),
+          field('Current unit', currentUnit, { hint: 'overrides the headers' }),
+          field('Name', nameInput),
+          field('Robot (optional)', robotInput),
+          field('Scenario (optional)', scenarioInput),
+          field('Supply voltage (optional)', supplyInput, { unit: 'V' }))),
+      rowsTable(p),
+      h('div', { class: 'actions' }, refresh, store, changedNote));
+    previewBox.replaceChildren(form);
+
+    function currentMeta() {
+      const columns = {};
+      for (const [role, select] of Object.entries(selects)) columns[role] = select.value;
+      return buildMeta({
+        name: nameInput.value, robot: robotInput.value, scenario: scenarioInput.value, supplyV: supplyInput.value,
+        columns, timeUnit: timeUnit.value, currentUnit: currentUnit.value,
+      });
+    }
+    function checkMapping() {
+      const columns = {};
+      for (const [role, select] of Object.entries(selects)) columns[role] = select.value;
+      const list = mappingProblems(columns);
+      problems.replaceChildren(...list.map((m) => h('p', { class: 'field-error', role: 'alert', text: m })));
+      return list.length === 0;
+    }
+    function markChanged() {
+      checkMapping();
+      const m = currentMeta();
+      const shown = sameMapping(m.columns, preview.columns) && (m.time_unit || '') === (meta.time_unit || '') && (m.current_unit || '') === (meta.current_unit || '');
+      changedNote.textContent = shown ? '' : 'Changed: the first rows below are from the previous mapping until you update the preview.';
+    }
+    timeUnit.addEventListener('change', markChanged);
+    currentUnit.addEventListener('change', markChanged);
+    refresh.addEventListener('click', () => {
+      if (!checkMapping()) return;
+      const m = currentMeta();
+      runPreview({ ...m, columns: cleanMapping(m.columns) });
+    });
+    form.addEventListener('submit', async (e) => {
+      e.preventDefault();
+      if (!checkMapping()) return;
+      const m = currentMeta();
+      store.disabled = true;
+      status.replaceChildren(h('p', { class: 'loading', text: 'Storing…' }));
+      try {
+        const stored = await post('/api/experiments', formData(m));
+        status.replaceChildren(h('p', { class: 'ok', role: 'status', id: 'stored-note', dataset: { experimentId: stored.id } },
+          `Stored “${stored.name}”: ${stored.samples.toLocaleString()} samples, ${formatDuration(stored.duration_s)}.`));
+        onStored(stored.id);
+      } catch (err) {
+        store.disabled = false;
+        showError(err, 'Not stored');
+      }
+    });
+    checkMapping();
+  }
+}
+
+/** The preview's first rows in SI units, one column per role read. */
+function rowsTable(p) {
+  const order = roles(16).filter((r) => p.rows.some((row) => r in row));
+  if (!p.rows.length) return emptyState('The file has no data rows.');
+  return h('table', { class: 'data', id: 'preview-rows' },
+    h('caption', { text: `First ${p.rows.length} rows as read (SI units)` }),
+    h('thead', {}, h('tr', {}, order.map((r) => h('th', { scope: 'col', dataset: { role: r } }, `${r} [${roleUnit(r)}]`)))),
+    h('tbody', {}, p.rows.map((row) => h('tr', {}, order.map((r) => h('td', { dataset: { role: r } }, formatNumber(row[r], 6)))))));
 }

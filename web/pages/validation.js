@@ -1,8 +1,303 @@
-// Placeholder until this page is written: says so instead of pretending.
-import { emptyState } from '../lib/dom.js';
+// Validation: a finished run against a measured log (MODEL.md 7, paper C). `#/validations`
+// picks the run, the log and the options and runs it; `#/validations/ID` shows paper C's
+// Tables 3-6 for it with the measured-vs-simulated overlays per motor; both show Table 7
+// (architectures) built from validations of this browser session or pasted ids.
+import { ApiError, get, post } from '../lib/api.js';
+import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
+import { formatNumber, formatTimestamp } from '../lib/format.js';
+import { timePlot } from '../lib/plot.js';
+import { windowQuery } from '../lib/series.js';
+import {
+  addId, agreementRows, architectureRows, balanceRows, buildOptions, overlayColumns, overlayMotors, parseIds,
+} from '../lib/validation.js';
 
 export const name = 'validation';
 
-export default async function render(main) {
-  main.append(emptyState('This page is being built.'));
+const SESSION_KEY = 'omnisim.validations';
+
+/** Fixed decimals per quantity: what the tables show (and the tests read back). */
+const DECIMALS = { a: 3, pearson: 3, w: 2, pct: 1, s: 3 };
+
+function fixed(value, decimals) {
+  return typeof value === 'number' && Number.isFinite(value) ? value.toFixed(decimals) : '—';
+}
+
+function sessionIds() {
+  try {
+    const ids = JSON.parse(sessionStorage.getItem(SESSION_KEY) || '[]');
+    return Array.isArray(ids) ? ids.filter((x) => typeof x === 'string') : [];
+  } catch {
+    return [];
+  }
+}
+
+function remember(id, label) {
+  const ids = addId(sessionIds(), id);
+  sessionStorage.setItem(SESSION_KEY, JSON.stringify(ids));
+  if (label) sessionStorage.setItem(`${SESSION_KEY}.${id}`, label);
+}
+
+export default async function render(main, { params, query, signal }) {
+  const [id] = params;
+  const cleanups = [];
+  if (id) {
+    main.append(pageHeader('Validation', h('a', { class: 'button', href: '#/validations' }, 'New validation')));
+    await renderValidation(main, id, { signal, cleanups });
+  } else {
+    main.append(pageHeader('Validation: simulated vs measured'));
+    await renderForm(main, { query, signal });
+  }
+  renderArchitectures(main, { current: id });
+  return () => { for (const c of cleanups) c(); };
+}
+
+async function renderForm(main, { query, signal }) {
+  let runs;
+  let experiments;
+  try {
+    [runs, experiments] = await Promise.all([
+      get('/api/runs?status=done&limit=200', { signal }),
+      get('/api/experiments?limit=200', { signal }),
+    ]);
+  } catch (err) {
+    if (err.name === 'AbortError') throw err;
+    main.append(errorState(`Could not load the runs and logs: ${err.message}`));
+    return;
+  }
+  if (!runs.items.length || !experiments.items.length) {
+    main.append(emptyState(
+      !runs.items.length && !experiments.items.length ? 'A validation needs a finished run and a stored measured log: there are neither yet.'
+        : !runs.items.length ? 'A validation needs a finished run: there is none yet.' : 'A validation needs a stored measured log: there is none yet.',
+      h('a', { class: 'button', href: '#/new' }, 'New run'), ' ', h('a', { class: 'button', href: '#/experiments' }, 'Add a measured log')));
+    return;
+  }
+  const run = h('select', { id: 'val-run', name: 'run_id', 'data-path': 'run_id', required: true },
+    runs.items.map((r) => h('option', { value: r.id }, `${r.scenario || r.label || 'inline robot'} · ${r.id.slice(0, 8)} · ${formatTimestamp(r.created_at)}`)));
+  const experiment = h('select', { id: 'val-experiment', name: 'experiment_id', 'data-path': 'experiment_id', required: true },
+    experiments.items.map((e) => h('option', { value: e.id }, `${e.name} · ${e.samples.toLocaleString()} samples · ${e.id.slice(0, 8)}`)));
+  if (query.get('run')) run.value = query.get('run');
+  if (query.get('experiment')) experiment.value = query.get('experiment');
+  const maxLag = h('input', { type: 'number', id: 'val-max-lag', step: 'any', min: 0, value: '0.5', 'data-path': 'options.max_lag_s' });
+  const removeOffset = h('input', { type: 'checkbox', id: 'val-remove-offset', 'data-path': 'options.remove_offset' });
+  const idleFrom = h('input', { type: 'number', id: 'val-idle-from', step: 'any', min: 0, placeholder: '0', disabled: true, 'data-path': 'options.idle_window_s' });
+  const idleTo = h('input', { type: 'number', id: 'val-idle-to', step: 'any', min: 0, placeholder: '0.1', disabled: true, 'data-path': 'options.idle_window_s' });
+  const filter = h('input', { type: 'number', id: 'val-filter', step: 'any', min: 0, value: '0', 'data-path': 'options.filter_window_s' });
+  const supply = h('input', { type: 'number', id: 'val-supply', step: 'any', min: 0, placeholder: 'the log’s, else the run’s, else 12', 'data-path': 'options.supply_v' });
+  removeOffset.addEventListener('change', () => { idleFrom.disabled = idleTo.disabled = !removeOffset.checked; });
+  const submit = h('button', { type: 'submit', class: 'primary', id: 'run-validation' }, 'Run the validation');
+  const status = h('div', { 'aria-live': 'polite', id: 'validation-status' });
+  const form = h('form', { id: 'validation-form', novalidate: true },
+    h('div', { class: 'columns-2' }, field('Simulation run (done)', run), field('Measured log', experiment)),
+    h('fieldset', {}, h('legend', { text: 'Options' }),
+      h('div', { class: 'grid' },
+        field('Maximum lag', maxLag, { unit: 's', hint: 'the lag is searched within ± this; 0 = none' }),
+        h('div', { class: 'field checkbox' }, h('label', { for: removeOffset.id }, removeOffset, ' Remove the sensor offset'),
+          h('p', { class: 'hint', text: 'subtracts each channel’s mean over an idle window' })),
+        field('Idle window start', idleFrom, { unit: 's', hint: 'default: the log’s first 0.1 s' }),
+        field('Idle window end', idleTo, { unit: 's' }),
+        field('Filter window', filter, { unit: 's', hint: 'centred moving average; 0 = none' }),
+        field('Supply voltage', supply, { unit: 'V', hint: 'for the power U·mean|I|' }))),
+    h('div', { class: 'actions' }, submit), status);
+  main.append(form);
+  form.addEventListener('submit', async (e) => {
+    e.preventDefault();
+    clearFieldErrors(form);
+    const { options, errors } = buildOptions({
+      maxLagS: maxLag.value, removeOffset: removeOffset.checked, idleFromS: idleFrom.value, idleToS: idleTo.value,
+      filterWindowS: filter.value, supplyV: supply.value,
+    });
+    if (errors.length) {
+      showFieldErrors(form, { message: errors[0].message, details: { errors } });
+      return;
+    }
+    submit.disabled = true;
+    status.replaceChildren(h('p', { class: 'loading', text: 'Comparing…' }));
+    try {
+      const v = await post('/api/validations', { run_id: run.value, experiment_id: experiment.value, options });
+      const e = experiments.items.find((x) => x.id === experiment.value);
+      remember(v.id, `${v.architecture || ''} · ${e ? e.name : v.experiment_id.slice(0, 8)}`);
+      location.hash = `#/validations/${v.id}`;
+    } catch (err) {
+      submit.disabled = false;
+      status.replaceChildren();
+      if (err instanceof ApiError) showFieldErrors(form, err);
+      else status.append(errorState(err.message));
+    }
+  });
+}
+
+async function renderValidation(main, id, { signal, cleanups }) {
+  let v;
+  try {
+    v = await get(`/api/validations/${encodeURIComponent(id)}`, { signal });
+  } catch (err) {
+    if (err.name === 'AbortError') throw err;
+    main.append(errorState(err.status === 404 ? `There is no validation ${id}.` : `Could not load the validation: ${err.message}`,
+      h('a', { href: '#/validations' }, 'Run a validation')));
+    return;
+  }
+  remember(v.id, sessionStorage.getItem(`${SESSION_KEY}.${v.id}`) || `${v.architecture || ''} · ${v.experiment_id.slice(0, 8)}`);
+  const section = h('section', { id: 'validation-result', dataset: { validationId: v.id } });
+  main.append(section);
+  section.append(
+    h('p', {}, 'Run ', h('a', { href: `#/runs/${v.run_id}` }, v.run_id.slice(0, 8)), ' against log ',
+      h('a', { href: `#/experiments?id=${encodeURIComponent(v.experiment_id)}` }, v.experiment_id.slice(0, 8)),
+      v.architecture ? ` · ${v.architecture}` : ''),
+    h('div', { class: 'cards', id: 'validation-facts' },
+      card('Lag found', `${fixed(v.lag_s, DECIMALS.s)} s`, 'lag_s'),
+      card('Overlap', `${fixed(v.overlap_s, DECIMALS.s)} s`, 'overlap_s'),
+      v.samples != null ? card('Samples compared', Number(v.samples).toLocaleString(), 'samples') : null,
+      v.lag_correlation != null ? card('Correlation at the lag', fixed(v.lag_correlation, 3), 'lag_correlation') : null,
+      card('Supply voltage', `${formatNumber(v.options?.supply_v)} V`, 'supply_v')),
+    v.warnings?.length ? h('ul', { class: 'warnings', id: 'validation-warnings' }, v.warnings.map((w) => h('li', { text: w }))) : null,
+    numbersTable('agreement-table', 'Agreement per motor (paper C Tables 3–4)', [
+      ['motor', 'Motor', null],
+      ['rmse_a', 'RMSE [A]', DECIMALS.a],
+      ['mae_a', 'MAE [A]', DECIMALS.a],
+      ['pearson', 'Pearson r [–]', DECIMALS.pearson],
+      ['bias_a', 'Bias [A]', DECIMALS.a],
+    ], agreementRows(v)),
+    numbersTable('balance-table', 'Current and power balance (paper C Tables 5–6)', [
+      ['motor', 'Motor', null],
+      ['measured_mean_abs_a', 'Measured mean |I| [A]', DECIMALS.a],
+      ['simulated_mean_abs_a', 'Simulated mean |I| [A]', DECIMALS.a],
+      ['current_error_pct', 'Current error [%]', DECIMALS.pct],
+      ['measured_power_w', 'Measured power [W]', DECIMALS.w],
+      ['simulated_power_w', 'Simulated power [W]', DECIMALS.w],
+      ['power_error_pct', 'Power error [%]', DECIMALS.pct],
+    ], balanceRows(v)),
+    h('p', { class: 'hint', text: 'Errors are (measured − simulated) / measured · 100 %; power is U · mean|I|. Pearson r is “—” when a series is constant (see the warnings).' }));
+  const overlays = h('div', { id: 'overlays' }, h('h2', { text: 'Simulated vs measured current per motor (paper C Figures 12, 17)' }));
+  section.append(overlays);
+  await renderOverlays(overlays, v, { signal, cleanups });
+}
+
+function card(label, value, key) {
+  return h('div', { class: 'card', dataset: { key } }, h('div', { class: 'value', text: value }), h('div', { class: 'label', text: label }));
+}
+
+function numbersTable(id, caption, columns, rows) {
+  return h('table', { class: 'data', id },
+    h('caption', { text: caption }),
+    h('thead', {}, h('tr', {}, columns.map(([, label, d]) => h('th', { scope: 'col', class: d == null ? 'left' : null }, label)))),
+    h('tbody', {}, rows.map((r) => h('tr', { dataset: { motor: r.motor }, class: r.motor === 'total' ? 'total-row' : null },
+      columns.map(([key, , d]) => (d == null
+        ? h('th', { scope: 'row', class: 'left', dataset: { col: key } }, r[key])
+        : h('td', { dataset: { col: key } }, fixed(r[key], d))))))));
+}
+
+async function renderOverlays(box, v, { signal, cleanups }) {
+  const url = `/api/validations/${encodeURIComponent(v.id)}/series`;
+  let first;
+  try {
+    const response = await fetch(`${url}?${windowQuery({ widthPx: 900 })}`, { signal, headers: { Accept: 'application/json' } });
+    if (response.status === 404 || response.status === 405) {
+      const body = await response.json().catch(() => ({}));
+      const noRoute = body?.error?.code === 'no_route' || response.status === 405;
+      box.append(emptyState(noRoute
+        ? 'This server does not serve validation series yet (GET /api/validations/{id}/series), so the overlays cannot be drawn. The tables above are complete.'
+        : `No series for this validation: ${body?.error?.message || 'not found'}.`));
+      return;
+    }
+    if (!response.ok) {
+      const body = await response.json().catch(() => ({}));
+      box.append(errorState(`Could not load the aligned series: ${body?.error?.message || `HTTP ${response.status}`}`));
+      return;
+    }
+    first = await response.json();
+  } catch (err) {
+    if (err.name === 'AbortError') throw err;
+    box.append(errorState(`Could not load the aligned series: ${err.message}`));
+    return;
+  }
+  const motors = overlayMotors(first.columns || Object.keys(first.data || {}));
+  if (!motors.length) {
+    box.append(emptyState('The aligned series has no measured/simulated pairs to draw.'));
+    return;
+  }
+  if (first.lag_s != null) box.append(h('p', { class: 'hint', text: `Aligned after a lag of ${fixed(first.lag_s, DECIMALS.s)} s${first.downsampled ? `; ${Number(first.samples).toLocaleString()} of ${Number(first.total_samples).toLocaleString()} samples shown, peaks kept` : ''}.` }));
+  const grid = h('div', { class: 'overlay-grid' });
+  box.append(grid);
+  for (const motor of motors) {
+    const cols = overlayColumns(motor);
+    let used = false;
+    const fetchData = async ({ fromS, toS, widthPx, signal: s }) => {
+      let body = first;
+      if (used || fromS !== undefined) {
+        const response = await fetch(`${url}?${windowQuery({ fromS, toS, widthPx })}`, { signal: s, headers: { Accept: 'application/json' } });
+        if (!response.ok) throw new Error(`HTTP ${response.status}`);
+        body = await response.json();
+      }
+      used = true;
+      const x = body.data.t_s || [];
+      return { x, ys: cols.map((c) => body.data[c] || []), totalSamples: body.total_samples ?? body.samples };
+    };
+    try {
+      const plot = await timePlot(grid, {
+        title: motor === 'total' ? 'Total current' : `Motor ${motor}`, yLabel: 'current [A]',
+        labels: ['measured', 'simulated'], fetchData, height: 220, id: `overlay-${motor}`,
+      });
+      cleanups.push(() => plot.destroy());
+    } catch (err) {
+      if (err.name === 'AbortError') throw err;
+      grid.append(errorState(`Could not draw ${motor}: ${err.message}`));
+    }
+  }
+}
+
+/** Paper C Table 7 from two or more validations (this session's, or pasted ids). */
+function renderArchitectures(main, { current }) {
+  const ids = sessionIds();
+  const section = h('section', { id: 'architectures', 'aria-labelledby': 'arch-title' },
+    h('h2', { id: 'arch-title', text: 'Architectures: measured vs simulated power (paper C Table 7)' }),
+    h('p', { class: 'hint', text: 'The server keeps no list of validations: pick from those opened in this browser tab, or paste ids. The first one is the baseline of the reductions.' }));
+  const form = h('form', { id: 'arch-form', novalidate: true });
+  const checks = ids.map((id) => {
+    const box = h('input', { type: 'checkbox', value: id, id: `arch-${id}`, checked: id === current || ids.length <= 2 });
+    const label = sessionStorage.getItem(`${SESSION_KEY}.${id}`) || '';
+    return h('div', { class: 'field checkbox' }, h('label', { for: box.id }, box, ` ${id.slice(0, 8)}`, label ? h('span', { class: 'muted' }, ` ${label}`) : null));
+  });
+  const pasted = h('input', { type: 'text', id: 'arch-ids', name: 'validations', 'data-path': 'validations', placeholder: 'id, id, …', size: 60 });
+  const build = h('button', { type: 'submit', class: 'primary', id: 'build-architectures' }, 'Build the table');
+  const out = h('div', { id: 'architectures-result', 'aria-live': 'polite' });
+  form.append(
+    checks.length ? h('fieldset', {}, h('legend', { text: 'Validations of this session' }), checks) : h('p', { class: 'muted', text: 'No validations in this session yet.' }),
+    field('More validation ids (comma separated)', pasted),
+    h('div', { class: 'actions' }, build));
+  section.append(form, out);
+  main.append(section);
+  form.addEventListener('submit', async (e) => {
+    e.preventDefault();
+    clearFieldErrors(form);
+    let chosen = [...form.querySelectorAll('input[type=checkbox]:checked')].map((b) => b.value);
+    for (const id of parseIds(pasted.value)) chosen = addId(chosen, id);
+    if (chosen.length < 2) {
+      showFieldErrors(form, { message: 'Choose or paste two or more validations.', details: { path: 'validations' } });
+      return;
+    }
+    out.replaceChildren(h('p', { class: 'loading', text: 'Building…' }));
+    let report;
+    try {
+      report = await get(`/api/reports/architectures?validations=${chosen.map(encodeURIComponent).join(',')}`);
+    } catch (err) {
+      out.replaceChildren(errorState(`Could not build the table: ${err.message}`));
+      return;
+    }
+    for (const id of parseIds(pasted.value)) remember(id);
+    const rows = architectureRows(report);
+    out.replaceChildren(
+      h('table', { class: 'data', id: 'architectures-table' },
+        h('caption', { text: `Total power per architecture; reductions against ${rows[0]?.architecture || 'the first'} (${String(report.baseline_validation_id || rows[0]?.validation_id || '').slice(0, 8)})` }),
+        h('thead', {}, h('tr', {}, ['Architecture', 'Validation', 'Measured [W]', 'Simulated [W]', 'Deviation [%]', 'Reduction, measured [%]', 'Reduction, simulated [%]'].map((t, k) =>
+          h('th', { scope: 'col', class: k < 2 ? 'left' : null }, t)))),
+        h('tbody', {}, rows.map((r) => h('tr', { dataset: { validationId: r.validation_id } },
+          h('th', { scope: 'row', class: 'left', dataset: { col: 'architecture' } }, r.architecture || '—'),
+          h('td', { class: 'left' }, h('a', { href: `#/validations/${r.validation_id}` }, r.validation_id.slice(0, 8))),
+          h('td', { dataset: { col: 'measured_w' } }, fixed(r.measured_w, DECIMALS.w)),
+          h('td', { dataset: { col: 'simulated_w' } }, fixed(r.simulated_w, DECIMALS.w)),
+          h('td', { dataset: { col: 'deviation_pct' } }, fixed(r.deviation_pct, DECIMALS.pct)),
+          h('td', { dataset: { col: 'reduction_measured_pct' } }, r.reduction_measured_pct == null ? 'baseline' : fixed(r.reduction_measured_pct, DECIMALS.pct)),
+          h('td', { dataset: { col: 'reduction_simulated_pct' } }, r.reduction_simulated_pct == null ? 'baseline' : fixed(r.reduction_simulated_pct, DECIMALS.pct)))))),
+      report.reduction_pct ? h('p', { id: 'architectures-reduction' }, `Reduction of the last against the first: measured ${fixed(report.reduction_pct.measured, DECIMALS.pct)} %, simulated ${fixed(report.reduction_pct.simulated, DECIMALS.pct)} %.`) : null);
+  });
 }
