@@ -58,11 +58,11 @@ export default async function render(main, { query, signal }) {
     let tbody = list.querySelector('tbody');
     if (!tbody) {
       tbody = h('tbody');
-      list.append(h('table', { class: 'data', id: 'experiments-table' },
+      list.append(h('div', { class: 'table-scroll' }, h('table', { class: 'data', id: 'experiments-table' },
         h('caption', { text: 'Stored logs, newest first' }),
         h('thead', {}, h('tr', {}, [['Name', 'left'], ['Samples'], ['Duration [s]'], ['File size'], ['Created'], ['Columns', 'left'], ['Downloads', 'left'], ['']].map(([t, cls]) =>
           h('th', { scope: 'col', class: cls || null }, t)))),
-        tbody));
+        tbody)));
     }
     for (const e of page.items) tbody.append(row(e));
     list.querySelector('.more')?.remove();
@@ -122,19 +122,20 @@ export default async function render(main, { query, signal }) {
     }
     const channels = currentChannels(e.channels);
     const figureUrl = `/api/experiments/${e.id}/figures/currents`;
-    detail.replaceChildren(
+    detail.replaceChildren(...[
       h('h2', { text: `Log “${e.name}”` }),
       h('div', { class: 'cards' },
         card('Samples', e.samples.toLocaleString()),
         card('Duration', formatDuration(e.duration_s)),
         card('File size', formatBytes(e.size_bytes)),
-        card('Read as', `${e.delimiter === '\t' ? 'tab' : `“${e.delimiter}”`} delimited${e.decimal_comma ? ', decimal comma' : ''}; time in ${e.units?.time}, current in ${e.units?.current}`),
+        card(`Delimiter${e.decimal_comma ? ', decimal comma' : ''}`, e.delimiter === '\t' ? 'tab' : `“${e.delimiter}”`),
+        card('Units read (time, current)', `${e.units?.time}, ${e.units?.current}`),
         e.supply_v ? card('Supply voltage', `${formatNumber(e.supply_v)} V`) : null,
         e.scenario ? card('Scenario', e.scenario) : null),
       table2('Column mapping', ['Role', 'Header in the file'], Object.entries(e.columns || {}).map(([role, header]) => [role, header]), 'stored-mapping'),
       e.warnings?.length ? h('ul', { class: 'warnings' }, e.warnings.map((w) => h('li', { text: w }))) : null,
       h('p', {}, 'Server figure of the currents: ', figureLinks(figureUrl)),
-      h('p', {}, h('a', { class: 'button', href: `#/validations?experiment=${encodeURIComponent(e.id)}` }, 'Validate against a run')));
+      h('p', {}, h('a', { class: 'button', href: `#/validations?experiment=${encodeURIComponent(e.id)}` }, 'Validate against a run'))].filter(Boolean));
     if (!channels.length) {
       detail.append(emptyState('This log has no current columns to plot.'));
       return;

@@ -139,7 +139,7 @@ async function renderValidation(main, id, { signal, cleanups }) {
   remember(v.id, sessionStorage.getItem(`${SESSION_KEY}.${v.id}`) || `${v.architecture || ''} · ${v.experiment_id.slice(0, 8)}`);
   const section = h('section', { id: 'validation-result', dataset: { validationId: v.id } });
   main.append(section);
-  section.append(
+  section.append(...[
     h('p', {}, 'Run ', h('a', { href: `#/runs/${v.run_id}` }, v.run_id.slice(0, 8)), ' against log ',
       h('a', { href: `#/experiments?id=${encodeURIComponent(v.experiment_id)}` }, v.experiment_id.slice(0, 8)),
       v.architecture ? ` · ${v.architecture}` : ''),
@@ -166,7 +166,7 @@ async function renderValidation(main, id, { signal, cleanups }) {
       ['simulated_power_w', 'Simulated power [W]', DECIMALS.w],
       ['power_error_pct', 'Power error [%]', DECIMALS.pct],
     ], balanceRows(v)),
-    h('p', { class: 'hint', text: 'Errors are (measured − simulated) / measured · 100 %; power is U · mean|I|. Pearson r is “—” when a series is constant (see the warnings).' }));
+    h('p', { class: 'hint', text: 'Errors are (measured − simulated) / measured · 100 %; power is U · mean|I|. Pearson r is “—” when a series is constant (see the warnings).' })].filter(Boolean));
   const overlays = h('div', { id: 'overlays' }, h('h2', { text: 'Simulated vs measured current per motor (paper C Figures 12, 17)' }));
   section.append(overlays);
   await renderOverlays(overlays, v, { signal, cleanups });
@@ -285,7 +285,7 @@ function renderArchitectures(main, { current }) {
     }
     for (const id of parseIds(pasted.value)) remember(id);
     const rows = architectureRows(report);
-    out.replaceChildren(
+    out.replaceChildren(...[
       h('table', { class: 'data', id: 'architectures-table' },
         h('caption', { text: `Total power per architecture; reductions against ${rows[0]?.architecture || 'the first'} (${String(report.baseline_validation_id || rows[0]?.validation_id || '').slice(0, 8)})` }),
         h('thead', {}, h('tr', {}, ['Architecture', 'Validation', 'Measured [W]', 'Simulated [W]', 'Deviation [%]', 'Reduction, measured [%]', 'Reduction, simulated [%]'].map((t, k) =>
@@ -298,6 +298,6 @@ function renderArchitectures(main, { current }) {
           h('td', { dataset: { col: 'deviation_pct' } }, fixed(r.deviation_pct, DECIMALS.pct)),
           h('td', { dataset: { col: 'reduction_measured_pct' } }, r.reduction_measured_pct == null ? 'baseline' : fixed(r.reduction_measured_pct, DECIMALS.pct)),
           h('td', { dataset: { col: 'reduction_simulated_pct' } }, r.reduction_simulated_pct == null ? 'baseline' : fixed(r.reduction_simulated_pct, DECIMALS.pct)))))),
-      report.reduction_pct ? h('p', { id: 'architectures-reduction' }, `Reduction of the last against the first: measured ${fixed(report.reduction_pct.measured, DECIMALS.pct)} %, simulated ${fixed(report.reduction_pct.simulated, DECIMALS.pct)} %.`) : null);
+      report.reduction_pct ? h('p', { id: 'architectures-reduction' }, `Reduction of the last against the first: measured ${fixed(report.reduction_pct.measured, DECIMALS.pct)} %, simulated ${fixed(report.reduction_pct.simulated, DECIMALS.pct)} %.`) : null].filter(Boolean));
   });
 }
