@@ -27,6 +27,7 @@ const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/mode-plans/{id}"),
     ("post", "/api/sizing"),
     ("post", "/api/experiments"),
+    ("post", "/api/experiments/preview"),
     ("get", "/api/experiments"),
     ("get", "/api/experiments/{id}"),
     ("delete", "/api/experiments/{id}"),
@@ -79,6 +80,7 @@ async fn the_openapi_document_parses_and_lists_every_route() {
         "ExperimentView",
         "ExperimentList",
         "ExperimentSeriesJson",
+        "ExperimentPreview",
         "CreateValidation",
         "ArchitecturesReport",
     ] {
