@@ -163,3 +163,22 @@ fn bad_files_name_the_line_and_column() {
     let e = error("# only a comment\n\n");
     assert!(e.message.contains("comment"), "{e}");
 }
+
+#[test]
+fn current_columns_named_in_other_languages_are_motors() {
+    let log = parse(
+        "Zeit [ms];Strom M1 [mA];Strom M2 [mA];Motorstrom 3 [mA];corriente M4 [mA]\n0;100;200;300;400\n1;110;210;310;410\n",
+    );
+    assert_eq!(log.columns["time"], "Zeit [ms]");
+    assert_eq!(log.columns["M1"], "Strom M1 [mA]");
+    assert_eq!(log.columns["M2"], "Strom M2 [mA]");
+    assert_eq!(log.columns["M3"], "Motorstrom 3 [mA]");
+    assert_eq!(log.columns["M4"], "corriente M4 [mA]");
+    assert_eq!(motor(&log, 3), [0.3, 0.31]);
+    // A voltage stays a voltage, and words that are not currents do not become motors.
+    let log =
+        parse("time_s,courant moteur 1 (A),Spannung (V),Temperatur 2\n0,1,12,30\n1,1,12,31\n");
+    assert_eq!(log.columns["M1"], "courant moteur 1 (A)");
+    assert_eq!(log.columns["voltage"], "Spannung (V)");
+    assert!(!log.columns.contains_key("M2"), "{:?}", log.columns);
+}

@@ -300,6 +300,9 @@ fn detect_role(name: &str, unit: Option<&str>) -> Option<Role> {
         "times",
         "timestamp",
         "zeit",
+        "tid",
+        "czas",
+        "tijd",
         "temps",
         "tiempo",
         "tempo",
@@ -368,10 +371,38 @@ fn detect_role(name: &str, unit: Option<&str>) -> Option<Role> {
         "w",
         "a",
         "amp",
+        "moteur",
+        "motore",
     ];
+    // "Strom M1", "corriente M2", "Motorstrom 3": a current word of another language
+    // before or after the motor word.
+    let current_words = [
+        "current",
+        "strom",
+        "corriente",
+        "courant",
+        "corrente",
+        "stroom",
+        "prad",
+        "prąd",
+        "ampere",
+        "amps",
+    ];
+    let local_current = current_words.iter().any(|c| {
+        word == *c
+            || word
+                .strip_prefix(c)
+                .is_some_and(|rest| motorish.contains(&rest))
+            || word
+                .strip_suffix(c)
+                .is_some_and(|head| ["motor", "mot", "m", "moteur", "motore"].contains(&head))
+    });
     if let Ok(n) = digits.parse::<usize>()
         && n >= 1
-        && (motorish.contains(&word) || word.ends_with("motor") || word.ends_with("current"))
+        && (motorish.contains(&word)
+            || word.ends_with("motor")
+            || word.ends_with("current")
+            || local_current)
     {
         return Some(Role::Motor(n));
     }
