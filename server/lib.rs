@@ -7,6 +7,8 @@
 pub mod analysis;
 pub mod model;
 pub mod planning;
+/// Figures (plotters), with no web or database types.
+pub mod plot;
 pub mod scenarios;
 pub mod simulation;
 
