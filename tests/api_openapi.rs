@@ -6,7 +6,7 @@ use common::*;
 use serde_json::Value;
 
 /// Every (method, path) the service serves (API.md plus the extensions).
-const ROUTES: [(&str, &str); 31] = [
+const ROUTES: [(&str, &str); 34] = [
     ("get", "/api/scenarios"),
     ("get", "/api/scenarios/{name}"),
     ("post", "/api/runs"),
@@ -16,6 +16,9 @@ const ROUTES: [(&str, &str); 31] = [
     ("get", "/api/runs/{id}/series"),
     ("get", "/api/runs/{id}/events"),
     ("post", "/api/runs/{id}/cancel"),
+    ("get", "/api/runs/{id}/figures/{name}"),
+    ("get", "/api/comparisons/{id}/figures/{name}"),
+    ("get", "/api/experiments/{id}/figures/{name}"),
     ("post", "/api/comparisons"),
     ("get", "/api/comparisons/{id}"),
     ("delete", "/api/comparisons/{id}"),

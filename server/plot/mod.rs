@@ -226,7 +226,7 @@ where
                 .iter()
                 .map(|l| reduce::thin_path(&l.xs, &l.ys, step))
                 .collect();
-            draw_lines(&mut chart, st, &fig.lines, &reduced)?;
+            draw_lines(&mut chart, st, &fig.lines, &reduced, true)?;
             let r = st.px(4.0) as i32;
             for (i, points) in reduced.iter().enumerate() {
                 if let Some(&start) = points.first() {
@@ -281,7 +281,7 @@ where
         .iter()
         .map(|l| reduce::envelope(&l.xs, &l.ys, x.start, x.end, columns))
         .collect();
-    draw_lines(&mut chart, st, lines, &reduced)
+    draw_lines(&mut chart, st, lines, &reduced, false)
 }
 
 /// The whole-pixel shifts that make a disc of diameter `width` px.
@@ -358,26 +358,19 @@ where
 }
 
 /// The reduced lines with their legend, top right (in the strip the ranges leave free).
+/// With `stacked`, earlier lines are drawn wider, so that lines that coincide (a path and
+/// its reference, runs on one trajectory) all stay visible.
 fn draw_lines<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     st: &Style,
     lines: &[Line],
     reduced: &[Vec<(f64, f64)>],
+    stacked: bool,
 ) -> Result<(), PlotError>
 where
     DB::ErrorType: 'static,
 {
-    let width = st.line();
     let sample = st.px(22.0) as i32;
-    // plotters' bitmap backend joins wide polylines with unlimited miters: where a line
-    // turns back within a pixel column (every min/max envelope does) it draws long spikes.
-    // On bitmaps a wide line is therefore drawn as 1 px lines shifted by whole pixels.
-    let offsets = if st.bitmap {
-        pixel_offsets(width)
-    } else {
-        vec![(0, 0)]
-    };
-    let stroke = if st.bitmap { 1 } else { width };
     let (w, h) = chart.plotting_area().dim_in_pixel();
     let (x, y) = (chart.x_range(), chart.y_range());
     let per_px = (
@@ -386,6 +379,17 @@ where
     );
     for (i, (line, points)) in lines.iter().zip(reduced).enumerate() {
         let c = color(i);
+        let under = if stacked { lines.len() - 1 - i } else { 0 };
+        let width = st.line() + under as u32 * st.px(2.0);
+        // plotters' bitmap backend joins wide polylines with unbounded miters: where a line
+        // turns back within a pixel column (every min/max envelope does) it draws long
+        // spikes. On bitmaps a wide line is drawn as 1 px lines shifted by whole pixels.
+        let offsets = if st.bitmap {
+            pixel_offsets(width)
+        } else {
+            vec![(0, 0)]
+        };
+        let stroke = if st.bitmap { 1 } else { width };
         for &(dx, dy) in offsets.iter().filter(|&&o| o != (0, 0)) {
             let (dx, dy) = (f64::from(dx) * per_px.0, f64::from(dy) * per_px.1);
             let shifted = points.iter().map(|&(x, y)| (x + dx, y + dy));

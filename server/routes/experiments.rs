@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 
 use axum::body::Body;
-use axum::extract::{Path, Query, Request, State};
+use axum::extract::{Path, Query, RawQuery, Request, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use bytes::Bytes;
@@ -727,13 +727,26 @@ pub async fn get_file(State(state): State<AppState>, Path(id): Path<String>) -> 
 pub struct ExperimentSeriesParams {
     /// `json` (default) or `csv`.
     pub format: Option<String>,
+    /// At most this many samples, within the window when one is given: the first and
+    /// last, every channel's extremes, and the total current's (else the last motor's)
+    /// lowest and highest sample in `max_points/2` equal buckets.
+    pub max_points: Option<usize>,
+    /// Only samples at t ≥ `from_s`, s.
+    pub from_s: Option<f64>,
+    /// Only samples at t ≤ `to_s`, s.
+    pub to_s: Option<f64>,
 }
 
 /// An experiment's series as JSON.
 #[derive(Serialize, ToSchema)]
 pub struct ExperimentSeriesJson {
     pub experiment_id: String,
+    /// Samples in this answer.
     pub samples: usize,
+    /// Samples of the log (of the window, with `from_s`/`to_s`).
+    pub total_samples: usize,
+    /// Whether `max_points` dropped samples.
+    pub downsampled: bool,
     /// `t_s`, `M1_a`..`Mn_a`, `total_a`, `voltage_v` (those the log has).
     pub columns: Vec<String>,
     /// Column name → values, SI units.
@@ -751,25 +764,50 @@ pub struct ExperimentSeriesJson {
 pub async fn get_experiment_series(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    params: std::result::Result<
-        Query<ExperimentSeriesParams>,
-        axum::extract::rejection::QueryRejection,
-    >,
+    RawQuery(query): RawQuery,
 ) -> Result<Response> {
-    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let params: ExperimentSeriesParams = super::figures::parse_query(query.as_deref())?;
     let csv = super::runs::wants_csv(params.format.as_deref())?;
+    let window = super::figures::Window::from_query(params.from_s, params.to_s)?;
+    let max_points = params.max_points;
     let row = find(&state, &id).await?;
     let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
     let body = tokio::task::spawn_blocking(move || -> Result<Vec<u8>> {
         let stored = series::decode(raw)?;
+        let stored = match window {
+            Some(w) => w.apply(stored),
+            None => stored,
+        };
+        let total = stored.len();
+        let key = stored
+            .names
+            .iter()
+            .position(|n| n == "total_a")
+            .or_else(|| stored.names.iter().rposition(|n| n.ends_with("_a")))
+            .unwrap_or(0);
+        let rows: Option<Vec<usize>> = max_points
+            .filter(|&m| m < total)
+            .map(|m| super::downsample::pick(&stored.columns, key, m));
         if csv {
-            return Ok(write_csv(&stored.names, &stored.columns, None));
+            return Ok(write_csv(&stored.names, &stored.columns, rows.as_deref()));
         }
+        let data = stored
+            .names
+            .iter()
+            .cloned()
+            .zip(stored.columns)
+            .map(|(name, col)| match &rows {
+                Some(rows) => (name, rows.iter().map(|&k| col[k]).collect()),
+                None => (name, col),
+            })
+            .collect();
         let body = ExperimentSeriesJson {
             experiment_id: id,
-            samples: stored.len(),
-            columns: stored.names.clone(),
-            data: OrderedColumns(stored.names.into_iter().zip(stored.columns).collect()),
+            samples: rows.as_ref().map_or(total, Vec::len),
+            total_samples: total,
+            downsampled: rows.is_some(),
+            columns: stored.names,
+            data: OrderedColumns(data),
         };
         serde_json::to_vec(&body).map_err(|e| ApiError::Internal(e.into()))
     })

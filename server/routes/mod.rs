@@ -7,6 +7,7 @@ pub mod comparisons;
 pub mod decisions;
 pub mod downsample;
 pub mod experiments;
+pub mod figures;
 pub mod health;
 pub mod runs;
 pub mod scenarios;
@@ -82,6 +83,9 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(runs::get_series))
         .routes(routes!(runs::run_events))
         .routes(routes!(runs::cancel_run))
+        .routes(routes!(figures::get_run_figure))
+        .routes(routes!(figures::get_comparison_figure))
+        .routes(routes!(figures::get_experiment_figure))
         .routes(routes!(comparisons::create_comparison))
         .routes(routes!(
             comparisons::get_comparison,

@@ -5,7 +5,7 @@ use std::convert::Infallible;
 use std::time::Duration;
 
 use axum::extract::rejection::QueryRejection;
-use axum::extract::{Path, Query, State};
+use axum::extract::{Path, Query, RawQuery, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
@@ -430,8 +430,14 @@ pub async fn cancel_run(
 pub struct SeriesParams {
     /// `json` (default) or `csv`.
     pub format: Option<String>,
-    /// At most this many samples (at least the ends and every column's extremes).
+    /// At most this many samples (at least the ends and every column's extremes), within
+    /// the window when one is given.
     pub max_points: Option<usize>,
+    /// Only samples at t ≥ `from_s`, s (a zoom window; the window's first and last samples
+    /// are kept by `max_points`).
+    pub from_s: Option<f64>,
+    /// Only samples at t ≤ `to_s`, s.
+    pub to_s: Option<f64>,
 }
 
 /// A series as JSON: columns by name, in API.md order.
@@ -475,10 +481,11 @@ impl Serialize for OrderedColumns {
 pub async fn get_series(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    params: std::result::Result<Query<SeriesParams>, QueryRejection>,
+    RawQuery(query): RawQuery,
 ) -> Result<Response> {
-    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let params: SeriesParams = super::figures::parse_query(query.as_deref())?;
     let csv = wants_csv(params.format.as_deref())?;
+    let window = super::figures::Window::from_query(params.from_s, params.to_s)?;
     let (seq, status) = runs::seq_of(&state.db.reader, &id)
         .await?
         .ok_or_else(|| ApiError::not_found("run", &id))?;
@@ -491,16 +498,24 @@ pub async fn get_series(
     }
     let max_points = params.max_points;
     let key = (seq, csv, max_points);
-    let body = match state.series_cache.get(&key) {
+    // Zoom windows vary with every request: they are not cached.
+    let cached = window
+        .is_none()
+        .then(|| state.series_cache.get(&key))
+        .flatten();
+    let body = match cached {
         Some(body) => body,
         None => {
             let raw = series::load_raw(&state.db.reader, seq).await?;
-            let body =
-                tokio::task::spawn_blocking(move || render_series(&id, raw, max_points, csv))
-                    .await
-                    .map_err(|e| ApiError::Internal(e.into()))??;
+            let body = tokio::task::spawn_blocking(move || {
+                render_series(&id, raw, window, max_points, csv)
+            })
+            .await
+            .map_err(|e| ApiError::Internal(e.into()))??;
             let body = bytes::Bytes::from(body);
-            state.series_cache.put(key, body.clone());
+            if window.is_none() {
+                state.series_cache.put(key, body.clone());
+            }
             body
         }
     };
@@ -517,10 +532,15 @@ type RawChannels = Vec<(String, String, i64, Vec<u8>)>;
 fn render_series(
     id: &str,
     raw: RawChannels,
+    window: Option<super::figures::Window>,
     max_points: Option<usize>,
     csv: bool,
 ) -> Result<Vec<u8>> {
     let stored = series::decode(raw)?;
+    let stored = match window {
+        Some(w) => w.apply(stored),
+        None => stored,
+    };
     let total = stored.len();
     let key = stored.names.iter().position(|n| n == "p_w").unwrap_or(0);
     let rows: Option<Vec<usize>> = max_points

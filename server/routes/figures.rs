@@ -1,0 +1,763 @@
+//! Figures for papers (`server/plot`) of runs, comparisons and experiments, as SVG or PNG;
+//! and what the series routes share with them: a time window (`from_s`, `to_s`) and query
+//! parsing that names the bad parameter.
+//!
+//! A done run's series never changes and ids are never reused, so a rendered figure is
+//! cached by id and parameters (after the run is looked up, so a deleted run is a 404).
+
+use std::collections::{HashMap, VecDeque};
+use std::ops::Range;
+use std::sync::{Mutex, OnceLock};
+
+use axum::extract::{Path, RawQuery, State};
+use axum::http::{HeaderValue, header};
+use axum::response::{IntoResponse, Response};
+use bytes::Bytes;
+use serde::Deserialize;
+use serde::de::DeserializeOwned;
+use serde_json::json;
+use utoipa::IntoParams;
+
+use crate::db::series::{self, StoredSeries};
+use crate::db::{comparisons, experiments, runs};
+use crate::error::{ApiError, ErrorBody, Result};
+use crate::plot::{self, Figure, Format, Line, Panel, PanelFigure, Size};
+use crate::state::AppState;
+
+/// The figures of a run.
+pub const RUN_FIGURES: [&str; 6] = [
+    "path",
+    "currents",
+    "power",
+    "energy",
+    "wheel_speeds",
+    "torques",
+];
+/// The figures of a comparison.
+pub const COMPARISON_FIGURES: [&str; 4] = ["power", "currents", "energy", "path"];
+/// The figures of an experiment.
+pub const EXPERIMENT_FIGURES: [&str; 1] = ["currents"];
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct FigureParams {
+    /// `svg` (default) or `png`.
+    pub format: Option<String>,
+    /// `1` (or `true`): send `Content-Disposition: attachment; filename="…"`.
+    pub download: Option<String>,
+    /// Width, px (logical px for SVG), 200..=4000; default 800 (SVG) or 1600 (PNG).
+    pub width_px: Option<i64>,
+    /// Height, px, 150..=4000; default 500 (SVG) or 1000 (PNG).
+    pub height_px: Option<i64>,
+    /// Only samples at t ≥ `from_s`, s (cumulative energy still counts from t = 0).
+    pub from_s: Option<f64>,
+    /// Only samples at t ≤ `to_s`, s.
+    pub to_s: Option<f64>,
+}
+
+/// Parses a query string into `T`; a bad value is a 400 `bad_query` whose `details.path`
+/// is the parameter's name (axum's `Query` does not say which parameter was bad).
+pub fn parse_query<T: DeserializeOwned>(query: Option<&str>) -> Result<T> {
+    let query = query.unwrap_or("");
+    let de = serde_urlencoded::Deserializer::new(form_urlencoded::parse(query.as_bytes()));
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let path = if path == "." { String::new() } else { path };
+        let message = if path.is_empty() {
+            format!("bad query string: {}", e.inner())
+        } else {
+            format!("bad query parameter `{path}`: {}", e.inner())
+        };
+        ApiError::bad_query(&path, message)
+    })
+}
+
+/// A time window `[from_s, to_s]` (either end open).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Window {
+    pub from_s: f64,
+    pub to_s: f64,
+}
+
+impl Window {
+    /// `None` without either bound; 400 at the parameter for a non-finite bound or
+    /// `from_s > to_s`.
+    pub fn from_query(from_s: Option<f64>, to_s: Option<f64>) -> Result<Option<Window>> {
+        for (name, value) in [("from_s", from_s), ("to_s", to_s)] {
+            if let Some(v) = value
+                && !v.is_finite()
+            {
+                return Err(ApiError::bad_query(
+                    name,
+                    format!("{name} must be a finite number of seconds"),
+                ));
+            }
+        }
+        if from_s.is_none() && to_s.is_none() {
+            return Ok(None);
+        }
+        let window = Window {
+            from_s: from_s.unwrap_or(f64::NEG_INFINITY),
+            to_s: to_s.unwrap_or(f64::INFINITY),
+        };
+        if window.from_s > window.to_s {
+            return Err(ApiError::bad_query(
+                "from_s",
+                format!(
+                    "from_s ({}) must not exceed to_s ({})",
+                    window.from_s, window.to_s
+                ),
+            ));
+        }
+        Ok(Some(window))
+    }
+
+    /// The rows of ascending times `t` inside the window.
+    pub fn rows(&self, t: &[f64]) -> Range<usize> {
+        let start = t.partition_point(|&v| v < self.from_s);
+        let end = t.partition_point(|&v| v <= self.to_s).max(start);
+        start..end
+    }
+
+    /// The series cut to the window (by its `t_s` column, else the first).
+    pub fn apply(&self, mut stored: StoredSeries) -> StoredSeries {
+        let t = stored.names.iter().position(|n| n == "t_s").unwrap_or(0);
+        let Some(time) = stored.columns.get(t) else {
+            return stored;
+        };
+        if time.is_sorted() {
+            let rows = self.rows(time);
+            for col in &mut stored.columns {
+                col.truncate(rows.end);
+                col.drain(..rows.start);
+            }
+        } else {
+            let keep: Vec<bool> = time
+                .iter()
+                .map(|&v| v >= self.from_s && v <= self.to_s)
+                .collect();
+            for col in &mut stored.columns {
+                let mut k = 0;
+                col.retain(|_| {
+                    k += 1;
+                    keep[k - 1]
+                });
+            }
+        }
+        stored
+    }
+}
+
+/// Format, size and download choice of a figure request.
+struct Request {
+    format: Format,
+    size: Size,
+    download: bool,
+    window: Option<Window>,
+}
+
+impl Request {
+    fn from_query(query: Option<&str>) -> Result<Request> {
+        let p: FigureParams = parse_query(query)?;
+        let format = match p.format.as_deref() {
+            None => Format::Svg,
+            Some(f) => Format::parse(f)
+                .ok_or_else(|| ApiError::bad_query("format", "format must be `svg` or `png`"))?,
+        };
+        let download = match p.download.as_deref() {
+            None | Some("0") | Some("false") => false,
+            Some("1") | Some("true") => true,
+            Some(_) => {
+                return Err(ApiError::bad_query(
+                    "download",
+                    "download must be `1`, `true`, `0` or `false`",
+                ));
+            }
+        };
+        let default = format.default_size();
+        let side = |name: &str, value: Option<i64>, min: u32, default: u32| match value {
+            None => Ok(default),
+            Some(v) if (i64::from(min)..=i64::from(plot::MAX_SIDE_PX)).contains(&v) => Ok(v as u32),
+            Some(v) => Err(ApiError::invalid(
+                name,
+                format!(
+                    "must be between {min} and {} px, got {v}",
+                    plot::MAX_SIDE_PX
+                ),
+            )),
+        };
+        let size = Size {
+            width_px: side("width_px", p.width_px, plot::MIN_WIDTH_PX, default.width_px)?,
+            height_px: side(
+                "height_px",
+                p.height_px,
+                plot::MIN_HEIGHT_PX,
+                default.height_px,
+            )?,
+        };
+        Ok(Request {
+            format,
+            size,
+            download,
+            window: Window::from_query(p.from_s, p.to_s)?,
+        })
+    }
+
+    fn cache_key(&self, what: &str, id: &str, name: &str) -> String {
+        format!(
+            "{what}:{id}:{name}:{}:{}x{}:{:?}",
+            self.format.extension(),
+            self.size.width_px,
+            self.size.height_px,
+            self.window.map(|w| (w.from_s, w.to_s)),
+        )
+    }
+
+    fn answer(&self, body: Bytes, filename_stem: &str) -> Response {
+        let mut response =
+            ([(header::CONTENT_TYPE, self.format.content_type())], body).into_response();
+        if self.download {
+            let disposition = format!(
+                "attachment; filename=\"{filename_stem}.{}\"",
+                self.format.extension()
+            );
+            if let Ok(v) = HeaderValue::from_str(&disposition) {
+                response
+                    .headers_mut()
+                    .insert(header::CONTENT_DISPOSITION, v);
+            }
+        }
+        response
+    }
+}
+
+fn check_name(name: &str, known: &[&str], what: &str) -> Result<()> {
+    if known.contains(&name) {
+        return Ok(());
+    }
+    Err(ApiError::NotFound {
+        code: "unknown_figure",
+        message: format!(
+            "no {what} figure named `{name}`; the figures are {}",
+            known.join(", ")
+        ),
+        details: json!({ "path": "name", "name": name, "known": known }),
+    })
+}
+
+/// Rendered figures, oldest dropped beyond 32 MB (one process, so keyed by id, not seq:
+/// tests run several servers in one process).
+struct FigureCache {
+    budget_bytes: usize,
+    inner: Mutex<(HashMap<String, Bytes>, VecDeque<String>, usize)>,
+}
+
+fn cache() -> &'static FigureCache {
+    static CACHE: OnceLock<FigureCache> = OnceLock::new();
+    CACHE.get_or_init(|| FigureCache {
+        budget_bytes: 32 * 1024 * 1024,
+        inner: Mutex::new((HashMap::new(), VecDeque::new(), 0)),
+    })
+}
+
+impl FigureCache {
+    fn get(&self, key: &str) -> Option<Bytes> {
+        let inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        inner.0.get(key).cloned()
+    }
+
+    fn put(&self, key: String, body: Bytes) {
+        if body.len() > self.budget_bytes / 8 {
+            return;
+        }
+        let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        let (entries, order, bytes) = &mut *inner;
+        if entries.contains_key(&key) {
+            return;
+        }
+        *bytes += body.len();
+        entries.insert(key.clone(), body);
+        order.push_back(key);
+        while *bytes > self.budget_bytes {
+            let Some(old) = order.pop_front() else { break };
+            if let Some(b) = entries.remove(&old) {
+                *bytes -= b.len();
+            }
+        }
+    }
+}
+
+/// Renders on a blocking thread (a PNG at publication size is CPU work).
+async fn render_blocking(job: impl FnOnce() -> Result<Vec<u8>> + Send + 'static) -> Result<Bytes> {
+    let body = tokio::task::spawn_blocking(job)
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))??;
+    Ok(Bytes::from(body))
+}
+
+fn plot_error(e: plot::PlotError) -> ApiError {
+    ApiError::Internal(e.into())
+}
+
+/// A figure of a finished run.
+#[utoipa::path(get, path = "/api/runs/{id}/figures/{name}", tag = "figures",
+    params(("id" = String, Path, description = "Run id"),
+           ("name" = String, Path, description = "`path`, `currents`, `power`, `energy`, `wheel_speeds` or `torques`"),
+           FigureParams),
+    responses(
+        (status = 200, description = "The figure: SVG (`image/svg+xml`) or PNG (`image/png`)",
+         content((String = "image/svg+xml"), (String = "image/png"))),
+        (status = 400, description = "Bad query parameter; details.path names it", body = ErrorBody),
+        (status = 404, description = "Unknown run, or unknown figure (details.known lists them)", body = ErrorBody),
+        (status = 409, description = "The run is not done", body = ErrorBody),
+        (status = 422, description = "width_px or height_px out of bounds", body = ErrorBody)))]
+pub async fn get_run_figure(
+    State(state): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+    RawQuery(query): RawQuery,
+) -> Result<Response> {
+    let request = Request::from_query(query.as_deref())?;
+    check_name(&name, &RUN_FIGURES, "run")?;
+    let run = runs::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("run", &id))?;
+    if run.status != "done" {
+        return Err(ApiError::Conflict {
+            code: "run_not_done",
+            message: format!(
+                "the run is {}; its figures exist once it is done",
+                run.status
+            ),
+            details: json!({ "id": id, "status": run.status }),
+        });
+    }
+    let key = request.cache_key("run", &id, &name);
+    let body = match cache().get(&key) {
+        Some(body) => body,
+        None => {
+            let raw = series::load_raw(&state.db.reader, run.seq).await?;
+            let title = run_title(&run);
+            let (format, size, window) = (request.format, request.size, request.window);
+            let figure_name = name.clone();
+            let body = render_blocking(move || {
+                let stored = with_energy(series::decode(raw)?);
+                let stored = match window {
+                    Some(w) => w.apply(stored),
+                    None => stored,
+                };
+                run_figure(&figure_name, &title, &stored, format, size).map_err(plot_error)
+            })
+            .await?;
+            cache().put(key, body.clone());
+            body
+        }
+    };
+    Ok(request.answer(body, &format!("run-{id}-{name}")))
+}
+
+fn run_title(run: &runs::RunRow) -> String {
+    let model = run
+        .result_meta
+        .as_deref()
+        .and_then(|m| serde_json::from_str::<serde_json::Value>(m).ok())
+        .and_then(|m| m["model"].as_str().map(str::to_string));
+    let base = run
+        .label
+        .clone()
+        .or_else(|| run.scenario.clone())
+        .unwrap_or_else(|| format!("run {}", &run.id[..run.id.len().min(8)]));
+    match model {
+        Some(m) => format!("{base} ({})", m.replace('_', "-")),
+        None => base,
+    }
+}
+
+/// The column `name`, or an empty one.
+fn column<'a>(stored: &'a StoredSeries, name: &str) -> &'a [f64] {
+    stored
+        .names
+        .iter()
+        .position(|n| n == name)
+        .map_or(&[], |k| stored.columns[k].as_slice())
+}
+
+/// `prefix1, prefix2, …` in column order (`i1`, `tau1`, `M1_a` with suffix `_a`): (motor
+/// number, values).
+fn numbered<'a>(stored: &'a StoredSeries, prefix: &str, suffix: &str) -> Vec<(u32, &'a [f64])> {
+    stored
+        .names
+        .iter()
+        .zip(&stored.columns)
+        .filter_map(|(n, col)| {
+            let digits = n.strip_prefix(prefix)?.strip_suffix(suffix)?;
+            let motor = digits.parse::<u32>().ok()?;
+            digits
+                .bytes()
+                .all(|b| b.is_ascii_digit())
+                .then_some((motor, col.as_slice()))
+        })
+        .collect()
+}
+
+/// Adds `e_j`, the energy drawn since t = 0: ∫ p_w dt by the trapezoidal rule.
+fn with_energy(mut stored: StoredSeries) -> StoredSeries {
+    let energy = cumulative_trapezoid(column(&stored, "t_s"), column(&stored, "p_w"));
+    stored.names.push("e_j".into());
+    stored.columns.push(energy);
+    stored
+}
+
+/// `out[k] = Σ_{j<k} (y[j] + y[j+1]) / 2 · (t[j+1] − t[j])`, starting at 0.
+pub fn cumulative_trapezoid(t: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = t.len().min(y.len());
+    let mut out = Vec::with_capacity(n);
+    let mut sum = 0.0;
+    for k in 0..n {
+        if k > 0 {
+            sum += 0.5 * (y[k - 1] + y[k]) * (t[k] - t[k - 1]);
+        }
+        out.push(sum);
+    }
+    out
+}
+
+const TIME: &str = "time [s]";
+
+fn line(label: impl Into<String>, xs: &[f64], ys: &[f64]) -> Line {
+    Line {
+        label: label.into(),
+        xs: xs.to_vec(),
+        ys: ys.to_vec(),
+    }
+}
+
+fn run_figure(
+    name: &str,
+    title: &str,
+    stored: &StoredSeries,
+    format: Format,
+    size: Size,
+) -> std::result::Result<Vec<u8>, plot::PlotError> {
+    let t = column(stored, "t_s");
+    let lines_of = |prefix: &str| -> Vec<Line> {
+        numbered(stored, prefix, "")
+            .into_iter()
+            .map(|(m, ys)| line(format!("M{m}"), t, ys))
+            .collect()
+    };
+    let time_figure = |what: &str, y_label: &str, lines: Vec<Line>| {
+        let fig = Figure {
+            title: format!("{title}: {what}"),
+            x_label: TIME.into(),
+            y_label: y_label.into(),
+            lines,
+        };
+        plot::time_figure(&fig, format, size)
+    };
+    match name {
+        "path" => {
+            let (x, y) = (column(stored, "x_m"), column(stored, "y_m"));
+            let lines = if stored.names.iter().any(|n| n == "x_ref_m") {
+                vec![
+                    line(
+                        "reference",
+                        column(stored, "x_ref_m"),
+                        column(stored, "y_ref_m"),
+                    ),
+                    line("actual", x, y),
+                ]
+            } else {
+                vec![line("path (quasi-static: actual = reference)", x, y)]
+            };
+            let fig = Figure {
+                title: format!("{title}: path"),
+                x_label: "x [m]".into(),
+                y_label: "y [m]".into(),
+                lines,
+            };
+            plot::xy_figure(&fig, format, size)
+        }
+        "currents" => {
+            let fig = PanelFigure {
+                title: format!("{title}: motor currents"),
+                x_label: TIME.into(),
+                y_label: "current [A]".into(),
+                panels: numbered(stored, "i", "")
+                    .into_iter()
+                    .map(|(m, ys)| Panel {
+                        title: format!("M{m}"),
+                        lines: vec![line(format!("M{m} simulated"), t, ys)],
+                    })
+                    .collect(),
+            };
+            plot::panel_figure(&fig, format, size)
+        }
+        "power" => time_figure(
+            "total input power",
+            "power [W]",
+            vec![line("total input power p", t, column(stored, "p_w"))],
+        ),
+        "energy" => time_figure(
+            "energy drawn",
+            "energy [J]",
+            vec![line("cumulative energy ∫p dt", t, column(stored, "e_j"))],
+        ),
+        "wheel_speeds" => time_figure("wheel speeds", "wheel speed [rad/s]", lines_of("w")),
+        _ => time_figure("wheel torques", "torque [N·m]", lines_of("tau")),
+    }
+}
+
+/// A figure of a comparison's finished runs, overlaid.
+#[utoipa::path(get, path = "/api/comparisons/{id}/figures/{name}", tag = "figures",
+    params(("id" = String, Path, description = "Comparison id"),
+           ("name" = String, Path, description = "`power`, `currents` (Σ|i| of the motors), `energy` or `path`"),
+           FigureParams),
+    responses(
+        (status = 200, description = "The figure: SVG or PNG, one line per run (legend: robot, architecture, mode)",
+         content((String = "image/svg+xml"), (String = "image/png"))),
+        (status = 400, body = ErrorBody),
+        (status = 404, description = "Unknown comparison or figure", body = ErrorBody),
+        (status = 409, description = "A run is still queued or running, or none is done", body = ErrorBody),
+        (status = 422, description = "width_px or height_px out of bounds", body = ErrorBody)))]
+pub async fn get_comparison_figure(
+    State(state): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+    RawQuery(query): RawQuery,
+) -> Result<Response> {
+    let request = Request::from_query(query.as_deref())?;
+    check_name(&name, &COMPARISON_FIGURES, "comparison")?;
+    comparisons::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("comparison", &id))?;
+    let refs = comparisons::rows(&state.db.reader, &id).await?;
+    let runs: HashMap<String, runs::RunRow> = runs::by_comparison(&state.db.reader, &id)
+        .await?
+        .into_iter()
+        .map(|r| (r.id.clone(), r))
+        .collect();
+    let status = |r: &comparisons::RowRef| runs.get(&r.run_id).map_or("cancelled", |r| &r.status);
+    let done: Vec<&comparisons::RowRef> = refs.iter().filter(|r| status(r) == "done").collect();
+    if refs
+        .iter()
+        .any(|r| matches!(status(r), "queued" | "running"))
+        || done.is_empty()
+    {
+        let statuses: HashMap<&str, &str> = refs
+            .iter()
+            .map(|r| (r.run_id.as_str(), status(r)))
+            .collect();
+        return Err(ApiError::Conflict {
+            code: "comparison_not_done",
+            message: "the comparison's figures exist once its runs are finished and one is done"
+                .into(),
+            details: json!({ "id": id, "runs": statuses }),
+        });
+    }
+    let key = request.cache_key("comparison", &id, &name);
+    let body = match cache().get(&key) {
+        Some(body) => body,
+        None => {
+            let mut loaded = Vec::with_capacity(done.len());
+            for r in &done {
+                let seq = runs[&r.run_id].seq;
+                let label = format!("{} ({}, {})", r.robot, r.architecture, r.mode);
+                loaded.push((label, series::load_raw(&state.db.reader, seq).await?));
+            }
+            let (format, size, window) = (request.format, request.size, request.window);
+            let figure_name = name.clone();
+            let body = render_blocking(move || {
+                let mut decoded = Vec::with_capacity(loaded.len());
+                for (label, raw) in loaded {
+                    let stored = with_energy(series::decode(raw)?);
+                    let stored = match window {
+                        Some(w) => w.apply(stored),
+                        None => stored,
+                    };
+                    decoded.push((label, stored));
+                }
+                comparison_figure(&figure_name, &decoded, format, size).map_err(plot_error)
+            })
+            .await?;
+            cache().put(key, body.clone());
+            body
+        }
+    };
+    Ok(request.answer(body, &format!("comparison-{id}-{name}")))
+}
+
+fn comparison_figure(
+    name: &str,
+    runs: &[(String, StoredSeries)],
+    format: Format,
+    size: Size,
+) -> std::result::Result<Vec<u8>, plot::PlotError> {
+    let per_run = |f: &dyn Fn(&StoredSeries) -> Line| -> Vec<Line> {
+        runs.iter()
+            .map(|(label, s)| Line {
+                label: label.clone(),
+                ..f(s)
+            })
+            .collect()
+    };
+    let over_time = |what: &str, y_label: &str, lines: Vec<Line>| {
+        let fig = Figure {
+            title: format!("comparison: {what}"),
+            x_label: TIME.into(),
+            y_label: y_label.into(),
+            lines,
+        };
+        plot::time_figure(&fig, format, size)
+    };
+    match name {
+        "path" => {
+            let fig = Figure {
+                title: "comparison: path".into(),
+                x_label: "x [m]".into(),
+                y_label: "y [m]".into(),
+                lines: per_run(&|s| line("", column(s, "x_m"), column(s, "y_m"))),
+            };
+            plot::xy_figure(&fig, format, size)
+        }
+        "currents" => over_time(
+            "total motor current Σ|i|",
+            "total |current| [A]",
+            per_run(&|s| {
+                let t = column(s, "t_s");
+                let mut sum = vec![0.0; t.len()];
+                for (_, i) in numbered(s, "i", "") {
+                    for (acc, v) in sum.iter_mut().zip(i) {
+                        *acc += v.abs();
+                    }
+                }
+                Line {
+                    label: String::new(),
+                    xs: t.to_vec(),
+                    ys: sum,
+                }
+            }),
+        ),
+        "energy" => over_time(
+            "energy drawn",
+            "energy [J]",
+            per_run(&|s| line("", column(s, "t_s"), column(s, "e_j"))),
+        ),
+        _ => over_time(
+            "total input power",
+            "power [W]",
+            per_run(&|s| line("", column(s, "t_s"), column(s, "p_w"))),
+        ),
+    }
+}
+
+/// A figure of a measured log: one panel per motor current channel.
+#[utoipa::path(get, path = "/api/experiments/{id}/figures/{name}", tag = "figures",
+    params(("id" = String, Path, description = "Experiment id"),
+           ("name" = String, Path, description = "`currents`"),
+           FigureParams),
+    responses(
+        (status = 200, description = "The figure: SVG or PNG",
+         content((String = "image/svg+xml"), (String = "image/png"))),
+        (status = 400, body = ErrorBody),
+        (status = 404, description = "Unknown experiment or figure", body = ErrorBody),
+        (status = 422, description = "width_px or height_px out of bounds", body = ErrorBody)))]
+pub async fn get_experiment_figure(
+    State(state): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+    RawQuery(query): RawQuery,
+) -> Result<Response> {
+    let request = Request::from_query(query.as_deref())?;
+    check_name(&name, &EXPERIMENT_FIGURES, "experiment")?;
+    let row = experiments::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("experiment", &id))?;
+    let key = request.cache_key("experiment", &id, &name);
+    let body = match cache().get(&key) {
+        Some(body) => body,
+        None => {
+            let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
+            let (format, size, window) = (request.format, request.size, request.window);
+            let title = format!("{}: measured currents", row.name);
+            let body = render_blocking(move || {
+                let stored = series::decode(raw)?;
+                let stored = match window {
+                    Some(w) => w.apply(stored),
+                    None => stored,
+                };
+                experiment_figure(&title, &stored, format, size).map_err(plot_error)
+            })
+            .await?;
+            cache().put(key, body.clone());
+            body
+        }
+    };
+    Ok(request.answer(body, &format!("experiment-{id}-{name}")))
+}
+
+fn experiment_figure(
+    title: &str,
+    stored: &StoredSeries,
+    format: Format,
+    size: Size,
+) -> std::result::Result<Vec<u8>, plot::PlotError> {
+    let t = column(stored, "t_s");
+    let mut panels: Vec<Panel> = numbered(stored, "M", "_a")
+        .into_iter()
+        .map(|(m, ys)| Panel {
+            title: format!("M{m}"),
+            lines: vec![line(format!("M{m} measured"), t, ys)],
+        })
+        .collect();
+    if panels.is_empty() {
+        panels.push(Panel {
+            title: "total".into(),
+            lines: vec![line("total measured", t, column(stored, "total_a"))],
+        });
+    }
+    let fig = PanelFigure {
+        title: title.into(),
+        x_label: TIME.into(),
+        y_label: "current [A]".into(),
+        panels,
+    };
+    plot::panel_figure(&fig, format, size)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cumulative_trapezoid_integrates_a_constant_and_a_ramp() {
+        let t = [0.0, 0.5, 1.0, 2.0];
+        let e = cumulative_trapezoid(&t, &[10.0; 4]);
+        assert_eq!(e, vec![0.0, 5.0, 10.0, 20.0]);
+        let e = cumulative_trapezoid(&t, &t);
+        assert!((e[3] - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_window_keeps_the_rows_inside_both_ends_included() {
+        let t: Vec<f64> = (0..11).map(|k| k as f64 * 0.1).collect();
+        let w = Window::from_query(Some(0.2), Some(0.5)).unwrap().unwrap();
+        let rows = w.rows(&t);
+        assert_eq!((rows.start, rows.end), (2, 6));
+        let w = Window::from_query(None, Some(-1.0)).unwrap().unwrap();
+        assert!(w.rows(&t).is_empty());
+        assert!(Window::from_query(Some(1.0), Some(0.5)).is_err());
+        assert!(Window::from_query(Some(f64::NAN), None).is_err());
+        assert!(Window::from_query(None, None).unwrap().is_none());
+    }
+
+    #[test]
+    fn query_errors_name_the_parameter() {
+        #[derive(Debug, Deserialize)]
+        #[allow(dead_code)]
+        struct P {
+            max_points: Option<usize>,
+        }
+        let e = parse_query::<P>(Some("max_points=-3")).unwrap_err();
+        assert_eq!(e.to_object().details["path"], "max_points");
+        assert!(parse_query::<P>(Some("max_points=3")).is_ok());
+    }
+}
