@@ -130,14 +130,14 @@ impl Window {
             let rows = self.rows(time);
             for col in &mut stored.columns {
                 col.truncate(rows.end);
-                col.drain(..rows.start);
+                col.drain(..rows.start.min(col.len()));
             }
         } else {
             let keep: Vec<bool> = time
                 .iter()
                 .map(|&v| v >= self.from_s && v <= self.to_s)
                 .collect();
-            for col in &mut stored.columns {
+            for col in stored.columns.iter_mut().filter(|c| c.len() == keep.len()) {
                 let mut k = 0;
                 col.retain(|_| {
                     k += 1;
@@ -341,6 +341,7 @@ pub async fn get_run_figure(
             let (format, size, window) = (request.format, request.size, request.window);
             let figure_name = name.clone();
             let body = render_blocking(move || {
+                let raw = only_columns(raw, &figure_name);
                 let stored = with_energy(series::decode(raw)?);
                 let stored = match window {
                     Some(w) => w.apply(stored),
@@ -400,8 +401,36 @@ fn numbered<'a>(stored: &'a StoredSeries, prefix: &str, suffix: &str) -> Vec<(u3
         .collect()
 }
 
+/// The stored channels a figure draws (decoding all 17 of a 600 000-sample run would take
+/// most of the time a figure takes).
+fn only_columns(
+    mut raw: Vec<(String, String, i64, Vec<u8>)>,
+    figure: &str,
+) -> Vec<(String, String, i64, Vec<u8>)> {
+    let numbered = |name: &str, prefix: &str| {
+        name.strip_prefix(prefix)
+            .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+    };
+    raw.retain(|(name, ..)| {
+        let name = name.as_str();
+        name == "t_s"
+            || match figure {
+                "path" => ["x_m", "y_m", "x_ref_m", "y_ref_m"].contains(&name),
+                "currents" => numbered(name, "i"),
+                "power" | "energy" => name == "p_w",
+                "wheel_speeds" => numbered(name, "w"),
+                "torques" => numbered(name, "tau"),
+                _ => true,
+            }
+    });
+    raw
+}
+
 /// Adds `e_j`, the energy drawn since t = 0: ∫ p_w dt by the trapezoidal rule.
 fn with_energy(mut stored: StoredSeries) -> StoredSeries {
+    if !stored.names.iter().any(|n| n == "p_w") {
+        return stored;
+    }
     let energy = cumulative_trapezoid(column(&stored, "t_s"), column(&stored, "p_w"));
     stored.names.push("e_j".into());
     stored.columns.push(energy);
@@ -569,6 +598,7 @@ pub async fn get_comparison_figure(
             let body = render_blocking(move || {
                 let mut decoded = Vec::with_capacity(loaded.len());
                 for (label, raw) in loaded {
+                    let raw = only_columns(raw, &figure_name);
                     let stored = with_energy(series::decode(raw)?);
                     let stored = match window {
                         Some(w) => w.apply(stored),
