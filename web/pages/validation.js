@@ -4,7 +4,7 @@
 // (architectures) built from validations of this browser session or pasted ids.
 import { ApiError, get, post } from '../lib/api.js';
 import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
-import { formatNumber, formatTimestamp } from '../lib/format.js';
+import { formatNumber, formatTimestamp, shortId } from '../lib/format.js';
 import { timePlot } from '../lib/plot.js';
 import { windowQuery } from '../lib/series.js';
 import {
@@ -19,7 +19,10 @@ const SESSION_KEY = 'omnisim.validations';
 const DECIMALS = { a: 3, pearson: 3, w: 2, pct: 1, s: 3 };
 
 function fixed(value, decimals) {
-  return typeof value === 'number' && Number.isFinite(value) ? value.toFixed(decimals) : '—';
+  if (typeof value !== 'number' || !Number.isFinite(value)) return '—';
+  // No "-0.000": a value that rounds to zero is zero.
+  const text = value.toFixed(decimals);
+  return Number(text) === 0 ? (0).toFixed(decimals) : text;
 }
 
 function sessionIds() {
@@ -72,9 +75,9 @@ async function renderForm(main, { query, signal }) {
     return;
   }
   const run = h('select', { id: 'val-run', name: 'run_id', 'data-path': 'run_id', required: true },
-    runs.items.map((r) => h('option', { value: r.id }, `${r.scenario || r.label || 'inline robot'} · ${r.id.slice(0, 8)} · ${formatTimestamp(r.created_at)}`)));
+    runs.items.map((r) => h('option', { value: r.id }, `${r.scenario || r.label || 'inline robot'} · ${shortId(r.id)} · ${formatTimestamp(r.created_at)}`)));
   const experiment = h('select', { id: 'val-experiment', name: 'experiment_id', 'data-path': 'experiment_id', required: true },
-    experiments.items.map((e) => h('option', { value: e.id }, `${e.name} · ${e.samples.toLocaleString()} samples · ${e.id.slice(0, 8)}`)));
+    experiments.items.map((e) => h('option', { value: e.id }, `${e.name} · ${e.samples.toLocaleString()} samples · ${shortId(e.id)}`)));
   if (query.get('run')) run.value = query.get('run');
   if (query.get('experiment')) experiment.value = query.get('experiment');
   const maxLag = h('input', { type: 'number', id: 'val-max-lag', step: 'any', min: 0, value: '0.5', 'data-path': 'options.max_lag_s' });
@@ -115,7 +118,7 @@ async function renderForm(main, { query, signal }) {
     try {
       const v = await post('/api/validations', { run_id: run.value, experiment_id: experiment.value, options });
       const e = experiments.items.find((x) => x.id === experiment.value);
-      remember(v.id, `${v.architecture || ''} · ${e ? e.name : v.experiment_id.slice(0, 8)}`);
+      remember(v.id, `${v.architecture || ''} · ${e ? e.name : shortId(v.experiment_id)}`);
       location.hash = `#/validations/${v.id}`;
     } catch (err) {
       submit.disabled = false;
@@ -136,12 +139,12 @@ async function renderValidation(main, id, { signal, cleanups }) {
       h('a', { href: '#/validations' }, 'Run a validation')));
     return;
   }
-  remember(v.id, sessionStorage.getItem(`${SESSION_KEY}.${v.id}`) || `${v.architecture || ''} · ${v.experiment_id.slice(0, 8)}`);
+  remember(v.id, sessionStorage.getItem(`${SESSION_KEY}.${v.id}`) || `${v.architecture || ''} · ${shortId(v.experiment_id)}`);
   const section = h('section', { id: 'validation-result', dataset: { validationId: v.id } });
   main.append(section);
   section.append(...[
-    h('p', {}, 'Run ', h('a', { href: `#/runs/${v.run_id}` }, v.run_id.slice(0, 8)), ' against log ',
-      h('a', { href: `#/experiments?id=${encodeURIComponent(v.experiment_id)}` }, v.experiment_id.slice(0, 8)),
+    h('p', {}, 'Run ', h('a', { href: `#/runs/${v.run_id}` }, shortId(v.run_id)), ' against log ',
+      h('a', { href: `#/experiments?id=${encodeURIComponent(v.experiment_id)}` }, shortId(v.experiment_id)),
       v.architecture ? ` · ${v.architecture}` : ''),
     h('div', { class: 'cards', id: 'validation-facts' },
       card('Lag found', `${fixed(v.lag_s, DECIMALS.s)} s`, 'lag_s'),
@@ -255,7 +258,7 @@ function renderArchitectures(main, { current }) {
   const checks = ids.map((id) => {
     const box = h('input', { type: 'checkbox', value: id, id: `arch-${id}`, checked: id === current || ids.length <= 2 });
     const label = sessionStorage.getItem(`${SESSION_KEY}.${id}`) || '';
-    return h('div', { class: 'field checkbox' }, h('label', { for: box.id }, box, ` ${id.slice(0, 8)}`, label ? h('span', { class: 'muted' }, ` ${label}`) : null));
+    return h('div', { class: 'field checkbox' }, h('label', { for: box.id }, box, ` ${shortId(id)}`, label ? h('span', { class: 'muted' }, ` ${label}`) : null));
   });
   const pasted = h('input', { type: 'text', id: 'arch-ids', name: 'validations', 'data-path': 'validations', placeholder: 'id, id, …', size: 60 });
   const build = h('button', { type: 'submit', class: 'primary', id: 'build-architectures' }, 'Build the table');
@@ -287,12 +290,12 @@ function renderArchitectures(main, { current }) {
     const rows = architectureRows(report);
     out.replaceChildren(...[
       h('table', { class: 'data', id: 'architectures-table' },
-        h('caption', { text: `Total power per architecture; reductions against ${rows[0]?.architecture || 'the first'} (${String(report.baseline_validation_id || rows[0]?.validation_id || '').slice(0, 8)})` }),
+        h('caption', { text: `Total power per architecture; reductions against ${rows[0]?.architecture || 'the first'} (${shortId(report.baseline_validation_id || rows[0]?.validation_id || '')})` }),
         h('thead', {}, h('tr', {}, ['Architecture', 'Validation', 'Measured [W]', 'Simulated [W]', 'Deviation [%]', 'Reduction, measured [%]', 'Reduction, simulated [%]'].map((t, k) =>
           h('th', { scope: 'col', class: k < 2 ? 'left' : null }, t)))),
         h('tbody', {}, rows.map((r) => h('tr', { dataset: { validationId: r.validation_id } },
           h('th', { scope: 'row', class: 'left', dataset: { col: 'architecture' } }, r.architecture || '—'),
-          h('td', { class: 'left' }, h('a', { href: `#/validations/${r.validation_id}` }, r.validation_id.slice(0, 8))),
+          h('td', { class: 'left' }, h('a', { href: `#/validations/${r.validation_id}` }, shortId(r.validation_id))),
           h('td', { dataset: { col: 'measured_w' } }, fixed(r.measured_w, DECIMALS.w)),
           h('td', { dataset: { col: 'simulated_w' } }, fixed(r.simulated_w, DECIMALS.w)),
           h('td', { dataset: { col: 'deviation_pct' } }, fixed(r.deviation_pct, DECIMALS.pct)),

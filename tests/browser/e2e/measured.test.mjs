@@ -67,7 +67,9 @@ function assertShown(text, value, what) {
   }
   const shown = text.trim();
   const decimals = shown.includes('.') ? shown.split('.')[1].length : 0;
-  assert.equal(shown, value.toFixed(decimals), `${what}: page ${shown}, API ${value}`);
+  // The page writes a value that rounds to zero as 0, never -0.
+  const expected = Number(value.toFixed(decimals)) === 0 ? (0).toFixed(decimals) : value.toFixed(decimals);
+  assert.equal(shown, expected, `${what}: page ${shown}, API ${value}`);
   assert.ok(decimals >= 1, `${what}: shown with decimals (${shown})`);
 }
 
