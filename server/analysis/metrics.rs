@@ -46,11 +46,16 @@ pub struct InterpolationPlan {
 impl InterpolationPlan {
     /// Points outside [t0, tn] are clamped to the ends.
     pub fn new(t: &[f64], at: &[f64]) -> InterpolationPlan {
+        InterpolationPlan::from_points(t, at.iter().copied())
+    }
+
+    /// [`new`](Self::new) for points computed on the fly (no array of them).
+    pub fn from_points(t: &[f64], at: impl ExactSizeIterator<Item = f64>) -> InterpolationPlan {
         let last = t.len().saturating_sub(1);
         let mut left = Vec::with_capacity(at.len());
         let mut weight = Vec::with_capacity(at.len());
         let mut k = 0;
-        for &x in at {
+        for x in at {
             if k > last || (k > 0 && t[k] > x) {
                 k = 0;
             }
@@ -70,13 +75,77 @@ impl InterpolationPlan {
     }
 
     pub fn apply(&self, y: &[f64]) -> Vec<f64> {
-        let last = y.len().saturating_sub(1);
-        self.left
-            .iter()
-            .zip(&self.weight)
-            .map(|(&k, &w)| y[k] + w * (y[(k + 1).min(last)] - y[k]))
-            .collect()
+        let mut out = Vec::new();
+        self.apply_into(y, &mut out);
+        out
     }
+
+    /// [`apply`](Self::apply) into a buffer that is reused from channel to channel.
+    pub fn apply_into(&self, y: &[f64], out: &mut Vec<f64>) {
+        let last = y.len().saturating_sub(1);
+        out.clear();
+        out.extend(
+            self.left
+                .iter()
+                .zip(&self.weight)
+                .map(|(&k, &w)| y[k] + w * (y[(k + 1).min(last)] - y[k])),
+        );
+    }
+
+    /// Points in the plan.
+    pub fn len(&self) -> usize {
+        self.left.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.left.is_empty()
+    }
+}
+
+/// `y` linearly interpolated at the uniform grid `start + k·dt`, k = 0..count, with 0
+/// outside [t0, tn]: what [`interpolate`] gives for that grid with `None` read as 0,
+/// without materialising the grid or the options. `y(k)` is the value at `t[k]`, so a
+/// derived channel (a sum of |I|) needs no array of its own.
+pub fn interpolate_uniform(
+    t: &[f64],
+    y: impl Fn(usize) -> f64,
+    start: f64,
+    dt: f64,
+    count: usize,
+) -> Vec<f64> {
+    let mut out = Vec::with_capacity(count);
+    if t.is_empty() {
+        out.resize(count, 0.0);
+        return out;
+    }
+    let (first, last) = (t[0], t[t.len() - 1]);
+    let mut k = 0;
+    for j in 0..count {
+        let x = start + j as f64 * dt;
+        if x < first || x > last {
+            out.push(0.0);
+            continue;
+        }
+        if t[k] > x {
+            k = 0;
+        }
+        while k + 1 < t.len() && t[k + 1] < x {
+            k += 1;
+        }
+        if k + 1 >= t.len() {
+            out.push(y(t.len() - 1));
+            continue;
+        }
+        let (t0, t1) = (t[k], t[k + 1]);
+        let w = if t1 > t0 {
+            ((x - t0) / (t1 - t0)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let y0 = y(k);
+        out.push(y0 + w * (y(k + 1) - y0));
+    }
+    out
 }
 
 /// Centred moving average over `window` samples (odd; 1 = none), shrinking at the ends.
@@ -110,64 +179,132 @@ pub struct Agreement {
     pub bias_a: f64,
 }
 
+/// Everything the validation reports of one channel: the [`Agreement`] and mean |I| of
+/// both sides.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Comparison {
+    pub agreement: Agreement,
+    pub simulated_mean_abs_a: f64,
+    pub measured_mean_abs_a: f64,
+}
+
 /// RMSE = sqrt(mean((s−m)²)), MAE = mean|s−m|, Pearson r, bias = mean(s−m).
 pub fn agreement(sim: &[f64], meas: &[f64]) -> Agreement {
+    compare(sim, meas).agreement
+}
+
+/// [`agreement`], [`mean_abs`] of both sides, in two passes over the data instead of
+/// eight. Every sum is accumulated in the same order as the separate formulas do, so the
+/// figures are the same to the last bit: the first pass gathers the error sums, the sums
+/// and the sums of squares; the second, Pearson's centred products (a second pass
+/// because the centred form does not lose the variance of a signal with a large mean to
+/// round-off, as Σxy − n·x̄·ȳ would).
+pub fn compare(sim: &[f64], meas: &[f64]) -> Comparison {
     let n = sim.len().min(meas.len());
+    let (sim, meas) = (&sim[..n], &meas[..n]);
     if n == 0 {
-        return Agreement {
-            rmse_a: f64::NAN,
-            mae_a: f64::NAN,
-            pearson: None,
-            bias_a: f64::NAN,
+        return Comparison {
+            agreement: Agreement {
+                rmse_a: f64::NAN,
+                mae_a: f64::NAN,
+                pearson: None,
+                bias_a: f64::NAN,
+            },
+            simulated_mean_abs_a: 0.0,
+            measured_mean_abs_a: 0.0,
         };
     }
     let nf = n as f64;
     let (mut se, mut ae, mut bias) = (0.0, 0.0, 0.0);
-    for k in 0..n {
-        let d = sim[k] - meas[k];
+    // `Iterator::sum` of f64 starts from −0.0: so do these, for the same signed zeros.
+    let mut sums = Sums::default();
+    let (mut abs_s, mut abs_m) = (-0.0, -0.0);
+    for (&s, &m) in sim.iter().zip(meas) {
+        let d = s - m;
         se += d * d;
         ae += d.abs();
         bias += d;
+        sums.add(s, m);
+        abs_s += s.abs();
+        abs_m += m.abs();
     }
-    Agreement {
-        rmse_a: (se / nf).sqrt(),
-        mae_a: ae / nf,
-        pearson: pearson(&sim[..n], &meas[..n]),
-        bias_a: bias / nf,
+    Comparison {
+        agreement: Agreement {
+            rmse_a: (se / nf).sqrt(),
+            mae_a: ae / nf,
+            pearson: sums.pearson(sim, meas),
+            bias_a: bias / nf,
+        },
+        simulated_mean_abs_a: abs_s / nf,
+        measured_mean_abs_a: abs_m / nf,
     }
 }
 
-/// Pearson's r, or None when either series has no variance.
+/// First-pass sums of Pearson's r: Σa, Σb, Σa², Σb².
+struct Sums {
+    a: f64,
+    b: f64,
+    aa: f64,
+    bb: f64,
+}
+
+impl Default for Sums {
+    fn default() -> Sums {
+        Sums {
+            a: -0.0,
+            b: -0.0,
+            aa: -0.0,
+            bb: -0.0,
+        }
+    }
+}
+
+impl Sums {
+    #[inline(always)]
+    fn add(&mut self, a: f64, b: f64) {
+        self.a += a;
+        self.b += b;
+        self.aa += a * a;
+        self.bb += b * b;
+    }
+
+    /// The second pass over the same `a`, `b` (n ≥ 2 samples).
+    fn pearson(&self, a: &[f64], b: &[f64]) -> Option<f64> {
+        let n = a.len().min(b.len());
+        if n < 2 {
+            return None;
+        }
+        let nf = n as f64;
+        let (ma, mb) = (self.a / nf, self.b / nf);
+        let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+        for (&x, &y) in a[..n].iter().zip(&b[..n]) {
+            let (da, db) = (x - ma, y - mb);
+            sab += da * db;
+            saa += da * da;
+            sbb += db * db;
+        }
+        // Relative to the signal's own scale, a variance this small is round-off.
+        let scale_a = self.aa.max(f64::MIN_POSITIVE);
+        let scale_b = self.bb.max(f64::MIN_POSITIVE);
+        if saa <= 1e-24 * scale_a || sbb <= 1e-24 * scale_b {
+            return None;
+        }
+        Some((sab / (saa.sqrt() * sbb.sqrt())).clamp(-1.0, 1.0))
+    }
+}
+
+/// Pearson's r, or None when either series has no variance. Two passes (see [`compare`]).
 pub fn pearson(a: &[f64], b: &[f64]) -> Option<f64> {
     let n = a.len().min(b.len());
     if n < 2 {
         return None;
     }
-    let nf = n as f64;
-    let ma = a[..n].iter().sum::<f64>() / nf;
-    let mb = b[..n].iter().sum::<f64>() / nf;
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for k in 0..n {
-        let (da, db) = (a[k] - ma, b[k] - mb);
-        sab += da * db;
-        saa += da * da;
-        sbb += db * db;
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut sums = Sums::default();
+    for (&x, &y) in a.iter().zip(b) {
+        sums.add(x, y);
     }
-    // Relative to the signal's own scale, a variance this small is round-off.
-    let scale_a = a[..n]
-        .iter()
-        .map(|v| v * v)
-        .sum::<f64>()
-        .max(f64::MIN_POSITIVE);
-    let scale_b = b[..n]
-        .iter()
-        .map(|v| v * v)
-        .sum::<f64>()
-        .max(f64::MIN_POSITIVE);
-    if saa <= 1e-24 * scale_a || sbb <= 1e-24 * scale_b {
-        return None;
-    }
-    Some((sab / (saa.sqrt() * sbb.sqrt())).clamp(-1.0, 1.0))
+    sums.pearson(a, b)
 }
 
 /// mean |x|.
