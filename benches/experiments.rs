@@ -7,7 +7,8 @@
 //!    calling `validate` directly, beside one pass of `interpolate` over the same data as
 //!    a baseline. Target: ≤ 200 ms.
 //!
-//! `cargo bench --bench experiments` (`OMNISIM_BENCH_ROWS` changes the row count).
+//! `cargo bench --bench experiments` (`OMNISIM_BENCH_ROWS` changes the row count,
+//! `OMNISIM_BENCH_ONLY=upload|validation` runs one part).
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
@@ -106,6 +107,15 @@ fn status_kb(pid: u32, key: &str) -> u64 {
         .unwrap_or(0)
 }
 
+/// Time this thread has spent on a CPU (`/proc/thread-self/schedstat`, ns); zero where
+/// that file does not exist.
+fn thread_cpu() -> Duration {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .map_or(Duration::ZERO, Duration::from_nanos)
+}
+
 fn mb(bytes: u64) -> f64 {
     bytes as f64 / 1e6
 }
@@ -119,12 +129,69 @@ fn median(mut v: Vec<Duration>) -> Duration {
     v[v.len() / 2]
 }
 
-async fn upload(client: &reqwest::Client, base: &str, file: &[u8]) -> Duration {
+/// Uploads `file`: the time to the 201 and the experiment's id.
+async fn upload_id(client: &reqwest::Client, base: &str, file: &[u8]) -> (Duration, String) {
     let start = Instant::now();
     let response = client
         .post(format!("{base}/api/experiments"))
         .header("content-type", "text/csv")
         .body(file.to_vec())
+        .send()
+        .await
+        .unwrap();
+    let status = response.status();
+    let text = response.text().await.unwrap();
+    let elapsed = start.elapsed();
+    assert_eq!(status.as_u16(), 201, "{text}");
+    let body: serde_json::Value = serde_json::from_str(&text).unwrap();
+    (elapsed, body["id"].as_str().unwrap().to_string())
+}
+
+async fn upload(client: &reqwest::Client, base: &str, file: &[u8]) -> Duration {
+    upload_id(client, base, file).await.0
+}
+
+/// A finished paper C run on `base`: its id.
+async fn finished_run(client: &reqwest::Client, base: &str) -> String {
+    let run: serde_json::Value = client
+        .post(format!("{base}/api/runs"))
+        .json(&serde_json::json!({"scenario": "paperC-mecanum-square"}))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let id = run["id"].as_str().unwrap().to_string();
+    loop {
+        let r: serde_json::Value = client
+            .get(format!("{base}/api/runs/{id}"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        match r["status"].as_str() {
+            Some("done") => return id,
+            Some("queued" | "running") => tokio::time::sleep(Duration::from_millis(5)).await,
+            other => panic!("the run ended {other:?}"),
+        }
+    }
+}
+
+/// `POST /api/validations` of a paper C run (10 s) against the stored log: the route's
+/// own cost beyond `validate` is loading and decoding the log's channels.
+async fn validate_route(
+    client: &reqwest::Client,
+    base: &str,
+    run_id: &str,
+    experiment_id: &str,
+) -> Duration {
+    let start = Instant::now();
+    let response = client
+        .post(format!("{base}/api/validations"))
+        .json(&serde_json::json!({"run_id": run_id, "experiment_id": experiment_id}))
         .send()
         .await
         .unwrap();
@@ -147,13 +214,24 @@ fn bench_upload(rows: usize) {
     runtime.block_on(upload(&client, &server.base, &make_log(1000)));
     let rss_before = server.rss();
     let peak_before = server.peak_rss();
-    let first = runtime.block_on(upload(&client, &server.base, &file));
+    let (first, experiment_id) = runtime.block_on(upload_id(&client, &server.base, &file));
     let peak_after_first = server.peak_rss();
     let mut times = vec![first];
     for _ in 0..2 {
         times.push(runtime.block_on(upload(&client, &server.base, &file)));
     }
     let peak = server.peak_rss();
+    let run_id = runtime.block_on(finished_run(&client, &server.base));
+    let route: Vec<Duration> = (0..5)
+        .map(|_| {
+            runtime.block_on(validate_route(
+                &client,
+                &server.base,
+                &run_id,
+                &experiment_id,
+            ))
+        })
+        .collect();
     let size = file.len() as u64;
     println!(
         "upload {rows} rows ({:.1} MB, time + 4 currents), raw text/csv over loopback, 3 times:",
@@ -179,7 +257,15 @@ fn bench_upload(rows: usize) {
         mb(peak.saturating_sub(rss_before)),
         peak.saturating_sub(rss_before) as f64 / size as f64
     );
+    println!(
+        "  POST /api/validations of a 10 s paper C run against this log (load and decode {rows} rows, validate the overlap): median {:.0} ms, min {:.0} ms over 5",
+        ms(median(route.clone())),
+        ms(*route.iter().min().unwrap())
+    );
 }
+
+/// Validations timed (the median of a noisy machine needs more than a few).
+const REPEATS: usize = 11;
 
 fn bench_validation(samples: usize) {
     let dt = 1e-3;
@@ -210,11 +296,13 @@ fn bench_validation(samples: usize) {
     };
     let options = ValidationOptions::default();
     let mut times = Vec::new();
+    let mut on_cpu = Vec::new();
     let mut found = 0.0;
-    for _ in 0..5 {
-        let start = Instant::now();
+    for _ in 0..REPEATS {
+        let (start, cpu) = (Instant::now(), thread_cpu());
         let result = validate(&simulated, &log, &options).expect("a validation");
         times.push(start.elapsed());
+        on_cpu.push(thread_cpu().saturating_sub(cpu));
         found = result.lag_s;
     }
     let mut baseline = Vec::new();
@@ -239,20 +327,28 @@ fn bench_validation(samples: usize) {
             .collect::<Vec<_>>(),
     );
     let mut lag_only = Vec::new();
+    let mut lag_cpu = Vec::new();
     for _ in 0..5 {
-        let start = Instant::now();
+        let (start, cpu) = (Instant::now(), thread_cpu());
         std::hint::black_box(find_lag(&sim_sum, &meas_sum, dt, 0.5));
         lag_only.push(start.elapsed());
+        lag_cpu.push(thread_cpu().saturating_sub(cpu));
     }
     println!(
         "validation of {samples} samples x 4 motors at 1 kHz, lag search +-0.5 s (found {found:.3} s, true {lag_s} s):"
     );
     println!(
-        "  median {:.0} ms, min {:.0} ms over 5 (target <= 200 ms); baseline, one interpolate pass of one channel: median {:.1} ms; the lag search (find_lag) alone: median {:.0} ms",
+        "  median {:.0} ms, min {:.0} ms over {REPEATS} (target <= 200 ms); baseline, one interpolate pass of one channel: median {:.1} ms; the lag search (find_lag) alone: median {:.0} ms",
         ms(median(times.clone())),
         ms(*times.iter().min().unwrap()),
         ms(median(baseline)),
         ms(median(lag_only))
+    );
+    println!(
+        "  on-CPU time of this thread (what the machine's other load does not inflate): validation median {:.0} ms, min {:.0} ms; find_lag alone median {:.0} ms",
+        ms(median(on_cpu.clone())),
+        ms(*on_cpu.iter().min().unwrap()),
+        ms(median(lag_cpu))
     );
 }
 
@@ -267,6 +363,12 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(if benching { 1_000_000 } else { 10_000 });
-    bench_upload(rows);
-    bench_validation(rows);
+    // `OMNISIM_BENCH_ONLY=validation` (or `upload`) runs one part.
+    let only = std::env::var("OMNISIM_BENCH_ONLY").unwrap_or_default();
+    if only.is_empty() || only == "upload" {
+        bench_upload(rows);
+    }
+    if only.is_empty() || only == "validation" {
+        bench_validation(rows);
+    }
 }

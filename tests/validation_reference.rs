@@ -606,3 +606,33 @@ fn a_constant_channel_warns_as_the_reference_does() {
     c.sim[2].iter_mut().for_each(|v| *v = -0.25);
     assert_same(&c, &ValidationOptions::default());
 }
+
+#[test]
+fn the_lag_search_gives_the_reference_lag_and_correlation_on_any_length() {
+    use omnisim::analysis::metrics::find_lag;
+    let mut seed = 7u64;
+    let mut noise = move || {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for n in [5, 10, 63, 64, 65, 129, 1000, 4097, 30_011] {
+        // A random walk (slow, like a current) and a delayed, noisy copy.
+        let mut walk = Vec::with_capacity(n + 40);
+        let mut v = 0.0;
+        for _ in 0..n + 40 {
+            v += noise();
+            walk.push(v);
+        }
+        let sim = &walk[40..];
+        let meas: Vec<f64> = (0..n).map(|k| walk[k + 17] + 0.1 * noise()).collect();
+        for max_lag_s in [0.003, 0.05, 0.5, 2.0] {
+            let new = find_lag(sim, &meas, 1e-3, max_lag_s);
+            let old = reference::find_lag(sim, &meas, 1e-3, max_lag_s);
+            assert_eq!(
+                format!("{new:?}"),
+                format!("{old:?}"),
+                "n {n}, ±{max_lag_s} s"
+            );
+        }
+    }
+}

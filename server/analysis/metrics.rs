@@ -120,6 +120,9 @@ pub fn interpolate_uniform(
     }
     let (first, last) = (t[0], t[t.len() - 1]);
     let mut k = 0;
+    // y at the last interval's ends: the next point usually falls in the same interval or
+    // the next one, so most points evaluate `y` once.
+    let mut ends: Option<(usize, f64, f64)> = None;
     for j in 0..count {
         let x = start + j as f64 * dt;
         if x < first || x > last {
@@ -142,8 +145,13 @@ pub fn interpolate_uniform(
         } else {
             0.0
         };
-        let y0 = y(k);
-        out.push(y0 + w * (y(k + 1) - y0));
+        let (y0, y1) = match ends {
+            Some((e, y0, y1)) if e == k => (y0, y1),
+            Some((e, _, y1)) if e + 1 == k => (y1, y(k + 1)),
+            _ => (y(k), y(k + 1)),
+        };
+        ends = Some((k, y0, y1));
+        out.push(y0 + w * (y1 - y0));
     }
     out
 }
@@ -283,6 +291,11 @@ impl Sums {
             saa += da * da;
             sbb += db * db;
         }
+        self.finish(sab, saa, sbb)
+    }
+
+    /// r from the centred sums Σ(a−ā)(b−b̄), Σ(a−ā)², Σ(b−b̄)².
+    fn finish(&self, sab: f64, saa: f64, sbb: f64) -> Option<f64> {
         // Relative to the signal's own scale, a variance this small is round-off.
         let scale_a = self.aa.max(f64::MIN_POSITIVE);
         let scale_b = self.bb.max(f64::MIN_POSITIVE);
@@ -360,15 +373,6 @@ pub fn find_lag(sim: &[f64], meas: &[f64], dt: f64, max_lag_s: f64) -> (f64, Opt
     if max_shift == 0 || n < 4 {
         return (0.0, pearson(&sim[..n], &meas[..n]));
     }
-    // Correlation of a[k − shift] with b[k] over their overlap.
-    let score = |a: &[f64], b: &[f64], shift: i64| -> f64 {
-        let (sa, sb) = if shift >= 0 {
-            (&a[..a.len() - shift as usize], &b[shift as usize..])
-        } else {
-            (&a[(-shift) as usize..], &b[..b.len() - (-shift) as usize])
-        };
-        pearson(sa, sb).unwrap_or(f64::NEG_INFINITY)
-    };
     let block_means = |x: &[f64], block: usize| -> Vec<f64> {
         x[..n]
             .chunks(block)
@@ -379,7 +383,7 @@ pub fn find_lag(sim: &[f64], meas: &[f64], dt: f64, max_lag_s: f64) -> (f64, Opt
     // smaller |shift|.
     let best_in = |a: &[f64], b: &[f64], lo: i64, hi: i64| -> (i64, f64) {
         (lo..=hi)
-            .map(|s| (s, score(a, b, s)))
+            .zip(shift_scores(a, b, lo, hi))
             .fold((0i64, f64::NEG_INFINITY), |m, c| {
                 if c.1 > m.1 || (c.1 == m.1 && c.0.abs() < m.0.abs()) {
                     c
@@ -415,6 +419,109 @@ pub fn find_lag(sim: &[f64], meas: &[f64], dt: f64, max_lag_s: f64) -> (f64, Opt
         best_samples = best * block as i64;
     }
     (best_samples as f64 * dt, r.is_finite().then_some(r))
+}
+
+/// Shifts correlated side by side in one pass over the data.
+const LANES: usize = 8;
+/// Samples per step of that pass: fixed-size blocks let the lanes' loads go unchecked.
+const BLOCK: usize = 64;
+
+/// For every shift s in lo..=hi, the correlation of a[k − s] with b[k] over their overlap
+/// (−∞ when undefined): `pearson` of the two overlapping slices, to the last bit. Up to
+/// [`LANES`] shifts share each pass over the data, each in its own accumulators, which
+/// add the same terms in the same order as `pearson` does; the overlaps differ only in
+/// their last |s| samples, which each shift then adds on its own.
+fn shift_scores(a: &[f64], b: &[f64], lo: i64, hi: i64) -> Vec<f64> {
+    fn block(v: &[f64], k: usize) -> &[f64; BLOCK] {
+        v[k * BLOCK..(k + 1) * BLOCK]
+            .try_into()
+            .expect("a whole block")
+    }
+    let m = a.len().min(b.len());
+    let mut out = Vec::with_capacity((hi - lo + 1).max(0) as usize);
+    let mut first = lo;
+    while first <= hi {
+        let count = ((hi - first + 1) as usize).min(LANES);
+        // Spare lanes repeat the group's last shift and are dropped.
+        let shift: [i64; LANES] = std::array::from_fn(|l| first + l.min(count - 1) as i64);
+        let len: [usize; LANES] =
+            std::array::from_fn(|l| m.saturating_sub(shift[l].unsigned_abs() as usize));
+        // Lane l pairs xs[l][j] = a[j + max(0, −s)] with ys[l][j] = b[j + max(0, s)].
+        let xs: [&[f64]; LANES] = std::array::from_fn(|l| {
+            let o = (-shift[l]).max(0) as usize;
+            &a[o.min(m)..o.min(m) + len[l]]
+        });
+        let ys: [&[f64]; LANES] = std::array::from_fn(|l| {
+            let o = shift[l].max(0) as usize;
+            &b[o.min(m)..o.min(m) + len[l]]
+        });
+        let common = len.iter().copied().min().unwrap_or(0);
+        let blocks = common / BLOCK;
+        // Pass 1: Σx, Σy, Σx², Σy² (from −0.0, as `Iterator::sum`).
+        let (mut sx, mut sy, mut sxx, mut syy) =
+            ([-0.0; LANES], [-0.0; LANES], [-0.0; LANES], [-0.0; LANES]);
+        for k in 0..blocks {
+            let bx: [&[f64; BLOCK]; LANES] = std::array::from_fn(|l| block(xs[l], k));
+            let by: [&[f64; BLOCK]; LANES] = std::array::from_fn(|l| block(ys[l], k));
+            for j in 0..BLOCK {
+                for l in 0..LANES {
+                    let (x, y) = (bx[l][j], by[l][j]);
+                    sx[l] += x;
+                    sy[l] += y;
+                    sxx[l] += x * x;
+                    syy[l] += y * y;
+                }
+            }
+        }
+        for l in 0..count {
+            for (&x, &y) in xs[l][blocks * BLOCK..].iter().zip(&ys[l][blocks * BLOCK..]) {
+                sx[l] += x;
+                sy[l] += y;
+                sxx[l] += x * x;
+                syy[l] += y * y;
+            }
+        }
+
+        // Pass 2: the centred products.
+        let nf: [f64; LANES] = std::array::from_fn(|l| len[l] as f64);
+        let mx: [f64; LANES] = std::array::from_fn(|l| sx[l] / nf[l]);
+        let my: [f64; LANES] = std::array::from_fn(|l| sy[l] / nf[l]);
+        let (mut sxy, mut dxx, mut dyy) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for k in 0..blocks {
+            let bx: [&[f64; BLOCK]; LANES] = std::array::from_fn(|l| block(xs[l], k));
+            let by: [&[f64; BLOCK]; LANES] = std::array::from_fn(|l| block(ys[l], k));
+            for j in 0..BLOCK {
+                for l in 0..LANES {
+                    let (dx, dy) = (bx[l][j] - mx[l], by[l][j] - my[l]);
+                    sxy[l] += dx * dy;
+                    dxx[l] += dx * dx;
+                    dyy[l] += dy * dy;
+                }
+            }
+        }
+        for l in 0..count {
+            for (&x, &y) in xs[l][blocks * BLOCK..].iter().zip(&ys[l][blocks * BLOCK..]) {
+                let (dx, dy) = (x - mx[l], y - my[l]);
+                sxy[l] += dx * dy;
+                dxx[l] += dx * dx;
+                dyy[l] += dy * dy;
+            }
+        }
+        for l in 0..count {
+            let sums = Sums {
+                a: sx[l],
+                b: sy[l],
+                aa: sxx[l],
+                bb: syy[l],
+            };
+            let r = (len[l] >= 2)
+                .then(|| sums.finish(sxy[l], dxx[l], dyy[l]))
+                .flatten();
+            out.push(r.unwrap_or(f64::NEG_INFINITY));
+        }
+        first += count as i64;
+    }
+    out
 }
 
 /// One row of paper C Table 7.
