@@ -6,7 +6,7 @@ use common::*;
 use serde_json::Value;
 
 /// Every (method, path) the service serves (API.md plus the extensions).
-const ROUTES: [(&str, &str); 31] = [
+const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/scenarios"),
     ("get", "/api/scenarios/{name}"),
     ("post", "/api/runs"),
@@ -33,6 +33,7 @@ const ROUTES: [(&str, &str); 31] = [
     ("get", "/api/experiments/{id}/series"),
     ("post", "/api/validations"),
     ("get", "/api/validations/{id}"),
+    ("get", "/api/validations/{id}/series"),
     ("get", "/api/reports/architectures"),
     ("get", "/api/health"),
     ("get", "/api/openapi.json"),

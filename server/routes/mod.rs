@@ -107,6 +107,7 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(experiments::get_experiment_series))
         .routes(routes!(validations::create_validation))
         .routes(routes!(validations::get_validation))
+        .routes(routes!(validations::get_validation_series))
         .routes(routes!(validations::architectures_report))
         .routes(routes!(health::health))
         .routes(routes!(openapi_json))

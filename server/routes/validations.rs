@@ -10,9 +10,13 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
 use super::decisions::load_done_series;
+use super::downsample;
 use super::experiments::log_from_series;
+use super::runs::{OrderedColumns, wants_csv, write_csv};
 use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
-use crate::analysis::validation::{Simulated, ValidationOptions, validate};
+use crate::analysis::validation::{
+    AlignedSeries, Simulated, ValidationOptions, aligned_series, validate,
+};
 use crate::db::experiments::{self, NewValidation};
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
@@ -167,6 +171,136 @@ pub async fn get_validation(
         .await?
         .ok_or_else(|| ApiError::not_found("validation", &id))?;
     Ok(([(header::CONTENT_TYPE, "application/json")], row.result).into_response())
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ValidationSeriesParams {
+    /// `json` (default) or `csv`.
+    pub format: Option<String>,
+    /// At most this many samples (at least the ends and every column's extremes).
+    pub max_points: Option<usize>,
+}
+
+/// The aligned series of a validation as JSON: columns by name, in `columns` order.
+#[derive(Serialize, ToSchema)]
+pub struct ValidationSeriesJson {
+    pub validation_id: String,
+    /// Samples in this answer.
+    pub samples: usize,
+    /// Samples compared by the validation.
+    pub total_samples: usize,
+    pub downsampled: bool,
+    /// Delay of the measurement behind the simulation, s.
+    pub lag_s: f64,
+    /// `t_s, M1_measured_a, M1_simulated_a, ..., total_measured_a, total_simulated_a`.
+    pub columns: Vec<String>,
+    /// Column name → values.
+    #[schema(value_type = Object)]
+    pub data: OrderedColumns,
+}
+
+/// The columns of an aligned series, in answer order.
+fn aligned_columns(aligned: AlignedSeries) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut names = vec!["t_s".to_string()];
+    let mut columns = vec![aligned.t_s];
+    for m in aligned.motors {
+        names.push(format!("{}_measured_a", m.motor));
+        columns.push(m.measured_a);
+        names.push(format!("{}_simulated_a", m.motor));
+        columns.push(m.simulated_a);
+    }
+    names.push("total_measured_a".into());
+    columns.push(aligned.total_measured_a);
+    names.push("total_simulated_a".into());
+    columns.push(aligned.total_simulated_a);
+    (names, columns)
+}
+
+/// The measured and simulated currents a validation compared, per motor and in total,
+/// after its lag, offset removal and filter, on the measured time stamps of the overlap
+/// (the simulation read at `t_s − lag_s`): each motor's RMSE, MAE, Pearson r and bias
+/// follow from its two columns. Recomputed from the stored run and log.
+#[utoipa::path(get, path = "/api/validations/{id}/series", tag = "validations",
+    params(("id" = String, Path, description = "Validation id"), ValidationSeriesParams),
+    responses(
+        (status = 200, description = "JSON (`ValidationSeriesJson`) or CSV with a header row",
+         content((ValidationSeriesJson = "application/json"), (String = "text/csv"))),
+        (status = 400, body = ErrorBody),
+        (status = 404, description = "No such validation, or its run was deleted (`details.path` = `run_id`)", body = ErrorBody)))]
+pub async fn get_validation_series(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    params: std::result::Result<
+        Query<ValidationSeriesParams>,
+        axum::extract::rejection::QueryRejection,
+    >,
+) -> Result<Response> {
+    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let csv = wants_csv(params.format.as_deref())?;
+    let row = experiments::get_validation(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("validation", &id))?;
+    let stored: Value = serde_json::from_str(&row.result)
+        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation")))?;
+    let options: ValidationOptions = serde_json::from_value(stored["options"].clone())
+        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation's options")))?;
+    let experiment = experiments::get(&state.db.reader, &row.experiment_id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("validation", &id))?;
+    let sim = load_done_series(&state, &row.run_id, "run_id").await?;
+    let raw = experiments::load_raw(&state.db.reader, experiment.seq).await?;
+    let max_points = params.max_points;
+    let body = state
+        .queue
+        .sims
+        .run(move || -> Result<Vec<u8>> {
+            let log = log_from_series(series::decode(raw)?);
+            let simulated = Simulated {
+                t_s: &sim.t_s,
+                current_a: &sim.current_a,
+            };
+            let aligned = aligned_series(&simulated, &log, &options)?;
+            let lag_s = aligned.lag_s;
+            let (names, columns) = aligned_columns(aligned);
+            let total = columns[0].len();
+            // Buckets keep the peaks of the measured total.
+            let key = columns.len() - 2;
+            let rows: Option<Vec<usize>> = max_points
+                .filter(|&m| m < total)
+                .map(|m| downsample::pick(&columns, key, m));
+            if csv {
+                return Ok(write_csv(&names, &columns, rows.as_deref()));
+            }
+            let data = names
+                .iter()
+                .cloned()
+                .zip(columns)
+                .map(|(name, col)| match &rows {
+                    Some(rows) => (name, rows.iter().map(|&k| col[k]).collect()),
+                    None => (name, col),
+                })
+                .collect();
+            let body = ValidationSeriesJson {
+                validation_id: row.id,
+                samples: rows.as_ref().map_or(total, Vec::len),
+                total_samples: total,
+                downsampled: rows.is_some(),
+                lag_s,
+                columns: names,
+                data: OrderedColumns(data),
+            };
+            serde_json::to_vec(&body).map_err(|e| ApiError::Internal(e.into()))
+        })
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))??;
+    let content_type = if csv {
+        "text/csv; charset=utf-8"
+    } else {
+        "application/json"
+    };
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }
 
 #[derive(Debug, Deserialize, IntoParams)]
