@@ -1,9 +1,11 @@
 //! End-to-end benchmark of the service on loopback (issue 3, Performance):
 //! sustained throughput of paper C square runs (submit, simulate, store series, summary
 //! readable), p50/p99 latency of `POST /api/runs` and `GET /api/runs/{id}` under 50
-//! concurrent clients, and the time to serve a 10 000-sample series as CSV.
+//! concurrent clients, and the time to serve a 10 000-sample series as CSV (the first
+//! request of a run, which renders it, and the cached answer, p50 and p99 of each).
 //!
-//! `cargo bench --bench service` (set `OMNISIM_BENCH_RUNS` to change the run count).
+//! `cargo bench --bench service` (set `OMNISIM_BENCH_RUNS` to change the run count,
+//! `OMNISIM_BENCH_ONLY=throughput|latency|csv` to run one part).
 
 use std::time::{Duration, Instant};
 
@@ -277,40 +279,66 @@ async fn latency(rounds: usize, pace: Option<Duration>, workers: Option<usize>) 
     drop(server);
 }
 
-/// Time to serve one 10 001-sample, 17-column series as CSV, idle server.
-async fn csv(repeats: usize) {
-    let server = Server::start(100);
+async fn get_bytes(client: &reqwest::Client, url: &str) -> (Duration, usize) {
+    let t = Instant::now();
+    let response = client.get(url).send().await.unwrap();
+    assert_eq!(response.status().as_u16(), 200);
+    let body = response.bytes().await.unwrap();
+    (t.elapsed(), body.len())
+}
+
+fn summary(times: &mut [Duration]) -> String {
+    times.sort();
+    format!(
+        "p50 {:.2} ms  p99 {:.2} ms  min {:.2} ms  max {:.2} ms ({} requests)",
+        ms(percentile(times, 0.5)),
+        ms(percentile(times, 0.99)),
+        ms(percentile(times, 0.0)),
+        ms(percentile(times, 1.0)),
+        times.len()
+    )
+}
+
+/// Time to serve a 10 001-sample, 17-column series as CSV (then JSON), idle server:
+/// the first request of each of `fresh` runs (decode and format: nothing cached yet),
+/// then `repeats` requests of one run (the cached answer), and, as the floor of a request
+/// on this machine, `GET /api/health`.
+async fn csv(fresh: usize, repeats: usize) {
+    let server = Server::start(1000);
     let base = server.base.clone();
     let client = reqwest::Client::new();
-    let v: Value = client
-        .post(format!("{base}/api/runs"))
-        .json(&json!({"scenario": "paperC-mecanum-square"}))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
-    let id = v["id"].as_str().unwrap().to_string();
-    wait_idle(&client, &base).await;
-    let url = format!("{base}/api/runs/{id}/series?format=csv");
-    let mut times = Vec::new();
-    let mut bytes = 0;
-    for _ in 0..repeats {
-        let t = Instant::now();
-        let body = client
-            .get(&url)
+    let mut ids = Vec::new();
+    for _ in 0..fresh.max(1) {
+        let v: Value = client
+            .post(format!("{base}/api/runs"))
+            .json(&json!({"scenario": "paperC-mecanum-square"}))
             .send()
             .await
             .unwrap()
-            .bytes()
+            .json()
             .await
             .unwrap();
-        times.push(t.elapsed());
-        bytes = body.len();
+        ids.push(v["id"].as_str().unwrap().to_string());
+    }
+    wait_idle(&client, &base).await;
+    let url = |id: &str, format: &str| format!("{base}/api/runs/{id}/series?format={format}");
+    let mut health = Vec::new();
+    for _ in 0..repeats {
+        health.push(get_bytes(&client, &format!("{base}/api/health")).await.0);
+    }
+    let mut first = Vec::new();
+    let mut bytes = 0;
+    for id in &ids {
+        let (t, n) = get_bytes(&client, &url(id, "csv")).await;
+        first.push(t);
+        bytes = n;
+    }
+    let mut cached = Vec::new();
+    for _ in 0..repeats {
+        cached.push(get_bytes(&client, &url(&ids[0], "csv")).await.0);
     }
     let lines = client
-        .get(&url)
+        .get(url(&ids[0], "csv"))
         .send()
         .await
         .unwrap()
@@ -319,31 +347,27 @@ async fn csv(repeats: usize) {
         .unwrap()
         .lines()
         .count();
-    times.sort();
     println!(
-        "series CSV: {} samples, {:.1} MB: p50 {:.2} ms  p99 {:.2} ms  min {:.2} ms (request to last byte, {repeats} requests)",
+        "series CSV: {} samples, {:.1} MB, request to last byte:\n  first request of a run (rendered)  {}\n  cached                             {}\n  baseline, GET /api/health          {}",
         lines - 1,
         bytes as f64 / 1e6,
-        ms(percentile(&times, 0.5)),
-        ms(percentile(&times, 0.99)),
-        ms(percentile(&times, 0.0)),
+        summary(&mut first),
+        summary(&mut cached),
+        summary(&mut health),
     );
-    let json_url = format!("{base}/api/runs/{id}/series?format=json");
-    let mut jt = Vec::new();
-    for _ in 0..repeats / 4 {
-        let t = Instant::now();
-        let _ = client
-            .get(&json_url)
-            .send()
-            .await
-            .unwrap()
-            .bytes()
-            .await
-            .unwrap();
-        jt.push(t.elapsed());
+    let mut first_json = Vec::new();
+    for id in &ids {
+        first_json.push(get_bytes(&client, &url(id, "json")).await.0);
     }
-    jt.sort();
-    println!("series JSON: p50 {:.2} ms", ms(percentile(&jt, 0.5)));
+    let mut cached_json = Vec::new();
+    for _ in 0..repeats / 4 {
+        cached_json.push(get_bytes(&client, &url(&ids[0], "json")).await.0);
+    }
+    println!(
+        "series JSON:\n  first request of a run (rendered)  {}\n  cached                             {}",
+        summary(&mut first_json),
+        summary(&mut cached_json),
+    );
 }
 
 fn main() {
@@ -361,12 +385,22 @@ fn main() {
         .enable_all()
         .build()
         .unwrap();
+    // `OMNISIM_BENCH_ONLY=csv` (or `throughput`, `latency`) runs one part.
+    let only = std::env::var("OMNISIM_BENCH_ONLY").unwrap_or_default();
+    let part = |name: &str| only.is_empty() || only == name;
     runtime.block_on(async {
-        throughput(runs).await;
-        let rounds = if quick { 1 } else { 40 };
-        latency(rounds, Some(Duration::from_millis(100)), None).await;
-        latency(rounds, None, None).await;
-        latency(rounds, Some(Duration::from_millis(100)), Some(0)).await;
-        csv(if quick { 4 } else { 200 }).await;
+        if part("throughput") {
+            throughput(runs).await;
+        }
+        if part("latency") {
+            let rounds = if quick { 1 } else { 40 };
+            latency(rounds, Some(Duration::from_millis(100)), None).await;
+            latency(rounds, None, None).await;
+            latency(rounds, Some(Duration::from_millis(100)), Some(0)).await;
+        }
+        if part("csv") {
+            let (fresh, repeats) = if quick { (2, 4) } else { (50, 400) };
+            csv(fresh, repeats).await;
+        }
     });
 }

@@ -1,6 +1,8 @@
 //! A small in-memory cache of rendered series answers. A done run's series never changes
 //! and run numbers (`seq`) are never reused, so an entry cannot go stale; the oldest
-//! entries are dropped beyond a byte budget.
+//! entries are dropped beyond a byte budget. It also remembers the `seq` of done runs by
+//! id, so that a cached answer needs no database lookup; a deletion forgets the id (and
+//! drops its answers), and a lookup that raced with a deletion is not remembered.
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::Mutex;
@@ -9,6 +11,10 @@ use bytes::Bytes;
 
 /// (run seq, CSV?, max_points)
 pub type Key = (i64, bool, Option<usize>);
+
+/// Done runs remembered by id at most; beyond, the map starts over (ids are cheap to look
+/// up again, and this bounds the memory of a server that has served millions of runs).
+const MAX_IDS: usize = 65_536;
 
 pub struct SeriesCache {
     budget_bytes: usize,
@@ -20,6 +26,10 @@ struct Inner {
     entries: HashMap<Key, Bytes>,
     order: VecDeque<Key>,
     bytes: usize,
+    /// Run id → seq, for runs known to be done.
+    done: HashMap<String, i64>,
+    /// Deletions so far (see [`SeriesCache::epoch`]).
+    deletions: u64,
 }
 
 impl SeriesCache {
@@ -30,20 +40,20 @@ impl SeriesCache {
         }
     }
 
+    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
+        self.inner.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// A cached answer: the same bytes, shared, not copied.
     pub fn get(&self, key: &Key) -> Option<Bytes> {
-        self.inner
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .entries
-            .get(key)
-            .cloned()
+        self.lock().entries.get(key).cloned()
     }
 
     pub fn put(&self, key: Key, body: Bytes) {
         if body.len() > self.budget_bytes / 4 {
             return;
         }
-        let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        let mut inner = self.lock();
         if inner.entries.contains_key(&key) {
             return;
         }
@@ -57,6 +67,54 @@ impl SeriesCache {
             if let Some(b) = inner.entries.remove(&old) {
                 inner.bytes -= b.len();
             }
+        }
+    }
+
+    /// The seq of a run remembered as done.
+    pub fn done_seq(&self, id: &str) -> Option<i64> {
+        self.lock().done.get(id).copied()
+    }
+
+    /// Take this before looking a run up in the database and hand it to
+    /// [`remember_done`](Self::remember_done): a deletion in between makes that a no-op.
+    pub fn epoch(&self) -> u64 {
+        self.lock().deletions
+    }
+
+    /// Remembers that the run `id` (number `seq`) is done, unless a run was deleted since
+    /// `epoch` (the lookup may have seen the run before its deletion).
+    pub fn remember_done(&self, id: &str, seq: i64, epoch: u64) {
+        let mut inner = self.lock();
+        if inner.deletions != epoch {
+            return;
+        }
+        if inner.done.len() >= MAX_IDS {
+            inner.done.clear();
+        }
+        inner.done.insert(id.to_string(), seq);
+    }
+
+    /// The run `id` was deleted: forget it and its answers. Call it after the deletion is
+    /// committed, so that a lookup after this sees the run gone.
+    pub fn forget(&self, id: &str) {
+        let mut inner = self.lock();
+        inner.deletions += 1;
+        if let Some(seq) = inner.done.remove(id) {
+            let Inner {
+                entries,
+                order,
+                bytes,
+                ..
+            } = &mut *inner;
+            order.retain(|key| {
+                if key.0 != seq {
+                    return true;
+                }
+                if let Some(b) = entries.remove(key) {
+                    *bytes -= b.len();
+                }
+                false
+            });
         }
     }
 }
@@ -75,5 +133,36 @@ mod tests {
         assert!(cache.get(&(9, true, None)).is_some());
         let inner = cache.inner.lock().unwrap();
         assert!(inner.bytes <= 100);
+    }
+
+    #[test]
+    fn a_deleted_run_is_forgotten_with_its_answers() {
+        let cache = SeriesCache::new(1000);
+        let epoch = cache.epoch();
+        cache.remember_done("a", 7, epoch);
+        cache.remember_done("b", 8, epoch);
+        cache.put((7, true, None), Bytes::from_static(b"csv of 7"));
+        cache.put((7, false, Some(10)), Bytes::from_static(b"json of 7"));
+        cache.put((8, true, None), Bytes::from_static(b"csv of 8"));
+        assert_eq!(cache.done_seq("a"), Some(7));
+        cache.forget("a");
+        assert_eq!(cache.done_seq("a"), None);
+        assert!(cache.get(&(7, true, None)).is_none());
+        assert!(cache.get(&(7, false, Some(10))).is_none());
+        assert_eq!(cache.done_seq("b"), Some(8));
+        assert!(cache.get(&(8, true, None)).is_some());
+        assert_eq!(cache.lock().bytes, 8);
+    }
+
+    #[test]
+    fn a_lookup_that_raced_with_a_deletion_is_not_remembered() {
+        let cache = SeriesCache::new(1000);
+        let epoch = cache.epoch();
+        // The lookup saw the run done; then it was deleted; then the lookup finished.
+        cache.forget("a");
+        cache.remember_done("a", 7, epoch);
+        assert_eq!(cache.done_seq("a"), None);
+        cache.remember_done("a", 7, cache.epoch());
+        assert_eq!(cache.done_seq("a"), Some(7));
     }
 }

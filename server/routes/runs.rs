@@ -378,6 +378,7 @@ pub async fn delete_run(
 ) -> Result<StatusCode> {
     match runs::delete(&state.db.writer, &id).await? {
         runs::Delete::Deleted { was_queued } => {
+            state.series_cache.forget(&id);
             if was_queued {
                 state.queue.release(1);
             }
@@ -479,16 +480,26 @@ pub async fn get_series(
 ) -> Result<Response> {
     let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
     let csv = wants_csv(params.format.as_deref())?;
-    let (seq, status) = runs::seq_of(&state.db.reader, &id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("run", &id))?;
-    if status != "done" {
-        return Err(ApiError::Conflict {
-            code: "run_not_done",
-            message: format!("the run is {status}; its series exists once it is done"),
-            details: json!({ "id": id, "status": status }),
-        });
-    }
+    // A done run stays done until deleted, and a deletion forgets it here: a run seen done
+    // before needs no database lookup (the common case of a dashboard re-reading a run).
+    let seq = match state.series_cache.done_seq(&id) {
+        Some(seq) => seq,
+        None => {
+            let epoch = state.series_cache.epoch();
+            let (seq, status) = runs::seq_of(&state.db.reader, &id)
+                .await?
+                .ok_or_else(|| ApiError::not_found("run", &id))?;
+            if status != "done" {
+                return Err(ApiError::Conflict {
+                    code: "run_not_done",
+                    message: format!("the run is {status}; its series exists once it is done"),
+                    details: json!({ "id": id, "status": status }),
+                });
+            }
+            state.series_cache.remember_done(&id, seq, epoch);
+            seq
+        }
+    };
     let max_points = params.max_points;
     let key = (seq, csv, max_points);
     let body = match state.series_cache.get(&key) {
