@@ -201,3 +201,96 @@ fn an_interpolation_plan_gives_what_interpolate_gives() {
         assert!((p - d.unwrap()).abs() < 1e-12, "{p} vs {d:?}");
     }
 }
+
+/// A deterministic stream of uniform numbers in [−0.5, 0.5).
+fn noise(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
+#[test]
+fn the_fused_statistics_equal_the_separate_formulas_on_random_data() {
+    use omnisim::analysis::metrics::{compare, mean_abs};
+    let mut r = noise(42);
+    for n in [1, 2, 3, 17, 1000, 4099] {
+        // A large mean and a small spread on one side, as a current with an offset.
+        let sim: Vec<f64> = (0..n).map(|_| 2.0 + 0.3 * r()).collect();
+        let meas: Vec<f64> = sim.iter().map(|s| 1.1 * s - 0.4 + 0.05 * r()).collect();
+        let c = compare(&sim, &meas);
+        let nf = n as f64;
+        let d: Vec<f64> = sim.iter().zip(&meas).map(|(s, m)| s - m).collect();
+        let mut se = 0.0;
+        let mut ae = 0.0;
+        let mut bias = 0.0;
+        for d in &d {
+            se += d * d;
+            ae += d.abs();
+            bias += d;
+        }
+        let a = c.agreement;
+        assert_eq!(a.rmse_a, (se / nf).sqrt(), "n {n}");
+        assert_eq!(a.mae_a, ae / nf, "n {n}");
+        assert_eq!(a.bias_a, bias / nf, "n {n}");
+        assert_eq!(a.pearson, pearson(&sim, &meas), "n {n}");
+        assert_eq!(c.simulated_mean_abs_a, mean_abs(&sim), "n {n}");
+        assert_eq!(c.measured_mean_abs_a, mean_abs(&meas), "n {n}");
+        // Pearson against the textbook two-pass formula.
+        if n >= 3 {
+            let (ms, mm) = (sim.iter().sum::<f64>() / nf, meas.iter().sum::<f64>() / nf);
+            let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+            for (s, m) in sim.iter().zip(&meas) {
+                sxy += (s - ms) * (m - mm);
+                sxx += (s - ms) * (s - ms);
+                syy += (m - mm) * (m - mm);
+            }
+            let want = sxy / (sxx.sqrt() * syy.sqrt());
+            assert!((a.pearson.unwrap() - want).abs() < 1e-12, "n {n}");
+        }
+    }
+}
+
+#[test]
+fn comparing_through_a_plan_equals_comparing_the_interpolated_channels() {
+    use omnisim::analysis::metrics::{InterpolationPlan, compare};
+    let mut r = noise(7);
+    // A non-uniform simulated clock, points inside and beyond both ends.
+    let mut t = vec![0.0];
+    for _ in 1..3000 {
+        let last = t[t.len() - 1];
+        t.push(last + 0.001 * (1.0 + r()));
+    }
+    let end = t[t.len() - 1];
+    let at: Vec<f64> = (0..2500)
+        .map(|k| -0.01 + (end + 0.02) * k as f64 / 2499.0)
+        .collect();
+    let plan = InterpolationPlan::new(&t, &at);
+    for channels in 1..=6 {
+        let sims: Vec<Vec<f64>> = (0..channels)
+            .map(|c| {
+                t.iter()
+                    .map(|t| (t * (3.0 + c as f64)).sin() + 0.1 * r())
+                    .collect()
+            })
+            .collect();
+        let meas: Vec<Vec<f64>> = (0..channels)
+            .map(|_| at.iter().map(|t| t.cos() + 0.2 * r()).collect())
+            .collect();
+        let sim_refs: Vec<&[f64]> = sims.iter().map(Vec::as_slice).collect();
+        let meas_refs: Vec<&[f64]> = meas.iter().map(Vec::as_slice).collect();
+        let fused = plan.compare(&sim_refs, &meas_refs);
+        assert_eq!(fused.len(), channels);
+        for c in 0..channels {
+            let separate = compare(&plan.apply(&sims[c]), &meas[c]);
+            assert_eq!(
+                format!("{:?}", fused[c]),
+                format!("{separate:?}"),
+                "channel {c} of {channels}"
+            );
+        }
+    }
+}

@@ -92,6 +92,90 @@ impl InterpolationPlan {
         );
     }
 
+    /// For every channel c, [`compare`] of `sims[c]` interpolated by this plan with
+    /// `meas[c]` (at least as long as the plan; `sims` and `meas` pair up): the same
+    /// figures to the last bit, without the interpolated series. Up to four channels share
+    /// each of the two passes over the plan, each channel in its own accumulators adding
+    /// the same terms in the same order as `compare`; the interpolated value is computed
+    /// as [`apply`](Self::apply) does, once per pass. The passes are bound by memory, so
+    /// reading the plan and the data twice instead of writing and reading an interpolated
+    /// copy of every channel is what saves the time.
+    pub fn compare(&self, sims: &[&[f64]], meas: &[&[f64]]) -> Vec<Comparison> {
+        const CH: usize = 4;
+        let n = self.left.len();
+        let mut out = Vec::with_capacity(sims.len().min(meas.len()));
+        for (sg, mg) in sims.chunks(CH).zip(meas.chunks(CH)) {
+            let count = sg.len().min(mg.len());
+            if n == 0 {
+                out.extend((0..count).map(|_| compare(&[], &[])));
+                continue;
+            }
+            // Spare lanes repeat the group's last channel and are dropped.
+            let y: [&[f64]; CH] = std::array::from_fn(|c| sg[c.min(count - 1)]);
+            let m: [&[f64]; CH] = std::array::from_fn(|c| &mg[c.min(count - 1)][..n]);
+            let last: [usize; CH] = std::array::from_fn(|c| y[c].len().saturating_sub(1));
+            let at =
+                |c: usize, k: usize, w: f64| y[c][k] + w * (y[c][(k + 1).min(last[c])] - y[c][k]);
+
+            let (mut se, mut ae, mut bias) = ([0.0; CH], [0.0; CH], [0.0; CH]);
+            let (mut ss, mut sm, mut sss, mut smm) =
+                ([-0.0; CH], [-0.0; CH], [-0.0; CH], [-0.0; CH]);
+            let (mut abs_s, mut abs_m) = ([-0.0; CH], [-0.0; CH]);
+            for (i, (&k, &w)) in self.left.iter().zip(&self.weight).enumerate() {
+                for c in 0..CH {
+                    let (s, mv) = (at(c, k, w), m[c][i]);
+                    let d = s - mv;
+                    se[c] += d * d;
+                    ae[c] += d.abs();
+                    bias[c] += d;
+                    ss[c] += s;
+                    sm[c] += mv;
+                    sss[c] += s * s;
+                    smm[c] += mv * mv;
+                    abs_s[c] += s.abs();
+                    abs_m[c] += mv.abs();
+                }
+            }
+            let nf = n as f64;
+            let (ms, mm): ([f64; CH], [f64; CH]) = (
+                std::array::from_fn(|c| ss[c] / nf),
+                std::array::from_fn(|c| sm[c] / nf),
+            );
+            let (mut sxy, mut dxx, mut dyy) = ([0.0; CH], [0.0; CH], [0.0; CH]);
+            if n >= 2 {
+                for (i, (&k, &w)) in self.left.iter().zip(&self.weight).enumerate() {
+                    for c in 0..CH {
+                        let (dx, dy) = (at(c, k, w) - ms[c], m[c][i] - mm[c]);
+                        sxy[c] += dx * dy;
+                        dxx[c] += dx * dx;
+                        dyy[c] += dy * dy;
+                    }
+                }
+            }
+            for c in 0..count {
+                let sums = Sums {
+                    a: ss[c],
+                    b: sm[c],
+                    aa: sss[c],
+                    bb: smm[c],
+                };
+                out.push(Comparison {
+                    agreement: Agreement {
+                        rmse_a: (se[c] / nf).sqrt(),
+                        mae_a: ae[c] / nf,
+                        pearson: (n >= 2)
+                            .then(|| sums.finish(sxy[c], dxx[c], dyy[c]))
+                            .flatten(),
+                        bias_a: bias[c] / nf,
+                    },
+                    simulated_mean_abs_a: abs_s[c] / nf,
+                    measured_mean_abs_a: abs_m[c] / nf,
+                });
+            }
+        }
+        out
+    }
+
     /// Points in the plan.
     pub fn len(&self) -> usize {
         self.left.len()

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::csvlog::ParsedLog;
 use super::metrics::{
-    Agreement, InterpolationPlan, balance, compare, find_lag, interpolate_uniform, moving_average,
+    Agreement, InterpolationPlan, balance, find_lag, interpolate_uniform, moving_average,
     percent_drop,
 };
 use crate::model::error::{Checker, ModelError};
@@ -333,12 +333,19 @@ pub fn validate(
 
     let mut motors = Vec::new();
     let (mut meas_sum, mut sim_sum) = (0.0, 0.0);
-    // The interpolated simulation of one channel at a time, in one reused buffer.
-    let mut s = Vec::with_capacity(keep.len());
-    for channel in &channels {
+    // Every channel's statistics in two passes over the plan (no interpolated copies).
+    let compared = plan.compare(
+        &channels
+            .iter()
+            .map(|c| sim.current_a[c.index].as_slice())
+            .collect::<Vec<_>>(),
+        &channels
+            .iter()
+            .map(|c| &c.values[keep.clone()])
+            .collect::<Vec<_>>(),
+    );
+    for (channel, c) in channels.iter().zip(compared) {
         let m = &channel.values[keep.clone()];
-        plan.apply_into(&sim.current_a[channel.index], &mut s);
-        let c = compare(&s, m);
         let a = c.agreement;
         if a.pearson.is_none() {
             warnings.push(format!(
@@ -372,8 +379,7 @@ pub fn validate(
         Some(total) if total_only => {
             let m = &total[keep.clone()];
             let sums: Vec<f64> = (0..sim.t_s.len()).map(|k| sim_abs_sum(sim, k)).collect();
-            plan.apply_into(&sums, &mut s);
-            let c = compare(&s, m);
+            let c = plan.compare(&[&sums], &[m])[0];
             if c.agreement.pearson.is_none() {
                 warnings.push("Pearson r of the total is undefined: a series is constant".into());
             }
