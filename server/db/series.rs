@@ -65,21 +65,30 @@ pub fn decode_column(data: &[u8], samples: usize) -> anyhow::Result<Vec<f64>> {
             samples * 8
         );
     }
-    let mut xored = vec![0u64; samples];
-    for (plane, bytes) in planes.chunks_exact(samples.max(1)).enumerate().take(8) {
-        let shift = 8 * plane as u32;
-        for (x, &byte) in xored.iter_mut().zip(bytes) {
-            *x |= u64::from(byte) << shift;
-        }
-    }
+    // Block by block, so that the eight plane passes over a block stay in the cache
+    // (eight passes over a whole 1 M-sample column cost more than the decompression), and
+    // the XOR chain is undone in the same block.
+    const BLOCK: usize = 4096;
+    let plane_of = |p: usize| &planes[p * samples..(p + 1) * samples];
+    let mut out = Vec::with_capacity(samples);
+    let mut xored = [0u64; BLOCK];
     let mut previous = 0u64;
-    Ok(xored
-        .into_iter()
-        .map(|x| {
+    for start in (0..samples).step_by(BLOCK) {
+        let len = BLOCK.min(samples - start);
+        let block = &mut xored[..len];
+        block.fill(0);
+        for p in 0..8 {
+            let shift = 8 * p as u32;
+            for (x, &byte) in block.iter_mut().zip(&plane_of(p)[start..start + len]) {
+                *x |= u64::from(byte) << shift;
+            }
+        }
+        out.extend(block.iter().map(|&x| {
             previous ^= x;
             f64::from_bits(previous)
-        })
-        .collect())
+        }));
+    }
+    Ok(out)
 }
 
 /// Encodes every column of a series (CPU work: call it on a blocking thread).
