@@ -294,3 +294,68 @@ fn comparing_through_a_plan_equals_comparing_the_interpolated_channels() {
         }
     }
 }
+
+#[test]
+fn the_aligned_series_are_what_the_validation_compared() {
+    use omnisim::analysis::csvlog::ParsedLog;
+    use omnisim::analysis::metrics::compare;
+    use omnisim::analysis::validation::aligned_series;
+    let dt = 0.001;
+    let t: Vec<f64> = (0..6000).map(|k| k as f64 * dt).collect();
+    let current = |t: f64, m: usize| 0.4 + 0.3 * (1.7 * t + m as f64).sin();
+    let sim: Vec<Vec<f64>> = (0..4)
+        .map(|m| t.iter().map(|&t| current(t, m)).collect())
+        .collect();
+    let time_s: Vec<f64> = (0..5000).map(|k| 0.5 + k as f64 * 0.002).collect();
+    let measured = |m: usize| -> Vec<f64> {
+        time_s
+            .iter()
+            .map(|&t| 1.1 * current(t - 0.12, m) + 0.03)
+            .collect()
+    };
+    let per_motor = ParsedLog {
+        time_s: time_s.clone(),
+        motors: (0..4).map(|m| (m + 1, measured(m))).collect(),
+        ..ParsedLog::default()
+    };
+    let total_only = ParsedLog {
+        time_s: time_s.clone(),
+        total_a: Some(
+            (0..time_s.len())
+                .map(|k| (0..4).map(|m| measured(m)[k].abs()).sum())
+                .collect(),
+        ),
+        ..ParsedLog::default()
+    };
+    let simulated = Simulated {
+        t_s: &t,
+        current_a: &sim,
+    };
+    let options = ValidationOptions {
+        remove_offset: true,
+        filter_window_s: 0.01,
+        ..ValidationOptions::default()
+    };
+    let v = validate(&simulated, &per_motor, &options).unwrap();
+    let a = aligned_series(&simulated, &per_motor, &options).unwrap();
+    assert_eq!(a.lag_s, v.lag_s);
+    assert_eq!(a.t_s.len(), v.samples);
+    assert_eq!(a.motors.len(), 4);
+    for (m, row) in a.motors.iter().zip(&v.motors) {
+        assert_eq!(m.motor, row.motor);
+        let c = compare(&m.simulated_a, &m.measured_a);
+        assert_eq!(c.agreement.rmse_a, row.rmse_a);
+        assert_eq!(c.agreement.pearson, row.pearson);
+        assert_eq!(c.measured_mean_abs_a, row.measured_mean_abs_a);
+    }
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    assert!((mean(&a.total_measured_a) - v.total.measured_mean_abs_a).abs() < 1e-12);
+    assert!((mean(&a.total_simulated_a) - v.total.simulated_mean_abs_a).abs() < 1e-12);
+
+    let v = validate(&simulated, &total_only, &options).unwrap();
+    let a = aligned_series(&simulated, &total_only, &options).unwrap();
+    assert!(a.motors.is_empty());
+    let c = compare(&a.total_simulated_a, &a.total_measured_a);
+    assert_eq!(Some(c.agreement), v.total.agreement);
+    assert_eq!(c.measured_mean_abs_a, v.total.measured_mean_abs_a);
+}
