@@ -38,6 +38,7 @@ const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/experiments/{id}/series"),
     ("post", "/api/validations"),
     ("get", "/api/validations/{id}"),
+    ("get", "/api/validations/{id}/series"),
     ("get", "/api/reports/architectures"),
     ("get", "/api/health"),
     ("get", "/api/openapi.json"),

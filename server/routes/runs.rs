@@ -378,6 +378,7 @@ pub async fn delete_run(
 ) -> Result<StatusCode> {
     match runs::delete(&state.db.writer, &id).await? {
         runs::Delete::Deleted { was_queued } => {
+            state.series_cache.forget(&id);
             if was_queued {
                 state.queue.release(1);
             }
@@ -486,16 +487,26 @@ pub async fn get_series(
     let params: SeriesParams = super::figures::parse_query(query.as_deref())?;
     let csv = wants_csv(params.format.as_deref())?;
     let window = super::figures::Window::from_query(params.from_s, params.to_s)?;
-    let (seq, status) = runs::seq_of(&state.db.reader, &id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("run", &id))?;
-    if status != "done" {
-        return Err(ApiError::Conflict {
-            code: "run_not_done",
-            message: format!("the run is {status}; its series exists once it is done"),
-            details: json!({ "id": id, "status": status }),
-        });
-    }
+    // A done run stays done until deleted, and a deletion forgets it here: a run seen done
+    // before needs no database lookup (the common case of a dashboard re-reading a run).
+    let seq = match state.series_cache.done_seq(&id) {
+        Some(seq) => seq,
+        None => {
+            let epoch = state.series_cache.epoch();
+            let (seq, status) = runs::seq_of(&state.db.reader, &id)
+                .await?
+                .ok_or_else(|| ApiError::not_found("run", &id))?;
+            if status != "done" {
+                return Err(ApiError::Conflict {
+                    code: "run_not_done",
+                    message: format!("the run is {status}; its series exists once it is done"),
+                    details: json!({ "id": id, "status": status }),
+                });
+            }
+            state.series_cache.remember_done(&id, seq, epoch);
+            seq
+        }
+    };
     let max_points = params.max_points;
     let key = (seq, csv, max_points);
     // Zoom windows vary with every request: they are not cached.
