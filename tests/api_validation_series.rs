@@ -231,3 +231,74 @@ async fn the_series_of_an_unknown_validation_or_of_a_deleted_run_is_not_found() 
     // The validation itself stays readable.
     assert_eq!(app.get(&format!("/api/validations/{id}")).await.status, 200);
 }
+
+#[tokio::test]
+async fn a_validation_figure_overlays_measured_and_simulated_per_motor_and_goes_with_its_run() {
+    let app = spawn_app();
+    let (run_id, v) = validated(&app).await;
+    let id = v["id"].as_str().unwrap();
+    let svg = app
+        .get_bytes(&format!("/api/validations/{id}/figures/currents"))
+        .await;
+    assert_eq!(svg.status, 200);
+    assert_eq!(svg.headers["content-type"], "image/svg+xml");
+    let text = String::from_utf8(svg.body).expect("SVG is text");
+    assert!(text.starts_with("<svg"), "{}", &text[..80.min(text.len())]);
+    for label in [
+        "time [s]",
+        "current [A]",
+        "M1 measured",
+        "M4 simulated",
+        "lag",
+    ] {
+        assert!(text.contains(label), "the figure shows {label}");
+    }
+    let total = app
+        .get_bytes(&format!(
+            "/api/validations/{id}/figures/total?format=png&width_px=900&height_px=600&download=1"
+        ))
+        .await;
+    assert_eq!(total.status, 200);
+    assert_eq!(&total.body[..8], b"\x89PNG\r\n\x1a\n");
+    // IHDR: width and height, big-endian, right after the signature and chunk header.
+    let width = u32::from_be_bytes(total.body[16..20].try_into().unwrap());
+    let height = u32::from_be_bytes(total.body[20..24].try_into().unwrap());
+    assert_eq!((width, height), (900, 600));
+    assert!(
+        total.headers["content-disposition"]
+            .to_str()
+            .unwrap()
+            .contains(&format!("validation-{id}-total.png"))
+    );
+    let unknown = app
+        .get(&format!("/api/validations/{id}/figures/spectrum"))
+        .await;
+    assert_eq!(unknown.status, 404, "{}", unknown.text);
+    assert!(unknown.text.contains("currents"), "{}", unknown.text);
+    assert_eq!(app.delete(&format!("/api/runs/{run_id}")).await.status, 204);
+    let gone = app
+        .get(&format!("/api/validations/{id}/figures/currents"))
+        .await;
+    assert_eq!(gone.status, 404, "{}", gone.text);
+}
+
+#[tokio::test]
+async fn validations_are_listed_newest_first_in_pages() {
+    let app = spawn_app();
+    let (_, first) = validated(&app).await;
+    let (_, second) = validated(&app).await;
+    let page = app.get("/api/validations?limit=1").await;
+    assert_eq!(page.status, 200, "{}", page.text);
+    let page = page.json();
+    assert_eq!(page["items"][0], second);
+    let cursor = page["next_cursor"].as_str().expect("a second page");
+    let rest = app
+        .get(&format!("/api/validations?limit=1&cursor={cursor}"))
+        .await
+        .json();
+    assert_eq!(rest["items"][0], first);
+    assert!(rest["next_cursor"].is_null());
+    let bad = app.get("/api/validations?cursor=abc").await;
+    assert_eq!(bad.status, 400);
+    assert_eq!(bad.error_path(), "cursor");
+}

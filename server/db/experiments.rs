@@ -220,6 +220,22 @@ pub async fn insert_validation(pool: &SqlitePool, v: &NewValidation<'_>) -> sqlx
     Ok(done.rows_affected() == 1)
 }
 
+/// Validations newest first, after the one with `before_seq` (cursor pages); with `seq`.
+pub async fn list_validations(
+    pool: &SqlitePool,
+    before_seq: Option<i64>,
+    limit: i64,
+) -> sqlx::Result<Vec<(i64, String)>> {
+    sqlx::query_as(
+        "SELECT seq, result FROM validations WHERE (?1 IS NULL OR seq < ?1) \
+         ORDER BY seq DESC LIMIT ?2",
+    )
+    .bind(before_seq)
+    .bind(limit)
+    .fetch_all(pool)
+    .await
+}
+
 pub async fn get_validation(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<ValidationRow>> {
     sqlx::query_as(
         "SELECT v.id, v.run_id, e.id AS experiment_id, v.architecture, v.result \

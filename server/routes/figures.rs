@@ -37,6 +37,9 @@ pub const RUN_FIGURES: [&str; 6] = [
 pub const COMPARISON_FIGURES: [&str; 4] = ["power", "currents", "energy", "path"];
 /// The figures of an experiment.
 pub const EXPERIMENT_FIGURES: [&str; 1] = ["currents"];
+/// Figures of a validation: measured against simulated current per motor (paper C
+/// Figures 12 and 17), and the total.
+pub const VALIDATION_FIGURES: [&str; 2] = ["currents", "total"];
 
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
@@ -722,6 +725,97 @@ pub async fn get_experiment_figure(
         }
     };
     Ok(request.answer(body, &format!("experiment-{id}-{name}")))
+}
+
+/// A figure of a validation: what it compared, after lag, offset removal and filter.
+#[utoipa::path(get, path = "/api/validations/{id}/figures/{name}", tag = "figures",
+    params(("id" = String, Path, description = "Validation id"),
+           ("name" = String, Path, description = "`currents` (one panel per motor, measured and simulated) or `total`"),
+           FigureParams),
+    responses(
+        (status = 200, description = "The figure: SVG (`image/svg+xml`) or PNG (`image/png`)",
+         content((String = "image/svg+xml"), (String = "image/png"))),
+        (status = 400, description = "Bad query parameter; details.path names it", body = ErrorBody),
+        (status = 404, description = "Unknown validation or figure, or its run was deleted", body = ErrorBody),
+        (status = 422, description = "width_px or height_px out of bounds", body = ErrorBody)))]
+pub async fn get_validation_figure(
+    State(state): State<AppState>,
+    Path((id, name)): Path<(String, String)>,
+    RawQuery(query): RawQuery,
+) -> Result<Response> {
+    let request = Request::from_query(query.as_deref())?;
+    check_name(&name, &VALIDATION_FIGURES, "validation")?;
+    // Not cached: the figure must disappear with the run it compares, and aligning again
+    // costs what rendering does.
+    let aligned = super::validations::aligned_of(&state, &id).await?;
+    let (format, size, window) = (request.format, request.size, request.window);
+    let figure_name = name.clone();
+    let body = render_blocking(move || {
+        let stored = StoredSeries {
+            names: aligned.names,
+            columns: aligned.columns,
+        };
+        let stored = match window {
+            Some(w) => w.apply(stored),
+            None => stored,
+        };
+        validation_figure(&figure_name, aligned.lag_s, &stored, format, size).map_err(plot_error)
+    })
+    .await?;
+    Ok(request.answer(body, &format!("validation-{id}-{name}")))
+}
+
+fn validation_figure(
+    name: &str,
+    lag_s: f64,
+    stored: &StoredSeries,
+    format: Format,
+    size: Size,
+) -> std::result::Result<Vec<u8>, plot::PlotError> {
+    let t = column(stored, "t_s");
+    let pair = |prefix: &str| {
+        vec![
+            line(
+                format!("{prefix} measured"),
+                t,
+                column(stored, &format!("{prefix}_measured_a")),
+            ),
+            line(
+                format!("{prefix} simulated"),
+                t,
+                column(stored, &format!("{prefix}_simulated_a")),
+            ),
+        ]
+    };
+    let motors: Vec<String> = stored
+        .names
+        .iter()
+        .filter_map(|n| n.strip_suffix("_measured_a"))
+        .filter(|m| *m != "total")
+        .map(str::to_string)
+        .collect();
+    let title = format!("measured vs simulated current (lag {:.3} s)", lag_s);
+    let panels: Vec<Panel> = if name == "total" || motors.is_empty() {
+        vec![Panel {
+            title: "total Σ|I|".into(),
+            lines: pair("total"),
+        }]
+    } else {
+        motors
+            .iter()
+            .map(|m| Panel {
+                title: m.clone(),
+                lines: pair(m),
+            })
+            .collect()
+    };
+    let fig = PanelFigure {
+        title,
+        x_label: TIME.into(),
+        y_label: "current [A]".into(),
+        panels,
+    };
+    plot::panel_figure(&fig, format, size)
 }
 
 fn experiment_figure(

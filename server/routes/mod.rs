@@ -87,6 +87,7 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(figures::get_run_figure))
         .routes(routes!(figures::get_comparison_figure))
         .routes(routes!(figures::get_experiment_figure))
+        .routes(routes!(figures::get_validation_figure))
         .routes(routes!(
             comparisons::create_comparison,
             comparisons::list_comparisons
@@ -114,7 +115,10 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(experiments::preview_experiment))
         .routes(routes!(experiments::get_file))
         .routes(routes!(experiments::get_experiment_series))
-        .routes(routes!(validations::create_validation))
+        .routes(routes!(
+            validations::create_validation,
+            validations::list_validations
+        ))
         .routes(routes!(validations::get_validation))
         .routes(routes!(validations::get_validation_series))
         .routes(routes!(validations::architectures_report))

@@ -158,6 +158,67 @@ pub async fn create_validation(
         .into_response())
 }
 
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ListValidationsParams {
+    /// Page size, 1..=200 (default 50).
+    pub limit: Option<i64>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+/// A page of validations, newest first; each item is what `GET /api/validations/{id}` gives.
+#[derive(Serialize, ToSchema)]
+pub struct ValidationPage {
+    #[schema(value_type = Vec<Object>)]
+    pub items: Vec<Box<serde_json::value::RawValue>>,
+    /// Pass as `cursor` for the next page; null on the last.
+    pub next_cursor: Option<String>,
+}
+
+/// List the stored validations, newest first (to pick rows of the architectures report).
+#[utoipa::path(get, path = "/api/validations", tag = "validations", params(ListValidationsParams),
+    responses((status = 200, body = ValidationPage), (status = 400, description = "Bad parameter", body = ErrorBody)))]
+pub async fn list_validations(
+    State(state): State<AppState>,
+    params: std::result::Result<
+        Query<ListValidationsParams>,
+        axum::extract::rejection::QueryRejection,
+    >,
+) -> Result<axum::Json<ValidationPage>> {
+    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let limit = params.limit.unwrap_or(50);
+    if !(1..=200).contains(&limit) {
+        return Err(ApiError::bad_query(
+            "limit",
+            "limit must be between 1 and 200",
+        ));
+    }
+    let before = match params.cursor.as_deref() {
+        None => None,
+        Some(c) => Some(c.parse::<i64>().map_err(|_| {
+            ApiError::bad_query("cursor", "cursor must be a next_cursor of an earlier page")
+        })?),
+    };
+    let rows = experiments::list_validations(&state.db.reader, before, limit + 1).await?;
+    let more = rows.len() as i64 > limit;
+    let mut items = Vec::with_capacity(rows.len());
+    let mut last = None;
+    for (seq, result) in rows.into_iter().take(limit as usize) {
+        let raw = serde_json::value::RawValue::from_string(result)
+            .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation")))?;
+        items.push(raw);
+        last = Some(seq);
+    }
+    let next_cursor = if more {
+        last.map(|s| s.to_string())
+    } else {
+        None
+    };
+    Ok(axum::Json(ValidationPage { items, next_cursor }))
+}
+
 /// A stored validation, as `POST /api/validations` answered it.
 #[utoipa::path(get, path = "/api/validations/{id}", tag = "validations",
     params(("id" = String, Path, description = "Validation id")),
@@ -218,6 +279,53 @@ fn aligned_columns(aligned: AlignedSeries) -> (Vec<String>, Vec<Vec<f64>>) {
     (names, columns)
 }
 
+/// A validation's two sides as columns (`t_s, M1_measured_a, M1_simulated_a, ...,
+/// total_measured_a, total_simulated_a`), recomputed from the stored run and log.
+pub struct Aligned {
+    pub validation_id: String,
+    pub lag_s: f64,
+    pub names: Vec<String>,
+    pub columns: Vec<Vec<f64>>,
+}
+
+/// Loads a validation's run and log and aligns them again with the stored options, on the
+/// simulation threads: 404 for an unknown validation, or when its run was deleted.
+pub async fn aligned_of(state: &AppState, id: &str) -> Result<Aligned> {
+    let row = experiments::get_validation(&state.db.reader, id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("validation", id))?;
+    let stored: Value = serde_json::from_str(&row.result)
+        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation")))?;
+    let options: ValidationOptions = serde_json::from_value(stored["options"].clone())
+        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation's options")))?;
+    let experiment = experiments::get(&state.db.reader, &row.experiment_id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("validation", id))?;
+    let sim = load_done_series(state, &row.run_id, "run_id").await?;
+    let raw = experiments::load_raw(&state.db.reader, experiment.seq).await?;
+    state
+        .queue
+        .sims
+        .run(move || -> Result<Aligned> {
+            let log = log_from_series(series::decode(raw)?);
+            let simulated = Simulated {
+                t_s: &sim.t_s,
+                current_a: &sim.current_a,
+            };
+            let aligned = aligned_series(&simulated, &log, &options)?;
+            let lag_s = aligned.lag_s;
+            let (names, columns) = aligned_columns(aligned);
+            Ok(Aligned {
+                validation_id: row.id,
+                lag_s,
+                names,
+                columns,
+            })
+        })
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))?
+}
+
 /// The measured and simulated currents a validation compared, per motor and in total,
 /// after its lag, offset removal and filter, on the measured time stamps of the overlap
 /// (the simulation read at `t_s − lag_s`): each motor's RMSE, MAE, Pearson r and bias
@@ -239,31 +347,18 @@ pub async fn get_validation_series(
 ) -> Result<Response> {
     let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
     let csv = wants_csv(params.format.as_deref())?;
-    let row = experiments::get_validation(&state.db.reader, &id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("validation", &id))?;
-    let stored: Value = serde_json::from_str(&row.result)
-        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation")))?;
-    let options: ValidationOptions = serde_json::from_value(stored["options"].clone())
-        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation's options")))?;
-    let experiment = experiments::get(&state.db.reader, &row.experiment_id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("validation", &id))?;
-    let sim = load_done_series(&state, &row.run_id, "run_id").await?;
-    let raw = experiments::load_raw(&state.db.reader, experiment.seq).await?;
+    let aligned = aligned_of(&state, &id).await?;
     let max_points = params.max_points;
     let body = state
         .queue
         .sims
         .run(move || -> Result<Vec<u8>> {
-            let log = log_from_series(series::decode(raw)?);
-            let simulated = Simulated {
-                t_s: &sim.t_s,
-                current_a: &sim.current_a,
-            };
-            let aligned = aligned_series(&simulated, &log, &options)?;
-            let lag_s = aligned.lag_s;
-            let (names, columns) = aligned_columns(aligned);
+            let Aligned {
+                validation_id,
+                lag_s,
+                names,
+                columns,
+            } = aligned;
             let total = columns[0].len();
             // Buckets keep the peaks of the measured total.
             let key = columns.len() - 2;
@@ -283,7 +378,7 @@ pub async fn get_validation_series(
                 })
                 .collect();
             let body = ValidationSeriesJson {
-                validation_id: row.id,
+                validation_id,
                 samples: rows.as_ref().map_or(total, Vec::len),
                 total_samples: total,
                 downsampled: rows.is_some(),
