@@ -5,7 +5,7 @@
 import { ApiError, get, post } from '../lib/api.js';
 import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
 import { formatNumber, formatTimestamp, shortId } from '../lib/format.js';
-import { timePlot } from '../lib/plot.js';
+import { figureLinks, timePlot } from '../lib/plot.js';
 import { windowQuery } from '../lib/series.js';
 import {
   addId, agreementRows, architectureRows, balanceRows, buildOptions, overlayColumns, overlayMotors, parseIds,
@@ -50,7 +50,7 @@ export default async function render(main, { params, query, signal }) {
     main.append(pageHeader('Validation: simulated vs measured'));
     await renderForm(main, { query, signal });
   }
-  renderArchitectures(main, { current: id });
+  await renderArchitectures(main, { current: id, signal });
   return () => { for (const c of cleanups) c(); };
 }
 
@@ -219,6 +219,8 @@ async function renderOverlays(box, v, { signal, cleanups }) {
     return;
   }
   if (first.lag_s != null) box.append(h('p', { class: 'hint', text: `Aligned after a lag of ${fixed(first.lag_s, DECIMALS.s)} s${first.downsampled ? `; ${Number(first.samples).toLocaleString()} of ${Number(first.total_samples).toLocaleString()} samples shown, peaks kept` : ''}.` }));
+  const figures = `/api/validations/${encodeURIComponent(v.id)}/figures`;
+  box.append(h('p', { class: 'hint' }, 'Figures for a paper: per motor ', figureLinks(`${figures}/currents`), '; total ', figureLinks(`${figures}/total`), '.'));
   const grid = h('div', { class: 'overlay-grid' });
   box.append(grid);
   for (const motor of motors) {
@@ -248,12 +250,25 @@ async function renderOverlays(box, v, { signal, cleanups }) {
   }
 }
 
-/** Paper C Table 7 from two or more validations (this session's, or pasted ids). */
-function renderArchitectures(main, { current }) {
-  const ids = sessionIds();
+/** Paper C Table 7 from two or more validations (the stored ones, or pasted ids). */
+async function renderArchitectures(main, { current, signal }) {
+  // The stored validations, newest first; then any of this tab's the list does not show.
+  let ids = [];
+  try {
+    const page = await get('/api/validations?limit=50', { signal });
+    for (const v of page.items) {
+      ids = addId(ids, v.id);
+      if (!sessionStorage.getItem(`${SESSION_KEY}.${v.id}`)) {
+        sessionStorage.setItem(`${SESSION_KEY}.${v.id}`, `${v.architecture || ''} · ${shortId(v.experiment_id)}`);
+      }
+    }
+  } catch (err) {
+    if (err.name === 'AbortError') throw err;
+  }
+  for (const id of sessionIds()) ids = addId(ids, id);
   const section = h('section', { id: 'architectures', 'aria-labelledby': 'arch-title' },
     h('h2', { id: 'arch-title', text: 'Architectures: measured vs simulated power (paper C Table 7)' }),
-    h('p', { class: 'hint', text: 'The server keeps no list of validations: pick from those opened in this browser tab, or paste ids. The first one is the baseline of the reductions.' }));
+    h('p', { class: 'hint', text: 'Pick two or more stored validations, or paste ids. The first one is the baseline of the reductions.' }));
   const form = h('form', { id: 'arch-form', novalidate: true });
   const checks = ids.map((id) => {
     const box = h('input', { type: 'checkbox', value: id, id: `arch-${id}`, checked: id === current || ids.length <= 2 });
@@ -264,7 +279,7 @@ function renderArchitectures(main, { current }) {
   const build = h('button', { type: 'submit', class: 'primary', id: 'build-architectures' }, 'Build the table');
   const out = h('div', { id: 'architectures-result', 'aria-live': 'polite' });
   form.append(
-    checks.length ? h('fieldset', {}, h('legend', { text: 'Validations of this session' }), checks) : h('p', { class: 'muted', text: 'No validations in this session yet.' }),
+    checks.length ? h('fieldset', {}, h('legend', { text: 'Stored validations' }), checks) : h('p', { class: 'muted', text: 'No validations stored yet.' }),
     field('More validation ids (comma separated)', pasted),
     h('div', { class: 'actions' }, build));
   section.append(form, out);
