@@ -36,3 +36,57 @@ async fn a_run_deleted_after_its_series_was_cached_is_not_found() {
         assert_eq!(answer.status, 404, "{query}: {}", answer.text);
     }
 }
+
+/// Zoom windows read a decoded copy kept in memory: a window answered from it equals the
+/// same window cut from the whole answer, and a deleted run or log is gone from it too.
+#[tokio::test]
+async fn zoom_windows_from_the_kept_decoded_series_equal_the_whole_and_go_with_deletion() {
+    let app = spawn_app();
+    let id = app
+        .create_run(&json!({"scenario": "paperC-omni-square", "sample_hz": 200.0}))
+        .await;
+    app.wait_finished(&id, WAIT).await;
+    let whole = app.get(&format!("/api/runs/{id}/series")).await.json();
+    let t: Vec<f64> = serde_json::from_value(whole["data"]["t_s"].clone()).unwrap();
+    let p: Vec<f64> = serde_json::from_value(whole["data"]["p_w"].clone()).unwrap();
+    for _ in 0..2 {
+        // The first request decodes and keeps the series, the second reads it kept.
+        let window = app
+            .get(&format!("/api/runs/{id}/series?from_s=2&to_s=4"))
+            .await
+            .json();
+        let wt: Vec<f64> = serde_json::from_value(window["data"]["t_s"].clone()).unwrap();
+        let wp: Vec<f64> = serde_json::from_value(window["data"]["p_w"].clone()).unwrap();
+        let inside: Vec<usize> = (0..t.len())
+            .filter(|&k| (2.0..=4.0).contains(&t[k]))
+            .collect();
+        assert_eq!(wt, inside.iter().map(|&k| t[k]).collect::<Vec<_>>());
+        assert_eq!(wp, inside.iter().map(|&k| p[k]).collect::<Vec<_>>());
+    }
+    assert_eq!(app.delete(&format!("/api/runs/{id}")).await.status, 204);
+    let gone = app
+        .get(&format!("/api/runs/{id}/series?from_s=2&to_s=4"))
+        .await;
+    assert_eq!(gone.status, 404, "{}", gone.text);
+
+    let log = "time_s,M1 [A]\n0,1\n1,2\n2,3\n3,4\n";
+    let upload = app.upload_csv(log.as_bytes(), "").await;
+    assert_eq!(upload.status, 201, "{}", upload.text);
+    let exp = upload.json()["id"].as_str().unwrap().to_string();
+    for _ in 0..2 {
+        let window = app
+            .get(&format!("/api/experiments/{exp}/series?from_s=1&to_s=2"))
+            .await
+            .json();
+        assert_eq!(window["data"]["t_s"], json!([1.0, 2.0]));
+        assert_eq!(window["data"]["M1_a"], json!([2.0, 3.0]));
+    }
+    assert_eq!(
+        app.delete(&format!("/api/experiments/{exp}")).await.status,
+        204
+    );
+    let gone = app
+        .get(&format!("/api/experiments/{exp}/series?from_s=1&to_s=2"))
+        .await;
+    assert_eq!(gone.status, 404, "{}", gone.text);
+}

@@ -19,7 +19,7 @@ use utoipa::{IntoParams, ToSchema};
 use super::runs::{OrderedColumns, write_csv};
 use crate::analysis::csvlog::{CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log};
 use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
-use crate::db::series::{self, Channel, StoredSeries, encode_column};
+use crate::db::series::{Channel, StoredSeries, encode_column};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::state::AppState;
 
@@ -938,13 +938,16 @@ pub async fn get_experiment_series(
     let window = super::figures::Window::from_query(params.from_s, params.to_s)?;
     let max_points = params.max_points;
     let row = find(&state, &id).await?;
-    let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
+    // Zoom windows read a decoded copy kept in memory; a whole series is decoded afresh.
+    let key = format!("experiment:{id}");
+    let source = match window.and_then(|_| super::decoded::get(&key)) {
+        Some(shared) => super::decoded::Source::Shared(shared),
+        None => {
+            super::decoded::Source::Raw(experiments::load_raw(&state.db.reader, row.seq).await?)
+        }
+    };
     let body = tokio::task::spawn_blocking(move || -> Result<Vec<u8>> {
-        let stored = series::decode(raw)?;
-        let stored = match window {
-            Some(w) => w.apply(stored),
-            None => stored,
-        };
+        let stored = source.series(key, window)?;
         let total = stored.len();
         let key = stored
             .names

@@ -123,6 +123,26 @@ impl Window {
         start..end
     }
 
+    /// A copy of the window's rows of a shared series (by its `t_s` column, else the
+    /// first): copies only what the window holds.
+    pub fn cut(&self, stored: &StoredSeries) -> StoredSeries {
+        let t = stored.names.iter().position(|n| n == "t_s").unwrap_or(0);
+        match stored.columns.get(t) {
+            Some(time) if time.is_sorted() => {
+                let rows = self.rows(time);
+                StoredSeries {
+                    names: stored.names.clone(),
+                    columns: stored
+                        .columns
+                        .iter()
+                        .map(|c| c[rows.start.min(c.len())..rows.end.min(c.len())].to_vec())
+                        .collect(),
+                }
+            }
+            _ => self.apply(stored.clone()),
+        }
+    }
+
     /// The series cut to the window (by its `t_s` column, else the first).
     pub fn apply(&self, mut stored: StoredSeries) -> StoredSeries {
         let t = stored.names.iter().position(|n| n == "t_s").unwrap_or(0);

@@ -5,6 +5,7 @@
 pub mod cache;
 pub mod comparisons;
 pub mod decisions;
+pub mod decoded;
 pub mod downsample;
 pub mod experiments;
 pub mod figures;

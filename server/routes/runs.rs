@@ -517,9 +517,16 @@ pub async fn get_series(
     let body = match cached {
         Some(body) => body,
         None => {
-            let raw = series::load_raw(&state.db.reader, seq).await?;
+            // Zoom windows read a decoded copy kept in memory (they are not cached as
+            // answers); a whole series is decoded once and its answer cached.
+            let decoded_key = format!("run:{id}");
+            let source = match window.and_then(|_| super::decoded::get(&decoded_key)) {
+                Some(shared) => super::decoded::Source::Shared(shared),
+                None => super::decoded::Source::Raw(series::load_raw(&state.db.reader, seq).await?),
+            };
             let body = tokio::task::spawn_blocking(move || {
-                render_series(&id, raw, window, max_points, csv)
+                let stored = source.series(decoded_key, window)?;
+                render_series(&id, stored, max_points, csv)
             })
             .await
             .map_err(|e| ApiError::Internal(e.into()))??;
@@ -538,20 +545,12 @@ pub async fn get_series(
     Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }
 
-type RawChannels = Vec<(String, String, i64, Vec<u8>)>;
-
 fn render_series(
     id: &str,
-    raw: RawChannels,
-    window: Option<super::figures::Window>,
+    stored: series::StoredSeries,
     max_points: Option<usize>,
     csv: bool,
 ) -> Result<Vec<u8>> {
-    let stored = series::decode(raw)?;
-    let stored = match window {
-        Some(w) => w.apply(stored),
-        None => stored,
-    };
     let total = stored.len();
     let key = stored.names.iter().position(|n| n == "p_w").unwrap_or(0);
     let rows: Option<Vec<usize>> = max_points
