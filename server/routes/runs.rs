@@ -525,8 +525,16 @@ pub async fn get_series(
                 None => super::decoded::Source::Raw(series::load_raw(&state.db.reader, seq).await?),
             };
             let body = tokio::task::spawn_blocking(move || {
+                let started = std::time::Instant::now();
                 let stored = source.series(decoded_key, window)?;
-                render_series(&id, stored, max_points, csv)
+                let decoded = started.elapsed();
+                let body = render_series(&id, stored, max_points, csv);
+                tracing::debug!(
+                    decode_ms = decoded.as_secs_f64() * 1e3,
+                    render_ms = (started.elapsed() - decoded).as_secs_f64() * 1e3,
+                    "series rendered"
+                );
+                body
             })
             .await
             .map_err(|e| ApiError::Internal(e.into()))??;
