@@ -26,8 +26,9 @@ export function figureLinks(url) {
 
 /**
  * Appends a plot to `container` and draws it.
- * - `fetchData({ fromS, toS, widthPx, signal })` resolves to `{ x: number[], ys: number[][] }`
- *   (`fromS`/`toS` undefined for the whole series).
+ * - `fetchData({ fromS, toS, widthPx, signal })` resolves to `{ x: number[], ys: number[][],
+ *   totalSamples?, reduction? }` (`fromS`/`toS` undefined for the whole series; `reduction`
+ *   says how a shortened series was made, "peaks kept" when absent).
  * - `labels`: one per `ys` entry; `yLabel`/`xLabel` carry units (`current [A]`).
  * - `figureUrl`: the server figure of the same plot, for the SVG/PNG links.
  * Returns `{ element, plot, zoomTo(from, to), reset(), destroy() }`.
@@ -117,7 +118,7 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   function showStatus(data) {
     const n = data.x.length;
     status.textContent = data.totalSamples && data.totalSamples > n
-      ? `${n.toLocaleString()} of ${data.totalSamples.toLocaleString()} samples shown (peaks kept)`
+      ? `${n.toLocaleString()} of ${data.totalSamples.toLocaleString()} samples shown (${data.reduction || 'peaks kept'})`
       : `${n.toLocaleString()} samples`;
   }
 

@@ -180,7 +180,8 @@ export default async function render(main, { params, signal }) {
         return { x: power.x, ys: [Array.from(cumulativeIntegral(power.x, power.ys[0]))], totalSamples: full.total };
       }
       const w = windowOf(full.x, [full.e], { fromS, toS, maxPoints: pointBudget(widthPx) });
-      return { x: w.x, ys: w.ys, totalSamples: full.total };
+      // A cumulative energy is monotonic: evenly spaced samples lose no peak, but say so.
+      return { x: w.x, ys: w.ys, totalSamples: full.total, reduction: 'evenly thinned' };
     };
   }
 }
