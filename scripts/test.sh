@@ -16,6 +16,10 @@ cargo test --doc --locked
 
 # The dashboard's tests: unit tests of its JavaScript, and end-to-end tests in Debian's
 # headless Chromium (driven by playwright-core from npm) against the real binary.
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  echo "the browser tests need Node.js >= 20 with npm on PATH" >&2
+  exit 1
+fi
 if [ -z "${CHROMIUM_PATH:-}" ] && ! command -v chromium >/dev/null 2>&1; then
   sudo=""
   if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
@@ -24,5 +28,10 @@ if [ -z "${CHROMIUM_PATH:-}" ] && ! command -v chromium >/dev/null 2>&1; then
 fi
 (cd tests/browser && npm ci --no-audit --no-fund --loglevel=error)
 cargo build --locked --bin omnisim
+# The binary the tests start, wherever CARGO_TARGET_DIR puts it.
+target_dir=$(cargo metadata --format-version 1 --no-deps --locked |
+  node -e 'let s = ""; process.stdin.on("data", (d) => { s += d; }).on("end", () => console.log(JSON.parse(s).target_directory));')
+export OMNISIM_BIN="${OMNISIM_BIN:-$target_dir/debug/omnisim}"
+export OMNISIM_TEST_OUT="${OMNISIM_TEST_OUT:-$target_dir/browser-tests}"
 (cd tests/browser && node --test --test-concurrency=1 unit/ e2e/)
-echo "browser screenshots and timings: target/browser-tests/"
+echo "browser screenshots and timings: $OMNISIM_TEST_OUT/"
