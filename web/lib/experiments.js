@@ -1,6 +1,5 @@
 // Pure helpers of the experiments page (measured logs): column roles and their units,
-// the upload's `meta` from the form, and a client-side window + min/max downsampling for
-// servers whose series route has no `max_points` yet. Unit-tested in Node.
+// the upload's `meta` from the form, and the text of a CSV error. Unit-tested in Node.
 
 /** The roles a log's columns can take (API.md Experiments), for a robot of `motors` motors. */
 export function roles(motors = 4) {
@@ -107,54 +106,3 @@ export function describeCsvError(error) {
   return `${head}${error?.message || 'the file could not be read'}${expected}`;
 }
 
-/** Index of the first sample ≥ `t` in sorted `xs` (binary search). */
-export function lowerBound(xs, t) {
-  let lo = 0;
-  let hi = xs.length;
-  while (lo < hi) {
-    const mid = (lo + hi) >>> 1;
-    if (xs[mid] < t) lo = mid + 1; else hi = mid;
-  }
-  return lo;
-}
-
-/**
- * The samples of `[fromS, toS]` (all when undefined) cut to about `maxPoints`: in
- * `maxPoints / 2` equal buckets, each column's minimum and maximum are kept (in time
- * order), plus the first and last samples, so peaks survive. Returns `{x, ys}`.
- */
-export function windowDownsample(x, ys, { fromS, toS, maxPoints = 2000 } = {}) {
-  const start = Number.isFinite(fromS) ? lowerBound(x, fromS) : 0;
-  const end = Number.isFinite(toS) ? Math.min(x.length, lowerBound(x, toS) + 1) : x.length;
-  const n = end - start;
-  if (n <= maxPoints) {
-    return { x: Array.prototype.slice.call(x, start, end), ys: ys.map((y) => Array.prototype.slice.call(y, start, end)) };
-  }
-  const buckets = Math.max(1, Math.floor(maxPoints / 2));
-  const keep = new Uint8Array(n);
-  keep[0] = 1;
-  keep[n - 1] = 1;
-  for (let b = 0; b < buckets; b++) {
-    const lo = start + Math.floor((b * n) / buckets);
-    const hi = start + Math.floor(((b + 1) * n) / buckets);
-    if (hi <= lo) continue;
-    for (const y of ys) {
-      let iMin = lo;
-      let iMax = lo;
-      for (let i = lo + 1; i < hi; i++) {
-        if (y[i] < y[iMin]) iMin = i;
-        if (y[i] > y[iMax]) iMax = i;
-      }
-      keep[iMin - start] = 1;
-      keep[iMax - start] = 1;
-    }
-  }
-  const outX = [];
-  const outYs = ys.map(() => []);
-  for (let i = 0; i < n; i++) {
-    if (!keep[i]) continue;
-    outX.push(x[start + i]);
-    for (let c = 0; c < ys.length; c++) outYs[c].push(ys[c][start + i]);
-  }
-  return { x: outX, ys: outYs };
-}

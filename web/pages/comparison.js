@@ -6,7 +6,7 @@ import { followRun, get } from '../lib/api.js';
 import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
 import { formatChange, formatNumber, formatPercent, formatTimestamp, shortId } from '../lib/format.js';
 import { timePlot } from '../lib/plot.js';
-import { hasRoute, serverFigure } from '../lib/runfigures.js';
+import { serverFigure } from '../lib/runfigures.js';
 import { windowQuery } from '../lib/series.js';
 import { mergeSeries } from '../lib/comparisonplot.js';
 
@@ -142,10 +142,9 @@ export default async function render(main, { params, signal }) {
       return;
     }
     const labels = finished.map((r) => `${r.robot} · ${r.mode} [W]`);
-    const figures = await hasRoute('/api/comparisons/{id}/figures/{name}');
     await timePlot(plots, {
       title: 'Total input power', yLabel: 'power [W]', labels, id: 'plot-power-overlay',
-      figureUrl: figures ? `${url}/figures/power` : undefined,
+      figureUrl: `${url}/figures/power`,
       fetchData: async ({ fromS, toS, widthPx, signal: s }) => {
         // Each run gets the budget of a whole plot: the merge adds interpolated points only.
         const query = windowQuery({ fromS, toS, widthPx });
@@ -167,6 +166,6 @@ export default async function render(main, { params, signal }) {
         return { ...merged, totalSamples: answers.reduce((s, a) => s + (a.total || 0), 0) };
       },
     });
-    plots.append(h('h2', {}, 'Server figures'), h('div', { class: 'figures-grid' }, FIGURES.map(([fig, title]) => serverFigure(`${url}/figures/${fig}`, title, { available: figures }))));
+    plots.append(h('h2', {}, 'Server figures'), h('div', { class: 'figures-grid' }, FIGURES.map(([fig, title]) => serverFigure(`${url}/figures/${fig}`, title))));
   }
 }

@@ -5,11 +5,10 @@
 import { ApiError, del, get, post } from '../lib/api.js';
 import { emptyState, errorState, field, h, pageHeader } from '../lib/dom.js';
 import { formatBytes, formatDuration, formatNumber, formatTimestamp } from '../lib/format.js';
-import { figureLinks, timePlot } from '../lib/plot.js';
-import { windowQuery } from '../lib/series.js';
+import { figureLinks, seriesFetcher, timePlot } from '../lib/plot.js';
 import {
   buildMeta, channelLabel, cleanMapping, currentChannels, describeCsvError, headerUnit,
-  mappingProblems, roleLabel, roleUnit, roles, sameMapping, windowDownsample,
+  mappingProblems, roleLabel, roleUnit, roles, sameMapping,
 } from '../lib/experiments.js';
 
 export const name = 'experiments';
@@ -149,7 +148,7 @@ export default async function render(main, { query, signal }) {
     cleanups.push(() => { destroyed = true; plot?.destroy(); });
     timePlot(plotBox, {
       title: 'Measured currents', yLabel: 'current [A]', labels: channels.map(channelLabel),
-      fetchData: experimentFetcher(`/api/experiments/${e.id}/series`, channels, signal), figureUrl, id: 'currents-plot',
+      fetchData: seriesFetcher(`/api/experiments/${e.id}/series`, channels), figureUrl, id: 'currents-plot',
     }).then((p) => {
       loading.remove();
       if (destroyed) p.destroy(); else plot = p;
@@ -169,42 +168,6 @@ function table2(caption, headers, rows, id) {
     h('caption', { text: caption }),
     h('thead', {}, h('tr', {}, headers.map((t) => h('th', { scope: 'col', class: 'left' }, t)))),
     h('tbody', {}, rows.map((r) => h('tr', {}, r.map((c) => h('td', { class: 'left' }, c))))));
-}
-
-/**
- * `fetchData` for the experiment's series: the windowed route (`max_points`, `from_s`,
- * `to_s`) when the server has it; otherwise the whole series once, cut and downsampled
- * here (older servers refuse the unknown parameters with 400 `bad_query`).
- */
-export function experimentFetcher(url, columns, pageSignal) {
-  let whole = null;
-  let windowed = true;
-  return async ({ fromS, toS, widthPx, signal: plotSignal }) => {
-    const signal = pageSignal && plotSignal && AbortSignal.any ? AbortSignal.any([pageSignal, plotSignal]) : plotSignal;
-    const q = windowQuery({ fromS, toS, widthPx });
-    if (windowed) {
-      const response = await fetch(`${url}?${q}`, { signal, headers: { Accept: 'application/json' } });
-      if (response.ok) {
-        const body = await response.json();
-        const x = body.data.t_s || [];
-        return { x, ys: columns.map((c) => body.data[c] || new Array(x.length).fill(null)), totalSamples: body.total_samples ?? body.samples };
-      }
-      const err = await response.json().catch(() => ({}));
-      if (response.status !== 400) throw new Error(err?.error?.message || `HTTP ${response.status}`);
-      windowed = false;
-    }
-    if (!whole) {
-      const response = await fetch(`${url}?format=json`, { signal, headers: { Accept: 'application/json' } });
-      if (!response.ok) {
-        const err = await response.json().catch(() => ({}));
-        throw new Error(err?.error?.message || `HTTP ${response.status}`);
-      }
-      const body = await response.json();
-      whole = { x: Float64Array.from(body.data.t_s || []), ys: columns.map((c) => Float64Array.from(body.data[c] || [])), samples: body.samples };
-    }
-    const cut = windowDownsample(whole.x, whole.ys, { fromS, toS, maxPoints: Number(q.get('max_points')) });
-    return { ...cut, totalSamples: whole.samples };
-  };
 }
 
 /** The upload form: drop zone and file input → preview → corrected mapping → store. */

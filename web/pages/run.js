@@ -7,7 +7,7 @@ import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from 
 import { formatDuration, formatNumber, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
 import { seriesFetcher, timePlot } from '../lib/plot.js';
 import { cumulativeIntegral, pointBudget, windowQuery } from '../lib/series.js';
-import { hasRoute, serverFigure } from '../lib/runfigures.js';
+import { serverFigure } from '../lib/runfigures.js';
 import { equalAspectBox, motorColumns, windowOf } from '../lib/runview.js';
 
 export const name = 'run';
@@ -103,13 +103,12 @@ export default async function render(main, { params, signal }) {
     const s = r.summary;
     const n = s.motors.length;
     content.prepend(summarySection(s));
-    const figures = await hasRoute('/api/runs/{id}/figures/{name}');
-    const fig = (nm) => (figures ? `${url}/figures/${nm}` : undefined);
+    const fig = (nm) => `${url}/figures/${nm}`;
 
-    // The path, to scale: the server's figure, or drawn here from the series.
+    // The path, to scale: the server's figure, or drawn here from the series if it fails.
     const pathBox = h('section', { id: 'run-path' }, h('h2', {}, 'Path'));
     pathBox.append(serverFigure(`${url}/figures/path`, 'Path (to scale)', {
-      available: figures, className: 'path-figure',
+      className: 'path-figure',
       fallback: () => pathFallback(r),
     }));
     content.append(pathBox);
@@ -269,7 +268,7 @@ function optionsSection(r) {
     h('details', {}, h('summary', {}, 'The request as JSON'), h('pre', { class: 'request-json' }, JSON.stringify(q, null, 2))));
 }
 
-/** The path drawn in the browser, to scale, from the downsampled series (servers without figures). */
+/** The path drawn in the browser, to scale, from the downsampled series (if the server figure fails). */
 function pathFallback(r) {
   const box = h('div', { class: 'path-fallback' }, h('p', { class: 'loading' }, 'Loading the path…'));
   fetch(`/api/runs/${encodeURIComponent(r.id)}/series?format=json&max_points=2000`, { headers: { Accept: 'application/json' } })

@@ -194,12 +194,10 @@ async function renderOverlays(box, v, { signal, cleanups }) {
   let first;
   try {
     const response = await fetch(`${url}?${windowQuery({ widthPx: 900 })}`, { signal, headers: { Accept: 'application/json' } });
-    if (response.status === 404 || response.status === 405) {
+    if (response.status === 404) {
+      // The run it compared was deleted: the tables stay, the overlays cannot be drawn.
       const body = await response.json().catch(() => ({}));
-      const noRoute = body?.error?.code === 'no_route' || response.status === 405;
-      box.append(emptyState(noRoute
-        ? 'This server does not serve validation series yet (GET /api/validations/{id}/series), so the overlays cannot be drawn. The tables above are complete.'
-        : `No series for this validation: ${body?.error?.message || 'not found'}.`));
+      box.append(emptyState(`No series for this validation: ${body?.error?.message || 'not found'}.`));
       return;
     }
     if (!response.ok) {

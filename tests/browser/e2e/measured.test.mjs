@@ -163,10 +163,8 @@ test('a dropped German log is previewed, corrected by hand and stored with the c
   await page.locator('#log-file').setInputFiles({ name: 'kaputt.csv', mimeType: 'text/csv', buffer: Buffer.from(bad.join('\r\n')) });
   const error = await page.locator('#upload-error').textContent();
   assert.match(error, /line 6, column 2 \(“I1 \[mA\]”\)/);
-  // Logged by the browser: the bad file's 422, and (on a server without windowed series)
-  // the plot's refused probe of max_points.
-  const windowed = (await api(server.base, 'GET', `/api/experiments/${id}/series?max_points=100`)).status === 200;
-  page.assertNoErrors([/status of 422/, ...(windowed ? [] : [/status of 400/])]);
+  // Logged by the browser: the bad file's 422.
+  page.assertNoErrors([/status of 422/]);
 });
 
 test('a validation runs from the page and its tables equal the API at the displayed precision', async () => {
@@ -200,13 +198,12 @@ test('a validation runs from the page and its tables equal the API at the displa
   assert.ok(v.total.current_error_pct > 2 && v.total.current_error_pct < 6, `${v.total.current_error_pct}`);
   assert.match(await page.locator('[data-key="lag_s"] .value').textContent(), new RegExp(`^${v.lag_s.toFixed(3)}`));
   assert.match(await page.locator('[data-key="overlap_s"] .value').textContent(), new RegExp(`^${v.overlap_s.toFixed(3)}`));
-  // Overlays: drawn when the server has validation series, else a note.
-  const seriesRoute = await api(server.base, 'GET', `/api/validations/${id}/series?max_points=100`);
-  if (seriesRoute.status === 200) await page.locator('#overlay-M1 canvas').first().waitFor();
-  else await page.locator('#overlays .empty-state').waitFor();
+  // Overlays, one plot per motor, from the validation's aligned series.
+  await page.locator('#overlay-M1 canvas').first().waitFor();
+  assert.equal(await page.locator('#overlays .plot').count(), v.motors.length + 1, 'a plot per motor and the total');
   mecanumValidation = id;
   await screenshot(page, 'validation');
-  page.assertNoErrors(seriesRoute.status === 200 ? [] : [/status of 404/]);
+  page.assertNoErrors();
 });
 
 test('the architectures table from an omni and a Mecanum validation equals the API report', async () => {
@@ -243,8 +240,7 @@ test('the architectures table from an omni and a Mecanum validation equals the A
   await openPage(page, server.base, '#/validations');
   assert.equal(await page.locator('#arch-form input[type=checkbox]').count(), 2);
   await screenshot(page, 'validation-architectures');
-  const seriesRoute = await api(server.base, 'GET', `/api/validations/${omniValidation}/series?max_points=100`);
-  page.assertNoErrors(seriesRoute.status === 200 ? [] : [/status of 404/]);
+  page.assertNoErrors();
 });
 
 test('a 4 × 600 000-sample log plots and zooms, with the redraw timed', async () => {
@@ -281,15 +277,13 @@ test('a 4 × 600 000-sample log plots and zooms, with the redraw timed', async (
   assert.ok(from <= 0.001 && to >= 599.99, `reset shows everything: ${from}..${to}`);
   const redraw = perf.map((p) => p.redraw_ms);
   const total = perf.map((p) => p.total_ms);
-  const windowed = (await api(server.base, 'GET', `/api/experiments/${stored.id}/series?max_points=100`)).status === 200;
   recordPerf('experiment_600k_zoom', {
-    samples: n, channels: 4, upload_ms: uploadMs, first_plot_ms: firstPlotMs, server_windowed: windowed,
+    samples: n, channels: 4, upload_ms: uploadMs, first_plot_ms: firstPlotMs,
     redraw_ms_max: Math.max(...redraw), redraw_ms_median: redraw.slice().sort((a, b) => a - b)[Math.floor(redraw.length / 2)],
     total_ms_max: Math.max(...total), points_max: Math.max(...perf.map((p) => p.points)), zooms: perf.length, target_redraw_ms: 100,
   });
   assert.ok(perf.every((p) => p.points <= 4 * 4 * 8000 + 64), 'a zoom draws a downsampled window, not the raw log');
   const status = await page.locator('#currents-plot .plot-status').textContent();
   assert.match(status, /of 600,000 samples shown|of 600.000 samples shown|of 600 000 samples shown/);
-  // Without the windowed series route, the page's probe of it is refused (400) and logged.
-  page.assertNoErrors(windowed ? [] : [/status of 400/]);
+  page.assertNoErrors();
 });

@@ -97,8 +97,7 @@ test('a comparison launched from the form is followed to 100 % and its page show
   const legend = await page.locator('#plot-power-overlay .u-legend .u-series').count();
   assert.equal(legend, comparison.rows.length + 1, 'x and one entry per run');
   await screenshot(page, 'comparison');
-  // No 404 is allowed: the pages read the figure routes from /api/openapi.json before
-  // requesting any figure, so a binary that predates them shows notes instead.
+  // No 404 is allowed: every figure the page shows exists.
   page.assertNoErrors();
 });
 

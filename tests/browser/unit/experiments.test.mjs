@@ -1,10 +1,10 @@
 // The experiments page's pure helpers: roles, header units, mapping checks, the upload's
-// meta, CSV error text and the client-side window + min/max downsampling.
+// meta and CSV error text.
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
 import {
-  buildMeta, cleanMapping, currentChannels, describeCsvError, headerUnit, lowerBound, mappingProblems,
-  roles, sameMapping, windowDownsample,
+  buildMeta, cleanMapping, currentChannels, describeCsvError, headerUnit, mappingProblems,
+  roles, sameMapping,
 } from '../../../web/lib/experiments.js';
 
 test('the roles of a four-motor log', () => {
@@ -47,25 +47,3 @@ test('the current channels of a stored log, and a CSV error in words', () => {
   assert.equal(describeCsvError({ message: 'the file is empty', details: { line: 1, column: null } }), 'line 1: the file is empty');
 });
 
-test('downsampling keeps the window, its ends and every column’s peaks', () => {
-  const n = 100_000;
-  const x = Float64Array.from({ length: n }, (_, k) => k / 1000);
-  const a = Float64Array.from({ length: n }, (_, k) => Math.sin(k / 500));
-  const b = Float64Array.from({ length: n }, (_, k) => (k === 54_321 ? 9 : 0));
-  assert.equal(lowerBound(x, 10), 10_000);
-  assert.equal(lowerBound(x, -1), 0);
-  assert.equal(lowerBound(x, 1e9), n);
-  const all = windowDownsample(x, [a, b], { maxPoints: 1000 });
-  assert.ok(all.x.length <= 2 * 1000 + 2, `${all.x.length}`);
-  assert.equal(all.x[0], 0);
-  assert.equal(all.x[all.x.length - 1], x[n - 1]);
-  assert.ok(all.ys[1].includes(9), 'the spike survives');
-  assert.ok(Math.abs(Math.max(...all.ys[0]) - Math.max(...a)) < 1e-12);
-  for (let k = 1; k < all.x.length; k++) assert.ok(all.x[k] > all.x[k - 1], 'time order');
-  const win = windowDownsample(x, [a, b], { fromS: 50, toS: 60, maxPoints: 400 });
-  assert.ok(win.x[0] >= 50 && win.x[win.x.length - 1] <= 60.001);
-  assert.ok(win.ys[1].includes(9));
-  const small = windowDownsample(x, [a], { fromS: 1, toS: 1.01, maxPoints: 400 });
-  assert.equal(small.x.length, 11);
-  assert.equal(small.ys[0][0], a[1000]);
-});
