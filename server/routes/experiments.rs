@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
-use super::runs::{OrderedColumns, write_csv};
+use super::runs::{OrderedColumns, series_body, series_response, to_json};
 use crate::analysis::csvlog::{CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log};
 use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
 use crate::db::series::{Channel, StoredSeries, encode_column};
@@ -948,47 +948,33 @@ pub async fn get_experiment_series(
     };
     let body = tokio::task::spawn_blocking(move || -> Result<Vec<u8>> {
         let stored = source.series(key, window)?;
-        let total = stored.len();
         let key = stored
             .names
             .iter()
             .position(|n| n == "total_a")
             .or_else(|| stored.names.iter().rposition(|n| n.ends_with("_a")))
             .unwrap_or(0);
-        let rows: Option<Vec<usize>> = max_points
-            .filter(|&m| m < total)
-            .map(|m| super::downsample::pick(&stored.columns, key, m));
-        if csv {
-            return Ok(write_csv(&stored.names, &stored.columns, rows.as_deref()));
-        }
-        let data = stored
-            .names
-            .iter()
-            .cloned()
-            .zip(stored.columns)
-            .map(|(name, col)| match &rows {
-                Some(rows) => (name, rows.iter().map(|&k| col[k]).collect()),
-                None => (name, col),
-            })
-            .collect();
-        let body = ExperimentSeriesJson {
-            experiment_id: id,
-            samples: rows.as_ref().map_or(total, Vec::len),
-            total_samples: total,
-            downsampled: rows.is_some(),
-            columns: stored.names,
-            data: OrderedColumns(data),
-        };
-        serde_json::to_vec(&body).map_err(|e| ApiError::Internal(e.into()))
+        series_body(
+            stored.names,
+            stored.columns,
+            key,
+            max_points,
+            csv,
+            |shape| {
+                to_json(&ExperimentSeriesJson {
+                    experiment_id: id,
+                    samples: shape.samples,
+                    total_samples: shape.total_samples,
+                    downsampled: shape.downsampled,
+                    columns: shape.columns,
+                    data: shape.data,
+                })
+            },
+        )
     })
     .await
     .map_err(|e| ApiError::Internal(e.into()))??;
-    let content_type = if csv {
-        "text/csv; charset=utf-8"
-    } else {
-        "application/json"
-    };
-    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
+    Ok(series_response(csv, body))
 }
 
 #[derive(Debug, Deserialize, IntoParams)]

@@ -545,12 +545,7 @@ pub async fn get_series(
             body
         }
     };
-    let content_type = if csv {
-        "text/csv; charset=utf-8"
-    } else {
-        "application/json"
-    };
-    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
+    Ok(series_response(csv, body))
 }
 
 fn render_series(
@@ -559,38 +554,88 @@ fn render_series(
     max_points: Option<usize>,
     csv: bool,
 ) -> Result<Vec<u8>> {
-    let total = stored.len();
     let key = stored.names.iter().position(|n| n == "p_w").unwrap_or(0);
+    series_body(
+        stored.names,
+        stored.columns,
+        key,
+        max_points,
+        csv,
+        |shape| {
+            to_json(&SeriesJson {
+                run_id: id.to_string(),
+                samples: shape.samples,
+                total_samples: shape.total_samples,
+                downsampled: shape.downsampled,
+                columns: shape.columns,
+                data: shape.data,
+            })
+        },
+    )
+}
+
+/// What every series answer (runs, experiments, validations) says about its columns.
+pub struct SeriesShape {
+    /// Samples in this answer.
+    pub samples: usize,
+    /// Samples before downsampling.
+    pub total_samples: usize,
+    pub downsampled: bool,
+    pub columns: Vec<String>,
+    pub data: OrderedColumns,
+}
+
+/// The body of a series answer: at most `max_points` rows (the ends, every column's
+/// extremes and the peaks of column `key`, `downsample::pick`), as CSV or as the JSON
+/// that `json` builds from the shape.
+pub fn series_body(
+    names: Vec<String>,
+    columns: Vec<Vec<f64>>,
+    key: usize,
+    max_points: Option<usize>,
+    csv: bool,
+    json: impl FnOnce(SeriesShape) -> Result<Vec<u8>>,
+) -> Result<Vec<u8>> {
+    let total = columns.first().map_or(0, Vec::len);
     let rows: Option<Vec<usize>> = max_points
         .filter(|&m| m < total)
-        .map(|m| downsample::pick(&stored.columns, key, m));
+        .map(|m| downsample::pick(&columns, key, m));
     if csv {
-        return Ok(write_csv(&stored.names, &stored.columns, rows.as_deref()));
+        return Ok(write_csv(&names, &columns, rows.as_deref()));
     }
-    let data = stored
-        .names
+    let data = names
         .iter()
         .cloned()
-        .zip(stored.columns)
+        .zip(columns)
         .map(|(name, col)| match &rows {
             Some(rows) => (name, rows.iter().map(|&k| col[k]).collect()),
             None => (name, col),
         })
         .collect();
-    let body = SeriesJson {
-        run_id: id.to_string(),
+    json(SeriesShape {
         samples: rows.as_ref().map_or(total, Vec::len),
         total_samples: total,
         downsampled: rows.is_some(),
-        columns: stored.names,
+        columns: names,
         data: OrderedColumns(data),
-    };
-    serde_json::to_vec(&body).map_err(|e| ApiError::Internal(e.into()))
+    })
 }
 
-/// CSV with a header row; numbers in the shortest form that reads back to the same f64
-/// (zmij, as serde_json uses: the same digits as the JSON answer). Large series are
-/// formatted in row blocks on several threads.
+/// A JSON body, or a 500 if it cannot be serialised.
+pub fn to_json<T: Serialize>(body: &T) -> Result<Vec<u8>> {
+    serde_json::to_vec(body).map_err(|e| ApiError::Internal(e.into()))
+}
+
+/// A series answer with its content type.
+pub fn series_response(csv: bool, body: impl Into<axum::body::Body>) -> Response {
+    let content_type = if csv {
+        "text/csv; charset=utf-8"
+    } else {
+        "application/json"
+    };
+    ([(header::CONTENT_TYPE, content_type)], body.into()).into_response()
+}
+
 /// `?format=json|csv` (JSON when absent): whether the answer is CSV; 400 otherwise.
 pub fn wants_csv(format: Option<&str>) -> Result<bool> {
     match format {
@@ -603,6 +648,9 @@ pub fn wants_csv(format: Option<&str>) -> Result<bool> {
     }
 }
 
+/// CSV with a header row; numbers in the shortest form that reads back to the same f64
+/// (zmij, as serde_json uses: the same digits as the JSON answer). Large series are
+/// formatted in row blocks on several threads.
 pub fn write_csv(names: &[String], columns: &[Vec<f64>], rows: Option<&[usize]>) -> Vec<u8> {
     let n = columns.first().map_or(0, Vec::len);
     let all: Vec<usize>;

@@ -10,9 +10,8 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
 use super::decisions::load_done_series;
-use super::downsample;
 use super::experiments::log_from_series;
-use super::runs::{OrderedColumns, wants_csv, write_csv};
+use super::runs::{OrderedColumns, series_body, series_response, to_json, wants_csv};
 use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
 use crate::analysis::validation::{
     AlignedSeries, Simulated, ValidationOptions, aligned_series, validate,
@@ -359,43 +358,23 @@ pub async fn get_validation_series(
                 names,
                 columns,
             } = aligned;
-            let total = columns[0].len();
             // Buckets keep the peaks of the measured total.
             let key = columns.len() - 2;
-            let rows: Option<Vec<usize>> = max_points
-                .filter(|&m| m < total)
-                .map(|m| downsample::pick(&columns, key, m));
-            if csv {
-                return Ok(write_csv(&names, &columns, rows.as_deref()));
-            }
-            let data = names
-                .iter()
-                .cloned()
-                .zip(columns)
-                .map(|(name, col)| match &rows {
-                    Some(rows) => (name, rows.iter().map(|&k| col[k]).collect()),
-                    None => (name, col),
+            series_body(names, columns, key, max_points, csv, |shape| {
+                to_json(&ValidationSeriesJson {
+                    validation_id,
+                    samples: shape.samples,
+                    total_samples: shape.total_samples,
+                    downsampled: shape.downsampled,
+                    lag_s,
+                    columns: shape.columns,
+                    data: shape.data,
                 })
-                .collect();
-            let body = ValidationSeriesJson {
-                validation_id,
-                samples: rows.as_ref().map_or(total, Vec::len),
-                total_samples: total,
-                downsampled: rows.is_some(),
-                lag_s,
-                columns: names,
-                data: OrderedColumns(data),
-            };
-            serde_json::to_vec(&body).map_err(|e| ApiError::Internal(e.into()))
+            })
         })
         .await
         .map_err(|e| ApiError::Internal(e.into()))??;
-    let content_type = if csv {
-        "text/csv; charset=utf-8"
-    } else {
-        "application/json"
-    };
-    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
+    Ok(series_response(csv, body))
 }
 
 #[derive(Debug, Deserialize, IntoParams)]
