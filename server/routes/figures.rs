@@ -6,6 +6,7 @@
 //! cached by id and parameters (after the run is looked up, so a deleted run is a 404).
 
 use std::collections::{HashMap, VecDeque};
+use std::future::Future;
 use std::ops::Range;
 use std::sync::{Mutex, OnceLock};
 
@@ -140,6 +141,14 @@ impl Window {
                 }
             }
             _ => self.apply(stored.clone()),
+        }
+    }
+
+    /// The series cut to `window`, or whole without one.
+    pub fn within(window: Option<Window>, stored: StoredSeries) -> StoredSeries {
+        match window {
+            Some(w) => w.apply(stored),
+            None => stored,
         }
     }
 
@@ -312,6 +321,16 @@ impl FigureCache {
 }
 
 /// Renders on a blocking thread (a PNG at publication size is CPU work).
+/// The figure under `key` from the cache, or rendered by `render` and kept.
+async fn cached(key: String, render: impl Future<Output = Result<Bytes>>) -> Result<Bytes> {
+    if let Some(body) = cache().get(&key) {
+        return Ok(body);
+    }
+    let body = render.await?;
+    cache().put(key, body.clone());
+    Ok(body)
+}
+
 async fn render_blocking(job: impl FnOnce() -> Result<Vec<u8>> + Send + 'static) -> Result<Bytes> {
     let body = tokio::task::spawn_blocking(job)
         .await
@@ -356,27 +375,20 @@ pub async fn get_run_figure(
         });
     }
     let key = request.cache_key("run", &id, &name);
-    let body = match cache().get(&key) {
-        Some(body) => body,
-        None => {
-            let raw = series::load_raw(&state.db.reader, run.seq).await?;
-            let title = run_title(&run);
-            let (format, size, window) = (request.format, request.size, request.window);
-            let figure_name = name.clone();
-            let body = render_blocking(move || {
-                let raw = only_columns(raw, &figure_name);
-                let stored = with_energy(series::decode(raw)?);
-                let stored = match window {
-                    Some(w) => w.apply(stored),
-                    None => stored,
-                };
-                run_figure(&figure_name, &title, &stored, format, size).map_err(plot_error)
-            })
-            .await?;
-            cache().put(key, body.clone());
-            body
-        }
-    };
+    let body = cached(key, async {
+        let raw = series::load_raw(&state.db.reader, run.seq).await?;
+        let title = run_title(&run);
+        let (format, size, window) = (request.format, request.size, request.window);
+        let figure_name = name.clone();
+        render_blocking(move || {
+            let raw = only_columns(raw, &figure_name);
+            let stored = with_energy(series::decode(raw)?);
+            let stored = Window::within(window, stored);
+            run_figure(&figure_name, &title, &stored, format, size).map_err(plot_error)
+        })
+        .await
+    })
+    .await?;
     Ok(request.answer(body, &format!("run-{id}-{name}")))
 }
 
@@ -607,35 +619,28 @@ pub async fn get_comparison_figure(
         });
     }
     let key = request.cache_key("comparison", &id, &name);
-    let body = match cache().get(&key) {
-        Some(body) => body,
-        None => {
-            let mut loaded = Vec::with_capacity(done.len());
-            for r in &done {
-                let seq = runs[&r.run_id].seq;
-                let label = format!("{} ({}, {})", r.robot, r.architecture, r.mode);
-                loaded.push((label, series::load_raw(&state.db.reader, seq).await?));
-            }
-            let (format, size, window) = (request.format, request.size, request.window);
-            let figure_name = name.clone();
-            let body = render_blocking(move || {
-                let mut decoded = Vec::with_capacity(loaded.len());
-                for (label, raw) in loaded {
-                    let raw = only_columns(raw, &figure_name);
-                    let stored = with_energy(series::decode(raw)?);
-                    let stored = match window {
-                        Some(w) => w.apply(stored),
-                        None => stored,
-                    };
-                    decoded.push((label, stored));
-                }
-                comparison_figure(&figure_name, &decoded, format, size).map_err(plot_error)
-            })
-            .await?;
-            cache().put(key, body.clone());
-            body
+    let body = cached(key, async {
+        let mut loaded = Vec::with_capacity(done.len());
+        for r in &done {
+            let seq = runs[&r.run_id].seq;
+            let label = format!("{} ({}, {})", r.robot, r.architecture, r.mode);
+            loaded.push((label, series::load_raw(&state.db.reader, seq).await?));
         }
-    };
+        let (format, size, window) = (request.format, request.size, request.window);
+        let figure_name = name.clone();
+        render_blocking(move || {
+            let mut decoded = Vec::with_capacity(loaded.len());
+            for (label, raw) in loaded {
+                let raw = only_columns(raw, &figure_name);
+                let stored = with_energy(series::decode(raw)?);
+                let stored = Window::within(window, stored);
+                decoded.push((label, stored));
+            }
+            comparison_figure(&figure_name, &decoded, format, size).map_err(plot_error)
+        })
+        .await
+    })
+    .await?;
     Ok(request.answer(body, &format!("comparison-{id}-{name}")))
 }
 
@@ -725,25 +730,18 @@ pub async fn get_experiment_figure(
         .await?
         .ok_or_else(|| ApiError::not_found("experiment", &id))?;
     let key = request.cache_key("experiment", &id, &name);
-    let body = match cache().get(&key) {
-        Some(body) => body,
-        None => {
-            let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
-            let (format, size, window) = (request.format, request.size, request.window);
-            let title = format!("{}: measured currents", row.name);
-            let body = render_blocking(move || {
-                let stored = series::decode(raw)?;
-                let stored = match window {
-                    Some(w) => w.apply(stored),
-                    None => stored,
-                };
-                experiment_figure(&title, &stored, format, size).map_err(plot_error)
-            })
-            .await?;
-            cache().put(key, body.clone());
-            body
-        }
-    };
+    let body = cached(key, async {
+        let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
+        let (format, size, window) = (request.format, request.size, request.window);
+        let title = format!("{}: measured currents", row.name);
+        render_blocking(move || {
+            let stored = series::decode(raw)?;
+            let stored = Window::within(window, stored);
+            experiment_figure(&title, &stored, format, size).map_err(plot_error)
+        })
+        .await
+    })
+    .await?;
     Ok(request.answer(body, &format!("experiment-{id}-{name}")))
 }
 
@@ -775,10 +773,7 @@ pub async fn get_validation_figure(
             names: aligned.names,
             columns: aligned.columns,
         };
-        let stored = match window {
-            Some(w) => w.apply(stored),
-            None => stored,
-        };
+        let stored = Window::within(window, stored);
         validation_figure(&figure_name, aligned.lag_s, &stored, format, size).map_err(plot_error)
     })
     .await?;
