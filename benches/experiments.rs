@@ -10,10 +10,13 @@
 //! `cargo bench --bench experiments` (`OMNISIM_BENCH_ROWS` changes the row count,
 //! `OMNISIM_BENCH_ONLY=upload|validation` runs one part).
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+#[path = "../tests/support/binary.rs"]
+mod binary;
+
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
+use binary::ServerProcess;
 use omnisim::analysis::csvlog::ParsedLog;
 use omnisim::analysis::metrics::{find_lag, interpolate};
 use omnisim::analysis::validation::{Simulated, ValidationOptions, validate};
@@ -40,8 +43,9 @@ fn make_log(rows: usize) -> Vec<u8> {
     text.into_bytes()
 }
 
+/// The binary with one simulation worker, on a fresh SQLite file.
 struct Server {
-    child: Child,
+    process: ServerProcess,
     base: String,
     _dir: tempfile::TempDir,
 }
@@ -50,32 +54,10 @@ impl Server {
     fn start() -> Server {
         let dir = tempfile::tempdir().unwrap();
         let db = format!("sqlite://{}", dir.path().join("bench.db").display());
-        let mut child = Command::new(env!("CARGO_BIN_EXE_omnisim"))
-            .args([
-                "serve",
-                "--addr",
-                "127.0.0.1:0",
-                "--db",
-                &db,
-                "--workers",
-                "1",
-            ])
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("the server starts");
-        let mut first = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut first)
-            .unwrap();
-        let base = first
-            .trim()
-            .strip_prefix("listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {first:?}"))
-            .to_string();
+        let process = ServerProcess::start(&db, 1, Stdio::inherit());
+        let base = process.base.clone();
         Server {
-            child,
+            process,
             base,
             _dir: dir,
         }
@@ -83,18 +65,11 @@ impl Server {
 
     /// The server's peak resident set so far, bytes.
     fn peak_rss(&self) -> u64 {
-        status_kb(self.child.id(), "VmHWM:") * 1024
+        status_kb(self.process.child.id(), "VmHWM:") * 1024
     }
 
     fn rss(&self) -> u64 {
-        status_kb(self.child.id(), "VmRSS:") * 1024
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        status_kb(self.process.child.id(), "VmRSS:") * 1024
     }
 }
 

@@ -1,64 +1,28 @@
 //! Restart recovery with the real binary: queue 50 runs, kill -9 the process mid-run,
 //! start it again on the same file; all 50 finish with the summaries of a clean run.
 
+#[path = "support/binary.rs"]
+mod binary;
 mod common;
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use binary::ServerProcess;
 use common::*;
 use serde_json::{Value, json};
 
-struct Server {
-    child: Child,
-    base: String,
-}
-
-impl Server {
-    fn start(db_url: &str) -> Server {
-        let started = Instant::now();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_omnisim"))
-            .args([
-                "serve",
-                "--addr",
-                "127.0.0.1:0",
-                "--db",
-                db_url,
-                "--workers",
-                "2",
-            ])
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("the binary starts");
-        let mut first = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut first)
-            .expect("a first line");
-        let base = first
-            .trim()
-            .strip_prefix("listening on ")
-            .unwrap_or_else(|| panic!("first stdout line was {first:?}"))
-            .to_string();
-        assert!(base.starts_with("http://127.0.0.1:"), "{base}");
-        eprintln!("started in {:?}", started.elapsed());
-        Server { child, base }
-    }
-
-    fn kill_9(mut self) {
-        // SIGKILL: no shutdown code runs.
-        self.child.kill().expect("kill");
-        self.child.wait().expect("reaped");
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
+/// The binary on a free port, checking the address it prints.
+fn start_server(db_url: &str) -> ServerProcess {
+    let started = Instant::now();
+    let server = ServerProcess::start(db_url, 2, Stdio::null());
+    assert!(
+        server.base.starts_with("http://127.0.0.1:"),
+        "{}",
+        server.base
+    );
+    eprintln!("started in {:?}", started.elapsed());
+    server
 }
 
 fn body(k: usize) -> Value {
@@ -83,7 +47,7 @@ async fn runs_survive_a_kill_9_and_finish_after_the_restart() {
     let db_url = format!("sqlite://{}", dir.path().join("restart.db").display());
     let client = reqwest::Client::new();
 
-    let server = Server::start(&db_url);
+    let server = start_server(&db_url);
     let mut ids = Vec::new();
     for k in 0..50 {
         let answer = client
@@ -121,7 +85,7 @@ async fn runs_survive_a_kill_9_and_finish_after_the_restart() {
     }
     server.kill_9();
 
-    let server = Server::start(&db_url);
+    let server = start_server(&db_url);
     let app_base = server.base.clone();
     let start = Instant::now();
     let mut summaries = Vec::new();
@@ -189,7 +153,7 @@ async fn the_binary_is_ready_quickly_and_answers_health_and_healthcheck() {
     let dir = tempfile::tempdir().unwrap();
     let db_url = format!("sqlite://{}", dir.path().join("fresh.db").display());
     let started = Instant::now();
-    let server = Server::start(&db_url);
+    let server = start_server(&db_url);
     let health = reqwest::get(format!("{}/api/health", server.base))
         .await
         .unwrap();
@@ -218,7 +182,7 @@ async fn sigterm_stops_the_server_gracefully_and_keeps_queued_runs() {
     let dir = tempfile::tempdir().unwrap();
     let db_url = format!("sqlite://{}", dir.path().join("term.db").display());
     let client = reqwest::Client::new();
-    let server = Server::start(&db_url);
+    let server = start_server(&db_url);
     let mut ids = Vec::new();
     for k in 0..10 {
         let created: Value = client
@@ -238,7 +202,7 @@ async fn sigterm_stops_the_server_gracefully_and_keeps_queued_runs() {
     let mut server = server;
     let exit = server.child.wait().unwrap();
     assert!(exit.success(), "{exit:?}");
-    let server = Server::start(&db_url);
+    let server = start_server(&db_url);
     for id in &ids {
         let start = Instant::now();
         loop {

@@ -1,0 +1,49 @@
+//! The omnisim binary as a child process, on a free loopback port: what a user's own
+//! API tests do. Shared by the restart test and the benchmarks (`#[path]` modules).
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+
+pub struct ServerProcess {
+    pub child: Child,
+    /// `http://127.0.0.1:PORT`, from the first line the binary prints.
+    pub base: String,
+}
+
+impl ServerProcess {
+    /// `omnisim serve --addr 127.0.0.1:0 --db DB --workers N`, logging warnings to `stderr`.
+    pub fn start(db_url: &str, workers: usize, stderr: Stdio) -> ServerProcess {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_omnisim"))
+            .args(["serve", "--addr", "127.0.0.1:0", "--db", db_url])
+            .args(["--workers", &workers.to_string()])
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(stderr)
+            .spawn()
+            .expect("the binary starts");
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().expect("stdout is piped"))
+            .read_line(&mut first)
+            .expect("a first line");
+        let base = first
+            .trim()
+            .strip_prefix("listening on ")
+            .unwrap_or_else(|| panic!("first stdout line was {first:?}"))
+            .to_string();
+        ServerProcess { child, base }
+    }
+
+    /// SIGKILL: no shutdown code runs.
+    pub fn kill_9(mut self) {
+        self.child.kill().expect("kill");
+        self.child.wait().expect("reaped");
+    }
+}
+
+impl Drop for ServerProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
