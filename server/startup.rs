@@ -9,6 +9,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
+use axum::serve::ListenerExt;
 use tokio::net::TcpListener;
 use tokio::sync::watch;
 
@@ -91,6 +92,13 @@ impl Application {
             shutdown.await;
             tracing::info!("shutting down: no new work; running jobs get {grace:?} to finish");
             let _ = signal_tx.send(true);
+        });
+        // TCP_NODELAY: a streamed answer ends with a small chunk that Nagle's algorithm
+        // would hold back until the client's delayed ACK (40 ms on Linux).
+        let listener = listener.tap_io(|tcp| {
+            if let Err(e) = tcp.set_nodelay(true) {
+                tracing::debug!("TCP_NODELAY not set on a connection: {e}");
+            }
         });
         axum::serve(listener, app)
             .with_graceful_shutdown(async move {

@@ -57,13 +57,31 @@ pub fn encode_column(values: &[f64]) -> Vec<u8> {
 }
 
 pub fn decode_column(data: &[u8], samples: usize) -> anyhow::Result<Vec<f64>> {
-    let planes = lz4_flex::decompress_size_prepended(data).context("corrupt series channel")?;
-    if planes.len() != samples * 8 {
+    decode_column_with(data, samples, &mut Vec::new())
+}
+
+/// [`decode_column`] into a caller's scratch buffer for the byte planes: decoding a whole
+/// series reuses one, instead of touching fresh memory for every column (page faults cost
+/// as much as the decompression itself).
+fn decode_column_with(
+    data: &[u8],
+    samples: usize,
+    planes: &mut Vec<u8>,
+) -> anyhow::Result<Vec<f64>> {
+    let (size, compressed) =
+        lz4_flex::block::uncompressed_size(data).context("corrupt series channel")?;
+    if size != samples * 8 {
         bail!(
-            "series channel holds {} bytes, expected {}",
-            planes.len(),
+            "series channel holds {size} bytes, expected {}",
             samples * 8
         );
+    }
+    planes.clear();
+    planes.resize(size, 0);
+    let written =
+        lz4_flex::block::decompress_into(compressed, planes).context("corrupt series channel")?;
+    if written != size {
+        bail!("series channel holds {written} bytes, expected {size}");
     }
     // Block by block, so that the eight plane passes over a block stay in the cache
     // (eight passes over a whole 1 M-sample column cost more than the decompression), and
@@ -154,16 +172,35 @@ pub async fn load_raw(
         .collect())
 }
 
+/// Decodes stored channels (CPU work: call it off the async threads). A large series is
+/// decoded on two threads, a share of the columns each.
 pub fn decode(raw: Vec<(String, String, i64, Vec<u8>)>) -> anyhow::Result<StoredSeries> {
-    let mut names = Vec::with_capacity(raw.len());
-    let mut columns = Vec::with_capacity(raw.len());
-    for (name, codec, samples, data) in raw {
-        if codec != CODEC {
-            bail!("unknown series codec `{codec}`");
-        }
-        columns.push(decode_column(&data, samples as usize)?);
-        names.push(name);
+    if let Some((_, codec, _, _)) = raw.iter().find(|(_, codec, _, _)| codec != CODEC) {
+        bail!("unknown series codec `{codec}`");
     }
+    let decode_all = |channels: &[(String, String, i64, Vec<u8>)]| {
+        let mut planes = Vec::new();
+        channels
+            .iter()
+            .map(|(_, _, samples, data)| decode_column_with(data, *samples as usize, &mut planes))
+            .collect::<anyhow::Result<Vec<_>>>()
+    };
+    let values: usize = raw.iter().map(|(_, _, samples, _)| *samples as usize).sum();
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let columns = if threads < 2 || raw.len() < 2 || values < 100_000 {
+        decode_all(&raw)?
+    } else {
+        let (first, second) = raw.split_at(raw.len() / 2);
+        let (a, b) = std::thread::scope(|scope| {
+            let other = scope.spawn(|| decode_all(second));
+            let a = decode_all(first);
+            (a, other.join().expect("decoding does not panic"))
+        });
+        let mut columns = a?;
+        columns.extend(b?);
+        columns
+    };
+    let names = raw.into_iter().map(|(name, ..)| name).collect();
     Ok(StoredSeries { names, columns })
 }
 
@@ -192,5 +229,47 @@ mod tests {
         let data = encode_column(&[1.0, 2.0, 3.0]);
         assert!(decode_column(&data[..data.len() - 2], 3).is_err());
         assert!(decode_column(&data, 4).is_err());
+    }
+
+    #[test]
+    fn a_large_series_decodes_in_column_order_on_two_threads() {
+        // 17 columns of 10 001 samples: past the two-thread threshold.
+        let columns: Vec<Vec<f64>> = (0..17)
+            .map(|c| (0..10_001).map(|k| (k * (c + 1)) as f64 * 1e-3).collect())
+            .collect();
+        let raw = columns
+            .iter()
+            .enumerate()
+            .map(|(c, v)| {
+                (
+                    format!("c{c}"),
+                    CODEC.to_string(),
+                    v.len() as i64,
+                    encode_column(v),
+                )
+            })
+            .collect();
+        let back = decode(raw).unwrap();
+        assert_eq!(
+            back.names,
+            (0..17).map(|c| format!("c{c}")).collect::<Vec<_>>()
+        );
+        assert_eq!(back.columns, columns);
+    }
+
+    #[test]
+    fn an_unknown_codec_or_a_bad_channel_is_an_error() {
+        let good = (
+            String::from("a"),
+            CODEC.to_string(),
+            3,
+            encode_column(&[1.0, 2.0, 3.0]),
+        );
+        let mut other = good.clone();
+        other.1 = "f32-raw".into();
+        assert!(decode(vec![good.clone(), other]).is_err());
+        let mut short = good.clone();
+        short.2 = 2;
+        assert!(decode(vec![good, short]).is_err());
     }
 }

@@ -155,6 +155,9 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
     match computed {
         Ok(Ok(c)) => {
             state.queue.observe_rate(samples, c.compute_s);
+            // Taken before the run is stored done: a deletion from here on makes
+            // `remember_done` below a no-op.
+            let epoch = state.series_cache.epoch();
             let stored = runs::finish_done(
                 &state.db.writer,
                 claimed.seq,
@@ -166,6 +169,10 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
             .await
             .context("storing a run's results")?;
             if stored {
+                // Its series can be served without looking the run up again.
+                state
+                    .series_cache
+                    .remember_done(&claimed.id, claimed.seq, epoch);
                 tracing::debug!(samples, ms = c.compute_s * 1e3, "run done");
                 state.queue.publish(&claimed.id, EventKind::Done);
                 Ok(Outcome::Done)

@@ -5,8 +5,10 @@
 //! drops its answers), and a lookup that raced with a deletion is not remembered.
 
 use std::collections::{HashMap, VecDeque};
-use std::sync::Mutex;
+use std::convert::Infallible;
+use std::sync::{Arc, Mutex};
 
+use axum::body::Body;
 use bytes::Bytes;
 
 /// (run seq, CSV?, max_points)
@@ -16,6 +18,45 @@ pub type Key = (i64, bool, Option<usize>);
 /// up again, and this bounds the memory of a server that has served millions of runs).
 const MAX_IDS: usize = 65_536;
 
+/// A rendered answer: its bytes in the blocks it was sent in (a streamed CSV answer), or
+/// in one. Cloning shares them.
+#[derive(Clone, Debug)]
+pub struct Answer(Arc<[Bytes]>);
+
+impl Answer {
+    pub fn len(&self) -> usize {
+        self.0.iter().map(Bytes::len).sum()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// A response body of the same bytes, shared, not copied.
+    pub fn body(&self) -> Body {
+        match &*self.0 {
+            [one] => Body::from(one.clone()),
+            blocks => {
+                let blocks: Vec<Result<Bytes, Infallible>> =
+                    blocks.iter().cloned().map(Ok).collect();
+                Body::from_stream(futures_util::stream::iter(blocks))
+            }
+        }
+    }
+}
+
+impl From<Bytes> for Answer {
+    fn from(body: Bytes) -> Answer {
+        Answer(Arc::new([body]))
+    }
+}
+
+impl From<Vec<Bytes>> for Answer {
+    fn from(blocks: Vec<Bytes>) -> Answer {
+        Answer(blocks.into())
+    }
+}
+
 pub struct SeriesCache {
     budget_bytes: usize,
     inner: Mutex<Inner>,
@@ -23,7 +64,7 @@ pub struct SeriesCache {
 
 #[derive(Default)]
 struct Inner {
-    entries: HashMap<Key, Bytes>,
+    entries: HashMap<Key, Answer>,
     order: VecDeque<Key>,
     bytes: usize,
     /// Run id → seq, for runs known to be done.
@@ -45,11 +86,12 @@ impl SeriesCache {
     }
 
     /// A cached answer: the same bytes, shared, not copied.
-    pub fn get(&self, key: &Key) -> Option<Bytes> {
+    pub fn get(&self, key: &Key) -> Option<Answer> {
         self.lock().entries.get(key).cloned()
     }
 
-    pub fn put(&self, key: Key, body: Bytes) {
+    pub fn put(&self, key: Key, body: impl Into<Answer>) {
+        let body = body.into();
         if body.len() > self.budget_bytes / 4 {
             return;
         }

@@ -4,6 +4,7 @@
 
 pub mod cache;
 pub mod comparisons;
+pub mod csvbody;
 pub mod decisions;
 pub mod decoded;
 pub mod downsample;

@@ -16,6 +16,7 @@ use tokio_stream::wrappers::ReceiverStream;
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
+use super::csvbody::{self, Rows};
 use super::downsample;
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
@@ -514,53 +515,85 @@ pub async fn get_series(
         .is_none()
         .then(|| state.series_cache.get(&key))
         .flatten();
-    let body = match cached {
-        Some(body) => body,
-        None => {
-            // Zoom windows read a decoded copy kept in memory (they are not cached as
-            // answers); a whole series is decoded once and its answer cached.
-            let decoded_key = format!("run:{id}");
-            let source = match window.and_then(|_| super::decoded::get(&decoded_key)) {
-                Some(shared) => super::decoded::Source::Shared(shared),
-                None => super::decoded::Source::Raw(series::load_raw(&state.db.reader, seq).await?),
-            };
-            let body = tokio::task::spawn_blocking(move || {
-                let started = std::time::Instant::now();
-                let stored = source.series(decoded_key, window)?;
-                let decoded = started.elapsed();
-                let body = render_series(&id, stored, max_points, csv);
-                tracing::debug!(
-                    decode_ms = decoded.as_secs_f64() * 1e3,
-                    render_ms = (started.elapsed() - decoded).as_secs_f64() * 1e3,
-                    "series rendered"
-                );
-                body
-            })
-            .await
-            .map_err(|e| ApiError::Internal(e.into()))??;
-            let body = bytes::Bytes::from(body);
-            if window.is_none() {
-                state.series_cache.put(key, body.clone());
-            }
-            body
-        }
+    if let Some(answer) = cached {
+        return Ok(series_response(csv, answer.body()));
+    }
+    // Zoom windows read a decoded copy kept in memory (they are not cached as answers); a
+    // whole series is decoded once and its answer cached.
+    let decoded_key = format!("run:{id}");
+    let source = match window.and_then(|_| super::decoded::get(&decoded_key)) {
+        Some(shared) => super::decoded::Source::Shared(shared),
+        None => super::decoded::Source::Raw(series::load_raw(&state.db.reader, seq).await?),
     };
-    Ok(series_response(csv, body))
+    let cache = window.is_none().then(|| state.series_cache.clone());
+    if csv {
+        // Decoded first, so that a corrupt series is a 500, not a cut-off answer; then
+        // streamed as it is formatted.
+        let (stored, rows) = tokio::task::spawn_blocking(move || -> Result<_> {
+            let stored = source.series(decoded_key, window)?;
+            let rows = picked_rows(&stored.names, &stored.columns, max_points);
+            Ok((stored, rows))
+        })
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))??;
+        let body = csvbody::stream(stored.names, stored.columns, rows, move |blocks| {
+            if let Some(cache) = cache {
+                cache.put(key, blocks);
+            }
+        });
+        return Ok(series_response(true, body));
+    }
+    let body = tokio::task::spawn_blocking(move || {
+        let started = std::time::Instant::now();
+        let stored = source.series(decoded_key, window)?;
+        let decoded = started.elapsed();
+        let body = render_json(&id, stored, max_points);
+        tracing::debug!(
+            decode_ms = decoded.as_secs_f64() * 1e3,
+            render_ms = (started.elapsed() - decoded).as_secs_f64() * 1e3,
+            "series rendered"
+        );
+        body
+    })
+    .await
+    .map_err(|e| ApiError::Internal(e.into()))??;
+    let body = bytes::Bytes::from(body);
+    if let Some(cache) = cache {
+        cache.put(key, body.clone());
+    }
+    Ok(series_response(false, body))
 }
 
-fn render_series(
+/// The rows of an answer of at most `max_points` rows (`downsample::pick`, on `p_w`).
+fn picked_rows(names: &[String], columns: &[Vec<f64>], max_points: Option<usize>) -> Rows {
+    let total = columns.first().map_or(0, Vec::len);
+    let key = power_column(names);
+    Rows::new(
+        total,
+        max_points
+            .filter(|&m| m < total)
+            .map(|m| downsample::pick(columns, key, m)),
+    )
+}
+
+/// The column whose peaks downsampling keeps: the total input power.
+fn power_column(names: &[String]) -> usize {
+    names.iter().position(|n| n == "p_w").unwrap_or(0)
+}
+
+/// The JSON answer of a run's series.
+fn render_json(
     id: &str,
     stored: series::StoredSeries,
     max_points: Option<usize>,
-    csv: bool,
 ) -> Result<Vec<u8>> {
-    let key = stored.names.iter().position(|n| n == "p_w").unwrap_or(0);
+    let key = power_column(&stored.names);
     series_body(
         stored.names,
         stored.columns,
         key,
         max_points,
-        csv,
+        false,
         |shape| {
             to_json(&SeriesJson {
                 run_id: id.to_string(),
@@ -601,7 +634,7 @@ pub fn series_body(
         .filter(|&m| m < total)
         .map(|m| downsample::pick(&columns, key, m));
     if csv {
-        return Ok(write_csv(&names, &columns, rows.as_deref()));
+        return Ok(csvbody::write(&names, &columns, &Rows::new(total, rows)));
     }
     let data = names
         .iter()
@@ -645,70 +678,6 @@ pub fn wants_csv(format: Option<&str>) -> Result<bool> {
             "format",
             "format must be `json` or `csv`",
         )),
-    }
-}
-
-/// CSV with a header row; numbers in the shortest form that reads back to the same f64
-/// (zmij, as serde_json uses: the same digits as the JSON answer). Large series are
-/// formatted in row blocks on several threads.
-pub fn write_csv(names: &[String], columns: &[Vec<f64>], rows: Option<&[usize]>) -> Vec<u8> {
-    let n = columns.first().map_or(0, Vec::len);
-    let all: Vec<usize>;
-    let rows: &[usize] = match rows {
-        Some(rows) => rows,
-        None => {
-            all = (0..n).collect();
-            &all
-        }
-    };
-    let mut out = Vec::with_capacity(64 + rows.len() * columns.len() * 20);
-    out.extend_from_slice(names.join(",").as_bytes());
-    out.push(b'\n');
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |t| t.get())
-        .min(8);
-    if threads < 2 || rows.len() < 4096 {
-        write_rows(&mut out, columns, rows);
-        return out;
-    }
-    let chunk = rows.len().div_ceil(threads);
-    let parts: Vec<Vec<u8>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = rows
-            .chunks(chunk)
-            .map(|block| {
-                scope.spawn(move || {
-                    let mut part = Vec::with_capacity(block.len() * columns.len() * 20);
-                    write_rows(&mut part, columns, block);
-                    part
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().expect("CSV formatting does not panic"))
-            .collect()
-    });
-    for part in parts {
-        out.extend_from_slice(&part);
-    }
-    out
-}
-
-fn write_rows(out: &mut Vec<u8>, columns: &[Vec<f64>], rows: &[usize]) {
-    let mut buffer = zmij::Buffer::new();
-    for &k in rows {
-        for (c, col) in columns.iter().enumerate() {
-            if c > 0 {
-                out.push(b',');
-            }
-            let v = col[k];
-            if v.is_finite() {
-                out.extend_from_slice(buffer.format_finite(v).as_bytes());
-            } else {
-                out.extend_from_slice(buffer.format(v).as_bytes());
-            }
-        }
-        out.push(b'\n');
     }
 }
 
