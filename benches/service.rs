@@ -2,7 +2,8 @@
 //! sustained throughput of paper C square runs (submit, simulate, store series, summary
 //! readable), p50/p99 latency of `POST /api/runs` and `GET /api/runs/{id}` under 50
 //! concurrent clients, and the time to serve a 10 000-sample series as CSV (the first
-//! request of a run, which renders it, and the cached answer, p50 and p99 of each).
+//! request of a run read from the store, the first request of a run just computed, and
+//! the cached answer, p50 and p99 of each).
 //!
 //! `cargo bench --bench service` (set `OMNISIM_BENCH_RUNS` to change the run count,
 //! `OMNISIM_BENCH_ONLY=throughput|latency|csv` to run one part).
@@ -299,16 +300,10 @@ fn summary(times: &mut [Duration]) -> String {
     )
 }
 
-/// Time to serve a 10 001-sample, 17-column series as CSV (then JSON), idle server:
-/// the first request of each of `fresh` runs (decode and format: nothing cached yet),
-/// then `repeats` requests of one run (the cached answer), and, as the floor of a request
-/// on this machine, `GET /api/health`.
-async fn csv(fresh: usize, repeats: usize) {
-    let server = Server::start(1000);
-    let base = server.base.clone();
-    let client = reqwest::Client::new();
+/// Submits `n` paper C square runs and waits until the server is idle; their ids.
+async fn submit_square_runs(client: &reqwest::Client, base: &str, n: usize) -> Vec<String> {
     let mut ids = Vec::new();
-    for _ in 0..fresh.max(1) {
+    for _ in 0..n {
         let v: Value = client
             .post(format!("{base}/api/runs"))
             .json(&json!({"scenario": "paperC-mecanum-square"}))
@@ -320,25 +315,46 @@ async fn csv(fresh: usize, repeats: usize) {
             .unwrap();
         ids.push(v["id"].as_str().unwrap().to_string());
     }
-    wait_idle(&client, &base).await;
+    wait_idle(client, base).await;
+    ids
+}
+
+/// Time to serve a 10 001-sample, 17-column series as CSV (then JSON), idle server:
+/// - the first request of each of `fresh` runs read from the store (decode, then format:
+///   nothing in memory; `evict` newer runs pushed them out of the recent-series memory),
+/// - the first request of each of `fresh` runs just computed (their series still in memory:
+///   format only),
+/// - `repeats` requests of one run (the cached answer),
+/// - and, as the floor of a request on this machine, `GET /api/health`.
+async fn csv(fresh: usize, evict: usize, repeats: usize) {
+    let server = Server::start(10_000);
+    let base = server.base.clone();
+    let client = reqwest::Client::new();
+    let stored = submit_square_runs(&client, &base, fresh.max(1)).await;
+    let recent = submit_square_runs(&client, &base, evict + fresh.max(1)).await;
+    let recent = &recent[evict..];
     let url = |id: &str, format: &str| format!("{base}/api/runs/{id}/series?format={format}");
     let mut health = Vec::new();
     for _ in 0..repeats {
         health.push(get_bytes(&client, &format!("{base}/api/health")).await.0);
     }
-    let mut first = Vec::new();
+    let mut from_store = Vec::new();
     let mut bytes = 0;
-    for id in &ids {
+    for id in &stored {
         let (t, n) = get_bytes(&client, &url(id, "csv")).await;
-        first.push(t);
+        from_store.push(t);
         bytes = n;
+    }
+    let mut from_memory = Vec::new();
+    for id in recent {
+        from_memory.push(get_bytes(&client, &url(id, "csv")).await.0);
     }
     let mut cached = Vec::new();
     for _ in 0..repeats {
-        cached.push(get_bytes(&client, &url(&ids[0], "csv")).await.0);
+        cached.push(get_bytes(&client, &url(&stored[0], "csv")).await.0);
     }
     let lines = client
-        .get(url(&ids[0], "csv"))
+        .get(url(&stored[0], "csv"))
         .send()
         .await
         .unwrap()
@@ -348,23 +364,24 @@ async fn csv(fresh: usize, repeats: usize) {
         .lines()
         .count();
     println!(
-        "series CSV: {} samples, {:.1} MB, request to last byte:\n  first request of a run (rendered)  {}\n  cached                             {}\n  baseline, GET /api/health          {}",
+        "series CSV: {} samples, {:.1} MB, request to last byte:\n  first request, series read from the store  {}\n  first request, run just computed           {}\n  cached answer                              {}\n  baseline, GET /api/health                  {}",
         lines - 1,
         bytes as f64 / 1e6,
-        summary(&mut first),
+        summary(&mut from_store),
+        summary(&mut from_memory),
         summary(&mut cached),
         summary(&mut health),
     );
     let mut first_json = Vec::new();
-    for id in &ids {
+    for id in recent {
         first_json.push(get_bytes(&client, &url(id, "json")).await.0);
     }
     let mut cached_json = Vec::new();
     for _ in 0..repeats / 4 {
-        cached_json.push(get_bytes(&client, &url(&ids[0], "json")).await.0);
+        cached_json.push(get_bytes(&client, &url(&stored[0], "json")).await.0);
     }
     println!(
-        "series JSON:\n  first request of a run (rendered)  {}\n  cached                             {}",
+        "series JSON:\n  first request, run just computed           {}\n  cached answer                              {}",
         summary(&mut first_json),
         summary(&mut cached_json),
     );
@@ -399,8 +416,9 @@ fn main() {
             latency(rounds, Some(Duration::from_millis(100)), Some(0)).await;
         }
         if part("csv") {
-            let (fresh, repeats) = if quick { (2, 4) } else { (50, 400) };
-            csv(fresh, repeats).await;
+            // 60 newer runs (82 MB) push the first ones out of the 64 MB of recent series.
+            let (fresh, evict, repeats) = if quick { (2, 2, 4) } else { (40, 60, 400) };
+            csv(fresh, evict, repeats).await;
         }
     });
 }

@@ -90,3 +90,43 @@ async fn zoom_windows_from_the_kept_decoded_series_equal_the_whole_and_go_with_d
         .await;
     assert_eq!(gone.status, 404, "{}", gone.text);
 }
+
+/// Deleting a comparison deletes its runs (a cascade in the database): their series,
+/// cached or just computed, are gone with them.
+#[tokio::test]
+async fn the_runs_of_a_deleted_comparison_are_not_served_from_memory() {
+    let app = spawn_app();
+    let answer = app
+        .post_json(
+            "/api/comparisons",
+            &json!({"scenario": "paperC-omni-square",
+                    "robots": ["paperC-omni-square", "paperC-mecanum-square"],
+                    "sample_hz": 100.0}),
+        )
+        .await;
+    assert_eq!(answer.status, 202, "{}", answer.text);
+    let created = answer.json();
+    let comparison = created["id"].as_str().unwrap().to_string();
+    let runs: Vec<String> = serde_json::from_value(created["runs"].clone()).unwrap();
+    for id in &runs {
+        app.wait_finished(id, WAIT).await;
+    }
+    // The first run's answers are cached; the second's series is only what its worker kept.
+    for query in ["format=csv", "format=json", "from_s=1&to_s=2"] {
+        let path = format!("/api/runs/{}/series?{query}", runs[0]);
+        assert_eq!(app.get_bytes(&path).await.status, 200, "{query}");
+    }
+    assert_eq!(
+        app.delete(&format!("/api/comparisons/{comparison}"))
+            .await
+            .status,
+        204
+    );
+    for id in &runs {
+        assert_eq!(app.get(&format!("/api/runs/{id}")).await.status, 404);
+        for query in ["format=csv", "format=json", "from_s=1&to_s=2"] {
+            let answer = app.get(&format!("/api/runs/{id}/series?{query}")).await;
+            assert_eq!(answer.status, 404, "{id} {query}: {}", answer.text);
+        }
+    }
+}

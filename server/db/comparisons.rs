@@ -91,7 +91,9 @@ pub async fn rows(pool: &SqlitePool, id: &str) -> sqlx::Result<Vec<RowRef>> {
 }
 
 /// Deletes a comparison and its runs (not while one of them is running).
-pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<u64>> {
+/// Deletes a comparison and (a cascade) its runs: `None` if there is no such comparison,
+/// else its runs that were still queued and the ids of all its runs.
+pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<Deleted>> {
     let mut tx = pool.begin().await?;
     let exists: Option<String> = sqlx::query_scalar("SELECT id FROM comparisons WHERE id = ?")
         .bind(id)
@@ -106,10 +108,25 @@ pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<u64>> {
     .bind(id)
     .fetch_one(&mut *tx)
     .await?;
+    let run_ids: Vec<String> = sqlx::query_scalar("SELECT id FROM runs WHERE comparison_id = ?")
+        .bind(id)
+        .fetch_all(&mut *tx)
+        .await?;
     sqlx::query("DELETE FROM comparisons WHERE id = ?")
         .bind(id)
         .execute(&mut *tx)
         .await?;
     tx.commit().await?;
-    Ok(Some(queued as u64))
+    Ok(Some(Deleted {
+        queued: queued as u64,
+        run_ids,
+    }))
+}
+
+/// What [`delete`] removed.
+pub struct Deleted {
+    /// Runs that were still queued (their queue places are free again).
+    pub queued: u64,
+    /// Every run of the comparison.
+    pub run_ids: Vec<String>,
 }

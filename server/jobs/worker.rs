@@ -98,6 +98,8 @@ struct Computed {
     summary: String,
     meta: String,
     channels: Vec<series::Channel>,
+    /// The series itself, to keep in memory once stored (the run a dashboard opens next).
+    decoded: series::StoredSeries,
     /// Time on the simulation thread: simulate, summarise, encode the series.
     compute_s: f64,
 }
@@ -143,10 +145,15 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
                 "warnings": result.warnings,
             })
             .to_string();
+            let decoded = series::StoredSeries {
+                names: result.series.column_names(),
+                columns: result.series.into_columns(),
+            };
             Ok::<_, crate::model::error::ModelError>(Computed {
                 summary,
                 meta,
                 channels,
+                decoded,
                 compute_s: on_thread.elapsed().as_secs_f64(),
             })
         })
@@ -170,9 +177,13 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
             .context("storing a run's results")?;
             if stored {
                 // Its series can be served without looking the run up again.
-                state
+                if state
                     .series_cache
-                    .remember_done(&claimed.id, claimed.seq, epoch);
+                    .remember_done(&claimed.id, claimed.seq, epoch)
+                {
+                    let key = format!("run:{}", claimed.id);
+                    crate::routes::decoded::put_recent(key, std::sync::Arc::new(c.decoded));
+                }
                 tracing::debug!(samples, ms = c.compute_s * 1e3, "run done");
                 state.queue.publish(&claimed.id, EventKind::Done);
                 Ok(Outcome::Done)

@@ -79,6 +79,20 @@ impl Series {
     }
 
     /// The columns in `column_names()` order.
+    /// The columns, owned, in [`columns`](Self::columns)' order.
+    pub fn into_columns(self) -> Vec<Vec<f64>> {
+        let mut cols = vec![self.t_s, self.x_m, self.y_m, self.theta_rad];
+        cols.extend(self.wheel_rad_s);
+        cols.extend(self.torque_nm);
+        cols.extend(self.current_a);
+        cols.push(self.power_w);
+        if let Some(r) = self.reference {
+            cols.extend([r.x_ref_m, r.y_ref_m, r.theta_ref_rad, r.u_v]);
+            cols.extend(r.duty);
+        }
+        cols
+    }
+
     pub fn columns(&self) -> Vec<&[f64]> {
         let mut cols: Vec<&[f64]> = vec![&self.t_s, &self.x_m, &self.y_m, &self.theta_rad];
         cols.extend(self.wheel_rad_s.iter().map(Vec::as_slice));

@@ -124,16 +124,17 @@ impl SeriesCache {
     }
 
     /// Remembers that the run `id` (number `seq`) is done, unless a run was deleted since
-    /// `epoch` (the lookup may have seen the run before its deletion).
-    pub fn remember_done(&self, id: &str, seq: i64, epoch: u64) {
+    /// `epoch` (the lookup may have seen the run before its deletion); whether it did.
+    pub fn remember_done(&self, id: &str, seq: i64, epoch: u64) -> bool {
         let mut inner = self.lock();
         if inner.deletions != epoch {
-            return;
+            return false;
         }
         if inner.done.len() >= MAX_IDS {
             inner.done.clear();
         }
         inner.done.insert(id.to_string(), seq);
+        true
     }
 
     /// The run `id` was deleted: forget it and its answers. Call it after the deletion is

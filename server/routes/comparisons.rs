@@ -484,8 +484,12 @@ pub async fn delete_comparison(
     Path(id): Path<String>,
 ) -> Result<StatusCode> {
     match comparisons::delete(&state.db.writer, &id).await? {
-        Some(queued) => {
-            state.queue.release(queued as usize);
+        Some(deleted) => {
+            // The runs went with the comparison: forget what memory keeps of them.
+            for run in &deleted.run_ids {
+                super::runs::forget_run(&state, run);
+            }
+            state.queue.release(deleted.queued as usize);
             Ok(StatusCode::NO_CONTENT)
         }
         None => Err(ApiError::not_found("comparison", &id)),

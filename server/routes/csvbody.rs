@@ -16,6 +16,8 @@ use axum::body::Body;
 use bytes::Bytes;
 use std::sync::Arc;
 
+use crate::db::series::StoredSeries;
+
 /// Longest shortest-round-trip f64 (`-2.2250738585072014e-308`, 24 bytes) and its comma.
 const CELL: usize = 25;
 
@@ -97,19 +99,17 @@ impl Rows {
 /// The answer cut in blocks of `rows_per_block` rows (about [`BLOCK_BYTES`]); block `b`
 /// is `format_block(b)`, the header at the head of block 0.
 struct Blocks {
-    names: Vec<String>,
-    columns: Vec<Vec<f64>>,
+    series: Arc<StoredSeries>,
     rows: Rows,
     rows_per_block: usize,
 }
 
 impl Blocks {
-    fn new(names: Vec<String>, columns: Vec<Vec<f64>>, rows: Rows) -> Blocks {
+    fn new(series: Arc<StoredSeries>, rows: Rows) -> Blocks {
         // About 16 bytes a number.
-        let rows_per_block = (BLOCK_BYTES / (columns.len() * 16 + 1)).max(1);
+        let rows_per_block = (BLOCK_BYTES / (series.columns.len() * 16 + 1)).max(1);
         Blocks {
-            names,
-            columns,
+            series,
             rows,
             rows_per_block,
         }
@@ -125,10 +125,10 @@ impl Blocks {
         let range = start..(start + self.rows_per_block).min(self.rows.len());
         let mut block = Vec::new();
         if b == 0 {
-            block.extend_from_slice(self.names.join(",").as_bytes());
+            block.extend_from_slice(self.series.names.join(",").as_bytes());
             block.push(b'\n');
         }
-        write_rows(&mut block, &self.columns, &self.rows, range);
+        write_rows(&mut block, &self.series.columns, &self.rows, range);
         block
     }
 }
@@ -184,12 +184,11 @@ fn write_rows(out: &mut Vec<u8>, columns: &[Vec<f64>], rows: &Rows, range: std::
 /// `complete` receives them all (to cache the answer); if the client goes away first,
 /// formatting stops and `complete` is not called.
 pub fn stream(
-    names: Vec<String>,
-    columns: Vec<Vec<f64>>,
+    series: Arc<StoredSeries>,
     rows: Rows,
     complete: impl FnOnce(Vec<Bytes>) + Send + 'static,
 ) -> Body {
-    let blocks = Arc::new(Blocks::new(names, columns, rows));
+    let blocks = Arc::new(Blocks::new(series, rows));
     let count = blocks.count();
     let threads = std::thread::available_parallelism()
         .map_or(1, |t| t.get())
@@ -314,7 +313,11 @@ mod tests {
             String::from_utf8(text.clone()).unwrap(),
             reference(&names, &columns, &picked)
         );
-        let cut = Blocks::new(names.clone(), columns.clone(), Rows::All(20_000));
+        let series = StoredSeries {
+            names: names.clone(),
+            columns: columns.clone(),
+        };
+        let cut = Blocks::new(Arc::new(series), Rows::All(20_000));
         let blocks: Vec<Vec<u8>> = (0..cut.count()).map(|b| cut.format_block(b)).collect();
         assert!(
             blocks.len() > 3,
@@ -335,7 +338,8 @@ mod tests {
         let (names, columns) = sample_columns(50_001);
         let whole = write(&names, &columns, &Rows::All(50_001));
         let (tx, rx) = tokio::sync::oneshot::channel();
-        let body = stream(names, columns, Rows::All(50_001), move |blocks| {
+        let series = Arc::new(StoredSeries { names, columns });
+        let body = stream(series, Rows::All(50_001), move |blocks| {
             let _ = tx.send(blocks);
         });
         let sent = axum::body::to_bytes(body, usize::MAX).await.unwrap();
@@ -351,7 +355,8 @@ mod tests {
     async fn a_client_that_goes_away_stops_the_formatting_and_caches_nothing() {
         let (names, columns) = sample_columns(200_000);
         let (tx, rx) = tokio::sync::oneshot::channel::<Vec<Bytes>>();
-        let body = stream(names, columns, Rows::All(200_000), move |blocks| {
+        let series = Arc::new(StoredSeries { names, columns });
+        let body = stream(series, Rows::All(200_000), move |blocks| {
             let _ = tx.send(blocks);
         });
         let mut frames = body.into_data_stream();

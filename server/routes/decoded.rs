@@ -10,18 +10,72 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::db::series::StoredSeries;
 
-const BUDGET_BYTES: usize = 512 << 20;
+/// Series decoded for a window.
+const WINDOWS_BUDGET_BYTES: usize = 512 << 20;
+/// Series that workers have just computed: the run a dashboard opens next, in memory
+/// before anyone asks (about 47 runs of 10 000 samples).
+const RECENT_BUDGET_BYTES: usize = 64 << 20;
 
-#[derive(Default)]
-struct Inner {
+/// Entries by key, the oldest dropped beyond a byte budget.
+struct Lru {
+    budget_bytes: usize,
     entries: HashMap<String, Arc<StoredSeries>>,
     order: VecDeque<String>,
     bytes: usize,
 }
 
-fn cache() -> &'static Mutex<Inner> {
-    static CACHE: OnceLock<Mutex<Inner>> = OnceLock::new();
-    CACHE.get_or_init(|| Mutex::new(Inner::default()))
+impl Lru {
+    fn new(budget_bytes: usize) -> Lru {
+        Lru {
+            budget_bytes,
+            entries: HashMap::new(),
+            order: VecDeque::new(),
+            bytes: 0,
+        }
+    }
+
+    fn put(&mut self, key: String, series: Arc<StoredSeries>) {
+        let size = size_of(&series);
+        if size > self.budget_bytes / 4 || self.entries.contains_key(&key) {
+            return;
+        }
+        self.bytes += size;
+        self.order.push_back(key.clone());
+        self.entries.insert(key, series);
+        while self.bytes > self.budget_bytes {
+            let Some(old) = self.order.pop_front() else {
+                break;
+            };
+            if let Some(gone) = self.entries.remove(&old) {
+                self.bytes -= size_of(&gone);
+            }
+        }
+    }
+
+    fn forget(&mut self, key: &str) {
+        if let Some(gone) = self.entries.remove(key) {
+            self.bytes -= size_of(&gone);
+            self.order.retain(|k| k != key);
+        }
+    }
+}
+
+struct Caches {
+    windows: Lru,
+    recent: Lru,
+}
+
+fn caches() -> std::sync::MutexGuard<'static, Caches> {
+    static CACHE: OnceLock<Mutex<Caches>> = OnceLock::new();
+    CACHE
+        .get_or_init(|| {
+            Mutex::new(Caches {
+                windows: Lru::new(WINDOWS_BUDGET_BYTES),
+                recent: Lru::new(RECENT_BUDGET_BYTES),
+            })
+        })
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
 }
 
 fn size_of(series: &StoredSeries) -> usize {
@@ -30,31 +84,30 @@ fn size_of(series: &StoredSeries) -> usize {
 
 /// The decoded series under `key` (`run:ID`, `experiment:ID`), if kept.
 pub fn get(key: &str) -> Option<Arc<StoredSeries>> {
-    let inner = cache().lock().unwrap_or_else(|e| e.into_inner());
-    inner.entries.get(key).cloned()
+    let caches = caches();
+    caches
+        .windows
+        .entries
+        .get(key)
+        .or_else(|| caches.recent.entries.get(key))
+        .cloned()
 }
 
-/// Keeps `series` under `key`, dropping the oldest entries beyond the budget.
+/// Keeps `series` (decoded for a window) under `key`.
 pub fn put(key: String, series: Arc<StoredSeries>) {
-    let size = size_of(&series);
-    if size > BUDGET_BYTES / 4 {
-        return;
-    }
-    let mut inner = cache().lock().unwrap_or_else(|e| e.into_inner());
-    if inner.entries.contains_key(&key) {
-        return;
-    }
-    inner.bytes += size;
-    inner.order.push_back(key.clone());
-    inner.entries.insert(key, series);
-    while inner.bytes > BUDGET_BYTES {
-        let Some(old) = inner.order.pop_front() else {
-            break;
-        };
-        if let Some(gone) = inner.entries.remove(&old) {
-            inner.bytes -= size_of(&gone);
-        }
-    }
+    caches().windows.put(key, series);
+}
+
+/// Keeps a series a worker has just computed and stored under `key`.
+pub fn put_recent(key: String, series: Arc<StoredSeries>) {
+    caches().recent.put(key, series);
+}
+
+/// Forgets `key` (after its series was deleted).
+pub fn forget(key: &str) {
+    let mut caches = caches();
+    caches.windows.forget(key);
+    caches.recent.forget(key);
 }
 
 /// Where a request's series comes from: kept decoded, or the stored bytes.
@@ -73,14 +126,26 @@ impl Source {
         window: Option<super::figures::Window>,
     ) -> crate::error::Result<StoredSeries> {
         Ok(match (self, window) {
-            (Source::Shared(s), Some(w)) => w.cut(&s),
-            (Source::Shared(s), None) => (*s).clone(),
+            (Source::Shared(s), None) => Arc::unwrap_or_clone(s),
+            (source, window) => Arc::unwrap_or_clone(source.shared(key, window)?),
+        })
+    }
+
+    /// [`series`](Self::series), shared: a whole series kept in memory is not copied.
+    pub fn shared(
+        self,
+        key: String,
+        window: Option<super::figures::Window>,
+    ) -> crate::error::Result<Arc<StoredSeries>> {
+        Ok(match (self, window) {
+            (Source::Shared(s), Some(w)) => Arc::new(w.cut(&s)),
+            (Source::Shared(s), None) => s,
             (Source::Raw(raw), Some(w)) => {
                 let whole = Arc::new(crate::db::series::decode(raw)?);
                 put(key, whole.clone());
-                w.cut(&whole)
+                Arc::new(w.cut(&whole))
             }
-            (Source::Raw(raw), None) => crate::db::series::decode(raw)?,
+            (Source::Raw(raw), None) => Arc::new(crate::db::series::decode(raw)?),
         })
     }
 }

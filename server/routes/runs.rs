@@ -379,7 +379,7 @@ pub async fn delete_run(
 ) -> Result<StatusCode> {
     match runs::delete(&state.db.writer, &id).await? {
         runs::Delete::Deleted { was_queued } => {
-            state.series_cache.forget(&id);
+            forget_run(&state, &id);
             if was_queued {
                 state.queue.release(1);
             }
@@ -518,10 +518,11 @@ pub async fn get_series(
     if let Some(answer) = cached {
         return Ok(series_response(csv, answer.body()));
     }
-    // Zoom windows read a decoded copy kept in memory (they are not cached as answers); a
-    // whole series is decoded once and its answer cached.
+    // A series kept decoded in memory (one a worker has just computed, or one decoded for a
+    // zoom window) is read from there; otherwise from the store. Zoom windows are not
+    // cached as answers; a whole series' answer is.
     let decoded_key = format!("run:{id}");
-    let source = match window.and_then(|_| super::decoded::get(&decoded_key)) {
+    let source = match super::decoded::get(&decoded_key) {
         Some(shared) => super::decoded::Source::Shared(shared),
         None => super::decoded::Source::Raw(series::load_raw(&state.db.reader, seq).await?),
     };
@@ -530,13 +531,13 @@ pub async fn get_series(
         // Decoded first, so that a corrupt series is a 500, not a cut-off answer; then
         // streamed as it is formatted.
         let (stored, rows) = tokio::task::spawn_blocking(move || -> Result<_> {
-            let stored = source.series(decoded_key, window)?;
+            let stored = source.shared(decoded_key, window)?;
             let rows = picked_rows(&stored.names, &stored.columns, max_points);
             Ok((stored, rows))
         })
         .await
         .map_err(|e| ApiError::Internal(e.into()))??;
-        let body = csvbody::stream(stored.names, stored.columns, rows, move |blocks| {
+        let body = csvbody::stream(stored, rows, move |blocks| {
             if let Some(cache) = cache {
                 cache.put(key, blocks);
             }
@@ -679,6 +680,12 @@ pub fn wants_csv(format: Option<&str>) -> Result<bool> {
             "format must be `json` or `csv`",
         )),
     }
+}
+
+/// After a run's deletion is committed: its cached answers and decoded series go too.
+pub fn forget_run(state: &AppState, id: &str) {
+    state.series_cache.forget(id);
+    super::decoded::forget(&format!("run:{id}"));
 }
 
 /// Server-Sent Events: `status` first, then `progress` while running, then one final
