@@ -12,6 +12,7 @@ use crate::model::quasistatic::{self, QuasiStaticOptions};
 use crate::model::robot::Robot;
 use crate::model::series::Series;
 use crate::model::trajectory::{DrivingMode, Trajectory};
+use crate::model::watch::Watch;
 
 /// Which model computes the currents.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -132,6 +133,14 @@ pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
 
 /// Runs a prepared request.
 pub fn run(p: Prepared) -> Result<SimResult, ModelError> {
+    let result = run_watched(p, &Watch::default())?;
+    Ok(result.expect("a run nobody can cancel is not cancelled"))
+}
+
+/// [`run`], reporting progress to `watch` and stopping (`Ok(None)`) once cancelled there.
+/// The dynamic model reports as it integrates; the quasi-static one, whose passes go
+/// column by column (and take milliseconds), reports only its end.
+pub fn run_watched(p: Prepared, watch: &Watch) -> Result<Option<SimResult>, ModelError> {
     let (series, summary, friction, warnings) = match p.model {
         ModelKind::QuasiStatic => {
             let options = QuasiStaticOptions {
@@ -140,18 +149,22 @@ pub fn run(p: Prepared) -> Result<SimResult, ModelError> {
                 supply_v: p.supply_v,
             };
             let out = quasistatic::run(&p.robot, &p.trajectory, &options)?;
+            watch.report(1.0);
             let summary = summarize(&out.series, p.supply_v, CostWeights::default());
             (out.series, summary, out.friction_used, out.warnings)
         }
         ModelKind::Dynamic => {
-            let out = dynamic::run(&p.robot, &p.trajectory, &dynamic_options(&p))?;
+            let options = dynamic_options(&p);
+            let Some(out) = dynamic::run_watched(&p.robot, &p.trajectory, &options, watch)? else {
+                return Ok(None);
+            };
             let mut summary = summarize(&out.series, p.supply_v, CostWeights::default());
             summary.tracking = tracking(&out.series);
             summary.supply = Some(out.supply);
             (out.series, summary, out.friction_used, out.warnings)
         }
     };
-    Ok(SimResult {
+    Ok(Some(SimResult {
         robot: p.robot,
         series,
         summary,
@@ -160,7 +173,7 @@ pub fn run(p: Prepared) -> Result<SimResult, ModelError> {
         supply_v: p.supply_v,
         sample_hz: p.sample_hz,
         warnings,
-    })
+    }))
 }
 
 fn dynamic_options(p: &Prepared) -> DynamicRunOptions {

@@ -403,3 +403,59 @@ async fn an_in_memory_database_works() {
         200
     );
 }
+
+/// The dynamic model reports its progress as it integrates, and a cancel stops it at its
+/// next sample: the worker is free again long before the run would have ended.
+#[tokio::test]
+async fn a_running_dynamic_run_reports_progress_and_stops_at_once_when_cancelled() {
+    let app = spawn_app_with(|c| c.workers = Some(1));
+    // 300 s of driving and holding: minutes of integration in a debug build, seconds in
+    // a release one, either way long enough for two progress readings.
+    let mut trajectory = long_trajectory();
+    trajectory["segments"][1]["duration_s"] = json!(300.0);
+    let id = app
+        .create_run(&json!({"robot": inline_robot(), "trajectory": trajectory,
+                            "model": "dynamic"}))
+        .await;
+    let start = std::time::Instant::now();
+    let mut readings: Vec<(f64, Duration)> = Vec::new();
+    while readings.len() < 2 {
+        let run = app.get_run(&id).await;
+        let status = run["status"].as_str().unwrap().to_string();
+        assert!(
+            status == "queued" || status == "running",
+            "the long run ended ({status}) before it could be cancelled"
+        );
+        let p = run["progress"].as_f64().unwrap();
+        if status == "running" && p > readings.last().map_or(0.0, |r| r.0) {
+            readings.push((p, start.elapsed()));
+        }
+        assert!(start.elapsed() < WAIT, "no progress reported: {run}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let (p, at) = readings[1];
+    assert!(p < 1.0, "{readings:?}");
+    // What the run still had to do, at the rate it progressed so far.
+    let remaining = at.mul_f64((1.0 - p) / p);
+    let cancelled_at = std::time::Instant::now();
+    let answer = app.cancel(&id).await;
+    assert_eq!(answer.status, 200, "{}", answer.text);
+    assert_eq!(answer.json()["status"], "cancelled");
+    loop {
+        let health = app.get("/api/health").await.json();
+        if health["queue"]["running"] == 0 {
+            break;
+        }
+        assert!(cancelled_at.elapsed() < WAIT);
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let freed_after = cancelled_at.elapsed();
+    assert!(
+        freed_after < remaining / 4,
+        "the worker was free {freed_after:?} after the cancel; the run had {remaining:?} to go"
+    );
+    eprintln!("progress {readings:?}; free {freed_after:?} after the cancel, {remaining:?} to go");
+    let run = app.get_run(&id).await;
+    assert_eq!(run["status"], "cancelled");
+    assert!(run["summary"].is_null());
+}

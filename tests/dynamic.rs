@@ -538,3 +538,23 @@ fn the_cli_simulates_a_scenario_with_the_dynamic_model() {
     assert!(v["summary"]["tracking"]["max_error_m"].as_f64().unwrap() < 0.02);
     assert!(v["summary"]["supply"]["bus_energy_j"].as_f64().unwrap() > 0.0);
 }
+
+/// A watched run reports its end, equals the unwatched run, and a cancelled watch stops it
+/// (the service's cancel of a running run).
+#[test]
+fn a_watched_run_reports_its_end_and_a_cancelled_one_stops() {
+    use omnisim::model::watch::Watch;
+    let (robot, t) = scenario("paperC-mecanum-square");
+    let opts = options(FrictionModel::Seed, DynamicOptions::default());
+    let watch = Watch::default();
+    let watched = omnisim::model::dynamic::run_watched(&robot, &t, &opts, &watch)
+        .unwrap()
+        .expect("not cancelled");
+    assert_eq!(watch.progress(), 1.0);
+    assert_eq!(watched.series, dynamic(&robot, &t, opts).series);
+    let cancelled = Watch::default();
+    cancelled.cancel();
+    let stopped = omnisim::model::dynamic::run_watched(&robot, &t, &opts, &cancelled).unwrap();
+    assert!(stopped.is_none());
+    assert_eq!(cancelled.progress(), 0.0);
+}

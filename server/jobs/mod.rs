@@ -6,12 +6,14 @@ pub mod intake;
 pub mod pool;
 pub mod worker;
 
-use std::sync::Mutex;
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 use tokio::sync::{Notify, broadcast};
 
 use crate::error::ApiError;
+use crate::model::watch::Watch;
 
 /// Something that happened to a run, for `GET /api/runs/{id}/events`.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,6 +46,8 @@ pub struct Queue {
     samples_per_s: Mutex<f64>,
     /// The threads that run the simulations.
     pub sims: pool::SimPool,
+    /// The progress and stop switch of each run a worker of this process is executing.
+    watches: Mutex<HashMap<String, Arc<Watch>>>,
 }
 
 impl Queue {
@@ -57,6 +61,34 @@ impl Queue {
             events: broadcast::channel(4096).0,
             samples_per_s: Mutex::new(2.0e6),
             sims: pool::SimPool::new(workers),
+            watches: Mutex::new(HashMap::new()),
+        }
+    }
+
+    fn watches(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<Watch>>> {
+        self.watches.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// A worker starts executing run `id`: its watch, listed until the worker is done.
+    fn watch(&self, id: &str) -> Arc<Watch> {
+        let watch = Arc::new(Watch::default());
+        self.watches().insert(id.to_string(), watch.clone());
+        watch
+    }
+
+    fn unwatch(&self, id: &str) {
+        self.watches().remove(id);
+    }
+
+    /// Stops run `id` at its next sample if a worker of this process is executing it (its
+    /// status is already `cancelled` in the table: the worker drops what it computed).
+    pub fn interrupt(&self, id: &str) -> bool {
+        match self.watches().get(id) {
+            Some(watch) => {
+                watch.cancel();
+                true
+            }
+            None => false,
         }
     }
 

@@ -2,6 +2,7 @@
 //! the summary and the series in one transaction. A run cancelled or deleted meanwhile is
 //! simulated to the end (the core cannot be interrupted) and its results are dropped.
 
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -13,6 +14,7 @@ use tracing::Instrument;
 use super::EventKind;
 use crate::db::{runs, series};
 use crate::error::ApiError;
+use crate::model::watch::Watch;
 use crate::simulation::{self, SimRequest};
 use crate::state::AppState;
 
@@ -118,12 +120,17 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
         Err(e) => return fail(state, &claimed, &e, started).await,
     };
     let samples = prepared.trajectory.sample_count(prepared.sample_hz);
+    let watch = state.queue.watch(&claimed.id);
+    let queue = state.queue.clone();
+    let unwatch_id = claimed.id.clone();
+    let _unwatch = scopeguard(move || queue.unwatch(&unwatch_id));
     let progress = tokio::spawn(report_progress(
         state.clone(),
         claimed.seq,
         claimed.id.clone(),
         samples,
         started,
+        watch.clone(),
     ));
     let span = tracing::Span::current();
     let computed = state
@@ -132,7 +139,9 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
         .run(move || {
             let _enter = span.enter();
             let on_thread = Instant::now();
-            let result = simulation::run(prepared)?;
+            let Some(result) = simulation::run_watched(prepared, &watch)? else {
+                return Ok(None);
+            };
             let channels = series::encode(&result.series);
             let summary = serde_json::to_string(&result.summary).expect("a summary serialises");
             let meta = json!({
@@ -149,18 +158,22 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
                 names: result.series.column_names(),
                 columns: result.series.into_columns(),
             };
-            Ok::<_, crate::model::error::ModelError>(Computed {
+            Ok::<_, crate::model::error::ModelError>(Some(Computed {
                 summary,
                 meta,
                 channels,
                 decoded,
                 compute_s: on_thread.elapsed().as_secs_f64(),
-            })
+            }))
         })
         .await;
     progress.abort();
     match computed {
-        Ok(Ok(c)) => {
+        Ok(Ok(None)) => {
+            tracing::info!("run cancelled while running: stopped, nothing stored");
+            Ok(Outcome::Discarded)
+        }
+        Ok(Ok(Some(c))) => {
             state.queue.observe_rate(samples, c.compute_s);
             // Taken before the run is stored done: a deletion from here on makes
             // `remember_done` below a no-op.
@@ -218,14 +231,28 @@ async fn fail(
     }
 }
 
-/// Writes an estimated progress (elapsed time over the expected time, at most 0.95) every
-/// 250 ms while a long run computes. Short runs never write one.
-async fn report_progress(state: AppState, seq: i64, id: String, samples: usize, started: Instant) {
+/// Writes the progress every 250 ms while a long run computes (short runs never write
+/// one): what the model reports (the dynamic model, sample by sample), or else an estimate
+/// (elapsed time over the expected time, at most 0.95: the quasi-static model reports only
+/// its end).
+async fn report_progress(
+    state: AppState,
+    seq: i64,
+    id: String,
+    samples: usize,
+    started: Instant,
+    watch: Arc<Watch>,
+) {
     let expected_s = samples as f64 / state.queue.samples_per_s();
     let mut last = 0.0;
     loop {
         tokio::time::sleep(Duration::from_millis(250)).await;
-        let p = (started.elapsed().as_secs_f64() / expected_s.max(1e-3)).min(0.95);
+        let reported = watch.progress();
+        let p = if reported > 0.0 {
+            reported.min(0.99)
+        } else {
+            (started.elapsed().as_secs_f64() / expected_s.max(1e-3)).min(0.95)
+        };
         if p - last >= 0.01 {
             last = p;
             let p = (p * 100.0).round() / 100.0;

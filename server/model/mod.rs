@@ -11,6 +11,7 @@ pub mod robot;
 pub mod series;
 pub mod sizing;
 pub mod trajectory;
+pub mod watch;
 
 pub use error::{FieldError, ModelError};
 pub use friction::FrictionModel;

@@ -487,6 +487,7 @@ pub async fn delete_comparison(
         Some(deleted) => {
             // The runs went with the comparison: forget what memory keeps of them.
             for run in &deleted.run_ids {
+                state.queue.interrupt(run);
                 super::runs::forget_run(&state, run);
             }
             state.queue.release(deleted.queued as usize);

@@ -410,7 +410,10 @@ pub async fn cancel_run(
     let outcome = runs::cancel(&state.db.writer, &id).await?;
     match &outcome {
         runs::Cancel::WasQueued => state.queue.release(1),
-        runs::Cancel::WasRunning => {}
+        runs::Cancel::WasRunning => {
+            // Stopped at its next sample (the dynamic model) if this process runs it.
+            state.queue.interrupt(&id);
+        }
         runs::Cancel::NotFound => return Err(ApiError::not_found("run", &id)),
         runs::Cancel::Finished(status) => {
             return Err(ApiError::Conflict {

@@ -54,6 +54,7 @@ use super::quasistatic::check_drivable;
 use super::robot::Robot;
 use super::series::{Reference, Series};
 use super::trajectory::Trajectory;
+use super::watch::Watch;
 
 /// Which reference the wheels follow.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -553,6 +554,18 @@ pub fn run(
     trajectory: &Trajectory,
     options: &DynamicRunOptions,
 ) -> Result<DynamicRun, ModelError> {
+    let run = run_watched(robot, trajectory, options, &Watch::default())?;
+    Ok(run.expect("a run nobody can cancel is not cancelled"))
+}
+
+/// [`run`], reporting its progress to `watch` and stopping (`Ok(None)`) once it is
+/// cancelled there.
+pub fn run_watched(
+    robot: &Robot,
+    trajectory: &Trajectory,
+    options: &DynamicRunOptions,
+    watch: &Watch,
+) -> Result<Option<DynamicRun>, ModelError> {
     check_drivable(robot, trajectory)?;
     options
         .dynamic
@@ -630,6 +643,13 @@ pub fn run(
     let mut scratch = vec![0.0; dim];
     let mut step_used: f64 = 0.0;
     for k in 0..len {
+        // Often enough for a progress bar, rarely enough to cost nothing.
+        if k % 64 == 0 {
+            if watch.is_cancelled() {
+                return Ok(None);
+            }
+            watch.report(k as f64 / len as f64);
+        }
         let t = ref_cols.t_s[k];
         if k + 1 == len {
             model.recording = true;
@@ -753,7 +773,8 @@ pub fn run(
                 .to_string(),
         );
     }
-    Ok(DynamicRun {
+    watch.report(1.0);
+    Ok(Some(DynamicRun {
         series,
         friction_used,
         warnings,
@@ -761,7 +782,7 @@ pub fn run(
         supply,
         bus_current_a,
         battery_v: battery.then_some(battery_v),
-    })
+    }))
 }
 
 /// ρ of the Jacobian of (q̇, I, z) at rest, with the PI switched on against a zero
