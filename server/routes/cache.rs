@@ -90,9 +90,14 @@ impl SeriesCache {
         self.lock().entries.get(key).cloned()
     }
 
+    /// The largest answer the cache keeps (a quarter of its budget).
+    pub fn largest_entry_bytes(&self) -> usize {
+        self.budget_bytes / 4
+    }
+
     pub fn put(&self, key: Key, body: impl Into<Answer>) {
         let body = body.into();
-        if body.len() > self.budget_bytes / 4 {
+        if body.len() > self.largest_entry_bytes() {
             return;
         }
         let mut inner = self.lock();

@@ -179,13 +179,18 @@ fn write_rows(out: &mut Vec<u8>, columns: &[Vec<f64>], rows: &Rows, range: std::
     }
 }
 
+/// An answer of at most this many blocks (8 MB) is formatted without waiting for the
+/// client; a larger one (up to 6 M samples, 1.6 GB) a few blocks ahead of it.
+const EAGER_BLOCKS: usize = 32;
+
 /// A body that is sent block by block as it is formatted, on up to two blocking threads
 /// (one formats the even blocks, the other the odd ones). When the last block is sent,
-/// `complete` receives them all (to cache the answer); if the client goes away first,
-/// formatting stops and `complete` is not called.
+/// `complete` receives them all (to cache the answer) if they are at most `keep_bytes`;
+/// if the client goes away first, formatting stops and `complete` is not called.
 pub fn stream(
     series: Arc<StoredSeries>,
     rows: Rows,
+    keep_bytes: usize,
     complete: impl FnOnce(Vec<Bytes>) + Send + 'static,
 ) -> Body {
     let blocks = Arc::new(Blocks::new(series, rows));
@@ -194,10 +199,16 @@ pub fn stream(
         .map_or(1, |t| t.get())
         .clamp(1, 2)
         .min(count);
+    // A small answer never waits for a slow client (its threads are free at once); a
+    // large one keeps two blocks ahead per thread, so its memory stays small.
+    let ahead = if count <= EAGER_BLOCKS {
+        count.div_ceil(threads)
+    } else {
+        2
+    };
     let receivers: Vec<_> = (0..threads)
         .map(|first| {
-            // Two blocks in flight per thread: the socket stays busy, little memory each.
-            let (tx, rx) = tokio::sync::mpsc::channel::<Bytes>(2);
+            let (tx, rx) = tokio::sync::mpsc::channel::<Bytes>(ahead);
             let blocks = blocks.clone();
             tokio::task::spawn_blocking(move || {
                 for b in (first..count).step_by(threads) {
@@ -216,14 +227,19 @@ pub fn stream(
         receivers: Vec<tokio::sync::mpsc::Receiver<Bytes>>,
         next: usize,
         count: usize,
+        /// The blocks sent so far, while they fit in `keep_bytes`.
         sent: Vec<Bytes>,
+        sent_bytes: usize,
+        keep_bytes: usize,
         complete: Option<F>,
     }
     let merge = Merge {
         receivers,
         next: 0,
         count,
-        sent: Vec::with_capacity(count),
+        sent: Vec::new(),
+        sent_bytes: 0,
+        keep_bytes,
         complete: Some(complete),
     };
     let body = futures_util::stream::unfold(merge, |mut m| async move {
@@ -236,7 +252,16 @@ pub fn stream(
         let threads = m.receivers.len();
         let block = m.receivers[m.next % threads].recv().await?;
         m.next += 1;
-        m.sent.push(block.clone());
+        if m.complete.is_some() {
+            m.sent_bytes += block.len();
+            if m.sent_bytes <= m.keep_bytes {
+                m.sent.push(block.clone());
+            } else {
+                // Too large to keep: let each block go once it is sent.
+                m.complete = None;
+                m.sent = Vec::new();
+            }
+        }
         Some((Ok::<_, Infallible>(block), m))
     });
     Body::from_stream(body)
@@ -339,7 +364,7 @@ mod tests {
         let whole = write(&names, &columns, &Rows::All(50_001));
         let (tx, rx) = tokio::sync::oneshot::channel();
         let series = Arc::new(StoredSeries { names, columns });
-        let body = stream(series, Rows::All(50_001), move |blocks| {
+        let body = stream(series, Rows::All(50_001), usize::MAX, move |blocks| {
             let _ = tx.send(blocks);
         });
         let sent = axum::body::to_bytes(body, usize::MAX).await.unwrap();
@@ -356,7 +381,7 @@ mod tests {
         let (names, columns) = sample_columns(200_000);
         let (tx, rx) = tokio::sync::oneshot::channel::<Vec<Bytes>>();
         let series = Arc::new(StoredSeries { names, columns });
-        let body = stream(series, Rows::All(200_000), move |blocks| {
+        let body = stream(series, Rows::All(200_000), usize::MAX, move |blocks| {
             let _ = tx.send(blocks);
         });
         let mut frames = body.into_data_stream();
@@ -364,5 +389,24 @@ mod tests {
         assert!(frames.next().await.is_some());
         drop(frames);
         assert!(rx.await.is_err(), "an answer cut off is not cached");
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_large_answer_is_sent_whole_but_not_kept() {
+        // 200 000 rows: about 80 blocks, more than are formatted ahead of the client.
+        let (names, columns) = sample_columns(200_000);
+        let whole = write(&names, &columns, &Rows::All(200_000));
+        let (tx, rx) = tokio::sync::oneshot::channel::<Vec<Bytes>>();
+        let series = Arc::new(StoredSeries { names, columns });
+        let body = stream(series, Rows::All(200_000), 1 << 20, move |blocks| {
+            let _ = tx.send(blocks);
+        });
+        let sent = axum::body::to_bytes(body, usize::MAX).await.unwrap();
+        assert!(sent.len() > 1 << 20);
+        assert_eq!(sent, whole);
+        assert!(
+            rx.await.is_err(),
+            "an answer over keep_bytes is not handed over"
+        );
     }
 }

@@ -540,7 +540,8 @@ pub async fn get_series(
         })
         .await
         .map_err(|e| ApiError::Internal(e.into()))??;
-        let body = csvbody::stream(stored, rows, move |blocks| {
+        let keep_bytes = state.series_cache.largest_entry_bytes();
+        let body = csvbody::stream(stored, rows, keep_bytes, move |blocks| {
             if let Some(cache) = cache {
                 cache.put(key, blocks);
             }
