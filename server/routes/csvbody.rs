@@ -179,9 +179,11 @@ fn write_rows(out: &mut Vec<u8>, columns: &[Vec<f64>], rows: &Rows, range: std::
     }
 }
 
-/// An answer of at most this many blocks (8 MB) is formatted without waiting for the
-/// client; a larger one (up to 6 M samples, 1.6 GB) a few blocks ahead of it.
-const EAGER_BLOCKS: usize = 32;
+/// Blocks formatted ahead of the client, per thread. More would not be faster: threads
+/// formatting ahead take the CPU from the transfer they are feeding (a 10 000-sample
+/// answer took ~1 ms longer formatted all at once on this 2-core machine), and they bound
+/// the memory of a large answer (up to 6 M samples, 1.6 GB).
+const AHEAD_BLOCKS: usize = 2;
 
 /// A body that is sent block by block as it is formatted, on up to two blocking threads
 /// (one formats the even blocks, the other the odd ones). When the last block is sent,
@@ -199,16 +201,9 @@ pub fn stream(
         .map_or(1, |t| t.get())
         .clamp(1, 2)
         .min(count);
-    // A small answer never waits for a slow client (its threads are free at once); a
-    // large one keeps two blocks ahead per thread, so its memory stays small.
-    let ahead = if count <= EAGER_BLOCKS {
-        count.div_ceil(threads)
-    } else {
-        2
-    };
     let receivers: Vec<_> = (0..threads)
         .map(|first| {
-            let (tx, rx) = tokio::sync::mpsc::channel::<Bytes>(ahead);
+            let (tx, rx) = tokio::sync::mpsc::channel::<Bytes>(AHEAD_BLOCKS);
             let blocks = blocks.clone();
             tokio::task::spawn_blocking(move || {
                 for b in (first..count).step_by(threads) {
@@ -393,7 +388,7 @@ mod tests {
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn a_large_answer_is_sent_whole_but_not_kept() {
-        // 200 000 rows: about 80 blocks, more than are formatted ahead of the client.
+        // 200 000 rows: 50 blocks, far more than are formatted ahead of the client.
         let (names, columns) = sample_columns(200_000);
         let whole = write(&names, &columns, &Rows::All(200_000));
         let (tx, rx) = tokio::sync::oneshot::channel::<Vec<Bytes>>();
