@@ -1,6 +1,7 @@
-//! Decoded series kept in memory for zoom windows. A plot that pans asks for a new
+//! Decoded series kept in memory: for zoom windows (a plot that pans asks for a new
 //! window on every move; decoding a 600 000-sample log again each time costs more than
-//! the window itself. A stored series never changes (runs and logs are immutable once
+//! the window itself), for the other answers of a series decoded once, and for the
+//! series workers have just computed. A stored series never changes (runs and logs are immutable once
 //! written), and entries are keyed by the public UUID, so a deleted one is never found:
 //! its route answers 404 from the database before it looks here. The oldest entries go
 //! beyond a byte budget.
@@ -145,7 +146,13 @@ impl Source {
                 put(key, whole.clone());
                 Arc::new(w.cut(&whole))
             }
-            (Source::Raw(raw), None) => Arc::new(crate::db::series::decode(raw)?),
+            (Source::Raw(raw), None) => {
+                // Kept too: the next answer of another shape (CSV, JSON, downsampled) or
+                // the dashboard's first zoom window needs no second decoding.
+                let whole = Arc::new(crate::db::series::decode(raw)?);
+                put(key, whole.clone());
+                whole
+            }
         })
     }
 }

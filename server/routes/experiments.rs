@@ -938,9 +938,9 @@ pub async fn get_experiment_series(
     let window = super::figures::Window::from_query(params.from_s, params.to_s)?;
     let max_points = params.max_points;
     let row = find(&state, &id).await?;
-    // Zoom windows read a decoded copy kept in memory; a whole series is decoded afresh.
+    // A log decoded before (for a window or another answer) is read from memory.
     let key = format!("experiment:{id}");
-    let source = match window.and_then(|_| super::decoded::get(&key)) {
+    let source = match super::decoded::get(&key) {
         Some(shared) => super::decoded::Source::Shared(shared),
         None => {
             super::decoded::Source::Raw(experiments::load_raw(&state.db.reader, row.seq).await?)
@@ -998,7 +998,10 @@ pub async fn delete_experiment(
 ) -> Result<StatusCode> {
     let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
     match experiments::delete(&state.db.writer, &id, params.cascade.unwrap_or(false)).await? {
-        Deleted::Gone => Ok(StatusCode::NO_CONTENT),
+        Deleted::Gone => {
+            super::decoded::forget(&format!("experiment:{id}"));
+            Ok(StatusCode::NO_CONTENT)
+        }
         Deleted::NotFound => Err(ApiError::not_found("experiment", &id)),
         Deleted::InUse(validations) => Err(ApiError::Conflict {
             code: "experiment_in_use",
