@@ -139,7 +139,8 @@ pub fn run(p: Prepared) -> Result<SimResult, ModelError> {
 
 /// [`run`], reporting progress to `watch` and stopping (`Ok(None)`) once cancelled there.
 /// The dynamic model reports as it integrates; the quasi-static one, whose passes go
-/// column by column (and take milliseconds), reports only its end.
+/// column by column (~3 ms for 10 000 samples, seconds at the 6 M-sample cap), reports
+/// only its end.
 pub fn run_watched(p: Prepared, watch: &Watch) -> Result<Option<SimResult>, ModelError> {
     let (series, summary, friction, warnings) = match p.model {
         ModelKind::QuasiStatic => {
