@@ -142,6 +142,11 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
             let Some(result) = simulation::run_watched(prepared, &watch)? else {
                 return Ok(None);
             };
+            // Cancelled while the model ran (a quasi-static run does not look): do not
+            // spend the encoding on results that will be dropped.
+            if watch.is_cancelled() {
+                return Ok(None);
+            }
             let channels = series::encode(&result.series);
             let summary = serde_json::to_string(&result.summary).expect("a summary serialises");
             let meta = json!({
