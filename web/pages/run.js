@@ -2,7 +2,7 @@
 // total, cost, tracking), the options it ran with, the path to scale, and time plots of
 // currents, power, cumulative energy, wheel speeds and torques that refetch a
 // downsampled window on every zoom.
-import { followRun, get } from '../lib/api.js';
+import { followRun, get, post } from '../lib/api.js';
 import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
 import { formatDuration, formatNumber, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
 import { seriesFetcher, timePlot } from '../lib/plot.js';
@@ -52,7 +52,22 @@ export default async function render(main, { params, signal }) {
     csv.hidden = true;
     content.append(h('p', { class: 'loading' }, 'The summary and the plots appear when the run has finished.'));
     const bar = progressBar(run.progress, 'progress of the run');
-    statusBox.append(bar);
+    // A dynamic run stops at its next sample; a queued one never starts. The stream then
+    // says `cancelled` and the page redraws.
+    const cancel = h('button', { type: 'button', class: 'danger', id: 'run-cancel' }, 'Cancel the run');
+    cancel.addEventListener('click', async () => {
+      cancel.disabled = true;
+      try {
+        await post(`${url}/cancel`, undefined, { signal });
+      } catch (err) {
+        // 409: it finished meanwhile, and the stream brings that news.
+        if (err.name !== 'AbortError' && err.status !== 409) {
+          cancel.disabled = false;
+          statusBox.append(errorState(`Could not cancel the run: ${err.message}`));
+        }
+      }
+    });
+    statusBox.append(bar, cancel);
     closers.push(followRun(id, async (kind, data) => {
       if (kind === 'error') {
         // The stream broke: read the run once more and show what it is now.

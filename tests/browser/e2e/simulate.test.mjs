@@ -241,12 +241,24 @@ test('a running run updates live to its summary, and a cancelled run says so', a
   assert.match(await page.locator('#energy-note').textContent(), /Approximate/);
   recordPerf('run_page_live', { samples: run.result?.samples, seen_status: status });
 
-  const { json: doomed } = await api(server.base, 'POST', '/api/runs', { scenario: OMNI, sample_hz: 100_000 });
-  const cancel = await api(server.base, 'POST', `/api/runs/${doomed.id}/cancel`);
-  assert.equal(cancel.status, 200, cancel.text);
-  await waitFor(server.base, `/api/runs/${doomed.id}`, (r) => r.status === 'cancelled');
+  // A dynamic run of 300 s of driving and holding (tens of seconds to integrate here),
+  // cancelled from its page: the model stops at its next sample and the page says so.
+  const trajectory = {
+    mode: 'omni', limits: { v_max_m_s: 0.5, a_max_m_s2: 1.0 },
+    segments: [{ type: 'line', dx_m: 0.5, dy_m: 0.0 }, { type: 'hold', duration_s: 300.0 }],
+  };
+  const { json: doomed } = await api(server.base, 'POST', '/api/runs', { scenario: OMNI, trajectory, model: 'dynamic' });
   await openPage(page, server.base, `#/runs/${doomed.id}`);
+  await waitFor(server.base, `/api/runs/${doomed.id}`, (r) => r.status === 'running' && r.progress > 0);
+  const cancelButton = page.getByRole('button', { name: 'Cancel the run' });
+  await cancelButton.click();
   await page.getByRole('alert').filter({ hasText: 'The run was cancelled' }).waitFor();
+  assert.equal(await page.locator('#run-status-badge').textContent(), 'cancelled');
+  assert.equal(await cancelButton.count(), 0, 'no cancel button once the run is final');
   assert.equal(await page.locator('#summary-table').count(), 0);
+  const { json: cancelled } = await api(server.base, 'GET', `/api/runs/${doomed.id}`);
+  assert.equal(cancelled.status, 'cancelled');
+  // Its worker is free again at once, not when the integration would have ended.
+  await waitFor(server.base, '/api/health', (hl) => hl.queue.running === 0, 10_000);
   page.assertNoErrors();
 });
