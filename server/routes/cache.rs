@@ -4,12 +4,14 @@
 //! id, so that a cached answer needs no database lookup; a deletion forgets the id (and
 //! drops its answers), and a lookup that raced with a deletion is not remembered.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use std::convert::Infallible;
 use std::sync::{Arc, Mutex};
 
 use axum::body::Body;
 use bytes::Bytes;
+
+use super::lru::ByteLru;
 
 /// (run seq, CSV?, max_points)
 pub type Key = (i64, bool, Option<usize>);
@@ -58,15 +60,11 @@ impl From<Vec<Bytes>> for Answer {
 }
 
 pub struct SeriesCache {
-    budget_bytes: usize,
     inner: Mutex<Inner>,
 }
 
-#[derive(Default)]
 struct Inner {
-    entries: HashMap<Key, Answer>,
-    order: VecDeque<Key>,
-    bytes: usize,
+    answers: ByteLru<Key, Answer>,
     /// Run id → seq, for runs known to be done.
     done: HashMap<String, i64>,
     /// Deletions so far (see [`SeriesCache::epoch`]).
@@ -76,8 +74,11 @@ struct Inner {
 impl SeriesCache {
     pub fn new(budget_bytes: usize) -> SeriesCache {
         SeriesCache {
-            budget_bytes,
-            inner: Mutex::new(Inner::default()),
+            inner: Mutex::new(Inner {
+                answers: ByteLru::new(budget_bytes, Answer::len),
+                done: HashMap::new(),
+                deletions: 0,
+            }),
         }
     }
 
@@ -87,34 +88,16 @@ impl SeriesCache {
 
     /// A cached answer: the same bytes, shared, not copied.
     pub fn get(&self, key: &Key) -> Option<Answer> {
-        self.lock().entries.get(key).cloned()
+        self.lock().answers.get(key)
     }
 
     /// The largest answer the cache keeps (a quarter of its budget).
     pub fn largest_entry_bytes(&self) -> usize {
-        self.budget_bytes / 4
+        self.lock().answers.largest_entry_bytes()
     }
 
     pub fn put(&self, key: Key, body: impl Into<Answer>) {
-        let body = body.into();
-        if body.len() > self.largest_entry_bytes() {
-            return;
-        }
-        let mut inner = self.lock();
-        if inner.entries.contains_key(&key) {
-            return;
-        }
-        inner.bytes += body.len();
-        inner.entries.insert(key, body);
-        inner.order.push_back(key);
-        while inner.bytes > self.budget_bytes {
-            let Some(old) = inner.order.pop_front() else {
-                break;
-            };
-            if let Some(b) = inner.entries.remove(&old) {
-                inner.bytes -= b.len();
-            }
-        }
+        self.lock().answers.put(key, body.into());
     }
 
     /// The seq of a run remembered as done.
@@ -148,21 +131,7 @@ impl SeriesCache {
         let mut inner = self.lock();
         inner.deletions += 1;
         if let Some(seq) = inner.done.remove(id) {
-            let Inner {
-                entries,
-                order,
-                bytes,
-                ..
-            } = &mut *inner;
-            order.retain(|key| {
-                if key.0 != seq {
-                    return true;
-                }
-                if let Some(b) = entries.remove(key) {
-                    *bytes -= b.len();
-                }
-                false
-            });
+            inner.answers.remove_where(|key| key.0 == seq);
         }
     }
 }
@@ -179,8 +148,7 @@ mod tests {
         }
         assert!(cache.get(&(0, true, None)).is_none());
         assert!(cache.get(&(9, true, None)).is_some());
-        let inner = cache.inner.lock().unwrap();
-        assert!(inner.bytes <= 100);
+        assert!(cache.lock().answers.bytes() <= 100);
     }
 
     #[test]
@@ -199,7 +167,7 @@ mod tests {
         assert!(cache.get(&(7, false, Some(10))).is_none());
         assert_eq!(cache.done_seq("b"), Some(8));
         assert!(cache.get(&(8, true, None)).is_some());
-        assert_eq!(cache.lock().bytes, 8);
+        assert_eq!(cache.lock().answers.bytes(), 8);
     }
 
     #[test]

@@ -1,69 +1,27 @@
 //! Decoded series kept in memory: for zoom windows (a plot that pans asks for a new
 //! window on every move; decoding a 600 000-sample log again each time costs more than
 //! the window itself), for the other answers of a series decoded once, and for the
-//! series workers have just computed. A stored series never changes (runs and logs are immutable once
-//! written), and entries are keyed by the public UUID, so a deleted one is never found:
-//! its route answers 404 from the database before it looks here. The oldest entries go
-//! beyond a byte budget.
+//! series workers have just computed. A stored series never changes (runs and logs are
+//! immutable once written), and entries are keyed by the public UUID. A committed
+//! deletion forgets its entry ([`forget`]); before reading here, a run's route checks the
+//! run is done (the series cache's memo, which the deletion forgets too, or the database)
+//! and a log's route finds the log in the database. The oldest entries go beyond a byte
+//! budget.
 
-use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, Mutex, OnceLock};
 
+use super::lru::ByteLru;
 use crate::db::series::StoredSeries;
 
-/// Series decoded for a window.
+/// Series decoded for a window or an answer.
 const WINDOWS_BUDGET_BYTES: usize = 512 << 20;
 /// Series that workers have just computed: the run a dashboard opens next, in memory
 /// before anyone asks (about 47 runs of 10 000 samples).
 const RECENT_BUDGET_BYTES: usize = 64 << 20;
 
-/// Entries by key, the oldest dropped beyond a byte budget.
-struct Lru {
-    budget_bytes: usize,
-    entries: HashMap<String, Arc<StoredSeries>>,
-    order: VecDeque<String>,
-    bytes: usize,
-}
-
-impl Lru {
-    fn new(budget_bytes: usize) -> Lru {
-        Lru {
-            budget_bytes,
-            entries: HashMap::new(),
-            order: VecDeque::new(),
-            bytes: 0,
-        }
-    }
-
-    fn put(&mut self, key: String, series: Arc<StoredSeries>) {
-        let size = size_of(&series);
-        if size > self.budget_bytes / 4 || self.entries.contains_key(&key) {
-            return;
-        }
-        self.bytes += size;
-        self.order.push_back(key.clone());
-        self.entries.insert(key, series);
-        while self.bytes > self.budget_bytes {
-            let Some(old) = self.order.pop_front() else {
-                break;
-            };
-            if let Some(gone) = self.entries.remove(&old) {
-                self.bytes -= size_of(&gone);
-            }
-        }
-    }
-
-    fn forget(&mut self, key: &str) {
-        if let Some(gone) = self.entries.remove(key) {
-            self.bytes -= size_of(&gone);
-            self.order.retain(|k| k != key);
-        }
-    }
-}
-
 struct Caches {
-    windows: Lru,
-    recent: Lru,
+    windows: ByteLru<String, Arc<StoredSeries>>,
+    recent: ByteLru<String, Arc<StoredSeries>>,
 }
 
 fn caches() -> std::sync::MutexGuard<'static, Caches> {
@@ -71,27 +29,22 @@ fn caches() -> std::sync::MutexGuard<'static, Caches> {
     CACHE
         .get_or_init(|| {
             Mutex::new(Caches {
-                windows: Lru::new(WINDOWS_BUDGET_BYTES),
-                recent: Lru::new(RECENT_BUDGET_BYTES),
+                windows: ByteLru::new(WINDOWS_BUDGET_BYTES, size_of),
+                recent: ByteLru::new(RECENT_BUDGET_BYTES, size_of),
             })
         })
         .lock()
         .unwrap_or_else(|e| e.into_inner())
 }
 
-fn size_of(series: &StoredSeries) -> usize {
+fn size_of(series: &Arc<StoredSeries>) -> usize {
     series.columns.iter().map(|c| c.len() * 8).sum()
 }
 
 /// The decoded series under `key` (`run:ID`, `experiment:ID`), if kept.
 pub fn get(key: &str) -> Option<Arc<StoredSeries>> {
     let caches = caches();
-    caches
-        .windows
-        .entries
-        .get(key)
-        .or_else(|| caches.recent.entries.get(key))
-        .cloned()
+    caches.windows.get(key).or_else(|| caches.recent.get(key))
 }
 
 /// Keeps `series` (decoded for a window) under `key`.
@@ -107,8 +60,8 @@ pub fn put_recent(key: String, series: Arc<StoredSeries>) {
 /// Forgets `key` (after its series was deleted).
 pub fn forget(key: &str) {
     let mut caches = caches();
-    caches.windows.forget(key);
-    caches.recent.forget(key);
+    caches.windows.remove_where(|k| k == key);
+    caches.recent.remove_where(|k| k == key);
 }
 
 /// Where a request's series comes from: kept decoded, or the stored bytes.
@@ -126,10 +79,7 @@ impl Source {
         key: String,
         window: Option<super::figures::Window>,
     ) -> crate::error::Result<StoredSeries> {
-        Ok(match (self, window) {
-            (Source::Shared(s), None) => Arc::unwrap_or_clone(s),
-            (source, window) => Arc::unwrap_or_clone(source.shared(key, window)?),
-        })
+        Ok(Arc::unwrap_or_clone(self.shared(key, window)?))
     }
 
     /// [`series`](Self::series), shared: a whole series kept in memory is not copied.

@@ -11,6 +11,7 @@ pub mod downsample;
 pub mod experiments;
 pub mod figures;
 pub mod health;
+pub mod lru;
 pub mod runs;
 pub mod scenarios;
 pub mod schemas;
