@@ -82,13 +82,9 @@ impl Queue {
 
     /// Stops run `id` at its next sample if a worker of this process is executing it (its
     /// status is already `cancelled` in the table: the worker drops what it computed).
-    pub fn interrupt(&self, id: &str) -> bool {
-        match self.watches().get(id) {
-            Some(watch) => {
-                watch.cancel();
-                true
-            }
-            None => false,
+    pub fn interrupt(&self, id: &str) {
+        if let Some(watch) = self.watches().get(id) {
+            watch.cancel();
         }
     }
 

@@ -11,18 +11,21 @@
 //!   overlaps the transfer instead of preceding it.
 
 use std::convert::Infallible;
+use std::sync::Arc;
 
 use axum::body::Body;
 use bytes::Bytes;
-use std::sync::Arc;
 
 use crate::db::series::StoredSeries;
 
 /// Longest shortest-round-trip f64 (`-2.2250738585072014e-308`, 24 bytes) and its comma.
 const CELL: usize = 25;
 
-/// A block of rows is sent once it holds this many bytes.
+/// A block of rows is sent once it holds about this many bytes.
 const BLOCK_BYTES: usize = 256 * 1024;
+
+/// What a number takes on average, with its comma: to size buffers and blocks.
+const TYPICAL_CELL: usize = 16;
 
 /// Formats rows of columns, remembering each column's last number.
 struct RowWriter {
@@ -106,8 +109,7 @@ struct Blocks {
 
 impl Blocks {
     fn new(series: Arc<StoredSeries>, rows: Rows) -> Blocks {
-        // About 16 bytes a number.
-        let rows_per_block = (BLOCK_BYTES / (series.columns.len() * 16 + 1)).max(1);
+        let rows_per_block = (BLOCK_BYTES / (series.columns.len() * TYPICAL_CELL + 1)).max(1);
         Blocks {
             series,
             rows,
@@ -123,11 +125,11 @@ impl Blocks {
     fn format_block(&self, b: usize) -> Vec<u8> {
         let start = b * self.rows_per_block;
         let range = start..(start + self.rows_per_block).min(self.rows.len());
-        let mut block = Vec::new();
-        if b == 0 {
-            block.extend_from_slice(self.series.names.join(",").as_bytes());
-            block.push(b'\n');
-        }
+        let mut block = if b == 0 {
+            header(&self.series.names)
+        } else {
+            Vec::new()
+        };
         write_rows(&mut block, &self.series.columns, &self.rows, range);
         block
     }
@@ -137,8 +139,7 @@ impl Blocks {
 /// threads (for a whole 1 M-sample log, say).
 pub fn write(names: &[String], columns: &[Vec<f64>], rows: &Rows) -> Vec<u8> {
     let n = rows.len();
-    let mut out = names.join(",").into_bytes();
-    out.push(b'\n');
+    let mut out = header(names);
     let threads = std::thread::available_parallelism()
         .map_or(1, |t| t.get())
         .min(8);
@@ -170,9 +171,16 @@ pub fn write(names: &[String], columns: &[Vec<f64>], rows: &Rows) -> Vec<u8> {
     out
 }
 
+/// The header row: the column names.
+fn header(names: &[String]) -> Vec<u8> {
+    let mut line = names.join(",").into_bytes();
+    line.push(b'\n');
+    line
+}
+
 fn write_rows(out: &mut Vec<u8>, columns: &[Vec<f64>], rows: &Rows, range: std::ops::Range<usize>) {
-    // About 16 bytes a number: one growth of the buffer, not a dozen.
-    out.reserve(range.len() * (columns.len() * 16 + 1));
+    // One growth of the buffer, not a dozen.
+    out.reserve(range.len() * (columns.len() * TYPICAL_CELL + 1));
     let mut writer = RowWriter::new(columns.len());
     for i in range {
         writer.write_row(out, columns, rows.get(i));
@@ -312,14 +320,18 @@ mod tests {
     fn every_number_reads_back_to_the_same_f64_with_the_json_digits() {
         let (names, columns) = sample_columns(100_003);
         let all: Vec<usize> = (0..100_003).collect();
-        let text = write(&names, &columns, &Rows::All(100_003));
-        assert_eq!(
-            String::from_utf8(text).unwrap(),
-            reference(&names, &columns, &all)
-        );
-        for line in reference(&names, &columns, &all).lines().skip(1).take(50) {
+        let text = String::from_utf8(write(&names, &columns, &Rows::All(100_003))).unwrap();
+        assert_eq!(text, reference(&names, &columns, &all));
+        for (k, line) in text.lines().skip(1).enumerate() {
             let cells: Vec<f64> = line.split(',').map(|c| c.parse().unwrap()).collect();
-            assert_eq!(cells.len(), 4);
+            assert_eq!(cells.len(), columns.len(), "row {k}");
+            for (cell, column) in cells.iter().zip(&columns) {
+                let stored = column[k];
+                assert!(
+                    cell.to_bits() == stored.to_bits() || (cell.is_nan() && stored.is_nan()),
+                    "row {k}: {cell} read back, {stored} stored"
+                );
+            }
         }
     }
 

@@ -3,6 +3,19 @@
 //! the rest of the budget, the samples where the total power `p_w` (the last base column)
 //! is lowest and highest. Returns sorted sample indices.
 
+/// The rows of an answer asked for at most `max_points` rows: `None` (all of them) when
+/// there is no limit or every row fits, else [`pick`]'s.
+pub fn within(
+    columns: &[Vec<f64>],
+    key_column: usize,
+    max_points: Option<usize>,
+) -> Option<Vec<usize>> {
+    let total = columns.first().map_or(0, Vec::len);
+    max_points
+        .filter(|&m| m < total)
+        .map(|m| pick(columns, key_column, m))
+}
+
 /// Picks at most `max(max_points, forced)` row indices of `columns` (column 0 is time),
 /// where `forced` is the number of distinct extreme rows (at most 2 per column + 2).
 pub fn pick(columns: &[Vec<f64>], key_column: usize, max_points: usize) -> Vec<usize> {

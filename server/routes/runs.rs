@@ -535,7 +535,9 @@ pub async fn get_series(
         // streamed as it is formatted.
         let (stored, rows) = tokio::task::spawn_blocking(move || -> Result<_> {
             let stored = source.shared(decoded_key, window)?;
-            let rows = picked_rows(&stored.names, &stored.columns, max_points);
+            let picked =
+                downsample::within(&stored.columns, power_column(&stored.names), max_points);
+            let rows = Rows::new(stored.len(), picked);
             Ok((stored, rows))
         })
         .await
@@ -567,18 +569,6 @@ pub async fn get_series(
         cache.put(key, body.clone());
     }
     Ok(series_response(false, body))
-}
-
-/// The rows of an answer of at most `max_points` rows (`downsample::pick`, on `p_w`).
-fn picked_rows(names: &[String], columns: &[Vec<f64>], max_points: Option<usize>) -> Rows {
-    let total = columns.first().map_or(0, Vec::len);
-    let key = power_column(names);
-    Rows::new(
-        total,
-        max_points
-            .filter(|&m| m < total)
-            .map(|m| downsample::pick(columns, key, m)),
-    )
 }
 
 /// The column whose peaks downsampling keeps: the total input power.
@@ -635,9 +625,7 @@ pub fn series_body(
     json: impl FnOnce(SeriesShape) -> Result<Vec<u8>>,
 ) -> Result<Vec<u8>> {
     let total = columns.first().map_or(0, Vec::len);
-    let rows: Option<Vec<usize>> = max_points
-        .filter(|&m| m < total)
-        .map(|m| downsample::pick(&columns, key, m));
+    let rows = downsample::within(&columns, key, max_points);
     if csv {
         return Ok(csvbody::write(&names, &columns, &Rows::new(total, rows)));
     }
