@@ -17,7 +17,9 @@ use crate::analysis::fuzzy::FuzzySystem;
 use crate::model::error::{Checker, ModelError, from_json_value};
 use crate::model::friction::FrictionModel;
 use crate::model::trajectory::{DrivingMode, PoseDoc, Trajectory, TrajectoryDoc};
-use crate::simulation::{ModelKind, SimRequest, SimResult, simulate};
+use crate::simulation::{
+    DEFAULT_SAMPLE_HZ, MAX_SAMPLE_MOTORS, ModelKind, SimRequest, SimResult, simulate,
+};
 
 /// A mode-plan request (`POST /api/mode-plans`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -140,8 +142,24 @@ pub fn plan(
     };
     let margin = request.margin.unwrap_or(DEFAULT_MARGIN);
     let weights = request.weights.unwrap_or_default();
+    // Sizes and ranges before serde builds anything (issue 16); the planner simulates each
+    // segment twice, so it takes fewer segments than a run.
+    let mut limits = Checker::default();
+    if !crate::model::limits::check_trajectory(&request.trajectory, &mut limits) {
+        return Err(limits.into_error().prefixed("trajectory"));
+    }
     let doc: TrajectoryDoc =
         from_json_value(&request.trajectory).map_err(|e| e.prefixed("trajectory"))?;
+    if doc.segments.len() > crate::model::limits::MAX_PLAN_SEGMENTS {
+        return Err(ModelError::invalid(
+            "trajectory.segments",
+            format!(
+                "has {} segments; the mode planner takes at most {}",
+                doc.segments.len(),
+                crate::model::limits::MAX_PLAN_SEGMENTS
+            ),
+        ));
+    }
     if doc.commanded.is_some() {
         return Err(ModelError::invalid(
             "trajectory.commanded",
@@ -180,6 +198,24 @@ pub fn plan(
     let pure_omni = pure(DrivingMode::Omni);
     let planned_diff = Trajectory::from_doc(&pure_diff).map_err(|e| e.prefixed("trajectory"))?;
     let planned_omni = Trajectory::from_doc(&pure_omni).map_err(|e| e.prefixed("trajectory"))?;
+    // Every segment is simulated in both modes: the work is the whole path's samples,
+    // which one run's cap bounds (each segment's own run checks only itself).
+    let sample_hz = request.sample_hz.unwrap_or(DEFAULT_SAMPLE_HZ);
+    for planned in [&planned_diff, &planned_omni] {
+        let samples = planned.sample_count(sample_hz);
+        if samples.saturating_mul(robot.wheel_count()) > MAX_SAMPLE_MOTORS {
+            return Err(ModelError::invalid(
+                "trajectory",
+                format!(
+                    "{:.1} s at {sample_hz} Hz is {samples} samples of {} motors in each mode, \
+                     more than the {MAX_SAMPLE_MOTORS} sample-motor cells a plan may compute; \
+                     lower sample_hz or split the path",
+                    planned.duration_s(),
+                    robot.wheel_count()
+                ),
+            ));
+        }
+    }
 
     let total_steps = doc.segments.len() * 2 + 3;
     let mut done = 0usize;

@@ -8,6 +8,7 @@ use crate::analysis::summary::{Summary, summarize, tracking};
 use crate::model::dynamic::{self, DynamicOptions, DynamicRunOptions, SweepPoint};
 use crate::model::error::{ModelError, from_json_value};
 use crate::model::friction::FrictionModel;
+pub use crate::model::limits::MAX_SAMPLE_MOTORS;
 use crate::model::quasistatic::{self, QuasiStaticOptions};
 use crate::model::robot::Robot;
 use crate::model::series::Series;
@@ -107,6 +108,20 @@ pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
         .validate(trajectory.duration_s())
         .map_err(|e| e.prefixed("dynamic"))?;
     let samples = trajectory.sample_count(sample_hz);
+    // Memory is samples × motors (one column per motor and quantity): the cap is on the
+    // product, so a 64-wheel robot gets fewer samples than a four-wheel one.
+    let sample_motors = samples.saturating_mul(robot.wheel_count());
+    if samples <= MAX_SAMPLES && sample_motors > MAX_SAMPLE_MOTORS {
+        return Err(ModelError::invalid(
+            "sample_hz",
+            format!(
+                "{:.1} s at {sample_hz} Hz is {samples} samples of {} motors, more than the \
+                 {MAX_SAMPLE_MOTORS} sample-motor cells a run may hold; lower sample_hz",
+                trajectory.duration_s(),
+                robot.wheel_count()
+            ),
+        ));
+    }
     if samples > MAX_SAMPLES {
         return Err(ModelError::invalid(
             "sample_hz",

@@ -6,6 +6,7 @@ pub mod dynamic;
 pub mod error;
 pub mod friction;
 pub mod kinematics;
+pub mod limits;
 pub mod quasistatic;
 pub mod robot;
 pub mod series;

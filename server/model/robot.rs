@@ -344,6 +344,12 @@ pub struct Robot {
 impl Robot {
     /// Parses and validates a robot from JSON; paths in errors are relative to the robot.
     pub fn from_json(value: &serde_json::Value) -> Result<Robot, ModelError> {
+        // Sizes and ranges before serde builds anything (issue 16: a layout of 2e9 wheels
+        // must not be allocated to be refused).
+        let mut limits = Checker::default();
+        if !super::limits::check_robot(value, &mut limits) {
+            return Err(limits.into_error());
+        }
         // The layout first, for the paths inside it.
         if let Some(layout) = value.get("layout") {
             Layout::from_json(layout)?;
@@ -508,6 +514,17 @@ fn expand_wheels(doc: &RobotDoc, check: &mut Checker) -> Option<Vec<Wheel>> {
         }
         (Some(layout), None) => expand_layout(layout, check),
         (None, Some(list)) => {
+            if list.len() > super::limits::MAX_WHEELS {
+                check.fail(
+                    "wheels",
+                    format!(
+                        "a robot may have at most {} wheels, got {}",
+                        super::limits::MAX_WHEELS,
+                        list.len()
+                    ),
+                );
+                return None;
+            }
             if list.len() < 3 {
                 check.fail(
                     "wheels",
@@ -623,6 +640,16 @@ fn expand_layout(layout: &Layout, check: &mut Checker) -> Option<Vec<Wheel>> {
                     "layout.count",
                     format!("a robot needs at least 3 wheels, got {count}"),
                 );
+            }
+            if count > super::limits::MAX_WHEELS {
+                check.fail(
+                    "layout.count",
+                    format!(
+                        "a robot may have at most {} wheels, got {count}",
+                        super::limits::MAX_WHEELS
+                    ),
+                );
+                return None;
             }
             check.positive("layout.mount_radius_m", mount_radius_m);
             check.positive("layout.wheel_radius_m", wheel_radius_m);

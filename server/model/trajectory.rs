@@ -335,6 +335,11 @@ enum Kind {
 
 impl Trajectory {
     pub fn from_json(value: &serde_json::Value) -> Result<Trajectory, ModelError> {
+        // Sizes and ranges before serde builds anything (issue 16).
+        let mut limits = Checker::default();
+        if !super::limits::check_trajectory(value, &mut limits) {
+            return Err(limits.into_error());
+        }
         let doc: TrajectoryDoc = from_json_value(value)?;
         Trajectory::from_doc(&doc)
     }
@@ -370,8 +375,29 @@ impl Trajectory {
                 Err(check.into_error())
             }
             (Some(commands), true) => {
+                if commands.len() > super::limits::MAX_COMMANDED_SAMPLES {
+                    check.fail(
+                        "commanded",
+                        format!(
+                            "has {} samples; at most {} are accepted",
+                            commands.len(),
+                            super::limits::MAX_COMMANDED_SAMPLES
+                        ),
+                    );
+                    return Err(check.into_error());
+                }
                 let samples = check_commands(commands, &mut check);
                 check.finish()?;
+                let span = samples[samples.len() - 1][0] - samples[0][0];
+                if span > super::limits::MAX_DURATION_S {
+                    return Err(ModelError::invalid(
+                        "commanded",
+                        format!(
+                            "lasts {span:e} s; at most {:e} s are accepted",
+                            super::limits::MAX_DURATION_S
+                        ),
+                    ));
+                }
                 Ok(Trajectory {
                     mode: doc.mode,
                     start,
@@ -379,6 +405,17 @@ impl Trajectory {
                 })
             }
             (None, false) => {
+                if doc.segments.len() > super::limits::MAX_SEGMENTS {
+                    check.fail(
+                        "segments",
+                        format!(
+                            "has {} segments; at most {} are accepted",
+                            doc.segments.len(),
+                            super::limits::MAX_SEGMENTS
+                        ),
+                    );
+                    return Err(check.into_error());
+                }
                 for (i, seg) in doc.segments.iter().enumerate() {
                     check_segment(i, seg, &mut check);
                 }
@@ -400,6 +437,20 @@ impl Trajectory {
                     return Err(ModelError::invalid(
                         "segments",
                         "the trajectory does not move and lasts no time",
+                    ));
+                }
+                let duration = primitives
+                    .last()
+                    .map(|p| p.t0_s + p.duration_s)
+                    .unwrap_or(0.0);
+                // Each segment is within its own limits, but their sum may not be.
+                if duration.is_nan() || duration > super::limits::MAX_DURATION_S {
+                    return Err(ModelError::invalid(
+                        "segments",
+                        format!(
+                            "the trajectory lasts {duration:e} s; at most {:e} s are accepted",
+                            super::limits::MAX_DURATION_S
+                        ),
                     ));
                 }
                 Ok(Trajectory {
@@ -443,8 +494,9 @@ impl Trajectory {
 
     /// Number of samples at `sample_hz`: t_k = k / hz for k < N, and t_N = T.
     pub fn sample_count(&self, sample_hz: f64) -> usize {
+        // `as` saturates a huge (or NaN) product; the callers compare with their caps.
         let steps = (self.duration_s() * sample_hz - 1e-9).ceil().max(1.0) as usize;
-        steps + 1
+        steps.saturating_add(1)
     }
 
     /// Samples the trajectory at `sample_hz`, calling `visit` once per instant in order.

@@ -53,7 +53,8 @@ pub struct OpenApiJson(pub Arc<String>);
 
 /// The whole application: API routes, JSON fallbacks, body limit, request ids, tracing.
 pub fn router(state: AppState) -> Router {
-    let (router, openapi) = api_router().with_state(state.clone()).split_for_parts();
+    let (router, mut openapi) = api_router().with_state(state.clone()).split_for_parts();
+    schemas::add_document_limits(&mut openapi);
     let openapi = OpenApiJson(Arc::new(
         openapi
             .to_pretty_json()

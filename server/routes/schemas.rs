@@ -93,3 +93,34 @@ pub enum RunStatusSchema {
     Failed,
     Cancelled,
 }
+
+/// Adds `RobotDocument` and `TrajectoryDocument` to the OpenAPI components: every limited
+/// field's `minimum`/`maximum` and every list's `maxItems`, from the tables the server
+/// enforces (`model::limits`), so the documented ranges cannot drift from the checked ones.
+pub fn add_document_limits(openapi: &mut utoipa::openapi::OpenApi) {
+    use crate::model::limits;
+    let documents = [
+        (
+            "RobotDocument",
+            limits::schema(
+                limits::ROBOT_FIELDS,
+                limits::ROBOT_LISTS,
+                "A robot document (MODEL.md 1); the limited fields and their physical ranges.",
+            ),
+        ),
+        (
+            "TrajectoryDocument",
+            limits::schema(
+                limits::TRAJECTORY_FIELDS,
+                limits::TRAJECTORY_LISTS,
+                "A trajectory document (MODEL.md 6); the limited fields and their ranges.",
+            ),
+        ),
+    ];
+    let components = openapi.components.get_or_insert_with(Default::default);
+    for (name, schema) in documents {
+        let schema: utoipa::openapi::Schema =
+            serde_json::from_value(schema).expect("the limits schema is a JSON Schema");
+        components.schemas.insert(name.to_string(), schema.into());
+    }
+}

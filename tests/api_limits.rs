@@ -1,0 +1,220 @@
+//! Issue 16, bounded work: every size that drives memory or time has a limit checked
+//! before anything is allocated, with a 422 at its path, and the server stays up.
+//! Each case is a request that, before the limits, aborted the process, panicked, ate
+//! gigabytes or finished as a "done" run of no samples.
+
+mod common;
+
+use common::*;
+use serde_json::{Value, json};
+
+/// Posts a run and expects a 422 at `path`; then the server must still answer.
+async fn refused_at(app: &TestApp, body: &Value, path: &str) -> Value {
+    let answer = app.post_json("/api/runs", body).await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(answer.error_path(), path, "{}", answer.text);
+    let health = app.get("/api/health").await;
+    assert_eq!(
+        health.status, 200,
+        "the server must survive: {}",
+        health.text
+    );
+    answer.json()
+}
+
+fn ring(count: Value) -> Value {
+    let mut robot = inline_robot();
+    robot["layout"] = json!({
+        "type": "omni_ring", "count": count, "mount_radius_m": 0.3, "wheel_radius_m": 0.05
+    });
+    robot
+}
+
+#[tokio::test]
+async fn a_wheel_count_of_two_billion_is_refused_and_the_server_stays_up() {
+    let app = spawn_app();
+    let body = json!({"robot": ring(json!(2_000_000_000u64)), "trajectory": square_trajectory()});
+    let answer = refused_at(&app, &body, "robot.layout.count").await;
+    let message = answer["error"]["message"].as_str().unwrap().to_string();
+    assert!(message.contains("64"), "{message}");
+    // 1e19 panicked in expand_layout with `capacity overflow`; 10 000 grew past 3 GB.
+    for count in [
+        json!(10_000_000_000_000_000_000u64),
+        json!(10_000),
+        json!(65),
+    ] {
+        let body = json!({"robot": ring(count), "trajectory": square_trajectory()});
+        refused_at(&app, &body, "robot.layout.count").await;
+    }
+    // The largest accepted ring still runs.
+    let body =
+        json!({"robot": ring(json!(64)), "trajectory": square_trajectory(), "sample_hz": 50});
+    let id = app.create_run(&body).await;
+    let run = app
+        .wait_finished(&id, std::time::Duration::from_secs(30))
+        .await;
+    let run: Value = serde_json::from_str(&run).unwrap();
+    assert_eq!(run["status"], "done", "{run}");
+    assert_eq!(run["summary"]["motors"].as_array().unwrap().len(), 64);
+}
+
+#[tokio::test]
+async fn a_list_of_too_many_wheels_is_refused() {
+    let app = spawn_app();
+    let wheel = json!({"x_m": 0.2, "y_m": 0.1, "radius_m": 0.05, "roller_angle_deg": 90});
+    let mut robot = inline_robot();
+    robot.as_object_mut().unwrap().remove("layout");
+    robot["wheels"] = Value::Array(vec![wheel; 65]);
+    let body = json!({"robot": robot, "trajectory": square_trajectory()});
+    refused_at(&app, &body, "robot.wheels").await;
+}
+
+#[tokio::test]
+async fn values_that_overflow_are_refused_with_their_range() {
+    let app = spawn_app();
+    // `length_m` 1e300 gave a "done" run of 0 samples and an all-zero summary.
+    let trajectory = json!({
+        "mode": "omni", "segments": [{"type": "line", "length_m": 1e300}]
+    });
+    let answer = refused_at(
+        &app,
+        &json!({"robot": inline_robot(), "trajectory": trajectory}),
+        "trajectory.segments[0].length_m",
+    )
+    .await;
+    assert!(
+        answer["error"]["message"].as_str().unwrap().contains("m"),
+        "the message names the unit: {answer}"
+    );
+    // `t_s` 1e17 did the same through a commanded series.
+    let commanded = json!({
+        "mode": "omni",
+        "commanded": [
+            {"t_s": 0.0, "vx_m_s": 0.1, "vy_m_s": 0.0, "omega_rad_s": 0.0},
+            {"t_s": 1e17, "vx_m_s": 0.1, "vy_m_s": 0.0, "omega_rad_s": 0.0}
+        ]
+    });
+    refused_at(
+        &app,
+        &json!({"robot": inline_robot(), "trajectory": commanded}),
+        "trajectory.commanded[1].t_s",
+    )
+    .await;
+    // A commanded span within each time's range but too long in all.
+    let long_span = json!({
+        "mode": "omni",
+        "commanded": [
+            {"t_s": 0.0, "vx_m_s": 0.1, "vy_m_s": 0.0, "omega_rad_s": 0.0},
+            {"t_s": 5e9, "vx_m_s": 0.1, "vy_m_s": 0.0, "omega_rad_s": 0.0}
+        ]
+    });
+    refused_at(
+        &app,
+        &json!({"robot": inline_robot(), "trajectory": long_span}),
+        "trajectory.commanded",
+    )
+    .await;
+    // `mass_kg` 1e300 gave `null` currents.
+    let mut heavy = inline_robot();
+    heavy["mass_kg"] = json!(1e300);
+    refused_at(
+        &app,
+        &json!({"robot": heavy, "trajectory": square_trajectory()}),
+        "robot.mass_kg",
+    )
+    .await;
+    // Many segments each in range whose sum lasts too long.
+    let segments: Vec<Value> = (0..3)
+        .map(|_| json!({"type": "hold", "duration_s": 9e5}))
+        .collect();
+    refused_at(
+        &app,
+        &json!({"robot": inline_robot(), "trajectory": {"mode": "omni", "segments": segments}}),
+        "trajectory.segments",
+    )
+    .await;
+    assert_eq!(app.count_rows("runs").await, 0, "nothing refused is stored");
+}
+
+#[tokio::test]
+async fn too_many_segments_are_refused_for_runs_and_for_the_mode_planner() {
+    let app = spawn_app();
+    let line = json!({"type": "line", "dx_m": 0.01, "dy_m": 0.0});
+    let many = |n: usize| json!({"mode": "omni", "segments": vec![line.clone(); n]});
+    refused_at(
+        &app,
+        &json!({"robot": inline_robot(), "trajectory": many(10_001)}),
+        "trajectory.segments",
+    )
+    .await;
+    // The planner simulates each segment twice: 20 000 took 14 s and 2 GB.
+    let plan = |n: usize| {
+        json!({
+            "robot": inline_robot(), "trajectory": many(n),
+            "precision": 0.5, "maneuverability": 0.5
+        })
+    };
+    let answer = app.post_json("/api/mode-plans", &plan(1_001)).await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(
+        answer.error_path(),
+        "trajectory.segments",
+        "{}",
+        answer.text
+    );
+    let answer = app.post_json("/api/mode-plans", &plan(20_000)).await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(app.get("/api/health").await.status, 200);
+}
+
+#[tokio::test]
+async fn the_sample_cap_is_on_samples_times_motors() {
+    // No workers: the accepted run only has to be accepted, not computed.
+    let app = spawn_app_with(|config| config.workers = Some(0));
+    // 200 s at 10 kHz is 2 M samples: accepted for four motors (8 M cells), refused for
+    // 64 (128 M cells).
+    let trajectory = json!({
+        "mode": "omni", "segments": [{"type": "hold", "duration_s": 200.0}]
+    });
+    let body = json!({"robot": ring(json!(64)), "trajectory": trajectory, "sample_hz": 10_000});
+    let answer = refused_at(&app, &body, "sample_hz").await;
+    assert!(
+        answer["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("motors"),
+        "{answer}"
+    );
+    let four =
+        json!({"robot": inline_robot(), "trajectory": body["trajectory"], "sample_hz": 10_000});
+    let accepted = app.post_json("/api/runs", &four).await;
+    assert_eq!(accepted.status, 202, "{}", accepted.text);
+}
+
+#[tokio::test]
+async fn the_openapi_document_gives_every_range() {
+    let app = spawn_app();
+    let doc = app.get("/api/openapi.json").await.json();
+    let robot = &doc["components"]["schemas"]["RobotDocument"];
+    assert_eq!(
+        robot["properties"]["mass_kg"]["maximum"].as_f64(),
+        Some(1e5)
+    );
+    assert_eq!(
+        robot["properties"]["mass_kg"]["minimum"].as_f64(),
+        Some(0.0)
+    );
+    assert_eq!(
+        robot["properties"]["layout"]["properties"]["count"]["maximum"].as_f64(),
+        Some(64.0)
+    );
+    let trajectory = &doc["components"]["schemas"]["TrajectoryDocument"];
+    assert_eq!(
+        trajectory["properties"]["segments"]["maxItems"].as_f64(),
+        Some(10_000.0)
+    );
+    assert_eq!(
+        trajectory["properties"]["segments"]["items"]["properties"]["length_m"]["maximum"].as_f64(),
+        Some(1e6)
+    );
+}
