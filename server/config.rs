@@ -30,6 +30,10 @@ pub struct ServeConfig {
     /// back in the queue, seconds.
     #[arg(long, env = "OMNISIM_SHUTDOWN_GRACE_S", default_value_t = 10.0)]
     pub shutdown_grace_s: f64,
+    /// The longest a voltage sweep or mode plan may compute, seconds; beyond it the work
+    /// is stopped and the request answered 422 `over_budget`.
+    #[arg(long, env = "OMNISIM_JOB_TIME_LIMIT_S", default_value_t = 600.0)]
+    pub job_time_limit_s: f64,
 }
 
 impl ServeConfig {
@@ -43,7 +47,13 @@ impl ServeConfig {
             body_limit: 2 * 1024 * 1024,
             upload_limit: 64 * 1024 * 1024,
             shutdown_grace_s: 10.0,
+            job_time_limit_s: 600.0,
         }
+    }
+
+    /// [`ServeConfig::job_time_limit_s`] as a duration (at least 1 ms).
+    pub fn job_time_limit(&self) -> std::time::Duration {
+        std::time::Duration::from_secs_f64(self.job_time_limit_s.clamp(0.001, 1e9))
     }
 
     pub fn worker_count(&self) -> usize {

@@ -100,6 +100,20 @@ impl ApiError {
         }
     }
 
+    /// A 422: the request's work ran past the server's time budget and was stopped.
+    pub fn over_budget(what: &str, budget: std::time::Duration) -> ApiError {
+        ApiError::Invalid {
+            code: "over_budget",
+            message: format!(
+                "the {what} took longer than the server's {:.0} s budget (--job-time-limit-s) \
+                 and was stopped; ask for less work (fewer voltages, segments or a lower \
+                 sample_hz)",
+                budget.as_secs_f64()
+            ),
+            details: json!({ "path": "", "budget_s": budget.as_secs_f64() }),
+        }
+    }
+
     /// A 422 about one field.
     pub fn invalid(path: &str, message: impl Into<String>) -> ApiError {
         let message = message.into();

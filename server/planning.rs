@@ -122,10 +122,17 @@ fn relative(omni: f64, differential: f64) -> f64 {
 }
 
 /// Plans the modes of a trajectory; `progress` is told the fraction done.
-pub fn plan(
+pub fn plan(request: &ModePlanRequest, progress: impl FnMut(f64)) -> Result<ModePlan, ModelError> {
+    let plan = plan_watched(request, progress, &crate::model::watch::Watch::default())?;
+    Ok(plan.expect("a plan nobody can cancel is not cancelled"))
+}
+
+/// [`plan`], stopping (`Ok(None)`) before its next segment once `watch` is cancelled.
+pub fn plan_watched(
     request: &ModePlanRequest,
     mut progress: impl FnMut(f64),
-) -> Result<ModePlan, ModelError> {
+    watch: &crate::model::watch::Watch,
+) -> Result<Option<ModePlan>, ModelError> {
     let mut check = Checker::default();
     for (name, v) in [
         ("precision", request.precision),
@@ -227,6 +234,9 @@ pub fn plan(
     let mut segments = Vec::with_capacity(doc.segments.len());
     let mut modes = Vec::with_capacity(doc.segments.len());
     for (i, seg) in doc.segments.iter().enumerate() {
+        if watch.is_cancelled() {
+            return Ok(None);
+        }
         let (Some(start_diff), Some(start_omni)) = (
             planned_diff.segment_start_pose(i),
             planned_omni.segment_start_pose(i),
@@ -320,7 +330,7 @@ pub fn plan(
     let mut warnings = mixed_run.warnings.clone();
     warnings.sort();
     warnings.dedup();
-    Ok(ModePlan {
+    Ok(Some(ModePlan {
         mixed_reduction_pct: ReductionPct {
             vs_differential: reduction(plans.differential.cost),
             vs_omni: reduction(plans.omni.cost),
@@ -329,5 +339,5 @@ pub fn plan(
         plans,
         mixed_trajectory,
         warnings,
-    })
+    }))
 }

@@ -212,6 +212,23 @@ pub fn voltage_sweep(
     dynamic::voltage_sweep(&p.robot, &p.trajectory, &dynamic_options(&p), voltages_v)
 }
 
+/// [`voltage_sweep`], stopping (`Ok(None)`) once `watch` is cancelled (a time budget
+/// spent, a client gone) at the dynamic model's next output sample.
+pub fn voltage_sweep_watched(
+    request: &SimRequest,
+    voltages_v: &[f64],
+    watch: &Watch,
+) -> Result<Option<Vec<SweepPoint>>, ModelError> {
+    let p = prepare(request)?;
+    dynamic::voltage_sweep_watched(
+        &p.robot,
+        &p.trajectory,
+        &dynamic_options(&p),
+        voltages_v,
+        watch,
+    )
+}
+
 /// Parses, validates and runs.
 pub fn simulate(request: &SimRequest) -> Result<SimResult, ModelError> {
     run(prepare(request)?)

@@ -218,3 +218,82 @@ async fn the_openapi_document_gives_every_range() {
         Some(1e6)
     );
 }
+
+fn heavy_sweep() -> Value {
+    let voltages: Vec<f64> = (0..16).map(|k| 6.0 + 0.5 * k as f64).collect();
+    json!({
+        "scenarios": ["paperA-mecanum-forward", "paperA-mecanum-lateral", "paperA-mecanum-rotation"],
+        "voltages_v": voltages
+    })
+}
+
+/// Time from submitting the paper C omni run to its being done.
+async fn paper_run_time(app: &TestApp) -> std::time::Duration {
+    let start = std::time::Instant::now();
+    let id = app
+        .create_run(&json!({"scenario": "paperC-omni-square"}))
+        .await;
+    let run = app
+        .wait_finished(&id, std::time::Duration::from_secs(60))
+        .await;
+    let run: Value = serde_json::from_str(&run).unwrap();
+    assert_eq!(run["status"], "done", "{run}");
+    start.elapsed()
+}
+
+/// Issue 16 item 2: long work never blocks short work. Four heavy voltage sweeps are in
+/// flight (minutes of dynamic simulation between them); a paper run submitted after them
+/// still finishes in under a second, or, on a loaded machine, within a few times its
+/// time on the same server without them. Before, the sweeps held both simulation threads
+/// and the run waited for a whole sweep.
+#[tokio::test]
+async fn four_heavy_sweeps_do_not_make_a_paper_run_wait() {
+    // A budget that outlasts the paper run but ends the sweeps soon after the test.
+    let app = spawn_app_with(|config| config.job_time_limit_s = 15.0);
+    let baseline = paper_run_time(&app).await;
+    let url = app.url("/api/voltage-sweeps");
+    let client = reqwest::Client::new();
+    let sweeps: Vec<_> = (0..4)
+        .map(|_| {
+            let request = client.post(&url).json(&heavy_sweep()).send();
+            tokio::spawn(request)
+        })
+        .collect();
+    // Let the sweeps reach the server and start computing.
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
+    let loaded = paper_run_time(&app).await;
+    assert!(
+        loaded < std::time::Duration::from_secs(1) || loaded < baseline * 4,
+        "a paper run took {loaded:?} behind four sweeps ({baseline:?} alone)"
+    );
+    assert!(
+        sweeps.iter().all(|s| !s.is_finished()),
+        "the sweeps must still be computing for the test to mean anything"
+    );
+    for s in sweeps {
+        s.abort();
+    }
+}
+
+/// A sweep past the server's time budget is stopped and answered 422 `over_budget`; the
+/// server then computes the next request as usual.
+#[tokio::test]
+async fn a_sweep_past_its_time_budget_is_stopped_with_a_clear_error() {
+    let app = spawn_app_with(|config| config.job_time_limit_s = 0.2);
+    let start = std::time::Instant::now();
+    let answer = app.post_json("/api/voltage-sweeps", &heavy_sweep()).await;
+    eprintln!("over budget answered after {:?}", start.elapsed());
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(answer.error_code(), "over_budget", "{}", answer.text);
+    assert!(
+        answer.json()["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("budget"),
+        "{}",
+        answer.text
+    );
+    assert_eq!(app.count_rows("voltage_sweeps").await, 0);
+    // The server goes on as usual.
+    paper_run_time(&app).await;
+}

@@ -46,6 +46,9 @@ pub struct Queue {
     samples_per_s: Mutex<f64>,
     /// The threads that run the simulations.
     pub sims: pool::SimPool,
+    /// The thread of long synchronous work (voltage sweeps, mode plans), apart from the
+    /// simulation threads so that heavy requests never make runs wait (issue 16).
+    pub heavy: pool::SimPool,
     /// The progress and stop switch of each run a worker of this process is executing.
     watches: Mutex<HashMap<String, Arc<Watch>>>,
 }
@@ -61,6 +64,7 @@ impl Queue {
             events: broadcast::channel(4096).0,
             samples_per_s: Mutex::new(2.0e6),
             sims: pool::SimPool::new(workers),
+            heavy: pool::SimPool::with_nice("heavy", 1, pool::HEAVY_NICE),
             watches: Mutex::new(HashMap::new()),
         }
     }

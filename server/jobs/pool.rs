@@ -8,13 +8,36 @@ use std::sync::{Arc, Mutex};
 
 use tokio::sync::oneshot;
 
+use crate::model::watch::Watch;
+
 type Job = Box<dyn FnOnce() + Send>;
 
 /// How much lower than the server's the simulation threads' priority is.
 const NICE: i32 = 10;
+/// The priority of the long-work threads (sweeps, mode plans): lower still, so that a run
+/// sharing a core with a sweep gets most of it.
+pub const HEAVY_NICE: i32 = 15;
 
 pub struct SimPool {
     tx: Mutex<mpsc::Sender<Job>>,
+}
+
+/// How a budgeted job ended.
+#[derive(Debug)]
+pub enum Budgeted<T> {
+    Done(T),
+    /// It ran past its time budget and was stopped.
+    OverBudget,
+}
+
+/// Cancels a watch when dropped: a request handler holds one while its job runs, so a
+/// client that disconnects (axum drops the handler's future) stops the job.
+struct CancelOnDrop(Arc<Watch>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.cancel();
+    }
 }
 
 /// The job panicked (the message is logged where it happened).
@@ -24,14 +47,19 @@ pub struct Panicked;
 
 impl SimPool {
     pub fn new(threads: usize) -> SimPool {
+        SimPool::with_nice("sim", threads, NICE)
+    }
+
+    /// A pool of `threads` threads named `omnisim-{name}-k` at priority `nice`.
+    pub fn with_nice(name: &str, threads: usize, nice: i32) -> SimPool {
         let (tx, rx) = mpsc::channel::<Job>();
         let rx = Arc::new(Mutex::new(rx));
         for k in 0..threads.max(1) {
             let rx = rx.clone();
             std::thread::Builder::new()
-                .name(format!("omnisim-sim-{k}"))
+                .name(format!("omnisim-{name}-{k}"))
                 .spawn(move || {
-                    lower_priority();
+                    lower_priority(nice);
                     loop {
                         let job = match rx.lock() {
                             Ok(rx) => rx.recv(),
@@ -46,6 +74,35 @@ impl SimPool {
                 .expect("a simulation thread starts");
         }
         SimPool { tx: Mutex::new(tx) }
+    }
+
+    /// Runs `f` on a thread of the pool with a [`Watch`] that is cancelled when `budget`
+    /// has passed or when the returned future is dropped (the client disconnected); `f`
+    /// checks it between its pieces of work and returns early once it is cancelled.
+    pub async fn run_budgeted<T: Send + 'static>(
+        &self,
+        budget: std::time::Duration,
+        f: impl FnOnce(&Watch) -> T + Send + 'static,
+    ) -> Result<Budgeted<T>, Panicked> {
+        let watch = Arc::new(Watch::default());
+        let _cancel_on_drop = CancelOnDrop(watch.clone());
+        let timer = {
+            let watch = watch.clone();
+            tokio::spawn(async move {
+                tokio::time::sleep(budget).await;
+                watch.cancel();
+            })
+        };
+        let job_watch = watch.clone();
+        let out = self.run(move || f(&job_watch)).await;
+        timer.abort();
+        let out = out?;
+        // The only other canceller is the drop guard, which has not run yet.
+        Ok(if watch.is_cancelled() {
+            Budgeted::OverBudget
+        } else {
+            Budgeted::Done(out)
+        })
     }
 
     /// Runs `f` on a simulation thread.
@@ -70,18 +127,16 @@ impl SimPool {
 }
 
 #[cfg(target_os = "linux")]
-fn lower_priority() {
+fn lower_priority(nice: i32) {
     // On Linux a thread id names the thread alone; best effort.
     let tid = rustix::thread::gettid();
-    if let Err(e) = rustix::process::setpriority_process(Some(tid), NICE) {
+    if let Err(e) = rustix::process::setpriority_process(Some(tid), nice) {
         tracing::debug!(error = %e, "could not lower the simulation thread's priority");
     }
 }
 
 #[cfg(not(target_os = "linux"))]
-fn lower_priority() {
-    let _ = NICE;
-}
+fn lower_priority(_nice: i32) {}
 
 #[cfg(test)]
 mod tests {
@@ -93,5 +148,59 @@ mod tests {
         assert_eq!(pool.run(|| 2 + 2).await.unwrap(), 4);
         assert!(pool.run(|| panic!("boom")).await.is_err());
         assert_eq!(pool.run(|| 5).await.unwrap(), 5);
+    }
+
+    /// A job that checks its watch stops once its budget is spent.
+    #[tokio::test]
+    async fn a_job_past_its_budget_is_stopped() {
+        let pool = SimPool::new(1);
+        let spin = |watch: &Watch| {
+            let start = std::time::Instant::now();
+            while !watch.is_cancelled() {
+                if start.elapsed() > std::time::Duration::from_secs(30) {
+                    return false;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            true
+        };
+        let out = pool
+            .run_budgeted(std::time::Duration::from_millis(50), spin)
+            .await
+            .unwrap();
+        assert!(matches!(out, Budgeted::OverBudget), "{out:?}");
+        let quick = pool
+            .run_budgeted(std::time::Duration::from_secs(30), |_| 7)
+            .await
+            .unwrap();
+        assert!(matches!(quick, Budgeted::Done(7)), "{quick:?}");
+    }
+
+    /// Dropping the future (a client that went away) cancels the job's watch.
+    #[tokio::test]
+    async fn a_dropped_request_cancels_its_job() {
+        let pool = Arc::new(SimPool::new(1));
+        let (seen_tx, seen_rx) = std::sync::mpsc::channel();
+        let job = {
+            let pool = pool.clone();
+            tokio::spawn(async move {
+                pool.run_budgeted(std::time::Duration::from_secs(60), move |watch| {
+                    let start = std::time::Instant::now();
+                    while !watch.is_cancelled() && start.elapsed().as_secs() < 30 {
+                        std::thread::sleep(std::time::Duration::from_millis(1));
+                    }
+                    let _ = seen_tx.send(watch.is_cancelled());
+                })
+                .await
+            })
+        };
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+        job.abort();
+        let cancelled = tokio::task::spawn_blocking(move || {
+            seen_rx.recv_timeout(std::time::Duration::from_secs(40))
+        })
+        .await
+        .unwrap();
+        assert_eq!(cancelled, Ok(true));
     }
 }

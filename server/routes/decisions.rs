@@ -14,9 +14,10 @@ use crate::analysis::decision::{DEFAULT_MARGIN, decide};
 use crate::analysis::fuzzy::FuzzySystem;
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
+use crate::jobs::pool::Budgeted;
 use crate::model::series::Series;
 use crate::model::sizing::{SizingInput, size};
-use crate::planning::{ModePlanRequest, plan};
+use crate::planning::{ModePlanRequest, plan_watched};
 use crate::routes::ApiJson;
 use crate::state::AppState;
 
@@ -252,12 +253,21 @@ pub async fn post_mode_plan(
     };
     let stored_request =
         serde_json::to_string(&request).map_err(|e| ApiError::Internal(e.into()))?;
-    let result = state
+    // On the long-work thread, within the time budget, stopped if the client goes away.
+    let budget = state.config.job_time_limit();
+    let result = match state
         .queue
-        .sims
-        .run(move || plan(&request, |_| {}))
+        .heavy
+        .run_budgeted(budget, move |watch| plan_watched(&request, |_| {}, watch))
         .await
-        .map_err(|e| ApiError::Internal(e.into()))??;
+        .map_err(|e| ApiError::Internal(e.into()))?
+    {
+        Budgeted::Done(Ok(Some(plan))) => plan,
+        Budgeted::Done(Err(e)) => return Err(e.into()),
+        Budgeted::Done(Ok(None)) | Budgeted::OverBudget => {
+            return Err(ApiError::over_budget("mode plan", budget));
+        }
+    };
     let id = uuid::Uuid::now_v7().to_string();
     let mut v = serde_json::to_value(&result).map_err(|e| ApiError::Internal(e.into()))?;
     v["id"] = json!(id);

@@ -9,8 +9,9 @@ use serde_json::{Value, json};
 use utoipa::ToSchema;
 
 use crate::error::{ApiError, ErrorBody, Result};
+use crate::jobs::pool::Budgeted;
 use crate::routes::ApiJson;
-use crate::simulation::{ModelKind, SimRequest, voltage_sweep};
+use crate::simulation::{ModelKind, SimRequest, voltage_sweep_watched};
 use crate::state::AppState;
 
 /// Most runs one sweep may ask for (motions × voltages).
@@ -117,15 +118,18 @@ pub async fn create_sweep(
     }))
     .map_err(|e| ApiError::Internal(e.into()))?;
     let voltages = body.voltages_v.clone();
+    // On the long-work thread, within the time budget, stopped between voltages if the
+    // client goes away: a sweep never holds a simulation thread that runs need.
+    let budget = state.config.job_time_limit();
     let result = state
         .queue
-        .sims
-        .run(move || -> std::result::Result<Vec<Value>, ApiError> {
-            motions
-                .iter()
-                .enumerate()
-                .map(|(i, (name, r))| {
-                    let points = voltage_sweep(r, &voltages).map_err(|e| {
+        .heavy
+        .run_budgeted(
+            budget,
+            move |watch| -> std::result::Result<Option<Vec<Value>>, ApiError> {
+                let mut out = Vec::with_capacity(motions.len());
+                for (i, (name, r)) in motions.iter().enumerate() {
+                    let points = voltage_sweep_watched(r, &voltages, watch).map_err(|e| {
                         // Paths of an inline document stay as they are; a scenario's are its own.
                         ApiError::from(if name == "inline" {
                             e
@@ -133,12 +137,23 @@ pub async fn create_sweep(
                             e.prefixed(&format!("scenarios[{i}]"))
                         })
                     })?;
-                    Ok(json!({"motion": name, "points": points}))
-                })
-                .collect()
-        })
+                    let Some(points) = points else {
+                        return Ok(None);
+                    };
+                    out.push(json!({"motion": name, "points": points}));
+                }
+                Ok(Some(out))
+            },
+        )
         .await
-        .map_err(|e| ApiError::Internal(e.into()))??;
+        .map_err(|e| ApiError::Internal(e.into()))?;
+    let result = match result {
+        Budgeted::Done(Ok(Some(result))) => result,
+        Budgeted::Done(Err(e)) => return Err(e),
+        Budgeted::Done(Ok(None)) | Budgeted::OverBudget => {
+            return Err(ApiError::over_budget("voltage sweep", budget));
+        }
+    };
     let id = uuid::Uuid::now_v7().to_string();
     let out = json!({"id": id, "voltages_v": body.voltages_v, "motions": result});
     let created_at = time::OffsetDateTime::now_utc()

@@ -842,6 +842,19 @@ pub fn voltage_sweep(
     options: &DynamicRunOptions,
     voltages_v: &[f64],
 ) -> Result<Vec<SweepPoint>, ModelError> {
+    let points = voltage_sweep_watched(robot, trajectory, options, voltages_v, &Watch::default())?;
+    Ok(points.expect("a sweep nobody can cancel is not cancelled"))
+}
+
+/// [`voltage_sweep`], stopping (`Ok(None)`) at the next output sample once `watch` is
+/// cancelled (a time budget spent, a client gone).
+pub fn voltage_sweep_watched(
+    robot: &Robot,
+    trajectory: &Trajectory,
+    options: &DynamicRunOptions,
+    voltages_v: &[f64],
+    watch: &Watch,
+) -> Result<Option<Vec<SweepPoint>>, ModelError> {
     let mut check = Checker::default();
     if voltages_v.is_empty() {
         check.fail("voltages_v", "give at least one voltage");
@@ -850,38 +863,36 @@ pub fn voltage_sweep(
         check.positive(format!("voltages_v[{i}]"), v);
     }
     check.finish()?;
-    voltages_v
-        .iter()
-        .map(|&supply_v| {
-            let out = run(
-                robot,
-                trajectory,
-                &DynamicRunOptions {
-                    supply_v,
-                    ..*options
-                },
-            )?;
-            let t = &out.series.t_s;
-            let duration = t.last().copied().unwrap_or(0.0);
-            let (a, b) = (0.25 * duration, 0.75 * duration);
-            let mut sum = 0.0;
-            let mut span = 0.0;
-            for k in 1..t.len() {
-                let mid = 0.5 * (t[k] + t[k - 1]);
-                if mid >= a && mid <= b {
-                    let dt = t[k] - t[k - 1];
-                    sum += 0.5 * (out.bus_current_a[k] + out.bus_current_a[k - 1]) * dt;
-                    span += dt;
-                }
+    let mut points = Vec::with_capacity(voltages_v.len());
+    for &supply_v in voltages_v {
+        let options = DynamicRunOptions {
+            supply_v,
+            ..*options
+        };
+        // The point reports its own progress to `watch` and stops when it is cancelled.
+        let out = run_watched(robot, trajectory, &options, watch)?;
+        let Some(out) = out else { return Ok(None) };
+        let t = &out.series.t_s;
+        let duration = t.last().copied().unwrap_or(0.0);
+        let (a, b) = (0.25 * duration, 0.75 * duration);
+        let mut sum = 0.0;
+        let mut span = 0.0;
+        for k in 1..t.len() {
+            let mid = 0.5 * (t[k] + t[k - 1]);
+            if mid >= a && mid <= b {
+                let dt = t[k] - t[k - 1];
+                sum += 0.5 * (out.bus_current_a[k] + out.bus_current_a[k - 1]) * dt;
+                span += dt;
             }
-            Ok(SweepPoint {
-                supply_v,
-                steady_bus_current_a: if span > 0.0 { sum / span } else { 0.0 },
-                mean_bus_current_a: out.supply.mean_bus_current_a,
-                mean_abs_current_a: out.supply.nominal_mean_power_w / supply_v,
-                peak_bus_current_a: out.supply.peak_bus_current_a,
-                mean_input_power_w: out.supply.mean_input_power_w,
-            })
-        })
-        .collect()
+        }
+        points.push(SweepPoint {
+            supply_v,
+            steady_bus_current_a: if span > 0.0 { sum / span } else { 0.0 },
+            mean_bus_current_a: out.supply.mean_bus_current_a,
+            mean_abs_current_a: out.supply.nominal_mean_power_w / supply_v,
+            peak_bus_current_a: out.supply.peak_bus_current_a,
+            mean_input_power_w: out.supply.mean_input_power_w,
+        });
+    }
+    Ok(Some(points))
 }
