@@ -94,6 +94,8 @@ enum Command {
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum ModelArg {
+    /// The papers' method; `quasi_static` as the documents spell it is accepted too.
+    #[value(alias = "quasi_static")]
     QuasiStatic,
     Dynamic,
 }
@@ -108,6 +110,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        // `omnisim simulate ... | head`: the reader has gone, nothing is left to say.
+        Err(e) if is_closed_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -115,11 +119,39 @@ fn main() -> ExitCode {
     }
 }
 
+/// Whether an error is a write to a pipe whose reader has closed it.
+fn is_closed_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|cause| {
+        cause
+            .downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
+/// Writes `text` and a newline to stdout. Unlike `println!`, a closed pipe is an error
+/// the caller returns (and `main` ends quietly on), not a panic.
+fn emit(text: impl std::fmt::Display) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{text}")?;
+    out.flush()?;
+    Ok(())
+}
+
 fn load_scenario(arg: &str) -> anyhow::Result<Scenario> {
     let path = std::path::Path::new(arg);
     if path.is_file() {
         let text = std::fs::read_to_string(path)?;
-        return Scenario::parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()));
+        let mut sc =
+            Scenario::parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        // A user's own file needs only `robot` and `trajectory`.
+        if sc.name.is_empty() {
+            sc.name = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+        }
+        return Ok(sc);
     }
     scenarios::find(arg).ok_or_else(|| {
         anyhow::anyhow!(
@@ -136,7 +168,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Healthcheck { addr, timeout_s } => healthcheck(&addr, timeout_s),
         Command::Scenarios => {
             for s in scenarios::all() {
-                println!("{:40} {}", s.name, s.title);
+                emit(format_args!("{:40} {}", s.name, s.title))?;
             }
             Ok(())
         }
@@ -165,7 +197,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             ]
             .map(|(n, v)| (n.to_string(), v));
             let decision = omnisim::analysis::decision::decide(&system, &inputs, margin)?;
-            println!("{}", serde_json::to_string_pretty(&decision)?);
+            emit(serde_json::to_string_pretty(&decision)?)?;
             Ok(())
         }
         Command::Plan {
@@ -187,7 +219,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 margin: None,
             };
             let plan = omnisim::planning::plan(&request, |_| {})?;
-            println!("{}", serde_json::to_string_pretty(&plan)?);
+            emit(serde_json::to_string_pretty(&plan)?)?;
             Ok(())
         }
         Command::Simulate {
@@ -221,7 +253,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 result.series.write_csv(&mut file)?;
             }
             if table {
-                print_table(&sc.name, &result);
+                emit(table_text(&sc.name, &result))?;
             } else {
                 let out = serde_json::json!({
                     "scenario": sc.name,
@@ -232,16 +264,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     "warnings": result.warnings,
                     "summary": result.summary,
                 });
-                println!("{}", serde_json::to_string_pretty(&out)?);
+                emit(serde_json::to_string_pretty(&out)?)?;
             }
             Ok(())
         }
     }
 }
 
-fn print_table(name: &str, r: &SimResult) {
+fn table_text(name: &str, r: &SimResult) -> String {
+    use std::fmt::Write;
     let s = &r.summary;
-    println!(
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
         "{name}: {:.2} s, {:.3} m, {} model, {} friction, {} V",
         s.duration_s,
         s.distance_m,
@@ -252,12 +287,14 @@ fn print_table(name: &str, r: &SimResult) {
         r.friction.as_str(),
         r.supply_v
     );
-    println!(
+    let _ = writeln!(
+        out,
         "{:6} {:>12} {:>10} {:>10} {:>10} {:>8} {:>12} {:>10}",
         "motor", "mean|I| (A)", "RMS (A)", "peak (A)", "Q (A·s)", "rev", "P mean (W)", "E (J)"
     );
     for m in &s.motors {
-        println!(
+        let _ = writeln!(
+            out,
             "{:6} {:>12.3} {:>10.3} {:>10.3} {:>10.3} {:>8.2} {:>12.2} {:>10.1}",
             m.motor,
             m.mean_abs_current_a,
@@ -270,17 +307,20 @@ fn print_table(name: &str, r: &SimResult) {
         );
     }
     let t = &s.total;
-    println!(
+    let _ = writeln!(
+        out,
         "{:6} {:>12.3} {:>10} {:>10} {:>10.3} {:>8} {:>12.2} {:>10.1}",
         "total", t.mean_abs_current_a, "", "", t.charge_as, "", t.mean_power_w, t.energy_j
     );
-    println!(
+    let _ = writeln!(
+        out,
         "peak power {:.2} W, cost {:.2}",
         t.peak_power_w, s.cost.value
     );
     for w in &r.warnings {
-        println!("warning: {w}");
+        let _ = writeln!(out, "warning: {w}");
     }
+    out.trim_end().to_string()
 }
 
 fn serve(config: ServeConfig) -> anyhow::Result<()> {
@@ -322,8 +362,7 @@ fn healthcheck(addr: &str, timeout_s: f64) -> anyhow::Result<()> {
     stream.read_to_string(&mut answer)?;
     let status_line = answer.lines().next().unwrap_or("");
     if status_line.split_whitespace().nth(1) == Some("200") {
-        println!("ok");
-        Ok(())
+        emit("ok")
     } else {
         anyhow::bail!("unhealthy: {status_line}")
     }

@@ -17,9 +17,14 @@ struct Files;
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
+    /// Default for a user's own file: the file name without `.json` (see `main.rs`).
+    #[serde(default)]
     pub name: String,
+    #[serde(default)]
     pub title: String,
-    /// Which paper, table or figure it reproduces.
+    /// Which paper, table or figure it reproduces (a user's own file may leave it out;
+    /// the bundled files all give it, which a test checks).
+    #[serde(default)]
     pub source: String,
     pub robot: serde_json::Value,
     pub trajectory: serde_json::Value,

@@ -18,8 +18,9 @@ use crate::model::watch::Watch;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum ModelKind {
-    /// The papers' method (MODEL.md 4).
+    /// The papers' method (MODEL.md 4). Also spelled `quasi-static`, as on the CLI.
     #[default]
+    #[serde(alias = "quasi-static")]
     QuasiStatic,
     /// Motors, control and supply integrated in time (MODEL.md 5).
     Dynamic,

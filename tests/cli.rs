@@ -154,3 +154,102 @@ fn decide_and_plan_print_json() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["segments"].as_array().unwrap().len(), 4);
 }
+
+#[test]
+fn simulate_into_a_closed_pipe_exits_quietly() {
+    // `omnisim simulate ... | head`: the reader closes its end before the output is
+    // written. The process must not panic, and must say nothing on stderr.
+    let mut child = omnisim()
+        .args(["simulate", "paperC-mecanum-square", "--table"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !err.contains("panicked") && err.trim().is_empty(),
+        "stderr: {err}"
+    );
+    assert!(out.status.success(), "{:?}", out.status);
+}
+
+#[test]
+fn the_model_is_accepted_as_quasi_static_and_quasi_hyphen_static() {
+    for spelling in ["quasi-static", "quasi_static", "dynamic"] {
+        let out = omnisim()
+            .args([
+                "simulate",
+                "paperC-mecanum-square",
+                "--model",
+                spelling,
+                "--sample-hz",
+                "100",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{spelling}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let expected = if spelling == "dynamic" {
+            "dynamic"
+        } else {
+            "quasi_static"
+        };
+        assert_eq!(v["model"], expected, "{spelling}");
+    }
+    // Documents accept the CLI's spelling too.
+    let mut request = omnisim::scenarios::find("paperC-mecanum-square")
+        .unwrap()
+        .request();
+    let mut value = serde_json::to_value(&request).unwrap();
+    value["model"] = serde_json::json!("quasi-static");
+    request = omnisim::simulation::request_from_value(&value).unwrap();
+    assert_eq!(
+        request.model,
+        Some(omnisim::simulation::ModelKind::QuasiStatic)
+    );
+}
+
+#[test]
+fn a_users_scenario_file_needs_only_robot_and_trajectory() {
+    let sc = omnisim::scenarios::find("paperC-omni-square").unwrap();
+    let dir = std::env::temp_dir().join(format!("omnisim-cli-own-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("my-robot.json");
+    let doc = serde_json::json!({"robot": sc.robot, "trajectory": sc.trajectory});
+    std::fs::write(&file, doc.to_string()).unwrap();
+    let out = omnisim()
+        .arg("simulate")
+        .arg(&file)
+        .args(["--sample-hz", "100"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["scenario"], "my-robot");
+    assert_eq!(v["summary"]["motors"].as_array().unwrap().len(), 4);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn every_bundled_scenario_still_names_its_title_and_source() {
+    let names = omnisim::scenarios::file_names();
+    let all = omnisim::scenarios::all();
+    assert_eq!(all.len(), names.len(), "every bundled file parses");
+    for s in all {
+        assert!(
+            !s.name.is_empty() && !s.title.is_empty() && !s.source.is_empty(),
+            "{}",
+            s.name
+        );
+    }
+}

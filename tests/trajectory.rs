@@ -226,3 +226,29 @@ fn invalid_trajectories_name_the_bad_field() {
         "mode"
     );
 }
+
+/// MODEL.md 4: the robot is at rest at the end of a rest-to-rest segment, so the last
+/// sample has zero acceleration (the sampler used to report the deceleration there,
+/// a false current spike at the end of every run).
+#[test]
+fn the_last_sample_of_every_bundled_scenario_has_zero_acceleration() {
+    let all = scenarios::all();
+    assert!(all.len() >= 8, "bundled: {}", all.len());
+    for s in all {
+        let t = Trajectory::from_json(&s.trajectory).unwrap();
+        for hz in [1000.0, 333.0, 100.0] {
+            let c = t.sample_columns(hz);
+            let k = c.len() - 1;
+            let rates = [c.twist_rate[0][k], c.twist_rate[1][k], c.twist_rate[2][k]];
+            let accel = [c.accel_body[0][k], c.accel_body[1][k]];
+            assert!(
+                rates.iter().chain(&accel).all(|a| *a == 0.0),
+                "{} at {hz} Hz: twist rate {rates:?}, body acceleration {accel:?}",
+                s.name
+            );
+            let last = *t.samples(hz).last().unwrap();
+            assert_eq!(last.twist_rate, [0.0; 3], "{} sample()", s.name);
+            assert_eq!(last.accel_body, [0.0; 2], "{} sample()", s.name);
+        }
+    }
+}

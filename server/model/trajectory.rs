@@ -196,9 +196,14 @@ impl Profile {
                 self.peak_speed,
                 0.0,
             )
-        } else {
-            let rest = (self.duration_s() - tau).max(0.0);
+        } else if tau < self.duration_s() {
+            let rest = self.duration_s() - tau;
             (self.distance - 0.5 * a * rest * rest, a * rest, -a)
+        } else {
+            // MODEL.md 4: the deceleration ends at the segment's last instant, where the
+            // robot is at rest; reporting −a there put a false current spike at every
+            // run's end.
+            (self.distance, 0.0, 0.0)
         }
     }
 }
@@ -935,7 +940,13 @@ fn plan(doc: &TrajectoryDoc, start: [f64; 3]) -> Vec<Primitive> {
 
 #[inline]
 fn eval_primitive(p: &Primitive, t: f64) -> MotionState {
-    let tau = (t - p.t0_s).clamp(0.0, p.duration_s);
+    // At or past the end exactly the profile's duration, so that the end of a segment
+    // is at rest however t0 + duration rounds.
+    let tau = if t >= p.t0_s + p.duration_s {
+        p.duration_s
+    } else {
+        (t - p.t0_s).clamp(0.0, p.duration_s)
+    };
     let (s, sd, sdd) = p.profile.at(tau);
     let (pose, twist, rate, accel_body) = match p.geometry {
         Geometry::Translate {
