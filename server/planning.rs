@@ -98,7 +98,14 @@ pub struct ReductionPct {
 
 fn figures(r: &SimResult, weights: CostWeights) -> PlanFigures {
     let s = &r.summary;
-    let revolutions: f64 = s.motors.iter().map(|m| m.revolutions).sum();
+    // Paper B's rotations term counts the wheels' turns (MODEL.md 8), whatever the motors.
+    let revolutions: f64 = r
+        .series
+        .wheel_rad_s
+        .iter()
+        .map(|w| crate::analysis::cost::integrate_abs(&r.series.t_s, w))
+        .sum::<f64>()
+        / (2.0 * std::f64::consts::PI);
     PlanFigures {
         energy_j: s.total.energy_j,
         duration_s: s.duration_s,

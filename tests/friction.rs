@@ -153,6 +153,11 @@ proptest! {
             supply_v: 12.0,
             architecture: omnisim::model::robot::Architecture::Mixed,
             kinematics: kin,
+            motors: (0..wheels.len())
+                .map(|i| omnisim::model::robot::MotorGroup { name: format!("M{}", i + 1), wheels: vec![i] })
+                .collect(),
+            reach: nalgebra::Matrix3::identity(),
+            motion_rank: 3,
             wheels,
         };
         let rates = robot.kinematics.wheel_rates(twist);

@@ -1,5 +1,6 @@
 //! The run SUMMARY of API.md from a simulated series (MODEL.md sections 4 and 8):
 //! per motor mean |I|, RMS, peak, charge, revolutions, U·mean|I| and energy; totals; cost.
+//! "Per motor" is per motor group (MODEL.md 1), named by the group.
 //! Means are time averages, (1/T)∫|I| dt with the trapezoidal rule, so that they do not
 //! depend on where the samples fall.
 
@@ -11,11 +12,15 @@ use crate::model::series::Series;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MotorSummary {
+    /// `M1`, `M2`, … by position.
     pub motor: String,
+    /// The motor's name: its group's (`left`), or `M1`, … without groups.
+    pub name: String,
     pub mean_abs_current_a: f64,
     pub rms_current_a: f64,
     pub peak_current_a: f64,
     pub charge_as: f64,
+    /// Turns of the motor's wheels (the wheel side), ∫|φ̇_k| dt / 2π.
     pub revolutions: f64,
     /// supply_v · mean|I|, W (the papers' 12 V input-power estimate).
     pub mean_power_w: f64,
@@ -25,8 +30,12 @@ pub struct MotorSummary {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TotalSummary {
     pub mean_abs_current_a: f64,
+    /// U · Σ mean|I_k|, W (MODEL.md 4's estimate, both models).
     pub mean_power_w: f64,
+    /// U · max_t Σ|I_k(t)|, W.
     pub peak_power_w: f64,
+    /// ∫ U Σ|I_k| dt, J (MODEL.md 4, both models; a dynamic run's bus energy, signed, is
+    /// `supply.bus_energy_j`).
     pub energy_j: f64,
     pub charge_as: f64,
 }
@@ -79,13 +88,14 @@ pub fn summarize(series: &Series, supply_v: f64, weights: CostWeights) -> Summar
     let motors: Vec<MotorSummary> = series
         .current_a
         .iter()
-        .zip(&series.wheel_rad_s)
         .enumerate()
-        .map(|(i, (current, rate))| {
+        .map(|(i, current)| {
+            let rate = series.motor_wheel_rad_s(i);
             let charge_as = integrate_abs(t, current);
             let mean_abs = per_time(charge_as);
             MotorSummary {
                 motor: format!("M{}", i + 1),
+                name: series.motor_name(i),
                 mean_abs_current_a: mean_abs,
                 rms_current_a: per_time(integrate_sq(t, current)).sqrt(),
                 peak_current_a: current.iter().fold(0.0, |m, c| f64::max(m, c.abs())),
@@ -103,17 +113,28 @@ pub fn summarize(series: &Series, supply_v: f64, weights: CostWeights) -> Summar
         .zip(series.y_m.windows(2))
         .map(|(x, y)| (x[1] - x[0]).hypot(y[1] - y[0]))
         .sum();
+    let charge_as: f64 = motors.iter().map(|m| m.charge_as).sum();
+    let peak_abs_sum = (0..series.len())
+        .map(|k| series.current_a.iter().map(|c| c[k].abs()).sum::<f64>())
+        .fold(0.0, f64::max);
     let total = TotalSummary {
         mean_abs_current_a: total_mean,
         mean_power_w: supply_v * total_mean,
-        peak_power_w: series.power_w.iter().fold(0.0, |m, &p| f64::max(m, p)),
-        energy_j: integrate_abs(t, &series.power_w),
-        charge_as: motors.iter().map(|m| m.charge_as).sum(),
+        peak_power_w: supply_v * peak_abs_sum,
+        // MODEL.md 4: E = ∫ U Σ|I| dt, the same for both models (a dynamic run's p_w is
+        // the signed bus power; integrating its magnitude mixed the two definitions).
+        energy_j: supply_v * charge_as,
+        charge_as,
     };
-    // The integral form of the cost from the motors' own charge and revolutions.
+    // The integral form of the cost from the motors' charge and the wheels' revolutions
+    // (as `cost::cost` computes it from a stored series).
     let terms = CostTerms {
         current: total.charge_as,
-        rotations: motors.iter().map(|m| m.revolutions).sum(),
+        rotations: series
+            .wheel_rad_s
+            .iter()
+            .map(|w| integrate_abs(t, w) / (2.0 * std::f64::consts::PI))
+            .sum(),
         time_s: duration_s,
     };
     let c = weighted(terms, weights, CostForm::Integral);

@@ -156,6 +156,9 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
                 "sample_hz": result.sample_hz,
                 "samples": result.series.len(),
                 "architecture": result.robot.architecture.as_str(),
+                // Columns w1..wN are per wheel, i1..in per motor (MODEL.md 1).
+                "wheels": result.robot.wheel_count(),
+                "motors": result.robot.motors,
                 "warnings": result.warnings,
             })
             .to_string();

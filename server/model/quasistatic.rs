@@ -44,14 +44,14 @@ pub fn check_drivable(robot: &Robot, trajectory: &Trajectory) -> Result<(), Mode
         if scale == 0.0 {
             continue;
         }
-        let off = robot.kinematics.unreachable_part(twist) / scale;
+        let off = robot.unreachable_part(twist) / scale;
         if off > REACH_TOLERANCE {
             return Err(ModelError::NotDrivable {
                 path: trajectory.segment_path(segment),
                 message: format!(
                     "a {} robot cannot drive this: it needs a body motion ({:.3} m/s, {:.3} m/s, \
-                     {:.3} rad/s) with a sideways part its wheels cannot produce; use mode \
-                     `differential`",
+                     {:.3} rad/s) with a part its wheels (or motors, whose wheels turn \
+                     together) cannot produce; use mode `differential`",
                     robot.architecture.as_str(),
                     twist[0],
                     twist[1],
@@ -130,16 +130,20 @@ pub fn run(
         }
     }
 
-    // Steps 4-6 per wheel: τ_i = [Jᵀ F]_i + I_w φ̈_i (+ contact torque), I_i = τ_i / Kt +
-    // I0 sgn(φ̇_i) (+ the motor's viscous loss, 0 by default), P = U Σ |I_i|.
+    // Steps 4-5 per wheel, then per motor (MODEL.md 1: a motor's torque is the sum of its
+    // wheels'): τ_i = [Jᵀ F]_i + I_w φ̈_i (+ contact torque), τ_k = Σ_{i∈G_k} τ_i; the
+    // gear of efficiency η asks τ_k / (1 − (1 − η) sgn(τ_k) sgn(φ̇_k)) of the shaft; then
+    // I_k = τ_shaft / Kt + I0 sgn(φ̇_k) + b φ̇_k / Kt (step 5), P = U Σ |I_k| (step 6).
     let inv_kt = 1.0 / m.kt_nm_per_a;
     let limit = m.current_limit_a.unwrap_or(f64::INFINITY);
     let mut over_limit = 0usize;
     let mut power = vec![0.0; len];
+    let motors = robot.motor_count();
     let mut series = Series {
         wheel_rad_s: Vec::with_capacity(n),
-        torque_nm: Vec::with_capacity(n),
-        current_a: Vec::with_capacity(n),
+        torque_nm: Vec::with_capacity(motors),
+        current_a: Vec::with_capacity(motors),
+        motors: robot.motors.clone(),
         ..Series::default()
     };
     // Slices of one known length let the compiler drop the bounds checks and vectorise.
@@ -147,6 +151,7 @@ pub fn run(
     let (vx, vy, omega) = (&vx[..len], &vy[..len], &omega[..len]);
     let (dvx, dvy, domega) = (&dvx[..len], &dvy[..len], &domega[..len]);
     let (fx, fy, mz) = (&force[0][..len], &force[1][..len], &force[2][..len]);
+    let mut wheel_tau: Vec<Vec<f64>> = Vec::with_capacity(n);
     for i in 0..n {
         let h = kin.h_rows[i];
         let j = kin.j_cols[i];
@@ -165,12 +170,28 @@ pub fn run(
                 *t += d;
             }
         }
+        series.wheel_rad_s.push(rate);
+        wheel_tau.push(tau);
+    }
+    let mut wheel_tau: Vec<Option<Vec<f64>>> = wheel_tau.into_iter().map(Some).collect();
+    for group in &robot.motors {
+        let mut tau = wheel_tau[group.wheels[0]]
+            .take()
+            .expect("one motor per wheel");
+        for &w in &group.wheels[1..] {
+            let other = wheel_tau[w].take().expect("one motor per wheel");
+            for (t, o) in tau.iter_mut().zip(&other) {
+                *t += o;
+            }
+        }
+        let rate = &series.wheel_rad_s[group.wheels[0]];
         let current: Vec<f64> = tau
             .iter()
-            .zip(&rate)
+            .zip(rate)
             .map(|(t, w)| {
-                t * inv_kt
-                    + m.no_load_current_a * quasi_static_sign(*w)
+                let sign = quasi_static_sign(*w);
+                m.shaft_torque_nm(*t, sign) * inv_kt
+                    + m.no_load_current_a * sign
                     + m.viscous_nm_s_per_rad * w * inv_kt
             })
             .collect();
@@ -178,7 +199,11 @@ pub fn run(
             *p += u * c.abs();
         }
         over_limit += current.iter().filter(|c| c.abs() > limit).count();
-        series.wheel_rad_s.push(rate);
+        if m.gear_ratio != 1.0 {
+            series
+                .motor_speed_rad_s
+                .push(rate.iter().map(|w| m.gear_ratio * w).collect());
+        }
         series.torque_nm.push(tau);
         series.current_a.push(current);
     }

@@ -1,8 +1,11 @@
 //! The robot document (MODEL.md section 1, parameters of sections 3-5 and 9) and its
 //! validated form. A robot is a rigid body on n ≥ 3 wheels, each described by the same
 //! four numbers (contact point, drive angle β, signed roller angle γ, radius), so one
-//! code path serves skid-steer, Mecanum, omni and any other wheel set.
+//! code path serves skid-steer, Mecanum, omni and any other wheel set. Motors drive one
+//! wheel each, or a group of wheels that turn together (MODEL.md 1, `motors`); a gearbox's
+//! motor-side constants are converted to the wheel here, once (`MotorParams::at_wheel`).
 
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::error::{Checker, ModelError, from_json_value, join_path};
@@ -41,6 +44,10 @@ pub struct RobotDoc {
     /// The general wheel description of MODEL.md section 1, in motor order M1..Mn.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wheels: Option<Vec<WheelDoc>>,
+    /// Motor groups (MODEL.md 1): which wheels each motor drives, in motor order.
+    /// Default: one motor per wheel, named M1..Mn.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motors: Option<Vec<MotorGroupDoc>>,
     #[serde(default)]
     pub friction: FrictionParams,
     pub motor: MotorParams,
@@ -79,6 +86,36 @@ pub struct WheelDoc {
     pub mass_kg: f64,
 }
 
+/// One motor of a robot document: its name and the wheels (indices into the expanded
+/// wheel list, from 0) it drives through a chain or gear train.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MotorGroupDoc {
+    /// Default `M1`, `M2`, … by position.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    pub wheels: Vec<usize>,
+}
+
+/// A validated motor group: its name and its wheels, in the order given.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MotorGroup {
+    pub name: String,
+    pub wheels: Vec<usize>,
+}
+
+/// Motors of a rectangular layout.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RectMotors {
+    /// One motor per wheel (M1..M4).
+    #[default]
+    PerWheel,
+    /// One motor per side, `left` (wheels 0 and 2) and `right` (1 and 3), each driving its
+    /// front and rear wheel: the common two-motor skid-steer platform.
+    PerSide,
+}
+
 /// Shorthand layouts (MODEL.md sections 1-2), tagged by `type`.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 #[serde(tag = "type", rename_all = "snake_case")]
@@ -105,6 +142,9 @@ pub struct RectLayout {
     pub wheel_radius_m: f64,
     #[serde(default)]
     pub wheel_mass_kg: f64,
+    /// `per_wheel` (default) or `per_side` (two motors, MODEL.md 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motors: Option<RectMotors>,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
@@ -205,13 +245,32 @@ impl Default for FrictionParams {
     }
 }
 
-/// The DC motor and its driver, referred to the wheel (constants include the gear).
+/// Which side of the gearbox the motor's constants are given on.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ConstantsAt {
+    /// Kt, Ke and the viscous loss are referred to the wheel (G·Kt_m, G·Ke_m, G²·b_m).
+    #[default]
+    Wheel,
+    /// Kt, Ke and the viscous loss are the motor's own, at its shaft.
+    Motor,
+}
+
+impl ConstantsAt {
+    fn is_wheel(&self) -> bool {
+        *self == ConstantsAt::Wheel
+    }
+}
+
+/// The DC motor, its gearbox and its driver. The constants are at the wheel unless
+/// `constants_at` is `motor`; a validated [`Robot`] holds them at the wheel.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct MotorParams {
-    /// Torque constant at the wheel, N·m/A.
+    /// Torque constant, N·m/A: at the wheel (G·Kt_m, the gear's loss not included: see
+    /// `gear_efficiency`), or at the motor with `constants_at: "motor"`.
     pub kt_nm_per_a: f64,
-    /// Back-EMF constant at the wheel, V·s/rad. Default: equal to Kt (SI motor).
+    /// Back-EMF constant, V·s/rad, on the same side as Kt. Default: equal to Kt (SI motor).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ke_v_s_per_rad: Option<f64>,
     /// Winding resistance, Ω.
@@ -223,21 +282,28 @@ pub struct MotorParams {
     /// No-load current I0, A: the motor's own Coulomb loss is Kt·I0.
     #[serde(default)]
     pub no_load_current_a: f64,
-    /// Viscous loss of motor and gear at the wheel, N·m·s/rad.
+    /// Viscous loss b of motor and gear, N·m·s/rad, on the same side as Kt.
     #[serde(default)]
     pub viscous_nm_s_per_rad: f64,
     /// The driver's current limit, A (none if absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub current_limit_a: Option<f64>,
-    /// Gear ratio G (motor turns per wheel turn), for the reflected rotor inertia G²·Jm.
+    /// Gear ratio G (motor turns per wheel turn): the reflected rotor inertia G²·Jm, the
+    /// motor-side speed G·φ̇ (series `motor_speed_k`) and, with `constants_at: "motor"`,
+    /// the conversion of Kt, Ke and b to the wheel.
     #[serde(default = "one")]
     pub gear_ratio: f64,
-    /// Rotor inertia Jm at the motor shaft, kg·m².
+    /// Rotor inertia Jm at the motor shaft, kg·m² (always the motor side).
     #[serde(default)]
     pub rotor_inertia_kgm2: f64,
-    /// Gear efficiency in (0, 1] (dynamic model).
+    /// Gear efficiency η in (0, 1], both models: the gear takes (1 − η)·|τ| from the
+    /// torque it carries, against the motion, so a driving motor supplies τ/η
+    /// (Kt_w = G η Kt_m of MODEL.md 1 in the driving quadrant).
     #[serde(default = "one")]
     pub gear_efficiency: f64,
+    /// Which side Kt, Ke and b are given on: `wheel` (default) or `motor`.
+    #[serde(default, skip_serializing_if = "ConstantsAt::is_wheel")]
+    pub constants_at: ConstantsAt,
     /// Whether the driver feeds braking energy back to the supply (dynamic model).
     #[serde(default)]
     pub regeneration: bool,
@@ -256,6 +322,36 @@ fn default_inductance() -> f64 {
 impl MotorParams {
     pub fn ke(&self) -> f64 {
         self.ke_v_s_per_rad.unwrap_or(self.kt_nm_per_a)
+    }
+
+    /// The same motor with its constants referred to the wheel (MODEL.md 1): with
+    /// `constants_at: "motor"`, `Kt_w = G Kt_m`, `Ke_w = G Ke_m`, `b_w = G² b_m` (the same
+    /// loss power b_m ω_m² at ω_m = G φ̇); I0, R, L and the current limit are the same on
+    /// both sides (so are currents), Jm stays at the shaft and is reflected as G² Jm. The
+    /// gear's efficiency η is applied by the models, for both sides alike. This is the
+    /// one place the conversion happens.
+    pub fn at_wheel(&self) -> MotorParams {
+        match self.constants_at {
+            ConstantsAt::Wheel => *self,
+            ConstantsAt::Motor => {
+                let g = self.gear_ratio;
+                MotorParams {
+                    kt_nm_per_a: g * self.kt_nm_per_a,
+                    ke_v_s_per_rad: Some(g * self.ke()),
+                    viscous_nm_s_per_rad: g * g * self.viscous_nm_s_per_rad,
+                    constants_at: ConstantsAt::Wheel,
+                    ..*self
+                }
+            }
+        }
+    }
+
+    /// The shaft torque that delivers `wheel_torque_nm` to the wheel through a gear of
+    /// efficiency η, with `sign` the sign of the wheel rate: the dynamic model's gear law
+    /// `τ = τ_s − (1 − η)|τ_s| sgn(φ̇)` solved for τ_s (τ_s has the sign of τ).
+    pub fn shaft_torque_nm(&self, wheel_torque_nm: f64, sign: f64) -> f64 {
+        let loss = (1.0 - self.gear_efficiency) * wheel_torque_nm.signum() * sign;
+        wheel_torque_nm / (1.0 - loss)
     }
 }
 
@@ -334,11 +430,20 @@ pub struct Robot {
     pub com_offset_m: [f64; 2],
     pub com_height_m: f64,
     pub wheels: Vec<Wheel>,
+    /// The motors in order, each with the wheels it drives (one per wheel by default).
+    pub motors: Vec<MotorGroup>,
     pub friction: FrictionParams,
+    /// The motor, its constants at the wheel (`MotorParams::at_wheel`).
     pub motor: MotorParams,
     pub supply_v: f64,
     pub architecture: Architecture,
     pub kinematics: Kinematics,
+    /// Projection of body twists onto those the robot can drive: the row space of H,
+    /// less the directions in which the wheels of one motor would turn at different
+    /// speeds (MODEL.md 1-2). The identity for a holonomic robot.
+    pub reach: Matrix3<f64>,
+    /// Dimension of the drivable twists: 3 holonomic, 2 skid-steer.
+    pub motion_rank: usize,
 }
 
 impl Robot {
@@ -398,7 +503,26 @@ impl Robot {
             return Err(check.into_error());
         }
         let wheels = wheels.unwrap_or_default();
+        let motors = expand_motors(doc, &wheels, &mut check);
+        if !check.is_empty() {
+            return Err(check.into_error());
+        }
         let kinematics = Kinematics::new(&wheels);
+        let (reach, motion_rank) = reach_projection(&kinematics, &motors);
+        if kinematics.rank >= 2 && motion_rank < 2 {
+            check.fail(
+                if doc.motors.is_some() {
+                    "motors"
+                } else {
+                    "layout.motors"
+                },
+                format!(
+                    "with these motor groups the wheels can produce only {motion_rank} \
+                     independent body motion(s): the wheels of one motor turn together, and \
+                     at least forward and turning are needed"
+                ),
+            );
+        }
         if kinematics.rank < 2 {
             check.fail(
                 if doc.layout.is_some() {
@@ -431,11 +555,14 @@ impl Robot {
             com_offset_m: [doc.com_offset_x_m, doc.com_offset_y_m],
             com_height_m: doc.com_height_m,
             wheels,
+            motors,
             friction: doc.friction,
-            motor: doc.motor,
+            motor: doc.motor.at_wheel(),
             supply_v: doc.supply_v,
             architecture,
             kinematics,
+            reach,
+            motion_rank,
         })
     }
 
@@ -443,16 +570,38 @@ impl Robot {
         self.wheels.len()
     }
 
-    /// Whether every body twist can be driven (rank H = 3).
-    pub fn is_holonomic(&self) -> bool {
-        self.kinematics.rank == 3
+    pub fn motor_count(&self) -> usize {
+        self.motors.len()
     }
 
-    /// Wheel inertia about its axle, with the reflected rotor: ½ m_w r² + G² Jm (MODEL.md 4).
+    /// Whether every body twist can be driven (rank 3: H, and the motor groups).
+    pub fn is_holonomic(&self) -> bool {
+        self.motion_rank == 3
+    }
+
+    /// How far a twist lies outside what the robot can drive: |(I − reach) q̇|.
+    pub fn unreachable_part(&self, twist: [f64; 3]) -> f64 {
+        let q = Vector3::from(twist);
+        (q - self.reach * q).norm()
+    }
+
+    /// Wheel inertia about its axle, ½ m_w r² (MODEL.md 4), plus the reflected rotor
+    /// G² Jm on the first wheel of each motor: a motor has one rotor however many wheels
+    /// it drives, and its wheels turn at one speed, so which of them carries it does not
+    /// matter.
     pub fn wheel_inertia_kgm2(&self, wheel: usize) -> f64 {
         let w = &self.wheels[wheel];
-        0.5 * w.mass_kg * w.radius_m * w.radius_m
-            + self.motor.gear_ratio * self.motor.gear_ratio * self.motor.rotor_inertia_kgm2
+        let rotor = if self.motors.iter().any(|m| m.wheels.first() == Some(&wheel)) {
+            self.motor.gear_ratio * self.motor.gear_ratio * self.motor.rotor_inertia_kgm2
+        } else {
+            0.0
+        };
+        0.5 * w.mass_kg * w.radius_m * w.radius_m + rotor
+    }
+
+    /// Row of H of motor k (its first wheel's: its wheels share it on the drivable twists).
+    pub fn motor_row(&self, k: usize) -> [f64; 3] {
+        self.kinematics.h_rows[self.motors[k].wheels[0]]
     }
 
     /// b of the `seed` model: the mean distance from the centre to the contact points
@@ -559,12 +708,14 @@ fn expand_layout(layout: &Layout, check: &mut Checker) -> Option<Vec<Wheel>> {
             ly_m,
             wheel_radius_m,
             wheel_mass_kg,
+            ..
         })
         | Layout::SkidRect(RectLayout {
             lx_m,
             ly_m,
             wheel_radius_m,
             wheel_mass_kg,
+            ..
         }) => {
             check.positive("layout.lx_m", lx_m);
             check.positive("layout.ly_m", ly_m);
@@ -646,4 +797,179 @@ fn expand_layout(layout: &Layout, check: &mut Checker) -> Option<Vec<Wheel>> {
             )
         }
     }
+}
+
+/// The motor groups of a document (MODEL.md 1): `motors`, the layout's `motors`
+/// shorthand, or one motor per wheel. Records errors with their paths: every wheel is
+/// driven by exactly one motor, and the wheels of one motor share drive direction and
+/// radius (they turn at one speed).
+fn expand_motors(doc: &RobotDoc, wheels: &[Wheel], check: &mut Checker) -> Vec<MotorGroup> {
+    let shorthand = match doc.layout {
+        Some(Layout::MecanumRect(r)) | Some(Layout::SkidRect(r)) => r.motors,
+        _ => None,
+    };
+    let per_wheel = || {
+        (0..wheels.len())
+            .map(|i| MotorGroup {
+                name: format!("M{}", i + 1),
+                wheels: vec![i],
+            })
+            .collect::<Vec<_>>()
+    };
+    let list = match (&doc.motors, shorthand) {
+        (Some(_), Some(_)) => {
+            check.fail(
+                "motors",
+                "give either `motors` or the layout's `motors` shorthand, not both",
+            );
+            return per_wheel();
+        }
+        (None, None | Some(RectMotors::PerWheel)) => return per_wheel(),
+        (None, Some(RectMotors::PerSide)) => {
+            // Wheels 0, 2 are on the left (y > 0), 1, 3 on the right.
+            return vec![
+                MotorGroup {
+                    name: "left".into(),
+                    wheels: vec![0, 2],
+                },
+                MotorGroup {
+                    name: "right".into(),
+                    wheels: vec![1, 3],
+                },
+            ];
+        }
+        (Some(list), _) => list,
+    };
+    if list.is_empty() {
+        check.fail("motors", "list at least one motor, or leave `motors` out");
+        return per_wheel();
+    }
+    let mut owner: Vec<Option<usize>> = vec![None; wheels.len()];
+    let mut groups = Vec::with_capacity(list.len());
+    for (k, g) in list.iter().enumerate() {
+        let path = |field: &str| join_path(&format!("motors[{k}]"), field);
+        let name = g.name.clone().unwrap_or_else(|| format!("M{}", k + 1));
+        if name.trim().is_empty() {
+            check.fail(path("name"), "must not be empty");
+        } else if list[..k]
+            .iter()
+            .enumerate()
+            .any(|(j, o)| o.name.clone().unwrap_or_else(|| format!("M{}", j + 1)) == name)
+        {
+            check.fail(path("name"), format!("`{name}` names two motors"));
+        }
+        if g.wheels.is_empty() {
+            check.fail(path("wheels"), "a motor drives at least one wheel");
+        }
+        for (j, &w) in g.wheels.iter().enumerate() {
+            let wp = path(&format!("wheels[{j}]"));
+            let Some(wheel) = wheels.get(w) else {
+                check.fail(
+                    wp,
+                    format!(
+                        "wheel {w} does not exist: the robot has wheels 0 to {}",
+                        wheels.len().saturating_sub(1)
+                    ),
+                );
+                continue;
+            };
+            if let Some(other) = owner[w] {
+                check.fail(
+                    wp,
+                    format!("wheel {w} is already driven by motors[{other}]"),
+                );
+                continue;
+            }
+            owner[w] = Some(k);
+            let first = &wheels[g.wheels[0]];
+            let (d, e) = (wheel.drive_dir(), first.drive_dir());
+            if (d[0] - e[0]).hypot(d[1] - e[1]) > 1e-9 {
+                check.fail(
+                    wp,
+                    format!(
+                        "wheel {w} drives at {:.3}° but wheel {}, the first of motor `{name}`, \
+                         at {:.3}°: the wheels of one motor turn at one speed, so they need \
+                         the same drive direction",
+                        wheel.drive_angle_rad.to_degrees(),
+                        g.wheels[0],
+                        first.drive_angle_rad.to_degrees()
+                    ),
+                );
+            } else if (wheel.radius_m - first.radius_m).abs() > 1e-9 * first.radius_m {
+                check.fail(
+                    wp,
+                    format!(
+                        "wheel {w} has radius {} m but wheel {}, the first of motor `{name}`, \
+                         {} m: the wheels of one motor turn at one speed, so they need the \
+                         same radius",
+                        wheel.radius_m, g.wheels[0], first.radius_m
+                    ),
+                );
+            }
+        }
+        groups.push(MotorGroup {
+            name,
+            wheels: g.wheels.clone(),
+        });
+    }
+    if let Some(w) = owner.iter().position(Option::is_none) {
+        check.fail(
+            "motors",
+            format!("wheel {w} is driven by no motor: list every wheel in one motor"),
+        );
+    }
+    groups
+}
+
+/// The projection onto the drivable body twists and its dimension (MODEL.md 1-2): the
+/// twists H can produce (its row space), less those in which two wheels of one motor
+/// would need different speeds, `(h_i − h_j) · q̇ ≠ 0`.
+fn reach_projection(kin: &Kinematics, motors: &[MotorGroup]) -> (Matrix3<f64>, usize) {
+    let mut blocked: Vec<Vector3<f64>> = Vec::new();
+    let svd = kin.h.clone().svd(false, true);
+    if let Some(v_t) = svd.v_t.as_ref() {
+        let largest = svd.singular_values.max();
+        for (r, &sigma) in svd.singular_values.iter().enumerate() {
+            if sigma <= 1e-9 * largest.max(f64::MIN_POSITIVE) {
+                blocked.push(Vector3::new(v_t[(r, 0)], v_t[(r, 1)], v_t[(r, 2)]));
+            }
+        }
+    }
+    // Rows scale as 1/r; compare them relative to the largest.
+    let scale = kin
+        .h_rows
+        .iter()
+        .map(|h| Vector3::from(*h).norm())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    for m in motors {
+        let Some(first) = m.wheels.first().and_then(|&w| kin.h_rows.get(w)) else {
+            continue;
+        };
+        for &w in &m.wheels[1..] {
+            if let Some(h) = kin.h_rows.get(w) {
+                let diff = (Vector3::from(*h) - Vector3::from(*first)) / scale;
+                if diff.norm() > 1e-9 {
+                    blocked.push(diff);
+                }
+            }
+        }
+    }
+    if blocked.is_empty() {
+        return (Matrix3::identity(), 3);
+    }
+    let a = nalgebra::DMatrix::from_fn(blocked.len(), 3, |r, c| blocked[r][c]);
+    let svd = a.svd(false, true);
+    let v_t = svd.v_t.expect("requested V");
+    let largest = svd.singular_values.max();
+    let mut reach = Matrix3::identity();
+    let mut rank = 0;
+    for (r, &sigma) in svd.singular_values.iter().enumerate() {
+        if sigma > 1e-9 * largest {
+            let v = Vector3::new(v_t[(r, 0)], v_t[(r, 1)], v_t[(r, 2)]);
+            reach -= v * v.transpose();
+            rank += 1;
+        }
+    }
+    (reach, 3 - rank)
 }

@@ -20,8 +20,10 @@ pub struct SummarySchema {
 #[derive(ToSchema)]
 #[schema(as = MotorSummary)]
 pub struct MotorSummarySchema {
-    /// `M1`, `M2`, ...
+    /// `M1`, `M2`, ... by position.
     motor: String,
+    /// The motor's name: its group's (`left`, MODEL.md 1), or `M1`, ... without groups.
+    name: String,
     mean_abs_current_a: f64,
     rms_current_a: f64,
     peak_current_a: f64,
@@ -36,8 +38,12 @@ pub struct MotorSummarySchema {
 #[schema(as = TotalSummary)]
 pub struct TotalSummarySchema {
     mean_abs_current_a: f64,
+    /// U · Σ mean|I|, W (MODEL.md 4, both models).
     mean_power_w: f64,
+    /// U · max Σ|I|, W.
     peak_power_w: f64,
+    /// ∫ U Σ|I| dt, J (MODEL.md 4, both models; a dynamic run's signed bus energy is
+    /// `supply.bus_energy_j`).
     energy_j: f64,
     charge_as: f64,
 }
@@ -59,7 +65,8 @@ pub struct TrackingSchema {
     max_heading_error_rad: f64,
 }
 
-/// Which model computes the currents.
+/// Which model computes the currents (`quasi-static`, the CLI's spelling, is accepted for
+/// `quasi_static`).
 #[derive(ToSchema)]
 #[schema(as = ModelKind, rename_all = "snake_case")]
 pub enum ModelKindSchema {

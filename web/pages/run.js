@@ -131,7 +131,11 @@ export default async function render(main, { params, signal }) {
     const plotBox = h('section', { id: 'run-plots' }, h('h2', {}, 'Time series'));
     content.append(plotBox);
     const series = `${url}/series`;
-    const labels = (prefix, unit) => Array.from({ length: n }, (_, k) => `${s.motors[k]?.motor || `M${k + 1}`} ${prefix}[${unit}]`);
+    // Currents and torques are per motor (named by its group, MODEL.md 1), wheel speeds
+    // per wheel: a two-motor skid-steer robot has i1, i2 and w1..w4.
+    const wheels = Number.isInteger(r.result?.wheels) ? r.result.wheels : n;
+    const labels = (prefix, unit) => Array.from({ length: n }, (_, k) => `${motorName(s.motors[k], k)} ${prefix}[${unit}]`);
+    const wheelLabels = Array.from({ length: wheels }, (_, k) => `w${k + 1} ω [rad/s]`);
     // One request per window for all four plots of stored columns (they ask for the same
     // window and budget on first draw), drawn in parallel; timePlot appends its element
     // before fetching, so the order on the page stays the one written here.
@@ -146,15 +150,15 @@ export default async function render(main, { params, signal }) {
         fetchData: shared(['p_w']), figureUrl: fig('power'),
       }),
       timePlot(plotBox, {
-        title: 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', labels: ['E [J]'],
-        fetchData: energyFetcher(series, s.total.energy_j, plotBox, r.result?.samples), figureUrl: fig('energy'),
+        title: s.supply ? 'Cumulative bus energy ∫p dt (signed)' : 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', labels: ['E [J]'],
+        fetchData: energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, plotBox, r.result?.samples), figureUrl: fig('energy'),
       }),
       timePlot(plotBox, {
-        title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', labels: labels('ω ', 'rad/s'),
-        fetchData: shared(motorColumns('w', n)), figureUrl: fig('wheel_speeds'),
+        title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', labels: wheelLabels,
+        fetchData: shared(motorColumns('w', wheels)), figureUrl: fig('wheel_speeds'),
       }),
       timePlot(plotBox, {
-        title: 'Wheel torques', yLabel: 'torque [N·m]', id: 'plot-torques', labels: labels('τ ', 'N·m'),
+        title: 'Motor torques', yLabel: 'torque [N·m]', id: 'plot-torques', labels: labels('τ ', 'N·m'),
         fetchData: shared(motorColumns('tau', n)), figureUrl: fig('torques'),
       }),
     ]));
@@ -228,19 +232,26 @@ function sharedSeries(url) {
   };
 }
 
+/** A motor's label: its group's name, with the position when they differ (`left (M1)`). */
+export function motorName(m, k) {
+  const pos = m?.motor || `M${k + 1}`;
+  return m?.name && m.name !== pos ? `${m.name} (${pos})` : pos;
+}
+
 function summarySection(s) {
   const t = s.total;
   const card = (label, value) => h('div', { class: 'card' }, h('div', { class: 'value', text: value }), h('div', { class: 'label', text: label }));
   const cards = h('div', { class: 'cards', id: 'summary-cards' },
     card('Duration', formatQuantity(s.duration_s, 's')),
     card('Distance', formatQuantity(s.distance_m, 'm')),
-    card('Energy', formatQuantity(t.energy_j, 'J')),
+    card('Energy U·∫Σ|I| dt', formatQuantity(t.energy_j, 'J')),
+    s.supply ? card('Bus energy (signed)', formatQuantity(s.supply.bus_energy_j, 'J')) : null,
     card('Mean input power', formatQuantity(t.mean_power_w, 'W')),
     card('Peak input power', formatQuantity(t.peak_power_w, 'W')),
     card('Total mean |I|', formatQuantity(t.mean_abs_current_a, 'A')),
     card('Cost (paper B)', formatNumber(s.cost?.value)));
   const head = h('tr', {}, h('th', { scope: 'col', class: 'left' }, 'Motor'), MOTOR_COLUMNS.map(([, label]) => h('th', { scope: 'col' }, label)));
-  const rows = s.motors.map((m) => h('tr', { dataset: { motor: m.motor } }, h('th', { scope: 'row', class: 'left' }, m.motor),
+  const rows = s.motors.map((m, k) => h('tr', { dataset: { motor: m.motor } }, h('th', { scope: 'row', class: 'left' }, motorName(m, k)),
     MOTOR_COLUMNS.map(([key]) => h('td', { dataset: { col: key } }, formatNumber(m[key], 4)))));
   const totals = h('tr', { dataset: { motor: 'total' } }, h('th', { scope: 'row', class: 'left' }, 'Total'),
     MOTOR_COLUMNS.map(([key]) => h('td', { dataset: { col: key } }, key in t ? formatNumber(t[key], 4) : '—')));

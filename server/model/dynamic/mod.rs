@@ -245,6 +245,9 @@ pub struct SupplyReport {
     /// Time average of Σ d_i I_i, A: what one sensor in the supply line reads.
     pub mean_bus_current_a: f64,
     pub peak_bus_current_a: f64,
+    /// Largest real input power U_bus Σ d_i I_i, W (the largest `p_w`).
+    #[serde(default)]
+    pub peak_input_power_w: f64,
     pub min_bus_v: f64,
     pub regenerated_j: f64,
     pub braking_dissipated_j: f64,
@@ -295,6 +298,8 @@ struct Recorder {
     u_v: Vec<f64>,
     limited_samples: usize,
     overloaded_samples: usize,
+    /// G when it is not 1: record the motor-side speeds.
+    gear_ratio: Option<f64>,
 }
 
 /// The model as a first-order system for the integrator.
@@ -304,26 +309,29 @@ struct Model<'a> {
     controller: Controller,
     supply: Supply,
     reference: &'a Trajectory,
-    /// φ̇_ε per wheel: references below it count as zero.
+    /// φ̇_ε per motor: references below it count as zero.
     idle_rad_s: Vec<f64>,
     /// Force the PI on with zero reference (the linearisation for the step size).
     probe: bool,
+    /// Number of motors (currents, integrators); the wheels are `platform.h_rows`.
     n: usize,
-    /// Reference wheel rates cached for one stage time.
+    /// Reference motor (wheel-side) rates cached for one stage time.
     ref_t_s: f64,
     ref_rates: Vec<f64>,
     ref_largest: f64,
     /// (t, largest, rates) for the last three reference times.
     ref_cache: [(f64, f64, Vec<f64>); 3],
     ref_next: usize,
-    /// Each wheel's reference at the start of the step being reset.
+    /// Each motor's reference at the start of the step being reset.
     reset_first: Vec<f64>,
     accel_body: [f64; 2],
     // Scratch, one entry per wheel.
     rates: Vec<f64>,
-    wheel_torque: Vec<f64>,
     friction_torque: Vec<f64>,
     normals: Vec<f64>,
+    // Scratch, one entry per motor.
+    motor_rates: Vec<f64>,
+    wheel_torque: Vec<f64>,
     duty: Vec<f64>,
     bus_part: Vec<f64>,
     record: Option<Recorder>,
@@ -362,7 +370,7 @@ impl Model<'_> {
             self.reference.twist_at(t_s)
         };
         let mut largest: f64 = 0.0;
-        for (r, h) in self.ref_rates.iter_mut().zip(&self.platform.h_rows) {
+        for (r, h) in self.ref_rates.iter_mut().zip(&self.platform.motor_rows) {
             *r = h[0] * twist[0] + h[1] * twist[1] + h[2] * twist[2];
             largest = largest.max(r.abs());
         }
@@ -404,6 +412,10 @@ impl System for Model<'_> {
         for (r, h) in self.rates.iter_mut().zip(&self.platform.h_rows) {
             *r = h[0] * twist[0] + h[1] * twist[1] + h[2] * twist[2];
         }
+        // A motor's wheels turn at its speed (MODEL.md 1: φ̇_i = φ̇_k on the drivable twists).
+        for (r, h) in self.motor_rates.iter_mut().zip(&self.platform.motor_rows) {
+            *r = h[0] * twist[0] + h[1] * twist[1] + h[2] * twist[2];
+        }
         let idle_scale = if self.probe { -1.0 } else { 1.0 };
 
         // The bus voltage: one pass for an ideal source, a fixed point for a battery.
@@ -421,14 +433,14 @@ impl System for Model<'_> {
                 let current = x[CURRENT + i];
                 let cmd = self.controller.command(
                     self.ref_rates[i],
-                    self.rates[i],
+                    self.motor_rates[i],
                     x[zi + i],
                     m.ke_v_s_per_rad,
                     bus_v,
                     self.ref_largest,
                     idle_scale * self.idle_rad_s[i],
                 );
-                let st = m.evaluate(current, self.rates[i], cmd.duty, bus_v);
+                let st = m.evaluate(current, self.motor_rates[i], cmd.duty, bus_v);
                 let part = st.duty * current;
                 let to_bus = if m.regeneration { part } else { part.max(0.0) };
                 bus_power_w += bus_v * to_bus;
@@ -439,7 +451,7 @@ impl System for Model<'_> {
                     dx[CURRENT + i] = st.current_rate_a_s;
                     dx[zi + i] = self.controller.integral_rate(
                         &cmd,
-                        self.ref_rates[i] - self.rates[i],
+                        self.ref_rates[i] - self.motor_rates[i],
                         st.limited,
                     );
                     if self.recording && st.limited != 0 {
@@ -478,11 +490,19 @@ impl System for Model<'_> {
         ];
         let mut friction_w = force[0] * twist[0] + force[1] * twist[1] + force[2] * twist[2];
         for (i, h) in self.platform.h_rows.iter().enumerate() {
-            let net = self.wheel_torque[i] - self.friction_torque[i];
-            q[0] += h[0] * net;
-            q[1] += h[1] * net;
-            q[2] += h[2] * net;
-            friction_w += self.friction_torque[i] * self.rates[i];
+            let f = self.friction_torque[i];
+            q[0] -= h[0] * f;
+            q[1] -= h[1] * f;
+            q[2] -= h[2] * f;
+            friction_w += f * self.rates[i];
+        }
+        // Each motor drives its group through the group's common row (virtual power:
+        // τ_k φ̇_k = τ_k h_k · q̇).
+        for (k, h) in self.platform.motor_rows.iter().enumerate() {
+            let t = self.wheel_torque[k];
+            q[0] += h[0] * t;
+            q[1] += h[1] * t;
+            q[2] += h[2] * t;
         }
         let a = &self.platform.accel_map;
         let accel = [
@@ -531,11 +551,18 @@ impl System for Model<'_> {
             s.x_m.push(x[POSE]);
             s.y_m.push(x[POSE + 1]);
             s.theta_rad.push(x[POSE + 2]);
+            for (col, r) in s.wheel_rad_s.iter_mut().zip(&self.rates) {
+                col.push(*r);
+            }
             for i in 0..n {
-                s.wheel_rad_s[i].push(self.rates[i]);
                 s.torque_nm[i].push(self.wheel_torque[i]);
                 s.current_a[i].push(x[CURRENT + i]);
                 rec.duty[i].push(self.duty[i]);
+            }
+            if let Some(g) = rec.gear_ratio {
+                for (col, r) in s.motor_speed_rad_s.iter_mut().zip(&self.motor_rates) {
+                    col.push(g * r);
+                }
             }
             s.power_w.push(bus_v * bus_current);
             rec.bus_current_a.push(bus_current);
@@ -579,11 +606,11 @@ pub fn run_watched(
         ReferenceKind::Profiled => trajectory.clone(),
         ReferenceKind::Step => trajectory.step_reference(),
     };
-    let n = robot.wheel_count();
-    let motors: Vec<Motor> = robot
-        .wheels
-        .iter()
-        .map(|w| Motor::new(&robot.motor, w.radius_m, d.sign_speed_m_s))
+    let n = robot.motor_count();
+    let wheels = robot.wheel_count();
+    let radius = |k: usize| robot.wheels[robot.motors[k].wheels[0]].radius_m;
+    let motors: Vec<Motor> = (0..n)
+        .map(|k| Motor::new(&robot.motor, radius(k), d.sign_speed_m_s))
         .collect();
     let mut model = Model {
         platform: Platform::new(robot, friction_used, d.sign_speed_m_s),
@@ -596,11 +623,7 @@ pub fn run_watched(
         },
         supply: Supply::new(&d.supply, options.supply_v),
         reference: &reference,
-        idle_rad_s: robot
-            .wheels
-            .iter()
-            .map(|w| d.sign_speed_m_s / w.radius_m)
-            .collect(),
+        idle_rad_s: (0..n).map(|k| d.sign_speed_m_s / radius(k)).collect(),
         probe: false,
         n,
         ref_t_s: f64::NAN,
@@ -610,10 +633,11 @@ pub fn run_watched(
         ref_next: 0,
         reset_first: vec![0.0; n],
         accel_body: [0.0; 2],
-        rates: vec![0.0; n],
+        rates: vec![0.0; wheels],
+        friction_torque: vec![0.0; wheels],
+        normals: vec![0.0; wheels],
+        motor_rates: vec![0.0; n],
         wheel_torque: vec![0.0; n],
-        friction_torque: vec![0.0; n],
-        normals: vec![0.0; n],
         duty: vec![0.0; n],
         bus_part: vec![0.0; n],
         record: None,
@@ -628,9 +652,16 @@ pub fn run_watched(
     // The output grid is the quasi-static one: t_k = k / sample_hz, and the end time.
     let ref_cols = reference.sample_columns(options.sample_hz);
     let len = ref_cols.len();
+    let gear_ratio = (robot.motor.gear_ratio != 1.0).then_some(robot.motor.gear_ratio);
+    let mut series = Series::with_capacity(wheels, n, len);
+    series.motors = robot.motors.clone();
+    if gear_ratio.is_some() {
+        series.motor_speed_rad_s = (0..n).map(|_| Vec::with_capacity(len)).collect();
+    }
     let mut rec = Recorder {
-        series: Series::with_capacity(n, len),
+        series,
         duty: (0..n).map(|_| Vec::with_capacity(len)).collect(),
+        gear_ratio,
         ..Recorder::default()
     };
     rec.bus_current_a.reserve(len);
@@ -695,6 +726,7 @@ pub fn run_watched(
         u_v,
         limited_samples,
         overloaded_samples,
+        gear_ratio: _,
     } = rec;
     series.reference = Some(Reference {
         x_ref_m: ref_cols.x_m,
@@ -734,6 +766,7 @@ pub fn run_watched(
         nominal_mean_power_w: options.supply_v * mean_abs_total,
         mean_bus_current_a: time_mean(&bus_current_a),
         peak_bus_current_a: bus_current_a.iter().fold(0.0, |m, v| f64::max(m, v.abs())),
+        peak_input_power_w: series.power_w.iter().copied().fold(0.0, f64::max),
         min_bus_v: series
             .reference
             .as_ref()

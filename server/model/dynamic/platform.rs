@@ -10,9 +10,14 @@
 //!
 //! A skid-steer robot (rank H = 2) cannot produce every twist: the unreachable direction
 //! n₀ (vy for four conventional wheels) is held at zero by the ground, a constraint force
-//! along n₀ that does no work. The body then moves on the subspace S = n₀⊥ and
-//! `q̈ = P (Pᵀ M_eff P)⁻¹ Pᵀ Q` with P a basis of S, computed once as
-//! `Π (Π M_eff Π + n₀ n₀ᵀ)⁻¹ Π`, Π = I − n₀ n₀ᵀ. For holonomic robots this is M_eff⁻¹.
+//! along n₀ that does no work. Motor groups whose wheels would need different speeds
+//! block more directions the same way (MODEL.md 1: the rigid coupling φ̇_i = φ̇_k), held by
+//! the chain. The body then moves on the subspace S of drivable twists (`Robot::reach`,
+//! the projection Π onto it) and `q̈ = P (Pᵀ M_eff P)⁻¹ Pᵀ Q` with P a basis of S, computed
+//! once as `Π (Π M_eff Π + (I − Π))⁻¹ Π`. For holonomic robots this is M_eff⁻¹.
+//!
+//! A motor k drives its wheels at one speed φ̇_k = h_k · q̇ (its first wheel's row; all its
+//! wheels' rows agree on S), so its torque enters as `h_k τ_k`: the `Hᵀ τ` above, by group.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -47,6 +52,8 @@ pub struct Platform {
     /// q̈ = accel_map · Q (the constrained inverse of the inertia).
     pub accel_map: Matrix3<f64>,
     pub h_rows: Vec<[f64; 3]>,
+    /// Row of H of each motor (MODEL.md 1).
+    pub motor_rows: Vec<[f64; 3]>,
     pub radii_m: Vec<f64>,
     pub friction: Friction,
 }
@@ -63,18 +70,11 @@ impl Platform {
             let h = Vector3::from(*row);
             inertia += robot.wheel_inertia_kgm2(i) * h * h.transpose();
         }
-        let accel_map = if kin.rank >= 3 {
+        let accel_map = if robot.motion_rank >= 3 {
             inertia.try_inverse().expect("M_eff is positive definite")
         } else {
-            // The unreachable direction: the right singular vector of H with the smallest
-            // singular value.
-            let svd = kin.h.clone().svd(false, true);
-            let v_t = svd.v_t.expect("requested V");
-            let smallest = svd.singular_values.imin();
-            let n0 = Vector3::new(v_t[(smallest, 0)], v_t[(smallest, 1)], v_t[(smallest, 2)])
-                .normalize();
-            let pi = Matrix3::identity() - n0 * n0.transpose();
-            let b = pi * inertia * pi + n0 * n0.transpose();
+            let pi = robot.reach;
+            let b = pi * inertia * pi + (Matrix3::identity() - pi);
             pi * b.try_inverse().expect("reduced inertia is invertible") * pi
         };
         let friction = match friction {
@@ -107,6 +107,9 @@ impl Platform {
             inertia,
             accel_map,
             h_rows: kin.h_rows.clone(),
+            motor_rows: (0..robot.motor_count())
+                .map(|k| robot.motor_row(k))
+                .collect(),
             radii_m: robot.wheels.iter().map(|w| w.radius_m).collect(),
             friction,
         }
