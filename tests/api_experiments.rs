@@ -173,7 +173,12 @@ async fn quoted_fields_with_delimiters_inside_round_trip() {
         )
     });
     let answer = app
-        .upload_csv(&file, "columns=%7B%22M2%22%3A%22M2%2C%20left%20(A)%22%7D")
+        // A mapping that names a current names them all (issue 12: a partial mapping
+        // maps only what it names).
+        .upload_csv(
+            &file,
+            "columns=%7B%22M1%22%3A%22M1%20(A)%22%2C%22M2%22%3A%22M2%2C%20left%20(A)%22%7D",
+        )
         .await;
     let body = assert_round_trip(&app, &answer, 2, "quoted").await;
     assert_eq!(body["columns"]["M2"], "M2, left (A)");

@@ -96,6 +96,7 @@ fn the_mapping_and_units_can_be_overridden() {
         ),
         time_unit: Some(TimeUnit::Ms),
         current_unit: Some(CurrentUnit::MA),
+        ..LogOptions::default()
     };
     let log = parse_log(
         "stamp,left front,other\n0,100,1\n10,200,2\n".as_bytes(),
@@ -181,4 +182,327 @@ fn current_columns_named_in_other_languages_are_motors() {
     assert_eq!(log.columns["M1"], "courant moteur 1 (A)");
     assert_eq!(log.columns["voltage"], "Spannung (V)");
     assert!(!log.columns.contains_key("M2"), "{:?}", log.columns);
+}
+
+// ---- Real labs' shapes (issue 12): header rows, logger names, units that are not currents.
+
+use omnisim::analysis::csvlog::preview_log;
+
+fn fixture(name: &str) -> String {
+    let path = format!("{}/tests/data/logs/{name}", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// The file's cells by a plain split (no parser): rows after `skip` lines, column `k`.
+fn cells(text: &str, delimiter: char, skip: usize, k: usize) -> Vec<f64> {
+    text.lines()
+        .skip(skip)
+        .map(|l| l.trim_end_matches('\r').split(delimiter).nth(k).unwrap())
+        .map(|c| c.parse::<f64>().unwrap())
+        .collect()
+}
+
+fn extra<'a>(log: &'a ParsedLog, header: &str) -> &'a [f64] {
+    &log.extras
+        .iter()
+        .find(|(h, _)| h == header)
+        .unwrap_or_else(|| {
+            panic!(
+                "no kept column {header}: {:?}",
+                log.extras.iter().map(|e| &e.0).collect::<Vec<_>>()
+            )
+        })
+        .1
+}
+
+#[test]
+fn three_header_rows_with_a_units_row_short_names_and_trailing_semicolons() {
+    let text = fixture("omni3-three-header-rows.csv");
+    let log = parse(&text);
+    assert_eq!(log.delimiter, ';');
+    assert_eq!(log.header_rows.len(), 3, "{:?}", log.header_rows);
+    assert_eq!(log.header_rows[1][0], "ms");
+    assert_eq!(log.columns["time"], "time");
+    assert_eq!(log.columns["M1"], "1st motor current");
+    assert_eq!(log.columns["M2"], "2nd motor current");
+    assert_eq!(log.columns["M3"], "3rd motor current");
+    assert_eq!(log.motors.len(), 3, "{:?}", log.columns);
+    assert!(
+        log.total_a.is_none() && log.voltage_v.is_none(),
+        "{:?}",
+        log.columns
+    );
+    assert_eq!(log.time_unit, Some(TimeUnit::Ms));
+    assert_eq!(log.current_unit, Some(CurrentUnit::A));
+    assert_eq!(log.samples(), 300);
+    // Values against the file's own cells (time in ms → s).
+    let t_ms = cells(&text, ';', 3, 0);
+    for (a, b) in log.time_s.iter().zip(&t_ms) {
+        assert!((a - b * 1e-3).abs() < 1e-12);
+    }
+    assert_eq!(motor(&log, 2), cells(&text, ';', 3, 17).as_slice());
+    // Every other column is kept, in its own unit, under its long name.
+    assert_eq!(
+        log.extras.len(),
+        15,
+        "{:?}",
+        log.extras.iter().map(|e| &e.0).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        extra(&log, "x set speed"),
+        cells(&text, ';', 3, 1).as_slice()
+    );
+    assert_eq!(extra(&log, "heading"), cells(&text, ';', 3, 15).as_slice());
+    let info = &log.column_info;
+    assert_eq!(info.len(), 19);
+    assert_eq!(info[1].unit.as_deref(), Some("m/s"));
+    assert_eq!(info[1].aliases, ["xsetspeed"]);
+    assert_eq!(info[10].unit.as_deref(), Some("ticks"));
+    assert_eq!(info[16].unit.as_deref(), Some("A"));
+    assert_eq!(info[16].role.as_deref(), Some("M1"));
+    assert_eq!(info[4].role, None, "a set-point is never a current");
+    assert!(
+        !log.warnings.iter().any(|w| w.contains("no unit")),
+        "{:?}",
+        log.warnings
+    );
+}
+
+#[test]
+fn short_names_and_a_unitless_millisecond_clock_are_read_as_ms_with_a_warning() {
+    let text = fixture("omni3-short-names-ms-no-unit.csv");
+    let log = parse(&text);
+    assert_eq!(log.columns["M1"], "m1cur");
+    assert_eq!(log.columns["M3"], "m3cur");
+    assert_eq!(log.motors.len(), 3, "{:?}", log.columns);
+    assert_eq!(log.time_unit, Some(TimeUnit::Ms));
+    assert!(
+        log.warnings.iter().any(|w| w.contains("milliseconds")),
+        "{:?}",
+        log.warnings
+    );
+    // ~30 Hz: a step of 33.3 ms, 300 samples ≈ 10 s.
+    assert!(
+        (log.duration_s() - 299.0 * 0.0334).abs() < 0.05,
+        "{}",
+        log.duration_s()
+    );
+    for set_point in ["m1setspeed", "m1speed", "xsetspeed", "setvel", "m1ticks"] {
+        assert!(
+            log.extras.iter().any(|(h, _)| h == set_point),
+            "{set_point} not kept"
+        );
+    }
+    // A step of 0.1 s is seconds; a step of 1 (a sample index?) stays seconds too.
+    let log = parse("t,m1cur\n0,1\n0.1,2\n0.2,3\n");
+    assert_eq!(log.time_unit, None);
+    assert!((log.duration_s() - 0.2).abs() < 1e-12);
+}
+
+#[test]
+fn two_motor_currents_named_by_side_with_an_epoch_clock() {
+    let text = fixture("skid-curL-curR-epoch.csv");
+    let log = parse(&text);
+    assert_eq!(log.columns["M1"], "curL");
+    assert_eq!(log.columns["M2"], "curR");
+    assert_eq!(log.motors.len(), 2, "{:?}", log.columns);
+    assert_eq!(log.motor_labels[&1], "left");
+    assert_eq!(log.motor_labels[&2], "right");
+    assert_eq!(log.samples(), 3600);
+    assert!(log.time_s[0] > 1.7e9, "epoch seconds stay seconds");
+    assert!(
+        (log.duration_s() - 3599.0 / 6.0).abs() < 1.0,
+        "{}",
+        log.duration_s()
+    );
+    assert_eq!(extra(&log, "velL"), cells(&text, ',', 1, 3).as_slice());
+    assert_eq!(motor(&log, 2), cells(&text, ',', 1, 2).as_slice());
+}
+
+#[test]
+fn logger_names_of_currents_are_recognised_and_set_points_never_are() {
+    for (header, n) in [
+        ("m1cur", 1),
+        ("m3cur", 3),
+        ("curL", 1),
+        ("curR", 2),
+        ("cur_left", 1),
+        ("cur_right", 2),
+        ("current left", 1),
+        ("I_M1", 1),
+        ("I_M4", 4),
+        ("motor current 1", 1),
+        ("motor current 6", 6),
+        ("1st motor current", 1),
+        ("2nd motor current", 2),
+        ("3rd motor current", 3),
+        ("MotorCurrent2", 2),
+        ("iFrontLeft", 1),
+        ("I_rr", 4),
+    ] {
+        let log = parse(&format!("time,{header}\n0,1\n0.1,2\n"));
+        assert_eq!(
+            log.columns.get(&format!("M{n}")).map(String::as_str),
+            Some(header),
+            "{header}: {:?}",
+            log.columns
+        );
+    }
+    for header in [
+        "m1setcur",
+        "m1setspeed",
+        "m1speed",
+        "velL",
+        "vel_left",
+        "xsetspeed",
+        "setvel",
+        "motor 1 speed",
+        "1st motor set speed",
+        "m1ticks",
+        "M1 rpm",
+        "m1pwm",
+        "enc1",
+        "target current 1",
+        "I1 ref",
+        "current_cmd_2",
+    ] {
+        let e = error(&format!("time,{header}\n0,1\n0.1,2\n"));
+        assert!(e.message.contains("no current column"), "{header}: {e}");
+    }
+}
+
+#[test]
+fn a_unit_that_is_not_a_current_is_never_a_current_whatever_the_name() {
+    let log = parse("t;I1;I2;I3;M4;I5\ns;A;m/s;rad/s;ticks;mA\n0;1;2;3;4;5\n0.1;1;2;3;4;5\n");
+    assert_eq!(
+        log.columns.keys().collect::<Vec<_>>(),
+        ["M1", "M5", "time"],
+        "{:?}",
+        log.columns
+    );
+    assert_eq!(motor(&log, 5), [0.005, 0.005]);
+    // In brackets too, and a `V` column is the voltage, not a motor.
+    let log = parse("t [s],I1 [A],I2 [deg],M3 [V]\n0,1,2,12\n1,1,2,12\n");
+    assert_eq!(log.motors.len(), 1, "{:?}", log.columns);
+    assert!(!log.columns.contains_key("M3"), "{:?}", log.columns);
+}
+
+#[test]
+fn a_partial_mapping_maps_only_what_it_names_by_long_or_short_name() {
+    let text = fixture("omni3-three-header-rows.csv");
+    let only = |pairs: &[(&str, &str)]| LogOptions {
+        columns: Some(
+            pairs
+                .iter()
+                .map(|(r, h)| (r.to_string(), h.to_string()))
+                .collect(),
+        ),
+        ..LogOptions::default()
+    };
+    // Short names are accepted as well as long ones; the detected M2, M3 are not added.
+    let log = parse_log(text.as_bytes(), &only(&[("M1", "m2cur")])).unwrap();
+    assert_eq!(log.motors.len(), 1, "{:?}", log.columns);
+    assert_eq!(log.columns["M1"], "2nd motor current");
+    assert_eq!(log.columns["time"], "time", "time still detected");
+    assert_eq!(motor(&log, 1), cells(&text, ';', 3, 17).as_slice());
+    let log = parse_log(
+        text.as_bytes(),
+        &only(&[("M1", "1st motor current"), ("M2", "m3cur")]),
+    )
+    .unwrap();
+    assert_eq!(log.motors.len(), 2, "{:?}", log.columns);
+    // A column mapped away from detection is kept as an extra (not lost).
+    assert!(log.extras.iter().any(|(h, _)| h == "2nd motor current"));
+}
+
+#[test]
+fn a_file_without_a_current_column_previews_with_its_headers_units_and_rows() {
+    let text = "time;speed;angle\nms;m/s;deg\n0;0.1;3\n33;0.2;4\n66;0.3;5\n";
+    let e = error(text);
+    assert!(e.message.contains("no current column"), "{e}");
+    let log = preview_log(text.as_bytes(), &LogOptions::default()).unwrap();
+    let unmapped = log.unmapped.as_ref().expect("unmapped");
+    assert!(unmapped.message.contains("no current column"), "{unmapped}");
+    assert_eq!(log.columns["time"], "time");
+    assert_eq!(log.header_rows.len(), 2);
+    assert_eq!(log.column_info[1].unit.as_deref(), Some("m/s"));
+    assert_eq!(log.first_rows.len(), 3);
+    assert_eq!(log.first_rows[1], ["33", "0.2", "4"]);
+    assert_eq!(log.samples(), 0);
+    // A bad cell is still the error it is.
+    let bad = "time;cur1\n0;1\n1;x\n";
+    let e = preview_log(bad.as_bytes(), &LogOptions::default()).unwrap_err();
+    assert_eq!((e.line, e.column), (3, Some(2)));
+}
+
+#[test]
+fn header_rows_and_skip_rows_options() {
+    // A preamble of two lines and a header of two name rows: said by hand.
+    let text = "logger v2\nsession 7, 2 rows of names\nTime;Strom links;Strom rechts\nt;I1;I2\n0;1;2\n1;3;4\n";
+    let options = LogOptions {
+        skip_rows: Some(2),
+        header_rows: Some(2),
+        ..LogOptions::default()
+    };
+    let log = parse_log(text.as_bytes(), &options).unwrap();
+    assert_eq!(log.header_rows.len(), 2);
+    assert_eq!(log.samples(), 2);
+    assert_eq!(log.columns["M1"], "Strom links");
+    assert_eq!(log.columns["M2"], "Strom rechts");
+    // Without the options, the second names row is detected as such too.
+    let log = parse("Time;Strom links;Strom rechts\nt;I1;I2\n0;1;2\n1;3;4\n");
+    assert_eq!(log.header_rows.len(), 2);
+    assert_eq!(log.samples(), 2);
+    // header_rows = 0: no header at all.
+    let log = parse_log(
+        "0,1,2\n1,3,4\n".as_bytes(),
+        &LogOptions {
+            header_rows: Some(0),
+            ..LogOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(log.motors.len(), 2);
+    // More header rows than the file has: a line-located error.
+    let e = parse_log(
+        "t,I1\n0,1\n".as_bytes(),
+        &LogOptions {
+            header_rows: Some(5),
+            ..LogOptions::default()
+        },
+    )
+    .unwrap_err();
+    assert!(e.line >= 1 && e.message.contains("header_rows"), "{e}");
+}
+
+#[test]
+fn any_number_of_channels_with_a_total_and_a_voltage() {
+    for n in [2usize, 3, 4, 6, 8] {
+        let mut text = String::from("t [s]");
+        for m in 1..=n {
+            text.push_str(&format!(",I{m} [A]"));
+        }
+        text.push_str(",I_total [A],U_bat [V]\n");
+        for k in 0..5 {
+            text.push_str(&format!("{}", k as f64 * 0.01));
+            for m in 1..=n {
+                text.push_str(&format!(",{}", (m * 10 + k) as f64 / 100.0));
+            }
+            text.push_str(&format!(",{},12.{k}\n", n + k));
+        }
+        let log = parse(&text);
+        assert_eq!(log.motors.len(), n, "{n}: {:?}", log.columns);
+        assert_eq!(motor(&log, n)[4], (n * 10 + 4) as f64 / 100.0);
+        assert_eq!(log.total_a.as_ref().unwrap()[0], n as f64);
+        assert_eq!(log.voltage_v.as_ref().unwrap()[2], 12.2);
+    }
+}
+
+#[test]
+fn the_current_unit_a_is_accepted_as_documented() {
+    let o: LogOptions = serde_json::from_str(r#"{"current_unit": "A"}"#).unwrap();
+    assert_eq!(o.current_unit, Some(CurrentUnit::A));
+    let o: LogOptions = serde_json::from_str(r#"{"current_unit": "mA"}"#).unwrap();
+    assert_eq!(o.current_unit, Some(CurrentUnit::MA));
+    assert!(serde_json::from_str::<LogOptions>(r#"{"current_unit": "kA"}"#).is_err());
 }

@@ -2,9 +2,16 @@
 //! verbatim but for the option checks (the reference is only called with valid options):
 //! the optimised `validate` must give the same result to the last bit, on the bench's kind
 //! of log and on every option path.
+//!
+//! Issue 12 added what the reference does not compute (the channel → motor pairing, the
+//! current sign, the offset's idle stretch): [`assert_same`] checks those on their own and
+//! compares the rest. A detected idle stretch is handed to the reference as the window it
+//! was given.
 
 use omnisim::analysis::csvlog::ParsedLog;
-use omnisim::analysis::validation::{Simulated, ValidationOptions, validate};
+use omnisim::analysis::validation::{
+    Matching, Simulated, ValidationOptions, ValidationResult, validate, validate_matched,
+};
 
 #[allow(dead_code, clippy::all)]
 mod reference {
@@ -434,6 +441,9 @@ mod reference {
             sim_sum += b.simulated_mean_abs_a;
             motors.push(MotorValidation {
                 motor: name.clone(),
+                channel: String::new(),
+                motors: Vec::new(),
+                current_sign: String::new(),
                 rmse_a: a.rmse_a,
                 mae_a: a.mae_a,
                 pearson: a.pearson,
@@ -486,6 +496,8 @@ mod reference {
             motors,
             total,
             options: *options,
+            current_sign: String::new(),
+            offset: None,
             warnings,
         })
     }
@@ -545,13 +557,64 @@ fn case(n: usize, dt: f64, lag_s: f64, t0_s: f64, jitter: bool, total_only: bool
     Case { t, sim, log }
 }
 
+/// The result without what the reference does not compute; the new parts checked here.
+fn comparable(mut new: ValidationResult) -> ValidationResult {
+    for m in &mut new.motors {
+        assert_eq!(m.current_sign, "signed", "these logs are signed");
+        assert_eq!(m.motors, std::slice::from_ref(&m.motor));
+        m.channel.clear();
+        m.motors.clear();
+        m.current_sign.clear();
+    }
+    new.current_sign.clear();
+    new.offset = None;
+    new.warnings.retain(|w| {
+        !w.starts_with("offset taken from")
+            && !w.contains("not in options.motor_map")
+            && !w.starts_with("remove_offset: the log has no idle stretch")
+            && !w.contains("holds samples where the simulated robot moves")
+    });
+    new
+}
+
 fn assert_same(case: &Case, options: &ValidationOptions) {
+    assert_same_matched(case, options, None);
+}
+
+fn assert_same_matched(case: &Case, options: &ValidationOptions, matching: Option<&Matching>) {
     let sim = Simulated {
         t_s: &case.t,
         current_a: &case.sim,
     };
-    let new = validate(&sim, &case.log, options).expect("a validation");
-    let old = reference::validate(&sim, &case.log, options).expect("a reference validation");
+    let new = match matching {
+        Some(m) => validate_matched(&sim, &case.log, options, m),
+        None => validate(&sim, &case.log, options),
+    }
+    .expect("a validation");
+    // The reference takes the offset from the stretch the validation found.
+    let mut given = *options;
+    if options.remove_offset {
+        match &new.offset {
+            Some(offset) => {
+                assert!(offset.samples >= 3 && offset.length_s > 0.0, "{offset:?}");
+                given.idle_window_s = Some(offset.window_s);
+            }
+            None => {
+                // No idle stretch: nothing removed, and said so.
+                assert!(options.idle_window_s.is_none());
+                assert!(
+                    new.warnings.iter().any(|w| w.contains("no idle stretch")),
+                    "{:?}",
+                    new.warnings
+                );
+                given.remove_offset = false;
+            }
+        }
+    }
+    let mut old = reference::validate(&sim, &case.log, &given).expect("a reference validation");
+    old.options = *options;
+    old.warnings.retain(|w| !w.contains("ignored"));
+    let new = comparable(new);
     // Debug prints every f64 exactly, and tells -0.0 from 0.0.
     assert_eq!(format!("{new:?}"), format!("{old:?}"), "{options:?}");
 }
@@ -596,7 +659,22 @@ fn the_optimised_validation_gives_the_reference_result_to_the_last_bit() {
 fn a_log_with_one_motor_more_than_the_run_gives_the_reference_result() {
     let mut c = case(8_000, 1e-3, 0.1, 0.0, false, false);
     c.sim.truncate(3);
-    assert_same(&c, &ValidationOptions::default());
+    // Issue 12: an unmatched channel is an error without a map, and the map pairs the rest.
+    let sim = Simulated {
+        t_s: &c.t,
+        current_a: &c.sim,
+    };
+    let e = validate(&sim, &c.log, &ValidationOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("M4"), "{e}");
+    let map = Matching {
+        motor_names: vec!["M1".into(), "M2".into(), "M3".into()],
+        motor_map: Some(
+            (1..=3)
+                .map(|k| (format!("M{k}"), vec![format!("M{k}")]))
+                .collect(),
+        ),
+    };
+    assert_same_matched(&c, &ValidationOptions::default(), Some(&map));
 }
 
 #[test]
@@ -604,7 +682,13 @@ fn a_constant_channel_warns_as_the_reference_does() {
     let mut c = case(8_000, 1e-3, 0.1, 0.0, false, false);
     c.log.motors[1].1.iter_mut().for_each(|v| *v = 0.5);
     c.sim[2].iter_mut().for_each(|v| *v = -0.25);
-    assert_same(&c, &ValidationOptions::default());
+    // A constant 0.5 A against a reversing simulation looks like a |I| sensor to `auto`
+    // (issue 12): the reference compares as signed.
+    let signed = ValidationOptions {
+        current_sign: omnisim::analysis::validation::CurrentSign::Signed,
+        ..ValidationOptions::default()
+    };
+    assert_same(&c, &signed);
 }
 
 #[test]

@@ -1,8 +1,13 @@
 //! Measured current logs (MODEL.md section 7): a streaming parser for the CSV files
 //! people really have. Header names with units (`time_s`, `t [ms]`, `I1 [mA]`, `M3 (A)`,
 //! `current_total`), comma, semicolon or tab delimiters, decimal commas, a UTF-8 BOM,
-//! CRLF, quoted fields, trailing empty columns, comment lines (`#`, `//`), a preamble
-//! before the header, `hh:mm:ss.fff` time stamps, and files without a header row.
+//! CRLF, quoted fields, trailing empty columns and trailing delimiters, comment lines
+//! (`#`, `//`), a preamble before the header, `hh:mm:ss.fff` time stamps, files without a
+//! header row, and several header rows (names, a units row such as `ms;m/s;A`, short names).
+//!
+//! Detection never lies (MODEL.md 7): a column whose unit is not a current, or whose name
+//! says set-point, speed, position, ticks, …, is never a current; the other numeric columns
+//! are kept as they are (`ParsedLog::extras`) so a run can take its motion from them.
 //!
 //! The file is read line by line and only the parsed columns are kept (8 bytes a cell).
 //! Quoted fields may hold delimiters but not line breaks.
@@ -46,6 +51,7 @@ impl TimeUnit {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CurrentUnit {
+    #[serde(rename = "A", alias = "a")]
     A,
     #[serde(rename = "mA", alias = "ma")]
     MA,
@@ -62,6 +68,13 @@ pub struct LogOptions {
     pub time_unit: Option<TimeUnit>,
     #[serde(default)]
     pub current_unit: Option<CurrentUnit>,
+    /// How many rows make the header (names, then a units row and/or more names);
+    /// default: detected. 0 = no header row.
+    #[serde(default)]
+    pub header_rows: Option<usize>,
+    /// Lines at the top of the file to skip before anything else (a preamble).
+    #[serde(default)]
+    pub skip_rows: Option<usize>,
 }
 
 /// What a column holds.
@@ -102,6 +115,20 @@ impl Role {
     }
 }
 
+/// One column of the file as read: its names in every header row, its unit, its role.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ColumnInfo {
+    /// The name in the first header row (the key of `columns` and `extras`).
+    pub header: String,
+    /// Names of the further header rows (short names), when any.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub aliases: Vec<String>,
+    /// The unit as written (units row first, then the header), e.g. `ms`, `A`, `rad/s`.
+    pub unit: Option<String>,
+    /// `time`, `M1`.., `total`, `voltage`, or null for a column kept as it is.
+    pub role: Option<String>,
+}
+
 /// A parsed log in SI units.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct ParsedLog {
@@ -117,6 +144,20 @@ pub struct ParsedLog {
     pub delimiter: char,
     pub decimal_comma: bool,
     pub warnings: Vec<String>,
+    /// Every header row as split (names, units, short names), in file order.
+    pub header_rows: Vec<Vec<String>>,
+    /// Every column of the file, in file order.
+    pub column_info: Vec<ColumnInfo>,
+    /// Motor number → the side it was named by (`left`, `right`, `front_left`, …).
+    pub motor_labels: BTreeMap<usize, String>,
+    /// The numeric columns that are not a role, by header, in the file's own unit
+    /// (NaN for an empty cell).
+    pub extras: Vec<(String, Vec<f64>)>,
+    /// The first data rows as text, for a preview.
+    pub first_rows: Vec<Vec<String>>,
+    /// Set by [`preview_log`] when the columns could not be mapped (no time or no
+    /// current column): the log has no samples, the rest is filled.
+    pub unmapped: Option<CsvError>,
 }
 
 impl ParsedLog {
@@ -267,33 +308,357 @@ fn parse_clock(cell: &str) -> Option<f64> {
     Some(total)
 }
 
-/// Lowercase, the unit cut off: (`"I1 [mA]"` → (`"i1"`, Some("ma"))).
+/// The header with its unit cut off, case kept: (`"I1 [mA]"` → (`"I1"`, Some("ma"))); the
+/// unit is lowercase.
 fn split_unit(header: &str) -> (String, Option<String>) {
-    let h = header.trim().trim_start_matches('\u{feff}').to_lowercase();
+    let h = header.trim().trim_start_matches('\u{feff}');
     for (open, close) in [('[', ']'), ('(', ')'), ('{', '}')] {
         if let (Some(a), Some(b)) = (h.rfind(open), h.rfind(close))
             && a < b
         {
-            let unit = h[a + 1..b].trim().to_string();
+            let unit = h[a + 1..b].trim().to_lowercase();
             let name = format!("{}{}", &h[..a], &h[b + 1..]);
             return (name.trim().to_string(), Some(unit));
         }
     }
     for sep in ['_', ' ', '/'] {
         if let Some(a) = h.rfind(sep) {
-            let tail = &h[a + 1..];
-            if ["s", "ms", "us", "µs", "a", "ma", "v", "mv", "sec", "msec"].contains(&tail) && a > 0
+            let tail = h[a + 1..].to_lowercase();
+            if ["s", "ms", "us", "µs", "a", "ma", "v", "mv", "sec", "msec"].contains(&tail.as_str())
+                && a > 0
             {
-                return (h[..a].trim().to_string(), Some(tail.to_string()));
+                return (h[..a].trim().to_string(), Some(tail));
             }
         }
     }
-    (h, None)
+    (h.to_string(), None)
 }
 
-/// Detects a column's role from its name (without unit).
-fn detect_role(name: &str, unit: Option<&str>) -> Option<Role> {
-    let compact: String = name.chars().filter(|c| c.is_alphanumeric()).collect();
+/// What a unit measures, with the factor to SI for time, current and voltage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum UnitKind {
+    Time(TimeUnit),
+    Current(f64),
+    Voltage(f64),
+    /// A known unit of something that is not a time, a current or a voltage.
+    Other,
+    /// Not a unit this parser knows.
+    Unknown,
+}
+
+/// A unit cell as written (`[A]`, `ms`, `m/s`) in the lowercase form without brackets.
+fn normalise_unit(cell: &str) -> String {
+    let mut u = cell.trim();
+    for (open, close) in [('[', ']'), ('(', ')'), ('{', '}')] {
+        if u.starts_with(open) && u.ends_with(close) && u.len() >= 2 {
+            u = u[open.len_utf8()..u.len() - close.len_utf8()].trim();
+        }
+    }
+    u.to_lowercase()
+        .chars()
+        .filter(|c| !c.is_whitespace())
+        .collect()
+}
+
+fn unit_kind(unit: &str) -> UnitKind {
+    let u = normalise_unit(unit);
+    match u.as_str() {
+        "s" | "sec" | "secs" | "second" | "seconds" => UnitKind::Time(TimeUnit::S),
+        "ms" | "msec" | "millis" | "milliseconds" => UnitKind::Time(TimeUnit::Ms),
+        "us" | "µs" | "μs" | "usec" | "microseconds" => UnitKind::Time(TimeUnit::Us),
+        "a" | "amp" | "amps" | "ampere" => UnitKind::Current(1.0),
+        "ma" => UnitKind::Current(1e-3),
+        "µa" | "μa" | "ua" => UnitKind::Current(1e-6),
+        "v" | "volt" | "volts" => UnitKind::Voltage(1.0),
+        "mv" => UnitKind::Voltage(1e-3),
+        "m/s" | "mm/s" | "cm/s" | "km/h" | "m/s2" | "m/s^2" | "m/s²" | "rad" | "rad/s"
+        | "rad/s2" | "rad/s^2" | "rad/s²" | "deg" | "°" | "deg/s" | "°/s" | "degree"
+        | "degrees" | "rpm" | "1/min" | "rps" | "hz" | "khz" | "tick" | "ticks" | "count"
+        | "counts" | "cnt" | "inc" | "pulses" | "pix" | "px" | "pixel" | "pixels" | "m" | "mm"
+        | "cm" | "km" | "n" | "nm" | "n·m" | "n*m" | "n.m" | "mnm" | "w" | "mw" | "kw" | "kg"
+        | "g" | "°c" | "degc" | "k" | "%" | "ah" | "mah" | "wh" | "j" | "pwm" | "bool" | "-"
+        | "bit" | "bits" | "lsb" | "raw" | "adc" | "1" | "rev" | "revs" | "m/min" => {
+            UnitKind::Other
+        }
+        _ => UnitKind::Unknown,
+    }
+}
+
+/// A units row: every non-empty cell a known unit, at least one of them, no number.
+fn is_units_row(cells: &[String]) -> bool {
+    let filled: Vec<&String> = cells.iter().filter(|c| !c.is_empty()).collect();
+    !filled.is_empty()
+        && filled.iter().all(|c| {
+            unit_kind(c) != UnitKind::Unknown
+                && (c.as_str() == "1" || parse_number(c, false).is_none())
+        })
+        && filled
+            .iter()
+            .any(|c| c.as_str() != "1" && c.as_str() != "-")
+}
+
+/// A further row of names: text in at least half the cells and no number at all.
+fn is_names_row(cells: &[String]) -> bool {
+    let filled = cells.iter().filter(|c| !c.is_empty()).count();
+    filled * 2 >= cells.len()
+        && filled > 0
+        && cells
+            .iter()
+            .filter(|c| !c.is_empty())
+            .all(|c| parse_number(c, true).is_none() && parse_clock(c).is_none())
+}
+
+/// Words of a header: split on punctuation, camelCase and letter/digit boundaries,
+/// lowercase (`curL` → cur, l; `1st motor current` → 1, st, motor, current).
+fn words(name: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut word = String::new();
+    let mut prev: Option<char> = None;
+    for c in name.chars() {
+        if !c.is_alphanumeric() {
+            if !word.is_empty() {
+                out.push(std::mem::take(&mut word));
+            }
+            prev = None;
+            continue;
+        }
+        if let Some(p) = prev {
+            let boundary = (p.is_lowercase() && c.is_uppercase())
+                || (p.is_ascii_digit() != c.is_ascii_digit());
+            if boundary && !word.is_empty() {
+                out.push(std::mem::take(&mut word));
+            }
+        }
+        word.extend(c.to_lowercase());
+        prev = Some(c);
+    }
+    if !word.is_empty() {
+        out.push(word);
+    }
+    out
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Word {
+    Current,
+    Motor,
+    /// A motor-like word that names a current only with a current unit (`ch1`, `wheel 2`).
+    WeakMotor,
+    Side(Side),
+    Total,
+    Filler,
+    Ordinal,
+    /// A word of something that is not a measured current (set-point, speed, position, …).
+    Exclude,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Side {
+    Left,
+    Right,
+    Front,
+    Rear,
+    FrontLeft,
+    FrontRight,
+    RearLeft,
+    RearRight,
+}
+
+const VOCABULARY: &[(&str, Word)] = &[
+    ("cur", Word::Current),
+    ("curr", Word::Current),
+    ("current", Word::Current),
+    ("currents", Word::Current),
+    ("i", Word::Current),
+    ("amp", Word::Current),
+    ("amps", Word::Current),
+    ("ampere", Word::Current),
+    ("strom", Word::Current),
+    ("corriente", Word::Current),
+    ("courant", Word::Current),
+    ("corrente", Word::Current),
+    ("stroom", Word::Current),
+    ("prad", Word::Current),
+    ("prąd", Word::Current),
+    ("a", Word::WeakMotor),
+    ("m", Word::Motor),
+    ("mot", Word::Motor),
+    ("motor", Word::Motor),
+    ("mtr", Word::Motor),
+    ("moteur", Word::Motor),
+    ("motore", Word::Motor),
+    ("drive", Word::Motor),
+    ("ch", Word::WeakMotor),
+    ("chan", Word::WeakMotor),
+    ("channel", Word::WeakMotor),
+    ("kanal", Word::WeakMotor),
+    ("wheel", Word::WeakMotor),
+    ("w", Word::WeakMotor),
+    ("l", Word::Side(Side::Left)),
+    ("r", Word::Side(Side::Right)),
+    ("left", Word::Side(Side::Left)),
+    ("right", Word::Side(Side::Right)),
+    ("links", Word::Side(Side::Left)),
+    ("rechts", Word::Side(Side::Right)),
+    ("front", Word::Side(Side::Front)),
+    ("rear", Word::Side(Side::Rear)),
+    ("back", Word::Side(Side::Rear)),
+    ("fl", Word::Side(Side::FrontLeft)),
+    ("lf", Word::Side(Side::FrontLeft)),
+    ("fr", Word::Side(Side::FrontRight)),
+    ("rf", Word::Side(Side::FrontRight)),
+    ("rl", Word::Side(Side::RearLeft)),
+    ("bl", Word::Side(Side::RearLeft)),
+    ("lr", Word::Side(Side::RearLeft)),
+    ("lb", Word::Side(Side::RearLeft)),
+    ("rr", Word::Side(Side::RearRight)),
+    ("br", Word::Side(Side::RearRight)),
+    ("rb", Word::Side(Side::RearRight)),
+    ("total", Word::Total),
+    ("tot", Word::Total),
+    ("sum", Word::Total),
+    ("bus", Word::Total),
+    ("bat", Word::Total),
+    ("batt", Word::Total),
+    ("battery", Word::Total),
+    ("supply", Word::Total),
+    ("overall", Word::Total),
+    ("robot", Word::Total),
+    ("all", Word::Total),
+    ("st", Word::Ordinal),
+    ("nd", Word::Ordinal),
+    ("rd", Word::Ordinal),
+    ("th", Word::Ordinal),
+    ("of", Word::Filler),
+    ("no", Word::Filler),
+    ("nr", Word::Filler),
+    ("num", Word::Filler),
+    ("number", Word::Filler),
+    ("the", Word::Filler),
+    ("measured", Word::Filler),
+    ("meas", Word::Filler),
+    ("actual", Word::Filler),
+    ("act", Word::Filler),
+    ("ist", Word::Filler),
+    ("filtered", Word::Filler),
+    ("filt", Word::Filler),
+    ("sensor", Word::Filler),
+    ("hall", Word::Filler),
+    ("value", Word::Filler),
+    ("val", Word::Filler),
+    ("de", Word::Filler),
+    ("del", Word::Filler),
+    ("set", Word::Exclude),
+    ("setpoint", Word::Exclude),
+    ("sp", Word::Exclude),
+    ("soll", Word::Exclude),
+    ("target", Word::Exclude),
+    ("tgt", Word::Exclude),
+    ("goal", Word::Exclude),
+    ("cmd", Word::Exclude),
+    ("command", Word::Exclude),
+    ("commanded", Word::Exclude),
+    ("ref", Word::Exclude),
+    ("reference", Word::Exclude),
+    ("des", Word::Exclude),
+    ("desired", Word::Exclude),
+    ("demand", Word::Exclude),
+    ("req", Word::Exclude),
+    ("request", Word::Exclude),
+    ("limit", Word::Exclude),
+    ("lim", Word::Exclude),
+    ("max", Word::Exclude),
+    ("min", Word::Exclude),
+    ("vel", Word::Exclude),
+    ("velocity", Word::Exclude),
+    ("speed", Word::Exclude),
+    ("spd", Word::Exclude),
+    ("rpm", Word::Exclude),
+    ("omega", Word::Exclude),
+    ("pos", Word::Exclude),
+    ("position", Word::Exclude),
+    ("enc", Word::Exclude),
+    ("encoder", Word::Exclude),
+    ("tick", Word::Exclude),
+    ("ticks", Word::Exclude),
+    ("count", Word::Exclude),
+    ("counts", Word::Exclude),
+    ("angle", Word::Exclude),
+    ("ang", Word::Exclude),
+    ("theta", Word::Exclude),
+    ("yaw", Word::Exclude),
+    ("heading", Word::Exclude),
+    ("pwm", Word::Exclude),
+    ("duty", Word::Exclude),
+    ("volt", Word::Exclude),
+    ("voltage", Word::Exclude),
+    ("power", Word::Exclude),
+    ("pow", Word::Exclude),
+    ("temp", Word::Exclude),
+    ("temperature", Word::Exclude),
+    ("torque", Word::Exclude),
+    ("trq", Word::Exclude),
+    ("err", Word::Exclude),
+    ("error", Word::Exclude),
+    ("offset", Word::Exclude),
+    ("pix", Word::Exclude),
+    ("cam", Word::Exclude),
+    ("camera", Word::Exclude),
+    ("gyro", Word::Exclude),
+    ("acc", Word::Exclude),
+    ("accel", Word::Exclude),
+    ("odom", Word::Exclude),
+    ("x", Word::Exclude),
+    ("y", Word::Exclude),
+    ("z", Word::Exclude),
+    ("time", Word::Exclude),
+];
+
+fn vocabulary(word: &str) -> Option<Word> {
+    VOCABULARY.iter().find(|(w, _)| *w == word).map(|&(_, k)| k)
+}
+
+/// A run of letters as vocabulary words (`motorstrom` → motor, strom; `xsetspeed` → x,
+/// set, speed), the split with the fewest words; None when it does not split.
+fn segment(text: &str) -> Option<Vec<Word>> {
+    let chars: Vec<(usize, char)> = text.char_indices().collect();
+    let n = chars.len();
+    let at = |k: usize| chars.get(k).map(|(b, _)| *b).unwrap_or(text.len());
+    // best[k]: the fewest words covering text[..k], and the previous cut.
+    let mut best: Vec<Option<(usize, usize, Word)>> = vec![None; n + 1];
+    best[0] = Some((0, 0, Word::Filler));
+    for end in 1..=n {
+        for start in 0..end {
+            let Some((count, _, _)) = best[start] else {
+                continue;
+            };
+            if let Some(w) = vocabulary(&text[at(start)..at(end)])
+                && best[end].is_none_or(|(c, _, _)| count + 1 < c)
+            {
+                best[end] = Some((count + 1, start, w));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    let mut k = n;
+    while k > 0 {
+        let (_, start, w) = best[k]?;
+        out.push(w);
+        k = start;
+    }
+    out.reverse();
+    Some(out)
+}
+
+/// A column's role from its name and unit; for a motor current named by side (`curL`,
+/// `cur_left`), also that side's label.
+fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Option<&'static str>)> {
+    let kind = unit.map(unit_kind).unwrap_or(UnitKind::Unknown);
+    let lower = name.trim().to_lowercase();
+    let compact: String = lower.chars().filter(|c| c.is_alphanumeric()).collect();
+    if compact.is_empty() {
+        return None;
+    }
     let time_names = [
         "t",
         "time",
@@ -311,116 +676,120 @@ fn detect_role(name: &str, unit: Option<&str>) -> Option<Role> {
         "elapsed",
         "ms",
         "millis",
+        "stamp",
     ];
-    if time_names.contains(&compact.as_str()) || compact.starts_with("time") {
-        return Some(Role::Time);
-    }
-    if [
-        "total",
-        "sum",
-        "itotal",
-        "currenttotal",
-        "totalcurrent",
-        "isum",
-        "ibus",
-        "bus",
-        "ibat",
-        "supplycurrent",
-        "robot",
-    ]
-    .contains(&compact.as_str())
-        || (compact.contains("total") && !compact.contains("power"))
+    if matches!(kind, UnitKind::Time(_) | UnitKind::Unknown)
+        && (time_names.contains(&compact.as_str())
+            || compact.starts_with("time")
+            || compact.starts_with("timestamp"))
+        && !compact.contains("out")
     {
-        return Some(Role::Total);
+        return Some((Role::Time, None));
     }
-    if [
-        "v", "u", "voltage", "vbat", "vbus", "ubus", "ubat", "supplyv", "supply", "uv", "battery",
-        "spannung", "tension",
-    ]
-    .contains(&compact.as_str())
-        || compact.contains("voltage")
-        || matches!(unit, Some("v" | "mv"))
-    {
-        return Some(Role::Voltage);
-    }
-    // Motor n: a trailing number after a current-like or motor-like word.
-    let digits: String = compact
-        .chars()
-        .rev()
-        .take_while(|c| c.is_ascii_digit())
-        .collect::<Vec<_>>()
+    let voltage_names = [
+        "v",
+        "u",
+        "voltage",
+        "vbat",
+        "vbus",
+        "ubus",
+        "ubat",
+        "supplyv",
+        "supply",
+        "uv",
+        "battery",
+        "spannung",
+        "tension",
+        "vin",
+        "vsupply",
+        "batteryvoltage",
+        "busvoltage",
+    ];
+    let parsed = words(name)
         .into_iter()
-        .rev()
-        .collect();
-    let word = &compact[..compact.len() - digits.len()];
-    let motorish = [
-        "m",
-        "i",
-        "motor",
-        "mot",
-        "current",
-        "currentm",
-        "im",
-        "mi",
-        "imotor",
-        "motorcurrent",
-        "cur",
-        "ch",
-        "channel",
-        "wheel",
-        "w",
-        "a",
-        "amp",
-        "moteur",
-        "motore",
-    ];
-    // "Strom M1", "corriente M2", "Motorstrom 3": a current word of another language
-    // before or after the motor word.
-    let current_words = [
-        "current",
-        "strom",
-        "corriente",
-        "courant",
-        "corrente",
-        "stroom",
-        "prad",
-        "prąd",
-        "ampere",
-        "amps",
-    ];
-    let local_current = current_words.iter().any(|c| {
-        word == *c
-            || word
-                .strip_prefix(c)
-                .is_some_and(|rest| motorish.contains(&rest))
-            || word
-                .strip_suffix(c)
-                .is_some_and(|head| ["motor", "mot", "m", "moteur", "motore"].contains(&head))
-    });
-    if let Ok(n) = digits.parse::<usize>()
-        && n >= 1
-        && (motorish.contains(&word)
-            || word.ends_with("motor")
-            || word.ends_with("current")
-            || local_current)
-    {
-        return Some(Role::Motor(n));
-    }
-    // "m1current", "motor1_a": a number inside.
-    if let Some(pos) = compact.find(|c: char| c.is_ascii_digit()) {
-        let head = &compact[..pos];
-        let rest: String = compact[pos..]
-            .chars()
-            .take_while(|c| c.is_ascii_digit())
-            .collect();
-        if ["m", "i", "motor", "mot"].contains(&head)
-            && let Ok(n) = rest.parse::<usize>()
-            && n >= 1
-        {
-            return Some(Role::Motor(n));
+        .map(|w| {
+            if w.chars().all(|c| c.is_ascii_digit()) {
+                Ok(w.parse::<usize>().ok())
+            } else {
+                Err(segment(&w))
+            }
+        })
+        .collect::<Vec<_>>();
+    let mut numbers = Vec::new();
+    let mut kinds = Vec::new();
+    let mut unknown = false;
+    for p in parsed {
+        match p {
+            Ok(Some(n)) => numbers.push(n),
+            Ok(None) => unknown = true,
+            Err(Some(ws)) => kinds.extend(ws),
+            Err(None) => unknown = true,
         }
     }
-    None
+    let has = |w: Word| kinds.contains(&w);
+    let sides: Vec<Side> = kinds
+        .iter()
+        .filter_map(|w| match w {
+            Word::Side(s) => Some(*s),
+            _ => None,
+        })
+        .collect();
+    let channel_named = !numbers.is_empty() || !sides.is_empty();
+    if matches!(kind, UnitKind::Voltage(_) | UnitKind::Unknown)
+        && (voltage_names.contains(&compact.as_str())
+            || compact.contains("voltage")
+            || compact.contains("spannung")
+            || (matches!(kind, UnitKind::Voltage(_)) && !channel_named))
+    {
+        return Some((Role::Voltage, None));
+    }
+    if unknown || has(Word::Exclude) || !matches!(kind, UnitKind::Current(_) | UnitKind::Unknown) {
+        return None;
+    }
+    if has(Word::Total) && !channel_named {
+        return Some((Role::Total, None));
+    }
+    let current_unit = matches!(kind, UnitKind::Current(_));
+    let currentish = has(Word::Current)
+        || has(Word::Motor)
+        || (has(Word::WeakMotor) && current_unit)
+        || (current_unit && !sides.is_empty());
+    if !currentish || has(Word::Total) {
+        return None;
+    }
+    match (numbers.as_slice(), sides.as_slice()) {
+        ([n], _) if (1..=64).contains(n) => Some((Role::Motor(*n), None)),
+        ([], [s]) if has(Word::Current) || current_unit => {
+            let (n, label) = side_channel(*s)?;
+            Some((Role::Motor(n), Some(label)))
+        }
+        ([], [a, b]) if has(Word::Current) || current_unit => {
+            let corner = match (a, b) {
+                (Side::Front, Side::Left) | (Side::Left, Side::Front) => Side::FrontLeft,
+                (Side::Front, Side::Right) | (Side::Right, Side::Front) => Side::FrontRight,
+                (Side::Rear, Side::Left) | (Side::Left, Side::Rear) => Side::RearLeft,
+                (Side::Rear, Side::Right) | (Side::Right, Side::Rear) => Side::RearRight,
+                _ => return None,
+            };
+            let (n, label) = side_channel(corner)?;
+            Some((Role::Motor(n), Some(label)))
+        }
+        _ => None,
+    }
+}
+
+/// The motor number and name of a side: left = M1, right = M2 (a two-motor robot, one
+/// motor group per side); corners in MODEL.md 1's order.
+fn side_channel(side: Side) -> Option<(usize, &'static str)> {
+    match side {
+        Side::Left => Some((1, "left")),
+        Side::Right => Some((2, "right")),
+        Side::FrontLeft => Some((1, "front_left")),
+        Side::FrontRight => Some((2, "front_right")),
+        Side::RearLeft => Some((3, "rear_left")),
+        Side::RearRight => Some((4, "rear_right")),
+        Side::Front | Side::Rear => None,
+    }
 }
 
 struct Column {
@@ -452,8 +821,29 @@ impl Parser {
     }
 }
 
+/// Rows of text a preview shows.
+const FIRST_ROWS: usize = 10;
+
 /// Parses a log from any reader, streaming.
 pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog, CsvError> {
+    parse(reader, options, false)
+}
+
+/// [`parse_log`] for a preview: a file whose columns cannot be mapped (no time or no
+/// current column) is not an error but a log with no samples, its headers, units and
+/// first rows, and the reason in `unmapped`. A bad cell is still an error.
+pub fn preview_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog, CsvError> {
+    parse(reader, options, true)
+}
+
+/// Numbers for one kept column that is not a role; dropped at its first non-number.
+struct Extra {
+    index: usize,
+    values: Vec<f64>,
+    bad: Option<(u64, String)>,
+}
+
+fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<ParsedLog, CsvError> {
     let mut lines = reader.split(b'\n');
     let mut line_no: u64 = 0;
     // Read up to the first data lines to find the delimiter and the header.
@@ -483,10 +873,18 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
         message: format!("could not read the file: {e}"),
         expected: "a readable file".into(),
     };
-    while head.len() < 12 {
+    let skip = options.skip_rows.unwrap_or(0) as u64;
+    let header_count = options.header_rows;
+    // Enough lines for the header rows and ten data rows.
+    let wanted = 12 + header_count.unwrap_or(0).min(1000);
+    while head.len() < wanted {
         let Some(next) = lines.next() else { break };
         line_no += 1;
-        let text = read_line(next.map_err(|e| io_error(e, line_no))?, line_no)?;
+        let bytes = next.map_err(|e| io_error(e, line_no))?;
+        if line_no <= skip {
+            continue;
+        }
+        let text = read_line(bytes, line_no)?;
         if text.trim().is_empty() || is_comment(&text) {
             buffered_comment += 1;
             if text.trim().is_empty() && !head.is_empty() {
@@ -498,19 +896,23 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
     }
     if head.is_empty() {
         return Err(CsvError {
-            line: 1,
+            line: (skip + 1).min(line_no.max(1)),
             column: None,
             column_name: None,
-            message: if buffered_comment > 0 {
-                "the file holds only blank or comment lines".into()
+            message: if buffered_comment > 0 || skip > 0 {
+                "the file holds only blank, comment or skipped lines".into()
             } else {
                 "the file is empty".into()
             },
             expected: "a header row and data rows".into(),
         });
     }
-    let texts: Vec<String> = head.iter().map(|(_, t)| t.clone()).collect();
-    let delimiter = sniff_delimiter(&texts);
+    let data_probe: Vec<String> = head
+        .iter()
+        .skip(header_count.unwrap_or(0).min(head.len().saturating_sub(1)))
+        .map(|(_, t)| t.clone())
+        .collect();
+    let delimiter = sniff_delimiter(&data_probe);
     let mut fields = Vec::new();
     let width_of = |t: &str, f: &mut Vec<String>| {
         split_fields(t, delimiter, f);
@@ -519,15 +921,19 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
         }
         f.len()
     };
-    // The data width is the most common among the first lines; the header is the first
-    // line of that width (lines before it are a preamble).
-    let widths: Vec<usize> = head.iter().map(|(_, t)| width_of(t, &mut fields)).collect();
-    let data_width = modal(&widths).unwrap_or(0);
-    let header_pos = head
-        .iter()
-        .position(|(_, t)| width_of(t, &mut fields) == data_width)
-        .unwrap_or(0);
     let mut warnings = Vec::new();
+    // The data width is the most common among the first lines; the header is the first
+    // line of that width (lines before it are a preamble). With `header_rows` given, the
+    // header is the first line read.
+    let header_pos = if header_count.is_some() {
+        0
+    } else {
+        let widths: Vec<usize> = head.iter().map(|(_, t)| width_of(t, &mut fields)).collect();
+        let data_width = modal(&widths).unwrap_or(0);
+        head.iter()
+            .position(|(_, t)| width_of(t, &mut fields) == data_width)
+            .unwrap_or(0)
+    };
     if header_pos > 0 {
         warnings.push(format!(
             "lines {}-{} before the header were skipped as a preamble",
@@ -545,9 +951,56 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
             f.iter()
                 .any(|c| c.contains(',') && parse_number(c, true).is_some())
         });
-    let headerless = first_row
-        .iter()
-        .all(|c| parse_number(c, decimal_comma).is_some() || parse_clock(c).is_some());
+    let headerless = match header_count {
+        Some(n) => n == 0,
+        None => first_row
+            .iter()
+            .all(|c| parse_number(c, decimal_comma).is_some() || parse_clock(c).is_some()),
+    };
+    // The header rows: the names, then (detected, or as many as `header_rows` says) a
+    // units row and rows of further names.
+    let mut header_rows: Vec<Vec<String>> = Vec::new();
+    if !headerless {
+        header_rows.push(first_row.clone());
+        let mut k = header_pos + 1;
+        loop {
+            let more = match header_count {
+                Some(n) => header_rows.len() < n,
+                None => header_rows.len() < 4,
+            };
+            if !more {
+                break;
+            }
+            let Some((_, text)) = head.get(k) else {
+                if header_count.is_some() {
+                    return Err(CsvError {
+                        line: *line_no_of(&head, k),
+                        column: None,
+                        column_name: None,
+                        message: format!(
+                            "header_rows is {} but the file has only {} line(s) before its end",
+                            header_count.unwrap_or(0),
+                            header_rows.len()
+                        ),
+                        expected: "header rows followed by data rows".into(),
+                    });
+                }
+                break;
+            };
+            let mut cells = Vec::new();
+            width_of(text, &mut cells);
+            if header_count.is_none() && !(is_units_row(&cells) || is_names_row(&cells)) {
+                break;
+            }
+            header_rows.push(cells);
+            k += 1;
+        }
+    }
+    let data_start = if headerless {
+        header_pos
+    } else {
+        header_pos + header_rows.len()
+    };
     let headers: Vec<String> = if headerless {
         warnings.push("the file has no header row: column 1 is read as time in seconds, the others as M1..Mn in amperes".into());
         (0..first_row.len())
@@ -563,20 +1016,85 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
         first_row.clone()
     };
     let header_line = head[header_pos].0;
-
-    // Column roles: detected, then overridden by the options.
-    let mut roles: Vec<(Role, usize)> = Vec::new();
-    let mut units: Vec<Option<String>> = Vec::new();
+    let width = headers.len();
+    // Units: a units row first, then the header, then the further names.
+    let units_row = header_rows.iter().skip(1).position(|r| is_units_row(r));
+    let mut aliases: Vec<Vec<String>> = vec![Vec::new(); width];
+    for (r, row) in header_rows.iter().enumerate().skip(1) {
+        if Some(r - 1) == units_row {
+            continue;
+        }
+        for (k, cell) in row.iter().enumerate().take(width) {
+            if !cell.is_empty() && *cell != headers[k] {
+                aliases[k].push(cell.clone());
+            }
+        }
+    }
+    let mut units: Vec<Option<String>> = Vec::with_capacity(width);
+    let mut units_written: Vec<Option<String>> = Vec::with_capacity(width);
     for (k, h) in headers.iter().enumerate() {
-        let (name, unit) = split_unit(h);
-        units.push(unit.clone());
-        if let Some(role) = detect_role(&name, unit.as_deref())
-            && !roles.iter().any(|(r, _)| *r == role)
-        {
-            roles.push((role, k));
+        let from_row = units_row
+            .and_then(|r| header_rows[r + 1].get(k))
+            .filter(|c| !c.is_empty())
+            .cloned();
+        let from_names = || {
+            std::iter::once(h)
+                .chain(&aliases[k])
+                .find_map(|n| split_unit(n).1)
+        };
+        match from_row {
+            Some(cell) => {
+                units.push(Some(normalise_unit(&cell)));
+                let plain = cell
+                    .trim()
+                    .trim_start_matches(['[', '(', '{'])
+                    .trim_end_matches([']', ')', '}'])
+                    .trim()
+                    .to_string();
+                units_written.push(Some(plain));
+            }
+            None => {
+                let u = from_names();
+                units_written.push(u.as_deref().map(display_unit));
+                units.push(u);
+            }
+        }
+    }
+    if units_row.is_some() {
+        warnings.push(format!(
+            "line {} read as the units row",
+            head[header_pos + 1 + units_row.unwrap_or(0)].0
+        ));
+    }
+
+    // Column roles: detected from every name of a column, then the mapping.
+    let mut roles: Vec<(Role, usize)> = Vec::new();
+    let mut labels: BTreeMap<usize, String> = BTreeMap::new();
+    for k in 0..width {
+        let names = std::iter::once(&headers[k]).chain(&aliases[k]);
+        for n in names {
+            let (name, own_unit) = split_unit(n);
+            let unit = units[k].clone().or(own_unit);
+            if let Some((role, label)) = detect_role(&name, unit.as_deref()) {
+                if !roles.iter().any(|(r, _)| *r == role) {
+                    roles.push((role, k));
+                    if let (Role::Motor(m), Some(l)) = (role, label) {
+                        labels.insert(m, l.to_string());
+                    }
+                }
+                break;
+            }
         }
     }
     if let Some(map) = &options.columns {
+        // A mapping that names a current is the whole list of currents.
+        if map
+            .keys()
+            .any(|r| matches!(Role::parse(r), Some(Role::Motor(_) | Role::Total)))
+        {
+            roles.retain(|(r, _)| !matches!(r, Role::Motor(_) | Role::Total));
+            labels.clear();
+        }
         for (role_name, header) in map {
             let Some(role) = Role::parse(role_name) else {
                 return Err(CsvError {
@@ -587,10 +1105,15 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
                     expected: "time, M1..Mn (or I1..In), total or voltage".into(),
                 });
             };
-            let Some(k) = headers
-                .iter()
-                .position(|h| h == header || h.trim().eq_ignore_ascii_case(header.trim()))
-            else {
+            let wanted = header.trim();
+            let matches = |k: usize| {
+                std::iter::once(&headers[k])
+                    .chain(&aliases[k])
+                    .any(|h| h == header || h.trim().eq_ignore_ascii_case(wanted))
+            };
+            let Some(k) = (0..width).find(|&k| matches(k)) else {
+                let mut known: Vec<String> = headers.clone();
+                known.extend(aliases.iter().flatten().cloned());
                 return Err(CsvError {
                     line: header_line,
                     column: None,
@@ -598,16 +1121,20 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
                     message: format!(
                         "the mapping names a column `{header}` that the header does not have"
                     ),
-                    expected: format!("one of: {}", headers.join(", ")),
+                    expected: format!("one of: {}", known.join(", ")),
                 });
             };
             roles.retain(|(r, idx)| *r != role && *idx != k);
+            if let Role::Motor(m) = role {
+                labels.remove(&m);
+            }
             roles.push((role, k));
         }
     }
     roles.sort();
+    let mut unmapped = None;
     if !roles.iter().any(|(r, _)| *r == Role::Time) {
-        return Err(CsvError {
+        unmapped = Some(CsvError {
             line: header_line,
             column: None,
             column_name: None,
@@ -615,12 +1142,11 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
             expected: "a column named like time, t, time_s or t [ms] (or a `columns` mapping)"
                 .into(),
         });
-    }
-    if !roles
+    } else if !roles
         .iter()
         .any(|(r, _)| matches!(r, Role::Motor(_) | Role::Total))
     {
-        return Err(CsvError {
+        unmapped = Some(CsvError {
             line: header_line,
             column: None,
             column_name: None,
@@ -628,35 +1154,77 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
                 "no current column among the headers: {}",
                 headers.join(", ")
             ),
-            expected: "columns named like M1..M4, I1 [mA], current_total (or a `columns` mapping)"
+            expected: "columns named like M1..M4, I1 [mA], curL, m1cur, current_total with a current unit or none (or a `columns` mapping)"
                 .into(),
         });
     }
-
-    let time_unit = options.time_unit.or_else(|| {
-        let k = roles
-            .iter()
-            .find(|(r, _)| *r == Role::Time)
-            .map(|(_, k)| *k)?;
-        match units[k].as_deref() {
-            Some("ms" | "msec") => Some(TimeUnit::Ms),
-            Some("us" | "µs") => Some(TimeUnit::Us),
-            Some("s" | "sec") => Some(TimeUnit::S),
-            _ => {
-                let (name, _) = split_unit(&headers[k]);
-                (name == "ms" || name == "millis").then_some(TimeUnit::Ms)
-            }
+    let role_of = |k: usize| roles.iter().find(|(_, i)| *i == k).map(|(r, _)| r.name());
+    let column_info: Vec<ColumnInfo> = (0..width)
+        .map(|k| ColumnInfo {
+            header: headers[k].clone(),
+            aliases: aliases[k].clone(),
+            unit: units_written[k].clone(),
+            role: role_of(k),
+        })
+        .collect();
+    let first_rows: Vec<Vec<String>> = head[data_start.min(head.len())..]
+        .iter()
+        .take(FIRST_ROWS)
+        .map(|(_, t)| {
+            let mut f = Vec::new();
+            split_fields(t, delimiter, &mut f);
+            f.truncate(width.max(1));
+            f
+        })
+        .collect();
+    if let Some(e) = unmapped {
+        if !lenient {
+            return Err(e);
         }
-    });
+        return Ok(ParsedLog {
+            columns: roles
+                .iter()
+                .map(|(r, k)| (r.name(), headers[*k].clone()))
+                .collect(),
+            motor_labels: labels,
+            delimiter: delimiter as char,
+            decimal_comma,
+            warnings,
+            header_rows,
+            column_info,
+            first_rows,
+            unmapped: Some(e),
+            ..ParsedLog::default()
+        });
+    }
+    let time_index = roles
+        .iter()
+        .find(|(r, _)| *r == Role::Time)
+        .map(|(_, k)| *k)
+        .unwrap_or(0);
+    let time_unit =
+        options
+            .time_unit
+            .or_else(|| match units[time_index].as_deref().map(unit_kind) {
+                Some(UnitKind::Time(u)) => Some(u),
+                _ => {
+                    let (name, _) = split_unit(&headers[time_index]);
+                    let name = name.to_lowercase();
+                    (name == "ms" || name == "millis").then_some(TimeUnit::Ms)
+                }
+            });
     let current_unit = options.current_unit.or_else(|| {
-        let units_of_currents: Vec<Option<&str>> = roles
+        let scales: Vec<Option<f64>> = roles
             .iter()
             .filter(|(r, _)| matches!(r, Role::Motor(_) | Role::Total))
-            .map(|(_, k)| units[*k].as_deref())
+            .map(|(_, k)| match units[*k].as_deref().map(unit_kind) {
+                Some(UnitKind::Current(s)) => Some(s),
+                _ => None,
+            })
             .collect();
-        if units_of_currents.contains(&Some("ma")) {
+        if scales.iter().any(|s| s.is_some_and(|s| s < 1.0)) {
             Some(CurrentUnit::MA)
-        } else if units_of_currents.contains(&Some("a")) {
+        } else if scales.contains(&Some(1.0)) {
             Some(CurrentUnit::A)
         } else {
             None
@@ -665,27 +1233,21 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
     let columns: Vec<Column> = roles
         .iter()
         .map(|&(role, index)| {
-            let unit = units[index].as_deref();
+            let kind = units[index].as_deref().map(unit_kind);
             let scale = match role {
                 Role::Time => time_unit.unwrap_or(TimeUnit::S).to_seconds(),
                 Role::Motor(_) | Role::Total => match options.current_unit {
                     Some(CurrentUnit::MA) => 1e-3,
                     Some(CurrentUnit::A) => 1.0,
-                    None => {
-                        if unit == Some("ma") {
-                            1e-3
-                        } else {
-                            1.0
-                        }
-                    }
+                    None => match kind {
+                        Some(UnitKind::Current(s)) => s,
+                        _ => 1.0,
+                    },
                 },
-                Role::Voltage => {
-                    if unit == Some("mv") {
-                        1e-3
-                    } else {
-                        1.0
-                    }
-                }
+                Role::Voltage => match kind {
+                    Some(UnitKind::Voltage(s)) => s,
+                    _ => 1.0,
+                },
             };
             Column {
                 role,
@@ -696,11 +1258,19 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
             }
         })
         .collect();
+    let mut extras: Vec<Extra> = (0..width)
+        .filter(|k| !roles.iter().any(|(_, i)| i == k))
+        .map(|index| Extra {
+            index,
+            values: Vec::new(),
+            bad: None,
+        })
+        .collect();
     let mut parser = Parser {
         delimiter,
         decimal_comma,
         columns,
-        width: headers.len(),
+        width,
         headers: headers.clone(),
     };
 
@@ -710,14 +1280,15 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
         .columns
         .iter()
         .position(|c| c.role == Role::Time)
-        .expect("a time column");
+        .unwrap_or(0);
     let mut skipped_rows: Vec<u64> = Vec::new();
     let mut last_time: Option<f64> = None;
     let mut row = Vec::new();
     let mut handle = |parser: &mut Parser,
                       line: u64,
                       text: &str,
-                      data: &mut Vec<Vec<f64>>|
+                      data: &mut Vec<Vec<f64>>,
+                      extras: &mut Vec<Extra>|
      -> Result<(), CsvError> {
         split_fields(text, parser.delimiter, &mut row);
         while row.len() > parser.width && row.last().is_some_and(|x| x.is_empty()) {
@@ -788,6 +1359,17 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
             };
             data[ci].push(value);
         }
+        for x in extras.iter_mut().filter(|x| x.bad.is_none()) {
+            let cell = &row[x.index];
+            if cell.is_empty() {
+                x.values.push(f64::NAN);
+            } else if let Some(v) = parse_number(cell, parser.decimal_comma) {
+                x.values.push(v);
+            } else {
+                x.bad = Some((line, cell.clone()));
+                x.values = Vec::new();
+            }
+        }
         let t = data[time_col][data[time_col].len() - 1];
         if let Some(prev) = last_time
             && t <= prev
@@ -797,7 +1379,7 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
                 line,
                 c.index,
                 format!(
-                    "time {} s {} the previous {} s",
+                    "time {} {} the previous {}",
                     t,
                     if t == prev {
                         "repeats"
@@ -812,17 +1394,15 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
         last_time = Some(t);
         Ok(())
     };
-    let data_start = if headerless {
-        header_pos
-    } else {
-        header_pos + 1
-    };
-    for (line, text) in &head[data_start..] {
-        handle(&mut parser, *line, text, &mut data)?;
+    for (line, text) in &head[data_start.min(head.len())..] {
+        handle(&mut parser, *line, text, &mut data, &mut extras)?;
     }
     for next in lines {
         line_no += 1;
         let bytes = next.map_err(|e| io_error(e, line_no))?;
+        if line_no <= skip {
+            continue;
+        }
         let text = read_line(bytes, line_no)?;
         if text.trim().is_empty() {
             blank_lines.push(line_no);
@@ -832,11 +1412,15 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
             continue;
         }
         // A blank line followed by data is a real gap in the file: it is still skipped.
-        handle(&mut parser, line_no, &text, &mut data)?;
+        handle(&mut parser, line_no, &text, &mut data, &mut extras)?;
     }
+    let last_header_line = head
+        .get(data_start.saturating_sub(1))
+        .map(|(l, _)| *l)
+        .unwrap_or(header_line);
     if data[time_col].is_empty() {
         return Err(CsvError {
-            line: header_line + 1,
+            line: last_header_line + 1,
             column: None,
             column_name: None,
             message: "the file has a header but no data rows".into(),
@@ -845,7 +1429,7 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
     }
     if data[time_col].len() < 2 {
         return Err(CsvError {
-            line: header_line + 2,
+            line: last_header_line + 2,
             column: None,
             column_name: None,
             message: "the file has only one data row".into(),
@@ -882,22 +1466,38 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
             listed(&skipped_rows)
         ));
     }
-    if parser.columns[time_col].clock {
+    let clock = parser.columns[time_col].clock;
+    if clock {
         warnings.push("time stamps read as hh:mm:ss clock times".into());
+    }
+    let mut time_unit = time_unit;
+    // A time column with no unit whose steps look like milliseconds (33.4, 65.4, …: a
+    // step of 2 s to 1000 s is not a current logger's) is read as ms, and said so.
+    if time_unit.is_none() && !clock {
+        let t = &data[time_col];
+        let step = median(t.windows(2).map(|w| w[1] - w[0]).collect());
+        if (2.0..=1000.0).contains(&step) && t[t.len() - 1] - t[0] >= 1000.0 {
+            data[time_col].iter_mut().for_each(|v| *v *= 1e-3);
+            time_unit = Some(TimeUnit::Ms);
+            warnings.push(format!(
+                "the time column `{}` gives no unit and steps by {step} (median): read as milliseconds (set time_unit to `s` if it is seconds)",
+                headers[time_index]
+            ));
+        } else {
+            warnings.push(
+                "the time column gives no unit: read as seconds (set time_unit to change)".into(),
+            );
+        }
     }
     // Gaps in the time stamps: a dropped sample when a step exceeds 1.5 × the median.
     let t = &data[time_col];
-    let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    let gaps_found: Vec<usize> = {
-        let mid = steps.len() / 2;
-        steps.select_nth_unstable_by(mid, f64::total_cmp);
-        let median = steps[mid];
-        t.windows(2)
-            .enumerate()
-            .filter(|(_, w)| w[1] - w[0] > 1.5 * median)
-            .map(|(k, _)| k)
-            .collect()
-    };
+    let step = median(t.windows(2).map(|w| w[1] - w[0]).collect());
+    let gaps_found: Vec<usize> = t
+        .windows(2)
+        .enumerate()
+        .filter(|(_, w)| w[1] - w[0] > 1.5 * step)
+        .map(|(k, _)| k)
+        .collect();
     if !gaps_found.is_empty() {
         warnings.push(format!(
             "{} gap(s) in the time stamps longer than 1.5 × the typical step (dropped samples?), first after t = {} s",
@@ -905,15 +1505,21 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
             t[gaps_found[0]]
         ));
     }
-    if time_unit.is_none() && !parser.columns[time_col].clock {
-        warnings.push(
-            "the time column gives no unit: read as seconds (set time_unit to change)".into(),
-        );
-    }
     if current_unit.is_none() {
         warnings.push(
             "the current columns give no unit: read as amperes (set current_unit to change)".into(),
         );
+    }
+    let mut column_info = column_info;
+    for x in &extras {
+        if let Some((line, cell)) = &x.bad {
+            warnings.push(format!(
+                "column {} (`{}`) is not kept: `{cell}` on line {line} is not a number",
+                x.index + 1,
+                headers[x.index]
+            ));
+            column_info[x.index].role = None;
+        }
     }
 
     let mut log = ParsedLog {
@@ -922,8 +1528,17 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
         time_unit,
         current_unit,
         warnings,
+        header_rows,
+        column_info,
+        motor_labels: labels,
+        first_rows,
         ..ParsedLog::default()
     };
+    log.extras = extras
+        .into_iter()
+        .filter(|x| x.bad.is_none())
+        .map(|x| (headers[x.index].clone(), x.values))
+        .collect();
     for (c, values) in parser.columns.iter().zip(data) {
         log.columns.insert(c.role.name(), c.header.clone());
         match c.role {
@@ -934,4 +1549,28 @@ pub fn parse_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedLog
         }
     }
     Ok(log)
+}
+
+fn line_no_of(head: &[(u64, String)], k: usize) -> &u64 {
+    head.get(k).or(head.last()).map(|(l, _)| l).unwrap_or(&1)
+}
+
+fn median(mut steps: Vec<f64>) -> f64 {
+    if steps.is_empty() {
+        return 0.0;
+    }
+    let mid = steps.len() / 2;
+    *steps.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
+/// A unit as the answer shows it: `ma` → `mA`, `a` → `A`, `v` → `V`, others as they are.
+fn display_unit(u: &str) -> String {
+    match u {
+        "a" => "A".into(),
+        "ma" => "mA".into(),
+        "v" => "V".into(),
+        "mv" => "mV".into(),
+        "ua" | "µa" => "µA".into(),
+        other => other.into(),
+    }
 }

@@ -2,8 +2,14 @@
 //! Tables 3-6): optional offset removal and moving average on the measurement, a lag found
 //! by cross-correlation, the simulation interpolated onto the measured time stamps within
 //! the overlap, then per motor RMSE, MAE, Pearson, bias and the current/power balance.
+//!
+//! Real logs (MODEL.md 7): log channels are matched to the run's motors by name, then
+//! number, or by an explicit map (one channel may stand for several motors: their currents
+//! add); a sensor that reports |I| is compared with |simulated|; an offset is taken only
+//! from an idle stretch found in the data, never from samples where the robot moves.
 
 use std::borrow::Cow;
+use std::collections::BTreeMap;
 use std::ops::Range;
 
 use serde::{Deserialize, Serialize};
@@ -21,10 +27,12 @@ pub struct ValidationOptions {
     /// Lag search range ±max_lag_s; 0 disables the search.
     #[serde(default = "default_max_lag")]
     pub max_lag_s: f64,
-    /// Subtract from each measured channel its mean over `idle_window_s` (sensor offset).
+    /// Subtract from each measured channel its mean over an idle stretch (sensor offset).
     #[serde(default)]
     pub remove_offset: bool,
-    /// [start, end] of an idle stretch of the log, s. Default: the log's first 0.1 s.
+    /// [start, end] of an idle stretch of the log, s (checked: the simulated robot must
+    /// be at rest there). Default: detected, the leading stretch where the simulated
+    /// robot is at rest and the measurement is flat within its noise.
     #[serde(default)]
     pub idle_window_s: Option<[f64; 2]>,
     /// Centred moving average over this many seconds of the measurement; 0 = none.
@@ -33,6 +41,21 @@ pub struct ValidationOptions {
     /// Voltage for the U·mean|I| power estimate, V.
     #[serde(default = "default_supply")]
     pub supply_v: f64,
+    /// `auto` (default): a channel that never goes below its noise, compared with a
+    /// simulated channel that goes clearly negative, is compared with |simulated|;
+    /// `signed`: as they are; `magnitude`: |measured| with |simulated|.
+    #[serde(default)]
+    pub current_sign: CurrentSign,
+}
+
+/// How measured and simulated currents are compared (MODEL.md 7, unsigned sensors).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CurrentSign {
+    #[default]
+    Auto,
+    Signed,
+    Magnitude,
 }
 
 fn default_max_lag() -> f64 {
@@ -50,6 +73,7 @@ impl Default for ValidationOptions {
             idle_window_s: None,
             filter_window_s: 0.0,
             supply_v: 12.0,
+            current_sign: CurrentSign::Auto,
         }
     }
 }
@@ -57,6 +81,15 @@ impl Default for ValidationOptions {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MotorValidation {
     pub motor: String,
+    /// The log channel compared (`M1`, or the side it was named by: `left`).
+    #[serde(default)]
+    pub channel: String,
+    /// The run's motors it is compared with (several: their currents add).
+    #[serde(default)]
+    pub motors: Vec<String>,
+    /// `signed` or `magnitude` (|simulated| against a sensor that reports |I|).
+    #[serde(default)]
+    pub current_sign: String,
     pub rmse_a: f64,
     pub mae_a: f64,
     pub pearson: Option<f64>,
@@ -95,7 +128,36 @@ pub struct ValidationResult {
     pub motors: Vec<MotorValidation>,
     pub total: TotalValidation,
     pub options: ValidationOptions,
+    /// `signed`, `magnitude`, or `mixed` (per motor in `motors[].current_sign`).
+    #[serde(default)]
+    pub current_sign: String,
+    /// The offset removed, when `remove_offset` found an idle stretch.
+    #[serde(default)]
+    pub offset: Option<OffsetReport>,
     pub warnings: Vec<String>,
+}
+
+/// Where an offset was taken from and how much was removed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OffsetReport {
+    /// [start, end] of the idle stretch in the log's time, s.
+    pub window_s: [f64; 2],
+    pub length_s: f64,
+    pub samples: usize,
+    /// `detected` or `given` (`options.idle_window_s`).
+    pub source: String,
+    /// Channel → the offset subtracted, A.
+    pub removed_a: BTreeMap<String, f64>,
+}
+
+/// How a log's channels pair with the run's motors.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Matching {
+    /// The run's motor names in series order (`M1`..`Mn` when the run names none).
+    pub motor_names: Vec<String>,
+    /// Log channel (`M1`, a side label, or the header) → the run's motor(s), by name or
+    /// `M<k>`; several motors add.
+    pub motor_map: Option<BTreeMap<String, Vec<String>>>,
 }
 
 /// The simulated side: time stamps and per-motor signed currents.
@@ -129,12 +191,29 @@ fn median_step(t: &[f64]) -> f64 {
     *steps.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
-/// A measured channel: its name, the simulated motor it is compared with, its values
-/// (borrowed from the log unless an offset or a filter changed them).
+/// The noise of a channel: σ from the median absolute step (robust to the signal's own
+/// steps), `median|Δx| / (0.6745·√2)`.
+fn noise_of(x: &[f64]) -> f64 {
+    let mut d: Vec<f64> = x.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    let m = *d.select_nth_unstable_by(mid, f64::total_cmp).1;
+    m / (0.6745 * std::f64::consts::SQRT_2)
+}
+
+/// A measured channel: its name, the simulated motors it is compared with, its values
+/// (borrowed from the log unless an offset, a filter or the sign changed them), and the
+/// simulated current it is compared with at the run's time stamps.
 struct Channel<'a> {
     name: String,
-    index: usize,
+    /// The log's channel (`M1`, or its side label).
+    source: String,
+    motors: Vec<String>,
     values: Cow<'a, [f64]>,
+    sim: Cow<'a, [f64]>,
+    magnitude: bool,
 }
 
 /// A log aligned with a run, before any statistic: what [`validate`] and
@@ -153,6 +232,7 @@ struct Alignment<'a> {
     keep: Range<usize>,
     /// The simulated side at the lagged time stamps of `keep`.
     plan: InterpolationPlan,
+    offset: Option<OffsetReport>,
     warnings: Vec<String>,
 }
 
@@ -161,10 +241,241 @@ fn sim_abs_sum(sim: &Simulated<'_>, k: usize) -> f64 {
     sim.current_a.iter().map(|c| c[k].abs()).sum()
 }
 
+/// The run's motor index of a name: its own name, or `M<k>` / `<k>`.
+fn motor_index(names: &[String], wanted: &str) -> Option<usize> {
+    let w = wanted.trim();
+    names
+        .iter()
+        .position(|n| n.eq_ignore_ascii_case(w))
+        .or_else(|| {
+            let digits = w
+                .strip_prefix('M')
+                .or_else(|| w.strip_prefix('m'))
+                .unwrap_or(w);
+            digits
+                .parse::<usize>()
+                .ok()
+                .filter(|k| (1..=names.len()).contains(k))
+                .map(|k| k - 1)
+        })
+}
+
+/// Pairs the log's motor channels with the run's motors: an explicit map, or by name
+/// (a channel named by side and a motor of that name), then by number. A count mismatch
+/// without a map, an unknown name or a motor used twice is an error naming them.
+fn match_channels(
+    log: &ParsedLog,
+    matching: &Matching,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<(usize, String, Vec<usize>)>, ModelError> {
+    let names = &matching.motor_names;
+    let channel_name = |n: usize| {
+        log.motor_labels
+            .get(&n)
+            .cloned()
+            .unwrap_or_else(|| format!("M{n}"))
+    };
+    let mut pairs: Vec<(usize, String, Vec<usize>)> = Vec::new();
+    if let Some(map) = &matching.motor_map {
+        let mut used: BTreeMap<usize, String> = BTreeMap::new();
+        for (key, targets) in map {
+            let Some(&(n, _)) = log.motors.iter().find(|(n, _)| {
+                let label = channel_name(*n);
+                key.eq_ignore_ascii_case(&label)
+                    || key.eq_ignore_ascii_case(&format!("M{n}"))
+                    || log
+                        .columns
+                        .get(&format!("M{n}"))
+                        .is_some_and(|h| h.trim().eq_ignore_ascii_case(key.trim()))
+            }) else {
+                let have: Vec<String> = log.motors.iter().map(|(n, _)| channel_name(*n)).collect();
+                return Err(ModelError::invalid(
+                    format!("options.motor_map.{key}"),
+                    format!(
+                        "the log has no channel `{key}`; its channels are {}",
+                        have.join(", ")
+                    ),
+                ));
+            };
+            if targets.is_empty() {
+                return Err(ModelError::invalid(
+                    format!("options.motor_map.{key}"),
+                    "name at least one motor of the run",
+                ));
+            }
+            let mut idx = Vec::new();
+            for t in targets {
+                let Some(k) = motor_index(names, t) else {
+                    return Err(ModelError::invalid(
+                        format!("options.motor_map.{key}"),
+                        format!(
+                            "the run has no motor `{t}`; its motors are {}",
+                            names.join(", ")
+                        ),
+                    ));
+                };
+                if let Some(other) = used.insert(k, key.clone()) {
+                    return Err(ModelError::invalid(
+                        format!("options.motor_map.{key}"),
+                        format!("motor {} is already mapped from `{other}`", names[k]),
+                    ));
+                }
+                idx.push(k);
+            }
+            pairs.push((n, channel_name(n), idx));
+        }
+        pairs.sort_by_key(|p| p.0);
+        let unmapped_channels: Vec<String> = log
+            .motors
+            .iter()
+            .filter(|(n, _)| !pairs.iter().any(|p| p.0 == *n))
+            .map(|(n, _)| channel_name(*n))
+            .collect();
+        let unmapped_motors: Vec<String> = (0..names.len())
+            .filter(|k| !used.contains_key(k))
+            .map(|k| names[k].clone())
+            .collect();
+        if !unmapped_channels.is_empty() {
+            warnings.push(format!(
+                "log channel(s) {} not in options.motor_map: not compared",
+                unmapped_channels.join(", ")
+            ));
+        }
+        if !unmapped_motors.is_empty() {
+            warnings.push(format!(
+                "motor(s) {} of the run not in options.motor_map: not compared",
+                unmapped_motors.join(", ")
+            ));
+        }
+        return Ok(pairs);
+    }
+    if log.motors.is_empty() {
+        return Ok(pairs);
+    }
+    let mut taken = vec![false; names.len()];
+    let mut unmatched = Vec::new();
+    // By name first: a channel named `left` goes with the motor named `left`.
+    let mut rest = Vec::new();
+    for (n, _) in &log.motors {
+        let label = channel_name(*n);
+        match names
+            .iter()
+            .position(|m| m.eq_ignore_ascii_case(&label))
+            .filter(|&k| !taken[k])
+        {
+            Some(k) if log.motor_labels.contains_key(n) => {
+                taken[k] = true;
+                pairs.push((*n, label, vec![k]));
+            }
+            _ => rest.push(*n),
+        }
+    }
+    // Then by number, when the counts agree.
+    if log.motors.len() == names.len() {
+        for n in rest {
+            match (n >= 1 && n <= names.len() && !taken[n - 1]).then_some(n - 1) {
+                Some(k) => {
+                    taken[k] = true;
+                    pairs.push((n, channel_name(n), vec![k]));
+                }
+                None => unmatched.push(channel_name(n)),
+            }
+        }
+    } else {
+        unmatched.extend(rest.into_iter().map(channel_name));
+    }
+    let free: Vec<String> = (0..names.len())
+        .filter(|&k| !taken[k])
+        .map(|k| names[k].clone())
+        .collect();
+    if !unmatched.is_empty() || !free.is_empty() {
+        return Err(ModelError::invalid(
+            "options.motor_map",
+            format!(
+                "the log has {} current channel(s) and the run {} motor(s): unmatched log channel(s) [{}], unmatched motor(s) [{}]; pair them with options.motor_map, e.g. {{\"{}\": [\"{}\"]}} (a channel may stand for several motors)",
+                log.motors.len(),
+                names.len(),
+                unmatched.join(", "),
+                free.join(", "),
+                unmatched.first().cloned().unwrap_or_else(|| "M1".into()),
+                free.first().cloned().unwrap_or_else(|| "M1".into()),
+            ),
+        ));
+    }
+    pairs.sort_by_key(|p| p.0);
+    Ok(pairs)
+}
+
+/// Whether a measured channel reports |I| only, against a simulated one that reverses:
+/// fewer than 0.5 % of its samples below −3σ of its noise, while more than 2 % of the
+/// simulated samples are below −10 % of the simulated peak (MODEL.md 7).
+fn looks_unsigned(measured: &[f64], simulated: &[f64]) -> bool {
+    if measured.is_empty() || simulated.is_empty() {
+        return false;
+    }
+    let peak_m = measured.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let floor = -(3.0 * noise_of(measured)).max(0.01 * peak_m);
+    let below = measured.iter().filter(|&&v| v < floor).count();
+    let peak_s = simulated.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let negative = simulated.iter().filter(|&&v| v < -0.1 * peak_s).count();
+    peak_s > 0.0
+        && (below as f64) < 0.005 * measured.len() as f64
+        && (negative as f64) > 0.02 * simulated.len() as f64
+}
+
+/// The first simulated time anything moves: a compared simulated channel above 2 % of
+/// its peak (∞ when nothing moves).
+fn moves_from(channels: &[Channel<'_>], sim_t: &[f64]) -> f64 {
+    let mut moves_at = f64::INFINITY;
+    for c in channels {
+        let peak = c.sim.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if peak == 0.0 {
+            continue;
+        }
+        if let Some(k) = c.sim.iter().position(|v| v.abs() > 0.02 * peak) {
+            moves_at = moves_at.min(sim_t[k]);
+        }
+    }
+    moves_at
+}
+
+/// The leading measured samples where the simulated robot is at rest (before
+/// `moves_at`, at t − lag) and every measured channel stays flat within its noise: the
+/// only samples an offset may come from (MODEL.md 7).
+fn idle_stretch(
+    t_meas: &[f64],
+    channels: &[Channel<'_>],
+    moves_at: f64,
+    lag_s: f64,
+) -> Range<usize> {
+    let mut end = t_meas.partition_point(|&t| t - lag_s < moves_at);
+    // Flat: within 5σ of its noise (at least 2 % of its range) of the first samples.
+    for c in channels {
+        let head = &c.values[..end.min(c.values.len())];
+        if head.is_empty() {
+            return 0..0;
+        }
+        let (lo, hi) = c
+            .values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let tol = (5.0 * noise_of(&c.values)).max(0.02 * (hi - lo)).max(1e-6);
+        let n0 = head.len().min(5);
+        let start = head[..n0].iter().sum::<f64>() / n0 as f64;
+        if let Some(k) = head.iter().position(|v| (v - start).abs() > tol) {
+            end = end.min(k);
+        }
+    }
+    0..end
+}
+
 fn align<'a>(
-    sim: &Simulated<'_>,
+    sim: &'a Simulated<'_>,
     log: &'a ParsedLog,
     options: &ValidationOptions,
+    matching: &Matching,
 ) -> Result<Alignment<'a>, ModelError> {
     check_options(options)?;
     if log.time_s.is_empty() || sim.t_s.is_empty() {
@@ -192,21 +503,46 @@ fn align<'a>(
             "the log's time starts at {t0} s, outside the run: re-based to start at 0 s"
         ));
     }
+    let mut matching = matching.clone();
+    if matching.motor_names.len() != n_sim {
+        matching.motor_names = (1..=n_sim).map(|k| format!("M{k}")).collect();
+    }
 
-    // Measured channels: per motor (present in both) or the total.
+    // Measured channels paired with the run's motors, or the total.
     let mut channels = Vec::new();
-    for (motor, values) in &log.motors {
-        if *motor <= n_sim {
-            channels.push(Channel {
-                name: format!("M{motor}"),
-                index: motor - 1,
-                values: Cow::Borrowed(values.as_slice()),
-            });
+    for (n, label, motors) in match_channels(log, &matching, &mut warnings)? {
+        let values = &log
+            .motors
+            .iter()
+            .find(|(m, _)| *m == n)
+            .expect("a matched channel")
+            .1;
+        let sim_values: Cow<'a, [f64]> = if motors.len() == 1 {
+            Cow::Borrowed(sim.current_a[motors[0]].as_slice())
         } else {
-            warnings.push(format!(
-                "the log's M{motor} has no motor in the simulated robot ({n_sim} motors): ignored"
-            ));
-        }
+            Cow::Owned(
+                (0..sim.t_s.len())
+                    .map(|k| motors.iter().map(|&m| sim.current_a[m][k]).sum())
+                    .collect(),
+            )
+        };
+        let motor_names: Vec<String> = motors
+            .iter()
+            .map(|&k| matching.motor_names[k].clone())
+            .collect();
+        let name = if motor_names.len() == 1 {
+            motor_names[0].clone()
+        } else {
+            motor_names.join("+")
+        };
+        channels.push(Channel {
+            name,
+            source: label,
+            motors: motor_names,
+            values: Cow::Borrowed(values.as_slice()),
+            sim: sim_values,
+            magnitude: false,
+        });
     }
     let total_only = channels.is_empty();
     let mut measured_total = log.total_a.as_deref().map(Cow::Borrowed);
@@ -222,30 +558,129 @@ fn align<'a>(
         );
     }
 
-    // Offset removal and filtering act on the measurement only.
-    let dt = median_step(&t_meas);
-    if options.remove_offset {
-        let [a, b] = options
-            .idle_window_s
-            .unwrap_or([t_meas[0], t_meas[0] + 0.1]);
-        let idle = t_meas.partition_point(|&t| t < a)..t_meas.partition_point(|&t| t <= b);
-        if idle.is_empty() {
-            return Err(ModelError::invalid(
-                "options.idle_window_s",
-                format!("no measured sample lies in [{a}, {b}] s"),
-            ));
-        }
-        let remove = |x: &mut Cow<'_, [f64]>| {
-            let offset = x[idle.clone()].iter().sum::<f64>() / idle.len() as f64;
-            x.to_mut().iter_mut().for_each(|v| *v -= offset);
-            offset
+    // The sign: every statistic, the balance and the lag search use the same values.
+    for c in &mut channels {
+        c.magnitude = match options.current_sign {
+            CurrentSign::Signed => false,
+            CurrentSign::Magnitude => true,
+            CurrentSign::Auto => looks_unsigned(&c.values, &c.sim),
         };
-        for c in &mut channels {
-            let o = remove(&mut c.values);
-            warnings.push(format!("offset of {o:.4} A removed from {}", c.name));
+        if c.magnitude {
+            c.sim = Cow::Owned(c.sim.iter().map(|v| v.abs()).collect());
+            if options.current_sign == CurrentSign::Magnitude {
+                c.values = Cow::Owned(c.values.iter().map(|v| v.abs()).collect());
+            } else {
+                warnings.push(format!(
+                    "{}: the measured current never goes below its noise while the simulated one reverses: the sensor reports |I|, so it is compared with |simulated| (set options.current_sign to `signed` to compare as they are)",
+                    c.name
+                ));
+            }
         }
-        if let Some(x) = &mut measured_total {
-            remove(x);
+    }
+
+    let dt = median_step(&t_meas);
+    // Lag: correlate Σ|I| on a uniform grid at the measured step, interpolating both
+    // sides straight from their channels.
+    let search_lag = |channels: &[Channel<'_>], measured_total: Option<&[f64]>| {
+        if !(options.max_lag_s > 0.0 && dt > 0.0) {
+            return (0.0, None);
+        }
+        let start = t_meas[0].max(sim.t_s[0]);
+        let end = t_meas[t_meas.len() - 1].min(sim_end);
+        let steps = ((end - start) / dt).floor() as usize;
+        if steps < 4 {
+            return (0.0, None);
+        }
+        let (s, m) = match measured_total {
+            Some(total) if total_only => (
+                interpolate_uniform(sim.t_s, |k| sim_abs_sum(sim, k), start, dt, steps + 1),
+                interpolate_uniform(&t_meas, |k| total[k].abs(), start, dt, steps + 1),
+            ),
+            _ => (
+                interpolate_uniform(
+                    sim.t_s,
+                    |k| channels.iter().map(|c| c.sim[k].abs()).sum(),
+                    start,
+                    dt,
+                    steps + 1,
+                ),
+                interpolate_uniform(
+                    &t_meas,
+                    |k| channels.iter().map(|c| c.values[k].abs()).sum(),
+                    start,
+                    dt,
+                    steps + 1,
+                ),
+            ),
+        };
+        find_lag(&s, &m, dt, options.max_lag_s)
+    };
+
+    // Offset removal (from an idle stretch only, MODEL.md 7) and filtering act on the
+    // measurement only.
+    let mut offset = None;
+    if options.remove_offset {
+        // Where the simulated robot is at rest, in the log's time: after a first lag
+        // search (Pearson's r, so the offset does not move it).
+        let first_lag = search_lag(&channels, measured_total.as_deref()).0;
+        let rest_from = moves_from(&channels, sim.t_s);
+        let (idle, source) = match options.idle_window_s {
+            Some([a, b]) => {
+                let idle = t_meas.partition_point(|&t| t < a)..t_meas.partition_point(|&t| t <= b);
+                if idle.is_empty() {
+                    return Err(ModelError::invalid(
+                        "options.idle_window_s",
+                        format!("no measured sample lies in [{a}, {b}] s"),
+                    ));
+                }
+                if t_meas[idle.end - 1] - first_lag >= rest_from {
+                    warnings.push(format!(
+                        "options.idle_window_s [{a}, {b}] s holds samples where the simulated robot moves (from t = {:.3} s of the log): the offset may hold some of the motion's current",
+                        rest_from + first_lag
+                    ));
+                }
+                (idle, "given")
+            }
+            None => (
+                idle_stretch(&t_meas, &channels, rest_from, first_lag),
+                "detected",
+            ),
+        };
+        if idle.len() < 3 {
+            warnings.push(
+                "remove_offset: the log has no idle stretch at its start (the simulated robot moves, or the current is not flat, from the first samples): no offset removed".into(),
+            );
+        } else {
+            let remove = |x: &mut Cow<'_, [f64]>| {
+                let offset = x[idle.clone()].iter().sum::<f64>() / idle.len() as f64;
+                x.to_mut().iter_mut().for_each(|v| *v -= offset);
+                offset
+            };
+            let mut removed_a = BTreeMap::new();
+            for c in &mut channels {
+                let o = remove(&mut c.values);
+                warnings.push(format!("offset of {o:.4} A removed from {}", c.name));
+                removed_a.insert(c.name.clone(), o);
+            }
+            if let Some(x) = &mut measured_total {
+                let o = remove(x);
+                removed_a.insert("total".into(), o);
+            }
+            let window_s = [t_meas[idle.start], t_meas[idle.end - 1]];
+            warnings.push(format!(
+                "offset taken from the idle stretch {:.3} s to {:.3} s of the log ({} samples, {:.3} s, {source})",
+                window_s[0],
+                window_s[1],
+                idle.len(),
+                window_s[1] - window_s[0]
+            ));
+            offset = Some(OffsetReport {
+                window_s,
+                length_s: window_s[1] - window_s[0],
+                samples: idle.len(),
+                source: source.into(),
+                removed_a,
+            });
         }
     }
     if options.filter_window_s > 0.0 && dt > 0.0 {
@@ -257,34 +692,7 @@ fn align<'a>(
             *x = Cow::Owned(moving_average(x, window));
         }
     }
-
-    // Lag: correlate Σ|I| on a uniform grid at the measured step, interpolating both
-    // sides straight from their channels.
-    let (lag_s, lag_correlation) = if options.max_lag_s > 0.0 && dt > 0.0 {
-        let start = t_meas[0].max(sim.t_s[0]);
-        let end = t_meas[t_meas.len() - 1].min(sim_end);
-        let steps = ((end - start) / dt).floor() as usize;
-        if steps < 4 {
-            (0.0, None)
-        } else {
-            let s = interpolate_uniform(sim.t_s, |k| sim_abs_sum(sim, k), start, dt, steps + 1);
-            let m = match &measured_total {
-                Some(total) if total_only => {
-                    interpolate_uniform(&t_meas, |k| total[k].abs(), start, dt, steps + 1)
-                }
-                _ => interpolate_uniform(
-                    &t_meas,
-                    |k| channels.iter().map(|c| c.values[k].abs()).sum(),
-                    start,
-                    dt,
-                    steps + 1,
-                ),
-            };
-            find_lag(&s, &m, dt, options.max_lag_s)
-        }
-    } else {
-        (0.0, None)
-    };
+    let (lag_s, lag_correlation) = search_lag(&channels, measured_total.as_deref());
 
     // Pairs within the overlap of the measurement and the lagged simulation: a range,
     // since t − lag increases with t.
@@ -308,14 +716,33 @@ fn align<'a>(
         lag_correlation,
         keep,
         plan,
+        offset,
         warnings,
     })
+}
+
+/// The run's motors as `M1`..`Mn`, no map: what a log of numbered channels needs.
+fn default_matching(sim: &Simulated<'_>) -> Matching {
+    Matching {
+        motor_names: (1..=sim.current_a.len()).map(|k| format!("M{k}")).collect(),
+        motor_map: None,
+    }
 }
 
 pub fn validate(
     sim: &Simulated<'_>,
     log: &ParsedLog,
     options: &ValidationOptions,
+) -> Result<ValidationResult, ModelError> {
+    validate_matched(sim, log, options, &default_matching(sim))
+}
+
+/// [`validate`] with the run's motor names and an optional channel → motors map.
+pub fn validate_matched(
+    sim: &Simulated<'_>,
+    log: &ParsedLog,
+    options: &ValidationOptions,
+    matching: &Matching,
 ) -> Result<ValidationResult, ModelError> {
     let Alignment {
         t_meas,
@@ -326,8 +753,9 @@ pub fn validate(
         lag_correlation,
         keep,
         plan,
+        offset,
         mut warnings,
-    } = align(sim, log, options)?;
+    } = align(sim, log, options, matching)?;
     let overlap_s = t_meas[keep.end - 1] - t_meas[keep.start];
     let supply = options.supply_v;
 
@@ -335,10 +763,7 @@ pub fn validate(
     let (mut meas_sum, mut sim_sum) = (0.0, 0.0);
     // Every channel's statistics in two passes over the plan (no interpolated copies).
     let compared = plan.compare(
-        &channels
-            .iter()
-            .map(|c| sim.current_a[c.index].as_slice())
-            .collect::<Vec<_>>(),
+        &channels.iter().map(|c| &c.sim[..]).collect::<Vec<_>>(),
         &channels
             .iter()
             .map(|c| &c.values[keep.clone()])
@@ -363,6 +788,9 @@ pub fn validate(
         sim_sum += b.simulated_mean_abs_a;
         motors.push(MotorValidation {
             motor: channel.name.clone(),
+            channel: channel.source.clone(),
+            motors: channel.motors.clone(),
+            current_sign: sign_name(channel.magnitude).into(),
             rmse_a: a.rmse_a,
             mae_a: a.mae_a,
             pearson: a.pearson,
@@ -375,6 +803,17 @@ pub fn validate(
             power_error_pct: b.power_error_pct,
         });
     }
+    let current_sign = if total_only || channels.iter().all(|c| c.magnitude) {
+        if total_only {
+            "magnitude"
+        } else {
+            sign_name(true)
+        }
+    } else if channels.iter().all(|c| !c.magnitude) {
+        "signed"
+    } else {
+        "mixed"
+    };
     let total = match &measured_total {
         Some(total) if total_only => {
             let m = &total[keep.clone()];
@@ -415,8 +854,14 @@ pub fn validate(
         motors,
         total,
         options: *options,
+        current_sign: current_sign.into(),
+        offset,
         warnings,
     })
+}
+
+fn sign_name(magnitude: bool) -> &'static str {
+    if magnitude { "magnitude" } else { "signed" }
 }
 
 /// One compared channel of [`AlignedSeries`].
@@ -456,14 +901,24 @@ pub fn aligned_series(
     log: &ParsedLog,
     options: &ValidationOptions,
 ) -> Result<AlignedSeries, ModelError> {
-    let a = align(sim, log, options)?;
+    aligned_series_matched(sim, log, options, &default_matching(sim))
+}
+
+/// [`aligned_series`] with the run's motor names and a channel → motors map.
+pub fn aligned_series_matched(
+    sim: &Simulated<'_>,
+    log: &ParsedLog,
+    options: &ValidationOptions,
+    matching: &Matching,
+) -> Result<AlignedSeries, ModelError> {
+    let a = align(sim, log, options, matching)?;
     let keep = a.keep.clone();
     let mut motors = Vec::with_capacity(a.channels.len());
     for channel in &a.channels {
         motors.push(AlignedChannel {
             motor: channel.name.clone(),
             measured_a: channel.values[keep.clone()].to_vec(),
-            simulated_a: a.plan.apply(&sim.current_a[channel.index]),
+            simulated_a: a.plan.apply(&channel.sim),
         });
     }
     let abs_sum = |columns: &[&Vec<f64>]| -> Vec<f64> {

@@ -17,7 +17,9 @@ use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
 use super::runs::{OrderedColumns, series_body, series_response, to_json};
-use crate::analysis::csvlog::{CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log};
+use crate::analysis::csvlog::{
+    ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, preview_log,
+};
 use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
 use crate::db::series::{Channel, StoredSeries, encode_column};
 use crate::error::{ApiError, ErrorBody, Result};
@@ -47,10 +49,18 @@ pub struct ExperimentMeta {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<String>)]
     pub current_unit: Option<CurrentUnit>,
-    /// `s`, `ms` or `us` (default: from the header, else s).
+    /// `s`, `ms` or `us` (default: from the units row or the header, else s, or ms with a
+    /// warning when the steps look like milliseconds).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<String>)]
     pub time_unit: Option<TimeUnit>,
+    /// Rows of the header: names, then a units row and/or short names (default: detected;
+    /// 0 = no header row).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub header_rows: Option<usize>,
+    /// Lines at the top of the file to skip first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skip_rows: Option<usize>,
 }
 
 /// The query of a raw `text/csv` upload: `meta`'s fields, `columns` as
@@ -68,6 +78,10 @@ pub struct UploadParams {
     pub columns: Option<String>,
     pub current_unit: Option<String>,
     pub time_unit: Option<String>,
+    /// Rows of the header (names, units, short names); default detected, 0 = none.
+    pub header_rows: Option<usize>,
+    /// Lines at the top of the file to skip first.
+    pub skip_rows: Option<usize>,
     /// The file name to give the download.
     pub filename: Option<String>,
 }
@@ -81,6 +95,15 @@ struct ParseInfo {
     delimiter: String,
     decimal_comma: bool,
     warnings: Vec<String>,
+    #[serde(default)]
+    header_rows: Vec<Vec<String>>,
+    #[serde(default)]
+    column_info: Vec<ColumnInfo>,
+    #[serde(default)]
+    motor_labels: BTreeMap<usize, String>,
+    /// Headers of the kept non-current columns (stored as `col:<header>` channels).
+    #[serde(default)]
+    kept_columns: Vec<String>,
 }
 
 /// The units the file was read in (converted to s and A).
@@ -118,6 +141,16 @@ pub struct ExperimentView {
     pub supply_v: Option<f64>,
     /// What the parser accepted but a person should know (skipped lines, assumed units).
     pub warnings: Vec<String>,
+    /// Every header row of the file (names, units, short names).
+    pub header_rows: Vec<Vec<String>>,
+    /// Every column in file order: `header`, `aliases` (short names), `unit`, `role`.
+    #[schema(value_type = Vec<Object>)]
+    pub column_info: Vec<ColumnInfo>,
+    /// Motor → the side it was named by in the file (`{"1": "left", "2": "right"}`).
+    pub motor_labels: BTreeMap<usize, String>,
+    /// The columns kept as they are (not a current, time or voltage), in their own unit:
+    /// a run can take its motion from them (`trajectory.from_experiment`).
+    pub kept_columns: Vec<String>,
 }
 
 impl ExperimentView {
@@ -144,6 +177,10 @@ impl ExperimentView {
             scenario: meta.scenario,
             supply_v: meta.supply_v,
             warnings: parse.warnings,
+            header_rows: parse.header_rows,
+            column_info: parse.column_info,
+            motor_labels: parse.motor_labels,
+            kept_columns: parse.kept_columns,
         })
     }
 }
@@ -349,8 +386,11 @@ fn query_meta(params: UploadParams) -> Result<(ExperimentMeta, Option<String>)> 
     let current_unit = params
         .current_unit
         .map(|v| {
-            serde_json::from_value::<CurrentUnit>(Value::String(v)).map_err(|_| {
-                ApiError::bad_query("current_unit", "current_unit must be `A` or `mA`")
+            serde_json::from_value::<CurrentUnit>(Value::String(v.clone())).map_err(|_| {
+                ApiError::bad_query(
+                    "current_unit",
+                    format!("current_unit must be `A` or `mA`, got `{v}`"),
+                )
             })
         })
         .transpose()?;
@@ -367,6 +407,8 @@ fn query_meta(params: UploadParams) -> Result<(ExperimentMeta, Option<String>)> 
             columns,
             current_unit,
             time_unit,
+            header_rows: params.header_rows,
+            skip_rows: params.skip_rows,
         },
         params.filename,
     ))
@@ -429,13 +471,19 @@ fn channel_names(log: &ParsedLog) -> Vec<String> {
     names
 }
 
-/// Encodes a parsed log's channels, consuming it so that each column is freed once encoded.
+/// The stored name of a kept column: `col:` and its header.
+const KEPT_PREFIX: &str = "col:";
+
+/// Encodes a parsed log's channels, consuming it so that each column is freed once encoded;
+/// the kept non-current columns go last, as `col:<header>` in their own unit.
 fn encode_log(log: ParsedLog) -> Vec<Channel> {
-    let names = channel_names(&log);
+    let mut names = channel_names(&log);
+    names.extend(log.extras.iter().map(|(h, _)| format!("{KEPT_PREFIX}{h}")));
     let mut columns = vec![log.time_s];
     columns.extend(log.motors.into_iter().map(|(_, v)| v));
     columns.extend(log.total_a);
     columns.extend(log.voltage_v);
+    columns.extend(log.extras.into_iter().map(|(_, v)| v));
     names
         .into_iter()
         .zip(columns)
@@ -455,6 +503,10 @@ pub fn log_from_series(stored: StoredSeries) -> ParsedLog {
             "t_s" => log.time_s = values,
             "total_a" => log.total_a = Some(values),
             "voltage_v" => log.voltage_v = Some(values),
+            other if other.starts_with(KEPT_PREFIX) => {
+                log.extras
+                    .push((other[KEPT_PREFIX.len()..].to_string(), values));
+            }
             other => {
                 if let Some(n) = other
                     .strip_prefix('M')
@@ -492,7 +544,50 @@ fn parse_info(log: &ParsedLog) -> ParseInfo {
         delimiter: log.delimiter.to_string(),
         decimal_comma: log.decimal_comma,
         warnings: log.warnings.clone(),
+        header_rows: log.header_rows.clone(),
+        column_info: log.column_info.clone(),
+        motor_labels: log.motor_labels.clone(),
+        kept_columns: log.extras.iter().map(|(h, _)| h.clone()).collect(),
     }
+}
+
+/// The side labels of a stored experiment's motors (`{1: "left"}`), from its parse info.
+pub fn stored_motor_labels(row: &ExperimentRow) -> BTreeMap<usize, String> {
+    serde_json::from_str::<ParseInfo>(&row.parse)
+        .map(|p| p.motor_labels)
+        .unwrap_or_default()
+}
+
+/// A 400 about the query whose `details.path` is empty names the parameter when serde
+/// said which one it did not know (`unknown field `x``).
+pub fn name_unknown_parameter(e: ApiError) -> ApiError {
+    match e {
+        ApiError::BadRequest {
+            code,
+            message,
+            details,
+        } if details["path"].as_str() == Some("") => {
+            let path = unknown_field(&message);
+            match path {
+                Some(p) => ApiError::BadRequest {
+                    code,
+                    message: format!("unknown query parameter `{p}`: {}", message),
+                    details: json!({ "path": p }),
+                },
+                None => ApiError::BadRequest {
+                    code,
+                    message,
+                    details,
+                },
+            }
+        }
+        other => other,
+    }
+}
+
+fn unknown_field(message: &str) -> Option<String> {
+    let rest = &message[message.find("unknown field `")? + "unknown field `".len()..];
+    Some(rest[..rest.find('`')?].to_string())
 }
 
 /// Reads an upload (multipart or raw, under the upload limit) and checks its options: the
@@ -515,7 +610,7 @@ async fn receive(state: &AppState, req: Request) -> Result<Received> {
         Upload::Raw => {
             let params: UploadParams = Query::try_from_uri(req.uri())
                 .map(|Query(q)| q)
-                .map_err(|e| ApiError::bad_query("", e.body_text()))?;
+                .map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
             let content_type = req
                 .headers()
                 .get(header::CONTENT_TYPE)
@@ -553,6 +648,8 @@ fn log_options(meta: &ExperimentMeta) -> LogOptions {
         columns: meta.columns.clone(),
         time_unit: meta.time_unit,
         current_unit: meta.current_unit,
+        header_rows: meta.header_rows,
+        skip_rows: meta.skip_rows,
     }
 }
 
@@ -648,70 +745,19 @@ pub struct ExperimentPreview {
     pub filename: Option<String>,
     /// Of the file as received.
     pub size_bytes: usize,
-}
-
-/// Splits a line on `delimiter`, `"quoted"` fields with `""` escapes, trimmed.
-fn split_line(line: &str, delimiter: char) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut field = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        if quoted {
-            if c == '"' {
-                if chars.peek() == Some(&'"') {
-                    field.push('"');
-                    chars.next();
-                } else {
-                    quoted = false;
-                }
-            } else {
-                field.push(c);
-            }
-        } else if c == '"' && field.trim().is_empty() {
-            quoted = true;
-            field.clear();
-        } else if c == delimiter {
-            out.push(field.trim().to_string());
-            field.clear();
-        } else {
-            field.push(c);
-        }
-    }
-    out.push(field.trim().to_string());
-    while out.len() > 1 && out.last().is_some_and(|f| f.is_empty()) {
-        out.pop();
-    }
-    out
-}
-
-/// The file's header row: the first of its first lines (past blank and comment lines)
-/// that holds every header the mapping names. A headerless file gets the parser's names.
-fn header_row(file: &[u8], log: &ParsedLog) -> Vec<String> {
-    let wanted: Vec<&String> = log.columns.values().collect();
-    let text = String::from_utf8_lossy(&file[..file.len().min(256 * 1024)]);
-    for line in text.lines().take(64) {
-        let line = line.trim_start_matches('\u{feff}').trim_end_matches('\r');
-        let t = line.trim_start();
-        if t.is_empty() || t.starts_with('#') || t.starts_with("//") {
-            continue;
-        }
-        let fields = split_line(line, log.delimiter);
-        if wanted.iter().all(|w| fields.contains(w)) {
-            return fields;
-        }
-    }
-    let mut width = log.motors.len() + 1;
-    width += usize::from(log.total_a.is_some()) + usize::from(log.voltage_v.is_some());
-    (0..width)
-        .map(|k| {
-            if k == 0 {
-                "time".to_string()
-            } else {
-                format!("M{k}")
-            }
-        })
-        .collect()
+    /// Every header row as split: the names, then a units row and/or short names.
+    pub header_rows: Vec<Vec<String>>,
+    /// Every column in file order: `header`, `aliases` (short names), `unit` (as
+    /// written, from the units row or the header), `role` (null: kept as it is).
+    #[schema(value_type = Vec<Object>)]
+    pub column_info: Vec<ColumnInfo>,
+    /// The first data rows (at most 10) as text, one cell per header.
+    pub first_rows: Vec<Vec<String>>,
+    /// Set when no time or no current column was found: `{message, line, expected}`;
+    /// `columns` then holds what was found and `samples` is 0. Map the columns by hand
+    /// (`meta.columns`) and preview again.
+    #[schema(value_type = Option<Object>)]
+    pub unmapped: Option<Value>,
 }
 
 fn preview_rows(log: &ParsedLog) -> Vec<BTreeMap<String, f64>> {
@@ -756,10 +802,17 @@ pub async fn preview_experiment(
     } = receive(&state, req).await?;
     let options = log_options(&meta);
     let preview = tokio::task::spawn_blocking(move || -> Result<ExperimentPreview> {
-        let log = parse_log(&file[..], &options)?;
+        let log = preview_log(&file[..], &options)?;
         let info = parse_info(&log);
         Ok(ExperimentPreview {
-            headers: header_row(&file, &log),
+            headers: log.column_info.iter().map(|c| c.header.clone()).collect(),
+            header_rows: log.header_rows.clone(),
+            column_info: log.column_info.clone(),
+            first_rows: log.first_rows.clone(),
+            unmapped: log
+                .unmapped
+                .as_ref()
+                .map(|e| json!({"message": e.message, "line": e.line, "expected": e.expected})),
             rows: preview_rows(&log),
             samples: log.samples(),
             duration_s: log.duration_s(),
@@ -795,7 +848,8 @@ pub async fn list_experiments(
     State(state): State<AppState>,
     params: std::result::Result<Query<ListParams>, axum::extract::rejection::QueryRejection>,
 ) -> Result<axum::Json<ExperimentList>> {
-    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let Query(params) =
+        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let limit = params.limit.unwrap_or(100);
     if !(1..=1000).contains(&limit) {
         return Err(ApiError::bad_query("limit", "limit must be in 1..=1000"));
@@ -902,6 +956,9 @@ pub struct ExperimentSeriesParams {
     pub from_s: Option<f64>,
     /// Only samples at t ≤ `to_s`, s.
     pub to_s: Option<f64>,
+    /// Also the columns kept as they are (`col:<header>`, in the file's own unit);
+    /// default false.
+    pub kept_columns: Option<bool>,
 }
 
 /// An experiment's series as JSON.
@@ -933,10 +990,12 @@ pub async fn get_experiment_series(
     Path(id): Path<String>,
     RawQuery(query): RawQuery,
 ) -> Result<Response> {
-    let params: ExperimentSeriesParams = super::figures::parse_query(query.as_deref())?;
+    let params: ExperimentSeriesParams =
+        super::figures::parse_query(query.as_deref()).map_err(name_unknown_parameter)?;
     let csv = super::runs::wants_csv(params.format.as_deref())?;
     let window = super::figures::Window::from_query(params.from_s, params.to_s)?;
     let max_points = params.max_points;
+    let with_kept = params.kept_columns.unwrap_or(false);
     let row = find(&state, &id).await?;
     // A log decoded before (for a window or another answer) is read from memory.
     let key = format!("experiment:{id}");
@@ -947,7 +1006,24 @@ pub async fn get_experiment_series(
         }
     };
     let body = tokio::task::spawn_blocking(move || -> Result<Vec<u8>> {
-        let stored = source.series(key, window)?;
+        let mut stored = source.series(key, window)?;
+        if !with_kept {
+            let keep: Vec<bool> = stored
+                .names
+                .iter()
+                .map(|n| !n.starts_with(KEPT_PREFIX))
+                .collect();
+            let mut k = 0;
+            stored.names.retain(|_| {
+                k += 1;
+                keep[k - 1]
+            });
+            let mut k = 0;
+            stored.columns.retain(|_| {
+                k += 1;
+                keep[k - 1]
+            });
+        }
         let key = stored
             .names
             .iter()
@@ -996,7 +1072,8 @@ pub async fn delete_experiment(
     Path(id): Path<String>,
     params: std::result::Result<Query<DeleteParams>, axum::extract::rejection::QueryRejection>,
 ) -> Result<StatusCode> {
-    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let Query(params) =
+        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     match experiments::delete(&state.db.writer, &id, params.cascade.unwrap_or(false)).await? {
         Deleted::Gone => {
             super::decoded::forget(&format!("experiment:{id}"));

@@ -10,16 +10,17 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
 use super::decisions::load_done_series;
-use super::experiments::log_from_series;
+use super::experiments::{log_from_series, name_unknown_parameter, stored_motor_labels};
 use super::runs::{OrderedColumns, series_body, series_response, to_json, wants_csv};
 use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
 use crate::analysis::validation::{
-    AlignedSeries, Simulated, ValidationOptions, aligned_series, validate,
+    AlignedSeries, Matching, Simulated, ValidationOptions, aligned_series_matched, validate_matched,
 };
 use crate::db::experiments::{self, NewValidation};
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::state::AppState;
+use std::collections::BTreeMap;
 
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -29,11 +30,115 @@ pub struct CreateValidation {
     /// A stored experiment.
     pub experiment_id: String,
     /// `{"max_lag_s": 0.5, "remove_offset": false, "idle_window_s": [start, end],
-    /// "filter_window_s": 0, "supply_v": V}`; `supply_v` defaults to the experiment's,
-    /// then the run's, then 12 V.
+    /// "filter_window_s": 0, "supply_v": V, "current_sign": "auto" | "signed" |
+    /// "magnitude", "motor_map": {"left": ["M1", "M3"], "M2": "right", ...}}`;
+    /// `supply_v` defaults to the experiment's, then the run's, then 12 V. `motor_map`
+    /// pairs log channels (`M1`, a side label, or a header) with the run's motors (by
+    /// name or `M<k>`; several motors' currents add).
     #[serde(default)]
     #[schema(value_type = Option<Object>)]
     pub options: Option<Value>,
+}
+
+type MotorMap = BTreeMap<String, Vec<String>>;
+
+/// `options.motor_map` taken out of the options: channel → a motor name or a list of them.
+fn take_motor_map(value: &mut Value) -> Result<Option<MotorMap>> {
+    let Some(object) = value.as_object_mut() else {
+        return Ok(None);
+    };
+    let Some(map) = object.remove("motor_map") else {
+        return Ok(None);
+    };
+    if map.is_null() {
+        return Ok(None);
+    }
+    let Some(entries) = map.as_object() else {
+        return Err(ApiError::invalid(
+            "options.motor_map",
+            "must be an object: log channel → a motor name or a list of motor names",
+        ));
+    };
+    let mut out = MotorMap::new();
+    for (channel, target) in entries {
+        let path = format!("options.motor_map.{channel}");
+        let names: Vec<String> = match target {
+            Value::String(s) => vec![s.clone()],
+            Value::Array(items) => items
+                .iter()
+                .map(|v| {
+                    v.as_str()
+                        .map(str::to_string)
+                        .ok_or_else(|| ApiError::invalid(&path, "motor names are strings"))
+                })
+                .collect::<Result<_>>()?,
+            _ => {
+                return Err(ApiError::invalid(
+                    &path,
+                    "must be a motor name or a list of motor names",
+                ));
+            }
+        };
+        out.insert(channel.clone(), names);
+    }
+    Ok(Some(out))
+}
+
+/// The run's motor names from its SUMMARY (`motors[k].name`, else `M{k+1}`).
+fn motor_names_of(summary: Option<&str>) -> Vec<String> {
+    let v: Value = summary
+        .and_then(|s| serde_json::from_str(s).ok())
+        .unwrap_or(Value::Null);
+    v["motors"]
+        .as_array()
+        .map(|motors| {
+            motors
+                .iter()
+                .enumerate()
+                .map(|(k, m)| {
+                    m["name"]
+                        .as_str()
+                        .map(str::to_string)
+                        .unwrap_or_else(|| format!("M{}", k + 1))
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// A robot's name from a log's meta or a run's request: a string or a document's `name`.
+fn robot_name(v: &Value) -> Option<String> {
+    match v {
+        Value::String(s) => Some(s.clone()),
+        Value::Object(o) => o.get("name").and_then(Value::as_str).map(str::to_string),
+        _ => None,
+    }
+}
+
+/// Warnings when the log was tagged with another robot or scenario than the run's.
+fn tag_warnings(experiment_meta: &str, run: &runs::RunRow) -> Vec<String> {
+    let meta: Value = serde_json::from_str(experiment_meta).unwrap_or(Value::Null);
+    let request: Value = serde_json::from_str(&run.request).unwrap_or(Value::Null);
+    let mut out = Vec::new();
+    let run_scenario = run
+        .scenario
+        .clone()
+        .or_else(|| request["scenario"].as_str().map(str::to_string));
+    if let (Some(a), Some(b)) = (meta["scenario"].as_str(), run_scenario.as_deref())
+        && !a.trim().eq_ignore_ascii_case(b.trim())
+    {
+        out.push(format!(
+            "the log is tagged with scenario `{a}` but the run is of scenario `{b}`"
+        ));
+    }
+    if let (Some(a), Some(b)) = (robot_name(&meta["robot"]), robot_name(&request["robot"]))
+        && !a.trim().eq_ignore_ascii_case(b.trim())
+    {
+        out.push(format!(
+            "the log is tagged with robot `{a}` but the run's robot is `{b}`"
+        ));
+    }
+    out
 }
 
 /// The options with `supply_v` filled in from the experiment or the run when absent.
@@ -96,23 +201,36 @@ pub async fn create_validation(
     let default_supply_v = supply_of(Some(&experiment.meta))
         .or_else(|| supply_of(run.result_meta.as_deref()))
         .unwrap_or(12.0);
-    let options = resolve_options(body.options, default_supply_v)?;
+    let mut given = body.options.unwrap_or_else(|| json!({}));
+    let motor_map = take_motor_map(&mut given)?;
+    let options = resolve_options(Some(given), default_supply_v)?;
+    let matching = Matching {
+        motor_names: motor_names_of(run.summary.as_deref()),
+        motor_map: motor_map.clone(),
+    };
+    let labels = stored_motor_labels(&experiment);
+    let tags = tag_warnings(&experiment.meta, &run);
     let raw = experiments::load_raw(&state.db.reader, experiment.seq).await?;
-    let result = state
+    let mut result = state
         .queue
         .sims
         .run(move || -> Result<_> {
-            let log = log_from_series(series::decode(raw)?);
+            let mut log = log_from_series(series::decode(raw)?);
+            log.motor_labels = labels;
             let simulated = Simulated {
                 t_s: &sim.t_s,
                 current_a: &sim.current_a,
             };
-            Ok(validate(&simulated, &log, &options)?)
+            Ok(validate_matched(&simulated, &log, &options, &matching)?)
         })
         .await
         .map_err(|e| ApiError::Internal(e.into()))??;
+    result.warnings.extend(tags);
     let id = uuid::Uuid::now_v7().to_string();
     let mut view = serde_json::to_value(&result).map_err(|e| ApiError::Internal(e.into()))?;
+    if let Some(map) = &motor_map {
+        view["options"]["motor_map"] = json!(map);
+    }
     if let Some(object) = view.as_object_mut() {
         object.insert("id".into(), json!(id));
         object.insert("run_id".into(), json!(body.run_id));
@@ -186,7 +304,8 @@ pub async fn list_validations(
         axum::extract::rejection::QueryRejection,
     >,
 ) -> Result<axum::Json<ValidationPage>> {
-    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let Query(params) =
+        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let limit = params.limit.unwrap_or(50);
     if !(1..=200).contains(&limit) {
         return Err(ApiError::bad_query(
@@ -295,23 +414,32 @@ pub async fn aligned_of(state: &AppState, id: &str) -> Result<Aligned> {
         .ok_or_else(|| ApiError::not_found("validation", id))?;
     let stored: Value = serde_json::from_str(&row.result)
         .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation")))?;
-    let options: ValidationOptions = serde_json::from_value(stored["options"].clone())
+    let mut stored_options = stored["options"].clone();
+    let motor_map = take_motor_map(&mut stored_options)?;
+    let options: ValidationOptions = serde_json::from_value(stored_options)
         .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation's options")))?;
     let experiment = experiments::get(&state.db.reader, &row.experiment_id)
         .await?
         .ok_or_else(|| ApiError::not_found("validation", id))?;
     let sim = load_done_series(state, &row.run_id, "run_id").await?;
+    let run = runs::get(&state.db.reader, &row.run_id).await?;
+    let matching = Matching {
+        motor_names: motor_names_of(run.as_ref().and_then(|r| r.summary.as_deref())),
+        motor_map,
+    };
+    let labels = stored_motor_labels(&experiment);
     let raw = experiments::load_raw(&state.db.reader, experiment.seq).await?;
     state
         .queue
         .sims
         .run(move || -> Result<Aligned> {
-            let log = log_from_series(series::decode(raw)?);
+            let mut log = log_from_series(series::decode(raw)?);
+            log.motor_labels = labels;
             let simulated = Simulated {
                 t_s: &sim.t_s,
                 current_a: &sim.current_a,
             };
-            let aligned = aligned_series(&simulated, &log, &options)?;
+            let aligned = aligned_series_matched(&simulated, &log, &options, &matching)?;
             let lag_s = aligned.lag_s;
             let (names, columns) = aligned_columns(aligned);
             Ok(Aligned {
@@ -344,7 +472,8 @@ pub async fn get_validation_series(
         axum::extract::rejection::QueryRejection,
     >,
 ) -> Result<Response> {
-    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let Query(params) =
+        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let csv = wants_csv(params.format.as_deref())?;
     let aligned = aligned_of(&state, &id).await?;
     let max_points = params.max_points;
@@ -412,7 +541,8 @@ pub async fn architectures_report(
         axum::extract::rejection::QueryRejection,
     >,
 ) -> Result<axum::Json<ArchitecturesReport>> {
-    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let Query(params) =
+        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let ids: Vec<String> = params
         .validations
         .unwrap_or_default()

@@ -103,6 +103,8 @@ export function describeCsvError(error) {
   if (Number.isFinite(d.column)) where.push(`column ${d.column}${d.column_name ? ` (“${d.column_name}”)` : ''}`);
   const head = where.length ? `${where.join(', ')}: ` : '';
   const expected = d.expected ? ` Expected: ${d.expected}.` : '';
-  return `${head}${error?.message || 'the file could not be read'}${expected}`;
+  // The server's message may begin with the same location: say it once.
+  const message = String(error?.message || 'the file could not be read').replace(/^line \d+(, column \d+)?: /, '');
+  return `${head}${message}${expected}`;
 }
 

@@ -238,15 +238,23 @@ function buildUpload(section, { scenarios, onStored }) {
     const motorCount = Math.max(4, ...Object.keys(p.columns).filter((r) => /^M\d+$/.test(r)).map((r) => Number(r.slice(1))));
     const allRoles = roles(motorCount);
     const selects = {};
+    // A column's unit as the server read it (units row first, then the header).
+    const info = new Map((p.column_info || []).map((c) => [c.header, c]));
+    const unitOf = (hd) => (info.has(hd) ? info.get(hd).unit || '' : headerUnit(hd));
+    const optionLabel = (hd) => {
+      const c = info.get(hd);
+      const extra = [...(c?.aliases || []), c?.unit ? `[${c.unit}]` : ''].filter(Boolean).join(' ');
+      return extra ? `${hd} (${extra})` : hd;
+    };
     const mappingRows = allRoles.map((role) => {
       const select = h('select', { id: `role-${role}`, name: `role-${role}`, 'data-path': `meta.columns.${role}`, 'aria-label': `Column for ${roleLabel(role)}` },
         h('option', { value: NONE }, '— none —'),
-        p.headers.map((hd) => h('option', { value: hd }, hd)));
+        p.headers.map((hd) => h('option', { value: hd }, optionLabel(hd))));
       select.value = p.columns[role] || NONE;
       selects[role] = select;
-      const unitCell = h('td', { class: 'left', dataset: { col: 'unit' } }, headerUnit(select.value) || (select.value ? h('span', { class: 'muted' }, 'none in header') : '—'));
+      const unitCell = h('td', { class: 'left', dataset: { col: 'unit' } }, unitOf(select.value) || (select.value ? h('span', { class: 'muted' }, 'none in header') : '—'));
       select.addEventListener('change', () => {
-        unitCell.textContent = headerUnit(select.value) || (select.value ? 'none in header' : '—');
+        unitCell.textContent = unitOf(select.value) || (select.value ? 'none in header' : '—');
         markChanged();
       });
       const detectedHeader = detected?.columns?.[role];
@@ -271,6 +279,8 @@ function buildUpload(section, { scenarios, onStored }) {
       : h('input', { type: 'text', id: 'log-scenario', name: 'scenario', 'data-path': 'meta.scenario' });
     scenarioInput.value = meta.scenario || '';
     const supplyInput = h('input', { type: 'number', id: 'log-supply', name: 'supply_v', step: 'any', min: 0, value: meta.supply_v ?? '', 'data-path': 'meta.supply_v', placeholder: 'from the validation' });
+    const headerRowsInput = h('input', { type: 'number', id: 'log-header-rows', name: 'header_rows', step: 1, min: 0, value: meta.header_rows ?? '', 'data-path': 'meta.header_rows', placeholder: `detected (${(p.header_rows || []).length})` });
+    const skipRowsInput = h('input', { type: 'number', id: 'log-skip-rows', name: 'skip_rows', step: 1, min: 0, value: meta.skip_rows ?? '', 'data-path': 'meta.skip_rows', placeholder: '0' });
     const problems = h('div', { id: 'mapping-problems', 'aria-live': 'polite' });
     const refresh = h('button', { type: 'button', id: 'refresh-preview' }, 'Update preview');
     const store = h('button', { type: 'submit', class: 'primary', id: 'store-log' }, 'Store');
@@ -284,7 +294,11 @@ function buildUpload(section, { scenarios, onStored }) {
         card('Samples', p.samples.toLocaleString()),
         card('Duration', formatDuration(p.duration_s)),
         card('Units read', `time ${p.units.time}, current ${p.units.current}`)),
+      p.unmapped ? h('div', { class: 'error-state', role: 'alert', id: 'unmapped-error' },
+        h('p', {}, h('strong', { text: 'Not every column could be mapped: ' }), p.unmapped.message),
+        h('p', { class: 'hint', text: 'Choose the time and current columns below, then update the preview.' })) : null,
       p.warnings?.length ? h('ul', { class: 'warnings', id: 'preview-warnings' }, p.warnings.map((w) => h('li', { text: w }))) : null,
+      (p.header_rows || []).length > 1 ? headerRowsTable(p) : null,
       unmapped.length ? h('p', { class: 'warnings', id: 'unmapped' }, `Columns not used: ${unmapped.join(', ')}. Map them below if they hold a current.`) : null,
       h('table', { class: 'data', id: 'mapping-table' },
         h('caption', { text: 'Column mapping: the file’s column for each role' }),
@@ -298,7 +312,9 @@ function buildUpload(section, { scenarios, onStored }) {
           field('Name', nameInput),
           field('Robot (optional)', robotInput),
           field('Scenario (optional)', scenarioInput),
-          field('Supply voltage (optional)', supplyInput, { unit: 'V' }))),
+          field('Supply voltage (optional)', supplyInput, { unit: 'V' }),
+          field('Header rows', headerRowsInput, { hint: 'names, units, short names' }),
+          field('Lines to skip first', skipRowsInput))),
       rowsTable(p),
       h('div', { class: 'actions' }, refresh, store, changedNote));
     previewBox.replaceChildren(form);
@@ -306,10 +322,15 @@ function buildUpload(section, { scenarios, onStored }) {
     function currentMeta() {
       const columns = {};
       for (const [role, select] of Object.entries(selects)) columns[role] = select.value;
-      return buildMeta({
+      const m = buildMeta({
         name: nameInput.value, robot: robotInput.value, scenario: scenarioInput.value, supplyV: supplyInput.value,
         columns, timeUnit: timeUnit.value, currentUnit: currentUnit.value,
       });
+      for (const [key, input] of [['header_rows', headerRowsInput], ['skip_rows', skipRowsInput]]) {
+        const v = input.value.trim();
+        if (v !== '' && Number.isInteger(Number(v)) && Number(v) >= 0) m[key] = Number(v);
+      }
+      return m;
     }
     function checkMapping() {
       const columns = {};
@@ -351,9 +372,25 @@ function buildUpload(section, { scenarios, onStored }) {
   }
 }
 
+/** Every header row of the file (names, units, short names), one column per header. */
+function headerRowsTable(p) {
+  return h('div', { class: 'table-scroll' }, h('table', { class: 'data', id: 'preview-header-rows' },
+    h('caption', { text: `The file's ${p.header_rows.length} header rows` }),
+    h('tbody', {}, p.header_rows.map((r, k) => h('tr', {},
+      h('th', { scope: 'row', class: 'left' }, k === 0 ? 'names' : 'row ' + (k + 1)),
+      r.map((c) => h('td', { class: 'left' }, c)))))));
+}
+
 /** The preview's first rows in SI units, one column per role read. */
 function rowsTable(p) {
   const order = roles(16).filter((r) => p.rows.some((row) => r in row));
+  if (!p.rows.length && p.first_rows?.length) {
+    // Nothing mapped yet: the file's own cells, so the columns can be recognised.
+    return h('div', { class: 'table-scroll' }, h('table', { class: 'data', id: 'preview-raw-rows' },
+      h('caption', { text: `First ${p.first_rows.length} rows of the file as written` }),
+      h('thead', {}, h('tr', {}, p.headers.map((hd) => h('th', { scope: 'col' }, hd)))),
+      h('tbody', {}, p.first_rows.map((r) => h('tr', {}, r.map((c) => h('td', {}, c)))))));
+  }
   if (!p.rows.length) return emptyState('The file has no data rows.');
   return h('table', { class: 'data', id: 'preview-rows' },
     h('caption', { text: `First ${p.rows.length} rows as read (SI units)` }),

@@ -45,5 +45,8 @@ test('the current channels of a stored log, and a CSV error in words', () => {
   const text = describeCsvError({ message: 'not a number', details: { line: 6, column: 3, column_name: 'M2 [mA]', expected: 'a number' } });
   assert.equal(text, 'line 6, column 3 (“M2 [mA]”): not a number Expected: a number.');
   assert.equal(describeCsvError({ message: 'the file is empty', details: { line: 1, column: null } }), 'line 1: the file is empty');
+  // The server's own message carries the location too: it is said once.
+  assert.equal(describeCsvError({ message: 'line 1: the file is empty', details: { line: 1 } }), 'line 1: the file is empty');
+  assert.equal(describeCsvError({ message: 'line 58, column 4: `x` is not a number', details: { line: 58, column: 4, column_name: 'M3' } }), 'line 58, column 4 (“M3”): `x` is not a number');
 });
 
