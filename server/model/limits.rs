@@ -41,6 +41,9 @@ pub struct FieldLimit {
     pub path: &'static str,
     /// |value| ≤ max.
     pub max: f64,
+    /// The smallest positive value (0: any). A wheel of 1e-308 m is positive but makes
+    /// every wheel rate overflow; values ≤ 0 are the document's own checks' to refuse.
+    pub min_positive: f64,
     /// Whether negative values are meaningful (a position) or refused by the document's
     /// own check (a mass).
     pub signed: bool,
@@ -58,6 +61,7 @@ const fn signed(path: &'static str, max: f64, unit: &'static str) -> FieldLimit 
     FieldLimit {
         path,
         max,
+        min_positive: 0.0,
         signed: true,
         unit,
     }
@@ -67,49 +71,61 @@ const fn unsigned(path: &'static str, max: f64, unit: &'static str) -> FieldLimi
     FieldLimit {
         path,
         max,
+        min_positive: 0.0,
+        signed: false,
+        unit,
+    }
+}
+
+/// A positive quantity in [min, max] (a size, a constant that divides).
+const fn positive(path: &'static str, min: f64, max: f64, unit: &'static str) -> FieldLimit {
+    FieldLimit {
+        path,
+        max,
+        min_positive: min,
         signed: false,
         unit,
     }
 }
 
 /// The robot document (MODEL.md 1, 3, 4, 5).
-/// (`wheels[].roller_angle_deg` and `motor.gear_efficiency` have bounds of their own in
-/// `robot.rs`: [−90°, 90°] and (0, 1].)
+/// (`wheels[].roller_angle_deg` has bounds of its own in `robot.rs`: [−90°, 90°].)
 pub const ROBOT_FIELDS: &[FieldLimit] = &[
-    unsigned("mass_kg", 1e5, "kg"),
-    unsigned("yaw_inertia_kgm2", 1e7, "kg·m²"),
-    unsigned("size_m.length_m", 100.0, "m"),
-    unsigned("size_m.width_m", 100.0, "m"),
+    positive("mass_kg", 1e-3, 1e5, "kg"),
+    positive("yaw_inertia_kgm2", 1e-9, 1e7, "kg·m²"),
+    positive("size_m.length_m", 1e-3, 100.0, "m"),
+    positive("size_m.width_m", 1e-3, 100.0, "m"),
     unsigned("size_m.height_m", 100.0, "m"),
     signed("com_offset_x_m", 100.0, "m"),
     signed("com_offset_y_m", 100.0, "m"),
     unsigned("com_height_m", 100.0, "m"),
     unsigned("layout.count", MAX_WHEELS as f64, "wheels"),
-    unsigned("layout.lx_m", 100.0, "m"),
-    unsigned("layout.ly_m", 100.0, "m"),
-    unsigned("layout.mount_radius_m", 100.0, "m"),
-    unsigned("layout.wheel_radius_m", 10.0, "m"),
+    positive("layout.lx_m", 1e-3, 100.0, "m"),
+    positive("layout.ly_m", 1e-3, 100.0, "m"),
+    positive("layout.mount_radius_m", 1e-3, 100.0, "m"),
+    positive("layout.wheel_radius_m", 1e-3, 10.0, "m"),
     unsigned("layout.wheel_mass_kg", 1e4, "kg"),
     signed("layout.first_angle_deg", 3600.0, "deg"),
     signed("wheels[].x_m", 100.0, "m"),
     signed("wheels[].y_m", 100.0, "m"),
     signed("wheels[].drive_angle_deg", 3600.0, "deg"),
-    unsigned("wheels[].radius_m", 10.0, "m"),
+    positive("wheels[].radius_m", 1e-3, 10.0, "m"),
     unsigned("wheels[].mass_kg", 1e4, "kg"),
     unsigned("friction.mu_rolling", 10.0, ""),
     unsigned("friction.mu_sliding", 10.0, ""),
     unsigned("friction.mu_roller", 10.0, ""),
     unsigned("friction.viscous_nm_s_per_rad", 1e4, "N·m·s/rad"),
-    unsigned("motor.kt_nm_per_a", 1e4, "N·m/A"),
-    unsigned("motor.ke_v_s_per_rad", 1e4, "V·s/rad"),
-    unsigned("motor.resistance_ohm", 1e6, "Ω"),
-    unsigned("motor.inductance_h", 1e3, "H"),
+    positive("motor.kt_nm_per_a", 1e-6, 1e4, "N·m/A"),
+    positive("motor.ke_v_s_per_rad", 1e-6, 1e4, "V·s/rad"),
+    positive("motor.resistance_ohm", 1e-6, 1e6, "Ω"),
+    positive("motor.inductance_h", 1e-9, 1e3, "H"),
     unsigned("motor.no_load_current_a", 1e4, "A"),
     unsigned("motor.viscous_nm_s_per_rad", 1e4, "N·m·s/rad"),
-    unsigned("motor.current_limit_a", 1e6, "A"),
-    unsigned("motor.gear_ratio", 1e6, ""),
+    positive("motor.current_limit_a", 1e-6, 1e6, "A"),
+    positive("motor.gear_ratio", 1e-3, 1e6, ""),
     unsigned("motor.rotor_inertia_kgm2", 1e3, "kg·m²"),
-    unsigned("supply_v", 1e5, "V"),
+    positive("motor.gear_efficiency", 1e-3, 1.0, ""),
+    positive("supply_v", 1e-3, 1e5, "V"),
 ];
 
 pub const ROBOT_LISTS: &[ListLimit] = &[
@@ -129,10 +145,10 @@ pub const ROBOT_LISTS: &[ListLimit] = &[
 
 /// The trajectory document (MODEL.md 6).
 pub const TRAJECTORY_FIELDS: &[FieldLimit] = &[
-    unsigned("limits.v_max_m_s", 100.0, "m/s"),
-    unsigned("limits.a_max_m_s2", 1e3, "m/s²"),
-    unsigned("limits.omega_max_rad_s", 1e3, "rad/s"),
-    unsigned("limits.alpha_max_rad_s2", 1e4, "rad/s²"),
+    positive("limits.v_max_m_s", 1e-4, 100.0, "m/s"),
+    positive("limits.a_max_m_s2", 1e-4, 1e3, "m/s²"),
+    positive("limits.omega_max_rad_s", 1e-4, 1e3, "rad/s"),
+    positive("limits.alpha_max_rad_s2", 1e-4, 1e4, "rad/s²"),
     signed("start.x_m", 1e6, "m"),
     signed("start.y_m", 1e6, "m"),
     signed("start.theta_deg", 1e6, "deg"),
@@ -140,7 +156,7 @@ pub const TRAJECTORY_FIELDS: &[FieldLimit] = &[
     signed("segments[].dx_m", 1e6, "m"),
     signed("segments[].dy_m", 1e6, "m"),
     signed("segments[].angle_deg", 1e6, "deg"),
-    unsigned("segments[].radius_m", 1e6, "m"),
+    positive("segments[].radius_m", 1e-3, 1e6, "m"),
     unsigned("segments[].duration_s", MAX_DURATION_S, "s"),
     // Commanded times may be Unix-epoch-like (1.7e9 s) when they come from a log.
     signed("commanded[].t_s", 1e10, "s"),
@@ -207,6 +223,19 @@ fn check_document(
     for field in fields {
         visit(value, field.path, String::new(), &mut |path, v| {
             let Some(x) = v.as_f64() else { return };
+            let unit = if field.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", field.unit)
+            };
+            if x > 0.0 && x < field.min_positive {
+                ok = false;
+                check.fail(
+                    path,
+                    format!("must be at least {}{unit}, got {x}", field.min_positive),
+                );
+                return;
+            }
             let out = if field.signed {
                 x.abs() > field.max
             } else {
@@ -214,11 +243,6 @@ fn check_document(
             };
             if out {
                 ok = false;
-                let unit = if field.unit.is_empty() {
-                    String::new()
-                } else {
-                    format!(" {}", field.unit)
-                };
                 let range = if field.signed {
                     format!("within ±{}{unit}", field.max)
                 } else {
@@ -278,7 +302,14 @@ pub fn schema(fields: &[FieldLimit], lists: &[ListLimit], description: &str) -> 
         let node = schema_node(&mut root, field.path);
         node["type"] = json!("number");
         node["maximum"] = json!(field.max);
-        node["minimum"] = json!(if field.signed { -field.max } else { 0.0 });
+        node["minimum"] = json!(if field.signed {
+            -field.max
+        } else {
+            field.min_positive
+        });
+        if field.min_positive > 0.0 {
+            node["exclusiveMinimum"] = json!(0.0);
+        }
         if !field.unit.is_empty() {
             node["description"] = json!(format!("unit: {}", field.unit));
         }
