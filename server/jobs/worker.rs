@@ -124,11 +124,15 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
     let queue = state.queue.clone();
     let unwatch_id = claimed.id.clone();
     let _unwatch = scopeguard(move || queue.unwatch(&unwatch_id));
+    // The dynamic model reports its own progress: an estimate would run ahead of its
+    // first report on a loaded machine, reach 0.95 and stay there.
+    let estimate = prepared.model != simulation::ModelKind::Dynamic;
     let progress = tokio::spawn(report_progress(
         state.clone(),
         claimed.seq,
         claimed.id.clone(),
         samples,
+        estimate,
         started,
         watch.clone(),
     ));
@@ -248,6 +252,7 @@ async fn report_progress(
     seq: i64,
     id: String,
     samples: usize,
+    estimate: bool,
     started: Instant,
     watch: Arc<Watch>,
 ) {
@@ -256,7 +261,7 @@ async fn report_progress(
     loop {
         tokio::time::sleep(Duration::from_millis(250)).await;
         let reported = watch.progress();
-        let p = if reported > 0.0 {
+        let p = if reported > 0.0 || !estimate {
             reported.min(0.99)
         } else {
             (started.elapsed().as_secs_f64() / expected_s.max(1e-3)).min(0.95)
