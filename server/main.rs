@@ -296,7 +296,7 @@ fn table_text(name: &str, r: &SimResult) -> String {
         let _ = writeln!(
             out,
             "{:6} {:>12.3} {:>10.3} {:>10.3} {:>10.3} {:>8.2} {:>12.2} {:>10.1}",
-            m.motor,
+            m.name,
             m.mean_abs_current_a,
             m.rms_current_a,
             m.peak_current_a,

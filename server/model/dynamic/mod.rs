@@ -1,5 +1,5 @@
 //! The dynamic model (MODEL.md section 5, with sections 2-3 for kinematics and friction):
-//! per-wheel DC motors and drivers (`motor`), wheel-speed control (`control`), the supply
+//! per-motor DC motors and drivers (`motor`), wheel-speed control (`control`), the supply
 //! (`supply`), the rigid platform (`platform`), integrated in time by `integrator`.
 //!
 //! State: world pose (x, y, θ), body twist q̇ = (vx, vy, ω), one current and one PI
@@ -25,8 +25,12 @@
 //!   The motor side is the same either way.
 //! - **Battery**: the bus voltage and the duty depend on each other (d = u/U_bus), so each
 //!   evaluation solves for U_bus by four fixed-point passes (a contraction: R_b Σ|I|/V ≪ 1).
-//! - **Gear**: reflected rotor inertia is lumped at the wheel as in MODEL.md 4; the gear
-//!   loss is `(1 − η) |τ| sgn(φ̇)`, see `motor`.
+//! - **Gear**: reflected rotor inertia is lumped at the wheel as in MODEL.md 4 (once per
+//!   motor); the gear loss is `(1 − η) |τ| sgn(φ̇)`, see `motor` (the quasi-static model
+//!   solves the same law for the shaft torque, `MotorParams::shaft_torque_nm`).
+//! - **Motor groups** (MODEL.md 1): one current and one PI per motor; a motor's speed is
+//!   its first wheel's, `h_k · q̇`, and the group's other wheels agree on the drivable
+//!   twists (`Robot::reach`, see `platform`).
 //!
 //! Outputs: the series columns of API.md with `p_w` the **real input power** at the bus,
 //! `U_bus Σ d_i I_i` (negative while regenerating); `u_v` the bus voltage; `d1..dn` the

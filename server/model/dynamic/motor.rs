@@ -1,4 +1,4 @@
-//! The DC motor and its driver (MODEL.md 5), one per wheel, referred to the wheel:
+//! The DC motor and its driver (MODEL.md 5), one per motor (group), referred to the wheel:
 //! `L dI/dt = V − R I − Ke φ̇` with the terminal voltage `V = d·U_bus`, the motor torque
 //! `Kt I − τ_loss(φ̇)` with `τ_loss = Kt I0 sgn(φ̇) + b φ̇`, a gear of efficiency η, and the
 //! driver's current limit.
