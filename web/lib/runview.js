@@ -40,6 +40,15 @@ export function windowOf(x, ys, { fromS, toS, maxPoints = 2000 } = {}) {
   return { x: idx.map((k) => x[k]), ys: ys.map((y) => idx.map((k) => y[k])) };
 }
 
+/**
+ * A SUMMARY motor's label: its group's name with its position when they differ
+ * (`left (M1)`, MODEL.md 1), else the position (`M1`).
+ */
+export function motorName(m, k) {
+  const pos = m?.motor || `M${k + 1}`;
+  return m?.name && m.name !== pos ? `${m.name} (${pos})` : pos;
+}
+
 /** `[i1, ..., in]`-style column names for `n` motors. */
 export function motorColumns(prefix, n) {
   return Array.from({ length: n }, (_, k) => `${prefix}${k + 1}`);

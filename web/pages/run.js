@@ -8,7 +8,7 @@ import { formatDuration, formatNumber, formatQuantity, formatTimestamp, shortId 
 import { seriesFetcher, timePlot } from '../lib/plot.js';
 import { cumulativeIntegral, pointBudget, windowQuery } from '../lib/series.js';
 import { serverFigure } from '../lib/runfigures.js';
-import { equalAspectBox, motorColumns, windowOf } from '../lib/runview.js';
+import { equalAspectBox, motorColumns, motorName, windowOf } from '../lib/runview.js';
 
 export const name = 'run';
 
@@ -230,12 +230,6 @@ function sharedSeries(url) {
     const x = body.data.t_s || [];
     return { x, ys: columns.map((c) => body.data[c] || new Array(x.length).fill(null)), totalSamples: body.total_samples ?? body.samples };
   };
-}
-
-/** A motor's label: its group's name, with the position when they differ (`left (M1)`). */
-export function motorName(m, k) {
-  const pos = m?.motor || `M${k + 1}`;
-  return m?.name && m.name !== pos ? `${m.name} (${pos})` : pos;
 }
 
 function summarySection(s) {

@@ -3,7 +3,7 @@ import assert from 'node:assert/strict';
 import { test } from 'node:test';
 import { comparisonPathToForm, describe, getPath, labelOfKey, mapErrorPaths, parseNumberText, setPath, splitPath, unitOfParam } from '../../../web/lib/robotform.js';
 import { interpolateAt, mergeSeries } from '../../../web/lib/comparisonplot.js';
-import { equalAspectBox, motorColumns, windowOf } from '../../../web/lib/runview.js';
+import { equalAspectBox, motorColumns, motorName, windowOf } from '../../../web/lib/runview.js';
 
 test('document fields get their unit from the name, compound units included', () => {
   assert.equal(unitOfParam('mass_kg'), 'kg');
@@ -100,4 +100,11 @@ test('windows of an in-memory series are cut, thinned and keep their last sample
   assert.equal(part.ys[0][10], 6);
   assert.deepEqual(windowOf(x, [y], { fromS: 20, toS: 30 }), { x: [], ys: [[]] });
   assert.deepEqual(motorColumns('i', 3), ['i1', 'i2', 'i3']);
+});
+
+test('motors are labelled by their group name with the position, or by the position alone', () => {
+  assert.equal(motorName({ motor: 'M1', name: 'left' }, 0), 'left (M1)');
+  assert.equal(motorName({ motor: 'M2', name: 'M2' }, 1), 'M2');
+  assert.equal(motorName({ motor: 'M3' }, 2), 'M3');
+  assert.equal(motorName(undefined, 5), 'M6');
 });
