@@ -551,11 +551,14 @@ fn parse_info(log: &ParsedLog) -> ParseInfo {
     }
 }
 
-/// The side labels of a stored experiment's motors (`{1: "left"}`), from its parse info.
-pub fn stored_motor_labels(row: &ExperimentRow) -> BTreeMap<usize, String> {
-    serde_json::from_str::<ParseInfo>(&row.parse)
-        .map(|p| p.motor_labels)
-        .unwrap_or_default()
+/// A stored experiment's log with what its series does not hold: the side labels of its
+/// motors (`{1: "left"}`) and the role → header map, from its parse info.
+pub fn with_stored_roles(mut log: ParsedLog, row_parse: &str) -> ParsedLog {
+    if let Ok(p) = serde_json::from_str::<ParseInfo>(row_parse) {
+        log.motor_labels = p.motor_labels;
+        log.columns = p.columns;
+    }
+    log
 }
 
 /// A 400 about the query whose `details.path` is empty names the parameter when serde

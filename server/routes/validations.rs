@@ -10,7 +10,7 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
 use super::decisions::load_done_series;
-use super::experiments::{log_from_series, name_unknown_parameter, stored_motor_labels};
+use super::experiments::{log_from_series, name_unknown_parameter, with_stored_roles};
 use super::runs::{OrderedColumns, series_body, series_response, to_json, wants_csv};
 use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
 use crate::analysis::validation::{
@@ -208,15 +208,14 @@ pub async fn create_validation(
         motor_names: motor_names_of(run.summary.as_deref()),
         motor_map: motor_map.clone(),
     };
-    let labels = stored_motor_labels(&experiment);
+    let parse = experiment.parse.clone();
     let tags = tag_warnings(&experiment.meta, &run);
     let raw = experiments::load_raw(&state.db.reader, experiment.seq).await?;
     let mut result = state
         .queue
         .sims
         .run(move || -> Result<_> {
-            let mut log = log_from_series(series::decode(raw)?);
-            log.motor_labels = labels;
+            let log = with_stored_roles(log_from_series(series::decode(raw)?), &parse);
             let simulated = Simulated {
                 t_s: &sim.t_s,
                 current_a: &sim.current_a,
@@ -427,14 +426,13 @@ pub async fn aligned_of(state: &AppState, id: &str) -> Result<Aligned> {
         motor_names: motor_names_of(run.as_ref().and_then(|r| r.summary.as_deref())),
         motor_map,
     };
-    let labels = stored_motor_labels(&experiment);
+    let parse = experiment.parse.clone();
     let raw = experiments::load_raw(&state.db.reader, experiment.seq).await?;
     state
         .queue
         .sims
         .run(move || -> Result<Aligned> {
-            let mut log = log_from_series(series::decode(raw)?);
-            log.motor_labels = labels;
+            let log = with_stored_roles(log_from_series(series::decode(raw)?), &parse);
             let simulated = Simulated {
                 t_s: &sim.t_s,
                 current_a: &sim.current_a,
