@@ -5,6 +5,7 @@ pub mod cost;
 pub mod csvlog;
 pub mod decision;
 pub mod fuzzy;
+pub mod logmotion;
 pub mod metrics;
 pub mod summary;
 pub mod validation;
