@@ -345,6 +345,43 @@ async fn the_three_wheel_lab_shape_validates_against_a_run_from_its_own_commande
         mean_r(&signed),
         mean_r(&v)
     );
+    // The same run straight from the log (`trajectory.from_experiment`, short and long
+    // names, units from the units row): the same agreement.
+    let from = done_run(
+        &app,
+        json!({"robot": kiwi(), "model": "dynamic", "sample_hz": 500, "trajectory": {
+            "from_experiment": experiment, "source": "commanded_twist",
+            "columns": {"vx": "xsetspeed", "vy": "y set speed", "omega": "setvel"}}}),
+    )
+    .await;
+    let again = validate(&app, &from, &experiment, json!({})).await.json();
+    for (a, b) in again["motors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(v["motors"].as_array().unwrap())
+    {
+        let (ra, rb) = (
+            a["pearson"].as_f64().unwrap(),
+            b["pearson"].as_f64().unwrap(),
+        );
+        assert!(ra > 0.9 && (ra - rb).abs() < 0.02, "{ra} vs {rb}");
+    }
+    for (columns, path) in [
+        (json!({"vx": "nope"}), "trajectory.columns.vx"),
+        (json!({"vx": "m1cur"}), "trajectory.columns.vx"),
+        (json!({"vx": "camx"}), "trajectory.columns.vx"),
+        (json!({"speed": "xsetspeed"}), "trajectory.columns.speed"),
+    ] {
+        let bad = app
+            .post_json(
+                "/api/runs",
+                &json!({"robot": kiwi(), "trajectory": {"from_experiment": experiment, "columns": columns}}),
+            )
+            .await;
+        assert_eq!(bad.status, 422, "{}", bad.text);
+        assert_eq!(bad.error_path(), path, "{}", bad.text);
+    }
     // Offset removal finds the second at rest at the start, and says how long it is.
     let o = validate(&app, &run, &experiment, json!({"remove_offset": true}))
         .await

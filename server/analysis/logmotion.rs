@@ -14,7 +14,11 @@ pub fn linear_scale(unit: Option<&str>) -> Result<f64, String> {
         "mm/s" => 1e-3,
         "cm/s" => 1e-2,
         "km/h" | "kph" => 1.0 / 3.6,
-        other => return Err(format!("`{other}` is not a speed unit (m/s, mm/s, cm/s, km/h)")),
+        other => {
+            return Err(format!(
+                "`{other}` is not a speed unit (m/s, mm/s, cm/s, km/h)"
+            ));
+        }
     })
 }
 
@@ -121,8 +125,12 @@ mod tests {
     fn units_scale_to_si_and_unknown_units_are_refused() {
         assert_eq!(linear_scale(Some("[mm/s]")).unwrap(), 1e-3);
         assert_eq!(linear_scale(None).unwrap(), 1.0);
-        assert!((angular_scale(Some("deg/s")).unwrap() * 180.0 - std::f64::consts::PI).abs() < 1e-15);
-        assert!((angular_scale(Some("rpm")).unwrap() * 60.0 - 2.0 * std::f64::consts::PI).abs() < 1e-12);
+        assert!(
+            (angular_scale(Some("deg/s")).unwrap() * 180.0 - std::f64::consts::PI).abs() < 1e-15
+        );
+        assert!(
+            (angular_scale(Some("rpm")).unwrap() * 60.0 - 2.0 * std::f64::consts::PI).abs() < 1e-12
+        );
         assert!(linear_scale(Some("ticks")).is_err());
         assert!(angular_scale(Some("m/s")).is_err());
     }

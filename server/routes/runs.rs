@@ -248,6 +248,15 @@ pub async fn create_run(
         return Err(ApiError::ShuttingDown);
     }
     check_label(body.label.as_deref(), "label")?;
+    let mut body = body;
+    // A trajectory taken from a stored log (issue 12): its commanded series.
+    if let Some(t) = &body.trajectory
+        && t.get("from_experiment").is_some()
+    {
+        let commanded =
+            super::experiments::trajectory_from_experiment(&state, t, body.robot.as_ref()).await?;
+        body.trajectory = Some(commanded);
+    }
     let request = resolve(&body)?;
     // Validation is cheap: a bad robot is a 422 now, not a failed run later.
     validate(&request)?;
