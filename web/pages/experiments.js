@@ -134,7 +134,8 @@ export default async function render(main, { query, signal }) {
       table2('Column mapping', ['Role', 'Header in the file'], Object.entries(e.columns || {}).map(([role, header]) => [role, header]), 'stored-mapping'),
       e.warnings?.length ? h('ul', { class: 'warnings' }, e.warnings.map((w) => h('li', { text: w }))) : null,
       h('p', {}, 'Server figure of the currents: ', figureLinks(figureUrl)),
-      h('p', {}, h('a', { class: 'button', href: `#/validations?experiment=${encodeURIComponent(e.id)}` }, 'Validate against a run'))].filter(Boolean));
+      h('p', {}, h('a', { class: 'button', href: `#/validations?experiment=${encodeURIComponent(e.id)}` }, 'Validate against a run')),
+      (e.kept_columns || []).length ? simulateForm(e, scenarios) : null].filter(Boolean));
     if (!channels.length) {
       detail.append(emptyState('This log has no current columns to plot.'));
       return;
@@ -157,6 +158,60 @@ export default async function render(main, { query, signal }) {
       plotBox.replaceChildren(errorState(`Could not plot the currents: ${err.message}`));
     });
   }
+}
+
+/** A guess of the kept column that holds a commanded speed: `xsetspeed`, `vx`, `setvel`. */
+function guessColumn(e, role) {
+  const names = (e.column_info || []).filter((c) => (e.kept_columns || []).includes(c.header));
+  const words = { vx: [/x.?set.?speed/i, /^v_?x/i, /cmd.?vx/i], vy: [/y.?set.?speed/i, /^v_?y/i, /cmd.?vy/i], omega: [/set.?vel/i, /rot.*set/i, /omega/i, /^w_?z/i] }[role];
+  for (const re of words) {
+    const hit = names.find((c) => [c.header, ...(c.aliases || [])].some((n) => re.test(n)));
+    if (hit) return hit.header;
+  }
+  return '';
+}
+
+/** “Simulate this log”: a run whose trajectory is the log's own commanded twist. */
+function simulateForm(e, scenarios) {
+  const robot = h('select', { id: 'sim-log-robot', 'data-path': 'robot' },
+    scenarios.map((sc) => h('option', { value: sc.name }, `${sc.robot?.name || sc.name} (scenario ${sc.name})`)));
+  if (e.scenario) robot.value = e.scenario;
+  const selects = {};
+  const rows = ['vx', 'vy', 'omega'].map((role) => {
+    const sel = h('select', { id: `sim-log-${role}`, 'data-path': `trajectory.columns.${role}` },
+      h('option', { value: '' }, '— zero —'), e.kept_columns.map((c) => h('option', { value: c }, c)));
+    sel.value = guessColumn(e, role);
+    selects[role] = sel;
+    return field({ vx: 'vx (m/s)', vy: 'vy (m/s)', omega: 'ω (rad/s)' }[role], sel);
+  });
+  const model = h('select', { id: 'sim-log-model', 'data-path': 'model' }, h('option', { value: 'dynamic' }, 'dynamic'), h('option', { value: 'quasi_static' }, 'quasi-static'));
+  const go = h('button', { type: 'submit', class: 'primary', id: 'simulate-log' }, 'Simulate this log');
+  const status = h('div', { 'aria-live': 'polite', id: 'simulate-log-status' });
+  const form = h('form', { id: 'simulate-log-form', novalidate: true },
+    h('h3', { text: 'Simulate this log' }),
+    h('p', { class: 'hint', text: 'A run of the chosen robot driven by the log’s own commanded speeds (units from the log); then validate it against this log.' }),
+    h('div', { class: 'grid' }, field('Robot', robot), ...rows, field('Model', model)), h('div', { class: 'actions' }, go), status);
+  form.addEventListener('submit', async (ev) => {
+    ev.preventDefault();
+    const columns = {};
+    for (const [role, sel] of Object.entries(selects)) if (sel.value) columns[role] = sel.value;
+    go.disabled = true;
+    status.replaceChildren(h('p', { class: 'loading', text: 'Starting the run…' }));
+    try {
+      const scenario = await get(`/api/scenarios/${encodeURIComponent(robot.value)}`);
+      const run = await post('/api/runs', {
+        robot: scenario.robot, model: model.value, label: `log ${e.name}`,
+        trajectory: { from_experiment: e.id, source: 'commanded_twist', columns },
+      });
+      status.replaceChildren(h('p', { class: 'ok', role: 'status', id: 'simulate-log-started' },
+        'Run started: ', h('a', { href: `#/runs/${run.id}` }, 'follow it'), ', then ',
+        h('a', { href: `#/validations?experiment=${encodeURIComponent(e.id)}&run=${encodeURIComponent(run.id)}` }, 'validate it against this log'), '.'));
+    } catch (err) {
+      go.disabled = false;
+      status.replaceChildren(h('p', { class: 'field-error', role: 'alert' }, `Could not start the run: ${err.message}`));
+    }
+  });
+  return form;
 }
 
 function card(label, value) {

@@ -86,6 +86,9 @@ async function renderForm(main, { query, signal }) {
   const idleTo = h('input', { type: 'number', id: 'val-idle-to', step: 'any', min: 0, placeholder: '0.1', disabled: true, 'data-path': 'options.idle_window_s' });
   const filter = h('input', { type: 'number', id: 'val-filter', step: 'any', min: 0, value: '0', 'data-path': 'options.filter_window_s' });
   const supply = h('input', { type: 'number', id: 'val-supply', step: 'any', min: 0, placeholder: 'the log’s, else the run’s, else 12', 'data-path': 'options.supply_v' });
+  const currentSign = h('select', { id: 'val-current-sign', 'data-path': 'options.current_sign' },
+    h('option', { value: 'auto' }, 'auto (|simulated| against a |I| sensor)'), h('option', { value: 'signed' }, 'signed'), h('option', { value: 'magnitude' }, 'magnitude (|I| both)'));
+  const motorMap = h('input', { type: 'text', id: 'val-motor-map', 'data-path': 'options.motor_map', placeholder: 'e.g. left=M1+M3, right=M2+M4' });
   removeOffset.addEventListener('change', () => { idleFrom.disabled = idleTo.disabled = !removeOffset.checked; });
   const submit = h('button', { type: 'submit', class: 'primary', id: 'run-validation' }, 'Run the validation');
   const status = h('div', { 'aria-live': 'polite', id: 'validation-status' });
@@ -96,10 +99,12 @@ async function renderForm(main, { query, signal }) {
         field('Maximum lag', maxLag, { unit: 's', hint: 'the lag is searched within ± this; 0 = none' }),
         h('div', { class: 'field checkbox' }, h('label', { for: removeOffset.id }, removeOffset, ' Remove the sensor offset'),
           h('p', { class: 'hint', text: 'subtracts each channel’s mean over an idle window' })),
-        field('Idle window start', idleFrom, { unit: 's', hint: 'default: the log’s first 0.1 s' }),
+        field('Idle window start', idleFrom, { unit: 's', hint: 'default: detected (the robot at rest, the current flat)' }),
         field('Idle window end', idleTo, { unit: 's' }),
         field('Filter window', filter, { unit: 's', hint: 'centred moving average; 0 = none' }),
-        field('Supply voltage', supply, { unit: 'V', hint: 'for the power U·mean|I|' }))),
+        field('Supply voltage', supply, { unit: 'V', hint: 'for the power U·mean|I|' }),
+        field('Current sign', currentSign, { hint: 'many drivers report |I| only' }),
+        field('Log channel → motors', motorMap, { hint: 'when the log has fewer channels than the robot motors' }))),
     h('div', { class: 'actions' }, submit), status);
   main.append(form);
   form.addEventListener('submit', async (e) => {
@@ -109,6 +114,20 @@ async function renderForm(main, { query, signal }) {
       maxLagS: maxLag.value, removeOffset: removeOffset.checked, idleFromS: idleFrom.value, idleToS: idleTo.value,
       filterWindowS: filter.value, supplyV: supply.value,
     });
+    options.current_sign = currentSign.value;
+    const map = motorMap.value.trim();
+    if (map) {
+      // `left=M1+M3, right=M2+M4` → {"left": ["M1", "M3"], "right": ["M2", "M4"]}.
+      options.motor_map = {};
+      for (const pair of map.split(',').map((x) => x.trim()).filter(Boolean)) {
+        const [channel, motors] = pair.split('=').map((x) => (x || '').trim());
+        if (!channel || !motors) {
+          errors.push({ path: 'options.motor_map', message: `“${pair}” is not channel=M1+M3` });
+          break;
+        }
+        options.motor_map[channel] = motors.split('+').map((x) => x.trim()).filter(Boolean);
+      }
+    }
     if (errors.length) {
       showFieldErrors(form, { message: errors[0].message, details: { errors } });
       return;
@@ -151,7 +170,9 @@ async function renderValidation(main, id, { signal, cleanups }) {
       card('Overlap', `${fixed(v.overlap_s, DECIMALS.s)} s`, 'overlap_s'),
       v.samples != null ? card('Samples compared', Number(v.samples).toLocaleString(), 'samples') : null,
       v.lag_correlation != null ? card('Correlation at the lag', fixed(v.lag_correlation, 3), 'lag_correlation') : null,
-      card('Supply voltage', `${formatNumber(v.options?.supply_v)} V`, 'supply_v')),
+      card('Supply voltage', `${formatNumber(v.options?.supply_v)} V`, 'supply_v'),
+      v.current_sign ? card('Currents compared', v.current_sign === 'magnitude' ? '|I| (unsigned sensor)' : v.current_sign, 'current_sign') : null,
+      v.offset ? card('Offset taken from', `${fixed(v.offset.window_s[0], 3)}–${fixed(v.offset.window_s[1], 3)} s (${fixed(v.offset.length_s, 3)} s, ${v.offset.samples} samples)`, 'offset') : null),
     v.warnings?.length ? h('ul', { class: 'warnings', id: 'validation-warnings' }, v.warnings.map((w) => h('li', { text: w }))) : null,
     numbersTable('agreement-table', 'Agreement per motor (paper C Tables 3–4)', [
       ['motor', 'Motor', null],
