@@ -2,6 +2,7 @@
 //! (clap reads both).
 
 use std::net::SocketAddr;
+use std::path::PathBuf;
 
 /// `omnisim serve` flags.
 #[derive(Debug, Clone, clap::Args)]
@@ -30,6 +31,9 @@ pub struct ServeConfig {
     /// back in the queue, seconds.
     #[arg(long, env = "OMNISIM_SHUTDOWN_GRACE_S", default_value_t = 10.0)]
     pub shutdown_grace_s: f64,
+    /// Access control, connection timeouts, fair use.
+    #[command(flatten)]
+    pub security: SecurityConfig,
 }
 
 impl ServeConfig {
@@ -43,6 +47,7 @@ impl ServeConfig {
             body_limit: 2 * 1024 * 1024,
             upload_limit: 64 * 1024 * 1024,
             shutdown_grace_s: 10.0,
+            security: SecurityConfig::default(),
         }
     }
 
@@ -52,5 +57,64 @@ impl ServeConfig {
                 .map(|n| n.get())
                 .unwrap_or(2)
         })
+    }
+}
+
+/// Who may talk to the server and how much (issue 16): tokens, `Host`/`Origin` checks,
+/// connection timeouts, write rate and storage quota.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SecurityConfig {
+    /// A file of access tokens, one `NAME:ROLE:SECRET` a line (`ROLE` is `read` or
+    /// `write`; blank lines and lines starting with `#` are skipped). With tokens, every
+    /// `/api` route but `/api/health` needs `Authorization: Bearer SECRET`.
+    #[arg(long, env = "OMNISIM_TOKEN_FILE")]
+    pub token_file: Option<PathBuf>,
+    /// Access tokens as `NAME:ROLE:SECRET`, separated by commas (added to the file's).
+    #[arg(long, env = "OMNISIM_TOKENS", hide_env_values = true)]
+    pub tokens: Option<String>,
+    /// Serve a non-loopback address without tokens (anyone who reaches the port can
+    /// read and write everything); warned about at every start.
+    #[arg(long, env = "OMNISIM_INSECURE_NO_AUTH")]
+    pub insecure_no_auth: bool,
+    /// Host names (or IP literals) the `Host` header may name, comma-separated, besides
+    /// `localhost`, `127.0.0.1` and `[::1]`; `*` accepts any. Default: the loopback names,
+    /// plus the listening IP when it is a specific one; any host when listening on
+    /// 0.0.0.0 or [::] (warned about).
+    #[arg(long, env = "OMNISIM_ALLOWED_HOSTS", value_delimiter = ',')]
+    pub allowed_hosts: Vec<String>,
+    /// Origins (`scheme://host:port`) besides the server's own whose pages may send
+    /// writes (POST, DELETE), comma-separated.
+    #[arg(long, env = "OMNISIM_ALLOWED_ORIGINS", value_delimiter = ',')]
+    pub allowed_origins: Vec<String>,
+    /// Seconds a client may take to send a request's headers, and may keep an idle
+    /// connection open between requests; then the connection is closed.
+    #[arg(long, env = "OMNISIM_IDLE_TIMEOUT_S", default_value_t = 30.0)]
+    pub idle_timeout_s: f64,
+    /// Writes (POST, DELETE) per minute per client (its token, else its IP address);
+    /// beyond it 429 with `Retry-After`. 0: no limit.
+    #[arg(long, env = "OMNISIM_WRITE_RATE_PER_MIN", default_value_t = 0)]
+    pub write_rate_per_min: u32,
+    /// Writes a client may send at once before the rate applies (the bucket size).
+    #[arg(long, env = "OMNISIM_WRITE_BURST", default_value_t = 60)]
+    pub write_burst: u32,
+    /// Largest store, bytes: beyond it uploads and new runs, sweeps, comparisons,
+    /// validations and mode plans get 507 (deleting makes room). Default: no quota.
+    #[arg(long, env = "OMNISIM_MAX_STORE_BYTES")]
+    pub max_store_bytes: Option<u64>,
+}
+
+impl Default for SecurityConfig {
+    fn default() -> Self {
+        SecurityConfig {
+            token_file: None,
+            tokens: None,
+            insecure_no_auth: false,
+            allowed_hosts: Vec::new(),
+            allowed_origins: Vec::new(),
+            idle_timeout_s: 30.0,
+            write_rate_per_min: 0,
+            write_burst: 60,
+            max_store_bytes: None,
+        }
     }
 }

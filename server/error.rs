@@ -21,6 +21,17 @@ pub enum ApiError {
         message: String,
         details: Value,
     },
+    /// 401: no access token, or not one the server knows (`WWW-Authenticate: Bearer`).
+    #[error("{message}")]
+    Unauthorized { message: String },
+    /// 403: the token may not do this (a read token writing), or the `Host`/`Origin` of
+    /// the request is not one the server accepts.
+    #[error("{message}")]
+    Forbidden {
+        code: &'static str,
+        message: String,
+        details: Value,
+    },
     /// 404: no such run, comparison, scenario or route.
     #[error("{message}")]
     NotFound {
@@ -57,12 +68,40 @@ pub enum ApiError {
     /// 429: the queue is full; `Retry-After` says when to try again.
     #[error("the run queue is full ({limit} runs waiting)")]
     QueueFull { limit: usize, retry_after_s: u64 },
+    /// 429: this client sent more writes than `--write-rate-per-min` allows.
+    #[error(
+        "too many writes: at most {per_min} a minute (burst {burst}); retry in {retry_after_s} s"
+    )]
+    RateLimited {
+        per_min: u32,
+        burst: u32,
+        retry_after_s: u64,
+    },
+    /// 507: the store is at its quota (`--max-store-bytes`); nothing was stored.
+    #[error("{}", store_full_message(.used_bytes, .limit_bytes, .incoming_bytes))]
+    StoreFull {
+        used_bytes: u64,
+        limit_bytes: u64,
+        incoming_bytes: u64,
+    },
     /// 503: the server is shutting down and takes no new work.
     #[error("the server is shutting down")]
     ShuttingDown,
     /// 500: a bug or a broken database; the cause goes to the log, not to the client.
     #[error(transparent)]
     Internal(#[from] anyhow::Error),
+}
+
+fn store_full_message(used: &u64, limit: &u64, incoming: &u64) -> String {
+    let adds = if *incoming > 0 {
+        format!(" and this request brings {incoming} more")
+    } else {
+        String::new()
+    };
+    format!(
+        "the store is full: {used} of its {limit} bytes (--max-store-bytes) are used{adds}; \
+         delete runs or experiments to make room"
+    )
 }
 
 #[derive(Serialize, utoipa::ToSchema)]
@@ -113,13 +152,18 @@ impl ApiError {
     pub fn status(&self) -> StatusCode {
         match self {
             ApiError::BadRequest { .. } => StatusCode::BAD_REQUEST,
+            ApiError::Unauthorized { .. } => StatusCode::UNAUTHORIZED,
+            ApiError::Forbidden { .. } => StatusCode::FORBIDDEN,
             ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::Conflict { .. } => StatusCode::CONFLICT,
             ApiError::TooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Invalid { .. } => StatusCode::UNPROCESSABLE_ENTITY,
-            ApiError::QueueFull { .. } => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::QueueFull { .. } | ApiError::RateLimited { .. } => {
+                StatusCode::TOO_MANY_REQUESTS
+            }
+            ApiError::StoreFull { .. } => StatusCode::INSUFFICIENT_STORAGE,
             ApiError::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
@@ -130,9 +174,27 @@ impl ApiError {
         let (code, details) = match self {
             ApiError::BadRequest { code, details, .. }
             | ApiError::NotFound { code, details, .. }
+            | ApiError::Forbidden { code, details, .. }
             | ApiError::Conflict { code, details, .. }
             | ApiError::Invalid { code, details, .. } => (code.to_string(), details.clone()),
             ApiError::MethodNotAllowed => ("method_not_allowed".into(), json!({})),
+            ApiError::Unauthorized { .. } => ("unauthorized".into(), json!({})),
+            ApiError::RateLimited {
+                per_min,
+                burst,
+                retry_after_s,
+            } => (
+                "rate_limited".into(),
+                json!({ "per_min": per_min, "burst": burst, "retry_after_s": retry_after_s }),
+            ),
+            ApiError::StoreFull {
+                used_bytes,
+                limit_bytes,
+                incoming_bytes,
+            } => (
+                "store_full".into(),
+                json!({ "used_bytes": used_bytes, "limit_bytes": limit_bytes, "incoming_bytes": incoming_bytes }),
+            ),
             ApiError::TooLarge { limit_bytes } => {
                 ("too_large".into(), json!({ "limit_bytes": limit_bytes }))
             }
@@ -220,10 +282,20 @@ impl IntoResponse for ApiError {
             }),
         )
             .into_response();
-        if let ApiError::QueueFull { retry_after_s, .. } = self {
-            response
-                .headers_mut()
-                .insert(header::RETRY_AFTER, HeaderValue::from(retry_after_s));
+        match self {
+            ApiError::QueueFull { retry_after_s, .. }
+            | ApiError::RateLimited { retry_after_s, .. } => {
+                response
+                    .headers_mut()
+                    .insert(header::RETRY_AFTER, HeaderValue::from(retry_after_s));
+            }
+            ApiError::Unauthorized { .. } => {
+                response.headers_mut().insert(
+                    header::WWW_AUTHENTICATE,
+                    HeaderValue::from_static("Bearer realm=\"omnisim\""),
+                );
+            }
+            _ => {}
         }
         response
     }

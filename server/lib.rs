@@ -18,6 +18,7 @@ pub mod db;
 pub mod error;
 pub mod jobs;
 pub mod routes;
+pub mod security;
 pub mod startup;
 pub mod state;
 pub mod telemetry;

@@ -1,6 +1,8 @@
 //! The omnisim command line: `omnisim` (or `omnisim serve`) runs the web service;
 //! `omnisim simulate FILE|NAME` runs one simulation and prints its SUMMARY as JSON;
-//! `omnisim healthcheck` asks a running server whether it is healthy (for containers).
+//! `omnisim healthcheck` asks a running server whether it is healthy (for containers);
+//! `omnisim backup FILE` copies the store while a server runs, `omnisim restore FILE`
+//! puts a backup back while none does.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -38,6 +40,23 @@ enum Command {
         /// Seconds to wait for the answer.
         #[arg(long, default_value_t = 3.0)]
         timeout_s: f64,
+    },
+    /// Copy the store to FILE (a consistent online copy: a server may keep running).
+    Backup {
+        /// The new backup file (must not exist).
+        file: PathBuf,
+        /// sqlx SQLite URL of the store.
+        #[arg(long, env = "OMNISIM_DB", default_value = "sqlite://omnisim.db")]
+        db: String,
+    },
+    /// Replace the store with the backup FILE (no server may be using the store); the
+    /// replaced store is kept beside it as `DB.before-restore-TIME`.
+    Restore {
+        /// A file written by `omnisim backup`.
+        file: PathBuf,
+        /// sqlx SQLite URL of the store.
+        #[arg(long, env = "OMNISIM_DB", default_value = "sqlite://omnisim.db")]
+        db: String,
     },
     /// Simulate a scenario (a file, or the name of a bundled scenario) and print its summary.
     Simulate {
@@ -134,6 +153,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match command {
         Command::Serve(config) => serve(config),
         Command::Healthcheck { addr, timeout_s } => healthcheck(&addr, timeout_s),
+        Command::Backup { file, db } => store_command(async move {
+            let bytes = omnisim::db::backup(&db, &file).await?;
+            println!("backed up {db} to {} ({bytes} bytes)", file.display());
+            Ok(())
+        }),
+        Command::Restore { file, db } => store_command(async move {
+            let kept = omnisim::db::restore(&db, &file).await?;
+            println!("restored {db} from {}", file.display());
+            if let Some(old) = kept {
+                println!("the replaced store is kept as {}", old.display());
+            }
+            Ok(())
+        }),
         Command::Scenarios => {
             for s in scenarios::all() {
                 println!("{:40} {}", s.name, s.title);
@@ -281,6 +313,15 @@ fn print_table(name: &str, r: &SimResult) {
     for w in &r.warnings {
         println!("warning: {w}");
     }
+}
+
+fn store_command(
+    work: impl std::future::Future<Output = anyhow::Result<()>>,
+) -> anyhow::Result<()> {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?
+        .block_on(work)
 }
 
 fn serve(config: ServeConfig) -> anyhow::Result<()> {

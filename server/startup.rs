@@ -9,17 +9,20 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
-use axum::serve::ListenerExt;
+use axum::Router;
+use axum::extract::ConnectInfo;
 use tokio::net::TcpListener;
 use tokio::sync::watch;
 
 use crate::config::ServeConfig;
-use crate::db::{Db, runs};
+use crate::db::{Db, StoreLock, runs};
 use crate::jobs::{Queue, worker};
 use crate::routes;
 use crate::state::AppState;
 
 pub struct Application {
+    /// The store's lock, released after the store is closed.
+    lock: Option<StoreLock>,
     listener: TcpListener,
     state: AppState,
     shutdown_tx: watch::Sender<bool>,
@@ -29,6 +32,12 @@ pub struct Application {
 
 impl Application {
     pub async fn build(config: ServeConfig) -> anyhow::Result<Application> {
+        if !config.security.idle_timeout_s.is_finite() || config.security.idle_timeout_s <= 0.0 {
+            anyhow::bail!("--idle-timeout-s must be a positive number of seconds");
+        }
+        let guard = Arc::new(crate::security::Guard::from_config(&config)?);
+        // Before anything reads or re-queues: a second server must not touch the store.
+        let lock = StoreLock::acquire(&config.db, &format!("serving {}", config.addr))?;
         let db = Db::connect(&config.db).await?;
         let requeued = runs::requeue_running(&db.writer).await?;
         if requeued > 0 {
@@ -44,15 +53,20 @@ impl Application {
             .with_context(|| format!("binding {}", config.addr))?;
         let (shutdown_tx, shutdown_rx) = watch::channel(false);
         let grace = Duration::from_secs_f64(config.shutdown_grace_s.max(0.0));
+        if let (Some(lock), Ok(addr)) = (&lock, listener.local_addr()) {
+            lock.describe(&format!("serving http://{addr}"))?;
+        }
         let state = AppState {
             intake: crate::jobs::intake::Intake::start(db.writer.clone()),
             series_cache: Arc::new(crate::routes::cache::SeriesCache::new(64 * 1024 * 1024)),
             db,
             queue: Arc::new(Queue::new(config.queue_limit, workers, queued)),
             config: Arc::new(config),
+            guard,
             shutdown: shutdown_rx,
         };
         Ok(Application {
+            lock,
             listener,
             state,
             shutdown_tx,
@@ -77,6 +91,7 @@ impl Application {
         shutdown: impl Future<Output = ()> + Send + 'static,
     ) -> anyhow::Result<()> {
         let Application {
+            lock,
             listener,
             state,
             shutdown_tx,
@@ -93,19 +108,11 @@ impl Application {
             tracing::info!("shutting down: no new work; running jobs get {grace:?} to finish");
             let _ = signal_tx.send(true);
         });
-        // TCP_NODELAY: a streamed answer ends with a small chunk that Nagle's algorithm
-        // would hold back until the client's delayed ACK (40 ms on Linux).
-        let listener = listener.tap_io(|tcp| {
-            if let Err(e) = tcp.set_nodelay(true) {
-                tracing::debug!("TCP_NODELAY not set on a connection: {e}");
-            }
-        });
-        axum::serve(listener, app)
-            .with_graceful_shutdown(async move {
-                let _ = stopping.wait_for(|s| *s).await;
-            })
-            .await
-            .context("serving")?;
+        let idle = Duration::from_secs_f64(state.config.security.idle_timeout_s.max(0.1));
+        serve_connections(listener, app, idle, async move {
+            let _ = stopping.wait_for(|s| *s).await;
+        })
+        .await;
         let all_workers = futures_util::future::join_all(worker_handles);
         if tokio::time::timeout(grace, all_workers).await.is_err() {
             let requeued = runs::requeue_running(&state.db.writer).await?;
@@ -115,9 +122,92 @@ impl Application {
             );
         }
         state.db.close().await;
+        drop(lock);
         tracing::info!("stopped");
         Ok(())
     }
+}
+
+/// Accepts connections until `stop` completes, then lets every open connection finish
+/// its request and closes it. HTTP/1.1 only, with a header-read timeout that is also the
+/// idle keep-alive timeout: a socket that sends nothing, or its headers too slowly, is
+/// closed after `idle` (thousands of idle sockets would otherwise use up the process's
+/// file descriptors and stop `accept`).
+async fn serve_connections(
+    listener: TcpListener,
+    app: Router,
+    idle: Duration,
+    stop: impl Future<Output = ()> + Send + 'static,
+) {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    let (stop_tx, stop_rx) = watch::channel(false);
+    tokio::spawn(async move {
+        stop.await;
+        let _ = stop_tx.send(true);
+    });
+    // Every connection task holds a clone; `closed()` completes when the last is gone.
+    let (open_tx, open_rx) = watch::channel(());
+    let mut accepting = stop_rx.clone();
+    loop {
+        let (tcp, peer) = tokio::select! {
+            accepted = listener.accept() => match accepted {
+                Ok(pair) => pair,
+                Err(e) => {
+                    if !is_connection_error(&e) {
+                        // EMFILE and friends: wait for idle connections to time out.
+                        tracing::error!("accept error: {e}");
+                        tokio::time::sleep(Duration::from_millis(250)).await;
+                    }
+                    continue;
+                }
+            },
+            _ = async { let _ = accepting.wait_for(|s| *s).await; } => break,
+        };
+        // TCP_NODELAY: a streamed answer ends with a small chunk that Nagle's algorithm
+        // would hold back until the client's delayed ACK (40 ms on Linux).
+        if let Err(e) = tcp.set_nodelay(true) {
+            tracing::debug!("TCP_NODELAY not set on a connection: {e}");
+        }
+        let app = app.clone();
+        let mut stopping = stop_rx.clone();
+        let open = open_rx.clone();
+        tokio::spawn(async move {
+            let service = hyper::service::service_fn(move |mut req: hyper::Request<_>| {
+                req.extensions_mut().insert(ConnectInfo(peer));
+                tower::ServiceExt::oneshot(app.clone(), req)
+            });
+            let mut builder = hyper::server::conn::http1::Builder::new();
+            builder
+                .timer(TokioTimer::new())
+                .header_read_timeout(idle)
+                .keep_alive(true);
+            let conn = builder.serve_connection(TokioIo::new(tcp), service);
+            let mut conn = std::pin::pin!(conn);
+            tokio::select! {
+                result = conn.as_mut() => {
+                    if let Err(e) = result {
+                        tracing::debug!("connection from {peer}: {e}");
+                    }
+                }
+                _ = async { let _ = stopping.wait_for(|s| *s).await; } => {
+                    conn.as_mut().graceful_shutdown();
+                    let _ = conn.await;
+                }
+            }
+            drop(open);
+        });
+    }
+    drop(listener);
+    drop(open_rx);
+    open_tx.closed().await;
+}
+
+fn is_connection_error(e: &std::io::Error) -> bool {
+    use std::io::ErrorKind::*;
+    matches!(
+        e.kind(),
+        ConnectionRefused | ConnectionAborted | ConnectionReset
+    )
 }
 
 /// Completes on SIGINT (Ctrl-C) or SIGTERM.

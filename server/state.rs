@@ -19,6 +19,8 @@ pub struct AppState {
     pub intake: Intake,
     /// Rendered series of done runs (they never change).
     pub series_cache: Arc<SeriesCache>,
+    /// Tokens, `Host`/`Origin` policy, write rate, storage quota (security.rs).
+    pub guard: Arc<crate::security::Guard>,
     /// Turns true when the server starts shutting down (SSE streams end, workers stop).
     pub shutdown: watch::Receiver<bool>,
 }

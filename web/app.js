@@ -2,6 +2,7 @@
 // reload or a shared link lands on the same view. Each page is a module whose default
 // export renders into <main> and may return a cleanup function (closing event streams,
 // timers) that runs when the user navigates away.
+import './lib/auth.js';
 import { h, errorState } from './lib/dom.js';
 
 const ROUTES = [

@@ -64,7 +64,9 @@ impl Db {
                 .acquire_timeout(Duration::from_secs(30))
                 .connect_with(options.clone())
                 .await
-                .with_context(|| format!("opening the database `{url}`"))?;
+                .map_err(|e| {
+                    anyhow::anyhow!("opening the database `{url}`: {e}. {}", recovery_hint(url))
+                })?;
             let reader = SqlitePoolOptions::new()
                 .max_connections(4)
                 .acquire_timeout(Duration::from_secs(30))
@@ -75,6 +77,7 @@ impl Db {
             tokio::spawn(checkpoint_loop(db.reader.clone()));
             db
         };
+        quick_check(&db.writer, url).await?;
         MIGRATOR
             .run(&db.writer)
             .await
@@ -93,6 +96,268 @@ impl Db {
         self.reader.close().await;
         self.writer.close().await;
     }
+}
+
+/// What to do about a store that will not open or fails its check.
+fn recovery_hint(url: &str) -> String {
+    format!(
+        "If the file is damaged, stop every server using it and restore a backup with \
+         `omnisim restore BACKUP --db {url}` (backups come from `omnisim backup FILE`), \
+         or salvage what is readable with `sqlite3 DB .recover | sqlite3 NEW.db`"
+    )
+}
+
+/// `PRAGMA quick_check`: refuses a damaged store before anything writes to it.
+async fn quick_check(pool: &SqlitePool, url: &str) -> anyhow::Result<()> {
+    let rows: Vec<String> = sqlx::query_scalar("PRAGMA quick_check")
+        .fetch_all(pool)
+        .await
+        .map_err(|e| {
+            anyhow::anyhow!("checking the database `{url}`: {e}. {}", recovery_hint(url))
+        })?;
+    if rows.len() == 1 && rows[0] == "ok" {
+        return Ok(());
+    }
+    let shown: Vec<&str> = rows.iter().take(5).map(String::as_str).collect();
+    anyhow::bail!(
+        "the database `{url}` is damaged (PRAGMA quick_check: {}{}). {}",
+        shown.join("; "),
+        if rows.len() > 5 { "; ..." } else { "" },
+        recovery_hint(url)
+    )
+}
+
+/// Bytes the store's live pages take (freed pages, which new data reuses, excluded).
+pub async fn used_bytes(pool: &SqlitePool) -> sqlx::Result<u64> {
+    let used: i64 = sqlx::query_scalar(
+        "SELECT (p.page_count - f.freelist_count) * s.page_size \
+         FROM pragma_page_count() p, pragma_freelist_count() f, pragma_page_size() s",
+    )
+    .fetch_one(pool)
+    .await?;
+    Ok(used.max(0) as u64)
+}
+
+/// The database file of a sqlx SQLite URL; `None` for an in-memory database.
+pub fn file_of(url: &str) -> anyhow::Result<Option<std::path::PathBuf>> {
+    if url.contains(":memory:") || url.contains("mode=memory") {
+        return Ok(None);
+    }
+    let options = SqliteConnectOptions::from_str(url).with_context(|| {
+        format!("`{url}` is not a SQLite URL (e.g. sqlite://omnisim.db or sqlite::memory:)")
+    })?;
+    Ok(Some(options.get_filename().to_path_buf()))
+}
+
+/// One server per store: an advisory lock on `DB.lock` (next to the database), held
+/// for the life of the process, with the holder's pid and address in the file.
+#[derive(Debug)]
+pub struct StoreLock {
+    file: std::fs::File,
+    pub path: std::path::PathBuf,
+}
+
+impl StoreLock {
+    /// Takes the lock of the store at `url` (`None` for an in-memory store), or says
+    /// who holds it. `what` describes the holder (e.g. `serving 127.0.0.1:8080`).
+    pub fn acquire(url: &str, what: &str) -> anyhow::Result<Option<StoreLock>> {
+        let Some(db) = file_of(url)? else {
+            return Ok(None);
+        };
+        let mut name = db.clone().into_os_string();
+        name.push(".lock");
+        let path = std::path::PathBuf::from(name);
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("creating the folder {}", dir.display()))?;
+        }
+        // No truncate before the lock is ours: the file names the current holder.
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .with_context(|| format!("opening the lock file {}", path.display()))?;
+        if !try_lock(&file).with_context(|| format!("locking {}", path.display()))? {
+            let holder = std::fs::read_to_string(&path).unwrap_or_default();
+            let holder = holder.trim();
+            anyhow::bail!(
+                "the store {} is in use by another omnisim process ({}); stop it first, \
+                 or give this one another --db",
+                db.display(),
+                if holder.is_empty() {
+                    "holder unknown"
+                } else {
+                    holder
+                }
+            );
+        }
+        let lock = StoreLock { file, path };
+        lock.describe(what)?;
+        Ok(Some(lock))
+    }
+
+    /// Rewrites what the lock file says about its holder.
+    pub fn describe(&self, what: &str) -> anyhow::Result<()> {
+        use std::io::{Seek, Write};
+        let mut file = &self.file;
+        file.set_len(0)?;
+        file.rewind()?;
+        write!(file, "pid {}, {what}, since {}", std::process::id(), now())?;
+        file.flush()?;
+        Ok(())
+    }
+}
+
+/// An exclusive `flock` without waiting: false if another open file holds it. (Not
+/// SQLite's own POSIX locks, which a second process could take between transactions.)
+#[cfg(target_os = "linux")]
+fn try_lock(file: &std::fs::File) -> std::io::Result<bool> {
+    use rustix::fs::{FlockOperation, flock};
+    match flock(file, FlockOperation::NonBlockingLockExclusive) {
+        Ok(()) => Ok(true),
+        Err(rustix::io::Errno::WOULDBLOCK) => Ok(false),
+        Err(e) => Err(e.into()),
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn try_lock(_file: &std::fs::File) -> std::io::Result<bool> {
+    tracing::warn!("no store lock on this platform: do not start two servers on one file");
+    Ok(true)
+}
+
+/// `omnisim backup FILE`: an online, consistent copy of the store (`VACUUM INTO`), safe
+/// while a server writes to it; the copy is checked before it is reported. Returns its
+/// size in bytes.
+pub async fn backup(url: &str, dest: &std::path::Path) -> anyhow::Result<u64> {
+    if file_of(url)?.is_none() {
+        anyhow::bail!("an in-memory database cannot be backed up from another process");
+    }
+    if dest.exists() {
+        anyhow::bail!("{} exists: give a new file name", dest.display());
+    }
+    let options = SqliteConnectOptions::from_str(url)?
+        .create_if_missing(false)
+        .busy_timeout(Duration::from_secs(30));
+    let pool = SqlitePoolOptions::new()
+        .max_connections(1)
+        .connect_with(options)
+        .await
+        .with_context(|| format!("opening the database `{url}`"))?;
+    quick_check(&pool, url).await?;
+    let dest_text = dest
+        .to_str()
+        .ok_or_else(|| anyhow::anyhow!("{} is not a UTF-8 path", dest.display()))?;
+    sqlx::query("VACUUM INTO ?")
+        .bind(dest_text)
+        .execute(&pool)
+        .await
+        .with_context(|| format!("writing the backup {}", dest.display()))?;
+    pool.close().await;
+    check_backup(dest).await?;
+    Ok(std::fs::metadata(dest)?.len())
+}
+
+/// A backup opens, passes `quick_check` and is an omnisim store (it has migrations).
+async fn check_backup(file: &std::path::Path) -> anyhow::Result<()> {
+    let options = SqliteConnectOptions::new()
+        .filename(file)
+        .read_only(true)
+        .create_if_missing(false);
+    let pool = SqlitePoolOptions::new()
+        .max_connections(1)
+        .connect_with(options)
+        .await
+        .with_context(|| format!("opening {}", file.display()))?;
+    let label = file.display().to_string();
+    let checked = quick_check(&pool, &label).await;
+    let tables: i64 = sqlx::query_scalar(
+        "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = '_sqlx_migrations'",
+    )
+    .fetch_one(&pool)
+    .await
+    .unwrap_or(0);
+    pool.close().await;
+    checked?;
+    if tables == 0 {
+        anyhow::bail!(
+            "{} is not an omnisim store (no migrations table)",
+            file.display()
+        );
+    }
+    Ok(())
+}
+
+/// `omnisim restore FILE`: replaces the store at `url` with the backup `src`, while no
+/// server holds it. The backup is checked first; the store it replaces is kept beside it
+/// as `DB.before-restore-TIME` (with its `-wal`). Returns that name, if there was one.
+pub async fn restore(
+    url: &str,
+    src: &std::path::Path,
+) -> anyhow::Result<Option<std::path::PathBuf>> {
+    let Some(db) = file_of(url)? else {
+        anyhow::bail!("restore needs a database file, not an in-memory database");
+    };
+    let _lock = StoreLock::acquire(url, "restoring a backup")?;
+    if !src.is_file() {
+        anyhow::bail!("no backup file {}", src.display());
+    }
+    check_backup(src).await?;
+    let with_suffix = |suffix: &str| {
+        let mut name = db.clone().into_os_string();
+        name.push(suffix);
+        std::path::PathBuf::from(name)
+    };
+    // A fresh, compact copy beside the store, then a rename: never a half-copied store.
+    let staging = with_suffix(".restoring");
+    let _ = std::fs::remove_file(&staging);
+    {
+        let options = SqliteConnectOptions::new()
+            .filename(src)
+            .read_only(true)
+            .create_if_missing(false);
+        let pool = SqlitePoolOptions::new()
+            .max_connections(1)
+            .connect_with(options)
+            .await?;
+        let staging_text = staging
+            .to_str()
+            .ok_or_else(|| anyhow::anyhow!("{} is not a UTF-8 path", staging.display()))?;
+        sqlx::query("VACUUM INTO ?")
+            .bind(staging_text)
+            .execute(&pool)
+            .await
+            .with_context(|| format!("copying the backup to {}", staging.display()))?;
+        pool.close().await;
+    }
+    std::fs::File::open(&staging)?.sync_all()?;
+    let mut kept = None;
+    if db.exists() {
+        let stamp = now().replace([':', '.'], "");
+        let old = with_suffix(&format!(".before-restore-{stamp}"));
+        std::fs::rename(&db, &old)
+            .with_context(|| format!("moving the old store to {}", old.display()))?;
+        let wal = with_suffix("-wal");
+        if wal.exists() {
+            let mut old_wal = old.clone().into_os_string();
+            old_wal.push("-wal");
+            std::fs::rename(&wal, old_wal)?;
+        }
+        let _ = std::fs::remove_file(with_suffix("-shm"));
+        kept = Some(old);
+    }
+    std::fs::rename(&staging, &db)
+        .with_context(|| format!("moving the restored store to {}", db.display()))?;
+    if let Some(Ok(dir)) = db
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .map(std::fs::File::open)
+    {
+        let _ = dir.sync_all();
+    }
+    Ok(kept)
 }
 
 /// Now, RFC 3339 UTC with milliseconds (sorts as text).

@@ -871,8 +871,9 @@ pub async fn get_file(State(state): State<AppState>, Path(id): Path<String>) -> 
             )
             .collect::<String>()
     );
-    let content_type =
-        HeaderValue::from_str(&row.content_type).unwrap_or(HeaderValue::from_static("text/csv"));
+    // Always CSV (no charset: the bytes are the upload's): echoing the uploader's type
+    // (`text/html`) would let a log run as a page.
+    let content_type = HeaderValue::from_static("text/csv");
     let stream = futures_util::stream::iter(
         chunks
             .into_iter()

@@ -53,11 +53,18 @@ pub struct OpenApiJson(pub Arc<String>);
 
 /// The whole application: API routes, JSON fallbacks, body limit, request ids, tracing.
 pub fn router(state: AppState) -> Router {
-    let (router, openapi) = api_router().with_state(state.clone()).split_for_parts();
+    let (router, mut openapi) = api_router().with_state(state.clone()).split_for_parts();
+    complete_responses(&mut openapi);
+    let contract = QueryContract::from_doc(&openapi);
     let openapi = OpenApiJson(Arc::new(
         openapi
             .to_pretty_json()
             .expect("the OpenAPI document serialises"),
+    ));
+    // Matched routes only (the fallbacks take no parameters to check).
+    let router = router.route_layer(axum::middleware::from_fn_with_state(
+        contract,
+        query_contract,
     ));
     let request_id = axum::http::HeaderName::from_static("x-request-id");
     router
@@ -65,6 +72,12 @@ pub fn router(state: AppState) -> Router {
         .method_not_allowed_fallback(method_not_allowed)
         .layer(Extension(openapi))
         .layer(DefaultBodyLimit::max(state.config.body_limit))
+        // Host, Origin, token, rate, quota: inside the request id and the trace, so a
+        // refused request is logged with its id like any other.
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            crate::security::guard,
+        ))
         .layer(PropagateRequestIdLayer::new(request_id.clone()))
         .layer(TraceLayer::new_for_http().make_span_with(|req: &Request| {
             let id = req
@@ -75,6 +88,8 @@ pub fn router(state: AppState) -> Router {
             tracing::info_span!("request", id, method = %req.method(), uri = %req.uri())
         }))
         .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
+        // Outermost: every answer, refused ones too, carries the security headers.
+        .layer(axum::middleware::from_fn(crate::security::headers))
 }
 
 /// The routes with their OpenAPI description, before the state is given.
@@ -137,6 +152,193 @@ async fn openapi_json(Extension(doc): Extension<OpenApiJson>) -> impl IntoRespon
         [(header::CONTENT_TYPE, "application/json")],
         doc.0.as_str().to_owned(),
     )
+}
+
+/// Adds to every operation of the document the statuses the layers in front of the
+/// handlers can answer, so that it lists all a client can get: 400 for an unknown or
+/// malformed query parameter (`query_contract`), 401 without a valid token, 403 for a
+/// refused `Host`/`Origin` or a read token writing, 404 for an unknown id, 400/413/415/422
+/// for a body, 429 for the write rate, 507 for the storage quota.
+fn complete_responses(doc: &mut utoipa::openapi::OpenApi) {
+    use utoipa::openapi::{Content, Ref, RefOr, ResponseBuilder};
+    let error = |description: &str| {
+        RefOr::T(
+            ResponseBuilder::new()
+                .description(description)
+                .content(
+                    "application/json",
+                    Content::new(Some(Ref::from_schema_name("ErrorBody"))),
+                )
+                .build(),
+        )
+    };
+    for (path, item) in doc.paths.paths.iter_mut() {
+        let operations = [
+            ("get", item.get.as_mut()),
+            ("post", item.post.as_mut()),
+            ("put", item.put.as_mut()),
+            ("patch", item.patch.as_mut()),
+            ("delete", item.delete.as_mut()),
+        ];
+        for (method, operation) in operations {
+            let Some(op) = operation else { continue };
+            let has_body = op.request_body.is_some();
+            let responses = &mut op.responses.responses;
+            let mut add = |code: &str, description: &str| {
+                responses
+                    .entry(code.to_string())
+                    .or_insert_with(|| error(description));
+            };
+            add(
+                "400",
+                "A malformed request: an unknown or malformed query parameter (`details.path` names it), or a body that is not JSON",
+            );
+            if path != "/api/health" {
+                add(
+                    "401",
+                    "No access token, or not a valid one (the server has tokens)",
+                );
+            }
+            add(
+                "403",
+                "The `Host` is not one of the server's names, the `Origin` of a write is another site's, or a read token writes",
+            );
+            if path.contains('{') {
+                add("404", "No such resource");
+            }
+            if has_body {
+                add("413", "The body is larger than the limit");
+                add("415", "The body is not of a media type the route takes");
+                add(
+                    "422",
+                    "Well-formed but invalid (`details.path` names the field)",
+                );
+            }
+            if method != "get" {
+                add(
+                    "429",
+                    "More writes than `--write-rate-per-min` allows (`Retry-After`)",
+                );
+            }
+            if crate::security::stores(&axum::http::Method::POST, path) && method == "post" {
+                add(
+                    "507",
+                    "The store is at its quota (`--max-store-bytes`); nothing was stored",
+                );
+            }
+        }
+    }
+}
+
+/// How a declared query parameter's value must read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum QueryKind {
+    Integer,
+    Number,
+    Boolean,
+    Text,
+}
+
+/// The query parameters each operation declares, from the OpenAPI document.
+#[derive(Clone, Default)]
+pub struct QueryContract(Arc<std::collections::HashMap<Operation, Vec<(String, QueryKind)>>>);
+
+/// `(METHOD, path template)`.
+type Operation = (String, String);
+
+impl QueryContract {
+    fn from_doc(doc: &utoipa::openapi::OpenApi) -> QueryContract {
+        let value = serde_json::to_value(doc).unwrap_or_default();
+        let mut map = std::collections::HashMap::new();
+        for (path, item) in value["paths"].as_object().into_iter().flatten() {
+            for (method, op) in item.as_object().into_iter().flatten() {
+                let params = op["parameters"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .filter(|p| p["in"] == "query")
+                    .filter_map(|p| {
+                        let name = p["name"].as_str()?.to_string();
+                        let types: Vec<&str> = match &p["schema"]["type"] {
+                            serde_json::Value::String(t) => vec![t.as_str()],
+                            serde_json::Value::Array(ts) => {
+                                ts.iter().filter_map(|t| t.as_str()).collect()
+                            }
+                            _ => Vec::new(),
+                        };
+                        let kind = if types.contains(&"integer") {
+                            QueryKind::Integer
+                        } else if types.contains(&"number") {
+                            QueryKind::Number
+                        } else if types.contains(&"boolean") {
+                            QueryKind::Boolean
+                        } else {
+                            QueryKind::Text
+                        };
+                        Some((name, kind))
+                    })
+                    .collect();
+                map.insert((method.to_ascii_uppercase(), path.clone()), params);
+            }
+        }
+        QueryContract(Arc::new(map))
+    }
+}
+
+/// The same rule for query parameters on every route: one the route does not declare
+/// is 400, and so is a value that is not of the declared type, with `details.path`
+/// naming the parameter. (Ranges and meanings stay with the handlers.)
+async fn query_contract(
+    axum::extract::State(contract): axum::extract::State<QueryContract>,
+    matched: Option<axum::extract::MatchedPath>,
+    req: Request,
+    next: axum::middleware::Next,
+) -> axum::response::Response {
+    if let (Some(matched), Some(query)) = (&matched, req.uri().query()) {
+        let method = if req.method() == axum::http::Method::HEAD {
+            "GET".to_string()
+        } else {
+            req.method().as_str().to_string()
+        };
+        if let Some(declared) = contract.0.get(&(method, matched.as_str().to_string())) {
+            for (name, value) in form_urlencoded::parse(query.as_bytes()) {
+                let Some((_, kind)) = declared.iter().find(|(n, _)| *n == name) else {
+                    let takes = if declared.is_empty() {
+                        "this route takes none".to_string()
+                    } else {
+                        let names: Vec<&str> = declared.iter().map(|(n, _)| n.as_str()).collect();
+                        format!("this route takes {}", names.join(", "))
+                    };
+                    return ApiError::bad_query(
+                        &name,
+                        format!("unknown query parameter `{name}`: {takes}"),
+                    )
+                    .into_response();
+                };
+                let ok = match kind {
+                    QueryKind::Integer => {
+                        value.trim().parse::<i64>().is_ok() || value.trim().parse::<u64>().is_ok()
+                    }
+                    QueryKind::Number => value.trim().parse::<f64>().is_ok(),
+                    QueryKind::Boolean => matches!(value.as_ref(), "true" | "false"),
+                    QueryKind::Text => true,
+                };
+                if !ok {
+                    let expected = match kind {
+                        QueryKind::Integer => "an integer",
+                        QueryKind::Number => "a number",
+                        _ => "`true` or `false`",
+                    };
+                    return ApiError::bad_query(
+                        &name,
+                        format!("query parameter `{name}` must be {expected}, not `{value}`"),
+                    )
+                    .into_response();
+                }
+            }
+        }
+    }
+    next.run(req).await
 }
 
 async fn no_route(req: Request) -> ApiError {
