@@ -1,0 +1,379 @@
+//! Calibration (MODEL.md section 10): fit robot parameters (μ's, I0, R, Kt, b, the
+//! validation lag, sensor offsets) to measured logs or published per-motor mean currents,
+//! by Levenberg-Marquardt on a smooth transform of the bounds, with the uncertainty of
+//! every fitted value from the residual Jacobian at the optimum.
+//!
+//! Pure: the cases arrive parsed (robot documents, trajectories, [`ParsedLog`]s); nothing
+//! here knows about the web server or the database. The service and the CLI build a
+//! [`Problem`] and call [`calibrate`].
+
+mod fit;
+mod params;
+mod request;
+mod stats;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use serde::{Deserialize, Serialize};
+
+use super::csvlog::ParsedLog;
+use super::validation::{ValidationOptions, ValidationResult};
+use crate::model::dynamic::DynamicOptions;
+use crate::model::error::{Checker, ModelError};
+use crate::model::friction::FrictionModel;
+use crate::simulation::ModelKind;
+
+pub use fit::{calibrate, precheck};
+pub use params::{apply_path, is_lag_path, offset_motor, read_path};
+pub use request::{CalibrationRequest, CaseRequest};
+
+/// One parameter to fit, as the request names it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSpec {
+    /// A numeric field of the robot document (`friction.mu_rolling`,
+    /// `motor.no_load_current_a`, ...), `lag_s` (the delay of the log behind the model,
+    /// MODEL.md 7) or `offset.M1`..`offset.Mn` (a sensor offset of a logged channel, A).
+    pub path: String,
+    /// Lower bound.
+    pub min: f64,
+    /// Upper bound.
+    pub max: f64,
+    /// Start value; default: the robot document's value (the middle of the bounds when
+    /// that is outside them or absent; for `lag_s` the lag the validation finds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<f64>,
+    /// One value for every case (default) or one per case.
+    #[serde(default = "yes")]
+    pub shared: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Per-motor mean |I| as papers publish them (paper C Tables 5-6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasuredMeans {
+    /// One per motor, A.
+    pub mean_abs_current_a: Vec<f64>,
+    /// The stated measurement uncertainty of each mean, A (residuals are divided by it).
+    pub uncertainty_a: f64,
+}
+
+/// What a case is fitted to.
+#[derive(Debug, Clone)]
+pub enum CaseData {
+    /// A measured log (per-motor currents, or a total).
+    Log(Box<ParsedLog>),
+    /// Published per-motor mean currents.
+    Means(MeasuredMeans),
+}
+
+/// One robot on one trajectory with what was measured.
+#[derive(Debug, Clone)]
+pub struct Case {
+    /// A label (the experiment id, the scenario name).
+    pub name: String,
+    /// The stored log it comes from, if any.
+    pub experiment_id: Option<String>,
+    /// The robot document (parameters are applied to it by path).
+    pub robot: serde_json::Value,
+    pub trajectory: serde_json::Value,
+    pub model: ModelKind,
+    pub friction: FrictionModel,
+    /// Voltage of the simulation and of the power columns, V.
+    pub supply_v: Option<f64>,
+    /// Simulation rate, Hz; default: the log's rate (capped to 10 kHz), else 1 kHz.
+    pub sample_hz: Option<f64>,
+    pub dynamic: Option<DynamicOptions>,
+    pub data: CaseData,
+}
+
+/// Which residuals are fitted (MODEL.md 10), with their weights.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Objective {
+    /// `"waveform"` or `"means"`.
+    Kind(ObjectiveKind),
+    /// Both, weighted: `{"waveform": w, "means": w}`.
+    Weighted {
+        #[serde(default)]
+        waveform: f64,
+        #[serde(default)]
+        means: f64,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectiveKind {
+    Waveform,
+    Means,
+}
+
+impl Objective {
+    /// (waveform weight, means weight).
+    pub fn weights(&self) -> (f64, f64) {
+        match *self {
+            Objective::Kind(ObjectiveKind::Waveform) => (1.0, 0.0),
+            Objective::Kind(ObjectiveKind::Means) => (0.0, 1.0),
+            Objective::Weighted { waveform, means } => (waveform, means),
+        }
+    }
+}
+
+/// Settings of the fit; every field has a default.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitOptions {
+    /// How a log is aligned and prepared (MODEL.md 7): lag search, offset removal, filter.
+    #[serde(default)]
+    pub validation: ValidationOptions,
+    /// Fit every k-th aligned sample only (MODEL.md 10: samples one correlation time
+    /// apart give a more honest σ). Default 1.
+    #[serde(default = "one")]
+    pub decimate: usize,
+    /// Uncertainty of a mean |I| computed from a log, for the `means` objective, A.
+    #[serde(default = "default_log_uncertainty")]
+    pub log_mean_uncertainty_a: f64,
+    /// Most Levenberg-Marquardt iterations (Jacobians). Default 100.
+    #[serde(default = "default_iterations")]
+    pub max_iterations: usize,
+    /// Threads for the finite-difference Jacobian; 0 = the machine's cores.
+    #[serde(default)]
+    pub threads: usize,
+}
+
+fn one() -> usize {
+    1
+}
+fn default_log_uncertainty() -> f64 {
+    0.01
+}
+fn default_iterations() -> usize {
+    100
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            validation: ValidationOptions::default(),
+            decimate: 1,
+            log_mean_uncertainty_a: default_log_uncertainty(),
+            max_iterations: default_iterations(),
+            threads: 0,
+        }
+    }
+}
+
+/// A calibration: cases, parameters, objective.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    pub cases: Vec<Case>,
+    pub parameters: Vec<ParameterSpec>,
+    pub objective: Objective,
+    pub options: FitOptions,
+}
+
+/// Reported after every iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Progress {
+    pub iteration: usize,
+    /// Σ r² at the current parameters.
+    pub cost: f64,
+    pub evaluations: usize,
+}
+
+/// How a caller follows and stops a fit: plain callbacks and an atomic flag.
+pub struct Monitor<'a> {
+    pub on_progress: &'a (dyn Fn(Progress) + Sync),
+    pub cancel: &'a AtomicBool,
+}
+
+impl Monitor<'_> {
+    pub fn is_cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+}
+
+/// A fitted value and its uncertainty.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FittedParameter {
+    pub path: String,
+    /// The case index of a per-case parameter; absent when shared.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub case: Option<usize>,
+    pub value: f64,
+    pub start: f64,
+    /// Standard error; null when the data do not determine the parameter.
+    pub std_error: Option<f64>,
+    /// value ± 1.96 σ; null with `std_error`.
+    pub ci95: Option<[f64; 2]>,
+    pub at_bound: bool,
+    pub min: f64,
+    pub max: f64,
+}
+
+/// A combination of two correlated parameters that the data do determine:
+/// `coefficients[0]·a + coefficients[1]·b = value ± std_error`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Combination {
+    pub parameters: [String; 2],
+    pub coefficients: [f64; 2],
+    pub value: f64,
+    pub std_error: f64,
+    pub correlation: f64,
+}
+
+/// Mean |I| per motor of a case fitted to published means, as the validation's balance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeansBalance {
+    pub motors: Vec<MotorBalance>,
+    pub total: MotorBalance,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MotorBalance {
+    pub motor: String,
+    pub measured_mean_abs_a: f64,
+    pub simulated_mean_abs_a: f64,
+    pub current_error_pct: Option<f64>,
+    pub measured_power_w: f64,
+    pub simulated_power_w: f64,
+    pub power_error_pct: Option<f64>,
+}
+
+/// Before/after metrics of a case: the validation of its log, or the balance of its means.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum CaseMetrics {
+    Validation(Box<ValidationResult>),
+    Means(MeansBalance),
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseResult {
+    pub name: String,
+    pub experiment_id: Option<String>,
+    pub before: CaseMetrics,
+    pub after: CaseMetrics,
+    /// The robot document with the fitted values, ready to run.
+    pub robot: serde_json::Value,
+    /// Warnings of the model runs (a friction law that had to fall back, ...).
+    pub warnings: Vec<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CostRange {
+    pub start: f64,
+    pub end: f64,
+}
+
+/// The answer of a calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    pub parameters: Vec<FittedParameter>,
+    /// Correlation matrix of the fitted parameters, in their order; null entries where a
+    /// parameter is not determined.
+    pub correlation: Vec<Vec<Option<f64>>>,
+    /// Condition number of the scaled JᵀJ (scale-free: unit diagonal).
+    pub condition_number: Option<f64>,
+    pub combinations: Vec<Combination>,
+    pub warnings: Vec<String>,
+    pub cases: Vec<CaseResult>,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub cost: CostRange,
+    /// Residuals fitted.
+    pub residuals: usize,
+    /// σ̂ = sqrt(Σ r² / (N − n_p)).
+    pub sigma: f64,
+    /// Why the optimiser stopped.
+    pub termination: String,
+}
+
+/// Thresholds of the identifiability warnings (MODEL.md 10).
+pub const CONDITION_LIMIT: f64 = 1e8;
+pub const CORRELATION_LIMIT: f64 = 0.95;
+
+impl Problem {
+    /// Checks the request's shape; paths are those of API.md's request.
+    pub fn check(&self) -> Result<(), ModelError> {
+        let mut c = Checker::default();
+        if self.cases.is_empty() {
+            c.fail("cases", "give at least one case");
+        }
+        if self.parameters.is_empty() {
+            c.fail("parameters", "give at least one parameter to fit");
+        }
+        let (ww, wm) = self.objective.weights();
+        if !(ww.is_finite() && wm.is_finite() && ww >= 0.0 && wm >= 0.0 && ww + wm > 0.0) {
+            c.fail(
+                "objective",
+                "weights must be finite, non-negative and not both zero",
+            );
+        }
+        if self.options.decimate == 0 {
+            c.fail("options.decimate", "must be at least 1");
+        }
+        c.positive(
+            "options.log_mean_uncertainty_a",
+            self.options.log_mean_uncertainty_a,
+        );
+        if self.options.max_iterations == 0 {
+            c.fail("options.max_iterations", "must be at least 1");
+        }
+        for (i, p) in self.parameters.iter().enumerate() {
+            let at = |f: &str| format!("parameters[{i}].{f}");
+            if !(p.min.is_finite() && p.max.is_finite() && p.min < p.max) {
+                c.fail(
+                    at("min"),
+                    format!(
+                        "bounds must be finite with min < max, got [{}, {}]",
+                        p.min, p.max
+                    ),
+                );
+            }
+            if let Some(s) = p.start
+                && !(s.is_finite() && s >= p.min && s <= p.max)
+            {
+                c.fail(
+                    at("start"),
+                    format!("must lie within [{}, {}], got {s}", p.min, p.max),
+                );
+            }
+            if self.parameters[..i].iter().any(|q| q.path == p.path) {
+                c.fail(at("path"), format!("`{}` is listed twice", p.path));
+            }
+        }
+        for (k, case) in self.cases.iter().enumerate() {
+            if let CaseData::Means(m) = &case.data {
+                let at = format!("cases[{k}].measured");
+                if m.mean_abs_current_a.is_empty() {
+                    c.fail(
+                        format!("{at}.mean_abs_current_a"),
+                        "give one mean per motor",
+                    );
+                }
+                for (j, v) in m.mean_abs_current_a.iter().enumerate() {
+                    if !(v.is_finite() && *v >= 0.0) {
+                        c.fail(
+                            format!("{at}.mean_abs_current_a[{j}]"),
+                            format!("must be a finite mean |I| ≥ 0, got {v}"),
+                        );
+                    }
+                }
+                c.positive(format!("{at}.uncertainty_a"), m.uncertainty_a);
+                if ww > 0.0 && wm == 0.0 {
+                    c.fail(
+                        format!("cases[{k}]"),
+                        "a case with published means has no waveform: use the `means` objective",
+                    );
+                }
+            }
+        }
+        c.finish()
+    }
+}

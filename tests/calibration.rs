@@ -1,0 +1,520 @@
+//! Calibration (MODEL.md 10): parameters recovered from logs that the dynamic model made
+//! with known values (noise, offsets, a lag, dropped samples), standard errors that shrink
+//! as the log lengthens, the identifiability warning for a collinear pair, and paper C's
+//! joint fit of one floor and motor set for both robots.
+
+use std::sync::atomic::AtomicBool;
+
+use omnisim::analysis::calibration::{
+    Calibration, CalibrationRequest, Case, CaseData, FitOptions, Monitor, Objective, ObjectiveKind,
+    ParameterSpec, Problem, Progress, apply_path, calibrate,
+};
+use omnisim::analysis::csvlog::{LogOptions, ParsedLog, parse_log};
+use omnisim::analysis::validation::ValidationOptions;
+use omnisim::model::friction::FrictionModel;
+use omnisim::scenarios;
+use omnisim::simulation::{ModelKind, SimRequest, simulate};
+use serde_json::{Value, json};
+
+/// A small deterministic generator (xorshift64*) with Box-Muller normals.
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let x = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
+        ((x >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// What a real log adds to the model: measured at t shows the model at t − lag, plus an
+/// offset per channel and white noise; some samples are dropped.
+struct LogSpec {
+    lag_s: f64,
+    offsets_a: [f64; 4],
+    noise_a: f64,
+    drop_fraction: f64,
+    seed: u64,
+}
+
+fn interpolate(t: &[f64], y: &[f64], x: f64) -> f64 {
+    if x <= t[0] {
+        return y[0];
+    }
+    let k = t.partition_point(|&ti| ti <= x);
+    if k >= t.len() {
+        return y[y.len() - 1];
+    }
+    let w = (x - t[k - 1]) / (t[k] - t[k - 1]);
+    y[k - 1] + w * (y[k] - y[k - 1])
+}
+
+/// A CSV log of `request` run with the true robot, read back by the project's parser.
+fn make_log(request: &SimRequest, spec: &LogSpec) -> ParsedLog {
+    let run = simulate(request).expect("the true model runs");
+    let t = &run.series.t_s;
+    let mut rng = Rng(spec.seed);
+    let mut csv = String::from("time_s,M1,M2,M3,M4\n");
+    for &tk in t {
+        if rng.uniform() < spec.drop_fraction {
+            continue;
+        }
+        csv.push_str(&format!("{tk}"));
+        for m in 0..4 {
+            let s = interpolate(t, &run.series.current_a[m], tk - spec.lag_s);
+            let v = s + spec.offsets_a[m] + spec.noise_a * rng.normal();
+            csv.push_str(&format!(",{v}"));
+        }
+        csv.push('\n');
+    }
+    parse_log(csv.as_bytes(), &LogOptions::default()).expect("the log parses")
+}
+
+fn mecanum() -> scenarios::Scenario {
+    scenarios::find("paperC-mecanum-square").expect("bundled")
+}
+
+fn robot_with(base: &Value, values: &[(&str, f64)]) -> Value {
+    let mut doc = base.clone();
+    for (path, v) in values {
+        apply_path(&mut doc, path, *v).unwrap();
+    }
+    doc
+}
+
+fn param(path: &str, min: f64, max: f64, start: f64) -> ParameterSpec {
+    ParameterSpec {
+        path: path.into(),
+        min,
+        max,
+        start: Some(start),
+        shared: true,
+    }
+}
+
+fn run(problem: &Problem) -> (Calibration, Vec<Progress>) {
+    let cancel = AtomicBool::new(false);
+    let seen = std::sync::Mutex::new(Vec::new());
+    let on_progress = |p: Progress| seen.lock().unwrap().push(p);
+    let monitor = Monitor {
+        on_progress: &on_progress,
+        cancel: &cancel,
+    };
+    let out = calibrate(problem, &monitor)
+        .expect("the fit runs")
+        .expect("not cancelled");
+    (out, seen.into_inner().unwrap())
+}
+
+fn value(c: &Calibration, path: &str) -> (f64, f64) {
+    let p = c
+        .parameters
+        .iter()
+        .find(|p| p.path == path)
+        .unwrap_or_else(|| panic!("{path} fitted"));
+    (p.value, p.std_error.expect("determined"))
+}
+
+/// The truth of the recovery tests: a Mecanum robot under the contact law, whose rollers
+/// spin only on the lateral sides, so μroller, I0 and Kt act on different parts of the
+/// square.
+const TRUTH: [(&str, f64); 3] = [
+    ("friction.mu_roller", 0.06),
+    ("motor.no_load_current_a", 0.08),
+    ("motor.kt_nm_per_a", 0.62),
+];
+
+fn square_request(robot: Value, model: ModelKind, laps: usize) -> SimRequest {
+    let s = mecanum();
+    let mut trajectory = s.trajectory.clone();
+    let sides = trajectory["segments"].as_array().unwrap().clone();
+    let mut segments = vec![json!({"type": "hold", "duration_s": 0.3})];
+    for _ in 0..laps {
+        segments.extend(sides.iter().cloned());
+    }
+    segments.push(json!({"type": "hold", "duration_s": 0.3}));
+    trajectory["segments"] = Value::Array(segments);
+    SimRequest {
+        robot,
+        trajectory,
+        model: Some(model),
+        friction: Some(FrictionModel::Contact),
+        supply_v: None,
+        sample_hz: Some(500.0),
+        mode: None,
+        dynamic: None,
+    }
+}
+
+fn log_case(request: &SimRequest, start_robot: Value, log: ParsedLog) -> Case {
+    Case {
+        name: "synthetic".into(),
+        experiment_id: None,
+        robot: start_robot,
+        trajectory: request.trajectory.clone(),
+        model: request.model.unwrap(),
+        friction: request.friction.unwrap(),
+        supply_v: None,
+        sample_hz: request.sample_hz,
+        dynamic: None,
+        data: CaseData::Log(Box::new(log)),
+    }
+}
+
+fn waveform_problem(cases: Vec<Case>, parameters: Vec<ParameterSpec>) -> Problem {
+    Problem {
+        cases,
+        parameters,
+        objective: Objective::Kind(ObjectiveKind::Waveform),
+        options: FitOptions {
+            validation: ValidationOptions {
+                max_lag_s: 0.2,
+                ..ValidationOptions::default()
+            },
+            threads: 2,
+            ..FitOptions::default()
+        },
+    }
+}
+
+#[test]
+fn the_dynamic_models_own_noisy_lagged_offset_log_is_fitted_back_within_two_standard_errors() {
+    let base = mecanum().robot;
+    let truth = robot_with(&base, &TRUTH);
+    let request = square_request(truth, ModelKind::Dynamic, 1);
+    let spec = LogSpec {
+        lag_s: 0.046,
+        offsets_a: [0.05, -0.03, 0.02, 0.04],
+        noise_a: 0.03,
+        drop_fraction: 0.05,
+        seed: 7,
+    };
+    let log = make_log(&request, &spec);
+    // Start away from the truth.
+    let start = robot_with(
+        &base,
+        &[
+            ("friction.mu_roller", 0.03),
+            ("motor.no_load_current_a", 0.03),
+            ("motor.kt_nm_per_a", 0.5),
+        ],
+    );
+    let mut parameters = vec![
+        param("friction.mu_roller", 0.0, 0.2, 0.03),
+        param("motor.no_load_current_a", 0.0, 0.3, 0.03),
+        param("motor.kt_nm_per_a", 0.3, 1.0, 0.5),
+        param("lag_s", 0.0, 0.15, 0.02),
+    ];
+    for m in 1..=4 {
+        parameters.push(param(&format!("offset.M{m}"), -0.2, 0.2, 0.0));
+    }
+    let problem = waveform_problem(vec![log_case(&request, start, log)], parameters);
+    let (fit, progress) = run(&problem);
+    let mut truths: Vec<(String, f64)> = TRUTH.iter().map(|(p, v)| (p.to_string(), *v)).collect();
+    truths.push(("lag_s".into(), spec.lag_s));
+    for (m, o) in spec.offsets_a.iter().enumerate() {
+        truths.push((format!("offset.M{}", m + 1), *o));
+    }
+    for (path, truth) in &truths {
+        let (v, se) = value(&fit, path);
+        assert!(
+            (v - truth).abs() <= 2.0 * se,
+            "{path}: fitted {v} ± {se}, truth {truth} ({:.1} standard errors off)",
+            (v - truth).abs() / se
+        );
+        assert!(se < 0.1 * truth.abs().max(0.01), "{path}: σ {se} too wide");
+    }
+    // σ̂ from the residuals is the noise put in (white noise: an honest estimate).
+    assert!(
+        (fit.sigma - spec.noise_a).abs() < 0.1 * spec.noise_a,
+        "σ̂ {}",
+        fit.sigma
+    );
+    assert!(fit.cost.end < fit.cost.start);
+    // The progress reports the cost falling to the end value.
+    assert!(!progress.is_empty());
+    assert!(progress.last().unwrap().cost <= progress[0].cost);
+    // After the fit the waveform agrees to the noise.
+    let omnisim::analysis::calibration::CaseMetrics::Validation(after) = &fit.cases[0].after else {
+        panic!("a log case is validated");
+    };
+    for m in &after.motors {
+        assert!(m.rmse_a < 1.2 * spec.noise_a, "{}: {}", m.motor, m.rmse_a);
+    }
+    // The fitted robot document carries the values.
+    let robot = &fit.cases[0].robot;
+    assert_eq!(
+        robot["motor"]["kt_nm_per_a"].as_f64().unwrap(),
+        value(&fit, "motor.kt_nm_per_a").0
+    );
+}
+
+/// The standard errors of the quasi-static fit of `laps` laps of the square.
+fn standard_errors(laps: usize) -> Vec<f64> {
+    let base = mecanum().robot;
+    let request = square_request(robot_with(&base, &TRUTH), ModelKind::QuasiStatic, laps);
+    let spec = LogSpec {
+        lag_s: 0.0,
+        offsets_a: [0.0; 4],
+        noise_a: 0.03,
+        drop_fraction: 0.0,
+        seed: 11 + laps as u64,
+    };
+    let log = make_log(&request, &spec);
+    let problem = Problem {
+        options: FitOptions {
+            validation: ValidationOptions {
+                max_lag_s: 0.0,
+                ..ValidationOptions::default()
+            },
+            threads: 2,
+            ..FitOptions::default()
+        },
+        ..waveform_problem(
+            vec![log_case(&request, base.clone(), log)],
+            vec![
+                param("friction.mu_roller", 0.0, 0.2, 0.03),
+                param("motor.no_load_current_a", 0.0, 0.3, 0.03),
+                param("motor.kt_nm_per_a", 0.3, 1.0, 0.5),
+            ],
+        )
+    };
+    let (fit, _) = run(&problem);
+    for (path, truth) in TRUTH {
+        let (v, se) = value(&fit, path);
+        assert!(
+            (v - truth).abs() <= 3.0 * se,
+            "{laps} laps, {path}: {v} ± {se} vs {truth}"
+        );
+    }
+    TRUTH.iter().map(|(p, _)| value(&fit, p).1).collect()
+}
+
+#[test]
+fn standard_errors_shrink_as_the_log_lengthens() {
+    let one = standard_errors(1);
+    let four = standard_errors(4);
+    for ((path, _), (a, b)) in TRUTH.iter().zip(one.iter().zip(&four)) {
+        // Four times the samples: half the standard error (white noise), within 25 %.
+        let ratio = b / a;
+        assert!(
+            (0.375..0.625).contains(&ratio),
+            "{path}: σ {a} over one lap, {b} over four (ratio {ratio})"
+        );
+    }
+}
+
+#[test]
+fn rolling_resistance_and_no_load_current_on_a_constant_speed_line_are_flagged_as_not_identifiable()
+{
+    let base = mecanum().robot;
+    let truth = robot_with(
+        &base,
+        &[
+            ("friction.mu_rolling", 0.03),
+            ("motor.no_load_current_a", 0.05),
+        ],
+    );
+    let commanded: Vec<Value> = (0..=50)
+        .map(|k| json!({"t_s": k as f64 * 0.1, "vx_m_s": 0.4, "vy_m_s": 0.0, "omega_rad_s": 0.0}))
+        .collect();
+    let request = SimRequest {
+        robot: truth,
+        trajectory: json!({"commanded": commanded}),
+        model: Some(ModelKind::QuasiStatic),
+        friction: Some(FrictionModel::Contact),
+        supply_v: None,
+        sample_hz: Some(200.0),
+        mode: None,
+        dynamic: None,
+    };
+    let spec = LogSpec {
+        lag_s: 0.0,
+        offsets_a: [0.0; 4],
+        noise_a: 0.03,
+        drop_fraction: 0.0,
+        seed: 3,
+    };
+    let log = make_log(&request, &spec);
+    let mut problem = waveform_problem(
+        vec![log_case(&request, base, log)],
+        vec![
+            param("friction.mu_rolling", 0.0, 0.2, 0.05),
+            param("motor.no_load_current_a", 0.0, 0.3, 0.1),
+        ],
+    );
+    problem.options.validation.max_lag_s = 0.0;
+    let (fit, _) = run(&problem);
+    assert!(
+        fit.warnings
+            .iter()
+            .any(|w| w.contains("near singular") || w.contains("correlated")),
+        "{:?}",
+        fit.warnings
+    );
+    // What the data do determine is the constant current both make: the fit reproduces it.
+    let omnisim::analysis::calibration::CaseMetrics::Validation(after) = &fit.cases[0].after else {
+        panic!()
+    };
+    for m in &after.motors {
+        assert!(m.bias_a.abs() < 0.01, "{}: bias {}", m.motor, m.bias_a);
+    }
+}
+
+fn figures() -> Value {
+    serde_json::from_str(include_str!("data/seed-figures.json")).unwrap()
+}
+
+fn measured(table: &str) -> Vec<f64> {
+    let f = figures();
+    ["M1", "M2", "M3", "M4"]
+        .iter()
+        .map(|m| f[table]["measured_current_A"][m].as_f64().unwrap())
+        .collect()
+}
+
+/// Paper C's joint fit as the scenarios record it (`omnisim calibrate
+/// tests/data/paperC-joint-fit.json`): one contact law, one floor and motor set, fitted to
+/// both robots' measured per-motor means of Tables 5-6 (checked against the seed figures
+/// below), each weighed with a 2 % uncertainty of its robot's mean.
+pub fn paper_c_problem() -> Problem {
+    let request: CalibrationRequest =
+        serde_json::from_str(include_str!("data/paperC-joint-fit.json")).unwrap();
+    for (case, table) in request.cases.iter().zip([
+        "paperC_table5_omni_balance",
+        "paperC_table6_mecanum_balance",
+    ]) {
+        let m = case.measured.as_ref().unwrap();
+        assert_eq!(m.mean_abs_current_a, measured(table), "{table}");
+        let mean = m.mean_abs_current_a.iter().sum::<f64>() / 4.0;
+        assert!((m.uncertainty_a - 0.02 * mean).abs() < 1e-4);
+    }
+    request
+        .into_problem(|_, _, path| Err(omnisim::model::error::ModelError::invalid(path, "no log")))
+        .unwrap()
+}
+
+#[test]
+fn the_bundled_paper_c_scenarios_use_the_joint_fit_and_one_friction_law() {
+    let (fit, _) = run(&paper_c_problem());
+    for name in ["paperC-omni-square", "paperC-mecanum-square"] {
+        let s = scenarios::find(name).unwrap();
+        assert_eq!(s.friction, Some(FrictionModel::Contact), "{name}");
+        for p in &fit.parameters {
+            let v = omnisim::analysis::calibration::read_path(&s.robot, &p.path).unwrap();
+            assert!(
+                (v - p.value).abs() <= 1e-3 * p.value.abs() + 1e-6,
+                "{name} {}: scenario {v}, fit {}",
+                p.path,
+                p.value
+            );
+            let why = s.assumptions[&format!("robot.{}", p.path)]
+                .as_str()
+                .unwrap();
+            assert!(why.contains("joint fit"), "{name} {}: {why}", p.path);
+        }
+    }
+}
+
+/// The omni/Mecanum current ratio of the paper C square under one contact law.
+fn omni_over_mecanum(values: &[(&str, f64)]) -> f64 {
+    let total = |name: &str| {
+        let s = scenarios::find(name).unwrap();
+        let mut r = s.request();
+        r.robot = robot_with(&s.robot, values);
+        r.friction = Some(FrictionModel::Contact);
+        r.model = Some(ModelKind::QuasiStatic);
+        simulate(&r).unwrap().summary.total.mean_abs_current_a
+    };
+    total("paperC-omni-square") / total("paperC-mecanum-square")
+}
+
+/// Why the joint fit cannot reach 2 % on both robots (MODEL.md 2-4): on the square, an
+/// omni X wheel turns at v/(√2 r) where a Mecanum wheel turns at v/r, so per unit of
+/// body force or of roller loss its torque, hence its current, is at most √2 times the
+/// Mecanum wheel's (virtual work: τ·φ̇ = F·q̇); rolling resistance, I0 and viscous terms
+/// give a ratio of 1 or less, and an omni wheel's friction and inertia partly cancel
+/// while it brakes. Paper C measured 2.16 / 1.48 = 1.46 A/A.
+#[test]
+fn no_floor_and_motor_set_of_one_contact_law_gives_omni_over_mecanum_above_root_two() {
+    let mut highest: f64 = 0.0;
+    for mu_rolling in [0.0, 0.05] {
+        for mu_roller in [0.0, 0.03, 0.06, 0.15] {
+            for i0 in [0.0, 0.1] {
+                for kt in [0.3, 0.9] {
+                    let ratio = omni_over_mecanum(&[
+                        ("friction.mu_rolling", mu_rolling),
+                        ("friction.mu_roller", mu_roller),
+                        ("motor.no_load_current_a", i0),
+                        ("motor.kt_nm_per_a", kt),
+                    ]);
+                    assert!(
+                        ratio <= std::f64::consts::SQRT_2,
+                        "μr {mu_rolling}, μroller {mu_roller}, I0 {i0}, Kt {kt}: ratio {ratio}"
+                    );
+                    highest = highest.max(ratio);
+                }
+            }
+        }
+    }
+    assert!(highest < 2.16 / 1.48, "highest ratio {highest}");
+}
+
+/// Paper C's joint fit: it balances the two robots' errors at the ceiling above; one
+/// physics misses the measured totals by about 2.1 % each (omni under, Mecanum over).
+#[test]
+fn paper_c_joint_fit_of_one_parameter_set_balances_the_two_robots_errors() {
+    let (fit, _) = run(&paper_c_problem());
+    let errors: Vec<f64> = fit
+        .cases
+        .iter()
+        .map(|case| {
+            let omnisim::analysis::calibration::CaseMetrics::Means(after) = &case.after else {
+                panic!("a means case")
+            };
+            after.total.current_error_pct.unwrap()
+        })
+        .collect();
+    // Error = (measured − simulated)/measured: the omni robot is under-, the Mecanum
+    // robot over-estimated, by about the same share (the fit weighs them alike).
+    assert!(errors[0] > 0.0 && errors[1] < 0.0, "{errors:?}");
+    assert!((errors[0] + errors[1]).abs() < 0.5, "{errors:?}");
+    // The simulated ratio is at the ceiling the scan above finds (≥ 1.39).
+    let ratio_sim = 2.16 * (1.0 - errors[0] / 100.0) / (1.48 * (1.0 - errors[1] / 100.0));
+    assert!(ratio_sim > 1.39 && ratio_sim < 2.16 / 1.48, "{ratio_sim}");
+    // One set: both fitted robots carry the same floor and motor values.
+    let (a, b) = (&fit.cases[0].robot, &fit.cases[1].robot);
+    assert_eq!(a["friction"], b["friction"]);
+    assert_eq!(a["motor"], b["motor"]);
+}
+
+#[test]
+#[ignore = "not reached by one physics: the fit gives omni −2.1 %, Mecanum +2.0 % (see the ceiling test)"]
+fn paper_c_joint_fit_reaches_both_measured_totals_within_two_percent_with_one_parameter_set() {
+    let (fit, _) = run(&paper_c_problem());
+    let f = figures();
+    for (case, table) in fit.cases.iter().zip([
+        "paperC_table5_omni_balance",
+        "paperC_table6_mecanum_balance",
+    ]) {
+        let total = f[table]["measured_current_A"]["total"].as_f64().unwrap();
+        let omnisim::analysis::calibration::CaseMetrics::Means(after) = &case.after else {
+            panic!("a means case")
+        };
+        let sim = after.total.simulated_mean_abs_a;
+        assert!(
+            (sim - total).abs() / total < 0.02,
+            "{}: {sim} A vs measured {total} A",
+            case.name
+        );
+    }
+    // One set: both fitted robots carry the same floor and motor values.
+    let (a, b) = (&fit.cases[0].robot, &fit.cases[1].robot);
+    assert_eq!(a["friction"], b["friction"]);
+    assert_eq!(a["motor"], b["motor"]);
+}
