@@ -113,18 +113,20 @@ fn paper_c_currents_are_a_few_tenths_of_an_ampere_and_omni_draws_more_than_mecan
     assert!((25.0..50.0).contains(&reduction), "reduction {reduction} %");
 }
 
+/// The paper C scenarios carry the joint fit of issue 14 (one contact law, one floor and
+/// motor set, fitted to the *measured* Tables 5-6; tests/calibration.rs): the paper's
+/// simulated column is a comparison, no longer a target (it had the two robots under two
+/// different friction laws). The joint fit's ceiling is about 2.1 % per robot.
 #[test]
-fn paper_c_scenarios_come_within_five_percent_of_the_papers_simulated_totals() {
+fn paper_c_scenarios_come_within_the_joint_fits_reach_of_the_measured_totals() {
     let f = figures();
     for (name, table) in [
         ("paperC-omni-square", "paperC_table5_omni_balance"),
         ("paperC-mecanum-square", "paperC_table6_mecanum_balance"),
     ] {
         let s = summary(name);
-        let current = f[table]["simulated_current_A"]["total"].as_f64().unwrap();
-        let power = f[table]["simulated_power_W"]["total"].as_f64().unwrap();
-        assert_close(s.total.mean_abs_current_a, current, 0.05, name);
-        assert_close(s.total.mean_power_w, power, 0.05, name);
+        let measured = f[table]["measured_current_A"]["total"].as_f64().unwrap();
+        assert_close(s.total.mean_abs_current_a, measured, 0.025, name);
         // The papers' power column is U · mean|I| at 12 V.
         assert_close(
             s.total.mean_power_w,
