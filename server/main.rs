@@ -62,6 +62,13 @@ enum Command {
         #[arg(long)]
         table: bool,
     },
+    /// Fit robot parameters to measured logs or published means (MODEL.md 10) and print
+    /// the result as JSON: FILE is a `POST /api/calibrations` body whose cases give
+    /// `log_file` (a CSV, relative to FILE) or `measured` instead of `experiment_id`.
+    Calibrate {
+        /// The calibration request (JSON).
+        file: PathBuf,
+    },
     /// List the bundled scenarios.
     Scenarios,
     /// Paper B's fuzzy driving-mode decision for four inputs in [0, 1] (MODEL.md 8).
@@ -115,6 +122,49 @@ fn main() -> ExitCode {
     }
 }
 
+fn calibrate(file: &std::path::Path) -> anyhow::Result<()> {
+    use omnisim::analysis::calibration::{CalibrationRequest, Monitor, Progress};
+    use omnisim::analysis::csvlog::{LogOptions, parse_log};
+    use omnisim::model::error::ModelError;
+    let text =
+        std::fs::read_to_string(file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let request: CalibrationRequest = omnisim::model::error::from_json_str(&text)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let base = file.parent().unwrap_or(std::path::Path::new("."));
+    let problem = request
+        .into_problem(|kind, name, path| {
+            if kind != "file" {
+                return Err(ModelError::invalid(
+                    path,
+                    "the command line reads logs from files: give `log_file`",
+                ));
+            }
+            let log_path = base.join(name);
+            let reader = std::fs::File::open(&log_path)
+                .map(std::io::BufReader::new)
+                .map_err(|e| ModelError::invalid(path, format!("{}: {e}", log_path.display())))?;
+            parse_log(reader, &LogOptions::default())
+                .map_err(|e| ModelError::invalid(path, format!("{}: {e}", log_path.display())))
+        })
+        .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let on_progress = |p: Progress| {
+        eprintln!(
+            "iteration {:>3}: cost {:.6e} ({} model runs)",
+            p.iteration, p.cost, p.evaluations
+        );
+    };
+    let monitor = Monitor {
+        on_progress: &on_progress,
+        cancel: &cancel,
+    };
+    let result = omnisim::analysis::calibration::calibrate(&problem, &monitor)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?
+        .ok_or_else(|| anyhow::anyhow!("cancelled"))?;
+    println!("{}", serde_json::to_string_pretty(&result)?);
+    Ok(())
+}
+
 fn load_scenario(arg: &str) -> anyhow::Result<Scenario> {
     let path = std::path::Path::new(arg);
     if path.is_file() {
@@ -134,6 +184,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match command {
         Command::Serve(config) => serve(config),
         Command::Healthcheck { addr, timeout_s } => healthcheck(&addr, timeout_s),
+        Command::Calibrate { file } => calibrate(&file),
         Command::Scenarios => {
             for s in scenarios::all() {
                 println!("{:40} {}", s.name, s.title);

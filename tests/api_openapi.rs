@@ -46,6 +46,12 @@ const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/openapi.json"),
     ("post", "/api/voltage-sweeps"),
     ("get", "/api/voltage-sweeps/{id}"),
+    ("post", "/api/calibrations"),
+    ("get", "/api/calibrations"),
+    ("get", "/api/calibrations/{id}"),
+    ("delete", "/api/calibrations/{id}"),
+    ("post", "/api/calibrations/{id}/cancel"),
+    ("get", "/api/calibrations/{id}/events"),
 ];
 
 #[tokio::test]

@@ -2,6 +2,7 @@
 //! Writes go through a one-connection pool (SQLite has one writer anyway; queuing them in
 //! the pool avoids `SQLITE_BUSY`), reads through a small pool of their own.
 
+pub mod calibrations;
 pub mod comparisons;
 pub mod experiments;
 pub mod runs;

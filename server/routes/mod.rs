@@ -3,6 +3,7 @@
 //! what the router serves.
 
 pub mod cache;
+pub mod calibrations;
 pub mod comparisons;
 pub mod csvbody;
 pub mod decisions;
@@ -125,6 +126,16 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(validations::get_validation))
         .routes(routes!(validations::get_validation_series))
         .routes(routes!(validations::architectures_report))
+        .routes(routes!(
+            calibrations::create_calibration,
+            calibrations::list_calibrations
+        ))
+        .routes(routes!(
+            calibrations::get_calibration,
+            calibrations::delete_calibration
+        ))
+        .routes(routes!(calibrations::cancel_calibration))
+        .routes(routes!(calibrations::calibration_events))
         .routes(routes!(health::health))
         .routes(routes!(openapi_json))
 }

@@ -598,17 +598,22 @@ fn setup(problem: &Problem) -> Result<(Vec<Free>, Vec<PreparedCase>), ModelError
             });
         }
     }
-    // Every robot parameter must make a valid robot at both bounds.
+    // Each case's robot as given, then every robot parameter at its start (the path
+    // itself) and at both bounds.
+    for (k, case) in problem.cases.iter().enumerate() {
+        Robot::from_json(&case.robot).map_err(|e| e.prefixed(&format!("cases[{k}].robot")))?;
+    }
     for (i, spec) in problem.parameters.iter().enumerate() {
         if let Role::Robot(path) = &free.iter().find(|f| f.spec == i).expect("listed").role {
+            let mid = spec.start.unwrap_or(0.5 * (spec.min + spec.max));
             for (k, case) in problem.cases.iter().enumerate() {
-                for v in [spec.min, spec.max] {
+                for (v, field) in [(mid, "path"), (spec.min, "min"), (spec.max, "max")] {
+                    let at = format!("parameters[{i}].{field}");
                     let mut doc = case.robot.clone();
-                    apply_path(&mut doc, path, v)
-                        .map_err(|m| ModelError::invalid(format!("parameters[{i}].path"), m))?;
+                    apply_path(&mut doc, path, v).map_err(|m| ModelError::invalid(&at, m))?;
                     Robot::from_json(&doc).map_err(|e| {
                         ModelError::invalid(
-                            format!("parameters[{i}].min"),
+                            &at,
                             format!("at {v}, the robot of cases[{k}] is invalid: {e}"),
                         )
                     })?;

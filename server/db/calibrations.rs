@@ -1,0 +1,117 @@
+//! The `calibrations` table (issue 14): one row per fit, its request, progress and result.
+
+use sqlx::{FromRow, SqlitePool};
+
+use super::now;
+
+#[derive(Debug, Clone, FromRow)]
+pub struct CalibrationRow {
+    pub id: String,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+    pub status: String,
+    pub label: Option<String>,
+    pub request: String,
+    pub progress: Option<String>,
+    pub result: Option<String>,
+    pub error: Option<String>,
+}
+
+pub async fn insert(
+    pool: &SqlitePool,
+    id: &str,
+    label: Option<&str>,
+    request: &str,
+) -> sqlx::Result<()> {
+    sqlx::query(
+        "INSERT INTO calibrations (id, created_at, status, label, request) \
+         VALUES (?, ?, 'queued', ?, ?)",
+    )
+    .bind(id)
+    .bind(now())
+    .bind(label)
+    .bind(request)
+    .execute(pool)
+    .await?;
+    Ok(())
+}
+
+pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<CalibrationRow>> {
+    sqlx::query_as(
+        "SELECT id, created_at, started_at, finished_at, status, label, request, progress, \
+         result, error FROM calibrations WHERE id = ?",
+    )
+    .bind(id)
+    .fetch_optional(pool)
+    .await
+}
+
+/// Newest first (UUID v7 ids sort by creation), after the id `before`.
+pub async fn list(
+    pool: &SqlitePool,
+    before: Option<&str>,
+    limit: i64,
+) -> sqlx::Result<Vec<CalibrationRow>> {
+    sqlx::query_as(
+        "SELECT id, created_at, started_at, finished_at, status, label, request, progress, \
+         result, error FROM calibrations WHERE (?1 IS NULL OR id < ?1) \
+         ORDER BY id DESC LIMIT ?2",
+    )
+    .bind(before)
+    .bind(limit)
+    .fetch_all(pool)
+    .await
+}
+
+/// queued → running; false when the row is gone or no longer queued (cancelled).
+pub async fn start(pool: &SqlitePool, id: &str) -> sqlx::Result<bool> {
+    let done = sqlx::query(
+        "UPDATE calibrations SET status = 'running', started_at = ? \
+         WHERE id = ? AND status = 'queued'",
+    )
+    .bind(now())
+    .bind(id)
+    .execute(pool)
+    .await?;
+    Ok(done.rows_affected() == 1)
+}
+
+pub async fn set_progress(pool: &SqlitePool, id: &str, progress: &str) -> sqlx::Result<()> {
+    sqlx::query("UPDATE calibrations SET progress = ? WHERE id = ? AND status = 'running'")
+        .bind(progress)
+        .bind(id)
+        .execute(pool)
+        .await?;
+    Ok(())
+}
+
+/// running (or queued) → a final status with its result or error.
+pub async fn finish(
+    pool: &SqlitePool,
+    id: &str,
+    status: &str,
+    result: Option<&str>,
+    error: Option<&str>,
+) -> sqlx::Result<bool> {
+    let done = sqlx::query(
+        "UPDATE calibrations SET status = ?, finished_at = ?, result = ?, error = ? \
+         WHERE id = ? AND status IN ('queued', 'running')",
+    )
+    .bind(status)
+    .bind(now())
+    .bind(result)
+    .bind(error)
+    .bind(id)
+    .execute(pool)
+    .await?;
+    Ok(done.rows_affected() == 1)
+}
+
+pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<bool> {
+    let done = sqlx::query("DELETE FROM calibrations WHERE id = ?")
+        .bind(id)
+        .execute(pool)
+        .await?;
+    Ok(done.rows_affected() == 1)
+}

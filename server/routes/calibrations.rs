@@ -1,0 +1,496 @@
+//! `/api/calibrations` (API.md Calibrations, MODEL.md 10): a fit runs on a simulation
+//! thread, not on the request; its progress (iteration, cost) is streamed over SSE; it can
+//! be cancelled; request and result are stored in SQLite.
+//!
+//! The fits running in this process are listed in a process-wide registry keyed by their
+//! UUID (their cancel flag and a `watch` of their progress). A row that the store says is
+//! queued or running but that no fit of this process holds was interrupted by a restart:
+//! it is reported, and stored, as failed.
+
+use std::collections::HashMap;
+use std::convert::Infallible;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, LazyLock, Mutex};
+use std::time::Duration;
+
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use tokio::sync::watch;
+use tokio_stream::wrappers::ReceiverStream;
+use utoipa::{IntoParams, ToSchema};
+
+use super::ApiJson;
+use super::experiments::log_from_series;
+use super::runs::check_label;
+use crate::analysis::calibration::{self, CalibrationRequest, Monitor, Progress};
+use crate::analysis::csvlog::ParsedLog;
+use crate::db::calibrations::{self as store, CalibrationRow};
+use crate::db::{experiments, series};
+use crate::error::{ApiError, ErrorBody, Result};
+use crate::model::error::ModelError;
+use crate::state::AppState;
+
+/// Most calibrations queued or running at once in this process (429 beyond).
+pub const MAX_ACTIVE: usize = 16;
+
+/// A fit of this process: its stop switch and its progress.
+struct Job {
+    cancel: AtomicBool,
+    progress: watch::Sender<Snapshot>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Snapshot {
+    progress: Option<Progress>,
+    finished: bool,
+}
+
+static JOBS: LazyLock<Mutex<HashMap<String, Arc<Job>>>> =
+    LazyLock::new(|| Mutex::new(HashMap::new()));
+
+fn jobs() -> std::sync::MutexGuard<'static, HashMap<String, Arc<Job>>> {
+    JOBS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn job(id: &str) -> Option<Arc<Job>> {
+    jobs().get(id).cloned()
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct Created {
+    pub id: String,
+    pub status: String,
+}
+
+fn not_found(id: &str) -> ApiError {
+    ApiError::not_found("calibration", id)
+}
+
+/// Queue a calibration.
+#[utoipa::path(post, path = "/api/calibrations", tag = "calibrations",
+    request_body(content = Object, description = "`{cases: [{experiment_id | measured: {mean_abs_current_a: [...], uncertainty_a}, robot: {...} | \"scenario\", trajectory?: {...} | \"scenario\", model?, friction?, sample_hz?, supply_v?, dynamic?, label?}], parameters: [{path, min, max, start?, shared?}], objective: \"waveform\" | \"means\" | {waveform: w, means: w}, model?, friction?, options?: {validation: {max_lag_s, remove_offset, idle_window_s, filter_window_s, supply_v}, decimate, log_mean_uncertainty_a, max_iterations, threads}, label?}`"),
+    responses(
+        (status = 202, description = "Queued", body = Created, headers(("Location" = String, description = "/api/calibrations/{id}"))),
+        (status = 400, description = "Not JSON", body = ErrorBody),
+        (status = 404, description = "Unknown experiment (`details.path` = `cases[i].experiment_id`)", body = ErrorBody),
+        (status = 422, description = "Invalid field; `details.path` locates it", body = ErrorBody),
+        (status = 429, description = "Too many calibrations at once", body = ErrorBody),
+        (status = 503, description = "Shutting down", body = ErrorBody)))]
+pub async fn create_calibration(
+    State(state): State<AppState>,
+    ApiJson(body): ApiJson<CalibrationRequest>,
+) -> Result<Response> {
+    if *state.shutdown.borrow() {
+        return Err(ApiError::ShuttingDown);
+    }
+    check_label(body.label.as_deref(), "label")?;
+    // The logs the cases name, decoded on a simulation thread.
+    let mut logs: HashMap<String, ParsedLog> = HashMap::new();
+    for (path, id) in body.experiment_ids() {
+        if logs.contains_key(&id) {
+            continue;
+        }
+        let row = experiments::get(&state.db.reader, &id)
+            .await?
+            .ok_or_else(|| ApiError::NotFound {
+                code: "not_found",
+                message: format!("no experiment with id `{id}`"),
+                details: json!({ "path": path, "id": id }),
+            })?;
+        let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
+        let log = state
+            .queue
+            .sims
+            .run(move || series::decode(raw).map(log_from_series))
+            .await
+            .map_err(|e| ApiError::Internal(e.into()))?
+            .map_err(ApiError::Internal)?;
+        logs.insert(id, log);
+    }
+    let problem = body.into_problem(|kind, name, path| match kind {
+        "experiment" => logs
+            .get(name)
+            .cloned()
+            .ok_or_else(|| ModelError::invalid(path, "the experiment was not loaded")),
+        _ => Err(ModelError::invalid(
+            path,
+            "a log file is read by the command line only; upload it and give `experiment_id`",
+        )),
+    })?;
+    // A bad case or parameter is a 422 now, not a failed calibration later.
+    calibration::precheck(&problem)?;
+    let id = uuid::Uuid::now_v7().to_string();
+    let job = {
+        let mut all = jobs();
+        if all.len() >= MAX_ACTIVE {
+            return Err(ApiError::QueueFull {
+                limit: MAX_ACTIVE,
+                retry_after_s: 5,
+            });
+        }
+        let job = Arc::new(Job {
+            cancel: AtomicBool::new(false),
+            progress: watch::channel(Snapshot {
+                progress: None,
+                finished: false,
+            })
+            .0,
+        });
+        all.insert(id.clone(), job.clone());
+        job
+    };
+    let request = serde_json::to_string(&body).map_err(|e| ApiError::Internal(e.into()))?;
+    if let Err(e) = store::insert(&state.db.writer, &id, body.label.as_deref(), &request).await {
+        jobs().remove(&id);
+        return Err(e.into());
+    }
+    tokio::spawn(execute(state.clone(), id.clone(), job, problem));
+    let location = HeaderValue::from_str(&format!("/api/calibrations/{id}"))
+        .map_err(|e| ApiError::Internal(e.into()))?;
+    Ok((
+        StatusCode::ACCEPTED,
+        [(header::LOCATION, location)],
+        axum::Json(Created {
+            id,
+            status: "queued".into(),
+        }),
+    )
+        .into_response())
+}
+
+/// Runs one calibration to its end and stores what came of it.
+async fn execute(state: AppState, id: String, job: Arc<Job>, problem: calibration::Problem) {
+    let outcome = run_job(&state, &id, &job, problem).await;
+    if let Err(e) = outcome {
+        tracing::error!(calibration = %id, error = ?e, "calibration could not be stored");
+    }
+    job.progress.send_modify(|s| s.finished = true);
+    jobs().remove(&id);
+}
+
+async fn run_job(
+    state: &AppState,
+    id: &str,
+    job: &Arc<Job>,
+    problem: calibration::Problem,
+) -> anyhow::Result<()> {
+    if !store::start(&state.db.writer, id).await? {
+        return Ok(()); // cancelled while queued
+    }
+    let worker_job = job.clone();
+    let answer = state
+        .queue
+        .sims
+        .run(move || {
+            let job = worker_job;
+            let on_progress = |p: Progress| {
+                job.progress.send_modify(|s| s.progress = Some(p));
+            };
+            let monitor = Monitor {
+                on_progress: &on_progress,
+                cancel: &job.cancel,
+            };
+            calibration::calibrate(&problem, &monitor)
+        })
+        .await;
+    let progress = job
+        .progress
+        .borrow()
+        .progress
+        .and_then(|p| serde_json::to_string(&p).ok());
+    if let Some(p) = &progress {
+        store::set_progress(&state.db.writer, id, p).await?;
+    }
+    match answer {
+        Ok(Ok(Some(result))) => {
+            let text = serde_json::to_string(&result)?;
+            store::finish(&state.db.writer, id, "done", Some(&text), None).await?;
+        }
+        Ok(Ok(None)) => {
+            store::finish(&state.db.writer, id, "cancelled", None, None).await?;
+        }
+        Ok(Err(e)) => {
+            let error = serde_json::to_string(&ApiError::from(e).to_object())?;
+            store::finish(&state.db.writer, id, "failed", None, Some(&error)).await?;
+        }
+        Err(panicked) => {
+            tracing::error!(calibration = %id, "the calibration panicked");
+            let error = json!({"code": "internal", "message": panicked.to_string(), "details": {}});
+            store::finish(
+                &state.db.writer,
+                id,
+                "failed",
+                None,
+                Some(&error.to_string()),
+            )
+            .await?;
+        }
+    }
+    Ok(())
+}
+
+/// What `GET /api/calibrations/{id}` answers: the row, and the result's fields when done.
+async fn view(state: &AppState, row: CalibrationRow) -> Result<Value> {
+    let mut row = row;
+    let live = job(&row.id);
+    if matches!(row.status.as_str(), "queued" | "running") && live.is_none() {
+        // No fit of this process holds it: a restart interrupted it.
+        let error = json!({"code": "interrupted", "message": "the server stopped during the calibration; submit it again", "details": {}}).to_string();
+        store::finish(&state.db.writer, &row.id, "failed", None, Some(&error)).await?;
+        row = store::get(&state.db.reader, &row.id)
+            .await?
+            .ok_or_else(|| not_found(&row.id))?;
+    }
+    let parse = |s: &Option<String>| -> Value {
+        s.as_deref()
+            .and_then(|t| serde_json::from_str(t).ok())
+            .unwrap_or(Value::Null)
+    };
+    let progress = match &live {
+        Some(job) => job
+            .progress
+            .borrow()
+            .progress
+            .map_or(Value::Null, |p| json!(p)),
+        None => parse(&row.progress),
+    };
+    let mut out = json!({
+        "id": row.id,
+        "status": row.status,
+        "label": row.label,
+        "created_at": row.created_at,
+        "started_at": row.started_at,
+        "finished_at": row.finished_at,
+        "progress": progress,
+        "error": parse(&row.error),
+        "request": parse(&Some(row.request.clone())),
+    });
+    if let (Value::Object(result), Some(object)) = (parse(&row.result), out.as_object_mut()) {
+        for (k, v) in result {
+            object.insert(k, v);
+        }
+    }
+    Ok(out)
+}
+
+/// A calibration: status, progress, and when done the fitted values with their standard
+/// errors and intervals, the correlation matrix, warnings, per-case metrics before and
+/// after and the fitted robots.
+#[utoipa::path(get, path = "/api/calibrations/{id}", tag = "calibrations",
+    params(("id" = String, Path, description = "Calibration id")),
+    responses(
+        (status = 200, description = "`{id, status, label, created_at, started_at, finished_at, progress: {iteration, cost, evaluations} | null, error, request, parameters: [{path, case?, value, start, std_error, ci95: [lo, hi], at_bound, min, max}], correlation: [[...]], condition_number, combinations, warnings, cases: [{name, experiment_id, before, after, robot, warnings}], iterations, evaluations, cost: {start, end}, residuals, sigma, termination}`", body = Object),
+        (status = 404, description = "No such calibration", body = ErrorBody)))]
+pub async fn get_calibration(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<axum::Json<Value>> {
+    let row = store::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| not_found(&id))?;
+    Ok(axum::Json(view(&state, row).await?))
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ListParams {
+    /// Page size, 1..=100 (default 20).
+    pub limit: Option<i64>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+#[derive(Serialize, ToSchema)]
+pub struct CalibrationPage {
+    #[schema(value_type = Vec<Object>)]
+    pub items: Vec<Value>,
+    /// Pass as `cursor` for the next page; null on the last.
+    pub next_cursor: Option<String>,
+}
+
+/// The calibrations, newest first; each item is what `GET /api/calibrations/{id}` gives.
+#[utoipa::path(get, path = "/api/calibrations", tag = "calibrations", params(ListParams),
+    responses((status = 200, body = CalibrationPage), (status = 400, description = "Bad parameter", body = ErrorBody)))]
+pub async fn list_calibrations(
+    State(state): State<AppState>,
+    params: std::result::Result<Query<ListParams>, QueryRejection>,
+) -> Result<axum::Json<CalibrationPage>> {
+    let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
+    let limit = params.limit.unwrap_or(20);
+    if !(1..=100).contains(&limit) {
+        return Err(ApiError::bad_query(
+            "limit",
+            "limit must be between 1 and 100",
+        ));
+    }
+    let found = store::list(&state.db.reader, params.cursor.as_deref(), limit + 1).await?;
+    let more = found.len() as i64 > limit;
+    let mut items = Vec::with_capacity(found.len());
+    let mut last = None;
+    for row in found.into_iter().take(limit as usize) {
+        last = Some(row.id.clone());
+        items.push(view(&state, row).await?);
+    }
+    Ok(axum::Json(CalibrationPage {
+        items,
+        next_cursor: if more { last } else { None },
+    }))
+}
+
+/// Stop a queued or running calibration (409 once it has finished).
+#[utoipa::path(post, path = "/api/calibrations/{id}/cancel", tag = "calibrations",
+    params(("id" = String, Path, description = "Calibration id")),
+    responses(
+        (status = 202, description = "Cancelling: a running fit stops at its next model evaluation", body = Object),
+        (status = 404, description = "No such calibration", body = ErrorBody),
+        (status = 409, description = "Already finished", body = ErrorBody)))]
+pub async fn cancel_calibration(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response> {
+    let row = store::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| not_found(&id))?;
+    let live = job(&id);
+    match (row.status.as_str(), &live) {
+        ("queued" | "running", Some(job)) => {
+            job.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+            // A queued one never starts: mark it now.
+            store::finish(&state.db.writer, &id, "cancelled", None, None)
+                .await
+                .map(|_| ())?;
+        }
+        _ => {
+            let row = store::get(&state.db.reader, &id)
+                .await?
+                .ok_or_else(|| not_found(&id))?;
+            let status = view(&state, row).await?["status"].clone();
+            return Err(ApiError::Conflict {
+                code: "calibration_finished",
+                message: format!(
+                    "the calibration is {}",
+                    status.as_str().unwrap_or("finished")
+                ),
+                details: json!({ "id": id, "status": status }),
+            });
+        }
+    }
+    let row = store::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| not_found(&id))?;
+    Ok((StatusCode::ACCEPTED, axum::Json(view(&state, row).await?)).into_response())
+}
+
+/// Delete a finished calibration (409 while it is queued or running: cancel it first).
+#[utoipa::path(delete, path = "/api/calibrations/{id}", tag = "calibrations",
+    params(("id" = String, Path, description = "Calibration id")),
+    responses(
+        (status = 204, description = "Deleted"),
+        (status = 404, description = "No such calibration", body = ErrorBody),
+        (status = 409, description = "Queued or running", body = ErrorBody)))]
+pub async fn delete_calibration(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode> {
+    let row = store::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| not_found(&id))?;
+    // A cancelled fit may still be stopping: its row is final and may go.
+    if matches!(row.status.as_str(), "queued" | "running") && job(&id).is_some() {
+        return Err(ApiError::Conflict {
+            code: "calibration_running",
+            message: "the calibration is queued or running: cancel it first".into(),
+            details: json!({ "id": id }),
+        });
+    }
+    if store::delete(&state.db.writer, &id).await? {
+        Ok(StatusCode::NO_CONTENT)
+    } else {
+        Err(not_found(&id))
+    }
+}
+
+/// Server-Sent Events: `progress` (`{id, status, iteration, cost, evaluations}`) as the
+/// fit goes, then one `done`, `failed` or `cancelled` whose data is the calibration.
+#[utoipa::path(get, path = "/api/calibrations/{id}/events", tag = "calibrations",
+    params(("id" = String, Path, description = "Calibration id")),
+    responses(
+        (status = 200, description = "`text/event-stream`", content_type = "text/event-stream"),
+        (status = 404, description = "No such calibration", body = ErrorBody)))]
+pub async fn calibration_events(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response> {
+    // Subscribe before reading the row, so no change falls in between.
+    let mut changes = job(&id).map(|j| j.progress.subscribe());
+    store::get(&state.db.reader, &id)
+        .await?
+        .ok_or_else(|| not_found(&id))?;
+    let (tx, rx) = tokio::sync::mpsc::channel::<std::result::Result<Event, Infallible>>(16);
+    let mut shutdown = state.shutdown.clone();
+    tokio::spawn(async move {
+        if let Some(changes) = &mut changes {
+            loop {
+                let snapshot = *changes.borrow_and_update();
+                if snapshot.finished {
+                    break;
+                }
+                let data = json!({
+                    "id": id,
+                    "status": "running",
+                    "iteration": snapshot.progress.map(|p| p.iteration),
+                    "cost": snapshot.progress.map(|p| p.cost),
+                    "evaluations": snapshot.progress.map(|p| p.evaluations),
+                });
+                if tx
+                    .send(Ok(Event::default()
+                        .event("progress")
+                        .data(data.to_string())))
+                    .await
+                    .is_err()
+                {
+                    return;
+                }
+                tokio::select! {
+                    changed = changes.changed() => if changed.is_err() { break },
+                    _ = shutdown.changed() => return,
+                    _ = tx.closed() => return,
+                }
+            }
+        }
+        // The job has finished (or was not running here): its stored state, once written.
+        for _ in 0..200 {
+            let Ok(Some(row)) = store::get(&state.db.reader, &id).await else {
+                return;
+            };
+            if !matches!(row.status.as_str(), "queued" | "running") || job(&id).is_none() {
+                let Ok(v) = view(&state, row).await else {
+                    return;
+                };
+                let kind = match v["status"].as_str() {
+                    Some("done") => "done",
+                    Some("cancelled") => "cancelled",
+                    _ => "failed",
+                };
+                let _ = tx
+                    .send(Ok(Event::default().event(kind).data(v.to_string())))
+                    .await;
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(25)).await;
+        }
+    });
+    let mut response = Sse::new(ReceiverStream::new(rx))
+        .keep_alive(KeepAlive::new().interval(Duration::from_secs(15)))
+        .into_response();
+    response
+        .headers_mut()
+        .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
+    Ok(response)
+}
