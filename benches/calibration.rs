@@ -1,0 +1,170 @@
+//! Issue 14's performance target: a 4-parameter waveform fit (μroller, I0, Kt and the
+//! lag) of one 10 s, 1 kHz log of the paper C Mecanum square, on one thread: ≤ 0.5 s
+//! with the quasi-static model, ≤ 10 s with the dynamic one. Prints the iterations, the
+//! model evaluations and, as the baseline measured in the same command, the time of one
+//! model evaluation. `cargo bench --bench calibration`; `OMNISIM_BENCH_ONLY=quasi_static`
+//! or `dynamic` runs one model; `OMNISIM_BENCH_RUNS=N` fits each N times (default 5 and 2).
+
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use omnisim::analysis::calibration::{
+    Case, CaseData, FitOptions, Monitor, Objective, ObjectiveKind, ParameterSpec, Problem,
+    apply_path, calibrate,
+};
+use omnisim::analysis::csvlog::{LogOptions, parse_log};
+use omnisim::analysis::validation::ValidationOptions;
+use omnisim::model::friction::FrictionModel;
+use omnisim::scenarios;
+use omnisim::simulation::{ModelKind, SimRequest, simulate};
+
+fn median(mut x: Vec<f64>) -> f64 {
+    x.sort_by(f64::total_cmp);
+    x[x.len() / 2]
+}
+
+/// The log: the model at the true values, 30 ms late, with a deterministic pseudo-noise
+/// of about 0.03 A rms.
+fn log_of(request: &SimRequest) -> omnisim::analysis::csvlog::ParsedLog {
+    let run = simulate(request).expect("the true model runs");
+    let t = &run.series.t_s;
+    let lag = 30usize; // samples at 1 kHz
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut csv = String::from("time_s,M1,M2,M3,M4\n");
+    for (k, tk) in t.iter().enumerate() {
+        csv.push_str(&format!("{tk}"));
+        for m in 0..4 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let noise = 0.03 * 3f64.sqrt() * (2.0 * u - 1.0);
+            let s = run.series.current_a[m][k.saturating_sub(lag)];
+            csv.push_str(&format!(",{}", s + noise));
+        }
+        csv.push('\n');
+    }
+    parse_log(csv.as_bytes(), &LogOptions::default()).expect("the log parses")
+}
+
+fn bench_model(model: ModelKind, runs: usize) {
+    let scenario = scenarios::find("paperC-mecanum-square").expect("bundled");
+    let mut truth = scenario.request();
+    truth.model = Some(model);
+    truth.friction = Some(FrictionModel::Contact);
+    truth.sample_hz = Some(1000.0);
+    for (path, v) in [
+        ("friction.mu_roller", 0.06),
+        ("motor.no_load_current_a", 0.08),
+        ("motor.kt_nm_per_a", 0.62),
+    ] {
+        apply_path(&mut truth.robot, path, v).unwrap();
+    }
+    let log = log_of(&truth);
+    // Baseline: one model evaluation at the start values.
+    let mut start = scenario.request();
+    start.model = Some(model);
+    start.friction = Some(FrictionModel::Contact);
+    start.sample_hz = Some(1000.0);
+    let evals: Vec<f64> = (0..if model == ModelKind::Dynamic { 5 } else { 20 })
+        .map(|_| {
+            let t0 = Instant::now();
+            std::hint::black_box(simulate(&start).unwrap());
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    let one_eval_s = median(evals);
+    let param = |path: &str, min: f64, max: f64, start: f64| ParameterSpec {
+        path: path.into(),
+        min,
+        max,
+        start: Some(start),
+        shared: true,
+    };
+    let problem = Problem {
+        cases: vec![Case {
+            name: "bench".into(),
+            experiment_id: None,
+            robot: start.robot.clone(),
+            trajectory: start.trajectory.clone(),
+            model,
+            friction: FrictionModel::Contact,
+            supply_v: None,
+            sample_hz: Some(1000.0),
+            dynamic: None,
+            data: CaseData::Log(Box::new(log)),
+        }],
+        parameters: vec![
+            param("friction.mu_roller", 0.0, 0.2, 0.04),
+            param("motor.no_load_current_a", 0.0, 0.3, 0.03),
+            param("motor.kt_nm_per_a", 0.3, 1.0, 0.55),
+            param("lag_s", 0.0, 0.1, 0.01),
+        ],
+        objective: Objective::Kind(ObjectiveKind::Waveform),
+        options: FitOptions {
+            validation: ValidationOptions {
+                max_lag_s: 0.1,
+                ..ValidationOptions::default()
+            },
+            threads: 1,
+            ..FitOptions::default()
+        },
+    };
+    let cancel = AtomicBool::new(false);
+    let on_progress = |_| {};
+    let monitor = Monitor {
+        on_progress: &on_progress,
+        cancel: &cancel,
+    };
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..runs {
+        let t0 = Instant::now();
+        let fit = calibrate(&problem, &monitor).unwrap().unwrap();
+        times.push(t0.elapsed().as_secs_f64());
+        last = Some(fit);
+    }
+    let fit = last.expect("at least one run");
+    let values: Vec<String> = fit
+        .parameters
+        .iter()
+        .map(|p| {
+            format!(
+                "{} {:.5} ± {:.1e}",
+                p.path,
+                p.value,
+                p.std_error.unwrap_or(f64::NAN)
+            )
+        })
+        .collect();
+    let t = median(times.clone());
+    println!(
+        "{model:?}: 4-parameter waveform fit of 10 s at 1 kHz, one thread: median {:.3} s \
+         (min {:.3} s, {runs} runs); {} iterations, {} model evaluations ({:.2} ms each in \
+         the fit); baseline, one model evaluation alone: {:.2} ms; fit / evaluation = {:.0}",
+        t,
+        times.iter().cloned().fold(f64::INFINITY, f64::min),
+        fit.iterations,
+        fit.evaluations,
+        1e3 * t / fit.evaluations as f64,
+        1e3 * one_eval_s,
+        t / one_eval_s
+    );
+    println!(
+        "  fitted: {} (truth 0.06, 0.08, 0.62, 0.030)",
+        values.join(", ")
+    );
+}
+
+fn main() {
+    let only = std::env::var("OMNISIM_BENCH_ONLY").unwrap_or_default();
+    let runs: Option<usize> = std::env::var("OMNISIM_BENCH_RUNS")
+        .ok()
+        .and_then(|r| r.parse().ok());
+    if only.is_empty() || only == "quasi_static" {
+        bench_model(ModelKind::QuasiStatic, runs.unwrap_or(5));
+    }
+    if only.is_empty() || only == "dynamic" {
+        bench_model(ModelKind::Dynamic, runs.unwrap_or(2));
+    }
+}
