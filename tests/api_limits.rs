@@ -297,3 +297,34 @@ async fn a_sweep_past_its_time_budget_is_stopped_with_a_clear_error() {
     // The server goes on as usual.
     paper_run_time(&app).await;
 }
+
+/// A log of 100 000 columns took 10 s to preview (detection is quadratic in the column
+/// count); now it is a 422 at the header line, and nothing is stored.
+#[tokio::test]
+async fn a_log_with_too_many_columns_is_refused_at_its_header() {
+    let app = spawn_app();
+    let columns = 100_000;
+    let mut file = String::from("t_s");
+    for k in 1..columns {
+        file.push_str(&format!(",I{k}"));
+    }
+    file.push('\n');
+    for row in 0..3 {
+        file.push_str(&format!("{}", row as f64 * 0.01));
+        for _ in 1..columns {
+            file.push_str(",0.5");
+        }
+        file.push('\n');
+    }
+    for route in ["/api/experiments/preview", "/api/experiments"] {
+        let answer = app
+            .post_raw(route, "text/csv", file.clone().into_bytes())
+            .await;
+        assert_eq!(answer.status, 422, "{route}: {}", answer.text);
+        let details = &answer.json()["error"]["details"];
+        assert_eq!(details["line"], 1, "{}", answer.text);
+        assert_eq!(details["column"], 1025, "{}", answer.text);
+    }
+    assert_eq!(app.count_rows("experiments").await, 0);
+    assert_eq!(app.get("/api/health").await.status, 200);
+}

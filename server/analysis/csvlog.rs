@@ -175,6 +175,8 @@ impl ParsedLog {
 
 /// At most this many warnings are listed one by one; the rest are counted.
 const MAX_LISTED_WARNINGS: usize = 20;
+/// Most columns a log may have (a lab logger writes tens).
+pub const MAX_COLUMNS: usize = 1024;
 
 /// Splits a line into fields: delimiter-separated, `"quoted"` with `""` escapes.
 fn split_fields(line: &str, delimiter: u8, out: &mut Vec<String>) {
@@ -1017,6 +1019,17 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
     };
     let header_line = head[header_pos].0;
     let width = headers.len();
+    // Bounded work (issue 16): detection compares columns with each other, so its time
+    // grows with the square of the column count (100 000 columns took 10 s).
+    if width > MAX_COLUMNS {
+        return Err(CsvError {
+            line: header_line,
+            column: Some(MAX_COLUMNS + 1),
+            column_name: headers.get(MAX_COLUMNS).cloned().filter(|h| !h.is_empty()),
+            message: format!("the file has {width} columns; at most {MAX_COLUMNS} are read"),
+            expected: format!("at most {MAX_COLUMNS} columns"),
+        });
+    }
     // Units: a units row first, then the header, then the further names.
     let units_row = header_rows.iter().skip(1).position(|r| is_units_row(r));
     let mut aliases: Vec<Vec<String>> = vec![Vec::new(); width];
