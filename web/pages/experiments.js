@@ -298,7 +298,9 @@ function buildUpload(section, { scenarios, onStored }) {
     const unitOf = (hd) => (info.has(hd) ? info.get(hd).unit || '' : headerUnit(hd));
     const optionLabel = (hd) => {
       const c = info.get(hd);
-      const extra = [...(c?.aliases || []), c?.unit ? `[${c.unit}]` : ''].filter(Boolean).join(' ');
+      // The unit only when the name does not already say it (a units row).
+      const unit = c?.unit && !headerUnit(hd) ? `[${c.unit}]` : '';
+      const extra = [...(c?.aliases || []), unit].filter(Boolean).join(' ');
       return extra ? `${hd} (${extra})` : hd;
     };
     const mappingRows = allRoles.map((role) => {
