@@ -296,17 +296,10 @@ function buildUpload(section, { scenarios, onStored }) {
     // A column's unit as the server read it (units row first, then the header).
     const info = new Map((p.column_info || []).map((c) => [c.header, c]));
     const unitOf = (hd) => (info.has(hd) ? info.get(hd).unit || '' : headerUnit(hd));
-    const optionLabel = (hd) => {
-      const c = info.get(hd);
-      // The unit only when the name does not already say it (a units row).
-      const unit = c?.unit && !headerUnit(hd) ? `[${c.unit}]` : '';
-      const extra = [...(c?.aliases || []), unit].filter(Boolean).join(' ');
-      return extra ? `${hd} (${extra})` : hd;
-    };
     const mappingRows = allRoles.map((role) => {
       const select = h('select', { id: `role-${role}`, name: `role-${role}`, 'data-path': `meta.columns.${role}`, 'aria-label': `Column for ${roleLabel(role)}` },
         h('option', { value: NONE }, '— none —'),
-        p.headers.map((hd) => h('option', { value: hd }, optionLabel(hd))));
+        p.headers.map((hd) => h('option', { value: hd }, hd)));
       select.value = p.columns[role] || NONE;
       selects[role] = select;
       const unitCell = h('td', { class: 'left', dataset: { col: 'unit' } }, unitOf(select.value) || (select.value ? h('span', { class: 'muted' }, 'none in header') : '—'));
@@ -336,8 +329,6 @@ function buildUpload(section, { scenarios, onStored }) {
       : h('input', { type: 'text', id: 'log-scenario', name: 'scenario', 'data-path': 'meta.scenario' });
     scenarioInput.value = meta.scenario || '';
     const supplyInput = h('input', { type: 'number', id: 'log-supply', name: 'supply_v', step: 'any', min: 0, value: meta.supply_v ?? '', 'data-path': 'meta.supply_v', placeholder: 'from the validation' });
-    const headerRowsInput = h('input', { type: 'number', id: 'log-header-rows', name: 'header_rows', step: 1, min: 0, value: meta.header_rows ?? '', 'data-path': 'meta.header_rows', placeholder: `detected (${(p.header_rows || []).length})` });
-    const skipRowsInput = h('input', { type: 'number', id: 'log-skip-rows', name: 'skip_rows', step: 1, min: 0, value: meta.skip_rows ?? '', 'data-path': 'meta.skip_rows', placeholder: '0' });
     const problems = h('div', { id: 'mapping-problems', 'aria-live': 'polite' });
     const refresh = h('button', { type: 'button', id: 'refresh-preview' }, 'Update preview');
     const store = h('button', { type: 'submit', class: 'primary', id: 'store-log' }, 'Store');
@@ -355,7 +346,6 @@ function buildUpload(section, { scenarios, onStored }) {
         h('p', {}, h('strong', { text: 'Not every column could be mapped: ' }), p.unmapped.message),
         h('p', { class: 'hint', text: 'Choose the time and current columns below, then update the preview.' })) : null,
       p.warnings?.length ? h('ul', { class: 'warnings', id: 'preview-warnings' }, p.warnings.map((w) => h('li', { text: w }))) : null,
-      (p.header_rows || []).length > 1 ? headerRowsTable(p) : null,
       unmapped.length ? h('p', { class: 'warnings', id: 'unmapped' }, `Columns not used: ${unmapped.join(', ')}. Map them below if they hold a current.`) : null,
       h('table', { class: 'data', id: 'mapping-table' },
         h('caption', { text: 'Column mapping: the file’s column for each role' }),
@@ -369,9 +359,7 @@ function buildUpload(section, { scenarios, onStored }) {
           field('Name', nameInput),
           field('Robot (optional)', robotInput),
           field('Scenario (optional)', scenarioInput),
-          field('Supply voltage (optional)', supplyInput, { unit: 'V' }),
-          field('Header rows', headerRowsInput, { hint: 'names, units, short names' }),
-          field('Lines to skip first', skipRowsInput))),
+          field('Supply voltage (optional)', supplyInput, { unit: 'V' }))),
       rowsTable(p),
       h('div', { class: 'actions' }, refresh, store, changedNote));
     previewBox.replaceChildren(form);
@@ -379,15 +367,10 @@ function buildUpload(section, { scenarios, onStored }) {
     function currentMeta() {
       const columns = {};
       for (const [role, select] of Object.entries(selects)) columns[role] = select.value;
-      const m = buildMeta({
+      return buildMeta({
         name: nameInput.value, robot: robotInput.value, scenario: scenarioInput.value, supplyV: supplyInput.value,
         columns, timeUnit: timeUnit.value, currentUnit: currentUnit.value,
       });
-      for (const [key, input] of [['header_rows', headerRowsInput], ['skip_rows', skipRowsInput]]) {
-        const v = input.value.trim();
-        if (v !== '' && Number.isInteger(Number(v)) && Number(v) >= 0) m[key] = Number(v);
-      }
-      return m;
     }
     function checkMapping() {
       const columns = {};
@@ -427,15 +410,6 @@ function buildUpload(section, { scenarios, onStored }) {
     });
     checkMapping();
   }
-}
-
-/** Every header row of the file (names, units, short names), one column per header. */
-function headerRowsTable(p) {
-  return h('div', { class: 'table-scroll' }, h('table', { class: 'data', id: 'preview-header-rows' },
-    h('caption', { text: `The file's ${p.header_rows.length} header rows` }),
-    h('tbody', {}, p.header_rows.map((r, k) => h('tr', {},
-      h('th', { scope: 'row', class: 'left' }, k === 0 ? 'names' : 'row ' + (k + 1)),
-      r.map((c) => h('td', { class: 'left' }, c)))))));
 }
 
 /** The preview's first rows in SI units, one column per role read. */
