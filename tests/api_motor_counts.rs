@@ -152,6 +152,9 @@ async fn robots_of_any_motor_count_run_and_give_per_motor_series_summaries_cost_
                 assert_eq!(f.status, 200, "{} {figure}", robot["name"]);
                 let svg = String::from_utf8(f.body.to_vec()).unwrap();
                 assert!(svg.contains("<svg"), "{figure}");
+                if figure == "currents" && names[0] == "left" {
+                    assert!(svg.contains("left (M1)"), "named panels");
+                }
             }
         }
     }

@@ -378,18 +378,44 @@ pub async fn get_run_figure(
     let body = cached(key, async {
         let raw = series::load_raw(&state.db.reader, run.seq).await?;
         let title = run_title(&run);
+        let names = motor_names(&run);
         let (format, size, window) = (request.format, request.size, request.window);
         let figure_name = name.clone();
         render_blocking(move || {
             let raw = only_columns(raw, &figure_name);
             let stored = with_energy(series::decode(raw)?);
             let stored = Window::within(window, stored);
-            run_figure(&figure_name, &title, &stored, format, size).map_err(plot_error)
+            run_figure(&figure_name, &title, &names, &stored, format, size).map_err(plot_error)
         })
         .await
     })
     .await?;
     Ok(request.answer(body, &format!("run-{id}-{name}")))
+}
+
+/// The run's motor names in order (MODEL.md 1 groups, `result.motors`); empty for runs
+/// stored before they were recorded.
+fn motor_names(run: &runs::RunRow) -> Vec<String> {
+    run.result_meta
+        .as_deref()
+        .and_then(|m| serde_json::from_str::<serde_json::Value>(m).ok())
+        .and_then(|m| {
+            m["motors"].as_array().map(|list| {
+                list.iter()
+                    .map(|g| g["name"].as_str().unwrap_or_default().to_string())
+                    .collect()
+            })
+        })
+        .unwrap_or_default()
+}
+
+/// Motor m's label (from 1): `left (M1)` for a named group, else `M1`.
+fn motor_label(names: &[String], m: u32) -> String {
+    let pos = format!("M{m}");
+    match names.get((m as usize).wrapping_sub(1)) {
+        Some(name) if !name.is_empty() && *name != pos => format!("{name} ({pos})"),
+        _ => pos,
+    }
 }
 
 fn run_title(run: &runs::RunRow) -> String {
@@ -499,15 +525,27 @@ fn line(label: impl Into<String>, xs: &[f64], ys: &[f64]) -> Line {
 fn run_figure(
     name: &str,
     title: &str,
+    names: &[String],
     stored: &StoredSeries,
     format: Format,
     size: Size,
 ) -> std::result::Result<Vec<u8>, plot::PlotError> {
     let t = column(stored, "t_s");
+    // Currents and torques are per motor (named by group), wheel speeds per wheel: with
+    // one motor per wheel, wheel m is motor m.
     let lines_of = |prefix: &str| -> Vec<Line> {
-        numbered(stored, prefix, "")
+        let columns = numbered(stored, prefix, "");
+        let per_wheel = prefix == "w" && !names.is_empty() && names.len() != columns.len();
+        columns
             .into_iter()
-            .map(|(m, ys)| line(format!("M{m}"), t, ys))
+            .map(|(m, ys)| {
+                let label = if per_wheel {
+                    format!("wheel {m}")
+                } else {
+                    motor_label(names, m)
+                };
+                line(label, t, ys)
+            })
             .collect()
     };
     let time_figure = |what: &str, y_label: &str, lines: Vec<Line>| {
@@ -550,8 +588,8 @@ fn run_figure(
                 panels: numbered(stored, "i", "")
                     .into_iter()
                     .map(|(m, ys)| Panel {
-                        title: format!("M{m}"),
-                        lines: vec![line(format!("M{m} simulated"), t, ys)],
+                        title: motor_label(names, m),
+                        lines: vec![line(format!("{} simulated", motor_label(names, m)), t, ys)],
                     })
                     .collect(),
             };
@@ -568,7 +606,7 @@ fn run_figure(
             vec![line("cumulative energy ∫p dt", t, column(stored, "e_j"))],
         ),
         "wheel_speeds" => time_figure("wheel speeds", "wheel speed [rad/s]", lines_of("w")),
-        _ => time_figure("wheel torques", "torque [N·m]", lines_of("tau")),
+        _ => time_figure("motor torques", "torque [N·m]", lines_of("tau")),
     }
 }
 
