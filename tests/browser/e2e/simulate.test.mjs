@@ -262,3 +262,27 @@ test('a running run updates live to its summary, and a cancelled run says so', a
   await waitFor(server.base, '/api/health', (hl) => hl.queue.running === 0, 10_000);
   page.assertNoErrors();
 });
+
+test('a two-motor dynamic run page names its motors, plots four wheel speeds and shows both energies', async () => {
+  const { json: created } = await api(server.base, 'POST', '/api/runs',
+    { scenario: 'example-skid2-field-square', model: 'dynamic', sample_hz: 200, label: 'e2e two motors' });
+  const run = await waitFor(server.base, `/api/runs/${created.id}`, (r) => r.status === 'done');
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/runs/${created.id}`);
+  await page.locator('#plot-torques canvas').first().waitFor();
+  const rows = await page.locator('#summary-table tbody tr[data-motor] th').allTextContents();
+  assert.deepEqual(rows, ['left (M1)', 'right (M2)']);
+  assert.equal(run.summary.motors.length, 2);
+  assert.equal(run.result.wheels, 4);
+  // Wheel speeds are per wheel (w1..w4), currents per motor (i1, i2).
+  const legend = async (id) => page.locator(`#${id}`).evaluate((el) => el.textContent);
+  const wheels = await legend('plot-wheel-speeds');
+  for (const w of ['w1', 'w4']) assert.ok(wheels.includes(w), wheels);
+  const currents = await legend('plot-currents');
+  assert.ok(currents.includes('left (M1)') && !currents.includes('M3'), currents);
+  // Both energies, named apart: ∫U Σ|I| dt and the signed bus energy.
+  const cards = await page.locator('#summary-cards').textContent();
+  assert.ok(cards.includes('Energy U·∫Σ|I| dt') && cards.includes('Bus energy (signed)'), cards);
+  assert.ok(run.summary.supply.bus_energy_j < run.summary.total.energy_j);
+  page.assertNoErrors();
+});
