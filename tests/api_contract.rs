@@ -155,6 +155,7 @@ async fn generated_requests_get_documented_statuses_and_no_5xx() {
                 "zz-not-an-id".to_string(),
                 "01a2bcde-0000-7000-8000-000000000000".to_string(),
                 "%2e%2e%2f%2e%2e%2fetc".to_string(),
+                "%FF%FE".to_string(),
             ];
             // Real ids, except where a good request would delete or stream.
             if method == "get" && !template.ends_with("/events") {

@@ -294,6 +294,15 @@ async fn query_contract(
     req: Request,
     next: axum::middleware::Next,
 ) -> axum::response::Response {
+    // A path segment that does not decode to UTF-8 would get axum's plain-text 400.
+    if !decodes_to_utf8(req.uri().path()) {
+        return ApiError::BadRequest {
+            code: "bad_path",
+            message: "the path does not percent-decode to UTF-8".into(),
+            details: json!({ "path": req.uri().path() }),
+        }
+        .into_response();
+    }
     if let (Some(matched), Some(query)) = (&matched, req.uri().query()) {
         let method = if req.method() == axum::http::Method::HEAD {
             "GET".to_string()
@@ -339,6 +348,25 @@ async fn query_contract(
         }
     }
     next.run(req).await
+}
+
+fn decodes_to_utf8(path: &str) -> bool {
+    let bytes = path.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16);
+        if bytes[i] == b'%' && i + 2 < bytes.len() {
+            if let (Some(h), Some(l)) = (hex(bytes[i + 1]), hex(bytes[i + 2])) {
+                out.push((h * 16 + l) as u8);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(bytes[i]);
+        i += 1;
+    }
+    std::str::from_utf8(&out).is_ok()
 }
 
 async fn no_route(req: Request) -> ApiError {
