@@ -84,20 +84,25 @@ function askToken(rejected) {
   return asking;
 }
 
-/** `fetch` with the session's token on /api requests; a 401 asks for one and retries once. */
+/**
+ * `fetch` with the session's token on /api requests; a 401 asks for a token (again, if
+ * the one given was refused; at most three times) and sends the request again.
+ */
 async function authFetch(input, init = {}) {
   if (!isApi(input)) return nativeFetch(input, init);
-  const before = stored();
-  const response = await nativeFetch(input, withToken(init, before));
-  if (response.status !== 401) return response;
-  // Another request may have been given a token meanwhile.
-  const current = stored();
-  const token = current && current !== before ? current : await askToken(Boolean(before));
-  if (!token) return response;
-  remember(token);
-  const retried = await nativeFetch(input, withToken(init, token));
-  if (retried.status === 401) remember(null);
-  return retried;
+  let token = stored();
+  let response = await nativeFetch(input, withToken(init, token));
+  for (let tries = 0; response.status === 401 && tries < 3; tries += 1) {
+    // Another request may have been given a token meanwhile.
+    const current = stored();
+    const next = current && current !== token ? current : await askToken(Boolean(token));
+    if (!next) return response;
+    remember(next);
+    token = next;
+    response = await nativeFetch(input, withToken(init, token));
+    if (response.status === 401) remember(null);
+  }
+  return response;
 }
 
 if (stored()) remember(stored());
