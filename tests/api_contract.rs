@@ -285,3 +285,30 @@ async fn a_bad_query_value_names_its_parameter() {
         assert_eq!(answer.error_path(), name, "{path}");
     }
 }
+
+#[tokio::test]
+async fn the_document_lists_the_statuses_the_layers_add() {
+    let app = spawn_app();
+    let doc: Value = app.get("/api/openapi.json").await.json();
+    let statuses = |path: &str, method: &str| documented_statuses(&doc["paths"][path][method]);
+    let runs = statuses("/api/runs", "post");
+    for code in ["400", "401", "403", "413", "415", "422", "429", "507"] {
+        assert!(
+            runs.contains(&code.to_string()),
+            "POST /api/runs lacks {code}: {runs:?}"
+        );
+    }
+    let upload = statuses("/api/experiments", "post");
+    assert!(upload.contains(&"507".to_string()), "{upload:?}");
+    // A computation stores nothing: no quota answer; a read is not rate limited.
+    assert!(!statuses("/api/decisions", "post").contains(&"507".to_string()));
+    assert!(!statuses("/api/runs", "get").contains(&"429".to_string()));
+    // Health needs no token.
+    assert!(!statuses("/api/health", "get").contains(&"401".to_string()));
+    // Error answers point at ErrorBody.
+    let unauthorized = &doc["paths"]["/api/runs"]["get"]["responses"]["401"];
+    assert_eq!(
+        unauthorized["content"]["application/json"]["schema"]["$ref"],
+        "#/components/schemas/ErrorBody"
+    );
+}
