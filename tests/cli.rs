@@ -23,7 +23,8 @@ fn simulate_a_bundled_scenario_prints_its_summary_and_writes_the_csv() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["summary"]["motors"].as_array().unwrap().len(), 4);
-    assert_eq!(v["friction"], "seed");
+    // The paper C scenarios run the contact law (issue 14: one law for both robots).
+    assert_eq!(v["friction"], "contact");
     let expected = omnisim::simulation::simulate(
         &omnisim::scenarios::find("paperC-mecanum-square")
             .unwrap()
