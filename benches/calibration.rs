@@ -157,6 +157,16 @@ fn bench_model(model: ModelKind, runs: usize) {
 }
 
 fn main() {
+    // Test runners list tests first (nextest: `--list --format terse`): there are none.
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    // `cargo test --benches` and nextest run this without `--bench`: one quasi-static fit
+    // as a smoke test (the dynamic fit takes ~40 s in a debug build).
+    if !std::env::args().any(|a| a == "--bench") {
+        bench_model(ModelKind::QuasiStatic, 1);
+        return;
+    }
     let only = std::env::var("OMNISIM_BENCH_ONLY").unwrap_or_default();
     let runs: Option<usize> = std::env::var("OMNISIM_BENCH_RUNS")
         .ok()
