@@ -21,6 +21,9 @@ FROM gcr.io/distroless/cc-debian12:nonroot
 COPY --from=build /out/omnisim /usr/local/bin/omnisim
 COPY --from=build --chown=65532:65532 /out/data /data
 WORKDIR /data
+# Off loopback the server needs tokens: `docker run -e OMNISIM_TOKENS=lab:write:SECRET ...`
+# (or --token-file on a mounted file). Without them it refuses to start rather than serve an
+# open API on the network; OMNISIM_INSECURE_NO_AUTH=true overrides that, with a warning.
 ENV OMNISIM_ADDR=0.0.0.0:8080 \
     OMNISIM_DB=sqlite:///data/omnisim.db \
     RUST_LOG=info
