@@ -202,7 +202,7 @@ async fn the_openapi_document_gives_every_range() {
     );
     assert_eq!(
         robot["properties"]["mass_kg"]["minimum"].as_f64(),
-        Some(0.0)
+        Some(1e-3)
     );
     assert_eq!(
         robot["properties"]["layout"]["properties"]["count"]["maximum"].as_f64(),

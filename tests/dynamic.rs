@@ -44,6 +44,12 @@ fn scenario(name: &str) -> (Robot, Trajectory) {
 /// Paper C's Mecanum robot with the motor changed by `edit`.
 fn paper_c_mecanum(edit: impl Fn(&mut Value)) -> Robot {
     let mut doc = scenarios::find("paperC-mecanum-square").unwrap().robot;
+    // The energy books below compute the seed friction from these numbers: pin them here
+    // rather than follow the bundled scenario's fitted values (issue 14).
+    doc["friction"] = json!({"mu_rolling": 0.03, "mu_sliding": 0.04, "mu_roller": 0.042});
+    doc["motor"]["kt_nm_per_a"] = json!(0.573);
+    doc["motor"]["ke_v_s_per_rad"] = json!(0.573);
+    doc["motor"]["no_load_current_a"] = json!(0.03);
     edit(&mut doc["motor"]);
     Robot::from_json(&doc).unwrap()
 }

@@ -329,7 +329,15 @@ pub async fn list_calibrations(
             "limit must be between 1 and 100",
         ));
     }
-    let found = store::list(&state.db.reader, params.cursor.as_deref(), limit + 1).await?;
+    // A cursor is the id of the previous page's last calibration (like `comparisons`).
+    let cursor = params.cursor.as_deref().filter(|c| !c.is_empty());
+    if cursor.is_some_and(|c| uuid::Uuid::parse_str(c).is_err()) {
+        return Err(ApiError::bad_query(
+            "cursor",
+            "cursor must be a `next_cursor` value",
+        ));
+    }
+    let found = store::list(&state.db.reader, cursor, limit + 1).await?;
     let more = found.len() as i64 > limit;
     let mut items = Vec::with_capacity(found.len());
     let mut last = None;
