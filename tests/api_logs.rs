@@ -533,3 +533,52 @@ async fn offsets_come_from_an_idle_stretch_only_and_a_tag_mismatch_is_said() {
         v["warnings"]
     );
 }
+
+/// Issue 13's "done when": a two-motor skid-steer robot (the bundled geared field robot,
+/// one motor per side) is validated against a two-channel `curL,curR` log with no map:
+/// the log's side labels pair with the robot's motor groups by name.
+#[tokio::test]
+async fn a_two_channel_log_validates_against_a_two_motor_robot_by_name() {
+    let app = spawn_app();
+    let run = app
+        .done_scenario_run("example-skid2-field-square", 200.0)
+        .await;
+    let (t, c) = run_series(&app, &run).await;
+    assert_eq!(c.len(), 2, "one current per motor group");
+    let names: Vec<String> = app.get_run(&run).await["summary"]["motors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(names, ["left", "right"]);
+    // Unsigned sensors at ~6 Hz on an epoch clock, with noise.
+    let mut seed = 7;
+    let mut text = String::from("time,curL,curR\n");
+    let mut s = 0.0;
+    while s <= t[t.len() - 1] {
+        let l = at(&t, &c[0], s).abs() + 0.02 * noise(&mut seed);
+        let r = at(&t, &c[1], s).abs() + 0.02 * noise(&mut seed);
+        text.push_str(&format!(
+            "{:.3},{:.5},{:.5}\n",
+            1.718e9 + s,
+            l.abs(),
+            r.abs()
+        ));
+        s += 1.0 / 6.0;
+    }
+    let up = app.upload_csv(text.as_bytes(), "").await;
+    assert_eq!(up.status, 201, "{}", up.text);
+    let experiment = up.json()["id"].as_str().unwrap().to_string();
+    let v = validate(&app, &run, &experiment, json!({"max_lag_s": 0.0})).await;
+    assert_eq!(v.status, 201, "{}", v.text);
+    let v = v.json();
+    let motors = v["motors"].as_array().unwrap();
+    assert_eq!(motors.len(), 2, "{v}");
+    for m in motors {
+        let r = m["pearson"].as_f64().unwrap();
+        assert!(r > 0.9, "{m}");
+        let err = m["current_error_pct"].as_f64().unwrap();
+        assert!(err.abs() < 10.0, "{m}");
+    }
+}
