@@ -63,6 +63,7 @@ impl Application {
             queue: Arc::new(Queue::new(config.queue_limit, workers, queued)),
             config: Arc::new(config),
             guard,
+            calibrations: Arc::default(),
             shutdown: shutdown_rx,
         };
         Ok(Application {

@@ -21,6 +21,8 @@ pub struct AppState {
     pub series_cache: Arc<SeriesCache>,
     /// Tokens, `Host`/`Origin` policy, write rate, storage quota (security.rs).
     pub guard: Arc<crate::security::Guard>,
+    /// The calibrations this process is fitting: their stop switches and progress.
+    pub calibrations: Arc<crate::jobs::calibrations::CalibrationJobs>,
     /// Turns true when the server starts shutting down (SSE streams end, workers stop).
     pub shutdown: watch::Receiver<bool>,
 }

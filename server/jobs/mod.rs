@@ -2,6 +2,7 @@
 //! keeps the counts that bound it (429 when full), wakes workers when work arrives and
 //! broadcasts run events to SSE clients.
 
+pub mod calibrations;
 pub mod intake;
 pub mod pool;
 pub mod worker;

@@ -444,11 +444,13 @@ impl Trajectory {
                         "the trajectory does not move and lasts no time",
                     ));
                 }
-                let duration = primitives
-                    .last()
-                    .map(|p| p.t0_s + p.duration_s)
-                    .unwrap_or(0.0);
+                let trajectory = Trajectory {
+                    mode: doc.mode,
+                    start,
+                    kind: Kind::Profiled(primitives),
+                };
                 // Each segment is within its own limits, but their sum may not be.
+                let duration = trajectory.duration_s();
                 if duration.is_nan() || duration > super::limits::MAX_DURATION_S {
                     return Err(ModelError::invalid(
                         "segments",
@@ -458,11 +460,7 @@ impl Trajectory {
                         ),
                     ));
                 }
-                Ok(Trajectory {
-                    mode: doc.mode,
-                    start,
-                    kind: Kind::Profiled(primitives),
-                })
+                Ok(trajectory)
             }
         }
     }

@@ -9,8 +9,8 @@
 
 use std::collections::HashMap;
 use std::convert::Infallible;
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, LazyLock, Mutex};
 use std::time::Duration;
 
 use axum::extract::rejection::QueryRejection;
@@ -32,34 +32,12 @@ use crate::analysis::csvlog::ParsedLog;
 use crate::db::calibrations::{self as store, CalibrationRow};
 use crate::db::{experiments, series};
 use crate::error::{ApiError, ErrorBody, Result};
+use crate::jobs::calibrations::{Job, Snapshot};
 use crate::model::error::ModelError;
 use crate::state::AppState;
 
 /// Most calibrations queued or running at once in this process (429 beyond).
 pub const MAX_ACTIVE: usize = 16;
-
-/// A fit of this process: its stop switch and its progress.
-struct Job {
-    cancel: AtomicBool,
-    progress: watch::Sender<Snapshot>,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Snapshot {
-    progress: Option<Progress>,
-    finished: bool,
-}
-
-static JOBS: LazyLock<Mutex<HashMap<String, Arc<Job>>>> =
-    LazyLock::new(|| Mutex::new(HashMap::new()));
-
-fn jobs() -> std::sync::MutexGuard<'static, HashMap<String, Arc<Job>>> {
-    JOBS.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn job(id: &str) -> Option<Arc<Job>> {
-    jobs().get(id).cloned()
-}
 
 #[derive(Serialize, ToSchema)]
 pub struct Created {
@@ -126,7 +104,7 @@ pub async fn create_calibration(
     calibration::precheck(&problem)?;
     let id = uuid::Uuid::now_v7().to_string();
     let job = {
-        let mut all = jobs();
+        let mut all = state.calibrations.lock();
         if all.len() >= MAX_ACTIVE {
             return Err(ApiError::QueueFull {
                 limit: MAX_ACTIVE,
@@ -146,7 +124,7 @@ pub async fn create_calibration(
     };
     let request = serde_json::to_string(&body).map_err(|e| ApiError::Internal(e.into()))?;
     if let Err(e) = store::insert(&state.db.writer, &id, body.label.as_deref(), &request).await {
-        jobs().remove(&id);
+        state.calibrations.lock().remove(&id);
         return Err(e.into());
     }
     tokio::spawn(execute(state.clone(), id.clone(), job, problem));
@@ -170,7 +148,7 @@ async fn execute(state: AppState, id: String, job: Arc<Job>, problem: calibratio
         tracing::error!(calibration = %id, error = ?e, "calibration could not be stored");
     }
     job.progress.send_modify(|s| s.finished = true);
-    jobs().remove(&id);
+    state.calibrations.lock().remove(&id);
 }
 
 async fn run_job(
@@ -237,7 +215,7 @@ async fn run_job(
 /// What `GET /api/calibrations/{id}` answers: the row, and the result's fields when done.
 async fn view(state: &AppState, row: CalibrationRow) -> Result<Value> {
     let mut row = row;
-    let live = job(&row.id);
+    let live = state.calibrations.get(&row.id);
     if matches!(row.status.as_str(), "queued" | "running") && live.is_none() {
         // No fit of this process holds it: a restart interrupted it.
         let error = json!({"code": "interrupted", "message": "the server stopped during the calibration; submit it again", "details": {}}).to_string();
@@ -329,14 +307,8 @@ pub async fn list_calibrations(
             "limit must be between 1 and 100",
         ));
     }
-    // A cursor is the id of the previous page's last calibration (like `comparisons`).
-    let cursor = params.cursor.as_deref().filter(|c| !c.is_empty());
-    if cursor.is_some_and(|c| uuid::Uuid::parse_str(c).is_err()) {
-        return Err(ApiError::bad_query(
-            "cursor",
-            "cursor must be a `next_cursor` value",
-        ));
-    }
+    // A cursor is the id of the previous page's last item.
+    let cursor = super::uuid_cursor(params.cursor.as_deref())?;
     let found = store::list(&state.db.reader, cursor, limit + 1).await?;
     let more = found.len() as i64 > limit;
     let mut items = Vec::with_capacity(found.len());
@@ -365,7 +337,7 @@ pub async fn cancel_calibration(
     let row = store::get(&state.db.reader, &id)
         .await?
         .ok_or_else(|| not_found(&id))?;
-    let live = job(&id);
+    let live = state.calibrations.get(&id);
     match (row.status.as_str(), &live) {
         ("queued" | "running", Some(job)) => {
             job.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
@@ -410,7 +382,8 @@ pub async fn delete_calibration(
         .await?
         .ok_or_else(|| not_found(&id))?;
     // A cancelled fit may still be stopping: its row is final and may go.
-    if matches!(row.status.as_str(), "queued" | "running") && job(&id).is_some() {
+    if matches!(row.status.as_str(), "queued" | "running") && state.calibrations.get(&id).is_some()
+    {
         return Err(ApiError::Conflict {
             code: "calibration_running",
             message: "the calibration is queued or running: cancel it first".into(),
@@ -436,7 +409,7 @@ pub async fn calibration_events(
     Path(id): Path<String>,
 ) -> Result<Response> {
     // Subscribe before reading the row, so no change falls in between.
-    let mut changes = job(&id).map(|j| j.progress.subscribe());
+    let mut changes = state.calibrations.get(&id).map(|j| j.progress.subscribe());
     store::get(&state.db.reader, &id)
         .await?
         .ok_or_else(|| not_found(&id))?;
@@ -477,7 +450,9 @@ pub async fn calibration_events(
             let Ok(Some(row)) = store::get(&state.db.reader, &id).await else {
                 return;
             };
-            if !matches!(row.status.as_str(), "queued" | "running") || job(&id).is_none() {
+            if !matches!(row.status.as_str(), "queued" | "running")
+                || state.calibrations.get(&id).is_none()
+            {
                 let Ok(v) = view(&state, row).await else {
                     return;
                 };

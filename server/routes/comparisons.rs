@@ -362,14 +362,8 @@ pub async fn list_comparisons(
             "limit must be between 1 and 100",
         ));
     }
-    // A cursor is the id of the previous page's last comparison (like `runs`: empty is none).
-    let cursor = params.cursor.as_deref().filter(|c| !c.is_empty());
-    if cursor.is_some_and(|c| uuid::Uuid::parse_str(c).is_err()) {
-        return Err(ApiError::bad_query(
-            "cursor",
-            "cursor must be a `next_cursor` value",
-        ));
-    }
+    // A cursor is the id of the previous page's last item.
+    let cursor = super::uuid_cursor(params.cursor.as_deref())?;
     let found = comparisons::list(&state.db.reader, cursor, limit + 1).await?;
     let more = found.len() as i64 > limit;
     let mut items = Vec::with_capacity(found.len());
