@@ -12,7 +12,7 @@ pub use crate::model::limits::MAX_SAMPLE_MOTORS;
 use crate::model::quasistatic::{self, QuasiStaticOptions};
 use crate::model::robot::Robot;
 use crate::model::series::Series;
-use crate::model::trajectory::{DrivingMode, Trajectory};
+use crate::model::trajectory::{DrivingMode, MotionColumns, Trajectory};
 use crate::model::watch::Watch;
 
 /// Which model computes the currents.
@@ -158,6 +158,22 @@ pub fn run(p: Prepared) -> Result<SimResult, ModelError> {
 /// column by column (~3 ms for 10 000 samples, seconds at the 6 M-sample cap), reports
 /// only its end.
 pub fn run_watched(p: Prepared, watch: &Watch) -> Result<Option<SimResult>, ModelError> {
+    run_inner(p, None, watch)
+}
+
+/// [`run`], with the quasi-static model's motion already sampled: `motion` is
+/// `p.trajectory.sample_columns(p.sample_hz)` (ignored by the dynamic model). What a
+/// calibration uses: it runs one trajectory under many robots and samples it once.
+pub fn run_sampled(p: Prepared, motion: MotionColumns) -> Result<SimResult, ModelError> {
+    let result = run_inner(p, Some(motion), &Watch::default())?;
+    Ok(result.expect("a run nobody can cancel is not cancelled"))
+}
+
+fn run_inner(
+    p: Prepared,
+    motion: Option<MotionColumns>,
+    watch: &Watch,
+) -> Result<Option<SimResult>, ModelError> {
     let (series, summary, friction, warnings) = match p.model {
         ModelKind::QuasiStatic => {
             let options = QuasiStaticOptions {
@@ -165,7 +181,8 @@ pub fn run_watched(p: Prepared, watch: &Watch) -> Result<Option<SimResult>, Mode
                 sample_hz: p.sample_hz,
                 supply_v: p.supply_v,
             };
-            let out = quasistatic::run(&p.robot, &p.trajectory, &options)?;
+            let motion = motion.unwrap_or_else(|| p.trajectory.sample_columns(p.sample_hz));
+            let out = quasistatic::run_on(&p.robot, &p.trajectory, motion, &options)?;
             watch.report(1.0);
             let summary = summarize(&out.series, p.supply_v, CostWeights::default());
             (out.series, summary, out.friction_used, out.warnings)

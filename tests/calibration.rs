@@ -97,7 +97,7 @@ fn param(path: &str, min: f64, max: f64, start: f64) -> ParameterSpec {
     }
 }
 
-fn run(problem: &Problem) -> (Calibration, Vec<Progress>) {
+fn run_problem(problem: &Problem) -> (Calibration, Vec<Progress>) {
     let cancel = AtomicBool::new(false);
     let seen = std::sync::Mutex::new(Vec::new());
     let on_progress = |p: Progress| seen.lock().unwrap().push(p);
@@ -214,7 +214,7 @@ fn the_dynamic_models_own_noisy_lagged_offset_log_is_fitted_back_within_two_stan
         parameters.push(param(&format!("offset.M{m}"), -0.2, 0.2, 0.0));
     }
     let problem = waveform_problem(vec![log_case(&request, start, log)], parameters);
-    let (fit, progress) = run(&problem);
+    let (fit, progress) = run_problem(&problem);
     let mut truths: Vec<(String, f64)> = TRUTH.iter().map(|(p, v)| (p.to_string(), *v)).collect();
     truths.push(("lag_s".into(), spec.lag_s));
     for (m, o) in spec.offsets_a.iter().enumerate() {
@@ -284,7 +284,7 @@ fn standard_errors(laps: usize) -> Vec<f64> {
             ],
         )
     };
-    let (fit, _) = run(&problem);
+    let (fit, _) = run_problem(&problem);
     for (path, truth) in TRUTH {
         let (v, se) = value(&fit, path);
         assert!(
@@ -349,7 +349,7 @@ fn rolling_resistance_and_no_load_current_on_a_constant_speed_line_are_flagged_a
         ],
     );
     problem.options.validation.max_lag_s = 0.0;
-    let (fit, _) = run(&problem);
+    let (fit, _) = run_problem(&problem);
     assert!(
         fit.warnings
             .iter()
@@ -401,7 +401,7 @@ pub fn paper_c_problem() -> Problem {
 
 #[test]
 fn the_bundled_paper_c_scenarios_use_the_joint_fit_and_one_friction_law() {
-    let (fit, _) = run(&paper_c_problem());
+    let (fit, _) = run_problem(&paper_c_problem());
     for name in ["paperC-omni-square", "paperC-mecanum-square"] {
         let s = scenarios::find(name).unwrap();
         assert_eq!(s.friction, Some(FrictionModel::Contact), "{name}");
@@ -469,7 +469,7 @@ fn no_floor_and_motor_set_of_one_contact_law_gives_omni_over_mecanum_above_root_
 /// physics misses the measured totals by about 2.1 % each (omni under, Mecanum over).
 #[test]
 fn paper_c_joint_fit_of_one_parameter_set_balances_the_two_robots_errors() {
-    let (fit, _) = run(&paper_c_problem());
+    let (fit, _) = run_problem(&paper_c_problem());
     let errors: Vec<f64> = fit
         .cases
         .iter()
@@ -496,7 +496,7 @@ fn paper_c_joint_fit_of_one_parameter_set_balances_the_two_robots_errors() {
 #[test]
 #[ignore = "not reached by one physics: the fit gives omni −2.1 %, Mecanum +2.0 % (see the ceiling test)"]
 fn paper_c_joint_fit_reaches_both_measured_totals_within_two_percent_with_one_parameter_set() {
-    let (fit, _) = run(&paper_c_problem());
+    let (fit, _) = run_problem(&paper_c_problem());
     let f = figures();
     for (case, table) in fit.cases.iter().zip([
         "paperC_table5_omni_balance",
@@ -517,4 +517,47 @@ fn paper_c_joint_fit_reaches_both_measured_totals_within_two_percent_with_one_pa
     let (a, b) = (&fit.cases[0].robot, &fit.cases[1].robot);
     assert_eq!(a["friction"], b["friction"]);
     assert_eq!(a["motor"], b["motor"]);
+}
+
+/// Published means are per motor: a two-motor skid-steer robot (each side's motor drives
+/// both wheels of its side) is fitted to two means, and its no-load current comes back
+/// from the means its own quasi-static run at a known value gives.
+#[test]
+fn a_two_motor_robot_is_fitted_to_two_published_means() {
+    let s = scenarios::find("example-skid2-field-square").expect("bundled");
+    let mut truth = s.request();
+    truth.model = Some(ModelKind::QuasiStatic);
+    apply_path(&mut truth.robot, "motor.no_load_current_a", 0.35).unwrap();
+    let run = simulate(&truth).expect("the true model runs");
+    let means: Vec<f64> = run
+        .summary
+        .motors
+        .iter()
+        .map(|m| m.mean_abs_current_a)
+        .collect();
+    assert_eq!(means.len(), 2, "two motors for four wheels");
+    let case = Case {
+        name: "skid2".into(),
+        experiment_id: None,
+        robot: s.request().robot,
+        trajectory: truth.trajectory.clone(),
+        model: ModelKind::QuasiStatic,
+        friction: truth.friction.unwrap_or(FrictionModel::Seed),
+        supply_v: None,
+        sample_hz: truth.sample_hz,
+        dynamic: None,
+        data: CaseData::Means(omnisim::analysis::calibration::MeasuredMeans {
+            mean_abs_current_a: means,
+            uncertainty_a: 0.01,
+        }),
+    };
+    let problem = Problem {
+        cases: vec![case],
+        parameters: vec![param("motor.no_load_current_a", 0.0, 2.0, 0.1)],
+        objective: Objective::Kind(ObjectiveKind::Means),
+        options: FitOptions::default(),
+    };
+    let (fit, _) = run_problem(&problem);
+    let (i0, _) = value(&fit, "motor.no_load_current_a");
+    assert!((i0 - 0.35).abs() < 1e-3, "I0 = {i0} A, truth 0.35 A");
 }

@@ -9,7 +9,7 @@ use super::friction::{
 };
 use super::robot::Robot;
 use super::series::Series;
-use super::trajectory::Trajectory;
+use super::trajectory::{MotionColumns, Trajectory};
 
 /// Options of one quasi-static run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -69,6 +69,23 @@ pub fn run(
     trajectory: &Trajectory,
     options: &QuasiStaticOptions,
 ) -> Result<QuasiStaticRun, ModelError> {
+    run_on(
+        robot,
+        trajectory,
+        trajectory.sample_columns(options.sample_hz),
+        options,
+    )
+}
+
+/// [`run`] on `motion`, the trajectory already sampled at `options.sample_hz`
+/// (`trajectory.sample_columns`): a calibration runs one trajectory under many robots and
+/// samples it once.
+pub fn run_on(
+    robot: &Robot,
+    trajectory: &Trajectory,
+    motion: MotionColumns,
+    options: &QuasiStaticOptions,
+) -> Result<QuasiStaticRun, ModelError> {
     check_drivable(robot, trajectory)?;
     let mut warnings = Vec::new();
     let (friction_used, note) = effective_model(robot, options.friction);
@@ -80,7 +97,7 @@ pub fn run(
     let (mass, iz, u) = (robot.mass_kg, robot.yaw_inertia_kgm2, options.supply_v);
 
     // Step 1: the imposed motion, as columns so the passes below vectorise.
-    let motion = trajectory.sample_columns(options.sample_hz);
+    debug_assert_eq!(motion.len(), trajectory.sample_count(options.sample_hz));
     let len = motion.len();
     let [vx, vy, omega] = &motion.twist;
     let [ax, ay] = &motion.accel_body;

@@ -24,7 +24,8 @@ use crate::analysis::metrics::{InterpolationPlan, balance, percent_drop};
 use crate::analysis::validation::{self, Simulated, ValidationOptions};
 use crate::model::error::ModelError;
 use crate::model::robot::Robot;
-use crate::simulation::{self, Prepared, SimRequest, SimResult};
+use crate::model::trajectory::MotionColumns;
+use crate::simulation::{self, ModelKind, Prepared, SimRequest, SimResult};
 
 /// What a fitted parameter acts on.
 #[derive(Debug, Clone)]
@@ -76,6 +77,8 @@ struct PreparedCase {
     experiment_id: Option<String>,
     doc: Value,
     template: Prepared,
+    /// The quasi-static model's motion, sampled once: a copy costs less than sampling.
+    motion: Option<MotionColumns>,
     motors: usize,
     wave: Option<Wave>,
     /// Published means (a log case's means are computed from `wave`).
@@ -137,7 +140,10 @@ impl Context<'_> {
         let mut prepared = case.template.clone();
         prepared.robot = robot;
         self.evaluations.fetch_add(1, Ordering::Relaxed);
-        simulation::run(prepared)
+        match &case.motion {
+            Some(motion) => simulation::run_sampled(prepared, motion.clone()),
+            None => simulation::run(prepared),
+        }
     }
 
     fn lag(&self, c: usize, p: &[f64]) -> Option<f64> {
@@ -159,14 +165,25 @@ impl Context<'_> {
             .collect()
     }
 
-    /// The residuals of every case at `p` (bounded values), in a fixed order.
-    fn residuals(&self, p: &[f64]) -> Result<Vec<f64>, ModelError> {
+    /// The model runs of every case at `p` (bounded values).
+    fn runs(&self, p: &[f64]) -> Result<Vec<SimResult>, ModelError> {
+        (0..self.cases.len()).map(|c| self.run_case(c, p)).collect()
+    }
+
+    /// The residuals of every case at `p`, in a fixed order, from the runs at `p`, or at
+    /// any point that differs from `p` only in parameters that act on the comparison
+    /// (lag, offsets) and not on the model.
+    fn residuals_from(&self, p: &[f64], runs: &[SimResult]) -> Vec<f64> {
         let mut out = Vec::new();
-        for c in 0..self.cases.len() {
-            let result = self.run_case(c, p)?;
-            self.case_residuals(c, p, &result, &mut out);
+        for (c, result) in runs.iter().enumerate() {
+            self.case_residuals(c, p, result, &mut out);
         }
-        Ok(out)
+        out
+    }
+
+    /// Whether free variable `j` leaves the model's runs unchanged.
+    fn acts_on_comparison_only(&self, j: usize) -> bool {
+        matches!(self.free[j].role, Role::Lag | Role::Offset(_))
     }
 
     fn case_residuals(&self, c: usize, p: &[f64], result: &SimResult, out: &mut Vec<f64>) {
@@ -230,24 +247,38 @@ impl Context<'_> {
         }
     }
 
-    /// [`residuals`](Self::residuals), recording the first error and honouring cancel.
-    fn try_residuals(&self, p: &[f64]) -> Option<Vec<f64>> {
+    /// The runs and residuals at `p`, recording the first error and honouring cancel.
+    fn try_evaluate(&self, p: &[f64]) -> Option<Evaluation> {
         if self.monitor.is_cancelled() {
             return None;
         }
-        match self.residuals(p) {
-            Ok(r) if r.iter().all(|x| x.is_finite()) => Some(r),
-            Ok(_) => {
-                self.record(ModelError::invalid(
-                    "parameters",
-                    format!("the model gave a non-finite current at {p:?}"),
-                ));
-                None
+        match self.runs(p) {
+            Ok(runs) => {
+                let r = self.checked(p, self.residuals_from(p, &runs))?;
+                Some(Evaluation { r, runs })
             }
             Err(e) => {
                 self.record(e);
                 None
             }
+        }
+    }
+
+    /// The residuals at `p`; see [`try_evaluate`](Self::try_evaluate).
+    fn try_residuals(&self, p: &[f64]) -> Option<Vec<f64>> {
+        self.try_evaluate(p).map(|e| e.r)
+    }
+
+    /// `r` if every residual is finite; otherwise the error is recorded.
+    fn checked(&self, p: &[f64], r: Vec<f64>) -> Option<Vec<f64>> {
+        if r.iter().all(|x| x.is_finite()) {
+            Some(r)
+        } else {
+            self.record(ModelError::invalid(
+                "parameters",
+                format!("the model gave a non-finite current at {p:?}"),
+            ));
+            None
         }
     }
 
@@ -266,20 +297,42 @@ impl Context<'_> {
             .collect()
     }
 
-    /// Residuals at many points, on up to `threads` threads (the Jacobian's columns).
-    fn many(&self, points: &[Vec<f64>]) -> Vec<Option<Vec<f64>>> {
-        let threads = self.threads.clamp(1, points.len().max(1));
-        if threads == 1 {
-            return points.iter().map(|p| self.try_residuals(p)).collect();
-        }
+    /// Residuals at the points of a finite-difference Jacobian: `points[i]` moves free
+    /// variable `moved[i]` from the point whose runs are `base`. A move of the lag or an
+    /// offset reuses `base` (the model does not depend on them: the same numbers, without
+    /// a model evaluation); the others run the model, on up to `threads` threads.
+    fn columns(
+        &self,
+        base: &[SimResult],
+        moved: &[usize],
+        points: &[Vec<f64>],
+    ) -> Vec<Option<Vec<f64>>> {
         let mut out: Vec<Option<Vec<f64>>> = vec![None; points.len()];
+        let mut model_points = Vec::new();
+        for (i, (j, p)) in moved.iter().zip(points).enumerate() {
+            if self.acts_on_comparison_only(*j) {
+                out[i] = self.checked(p, self.residuals_from(p, base));
+            } else {
+                model_points.push(i);
+            }
+        }
+        let threads = self.threads.clamp(1, model_points.len().max(1));
+        if threads == 1 {
+            for &i in &model_points {
+                out[i] = self.try_residuals(&points[i]);
+            }
+            return out;
+        }
         std::thread::scope(|s| {
+            let model_points = &model_points;
             let handles: Vec<_> = (0..threads)
                 .map(|t| {
                     s.spawn(move || {
-                        (t..points.len())
+                        model_points
+                            .iter()
+                            .skip(t)
                             .step_by(threads)
-                            .map(|i| (i, self.try_residuals(&points[i])))
+                            .map(|&i| (i, self.try_residuals(&points[i])))
                             .collect::<Vec<_>>()
                     })
                 })
@@ -294,11 +347,19 @@ impl Context<'_> {
     }
 }
 
+/// The residuals at a point and the model runs they came from.
+struct Evaluation {
+    r: Vec<f64>,
+    runs: Vec<SimResult>,
+}
+
 /// The optimiser's view: unbounded z, residuals cached at the last z set.
 struct Lm<'a, 'b> {
     ctx: &'a Context<'b>,
     z: DVector<f64>,
     r: Option<DVector<f64>>,
+    /// The model runs behind `r`, reused by the Jacobian's lag and offset columns.
+    runs: Vec<SimResult>,
     iterations: Cell<usize>,
     max_iterations: usize,
 }
@@ -314,7 +375,12 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Lm<'_, '_> {
     fn set_params(&mut self, z: &DVector<f64>) {
         self.z.copy_from(z);
         let p = self.ctx.bounded(z.as_slice());
-        self.r = self.ctx.try_residuals(&p).map(DVector::from_vec);
+        let (r, runs) = match self.ctx.try_evaluate(&p) {
+            Some(e) => (Some(DVector::from_vec(e.r)), e.runs),
+            None => (None, Vec::new()),
+        };
+        self.r = r;
+        self.runs = runs;
     }
 
     fn params(&self) -> DVector<f64> {
@@ -346,7 +412,8 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Lm<'_, '_> {
                 self.ctx.bounded(z.as_slice())
             })
             .collect();
-        let columns = self.ctx.many(&points);
+        let moved: Vec<usize> = (0..n).collect();
+        let columns = self.ctx.columns(&self.runs, &moved, &points);
         let mut jac = DMatrix::zeros(r0.len(), n);
         for (j, col) in columns.into_iter().enumerate() {
             let col = col?;
@@ -367,7 +434,8 @@ pub fn calibrate(
     let mut warnings = Vec::new();
     let (mut ctx, start_results) = prepare(problem, monitor, &mut warnings)?;
     let p0: Vec<f64> = ctx.free.iter().map(|f| f.start).collect();
-    let Some(r_start) = ctx.try_residuals(&p0) else {
+    // The start runs are the model at p0 (a start moved by the alignment is a lag).
+    let Some(r_start) = ctx.checked(&p0, ctx.residuals_from(&p0, &start_results)) else {
         return finish_error(&ctx, monitor);
     };
     let cost_start: f64 = r_start.iter().map(|x| x * x).sum();
@@ -380,14 +448,14 @@ pub fn calibrate(
             .zip(&p0)
             .map(|(f, p)| to_unbounded(*p, f.lo, f.hi)),
     );
-    let mut lm = Lm {
+    let lm = Lm {
         ctx: &ctx,
         z: z0.clone(),
-        r: None,
+        r: Some(DVector::from_vec(r_start.clone())),
+        runs: start_results.clone(),
         iterations: Cell::new(0),
         max_iterations: problem.options.max_iterations,
     };
-    lm.set_params(&z0);
     // A trust region of about one radian of z: a step then moves a parameter by at most
     // about half its range, never past a bound and back.
     let (lm, report) = LevenbergMarquardt::new()
@@ -399,15 +467,20 @@ pub fn calibrate(
     }
     let iterations = lm.iterations.get().min(problem.options.max_iterations);
     let p_opt = ctx.bounded(lm.z.as_slice());
-    let Some(r_opt) = ctx.try_residuals(&p_opt) else {
+    let Some(opt) = ctx.try_evaluate(&p_opt) else {
         return finish_error(&ctx, monitor);
     };
-    let cost_end: f64 = r_opt.iter().map(|x| x * x).sum();
+    let cost_end: f64 = opt.r.iter().map(|x| x * x).sum();
     // MINPACK keeps the best point, but a fit that failed on its first step returns z0.
-    let (p_opt, r_opt, cost_end) = if cost_end <= cost_start {
-        (p_opt, r_opt, cost_end)
+    let (p_opt, r_opt, runs_opt, cost_end) = if cost_end <= cost_start {
+        (p_opt, opt.r, opt.runs, cost_end)
     } else {
-        (p0.clone(), r_start.clone(), cost_start)
+        (
+            p0.clone(),
+            r_start.clone(),
+            start_results.clone(),
+            cost_start,
+        )
     };
     let termination = format!("{:?}", report.termination);
     if iterations >= problem.options.max_iterations {
@@ -417,7 +490,7 @@ pub fn calibrate(
     }
 
     // The uncertainty at the optimum (MODEL.md 10).
-    let jac = jacobian_p(&ctx, &p_opt, &r_opt);
+    let jac = jacobian_p(&ctx, &p_opt, &r_opt, &runs_opt);
     let Some(jac) = jac else {
         return finish_error(&ctx, monitor);
     };
@@ -459,11 +532,10 @@ pub fn calibrate(
 
     // Per case: before and after, and the fitted robot.
     let mut cases = Vec::new();
-    for (c, before) in start_results.iter().enumerate() {
-        let after = ctx.run_case(c, &p_opt)?;
+    for (c, (before, after)) in start_results.iter().zip(&runs_opt).enumerate() {
         let case = &ctx.cases[c];
         let before_m = metrics(&ctx, c, &p0, before, problem)?;
-        let after_m = metrics(&ctx, c, &p_opt, &after, problem)?;
+        let after_m = metrics(&ctx, c, &p_opt, after, problem)?;
         cases.push(CaseResult {
             name: case.name.clone(),
             experiment_id: case.experiment_id.clone(),
@@ -519,9 +591,10 @@ fn label(problem: &Problem, f: &Free) -> String {
 }
 
 /// Central differences in the bounded parameters (one-sided at a bound), in parallel.
-fn jacobian_p(ctx: &Context<'_>, p: &[f64], r: &[f64]) -> Option<DMatrix<f64>> {
+fn jacobian_p(ctx: &Context<'_>, p: &[f64], r: &[f64], runs: &[SimResult]) -> Option<DMatrix<f64>> {
     let n = p.len();
     let mut points = Vec::with_capacity(2 * n);
+    let mut moved = Vec::with_capacity(2 * n);
     let mut steps = Vec::with_capacity(n);
     for (j, f) in ctx.free.iter().enumerate() {
         let h = 1e-5 * (f.hi - f.lo).max(p[j].abs() * 1e-2);
@@ -533,9 +606,10 @@ fn jacobian_p(ctx: &Context<'_>, p: &[f64], r: &[f64]) -> Option<DMatrix<f64>> {
         b[j] = down;
         points.push(a);
         points.push(b);
+        moved.extend([j, j]);
         steps.push(up - down);
     }
-    let values = ctx.many(&points);
+    let values = ctx.columns(runs, &moved, &points);
     let mut jac = DMatrix::zeros(r.len(), n);
     for j in 0..n {
         let up = values[2 * j].as_ref()?;
@@ -644,7 +718,10 @@ fn setup(problem: &Problem) -> Result<(Vec<Free>, Vec<PreparedCase>), ModelError
         };
         let template =
             simulation::prepare(&request).map_err(|e| e.prefixed(&format!("cases[{k}]")))?;
-        let motors = template.robot.wheel_count();
+        // Published means are per motor (a two-motor skid-steer robot has two).
+        let motors = template.robot.motor_count();
+        let motion = (template.model == ModelKind::QuasiStatic)
+            .then(|| template.trajectory.sample_columns(template.sample_hz));
         let (means, log) = match &case.data {
             CaseData::Means(m) => {
                 if m.mean_abs_current_a.len() != motors {
@@ -671,6 +748,7 @@ fn setup(problem: &Problem) -> Result<(Vec<Free>, Vec<PreparedCase>), ModelError
             experiment_id: case.experiment_id.clone(),
             doc: case.robot.clone(),
             template,
+            motion,
             motors,
             wave: None,
             means,
