@@ -226,3 +226,63 @@ async fn comparisons_are_listed_newest_first_with_their_tables_and_pages() {
     assert_eq!(bad.status, 400, "{}", bad.text);
     assert_eq!(bad.json()["error"]["details"]["path"], "limit");
 }
+
+#[tokio::test]
+async fn each_row_names_its_model_friction_and_rate_and_a_fallback_is_said() {
+    let app = spawn_app();
+    // One law for both rows: the two paper C robots under `contact` are comparable.
+    let answer = app
+        .post_json(
+            "/api/comparisons",
+            &json!({"scenario": "paperC-omni-square",
+                    "robots": ["paperC-omni-square", "paperC-mecanum-square"],
+                    "friction": "contact", "sample_hz": 100.0}),
+        )
+        .await;
+    assert_eq!(answer.status, 202, "{}", answer.text);
+    let table = wait_comparison(&app, answer.json()["id"].as_str().unwrap()).await;
+    assert_eq!(table["differs"], json!([]), "{table}");
+    for row in table["rows"].as_array().unwrap() {
+        assert_eq!(row["model"], "quasi_static");
+        assert_eq!(row["friction"], "contact");
+        assert_eq!(row["requested_friction"], "contact");
+        assert_eq!(row["sample_hz"], 100.0);
+        assert!(row.get("friction_note").is_none(), "{row}");
+        // What the row says is what its run used.
+        let run = app.get_run(row["run_id"].as_str().unwrap()).await;
+        assert_eq!(run["result"]["friction"], row["friction"]);
+        assert_eq!(run["result"]["model"], row["model"]);
+        assert_eq!(run["result"]["sample_hz"], row["sample_hz"]);
+    }
+    // Under `seed`, the omni robot has no row in the seed table and falls back to
+    // `contact`; the Mecanum robot keeps `seed`: the rows differ, and the table says so.
+    let answer = app
+        .post_json(
+            "/api/comparisons",
+            &json!({"scenario": "paperC-omni-square",
+                    "robots": ["paperC-omni-square", "paperC-mecanum-square"],
+                    "friction": "seed", "sample_hz": 100.0}),
+        )
+        .await;
+    assert_eq!(answer.status, 202, "{}", answer.text);
+    let table = wait_comparison(&app, answer.json()["id"].as_str().unwrap()).await;
+    assert_eq!(table["differs"], json!(["friction"]), "{table}");
+    let rows = table["rows"].as_array().unwrap();
+    assert_eq!(rows[0]["architecture"], "omni");
+    assert_eq!(rows[0]["requested_friction"], "seed");
+    assert_eq!(rows[0]["friction"], "contact");
+    assert!(
+        rows[0]["friction_note"]
+            .as_str()
+            .unwrap()
+            .contains("contact"),
+        "{}",
+        rows[0]
+    );
+    assert_eq!(rows[1]["friction"], "seed");
+    assert!(rows[1].get("friction_note").is_none(), "{}", rows[1]);
+    for row in rows {
+        let run = app.get_run(row["run_id"].as_str().unwrap()).await;
+        assert_eq!(run["result"]["friction"], row["friction"]);
+    }
+}

@@ -71,6 +71,21 @@ pub struct ComparisonRowView {
     pub cost: Option<f64>,
     /// Reduction of `total_mean_power_w` relative to the first row, %.
     pub reduction_pct: Option<f64>,
+    /// The model the run uses (`quasi_static` or `dynamic`).
+    #[schema(value_type = Option<String>)]
+    pub model: Option<String>,
+    /// The friction law the run really uses (after a fall-back, MODEL.md 3).
+    #[schema(value_type = Option<String>)]
+    pub friction: Option<String>,
+    /// The friction law the comparison asked for this row.
+    #[schema(value_type = Option<String>)]
+    pub requested_friction: Option<String>,
+    /// Why `friction` differs from `requested_friction` (an omni robot under `seed` falls
+    /// back to `contact`); absent when it does not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction_note: Option<String>,
+    /// Output sample rate of the run, Hz.
+    pub sample_hz: Option<f64>,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -85,6 +100,57 @@ pub struct ComparisonView {
     /// to the first row (`baseline_run_id`).
     #[schema(value_type = Object)]
     pub reduction_pct: Value,
+    /// Which of `model`, `friction`, `mode` and `sample_hz` are not the same in every row
+    /// (empty when the rows are comparable on all four).
+    pub differs: Vec<String>,
+}
+
+/// What a row's run uses: model, friction law (requested and effective) and sample rate,
+/// read from its stored request with the defaults `simulation::prepare` applies.
+struct RowSettings {
+    model: String,
+    friction: String,
+    requested_friction: String,
+    friction_note: Option<String>,
+    sample_hz: f64,
+}
+
+fn row_settings(request: &str) -> Option<RowSettings> {
+    let request: SimRequest = serde_json::from_str(request).ok()?;
+    let robot = Robot::from_json(&request.robot).ok()?;
+    let requested = request.friction.unwrap_or_default();
+    let (used, note) = crate::model::friction::effective_model(&robot, requested);
+    let model = serde_json::to_value(request.model.unwrap_or_default()).ok()?;
+    Some(RowSettings {
+        model: model.as_str()?.to_string(),
+        friction: used.as_str().to_string(),
+        requested_friction: requested.as_str().to_string(),
+        friction_note: note,
+        sample_hz: request
+            .sample_hz
+            .unwrap_or(crate::simulation::DEFAULT_SAMPLE_HZ),
+    })
+}
+
+/// The settings that are not the same in every row.
+fn differing(rows: &[ComparisonRowView]) -> Vec<String> {
+    let mut out = Vec::new();
+    let Some(first) = rows.first() else {
+        return out;
+    };
+    if rows.iter().any(|r| r.model != first.model) {
+        out.push("model".to_string());
+    }
+    if rows.iter().any(|r| r.friction != first.friction) {
+        out.push("friction".to_string());
+    }
+    if rows.iter().any(|r| r.mode != first.mode) {
+        out.push("mode".to_string());
+    }
+    if rows.iter().any(|r| r.sample_hz != first.sample_hz) {
+        out.push("sample_hz".to_string());
+    }
+    out
 }
 
 struct Planned {
@@ -393,6 +459,7 @@ async fn view(state: &AppState, comparison: comparisons::ComparisonRow) -> Resul
         let summary: Option<Summary> = run
             .and_then(|run| run.summary.as_deref())
             .and_then(|s| serde_json::from_str(s).ok());
+        let settings = run.and_then(|run| row_settings(&run.request));
         rows.push(ComparisonRowView {
             run_id: r.run_id,
             robot: r.robot,
@@ -404,9 +471,15 @@ async fn view(state: &AppState, comparison: comparisons::ComparisonRow) -> Resul
             total_mean_abs_current_a: summary.as_ref().map(|s| s.total.mean_abs_current_a),
             cost: summary.as_ref().map(|s| s.cost.value),
             reduction_pct: None,
+            model: settings.as_ref().map(|s| s.model.clone()),
+            friction: settings.as_ref().map(|s| s.friction.clone()),
+            requested_friction: settings.as_ref().map(|s| s.requested_friction.clone()),
+            friction_note: settings.as_ref().and_then(|s| s.friction_note.clone()),
+            sample_hz: settings.as_ref().map(|s| s.sample_hz),
         });
     }
     let reduction_pct = reductions(&mut rows);
+    let differs = differing(&rows);
     Ok(ComparisonView {
         id: comparison.id,
         status: overall_status(&rows),
@@ -414,6 +487,7 @@ async fn view(state: &AppState, comparison: comparisons::ComparisonRow) -> Resul
         label: comparison.label,
         rows,
         reduction_pct,
+        differs,
     })
 }
 

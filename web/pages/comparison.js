@@ -12,6 +12,32 @@ import { mergeSeries } from '../lib/comparisonplot.js';
 
 export const name = 'comparison';
 
+const SETTINGS = { model: 'model', friction: 'friction law', mode: 'driving mode', sample_hz: 'sample rate' };
+
+function modelName(model) {
+  return model === 'quasi_static' ? 'quasi-static' : model ?? '—';
+}
+
+/**
+ * The settings in which the rows differ (the server's `differs`, else computed from the
+ * rows), said above the table; the rows that fell back to another friction law too.
+ */
+export function differsNotice(c) {
+  const differs = Array.isArray(c.differs) ? c.differs
+    : Object.keys(SETTINGS).filter((k) => c.rows.some((r) => r[k] !== c.rows[0]?.[k]));
+  const fallbacks = c.rows.filter((r) => r.friction_note);
+  if (!differs.length && !fallbacks.length) {
+    const first = c.rows[0] || {};
+    return h('p', { class: 'ok', id: 'comparison-same' },
+      `Every row runs the same model (${modelName(first.model)}), friction law (${first.friction ?? '—'}), driving mode (${first.mode}) and sample rate (${formatNumber(first.sample_hz, 6)} Hz).`);
+  }
+  const values = (k) => [...new Set(c.rows.map((r) => (k === 'model' ? modelName(r[k]) : k === 'sample_hz' ? `${formatNumber(r[k], 6)} Hz` : r[k])))].join(', ');
+  return h('div', { class: 'warnings-box', id: 'comparison-differs', role: 'note' },
+    differs.length ? h('p', {}, h('strong', {}, 'These rows are not like for like: '),
+      `they differ in ${differs.map((k) => `${SETTINGS[k] || k} (${values(k)})`).join('; ')}. A difference in power may come from that, not from the architecture.`) : null,
+    fallbacks.length ? h('p', {}, fallbacks.map((r) => `${r.robot} · ${r.mode}: ${r.friction_note}.`).join(' ')) : null);
+}
+
 const FIGURES = [['power', 'Total input power'], ['currents', 'Motor currents'], ['energy', 'Cumulative energy'], ['path', 'Path']];
 const FINAL = ['done', 'failed', 'cancelled'];
 
@@ -108,12 +134,16 @@ export default async function render(main, { params, signal }) {
       ['total_mean_power_w', 'Mean power [W]'], ['energy_j', 'Energy [J]'],
       ['total_mean_abs_current_a', 'Mean |I| [A]'], ['cost', 'Cost [–]'],
     ];
-    const head = h('tr', {}, ['Robot', 'Architecture', 'Mode', 'Status'].map((t) => h('th', { scope: 'col', class: 'left' }, t)),
+    const head = h('tr', {}, ['Robot', 'Architecture', 'Mode', 'Model', 'Friction law', 'Sample rate [Hz]', 'Status'].map((t) => h('th', { scope: 'col', class: 'left' }, t)),
       metrics.map(([, t]) => h('th', { scope: 'col' }, t)), h('th', { scope: 'col' }, 'Power reduction [%]'), h('th', { scope: 'col', class: 'left' }, 'Run'));
     const body = c.rows.map((row, k) => h('tr', { dataset: { runId: row.run_id } },
       h('td', { class: 'left', dataset: { col: 'robot' } }, row.robot),
       h('td', { class: 'left', dataset: { col: 'architecture' } }, row.architecture),
       h('td', { class: 'left', dataset: { col: 'mode' } }, row.mode),
+      h('td', { class: 'left', dataset: { col: 'model' } }, modelName(row.model)),
+      h('td', { class: `left${row.friction_note ? ' fallback' : ''}`, dataset: { col: 'friction' }, title: row.friction_note || null },
+        row.friction ?? '—', row.friction_note ? h('span', { class: 'fallback-note' }, ` (fell back from ${row.requested_friction})`) : null),
+      h('td', { class: 'left', dataset: { col: 'sample_hz' } }, formatNumber(row.sample_hz, 6)),
       h('td', { class: 'left' }, h('span', { class: `status status-${row.status}`, text: row.status })),
       metrics.map(([key]) => h('td', { dataset: { col: key } }, formatNumber(row[key], 4))),
       h('td', { dataset: { col: 'reduction_pct' } }, k === 0 ? 'baseline' : formatPercent(row.reduction_pct, 1)),
@@ -131,7 +161,7 @@ export default async function render(main, { params, signal }) {
       h('tbody', {}, c.rows.map((row) => h('tr', { dataset: { runId: row.run_id } },
         h('td', { class: 'left' }, `${row.robot} · ${row.mode}`),
         metrics.map(([key]) => h('td', { dataset: { col: key } }, formatChange(red[key]?.[row.run_id], 1))))))) : null;
-    tableBox.replaceChildren(h('h2', {}, 'Architecture table'), h('div', { class: 'table-scroll' }, main), redTable);
+    tableBox.replaceChildren(h('h2', {}, 'Architecture table'), differsNotice(c), h('div', { class: 'table-scroll' }, main), redTable);
   }
 
   async function drawPlots(c) {
