@@ -14,6 +14,8 @@ const ROUTES = [
   { pattern: /^\/validations$/, nav: 'validations', load: () => import('./pages/validation.js') },
   { pattern: /^\/validations\/([^/]+)$/, nav: 'validations', load: () => import('./pages/validation.js') },
   { pattern: /^\/decision$/, nav: 'decision', load: () => import('./pages/decision.js') },
+  { pattern: /^\/calibrations$/, nav: 'calibrations', load: () => import('./pages/calibration.js') },
+  { pattern: /^\/calibrations\/([^/]+)$/, nav: 'calibrations', load: () => import('./pages/calibration.js') },
 ];
 
 const main = document.getElementById('main');
