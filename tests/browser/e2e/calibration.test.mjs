@@ -143,7 +143,7 @@ test('a log fit from the page shows values ± errors, the heat map, overlays, an
   page.assertNoErrors();
 });
 
-test('paper C Table 5 means fit from the form, with a warning shown plainly', async () => {
+test('paper C Table 5 means fit from the form; a collinear pair gets its warning, shown plainly', async () => {
   const seed = JSON.parse(readFileSync(path.join(REPO, 'tests/data/seed-figures.json'), 'utf8'));
   const measured = seed.paperC_table5_omni_balance.measured_current_A;
   const page = await newPage(browser.context);
@@ -163,13 +163,15 @@ test('paper C Table 5 means fit from the form, with a warning shown plainly', as
   await waitReady(page, 60_000);
   await page.locator('#cal-parameters').waitFor();
   assert.equal(await page.locator('#cal-correlation td.heat-cell').count(), 4);
-  // Warnings (if the server gives any) are shown as they are; none: the page says so.
-  if (cal.warnings.length) {
-    const shown = await page.locator('#cal-warnings li').allTextContents();
-    for (const w of cal.warnings) assert.ok(shown.includes(w), w);
-  } else {
-    await page.locator('#cal-no-warnings').waitFor();
-  }
+  // The two are collinear here: the server warns, and the page shows its words as they are,
+  // the combination the data do determine, and ρ = ±1.00 off the diagonal.
+  assert.ok(cal.warnings.length > 0, JSON.stringify(cal));
+  const shown = await page.locator('#cal-warnings ul.warnings li').allTextContents();
+  assert.deepEqual(shown, cal.warnings);
+  assert.equal(await page.locator('#cal-no-warnings').count(), 0);
+  assert.equal(await page.locator('#cal-combinations li').count(), cal.combinations.length);
+  assert.ok(Math.abs(cal.correlation[0][1]) > 0.95, JSON.stringify(cal.correlation));
+  assert.match(await page.locator('#cal-correlation td[data-row="0"][data-col="1"]').textContent(), /^-?1\.00$/);
   // The means before and after per motor, against the measured ones.
   const after = cal.cases[0].after.motors;
   for (const [k, motor] of ['M1', 'M2', 'M3', 'M4'].entries()) {
