@@ -407,6 +407,8 @@ function makeCostPlot(box) {
     }
     box.dataset.points = String(xs.length);
   };
+  const resize = new ResizeObserver(() => { if (plot) plot.setSize({ width: width(), height: 220 }); });
+  resize.observe(box);
   return {
     add(iteration, cost) {
       const y = Math.max(cost, 1e-300);
@@ -415,7 +417,7 @@ function makeCostPlot(box) {
       else { xs.push(iteration); ys.push(y); }
       draw();
     },
-    destroy() { if (plot) plot.destroy(); },
+    destroy() { resize.disconnect(); if (plot) plot.destroy(); },
   };
 }
 
@@ -641,7 +643,7 @@ async function caseOverlays(box, cal, i, { signal, cleanups }) {
   const first = fetchBoth({ widthPx: 900, signal });
   const initial = await first;
   const motors = overlayMotors(initial.a.columns || Object.keys(initial.a.data || {}));
-  const grid = h('div', { class: 'overlay-grid' });
+  const grid = h('div', { class: 'overlay-grid cal-overlay-grid' });
   box.append(grid);
   let firstDraws = motors.length * 2;
   const take = (args) => (firstDraws-- > 0 && args.fromS === undefined ? first : fetchBoth(args));

@@ -161,7 +161,7 @@ export default async function render(main, { params, signal }) {
       h('tbody', {}, c.rows.map((row) => h('tr', { dataset: { runId: row.run_id } },
         h('td', { class: 'left' }, `${row.robot} · ${row.mode}`),
         metrics.map(([key]) => h('td', { dataset: { col: key } }, formatChange(red[key]?.[row.run_id], 1))))))) : null;
-    tableBox.replaceChildren(h('h2', {}, 'Architecture table'), differsNotice(c), h('div', { class: 'table-scroll' }, main), redTable);
+    tableBox.replaceChildren(h('h2', {}, 'Architecture table'), differsNotice(c), h('div', { class: 'table-scroll' }, main), redTable ? h('div', { class: 'table-scroll' }, redTable) : null);
   }
 
   async function drawPlots(c) {

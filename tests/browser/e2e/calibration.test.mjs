@@ -76,6 +76,14 @@ test('a log fit from the page shows values ± errors, the heat map, overlays, an
   await page.locator('#cal-max-lag').fill('0');
   await page.locator('#cal-label').fill('browser log fit');
   await screenshot(page, 'calibration-form');
+  for (const width of [420, 1440]) {
+    await page.setViewportSize({ width, height: 900 });
+    await page.waitForTimeout(150);
+    const { scroll, inner } = await page.evaluate(() => ({ scroll: document.scrollingElement.scrollWidth, inner: innerWidth }));
+    assert.ok(scroll <= inner, `form at ${width} px: scrollWidth ${scroll} > ${inner}`);
+    await screenshot(page, `calibration-form-${width}`);
+  }
+  await page.setViewportSize({ width: 1280, height: 900 });
   await page.getByRole('button', { name: 'Launch the calibration' }).click();
   const cal = await finishedCalibration(page);
   assert.equal(cal.status, 'done', JSON.stringify(cal.error));
@@ -127,6 +135,15 @@ test('a log fit from the page shows values ± errors, the heat map, overlays, an
   await page.locator('#cal-residual-0-M4 canvas').first().waitFor({ timeout: 60_000 });
   assert.equal(await page.locator('#cal-overlay-0-M1 .u-legend .u-series').count(), 4, 'x, measured, before, after');
   await screenshot(page, 'calibration-result');
+  // At 420 px the page does not scroll sideways (tables scroll in their own box).
+  for (const width of [420, 1440]) {
+    await page.setViewportSize({ width, height: 900 });
+    await page.waitForTimeout(150);
+    const { scroll, inner } = await page.evaluate(() => ({ scroll: document.scrollingElement.scrollWidth, inner: innerWidth }));
+    assert.ok(scroll <= inner, `result page at ${width} px: scrollWidth ${scroll} > ${inner}`);
+    await screenshot(page, `calibration-result-${width}`);
+  }
+  await page.setViewportSize({ width: 1280, height: 900 });
 
   // "Use these parameters": a run of the fitted robot.
   await page.locator('#use-params').click();

@@ -90,5 +90,13 @@ test('rows that differ get a notice above the table, and a friction fall-back is
   assert.equal(rows[mecanum].cells.friction, 'seed');
   assert.ok(text.includes(c.rows[omni].friction_note), 'the server’s reason is shown');
   await screenshot(page, 'comparison-differs');
+  // The wider table scrolls in its own box: no page-wide sideways scroll at 420 px.
+  for (const width of [420, 1440]) {
+    await page.setViewportSize({ width, height: 900 });
+    await page.waitForTimeout(150);
+    const { scroll, inner } = await page.evaluate(() => ({ scroll: document.scrollingElement.scrollWidth, inner: innerWidth }));
+    assert.ok(scroll <= inner, `comparison at ${width} px: scrollWidth ${scroll} > ${inner}`);
+    await screenshot(page, `comparison-differs-${width}`);
+  }
   page.assertNoErrors();
 });
