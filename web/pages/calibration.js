@@ -145,7 +145,7 @@ async function renderForm(main, { signal }) {
   function parameterRow(p) {
     const slug = p.custom ? 'custom' : p.path.replace(/[^a-z0-9]+/gi, '-');
     const tick = h('input', { type: 'checkbox', id: `param-${slug}`, class: 'param-tick', value: p.path });
-    const path = p.custom ? h('input', { type: 'text', id: 'param-custom-path', placeholder: 'e.g. mass_kg or motor.gear_efficiency', size: 26 }) : null;
+    const path = p.custom ? h('input', { type: 'text', id: 'param-custom-path', 'aria-label': 'path of the custom parameter in the robot document', placeholder: 'e.g. mass_kg or motor.gear_efficiency', size: 26 }) : null;
     const min = h('input', { type: 'number', step: 'any', id: `param-${slug}-min`, class: 'param-min', value: String(p.min) });
     const max = h('input', { type: 'number', step: 'any', id: `param-${slug}-max`, class: 'param-max', value: String(p.max) });
     const start = h('input', { type: 'number', step: 'any', id: `param-${slug}-start`, class: 'param-start' });
