@@ -32,9 +32,19 @@ export default async function render(main, { params, signal }) {
       h('p', { class: 'hint', text: 'Levenberg–Marquardt on the ticked parameters within their bounds; uncertainties from the Jacobian at the optimum (MODEL.md 10).' }));
     await renderForm(main, { signal });
   }
-  await renderList(main, { current: id, signal });
+  const list = h('section', { id: 'cal-list', 'aria-labelledby': 'cal-list-title' });
+  main.append(list);
+  const refreshList = () => renderList(list, { current: id, signal }).catch((err) => {
+    if (err.name !== 'AbortError') list.replaceChildren(errorState(`Could not list the calibrations: ${err.message}`));
+  });
+  listRefreshers.add(refreshList);
+  cleanups.push(() => listRefreshers.delete(refreshList));
+  await refreshList();
   return () => { for (const c of cleanups) c(); };
 }
+
+/** The list's redraw, called when a followed calibration ends (its status changes). */
+const listRefreshers = new Set();
 
 // ---------------------------------------------------------------------------------------
 // The form
@@ -356,6 +366,7 @@ async function renderCalibration(main, id, { signal, cleanups }) {
       cancel.remove();
       line.textContent = progressText(cal.progress, cal.status);
       live.append(costSummary(cal));
+      for (const refresh of listRefreshers) refresh();
       await drawResult(result, cal, { signal, cleanups }).catch((err) => {
         if (err.name !== 'AbortError') result.append(errorState(`Could not draw the result: ${err.message}`));
       });
@@ -681,17 +692,9 @@ async function caseOverlays(box, cal, i, { signal, cleanups }) {
 // ---------------------------------------------------------------------------------------
 // Past calibrations
 
-async function renderList(main, { current, signal }) {
-  const section = h('section', { id: 'cal-list', 'aria-labelledby': 'cal-list-title' }, h('h2', { id: 'cal-list-title' }, 'Past calibrations'));
-  main.append(section);
-  let page;
-  try {
-    page = await get('/api/calibrations?limit=50', { signal });
-  } catch (err) {
-    if (err.name === 'AbortError') throw err;
-    section.append(errorState(`Could not list the calibrations: ${err.message}`));
-    return;
-  }
+async function renderList(section, { current, signal }) {
+  const page = await get('/api/calibrations?limit=50', { signal });
+  section.replaceChildren(h('h2', { id: 'cal-list-title' }, 'Past calibrations'));
   if (!page.items.length) {
     section.append(emptyState('No calibration yet.'));
     return;

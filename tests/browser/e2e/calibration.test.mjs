@@ -254,6 +254,8 @@ test('a slow fit shows its cost per iteration live and can be cancelled', async 
   await screenshot(page, 'calibration-live');
   await page.locator('#cal-cancel').click();
   await page.locator('#cal-status', { hasText: 'cancelled' }).waitFor({ timeout: 60_000 });
+  // The list below follows: the row of this fit says cancelled too.
+  await page.locator(`#calibration-list tr[data-id="${created.json.id}"] .status`, { hasText: 'cancelled' }).waitFor({ timeout: 10_000 });
   const { json } = await api(server.base, 'GET', `/api/calibrations/${created.json.id}`);
   assert.equal(json.status, 'cancelled');
   page.assertNoErrors();
