@@ -13,6 +13,7 @@ import { REPO, api, launchBrowser, newPage, openPage, screenshot, startServer, w
 let server;
 let browser;
 let experimentId;
+let logRunId;
 const MECANUM = 'paperC-mecanum-square';
 const OMNI = 'paperC-omni-square';
 /** The roller resistance the log is made with (the scenario has 0.07273). */
@@ -29,6 +30,7 @@ before(async () => {
   const created = await api(server.base, 'POST', '/api/runs', { scenario: MECANUM, robot, sample_hz: 100 });
   assert.equal(created.status, 202, created.text);
   await waitFor(server.base, `/api/runs/${created.json.id}`, (r) => r.status === 'done', 60_000);
+  logRunId = created.json.id;
   const series = await api(server.base, 'GET', `/api/runs/${created.json.id}/series?format=json`);
   const d = series.json.data;
   const lines = ['time_s,M1,M2,M3,M4'];
@@ -199,6 +201,26 @@ test('paper C Table 5 means fit from the form; a collinear pair gets its warning
   }
   await page.locator('#cal-case-0-bars .mbar-group').first().waitFor();
   await screenshot(page, 'calibration-means');
+  page.assertNoErrors();
+});
+
+test('the robot of a finished run is a case with that run’s robot document and path', async () => {
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/calibrations');
+  await page.locator('#case-0-source').selectOption('measured');
+  await page.locator('#case-0-robot').selectOption(`run:${logRunId}`);
+  await page.locator('#case-0-sample-hz').fill('100');
+  await page.locator('#case-0-means').fill('0.4, 0.4, 0.4, 0.4');
+  await page.locator('#param-friction-mu-roller').check();
+  // The start is that robot's own value (0.05), not the scenario's.
+  assert.equal(Number(await page.locator('#param-friction-mu-roller-start').inputValue()), TRUE_MU_ROLLER);
+  await page.getByRole('button', { name: 'Launch the calibration' }).click();
+  const cal = await finishedCalibration(page);
+  assert.equal(cal.status, 'done', JSON.stringify(cal.error));
+  const { json: run } = await api(server.base, 'GET', `/api/runs/${logRunId}`);
+  assert.deepEqual(cal.request.cases[0].robot, run.request.robot);
+  assert.deepEqual(cal.request.cases[0].trajectory, run.request.trajectory);
+  assert.equal(cal.parameters[0].start, TRUE_MU_ROLLER);
   page.assertNoErrors();
 });
 
