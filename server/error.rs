@@ -153,6 +153,39 @@ impl ApiError {
         }
     }
 
+    /// The error of a part of a larger document: `details.path` (and each of
+    /// `details.errors[].path`, and the message's leading path) under `prefix`, as in
+    /// `cases[0].` + `trajectory.columns.vx`. Errors without a path are unchanged.
+    pub fn prefixed(mut self, prefix: &str) -> ApiError {
+        if let ApiError::Invalid {
+            message, details, ..
+        }
+        | ApiError::NotFound {
+            message, details, ..
+        } = &mut self
+        {
+            let join = |p: &str| crate::model::error::join_path(prefix, p);
+            if let Some(path) = details
+                .get("path")
+                .and_then(Value::as_str)
+                .map(str::to_owned)
+            {
+                if let Some(rest) = message.strip_prefix(&format!("{path}: ")) {
+                    *message = format!("{}: {rest}", join(&path));
+                }
+                details["path"] = Value::String(join(&path));
+            }
+            if let Some(errors) = details.get_mut("errors").and_then(Value::as_array_mut) {
+                for e in errors {
+                    if let Some(path) = e.get("path").and_then(Value::as_str).map(str::to_owned) {
+                        e["path"] = Value::String(join(&path));
+                    }
+                }
+            }
+        }
+        self
+    }
+
     /// A 422 about one field.
     pub fn invalid(path: &str, message: impl Into<String>) -> ApiError {
         let message = message.into();

@@ -220,3 +220,87 @@ async fn bad_calibration_requests_name_the_field_and_store_nothing() {
     assert_eq!(app.count_rows("calibrations").await, 0);
     assert_eq!(app.get("/api/calibrations/nope").await.status, 404);
 }
+
+/// A case's motion may come from the log itself (`trajectory.from_experiment`, as a run
+/// takes it): the log's commanded twist drives the fit, the stored request records the
+/// trajectory it became, and a bad column is a 422 under the case's path.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_case_takes_its_motion_from_the_logs_commanded_twist() {
+    let app = spawn_app();
+    let scenario = omnisim::scenarios::find("paperC-mecanum-square").unwrap();
+    let mut request = scenario.request();
+    request.sample_hz = Some(100.0);
+    apply_path(&mut request.robot, "friction.mu_roller", 0.05).unwrap();
+    let run = simulate(&request).unwrap();
+    let motion = omnisim::model::trajectory::Trajectory::from_json(&request.trajectory)
+        .unwrap()
+        .sample_columns(100.0);
+    assert_eq!(motion.t_s.len(), run.series.t_s.len());
+    let mut csv = String::from("time_s,vx,vy,omega,M1,M2,M3,M4\n");
+    for k in 0..run.series.t_s.len() {
+        csv.push_str(&format!(
+            "{},{},{},{}",
+            run.series.t_s[k], motion.twist[0][k], motion.twist[1][k], motion.twist[2][k]
+        ));
+        for m in 0..4 {
+            csv.push_str(&format!(",{}", run.series.current_a[m][k]));
+        }
+        csv.push('\n');
+    }
+    let upload = app.upload_csv(csv.as_bytes(), "").await;
+    assert_eq!(upload.status, 201, "{}", upload.text);
+    let experiment = upload.json()["id"].as_str().unwrap().to_string();
+    let body = |columns: Value| {
+        json!({
+            "cases": [{"experiment_id": experiment, "robot": "paperC-mecanum-square", "sample_hz": 100.0,
+                       "trajectory": {"from_experiment": experiment, "source": "commanded_twist", "columns": columns}}],
+            "parameters": [{"path": "friction.mu_roller", "min": 0.0, "max": 0.2, "start": 0.02}],
+            "objective": "waveform",
+            "options": {"validation": {"max_lag_s": 0.05}}
+        })
+    };
+    let bad = app
+        .post_json(
+            "/api/calibrations",
+            &body(json!({"vx": "nope", "vy": "vy", "omega": "omega"})),
+        )
+        .await;
+    assert_eq!(bad.status, 422, "{}", bad.text);
+    assert_eq!(
+        bad.error_path(),
+        "cases[0].trajectory.columns.vx",
+        "{}",
+        bad.text
+    );
+    let listed = app.get("/api/calibrations").await.json();
+    assert_eq!(
+        listed["items"].as_array().map(Vec::len),
+        Some(0),
+        "{listed}"
+    );
+
+    let posted = app
+        .post_json(
+            "/api/calibrations",
+            &body(json!({"vx": "vx", "vy": "vy", "omega": "omega"})),
+        )
+        .await;
+    assert_eq!(posted.status, 202, "{}", posted.text);
+    let v = wait_calibration(&app, posted.json()["id"].as_str().unwrap()).await;
+    assert_eq!(v["status"], "done", "{v}");
+    // The log's twist, sampled at 100 Hz, is the scenario's motion up to the
+    // interpolation of its corners: the roller resistance comes back within 10 %.
+    let value = v["parameters"][0]["value"].as_f64().unwrap();
+    assert!((value - 0.05).abs() < 0.005, "μroller {value}");
+    let case = &v["cases"][0];
+    let before = case["before"]["motors"][0]["rmse_a"].as_f64().unwrap();
+    let after = case["after"]["motors"][0]["rmse_a"].as_f64().unwrap();
+    assert!(after < before, "{before} → {after}");
+    // What was fitted is on record: the commanded trajectory the log became.
+    let stored = &v["request"]["cases"][0]["trajectory"];
+    assert!(stored.get("from_experiment").is_none(), "{stored}");
+    let samples = stored["commanded"]
+        .as_array()
+        .expect("a commanded trajectory");
+    assert_eq!(samples.len(), run.series.t_s.len(), "{}", samples.len());
+}

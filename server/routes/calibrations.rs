@@ -25,7 +25,7 @@ use tokio_stream::wrappers::ReceiverStream;
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::experiments::log_from_series;
+use super::experiments::{log_from_series, trajectory_from_experiment};
 use super::runs::check_label;
 use crate::analysis::calibration::{self, CalibrationRequest, Monitor, Progress};
 use crate::analysis::csvlog::ParsedLog;
@@ -61,12 +61,32 @@ fn not_found(id: &str) -> ApiError {
         (status = 503, description = "Shutting down", body = ErrorBody)))]
 pub async fn create_calibration(
     State(state): State<AppState>,
-    ApiJson(body): ApiJson<CalibrationRequest>,
+    ApiJson(mut body): ApiJson<CalibrationRequest>,
 ) -> Result<Response> {
     if *state.shutdown.borrow() {
         return Err(ApiError::ShuttingDown);
     }
     check_label(body.label.as_deref(), "label")?;
+    // A case's motion from a stored log's commanded columns, as a run takes it
+    // (`trajectory.from_experiment`, API.md Runs): resolved to the trajectory document
+    // now, so the stored request says what was fitted.
+    for (i, case) in body.cases.iter_mut().enumerate() {
+        let Some(doc) = case
+            .trajectory
+            .as_ref()
+            .filter(|t| t.get("from_experiment").is_some())
+        else {
+            continue;
+        };
+        let robot = match &case.robot {
+            Value::String(name) => crate::scenarios::find(name).map(|s| s.robot.clone()),
+            other => Some(other.clone()),
+        };
+        let trajectory = trajectory_from_experiment(&state, doc, robot.as_ref())
+            .await
+            .map_err(|e| e.prefixed(&format!("cases[{i}]")))?;
+        case.trajectory = Some(trajectory);
+    }
     // The logs the cases name, decoded on a simulation thread.
     let mut logs: HashMap<String, ParsedLog> = HashMap::new();
     for (path, id) in body.experiment_ids() {

@@ -125,9 +125,11 @@ impl CalibrationRequest {
                 Some(Value::String(name)) => scenario(name, &at("trajectory"))?.trajectory,
                 Some(t @ Value::Object(o)) => {
                     if o.contains_key("from_experiment") {
+                        // The service resolves it before; a file on the command line has
+                        // no store to take the log from.
                         return Err(ModelError::invalid(
                             at("trajectory.from_experiment"),
-                            "a trajectory from a log is not supported by calibrations yet: give the trajectory document",
+                            "a trajectory from a stored log is resolved by the service only: give the trajectory document",
                         ));
                     }
                     t.clone()
