@@ -3,7 +3,7 @@
 
 use nalgebra::{DMatrix, Vector3};
 
-use super::robot::Wheel;
+use super::wheel::Wheel;
 
 /// Singular values below this fraction of the largest count as zero (rank, pseudo-inverse).
 const RANK_TOLERANCE: f64 = 1e-9;

@@ -13,6 +13,7 @@ pub mod series;
 pub mod sizing;
 pub mod trajectory;
 pub mod watch;
+pub mod wheel;
 
 pub use error::{FieldError, ModelError};
 pub use friction::FrictionModel;

@@ -1,0 +1,142 @@
+//! The layering a reader relies on (issue 17), checked on the sources themselves: the
+//! physics and the analysis know nothing of the web server, the database or the runtime,
+//! and the modules of the model depend on each other without a circle (the wheel type in
+//! one place, the kinematics built from it, the robot from both).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+fn sources(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            out.extend(sources(&path));
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+    out.sort();
+    out
+}
+
+fn server() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("server")
+}
+
+/// The code of a file without its comments (a comment may name anything).
+fn code(path: &Path) -> String {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn the_model_and_the_analysis_know_no_web_database_or_runtime_types() {
+    let forbidden = [
+        "axum",
+        "sqlx",
+        "tokio",
+        "hyper",
+        "crate::routes",
+        "crate::db",
+        "crate::jobs",
+        "crate::state",
+    ];
+    let mut found = Vec::new();
+    let root = server();
+    let mut files = sources(&root.join("model"));
+    files.extend(sources(&root.join("analysis")));
+    files.extend([root.join("simulation.rs"), root.join("planning.rs")]);
+    assert!(files.len() > 20, "{} files", files.len());
+    for file in files {
+        let text = code(&file);
+        for word in forbidden {
+            if text.contains(word) {
+                found.push(format!("{} uses {word}", file.display()));
+            }
+        }
+    }
+    assert!(found.is_empty(), "{found:#?}");
+}
+
+/// `use super::x` and `crate::model::x` edges between the top modules of `server/model`.
+fn model_graph() -> BTreeMap<String, BTreeSet<String>> {
+    let dir = server().join("model");
+    let module_of = |path: &Path| -> String {
+        let rel = path.strip_prefix(&dir).unwrap();
+        let first = rel
+            .components()
+            .next()
+            .unwrap()
+            .as_os_str()
+            .to_string_lossy();
+        first.trim_end_matches(".rs").to_string()
+    };
+    let files = sources(&dir);
+    let modules: BTreeSet<String> = files.iter().map(|f| module_of(f)).collect();
+    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for file in &files {
+        let from = module_of(file);
+        if from == "mod" {
+            continue;
+        }
+        // Inside a directory module (`dynamic/`), `super::` is the module itself.
+        let nested = file.parent() != Some(dir.as_path());
+        let text = code(file);
+        for m in &modules {
+            if *m == from || m == "mod" {
+                continue;
+            }
+            let via_crate = text.contains(&format!("crate::model::{m}"));
+            let via_super = !nested && text.contains(&format!("super::{m}"));
+            let via_super2 = nested && text.contains(&format!("super::super::{m}"));
+            if via_crate || via_super || via_super2 {
+                graph.entry(from.clone()).or_default().insert(m.clone());
+            }
+        }
+    }
+    graph
+}
+
+#[test]
+fn the_model_modules_import_each_other_without_a_circle() {
+    let graph = model_graph();
+    assert!(
+        graph.get("robot").is_some_and(|d| d.contains("kinematics")),
+        "the robot is built with its kinematics: {graph:?}"
+    );
+    // Depth-first search for a back edge.
+    fn visit(
+        node: &str,
+        graph: &BTreeMap<String, BTreeSet<String>>,
+        stack: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+    ) -> Option<Vec<String>> {
+        if let Some(at) = stack.iter().position(|n| n == node) {
+            let mut cycle = stack[at..].to_vec();
+            cycle.push(node.to_string());
+            return Some(cycle);
+        }
+        if done.contains(node) {
+            return None;
+        }
+        stack.push(node.to_string());
+        for next in graph.get(node).into_iter().flatten() {
+            if let Some(c) = visit(next, graph, stack, done) {
+                return Some(c);
+            }
+        }
+        stack.pop();
+        done.insert(node.to_string());
+        None
+    }
+    let mut done = BTreeSet::new();
+    for node in graph.keys() {
+        let cycle = visit(node, &graph, &mut Vec::new(), &mut done);
+        assert!(cycle.is_none(), "a circle: {:?} in {graph:?}", cycle);
+    }
+}
