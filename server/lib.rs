@@ -19,6 +19,7 @@ pub mod error;
 pub mod jobs;
 pub mod routes;
 pub mod security;
+pub mod series;
 pub mod startup;
 pub mod state;
 pub mod telemetry;

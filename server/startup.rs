@@ -58,7 +58,8 @@ impl Application {
         }
         let state = AppState {
             intake: crate::jobs::intake::Intake::start(db.writer.clone()),
-            series_cache: Arc::new(crate::routes::cache::SeriesCache::new(64 * 1024 * 1024)),
+            series_cache: Arc::new(crate::series::answers::SeriesCache::new(64 * 1024 * 1024)),
+            decoded: Arc::default(),
             db,
             queue: Arc::new(Queue::new(config.queue_limit, workers, queued)),
             config: Arc::new(config),

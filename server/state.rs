@@ -8,7 +8,8 @@ use crate::config::ServeConfig;
 use crate::db::Db;
 use crate::jobs::Queue;
 use crate::jobs::intake::Intake;
-use crate::routes::cache::SeriesCache;
+use crate::series::answers::SeriesCache;
+use crate::series::decoded::DecodedSeries;
 
 #[derive(Clone)]
 pub struct AppState {
@@ -19,6 +20,8 @@ pub struct AppState {
     pub intake: Intake,
     /// Rendered series of done runs (they never change).
     pub series_cache: Arc<SeriesCache>,
+    /// Series kept decoded in memory: for zoom windows and the runs workers just computed.
+    pub decoded: Arc<DecodedSeries>,
     /// Tokens, `Host`/`Origin` policy, write rate, storage quota (security.rs).
     pub guard: Arc<crate::security::Guard>,
     /// The calibrations this process is fitting: their stop switches and progress.

@@ -140,3 +140,37 @@ fn the_model_modules_import_each_other_without_a_circle() {
         assert!(cycle.is_none(), "a circle: {:?} in {graph:?}", cycle);
     }
 }
+
+/// The layers below the routes (the series layer, the store, the workers and the state
+/// they share) never reach up into `routes`: the worker keeps a computed series through
+/// `AppState`, not through a route module.
+#[test]
+fn nothing_below_the_routes_imports_them() {
+    let root = server();
+    let mut files = Vec::new();
+    for dir in ["series", "db", "jobs"] {
+        files.extend(sources(&root.join(dir)));
+    }
+    files.push(root.join("state.rs"));
+    assert!(files.len() > 10, "{} files", files.len());
+    let found: Vec<String> = files
+        .iter()
+        .filter(|f| code(f).contains("crate::routes"))
+        .map(|f| f.display().to_string())
+        .collect();
+    assert!(found.is_empty(), "{found:#?}");
+}
+
+/// No `static` cache hides state that `AppState` does not show: the series layer keeps
+/// its caches in values the state owns.
+#[test]
+fn the_series_layer_keeps_no_process_wide_state() {
+    for file in sources(&server().join("series")) {
+        let text = code(&file);
+        assert!(
+            !text.contains("static ") && !text.contains("OnceLock"),
+            "{} has a static",
+            file.display()
+        );
+    }
+}

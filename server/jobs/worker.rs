@@ -207,7 +207,9 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
                     .remember_done(&claimed.id, claimed.seq, epoch)
                 {
                     let key = format!("run:{}", claimed.id);
-                    crate::routes::decoded::put_recent(key, std::sync::Arc::new(c.decoded));
+                    state
+                        .decoded
+                        .put_recent(key, std::sync::Arc::new(c.decoded));
                 }
                 tracing::debug!(samples, ms = c.compute_s * 1e3, "run done");
                 state.queue.publish(&claimed.id, EventKind::Done);

@@ -23,6 +23,7 @@ use crate::analysis::csvlog::{
 use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
 use crate::db::series::{Channel, StoredSeries, encode_column};
 use crate::error::{ApiError, ErrorBody, Result};
+use crate::series::decoded::Source;
 use crate::state::AppState;
 
 /// The options of an upload (the `meta` part, or the query of a raw upload).
@@ -997,20 +998,19 @@ pub async fn get_experiment_series(
     let params: ExperimentSeriesParams =
         super::figures::parse_query(query.as_deref()).map_err(name_unknown_parameter)?;
     let csv = super::runs::wants_csv(params.format.as_deref())?;
-    let window = super::figures::Window::from_query(params.from_s, params.to_s)?;
+    let window = crate::series::window::Window::from_query(params.from_s, params.to_s)?;
     let max_points = params.max_points;
     let with_kept = params.kept_columns.unwrap_or(false);
     let row = find(&state, &id).await?;
     // A log decoded before (for a window or another answer) is read from memory.
     let key = format!("experiment:{id}");
-    let source = match super::decoded::get(&key) {
-        Some(shared) => super::decoded::Source::Shared(shared),
-        None => {
-            super::decoded::Source::Raw(experiments::load_raw(&state.db.reader, row.seq).await?)
-        }
+    let kept = state.decoded.clone();
+    let source = match kept.get(&key) {
+        Some(shared) => Source::Shared(shared),
+        None => Source::Raw(experiments::load_raw(&state.db.reader, row.seq).await?),
     };
     let body = tokio::task::spawn_blocking(move || -> Result<Vec<u8>> {
-        let mut stored = source.series(key, window)?;
+        let mut stored = source.series(&kept, key, window)?;
         if !with_kept {
             let keep: Vec<bool> = stored
                 .names
@@ -1080,7 +1080,7 @@ pub async fn delete_experiment(
         params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     match experiments::delete(&state.db.writer, &id, params.cascade.unwrap_or(false)).await? {
         Deleted::Gone => {
-            super::decoded::forget(&format!("experiment:{id}"));
+            state.decoded.forget(&format!("experiment:{id}"));
             Ok(StatusCode::NO_CONTENT)
         }
         Deleted::NotFound => Err(ApiError::not_found("experiment", &id)),

@@ -2,17 +2,12 @@
 //! registered through utoipa-axum's `routes!`, so `GET /api/openapi.json` lists exactly
 //! what the router serves.
 
-pub mod cache;
 pub mod calibrations;
 pub mod comparisons;
-pub mod csvbody;
 pub mod decisions;
-pub mod decoded;
-pub mod downsample;
 pub mod experiments;
 pub mod figures;
 pub mod health;
-pub mod lru;
 pub mod runs;
 pub mod scenarios;
 pub mod schemas;

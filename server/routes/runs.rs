@@ -16,8 +16,6 @@ use tokio_stream::wrappers::ReceiverStream;
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::csvbody::{self, Rows};
-use super::downsample;
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::EventKind;
@@ -25,6 +23,10 @@ use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
 use crate::model::trajectory::DrivingMode;
 use crate::scenarios;
+use crate::series::csv::{self as csvbody, Rows};
+use crate::series::decoded::Source;
+use crate::series::downsample;
+use crate::series::window::Window;
 use crate::simulation::{self, ModelKind, SimRequest};
 use crate::state::AppState;
 
@@ -499,7 +501,7 @@ pub async fn get_series(
 ) -> Result<Response> {
     let params: SeriesParams = super::figures::parse_query(query.as_deref())?;
     let csv = wants_csv(params.format.as_deref())?;
-    let window = super::figures::Window::from_query(params.from_s, params.to_s)?;
+    let window = Window::from_query(params.from_s, params.to_s)?;
     // A done run stays done until deleted, and a deletion forgets it here: a run seen done
     // before needs no database lookup (the common case of a dashboard re-reading a run).
     let seq = match state.series_cache.done_seq(&id) {
@@ -534,16 +536,17 @@ pub async fn get_series(
     // zoom window) is read from there; otherwise from the store. Zoom windows are not
     // cached as answers; a whole series' answer is.
     let decoded_key = format!("run:{id}");
-    let source = match super::decoded::get(&decoded_key) {
-        Some(shared) => super::decoded::Source::Shared(shared),
-        None => super::decoded::Source::Raw(series::load_raw(&state.db.reader, seq).await?),
+    let kept = state.decoded.clone();
+    let source = match kept.get(&decoded_key) {
+        Some(shared) => Source::Shared(shared),
+        None => Source::Raw(series::load_raw(&state.db.reader, seq).await?),
     };
     let cache = window.is_none().then(|| state.series_cache.clone());
     if csv {
         // Decoded first, so that a corrupt series is a 500, not a cut-off answer; then
         // streamed as it is formatted.
         let (stored, rows) = tokio::task::spawn_blocking(move || -> Result<_> {
-            let stored = source.shared(decoded_key, window)?;
+            let stored = source.shared(&kept, decoded_key, window)?;
             let picked =
                 downsample::within(&stored.columns, power_column(&stored.names), max_points);
             let rows = Rows::new(stored.len(), picked);
@@ -561,7 +564,7 @@ pub async fn get_series(
     }
     let body = tokio::task::spawn_blocking(move || {
         let started = std::time::Instant::now();
-        let stored = source.series(decoded_key, window)?;
+        let stored = source.series(&kept, decoded_key, window)?;
         let decoded = started.elapsed();
         let body = render_json(&id, stored, max_points);
         tracing::debug!(
@@ -686,7 +689,7 @@ pub fn wants_csv(format: Option<&str>) -> Result<bool> {
 /// After a run's deletion is committed: its cached answers and decoded series go too.
 pub fn forget_run(state: &AppState, id: &str) {
     state.series_cache.forget(id);
-    super::decoded::forget(&format!("run:{id}"));
+    state.decoded.forget(&format!("run:{id}"));
 }
 
 /// Server-Sent Events: `status` first, then `progress` while running, then one final

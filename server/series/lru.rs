@@ -1,5 +1,5 @@
 //! A map that drops its oldest entries beyond a byte budget: the cache of rendered
-//! answers (`cache.rs`) and the series kept decoded (`decoded.rs`). An entry larger than a
+//! answers (`answers.rs`) and the series kept decoded (`decoded.rs`). An entry larger than a
 //! quarter of the budget is not kept (it would push out everything else).
 
 use std::borrow::Borrow;

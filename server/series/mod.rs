@@ -1,0 +1,13 @@
+//! The series layer, below the routes and beside the store: what runs, logs and
+//! validations are served as. The stored codec lives in `db::series`; here are the
+//! decoded series kept in memory ([`decoded`]), the cache of rendered answers
+//! ([`answers`]) with their byte budget ([`lru`]), time windows ([`window`]), downsampling
+//! ([`downsample`]) and the CSV encoding ([`csv`]). Both caches are owned by `AppState`
+//! (no process-wide state), and routes, workers and figures use them alike.
+
+pub mod answers;
+pub mod csv;
+pub mod decoded;
+pub mod downsample;
+pub mod lru;
+pub mod window;
