@@ -29,3 +29,11 @@ pub struct AppState {
     /// Turns true when the server starts shutting down (SSE streams end, workers stop).
     pub shutdown: watch::Receiver<bool>,
 }
+
+impl AppState {
+    /// After a run's deletion is committed: its cached answers and decoded series go too.
+    pub fn forget_run(&self, id: &str) {
+        self.series_cache.forget(id);
+        self.decoded.forget(&format!("run:{id}"));
+    }
+}

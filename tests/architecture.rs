@@ -174,3 +174,56 @@ fn the_series_layer_keeps_no_process_wide_state() {
         );
     }
 }
+
+/// `super::<route>` references between the route modules (not `common`, the HTTP helpers
+/// they share, `schemas`, the OpenAPI documents, nor `mod.rs`).
+fn sideways_route_imports() -> BTreeSet<(String, String)> {
+    let dir = server().join("routes");
+    let files = sources(&dir);
+    let modules: Vec<String> = files
+        .iter()
+        .map(|f| f.file_stem().unwrap().to_string_lossy().to_string())
+        .filter(|m| !["mod", "common", "schemas"].contains(&m.as_str()))
+        .collect();
+    let mut edges = BTreeSet::new();
+    for file in &files {
+        let from = file.file_stem().unwrap().to_string_lossy().to_string();
+        if from == "mod" {
+            continue;
+        }
+        let text = code(file);
+        for m in &modules {
+            if *m != from
+                && (text.contains(&format!("super::{m}::"))
+                    || text.contains(&format!("super::{m}::{{"))
+                    || text.contains(&format!("crate::routes::{m}::")))
+            {
+                edges.insert((from.clone(), m.clone()));
+            }
+        }
+    }
+    edges
+}
+
+/// A ratchet: route modules share through the layers below (`series`, `simulation`,
+/// `scenarios`) or `routes/common.rs`, not through each other. The edges left are listed
+/// here; a new one fails, and one removed must be struck from the list.
+#[test]
+fn route_modules_import_no_other_route_module_but_the_listed_remainder() {
+    let remaining: BTreeSet<(String, String)> = [
+        // A run's and a calibration's `trajectory.from_experiment` read a stored log.
+        ("calibrations", "experiments"),
+        ("runs", "experiments"),
+        // A comparison's rows are runs: the request as stored, the same checks.
+        ("comparisons", "runs"),
+        // The validation figures draw the aligned series a validation computes.
+        ("figures", "validations"),
+        // A validation reads a log's stored column roles.
+        ("validations", "experiments"),
+    ]
+    .into_iter()
+    .map(|(a, b)| (a.to_string(), b.to_string()))
+    .collect();
+    let found = sideways_route_imports();
+    assert_eq!(found, remaining, "route modules importing route modules");
+}

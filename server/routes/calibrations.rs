@@ -25,8 +25,8 @@ use tokio_stream::wrappers::ReceiverStream;
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::experiments::{log_from_series, trajectory_from_experiment};
-use super::runs::check_label;
+use super::common::check_label;
+use super::experiments::trajectory_from_experiment;
 use crate::analysis::calibration::{self, CalibrationRequest, Monitor, Progress};
 use crate::analysis::csvlog::ParsedLog;
 use crate::db::calibrations::{self as store, CalibrationRow};
@@ -34,6 +34,7 @@ use crate::db::{experiments, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::calibrations::{Job, Snapshot};
 use crate::model::error::ModelError;
+use crate::series::stored::log_from_series;
 use crate::state::AppState;
 
 /// Most calibrations queued or running at once in this process (429 beyond).

@@ -13,7 +13,8 @@ use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::runs::{StoredRequest, check_label, find_scenario};
+use super::common::{check_label, find_scenario};
+use super::runs::StoredRequest;
 use crate::analysis::summary::Summary;
 use crate::db::{comparisons, runs};
 use crate::error::{ApiError, ErrorBody, Result};
@@ -564,7 +565,7 @@ pub async fn delete_comparison(
             // The runs went with the comparison: forget what memory keeps of them.
             for run in &deleted.run_ids {
                 state.queue.interrupt(run);
-                super::runs::forget_run(&state, run);
+                state.forget_run(run);
             }
             state.queue.release(deleted.queued as usize);
             Ok(StatusCode::NO_CONTENT)

@@ -12,13 +12,12 @@ use utoipa::ToSchema;
 use crate::analysis::cost::{CostForm, CostWeights, cost};
 use crate::analysis::decision::{DEFAULT_MARGIN, decide};
 use crate::analysis::fuzzy::FuzzySystem;
-use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::pool::Budgeted;
-use crate::model::series::Series;
 use crate::model::sizing::{SizingInput, size};
 use crate::planning::{ModePlanRequest, plan_watched};
 use crate::routes::ApiJson;
+use crate::series::stored::load_done_series;
 use crate::state::AppState;
 
 #[derive(Deserialize, ToSchema)]
@@ -33,68 +32,6 @@ pub struct CostRequest {
     #[serde(default)]
     #[schema(value_type = String)]
     pub form: Option<CostForm>,
-}
-
-/// Rebuilds the core's `Series` from a stored run's channels (API.md column names).
-fn series_from_columns(names: &[String], columns: Vec<Vec<f64>>) -> Series {
-    let mut s = Series::default();
-    let mut wheels: Vec<(usize, Vec<f64>)> = Vec::new();
-    let mut currents: Vec<(usize, Vec<f64>)> = Vec::new();
-    for (name, col) in names.iter().zip(columns) {
-        let index = |prefix: &str| {
-            name.strip_prefix(prefix)
-                .and_then(|n| n.parse::<usize>().ok())
-        };
-        match name.as_str() {
-            "t_s" => s.t_s = col,
-            "x_m" => s.x_m = col,
-            "y_m" => s.y_m = col,
-            "theta_rad" => s.theta_rad = col,
-            "p_w" => s.power_w = col,
-            _ => {
-                if let Some(k) = index("w") {
-                    wheels.push((k, col));
-                } else if let Some(k) = index("i") {
-                    currents.push((k, col));
-                }
-            }
-        }
-    }
-    wheels.sort_by_key(|w| w.0);
-    currents.sort_by_key(|c| c.0);
-    s.wheel_rad_s = wheels.into_iter().map(|w| w.1).collect();
-    s.current_a = currents.into_iter().map(|c| c.1).collect();
-    s
-}
-
-/// Loads the series of a finished run: 404 unknown, 409 not done.
-pub async fn load_done_series(state: &AppState, run_id: &str, path: &str) -> Result<Series> {
-    let row = runs::get(&state.db.reader, run_id)
-        .await?
-        .ok_or_else(|| ApiError::NotFound {
-            code: "not_found",
-            message: format!("no run with id `{run_id}`"),
-            details: json!({ "path": path, "id": run_id }),
-        })?;
-    if row.status != "done" {
-        return Err(ApiError::Conflict {
-            code: "run_not_done",
-            message: format!(
-                "the run is {}; it has no series until it is done",
-                row.status
-            ),
-            details: json!({ "path": path, "id": run_id, "status": row.status }),
-        });
-    }
-    let raw = series::load_raw(&state.db.reader, row.seq).await?;
-    let stored = state
-        .queue
-        .sims
-        .run(move || series::decode(raw))
-        .await
-        .map_err(|e| ApiError::Internal(e.into()))?
-        .map_err(ApiError::Internal)?;
-    Ok(series_from_columns(&stored.names, stored.columns))
 }
 
 /// Paper B's cost of a finished run, term by term (MODEL.md 8).
@@ -219,7 +156,7 @@ pub async fn post_mode_plan(
 ) -> Result<(StatusCode, Json<Value>)> {
     let (robot, trajectory) = match (&body.scenario, &body.robot, &body.trajectory) {
         (Some(name), robot, trajectory) => {
-            let s = super::runs::find_scenario(name, "scenario")?;
+            let s = super::common::find_scenario(name, "scenario")?;
             (
                 robot.clone().unwrap_or(s.robot),
                 trajectory.clone().unwrap_or(s.trajectory),

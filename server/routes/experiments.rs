@@ -16,14 +16,16 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
-use super::runs::{OrderedColumns, series_body, series_response, to_json};
+use super::common::{name_unknown_parameter, parse_query};
 use crate::analysis::csvlog::{
     ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, preview_log,
 };
 use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
-use crate::db::series::{Channel, StoredSeries, encode_column};
+use crate::db::series::{Channel, encode_column};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::series::decoded::Source;
+use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
+use crate::series::stored::KEPT_PREFIX;
 use crate::state::AppState;
 
 /// The options of an upload (the `meta` part, or the query of a raw upload).
@@ -472,9 +474,6 @@ fn channel_names(log: &ParsedLog) -> Vec<String> {
     names
 }
 
-/// The stored name of a kept column: `col:` and its header.
-const KEPT_PREFIX: &str = "col:";
-
 /// Encodes a parsed log's channels, consuming it so that each column is freed once encoded;
 /// the kept non-current columns go last, as `col:<header>` in their own unit.
 fn encode_log(log: ParsedLog) -> Vec<Channel> {
@@ -494,32 +493,6 @@ fn encode_log(log: ParsedLog) -> Vec<Channel> {
             data: encode_column(&values),
         })
         .collect()
-}
-
-/// Rebuilds a parsed log (SI units) from a stored experiment's channels.
-pub fn log_from_series(stored: StoredSeries) -> ParsedLog {
-    let mut log = ParsedLog::default();
-    for (name, values) in stored.names.into_iter().zip(stored.columns) {
-        match name.as_str() {
-            "t_s" => log.time_s = values,
-            "total_a" => log.total_a = Some(values),
-            "voltage_v" => log.voltage_v = Some(values),
-            other if other.starts_with(KEPT_PREFIX) => {
-                log.extras
-                    .push((other[KEPT_PREFIX.len()..].to_string(), values));
-            }
-            other => {
-                if let Some(n) = other
-                    .strip_prefix('M')
-                    .and_then(|s| s.strip_suffix("_a"))
-                    .and_then(|s| s.parse::<usize>().ok())
-                {
-                    log.motors.push((n, values));
-                }
-            }
-        }
-    }
-    log
 }
 
 fn parse_info(log: &ParsedLog) -> ParseInfo {
@@ -560,38 +533,6 @@ pub fn with_stored_roles(mut log: ParsedLog, row_parse: &str) -> ParsedLog {
         log.columns = p.columns;
     }
     log
-}
-
-/// A 400 about the query whose `details.path` is empty names the parameter when serde
-/// said which one it did not know (`unknown field `x``).
-pub fn name_unknown_parameter(e: ApiError) -> ApiError {
-    match e {
-        ApiError::BadRequest {
-            code,
-            message,
-            details,
-        } if details["path"].as_str() == Some("") => {
-            let path = unknown_field(&message);
-            match path {
-                Some(p) => ApiError::BadRequest {
-                    code,
-                    message: format!("unknown query parameter `{p}`: {}", message),
-                    details: json!({ "path": p }),
-                },
-                None => ApiError::BadRequest {
-                    code,
-                    message,
-                    details,
-                },
-            }
-        }
-        other => other,
-    }
-}
-
-fn unknown_field(message: &str) -> Option<String> {
-    let rest = &message[message.find("unknown field `")? + "unknown field `".len()..];
-    Some(rest[..rest.find('`')?].to_string())
 }
 
 /// Reads an upload (multipart or raw, under the upload limit) and checks its options: the
@@ -996,8 +937,8 @@ pub async fn get_experiment_series(
     RawQuery(query): RawQuery,
 ) -> Result<Response> {
     let params: ExperimentSeriesParams =
-        super::figures::parse_query(query.as_deref()).map_err(name_unknown_parameter)?;
-    let csv = super::runs::wants_csv(params.format.as_deref())?;
+        parse_query(query.as_deref()).map_err(name_unknown_parameter)?;
+    let csv = wants_csv(params.format.as_deref())?;
     let window = crate::series::window::Window::from_query(params.from_s, params.to_s)?;
     let max_points = params.max_points;
     let with_kept = params.kept_columns.unwrap_or(false);

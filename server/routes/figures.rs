@@ -14,10 +14,10 @@ use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Response};
 use bytes::Bytes;
 use serde::Deserialize;
-use serde::de::DeserializeOwned;
 use serde_json::json;
 use utoipa::IntoParams;
 
+use super::common::parse_query;
 use crate::db::series::{self, StoredSeries};
 use crate::db::{comparisons, experiments, runs};
 use crate::error::{ApiError, ErrorBody, Result};
@@ -58,23 +58,6 @@ pub struct FigureParams {
     pub from_s: Option<f64>,
     /// Only samples at t ≤ `to_s`, s.
     pub to_s: Option<f64>,
-}
-
-/// Parses a query string into `T`; a bad value is a 400 `bad_query` whose `details.path`
-/// is the parameter's name (axum's `Query` does not say which parameter was bad).
-pub fn parse_query<T: DeserializeOwned>(query: Option<&str>) -> Result<T> {
-    let query = query.unwrap_or("");
-    let de = serde_urlencoded::Deserializer::new(form_urlencoded::parse(query.as_bytes()));
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let path = if path == "." { String::new() } else { path };
-        let message = if path.is_empty() {
-            format!("bad query string: {}", e.inner())
-        } else {
-            format!("bad query parameter `{path}`: {}", e.inner())
-        };
-        ApiError::bad_query(&path, message)
-    })
 }
 
 /// Format, size and download choice of a figure request.

@@ -3,6 +3,7 @@
 //! what the router serves.
 
 pub mod calibrations;
+pub mod common;
 pub mod comparisons;
 pub mod decisions;
 pub mod experiments;

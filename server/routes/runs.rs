@@ -16,16 +16,17 @@ use tokio_stream::wrappers::ReceiverStream;
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
+use super::common::{check_label, find_scenario, parse_query};
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::EventKind;
 use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
 use crate::model::trajectory::DrivingMode;
-use crate::scenarios;
 use crate::series::csv::{self as csvbody, Rows};
 use crate::series::decoded::Source;
 use crate::series::downsample;
+use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
 use crate::series::window::Window;
 use crate::simulation::{self, ModelKind, SimRequest};
 use crate::state::AppState;
@@ -199,38 +200,6 @@ pub fn validate(request: &SimRequest) -> std::result::Result<simulation::Prepare
     Ok(prepared)
 }
 
-/// The bundled scenarios, parsed once.
-fn bundled() -> &'static std::collections::HashMap<String, scenarios::Scenario> {
-    static SCENARIOS: std::sync::OnceLock<std::collections::HashMap<String, scenarios::Scenario>> =
-        std::sync::OnceLock::new();
-    SCENARIOS.get_or_init(|| {
-        scenarios::all()
-            .into_iter()
-            .map(|s| (s.name.clone(), s))
-            .collect()
-    })
-}
-
-pub fn find_scenario(name: &str, path: &str) -> Result<scenarios::Scenario> {
-    bundled()
-        .get(name)
-        .cloned()
-        .ok_or_else(|| ApiError::NotFound {
-            code: "unknown_scenario",
-            message: format!("no bundled scenario named `{name}`"),
-            details: json!({ "path": path, "name": name, "known": scenarios::file_names() }),
-        })
-}
-
-pub fn check_label(label: Option<&str>, path: &str) -> Result<()> {
-    match label {
-        Some(l) if l.chars().count() > 200 => {
-            Err(ApiError::invalid(path, "must be at most 200 characters"))
-        }
-        _ => Ok(()),
-    }
-}
-
 /// Queue a run.
 #[utoipa::path(post, path = "/api/runs", tag = "runs", request_body = CreateRun,
     responses(
@@ -390,7 +359,7 @@ pub async fn delete_run(
 ) -> Result<StatusCode> {
     match runs::delete(&state.db.writer, &id).await? {
         runs::Delete::Deleted { was_queued } => {
-            forget_run(&state, &id);
+            state.forget_run(&id);
             if was_queued {
                 state.queue.release(1);
             }
@@ -472,20 +441,6 @@ pub struct SeriesJson {
     pub data: OrderedColumns,
 }
 
-/// Serialises as a JSON object keyed by column name, in column order.
-pub struct OrderedColumns(pub Vec<(String, Vec<f64>)>);
-
-impl Serialize for OrderedColumns {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
-        use serde::ser::SerializeMap;
-        let mut map = s.serialize_map(Some(self.0.len()))?;
-        for (name, values) in &self.0 {
-            map.serialize_entry(name, values)?;
-        }
-        map.end()
-    }
-}
-
 /// The time series of a finished run.
 #[utoipa::path(get, path = "/api/runs/{id}/series", tag = "runs",
     params(("id" = String, Path, description = "Run id"), SeriesParams),
@@ -499,7 +454,7 @@ pub async fn get_series(
     Path(id): Path<String>,
     RawQuery(query): RawQuery,
 ) -> Result<Response> {
-    let params: SeriesParams = super::figures::parse_query(query.as_deref())?;
+    let params: SeriesParams = parse_query(query.as_deref())?;
     let csv = wants_csv(params.format.as_deref())?;
     let window = Window::from_query(params.from_s, params.to_s)?;
     // A done run stays done until deleted, and a deletion forgets it here: a run seen done
@@ -612,84 +567,6 @@ fn render_json(
             })
         },
     )
-}
-
-/// What every series answer (runs, experiments, validations) says about its columns.
-pub struct SeriesShape {
-    /// Samples in this answer.
-    pub samples: usize,
-    /// Samples before downsampling.
-    pub total_samples: usize,
-    pub downsampled: bool,
-    pub columns: Vec<String>,
-    pub data: OrderedColumns,
-}
-
-/// The body of a series answer: at most `max_points` rows (the ends, every column's
-/// extremes and the peaks of column `key`, `downsample::pick`), as CSV or as the JSON
-/// that `json` builds from the shape.
-pub fn series_body(
-    names: Vec<String>,
-    columns: Vec<Vec<f64>>,
-    key: usize,
-    max_points: Option<usize>,
-    csv: bool,
-    json: impl FnOnce(SeriesShape) -> Result<Vec<u8>>,
-) -> Result<Vec<u8>> {
-    let total = columns.first().map_or(0, Vec::len);
-    let rows = downsample::within(&columns, key, max_points);
-    if csv {
-        return Ok(csvbody::write(&names, &columns, &Rows::new(total, rows)));
-    }
-    let data = names
-        .iter()
-        .cloned()
-        .zip(columns)
-        .map(|(name, col)| match &rows {
-            Some(rows) => (name, rows.iter().map(|&k| col[k]).collect()),
-            None => (name, col),
-        })
-        .collect();
-    json(SeriesShape {
-        samples: rows.as_ref().map_or(total, Vec::len),
-        total_samples: total,
-        downsampled: rows.is_some(),
-        columns: names,
-        data: OrderedColumns(data),
-    })
-}
-
-/// A JSON body, or a 500 if it cannot be serialised.
-pub fn to_json<T: Serialize>(body: &T) -> Result<Vec<u8>> {
-    serde_json::to_vec(body).map_err(|e| ApiError::Internal(e.into()))
-}
-
-/// A series answer with its content type.
-pub fn series_response(csv: bool, body: impl Into<axum::body::Body>) -> Response {
-    let content_type = if csv {
-        "text/csv; charset=utf-8"
-    } else {
-        "application/json"
-    };
-    ([(header::CONTENT_TYPE, content_type)], body.into()).into_response()
-}
-
-/// `?format=json|csv` (JSON when absent): whether the answer is CSV; 400 otherwise.
-pub fn wants_csv(format: Option<&str>) -> Result<bool> {
-    match format {
-        None | Some("json") => Ok(false),
-        Some("csv") => Ok(true),
-        Some(_) => Err(ApiError::bad_query(
-            "format",
-            "format must be `json` or `csv`",
-        )),
-    }
-}
-
-/// After a run's deletion is committed: its cached answers and decoded series go too.
-pub fn forget_run(state: &AppState, id: &str) {
-    state.series_cache.forget(id);
-    state.decoded.forget(&format!("run:{id}"));
 }
 
 /// Server-Sent Events: `status` first, then `progress` while running, then one final

@@ -44,7 +44,7 @@ pub async fn list_scenarios() -> Json<Vec<ScenarioItem>> {
     responses((status = 200, description = "The scenario file", body = Object),
               (status = 404, description = "Unknown scenario", body = ErrorBody)))]
 pub async fn get_scenario(Path(name): Path<String>) -> Result<Json<Value>> {
-    let scenario = super::runs::find_scenario(&name, "name")?;
+    let scenario = super::common::find_scenario(&name, "name")?;
     Ok(Json(
         serde_json::to_value(scenario).map_err(|e| crate::error::ApiError::Internal(e.into()))?,
     ))

@@ -51,7 +51,7 @@ pub async fn create_sweep(
 ) -> Result<(StatusCode, Json<Value>)> {
     let mut motions: Vec<(String, SimRequest)> = Vec::new();
     for (i, name) in body.scenarios.iter().enumerate() {
-        let s = super::runs::find_scenario(name, &format!("scenarios[{i}]"))?;
+        let s = super::common::find_scenario(name, &format!("scenarios[{i}]"))?;
         motions.push((s.name.clone(), s.request()));
     }
     match (&body.robot, &body.trajectory) {

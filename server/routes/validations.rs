@@ -9,9 +9,8 @@ use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::decisions::load_done_series;
-use super::experiments::{log_from_series, name_unknown_parameter, with_stored_roles};
-use super::runs::{OrderedColumns, series_body, series_response, to_json, wants_csv};
+use super::common::name_unknown_parameter;
+use super::experiments::with_stored_roles;
 use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
 use crate::analysis::validation::{
     AlignedSeries, Matching, Simulated, ValidationOptions, aligned_series_matched, validate_matched,
@@ -19,6 +18,8 @@ use crate::analysis::validation::{
 use crate::db::experiments::{self, NewValidation};
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
+use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
+use crate::series::stored::{load_done_series, log_from_series};
 use crate::state::AppState;
 use std::collections::BTreeMap;
 

@@ -2,12 +2,14 @@
 //! validations are served as. The stored codec lives in `db::series`; here are the
 //! decoded series kept in memory ([`decoded`]), the cache of rendered answers
 //! ([`answers`]) with their byte budget ([`lru`]), time windows ([`window`]), downsampling
-//! ([`downsample`]) and the CSV encoding ([`csv`]). Both caches are owned by `AppState`
+//! ([`downsample`]), the CSV encoding ([`csv`]) and the answers built from them ([`encode`]). Both caches are owned by `AppState`
 //! (no process-wide state), and routes, workers and figures use them alike.
 
 pub mod answers;
 pub mod csv;
 pub mod decoded;
 pub mod downsample;
+pub mod encode;
 pub mod lru;
+pub mod stored;
 pub mod window;

@@ -1,0 +1,90 @@
+//! What the route modules share that is HTTP (no handlers here): the bundled scenario a
+//! request names, label checks, query strings parsed with the bad parameter named. A route module imports this and the layers below, never
+//! another route module.
+
+use serde::de::DeserializeOwned;
+use serde_json::json;
+
+use crate::error::{ApiError, Result};
+use crate::scenarios;
+
+/// The bundled scenarios, parsed once.
+fn bundled() -> &'static std::collections::HashMap<String, scenarios::Scenario> {
+    static SCENARIOS: std::sync::OnceLock<std::collections::HashMap<String, scenarios::Scenario>> =
+        std::sync::OnceLock::new();
+    SCENARIOS.get_or_init(|| {
+        scenarios::all()
+            .into_iter()
+            .map(|s| (s.name.clone(), s))
+            .collect()
+    })
+}
+
+pub fn find_scenario(name: &str, path: &str) -> Result<scenarios::Scenario> {
+    bundled()
+        .get(name)
+        .cloned()
+        .ok_or_else(|| ApiError::NotFound {
+            code: "unknown_scenario",
+            message: format!("no bundled scenario named `{name}`"),
+            details: json!({ "path": path, "name": name, "known": scenarios::file_names() }),
+        })
+}
+
+pub fn check_label(label: Option<&str>, path: &str) -> Result<()> {
+    match label {
+        Some(l) if l.chars().count() > 200 => {
+            Err(ApiError::invalid(path, "must be at most 200 characters"))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Parses a query string into `T`; a bad value is a 400 `bad_query` whose `details.path`
+/// is the parameter's name (axum's `Query` does not say which parameter was bad).
+pub fn parse_query<T: DeserializeOwned>(query: Option<&str>) -> Result<T> {
+    let query = query.unwrap_or("");
+    let de = serde_urlencoded::Deserializer::new(form_urlencoded::parse(query.as_bytes()));
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let path = if path == "." { String::new() } else { path };
+        let message = if path.is_empty() {
+            format!("bad query string: {}", e.inner())
+        } else {
+            format!("bad query parameter `{path}`: {}", e.inner())
+        };
+        ApiError::bad_query(&path, message)
+    })
+}
+
+/// A 400 about the query whose `details.path` is empty names the parameter when serde
+/// said which one it did not know (`unknown field `x``).
+pub fn name_unknown_parameter(e: ApiError) -> ApiError {
+    match e {
+        ApiError::BadRequest {
+            code,
+            message,
+            details,
+        } if details["path"].as_str() == Some("") => {
+            let path = unknown_field(&message);
+            match path {
+                Some(p) => ApiError::BadRequest {
+                    code,
+                    message: format!("unknown query parameter `{p}`: {}", message),
+                    details: json!({ "path": p }),
+                },
+                None => ApiError::BadRequest {
+                    code,
+                    message,
+                    details,
+                },
+            }
+        }
+        other => other,
+    }
+}
+
+fn unknown_field(message: &str) -> Option<String> {
+    let rest = &message[message.find("unknown field `")? + "unknown field `".len()..];
+    Some(rest[..rest.find('`')?].to_string())
+}

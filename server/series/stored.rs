@@ -1,0 +1,103 @@
+//! A stored run or log read back: a run's series as the core's `Series` (404 unknown,
+//! 409 not done), a log's channels as the parser's `ParsedLog`, and the stored names of
+//! a log's kept columns.
+
+use serde_json::json;
+
+use crate::analysis::csvlog::ParsedLog;
+use crate::db::runs;
+use crate::db::series::{self, StoredSeries};
+use crate::error::{ApiError, Result};
+use crate::model::series::Series;
+use crate::state::AppState;
+
+/// The stored name of a kept column: `col:` and its header.
+pub const KEPT_PREFIX: &str = "col:";
+
+/// Rebuilds a parsed log (SI units) from a stored experiment's channels.
+pub fn log_from_series(stored: StoredSeries) -> ParsedLog {
+    let mut log = ParsedLog::default();
+    for (name, values) in stored.names.into_iter().zip(stored.columns) {
+        match name.as_str() {
+            "t_s" => log.time_s = values,
+            "total_a" => log.total_a = Some(values),
+            "voltage_v" => log.voltage_v = Some(values),
+            other if other.starts_with(KEPT_PREFIX) => {
+                log.extras
+                    .push((other[KEPT_PREFIX.len()..].to_string(), values));
+            }
+            other => {
+                if let Some(n) = other
+                    .strip_prefix('M')
+                    .and_then(|s| s.strip_suffix("_a"))
+                    .and_then(|s| s.parse::<usize>().ok())
+                {
+                    log.motors.push((n, values));
+                }
+            }
+        }
+    }
+    log
+}
+
+/// Rebuilds the core's `Series` from a stored run's channels (API.md column names).
+fn series_from_columns(names: &[String], columns: Vec<Vec<f64>>) -> Series {
+    let mut s = Series::default();
+    let mut wheels: Vec<(usize, Vec<f64>)> = Vec::new();
+    let mut currents: Vec<(usize, Vec<f64>)> = Vec::new();
+    for (name, col) in names.iter().zip(columns) {
+        let index = |prefix: &str| {
+            name.strip_prefix(prefix)
+                .and_then(|n| n.parse::<usize>().ok())
+        };
+        match name.as_str() {
+            "t_s" => s.t_s = col,
+            "x_m" => s.x_m = col,
+            "y_m" => s.y_m = col,
+            "theta_rad" => s.theta_rad = col,
+            "p_w" => s.power_w = col,
+            _ => {
+                if let Some(k) = index("w") {
+                    wheels.push((k, col));
+                } else if let Some(k) = index("i") {
+                    currents.push((k, col));
+                }
+            }
+        }
+    }
+    wheels.sort_by_key(|w| w.0);
+    currents.sort_by_key(|c| c.0);
+    s.wheel_rad_s = wheels.into_iter().map(|w| w.1).collect();
+    s.current_a = currents.into_iter().map(|c| c.1).collect();
+    s
+}
+
+/// Loads the series of a finished run: 404 unknown, 409 not done.
+pub async fn load_done_series(state: &AppState, run_id: &str, path: &str) -> Result<Series> {
+    let row = runs::get(&state.db.reader, run_id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound {
+            code: "not_found",
+            message: format!("no run with id `{run_id}`"),
+            details: json!({ "path": path, "id": run_id }),
+        })?;
+    if row.status != "done" {
+        return Err(ApiError::Conflict {
+            code: "run_not_done",
+            message: format!(
+                "the run is {}; it has no series until it is done",
+                row.status
+            ),
+            details: json!({ "path": path, "id": run_id, "status": row.status }),
+        });
+    }
+    let raw = series::load_raw(&state.db.reader, row.seq).await?;
+    let stored = state
+        .queue
+        .sims
+        .run(move || series::decode(raw))
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))?
+        .map_err(ApiError::Internal)?;
+    Ok(series_from_columns(&stored.names, stored.columns))
+}
