@@ -46,7 +46,7 @@ impl Application {
                 "runs left running by an earlier process are queued again"
             );
         }
-        let queued = runs::count_status(&db.writer, "queued").await? as usize;
+        let (queued, sweep_queued) = runs::count_queued(&db.writer).await?;
         let workers = config.worker_count();
         let listener = TcpListener::bind(config.addr)
             .await
@@ -60,7 +60,12 @@ impl Application {
             intake: crate::jobs::intake::Intake::start(db.writer.clone()),
             series_cache: Arc::new(crate::routes::cache::SeriesCache::new(64 * 1024 * 1024)),
             db,
-            queue: Arc::new(Queue::new(config.queue_limit, workers, queued)),
+            queue: Arc::new(
+                Queue::new(config.queue_limit, workers, queued as usize).with_sweeps(
+                    crate::jobs::DEFAULT_SWEEP_QUEUE_LIMIT,
+                    sweep_queued as usize,
+                ),
+            ),
             config: Arc::new(config),
             guard,
             calibrations: Arc::default(),

@@ -7,6 +7,7 @@ pub mod comparisons;
 pub mod experiments;
 pub mod runs;
 pub mod series;
+pub mod sweeps;
 
 use std::str::FromStr;
 use std::time::Duration;

@@ -122,14 +122,22 @@ pub struct Claimed {
     pub seq: i64,
     pub id: String,
     pub request: String,
+    /// 0 for an interactive run, [`SWEEP_PRIORITY`] for a sweep's.
+    pub priority: i64,
+    /// False for a sweep run that keeps its summary only.
+    pub store_series: bool,
 }
 
-/// Takes the oldest queued run and marks it running.
+/// The priority of sweep runs: claimed after every queued interactive run (priority 0).
+pub const SWEEP_PRIORITY: i64 = 10;
+
+/// Takes the queued run of the lowest priority number (interactive runs before sweep
+/// runs), the oldest among them, and marks it running.
 pub async fn claim_next(pool: &SqlitePool) -> sqlx::Result<Option<Claimed>> {
     sqlx::query_as(
         "UPDATE runs SET status = 'running', started_at = ?, progress = 0, attempts = attempts + 1 \
-         WHERE seq = (SELECT seq FROM runs WHERE status = 'queued' ORDER BY seq LIMIT 1) \
-         RETURNING seq, id, request",
+         WHERE seq = (SELECT seq FROM runs WHERE status = 'queued' ORDER BY priority, seq LIMIT 1) \
+         RETURNING seq, id, request, priority, store_series",
     )
     .bind(now())
     .fetch_optional(pool)
@@ -144,7 +152,7 @@ pub async fn finish_done(
     summary: &str,
     meta: &str,
     compute_ms: f64,
-    channels: &[Channel],
+    channels: Option<&[Channel]>,
 ) -> sqlx::Result<bool> {
     let mut tx = pool.begin().await?;
     let updated = sqlx::query(
@@ -165,7 +173,10 @@ pub async fn finish_done(
     }
     // No earlier attempt can have left series: they are stored in the same transaction
     // that marks the run done, and a done run is never claimed again.
-    series::insert(&mut tx, seq, channels).await?;
+    // None: a sweep run that keeps its summary only (its series is recomputed on demand).
+    if let Some(channels) = channels {
+        series::insert(&mut tx, seq, channels).await?;
+    }
     tx.commit().await?;
     Ok(true)
 }
@@ -202,7 +213,10 @@ pub async fn set_progress(pool: &SqlitePool, seq: i64, progress: f64) -> sqlx::R
 /// What cancelling did.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Cancel {
-    WasQueued,
+    /// `sweep`: the run belonged to a sweep (its room in the queue is the sweeps').
+    WasQueued {
+        sweep: bool,
+    },
     WasRunning,
     NotFound,
     /// Already finished: the status it has.
@@ -211,11 +225,13 @@ pub enum Cancel {
 
 pub async fn cancel(pool: &SqlitePool, id: &str) -> sqlx::Result<Cancel> {
     let mut tx = pool.begin().await?;
-    let status: Option<String> = sqlx::query_scalar("SELECT status FROM runs WHERE id = ?")
-        .bind(id)
-        .fetch_optional(&mut *tx)
-        .await?;
-    let outcome = match status.as_deref() {
+    let row: Option<(String, i64)> =
+        sqlx::query_as("SELECT status, priority FROM runs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&mut *tx)
+            .await?;
+    let sweep = row.as_ref().is_some_and(|(_, p)| *p > 0);
+    let outcome = match row.as_ref().map(|(s, _)| s.as_str()) {
         None => Cancel::NotFound,
         Some(s @ ("queued" | "running")) => {
             sqlx::query("UPDATE runs SET status = 'cancelled', finished_at = ? WHERE id = ?")
@@ -224,7 +240,7 @@ pub async fn cancel(pool: &SqlitePool, id: &str) -> sqlx::Result<Cancel> {
                 .execute(&mut *tx)
                 .await?;
             if s == "queued" {
-                Cancel::WasQueued
+                Cancel::WasQueued { sweep }
             } else {
                 Cancel::WasRunning
             }
@@ -238,7 +254,11 @@ pub async fn cancel(pool: &SqlitePool, id: &str) -> sqlx::Result<Cancel> {
 /// What deleting did.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Delete {
-    Deleted { was_queued: bool },
+    /// `sweep`: the run belonged to a sweep.
+    Deleted {
+        was_queued: bool,
+        sweep: bool,
+    },
     NotFound,
     Running,
     InComparison(String),
@@ -246,22 +266,23 @@ pub enum Delete {
 
 pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Delete> {
     let mut tx = pool.begin().await?;
-    let row: Option<(String, Option<String>)> =
-        sqlx::query_as("SELECT status, comparison_id FROM runs WHERE id = ?")
+    let row: Option<(String, Option<String>, i64)> =
+        sqlx::query_as("SELECT status, comparison_id, priority FROM runs WHERE id = ?")
             .bind(id)
             .fetch_optional(&mut *tx)
             .await?;
     let outcome = match row {
         None => Delete::NotFound,
-        Some((status, _)) if status == "running" => Delete::Running,
-        Some((_, Some(comparison))) => Delete::InComparison(comparison),
-        Some((status, None)) => {
+        Some((status, _, _)) if status == "running" => Delete::Running,
+        Some((_, Some(comparison), _)) => Delete::InComparison(comparison),
+        Some((status, None, priority)) => {
             sqlx::query("DELETE FROM runs WHERE id = ?")
                 .bind(id)
                 .execute(&mut *tx)
                 .await?;
             Delete::Deleted {
                 was_queued: status == "queued",
+                sweep: priority > 0,
             }
         }
     };
@@ -294,6 +315,25 @@ pub async fn count_status(pool: &SqlitePool, status: &str) -> sqlx::Result<i64> 
     sqlx::query_scalar("SELECT COUNT(*) FROM runs WHERE status = ?")
         .bind(status)
         .fetch_one(pool)
+        .await
+}
+
+/// Queued runs: (interactive, of sweeps).
+pub async fn count_queued(pool: &SqlitePool) -> sqlx::Result<(i64, i64)> {
+    sqlx::query_as(
+        "SELECT COALESCE(SUM(priority = 0), 0), COALESCE(SUM(priority > 0), 0) \
+         FROM runs WHERE status = 'queued'",
+    )
+    .fetch_one(pool)
+    .await
+}
+
+/// What a done run's series needs to be recomputed when it was not stored: whether it
+/// was stored, and the stored request.
+pub async fn series_source(pool: &SqlitePool, seq: i64) -> sqlx::Result<Option<(bool, String)>> {
+    sqlx::query_as("SELECT store_series, request FROM runs WHERE seq = ?")
+        .bind(seq)
+        .fetch_optional(pool)
         .await
 }
 

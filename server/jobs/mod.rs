@@ -33,9 +33,16 @@ pub enum EventKind {
     Queued,
 }
 
+/// Most queued sweep runs at once (all sweeps together), by default.
+pub const DEFAULT_SWEEP_QUEUE_LIMIT: usize = 200_000;
+
 pub struct Queue {
     /// Runs with status `queued` (the bounded part).
     queued: AtomicUsize,
+    /// Queued runs of parameter sweeps, bounded apart (`sweep_limit`): a sweep never
+    /// fills the room interactive runs need.
+    sweep_queued: AtomicUsize,
+    pub sweep_limit: usize,
     /// Runs a worker of this process is executing.
     running: AtomicUsize,
     pub limit: usize,
@@ -58,6 +65,8 @@ impl Queue {
     pub fn new(limit: usize, workers: usize, queued_now: usize) -> Queue {
         Queue {
             queued: AtomicUsize::new(queued_now),
+            sweep_queued: AtomicUsize::new(0),
+            sweep_limit: DEFAULT_SWEEP_QUEUE_LIMIT,
             running: AtomicUsize::new(0),
             limit,
             workers,
@@ -123,9 +132,51 @@ impl Queue {
             });
     }
 
-    /// A worker took a queued run.
-    fn claimed(&self) {
-        self.release(1);
+    /// Sets the sweep runs' room and how many are queued now (at start).
+    pub fn with_sweeps(mut self, limit: usize, queued_now: usize) -> Queue {
+        self.sweep_limit = limit;
+        self.sweep_queued = AtomicUsize::new(queued_now);
+        self
+    }
+
+    pub fn sweep_queued(&self) -> usize {
+        self.sweep_queued.load(Ordering::SeqCst)
+    }
+
+    /// Makes room for a sweep's `n` runs, all or none; 429 when they do not fit.
+    pub fn reserve_sweep(&self, n: usize) -> Result<(), ApiError> {
+        self.sweep_queued
+            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |q| {
+                (q + n <= self.sweep_limit).then_some(q + n)
+            })
+            .map(|_| ())
+            .map_err(|_| ApiError::QueueFull {
+                limit: self.sweep_limit,
+                retry_after_s: self.retry_after_s(),
+            })
+    }
+
+    /// Gives back room of sweep runs.
+    pub fn release_sweep(&self, n: usize) {
+        let _ = self
+            .sweep_queued
+            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |q| {
+                Some(q.saturating_sub(n))
+            });
+    }
+
+    /// Gives back the room of one run, interactive or of a sweep.
+    pub fn release_run(&self, sweep: bool) {
+        if sweep {
+            self.release_sweep(1)
+        } else {
+            self.release(1)
+        }
+    }
+
+    /// A worker took a queued run (`sweep`: one of a sweep).
+    fn claimed(&self, sweep: bool) {
+        self.release_run(sweep);
         self.running.fetch_add(1, Ordering::SeqCst);
     }
 

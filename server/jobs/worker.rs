@@ -75,7 +75,7 @@ pub async fn try_execute_next(state: &AppState) -> anyhow::Result<Outcome> {
     else {
         return Ok(Outcome::Empty);
     };
-    state.queue.claimed();
+    state.queue.claimed(claimed.priority > 0);
     let queue = state.queue.clone();
     let _running = scopeguard(move || queue.finished());
     state.queue.publish(&claimed.id, EventKind::Running);
@@ -99,7 +99,8 @@ fn scopeguard(f: impl FnOnce()) -> impl Drop {
 struct Computed {
     summary: String,
     meta: String,
-    channels: Vec<series::Channel>,
+    /// None when the run keeps its summary only.
+    channels: Option<Vec<series::Channel>>,
     /// The series itself, to keep in memory once stored (the run a dashboard opens next).
     decoded: series::StoredSeries,
     /// Time on the simulation thread: simulate, summarise, encode the series.
@@ -137,6 +138,7 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
         watch.clone(),
     ));
     let span = tracing::Span::current();
+    let store_series = claimed.store_series;
     let computed = state
         .queue
         .sims
@@ -151,7 +153,8 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
             if watch.is_cancelled() {
                 return Ok(None);
             }
-            let channels = series::encode(&result.series);
+            // A sweep run that keeps its summary only spends no time encoding.
+            let channels = store_series.then(|| series::encode(&result.series));
             let summary = serde_json::to_string(&result.summary).expect("a summary serialises");
             let meta = json!({
                 "model": result.model,
@@ -196,7 +199,7 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
                 &c.summary,
                 &c.meta,
                 c.compute_s * 1e3,
-                &c.channels,
+                c.channels.as_deref(),
             )
             .await
             .context("storing a run's results")?;

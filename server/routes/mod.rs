@@ -13,6 +13,7 @@ pub mod experiments;
 pub mod figures;
 pub mod health;
 pub mod lru;
+pub mod param_sweeps;
 pub mod runs;
 pub mod scenarios;
 pub mod schemas;
@@ -124,6 +125,16 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(decisions::post_sizing))
         .routes(routes!(sweeps::create_sweep))
         .routes(routes!(sweeps::get_sweep))
+        .routes(routes!(
+            param_sweeps::create_param_sweep,
+            param_sweeps::list_param_sweeps
+        ))
+        .routes(routes!(
+            param_sweeps::get_param_sweep,
+            param_sweeps::delete_param_sweep
+        ))
+        .routes(routes!(param_sweeps::get_param_sweep_table))
+        .routes(routes!(param_sweeps::cancel_param_sweep))
         .routes(routes!(
             experiments::create_experiment,
             experiments::list_experiments
@@ -402,6 +413,36 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &AppState) -> Result<Self, Self::Rejection> {
+        let bytes = json_body(req, state).await?;
+        parse_json(&bytes).map(ApiJson)
+    }
+}
+
+/// [`ApiJson`], deserialised straight from the text rather than through a `Value`, so
+/// that objects keep the order their members were written in (a sweep's grid paths).
+pub struct ApiJsonOrdered<T>(pub T);
+
+impl<T: DeserializeOwned> FromRequest<AppState> for ApiJsonOrdered<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &AppState) -> Result<Self, Self::Rejection> {
+        let bytes = json_body(req, state).await?;
+        // Not JSON at all: the same 400 (line, column) as everywhere.
+        parse_json::<serde::de::IgnoredAny>(&bytes)?;
+        let mut de = serde_json::Deserializer::from_slice(&bytes);
+        serde_path_to_error::deserialize(&mut de)
+            .map(ApiJsonOrdered)
+            .map_err(|e| {
+                let path = e.path().to_string();
+                let path = if path == "." { String::new() } else { path };
+                ApiError::invalid(&path, e.inner().to_string())
+            })
+    }
+}
+
+/// The bytes of a JSON body: 415 unless `application/json`, 413 beyond the body limit.
+async fn json_body(req: Request, state: &AppState) -> Result<Bytes, ApiError> {
+    {
         if !is_json(req.headers()) {
             return Err(ApiError::UnsupportedMediaType {
                 message: "the body must be JSON with `Content-Type: application/json`".into(),
@@ -421,7 +462,7 @@ impl<T: DeserializeOwned> FromRequest<AppState> for ApiJson<T> {
                 }
             }
         })?;
-        parse_json(&bytes).map(ApiJson)
+        Ok(bytes)
     }
 }
 

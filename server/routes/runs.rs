@@ -387,10 +387,10 @@ pub async fn delete_run(
     Path(id): Path<String>,
 ) -> Result<StatusCode> {
     match runs::delete(&state.db.writer, &id).await? {
-        runs::Delete::Deleted { was_queued } => {
+        runs::Delete::Deleted { was_queued, sweep } => {
             forget_run(&state, &id);
             if was_queued {
-                state.queue.release(1);
+                state.queue.release_run(sweep);
             }
             Ok(StatusCode::NO_CONTENT)
         }
@@ -418,7 +418,7 @@ pub async fn cancel_run(
 ) -> Result<axum::Json<RunView>> {
     let outcome = runs::cancel(&state.db.writer, &id).await?;
     match &outcome {
-        runs::Cancel::WasQueued => state.queue.release(1),
+        runs::Cancel::WasQueued { sweep } => state.queue.release_run(*sweep),
         runs::Cancel::WasRunning => {
             // Stopped at its next sample (the dynamic model) if this process runs it.
             state.queue.interrupt(&id);
@@ -536,7 +536,7 @@ pub async fn get_series(
     let decoded_key = format!("run:{id}");
     let source = match super::decoded::get(&decoded_key) {
         Some(shared) => super::decoded::Source::Shared(shared),
-        None => super::decoded::Source::Raw(series::load_raw(&state.db.reader, seq).await?),
+        None => stored_or_recomputed(&state, seq, &decoded_key).await?,
     };
     let cache = window.is_none().then(|| state.series_cache.clone());
     if csv {
@@ -578,6 +578,35 @@ pub async fn get_series(
         cache.put(key, body.clone());
     }
     Ok(series_response(false, body))
+}
+
+/// A done run's series: its stored channels, or, for a sweep run that kept its summary
+/// only (`store_series: false`), the series recomputed from its stored request on a
+/// simulation thread (exact: a request always gives the same result) and kept decoded.
+async fn stored_or_recomputed(
+    state: &AppState,
+    seq: i64,
+    decoded_key: &str,
+) -> Result<super::decoded::Source> {
+    let Some((false, request)) = runs::series_source(&state.db.reader, seq).await? else {
+        return Ok(super::decoded::Source::Raw(
+            series::load_raw(&state.db.reader, seq).await?,
+        ));
+    };
+    let request: SimRequest =
+        serde_json::from_str(&request).map_err(|e| ApiError::Internal(e.into()))?;
+    let computed = state
+        .queue
+        .sims
+        .run(move || simulation::simulate(&request))
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))??;
+    let shared = std::sync::Arc::new(series::StoredSeries {
+        names: computed.series.column_names(),
+        columns: computed.series.into_columns(),
+    });
+    super::decoded::put(decoded_key.to_string(), shared.clone());
+    Ok(super::decoded::Source::Shared(shared))
 }
 
 /// The column whose peaks downsampling keeps: the total input power.
