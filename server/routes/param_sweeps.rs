@@ -480,10 +480,11 @@ pub fn expand(body: &CreateParamSweep) -> Result<Expanded> {
     let mut runs = Vec::with_capacity(n);
     for (k, (values, index)) in combos.into_iter().enumerate() {
         let mut doc = template.clone();
-        for (d, ((path, parts, source), value)) in paths.iter().zip(&values).enumerate() {
-            set_path(&mut doc, parts, value.clone()).map_err(|m| {
-                ApiError::invalid(&value_path(*source, path, index.get(d).copied()), m)
-            })?;
+        for ((path, parts, source), value) in paths.iter().zip(&values) {
+            // A path that does not fit the documents fails for every value alike: the
+            // path is named, not the value.
+            set_path(&mut doc, parts, value.clone())
+                .map_err(|m| ApiError::invalid(&source_path(*source, path), m))?;
         }
         let request: SimRequest = serde_path_to_error::deserialize(doc).map_err(|e| {
             let at = e.path().to_string();
