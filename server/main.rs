@@ -88,6 +88,16 @@ enum Command {
         /// The calibration request (JSON).
         file: PathBuf,
     },
+    /// Run a parameter sweep in this process and print its table as CSV (one row per
+    /// run: its index, status, the varied values, then the summary's fields); FILE is a
+    /// `POST /api/sweeps` body. Progress goes to stderr.
+    Sweep {
+        /// The sweep request (JSON).
+        file: PathBuf,
+        /// Simulation threads (default: the machine's cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// List the bundled scenarios.
     Scenarios,
     /// Paper B's fuzzy driving-mode decision for four inputs in [0, 1] (MODEL.md 8).
@@ -207,6 +217,97 @@ fn calibrate(file: &std::path::Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
+    use omnisim::routes::param_sweeps::{
+        CreateParamSweep, TableInput, build_table, expand, table_csv,
+    };
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let text =
+        std::fs::read_to_string(file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    // Straight from the text: the grid's paths keep their order.
+    let mut de = serde_json::Deserializer::from_str(&text);
+    let body: CreateParamSweep = serde_path_to_error::deserialize(&mut de)
+        .map_err(|e| anyhow::anyhow!("{}: {}: {}", file.display(), e.path(), e.inner()))?;
+    let expanded = expand(&body).map_err(|e| {
+        let path = e.to_object().details["path"]
+            .as_str()
+            .unwrap_or("")
+            .to_string();
+        anyhow::anyhow!("{} (at `{path}`): {e}", file.display())
+    })?;
+    let n = expanded.runs.len();
+    let threads = threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
+        .clamp(1, 256);
+    eprintln!("{n} runs on {threads} threads");
+    let next = AtomicUsize::new(0);
+    let finished = AtomicUsize::new(0);
+    let started = std::time::Instant::now();
+    let mut results: Vec<Option<Result<String, String>>> = (0..n).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, Ordering::SeqCst);
+                        if k >= n {
+                            return mine;
+                        }
+                        let outcome = simulation::simulate(&expanded.runs[k].1)
+                            .map_err(|e| e.to_string())
+                            .and_then(|r| {
+                                serde_json::to_string(&r.summary).map_err(|e| e.to_string())
+                            });
+                        mine.push((k, outcome));
+                        let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
+                        if done == n || done % (n / 100).max(1) == 0 {
+                            eprintln!("{done}/{n} runs ({:.1} s)", started.elapsed().as_secs_f64());
+                        }
+                    }
+                })
+            })
+            .collect();
+        for worker in workers {
+            for (k, outcome) in worker.join().expect("a sweep thread") {
+                results[k] = Some(outcome);
+            }
+        }
+    });
+    let ids: Vec<String> = (0..n).map(|k| k.to_string()).collect();
+    let mut failed = 0;
+    let inputs: Vec<TableInput<'_>> = results
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let (status, summary) = match r {
+                Some(Ok(s)) => ("done", Some(s.as_str())),
+                Some(Err(e)) => {
+                    failed += 1;
+                    eprintln!("run {k} failed: {e}");
+                    ("failed", None)
+                }
+                None => ("failed", None),
+            };
+            TableInput {
+                run_id: &ids[k],
+                status,
+                values: expanded.runs[k].0.clone(),
+                summary,
+            }
+        })
+        .collect();
+    let table = build_table(&expanded.paths, &inputs);
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(table_csv(&table).as_bytes())?;
+    out.flush()?;
+    if failed > 0 {
+        anyhow::bail!("{failed} of {n} runs failed");
+    }
+    Ok(())
+}
+
 fn load_scenario(arg: &str) -> anyhow::Result<Scenario> {
     let path = std::path::Path::new(arg);
     if path.is_file() {
@@ -249,6 +350,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }),
         Command::Calibrate { file } => calibrate(&file),
+        Command::Sweep { file, threads } => sweep(&file, threads),
         Command::Scenarios => {
             for s in scenarios::all() {
                 emit(format_args!("{:40} {}", s.name, s.title))?;

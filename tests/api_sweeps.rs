@@ -672,3 +672,70 @@ async fn a_sweep_survives_a_kill_9_and_finishes_after_the_restart() {
     );
     pool.close().await;
 }
+
+/// `omnisim sweep FILE` runs the sweep in its own process and prints the table the
+/// server gives for the same request (but for the run ids: the CLI numbers its runs).
+#[tokio::test]
+async fn the_cli_prints_the_table_the_server_gives() {
+    let text = r#"{"base": {"scenario": "paperC-omni-square", "sample_hz": 100},
+                   "grid": {"supply_v": [12, 24], "robot.mass_kg": [20, 25, 30]}}"#;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("sweep.json");
+    std::fs::write(&file, text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnisim"))
+        .arg("sweep")
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cli = String::from_utf8(out.stdout).unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("6/6 runs"));
+
+    let app = spawn_app();
+    let answer = app.post_raw("/api/sweeps", "application/json", text).await;
+    assert_eq!(answer.status, 202, "{}", answer.text);
+    let id = answer.json()["id"].as_str().unwrap().to_string();
+    wait_sweep(&app, &id, Duration::from_secs(120)).await;
+    let server = app
+        .get(&format!("/api/sweeps/{id}/table?format=csv"))
+        .await
+        .text;
+    let without_ids = |t: &str| -> Vec<String> {
+        t.lines()
+            .map(|l| l.split_once(',').unwrap().1.to_string())
+            .collect()
+    };
+    assert_eq!(without_ids(&cli), without_ids(&server));
+    assert!(
+        cli.starts_with("run_id,status,supply_v,robot.mass_kg,"),
+        "{cli}"
+    );
+    assert_eq!(
+        cli.lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .take(4)
+            .collect::<Vec<_>>(),
+        ["0", "done", "12", "20"]
+    );
+
+    // A bad sweep: the path on stderr, a failing exit, nothing on stdout.
+    std::fs::write(
+        &file,
+        r#"{"base": {"scenario": "paperC-omni-square"}, "grid": {"robot.mass_kg": [20, -1]}}"#,
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnisim"))
+        .arg("sweep")
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(out.stdout.is_empty());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("grid.robot.mass_kg[1]"));
+}
