@@ -21,4 +21,5 @@ ALTER TABLE runs ADD COLUMN sweep_values TEXT;
 ALTER TABLE runs ADD COLUMN store_series INTEGER NOT NULL DEFAULT 1;
 
 CREATE INDEX runs_queue ON runs (status, priority, seq);
-CREATE INDEX runs_by_sweep ON runs (sweep_id, seq);
+-- Covering for a sweep's counts by status (polled while it runs): no table lookups.
+CREATE INDEX runs_by_sweep ON runs (sweep_id, status);

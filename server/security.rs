@@ -378,6 +378,7 @@ pub fn stores(method: &axum::http::Method, path: &str) -> bool {
                 | "/api/validations"
                 | "/api/comparisons"
                 | "/api/voltage-sweeps"
+                | "/api/sweeps"
                 | "/api/mode-plans"
         )
 }

@@ -550,6 +550,25 @@ async fn summaries_only_runs_recompute_their_series_exactly_on_demand() {
         };
         assert_eq!(strip(&recomputed.text), strip(&stored.text), "{query}");
     }
+    // Its figures and cost too: the same as the stored run's.
+    let sweep_run = row["run_id"].as_str().unwrap();
+    for name in ["power", "currents"] {
+        let a = app
+            .get(&format!("/api/runs/{sweep_run}/figures/{name}"))
+            .await;
+        let b = app.get(&format!("/api/runs/{again}/figures/{name}")).await;
+        assert_eq!(a.status, 200, "{}", a.text);
+        assert_eq!(a.text.len(), b.text.len(), "{name}");
+        assert!(
+            a.text.contains("<path") || a.text.contains("<polyline"),
+            "{name} draws a line"
+        );
+    }
+    let cost = |id: &str| json!({"run_id": id, "weights": {"current": 1.0, "rotations": 0.5, "time": 2.0}, "form": "integral"});
+    let a = app.post_json("/api/cost", &cost(sweep_run)).await;
+    let b = app.post_json("/api/cost", &cost(&again)).await;
+    assert_eq!(a.status, 200, "{}", a.text);
+    assert_eq!(a.json()["value"], b.json()["value"]);
     assert_eq!(raw_summary(&done), {
         #[derive(serde::Deserialize)]
         struct S {

@@ -204,10 +204,13 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
             .await
             .context("storing a run's results")?;
             if stored {
-                // Its series can be served without looking the run up again.
-                if state
-                    .series_cache
-                    .remember_done(&claimed.id, claimed.seq, epoch)
+                // Its series can be served without looking the run up again (a sweep run
+                // that keeps its summary only is not kept: 10 000 of them would only churn
+                // the cache).
+                if store_series
+                    && state
+                        .series_cache
+                        .remember_done(&claimed.id, claimed.seq, epoch)
                 {
                     let key = format!("run:{}", claimed.id);
                     crate::routes::decoded::put_recent(key, std::sync::Arc::new(c.decoded));

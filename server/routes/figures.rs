@@ -376,7 +376,7 @@ pub async fn get_run_figure(
     }
     let key = request.cache_key("run", &id, &name);
     let body = cached(key, async {
-        let raw = series::load_raw(&state.db.reader, run.seq).await?;
+        let raw = super::runs::load_raw_or_recomputed(&state, run.seq).await?;
         let title = run_title(&run);
         let names = motor_names(&run);
         let (format, size, window) = (request.format, request.size, request.window);

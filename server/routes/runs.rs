@@ -609,6 +609,30 @@ async fn stored_or_recomputed(
     Ok(super::decoded::Source::Shared(shared))
 }
 
+/// A done run's stored channels, as `series::load_raw` reads them; for a run that kept
+/// its summary only, the channels of its series recomputed from the stored request
+/// (figures and cost read these).
+pub async fn load_raw_or_recomputed(
+    state: &AppState,
+    seq: i64,
+) -> Result<Vec<(String, String, i64, Vec<u8>)>> {
+    let Some((false, request)) = runs::series_source(&state.db.reader, seq).await? else {
+        return Ok(series::load_raw(&state.db.reader, seq).await?);
+    };
+    let request: SimRequest =
+        serde_json::from_str(&request).map_err(|e| ApiError::Internal(e.into()))?;
+    let channels = state
+        .queue
+        .sims
+        .run(move || simulation::simulate(&request).map(|r| series::encode(&r.series)))
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))??;
+    Ok(channels
+        .into_iter()
+        .map(|c| (c.name, series::CODEC.to_string(), c.samples as i64, c.data))
+        .collect())
+}
+
 /// The column whose peaks downsampling keeps: the total input power.
 fn power_column(names: &[String]) -> usize {
     names.iter().position(|n| n == "p_w").unwrap_or(0)
