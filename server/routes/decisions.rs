@@ -86,7 +86,7 @@ pub async fn load_done_series(state: &AppState, run_id: &str, path: &str) -> Res
             details: json!({ "path": path, "id": run_id, "status": row.status }),
         });
     }
-    let raw = super::runs::load_raw_or_recomputed(&state, row.seq).await?;
+    let raw = super::runs::load_raw_or_recomputed(state, row.seq).await?;
     let stored = state
         .queue
         .sims
