@@ -177,6 +177,10 @@ async fn a_random_sample_stays_in_its_ranges_and_the_same_seed_gives_the_same_va
     // Spread over the range, not stuck: both halves of each range are drawn.
     assert!(va.iter().any(|(m, _)| *m < 25.0) && va.iter().any(|(m, _)| *m > 25.0));
     assert!(va.iter().any(|(_, u)| *u < 12.0) && va.iter().any(|(_, u)| *u > 12.0));
+    // Health counts them apart from the interactive queue.
+    let health = app.get("/api/health").await.json();
+    assert_eq!(health["queue"]["sweep_queued"], 120, "{health}");
+    assert_eq!(health["queue"]["queued"], 0, "{health}");
     // The queued runs carry the values.
     let sweep = app.get(&format!("/api/sweeps/{a}")).await.json();
     let first = &sweep["rows"][0];
@@ -389,6 +393,11 @@ async fn cancel_stops_a_sweep_and_delete_removes_it_with_its_runs() {
     assert_eq!(sweep["status"], "cancelled");
     assert_eq!(sweep["cancelled"], n as i64);
     assert_eq!(sweep["queued"], 0);
+    // Their room in the queue is given back.
+    assert_eq!(
+        app.get("/api/health").await.json()["queue"]["sweep_queued"],
+        0
+    );
     let sweep = app.get(&format!("/api/sweeps/{id}")).await.json();
     for row in sweep["rows"].as_array().unwrap() {
         assert_eq!(row["status"], "cancelled");

@@ -19,10 +19,15 @@ pub struct Health {
 
 #[derive(Serialize, ToSchema)]
 pub struct QueueHealth {
+    /// Interactive runs waiting (bounded by `limit`).
     pub queued: usize,
     pub running: usize,
     pub workers: usize,
     pub limit: usize,
+    /// Runs of parameter sweeps waiting (claimed after every interactive run; bounded
+    /// apart by `sweep_limit`).
+    pub sweep_queued: usize,
+    pub sweep_limit: usize,
 }
 
 /// Health of the service.
@@ -46,6 +51,8 @@ pub async fn health(State(state): State<AppState>) -> (StatusCode, Json<Health>)
                 running: state.queue.running(),
                 workers: state.queue.workers,
                 limit: state.queue.limit,
+                sweep_queued: state.queue.sweep_queued(),
+                sweep_limit: state.queue.sweep_limit,
             },
         }),
     )
