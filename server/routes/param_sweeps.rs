@@ -415,6 +415,12 @@ fn prefix_error(e: ApiError, prefix: &str) -> ApiError {
 /// random range) that made it invalid, or at `base.…` when the error is elsewhere, with
 /// the run's index and values in `details`.
 pub fn expand(body: &CreateParamSweep) -> Result<Expanded> {
+    expand_until(body, &|| false).map(|e| e.expect("an expansion nobody stops"))
+}
+
+/// [`expand`], checking `stop` between runs: None once it says to stop (the client went
+/// away, or the job's time budget is spent).
+pub fn expand_until(body: &CreateParamSweep, stop: &dyn Fn() -> bool) -> Result<Option<Expanded>> {
     let n = planned_runs(body)?;
     super::runs::check_label(body.label.as_deref(), "label")?;
     let paths = varied_paths(body)?;
@@ -479,6 +485,9 @@ pub fn expand(body: &CreateParamSweep) -> Result<Expanded> {
     };
     let mut runs = Vec::with_capacity(n);
     for (k, (values, index)) in combos.into_iter().enumerate() {
+        if k % 256 == 0 && stop() {
+            return Ok(None);
+        }
         let mut doc = template.clone();
         for ((path, parts, source), value) in paths.iter().zip(&values) {
             // A path that does not fit the documents fails for every value alike: the
@@ -499,14 +508,14 @@ pub fn expand(body: &CreateParamSweep) -> Result<Expanded> {
         super::runs::validate(&request).map_err(|e| run_error(e, &paths, &index, k, &values))?;
         runs.push((values, request));
     }
-    Ok(Expanded {
+    Ok(Some(Expanded {
         paths: paths.into_iter().map(|(p, _, _)| p).collect(),
         runs,
         scenario: base.scenario,
         label: body.label.clone().or(base.label),
         store_series: body.store_series.unwrap_or(false),
         seed: body.random.as_ref().map(|r| r.seed.unwrap_or(0)),
-    })
+    }))
 }
 
 /// `grid.robot.mass_kg[2]` (a grid value) or `random.ranges.robot.mass_kg`.
@@ -603,59 +612,64 @@ pub async fn create_param_sweep(
         "label": body.label,
     }))
     .map_err(|e| ApiError::Internal(e.into()))?;
-    // Expanding and checking up to 100 000 requests is long work: on the long-work
-    // thread, within the job budget, stopped if the client goes away.
+    // Expanding, checking and serialising up to 100 000 requests is long work: on the
+    // long-work thread, within the job budget, stopped if the client goes away.
     let budget = state.config.job_time_limit();
-    let expanded = state
+    let prepared = state
         .queue
         .heavy
-        .run_budgeted(budget, move |watch| {
-            if watch.is_cancelled() {
-                return None;
-            }
-            Some(expand(&body))
+        .run_budgeted(budget, move |watch| -> Result<Option<Prepared>> {
+            let Some(expanded) = expand_until(&body, &|| watch.is_cancelled())? else {
+                return Ok(None);
+            };
+            let serialised = |e: serde_json::Error| ApiError::Internal(e.into());
+            let new_runs = expanded
+                .runs
+                .iter()
+                .map(|(values, request)| {
+                    Ok(sweeps::NewSweepRun {
+                        id: uuid::Uuid::now_v7().to_string(),
+                        label: expanded.label.clone(),
+                        scenario: expanded.scenario.clone(),
+                        request: serde_json::to_string(&StoredRequest {
+                            scenario: expanded.scenario.as_deref(),
+                            label: expanded.label.as_deref(),
+                            sim: request,
+                        })
+                        .map_err(serialised)?,
+                        values: serde_json::to_string(values).map_err(serialised)?,
+                    })
+                })
+                .collect::<Result<Vec<_>>>()?;
+            Ok(Some(Prepared {
+                paths: serde_json::to_string(&expanded.paths).map_err(serialised)?,
+                label: expanded.label,
+                store_series: expanded.store_series,
+                new_runs,
+            }))
         })
         .await
         .map_err(|e| ApiError::Internal(e.into()))?;
-    let expanded = match expanded {
-        Budgeted::Done(Some(e)) => e?,
-        Budgeted::Done(None) | Budgeted::OverBudget => {
+    let prepared = match prepared {
+        Budgeted::Done(Ok(Some(p))) => p,
+        Budgeted::Done(Err(e)) => return Err(e),
+        Budgeted::Done(Ok(None)) | Budgeted::OverBudget => {
             return Err(ApiError::over_budget("sweep expansion", budget));
         }
     };
-    debug_assert_eq!(expanded.runs.len(), n);
+    debug_assert_eq!(prepared.new_runs.len(), n);
     let id = uuid::Uuid::now_v7().to_string();
-    let new_runs = expanded
-        .runs
-        .iter()
-        .map(|(values, request)| {
-            let stored = serde_json::to_string(&StoredRequest {
-                scenario: expanded.scenario.as_deref(),
-                label: expanded.label.as_deref(),
-                sim: request,
-            })?;
-            Ok(sweeps::NewSweepRun {
-                id: uuid::Uuid::now_v7().to_string(),
-                label: expanded.label.clone(),
-                scenario: expanded.scenario.clone(),
-                request: stored,
-                values: serde_json::to_string(values)?,
-            })
-        })
-        .collect::<std::result::Result<Vec<_>, serde_json::Error>>()
-        .map_err(|e| ApiError::Internal(e.into()))?;
-    let paths = serde_json::to_string(&expanded.paths).map_err(|e| ApiError::Internal(e.into()))?;
     state.queue.reserve_sweep(n)?;
     let stored = sweeps::insert(
         &state.db.writer,
         &sweeps::NewSweep {
             id: &id,
-            label: expanded.label.as_deref(),
+            label: prepared.label.as_deref(),
             request: &request_text,
-            paths: &paths,
-            store_series: expanded.store_series,
+            paths: &prepared.paths,
+            store_series: prepared.store_series,
         },
-        &new_runs,
+        &prepared.new_runs,
     )
     .await;
     if let Err(e) = stored {
@@ -673,6 +687,14 @@ pub async fn create_param_sweep(
         }),
     )
         .into_response())
+}
+
+/// A sweep ready to store: its runs serialised as the queue keeps them.
+struct Prepared {
+    paths: String,
+    label: Option<String>,
+    store_series: bool,
+    new_runs: Vec<sweeps::NewSweepRun>,
 }
 
 /// An ordered map as a JSON object (serde_json's map would sort it: the order is kept in
@@ -797,7 +819,8 @@ async fn view(state: &AppState, row: sweeps::SweepRow, with_rows: bool) -> Resul
     } else {
         None
     };
-    let total = counts.total().max(row.runs);
+    // Runs deleted one by one no longer count.
+    let total = counts.total();
     Ok(SweepView {
         status: status_of(&counts, row.cancelled_at.is_some()).into(),
         progress: if total > 0 {
