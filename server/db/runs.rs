@@ -154,29 +154,39 @@ pub async fn finish_done(
     compute_ms: f64,
     channels: Option<&[Channel]>,
 ) -> sqlx::Result<bool> {
+    const DONE: &str = "UPDATE runs SET status = 'done', progress = 1, finished_at = ?, summary = ?, \
+                        result_meta = ?, compute_ms = ? WHERE seq = ? AND status = 'running'";
+    // Summary only (a sweep run with `store_series: false`): one statement, no
+    // transaction around it (one round trip to the writer instead of three).
+    let Some(channels) = channels else {
+        let updated = sqlx::query(DONE)
+            .bind(now())
+            .bind(summary)
+            .bind(meta)
+            .bind(compute_ms)
+            .bind(seq)
+            .execute(pool)
+            .await?
+            .rows_affected();
+        return Ok(updated == 1);
+    };
     let mut tx = pool.begin().await?;
-    let updated = sqlx::query(
-        "UPDATE runs SET status = 'done', progress = 1, finished_at = ?, summary = ?, result_meta = ?, \
-         compute_ms = ? WHERE seq = ? AND status = 'running'",
-    )
-    .bind(now())
-    .bind(summary)
-    .bind(meta)
-    .bind(compute_ms)
-    .bind(seq)
-    .execute(&mut *tx)
-    .await?
-    .rows_affected();
+    let updated = sqlx::query(DONE)
+        .bind(now())
+        .bind(summary)
+        .bind(meta)
+        .bind(compute_ms)
+        .bind(seq)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
     if updated == 0 {
         tx.rollback().await?;
         return Ok(false);
     }
     // No earlier attempt can have left series: they are stored in the same transaction
     // that marks the run done, and a done run is never claimed again.
-    // None: a sweep run that keeps its summary only (its series is recomputed on demand).
-    if let Some(channels) = channels {
-        series::insert(&mut tx, seq, channels).await?;
-    }
+    series::insert(&mut tx, seq, channels).await?;
     tx.commit().await?;
     Ok(true)
 }
