@@ -216,6 +216,8 @@ fn route_modules_import_no_other_route_module_but_the_listed_remainder() {
         ("runs", "experiments"),
         // A comparison's rows are runs: the request as stored, the same checks.
         ("comparisons", "runs"),
+        // A sweep's runs are runs: the base request resolved and checked as one.
+        ("param_sweeps", "runs"),
         // The validation figures draw the aligned series a validation computes.
         ("figures", "validations"),
         // A validation reads a log's stored column roles.

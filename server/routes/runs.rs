@@ -27,6 +27,7 @@ use crate::series::csv::{self as csvbody, Rows};
 use crate::series::decoded::Source;
 use crate::series::downsample;
 use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
+use crate::series::stored::stored_or_recomputed;
 use crate::series::window::Window;
 use crate::simulation::{self, ModelKind, SimRequest};
 use crate::state::AppState;
@@ -358,10 +359,10 @@ pub async fn delete_run(
     Path(id): Path<String>,
 ) -> Result<StatusCode> {
     match runs::delete(&state.db.writer, &id).await? {
-        runs::Delete::Deleted { was_queued } => {
+        runs::Delete::Deleted { was_queued, sweep } => {
             state.forget_run(&id);
             if was_queued {
-                state.queue.release(1);
+                state.queue.release_run(sweep);
             }
             Ok(StatusCode::NO_CONTENT)
         }
@@ -389,7 +390,7 @@ pub async fn cancel_run(
 ) -> Result<axum::Json<RunView>> {
     let outcome = runs::cancel(&state.db.writer, &id).await?;
     match &outcome {
-        runs::Cancel::WasQueued => state.queue.release(1),
+        runs::Cancel::WasQueued { sweep } => state.queue.release_run(*sweep),
         runs::Cancel::WasRunning => {
             // Stopped at its next sample (the dynamic model) if this process runs it.
             state.queue.interrupt(&id);
@@ -494,7 +495,7 @@ pub async fn get_series(
     let kept = state.decoded.clone();
     let source = match kept.get(&decoded_key) {
         Some(shared) => Source::Shared(shared),
-        None => Source::Raw(series::load_raw(&state.db.reader, seq).await?),
+        None => stored_or_recomputed(&state, seq, &decoded_key).await?,
     };
     let cache = window.is_none().then(|| state.series_cache.clone());
     if csv {

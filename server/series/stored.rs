@@ -9,6 +9,8 @@ use crate::db::runs;
 use crate::db::series::{self, StoredSeries};
 use crate::error::{ApiError, Result};
 use crate::model::series::Series;
+use crate::series::decoded::Source;
+use crate::simulation::{self, SimRequest};
 use crate::state::AppState;
 
 /// The stored name of a kept column: `col:` and its header.
@@ -91,7 +93,7 @@ pub async fn load_done_series(state: &AppState, run_id: &str, path: &str) -> Res
             details: json!({ "path": path, "id": run_id, "status": row.status }),
         });
     }
-    let raw = series::load_raw(&state.db.reader, row.seq).await?;
+    let raw = load_raw_or_recomputed(state, row.seq).await?;
     let stored = state
         .queue
         .sims
@@ -100,4 +102,51 @@ pub async fn load_done_series(state: &AppState, run_id: &str, path: &str) -> Res
         .map_err(|e| ApiError::Internal(e.into()))?
         .map_err(ApiError::Internal)?;
     Ok(series_from_columns(&stored.names, stored.columns))
+}
+
+/// A done run's series: its stored channels, or, for a sweep run that kept its summary
+/// only (`store_series: false`), the series recomputed from its stored request on a
+/// simulation thread (exact: a request always gives the same result) and kept decoded.
+pub async fn stored_or_recomputed(state: &AppState, seq: i64, decoded_key: &str) -> Result<Source> {
+    let Some((false, request)) = runs::series_source(&state.db.reader, seq).await? else {
+        return Ok(Source::Raw(series::load_raw(&state.db.reader, seq).await?));
+    };
+    let request: SimRequest =
+        serde_json::from_str(&request).map_err(|e| ApiError::Internal(e.into()))?;
+    let computed = state
+        .queue
+        .sims
+        .run(move || simulation::simulate(&request))
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))??;
+    let shared = std::sync::Arc::new(series::StoredSeries {
+        names: computed.series.column_names(),
+        columns: computed.series.into_columns(),
+    });
+    state.decoded.put(decoded_key.to_string(), shared.clone());
+    Ok(Source::Shared(shared))
+}
+
+/// A done run's stored channels, as `series::load_raw` reads them; for a run that kept
+/// its summary only, the channels of its series recomputed from the stored request
+/// (figures and cost read these).
+pub async fn load_raw_or_recomputed(
+    state: &AppState,
+    seq: i64,
+) -> Result<Vec<(String, String, i64, Vec<u8>)>> {
+    let Some((false, request)) = runs::series_source(&state.db.reader, seq).await? else {
+        return Ok(series::load_raw(&state.db.reader, seq).await?);
+    };
+    let request: SimRequest =
+        serde_json::from_str(&request).map_err(|e| ApiError::Internal(e.into()))?;
+    let channels = state
+        .queue
+        .sims
+        .run(move || simulation::simulate(&request).map(|r| series::encode(&r.series)))
+        .await
+        .map_err(|e| ApiError::Internal(e.into()))??;
+    Ok(channels
+        .into_iter()
+        .map(|c| (c.name, series::CODEC.to_string(), c.samples as i64, c.data))
+        .collect())
 }
