@@ -172,6 +172,8 @@ impl ApiError {
             {
                 if let Some(rest) = message.strip_prefix(&format!("{path}: ")) {
                     *message = format!("{}: {rest}", join(&path));
+                } else if let Some(rest) = message.strip_prefix(&format!("{path} must ")) {
+                    *message = format!("{} must {rest}", join(&path));
                 }
                 details["path"] = Value::String(join(&path));
             }
@@ -273,6 +275,20 @@ impl ApiError {
 
 impl From<ModelError> for ApiError {
     fn from(e: ModelError) -> ApiError {
+        if let ModelError::Parse { path, message } = &e {
+            // serde's wording in plain words: "robot.mass_kg must be a number".
+            let plain = plain_serde_message(message);
+            let message = if plain.starts_with("must ") && !path.is_empty() {
+                format!("{path} {plain}")
+            } else {
+                format!("{path}: {plain}")
+            };
+            return ApiError::Invalid {
+                code: "invalid_document",
+                message,
+                details: json!({ "path": path, "errors": [{"path": path, "message": plain}] }),
+            };
+        }
         let (code, errors) = match &e {
             ModelError::Parse { path, message } => (
                 "invalid_document",
@@ -346,4 +362,54 @@ impl IntoResponse for ApiError {
         }
         response
     }
+}
+
+/// serde's wording of a wrong JSON type in plain words: `invalid type: string "twenty",
+/// expected f64` → `must be a number`; `unknown variant `x`, expected one of `a`, `b``
+/// → `must be one of a, b (not x)`. Anything else unchanged.
+pub fn plain_serde_message(inner: &str) -> String {
+    // serde_json's text errors end in " at line L column C": the page shows the path.
+    let original = inner;
+    let inner = match inner.rsplit_once(" at line ") {
+        Some((head, tail))
+            if tail
+                .split_once(" column ")
+                .is_some_and(|(l, c)| l.parse::<u64>().is_ok() && c.parse::<u64>().is_ok()) =>
+        {
+            head
+        }
+        _ => inner,
+    };
+    if let Some(rest) = inner.strip_prefix("invalid type: ")
+        && let Some((_, expected)) = rest.rsplit_once(", expected ")
+    {
+        let expected = expected.trim();
+        let number = ["f64", "f32", "a number", "a float", "an integer"].contains(&expected)
+            || ((expected.starts_with('u') || expected.starts_with('i'))
+                && expected[1..].parse::<u32>().is_ok());
+        let plain = if number {
+            "a number"
+        } else if expected == "a boolean" {
+            "true or false"
+        } else if expected.ends_with("string") || expected == "a character" {
+            "a text in quotes"
+        } else if expected == "a sequence" || expected.starts_with("an array") {
+            "a list"
+        } else if expected.starts_with("struct ") || expected == "a map" {
+            "an object"
+        } else {
+            return format!("must be {expected}");
+        };
+        return format!("must be {plain}");
+    }
+    if let Some(rest) = inner.strip_prefix("unknown variant ")
+        && let Some((given, expected)) = rest.split_once(", expected ")
+    {
+        let given = given.replace('`', "\"");
+        return match expected.strip_prefix("one of ") {
+            Some(choices) => format!("must be one of {} (not {given})", choices.replace('`', "")),
+            None => format!("must be {} (not {given})", expected.replace('`', "")),
+        };
+    }
+    original.to_string()
 }

@@ -64,6 +64,63 @@ async fn a_robot_field_of_the_wrong_type_is_422_at_its_json_path() {
     assert_eq!(answer.error_path(), "robot.mass_kg");
 }
 
+/// serde's wording (`invalid type: string "twenty", expected f64`) reaches nobody: the
+/// message says in plain words what the field must be, naming the field once; the entry
+/// of `details.errors` says it without the path (the page puts it next to the field).
+#[tokio::test]
+async fn a_wrong_type_is_said_in_plain_words() {
+    let app = spawn_app();
+    let cases = [
+        ("mass_kg", json!("twenty"), "must be a number"),
+        ("mass_kg", json!(null), "must be a number"),
+        ("mass_kg", json!(true), "must be a number"),
+        ("name", json!(12), "must be a text in quotes"),
+        ("size_m", json!(0.5), "must be an object"),
+        ("friction", json!(3), "must be an object"),
+    ];
+    for (field, value, plain) in cases {
+        let mut robot = inline_robot();
+        robot[field] = value.clone();
+        let answer = app
+            .post_json(
+                "/api/runs",
+                &json!({"robot": robot, "trajectory": square_trajectory()}),
+            )
+            .await;
+        assert_eq!(answer.status, 422, "{field}={value}: {}", answer.text);
+        assert_error_shape(&answer);
+        let path = format!("robot.{field}");
+        assert_eq!(answer.error_path(), path);
+        let error = &answer.json()["error"];
+        assert_eq!(
+            error["message"],
+            format!("{path} {plain}"),
+            "{field}={value}"
+        );
+        assert_eq!(error["details"]["errors"][0]["path"], path.as_str());
+        assert_eq!(error["details"]["errors"][0]["message"], plain);
+        assert!(!answer.text.contains("invalid type"), "{}", answer.text);
+    }
+    let answer = app
+        .post_json(
+            "/api/runs",
+            &json!({"scenario": "paperC-omni-square", "model": "magic"}),
+        )
+        .await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    let message = answer.json()["error"]["message"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert!(message.starts_with("model must be "), "{message}");
+    assert!(
+        message.contains("quasi_static")
+            && message.contains("dynamic")
+            && message.contains("(not \"magic\")"),
+        "{message}"
+    );
+}
+
 #[tokio::test]
 async fn a_bad_override_is_422_at_its_path() {
     let app = spawn_app();

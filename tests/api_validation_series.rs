@@ -207,6 +207,61 @@ async fn a_downsampled_or_csv_series_keeps_the_ends_the_peaks_and_the_numbers() 
     }
 }
 
+/// A zoom window (`from_s`, `to_s`, as on a run's series): exactly the full series' rows
+/// inside it, downsampled within it by `max_points`; a reversed window is a 400 at `from_s`.
+#[tokio::test]
+async fn a_zoom_window_gives_the_rows_inside_it() {
+    let app = spawn_app();
+    let (_, v) = validated(&app).await;
+    let id = v["id"].as_str().unwrap();
+    let full = app
+        .get(&format!("/api/validations/{id}/series"))
+        .await
+        .json();
+    let t_full = column(&full, "t_s");
+    let (lo, hi) = (t_full[0] + 1.0, t_full[0] + 2.5);
+    let answer = app
+        .get(&format!(
+            "/api/validations/{id}/series?from_s={lo}&to_s={hi}"
+        ))
+        .await;
+    assert_eq!(answer.status, 200, "{}", answer.text);
+    let zoom = answer.json();
+    let inside: Vec<usize> = (0..t_full.len())
+        .filter(|&k| t_full[k] >= lo && t_full[k] <= hi)
+        .collect();
+    assert!(inside.len() > 100, "{}", inside.len());
+    assert_eq!(zoom["samples"].as_u64().unwrap() as usize, inside.len());
+    assert_eq!(
+        zoom["total_samples"].as_u64().unwrap() as usize,
+        inside.len()
+    );
+    for name in full["columns"].as_array().unwrap() {
+        let name = name.as_str().unwrap();
+        let (a, b) = (column(&full, name), column(&zoom, name));
+        let expected: Vec<f64> = inside.iter().map(|&k| a[k]).collect();
+        assert_eq!(b, expected, "{name}");
+    }
+    let small = app
+        .get(&format!(
+            "/api/validations/{id}/series?from_s={lo}&to_s={hi}&max_points=50"
+        ))
+        .await
+        .json();
+    assert_eq!(small["downsampled"], true);
+    let t_small = column(&small, "t_s");
+    assert!(t_small.len() <= 50, "{}", t_small.len());
+    assert_eq!(t_small[0], t_full[inside[0]]);
+    assert_eq!(t_small[t_small.len() - 1], t_full[*inside.last().unwrap()]);
+    let reversed = app
+        .get(&format!(
+            "/api/validations/{id}/series?from_s={hi}&to_s={lo}"
+        ))
+        .await;
+    assert_eq!(reversed.status, 400, "{}", reversed.text);
+    assert_eq!(reversed.error_path(), "from_s");
+}
+
 #[tokio::test]
 async fn the_series_of_an_unknown_validation_or_of_a_deleted_run_is_not_found() {
     let app = spawn_app();

@@ -452,7 +452,16 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
-        ApiError::invalid(&path, e.inner().to_string())
+        let message = crate::error::plain_serde_message(&e.inner().to_string());
+        match message.strip_prefix("must ") {
+            // "robot.mass_kg must be a number"; the field's own entry says "must be a number".
+            Some(_) if !path.is_empty() => ApiError::Invalid {
+                code: "invalid_field",
+                details: json!({ "path": path, "errors": [{"path": path, "message": message}] }),
+                message: format!("{path} {message}"),
+            },
+            _ => ApiError::invalid(&path, message),
+        }
     })
 }
 

@@ -357,8 +357,13 @@ pub async fn get_validation(
 pub struct ValidationSeriesParams {
     /// `json` (default) or `csv`.
     pub format: Option<String>,
-    /// At most this many samples (at least the ends and every column's extremes).
+    /// At most this many samples (at least the ends and every column's extremes), within
+    /// the window when one is given.
     pub max_points: Option<usize>,
+    /// Only samples at t ≥ `from_s`, s (a zoom window, as on a run's series).
+    pub from_s: Option<f64>,
+    /// Only samples at t ≤ `to_s`, s.
+    pub to_s: Option<f64>,
 }
 
 /// The aligned series of a validation as JSON: columns by name, in `columns` order.
@@ -367,7 +372,7 @@ pub struct ValidationSeriesJson {
     pub validation_id: String,
     /// Samples in this answer.
     pub samples: usize,
-    /// Samples compared by the validation.
+    /// Samples compared by the validation (within the window, when one is given).
     pub total_samples: usize,
     pub downsampled: bool,
     /// Delay of the measurement behind the simulation, s.
@@ -473,6 +478,7 @@ pub async fn get_validation_series(
     let Query(params) =
         params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let csv = wants_csv(params.format.as_deref())?;
+    let window = super::figures::Window::from_query(params.from_s, params.to_s)?;
     let aligned = aligned_of(&state, &id).await?;
     let max_points = params.max_points;
     let body = state
@@ -483,8 +489,16 @@ pub async fn get_validation_series(
                 validation_id,
                 lag_s,
                 names,
-                columns,
+                mut columns,
             } = aligned;
+            // A zoom window: only its rows (by `t_s`, the first column), then downsampled.
+            if let Some(window) = window {
+                let rows = window.rows(&columns[0]);
+                for column in &mut columns {
+                    column.truncate(rows.end);
+                    column.drain(..rows.start);
+                }
+            }
             // Buckets keep the peaks of the measured total.
             let key = columns.len() - 2;
             series_body(names, columns, key, max_points, csv, |shape| {

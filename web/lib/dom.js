@@ -105,7 +105,7 @@ export function showFieldErrors(form, error) {
       continue;
     }
     const id = `field-error-${++errorIds}`;
-    const message = h('p', { class: 'field-error', id, role: 'alert', dataset: { path: entry.path } }, entry.message || error.message);
+    const message = h('p', { class: 'field-error', id, role: 'alert', dataset: { path: entry.path } }, fieldMessage(form, field, entry, error));
     field.setAttribute('aria-invalid', 'true');
     field.setAttribute('aria-describedby', id);
     (field.closest('.field') || field).after(message);
@@ -113,11 +113,38 @@ export function showFieldErrors(form, error) {
   }
   if (unplaced.length || placed === 0) {
     const text = unplaced.length
-      ? unplaced.map((e) => (e.path ? `${e.path}: ${e.message || error.message}` : e.message || error.message)).join(' · ')
+      ? unplaced.map((e) => withPath(e.path, e.message || error.message)).join(' · ')
       : error.message;
     form.prepend(h('div', { class: 'form-error', role: 'alert' }, text));
   }
   return placed;
+}
+
+/**
+ * A message that names its field once: `robot.mass_kg` + `must be a number` →
+ * `robot.mass_kg: must be a number`; one that already starts with its path (the API's
+ * top-level messages do) is left as it is.
+ */
+export function withPath(path, message) {
+  const text = String(message ?? '');
+  if (!path || text.startsWith(path)) return text;
+  return `${path}: ${text}`;
+}
+
+/**
+ * The text put next to a field: the entry's message without a repeated location (the
+ * field is right there), and a message with no subject (`must be a number`) given the
+ * field's label as one (`Mass must be a number`).
+ */
+function fieldMessage(form, field, entry, error) {
+  let text = String(entry.message || error.message || '');
+  const path = entry.path || '';
+  if (path && text.startsWith(path)) text = text.slice(path.length).replace(/^[:\s]+/, '');
+  if (/^must\b/.test(text)) {
+    const label = form.querySelector(`label[for="${CSS.escape(field.id || '')}"]`)?.textContent?.trim();
+    if (label) text = `${label} ${text}`;
+  }
+  return text;
 }
 
 /** A labelled form control: `h('input')` or a select, with its unit beside it. */

@@ -207,18 +207,24 @@ export default async function render(main, { query, signal }) {
     comparisonSet.hidden = state.kind !== 'comparison';
     comparisonSet.replaceChildren(h('legend', {}, 'Comparison'));
     if (state.kind !== 'comparison') return;
+    // A robot that cannot drive sideways (skid-steer) drives only `differential`: with
+    // modes checked that leave it out it has nothing to run, and the form does not offer it.
+    const drivable = (robot) => !(state.modes.size && !state.modes.has('differential') && !canDriveOmni(robot));
+    for (const s of scenarios) if (!drivable(s.robot)) state.robots.delete(s.name);
+    if (state.edited && !drivable(state.docs.robot)) state.includeEdited = false;
+    const onlyDifferential = h('span', { class: 'muted' }, ' — drives only differential: check that mode to compare it');
     const robots = h('fieldset', { class: 'robot-list', 'data-path': 'robots' }, h('legend', {}, 'Robots to compare (on the scenario\'s path; the first checked is the baseline)'),
-      scenarios.map((s) => h('label', { class: 'check' },
-        h('input', { type: 'checkbox', name: 'robots', value: s.name, checked: state.robots.has(s.name),
+      scenarios.map((s) => h('label', { class: 'check', dataset: { robot: s.name } },
+        h('input', { type: 'checkbox', name: 'robots', value: s.name, checked: state.robots.has(s.name), disabled: !drivable(s.robot),
           onchange: (e) => { if (e.target.checked) state.robots.add(s.name); else state.robots.delete(s.name); } }),
-        ` ${s.name}`, h('span', { class: 'muted' }, ` — ${s.robot?.name || ''}`))),
+        ` ${s.name}`, h('span', { class: 'muted' }, ` — ${s.robot?.name || ''}`), drivable(s.robot) ? null : onlyDifferential.cloneNode(true))),
       state.edited ? h('label', { class: 'check' },
-        h('input', { type: 'checkbox', name: 'robots-edited', checked: state.includeEdited, onchange: (e) => { state.includeEdited = e.target.checked; } }),
-        ' the edited robot above') : null);
+        h('input', { type: 'checkbox', name: 'robots-edited', checked: state.includeEdited, disabled: !drivable(state.docs.robot), onchange: (e) => { state.includeEdited = e.target.checked; } }),
+        ' the edited robot above', drivable(state.docs.robot) ? null : onlyDifferential.cloneNode(true)) : null);
     const modes = h('fieldset', { class: 'mode-list', 'data-path': 'modes' }, h('legend', {}, 'Driving modes'),
       ['omni', 'differential'].map((m) => h('label', { class: 'check' },
         h('input', { type: 'checkbox', name: 'modes', value: m, checked: state.modes.has(m),
-          onchange: (e) => { if (e.target.checked) state.modes.add(m); else state.modes.delete(m); } }), ` ${m}`)),
+          onchange: (e) => { if (e.target.checked) state.modes.add(m); else state.modes.delete(m); drawComparison(); comparisonSet.querySelector(`input[name="modes"][value="${m}"]`)?.focus(); } }), ` ${m}`)),
       h('p', { class: 'hint' }, 'None checked: the trajectory\'s mode (differential for robots that cannot drive omni). A robot runs only the modes it can drive.'));
     comparisonSet.append(h('div', { class: 'columns-2' }, robots, modes));
   }
@@ -340,4 +346,9 @@ export default async function render(main, { query, signal }) {
 
   await loadScenario(state.scenario);
   return () => { for (const close of closers) close(); };
+}
+
+/** Whether a robot document can drive omni mode (every layout but skid-steer can). */
+export function canDriveOmni(robot) {
+  return robot?.layout?.type !== 'skid_rect';
 }

@@ -36,7 +36,7 @@ export default async function render(main, { params, signal }) {
   }
   const closers = [];
   const plots = [];
-  const csv = h('a', { class: 'button', href: `${url}/series?format=csv`, download: `run-${id}.csv` }, 'Download the series (CSV)');
+  const csv = h('a', { class: 'button', href: `${url}/series?format=csv`, download: `run-${id}.csv`, hidden: run.status !== 'done' }, 'Download the series (CSV)');
   main.append(pageHeader(`Run ${shortId(id)}`,
     run.comparison_id ? h('a', { class: 'button', href: `#/comparisons/${run.comparison_id}` }, 'Its comparison') : null,
     h('a', { class: 'button', href: `#/new${run.scenario ? `?scenario=${encodeURIComponent(run.scenario)}` : ''}` }, 'New run'),

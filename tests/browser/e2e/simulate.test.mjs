@@ -130,7 +130,8 @@ test('an invalid field shows the API message next to that field, for runs and co
     assert.ok(expected, direct.text);
     const error = page.locator('.field-error[data-path="robot.mass_kg"]');
     await error.waitFor();
-    assert.equal(await error.textContent(), expected.message);
+    // The API's message, with the field's label as its subject (issue 15: plain words).
+    assert.equal(await error.textContent(), `mass ${expected.message}`);
     assert.equal(await mass.getAttribute('aria-invalid'), 'true');
     assert.equal(await mass.getAttribute('aria-describedby'), await error.getAttribute('id'));
     // It sits right after the field that holds the input.
@@ -153,7 +154,7 @@ test('an invalid field shows the API message next to that field, for runs and co
     assert.ok(expected, direct.text);
     const error = page.locator('.field-error').first();
     await error.waitFor();
-    assert.equal(await error.textContent(), expected.message);
+    assert.equal(await error.textContent(), `wheel radius ${expected.message}`);
     assert.equal(await radius.getAttribute('aria-invalid'), 'true');
     assert.equal(await radius.getAttribute('aria-describedby'), await error.getAttribute('id'));
     assert.equal(await radius.evaluate((input) => input.closest('.field').nextElementSibling?.id), await error.getAttribute('id'));

@@ -1,0 +1,192 @@
+// The dashboard as a lab tool (issue 15): a validation overlay zooms (its window comes
+// from the server, not an HTTP 400); the CSV download is offered only for a done run;
+// messages in plain words; pages at 420 px and 1440 px without page-wide scrolling.
+import assert from 'node:assert/strict';
+import { after, before, test } from 'node:test';
+import { api, launchBrowser, newPage, openPage, screenshot, startServer, waitFor } from '../harness.mjs';
+
+const OMNI = 'paperC-omni-square';
+let server;
+let browser;
+let doneRun;
+
+before(async () => {
+  server = await startServer();
+  browser = await launchBrowser();
+  const created = await api(server.base, 'POST', '/api/runs', { scenario: OMNI });
+  assert.equal(created.status, 202, created.text);
+  doneRun = created.json.id;
+  await waitFor(server.base, `/api/runs/${doneRun}`, (r) => r.status === 'done', 120_000);
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+/** A log of a run's own currents × 1.05 with a small ripple, as a plain CSV. */
+async function logOf(runId) {
+  const series = await api(server.base, 'GET', `/api/runs/${runId}/series?format=json`);
+  assert.equal(series.status, 200, series.text);
+  const d = series.json.data;
+  const lines = ['t_s,M1 [A],M2 [A],M3 [A],M4 [A]'];
+  for (let k = 0; k < d.t_s.length; k += 2) {
+    const cells = [d.t_s[k].toFixed(4)];
+    for (let m = 1; m <= 4; m++) cells.push((d[`i${m}`][k] * 1.05 + 0.01 * Math.sin(k / 5 + m)).toFixed(5));
+    lines.push(cells.join(','));
+  }
+  return `${lines.join('\n')}\n`;
+}
+
+async function validationOf(runId) {
+  const response = await fetch(`${server.base}/api/experiments?name=lab`, { method: 'POST', headers: { 'Content-Type': 'text/csv' }, body: await logOf(runId) });
+  const experiment = await response.json();
+  assert.equal(response.status, 201, JSON.stringify(experiment));
+  const v = await api(server.base, 'POST', '/api/validations', { run_id: runId, experiment_id: experiment.id });
+  assert.equal(v.status, 201, v.text);
+  return v.json;
+}
+
+/** No page-wide horizontal scroll at 420 px and 1440 px; a screenshot of each. */
+async function fitsBothWidths(page, name) {
+  for (const width of [420, 1440]) {
+    await page.setViewportSize({ width, height: 900 });
+    await page.waitForTimeout(150);
+    const { scroll, inner } = await page.evaluate(() => ({ scroll: document.scrollingElement.scrollWidth, inner: window.innerWidth }));
+    assert.ok(scroll <= inner, `${name} at ${width} px: scrollWidth ${scroll} > innerWidth ${inner}`);
+    await screenshot(page, `${name}-${width}`);
+  }
+  await page.setViewportSize({ width: 1280, height: 900 });
+}
+
+test('a validation overlay zooms to a window the server cuts, and Reset shows everything again', async () => {
+  const v = await validationOf(doneRun);
+  const page = await newPage(browser.context);
+  const windowed = [];
+  page.on('response', (r) => {
+    if (r.url().includes(`/api/validations/${v.id}/series`) && r.url().includes('from_s=')) windowed.push(r);
+  });
+  await openPage(page, server.base, `#/validations/${v.id}`);
+  const plot = page.locator('#overlay-M1');
+  await plot.locator('canvas').first().waitFor();
+  const full = await api(server.base, 'GET', `/api/validations/${v.id}/series?max_points=10`);
+  const t = full.json.data.t_s;
+  const [t0, t1] = [t[0], t[t.length - 1]];
+  await plot.getByRole('button', { name: 'Zoom in' }).click();
+  await page.waitForFunction(() => document.querySelector('#overlay-M1')?.dataset.from !== undefined);
+  const from = Number(await plot.getAttribute('data-from'));
+  const to = Number(await plot.getAttribute('data-to'));
+  // Zoom in halves the window about its centre.
+  assert.ok(Math.abs((to - from) - (t1 - t0) / 2) < 1e-6 * (t1 - t0), `${from}..${to} of ${t0}..${t1}`);
+  assert.ok(windowed.length >= 1, 'the zoom asked the server for a window');
+  assert.ok(windowed.every((r) => r.status() === 200), windowed.map((r) => `${r.status()} ${r.url()}`).join('\n'));
+  const body = await windowed[0].json();
+  assert.ok(body.data.t_s[0] >= from - 1e-6 && body.data.t_s.at(-1) <= to + 1e-6, 'the answer holds only the window');
+  const status = await plot.locator('.plot-status').textContent();
+  assert.doesNotMatch(status, /Could not load/);
+  // Drag-zoom on the canvas goes the same way.
+  const box = await plot.locator('.u-over').boundingBox();
+  await page.mouse.move(box.x + box.width * 0.3, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width * 0.6, box.y + box.height / 2, { steps: 5 });
+  await page.mouse.up();
+  await page.waitForFunction((f) => Number(document.querySelector('#overlay-M1').dataset.from) > f, from);
+  await plot.getByRole('button', { name: 'Reset' }).click();
+  await page.waitForFunction((a) => Number(document.querySelector('#overlay-M1').dataset.from) <= a, t0 + 1e-9);
+  assert.ok(Number(await plot.getAttribute('data-to')) >= t1 - 1e-9);
+  await fitsBothWidths(page, 'validation-result');
+  page.assertNoErrors();
+});
+
+test('the CSV download is offered for a done run only', async () => {
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/runs/${doneRun}`);
+  const csv = page.getByRole('link', { name: 'Download the series (CSV)' });
+  assert.equal(await csv.isVisible(), true, 'a done run offers its series');
+  const href = await csv.getAttribute('href');
+  assert.equal((await fetch(`${server.base}${href}`)).status, 200);
+  await fitsBothWidths(page, 'run-done');
+
+  // A dynamic run of 300 s of holding: running for long enough to be seen, then cancelled.
+  const trajectory = {
+    mode: 'omni', limits: { v_max_m_s: 0.5, a_max_m_s2: 1.0 },
+    segments: [{ type: 'line', dx_m: 0.5, dy_m: 0.0 }, { type: 'hold', duration_s: 300.0 }],
+  };
+  const { json: slow } = await api(server.base, 'POST', '/api/runs', { scenario: OMNI, trajectory, model: 'dynamic' });
+  await openPage(page, server.base, `#/runs/${slow.id}`);
+  const status = await page.locator('#run-status-badge').textContent();
+  assert.ok(['queued', 'running'].includes(status), status);
+  assert.equal(await page.locator('a[download]').count(), 1, 'the link exists, hidden');
+  assert.equal(await csv.isVisible(), false, `a ${status} run offers no series`);
+  assert.equal(await page.locator('a[download]').evaluate((a) => getComputedStyle(a).display), 'none');
+  await api(server.base, 'POST', `/api/runs/${slow.id}/cancel`);
+  await page.getByRole('alert').filter({ hasText: 'The run was cancelled' }).waitFor();
+  assert.equal(await csv.isVisible(), false, 'a cancelled run offers no series');
+  page.assertNoErrors();
+});
+
+test('every element with the hidden attribute is out of the layout on every page', async () => {
+  const page = await newPage(browser.context);
+  for (const hash of ['#/runs', '#/new', '#/validations', '#/calibrations', '#/decision', '#/experiments']) {
+    await openPage(page, server.base, hash);
+    const shown = await page.evaluate(() => [...document.querySelectorAll('[hidden]')]
+      .filter((el) => getComputedStyle(el).display !== 'none').map((el) => el.outerHTML.slice(0, 80)));
+    assert.deepEqual(shown, [], hash);
+  }
+  page.assertNoErrors();
+});
+
+test('a word in a number field says "mass must be a number", once, next to the field', async () => {
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/new');
+  await page.getByLabel('Edited below').check();
+  const mass = page.locator('input[data-path="robot.mass_kg"]');
+  await mass.fill('twenty');
+  const answered = page.waitForResponse((r) => r.url().endsWith('/api/runs') && r.request().method() === 'POST');
+  await page.getByRole('button', { name: 'Launch the run' }).click();
+  const response = await answered;
+  assert.equal(response.status(), 422);
+  const { error } = await response.json();
+  assert.equal(error.message, 'robot.mass_kg must be a number');
+  assert.equal(error.details.path, 'robot.mass_kg');
+  const shown = page.locator('.field-error[data-path="robot.mass_kg"]');
+  await shown.waitFor();
+  assert.equal(await shown.textContent(), 'mass must be a number');
+  assert.equal(await mass.getAttribute('aria-invalid'), 'true');
+  const text = await page.locator('#new-form').textContent();
+  assert.doesNotMatch(text, /invalid type|expected f64/);
+  assert.equal((text.match(/must be a number/g) || []).length, 1, 'said once');
+  await fitsBothWidths(page, 'new-run-plain-error');
+  page.assertNoErrors([/status of 422/]);
+});
+
+test('a skid-steer robot is not offered for an omni-only comparison, and runs differential when that mode is checked', async () => {
+  const SKID = 'paperB-differential-square';
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/new');
+  await page.getByLabel('Comparison (one path, several robots and modes)').check();
+  const skid = page.locator(`input[name="robots"][value="${SKID}"]`);
+  assert.equal(await page.locator('input[name="modes"][value="omni"]').isChecked(), true);
+  assert.equal(await page.locator('input[name="modes"][value="differential"]').isChecked(), false);
+  assert.equal(await skid.isDisabled(), true, 'omni only: the skid-steer robot cannot be picked');
+  assert.match(await page.locator(`label[data-robot="${SKID}"]`).textContent(), /drives only differential/);
+  // Holonomic robots stay on offer.
+  assert.equal(await page.locator(`input[name="robots"][value="${OMNI}"]`).isDisabled(), false);
+  await page.locator('input[name="modes"][value="differential"]').check();
+  assert.equal(await skid.isDisabled(), false);
+  await skid.check();
+  const answered = page.waitForResponse((r) => r.url().endsWith('/api/comparisons') && r.request().method() === 'POST');
+  await page.getByRole('button', { name: 'Launch the comparison' }).click();
+  const response = await answered;
+  assert.equal(response.status(), 202, await response.text());
+  const created = await response.json();
+  const c = await waitFor(server.base, `/api/comparisons/${created.id}`, (x) => !['queued', 'running'].includes(x.status), 120_000);
+  const skidRows = c.rows.filter((r) => r.architecture === 'differential' || r.robot.includes('differential') || r.robot.includes('skid'));
+  assert.ok(skidRows.length >= 1, JSON.stringify(c.rows));
+  assert.ok(skidRows.every((r) => r.mode === 'differential'), JSON.stringify(skidRows));
+  // Unchecking differential again takes the skid-steer robot out of the comparison.
+  await page.locator('input[name="modes"][value="differential"]').uncheck();
+  assert.equal(await skid.isChecked(), false);
+  assert.equal(await skid.isDisabled(), true);
+  page.assertNoErrors();
+});
