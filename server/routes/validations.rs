@@ -478,7 +478,7 @@ pub async fn get_validation_series(
     let Query(params) =
         params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let csv = wants_csv(params.format.as_deref())?;
-    let window = super::figures::Window::from_query(params.from_s, params.to_s)?;
+    let window = crate::series::window::Window::from_query(params.from_s, params.to_s)?;
     let aligned = aligned_of(&state, &id).await?;
     let max_points = params.max_points;
     let body = state
