@@ -68,6 +68,10 @@ pub fn router(state: AppState) -> Router {
         .fallback(web::fallback)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(Extension(openapi))
+        // gzip or br when the client asks (issue 15: light pages). The default predicate
+        // leaves out Server-Sent Events (text/event-stream stays unbuffered), images and
+        // bodies under 32 bytes; brotli at quality 4, so a streamed CSV stays streamed.
+        .layer(tower_http::compression::CompressionLayer::new())
         .layer(DefaultBodyLimit::max(state.config.body_limit))
         // Host, Origin, token, rate, quota: inside the request id and the trace, so a
         // refused request is logged with its id like any other.

@@ -454,6 +454,9 @@ pub struct SeriesParams {
     pub from_s: Option<f64>,
     /// Only samples at t ≤ `to_s`, s.
     pub to_s: Option<f64>,
+    /// Only these columns, comma separated (`t_s,p_w`), in the series' order; JSON only.
+    /// An unknown name is a 400 at `columns`.
+    pub columns: Option<String>,
 }
 
 /// A series as JSON: columns by name, in API.md order.
@@ -524,9 +527,22 @@ pub async fn get_series(
     };
     let max_points = params.max_points;
     let key = (seq, csv, max_points);
+    // Only some columns (the dashboard's energy curve needs `t_s` and `p_w`): JSON only,
+    // not cached, like a zoom window.
+    let only: Option<Vec<String>> = params.columns.as_deref().map(|list| {
+        list.split(',')
+            .map(|c| c.trim().to_string())
+            .filter(|c| !c.is_empty())
+            .collect()
+    });
+    if only.is_some() && csv {
+        return Err(ApiError::bad_query(
+            "columns",
+            "columns applies to format=json; a CSV answer has every column",
+        ));
+    }
     // Zoom windows vary with every request: they are not cached.
-    let cached = window
-        .is_none()
+    let cached = (window.is_none() && only.is_none())
         .then(|| state.series_cache.get(&key))
         .flatten();
     if let Some(answer) = cached {
@@ -541,7 +557,7 @@ pub async fn get_series(
         Some(shared) => Source::Shared(shared),
         None => Source::Raw(series::load_raw(&state.db.reader, seq).await?),
     };
-    let cache = window.is_none().then(|| state.series_cache.clone());
+    let cache = (window.is_none() && only.is_none()).then(|| state.series_cache.clone());
     if csv {
         // Decoded first, so that a corrupt series is a 500, not a cut-off answer; then
         // streamed as it is formatted.
@@ -564,7 +580,10 @@ pub async fn get_series(
     }
     let body = tokio::task::spawn_blocking(move || {
         let started = std::time::Instant::now();
-        let stored = source.series(&kept, decoded_key, window)?;
+        let mut stored = source.series(&kept, decoded_key, window)?;
+        if let Some(only) = &only {
+            stored = pick_columns(stored, only)?;
+        }
         let decoded = started.elapsed();
         let body = render_json(&id, stored, max_points);
         tracing::debug!(
@@ -581,6 +600,26 @@ pub async fn get_series(
         cache.put(key, body.clone());
     }
     Ok(series_response(false, body))
+}
+
+/// The named columns of a series, in its own order; 400 at `columns` for a name it lacks.
+fn pick_columns(stored: series::StoredSeries, only: &[String]) -> Result<series::StoredSeries> {
+    if let Some(missing) = only.iter().find(|c| !stored.names.contains(c)) {
+        return Err(ApiError::bad_query(
+            "columns",
+            format!(
+                "the series has no column `{missing}`; it has {}",
+                stored.names.join(", ")
+            ),
+        ));
+    }
+    let (names, columns) = stored
+        .names
+        .into_iter()
+        .zip(stored.columns)
+        .filter(|(name, _)| only.contains(name))
+        .unzip();
+    Ok(series::StoredSeries { names, columns })
 }
 
 /// The column whose peaks downsampling keeps: the total input power.

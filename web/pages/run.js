@@ -183,7 +183,9 @@ export default async function render(main, { params, signal }) {
           total = probe.total_samples ?? probe.samples;
         }
         if (total <= FULL_RESOLUTION_LIMIT) {
-          const body = await fetch(`${series}?format=json`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
+          // Only the two columns the curve needs, at full resolution (issue 15: a 10 s run's
+          // full 17-column series was 3.16 MB).
+          const body = await fetch(`${series}?format=json&columns=t_s,p_w`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
           const x = body.data.t_s;
           full = { x, e: Array.from(cumulativeIntegral(x, body.data.p_w)), total };
           note.textContent = `Integrated in the browser over all ${total.toLocaleString()} samples: ${formatQuantity(full.e[full.e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;

@@ -3,7 +3,7 @@
 // messages in plain words; pages at 420 px and 1440 px without page-wide scrolling.
 import assert from 'node:assert/strict';
 import { after, before, test } from 'node:test';
-import { api, launchBrowser, newPage, openPage, screenshot, startServer, waitFor } from '../harness.mjs';
+import { api, launchBrowser, newPage, openPage, recordPerf, screenshot, startServer, waitFor } from '../harness.mjs';
 
 const OMNI = 'paperC-omni-square';
 let server;
@@ -189,4 +189,52 @@ test('a skid-steer robot is not offered for an omni-only comparison, and runs di
   assert.equal(await skid.isChecked(), false);
   assert.equal(await skid.isDisabled(), true);
   page.assertNoErrors();
+});
+
+test('a 10 s run page transfers at most 400 kB (compressed, no full-resolution 17-column series), with its draw time recorded', async () => {
+  const run = (await api(server.base, 'GET', `/api/runs/${doneRun}`)).json;
+  assert.ok(run.summary.duration_s >= 9.9, `a 10 s run: ${run.summary.duration_s}`);
+  // A cold browser: nothing cached from the other tests.
+  const cold = await launchBrowser();
+  try {
+    const page = await newPage(cold.context);
+    const started = Date.now();
+    await page.goto(`${server.base}/#/runs/${doneRun}`);
+    for (const id of ['plot-currents', 'plot-power', 'plot-energy', 'plot-wheel-speeds', 'plot-torques']) {
+      await page.locator(`#${id} canvas`).first().waitFor({ timeout: 30_000 });
+    }
+    await page.locator('#energy-note').waitFor();
+    // Drawn: every plot has its canvas and the energy curve its note (ms since navigation).
+    const drawnMs = await page.evaluate(() => performance.now());
+    await page.locator('#run-path img, #run-path svg, #run-path .figure-note').first().waitFor({ timeout: 30_000 });
+    await page.waitForLoadState('networkidle');
+    const wallMs = Date.now() - started;
+    const m = await page.evaluate(() => {
+      const nav = performance.getEntriesByType('navigation')[0];
+      const resources = performance.getEntriesByType('resource');
+      const canvases = [...document.querySelectorAll('#run-plots canvas')].length;
+      return {
+        bytes: nav.transferSize + resources.reduce((a, r) => a + r.transferSize, 0),
+        decoded: nav.decodedBodySize + resources.reduce((a, r) => a + r.decodedBodySize, 0),
+        requests: resources.map((r) => ({ url: r.name.replace(location.origin, ''), transfer: r.transferSize, decoded: r.decodedBodySize, encoding: r.encodedBodySize < r.decodedBodySize, start: Math.round(r.startTime), wait: Math.round(r.responseStart - r.requestStart), dl: Math.round(r.responseEnd - r.responseStart) })),
+        canvases,
+      };
+    });
+    const series = m.requests.filter((r) => r.url.startsWith('/api/') && r.url.includes('/series?'));
+    for (const r of series) {
+      const q = new URL(r.url, 'http://x').searchParams;
+      assert.ok(q.has('max_points') || q.get('columns') === 't_s,p_w', `no full 17-column series: ${r.url}`);
+    }
+    const seriesUrls = series.map((r) => r.url);
+    assert.equal(new Set(seriesUrls).size, seriesUrls.length, `no window fetched twice: ${seriesUrls.join(' ')}`);
+    assert.ok(m.requests.filter((r) => r.decoded > 2000).every((r) => r.encoding || r.url.endsWith('.png')), `compressed: ${JSON.stringify(m.requests)}`);
+    recordPerf('run_page_10s', { transferred_bytes: m.bytes, decoded_bytes: m.decoded, requests: m.requests.length, drawn_ms: Math.round(drawnMs), wall_ms: wallMs, budget_bytes: 400_000, target_ms: 500 });
+    console.log(JSON.stringify(m.requests));
+    assert.ok(m.bytes <= 400_000, `a 10 s run page transferred ${m.bytes} bytes`);
+    // The energy curve still ends at the summary's energy (integrated over every sample).
+    assert.match(await page.locator('#energy-note').textContent(), /over all 10,001 samples/);
+    page.assertNoErrors();
+  } finally {
+    await cold.close();
+  }
 });

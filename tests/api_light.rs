@@ -1,0 +1,135 @@
+//! Light pages (issue 15): answers are gzip/br compressed when the client asks, and the
+//! decompressed bytes are the plain answer's; Server-Sent Events are not compressed
+//! (nothing buffers them); a run series gives only the `columns` asked for; dashboard
+//! files carry an ETag and answer 304 to `If-None-Match`.
+
+mod common;
+
+use common::*;
+use std::io::Read;
+
+async fn get_with(app: &TestApp, path: &str, headers: &[(&str, &str)]) -> RawAnswer {
+    let mut request = app.client.get(app.url(path));
+    for (k, v) in headers {
+        request = request.header(*k, *v);
+    }
+    let response = request.send().await.expect("GET");
+    RawAnswer {
+        status: response.status().as_u16(),
+        headers: response.headers().clone(),
+        body: response.bytes().await.expect("a body").to_vec(),
+    }
+}
+
+#[tokio::test]
+async fn a_series_is_gzip_compressed_on_request_and_decompresses_to_the_plain_answer() {
+    let app = spawn_app();
+    let id = app.done_scenario_run("paperC-omni-square", 1000.0).await;
+    let path = format!("/api/runs/{id}/series?format=json");
+    let plain = get_with(&app, &path, &[]).await;
+    assert_eq!(plain.status, 200);
+    assert!(plain.headers.get("content-encoding").is_none());
+    let zipped = get_with(&app, &path, &[("accept-encoding", "gzip")]).await;
+    assert_eq!(zipped.status, 200);
+    assert_eq!(zipped.headers["content-encoding"], "gzip");
+    assert!(
+        zipped.body.len() * 3 < plain.body.len(),
+        "{} vs {} bytes",
+        zipped.body.len(),
+        plain.body.len()
+    );
+    let mut unzipped = Vec::new();
+    flate2::read::GzDecoder::new(&zipped.body[..])
+        .read_to_end(&mut unzipped)
+        .unwrap();
+    assert_eq!(unzipped, plain.body);
+    // The streamed CSV too.
+    let csv = format!("/api/runs/{id}/series?format=csv");
+    let plain = get_with(&app, &csv, &[]).await;
+    let zipped = get_with(&app, &csv, &[("accept-encoding", "gzip")]).await;
+    assert_eq!(zipped.headers["content-encoding"], "gzip");
+    let mut unzipped = Vec::new();
+    flate2::read::GzDecoder::new(&zipped.body[..])
+        .read_to_end(&mut unzipped)
+        .unwrap();
+    assert_eq!(unzipped, plain.body);
+    let br = get_with(&app, &path, &[("accept-encoding", "br")]).await;
+    assert_eq!(br.headers["content-encoding"], "br");
+}
+
+#[tokio::test]
+async fn server_sent_events_are_not_compressed() {
+    let app = spawn_app();
+    let id = app.done_scenario_run("paperC-omni-square", 200.0).await;
+    let events = get_with(
+        &app,
+        &format!("/api/runs/{id}/events"),
+        &[("accept-encoding", "gzip, br")],
+    )
+    .await;
+    assert_eq!(events.status, 200);
+    assert!(
+        events.headers["content-type"]
+            .to_str()
+            .unwrap()
+            .starts_with("text/event-stream")
+    );
+    assert!(events.headers.get("content-encoding").is_none());
+    let text = String::from_utf8(events.body).unwrap();
+    assert!(text.contains("event: done"), "{text}");
+}
+
+#[tokio::test]
+async fn a_run_series_gives_only_the_columns_asked_for() {
+    let app = spawn_app();
+    let id = app.done_scenario_run("paperC-omni-square", 1000.0).await;
+    let full = app.get(&format!("/api/runs/{id}/series")).await.json();
+    let some = app
+        .get(&format!("/api/runs/{id}/series?columns=p_w,t_s"))
+        .await;
+    assert_eq!(some.status, 200, "{}", some.text);
+    let some = some.json();
+    // In the series' order, whatever the order asked.
+    assert_eq!(some["columns"], serde_json::json!(["t_s", "p_w"]));
+    assert_eq!(some["data"]["t_s"], full["data"]["t_s"]);
+    assert_eq!(some["data"]["p_w"], full["data"]["p_w"]);
+    assert_eq!(some["data"].as_object().unwrap().len(), 2);
+    assert_eq!(some["samples"], full["samples"]);
+    let small = app
+        .get(&format!(
+            "/api/runs/{id}/series?columns=t_s,p_w&max_points=100"
+        ))
+        .await
+        .json();
+    assert!(small["samples"].as_u64().unwrap() <= 100);
+    let unknown = app
+        .get(&format!("/api/runs/{id}/series?columns=t_s,volts"))
+        .await;
+    assert_eq!(unknown.status, 400, "{}", unknown.text);
+    assert_eq!(unknown.error_path(), "columns");
+    assert!(unknown.text.contains("volts"), "{}", unknown.text);
+    let csv = app
+        .get(&format!("/api/runs/{id}/series?format=csv&columns=t_s"))
+        .await;
+    assert_eq!(csv.status, 400, "{}", csv.text);
+    assert_eq!(csv.error_path(), "columns");
+    // The whole series is still the whole series afterwards (no cache mix-up).
+    let again = app.get(&format!("/api/runs/{id}/series")).await.json();
+    assert_eq!(again["columns"], full["columns"]);
+}
+
+#[tokio::test]
+async fn dashboard_files_have_an_etag_and_answer_304_to_it() {
+    let app = spawn_app();
+    let first = get_with(&app, "/app.js", &[]).await;
+    assert_eq!(first.status, 200);
+    let etag = first.headers["etag"].to_str().unwrap().to_string();
+    let again = get_with(&app, "/app.js", &[("if-none-match", &etag)]).await;
+    assert_eq!(again.status, 304);
+    assert!(again.body.is_empty());
+    let other = get_with(&app, "/app.js", &[("if-none-match", "\"something-else\"")]).await;
+    assert_eq!(other.status, 200);
+    assert_eq!(other.body, first.body);
+    let zipped = get_with(&app, "/app.js", &[("accept-encoding", "gzip")]).await;
+    assert_eq!(zipped.headers["content-encoding"], "gzip");
+}
