@@ -228,7 +228,14 @@ test('a 10 s run page transfers at most 400 kB (compressed, no full-resolution 1
     const seriesUrls = series.map((r) => r.url);
     assert.equal(new Set(seriesUrls).size, seriesUrls.length, `no window fetched twice: ${seriesUrls.join(' ')}`);
     assert.ok(m.requests.filter((r) => r.decoded > 2000).every((r) => r.encoding || r.url.endsWith('.png')), `compressed: ${JSON.stringify(m.requests)}`);
-    recordPerf('run_page_10s', { transferred_bytes: m.bytes, decoded_bytes: m.decoded, requests: m.requests.length, drawn_ms: Math.round(drawnMs), wall_ms: wallMs, budget_bytes: 400_000, target_ms: 500 });
+    // Again in the same tab (files revalidated: 304 by ETag), the draw time of a revisit.
+    await page.reload();
+    for (const id of ['plot-currents', 'plot-power', 'plot-energy', 'plot-wheel-speeds', 'plot-torques']) {
+      await page.locator(`#${id} canvas`).first().waitFor({ timeout: 30_000 });
+    }
+    await page.locator('#energy-note').waitFor();
+    const warmMs = await page.evaluate(() => performance.now());
+    recordPerf('run_page_10s', { drawn_ms_revisit: Math.round(warmMs), transferred_bytes: m.bytes, decoded_bytes: m.decoded, requests: m.requests.length, drawn_ms: Math.round(drawnMs), wall_ms: wallMs, budget_bytes: 400_000, target_ms: 500 });
     console.log(JSON.stringify(m.requests));
     assert.ok(m.bytes <= 400_000, `a 10 s run page transferred ${m.bytes} bytes`);
     // The energy curve still ends at the summary's energy (integrated over every sample).
