@@ -14,7 +14,7 @@
 // `POST /api/mode-plans`, the only route that chooses a mode per segment.
 import { ApiError, get, pollUntil, post } from '../lib/api.js';
 import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
-import { formatChange, formatNumber, shortId } from '../lib/format.js';
+import { formatChange, formatNumber, formatPercent, shortId } from '../lib/format.js';
 import { grade, membershipPolyline, parseInput, percentDifference, polylinePath, rankFirings, valueToPx, words } from '../lib/fuzzy.js';
 
 export const name = 'decision';
@@ -31,6 +31,8 @@ const MODES = ['omni', 'differential'];
 const DEBOUNCE_MS = 50;
 /** Decimals of the decision's outputs and strengths as shown. */
 const DECIMALS = 3;
+/** The inputs the page opens with: rules 1, 3, 5 and 7 fire and omni drive wins. */
+export const EXAMPLE_INPUTS = { precision: 0.2, energy: 0.1, maneuverability: 0.9, time: 0.3 };
 
 export default async function render(main, { query, signal }) {
   const page = new AbortController();
@@ -69,7 +71,10 @@ export default async function render(main, { query, signal }) {
     if (loadError) {
       section.append(errorState(`Could not load the fuzzy system (GET /api/decisions/system): ${loadError.message}. The sliders still ask the server for decisions; rules show by number.`));
     }
-    const values = Object.fromEntries(INPUTS.map((i) => [i.name, 0.5]));
+    // Opens on an example where rules fire (at 0.5 everywhere every term is 0 and no rule
+    // fires): little need of precision, energy and time, much of maneuverability.
+    const values = { ...EXAMPLE_INPUTS };
+    for (const i of INPUTS) if (!(i.name in values)) values[i.name] = 0.5;
     for (const input of INPUTS) {
       const v = parseInput(query.get(input.name) || '');
       if (v !== null) values[input.name] = v;
@@ -187,7 +192,7 @@ export default async function render(main, { query, signal }) {
       const notes = Array.isArray(d.notes) ? d.notes : [];
       const because = rec === 'undecided'
         ? notes.join('; ') || 'the outputs are too close'
-        : `${rec === 'omni' ? 'omni' : 'differential'} drive scores higher (margin ${d.margin}).`;
+        : `${rec === 'omni' ? 'omni' : 'differential'} drive scores higher, by ${Number.isFinite(d.omni_drive) && Number.isFinite(d.differential_drive) ? Math.abs(d.omni_drive - d.differential_drive).toFixed(DECIMALS) : '—'}: more than the decision margin ${d.margin} (outputs closer than the margin are "undecided").`;
       explanation.textContent = because;
       for (const o of ['differential_drive', 'omni_drive']) {
         const v = d[o];
@@ -443,7 +448,7 @@ function costTable(rows, refusals, costFormValue) {
       const others = rows.filter((r) => r !== cheapest);
       parts.push(h('p', { class: 'decision-verdict', dataset: { cheapest: cheapest.mode } },
         `${cheapest.mode} is the cheaper mode: `,
-        others.map((o) => `${o.mode} costs ${formatChange(percentDifference(o.cost.value, cheapest.cost.value))} more`).join(', '), '.'));
+        others.map((o) => `${o.mode} costs ${formatPercent(Math.abs(percentDifference(o.cost.value, cheapest.cost.value)))} more`).join(', '), '.'));
     }
   } else {
     parts.push(h('table', { class: 'data decision-cost-table' }, h('caption', {}, 'No mode could be run'), h('tbody', {}, refused)));

@@ -81,7 +81,8 @@ function assertMatchesApi(s, d, system) {
 test('the sliders drive the fuzzy decision, which shows what POST /api/decisions returns', async () => {
   const page = await newPage(browser.context);
   const system = (await api(server.base, 'GET', '/api/decisions/system')).json;
-  await openPage(page, server.base, '#/decision');
+  // The page opens on an example where rules fire (issue 15); this test starts at 0.5.
+  await openPage(page, server.base, '#/decision?precision=0.5&energy=0.5&maneuverability=0.5&time=0.5');
   let s = await settled(page);
   // At 0.5 everywhere no rule fires (every term is 0 at 0.5): outputs undefined.
   let d = (await api(server.base, 'POST', '/api/decisions', s.inputs)).json;
@@ -173,6 +174,9 @@ test('the cost of the modes on the paper B square equals POST /api/cost, and dif
   const pct = ((api_.differential - api_.omni) / api_.omni) * 100;
   assert.equal(rows[1].diff.replace(/\u00a0/g, ' '), `+${pct.toFixed(1)} %`);
   assert.equal(await page.locator('.decision-verdict').getAttribute('data-cheapest'), 'omni');
+  // The verdict reads once: "costs 37.9 % more", not "+37.9 % more" (issue 15).
+  assert.equal((await page.locator('.decision-verdict').first().textContent()).replace(/\u00a0/g, ' '),
+    `omni is the cheaper mode: differential costs ${pct.toFixed(1)} % more.`);
   const shownCosts = rows.map((r) => Number(r.cost));
   assert.ok(shownCosts[1] > shownCosts[0], 'the page shows the same ordering');
 

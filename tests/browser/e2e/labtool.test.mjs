@@ -245,3 +245,22 @@ test('a 10 s run page transfers at most 400 kB (compressed, no full-resolution 1
     await cold.close();
   }
 });
+
+test('the decision page opens on inputs where rules fire, says what the margin is, and fits 420 px', async () => {
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/decision');
+  await page.waitForFunction(() => document.querySelector('.decision-fuzzy')?.dataset.pending === 'false'
+    && document.querySelector('.decision-result')?.dataset.inputs);
+  const inputs = JSON.parse(await page.locator('.decision-result').getAttribute('data-inputs'));
+  const d = (await api(server.base, 'POST', '/api/decisions', inputs)).json;
+  assert.ok(d.rules.some((r) => r.strength > 0), `a rule fires at ${JSON.stringify(inputs)}`);
+  assert.notEqual(d.recommendation, 'undecided');
+  assert.ok(await page.locator('#decision-rules tbody tr.fired').count() >= 1);
+  assert.equal(await page.locator('#decision-recommendation').getAttribute('data-recommendation'), d.recommendation);
+  const because = await page.locator('.decision-result').textContent();
+  const gap = Math.abs(d.omni_drive - d.differential_drive).toFixed(3);
+  assert.ok(because.includes(`by ${gap}`), because);
+  assert.match(because, new RegExp(`decision margin ${d.margin}`));
+  await fitsBothWidths(page, 'decision');
+  page.assertNoErrors();
+});
