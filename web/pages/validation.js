@@ -269,6 +269,21 @@ async function renderOverlays(box, v, { signal, cleanups }) {
   }
 }
 
+/** What a validation compared, in words: its run's scenario (or robot) and its log's name. */
+async function rowName(validationId) {
+  try {
+    const v = await get(`/api/validations/${encodeURIComponent(validationId)}`);
+    const [run, log] = await Promise.all([
+      get(`/api/runs/${encodeURIComponent(v.run_id)}`).catch(() => null),
+      get(`/api/experiments/${encodeURIComponent(v.experiment_id)}`).catch(() => null),
+    ]);
+    const what = run ? (run.scenario || run.request?.robot?.name || shortId(v.run_id)) : `run ${shortId(v.run_id)} (deleted)`;
+    return log?.name ? `${what} · log “${log.name}”` : what;
+  } catch {
+    return '—';
+  }
+}
+
 /** Paper C Table 7 from two or more validations (the stored ones, or pasted ids). */
 async function renderArchitectures(main, { current, signal }) {
   // The stored validations, newest first; then any of this tab's the list does not show.
@@ -295,11 +310,16 @@ async function renderArchitectures(main, { current, signal }) {
     return h('div', { class: 'field checkbox' }, h('label', { for: box.id }, box, ` ${shortId(id)}`, label ? h('span', { class: 'muted' }, ` ${label}`) : null));
   });
   const pasted = h('input', { type: 'text', id: 'arch-ids', name: 'validations', 'data-path': 'validations', placeholder: 'id, id, …', size: 60 });
+  // The baseline of the reductions: the user's choice (the report takes its first row).
+  const baseline = h('select', { id: 'arch-baseline', name: 'baseline' },
+    h('option', { value: '' }, 'the first one chosen'),
+    ids.map((id) => h('option', { value: id }, `${shortId(id)} ${sessionStorage.getItem(`${SESSION_KEY}.${id}`) || ''}`.trim())));
   const build = h('button', { type: 'submit', class: 'primary', id: 'build-architectures' }, 'Build the table');
   const out = h('div', { id: 'architectures-result', 'aria-live': 'polite' });
   form.append(
     checks.length ? h('fieldset', {}, h('legend', { text: 'Stored validations' }), checks) : h('p', { class: 'muted', text: 'No validations stored yet.' }),
     field('More validation ids (comma separated)', pasted),
+    field('Baseline of the reductions', baseline),
     h('div', { class: 'actions' }, build));
   section.append(form, out);
   main.append(section);
@@ -308,6 +328,7 @@ async function renderArchitectures(main, { current, signal }) {
     clearFieldErrors(form);
     let chosen = [...form.querySelectorAll('input[type=checkbox]:checked')].map((b) => b.value);
     for (const id of parseIds(pasted.value)) chosen = addId(chosen, id);
+    if (baseline.value) chosen = [baseline.value, ...chosen.filter((id) => id !== baseline.value)];
     if (chosen.length < 2) {
       showFieldErrors(form, { message: 'Choose or paste two or more validations.', details: { path: 'validations' } });
       return;
@@ -322,19 +343,22 @@ async function renderArchitectures(main, { current, signal }) {
     }
     for (const id of parseIds(pasted.value)) remember(id);
     const rows = architectureRows(report);
+    // Each row named by what was validated: the run's scenario or robot (its run may be gone).
+    const names = await Promise.all(rows.map((r) => rowName(r.validation_id)));
     out.replaceChildren(...[
-      h('table', { class: 'data', id: 'architectures-table' },
+      h('div', { class: 'table-scroll' }, h('table', { class: 'data', id: 'architectures-table' },
         h('caption', { text: `Total power per architecture; reductions against ${rows[0]?.architecture || 'the first'} (${shortId(report.baseline_validation_id || rows[0]?.validation_id || '')})` }),
-        h('thead', {}, h('tr', {}, ['Architecture', 'Validation', 'Measured [W]', 'Simulated [W]', 'Deviation [%]', 'Reduction, measured [%]', 'Reduction, simulated [%]'].map((t, k) =>
-          h('th', { scope: 'col', class: k < 2 ? 'left' : null }, t)))),
-        h('tbody', {}, rows.map((r) => h('tr', { dataset: { validationId: r.validation_id } },
+        h('thead', {}, h('tr', {}, ['Architecture', 'Robot / scenario', 'Validation', 'Measured [W]', 'Simulated [W]', 'Deviation [%]', 'Reduction, measured [%]', 'Reduction, simulated [%]'].map((t, k) =>
+          h('th', { scope: 'col', class: k < 3 ? 'left' : null }, t)))),
+        h('tbody', {}, rows.map((r, k) => h('tr', { dataset: { validationId: r.validation_id } },
           h('th', { scope: 'row', class: 'left', dataset: { col: 'architecture' } }, r.architecture || '—'),
+          h('td', { class: 'left wrap', dataset: { col: 'name' } }, names[k]),
           h('td', { class: 'left' }, h('a', { href: `#/validations/${r.validation_id}` }, shortId(r.validation_id))),
           h('td', { dataset: { col: 'measured_w' } }, fixed(r.measured_w, DECIMALS.w)),
           h('td', { dataset: { col: 'simulated_w' } }, fixed(r.simulated_w, DECIMALS.w)),
           h('td', { dataset: { col: 'deviation_pct' } }, fixed(r.deviation_pct, DECIMALS.pct)),
           h('td', { dataset: { col: 'reduction_measured_pct' } }, r.reduction_measured_pct == null ? 'baseline' : fixed(r.reduction_measured_pct, DECIMALS.pct)),
-          h('td', { dataset: { col: 'reduction_simulated_pct' } }, r.reduction_simulated_pct == null ? 'baseline' : fixed(r.reduction_simulated_pct, DECIMALS.pct)))))),
+          h('td', { dataset: { col: 'reduction_simulated_pct' } }, r.reduction_simulated_pct == null ? 'baseline' : fixed(r.reduction_simulated_pct, DECIMALS.pct))))))),
       report.reduction_pct ? h('p', { id: 'architectures-reduction' }, `Reduction of the last against the first: measured ${fixed(report.reduction_pct.measured, DECIMALS.pct)} %, simulated ${fixed(report.reduction_pct.simulated, DECIMALS.pct)} %.`) : null].filter(Boolean));
   });
 }

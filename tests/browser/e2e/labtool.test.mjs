@@ -264,3 +264,31 @@ test('the decision page opens on inputs where rules fire, says what the margin i
   await fitsBothWidths(page, 'decision');
   page.assertNoErrors();
 });
+
+test('Table 7 takes the baseline the user picks and names every row by its scenario', async () => {
+  const MECANUM = 'paperC-mecanum-square';
+  const created = await api(server.base, 'POST', '/api/runs', { scenario: MECANUM });
+  await waitFor(server.base, `/api/runs/${created.json.id}`, (r) => r.status === 'done', 120_000);
+  const omniV = await validationOf(doneRun);
+  const mecanumV = await validationOf(created.json.id);
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/validations');
+  await page.locator('#arch-form input[type=checkbox]').evaluateAll((boxes) => { for (const b of boxes) b.checked = false; });
+  await page.locator(`#arch-${omniV.id}`).check();
+  await page.locator(`#arch-${mecanumV.id}`).check();
+  // The Mecanum one is the baseline, whatever the order of the boxes.
+  await page.locator('#arch-baseline').selectOption(mecanumV.id);
+  await page.locator('#build-architectures').click();
+  await page.locator('#architectures-table').waitFor();
+  const rowIds = await page.locator('#architectures-table tbody tr').evaluateAll((trs) => trs.map((tr) => tr.dataset.validationId));
+  assert.deepEqual(rowIds, [mecanumV.id, omniV.id]);
+  const report = (await api(server.base, 'GET', `/api/reports/architectures?validations=${mecanumV.id},${omniV.id}`)).json;
+  const cellOf = (id, col) => page.locator(`#architectures-table tbody tr[data-validation-id="${id}"] [data-col="${col}"]`).textContent();
+  assert.equal((await cellOf(mecanumV.id, 'reduction_measured_pct')).trim(), 'baseline');
+  assert.equal(Number(await cellOf(omniV.id, 'reduction_measured_pct')).toFixed(1), report.rows[1].reduction_measured_pct.toFixed(1));
+  assert.match(await cellOf(mecanumV.id, 'name'), new RegExp(MECANUM));
+  assert.match(await cellOf(omniV.id, 'name'), new RegExp(OMNI));
+  assert.match(await page.locator('#architectures-table caption').textContent(), /against mecanum/);
+  await fitsBothWidths(page, 'validation-architectures-baseline');
+  page.assertNoErrors();
+});
