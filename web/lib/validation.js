@@ -129,3 +129,37 @@ export function parseIds(text) {
 export function addId(ids, id) {
   return ids.includes(id) ? ids.slice() : [...ids, id];
 }
+
+/**
+ * A run as the validation form lists it, so that runs can be told apart: scenario (or
+ * the inline robot's name), robot, model, friction, label, time and short id.
+ */
+export function runOptionLabel(r) {
+  const q = r.request || {};
+  const used = r.result || {};
+  const robot = q.robot?.name || (typeof q.robot === 'string' ? q.robot : '');
+  const parts = [r.scenario || robot || 'inline robot'];
+  if (robot && robot !== r.scenario) parts.push(robot);
+  parts.push(q.model || used.model || 'model?', q.friction || used.friction || 'friction?');
+  if (r.label) parts.push(`“${r.label}”`);
+  parts.push(r.created_at ? String(r.created_at).replace('T', ' ').replace(/\.\d+/, '').replace(/Z$/, ' UTC') : '', r.id ? String(r.id).slice(0, 8) : '');
+  return parts.filter(Boolean).join(' · ');
+}
+
+/**
+ * Warnings when a log's recorded robot or scenario differs from the run's (a log of
+ * another robot compared with this run); none when the log says nothing.
+ */
+export function mismatchWarnings(run, experiment) {
+  const out = [];
+  if (!run || !experiment) return out;
+  const runRobot = run.request?.robot?.name || null;
+  const logRobot = typeof experiment.robot === 'string' ? experiment.robot : experiment.robot?.name || null;
+  if (experiment.scenario && run.scenario && experiment.scenario !== run.scenario) {
+    out.push(`The log was recorded for scenario “${experiment.scenario}”, the run is of “${run.scenario}”.`);
+  }
+  if (logRobot && runRobot && logRobot !== runRobot && logRobot !== run.scenario) {
+    out.push(`The log names robot “${logRobot}”, the run's robot is “${runRobot}”.`);
+  }
+  return out;
+}

@@ -4,11 +4,11 @@
 // (architectures) built from validations of this browser session or pasted ids.
 import { ApiError, get, post } from '../lib/api.js';
 import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
-import { formatNumber, formatTimestamp, shortId } from '../lib/format.js';
+import { formatNumber, shortId } from '../lib/format.js';
 import { figureLinks, timePlot } from '../lib/plot.js';
 import { windowQuery } from '../lib/series.js';
 import {
-  addId, agreementRows, architectureRows, balanceRows, buildOptions, overlayColumns, overlayMotors, parseIds,
+  addId, agreementRows, architectureRows, balanceRows, buildOptions, mismatchWarnings, overlayColumns, overlayMotors, parseIds, runOptionLabel,
 } from '../lib/validation.js';
 
 export const name = 'validation';
@@ -75,11 +75,20 @@ async function renderForm(main, { query, signal }) {
     return;
   }
   const run = h('select', { id: 'val-run', name: 'run_id', 'data-path': 'run_id', required: true },
-    runs.items.map((r) => h('option', { value: r.id }, `${r.scenario || r.label || 'inline robot'} · ${shortId(r.id)} · ${formatTimestamp(r.created_at)}`)));
+    runs.items.map((r) => h('option', { value: r.id }, runOptionLabel(r))));
   const experiment = h('select', { id: 'val-experiment', name: 'experiment_id', 'data-path': 'experiment_id', required: true },
     experiments.items.map((e) => h('option', { value: e.id }, `${e.name} · ${e.samples.toLocaleString()} samples · ${shortId(e.id)}`)));
   if (query.get('run')) run.value = query.get('run');
   if (query.get('experiment')) experiment.value = query.get('experiment');
+  // A log of another robot or scenario than the run's: said before it is compared.
+  const mismatch = h('div', { id: 'val-mismatch', class: 'warnings', role: 'status' });
+  const checkMatch = () => {
+    const notes = mismatchWarnings(runs.items.find((r) => r.id === run.value), experiments.items.find((x) => x.id === experiment.value));
+    mismatch.replaceChildren(...notes.map((t) => h('p', {}, t)));
+  };
+  run.addEventListener('change', checkMatch);
+  experiment.addEventListener('change', checkMatch);
+  checkMatch();
   const maxLag = h('input', { type: 'number', id: 'val-max-lag', step: 'any', min: 0, value: '0.5', 'data-path': 'options.max_lag_s' });
   const removeOffset = h('input', { type: 'checkbox', id: 'val-remove-offset', 'data-path': 'options.remove_offset' });
   const idleFrom = h('input', { type: 'number', id: 'val-idle-from', step: 'any', min: 0, placeholder: '0', disabled: true, 'data-path': 'options.idle_window_s' });
@@ -93,7 +102,7 @@ async function renderForm(main, { query, signal }) {
   const submit = h('button', { type: 'submit', class: 'primary', id: 'run-validation' }, 'Run the validation');
   const status = h('div', { 'aria-live': 'polite', id: 'validation-status' });
   const form = h('form', { id: 'validation-form', novalidate: true },
-    h('div', { class: 'columns-2' }, field('Simulation run (done)', run), field('Measured log', experiment)),
+    h('div', { class: 'columns-2' }, field('Simulation run (done)', run), field('Measured log', experiment)), mismatch,
     h('fieldset', {}, h('legend', { text: 'Options' }),
       h('div', { class: 'grid' },
         field('Maximum lag', maxLag, { unit: 's', hint: 'the lag is searched within ± this; 0 = none' }),

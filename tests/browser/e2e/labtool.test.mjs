@@ -292,3 +292,19 @@ test('Table 7 takes the baseline the user picks and names every row by its scena
   await fitsBothWidths(page, 'validation-architectures-baseline');
   page.assertNoErrors();
 });
+
+test('the validation form tells runs apart and warns when the log is of another scenario', async () => {
+  const run = (await api(server.base, 'GET', `/api/runs/${doneRun}`)).json;
+  const response = await fetch(`${server.base}/api/experiments?name=other&scenario=paperC-mecanum-square`, { method: 'POST', headers: { 'Content-Type': 'text/csv' }, body: await logOf(doneRun) });
+  const other = await response.json();
+  assert.equal(response.status, 201, JSON.stringify(other));
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/validations?experiment=${other.id}&run=${doneRun}`);
+  const option = await page.locator(`#val-run option[value="${doneRun}"]`).textContent();
+  for (const part of [OMNI, run.result?.model || run.request.model, run.result?.friction || run.request.friction]) {
+    assert.ok(part && option.includes(part), `${part} in “${option}”`);
+  }
+  assert.match(await page.locator('#val-mismatch').textContent(), /paperC-mecanum-square/);
+  await fitsBothWidths(page, 'validation-form');
+  page.assertNoErrors();
+});

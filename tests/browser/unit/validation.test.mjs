@@ -62,3 +62,26 @@ test('overlay columns and pasted ids', () => {
   assert.deepEqual(addId(['a'], 'a'), ['a']);
   assert.deepEqual(addId(['a'], 'b'), ['a', 'b']);
 });
+
+test('runs are listed so that they can be told apart', async () => {
+  const { runOptionLabel } = await import('../../../web/lib/validation.js');
+  const a = { id: '01a27f43-aaaa', scenario: 'paperC-omni-square', label: 'floor A', created_at: '2026-12-16T14:00:01.123Z', request: { scenario: 'paperC-omni-square', model: 'dynamic' }, result: { model: 'dynamic', friction: 'contact' } };
+  const b = { ...a, id: '01a27f43-bbbb', label: null, request: { scenario: 'paperC-omni-square' }, result: { model: 'quasi_static', friction: 'seed' } };
+  const la = runOptionLabel(a);
+  const lb = runOptionLabel(b);
+  assert.notEqual(la, lb);
+  for (const part of ['paperC-omni-square', 'dynamic', 'contact', '“floor A”', '2026-12-16 14:00:01 UTC', '01a27f43']) assert.ok(la.includes(part), `${part} in ${la}`);
+  assert.ok(lb.includes('quasi_static') && lb.includes('seed'), lb);
+  const inline = runOptionLabel({ id: 'x', request: { robot: { name: 'my bot' } }, result: {} });
+  assert.ok(inline.startsWith('my bot'), inline);
+});
+
+test('a log of another robot or scenario than the run is warned about; a silent log is not', async () => {
+  const { mismatchWarnings } = await import('../../../web/lib/validation.js');
+  const run = { scenario: 'paperC-omni-square', request: { robot: { name: 'omni X' } } };
+  assert.deepEqual(mismatchWarnings(run, { scenario: 'paperC-omni-square' }), []);
+  assert.deepEqual(mismatchWarnings(run, {}), []);
+  assert.equal(mismatchWarnings(run, { scenario: 'paperC-mecanum-square' }).length, 1);
+  assert.match(mismatchWarnings(run, { robot: 'mecanum M' })[0], /mecanum M/);
+  assert.deepEqual(mismatchWarnings(run, { robot: { name: 'omni X' } }), []);
+});
