@@ -37,6 +37,17 @@ export function formatChange(value, decimals = 1) {
   return `${sign}${Math.abs(value).toFixed(decimals)}${NBSP}%`;
 }
 
+/**
+ * A reduction against a baseline in words, one way in every column: `22.6 % less` for a
+ * positive reduction, `5.0 % more` for a negative one, `the same` for zero.
+ */
+export function formatReduction(value, decimals = 1) {
+  if (typeof value !== 'number' || !Number.isFinite(value)) return DASH;
+  const shown = Math.abs(value).toFixed(decimals);
+  if (Number(shown) === 0) return 'the same';
+  return `${shown}${NBSP}% ${value > 0 ? 'less' : 'more'}`;
+}
+
 /** A duration in seconds as `850 ms`, `12.5 s`, `3 min 20 s` or `1 h 05 min`. */
 export function formatDuration(seconds) {
   if (typeof seconds !== 'number' || !Number.isFinite(seconds) || seconds < 0) return DASH;

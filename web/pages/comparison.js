@@ -4,7 +4,7 @@
 // every run overlaid on one time plot, and the server's comparison figures.
 import { followRun, get } from '../lib/api.js';
 import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
-import { formatChange, formatNumber, formatPercent, formatTimestamp, shortId } from '../lib/format.js';
+import { formatNumber, formatReduction, formatTimestamp, shortId } from '../lib/format.js';
 import { timePlot } from '../lib/plot.js';
 import { serverFigure } from '../lib/runfigures.js';
 import { windowQuery } from '../lib/series.js';
@@ -36,6 +36,22 @@ export function differsNotice(c) {
     differs.length ? h('p', {}, h('strong', {}, 'These rows are not like for like: '),
       `they differ in ${differs.map((k) => `${SETTINGS[k] || k} (${values(k)})`).join('; ')}. A difference in power may come from that, not from the architecture.`) : null,
     fallbacks.length ? h('p', {}, fallbacks.map((r) => `${r.robot} · ${r.mode}: ${r.friction_note}.`).join(' ')) : null);
+}
+
+/**
+ * One sentence on top: each row's mean input power against the first row's, on this path
+ * ("mecanum draws 22.6 % less power than omni on this path").
+ */
+export function verdict(c) {
+  const [first, ...others] = (c.rows || []).filter((r) => Number.isFinite(r.total_mean_power_w));
+  if (!first || !others.length) return null;
+  const name = (r) => `${r.architecture}${c.rows.filter((x) => x.architecture === r.architecture).length > 1 ? ` (${r.robot}, ${r.mode})` : ''}`;
+  const parts = others.map((r) => {
+    const pct = ((first.total_mean_power_w - r.total_mean_power_w) / first.total_mean_power_w) * 100;
+    const words = formatReduction(pct, 1);
+    return words === 'the same' ? `${name(r)} draws the same power as ${name(first)}` : `${name(r)} draws ${words} power than ${name(first)}`;
+  });
+  return h('p', { class: 'comparison-verdict', id: 'comparison-verdict' }, `${parts.join('; ')} on this path.`);
 }
 
 const FIGURES = [['power', 'Total input power'], ['currents', 'Motor currents'], ['energy', 'Cumulative energy'], ['path', 'Path']];
@@ -134,10 +150,11 @@ export default async function render(main, { params, signal }) {
       ['total_mean_power_w', 'Mean power [W]'], ['energy_j', 'Energy [J]'],
       ['total_mean_abs_current_a', 'Mean |I| [A]'], ['cost', 'Cost [–]'],
     ];
-    const head = h('tr', {}, ['Robot', 'Architecture', 'Mode', 'Model', 'Friction law', 'Sample rate [Hz]', 'Status'].map((t) => h('th', { scope: 'col', class: 'left' }, t)),
-      metrics.map(([, t]) => h('th', { scope: 'col' }, t)), h('th', { scope: 'col' }, 'Power reduction [%]'), h('th', { scope: 'col', class: 'left' }, 'Run'));
+    const head = h('tr', {}, ['Robot (its run)', 'Architecture', 'Mode', 'Model', 'Friction law', 'Sample rate [Hz]', 'Status'].map((t) => h('th', { scope: 'col', class: 'left' }, t)),
+      metrics.map(([, t]) => h('th', { scope: 'col' }, t)), h('th', { scope: 'col' }, 'Mean power vs the first'));
     const body = c.rows.map((row, k) => h('tr', { dataset: { runId: row.run_id } },
-      h('td', { class: 'left', dataset: { col: 'robot' } }, row.robot),
+      // The run's link first in the row: never scrolled out of sight.
+      h('td', { class: 'left wrap', dataset: { col: 'robot' } }, h('a', { href: `#/runs/${row.run_id}`, title: `run ${row.run_id}`, 'aria-label': `${row.robot}: run ${shortId(row.run_id)}` }, row.robot)),
       h('td', { class: 'left', dataset: { col: 'architecture' } }, row.architecture),
       h('td', { class: 'left', dataset: { col: 'mode' } }, row.mode),
       h('td', { class: 'left', dataset: { col: 'model' } }, modelName(row.model)),
@@ -146,22 +163,21 @@ export default async function render(main, { params, signal }) {
       h('td', { class: 'left', dataset: { col: 'sample_hz' } }, formatNumber(row.sample_hz, 6)),
       h('td', { class: 'left' }, h('span', { class: `status status-${row.status}`, text: row.status })),
       metrics.map(([key]) => h('td', { dataset: { col: key } }, formatNumber(row[key], 4))),
-      h('td', { dataset: { col: 'reduction_pct' } }, k === 0 ? 'baseline' : formatPercent(row.reduction_pct, 1)),
-      h('td', { class: 'left' }, h('a', { href: `#/runs/${row.run_id}` }, shortId(row.run_id)))));
+      h('td', { dataset: { col: 'reduction_pct' } }, k === 0 ? 'baseline' : formatReduction(row.reduction_pct, 1))));
     const main = h('table', { class: 'data comparison-table', id: 'architecture-table' },
-      h('caption', {}, 'Architectures on the same path. Power reduction: (first row − row) / first row of the mean input power.'),
+      h('caption', {}, 'Architectures on the same path. Mean input power against the first row: (first row − row) / first row, said as “less” or “more”.'),
       h('thead', {}, head), h('tbody', {}, body));
 
     // Every metric's change relative to the baseline (top-level reduction_pct).
     const red = c.reduction_pct || {};
     const baseline = red.baseline_run_id;
     const redTable = baseline ? h('table', { class: 'data', id: 'reduction-table' },
-      h('caption', {}, `Reduction relative to the first row (${c.rows.find((r) => r.run_id === baseline)?.robot || shortId(baseline)}), %: positive = less than the baseline`),
-      h('thead', {}, h('tr', {}, h('th', { scope: 'col', class: 'left' }, 'Robot · mode'), metrics.map(([, t]) => h('th', { scope: 'col' }, t.replace(/\[.*\]/, '[%]'))))),
+      h('caption', {}, `Each metric against the first row (${c.rows.find((r) => r.run_id === baseline)?.robot || shortId(baseline)})`),
+      h('thead', {}, h('tr', {}, h('th', { scope: 'col', class: 'left' }, 'Robot · mode'), metrics.map(([, t]) => h('th', { scope: 'col' }, t.replace(/ \[.*\]/, ''))))),
       h('tbody', {}, c.rows.map((row) => h('tr', { dataset: { runId: row.run_id } },
         h('td', { class: 'left' }, `${row.robot} · ${row.mode}`),
-        metrics.map(([key]) => h('td', { dataset: { col: key } }, formatChange(red[key]?.[row.run_id], 1))))))) : null;
-    tableBox.replaceChildren(h('h2', {}, 'Architecture table'), differsNotice(c), h('div', { class: 'table-scroll' }, main), redTable ? h('div', { class: 'table-scroll' }, redTable) : null);
+        metrics.map(([key]) => h('td', { dataset: { col: key } }, row.run_id === baseline ? 'baseline' : formatReduction(red[key]?.[row.run_id], 1))))))) : null;
+    tableBox.replaceChildren(h('h2', {}, 'Architecture table'), verdict(c), differsNotice(c), h('div', { class: 'table-scroll' }, main), redTable ? h('div', { class: 'table-scroll' }, redTable) : null);
   }
 
   async function drawPlots(c) {
@@ -178,6 +194,7 @@ export default async function render(main, { params, signal }) {
       fetchData: async ({ fromS, toS, widthPx, signal: s }) => {
         // Each run gets the budget of a whole plot: the merge adds interpolated points only.
         const query = windowQuery({ fromS, toS, widthPx });
+        query.set('columns', 't_s,p_w');
         const answers = await Promise.all(finished.map(async (r) => {
           const res = await fetch(`/api/runs/${r.run_id}/series?${query}`, { signal: s, headers: { Accept: 'application/json' } });
           if (!res.ok) throw new Error(`series of ${shortId(r.run_id)}: HTTP ${res.status}`);

@@ -308,3 +308,33 @@ test('the validation form tells runs apart and warns when the log is of another 
   await fitsBothWidths(page, 'validation-form');
   page.assertNoErrors();
 });
+
+test('a comparison says its verdict in one sentence and every change as less or more', async () => {
+  const MECANUM = 'paperC-mecanum-square';
+  const created = await api(server.base, 'POST', '/api/comparisons', { scenario: OMNI, robots: [OMNI, MECANUM] });
+  assert.equal(created.status, 202, created.text);
+  const c = await waitFor(server.base, `/api/comparisons/${created.json.id}`, (x) => !['queued', 'running'].includes(x.status), 120_000);
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/comparisons/${c.id}`);
+  await page.locator('#comparison-verdict').waitFor();
+  const [first, second] = c.rows;
+  const pct = ((first.total_mean_power_w - second.total_mean_power_w) / first.total_mean_power_w) * 100;
+  const words = `${Math.abs(pct).toFixed(1)} % ${pct > 0 ? 'less' : 'more'}`;
+  assert.equal((await page.locator('#comparison-verdict').textContent()).replace(/\u00a0/g, ' '),
+    `${second.architecture} draws ${words} power than ${first.architecture} on this path.`);
+  const cell = (runId, col, table) => page.locator(`#${table} tr[data-run-id="${runId}"] [data-col="${col}"]`).textContent();
+  assert.equal((await cell(second.run_id, 'reduction_pct', 'architecture-table')).replace(/\u00a0/g, ' '), words);
+  // The same words in the per-metric table, where a row's sign is never a bare "+".
+  const power = (await cell(second.run_id, 'total_mean_power_w', 'reduction-table')).replace(/\u00a0/g, ' ');
+  assert.equal(power, words);
+  for (const text of await page.locator('#reduction-table tbody td[data-col]').allTextContents()) {
+    assert.match(text.replace(/\u00a0/g, ' '), /^(baseline|the same|\d+\.\d % (less|more))$/, text);
+  }
+  // The run column is not clipped at 1440 px: its link lies inside the table's box.
+  await page.setViewportSize({ width: 1440, height: 900 });
+  const link = await page.locator('#architecture-table tbody tr a').first().boundingBox();
+  const box = await page.locator('#architecture-table').evaluate((t) => t.parentElement.getBoundingClientRect().toJSON());
+  assert.ok(link.x + link.width <= box.right + 0.5, `run link ${link.x + link.width} within ${box.right}`);
+  await fitsBothWidths(page, 'comparison');
+  page.assertNoErrors();
+});

@@ -5,7 +5,7 @@
 import assert from 'node:assert/strict';
 import { after, before, test } from 'node:test';
 import { api, launchBrowser, newPage, openPage, recordPerf, screenshot, startServer, waitFor, waitReady } from '../harness.mjs';
-import { formatNumber, formatPercent } from '../../../web/lib/format.js';
+import { formatNumber, formatReduction } from '../../../web/lib/format.js';
 
 let server;
 let browser;
@@ -89,7 +89,7 @@ test('a comparison launched from the form is followed to 100 % and its page show
       // And the text reads back to the API value at the shown precision.
       assert.ok(Math.abs(Number(cells[key]) - row[key]) <= Math.abs(row[key]) * 1e-3, `${key}: ${cells[key]} vs ${row[key]}`);
     }
-    assert.equal(cells.reduction_pct, k === 0 ? 'baseline' : formatPercent(row.reduction_pct, 1));
+    assert.equal(cells.reduction_pct, k === 0 ? 'baseline' : formatReduction(row.reduction_pct, 1));
   });
   // The Mecanum robot needs less power than the omni one on the square (paper C Table 7).
   assert.ok(comparison.rows[1].reduction_pct > 0, JSON.stringify(comparison.rows));

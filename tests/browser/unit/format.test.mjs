@@ -58,3 +58,11 @@ test('short ids keep the random tail that tells UUID v7 ids made together apart'
   assert.notEqual(shortId('01a2728d-a08a-761a-9494-7216e6ce7a6f'), shortId('01a2728d-a08b-7000-8000-000000000001'));
   assert.equal(shortId('abc'), 'abc');
 });
+
+test('a reduction reads one way: less for a positive one, more for a negative one', async () => {
+  const { formatReduction } = await import('../../../web/lib/format.js');
+  assert.equal(formatReduction(22.64), `22.6${NBSP}% less`);
+  assert.equal(formatReduction(-37.9), `37.9${NBSP}% more`);
+  assert.equal(formatReduction(0.01), 'the same');
+  assert.equal(formatReduction(Number.NaN), '—');
+});
