@@ -13,7 +13,7 @@ export default async function render(main, { query, signal }) {
   const status = h('select', { name: 'status' },
     ['', 'queued', 'running', 'done', 'failed', 'cancelled'].map((s) => h('option', { value: s }, s || 'any')));
   status.value = query.get('status') || '';
-  const label = h('input', { type: 'search', name: 'label', value: query.get('label') || '', placeholder: 'exact label' });
+  const label = h('input', { type: 'search', name: 'label', value: query.get('label') || '', placeholder: 'part of a label' });
   const filters = h('form', { class: 'filters grid', role: 'search', 'aria-label': 'Filter runs' },
     field('Status', status), field('Label', label),
     h('div', { class: 'field' }, h('button', { type: 'submit' }, 'Filter')));
@@ -32,14 +32,22 @@ export default async function render(main, { query, signal }) {
   const closeAll = () => { for (const close of streams.values()) close(); streams.clear(); };
   let pollTimer = null;
 
+  // The label filter matches any part of a label, in any case (the API's `label` is an
+  // exact match): the pages of runs are filtered here, up to PAGES_PER_LOAD pages a load.
+  const needle = label.value.trim().toLowerCase();
+  const matches = (run) => !needle || String(run.label || '').toLowerCase().includes(needle);
+
   async function load(cursor) {
-    const q = new URLSearchParams({ limit: '50' });
-    if (status.value) q.set('status', status.value);
-    if (label.value.trim()) q.set('label', label.value.trim());
-    if (cursor) q.set('cursor', cursor);
-    let page;
+    let page = { items: [], next_cursor: cursor };
     try {
-      page = await get(`/api/runs?${q}`, { signal });
+      for (let n = 0; n < (needle ? 10 : 1); n++) {
+        const q = new URLSearchParams({ limit: '50' });
+        if (status.value) q.set('status', status.value);
+        if (page.next_cursor) q.set('cursor', page.next_cursor);
+        const next = await get(`/api/runs?${q}`, { signal });
+        page = { items: [...page.items, ...next.items.filter(matches)], next_cursor: next.next_cursor };
+        if (!page.next_cursor || page.items.length >= 50) break;
+      }
     } catch (err) {
       if (err.name === 'AbortError') return;
       list.replaceChildren(errorState(`Could not load the runs: ${err.message}`));
@@ -47,6 +55,12 @@ export default async function render(main, { query, signal }) {
     }
     if (!cursor) list.replaceChildren();
     if (!page.items.length && !cursor) {
+      if (needle || status.value) {
+        list.append(emptyState(`No run matches${needle ? ` the label “${label.value.trim()}”` : ''}${status.value ? `${needle ? ' and' : ''} the status ${status.value}` : ''}.`,
+          h('a', { class: 'button', href: '#/runs' }, 'Show every run')));
+        if (page.next_cursor) list.append(h('p', { class: 'more' }, h('button', { type: 'button', onclick: () => load(page.next_cursor) }, 'Search older runs')));
+        return;
+      }
       list.append(emptyState('No runs yet. Launch one from a bundled scenario, or compare robots on a path.',
         h('a', { class: 'button primary', href: '#/new' }, 'New run or comparison')));
       return;

@@ -338,3 +338,19 @@ test('a comparison says its verdict in one sentence and every change as less or 
   await fitsBothWidths(page, 'comparison');
   page.assertNoErrors();
 });
+
+test('the runs list filters by part of a label and says when no run matches', async () => {
+  await api(server.base, 'POST', '/api/runs', { scenario: OMNI, label: 'Floor tiles, morning' });
+  await api(server.base, 'POST', '/api/runs', { scenario: OMNI, label: 'carpet' });
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/runs?label=TILES');
+  await page.locator('#runs-table').waitFor();
+  const labels = await page.locator('#runs-table tbody tr td:nth-child(2)').allTextContents();
+  assert.ok(labels.length >= 1 && labels.every((t) => /Floor tiles, morning/.test(t)), labels.join(' | '));
+  await openPage(page, server.base, '#/runs?label=no-such-label');
+  const empty = await page.locator('#runs-list').textContent();
+  assert.match(empty, /No run matches the label “no-such-label”/);
+  assert.doesNotMatch(empty, /No runs yet/);
+  await fitsBothWidths(page, 'runs-no-match');
+  page.assertNoErrors();
+});
