@@ -183,7 +183,8 @@ async function renderValidation(main, id, { signal, cleanups }) {
       v.current_sign ? card('Currents compared', v.current_sign === 'magnitude' ? '|I| (unsigned sensor)' : v.current_sign, 'current_sign') : null,
       v.offset ? card('Offset taken from', `${fixed(v.offset.window_s[0], 3)}–${fixed(v.offset.window_s[1], 3)} s (${fixed(v.offset.length_s, 3)} s, ${v.offset.samples} samples)`, 'offset') : null),
     v.warnings?.length ? h('ul', { class: 'warnings', id: 'validation-warnings' }, v.warnings.map((w) => h('li', { text: w }))) : null,
-    numbersTable('agreement-table', 'Agreement per motor (paper C Tables 3–4)', [
+    // A log with only a total current is compared on the total: no empty per-motor table.
+    !v.motors?.length ? h('p', { id: 'agreement-total-only', class: 'hint' }, 'The log has only a total current: it is compared on the total (the balance table below), so there is no per-motor agreement table.') : numbersTable('agreement-table', 'Agreement per motor (paper C Tables 3–4)', [
       ['motor', 'Motor', null],
       ['rmse_a', 'RMSE [A]', DECIMALS.a],
       ['mae_a', 'MAE [A]', DECIMALS.a],

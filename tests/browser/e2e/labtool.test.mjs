@@ -354,3 +354,24 @@ test('the runs list filters by part of a label and says when no run matches', as
   await fitsBothWidths(page, 'runs-no-match');
   page.assertNoErrors();
 });
+
+test('a total-only log shows no empty per-motor table', async () => {
+  const series = (await api(server.base, 'GET', `/api/runs/${doneRun}/series?format=json`)).json.data;
+  const lines = ['t_s,total [A]'];
+  for (let k = 0; k < series.t_s.length; k += 2) {
+    lines.push(`${series.t_s[k].toFixed(4)},${(1.05 * [1, 2, 3, 4].reduce((a, m) => a + Math.abs(series[`i${m}`][k]), 0)).toFixed(5)}`);
+  }
+  const response = await fetch(`${server.base}/api/experiments?name=total-only`, { method: 'POST', headers: { 'Content-Type': 'text/csv' }, body: `${lines.join('\n')}\n` });
+  const experiment = await response.json();
+  assert.equal(response.status, 201, JSON.stringify(experiment));
+  const v = await api(server.base, 'POST', '/api/validations', { run_id: doneRun, experiment_id: experiment.id });
+  assert.equal(v.status, 201, v.text);
+  assert.equal(v.json.motors.length, 0, 'compared on the total');
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/validations/${v.json.id}`);
+  await page.locator('#balance-table').waitFor();
+  assert.equal(await page.locator('#agreement-table').count(), 0);
+  assert.match(await page.locator('#agreement-total-only').textContent(), /only a total current/);
+  assert.equal(await page.locator('#balance-table tbody tr[data-motor="total"]').count(), 1);
+  page.assertNoErrors();
+});
