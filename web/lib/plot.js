@@ -33,7 +33,13 @@ export function figureLinks(url) {
  * - `figureUrl`: the server figure of the same plot, for the SVG/PNG links.
  * Returns `{ element, plot, zoomTo(from, to), reset(), destroy() }`.
  */
-export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, labels, fetchData, figureUrl, height = 280, id }) {
+/** Plots sharing a `group`: one zoom moves them all, one cursor shows on all (uPlot cursor.sync). */
+const GROUPS = new Map();
+
+/** Dash patterns by series index: lines that coincide (M1 = M4) stay visible. */
+export const DASHES = [[], [7, 4], [2, 3], [10, 3, 2, 3], [4, 4], [1, 2], [12, 4], [6, 2, 1, 2]];
+
+export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, labels, fetchData, figureUrl, height = 280, id, group }) {
   const area = h('div', { class: 'plot-area' });
   const status = h('span', { class: 'plot-status', 'aria-live': 'polite' });
   const buttons = {
@@ -42,6 +48,7 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     left: h('button', { type: 'button', title: 'Pan left', 'aria-label': 'Pan left' }, '←'),
     right: h('button', { type: 'button', title: 'Pan right', 'aria-label': 'Pan right' }, '→'),
     reset: h('button', { type: 'button', title: 'Show the whole series' }, 'Reset'),
+    png: h('button', { type: 'button', title: 'Download the plot as shown (the zoomed window) as PNG' }, 'PNG'),
   };
   const element = h('figure', { class: 'plot', id, dataset: { plot: title } },
     h('figcaption', {}, h('span', { class: 'plot-title', text: title }), figureLinks(figureUrl)),
@@ -68,9 +75,9 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     ],
     series: [
       { label: xLabel },
-      ...labels.map((label, k) => ({ label, stroke: PALETTE[k % PALETTE.length], width: 1.5 })),
+      ...labels.map((label, k) => ({ label, stroke: PALETTE[k % PALETTE.length], width: 1.5, dash: DASHES[k % DASHES.length] })),
     ],
-    cursor: { drag: { x: true, y: false, setScale: false } },
+    cursor: { drag: { x: true, y: false, setScale: false }, ...(group ? { sync: { key: `omnisim-${group}`, scales: ['x', null] } } : {}) },
     hooks: {
       setSelect: [(u) => {
         if (u.select.width < 4) return;
@@ -85,7 +92,15 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   showStatus(first);
   area.addEventListener('dblclick', () => reset());
 
-  async function zoomTo(lo, hi) {
+  const member = { zoomTo: (lo, hi) => zoomTo(lo, hi, { propagate: false }) };
+  if (group) {
+    if (!GROUPS.has(group)) GROUPS.set(group, new Set());
+    GROUPS.get(group).add(member);
+  }
+
+  async function zoomTo(lo, hi, { propagate = true } = {}) {
+    // The other plots of the group follow the same time window.
+    if (group && propagate) for (const other of GROUPS.get(group) || []) if (other !== member) other.zoomTo(lo, hi);
     lo = Math.max(full[0], lo);
     hi = Math.min(full[1], hi);
     if (!(hi > lo)) return;
@@ -127,13 +142,20 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   buttons.left.addEventListener('click', () => zoomTo(...panWindow(view, -0.5, full)));
   buttons.right.addEventListener('click', () => zoomTo(...panWindow(view, 0.5, full)));
   buttons.reset.addEventListener('click', () => reset());
+  buttons.png.addEventListener('click', () => {
+    // The canvas as drawn: the zoomed window, with the legend's series.
+    const a = h('a', { href: plot.ctx.canvas.toDataURL('image/png'), download: `${(id || title).replace(/[^\w.-]+/g, '_')}_${view[0].toFixed(3)}-${view[1].toFixed(3)}s.png` });
+    document.body.append(a);
+    a.click();
+    a.remove();
+  });
 
   const resize = new ResizeObserver(() => plot.setSize({ width: widthOf(area), height }));
   resize.observe(area);
 
   return {
     element, plot, zoomTo, reset,
-    destroy() { resize.disconnect(); controller.abort(); plot.destroy(); },
+    destroy() { GROUPS.get(group)?.delete(member); resize.disconnect(); controller.abort(); plot.destroy(); },
   };
 }
 

@@ -142,23 +142,23 @@ export default async function render(main, { params, signal }) {
     const shared = sharedSeries(series);
     plots.push(...await Promise.all([
       timePlot(plotBox, {
-        title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', labels: labels('', 'A'),
+        title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', group: 'run', labels: labels('', 'A'),
         fetchData: shared(motorColumns('i', n)), figureUrl: fig('currents'),
       }),
       timePlot(plotBox, {
-        title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', labels: ['p [W]'],
+        title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', group: 'run', labels: ['p [W]'],
         fetchData: shared(['p_w']), figureUrl: fig('power'),
       }),
       timePlot(plotBox, {
-        title: s.supply ? 'Cumulative bus energy ∫p dt (signed)' : 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', labels: ['E [J]'],
+        title: s.supply ? 'Cumulative bus energy ∫p dt (signed)' : 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', group: 'run', labels: ['E [J]'],
         fetchData: energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, plotBox, r.result?.samples), figureUrl: fig('energy'),
       }),
       timePlot(plotBox, {
-        title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', labels: wheelLabels,
+        title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', group: 'run', labels: wheelLabels,
         fetchData: shared(motorColumns('w', wheels)), figureUrl: fig('wheel_speeds'),
       }),
       timePlot(plotBox, {
-        title: 'Motor torques', yLabel: 'torque [N·m]', id: 'plot-torques', labels: labels('τ ', 'N·m'),
+        title: 'Motor torques', yLabel: 'torque [N·m]', id: 'plot-torques', group: 'run', labels: labels('τ ', 'N·m'),
         fetchData: shared(motorColumns('tau', n)), figureUrl: fig('torques'),
       }),
     ]));

@@ -269,7 +269,7 @@ async function renderOverlays(box, v, { signal, cleanups }) {
     try {
       const plot = await timePlot(grid, {
         title: motor === 'total' ? 'Total current' : `Motor ${motor}`, yLabel: 'current [A]',
-        labels: ['measured', 'simulated'], fetchData, height: 220, id: `overlay-${motor}`,
+        labels: ['measured', 'simulated'], fetchData, height: 220, id: `overlay-${motor}`, group: `validation-${v.id}`,
       });
       cleanups.push(() => plot.destroy());
     } catch (err) {

@@ -375,3 +375,25 @@ test('a total-only log shows no empty per-motor table', async () => {
   assert.equal(await page.locator('#balance-table tbody tr[data-motor="total"]').count(), 1);
   page.assertNoErrors();
 });
+
+test('the plots of a run page share their zoom, draw series with distinct dashes and export the window as PNG', async () => {
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/runs/${doneRun}`);
+  const ids = ['plot-currents', 'plot-power', 'plot-energy', 'plot-wheel-speeds', 'plot-torques'];
+  for (const id of ids) await page.locator(`#${id} canvas`).first().waitFor();
+  await page.locator('#plot-power').getByRole('button', { name: 'Zoom in' }).click();
+  await page.waitForFunction((list) => list.every((id) => document.getElementById(id).dataset.from !== undefined), ids);
+  const windows = await page.evaluate((list) => list.map((id) => [Number(document.getElementById(id).dataset.from), Number(document.getElementById(id).dataset.to)]), ids);
+  for (const w of windows) assert.deepEqual(w, windows[0], `every plot shows the same window: ${JSON.stringify(windows)}`);
+  // Double-click on another plot: all back to the whole run.
+  await page.locator('#plot-torques .u-over').dblclick();
+  await page.waitForFunction((list) => list.every((id) => Number(document.getElementById(id).dataset.from) <= 0.0001), ids);
+  // Four motor currents: four different dash patterns, so that coinciding lines stay visible.
+  const dashes = await page.evaluate(async () => (await import('/lib/plot.js')).DASHES.slice(0, 4).map((d) => d.join(',')));
+  assert.equal(new Set(dashes).size, 4);
+  const download = page.waitForEvent('download');
+  await page.locator('#plot-currents').getByRole('button', { name: 'PNG' }).click();
+  const file = await download;
+  assert.match(file.suggestedFilename(), /^plot-currents_0\.000-\d+\.\d{3}s\.png$/);
+  page.assertNoErrors();
+});
