@@ -70,6 +70,10 @@ pub fn router(state: AppState) -> Router {
         .fallback(web::fallback)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(Extension(openapi))
+        // gzip or br when the client asks (issue 15: light pages). The default predicate
+        // leaves out Server-Sent Events (text/event-stream stays unbuffered), images and
+        // bodies under 32 bytes; brotli at quality 4, so a streamed CSV stays streamed.
+        .layer(tower_http::compression::CompressionLayer::new())
         .layer(DefaultBodyLimit::max(state.config.body_limit))
         // Host, Origin, token, rate, quota: inside the request id and the trace, so a
         // refused request is logged with its id like any other.
@@ -489,7 +493,16 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
-        ApiError::invalid(&path, e.inner().to_string())
+        let message = crate::error::plain_serde_message(&e.inner().to_string());
+        match message.strip_prefix("must ") {
+            // "robot.mass_kg must be a number"; the field's own entry says "must be a number".
+            Some(_) if !path.is_empty() => ApiError::Invalid {
+                code: "invalid_field",
+                details: json!({ "path": path, "errors": [{"path": path, "message": message}] }),
+                message: format!("{path} {message}"),
+            },
+            _ => ApiError::invalid(&path, message),
+        }
     })
 }
 

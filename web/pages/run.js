@@ -36,7 +36,7 @@ export default async function render(main, { params, signal }) {
   }
   const closers = [];
   const plots = [];
-  const csv = h('a', { class: 'button', href: `${url}/series?format=csv`, download: `run-${id}.csv` }, 'Download the series (CSV)');
+  const csv = h('a', { class: 'button', href: `${url}/series?format=csv`, download: `run-${id}.csv`, hidden: run.status !== 'done' }, 'Download the series (CSV)');
   main.append(pageHeader(`Run ${shortId(id)}`,
     run.comparison_id ? h('a', { class: 'button', href: `#/comparisons/${run.comparison_id}` }, 'Its comparison') : null,
     h('a', { class: 'button', href: `#/new${run.scenario ? `?scenario=${encodeURIComponent(run.scenario)}` : ''}` }, 'New run'),
@@ -142,23 +142,23 @@ export default async function render(main, { params, signal }) {
     const shared = sharedSeries(series);
     plots.push(...await Promise.all([
       timePlot(plotBox, {
-        title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', labels: labels('', 'A'),
+        title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', group: 'run', labels: labels('', 'A'),
         fetchData: shared(motorColumns('i', n)), figureUrl: fig('currents'),
       }),
       timePlot(plotBox, {
-        title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', labels: ['p [W]'],
+        title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', group: 'run', labels: ['p [W]'],
         fetchData: shared(['p_w']), figureUrl: fig('power'),
       }),
       timePlot(plotBox, {
-        title: s.supply ? 'Cumulative bus energy ∫p dt (signed)' : 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', labels: ['E [J]'],
+        title: s.supply ? 'Cumulative bus energy ∫p dt (signed)' : 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', group: 'run', labels: ['E [J]'],
         fetchData: energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, plotBox, r.result?.samples), figureUrl: fig('energy'),
       }),
       timePlot(plotBox, {
-        title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', labels: wheelLabels,
+        title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', group: 'run', labels: wheelLabels,
         fetchData: shared(motorColumns('w', wheels)), figureUrl: fig('wheel_speeds'),
       }),
       timePlot(plotBox, {
-        title: 'Motor torques', yLabel: 'torque [N·m]', id: 'plot-torques', labels: labels('τ ', 'N·m'),
+        title: 'Motor torques', yLabel: 'torque [N·m]', id: 'plot-torques', group: 'run', labels: labels('τ ', 'N·m'),
         fetchData: shared(motorColumns('tau', n)), figureUrl: fig('torques'),
       }),
     ]));
@@ -183,7 +183,9 @@ export default async function render(main, { params, signal }) {
           total = probe.total_samples ?? probe.samples;
         }
         if (total <= FULL_RESOLUTION_LIMIT) {
-          const body = await fetch(`${series}?format=json`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
+          // Only the two columns the curve needs, at full resolution (issue 15: a 10 s run's
+          // full 17-column series was 3.16 MB).
+          const body = await fetch(`${series}?format=json&columns=t_s,p_w`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
           const x = body.data.t_s;
           full = { x, e: Array.from(cumulativeIntegral(x, body.data.p_w)), total };
           note.textContent = `Integrated in the browser over all ${total.toLocaleString()} samples: ${formatQuantity(full.e[full.e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;

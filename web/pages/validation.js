@@ -4,11 +4,11 @@
 // (architectures) built from validations of this browser session or pasted ids.
 import { ApiError, get, post } from '../lib/api.js';
 import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
-import { formatNumber, formatTimestamp, shortId } from '../lib/format.js';
+import { formatNumber, shortId } from '../lib/format.js';
 import { figureLinks, timePlot } from '../lib/plot.js';
 import { windowQuery } from '../lib/series.js';
 import {
-  addId, agreementRows, architectureRows, balanceRows, buildOptions, overlayColumns, overlayMotors, parseIds,
+  addId, agreementRows, architectureRows, balanceRows, buildOptions, mismatchWarnings, overlayColumns, overlayMotors, parseIds, runOptionLabel,
 } from '../lib/validation.js';
 
 export const name = 'validation';
@@ -75,11 +75,20 @@ async function renderForm(main, { query, signal }) {
     return;
   }
   const run = h('select', { id: 'val-run', name: 'run_id', 'data-path': 'run_id', required: true },
-    runs.items.map((r) => h('option', { value: r.id }, `${r.scenario || r.label || 'inline robot'} · ${shortId(r.id)} · ${formatTimestamp(r.created_at)}`)));
+    runs.items.map((r) => h('option', { value: r.id }, runOptionLabel(r))));
   const experiment = h('select', { id: 'val-experiment', name: 'experiment_id', 'data-path': 'experiment_id', required: true },
     experiments.items.map((e) => h('option', { value: e.id }, `${e.name} · ${e.samples.toLocaleString()} samples · ${shortId(e.id)}`)));
   if (query.get('run')) run.value = query.get('run');
   if (query.get('experiment')) experiment.value = query.get('experiment');
+  // A log of another robot or scenario than the run's: said before it is compared.
+  const mismatch = h('div', { id: 'val-mismatch', class: 'warnings', role: 'status' });
+  const checkMatch = () => {
+    const notes = mismatchWarnings(runs.items.find((r) => r.id === run.value), experiments.items.find((x) => x.id === experiment.value));
+    mismatch.replaceChildren(...notes.map((t) => h('p', {}, t)));
+  };
+  run.addEventListener('change', checkMatch);
+  experiment.addEventListener('change', checkMatch);
+  checkMatch();
   const maxLag = h('input', { type: 'number', id: 'val-max-lag', step: 'any', min: 0, value: '0.5', 'data-path': 'options.max_lag_s' });
   const removeOffset = h('input', { type: 'checkbox', id: 'val-remove-offset', 'data-path': 'options.remove_offset' });
   const idleFrom = h('input', { type: 'number', id: 'val-idle-from', step: 'any', min: 0, placeholder: '0', disabled: true, 'data-path': 'options.idle_window_s' });
@@ -93,7 +102,7 @@ async function renderForm(main, { query, signal }) {
   const submit = h('button', { type: 'submit', class: 'primary', id: 'run-validation' }, 'Run the validation');
   const status = h('div', { 'aria-live': 'polite', id: 'validation-status' });
   const form = h('form', { id: 'validation-form', novalidate: true },
-    h('div', { class: 'columns-2' }, field('Simulation run (done)', run), field('Measured log', experiment)),
+    h('div', { class: 'columns-2' }, field('Simulation run (done)', run), field('Measured log', experiment)), mismatch,
     h('fieldset', {}, h('legend', { text: 'Options' }),
       h('div', { class: 'grid' },
         field('Maximum lag', maxLag, { unit: 's', hint: 'the lag is searched within ± this; 0 = none' }),
@@ -174,7 +183,8 @@ async function renderValidation(main, id, { signal, cleanups }) {
       v.current_sign ? card('Currents compared', v.current_sign === 'magnitude' ? '|I| (unsigned sensor)' : v.current_sign, 'current_sign') : null,
       v.offset ? card('Offset taken from', `${fixed(v.offset.window_s[0], 3)}–${fixed(v.offset.window_s[1], 3)} s (${fixed(v.offset.length_s, 3)} s, ${v.offset.samples} samples)`, 'offset') : null),
     v.warnings?.length ? h('ul', { class: 'warnings', id: 'validation-warnings' }, v.warnings.map((w) => h('li', { text: w }))) : null,
-    numbersTable('agreement-table', 'Agreement per motor (paper C Tables 3–4)', [
+    // A log with only a total current is compared on the total: no empty per-motor table.
+    !v.motors?.length ? h('p', { id: 'agreement-total-only', class: 'hint' }, 'The log has only a total current: it is compared on the total (the balance table below), so there is no per-motor agreement table.') : numbersTable('agreement-table', 'Agreement per motor (paper C Tables 3–4)', [
       ['motor', 'Motor', null],
       ['rmse_a', 'RMSE [A]', DECIMALS.a],
       ['mae_a', 'MAE [A]', DECIMALS.a],
@@ -259,13 +269,28 @@ async function renderOverlays(box, v, { signal, cleanups }) {
     try {
       const plot = await timePlot(grid, {
         title: motor === 'total' ? 'Total current' : `Motor ${motor}`, yLabel: 'current [A]',
-        labels: ['measured', 'simulated'], fetchData, height: 220, id: `overlay-${motor}`,
+        labels: ['measured', 'simulated'], fetchData, height: 220, id: `overlay-${motor}`, group: `validation-${v.id}`,
       });
       cleanups.push(() => plot.destroy());
     } catch (err) {
       if (err.name === 'AbortError') throw err;
       grid.append(errorState(`Could not draw ${motor}: ${err.message}`));
     }
+  }
+}
+
+/** What a validation compared, in words: its run's scenario (or robot) and its log's name. */
+async function rowName(validationId) {
+  try {
+    const v = await get(`/api/validations/${encodeURIComponent(validationId)}`);
+    const [run, log] = await Promise.all([
+      get(`/api/runs/${encodeURIComponent(v.run_id)}`).catch(() => null),
+      get(`/api/experiments/${encodeURIComponent(v.experiment_id)}`).catch(() => null),
+    ]);
+    const what = run ? (run.scenario || run.request?.robot?.name || shortId(v.run_id)) : `run ${shortId(v.run_id)} (deleted)`;
+    return log?.name ? `${what} · log “${log.name}”` : what;
+  } catch {
+    return '—';
   }
 }
 
@@ -295,11 +320,16 @@ async function renderArchitectures(main, { current, signal }) {
     return h('div', { class: 'field checkbox' }, h('label', { for: box.id }, box, ` ${shortId(id)}`, label ? h('span', { class: 'muted' }, ` ${label}`) : null));
   });
   const pasted = h('input', { type: 'text', id: 'arch-ids', name: 'validations', 'data-path': 'validations', placeholder: 'id, id, …', size: 60 });
+  // The baseline of the reductions: the user's choice (the report takes its first row).
+  const baseline = h('select', { id: 'arch-baseline', name: 'baseline' },
+    h('option', { value: '' }, 'the first one chosen'),
+    ids.map((id) => h('option', { value: id }, `${shortId(id)} ${sessionStorage.getItem(`${SESSION_KEY}.${id}`) || ''}`.trim())));
   const build = h('button', { type: 'submit', class: 'primary', id: 'build-architectures' }, 'Build the table');
   const out = h('div', { id: 'architectures-result', 'aria-live': 'polite' });
   form.append(
     checks.length ? h('fieldset', {}, h('legend', { text: 'Stored validations' }), checks) : h('p', { class: 'muted', text: 'No validations stored yet.' }),
     field('More validation ids (comma separated)', pasted),
+    field('Baseline of the reductions', baseline),
     h('div', { class: 'actions' }, build));
   section.append(form, out);
   main.append(section);
@@ -308,6 +338,7 @@ async function renderArchitectures(main, { current, signal }) {
     clearFieldErrors(form);
     let chosen = [...form.querySelectorAll('input[type=checkbox]:checked')].map((b) => b.value);
     for (const id of parseIds(pasted.value)) chosen = addId(chosen, id);
+    if (baseline.value) chosen = [baseline.value, ...chosen.filter((id) => id !== baseline.value)];
     if (chosen.length < 2) {
       showFieldErrors(form, { message: 'Choose or paste two or more validations.', details: { path: 'validations' } });
       return;
@@ -322,19 +353,22 @@ async function renderArchitectures(main, { current, signal }) {
     }
     for (const id of parseIds(pasted.value)) remember(id);
     const rows = architectureRows(report);
+    // Each row named by what was validated: the run's scenario or robot (its run may be gone).
+    const names = await Promise.all(rows.map((r) => rowName(r.validation_id)));
     out.replaceChildren(...[
-      h('table', { class: 'data', id: 'architectures-table' },
+      h('div', { class: 'table-scroll' }, h('table', { class: 'data', id: 'architectures-table' },
         h('caption', { text: `Total power per architecture; reductions against ${rows[0]?.architecture || 'the first'} (${shortId(report.baseline_validation_id || rows[0]?.validation_id || '')})` }),
-        h('thead', {}, h('tr', {}, ['Architecture', 'Validation', 'Measured [W]', 'Simulated [W]', 'Deviation [%]', 'Reduction, measured [%]', 'Reduction, simulated [%]'].map((t, k) =>
-          h('th', { scope: 'col', class: k < 2 ? 'left' : null }, t)))),
-        h('tbody', {}, rows.map((r) => h('tr', { dataset: { validationId: r.validation_id } },
+        h('thead', {}, h('tr', {}, ['Architecture', 'Robot / scenario', 'Validation', 'Measured [W]', 'Simulated [W]', 'Deviation [%]', 'Reduction, measured [%]', 'Reduction, simulated [%]'].map((t, k) =>
+          h('th', { scope: 'col', class: k < 3 ? 'left' : null }, t)))),
+        h('tbody', {}, rows.map((r, k) => h('tr', { dataset: { validationId: r.validation_id } },
           h('th', { scope: 'row', class: 'left', dataset: { col: 'architecture' } }, r.architecture || '—'),
+          h('td', { class: 'left wrap', dataset: { col: 'name' } }, names[k]),
           h('td', { class: 'left' }, h('a', { href: `#/validations/${r.validation_id}` }, shortId(r.validation_id))),
           h('td', { dataset: { col: 'measured_w' } }, fixed(r.measured_w, DECIMALS.w)),
           h('td', { dataset: { col: 'simulated_w' } }, fixed(r.simulated_w, DECIMALS.w)),
           h('td', { dataset: { col: 'deviation_pct' } }, fixed(r.deviation_pct, DECIMALS.pct)),
           h('td', { dataset: { col: 'reduction_measured_pct' } }, r.reduction_measured_pct == null ? 'baseline' : fixed(r.reduction_measured_pct, DECIMALS.pct)),
-          h('td', { dataset: { col: 'reduction_simulated_pct' } }, r.reduction_simulated_pct == null ? 'baseline' : fixed(r.reduction_simulated_pct, DECIMALS.pct)))))),
+          h('td', { dataset: { col: 'reduction_simulated_pct' } }, r.reduction_simulated_pct == null ? 'baseline' : fixed(r.reduction_simulated_pct, DECIMALS.pct))))))),
       report.reduction_pct ? h('p', { id: 'architectures-reduction' }, `Reduction of the last against the first: measured ${fixed(report.reduction_pct.measured, DECIMALS.pct)} %, simulated ${fixed(report.reduction_pct.simulated, DECIMALS.pct)} %.`) : null].filter(Boolean));
   });
 }
