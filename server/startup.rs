@@ -60,6 +60,7 @@ impl Application {
             intake: crate::jobs::intake::Intake::start(db.writer.clone()),
             series_cache: Arc::new(crate::series::answers::SeriesCache::new(64 * 1024 * 1024)),
             decoded: Arc::default(),
+            figures: Arc::default(),
             db,
             queue: Arc::new(
                 Queue::new(config.queue_limit, workers, queued as usize).with_sweeps(

@@ -22,6 +22,8 @@ pub struct AppState {
     pub series_cache: Arc<SeriesCache>,
     /// Series kept decoded in memory: for zoom windows and the runs workers just computed.
     pub decoded: Arc<DecodedSeries>,
+    /// Rendered figures of done runs, comparisons, logs and validations.
+    pub figures: Arc<crate::series::figures::FigureCache>,
     /// Tokens, `Host`/`Origin` policy, write rate, storage quota (security.rs).
     pub guard: Arc<crate::security::Guard>,
     /// The calibrations this process is fitting: their stop switches and progress.

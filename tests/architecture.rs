@@ -229,3 +229,41 @@ fn route_modules_import_no_other_route_module_but_the_listed_remainder() {
     let found = sideways_route_imports();
     assert_eq!(found, remaining, "route modules importing route modules");
 }
+
+/// No process-wide mutable state: state lives in `AppState`, where a reader sees it.
+/// What stays global is immutable once made: the bundled scenarios parsed once, the
+/// plot font registered once with plotters, the embedded migrations.
+#[test]
+fn no_process_wide_mutable_state() {
+    let allowed = [
+        "routes/common.rs: static SCENARIOS",
+        "plot/mod.rs: static REGISTERED",
+    ];
+    let root = server();
+    let mut found = Vec::new();
+    for file in sources(&root) {
+        let rel = file.strip_prefix(&root).unwrap().display().to_string();
+        for line in code(&file).lines() {
+            let line = line.trim();
+            let is_static = line.starts_with("static ") || line.starts_with("pub static ");
+            let mutable = [
+                "OnceLock",
+                "Mutex",
+                "RwLock",
+                "Atomic",
+                "Cell",
+                "static mut",
+            ]
+            .iter()
+            .any(|w| line.contains(w));
+            if is_static && mutable {
+                let name = line.split(':').next().unwrap_or(line);
+                let entry = format!("{rel}: {}", name.trim_start_matches("pub "));
+                if !allowed.contains(&entry.as_str()) {
+                    found.push(entry);
+                }
+            }
+        }
+    }
+    assert!(found.is_empty(), "{found:#?}");
+}

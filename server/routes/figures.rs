@@ -5,9 +5,8 @@
 //! A done run's series never changes and ids are never reused, so a rendered figure is
 //! cached by id and parameters (after the run is looked up, so a deleted run is a 404).
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use std::future::Future;
-use std::sync::{Mutex, OnceLock};
 
 use axum::extract::{Path, RawQuery, State};
 use axum::http::{HeaderValue, header};
@@ -157,56 +156,18 @@ fn check_name(name: &str, known: &[&str], what: &str) -> Result<()> {
     })
 }
 
-/// Rendered figures, oldest dropped beyond 32 MB (one process, so keyed by id, not seq:
-/// tests run several servers in one process).
-struct FigureCache {
-    budget_bytes: usize,
-    inner: Mutex<(HashMap<String, Bytes>, VecDeque<String>, usize)>,
-}
-
-fn cache() -> &'static FigureCache {
-    static CACHE: OnceLock<FigureCache> = OnceLock::new();
-    CACHE.get_or_init(|| FigureCache {
-        budget_bytes: 32 * 1024 * 1024,
-        inner: Mutex::new((HashMap::new(), VecDeque::new(), 0)),
-    })
-}
-
-impl FigureCache {
-    fn get(&self, key: &str) -> Option<Bytes> {
-        let inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
-        inner.0.get(key).cloned()
-    }
-
-    fn put(&self, key: String, body: Bytes) {
-        if body.len() > self.budget_bytes / 8 {
-            return;
-        }
-        let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
-        let (entries, order, bytes) = &mut *inner;
-        if entries.contains_key(&key) {
-            return;
-        }
-        *bytes += body.len();
-        entries.insert(key.clone(), body);
-        order.push_back(key);
-        while *bytes > self.budget_bytes {
-            let Some(old) = order.pop_front() else { break };
-            if let Some(b) = entries.remove(&old) {
-                *bytes -= b.len();
-            }
-        }
-    }
-}
-
 /// Renders on a blocking thread (a PNG at publication size is CPU work).
 /// The figure under `key` from the cache, or rendered by `render` and kept.
-async fn cached(key: String, render: impl Future<Output = Result<Bytes>>) -> Result<Bytes> {
-    if let Some(body) = cache().get(&key) {
+async fn cached(
+    state: &AppState,
+    key: String,
+    render: impl Future<Output = Result<Bytes>>,
+) -> Result<Bytes> {
+    if let Some(body) = state.figures.get(&key) {
         return Ok(body);
     }
     let body = render.await?;
-    cache().put(key, body.clone());
+    state.figures.put(key, body.clone());
     Ok(body)
 }
 
@@ -254,7 +215,7 @@ pub async fn get_run_figure(
         });
     }
     let key = request.cache_key("run", &id, &name);
-    let body = cached(key, async {
+    let body = cached(&state, key, async {
         let raw = crate::series::stored::load_raw_or_recomputed(&state, run.seq).await?;
         let title = run_title(&run);
         let names = motor_names(&run);
@@ -536,7 +497,7 @@ pub async fn get_comparison_figure(
         });
     }
     let key = request.cache_key("comparison", &id, &name);
-    let body = cached(key, async {
+    let body = cached(&state, key, async {
         let mut loaded = Vec::with_capacity(done.len());
         for r in &done {
             let seq = runs[&r.run_id].seq;
@@ -647,7 +608,7 @@ pub async fn get_experiment_figure(
         .await?
         .ok_or_else(|| ApiError::not_found("experiment", &id))?;
     let key = request.cache_key("experiment", &id, &name);
-    let body = cached(key, async {
+    let body = cached(&state, key, async {
         let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
         let (format, size, window) = (request.format, request.size, request.window);
         let title = format!("{}: measured currents", row.name);

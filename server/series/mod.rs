@@ -3,13 +3,14 @@
 //! decoded series kept in memory ([`decoded`]), the cache of rendered answers
 //! ([`answers`]) with their byte budget ([`lru`]), time windows ([`window`]), downsampling
 //! ([`downsample`]), the CSV encoding ([`csv`]) and the answers built from them ([`encode`]). Both caches are owned by `AppState`
-//! (no process-wide state), and routes, workers and figures use them alike.
+//! (no process-wide state), as is the cache of rendered figures ([`figures`]), and routes, workers and figures use them alike.
 
 pub mod answers;
 pub mod csv;
 pub mod decoded;
 pub mod downsample;
 pub mod encode;
+pub mod figures;
 pub mod lru;
 pub mod stored;
 pub mod window;
