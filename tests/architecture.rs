@@ -211,17 +211,12 @@ fn sideways_route_imports() -> BTreeSet<(String, String)> {
 #[test]
 fn route_modules_import_no_other_route_module_but_the_listed_remainder() {
     let remaining: BTreeSet<(String, String)> = [
-        // A run's and a calibration's `trajectory.from_experiment` read a stored log.
-        ("calibrations", "experiments"),
-        ("runs", "experiments"),
         // A comparison's rows are runs: the request as stored, the same checks.
         ("comparisons", "runs"),
         // A sweep's runs are runs: the base request resolved and checked as one.
         ("param_sweeps", "runs"),
         // The validation figures draw the aligned series a validation computes.
         ("figures", "validations"),
-        // A validation reads a log's stored column roles.
-        ("validations", "experiments"),
     ]
     .into_iter()
     .map(|(a, b)| (a.to_string(), b.to_string()))

@@ -26,7 +26,6 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
 use super::common::check_label;
-use super::experiments::trajectory_from_experiment;
 use crate::analysis::calibration::{self, CalibrationRequest, Monitor, Progress};
 use crate::analysis::csvlog::ParsedLog;
 use crate::db::calibrations::{self as store, CalibrationRow};
@@ -34,6 +33,7 @@ use crate::db::{experiments, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::calibrations::{Job, Snapshot};
 use crate::model::error::ModelError;
+use crate::series::logs::trajectory_from_experiment;
 use crate::series::stored::log_from_series;
 use crate::state::AppState;
 

@@ -25,6 +25,7 @@ use crate::db::series::{Channel, encode_column};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::series::decoded::Source;
 use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
+use crate::series::logs::{ParseInfo, Units};
 use crate::series::stored::KEPT_PREFIX;
 use crate::state::AppState;
 
@@ -87,35 +88,6 @@ pub struct UploadParams {
     pub skip_rows: Option<usize>,
     /// The file name to give the download.
     pub filename: Option<String>,
-}
-
-/// What the parser read, as stored with the experiment.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct ParseInfo {
-    columns: BTreeMap<String, String>,
-    channels: Vec<String>,
-    units: Units,
-    delimiter: String,
-    decimal_comma: bool,
-    warnings: Vec<String>,
-    #[serde(default)]
-    header_rows: Vec<Vec<String>>,
-    #[serde(default)]
-    column_info: Vec<ColumnInfo>,
-    #[serde(default)]
-    motor_labels: BTreeMap<usize, String>,
-    /// Headers of the kept non-current columns (stored as `col:<header>` channels).
-    #[serde(default)]
-    kept_columns: Vec<String>,
-}
-
-/// The units the file was read in (converted to s and A).
-#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
-pub struct Units {
-    /// `s`, `ms`, `us`, or `clock` for hh:mm:ss time stamps.
-    pub time: String,
-    /// `A` or `mA`.
-    pub current: String,
 }
 
 /// An experiment (the answer of the upload and of `GET /api/experiments/{id}`).
@@ -523,16 +495,6 @@ fn parse_info(log: &ParsedLog) -> ParseInfo {
         motor_labels: log.motor_labels.clone(),
         kept_columns: log.extras.iter().map(|(h, _)| h.clone()).collect(),
     }
-}
-
-/// A stored experiment's log with what its series does not hold: the side labels of its
-/// motors (`{1: "left"}`) and the role → header map, from its parse info.
-pub fn with_stored_roles(mut log: ParsedLog, row_parse: &str) -> ParsedLog {
-    if let Ok(p) = serde_json::from_str::<ParseInfo>(row_parse) {
-        log.motor_labels = p.motor_labels;
-        log.columns = p.columns;
-    }
-    log
 }
 
 /// Reads an upload (multipart or raw, under the upload limit) and checks its options: the
@@ -1034,161 +996,4 @@ pub async fn delete_experiment(
             details: json!({ "id": id, "validations": validations }),
         }),
     }
-}
-
-/// `trajectory: {"from_experiment": ID, "source", "columns", "gear_ratio"}` of a run
-/// request (API.md Runs): the log's own motion.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FromExperiment {
-    from_experiment: String,
-    #[serde(default)]
-    source: Option<String>,
-    columns: BTreeMap<String, String>,
-    #[serde(default)]
-    gear_ratio: Option<f64>,
-}
-
-/// A run trajectory from a stored log's kept columns (MODEL.md 6-7): the commanded twist
-/// (`source: commanded_twist`, columns `vx`, `vy`, `omega`), or per-motor set-points or
-/// speeds (`motor_setpoints` / `motor_speeds`, columns `M1`..`Mn`, one per wheel of
-/// `robot`) through `q̇ = J φ̇ / G`. Units from the log's units row or headers. The
-/// commanded series starts at t = 0 at the log's first complete sample.
-pub async fn trajectory_from_experiment(
-    state: &AppState,
-    doc: &Value,
-    robot: Option<&Value>,
-) -> Result<Value> {
-    let spec: FromExperiment = serde_path_to_error::deserialize(doc.clone()).map_err(|e| {
-        let path = e.path().to_string();
-        let path = if path == "." {
-            "trajectory".to_string()
-        } else {
-            format!("trajectory.{path}")
-        };
-        ApiError::invalid(&path, e.inner().to_string())
-    })?;
-    let row = experiments::get(&state.db.reader, &spec.from_experiment)
-        .await?
-        .ok_or_else(|| ApiError::NotFound {
-            code: "not_found",
-            message: format!("no experiment with id `{}`", spec.from_experiment),
-            details: json!({ "path": "trajectory.from_experiment", "id": spec.from_experiment }),
-        })?;
-    let info: ParseInfo = serde_json::from_str(&row.parse)
-        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("experiment parse")))?;
-    let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
-    let stored = crate::db::series::decode(raw)?;
-    let robot = robot.cloned();
-    let source = spec
-        .source
-        .as_deref()
-        .unwrap_or("commanded_twist")
-        .to_string();
-    // The kept column a mapping names (long or short name) with its unit.
-    let column = |role: &str, header: &str| -> Result<(Vec<f64>, Option<String>)> {
-        let path = format!("trajectory.columns.{role}");
-        let c = info
-            .column_info
-            .iter()
-            .find(|c| {
-                c.header.eq_ignore_ascii_case(header.trim())
-                    || c.aliases
-                        .iter()
-                        .any(|a| a.eq_ignore_ascii_case(header.trim()))
-            })
-            .ok_or_else(|| ApiError::invalid(&path, format!("the log has no column `{header}`")))?;
-        let name = format!("{KEPT_PREFIX}{}", c.header);
-        let k = stored
-            .names
-            .iter()
-            .position(|n| *n == name)
-            .ok_or_else(|| {
-                ApiError::invalid(
-                    &path,
-                    format!(
-                        "`{header}` is not a kept numeric column of the log (kept: {})",
-                        info.kept_columns.join(", ")
-                    ),
-                )
-            })?;
-        Ok((stored.columns[k].clone(), c.unit.clone()))
-    };
-    let t_index = stored
-        .names
-        .iter()
-        .position(|n| n == "t_s")
-        .ok_or_else(|| ApiError::Internal(anyhow::anyhow!("a stored log without t_s")))?;
-    let t = &stored.columns[t_index];
-    use crate::analysis::logmotion;
-    let samples = match source.as_str() {
-        "commanded_twist" => {
-            for key in spec.columns.keys() {
-                if !["vx", "vy", "omega"].contains(&key.as_str()) {
-                    return Err(ApiError::invalid(
-                        &format!("trajectory.columns.{key}"),
-                        "a commanded twist maps `vx`, `vy` and `omega`",
-                    ));
-                }
-            }
-            let mut got: BTreeMap<&str, (Vec<f64>, f64)> = BTreeMap::new();
-            for (role, header) in &spec.columns {
-                let (values, unit) = column(role, header)?;
-                let scale = if role == "omega" {
-                    logmotion::angular_scale(unit.as_deref())
-                } else {
-                    logmotion::linear_scale(unit.as_deref())
-                }
-                .map_err(|m| ApiError::invalid(&format!("trajectory.columns.{role}"), m))?;
-                got.insert(role.as_str(), (values, scale));
-            }
-            let pick = |k: &str| got.get(k).map(|(v, s)| (v.as_slice(), *s));
-            logmotion::commanded_twist(t, pick("vx"), pick("vy"), pick("omega"))
-                .map_err(|m| ApiError::invalid("trajectory.columns", m))?
-        }
-        "motor_setpoints" | "motor_speeds" => {
-            let robot = robot.ok_or_else(|| {
-                ApiError::invalid("robot", "per-motor speeds need the robot document")
-            })?;
-            let model = crate::model::robot::Robot::from_json(&robot)?;
-            let n = model.wheels.len();
-            let mut speeds = Vec::with_capacity(n);
-            let mut scale = None;
-            for m in 1..=n {
-                let role = format!("M{m}");
-                let header = spec.columns.get(&role).ok_or_else(|| {
-                    ApiError::invalid(
-                        &format!("trajectory.columns.{role}"),
-                        format!("the robot has {n} motors: map M1..M{n}"),
-                    )
-                })?;
-                let (values, unit) = column(&role, header)?;
-                let s = logmotion::angular_scale(unit.as_deref())
-                    .map_err(|e| ApiError::invalid(&format!("trajectory.columns.{role}"), e))?;
-                scale.get_or_insert(s);
-                speeds.push(values.iter().map(|v| v * s).collect::<Vec<f64>>());
-            }
-            let gear = spec
-                .gear_ratio
-                .or_else(|| robot["motor"]["gear_ratio"].as_f64())
-                .unwrap_or(1.0);
-            let refs: Vec<&[f64]> = speeds.iter().map(Vec::as_slice).collect();
-            logmotion::twist_from_motor_speeds(t, &refs, 1.0, gear, |rates| {
-                model.kinematics.body_twist(rates)
-            })
-            .map_err(|m| ApiError::invalid("trajectory.gear_ratio", m))?
-        }
-        other => {
-            return Err(ApiError::invalid(
-                "trajectory.source",
-                format!("`{other}` is not commanded_twist, motor_setpoints or motor_speeds"),
-            ));
-        }
-    };
-    Ok(json!({
-        "commanded": samples
-            .iter()
-            .map(|[t, vx, vy, w]| json!({"t_s": t, "vx_m_s": vx, "vy_m_s": vy, "omega_rad_s": w}))
-            .collect::<Vec<_>>()
-    }))
 }

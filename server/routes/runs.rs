@@ -226,7 +226,7 @@ pub async fn create_run(
         && t.get("from_experiment").is_some()
     {
         let commanded =
-            super::experiments::trajectory_from_experiment(&state, t, body.robot.as_ref()).await?;
+            crate::series::logs::trajectory_from_experiment(&state, t, body.robot.as_ref()).await?;
         body.trajectory = Some(commanded);
     }
     let request = resolve(&body)?;

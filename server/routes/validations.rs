@@ -10,7 +10,6 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
 use super::common::name_unknown_parameter;
-use super::experiments::with_stored_roles;
 use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
 use crate::analysis::validation::{
     AlignedSeries, Matching, Simulated, ValidationOptions, aligned_series_matched, validate_matched,
@@ -19,6 +18,7 @@ use crate::db::experiments::{self, NewValidation};
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
+use crate::series::logs::with_stored_roles;
 use crate::series::stored::{load_done_series, log_from_series};
 use crate::state::AppState;
 use std::collections::BTreeMap;

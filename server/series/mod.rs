@@ -11,6 +11,7 @@ pub mod decoded;
 pub mod downsample;
 pub mod encode;
 pub mod figures;
+pub mod logs;
 pub mod lru;
 pub mod stored;
 pub mod window;
