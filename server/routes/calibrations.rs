@@ -18,14 +18,14 @@ use axum::extract::{Path, Query, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use serde_json::{Value, json};
 use tokio::sync::watch;
 use tokio_stream::wrappers::ReceiverStream;
-use utoipa::{IntoParams, ToSchema};
+use utoipa::ToSchema;
 
 use super::ApiJson;
-use super::common::check_label;
+use super::common::{Created, PageParams, check_label, page_limit, queued};
 use crate::analysis::calibration::{self, CalibrationRequest, Monitor, Progress};
 use crate::analysis::csvlog::ParsedLog;
 use crate::db::calibrations::{self as store, CalibrationRow};
@@ -39,12 +39,6 @@ use crate::state::AppState;
 
 /// Most calibrations queued or running at once in this process (429 beyond).
 pub const MAX_ACTIVE: usize = 16;
-
-#[derive(Serialize, ToSchema)]
-pub struct Created {
-    pub id: String,
-    pub status: String,
-}
 
 fn not_found(id: &str) -> ApiError {
     ApiError::not_found("calibration", id)
@@ -149,17 +143,7 @@ pub async fn create_calibration(
         return Err(e.into());
     }
     tokio::spawn(execute(state.clone(), id.clone(), job, problem));
-    let location = HeaderValue::from_str(&format!("/api/calibrations/{id}"))
-        .map_err(|e| ApiError::Internal(e.into()))?;
-    Ok((
-        StatusCode::ACCEPTED,
-        [(header::LOCATION, location)],
-        axum::Json(Created {
-            id,
-            status: "queued".into(),
-        }),
-    )
-        .into_response())
+    queued(format!("/api/calibrations/{id}"), id)
 }
 
 /// Runs one calibration to its end and stores what came of it.
@@ -295,16 +279,6 @@ pub async fn get_calibration(
     Ok(axum::Json(view(&state, row).await?))
 }
 
-#[derive(Debug, Deserialize, IntoParams)]
-#[into_params(parameter_in = Query)]
-#[serde(deny_unknown_fields)]
-pub struct ListParams {
-    /// Page size, 1..=100 (default 20).
-    pub limit: Option<i64>,
-    /// `next_cursor` of the previous page.
-    pub cursor: Option<String>,
-}
-
 #[derive(Serialize, ToSchema)]
 pub struct CalibrationPage {
     #[schema(value_type = Vec<Object>)]
@@ -314,20 +288,14 @@ pub struct CalibrationPage {
 }
 
 /// The calibrations, newest first; each item is what `GET /api/calibrations/{id}` gives.
-#[utoipa::path(get, path = "/api/calibrations", tag = "calibrations", params(ListParams),
+#[utoipa::path(get, path = "/api/calibrations", tag = "calibrations", params(PageParams),
     responses((status = 200, body = CalibrationPage), (status = 400, description = "Bad parameter", body = ErrorBody)))]
 pub async fn list_calibrations(
     State(state): State<AppState>,
-    params: std::result::Result<Query<ListParams>, QueryRejection>,
+    params: std::result::Result<Query<PageParams>, QueryRejection>,
 ) -> Result<axum::Json<CalibrationPage>> {
     let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
-    let limit = params.limit.unwrap_or(20);
-    if !(1..=100).contains(&limit) {
-        return Err(ApiError::bad_query(
-            "limit",
-            "limit must be between 1 and 100",
-        ));
-    }
+    let limit = page_limit(params.limit, 20, 100)?;
     // A cursor is the id of the previous page's last item.
     let cursor = super::uuid_cursor(params.cursor.as_deref())?;
     let found = store::list(&state.db.reader, cursor, limit + 1).await?;

@@ -2,8 +2,12 @@
 //! request names, label checks, query strings parsed with the bad parameter named. A route module imports this and the layers below, never
 //! another route module.
 
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 use serde_json::json;
+use utoipa::{IntoParams, ToSchema};
 
 use crate::error::{ApiError, Result};
 use crate::scenarios;
@@ -87,4 +91,51 @@ pub fn name_unknown_parameter(e: ApiError) -> ApiError {
 fn unknown_field(message: &str) -> Option<String> {
     let rest = &message[message.find("unknown field `")? + "unknown field `".len()..];
     Some(rest[..rest.find('`')?].to_string())
+}
+
+/// `limit` and `cursor` of the comparison and calibration lists.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct PageParams {
+    /// Page size, 1..=100 (default 20).
+    pub limit: Option<i64>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+/// `limit` of a list route: `default` when absent, else within `1..=max` (400 at `limit`).
+pub fn page_limit(limit: Option<i64>, default: i64, max: i64) -> Result<i64> {
+    let limit = limit.unwrap_or(default);
+    if (1..=max).contains(&limit) {
+        Ok(limit)
+    } else {
+        Err(ApiError::bad_query(
+            "limit",
+            format!("limit must be between 1 and {max}"),
+        ))
+    }
+}
+
+/// The answer of a queued job (a run, a calibration).
+#[derive(Serialize, ToSchema)]
+pub struct Created {
+    pub id: String,
+    /// Always `queued`.
+    pub status: String,
+}
+
+/// `202 Accepted` with `Location: {location}` and `{"id", "status": "queued"}`.
+pub fn queued(location: String, id: String) -> Result<Response> {
+    let location =
+        axum::http::HeaderValue::from_str(&location).map_err(|e| ApiError::Internal(e.into()))?;
+    Ok((
+        StatusCode::ACCEPTED,
+        [(header::LOCATION, location)],
+        axum::Json(Created {
+            id,
+            status: "queued".into(),
+        }),
+    )
+        .into_response())
 }

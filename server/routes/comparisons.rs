@@ -10,10 +10,10 @@ use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
-use utoipa::{IntoParams, ToSchema};
+use utoipa::ToSchema;
 
 use super::ApiJson;
-use super::common::{check_label, find_scenario};
+use super::common::{PageParams, check_label, find_scenario, page_limit};
 use super::runs::StoredRequest;
 use crate::analysis::summary::Summary;
 use crate::db::{comparisons, runs};
@@ -397,16 +397,6 @@ pub async fn get_comparison(
     Ok(axum::Json(view(&state, comparison).await?))
 }
 
-#[derive(Debug, Deserialize, IntoParams)]
-#[into_params(parameter_in = Query)]
-#[serde(deny_unknown_fields)]
-pub struct ListParams {
-    /// Page size, 1..=100 (default 20).
-    pub limit: Option<i64>,
-    /// `next_cursor` of the previous page.
-    pub cursor: Option<String>,
-}
-
 #[derive(Serialize, ToSchema)]
 pub struct ComparisonPage {
     pub items: Vec<ComparisonView>,
@@ -415,20 +405,14 @@ pub struct ComparisonPage {
 }
 
 /// List comparisons with their tables, newest first.
-#[utoipa::path(get, path = "/api/comparisons", tag = "comparisons", params(ListParams),
+#[utoipa::path(get, path = "/api/comparisons", tag = "comparisons", params(PageParams),
     responses((status = 200, body = ComparisonPage), (status = 400, description = "Bad parameter", body = ErrorBody)))]
 pub async fn list_comparisons(
     State(state): State<AppState>,
-    params: std::result::Result<Query<ListParams>, QueryRejection>,
+    params: std::result::Result<Query<PageParams>, QueryRejection>,
 ) -> Result<axum::Json<ComparisonPage>> {
     let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
-    let limit = params.limit.unwrap_or(20);
-    if !(1..=100).contains(&limit) {
-        return Err(ApiError::bad_query(
-            "limit",
-            "limit must be between 1 and 100",
-        ));
-    }
+    let limit = page_limit(params.limit, 20, 100)?;
     // A cursor is the id of the previous page's last item.
     let cursor = super::uuid_cursor(params.cursor.as_deref())?;
     let found = comparisons::list(&state.db.reader, cursor, limit + 1).await?;

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
-use super::common::{name_unknown_parameter, parse_query};
+use super::common::{name_unknown_parameter, page_limit, parse_query};
 use crate::analysis::csvlog::{
     ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, preview_log,
 };
@@ -757,10 +757,7 @@ pub async fn list_experiments(
 ) -> Result<axum::Json<ExperimentList>> {
     let Query(params) =
         params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
-    let limit = params.limit.unwrap_or(100);
-    if !(1..=1000).contains(&limit) {
-        return Err(ApiError::bad_query("limit", "limit must be in 1..=1000"));
-    }
+    let limit = page_limit(params.limit, 100, 1000)?;
     let before = params
         .cursor
         .as_deref()

@@ -371,43 +371,11 @@ pub fn resolve_base(base: &Value) -> Result<(CreateRun, SimRequest)> {
             "a sweep's base takes a trajectory document or a scenario, not a stored log's motion",
         ));
     }
-    let request = super::runs::resolve(&body).map_err(|e| prefix_error(e, "base"))?;
-    Ok((body, request))
-}
-
-/// An error of a run request, its path moved under `prefix`.
-fn prefix_error(e: ApiError, prefix: &str) -> ApiError {
-    match e {
-        ApiError::Invalid {
-            code,
-            mut details,
-            message,
-        } => {
-            let path = details["path"].as_str().unwrap_or("").to_string();
-            let joined = if path.is_empty() {
-                prefix.to_string()
-            } else {
-                format!("{prefix}.{path}")
-            };
-            details["path"] = json!(joined);
-            if let Some(errors) = details["errors"].as_array_mut() {
-                for err in errors {
-                    let p = err["path"].as_str().unwrap_or("").to_string();
-                    err["path"] = json!(if p.is_empty() {
-                        prefix.to_string()
-                    } else {
-                        format!("{prefix}.{p}")
-                    });
-                }
-            }
-            ApiError::Invalid {
-                code,
-                details,
-                message: format!("{prefix}.{message}"),
-            }
-        }
+    let request = super::runs::resolve(&body).map_err(|e| match e {
+        ApiError::Invalid { .. } => e.prefixed("base"),
         other => other,
-    }
+    })?;
+    Ok((body, request))
 }
 
 /// Expands a sweep into its runs and checks every one of them (CPU work: call it off
@@ -893,13 +861,7 @@ pub async fn list_param_sweeps(
     RawQuery(query): RawQuery,
 ) -> Result<axum::Json<SweepPage>> {
     let params: ListParams = super::common::parse_query(query.as_deref())?;
-    let limit = params.limit.unwrap_or(50);
-    if !(1..=500).contains(&limit) {
-        return Err(ApiError::bad_query(
-            "limit",
-            "limit must be between 1 and 500",
-        ));
-    }
+    let limit = super::common::page_limit(params.limit, 50, 500)?;
     let cursor = super::uuid_cursor(params.cursor.as_deref())?;
     let rows = sweeps::list(&state.db.reader, cursor, limit + 1).await?;
     let more = rows.len() as i64 > limit;

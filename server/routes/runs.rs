@@ -16,7 +16,7 @@ use tokio_stream::wrappers::ReceiverStream;
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::common::{check_label, find_scenario, parse_query};
+use super::common::{Created, check_label, find_scenario, page_limit, parse_query, queued};
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::EventKind;
@@ -74,13 +74,6 @@ pub struct StoredRequest<'a> {
     pub label: Option<&'a str>,
     #[serde(flatten)]
     pub sim: &'a SimRequest,
-}
-
-#[derive(Serialize, ToSchema)]
-pub struct Created {
-    pub id: String,
-    /// Always `queued`.
-    pub status: String,
 }
 
 /// A run (API.md `GET /api/runs/{id}`).
@@ -252,16 +245,7 @@ pub async fn create_run(
         return Err(e.into());
     }
     state.queue.notify(1);
-    let location = format!("/api/runs/{id}");
-    Ok((
-        StatusCode::ACCEPTED,
-        [(header::LOCATION, location)],
-        axum::Json(Created {
-            id,
-            status: "queued".into(),
-        }),
-    )
-        .into_response())
+    queued(format!("/api/runs/{id}"), id)
 }
 
 #[derive(Debug, Deserialize, IntoParams)]
@@ -302,13 +286,7 @@ pub async fn list_runs(
             format!("status must be one of {}", STATUSES.join(", ")),
         ));
     }
-    let limit = params.limit.unwrap_or(50);
-    if !(1..=500).contains(&limit) {
-        return Err(ApiError::bad_query(
-            "limit",
-            "limit must be between 1 and 500",
-        ));
-    }
+    let limit = page_limit(params.limit, 50, 500)?;
     let before =
         match params.cursor.as_deref() {
             None | Some("") => None,
