@@ -10,67 +10,11 @@
 
 use std::time::{Duration, Instant};
 
-use omnisim::config::ServeConfig;
-use omnisim::startup::Application;
 use serde_json::{Value, json};
 
-struct Server {
-    base: String,
-    shutdown: Option<tokio::sync::oneshot::Sender<()>>,
-    thread: Option<std::thread::JoinHandle<()>>,
-    _dir: tempfile::TempDir,
-}
-
-impl Server {
-    fn start(queue_limit: usize) -> Server {
-        Server::start_with(queue_limit, None)
-    }
-
-    fn start_with(queue_limit: usize, workers: Option<usize>) -> Server {
-        let dir = tempfile::tempdir().unwrap();
-        let mut config = ServeConfig::local(format!(
-            "sqlite://{}",
-            dir.path().join("bench.db").display()
-        ));
-        config.queue_limit = queue_limit;
-        config.workers = workers;
-        let (addr_tx, addr_rx) = std::sync::mpsc::channel();
-        let (shutdown_tx, shutdown_rx) = tokio::sync::oneshot::channel::<()>();
-        let thread = std::thread::spawn(move || {
-            let runtime = tokio::runtime::Builder::new_multi_thread()
-                .enable_all()
-                .build()
-                .unwrap();
-            runtime.block_on(async move {
-                let app = Application::build(config).await.unwrap();
-                addr_tx.send(app.local_addr()).unwrap();
-                app.run_until(async {
-                    let _ = shutdown_rx.await;
-                })
-                .await
-                .unwrap();
-            });
-        });
-        let addr = addr_rx.recv().unwrap();
-        Server {
-            base: format!("http://{addr}"),
-            shutdown: Some(shutdown_tx),
-            thread: Some(thread),
-            _dir: dir,
-        }
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        if let Some(tx) = self.shutdown.take() {
-            let _ = tx.send(());
-        }
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
+#[path = "support/server.rs"]
+mod server;
+use server::Server;
 
 fn percentile(sorted: &[Duration], p: f64) -> Duration {
     if sorted.is_empty() {
@@ -104,7 +48,7 @@ async fn wait_idle(client: &reqwest::Client, base: &str) {
 /// Submits `n` paper C square runs from 8 clients (retrying on 429), waits until all are
 /// done and their summaries readable.
 async fn throughput(n: usize) {
-    let server = Server::start(100_000);
+    let server = Server::start(|c| c.queue_limit = 100_000);
     let base = server.base.clone();
     let client = reqwest::Client::new();
     let body = json!({"scenario": "paperC-omni-square"});
@@ -199,7 +143,10 @@ async fn throughput(n: usize) {
 /// 50 clients, each: POST a run, GET it, repeat (every `pace`, or at once when `None`:
 /// a closed loop that saturates the machine); workers simulate meanwhile.
 async fn latency(rounds: usize, pace: Option<Duration>, workers: Option<usize>) {
-    let server = Server::start_with(100_000, workers);
+    let server = Server::start(|c| {
+        c.queue_limit = 100_000;
+        c.workers = workers;
+    });
     let base = server.base.clone();
     let body = json!({"scenario": "paperC-omni-square"});
     let mut tasks = Vec::new();
@@ -327,7 +274,7 @@ async fn submit_square_runs(client: &reqwest::Client, base: &str, n: usize) -> V
 /// - `repeats` requests of one run (the cached answer),
 /// - and, as the floor of a request on this machine, `GET /api/health`.
 async fn csv(fresh: usize, evict: usize, repeats: usize) {
-    let server = Server::start(10_000);
+    let server = Server::start(|c| c.queue_limit = 10_000);
     let base = server.base.clone();
     let client = reqwest::Client::new();
     let stored = submit_square_runs(&client, &base, fresh.max(1)).await;

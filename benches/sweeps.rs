@@ -11,66 +11,13 @@
 
 use std::time::{Duration, Instant};
 
-use omnisim::config::ServeConfig;
-use omnisim::startup::Application;
 use serde_json::{Value, json};
 
 const SCENARIO: &str = "paperC-omni-square";
 
-struct Server {
-    base: String,
-    workers: usize,
-    shutdown: Option<tokio::sync::oneshot::Sender<()>>,
-    thread: Option<std::thread::JoinHandle<()>>,
-    _dir: tempfile::TempDir,
-}
-
-impl Server {
-    fn start() -> Server {
-        let dir = tempfile::tempdir().unwrap();
-        let config = ServeConfig::local(format!(
-            "sqlite://{}",
-            dir.path().join("bench.db").display()
-        ));
-        let workers = config.worker_count();
-        let (addr_tx, addr_rx) = std::sync::mpsc::channel();
-        let (shutdown_tx, shutdown_rx) = tokio::sync::oneshot::channel::<()>();
-        let thread = std::thread::spawn(move || {
-            let runtime = tokio::runtime::Builder::new_multi_thread()
-                .enable_all()
-                .build()
-                .unwrap();
-            runtime.block_on(async move {
-                let app = Application::build(config).await.unwrap();
-                addr_tx.send(app.local_addr()).unwrap();
-                app.run_until(async {
-                    let _ = shutdown_rx.await;
-                })
-                .await
-                .unwrap();
-            });
-        });
-        let addr = addr_rx.recv().unwrap();
-        Server {
-            base: format!("http://{addr}"),
-            workers,
-            shutdown: Some(shutdown_tx),
-            thread: Some(thread),
-            _dir: dir,
-        }
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        if let Some(tx) = self.shutdown.take() {
-            let _ = tx.send(());
-        }
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
+#[path = "support/server.rs"]
+mod server;
+use server::Server;
 
 fn median(mut x: Vec<f64>) -> f64 {
     x.sort_by(f64::total_cmp);
@@ -92,7 +39,7 @@ fn one_run_s(k: usize) -> f64 {
 }
 
 fn bench(n: usize) {
-    let server = Server::start();
+    let server = Server::start(|_| {});
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()

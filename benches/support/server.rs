@@ -1,0 +1,66 @@
+//! A server for the benches: a real `Application` on a loopback port, its own SQLite file
+//! in a temporary directory, run on a runtime of its own thread; stopped and joined on
+//! drop. Shared by `benches/service.rs` and `benches/sweeps.rs` (`#[path]`-included:
+//! Cargo does not take a folder without `main.rs` as a bench target).
+
+use omnisim::config::ServeConfig;
+use omnisim::startup::Application;
+
+pub struct Server {
+    pub base: String,
+    /// The simulation workers it runs (the sweep bench's baseline divides by it).
+    #[allow(dead_code)] // each bench includes this file on its own; service does not read it
+    pub workers: usize,
+    shutdown: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+    _dir: tempfile::TempDir,
+}
+
+impl Server {
+    /// A server of `ServeConfig::local` as `configure` changes it.
+    pub fn start(configure: impl FnOnce(&mut ServeConfig)) -> Server {
+        let dir = tempfile::tempdir().unwrap();
+        let mut config = ServeConfig::local(format!(
+            "sqlite://{}",
+            dir.path().join("bench.db").display()
+        ));
+        configure(&mut config);
+        let workers = config.worker_count();
+        let (addr_tx, addr_rx) = std::sync::mpsc::channel();
+        let (shutdown_tx, shutdown_rx) = tokio::sync::oneshot::channel::<()>();
+        let thread = std::thread::spawn(move || {
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .enable_all()
+                .build()
+                .unwrap();
+            runtime.block_on(async move {
+                let app = Application::build(config).await.unwrap();
+                addr_tx.send(app.local_addr()).unwrap();
+                app.run_until(async {
+                    let _ = shutdown_rx.await;
+                })
+                .await
+                .unwrap();
+            });
+        });
+        let addr = addr_rx.recv().unwrap();
+        Server {
+            base: format!("http://{addr}"),
+            workers,
+            shutdown: Some(shutdown_tx),
+            thread: Some(thread),
+            _dir: dir,
+        }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        if let Some(tx) = self.shutdown.take() {
+            let _ = tx.send(());
+        }
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
