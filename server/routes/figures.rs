@@ -21,6 +21,8 @@ use crate::db::series::{self, StoredSeries};
 use crate::db::{comparisons, experiments, runs};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::plot::{self, Figure, Format, Line, Panel, PanelFigure, Size};
+use crate::series::decoded::Source;
+use crate::series::stored::run_source;
 use crate::series::window::Window;
 use crate::state::AppState;
 
@@ -216,14 +218,18 @@ pub async fn get_run_figure(
     }
     let key = request.cache_key("run", &id, &name);
     let body = cached(&state, key, async {
-        let raw = crate::series::stored::load_raw_or_recomputed(&state, run.seq).await?;
+        let source = run_source(&state, run.seq, &format!("run:{id}")).await?;
         let title = run_title(&run);
         let names = motor_names(&run);
         let (format, size, window) = (request.format, request.size, request.window);
         let figure_name = name.clone();
         render_blocking(move || {
-            let raw = only_columns(raw, &figure_name);
-            let stored = with_energy(series::decode(raw)?);
+            // Stored channels: decode only those the figure draws.
+            let stored = match source {
+                Source::Raw(raw) => series::decode(only_columns(raw, &figure_name))?,
+                Source::Shared(whole) => std::sync::Arc::unwrap_or_clone(whole),
+            };
+            let stored = with_energy(stored);
             let stored = Window::within(window, stored);
             run_figure(&figure_name, &title, &names, &stored, format, size).map_err(plot_error)
         })

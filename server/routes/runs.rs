@@ -24,10 +24,9 @@ use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
 use crate::model::trajectory::DrivingMode;
 use crate::series::csv::{self as csvbody, Rows};
-use crate::series::decoded::Source;
 use crate::series::downsample;
 use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
-use crate::series::stored::stored_or_recomputed;
+use crate::series::stored::run_source;
 use crate::series::window::Window;
 use crate::simulation::{self, ModelKind, SimRequest};
 use crate::state::AppState;
@@ -487,10 +486,7 @@ pub async fn get_series(
     // cached as answers; a whole series' answer is.
     let decoded_key = format!("run:{id}");
     let kept = state.decoded.clone();
-    let source = match kept.get(&decoded_key) {
-        Some(shared) => Source::Shared(shared),
-        None => stored_or_recomputed(&state, seq, &decoded_key).await?,
-    };
+    let source = run_source(&state, seq, &decoded_key).await?;
     let cache = (window.is_none() && only.is_none()).then(|| state.series_cache.clone());
     if csv {
         // Decoded first, so that a corrupt series is a 500, not a cut-off answer; then

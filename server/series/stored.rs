@@ -93,21 +93,27 @@ pub async fn load_done_series(state: &AppState, run_id: &str, path: &str) -> Res
             details: json!({ "path": path, "id": run_id, "status": row.status }),
         });
     }
-    let raw = load_raw_or_recomputed(state, row.seq).await?;
+    let key = format!("run:{run_id}");
+    let source = run_source(state, row.seq, &key).await?;
+    let kept = state.decoded.clone();
     let stored = state
         .queue
         .sims
-        .run(move || series::decode(raw))
+        .run(move || source.series(&kept, key, None))
         .await
-        .map_err(|e| ApiError::Internal(e.into()))?
-        .map_err(ApiError::Internal)?;
+        .map_err(|e| ApiError::Internal(e.into()))??;
     Ok(series_from_columns(&stored.names, stored.columns))
 }
 
-/// A done run's series: its stored channels, or, for a sweep run that kept its summary
-/// only (`store_series: false`), the series recomputed from its stored request on a
-/// simulation thread (exact: a request always gives the same result) and kept decoded.
-pub async fn stored_or_recomputed(state: &AppState, seq: i64, decoded_key: &str) -> Result<Source> {
+/// Where a done run's series comes from: kept decoded under `decoded_key`, else its
+/// stored channels, or, for a sweep run that kept its summary only (`store_series:
+/// false`), the series recomputed from its stored request on a simulation thread (exact:
+/// a request always gives the same result) and kept decoded. The caller has checked the
+/// run is done.
+pub async fn run_source(state: &AppState, seq: i64, decoded_key: &str) -> Result<Source> {
+    if let Some(shared) = state.decoded.get(decoded_key) {
+        return Ok(Source::Shared(shared));
+    }
     let Some((false, request)) = runs::series_source(&state.db.reader, seq).await? else {
         return Ok(Source::Raw(series::load_raw(&state.db.reader, seq).await?));
     };
@@ -125,28 +131,4 @@ pub async fn stored_or_recomputed(state: &AppState, seq: i64, decoded_key: &str)
     });
     state.decoded.put(decoded_key.to_string(), shared.clone());
     Ok(Source::Shared(shared))
-}
-
-/// A done run's stored channels, as `series::load_raw` reads them; for a run that kept
-/// its summary only, the channels of its series recomputed from the stored request
-/// (figures and cost read these).
-pub async fn load_raw_or_recomputed(
-    state: &AppState,
-    seq: i64,
-) -> Result<Vec<(String, String, i64, Vec<u8>)>> {
-    let Some((false, request)) = runs::series_source(&state.db.reader, seq).await? else {
-        return Ok(series::load_raw(&state.db.reader, seq).await?);
-    };
-    let request: SimRequest =
-        serde_json::from_str(&request).map_err(|e| ApiError::Internal(e.into()))?;
-    let channels = state
-        .queue
-        .sims
-        .run(move || simulation::simulate(&request).map(|r| series::encode(&r.series)))
-        .await
-        .map_err(|e| ApiError::Internal(e.into()))??;
-    Ok(channels
-        .into_iter()
-        .map(|c| (c.name, series::CODEC.to_string(), c.samples as i64, c.data))
-        .collect())
 }
