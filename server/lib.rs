@@ -18,6 +18,8 @@ pub mod db;
 pub mod error;
 pub mod jobs;
 pub mod routes;
+pub mod run_request;
+pub mod schemas;
 pub mod security;
 pub mod series;
 pub mod startup;

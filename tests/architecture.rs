@@ -183,7 +183,7 @@ fn sideways_route_imports() -> BTreeSet<(String, String)> {
     let modules: Vec<String> = files
         .iter()
         .map(|f| f.file_stem().unwrap().to_string_lossy().to_string())
-        .filter(|m| !["mod", "common", "schemas"].contains(&m.as_str()))
+        .filter(|m| !["mod", "common"].contains(&m.as_str()))
         .collect();
     let mut edges = BTreeSet::new();
     for file in &files {
@@ -205,24 +205,16 @@ fn sideways_route_imports() -> BTreeSet<(String, String)> {
     edges
 }
 
-/// A ratchet: route modules share through the layers below (`series`, `simulation`,
-/// `scenarios`) or `routes/common.rs`, not through each other. The edges left are listed
-/// here; a new one fails, and one removed must be struck from the list.
+/// Route modules share through the layers below (`run_request`, `series`, `simulation`,
+/// `scenarios`) or `routes/common.rs`, never through each other: a route module that
+/// needs another's function is the sign that the function belongs a layer down.
 #[test]
-fn route_modules_import_no_other_route_module_but_the_listed_remainder() {
-    let remaining: BTreeSet<(String, String)> = [
-        // A comparison's rows are runs: the request as stored, the same checks.
-        ("comparisons", "runs"),
-        // A sweep's runs are runs: the base request resolved and checked as one.
-        ("param_sweeps", "runs"),
-        // The validation figures draw the aligned series a validation computes.
-        ("figures", "validations"),
-    ]
-    .into_iter()
-    .map(|(a, b)| (a.to_string(), b.to_string()))
-    .collect();
+fn no_route_module_imports_another_route_module() {
     let found = sideways_route_imports();
-    assert_eq!(found, remaining, "route modules importing route modules");
+    assert!(
+        found.is_empty(),
+        "route modules importing route modules: {found:?}"
+    );
 }
 
 /// No process-wide mutable state: state lives in `AppState`, where a reader sees it.
@@ -231,7 +223,7 @@ fn route_modules_import_no_other_route_module_but_the_listed_remainder() {
 #[test]
 fn no_process_wide_mutable_state() {
     let allowed = [
-        "routes/common.rs: static SCENARIOS",
+        "run_request.rs: static SCENARIOS",
         "plot/mod.rs: static REGISTERED",
     ];
     let root = server();

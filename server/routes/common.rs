@@ -10,30 +10,8 @@ use serde_json::json;
 use utoipa::{IntoParams, ToSchema};
 
 use crate::error::{ApiError, Result};
-use crate::scenarios;
 
-/// The bundled scenarios, parsed once.
-fn bundled() -> &'static std::collections::HashMap<String, scenarios::Scenario> {
-    static SCENARIOS: std::sync::OnceLock<std::collections::HashMap<String, scenarios::Scenario>> =
-        std::sync::OnceLock::new();
-    SCENARIOS.get_or_init(|| {
-        scenarios::all()
-            .into_iter()
-            .map(|s| (s.name.clone(), s))
-            .collect()
-    })
-}
-
-pub fn find_scenario(name: &str, path: &str) -> Result<scenarios::Scenario> {
-    bundled()
-        .get(name)
-        .cloned()
-        .ok_or_else(|| ApiError::NotFound {
-            code: "unknown_scenario",
-            message: format!("no bundled scenario named `{name}`"),
-            details: json!({ "path": path, "name": name, "known": scenarios::file_names() }),
-        })
-}
+pub use crate::run_request::find_scenario;
 
 pub fn check_label(label: Option<&str>, path: &str) -> Result<()> {
     match label {

@@ -14,7 +14,6 @@ use utoipa::ToSchema;
 
 use super::ApiJson;
 use super::common::{PageParams, check_label, find_scenario, page_limit};
-use super::runs::StoredRequest;
 use crate::analysis::summary::Summary;
 use crate::db::{comparisons, runs};
 use crate::error::{ApiError, ErrorBody, Result};
@@ -22,6 +21,7 @@ use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
 use crate::model::robot::Robot;
 use crate::model::trajectory::DrivingMode;
+use crate::run_request::{self, StoredRequest};
 use crate::simulation::{ModelKind, SimRequest};
 use crate::state::AppState;
 
@@ -38,13 +38,13 @@ pub struct CreateComparison {
     pub robots: Vec<Value>,
     /// Driving modes to try; default: the trajectory's (`differential` for a
     /// non-holonomic robot).
-    #[schema(value_type = Option<Vec<crate::routes::schemas::DrivingModeSchema>>)]
+    #[schema(value_type = Option<Vec<crate::schemas::DrivingModeSchema>>)]
     pub modes: Option<Vec<DrivingMode>>,
     pub supply_v: Option<f64>,
     pub sample_hz: Option<f64>,
-    #[schema(value_type = Option<crate::routes::schemas::ModelKindSchema>)]
+    #[schema(value_type = Option<crate::schemas::ModelKindSchema>)]
     pub model: Option<ModelKind>,
-    #[schema(value_type = Option<crate::routes::schemas::FrictionSchema>)]
+    #[schema(value_type = Option<crate::schemas::FrictionSchema>)]
     pub friction: Option<FrictionModel>,
     pub label: Option<String>,
 }
@@ -63,7 +63,7 @@ pub struct ComparisonRowView {
     pub robot: String,
     pub architecture: String,
     pub mode: String,
-    #[schema(value_type = crate::routes::schemas::RunStatusSchema)]
+    #[schema(value_type = crate::schemas::RunStatusSchema)]
     pub status: String,
     pub total_mean_power_w: Option<f64>,
     pub energy_j: Option<f64>,
@@ -268,7 +268,7 @@ fn plan(body: &CreateComparison) -> Result<Vec<Planned>> {
                     .and_then(|s| s.dynamic)
                     .or(robot_scenario.as_ref().and_then(|s| s.dynamic)),
             };
-            super::runs::validate(&request).map_err(|e| ApiError::from(reroot(e, &path)))?;
+            run_request::validate(&request).map_err(|e| ApiError::from(reroot(e, &path)))?;
             planned.push(Planned {
                 robot: name.clone(),
                 architecture: robot.architecture.as_str().to_string(),

@@ -649,7 +649,7 @@ pub async fn get_validation_figure(
     check_name(&name, &VALIDATION_FIGURES, "validation")?;
     // Not cached: the figure must disappear with the run it compares, and aligning again
     // costs what rendering does.
-    let aligned = super::validations::aligned_of(&state, &id).await?;
+    let aligned = crate::series::aligned::aligned_of(&state, &id).await?;
     let (format, size, window) = (request.format, request.size, request.window);
     let figure_name = name.clone();
     let body = render_blocking(move || {

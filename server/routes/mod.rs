@@ -12,7 +12,6 @@ pub mod health;
 pub mod param_sweeps;
 pub mod runs;
 pub mod scenarios;
-pub mod schemas;
 pub mod sweeps;
 pub mod validations;
 pub mod web;
@@ -52,7 +51,7 @@ pub struct OpenApiJson(pub Arc<String>);
 /// The whole application: API routes, JSON fallbacks, body limit, request ids, tracing.
 pub fn router(state: AppState) -> Router {
     let (router, mut openapi) = api_router().with_state(state.clone()).split_for_parts();
-    schemas::add_document_limits(&mut openapi);
+    crate::schemas::add_document_limits(&mut openapi);
     complete_responses(&mut openapi);
     let contract = QueryContract::from_doc(&openapi);
     let openapi = OpenApiJson(Arc::new(

@@ -15,11 +15,11 @@ use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJsonOrdered;
-use super::runs::{CreateRun, StoredRequest};
 use crate::db::sweeps;
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::pool::Budgeted;
 use crate::model::error::ModelError;
+use crate::run_request::{self, CreateRun, StoredRequest};
 use crate::simulation::SimRequest;
 use crate::state::AppState;
 
@@ -371,7 +371,7 @@ pub fn resolve_base(base: &Value) -> Result<(CreateRun, SimRequest)> {
             "a sweep's base takes a trajectory document or a scenario, not a stored log's motion",
         ));
     }
-    let request = super::runs::resolve(&body).map_err(|e| match e {
+    let request = run_request::resolve(&body).map_err(|e| match e {
         ApiError::Invalid { .. } => e.prefixed("base"),
         other => other,
     })?;
@@ -473,7 +473,7 @@ pub fn expand_until(body: &CreateParamSweep, stop: &dyn Fn() -> bool) -> Result<
                 &values,
             )
         })?;
-        super::runs::validate(&request).map_err(|e| run_error(e, &paths, &index, k, &values))?;
+        run_request::validate(&request).map_err(|e| run_error(e, &paths, &index, k, &values))?;
         runs.push((values, request));
     }
     Ok(Some(Expanded {
@@ -730,13 +730,13 @@ pub struct SweepView {
 #[derive(Serialize, ToSchema)]
 pub struct SweepRowView {
     pub run_id: String,
-    #[schema(value_type = crate::routes::schemas::RunStatusSchema)]
+    #[schema(value_type = crate::schemas::RunStatusSchema)]
     pub status: String,
     /// Path → the run's value.
     #[schema(value_type = Object)]
     pub values: serde_json::Map<String, Value>,
     /// The run's SUMMARY once done.
-    #[schema(value_type = Option<crate::routes::schemas::SummarySchema>)]
+    #[schema(value_type = Option<crate::schemas::SummarySchema>)]
     pub summary: Option<Box<RawValue>>,
     /// The error of a failed run.
     #[serde(skip_serializing_if = "Option::is_none")]

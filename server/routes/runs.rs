@@ -10,76 +10,29 @@ use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
+use serde_json::json;
 use serde_json::value::RawValue;
-use serde_json::{Value, json};
 use tokio_stream::wrappers::ReceiverStream;
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::common::{Created, check_label, find_scenario, page_limit, parse_query, queued};
+use super::common::{Created, check_label, page_limit, parse_query, queued};
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::EventKind;
-use crate::model::error::ModelError;
-use crate::model::friction::FrictionModel;
-use crate::model::trajectory::DrivingMode;
+use crate::run_request::{CreateRun, StoredRequest, resolve, validate};
 use crate::series::csv::{self as csvbody, Rows};
 use crate::series::downsample;
 use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
 use crate::series::stored::run_source;
 use crate::series::window::Window;
-use crate::simulation::{self, ModelKind, SimRequest};
 use crate::state::AppState;
-
-/// `POST /api/runs`: a bundled scenario, or an inline robot and trajectory, plus overrides.
-/// With both, the inline documents replace the scenario's.
-#[derive(Debug, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct CreateRun {
-    /// A bundled scenario's name (`GET /api/scenarios`).
-    pub scenario: Option<String>,
-    /// A robot document (README: Documents).
-    #[schema(value_type = Option<Object>)]
-    pub robot: Option<Value>,
-    /// A trajectory document.
-    #[schema(value_type = Option<Object>)]
-    pub trajectory: Option<Value>,
-    #[schema(value_type = Option<crate::routes::schemas::ModelKindSchema>)]
-    pub model: Option<ModelKind>,
-    #[schema(value_type = Option<crate::routes::schemas::FrictionSchema>)]
-    pub friction: Option<FrictionModel>,
-    /// Supply voltage, V (default: the robot's).
-    pub supply_v: Option<f64>,
-    /// Sampling rate, Hz (default 1000).
-    pub sample_hz: Option<f64>,
-    /// Replaces the trajectory's driving mode.
-    #[schema(value_type = Option<crate::routes::schemas::DrivingModeSchema>)]
-    pub mode: Option<DrivingMode>,
-    /// A free label to filter runs by (at most 200 characters).
-    pub label: Option<String>,
-    /// Settings of the dynamic model (control, reference, supply, step; MODEL.md 5);
-    /// replaces the scenario's. Ignored by the quasi-static model.
-    #[schema(value_type = Option<Object>)]
-    pub dynamic: Option<crate::model::dynamic::DynamicOptions>,
-}
-
-/// The request as stored with the run: the resolved simulation request, the scenario it
-/// came from and the label.
-#[derive(Debug, Serialize)]
-pub struct StoredRequest<'a> {
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub scenario: Option<&'a str>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub label: Option<&'a str>,
-    #[serde(flatten)]
-    pub sim: &'a SimRequest,
-}
 
 /// A run (API.md `GET /api/runs/{id}`).
 #[derive(Serialize, ToSchema)]
 pub struct RunView {
     pub id: String,
-    #[schema(value_type = crate::routes::schemas::RunStatusSchema)]
+    #[schema(value_type = crate::schemas::RunStatusSchema)]
     pub status: String,
     /// 0..1; an estimate while running (elapsed over expected time).
     pub progress: f64,
@@ -98,7 +51,7 @@ pub struct RunView {
     pub request: Box<RawValue>,
     #[schema(value_type = Option<crate::error::ErrorObject>)]
     pub error: Option<Box<RawValue>>,
-    #[schema(value_type = Option<crate::routes::schemas::SummarySchema>)]
+    #[schema(value_type = Option<crate::schemas::SummarySchema>)]
     pub summary: Option<Box<RawValue>>,
     /// What the run used: model, friction, supply_v, sample_hz, samples, architecture, warnings.
     #[schema(value_type = Option<Object>)]
@@ -130,67 +83,6 @@ impl From<runs::RunRow> for RunView {
             result: r.result_meta.map(raw),
         }
     }
-}
-
-/// Resolves a body to a simulation request: the scenario's documents and options, then the
-/// body's. 404 for an unknown scenario, 422 for missing documents.
-pub fn resolve(body: &CreateRun) -> Result<SimRequest> {
-    let mut request = match &body.scenario {
-        Some(name) => find_scenario(name, "scenario")?.request(),
-        None => SimRequest {
-            robot: Value::Null,
-            trajectory: Value::Null,
-            model: None,
-            friction: None,
-            supply_v: None,
-            sample_hz: None,
-            mode: None,
-            dynamic: None,
-        },
-    };
-    if let Some(robot) = &body.robot {
-        request.robot = robot.clone();
-    }
-    if let Some(trajectory) = &body.trajectory {
-        request.trajectory = trajectory.clone();
-    }
-    if request.robot.is_null() {
-        return Err(ApiError::invalid(
-            "robot",
-            "give a `scenario` name or a `robot` document",
-        ));
-    }
-    if request.trajectory.is_null() {
-        return Err(ApiError::invalid(
-            "trajectory",
-            "give a `scenario` name or a `trajectory` document",
-        ));
-    }
-    request.model = body.model.or(request.model);
-    request.friction = body.friction.or(request.friction);
-    request.supply_v = body.supply_v.or(request.supply_v);
-    request.sample_hz = body.sample_hz.or(request.sample_hz);
-    request.mode = body.mode.or(request.mode);
-    if body.dynamic.is_some() {
-        request.dynamic = body.dynamic;
-    }
-    Ok(request)
-}
-
-/// Everything the core can check before running: the documents, the overrides, and that
-/// the robot can drive the trajectory (a skid-steer robot cannot move sideways).
-pub fn validate(request: &SimRequest) -> std::result::Result<simulation::Prepared, ModelError> {
-    let prepared = simulation::prepare(request)?;
-    crate::model::quasistatic::check_drivable(&prepared.robot, &prepared.trajectory).map_err(
-        |e| {
-            if e.path().starts_with("trajectory") {
-                e
-            } else {
-                e.prefixed("trajectory")
-            }
-        },
-    )?;
-    Ok(prepared)
 }
 
 /// Queue a run.

@@ -2,9 +2,11 @@
 //! validations are served as. The stored codec lives in `db::series`; here are the
 //! decoded series kept in memory ([`decoded`]), the cache of rendered answers
 //! ([`answers`]) with their byte budget ([`lru`]), time windows ([`window`]), downsampling
-//! ([`downsample`]), the CSV encoding ([`csv`]) and the answers built from them ([`encode`]). Both caches are owned by `AppState`
+//! ([`downsample`]), the CSV encoding ([`csv`]) the answers built from them ([`encode`]) and a validation's two sides
+//! aligned again ([`aligned`]). Both caches are owned by `AppState`
 //! (no process-wide state), as is the cache of rendered figures ([`figures`]), and routes, workers and figures use them alike.
 
+pub mod aligned;
 pub mod answers;
 pub mod csv;
 pub mod decoded;
