@@ -15,6 +15,8 @@ pub struct SummarySchema {
     total: TotalSummarySchema,
     cost: CostSchema,
     tracking: Option<TrackingSchema>,
+    /// Dynamic runs only: the real bus energy and input power beside the papers' estimate.
+    supply: Option<SupplySchema>,
 }
 
 #[derive(ToSchema)]
@@ -63,6 +65,35 @@ pub struct TrackingSchema {
     max_error_m: f64,
     final_error_m: f64,
     max_heading_error_rad: f64,
+}
+
+/// A dynamic run's supply side (MODEL.md 5): what the bus really delivered, beside the
+/// papers' estimate U·Σ|I|.
+#[derive(ToSchema)]
+#[schema(as = Supply)]
+pub struct SupplySchema {
+    /// The nominal U of the papers' estimate, V.
+    nominal_v: f64,
+    /// ∫ U_bus Σ d_i I_i dt, J.
+    bus_energy_j: f64,
+    /// bus_energy_j / duration: the real mean input power, W.
+    mean_input_power_w: f64,
+    /// U · Σ mean|I_i|: the papers' estimate (an upper bound at duty < 1), W.
+    nominal_mean_power_w: f64,
+    /// Time average of Σ d_i I_i, A: what one sensor in the supply line reads.
+    mean_bus_current_a: f64,
+    peak_bus_current_a: f64,
+    /// Largest real input power U_bus Σ d_i I_i, W.
+    peak_input_power_w: f64,
+    min_bus_v: f64,
+    regenerated_j: f64,
+    braking_dissipated_j: f64,
+    /// Battery runs only, J.
+    battery_energy_j: Option<f64>,
+    /// Battery runs only, V.
+    min_battery_v: Option<f64>,
+    /// The largest integration step used, s.
+    step_s: f64,
 }
 
 /// Which model computes the currents (`quasi-static`, the CLI's spelling, is accepted for
@@ -130,4 +161,126 @@ pub fn add_document_limits(openapi: &mut utoipa::openapi::OpenApi) {
             serde_json::from_value(schema).expect("the limits schema is a JSON Schema");
         components.schemas.insert(name.to_string(), schema.into());
     }
+}
+
+/// A stored validation (API.md `POST /api/validations`, MODEL.md 7): a run against a
+/// measured log, per motor and in total.
+#[derive(ToSchema)]
+#[schema(as = Validation)]
+pub struct ValidationSchema {
+    id: String,
+    run_id: String,
+    experiment_id: String,
+    /// `skid_steer`, `mecanum` or `omni` (the run's robot).
+    architecture: Option<String>,
+    /// Delay of the measurement behind the simulation, s.
+    lag_s: f64,
+    /// Length of the compared stretch, s.
+    overlap_s: f64,
+    /// Measured samples compared.
+    samples: u64,
+    /// Correlation at the chosen lag (of the summed |I|).
+    lag_correlation: Option<f64>,
+    motors: Vec<MotorValidationSchema>,
+    total: TotalValidationSchema,
+    /// The options used, defaults filled in.
+    #[schema(value_type = Object)]
+    options: serde_json::Value,
+    /// `signed`, `magnitude`, or `mixed` (per motor in `motors[].current_sign`).
+    current_sign: String,
+    /// The offset removed, when `remove_offset` found an idle stretch.
+    offset: Option<OffsetSchema>,
+    warnings: Vec<String>,
+}
+
+#[derive(ToSchema)]
+#[schema(as = MotorValidation)]
+pub struct MotorValidationSchema {
+    motor: String,
+    /// The log channel compared (`M1`, or the side it was named by: `left`).
+    channel: String,
+    /// The run's motors it is compared with (several: their currents add).
+    motors: Vec<String>,
+    /// `signed` or `magnitude` (|simulated| against a sensor that reports |I|).
+    current_sign: String,
+    rmse_a: f64,
+    mae_a: f64,
+    /// Null when a side is constant (a reason is in `warnings`).
+    pearson: Option<f64>,
+    /// mean(simulated − measured), A.
+    bias_a: f64,
+    measured_mean_abs_a: f64,
+    simulated_mean_abs_a: f64,
+    current_error_pct: Option<f64>,
+    measured_power_w: f64,
+    simulated_power_w: f64,
+    power_error_pct: Option<f64>,
+}
+
+#[derive(ToSchema)]
+#[schema(as = TotalValidation)]
+pub struct TotalValidationSchema {
+    measured_mean_abs_a: f64,
+    simulated_mean_abs_a: f64,
+    current_error_pct: Option<f64>,
+    measured_power_w: f64,
+    simulated_power_w: f64,
+    power_error_pct: Option<f64>,
+    /// Waveform agreement of the total current, when the log has one or every motor.
+    rmse_a: Option<f64>,
+    mae_a: Option<f64>,
+    pearson: Option<f64>,
+    bias_a: Option<f64>,
+}
+
+#[derive(ToSchema)]
+#[schema(as = OffsetReport)]
+pub struct OffsetSchema {
+    /// [start, end] of the idle stretch in the log's time, s.
+    window_s: [f64; 2],
+    length_s: f64,
+    samples: u64,
+    /// `detected` or `given` (`options.idle_window_s`).
+    source: String,
+    /// Channel → the offset subtracted, A.
+    #[schema(value_type = Object)]
+    removed_a: serde_json::Value,
+}
+
+/// Paper B's fuzzy decision (MODEL.md 8).
+#[derive(ToSchema)]
+#[schema(as = Decision)]
+pub struct DecisionSchema {
+    /// The defuzzified output of the differential-drive rules, 0..1 (null: no rule fired).
+    differential_drive: Option<f64>,
+    /// The defuzzified output of the omni-drive rules, 0..1 (null: no rule fired).
+    omni_drive: Option<f64>,
+    /// `omni`, `differential` or `undecided`.
+    recommendation: String,
+    /// How far apart the two outputs must be for a recommendation (else `undecided`).
+    margin: f64,
+    rules: Vec<RuleStrengthSchema>,
+}
+
+#[derive(ToSchema)]
+#[schema(as = RuleStrength)]
+pub struct RuleStrengthSchema {
+    id: u64,
+    /// The rule's firing strength, 0..1.
+    strength: f64,
+}
+
+/// Paper B's cost of a run (MODEL.md 8).
+#[derive(ToSchema)]
+#[schema(as = CostAnswer)]
+pub struct CostAnswerSchema {
+    run_id: String,
+    value: f64,
+    /// `integral` or `sample_sum`.
+    form: String,
+    /// `current` (A·s or A), `rotations` (wheel revolutions), `time_s` (s).
+    #[schema(value_type = Object)]
+    terms: serde_json::Value,
+    #[schema(value_type = Object)]
+    weights: serde_json::Value,
 }

@@ -36,7 +36,7 @@ pub struct CostRequest {
 
 /// Paper B's cost of a finished run, term by term (MODEL.md 8).
 #[utoipa::path(post, path = "/api/cost", tag = "decisions", request_body = CostRequest,
-    responses((status = 200, description = "`{value, terms: {current, rotations, time_s}, weights, form}`", body = Object),
+    responses((status = 200, description = "`{value, terms: {current, rotations, time_s}, weights, form}`", body = crate::schemas::CostAnswerSchema),
               (status = 404, body = ErrorBody), (status = 409, description = "The run is not done", body = ErrorBody),
               (status = 422, body = ErrorBody)))]
 pub async fn post_cost(
@@ -90,7 +90,7 @@ pub struct DecisionRequest {
 /// The fuzzy driving-mode decision (MODEL.md 8): both outputs, the recommendation and
 /// each rule's firing strength. Inputs outside their universe are a 422, not a clamp.
 #[utoipa::path(post, path = "/api/decisions", tag = "decisions", request_body = DecisionRequest,
-    responses((status = 200, description = "`{differential_drive, omni_drive, recommendation, margin, rules: [{id, strength}]}`", body = Object),
+    responses((status = 200, description = "`{differential_drive, omni_drive, recommendation, margin, rules: [{id, strength}]}`", body = crate::schemas::DecisionSchema),
               (status = 422, body = ErrorBody)))]
 pub async fn post_decision(ApiJson(body): ApiJson<DecisionRequest>) -> Result<Json<Value>> {
     let system = match &body.system {

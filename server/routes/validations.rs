@@ -102,7 +102,7 @@ fn supply_of(json_text: Option<&str>) -> Option<f64> {
 /// Compare a finished run with a measured log.
 #[utoipa::path(post, path = "/api/validations", tag = "validations", request_body = CreateValidation,
     responses(
-        (status = 201, description = "`{id, run_id, experiment_id, architecture, lag_s, overlap_s, samples, lag_correlation, motors: [{motor, rmse_a, mae_a, pearson, bias_a, measured_mean_abs_a, simulated_mean_abs_a, current_error_pct, measured_power_w, simulated_power_w, power_error_pct}], total: {measured_mean_abs_a, simulated_mean_abs_a, current_error_pct, measured_power_w, simulated_power_w, power_error_pct, ...}, options, warnings}`", body = Object),
+        (status = 201, description = "`{id, run_id, experiment_id, architecture, lag_s, overlap_s, samples, lag_correlation, motors: [{motor, rmse_a, mae_a, pearson, bias_a, measured_mean_abs_a, simulated_mean_abs_a, current_error_pct, measured_power_w, simulated_power_w, power_error_pct}], total: {measured_mean_abs_a, simulated_mean_abs_a, current_error_pct, measured_power_w, simulated_power_w, power_error_pct, ...}, options, warnings}`", body = crate::schemas::ValidationSchema),
         (status = 404, description = "No such run (`details.path` = `run_id`) or experiment (`experiment_id`)", body = ErrorBody),
         (status = 409, description = "The run is not done", body = ErrorBody),
         (status = 422, body = ErrorBody)))]
@@ -220,7 +220,7 @@ pub struct ListValidationsParams {
 /// A page of validations, newest first; each item is what `GET /api/validations/{id}` gives.
 #[derive(Serialize, ToSchema)]
 pub struct ValidationPage {
-    #[schema(value_type = Vec<Object>)]
+    #[schema(value_type = Vec<crate::schemas::ValidationSchema>)]
     pub items: Vec<Box<serde_json::value::RawValue>>,
     /// Pass as `cursor` for the next page; null on the last.
     pub next_cursor: Option<String>,
@@ -272,7 +272,7 @@ pub async fn list_validations(
 /// A stored validation, as `POST /api/validations` answered it.
 #[utoipa::path(get, path = "/api/validations/{id}", tag = "validations",
     params(("id" = String, Path, description = "Validation id")),
-    responses((status = 200, description = "The validation", body = Object),
+    responses((status = 200, description = "The validation", body = crate::schemas::ValidationSchema),
               (status = 404, body = ErrorBody)))]
 pub async fn get_validation(
     State(state): State<AppState>,
