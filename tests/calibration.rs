@@ -477,7 +477,7 @@ fn paper_c_joint_fit_of_one_parameter_set_balances_the_two_robots_errors() {
             let omnisim::analysis::calibration::CaseMetrics::Means(after) = &case.after else {
                 panic!("a means case")
             };
-            after.total.current_error_pct.unwrap()
+            after.total.balance.current_error_pct.unwrap()
         })
         .collect();
     // Error = (measured − simulated)/measured: the omni robot is under-, the Mecanum
@@ -506,7 +506,7 @@ fn paper_c_joint_fit_reaches_both_measured_totals_within_two_percent_with_one_pa
         let omnisim::analysis::calibration::CaseMetrics::Means(after) = &case.after else {
             panic!("a means case")
         };
-        let sim = after.total.simulated_mean_abs_a;
+        let sim = after.total.balance.simulated_mean_abs_a;
         assert!(
             (sim - total).abs() / total < 0.02,
             "{}: {sim} A vs measured {total} A",

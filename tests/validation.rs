@@ -104,13 +104,14 @@ fn validation_recovers_the_lag_and_the_balance_of_a_synthetic_log() {
         assert!(m.pearson.unwrap() > 0.999, "{m:?}");
         // meas = 1.1 sim + 0.05 and every current is positive: mean|meas| = 1.1 mean|sim| + 0.05.
         assert!(
-            (m.measured_mean_abs_a - (1.1 * m.simulated_mean_abs_a + 0.05)).abs() < 2e-3,
+            (m.balance.measured_mean_abs_a - (1.1 * m.balance.simulated_mean_abs_a + 0.05)).abs()
+                < 2e-3,
             "{m:?}"
         );
-        assert!((m.measured_power_w - 12.0 * m.measured_mean_abs_a).abs() < 1e-12);
+        assert!((m.balance.measured_power_w - 12.0 * m.balance.measured_mean_abs_a).abs() < 1e-12);
     }
-    let total_meas: f64 = v.motors.iter().map(|m| m.measured_mean_abs_a).sum();
-    assert!((v.total.measured_mean_abs_a - total_meas).abs() < 1e-12);
+    let total_meas: f64 = v.motors.iter().map(|m| m.balance.measured_mean_abs_a).sum();
+    assert!((v.total.balance.measured_mean_abs_a - total_meas).abs() < 1e-12);
     assert!((v.overlap_s - (10.0 - 0.2)).abs() < 2e-3);
 }
 
@@ -346,16 +347,16 @@ fn the_aligned_series_are_what_the_validation_compared() {
         let c = compare(&m.simulated_a, &m.measured_a);
         assert_eq!(c.agreement.rmse_a, row.rmse_a);
         assert_eq!(c.agreement.pearson, row.pearson);
-        assert_eq!(c.measured_mean_abs_a, row.measured_mean_abs_a);
+        assert_eq!(c.measured_mean_abs_a, row.balance.measured_mean_abs_a);
     }
     let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
-    assert!((mean(&a.total_measured_a) - v.total.measured_mean_abs_a).abs() < 1e-12);
-    assert!((mean(&a.total_simulated_a) - v.total.simulated_mean_abs_a).abs() < 1e-12);
+    assert!((mean(&a.total_measured_a) - v.total.balance.measured_mean_abs_a).abs() < 1e-12);
+    assert!((mean(&a.total_simulated_a) - v.total.balance.simulated_mean_abs_a).abs() < 1e-12);
 
     let v = validate(&simulated, &total_only, &options).unwrap();
     let a = aligned_series(&simulated, &total_only, &options).unwrap();
     assert!(a.motors.is_empty());
     let c = compare(&a.total_simulated_a, &a.total_measured_a);
     assert_eq!(Some(c.agreement), v.total.agreement);
-    assert_eq!(c.measured_mean_abs_a, v.total.measured_mean_abs_a);
+    assert_eq!(c.measured_mean_abs_a, v.total.balance.measured_mean_abs_a);
 }

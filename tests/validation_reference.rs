@@ -448,12 +448,7 @@ mod reference {
                 mae_a: a.mae_a,
                 pearson: a.pearson,
                 bias_a: a.bias_a,
-                measured_mean_abs_a: b.measured_mean_abs_a,
-                simulated_mean_abs_a: b.simulated_mean_abs_a,
-                current_error_pct: b.current_error_pct,
-                measured_power_w: b.measured_power_w,
-                simulated_power_w: b.simulated_power_w,
-                power_error_pct: b.power_error_pct,
+                balance: b,
             });
         }
         let total = if total_only {
@@ -468,23 +463,13 @@ mod reference {
             }
             let b = balance(mean_abs(&m), mean_abs(&s), supply);
             TotalValidation {
-                measured_mean_abs_a: b.measured_mean_abs_a,
-                simulated_mean_abs_a: b.simulated_mean_abs_a,
-                current_error_pct: b.current_error_pct,
-                measured_power_w: b.measured_power_w,
-                simulated_power_w: b.simulated_power_w,
-                power_error_pct: b.power_error_pct,
+                balance: b,
                 agreement: Some(a),
             }
         } else {
             let b = balance(meas_sum, sim_sum, supply);
             TotalValidation {
-                measured_mean_abs_a: meas_sum,
-                simulated_mean_abs_a: sim_sum,
-                current_error_pct: percent_drop(meas_sum, sim_sum),
-                measured_power_w: b.measured_power_w,
-                simulated_power_w: b.simulated_power_w,
-                power_error_pct: b.power_error_pct,
+                balance: b,
                 agreement: None,
             }
         };

@@ -16,8 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::csvlog::ParsedLog;
 use super::metrics::{
-    Agreement, InterpolationPlan, balance, find_lag, interpolate_uniform, moving_average,
-    percent_drop,
+    Agreement, Balance, InterpolationPlan, balance, find_lag, interpolate_uniform, moving_average,
 };
 use crate::model::error::{Checker, ModelError};
 
@@ -94,22 +93,16 @@ pub struct MotorValidation {
     pub mae_a: f64,
     pub pearson: Option<f64>,
     pub bias_a: f64,
-    pub measured_mean_abs_a: f64,
-    pub simulated_mean_abs_a: f64,
-    pub current_error_pct: Option<f64>,
-    pub measured_power_w: f64,
-    pub simulated_power_w: f64,
-    pub power_error_pct: Option<f64>,
+    /// Mean |I| and U·mean|I| both ways, and their errors (paper C Tables 5-6).
+    #[serde(flatten)]
+    pub balance: Balance,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TotalValidation {
-    pub measured_mean_abs_a: f64,
-    pub simulated_mean_abs_a: f64,
-    pub current_error_pct: Option<f64>,
-    pub measured_power_w: f64,
-    pub simulated_power_w: f64,
-    pub power_error_pct: Option<f64>,
+    /// Mean |I| and U·mean|I| both ways, and their errors (paper C Tables 5-6).
+    #[serde(flatten)]
+    pub balance: Balance,
     /// Waveform agreement of the total current (Σ|I| simulated vs the measured total).
     #[serde(flatten)]
     pub agreement: Option<Agreement>,
@@ -795,12 +788,7 @@ pub fn validate_matched(
             mae_a: a.mae_a,
             pearson: a.pearson,
             bias_a: a.bias_a,
-            measured_mean_abs_a: b.measured_mean_abs_a,
-            simulated_mean_abs_a: b.simulated_mean_abs_a,
-            current_error_pct: b.current_error_pct,
-            measured_power_w: b.measured_power_w,
-            simulated_power_w: b.simulated_power_w,
-            power_error_pct: b.power_error_pct,
+            balance: b,
         });
     }
     let current_sign = if total_only || channels.iter().all(|c| c.magnitude) {
@@ -824,24 +812,14 @@ pub fn validate_matched(
             }
             let b = balance(c.measured_mean_abs_a, c.simulated_mean_abs_a, supply);
             TotalValidation {
-                measured_mean_abs_a: b.measured_mean_abs_a,
-                simulated_mean_abs_a: b.simulated_mean_abs_a,
-                current_error_pct: b.current_error_pct,
-                measured_power_w: b.measured_power_w,
-                simulated_power_w: b.simulated_power_w,
-                power_error_pct: b.power_error_pct,
+                balance: b,
                 agreement: Some(c.agreement),
             }
         }
         _ => {
             let b = balance(meas_sum, sim_sum, supply);
             TotalValidation {
-                measured_mean_abs_a: meas_sum,
-                simulated_mean_abs_a: sim_sum,
-                current_error_pct: percent_drop(meas_sum, sim_sum),
-                measured_power_w: b.measured_power_w,
-                simulated_power_w: b.simulated_power_w,
-                power_error_pct: b.power_error_pct,
+                balance: b,
                 agreement: None,
             }
         }

@@ -297,7 +297,7 @@ pub async fn list_calibrations(
     let Query(params) = params.map_err(|e| ApiError::bad_query("", e.body_text()))?;
     let limit = page_limit(params.limit, 20, 100)?;
     // A cursor is the id of the previous page's last item.
-    let cursor = super::uuid_cursor(params.cursor.as_deref())?;
+    let cursor = super::common::uuid_cursor(params.cursor.as_deref())?;
     let found = store::list(&state.db.reader, cursor, limit + 1).await?;
     let more = found.len() as i64 > limit;
     let mut items = Vec::with_capacity(found.len());

@@ -117,3 +117,28 @@ pub fn queued(location: String, id: String) -> Result<Response> {
     )
         .into_response())
 }
+
+/// A list route's `cursor` when it is the id (a UUID) of the previous page's last item:
+/// None for none or empty, 400 `bad_query` at `cursor` for anything else.
+pub fn uuid_cursor(cursor: Option<&str>) -> Result<Option<&str>> {
+    let cursor = cursor.filter(|c| !c.is_empty());
+    if cursor.is_some_and(|c| uuid::Uuid::parse_str(c).is_err()) {
+        return Err(ApiError::bad_query(
+            "cursor",
+            "cursor must be a `next_cursor` value",
+        ));
+    }
+    Ok(cursor)
+}
+
+/// A list route's `cursor` when it is the store sequence number of the previous page's
+/// last item: None for none or empty, 400 `bad_query` at `cursor` for anything else.
+pub fn seq_cursor(cursor: Option<&str>) -> Result<Option<i64>> {
+    match cursor {
+        None | Some("") => Ok(None),
+        Some(c) => c
+            .parse::<i64>()
+            .map(Some)
+            .map_err(|_| ApiError::bad_query("cursor", "cursor must be a `next_cursor` value")),
+    }
+}

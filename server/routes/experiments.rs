@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
-use super::common::{name_unknown_parameter, page_limit, parse_query};
+use super::common::{name_unknown_parameter, page_limit, parse_query, seq_cursor};
 use crate::analysis::csvlog::{
     ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, preview_log,
 };
@@ -758,14 +758,7 @@ pub async fn list_experiments(
     let Query(params) =
         params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let limit = page_limit(params.limit, 100, 1000)?;
-    let before = params
-        .cursor
-        .as_deref()
-        .map(|c| {
-            c.parse::<i64>()
-                .map_err(|_| ApiError::bad_query("cursor", "not a cursor of this list"))
-        })
-        .transpose()?;
+    let before = seq_cursor(params.cursor.as_deref())?;
     let rows = experiments::list(&state.db.reader, before, limit + 1).await?;
     let more = rows.len() as i64 > limit;
     let rows: Vec<ExperimentRow> = rows.into_iter().take(limit as usize).collect();

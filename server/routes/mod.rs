@@ -504,16 +504,3 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
         }
     })
 }
-
-/// A list route's `cursor` when it is the id (a UUID) of the previous page's last item:
-/// None for none or empty, 400 `bad_query` at `cursor` for anything else.
-pub fn uuid_cursor(cursor: Option<&str>) -> Result<Option<&str>, ApiError> {
-    let cursor = cursor.filter(|c| !c.is_empty());
-    if cursor.is_some_and(|c| uuid::Uuid::parse_str(c).is_err()) {
-        return Err(ApiError::bad_query(
-            "cursor",
-            "cursor must be a `next_cursor` value",
-        ));
-    }
-    Ok(cursor)
-}

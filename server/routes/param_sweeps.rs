@@ -862,7 +862,7 @@ pub async fn list_param_sweeps(
 ) -> Result<axum::Json<SweepPage>> {
     let params: ListParams = super::common::parse_query(query.as_deref())?;
     let limit = super::common::page_limit(params.limit, 50, 500)?;
-    let cursor = super::uuid_cursor(params.cursor.as_deref())?;
+    let cursor = super::common::uuid_cursor(params.cursor.as_deref())?;
     let rows = sweeps::list(&state.db.reader, cursor, limit + 1).await?;
     let more = rows.len() as i64 > limit;
     let mut items = Vec::new();

@@ -16,7 +16,7 @@ use tokio_stream::wrappers::ReceiverStream;
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::common::{Created, check_label, page_limit, parse_query, queued};
+use super::common::{Created, check_label, page_limit, parse_query, queued, seq_cursor};
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::EventKind;
@@ -178,13 +178,7 @@ pub async fn list_runs(
         ));
     }
     let limit = page_limit(params.limit, 50, 500)?;
-    let before =
-        match params.cursor.as_deref() {
-            None | Some("") => None,
-            Some(c) => Some(c.parse::<i64>().map_err(|_| {
-                ApiError::bad_query("cursor", "cursor must be a `next_cursor` value")
-            })?),
-        };
+    let before = seq_cursor(params.cursor.as_deref())?;
     let rows = runs::list(
         &state.db.reader,
         params.status.as_deref(),

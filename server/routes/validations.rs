@@ -9,7 +9,7 @@ use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::common::name_unknown_parameter;
+use super::common::{name_unknown_parameter, page_limit, seq_cursor};
 use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
 use crate::analysis::validation::{Matching, Simulated, ValidationOptions, validate_matched};
 use crate::db::experiments::{self, NewValidation};
@@ -238,19 +238,8 @@ pub async fn list_validations(
 ) -> Result<axum::Json<ValidationPage>> {
     let Query(params) =
         params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
-    let limit = params.limit.unwrap_or(50);
-    if !(1..=200).contains(&limit) {
-        return Err(ApiError::bad_query(
-            "limit",
-            "limit must be between 1 and 200",
-        ));
-    }
-    let before = match params.cursor.as_deref() {
-        None => None,
-        Some(c) => Some(c.parse::<i64>().map_err(|_| {
-            ApiError::bad_query("cursor", "cursor must be a next_cursor of an earlier page")
-        })?),
-    };
+    let limit = page_limit(params.limit, 50, 200)?;
+    let before = seq_cursor(params.cursor.as_deref())?;
     let rows = experiments::list_validations(&state.db.reader, before, limit + 1).await?;
     let more = rows.len() as i64 > limit;
     let mut items = Vec::with_capacity(rows.len());

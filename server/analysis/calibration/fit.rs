@@ -20,7 +20,7 @@ use super::{
     Monitor, MotorBalance, Problem, Progress,
 };
 use crate::analysis::csvlog::ParsedLog;
-use crate::analysis::metrics::{InterpolationPlan, balance, percent_drop};
+use crate::analysis::metrics::{InterpolationPlan, balance};
 use crate::analysis::validation::{self, Simulated, ValidationOptions};
 use crate::model::error::ModelError;
 use crate::model::robot::Robot;
@@ -951,12 +951,7 @@ fn metrics(
         ss += s.mean_abs_current_a;
         motors.push(MotorBalance {
             motor: motor_name(k),
-            measured_mean_abs_a: b.measured_mean_abs_a,
-            simulated_mean_abs_a: b.simulated_mean_abs_a,
-            current_error_pct: b.current_error_pct,
-            measured_power_w: b.measured_power_w,
-            simulated_power_w: b.simulated_power_w,
-            power_error_pct: b.power_error_pct,
+            balance: b,
         });
     }
     let b = balance(ms, ss, supply);
@@ -965,12 +960,7 @@ fn metrics(
         motors,
         total: MotorBalance {
             motor: "total".into(),
-            measured_mean_abs_a: ms,
-            simulated_mean_abs_a: ss,
-            current_error_pct: percent_drop(ms, ss),
-            measured_power_w: b.measured_power_w,
-            simulated_power_w: b.simulated_power_w,
-            power_error_pct: b.power_error_pct,
+            balance: b,
         },
     }))
 }

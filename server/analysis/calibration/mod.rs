@@ -12,6 +12,7 @@ mod params;
 mod request;
 mod stats;
 
+use crate::analysis::metrics::Balance;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::{Deserialize, Serialize};
@@ -237,12 +238,9 @@ pub struct MeansBalance {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MotorBalance {
     pub motor: String,
-    pub measured_mean_abs_a: f64,
-    pub simulated_mean_abs_a: f64,
-    pub current_error_pct: Option<f64>,
-    pub measured_power_w: f64,
-    pub simulated_power_w: f64,
-    pub power_error_pct: Option<f64>,
+    /// Mean |I| and U·mean|I| both ways, and their errors (paper C Tables 5-6).
+    #[serde(flatten)]
+    pub balance: Balance,
 }
 
 /// Before/after metrics of a case: the validation of its log, or the balance of its means.
