@@ -49,6 +49,15 @@ pub enum ApiError {
         message: String,
         details: Value,
     },
+    /// 414 or 431: the request target or the header section is over its limit
+    /// (`security::request_size`).
+    #[error("{message}")]
+    HeadTooLarge {
+        status: StatusCode,
+        code: &'static str,
+        message: String,
+        details: Value,
+    },
     /// 413: the body is larger than the limit.
     #[error("the request body is larger than {limit_bytes} bytes")]
     TooLarge { limit_bytes: usize },
@@ -207,6 +216,7 @@ impl ApiError {
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::Conflict { .. } => StatusCode::CONFLICT,
             ApiError::TooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
+            ApiError::HeadTooLarge { status, .. } => *status,
             ApiError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Invalid { .. } => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::QueueFull { .. } | ApiError::RateLimited { .. } => {
@@ -225,7 +235,8 @@ impl ApiError {
             | ApiError::NotFound { code, details, .. }
             | ApiError::Forbidden { code, details, .. }
             | ApiError::Conflict { code, details, .. }
-            | ApiError::Invalid { code, details, .. } => (code.to_string(), details.clone()),
+            | ApiError::Invalid { code, details, .. }
+            | ApiError::HeadTooLarge { code, details, .. } => (code.to_string(), details.clone()),
             ApiError::MethodNotAllowed => ("method_not_allowed".into(), json!({})),
             ApiError::Unauthorized { .. } => ("unauthorized".into(), json!({})),
             ApiError::RateLimited {

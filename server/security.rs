@@ -16,6 +16,61 @@ const DASHBOARD_CSP: &str = "default-src 'self'; script-src 'self'; style-src 's
 /// API answers (JSON, CSV, SVG figures): nothing runs if one is opened as a page.
 const API_CSP: &str = "default-src 'none'; style-src 'unsafe-inline'; img-src 'self' data:; frame-ancestors 'none'; sandbox";
 
+/// Longest request target (path and query) answered, bytes; a longer one is a 414 with
+/// the API.md error body. hyper itself refuses targets over 64 KiB before any middleware
+/// runs, with an empty body: our limit is lower, so every client that can be answered
+/// in JSON is.
+pub const MAX_URI_BYTES: usize = 16 * 1024;
+/// Most request header fields; more is a 431 with the error body (hyper's own, empty
+/// 431 is raised to [`TRANSPORT_MAX_HEADERS`] so ours answers first).
+pub const MAX_HEADERS: usize = 100;
+/// Largest request header section (names and values), bytes; more is a 431 with the
+/// error body.
+pub const MAX_HEADER_BYTES: usize = 32 * 1024;
+/// hyper's limits, above ours: beyond them hyper answers 414/431 itself, with an empty
+/// body (it has no hook for the body), and closes the connection.
+pub const TRANSPORT_MAX_HEADERS: usize = 1000;
+pub const TRANSPORT_MAX_HEADER_BYTES: usize = 256 * 1024;
+
+/// 414 and 431 as API.md error bodies, for request targets and header sections within
+/// hyper's limits but over ours (issue 16 item 7: no empty error bodies).
+pub async fn request_size(req: Request, next: Next) -> Response {
+    use axum::response::IntoResponse;
+    let target = req.uri().path_and_query().map_or(0, |pq| pq.as_str().len());
+    if target > MAX_URI_BYTES {
+        return crate::error::ApiError::HeadTooLarge {
+            status: axum::http::StatusCode::URI_TOO_LONG,
+            code: "uri_too_long",
+            message: format!(
+                "the request target is {target} bytes; at most {MAX_URI_BYTES} are accepted"
+            ),
+            details: serde_json::json!({ "bytes": target, "limit": MAX_URI_BYTES }),
+        }
+        .into_response();
+    }
+    let count = req.headers().len();
+    let bytes: usize = req
+        .headers()
+        .iter()
+        .map(|(name, value)| name.as_str().len() + value.len())
+        .sum();
+    if count > MAX_HEADERS || bytes > MAX_HEADER_BYTES {
+        return crate::error::ApiError::HeadTooLarge {
+            status: axum::http::StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+            code: "headers_too_large",
+            message: format!(
+                "the request has {count} header fields of {bytes} bytes; at most {MAX_HEADERS} fields of {MAX_HEADER_BYTES} bytes are accepted"
+            ),
+            details: serde_json::json!({
+                "fields": count, "bytes": bytes,
+                "limit_fields": MAX_HEADERS, "limit_bytes": MAX_HEADER_BYTES,
+            }),
+        }
+        .into_response();
+    }
+    next.run(req).await
+}
+
 /// Adds the security headers to every answer, handlers' and fallbacks' alike.
 pub async fn headers(req: Request, next: Next) -> Response {
     let api = is_api(req.uri().path());

@@ -188,6 +188,10 @@ async fn serve_connections(
             builder
                 .timer(TokioTimer::new())
                 .header_read_timeout(idle)
+                // Above the router's own limits (security::request_size), which answer
+                // 414/431 with an error body; hyper's answers have none.
+                .max_headers(crate::security::TRANSPORT_MAX_HEADERS)
+                .max_header_size(crate::security::TRANSPORT_MAX_HEADER_BYTES)
                 .keep_alive(true);
             let conn = builder.serve_connection(TokioIo::new(tcp), service);
             let mut conn = std::pin::pin!(conn);

@@ -328,3 +328,43 @@ async fn a_log_with_too_many_columns_is_refused_at_its_header() {
     assert_eq!(app.count_rows("experiments").await, 0);
     assert_eq!(app.get("/api/health").await.status, 200);
 }
+
+/// A request target or header section over the router's limits gets 414/431 with the
+/// API.md error body (issue 16 item 7), and the server keeps answering; one within them
+/// is served as before.
+#[tokio::test]
+async fn a_long_target_and_too_many_headers_get_error_bodies() {
+    let app = spawn_app();
+    let long = format!("/api/runs?label={}", "x".repeat(20 * 1024));
+    let answer = app.get(&long).await;
+    assert_eq!(answer.status, 414, "{}", answer.text);
+    assert_eq!(answer.error_code(), "uri_too_long");
+    assert_eq!(answer.json()["error"]["details"]["limit"], 16 * 1024);
+
+    let mut request = app.client.get(app.url("/api/health"));
+    for k in 0..150 {
+        request = request.header(format!("x-filler-{k}"), "1");
+    }
+    let response = request.send().await.unwrap();
+    assert_eq!(response.status().as_u16(), 431);
+    let body: Value = response.json().await.unwrap();
+    assert_eq!(body["error"]["code"], "headers_too_large");
+    assert!(body["error"]["details"]["fields"].as_u64().unwrap() > 100);
+
+    let big = "y".repeat(40 * 1024);
+    let response = app
+        .client
+        .get(app.url("/api/health"))
+        .header("x-big", big)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status().as_u16(), 431);
+    let body: Value = response.json().await.unwrap();
+    assert_eq!(body["error"]["code"], "headers_too_large");
+
+    // Within the limits, as before.
+    let fine = format!("/api/runs?label={}", "x".repeat(100));
+    assert_eq!(app.get(&fine).await.status, 200);
+    assert_eq!(app.get("/api/health").await.status, 200);
+}

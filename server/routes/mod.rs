@@ -90,6 +90,8 @@ pub fn router(state: AppState) -> Router {
             tracing::info_span!("request", id, method = %req.method(), uri = %req.uri())
         }))
         .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
+        // 414/431 with the error body, before anything reads the request.
+        .layer(axum::middleware::from_fn(crate::security::request_size))
         // Outermost: every answer, refused ones too, carries the security headers.
         .layer(axum::middleware::from_fn(crate::security::headers))
 }
@@ -180,7 +182,8 @@ async fn openapi_json(Extension(doc): Extension<OpenApiJson>) -> impl IntoRespon
 /// handlers can answer, so that it lists all a client can get: 400 for an unknown or
 /// malformed query parameter (`query_contract`), 401 without a valid token, 403 for a
 /// refused `Host`/`Origin` or a read token writing, 404 for an unknown id, 400/413/415/422
-/// for a body, 429 for the write rate, 507 for the storage quota.
+/// for a body, 414/431 for a request target or headers over their limits, 429 for the
+/// write rate, 507 for the storage quota.
 fn complete_responses(doc: &mut utoipa::openapi::OpenApi) {
     use utoipa::openapi::{Content, Ref, RefOr, ResponseBuilder};
     let error = |description: &str| {
@@ -228,6 +231,14 @@ fn complete_responses(doc: &mut utoipa::openapi::OpenApi) {
             if path.contains('{') {
                 add("404", "No such resource");
             }
+            add(
+                "414",
+                "The request target (path and query) is over 16 KiB (over 64 KiB hyper answers itself, with an empty body)",
+            );
+            add(
+                "431",
+                "Over 100 header fields or 32 KiB of headers (over 1000 or 256 KiB hyper answers itself, with an empty body)",
+            );
             if has_body {
                 add("413", "The body is larger than the limit");
                 add("415", "The body is not of a media type the route takes");
