@@ -49,12 +49,13 @@ pub enum ApiError {
         message: String,
         details: Value,
     },
-    /// 414 or 431: the request target or the header section is over its limit
-    /// (`security::request_size`).
+    /// An error of the given status: 414 or 431 for a request target or header section
+    /// over its limit (`security::request_size`), or a long job's stored error given
+    /// back as it was raised (`jobs::long`).
     #[error("{message}")]
-    HeadTooLarge {
+    WithStatus {
         status: StatusCode,
-        code: &'static str,
+        code: String,
         message: String,
         details: Value,
     },
@@ -216,7 +217,7 @@ impl ApiError {
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::Conflict { .. } => StatusCode::CONFLICT,
             ApiError::TooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
-            ApiError::HeadTooLarge { status, .. } => *status,
+            ApiError::WithStatus { status, .. } => *status,
             ApiError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Invalid { .. } => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::QueueFull { .. } | ApiError::RateLimited { .. } => {
@@ -235,8 +236,8 @@ impl ApiError {
             | ApiError::NotFound { code, details, .. }
             | ApiError::Forbidden { code, details, .. }
             | ApiError::Conflict { code, details, .. }
-            | ApiError::Invalid { code, details, .. }
-            | ApiError::HeadTooLarge { code, details, .. } => (code.to_string(), details.clone()),
+            | ApiError::Invalid { code, details, .. } => (code.to_string(), details.clone()),
+            ApiError::WithStatus { code, details, .. } => (code.clone(), details.clone()),
             ApiError::MethodNotAllowed => ("method_not_allowed".into(), json!({})),
             ApiError::Unauthorized { .. } => ("unauthorized".into(), json!({})),
             ApiError::RateLimited {

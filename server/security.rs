@@ -38,9 +38,9 @@ pub async fn request_size(req: Request, next: Next) -> Response {
     use axum::response::IntoResponse;
     let target = req.uri().path_and_query().map_or(0, |pq| pq.as_str().len());
     if target > MAX_URI_BYTES {
-        return crate::error::ApiError::HeadTooLarge {
+        return crate::error::ApiError::WithStatus {
             status: axum::http::StatusCode::URI_TOO_LONG,
-            code: "uri_too_long",
+            code: "uri_too_long".into(),
             message: format!(
                 "the request target is {target} bytes; at most {MAX_URI_BYTES} are accepted"
             ),
@@ -55,9 +55,9 @@ pub async fn request_size(req: Request, next: Next) -> Response {
         .map(|(name, value)| name.as_str().len() + value.len())
         .sum();
     if count > MAX_HEADERS || bytes > MAX_HEADER_BYTES {
-        return crate::error::ApiError::HeadTooLarge {
+        return crate::error::ApiError::WithStatus {
             status: axum::http::StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
-            code: "headers_too_large",
+            code: "headers_too_large".into(),
             message: format!(
                 "the request has {count} header fields of {bytes} bytes; at most {MAX_HEADERS} fields of {MAX_HEADER_BYTES} bytes are accepted"
             ),

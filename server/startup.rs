@@ -46,6 +46,13 @@ impl Application {
                 "runs left running by an earlier process are queued again"
             );
         }
+        let requeued_jobs = crate::db::long_jobs::requeue_running(&db.writer).await?;
+        if requeued_jobs > 0 {
+            tracing::warn!(
+                requeued_jobs,
+                "mode plans or voltage sweeps left running by an earlier process are queued again"
+            );
+        }
         let (queued, sweep_queued) = runs::count_queued(&db.writer).await?;
         let workers = config.worker_count();
         let listener = TcpListener::bind(config.addr)
@@ -71,6 +78,7 @@ impl Application {
             config: Arc::new(config),
             guard,
             calibrations: Arc::default(),
+            long_jobs: Arc::default(),
             shutdown: shutdown_rx,
         };
         Ok(Application {
@@ -107,6 +115,14 @@ impl Application {
             grace,
         } = self;
         let worker_handles = worker::spawn(&state, workers, state.shutdown.clone());
+        let _long_jobs = crate::jobs::long::spawn(&state, state.shutdown.clone());
+        let resumed = routes::calibrations::resume_unfinished(&state).await?;
+        if resumed > 0 {
+            tracing::warn!(
+                resumed,
+                "calibrations left unfinished by an earlier process are fitted again"
+            );
+        }
         let app = routes::router(state.clone());
         let mut stopping = state.shutdown.clone();
         let shutdown_tx = Arc::new(shutdown_tx);

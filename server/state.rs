@@ -28,6 +28,8 @@ pub struct AppState {
     pub guard: Arc<crate::security::Guard>,
     /// The calibrations this process is fitting: their stop switches and progress.
     pub calibrations: Arc<crate::jobs::calibrations::CalibrationJobs>,
+    /// The mode plan or voltage sweep this process is running (jobs/long.rs).
+    pub long_jobs: Arc<crate::jobs::long::LongJobs>,
     /// Turns true when the server starts shutting down (SSE streams end, workers stop).
     pub shutdown: watch::Receiver<bool>,
 }

@@ -64,6 +64,19 @@ pub async fn list(
     .await
 }
 
+/// Calibrations left queued or running by a stopped process, marked queued again:
+/// `(id, request)` oldest first.
+pub async fn requeue_unfinished(pool: &SqlitePool) -> sqlx::Result<Vec<(String, String)>> {
+    sqlx::query(
+        "UPDATE calibrations SET status = 'queued', started_at = NULL WHERE status = 'running'",
+    )
+    .execute(pool)
+    .await?;
+    sqlx::query_as("SELECT id, request FROM calibrations WHERE status = 'queued' ORDER BY id")
+        .fetch_all(pool)
+        .await
+}
+
 /// queued → running; false when the row is gone or no longer queued (cancelled).
 pub async fn start(pool: &SqlitePool, id: &str) -> sqlx::Result<bool> {
     let done = sqlx::query(

@@ -5,6 +5,7 @@
 pub mod calibrations;
 pub mod comparisons;
 pub mod experiments;
+pub mod long_jobs;
 pub mod runs;
 pub mod series;
 pub mod sweeps;

@@ -4,6 +4,7 @@
 
 pub mod calibrations;
 pub mod intake;
+pub mod long;
 pub mod pool;
 pub mod worker;
 

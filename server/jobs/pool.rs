@@ -86,10 +86,23 @@ impl SimPool {
     ) -> Result<Budgeted<T>, Panicked> {
         let watch = Arc::new(Watch::default());
         let _cancel_on_drop = CancelOnDrop(watch.clone());
+        self.run_budgeted_on(budget, watch, f).await
+    }
+
+    /// [`SimPool::run_budgeted`] with a watch the caller keeps (to cancel the job from
+    /// elsewhere, or read its progress); `OverBudget` when the budget cancelled it.
+    pub async fn run_budgeted_on<T: Send + 'static>(
+        &self,
+        budget: std::time::Duration,
+        watch: Arc<Watch>,
+        f: impl FnOnce(&Watch) -> T + Send + 'static,
+    ) -> Result<Budgeted<T>, Panicked> {
+        let over = Arc::new(std::sync::atomic::AtomicBool::new(false));
         let timer = {
-            let watch = watch.clone();
+            let (watch, over) = (watch.clone(), over.clone());
             tokio::spawn(async move {
                 tokio::time::sleep(budget).await;
+                over.store(true, std::sync::atomic::Ordering::SeqCst);
                 watch.cancel();
             })
         };
@@ -97,8 +110,7 @@ impl SimPool {
         let out = self.run(move || f(&job_watch)).await;
         timer.abort();
         let out = out?;
-        // The only other canceller is the drop guard, which has not run yet.
-        Ok(if watch.is_cancelled() {
+        Ok(if over.load(std::sync::atomic::Ordering::SeqCst) {
             Budgeted::OverBudget
         } else {
             Budgeted::Done(out)

@@ -125,8 +125,11 @@ pub const ROBOT_FIELDS: &[FieldLimit] = &[
     positive("motor.gear_ratio", 1e-3, 1e6, ""),
     unsigned("motor.rotor_inertia_kgm2", 1e3, "kg·m²"),
     positive("motor.gear_efficiency", 1e-3, 1.0, ""),
-    positive("supply_v", 1e-3, 1e5, "V"),
+    positive("supply_v", 1e-3, MAX_SUPPLY_V, "V"),
 ];
+
+/// Highest supply voltage a document or a voltage sweep may give, V.
+pub const MAX_SUPPLY_V: f64 = 1e5;
 
 pub const ROBOT_LISTS: &[ListLimit] = &[
     ListLimit {

@@ -82,6 +82,41 @@ pub async fn create_calibration(
             .map_err(|e| e.prefixed(&format!("cases[{i}]")))?;
         case.trajectory = Some(trajectory);
     }
+    let problem = problem_of(&state, &body).await?;
+    // A bad case or parameter is a 422 now, not a failed calibration later.
+    calibration::precheck(&problem)?;
+    let id = uuid::Uuid::now_v7().to_string();
+    let job = {
+        let mut all = state.calibrations.lock();
+        if all.len() >= MAX_ACTIVE {
+            return Err(ApiError::QueueFull {
+                limit: MAX_ACTIVE,
+                retry_after_s: 5,
+            });
+        }
+        let job = Arc::new(Job {
+            cancel: AtomicBool::new(false),
+            progress: watch::channel(Snapshot {
+                progress: None,
+                finished: false,
+            })
+            .0,
+        });
+        all.insert(id.clone(), job.clone());
+        job
+    };
+    let request = serde_json::to_string(&body).map_err(|e| ApiError::Internal(e.into()))?;
+    if let Err(e) = store::insert(&state.db.writer, &id, body.label.as_deref(), &request).await {
+        state.calibrations.lock().remove(&id);
+        return Err(e.into());
+    }
+    tokio::spawn(execute(state.clone(), id.clone(), job, problem));
+    queued(format!("/api/calibrations/{id}"), id)
+}
+
+/// The fit a request asks for: the logs its cases name, decoded, and the problem built
+/// from them (at a POST, and again for a calibration a stopped process left unfinished).
+async fn problem_of(state: &AppState, body: &CalibrationRequest) -> Result<calibration::Problem> {
     // The logs the cases name, decoded on a simulation thread.
     let mut logs: HashMap<String, ParsedLog> = HashMap::new();
     for (path, id) in body.experiment_ids() {
@@ -115,35 +150,43 @@ pub async fn create_calibration(
             "a log file is read by the command line only; upload it and give `experiment_id`",
         )),
     })?;
-    // A bad case or parameter is a 422 now, not a failed calibration later.
-    calibration::precheck(&problem)?;
-    let id = uuid::Uuid::now_v7().to_string();
-    let job = {
-        let mut all = state.calibrations.lock();
-        if all.len() >= MAX_ACTIVE {
-            return Err(ApiError::QueueFull {
-                limit: MAX_ACTIVE,
-                retry_after_s: 5,
-            });
+    Ok(problem)
+}
+
+/// Calibrations a stopped process left queued or running are fitted again from their
+/// stored request (a fit always gives the same answer): nothing accepted is lost.
+pub async fn resume_unfinished(state: &AppState) -> anyhow::Result<usize> {
+    let unfinished = store::requeue_unfinished(&state.db.writer).await?;
+    let count = unfinished.len();
+    for (id, request) in unfinished {
+        let outcome = async {
+            let body: CalibrationRequest = serde_json::from_str(&request).map_err(|e| {
+                ApiError::Internal(anyhow::Error::new(e).context("a stored calibration"))
+            })?;
+            problem_of(state, &body).await
         }
-        let job = Arc::new(Job {
-            cancel: AtomicBool::new(false),
-            progress: watch::channel(Snapshot {
-                progress: None,
-                finished: false,
-            })
-            .0,
-        });
-        all.insert(id.clone(), job.clone());
-        job
-    };
-    let request = serde_json::to_string(&body).map_err(|e| ApiError::Internal(e.into()))?;
-    if let Err(e) = store::insert(&state.db.writer, &id, body.label.as_deref(), &request).await {
-        state.calibrations.lock().remove(&id);
-        return Err(e.into());
+        .await;
+        match outcome {
+            Ok(problem) => {
+                let job = Arc::new(Job {
+                    cancel: AtomicBool::new(false),
+                    progress: watch::channel(Snapshot {
+                        progress: None,
+                        finished: false,
+                    })
+                    .0,
+                });
+                state.calibrations.lock().insert(id.clone(), job.clone());
+                tokio::spawn(execute(state.clone(), id, job, problem));
+            }
+            Err(e) => {
+                // A log it names was deleted since: it cannot be fitted again.
+                let error = serde_json::to_string(&e.to_object())?;
+                store::finish(&state.db.writer, &id, "failed", None, Some(&error)).await?;
+            }
+        }
     }
-    tokio::spawn(execute(state.clone(), id.clone(), job, problem));
-    queued(format!("/api/calibrations/{id}"), id)
+    Ok(count)
 }
 
 /// Runs one calibration to its end and stores what came of it.
@@ -166,9 +209,11 @@ async fn run_job(
         return Ok(()); // cancelled while queued
     }
     let worker_job = job.clone();
+    // On the long-work thread (nice 15), as mode plans and voltage sweeps: a fit of
+    // hundreds of model runs never holds a thread that runs need (issue 16 item 2).
     let answer = state
         .queue
-        .sims
+        .heavy
         .run(move || {
             let job = worker_job;
             let on_progress = |p: Progress| {

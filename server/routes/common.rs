@@ -142,3 +142,100 @@ pub fn seq_cursor(cursor: Option<&str>) -> Result<Option<i64>> {
             .map_err(|_| ApiError::bad_query("cursor", "cursor must be a `next_cursor` value")),
     }
 }
+
+/// The query of a route that queues a long job (a mode plan, a voltage sweep).
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct JobParams {
+    /// `true` (default): wait for the job and answer 201 with its result, or with its
+    /// error. `false`: answer 202 `{id, status: "queued"}` at once; follow
+    /// `GET .../{id}` (status and progress until it is done, then the result).
+    pub wait: Option<bool>,
+}
+
+/// Most long jobs waiting or running at once; beyond it a new one is a 429.
+pub const MAX_PENDING_LONG_JOBS: usize = 64;
+
+/// Queues a long job (`jobs::long`) and answers as the route's `wait` asks.
+pub async fn queue_long_job(
+    state: &crate::state::AppState,
+    kind: &str,
+    request: &str,
+    location_prefix: &str,
+    wait: bool,
+) -> Result<Response> {
+    use crate::jobs::long;
+    let (queued_now, running) = crate::db::long_jobs::pending(&state.db.reader).await?;
+    if (queued_now + running) as usize >= MAX_PENDING_LONG_JOBS {
+        return Err(ApiError::QueueFull {
+            limit: MAX_PENDING_LONG_JOBS,
+            retry_after_s: 5,
+        });
+    }
+    let id = uuid::Uuid::now_v7().to_string();
+    let location = format!("{location_prefix}/{id}");
+    // Subscribe before queueing: the job may end before `wait` starts listening.
+    let ended = state.long_jobs.subscribe();
+    long::queue(state, &id, kind, request).await?;
+    if !wait {
+        return queued(location, id);
+    }
+    let answer = long::wait(state, &id, kind, ended).await?;
+    let location =
+        axum::http::HeaderValue::from_str(&location).map_err(|e| ApiError::Internal(e.into()))?;
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        axum::Json(answer),
+    )
+        .into_response())
+}
+
+/// `GET` of a long job: its result once done, else its status and progress.
+pub async fn long_job_view(
+    state: &crate::state::AppState,
+    kind: &str,
+    what: &str,
+    id: &str,
+) -> Result<axum::Json<serde_json::Value>> {
+    use crate::jobs::long;
+    if let Some(answer) = long::stored_answer(state, id, kind).await? {
+        return Ok(axum::Json(answer));
+    }
+    let row = crate::db::long_jobs::get(&state.db.reader, id, kind)
+        .await?
+        .ok_or_else(|| ApiError::not_found(what, id))?;
+    Ok(axum::Json(long::status_view(&row)))
+}
+
+/// `POST .../{id}/cancel` of a long job: 202 when it was queued or running, 409 when it
+/// had ended.
+pub async fn cancel_long_job(
+    state: &crate::state::AppState,
+    kind: &str,
+    what: &str,
+    id: &str,
+) -> Result<Response> {
+    use crate::jobs::long;
+    let status = match crate::db::long_jobs::get(&state.db.reader, id, kind).await? {
+        Some(row) if matches!(row.status.as_str(), "queued" | "running") => {
+            if long::cancel(state, id).await? {
+                return Ok((
+                    StatusCode::ACCEPTED,
+                    axum::Json(json!({"id": id, "status": "cancelled"})),
+                )
+                    .into_response());
+            }
+            "done".to_string() // it ended in between
+        }
+        Some(row) => row.status,
+        None if long::stored_answer(state, id, kind).await?.is_some() => "done".to_string(),
+        None => return Err(ApiError::not_found(what, id)),
+    };
+    Err(ApiError::Conflict {
+        code: "not_cancellable",
+        message: format!("the {what} is {status}; only a queued or running one can be cancelled"),
+        details: json!({ "id": id, "status": status }),
+    })
+}

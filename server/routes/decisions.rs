@@ -3,8 +3,9 @@
 //! planner, and paper A's torque sizing.
 
 use axum::Json;
-use axum::extract::{Path, State};
-use axum::http::StatusCode;
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::response::Response;
 use serde::Deserialize;
 use serde_json::{Value, json};
 use utoipa::ToSchema;
@@ -12,11 +13,14 @@ use utoipa::ToSchema;
 use crate::analysis::cost::{CostForm, CostWeights, cost};
 use crate::analysis::decision::{DEFAULT_MARGIN, decide};
 use crate::analysis::fuzzy::FuzzySystem;
+use crate::db::long_jobs::MODE_PLAN;
 use crate::error::{ApiError, ErrorBody, Result};
-use crate::jobs::pool::Budgeted;
 use crate::model::sizing::{SizingInput, size};
-use crate::planning::{ModePlanRequest, plan_watched};
+use crate::planning::ModePlanRequest;
 use crate::routes::ApiJson;
+use crate::routes::common::{
+    Created, JobParams, cancel_long_job, long_job_view, name_unknown_parameter, queue_long_job,
+};
 use crate::series::stored::load_done_series;
 use crate::state::AppState;
 
@@ -145,15 +149,21 @@ pub struct ModePlanBody {
     pub margin: Option<f64>,
 }
 
-/// Plans the driving mode segment by segment (issue 6) on the simulation threads and
-/// stores the plan: per-segment table, the mixed-mode trajectory, and the pure plans.
-#[utoipa::path(post, path = "/api/mode-plans", tag = "decisions", request_body = ModePlanBody,
+/// Plans the driving mode segment by segment (issue 6) as a queued long job and stores
+/// the plan: per-segment table, the mixed-mode trajectory, and the pure plans.
+#[utoipa::path(post, path = "/api/mode-plans", tag = "decisions", request_body = ModePlanBody, params(JobParams),
     responses((status = 201, description = "`{id, segments, plans: {differential, omni, mixed}, mixed_trajectory, ...}`", body = Object),
+              (status = 202, description = "With `wait=false`: queued; follow `GET /api/mode-plans/{id}`", body = Created),
+              (status = 429, description = "Too many long jobs waiting", body = ErrorBody),
+              (status = 503, description = "The server is shutting down; the job stays queued and runs after the next start", body = ErrorBody),
               (status = 404, description = "Unknown scenario", body = ErrorBody), (status = 422, body = ErrorBody)))]
 pub async fn post_mode_plan(
     State(state): State<AppState>,
+    params: std::result::Result<Query<JobParams>, QueryRejection>,
     ApiJson(body): ApiJson<ModePlanBody>,
-) -> Result<(StatusCode, Json<Value>)> {
+) -> Result<Response> {
+    let Query(params) =
+        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let (robot, trajectory) = match (&body.scenario, &body.robot, &body.trajectory) {
         (Some(name), robot, trajectory) => {
             let s = super::common::find_scenario(name, "scenario")?;
@@ -190,52 +200,37 @@ pub async fn post_mode_plan(
     };
     let stored_request =
         serde_json::to_string(&request).map_err(|e| ApiError::Internal(e.into()))?;
-    // On the long-work thread, within the time budget, stopped if the client goes away.
-    let budget = state.config.job_time_limit();
-    let result = match state
-        .queue
-        .heavy
-        .run_budgeted(budget, move |watch| plan_watched(&request, |_| {}, watch))
-        .await
-        .map_err(|e| ApiError::Internal(e.into()))?
-    {
-        Budgeted::Done(Ok(Some(plan))) => plan,
-        Budgeted::Done(Err(e)) => return Err(e.into()),
-        Budgeted::Done(Ok(None)) | Budgeted::OverBudget => {
-            return Err(ApiError::over_budget("mode plan", budget));
-        }
-    };
-    let id = uuid::Uuid::now_v7().to_string();
-    let mut v = serde_json::to_value(&result).map_err(|e| ApiError::Internal(e.into()))?;
-    v["id"] = json!(id);
-    let created_at = time::OffsetDateTime::now_utc()
-        .format(&time::format_description::well_known::Rfc3339)
-        .map_err(|e| ApiError::Internal(e.into()))?;
-    sqlx::query("INSERT INTO mode_plans (id, created_at, request, plan) VALUES (?, ?, ?, ?)")
-        .bind(&id)
-        .bind(&created_at)
-        .bind(&stored_request)
-        .bind(v.to_string())
-        .execute(&state.db.writer)
-        .await?;
-    Ok((StatusCode::CREATED, Json(v)))
+    // Queued for the long-work thread (jobs/long.rs), never on the runs' threads.
+    queue_long_job(
+        &state,
+        MODE_PLAN,
+        &stored_request,
+        "/api/mode-plans",
+        params.wait.unwrap_or(true),
+    )
+    .await
 }
 
 /// A stored mode plan.
 #[utoipa::path(get, path = "/api/mode-plans/{id}", tag = "decisions", params(("id" = String, Path, description = "Mode plan id")),
-    responses((status = 200, body = Object), (status = 404, body = ErrorBody)))]
+    responses((status = 200, description = "The plan once done; before, `{id, status, progress, attempts, created_at, started_at, finished_at, error}`", body = Object), (status = 404, body = ErrorBody)))]
 pub async fn get_mode_plan(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<Value>> {
-    let row: Option<(String,)> = sqlx::query_as("SELECT plan FROM mode_plans WHERE id = ?")
-        .bind(&id)
-        .fetch_optional(&state.db.reader)
-        .await?;
-    let (plan,) = row.ok_or_else(|| ApiError::not_found("mode plan", &id))?;
-    Ok(Json(
-        serde_json::from_str(&plan).map_err(|e| ApiError::Internal(e.into()))?,
-    ))
+    long_job_view(&state, MODE_PLAN, "mode plan", &id).await
+}
+
+/// Cancel a queued or running mode plan.
+#[utoipa::path(post, path = "/api/mode-plans/{id}/cancel", tag = "decisions", params(("id" = String, Path, description = "Mode plan id")),
+    responses((status = 202, description = "`{id, status: \"cancelled\"}`", body = Object),
+              (status = 404, body = ErrorBody),
+              (status = 409, description = "It had ended", body = ErrorBody)))]
+pub async fn cancel_mode_plan(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response> {
+    cancel_long_job(&state, MODE_PLAN, "mode plan", &id).await
 }
 
 /// Paper A's torque sizing (eq. 1-10 with P = τ·ω): forces, torques and power of one

@@ -123,9 +123,11 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(decisions::get_system))
         .routes(routes!(decisions::post_mode_plan))
         .routes(routes!(decisions::get_mode_plan))
+        .routes(routes!(decisions::cancel_mode_plan))
         .routes(routes!(decisions::post_sizing))
         .routes(routes!(sweeps::create_sweep))
         .routes(routes!(sweeps::get_sweep))
+        .routes(routes!(sweeps::cancel_sweep))
         .routes(routes!(
             param_sweeps::create_param_sweep,
             param_sweeps::list_param_sweeps

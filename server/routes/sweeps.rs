@@ -2,16 +2,21 @@
 //! model, as paper A's forward, lateral and rotation figures (6.5, 10, 11, 12 V).
 
 use axum::Json;
-use axum::extract::{Path, State};
-use axum::http::StatusCode;
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::response::Response;
 use serde::Deserialize;
-use serde_json::{Value, json};
+use serde_json::Value;
 use utoipa::ToSchema;
 
+use crate::db::long_jobs::VOLTAGE_SWEEP;
 use crate::error::{ApiError, ErrorBody, Result};
-use crate::jobs::pool::Budgeted;
+use crate::jobs::long::{Motion, VoltageSweepJob};
 use crate::routes::ApiJson;
-use crate::simulation::{ModelKind, SimRequest, voltage_sweep_watched};
+use crate::routes::common::{
+    Created, JobParams, cancel_long_job, long_job_view, name_unknown_parameter, queue_long_job,
+};
+use crate::simulation::{ModelKind, SimRequest};
 use crate::state::AppState;
 
 /// Most runs one sweep may ask for (motions × voltages).
@@ -38,17 +43,23 @@ pub struct CreateSweep {
     pub sample_hz: Option<f64>,
 }
 
-/// Runs every motion at every voltage on the simulation threads and stores the result:
+/// Runs every motion at every voltage as a queued long job and stores the result:
 /// `{"id", "motions": [{"motion", "points": [{"supply_v", "steady_bus_current_a",
 /// "mean_bus_current_a", "mean_abs_current_a", "peak_bus_current_a", "mean_input_power_w"}]}]}`.
-#[utoipa::path(post, path = "/api/voltage-sweeps", tag = "runs", request_body = CreateSweep,
+#[utoipa::path(post, path = "/api/voltage-sweeps", tag = "runs", request_body = CreateSweep, params(JobParams),
     responses((status = 201, description = "The sweep, stored", body = Object),
+              (status = 202, description = "With `wait=false`: queued; follow `GET /api/voltage-sweeps/{id}`", body = Created),
+              (status = 429, description = "Too many long jobs waiting", body = ErrorBody),
+              (status = 503, description = "The server is shutting down; the job stays queued and runs after the next start", body = ErrorBody),
               (status = 404, description = "Unknown scenario", body = ErrorBody),
               (status = 422, description = "Invalid field; details.path locates it", body = ErrorBody)))]
 pub async fn create_sweep(
     State(state): State<AppState>,
+    params: std::result::Result<Query<JobParams>, QueryRejection>,
     ApiJson(body): ApiJson<CreateSweep>,
-) -> Result<(StatusCode, Json<Value>)> {
+) -> Result<Response> {
+    let Query(params) =
+        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let mut motions: Vec<(String, SimRequest)> = Vec::new();
     for (i, name) in body.scenarios.iter().enumerate() {
         let s = super::common::find_scenario(name, &format!("scenarios[{i}]"))?;
@@ -112,76 +123,64 @@ pub async fn create_sweep(
         r.friction = body.friction.or(r.friction);
         r.sample_hz = body.sample_hz.or(r.sample_hz);
     }
-    let stored_request = serde_json::to_string(&json!({
-        "motions": motions.iter().map(|(n, r)| json!({"motion": n, "request": r})).collect::<Vec<_>>(),
-        "voltages_v": body.voltages_v,
-    }))
-    .map_err(|e| ApiError::Internal(e.into()))?;
-    let voltages = body.voltages_v.clone();
-    // On the long-work thread, within the time budget, stopped between voltages if the
-    // client goes away: a sweep never holds a simulation thread that runs need.
-    let budget = state.config.job_time_limit();
-    let result = state
-        .queue
-        .heavy
-        .run_budgeted(
-            budget,
-            move |watch| -> std::result::Result<Option<Vec<Value>>, ApiError> {
-                let mut out = Vec::with_capacity(motions.len());
-                for (i, (name, r)) in motions.iter().enumerate() {
-                    let points = voltage_sweep_watched(r, &voltages, watch).map_err(|e| {
-                        // Paths of an inline document stay as they are; a scenario's are its own.
-                        ApiError::from(if name == "inline" {
-                            e
-                        } else {
-                            e.prefixed(&format!("scenarios[{i}]"))
-                        })
-                    })?;
-                    let Some(points) = points else {
-                        return Ok(None);
-                    };
-                    out.push(json!({"motion": name, "points": points}));
-                }
-                Ok(Some(out))
-            },
-        )
-        .await
-        .map_err(|e| ApiError::Internal(e.into()))?;
-    let result = match result {
-        Budgeted::Done(Ok(Some(result))) => result,
-        Budgeted::Done(Err(e)) => return Err(e),
-        Budgeted::Done(Ok(None)) | Budgeted::OverBudget => {
-            return Err(ApiError::over_budget("voltage sweep", budget));
+    // Checked before queueing, so a bad document is a 422 at its path even with
+    // `wait=false`; the sweep itself runs on the long-work thread (jobs/long.rs).
+    for (i, (name, r)) in motions.iter().enumerate() {
+        crate::simulation::prepare(r).map_err(|e| {
+            ApiError::from(if name == "inline" {
+                e
+            } else {
+                e.prefixed(&format!("scenarios[{i}]"))
+            })
+        })?;
+    }
+    for (k, v) in body.voltages_v.iter().enumerate() {
+        if !(v.is_finite() && *v > 0.0 && *v <= crate::model::limits::MAX_SUPPLY_V) {
+            return Err(ApiError::invalid(
+                &format!("voltages_v[{k}]"),
+                format!(
+                    "must be a voltage in (0, {}] V",
+                    crate::model::limits::MAX_SUPPLY_V
+                ),
+            ));
         }
+    }
+    let job = VoltageSweepJob {
+        motions: motions
+            .into_iter()
+            .map(|(motion, request)| Motion { motion, request })
+            .collect(),
+        voltages_v: body.voltages_v,
     };
-    let id = uuid::Uuid::now_v7().to_string();
-    let out = json!({"id": id, "voltages_v": body.voltages_v, "motions": result});
-    let created_at = time::OffsetDateTime::now_utc()
-        .format(&time::format_description::well_known::Rfc3339)
-        .map_err(|e| ApiError::Internal(e.into()))?;
-    sqlx::query("INSERT INTO voltage_sweeps (id, created_at, request, result) VALUES (?, ?, ?, ?)")
-        .bind(&id)
-        .bind(&created_at)
-        .bind(&stored_request)
-        .bind(out.to_string())
-        .execute(&state.db.writer)
-        .await?;
-    Ok((StatusCode::CREATED, Json(out)))
+    let request = serde_json::to_string(&job).map_err(|e| ApiError::Internal(e.into()))?;
+    queue_long_job(
+        &state,
+        VOLTAGE_SWEEP,
+        &request,
+        "/api/voltage-sweeps",
+        params.wait.unwrap_or(true),
+    )
+    .await
 }
 
-/// A stored voltage sweep.
+/// A stored voltage sweep: the sweep once done; before, its status and progress.
 #[utoipa::path(get, path = "/api/voltage-sweeps/{id}", tag = "runs", params(("id" = String, Path, description = "Sweep id")),
-    responses((status = 200, body = Object), (status = 404, body = ErrorBody)))]
+    responses((status = 200, description = "The sweep once done; before, `{id, status, progress, attempts, created_at, started_at, finished_at, error}`", body = Object), (status = 404, body = ErrorBody)))]
 pub async fn get_sweep(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<Value>> {
-    let row: Option<(String,)> = sqlx::query_as("SELECT result FROM voltage_sweeps WHERE id = ?")
-        .bind(&id)
-        .fetch_optional(&state.db.reader)
-        .await?;
-    let (result,) = row.ok_or_else(|| ApiError::not_found("voltage sweep", &id))?;
-    Ok(Json(
-        serde_json::from_str(&result).map_err(|e| ApiError::Internal(e.into()))?,
-    ))
+    long_job_view(&state, VOLTAGE_SWEEP, "voltage sweep", &id).await
+}
+
+/// Cancel a queued or running voltage sweep.
+#[utoipa::path(post, path = "/api/voltage-sweeps/{id}/cancel", tag = "runs", params(("id" = String, Path, description = "Sweep id")),
+    responses((status = 202, description = "`{id, status: \"cancelled\"}`", body = Object),
+              (status = 404, body = ErrorBody),
+              (status = 409, description = "It had ended", body = ErrorBody)))]
+pub async fn cancel_sweep(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response> {
+    cancel_long_job(&state, VOLTAGE_SWEEP, "voltage sweep", &id).await
 }

@@ -1,0 +1,419 @@
+//! Long jobs (issue 16 item 2): mode plans and voltage sweeps, queued in the `long_jobs`
+//! table and run one at a time by one runner task on the long-work thread (`heavy`, nice
+//! 15), so they never hold a simulation thread that runs need. Each has a time budget
+//! (`--job-time-limit-s`), progress and cancel; a job a stopped process left running is
+//! queued again at start. A `POST` waits for its job and answers as before (201 with the
+//! plan or sweep, or the job's error with its status); with `?wait=false` it answers 202
+//! at once and the client follows `GET .../{id}`.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use tokio::sync::{Notify, broadcast, watch};
+
+use super::pool::Budgeted;
+use crate::db::long_jobs::{self, LongJobRow, MODE_PLAN, VOLTAGE_SWEEP};
+use crate::error::ApiError;
+use crate::model::watch::Watch;
+use crate::planning::{ModePlanRequest, plan_watched};
+use crate::simulation::{SimRequest, voltage_sweep_watched};
+use crate::state::AppState;
+
+/// How often a running job's progress is written to the store.
+const PROGRESS_EVERY: Duration = Duration::from_millis(250);
+/// The runner looks for queued jobs at least this often (a safety net for the wake-up).
+const POLL_EVERY: Duration = Duration::from_secs(1);
+
+/// A voltage sweep's job input: every motion's resolved request and the voltages.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct VoltageSweepJob {
+    pub motions: Vec<Motion>,
+    pub voltages_v: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Motion {
+    /// The scenario's name, or `inline`.
+    pub motion: String,
+    pub request: SimRequest,
+}
+
+/// The job this process is running: its watch (progress, stop) and whether a client
+/// cancelled it (else a stop is the time budget's).
+struct Running {
+    watch: Arc<Watch>,
+    cancelled: AtomicBool,
+}
+
+/// The long jobs of this process: owned by `AppState`.
+pub struct LongJobs {
+    running: Mutex<HashMap<String, Arc<Running>>>,
+    wake: Notify,
+    /// The id of every job that ended (done, failed or cancelled).
+    ended: broadcast::Sender<String>,
+}
+
+impl Default for LongJobs {
+    fn default() -> LongJobs {
+        LongJobs {
+            running: Mutex::default(),
+            wake: Notify::new(),
+            ended: broadcast::channel(256).0,
+        }
+    }
+}
+
+impl LongJobs {
+    /// Tells the runner a job was queued.
+    pub fn wake(&self) {
+        self.wake.notify_one();
+    }
+
+    /// Ends of jobs from now on (subscribe before queueing, to miss none).
+    pub fn subscribe(&self) -> broadcast::Receiver<String> {
+        self.ended.subscribe()
+    }
+
+    /// Stops a running job at its next check; false when this process does not run it.
+    pub fn cancel_running(&self, id: &str) -> bool {
+        let running = self.lock().get(id).cloned();
+        match running {
+            Some(job) => {
+                job.cancelled.store(true, Ordering::SeqCst);
+                job.watch.cancel();
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<Running>>> {
+        self.running.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// Cancels a job: a queued one is marked cancelled, a running one is stopped (and then
+/// marked by the runner). False when it had already ended.
+pub async fn cancel(state: &AppState, id: &str) -> Result<bool, ApiError> {
+    if long_jobs::finish(&state.db.writer, id, "cancelled", None).await? {
+        // It was queued or running; a running one must also stop computing.
+        state.long_jobs.cancel_running(id);
+        state.long_jobs.ended.send(id.to_string()).ok();
+        return Ok(true);
+    }
+    Ok(false)
+}
+
+/// Queues a job and wakes the runner.
+pub async fn queue(state: &AppState, id: &str, kind: &str, request: &str) -> Result<(), ApiError> {
+    long_jobs::insert(&state.db.writer, id, kind, request).await?;
+    state.long_jobs.wake();
+    Ok(())
+}
+
+/// Waits until job `id` ends and gives its answer (the stored plan or sweep) or its
+/// error as it was raised. `ended` must have been subscribed before the job was queued.
+/// Dropping the future (the client went away) cancels the job: it was asked for
+/// synchronously, and nobody will read it.
+pub async fn wait(
+    state: &AppState,
+    id: &str,
+    kind: &str,
+    mut ended: broadcast::Receiver<String>,
+) -> Result<Value, ApiError> {
+    let mut guard = CancelUnlessEnded {
+        state: state.clone(),
+        id: id.to_string(),
+        armed: true,
+    };
+    let mut shutdown = state.shutdown.clone();
+    loop {
+        let row = long_jobs::get(&state.db.reader, id, kind)
+            .await?
+            .ok_or_else(|| ApiError::not_found(kind_name(kind), id))?;
+        if matches!(row.status.as_str(), "done" | "failed" | "cancelled") {
+            guard.armed = false;
+            return answer_of(state, &row).await;
+        }
+        tokio::select! {
+            got = ended.recv() => match got {
+                Ok(ended_id) if ended_id != id => continue,
+                _ => {} // ours, or lagged/closed: read the row again
+            },
+            _ = tokio::time::sleep(POLL_EVERY) => {}
+            // The job stays queued for the next start; the client is told to come back.
+            _ = shutdown.wait_for(|s| *s) => {
+                guard.armed = false;
+                return Err(ApiError::ShuttingDown);
+            }
+        }
+    }
+}
+
+/// Aborts a task when dropped (the runner's progress writer, when the runner stops).
+struct AbortOnDrop(tokio::task::JoinHandle<()>);
+
+impl Drop for AbortOnDrop {
+    fn drop(&mut self) {
+        self.0.abort();
+    }
+}
+
+struct CancelUnlessEnded {
+    state: AppState,
+    id: String,
+    armed: bool,
+}
+
+impl Drop for CancelUnlessEnded {
+    fn drop(&mut self) {
+        if self.armed {
+            let (state, id) = (self.state.clone(), std::mem::take(&mut self.id));
+            tokio::spawn(async move {
+                if let Err(e) = cancel(&state, &id).await {
+                    tracing::warn!(job = %id, error = %e, "an abandoned job was not cancelled");
+                }
+            });
+        }
+    }
+}
+
+/// A done job's stored answer, or its error (failed) as it was raised, or 409 cancelled.
+async fn answer_of(state: &AppState, row: &LongJobRow) -> Result<Value, ApiError> {
+    match row.status.as_str() {
+        "done" => stored_answer(state, &row.id, &row.kind)
+            .await?
+            .ok_or_else(|| ApiError::not_found(kind_name(&row.kind), &row.id)),
+        "failed" => Err(stored_error(row.error.as_deref())),
+        _ => Err(ApiError::Conflict {
+            code: "cancelled",
+            message: format!("the {} was cancelled", kind_name(&row.kind)),
+            details: json!({ "id": row.id, "status": row.status }),
+        }),
+    }
+}
+
+/// The stored plan or sweep of a done job.
+pub async fn stored_answer(
+    state: &AppState,
+    id: &str,
+    kind: &str,
+) -> Result<Option<Value>, ApiError> {
+    let query = if kind == MODE_PLAN {
+        "SELECT plan FROM mode_plans WHERE id = ?"
+    } else {
+        "SELECT result FROM voltage_sweeps WHERE id = ?"
+    };
+    let row: Option<(String,)> = sqlx::query_as(query)
+        .bind(id)
+        .fetch_optional(&state.db.reader)
+        .await?;
+    row.map(|(text,)| serde_json::from_str(&text).map_err(|e| ApiError::Internal(e.into())))
+        .transpose()
+}
+
+/// A job's view while it is not done: `{id, status, progress, attempts, created_at,
+/// started_at, finished_at, error}`.
+pub fn status_view(row: &LongJobRow) -> Value {
+    let error = row
+        .error
+        .as_deref()
+        .and_then(|e| serde_json::from_str::<Value>(e).ok())
+        .map(|mut e| {
+            if let Some(o) = e.as_object_mut() {
+                o.remove("status");
+            }
+            e
+        });
+    json!({
+        "id": row.id,
+        "status": row.status,
+        "progress": row.progress,
+        "attempts": row.attempts,
+        "created_at": row.created_at,
+        "started_at": row.started_at,
+        "finished_at": row.finished_at,
+        "error": error,
+    })
+}
+
+fn stored_error(text: Option<&str>) -> ApiError {
+    let v: Value = text
+        .and_then(|t| serde_json::from_str(t).ok())
+        .unwrap_or(Value::Null);
+    let status = v["status"]
+        .as_u64()
+        .and_then(|s| axum::http::StatusCode::from_u16(s as u16).ok())
+        .unwrap_or(axum::http::StatusCode::INTERNAL_SERVER_ERROR);
+    ApiError::WithStatus {
+        status,
+        code: v["code"].as_str().unwrap_or("job_failed").to_string(),
+        message: v["message"]
+            .as_str()
+            .unwrap_or("the job failed")
+            .to_string(),
+        details: v.get("details").cloned().unwrap_or_else(|| json!({})),
+    }
+}
+
+fn kind_name(kind: &str) -> &'static str {
+    if kind == MODE_PLAN {
+        "mode plan"
+    } else {
+        "voltage sweep"
+    }
+}
+
+/// Starts the runner: one task that claims queued jobs in order and runs each on the
+/// long-work thread. It ends when `shutdown` turns true (a job still running then is
+/// queued again at the next start).
+pub fn spawn(state: &AppState, mut shutdown: watch::Receiver<bool>) -> tokio::task::JoinHandle<()> {
+    let state = state.clone();
+    tokio::spawn(async move {
+        loop {
+            if *shutdown.borrow() {
+                return;
+            }
+            match long_jobs::claim_next(&state.db.writer).await {
+                Ok(Some(row)) => {
+                    tokio::select! {
+                        _ = run_one(&state, row) => {}
+                        _ = shutdown.wait_for(|s| *s) => return,
+                    }
+                }
+                Ok(None) => {
+                    tokio::select! {
+                        _ = state.long_jobs.wake.notified() => {}
+                        _ = tokio::time::sleep(POLL_EVERY) => {}
+                        _ = shutdown.wait_for(|s| *s) => return,
+                    }
+                }
+                Err(e) => {
+                    tracing::error!(error = %e, "could not claim a long job");
+                    tokio::time::sleep(POLL_EVERY).await;
+                }
+            }
+        }
+    })
+}
+
+async fn run_one(state: &AppState, row: LongJobRow) {
+    let running = Arc::new(Running {
+        watch: Arc::new(Watch::default()),
+        cancelled: AtomicBool::new(false),
+    });
+    state
+        .long_jobs
+        .lock()
+        .insert(row.id.clone(), running.clone());
+    let progress = AbortOnDrop({
+        let (state, id, watch) = (state.clone(), row.id.clone(), running.watch.clone());
+        tokio::spawn(async move {
+            let mut last = -1.0;
+            loop {
+                tokio::time::sleep(PROGRESS_EVERY).await;
+                let now = watch.progress();
+                if now != last {
+                    let _ = long_jobs::set_progress(&state.db.writer, &id, now).await;
+                    last = now;
+                }
+            }
+        })
+    });
+    let budget = state.config.job_time_limit();
+    let (kind, id, request) = (row.kind.clone(), row.id.clone(), row.request.clone());
+    let outcome = state
+        .queue
+        .heavy
+        .run_budgeted_on(budget, running.watch.clone(), move |watch| {
+            compute(&kind, &id, &request, watch)
+        })
+        .await;
+    drop(progress);
+    let stored = match outcome {
+        Ok(Budgeted::Done(Ok(Some(answer)))) => {
+            long_jobs::finish_done(&state.db.writer, &row, &answer.to_string()).await
+        }
+        Ok(Budgeted::Done(Ok(None))) if running.cancelled.load(Ordering::SeqCst) => {
+            long_jobs::finish(&state.db.writer, &row.id, "cancelled", None)
+                .await
+                .map(|_| ())
+        }
+        Ok(Budgeted::Done(Ok(None))) | Ok(Budgeted::OverBudget) => {
+            let e = ApiError::over_budget(kind_name(&row.kind), budget);
+            fail(state, &row.id, &e).await
+        }
+        Ok(Budgeted::Done(Err(e))) => fail(state, &row.id, &e).await,
+        Err(panicked) => fail(state, &row.id, &ApiError::Internal(panicked.into())).await,
+    };
+    if let Err(e) = stored {
+        tracing::error!(job = %row.id, error = %e, "a long job's end could not be stored");
+    }
+    state.long_jobs.lock().remove(&row.id);
+    state.long_jobs.ended.send(row.id).ok();
+}
+
+async fn fail(state: &AppState, id: &str, e: &ApiError) -> sqlx::Result<()> {
+    if let ApiError::Internal(cause) = e {
+        tracing::error!(job = %id, error = ?cause, "a long job failed");
+    }
+    let object = e.to_object();
+    let text = json!({
+        "status": e.status().as_u16(),
+        "code": object.code,
+        "message": object.message,
+        "details": object.details,
+    })
+    .to_string();
+    long_jobs::finish(&state.db.writer, id, "failed", Some(&text))
+        .await
+        .map(|_| ())
+}
+
+/// Runs one job to its answer (`None`: stopped by its watch). On the long-work thread.
+fn compute(kind: &str, id: &str, request: &str, watch: &Watch) -> Result<Option<Value>, ApiError> {
+    let internal =
+        |e: serde_json::Error| ApiError::Internal(anyhow::Error::new(e).context("a job"));
+    match kind {
+        MODE_PLAN => {
+            let request: ModePlanRequest = serde_json::from_str(request).map_err(internal)?;
+            let Some(plan) = plan_watched(&request, |f| watch.report(f), watch)? else {
+                return Ok(None);
+            };
+            let mut v = serde_json::to_value(&plan).map_err(internal)?;
+            v["id"] = json!(id);
+            Ok(Some(v))
+        }
+        VOLTAGE_SWEEP => {
+            let job: VoltageSweepJob = serde_json::from_str(request).map_err(internal)?;
+            let count = job.motions.len().max(1) as f64;
+            let mut motions = Vec::with_capacity(job.motions.len());
+            for (i, m) in job.motions.iter().enumerate() {
+                let points =
+                    voltage_sweep_watched(&m.request, &job.voltages_v, watch).map_err(|e| {
+                        // Paths of an inline document stay as they are; a scenario's are its own.
+                        ApiError::from(if m.motion == "inline" {
+                            e
+                        } else {
+                            e.prefixed(&format!("scenarios[{i}]"))
+                        })
+                    })?;
+                let Some(points) = points else {
+                    return Ok(None);
+                };
+                watch.report((i + 1) as f64 / count);
+                motions.push(json!({"motion": m.motion, "points": points}));
+            }
+            Ok(Some(
+                json!({"id": id, "voltages_v": job.voltages_v, "motions": motions}),
+            ))
+        }
+        other => Err(ApiError::Internal(anyhow::anyhow!(
+            "unknown job kind {other}"
+        ))),
+    }
+}
