@@ -35,6 +35,11 @@ pub struct ServeConfig {
     /// is stopped and the request answered 422 `over_budget`.
     #[arg(long, env = "OMNISIM_JOB_TIME_LIMIT_S", default_value_t = 600.0)]
     pub job_time_limit_s: f64,
+    /// The most memory one run may need for its series, MiB (estimated from its samples
+    /// and columns before it is queued: 422 `over_memory_budget` beyond). Applies to runs,
+    /// comparison and sweep runs, and each motion of a voltage sweep.
+    #[arg(long, env = "OMNISIM_JOB_MEMORY_LIMIT_MB", default_value_t = 2048.0)]
+    pub job_memory_limit_mb: f64,
     /// Access control, connection timeouts, fair use.
     #[command(flatten)]
     pub security: SecurityConfig,
@@ -52,6 +57,7 @@ impl ServeConfig {
             upload_limit: 64 * 1024 * 1024,
             shutdown_grace_s: 10.0,
             job_time_limit_s: 600.0,
+            job_memory_limit_mb: 2048.0,
             security: SecurityConfig::default(),
         }
     }

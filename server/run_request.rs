@@ -144,3 +144,44 @@ pub fn validate(request: &SimRequest) -> std::result::Result<simulation::Prepare
     )?;
     Ok(prepared)
 }
+
+/// The memory a run's series needs, bytes (an estimate made before it is queued): each
+/// sample holds `t, x, y, θ`, per motor ω, τ and I, the total power, and for the dynamic
+/// model the reference pose and the bus voltage; twice, for the computed series and its
+/// encoded copy.
+pub fn estimated_bytes(prepared: &simulation::Prepared) -> u64 {
+    let samples = prepared.trajectory.sample_count(prepared.sample_hz) as u64;
+    let motors = prepared.robot.wheel_count() as u64;
+    let dynamic = if prepared.model == ModelKind::Dynamic {
+        4
+    } else {
+        0
+    };
+    let columns = 5 + 3 * motors + dynamic;
+    samples.saturating_mul(columns).saturating_mul(8 * 2)
+}
+
+/// 422 `over_memory_budget` at `sample_hz` when a run needs more than the server's
+/// per-job memory budget (`--job-memory-limit-mb`).
+pub fn check_memory(prepared: &simulation::Prepared, limit_mb: f64) -> Result<()> {
+    let need = estimated_bytes(prepared);
+    let limit = (limit_mb.max(0.0) * 1024.0 * 1024.0) as u64;
+    if need <= limit {
+        return Ok(());
+    }
+    let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
+    Err(ApiError::Invalid {
+        code: "over_memory_budget",
+        message: format!(
+            "sample_hz: this run needs about {:.0} MiB for its series, more than the \
+             server's {limit_mb} MiB per job (--job-memory-limit-mb); lower sample_hz or \
+             shorten the path",
+            mib(need)
+        ),
+        details: json!({
+            "path": "sample_hz",
+            "estimated_bytes": need,
+            "limit_bytes": limit,
+        }),
+    })
+}

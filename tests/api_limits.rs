@@ -368,3 +368,61 @@ async fn a_long_target_and_too_many_headers_get_error_bodies() {
     assert_eq!(app.get(&fine).await.status, 200);
     assert_eq!(app.get("/api/health").await.status, 200);
 }
+
+/// A configurable per-job memory budget (`--job-memory-limit-mb`): a run whose series
+/// would need more is a 422 at `sample_hz` before anything is queued, for a run, each
+/// run of a comparison or sweep and each motion of a voltage sweep; a lighter request
+/// is served.
+#[tokio::test]
+async fn a_run_over_the_memory_budget_is_refused_before_it_is_queued() {
+    let app = spawn_app_with(|config| config.job_memory_limit_mb = 1.0);
+    // 10 s at 1 kHz, 17 columns, two copies: about 2.6 MiB.
+    let heavy = app
+        .post_json(
+            "/api/runs",
+            &json!({"scenario": "paperC-omni-square", "sample_hz": 1000}),
+        )
+        .await;
+    assert_eq!(heavy.status, 422, "{}", heavy.text);
+    assert_eq!(heavy.error_code(), "over_memory_budget");
+    assert_eq!(heavy.error_path(), "sample_hz");
+    let need = heavy.json()["error"]["details"]["estimated_bytes"]
+        .as_u64()
+        .unwrap();
+    // 10 001 samples × (5 + 3·4) columns × 8 bytes × 2.
+    assert_eq!(need, 10_001 * 17 * 16);
+    let light = app
+        .post_json(
+            "/api/runs",
+            &json!({"scenario": "paperC-omni-square", "sample_hz": 100}),
+        )
+        .await;
+    assert_eq!(light.status, 202, "{}", light.text);
+
+    let comparison = app
+        .post_json(
+            "/api/comparisons",
+            &json!({"scenario": "paperC-omni-square", "robots": ["paperC-omni-square"]}),
+        )
+        .await;
+    assert_eq!(comparison.status, 422, "{}", comparison.text);
+    assert_eq!(comparison.error_path(), "robots[0].sample_hz");
+    let sweep = app
+        .post_json(
+            "/api/sweeps",
+            &json!({"base": {"scenario": "paperC-omni-square"}, "grid": {"robot.mass_kg": [10, 20]}}),
+        )
+        .await;
+    assert_eq!(sweep.status, 422, "{}", sweep.text);
+    assert_eq!(sweep.error_path(), "base.sample_hz");
+    let voltages = app
+        .post_json(
+            "/api/voltage-sweeps",
+            &json!({"scenarios": ["paperA-mecanum-forward"], "voltages_v": [12.0]}),
+        )
+        .await;
+    assert_eq!(voltages.status, 422, "{}", voltages.text);
+    assert_eq!(voltages.error_path(), "scenarios[0].sample_hz");
+    assert_eq!(app.count_rows("comparisons").await, 0);
+    assert_eq!(app.count_rows("long_jobs").await, 0);
+}

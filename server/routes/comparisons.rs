@@ -163,7 +163,7 @@ struct Planned {
 
 /// Plans the runs of a comparison: 404 for an unknown scenario, 422 for a bad document or
 /// a robot that can drive none of the modes.
-fn plan(body: &CreateComparison) -> Result<Vec<Planned>> {
+fn plan(body: &CreateComparison, memory_limit_mb: f64) -> Result<Vec<Planned>> {
     if body.robots.is_empty() {
         return Err(ApiError::invalid("robots", "give at least one robot"));
     }
@@ -268,7 +268,9 @@ fn plan(body: &CreateComparison) -> Result<Vec<Planned>> {
                     .and_then(|s| s.dynamic)
                     .or(robot_scenario.as_ref().and_then(|s| s.dynamic)),
             };
-            run_request::validate(&request).map_err(|e| ApiError::from(reroot(e, &path)))?;
+            let prepared =
+                run_request::validate(&request).map_err(|e| ApiError::from(reroot(e, &path)))?;
+            run_request::check_memory(&prepared, memory_limit_mb).map_err(|e| e.prefixed(&path))?;
             planned.push(Planned {
                 robot: name.clone(),
                 architecture: robot.architecture.as_str().to_string(),
@@ -325,7 +327,7 @@ pub async fn create_comparison(
         return Err(ApiError::ShuttingDown);
     }
     check_label(body.label.as_deref(), "label")?;
-    let planned = plan(&body)?;
+    let planned = plan(&body, state.config.job_memory_limit_mb)?;
     let id = uuid::Uuid::now_v7().to_string();
     let request_text = json!({
         "scenario": body.scenario, "trajectory": body.trajectory, "robots": body.robots,

@@ -383,12 +383,17 @@ pub fn resolve_base(base: &Value) -> Result<(CreateRun, SimRequest)> {
 /// random range) that made it invalid, or at `base.…` when the error is elsewhere, with
 /// the run's index and values in `details`.
 pub fn expand(body: &CreateParamSweep) -> Result<Expanded> {
-    expand_until(body, &|| false).map(|e| e.expect("an expansion nobody stops"))
+    expand_until(body, &|| false, f64::INFINITY).map(|e| e.expect("an expansion nobody stops"))
 }
 
 /// [`expand`], checking `stop` between runs: None once it says to stop (the client went
-/// away, or the job's time budget is spent).
-pub fn expand_until(body: &CreateParamSweep, stop: &dyn Fn() -> bool) -> Result<Option<Expanded>> {
+/// away, or the job's time budget is spent); each run within `memory_limit_mb`
+/// (`--job-memory-limit-mb`, 422 at `base.sample_hz` beyond).
+pub fn expand_until(
+    body: &CreateParamSweep,
+    stop: &dyn Fn() -> bool,
+    memory_limit_mb: f64,
+) -> Result<Option<Expanded>> {
     let n = planned_runs(body)?;
     super::common::check_label(body.label.as_deref(), "label")?;
     let paths = varied_paths(body)?;
@@ -473,7 +478,9 @@ pub fn expand_until(body: &CreateParamSweep, stop: &dyn Fn() -> bool) -> Result<
                 &values,
             )
         })?;
-        run_request::validate(&request).map_err(|e| run_error(e, &paths, &index, k, &values))?;
+        let prepared = run_request::validate(&request)
+            .map_err(|e| run_error(e, &paths, &index, k, &values))?;
+        run_request::check_memory(&prepared, memory_limit_mb).map_err(|e| e.prefixed("base"))?;
         runs.push((values, request));
     }
     Ok(Some(Expanded {
@@ -583,11 +590,13 @@ pub async fn create_param_sweep(
     // Expanding, checking and serialising up to 100 000 requests is long work: on the
     // long-work thread, within the job budget, stopped if the client goes away.
     let budget = state.config.job_time_limit();
+    let memory_limit_mb = state.config.job_memory_limit_mb;
     let prepared = state
         .queue
         .heavy
         .run_budgeted(budget, move |watch| -> Result<Option<Prepared>> {
-            let Some(expanded) = expand_until(&body, &|| watch.is_cancelled())? else {
+            let Some(expanded) = expand_until(&body, &|| watch.is_cancelled(), memory_limit_mb)?
+            else {
                 return Ok(None);
             };
             let serialised = |e: serde_json::Error| ApiError::Internal(e.into());

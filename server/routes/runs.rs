@@ -20,7 +20,7 @@ use super::common::{Created, check_label, page_limit, parse_query, queued, seq_c
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::EventKind;
-use crate::run_request::{CreateRun, StoredRequest, resolve, validate};
+use crate::run_request::{CreateRun, StoredRequest, check_memory, resolve, validate};
 use crate::series::csv::{self as csvbody, Rows};
 use crate::series::downsample;
 use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
@@ -115,7 +115,8 @@ pub async fn create_run(
     }
     let request = resolve(&body)?;
     // Validation is cheap: a bad robot is a 422 now, not a failed run later.
-    validate(&request)?;
+    let prepared = validate(&request)?;
+    check_memory(&prepared, state.config.job_memory_limit_mb)?;
     let stored = serde_json::to_string(&StoredRequest {
         scenario: body.scenario.as_deref(),
         label: body.label.as_deref(),

@@ -126,13 +126,16 @@ pub async fn create_sweep(
     // Checked before queueing, so a bad document is a 422 at its path even with
     // `wait=false`; the sweep itself runs on the long-work thread (jobs/long.rs).
     for (i, (name, r)) in motions.iter().enumerate() {
-        crate::simulation::prepare(r).map_err(|e| {
-            ApiError::from(if name == "inline" {
+        let prefix = |e: ApiError| {
+            if name == "inline" {
                 e
             } else {
                 e.prefixed(&format!("scenarios[{i}]"))
-            })
-        })?;
+            }
+        };
+        let prepared = crate::simulation::prepare(r).map_err(|e| prefix(ApiError::from(e)))?;
+        crate::run_request::check_memory(&prepared, state.config.job_memory_limit_mb)
+            .map_err(prefix)?;
     }
     for (k, v) in body.voltages_v.iter().enumerate() {
         if !(v.is_finite() && *v > 0.0 && *v <= crate::model::limits::MAX_SUPPLY_V) {
