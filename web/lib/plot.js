@@ -89,6 +89,8 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     },
   };
   const plot = new window.uPlot(opts, [first.x, ...first.ys], area);
+  // The browser tests read what is drawn (`element.uplot.data`).
+  element.uplot = plot;
   showStatus(first);
   area.addEventListener('dblclick', () => reset());
 

@@ -163,3 +163,51 @@ export function mismatchWarnings(run, experiment) {
   }
   return out;
 }
+
+/**
+ * Pearson's r of paired samples (MODEL.md 7: the agreement metrics), skipping pairs with a
+ * non-finite member; null when fewer than two pairs or either series is constant.
+ */
+export function pearson(xs, ys) {
+  let n = 0; let sx = 0; let sy = 0;
+  for (let k = 0; k < Math.min(xs.length, ys.length); k++) {
+    if (!Number.isFinite(xs[k]) || !Number.isFinite(ys[k])) continue;
+    n++; sx += xs[k]; sy += ys[k];
+  }
+  if (n < 2) return null;
+  const mx = sx / n; const my = sy / n;
+  let cxy = 0; let cxx = 0; let cyy = 0;
+  for (let k = 0; k < Math.min(xs.length, ys.length); k++) {
+    if (!Number.isFinite(xs[k]) || !Number.isFinite(ys[k])) continue;
+    const dx = xs[k] - mx; const dy = ys[k] - my;
+    cxy += dx * dy; cxx += dx * dx; cyy += dy * dy;
+  }
+  if (cxx === 0 || cyy === 0) return null;
+  return cxy / Math.sqrt(cxx * cyy);
+}
+
+/** Measured − simulated, sample by sample (null where either is missing): the residual. */
+export function residuals(measured, simulated) {
+  return measured.map((m, k) => (Number.isFinite(m) && Number.isFinite(simulated[k]) ? m - simulated[k] : null));
+}
+
+/**
+ * The square data range of a measured-vs-simulated scatter, both axes the same so that
+ * the y = x line is the diagonal: [lo, hi] over every finite value, padded by 5 %.
+ */
+export function scatterRange(series) {
+  let lo = Infinity; let hi = -Infinity;
+  for (const s of series) for (const v of s) if (Number.isFinite(v)) { if (v < lo) lo = v; if (v > hi) hi = v; }
+  if (!Number.isFinite(lo)) return [-1, 1];
+  if (hi === lo) return [lo - 1, hi + 1];
+  const pad = (hi - lo) * 0.05;
+  return [lo - pad, hi + pad];
+}
+
+/** At most `max` indices spread evenly over `n` samples (the first and last kept). */
+export function evenIndices(n, max) {
+  if (n <= max) return Array.from({ length: n }, (_, k) => k);
+  const out = [];
+  for (let k = 0; k < max; k++) out.push(Math.round((k * (n - 1)) / (max - 1)));
+  return out;
+}

@@ -5,10 +5,11 @@
 import { ApiError, get, post } from '../lib/api.js';
 import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
 import { formatNumber, shortId } from '../lib/format.js';
-import { figureLinks, timePlot } from '../lib/plot.js';
+import { DASHES, PALETTE, figureLinks, timePlot } from '../lib/plot.js';
 import { windowQuery } from '../lib/series.js';
 import {
-  addId, agreementRows, architectureRows, balanceRows, buildOptions, mismatchWarnings, overlayColumns, overlayMotors, parseIds, runOptionLabel,
+  addId, agreementRows, architectureRows, balanceRows, buildOptions, evenIndices, mismatchWarnings, overlayColumns, overlayMotors, parseIds, pearson,
+  residuals, runOptionLabel, scatterRange,
 } from '../lib/validation.js';
 
 export const name = 'validation';
@@ -277,6 +278,95 @@ async function renderOverlays(box, v, { signal, cleanups }) {
       grid.append(errorState(`Could not draw ${motor}: ${err.message}`));
     }
   }
+  await renderResiduals(box, v, { url, first, motors, signal, cleanups });
+  box.append(scatterPlot(v, first, motors));
+}
+
+/**
+ * Measured − simulated current per motor over time, in the overlays' time window (the same
+ * zoom group): where the model misses, and whether the miss is an offset, a lag or a gain.
+ */
+async function renderResiduals(box, v, { url, first, motors, cleanups }) {
+  let used = false;
+  const fetchData = async ({ fromS, toS, widthPx, signal: s }) => {
+    let body = first;
+    if (used || fromS !== undefined) {
+      const response = await fetch(`${url}?${windowQuery({ fromS, toS, widthPx })}`, { signal: s, headers: { Accept: 'application/json' } });
+      if (!response.ok) throw new Error(`HTTP ${response.status}`);
+      body = await response.json();
+    }
+    used = true;
+    const ys = motors.map((m) => {
+      const [measured, simulated] = overlayColumns(m).map((c) => body.data[c] || []);
+      return residuals(measured, simulated);
+    });
+    return { x: body.data.t_s || [], ys, totalSamples: body.total_samples ?? body.samples };
+  };
+  box.append(h('h2', { text: 'Residual: measured − simulated current' }));
+  try {
+    const plot = await timePlot(box, {
+      title: 'Residual per motor', yLabel: 'measured − simulated [A]', labels: motors.map((m) => (m === 'total' ? 'total' : m)),
+      fetchData, height: 240, id: 'residual-plot', group: `validation-${v.id}`,
+    });
+    cleanups.push(() => plot.destroy());
+  } catch (err) {
+    if (err.name === 'AbortError') throw err;
+    box.append(errorState(`Could not draw the residual: ${err.message}`));
+  }
+}
+
+/**
+ * Measured against simulated current, one point per shown sample, every motor in its
+ * colour, on equal axes with the y = x line (perfect agreement). Pearson r per motor is
+ * the validation's (all aligned samples, MODEL.md 7); a total-only log's r is computed
+ * here from the points drawn and says so.
+ */
+function scatterPlot(v, first, motors) {
+  const NS = 'http://www.w3.org/2000/svg';
+  const svg = (tag, attrs = {}) => {
+    const el = document.createElementNS(NS, tag);
+    for (const [k, val] of Object.entries(attrs)) if (val != null) el.setAttribute(k, String(val));
+    return el;
+  };
+  const pairs = motors.map((m) => overlayColumns(m).map((c) => first.data[c] || []));
+  const [lo, hi] = scatterRange(pairs.flat());
+  const size = 360; const left = 56; const bottom = 40; const top = 10; const right = 10;
+  const span = size - left - right;
+  const px = (x) => left + ((x - lo) / (hi - lo)) * span;
+  const py = (y) => top + span - ((y - lo) / (hi - lo)) * span;
+  const root = svg('svg', { viewBox: `0 0 ${size} ${span + top + bottom}`, role: 'img', class: 'scatter', 'aria-labelledby': 'scatter-title', 'data-lo': lo, 'data-hi': hi });
+  root.append(svg('rect', { x: left, y: top, width: span, height: span, fill: '#fff', stroke: '#999' }));
+  // Ticks: five per axis, the same on both.
+  for (let k = 0; k <= 4; k++) {
+    const val = lo + ((hi - lo) * k) / 4;
+    root.append(svg('line', { x1: px(val), y1: top, x2: px(val), y2: top + span, stroke: '#e4e4e4' }));
+    root.append(svg('line', { x1: left, y1: py(val), x2: left + span, y2: py(val), stroke: '#e4e4e4' }));
+    const tx = svg('text', { x: px(val), y: top + span + 14, 'text-anchor': 'middle', 'font-size': 10 }); tx.textContent = val.toFixed(2);
+    const ty = svg('text', { x: left - 4, y: py(val) + 3, 'text-anchor': 'end', 'font-size': 10 }); ty.textContent = val.toFixed(2);
+    root.append(tx, ty);
+  }
+  const xl = svg('text', { x: left + span / 2, y: top + span + 32, 'text-anchor': 'middle', 'font-size': 11 }); xl.textContent = 'simulated current [A]';
+  const yl = svg('text', { x: 12, y: top + span / 2, 'text-anchor': 'middle', 'font-size': 11, transform: `rotate(-90 12 ${top + span / 2})` }); yl.textContent = 'measured current [A]';
+  root.append(xl, yl);
+  const legend = h('ul', { class: 'scatter-legend', id: 'scatter-r' });
+  pairs.forEach(([measured, simulated], k) => {
+    const motor = motors[k];
+    const g = svg('g', { 'data-motor': motor, fill: PALETTE[k % PALETTE.length], 'fill-opacity': 0.55 });
+    for (const i of evenIndices(Math.min(measured.length, simulated.length), 800)) {
+      if (!Number.isFinite(measured[i]) || !Number.isFinite(simulated[i])) continue;
+      g.append(svg('circle', { cx: px(simulated[i]).toFixed(1), cy: py(measured[i]).toFixed(1), r: 1.6 }));
+    }
+    root.append(g);
+    const stored = v.motors?.find((m) => m.motor === motor);
+    const r = stored ? stored.pearson : pearson(simulated, measured);
+    const how = stored ? 'all aligned samples' : `the ${Math.min(measured.length, simulated.length).toLocaleString()} points drawn`;
+    legend.append(h('li', { dataset: { motor, r: r == null ? '' : String(r) } },
+      h('span', { class: 'swatch', style: { background: PALETTE[k % PALETTE.length] } }), ` ${motor}: r = ${fixed(r, DECIMALS.pearson)} (${how})`));
+  });
+  root.append(svg('line', { id: 'scatter-identity', x1: px(lo), y1: py(lo), x2: px(hi), y2: py(hi), stroke: '#000', 'stroke-width': 1.2, 'stroke-dasharray': DASHES[1].join(' ') }));
+  return h('figure', { class: 'plot scatter-figure', id: 'scatter-plot' },
+    h('figcaption', {}, h('span', { class: 'plot-title', id: 'scatter-title', text: 'Measured vs simulated current (dashed: y = x, perfect agreement)' })),
+    h('div', { class: 'scatter-body' }, root, legend));
 }
 
 /** What a validation compared, in words: its run's scenario (or robot) and its log's name. */

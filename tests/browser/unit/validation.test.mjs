@@ -3,6 +3,7 @@ import assert from 'node:assert/strict';
 import { test } from 'node:test';
 import {
   addId, agreementRows, architectureRows, balanceRows, buildOptions, errorPct, overlayColumns, overlayMotors, parseIds, parseInput,
+  evenIndices, pearson, residuals, scatterRange,
 } from '../../../web/lib/validation.js';
 
 test('the error is (measured − simulated) / measured', () => {
@@ -84,4 +85,31 @@ test('a log of another robot or scenario than the run is warned about; a silent 
   assert.equal(mismatchWarnings(run, { scenario: 'paperC-mecanum-square' }).length, 1);
   assert.match(mismatchWarnings(run, { robot: 'mecanum M' })[0], /mecanum M/);
   assert.deepEqual(mismatchWarnings(run, { robot: { name: 'omni X' } }), []);
+});
+
+test('Pearson r: ±1 on a line whatever its gain and offset, 0 for uncorrelated, null when constant', () => {
+  const x = [0, 1, 2, 3, 4, 5];
+  assert.ok(Math.abs(pearson(x, x.map((v) => 1.05 * v + 3)) - 1) < 1e-12);
+  assert.ok(Math.abs(pearson(x, x.map((v) => -2 * v)) + 1) < 1e-12);
+  // (x − 2.5) against (x − 2.5)²: symmetric about the mean, so uncorrelated.
+  assert.ok(Math.abs(pearson(x, x.map((v) => (v - 2.5) ** 2))) < 1e-12);
+  assert.equal(pearson(x, x.map(() => 2)), null);
+  assert.equal(pearson([1], [2]), null);
+  // Pairs with a missing member are left out, not counted as zero.
+  assert.ok(Math.abs(pearson([0, 1, null, 3], [0, 2, 5, 6]) - 1) < 1e-12);
+  // Symmetric in its arguments, and by hand: x = 1,2,3, y = 1,3,2 → r = 0.5.
+  assert.ok(Math.abs(pearson([1, 2, 3], [1, 3, 2]) - 0.5) < 1e-12);
+  assert.equal(pearson([1, 2, 3], [1, 3, 2]), pearson([1, 3, 2], [1, 2, 3]));
+});
+
+test('residual = measured − simulated, the scatter range square and padded, even thinning keeps the ends', () => {
+  assert.deepEqual(residuals([1, 2, null], [0.5, 3, 1]), [0.5, -1, null]);
+  assert.deepEqual(scatterRange([[0, 10], [5, -10]]), [-11, 11]);
+  assert.deepEqual(scatterRange([[2, 2]]), [1, 3]);
+  assert.deepEqual(evenIndices(3, 10), [0, 1, 2]);
+  const idx = evenIndices(1001, 11);
+  assert.equal(idx.length, 11);
+  assert.equal(idx[0], 0);
+  assert.equal(idx.at(-1), 1000);
+  assert.ok(idx.every((v, k) => k === 0 || v - idx[k - 1] === 100));
 });

@@ -1,0 +1,151 @@
+// The dashboard as a lab tool (issue 15), second part: the validation's residual and
+// scatter plots, the comparisons list, the upload preview plot, the edit form's choices
+// and drawing, the served model description, keyboard legends and wheel zoom.
+import assert from 'node:assert/strict';
+import { after, before, test } from 'node:test';
+import { api, launchBrowser, newPage, openPage, screenshot, startServer, waitFor } from '../harness.mjs';
+
+const OMNI = 'paperC-omni-square';
+let server;
+let browser;
+let doneRun;
+
+before(async () => {
+  server = await startServer();
+  browser = await launchBrowser();
+  const created = await api(server.base, 'POST', '/api/runs', { scenario: OMNI });
+  assert.equal(created.status, 202, created.text);
+  doneRun = created.json.id;
+  await waitFor(server.base, `/api/runs/${doneRun}`, (r) => r.status === 'done', 120_000);
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+/** A log of a run's own currents × GAIN with a small ripple, as a plain CSV. */
+const GAIN = 1.05;
+async function logOf(runId) {
+  const series = await api(server.base, 'GET', `/api/runs/${runId}/series?format=json`);
+  assert.equal(series.status, 200, series.text);
+  const d = series.json.data;
+  const lines = ['t_s,M1 [A],M2 [A],M3 [A],M4 [A]'];
+  for (let k = 0; k < d.t_s.length; k += 2) {
+    const cells = [d.t_s[k].toFixed(4)];
+    for (let m = 1; m <= 4; m++) cells.push((d[`i${m}`][k] * GAIN + 0.01 * Math.sin(k / 5 + m)).toFixed(5));
+    lines.push(cells.join(','));
+  }
+  return `${lines.join('\n')}\n`;
+}
+
+async function validationOf(runId) {
+  const response = await fetch(`${server.base}/api/experiments?name=lab`, { method: 'POST', headers: { 'Content-Type': 'text/csv' }, body: await logOf(runId) });
+  const experiment = await response.json();
+  assert.equal(response.status, 201, JSON.stringify(experiment));
+  const v = await api(server.base, 'POST', '/api/validations', { run_id: runId, experiment_id: experiment.id });
+  assert.equal(v.status, 201, v.text);
+  return v.json;
+}
+
+/** No page-wide horizontal scroll at 420 px and 1440 px; a screenshot of each. */
+export async function fitsBothWidths(page, name) {
+  for (const width of [420, 1440]) {
+    await page.setViewportSize({ width, height: 900 });
+    await page.waitForFunction((w) => window.innerWidth === w, width);
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    const { scroll, inner } = await page.evaluate(() => ({ scroll: document.scrollingElement.scrollWidth, inner: window.innerWidth }));
+    assert.ok(scroll <= inner, `${name} at ${width} px: scrollWidth ${scroll} > innerWidth ${inner}`);
+    await screenshot(page, `${name}-${width}`);
+  }
+  await page.setViewportSize({ width: 1280, height: 900 });
+}
+
+test('a validation shows the residual per motor in the overlays\' window and a measured-vs-simulated scatter with y = x and r', async () => {
+  const v = await validationOf(doneRun);
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/validations/${v.id}`);
+  await page.locator('#residual-plot canvas').first().waitFor();
+  await page.locator('#overlay-M4 canvas').first().waitFor();
+
+  // The residual is measured − simulated of the overlays, sample by sample, for each motor.
+  const check = async () => page.evaluate(() => {
+    const u = document.getElementById('residual-plot').uplot;
+    const res = u.data;
+    let worst = 0;
+    const labels = u.series.slice(1).map((s) => s.label);
+    for (let m = 1; m < res.length; m++) {
+      const ov = document.getElementById(`overlay-${labels[m - 1]}`).uplot.data;
+      if (ov[0].length !== res[0].length) return { mismatch: `${labels[m - 1]}: ${ov[0].length} vs ${res[0].length} samples` };
+      for (let k = 0; k < ov[0].length; k++) {
+        if (ov[0][k] !== res[0][k]) return { mismatch: `time ${k}` };
+        worst = Math.max(worst, Math.abs(res[m][k] - (ov[1][k] - ov[2][k])));
+      }
+    }
+    return { worst, labels, samples: res[0].length };
+  });
+  let r = await check();
+  assert.equal(r.mismatch, undefined, r.mismatch);
+  // One residual per motor, and the total's (the log has both).
+  assert.deepEqual(r.labels, [...v.motors.map((m) => m.motor), 'total']);
+  assert.ok(r.worst < 1e-12, `residual = measured − simulated: ${r.worst}`);
+
+  // It follows a zoom of an overlay (one time window for the page), and is still measured −
+  // simulated of the window the server sent it (the residual plot is wider: more points).
+  const windows = [];
+  page.on('response', (resp) => {
+    if (resp.url().includes(`/api/validations/${v.id}/series`) && resp.url().includes('from_s=')) windows.push(resp.json());
+  });
+  await page.locator('#overlay-M2').getByRole('button', { name: 'Zoom in' }).click();
+  const ids = ['overlay-M1', 'overlay-M2', 'overlay-M3', 'overlay-M4', 'overlay-total', 'residual-plot'];
+  await page.waitForFunction((list) => list.every((id) => document.getElementById(id).dataset.from !== undefined
+    && document.getElementById(id).dataset.from === document.getElementById('overlay-M2').dataset.from
+    && document.getElementById(id).dataset.to === document.getElementById('overlay-M2').dataset.to), ids);
+  const bodies = await Promise.all(windows);
+  const drawn = await page.evaluate(() => {
+    const u = document.getElementById('residual-plot').uplot;
+    return { data: u.data, labels: u.series.slice(1).map((x) => x.label) };
+  });
+  const body = bodies.find((b) => b.data.t_s.length === drawn.data[0].length && b.data.t_s.every((t, k) => t === drawn.data[0][k]));
+  assert.ok(body, `the residual's window among ${bodies.length} answers`);
+  const from = Number(await page.locator('#residual-plot').getAttribute('data-from'));
+  const to = Number(await page.locator('#residual-plot').getAttribute('data-to'));
+  assert.ok(from > 0 && body.data.t_s[0] >= from - 1e-6 && body.data.t_s.at(-1) <= to + 1e-6, `a zoomed window ${from}..${to}`);
+  drawn.labels.forEach((motor, k) => {
+    const measured = body.data[`${motor}_measured_a`];
+    const simulated = body.data[`${motor}_simulated_a`];
+    for (let i = 0; i < measured.length; i++) {
+      assert.ok(Math.abs(drawn.data[k + 1][i] - (measured[i] - simulated[i])) < 1e-12, `${motor} at ${body.data.t_s[i]} s`);
+    }
+  });
+
+  // The scatter: equal axes, the y = x line on the diagonal, r per motor as the API has it.
+  const scatter = await page.evaluate(() => {
+    const line = document.getElementById('scatter-identity');
+    const [x1, y1, x2, y2] = ['x1', 'y1', 'x2', 'y2'].map((a) => Number(line.getAttribute(a)));
+    const motors = {};
+    for (const g of document.querySelectorAll('#scatter-plot g[data-motor]')) {
+      motors[g.dataset.motor] = [...g.querySelectorAll('circle')].map((c) => [Number(c.getAttribute('cx')), Number(c.getAttribute('cy'))]);
+    }
+    const rs = Object.fromEntries([...document.querySelectorAll('#scatter-r li')].map((li) => [li.dataset.motor, li.textContent]));
+    return { x1, y1, x2, y2, motors, rs };
+  });
+  assert.ok(Math.abs((scatter.x2 - scatter.x1) + (scatter.y2 - scatter.y1)) < 0.2, `y = x is the diagonal: ${JSON.stringify(scatter)}`);
+  for (const m of v.motors) {
+    const pts = scatter.motors[m.motor];
+    assert.ok(pts && pts.length > 100, `${m.motor}: ${pts?.length} points`);
+    // The log is the simulated current × GAIN (+ 10 mA ripple): on equal axes the points lie on
+    // a line of slope GAIN through the origin (pixel y grows downwards).
+    const n = pts.length;
+    const mx = pts.reduce((a, p) => a + p[0], 0) / n;
+    const my = pts.reduce((a, p) => a + p[1], 0) / n;
+    const sxy = pts.reduce((a, p) => a + (p[0] - mx) * (p[1] - my), 0);
+    const sxx = pts.reduce((a, p) => a + (p[0] - mx) ** 2, 0);
+    const slope = -sxy / sxx;
+    assert.ok(Math.abs(slope - GAIN) < 0.03, `${m.motor}: slope ${slope} of measured against simulated`);
+    assert.ok(m.pearson > 0.99, `${m.motor}: r ${m.pearson}`);
+    assert.match(scatter.rs[m.motor], new RegExp(`r = ${m.pearson.toFixed(3)} \\(all aligned samples\\)`));
+  }
+  await fitsBothWidths(page, 'validation-residual-scatter');
+  page.assertNoErrors();
+});
