@@ -149,3 +149,37 @@ test('a validation shows the residual per motor in the overlays\' window and a m
   await fitsBothWidths(page, 'validation-residual-scatter');
   page.assertNoErrors();
 });
+
+test('the comparisons list names what each compared, its least-power row, and links to it', async () => {
+  const MECANUM = 'paperC-mecanum-square';
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/comparisons');
+  assert.equal(await page.getByRole('navigation').locator('[aria-current="page"]').textContent(), 'Comparisons');
+  const created = [];
+  for (const body of [{ scenario: OMNI, robots: [OMNI, MECANUM], label: 'square, both' }, { scenario: OMNI, robots: [MECANUM, OMNI] }]) {
+    const c = await api(server.base, 'POST', '/api/comparisons', body);
+    assert.equal(c.status, 202, c.text);
+    created.push(await waitFor(server.base, `/api/comparisons/${c.json.id}`, (x) => !['queued', 'running'].includes(x.status), 120_000));
+  }
+  await page.reload();
+  await page.locator('#comparisons-table').waitFor();
+  const ids = await page.locator('#comparisons-table tbody tr').evaluateAll((trs) => trs.map((tr) => tr.dataset.comparisonId));
+  assert.deepEqual(ids, [created[1].id, created[0].id], 'newest first');
+  for (const c of created) {
+    const tr = page.locator(`#comparisons-table tr[data-comparison-id="${c.id}"]`);
+    assert.equal(await tr.getAttribute('data-status'), c.status);
+    const best = c.rows.reduce((a, r) => (r.total_mean_power_w < a.total_mean_power_w ? r : a));
+    assert.ok(c.rows.every((r) => r.total_mean_power_w >= best.total_mean_power_w));
+    const cell = (await tr.locator('[data-col="least_power"]').textContent()).replace(/\u00a0/g, ' ');
+    assert.ok(cell.startsWith(`${best.architecture}: `), cell);
+    assert.ok(Math.abs(parseFloat(cell.split(': ')[1]) - best.total_mean_power_w) <= 0.0005 * best.total_mean_power_w + 1e-9, `${cell} vs ${best.total_mean_power_w}`);
+    assert.equal(await tr.locator('[data-col="rows"]').textContent(), c.rows.map((r) => r.architecture).join(', '));
+    assert.equal(await tr.locator('[data-col="differs"]').textContent(), c.differs.length ? `no: ${c.differs.join(', ')} differ`.replace('sample_hz', 'sample rate').replace('mode', 'driving mode').replace('friction', 'friction law') : 'yes');
+  }
+  assert.equal(await page.locator(`tr[data-comparison-id="${created[0].id}"] [data-col="label"]`).textContent(), 'square, both');
+  await fitsBothWidths(page, 'comparisons-list');
+  await page.locator(`tr[data-comparison-id="${created[0].id}"] a`).click();
+  await page.waitForURL((url) => url.hash === `#/comparisons/${created[0].id}`);
+  await page.locator('#comparison-verdict').waitFor();
+  page.assertNoErrors();
+});
