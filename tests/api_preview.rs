@@ -179,3 +179,74 @@ async fn a_bad_file_is_the_uploads_422_with_line_and_column_and_stores_nothing()
     assert_eq!(answer.status, 415, "{}", answer.text);
     assert_nothing_stored(&app).await;
 }
+
+/// A long log's preview carries a plot of every channel: at most 1500 rows, each one a row
+/// of the file in SI units, every channel's extremes and the first and last rows kept.
+#[tokio::test]
+async fn a_long_logs_preview_plots_every_channel_downsampled_with_its_extremes() {
+    let app = spawn_app();
+    let n = 20_000usize;
+    let value = |k: usize, m: usize| -> f64 {
+        // mA, with one spike per channel at a row of its own.
+        let spike = if k == 1234 * m { 9000.0 } else { 0.0 };
+        ((k * (3 + m)) % 997) as f64 - 500.0 + spike
+    };
+    let mut text = String::from("time [ms],M1 [mA],M2 [mA],M3 [mA],M4 [mA],total [mA]\n");
+    for k in 0..n {
+        text.push_str(&k.to_string());
+        let mut total = 0.0;
+        for m in 1..=4 {
+            text.push_str(&format!(",{}", value(k, m)));
+            total += value(k, m);
+        }
+        text.push_str(&format!(",{total}\n"));
+    }
+    let answer = app
+        .post_raw("/api/experiments/preview", "text/csv", text.into_bytes())
+        .await;
+    assert_eq!(answer.status, 200, "{}", answer.text);
+    let plot = &answer.json()["plot"];
+    assert_eq!(
+        plot["columns"],
+        json!(["t_s", "M1_a", "M2_a", "M3_a", "M4_a", "total_a"])
+    );
+    assert_eq!(plot["total_samples"], n as u64);
+    let t: Vec<f64> = serde_json::from_value(plot["data"]["t_s"].clone()).unwrap();
+    assert!(t.len() <= 1500 && t.len() > 500, "{} rows", t.len());
+    assert_eq!(t[0], 0.0);
+    close(&json!(t[t.len() - 1]), (n - 1) as f64 / 1000.0, "last row");
+    assert!(t.windows(2).all(|w| w[0] < w[1]), "rows in time order");
+    for m in 1..=4 {
+        let got: Vec<f64> =
+            serde_json::from_value(plot["data"][format!("M{m}_a")].clone()).unwrap();
+        for (i, &ti) in t.iter().enumerate() {
+            let k = (ti * 1000.0).round() as usize;
+            close(
+                &json!(got[i]),
+                value(k, m) / 1000.0,
+                &format!("M{m} at row {k}"),
+            );
+        }
+        let all: Vec<f64> = (0..n).map(|k| value(k, m) / 1000.0).collect();
+        let max = all.iter().cloned().fold(f64::MIN, f64::max);
+        let min = all.iter().cloned().fold(f64::MAX, f64::min);
+        assert_eq!(
+            got.iter().cloned().fold(f64::MIN, f64::max),
+            max,
+            "M{m}'s peak kept"
+        );
+        assert_eq!(
+            got.iter().cloned().fold(f64::MAX, f64::min),
+            min,
+            "M{m}'s minimum kept"
+        );
+    }
+    // The total is the sum of the motors in every plotted row, as in the file.
+    let total: Vec<f64> = serde_json::from_value(plot["data"]["total_a"].clone()).unwrap();
+    for (i, &ti) in t.iter().enumerate() {
+        let k = (ti * 1000.0).round() as usize;
+        let sum: f64 = (1..=4).map(|m| value(k, m) / 1000.0).sum();
+        close(&json!(total[i]), sum, &format!("total at row {k}"));
+    }
+    assert_nothing_stored(&app).await;
+}

@@ -665,6 +665,51 @@ pub struct ExperimentPreview {
     /// (`meta.columns`) and preview again.
     #[schema(value_type = Option<Object>)]
     pub unmapped: Option<Value>,
+    /// The whole log's channels (SI units) downsampled for a plot before storing: at most
+    /// [`PREVIEW_PLOT_POINTS`] rows, every channel's extremes kept.
+    pub plot: PreviewPlot,
+}
+
+/// At most this many rows in a preview's `plot`.
+pub const PREVIEW_PLOT_POINTS: usize = 1500;
+
+/// A preview's downsampled series: `columns` (`t_s`, `M1_a`.., `total_a`, `voltage_v`, the
+/// names the stored series will have) and their values; `total_samples` of the whole log.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct PreviewPlot {
+    pub columns: Vec<String>,
+    #[schema(value_type = Object)]
+    pub data: BTreeMap<String, Vec<f64>>,
+    pub total_samples: usize,
+}
+
+fn preview_plot(log: &ParsedLog) -> PreviewPlot {
+    let mut named: Vec<(String, &Vec<f64>)> = vec![("t_s".to_string(), &log.time_s)];
+    for (n, values) in &log.motors {
+        named.push((format!("M{n}_a"), values));
+    }
+    if let Some(v) = &log.total_a {
+        named.push(("total_a".to_string(), v));
+    }
+    if let Some(v) = &log.voltage_v {
+        named.push(("voltage_v".to_string(), v));
+    }
+    let columns: Vec<Vec<f64>> = named.iter().map(|(_, v)| v.to_vec()).collect();
+    // The buckets keep the extremes of the total current if there is one, else of M1.
+    let key = log
+        .total_a
+        .as_ref()
+        .map_or(1, |_| 1 + log.motors.len())
+        .min(columns.len() - 1);
+    let rows = crate::series::downsample::pick(&columns, key, PREVIEW_PLOT_POINTS);
+    PreviewPlot {
+        columns: named.iter().map(|(name, _)| name.clone()).collect(),
+        data: named
+            .iter()
+            .map(|(name, values)| (name.clone(), rows.iter().map(|&k| values[k]).collect()))
+            .collect(),
+        total_samples: log.samples(),
+    }
 }
 
 fn preview_rows(log: &ParsedLog) -> Vec<BTreeMap<String, f64>> {
@@ -721,6 +766,7 @@ pub async fn preview_experiment(
                 .as_ref()
                 .map(|e| json!({"message": e.message, "line": e.line, "expected": e.expected})),
             rows: preview_rows(&log),
+            plot: preview_plot(&log),
             samples: log.samples(),
             duration_s: log.duration_s(),
             columns: info.columns,

@@ -108,3 +108,21 @@ export function describeCsvError(error) {
   return `${head}${message}${expected}`;
 }
 
+
+/**
+ * The reading options of an upload from the form's texts (API.md Experiments): `skip_rows`
+ * (lines before the header) and `header_rows` (names, units, short names; 0 = none), both
+ * whole numbers ≥ 0; blank leaves them to detection. Returns `{options, errors: [{path, message}]}`.
+ */
+export function readingOptions({ skipRows, headerRows } = {}) {
+  const options = {};
+  const errors = [];
+  for (const [text, key, what] of [[skipRows, 'skip_rows', 'lines to skip'], [headerRows, 'header_rows', 'header rows']]) {
+    const s = String(text ?? '').trim();
+    if (s === '') continue;
+    const v = Number(s);
+    if (!Number.isInteger(v) || v < 0) errors.push({ path: `meta.${key}`, message: `${what} must be a whole number ≥ 0` });
+    else options[key] = v;
+  }
+  return { options, errors };
+}

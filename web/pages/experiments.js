@@ -3,13 +3,14 @@
 // the column mapping and units, store it (multipart `file` + `meta`), and browse the
 // stored logs with their currents plotted on a windowed series.
 import { ApiError, del, get, post } from '../lib/api.js';
-import { emptyState, errorState, field, h, pageHeader } from '../lib/dom.js';
+import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
 import { formatBytes, formatDuration, formatNumber, formatTimestamp } from '../lib/format.js';
 import { figureLinks, seriesFetcher, timePlot } from '../lib/plot.js';
 import {
   buildMeta, channelLabel, cleanMapping, currentChannels, describeCsvError, headerUnit,
-  mappingProblems, roleLabel, roleUnit, roles, sameMapping,
+  mappingProblems, readingOptions, roleLabel, roleUnit, roles, sameMapping,
 } from '../lib/experiments.js';
+import { windowOf } from '../lib/runview.js';
 
 export const name = 'experiments';
 
@@ -234,11 +235,40 @@ function buildUpload(section, { scenarios, onStored }) {
     h('p', { class: 'hint', id: 'dropzone-hint', text: 'A time column and per-motor currents (M1..M4, or a total), any of , ; or tab as delimiter, decimal commas, units in the headers ([mA], (s)). Nothing is stored before you press Store.' }));
   const status = h('div', { id: 'upload-status', 'aria-live': 'polite' });
   const previewBox = h('div', { id: 'preview' });
-  section.append(h('h2', { id: 'upload-title', text: 'Add a measured log' }), zone, status, previewBox);
+  // How to read the top of the file: outside the preview, so that a file the detection
+  // gets wrong (a preamble, an odd header) can be read again with them.
+  const skipRows = h('input', { type: 'number', id: 'log-skip-rows', name: 'skip_rows', min: 0, step: 1, placeholder: '0', inputmode: 'numeric', 'data-path': 'meta.skip_rows' });
+  const headerRows = h('input', { type: 'number', id: 'log-header-rows', name: 'header_rows', min: 0, step: 1, placeholder: 'detected', inputmode: 'numeric', 'data-path': 'meta.header_rows' });
+  const reread = h('button', { type: 'button', id: 'reread-log', disabled: true }, 'Read the file again');
+  const reading = h('form', { id: 'reading-form', class: 'reading', novalidate: true, 'aria-label': 'How to read the file' },
+    h('div', { class: 'grid' },
+      field('Lines to skip at the top', skipRows, { hint: 'a preamble before the header (default 0)' }),
+      field('Header rows', headerRows, { hint: 'names, then units and/or short names; blank = detected, 0 = none' }),
+      h('div', { class: 'field' }, reread)));
+  section.append(h('h2', { id: 'upload-title', text: 'Add a measured log' }), zone, reading, status, previewBox);
 
   let file = null;
   let preview = null;
   let detected = null;
+  let previewPlot = null;
+  let drawn = 0;
+
+  /** The reading options, or null (with the errors shown next to their fields). */
+  function readOptions() {
+    clearFieldErrors(reading);
+    const { options, errors } = readingOptions({ skipRows: skipRows.value, headerRows: headerRows.value });
+    if (errors.length) {
+      showFieldErrors(reading, { message: errors[0].message, details: { errors } });
+      return null;
+    }
+    return options;
+  }
+  reading.addEventListener('submit', (e) => e.preventDefault());
+  reread.addEventListener('click', () => {
+    if (!file) return;
+    detected = null;
+    runPreview({});
+  });
 
   zone.addEventListener('dragover', (e) => { e.preventDefault(); zone.classList.add('dragover'); });
   zone.addEventListener('dragenter', (e) => { e.preventDefault(); zone.classList.add('dragover'); });
@@ -255,6 +285,9 @@ function buildUpload(section, { scenarios, onStored }) {
     file = f;
     preview = null;
     detected = null;
+    reread.disabled = false;
+    previewPlot?.destroy();
+    previewPlot = null;
     previewBox.replaceChildren();
     status.replaceChildren(h('p', { class: 'loading', text: `Reading ${f.name} (${formatBytes(f.size)})…` }));
     await runPreview({});
@@ -268,8 +301,10 @@ function buildUpload(section, { scenarios, onStored }) {
   }
 
   async function runPreview(meta) {
+    const read = readOptions();
+    if (!read) return;
     try {
-      const answer = await post('/api/experiments/preview', formData(meta));
+      const answer = await post('/api/experiments/preview', formData({ ...meta, ...read }));
       preview = answer;
       if (!detected) detected = answer;
       status.replaceChildren();
@@ -360,9 +395,13 @@ function buildUpload(section, { scenarios, onStored }) {
           field('Robot (optional)', robotInput),
           field('Scenario (optional)', scenarioInput),
           field('Supply voltage (optional)', supplyInput, { unit: 'V' }))),
+      h('div', { id: 'preview-plot' }),
       rowsTable(p),
       h('div', { class: 'actions' }, refresh, store, changedNote));
+    previewPlot?.destroy();
+    previewPlot = null;
     previewBox.replaceChildren(form);
+    drawPreview(form.querySelector('#preview-plot'), p);
 
     function currentMeta() {
       const columns = {};
@@ -395,7 +434,9 @@ function buildUpload(section, { scenarios, onStored }) {
     form.addEventListener('submit', async (e) => {
       e.preventDefault();
       if (!checkMapping()) return;
-      const m = currentMeta();
+      const read = readOptions();
+      if (!read) return;
+      const m = { ...currentMeta(), ...read };
       store.disabled = true;
       status.replaceChildren(h('p', { class: 'loading', text: 'Storing…' }));
       try {
@@ -409,6 +450,25 @@ function buildUpload(section, { scenarios, onStored }) {
       }
     });
     checkMapping();
+  }
+
+  /** The whole log's channels as read, before anything is stored (the preview's `plot`). */
+  async function drawPreview(box, p) {
+    const plot = p.plot;
+    const channels = currentChannels(plot?.columns || []);
+    if (!plot || !channels.length || !(plot.data.t_s || []).length) return;
+    const x = plot.data.t_s;
+    const ys = channels.map((c) => plot.data[c]);
+    const mine = ++drawn;
+    const shown = await timePlot(box, {
+      title: 'The log’s currents as read (nothing stored yet)', yLabel: 'current [A]', labels: channels.map(channelLabel),
+      id: 'preview-currents', height: 220,
+      // The preview's series is already downsampled (extremes kept): a zoom cuts it here.
+      fetchData: async ({ fromS, toS }) => ({ ...windowOf(x, ys, { fromS, toS, maxPoints: x.length }), totalSamples: plot.total_samples }),
+    });
+    // A newer preview replaced this one while it was drawn.
+    if (mine !== drawn || !box.isConnected) shown.destroy();
+    else previewPlot = shown;
   }
 }
 

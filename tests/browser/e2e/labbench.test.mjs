@@ -183,3 +183,63 @@ test('the comparisons list names what each compared, its least-power row, and li
   await page.locator('#comparison-verdict').waitFor();
   page.assertNoErrors();
 });
+
+test('the upload preview plots the whole log before storing, and reads a preamble with "Lines to skip" and "Header rows"', async () => {
+  // 6000 samples at 1 kHz in mA after a preamble line as wide as the header.
+  const N = 6000;
+  const value = (k, m) => Math.round(1000 * m * Math.sin((2 * Math.PI * k) / 1500 + m) + (k === 4321 && m === 2 ? 2500 : 0));
+  const lines = ['rig 7,mecanum,floor tiles,2026-05-01,ok', 'time [ms],M1 [mA],M2 [mA],M3 [mA],M4 [mA]'];
+  for (let k = 0; k < N; k++) lines.push([k, 1, 2, 3, 4].map((m, j) => (j === 0 ? k : value(k, m))).join(','));
+  const before = (await api(server.base, 'GET', '/api/experiments?limit=1000')).json.items.length;
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/experiments');
+  // A bad option is refused next to its field, before anything is sent.
+  await page.locator('#log-skip-rows').fill('-1');
+  const previews = [];
+  page.on('request', (r) => { if (r.url().includes('/api/experiments/preview')) previews.push(r); });
+  await page.locator('#log-file').setInputFiles({ name: 'rig7.csv', mimeType: 'text/csv', buffer: Buffer.from(lines.join('\n')) });
+  await page.locator('.field-error[data-path="meta.skip_rows"]').waitFor();
+  assert.match(await page.locator('.field-error[data-path="meta.skip_rows"]').textContent(), /whole number/);
+  assert.equal(previews.length, 0, 'nothing sent with a bad option');
+
+  await page.locator('#log-skip-rows').fill('1');
+  await page.locator('#log-header-rows').fill('1');
+  await page.locator('#reread-log').click();
+  await page.locator('#preview-currents canvas').first().waitFor();
+  assert.equal(await page.locator('#role-M1').inputValue(), 'M1 [mA]', 'the names come from the line after the preamble');
+  assert.equal(await page.locator('#role-time').inputValue(), 'time [ms]');
+  const answer = await (await previews.at(-1).response()).json();
+  assert.deepEqual(answer.header_rows, [lines[1].split(',')], 'one header row, the one after the skipped line');
+
+  // The plot holds the log's own values in SI units (mA → A, ms → s), every channel's peak.
+  const drawn = await page.evaluate(() => {
+    const u = document.getElementById('preview-currents').uplot;
+    return { data: u.data, labels: u.series.slice(1).map((s) => s.label), status: document.querySelector('#preview-currents .plot-status').textContent };
+  });
+  assert.deepEqual(drawn.labels, ['M1', 'M2', 'M3', 'M4']);
+  assert.ok(drawn.data[0].length < N && drawn.data[0].length > 500, `downsampled: ${drawn.data[0].length}`);
+  assert.match(drawn.status, /of 6,000 samples shown/);
+  for (let i = 0; i < drawn.data[0].length; i++) {
+    const k = Math.round(drawn.data[0][i] * 1000);
+    assert.ok(Math.abs(drawn.data[0][i] - k / 1000) < 1e-9, `time ${drawn.data[0][i]} s is a sample's`);
+    for (let m = 1; m <= 4; m++) assert.ok(Math.abs(drawn.data[m][i] - value(k, m) / 1000) < 1e-9, `M${m} at ${k} ms`);
+  }
+  for (let m = 1; m <= 4; m++) {
+    const all = Array.from({ length: N }, (_, k) => value(k, m) / 1000);
+    assert.ok(Math.abs(Math.max(...drawn.data[m]) - Math.max(...all)) < 1e-9, `M${m}'s maximum kept`);
+    assert.ok(Math.abs(Math.min(...drawn.data[m]) - Math.min(...all)) < 1e-9, `M${m}'s minimum kept`);
+  }
+  // The spike of M2 at 4.321 s is in the plot.
+  assert.ok(drawn.data[0].some((t, i) => Math.abs(t - 4.321) < 1e-9 && drawn.data[2][i] > 2), 'the one-sample spike is drawn');
+  assert.equal((await api(server.base, 'GET', '/api/experiments?limit=1000')).json.items.length, before, 'nothing stored by the preview');
+  await fitsBothWidths(page, 'upload-preview');
+
+  // Stored with the same options: the server reads the names after the preamble too.
+  await page.locator('#store-log').click();
+  await page.waitForFunction(() => location.hash.startsWith('#/experiments?id='));
+  const id = decodeURIComponent(new URL(page.url()).hash.split('id=')[1]);
+  const stored = (await api(server.base, 'GET', `/api/experiments/${id}`)).json;
+  assert.equal(stored.samples, N);
+  assert.equal(stored.columns.M1, 'M1 [mA]');
+  page.assertNoErrors();
+});

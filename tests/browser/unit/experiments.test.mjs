@@ -4,7 +4,7 @@ import assert from 'node:assert/strict';
 import { test } from 'node:test';
 import {
   buildMeta, cleanMapping, currentChannels, describeCsvError, headerUnit, mappingProblems,
-  roles, sameMapping,
+  readingOptions, roles, sameMapping,
 } from '../../../web/lib/experiments.js';
 
 test('the roles of a four-motor log', () => {
@@ -50,3 +50,13 @@ test('the current channels of a stored log, and a CSV error in words', () => {
   assert.equal(describeCsvError({ message: 'line 58, column 4: `x` is not a number', details: { line: 58, column: 4, column_name: 'M3' } }), 'line 58, column 4 (“M3”): `x` is not a number');
 });
 
+
+test('reading options: blanks left to detection, whole numbers ≥ 0 kept, anything else named by its field', () => {
+  assert.deepEqual(readingOptions({ skipRows: '', headerRows: ' ' }), { options: {}, errors: [] });
+  assert.deepEqual(readingOptions({ skipRows: '2', headerRows: '0' }), { options: { skip_rows: 2, header_rows: 0 }, errors: [] });
+  for (const bad of ['-1', '1.5', 'two']) {
+    const { options, errors } = readingOptions({ skipRows: bad, headerRows: bad });
+    assert.deepEqual(options, {}, bad);
+    assert.deepEqual(errors.map((e) => e.path), ['meta.skip_rows', 'meta.header_rows'], bad);
+  }
+});
