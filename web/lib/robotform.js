@@ -118,3 +118,51 @@ export function labelOfKey(key) {
   }
   return name.replace(/_/g, ' ');
 }
+
+/** The values a field of a robot or trajectory document can take (a select in the form). */
+export const CHOICES = {
+  layoutType: ['mecanum_rect', 'skid_rect', 'omni_x', 'omni_ring'],
+  segmentType: ['line', 'rotate', 'arc', 'hold'],
+  mode: ['omni', 'differential'],
+  motors: ['per_wheel', 'per_side'],
+};
+
+/**
+ * The choices of the field at `path`, or null for a free field: `robot.layout.type`,
+ * `robot.layout.motors`, `trajectory.mode`, `trajectory.modes[k]`, `trajectory.segments[k].type`.
+ */
+export function choicesFor(path) {
+  if (path === 'robot.layout.type') return CHOICES.layoutType;
+  if (path === 'robot.layout.motors') return CHOICES.motors;
+  if (path === 'trajectory.mode' || /^trajectory\.modes\[\d+\]$/.test(path)) return CHOICES.mode;
+  if (/^trajectory\.segments\[\d+\]\.type$/.test(path)) return CHOICES.segmentType;
+  return null;
+}
+
+/**
+ * A layout of another `type` that keeps what the two share: the wheel radius and mass, and
+ * the wheels' distance from the centre (a rectangle's corner at (lx, ly) is at
+ * √(lx² + ly²) = the ring's mount radius; a ring becomes a square of that diagonal).
+ */
+export function retypeLayout(layout, type) {
+  const l = layout || {};
+  if (l.type === type) return { ...l };
+  const common = { wheel_radius_m: l.wheel_radius_m ?? 0.05 };
+  if (l.wheel_mass_kg !== undefined) common.wheel_mass_kg = l.wheel_mass_kg;
+  const reach = l.mount_radius_m ?? (Number.isFinite(l.lx_m) && Number.isFinite(l.ly_m) ? Math.hypot(l.lx_m, l.ly_m) : 0.25);
+  if (type === 'mecanum_rect' || type === 'skid_rect') {
+    const rect = Number.isFinite(l.lx_m) && Number.isFinite(l.ly_m) ? { lx_m: l.lx_m, ly_m: l.ly_m } : { lx_m: reach / Math.SQRT2, ly_m: reach / Math.SQRT2 };
+    return { type, ...rect, ...common, ...(l.motors ? { motors: l.motors } : {}) };
+  }
+  if (type === 'omni_x') return { type, mount_radius_m: reach, ...common };
+  return { type: 'omni_ring', count: l.count ?? 3, mount_radius_m: reach, ...common, first_angle_deg: l.first_angle_deg ?? 0 };
+}
+
+/** A segment of another `type` with that type's fields (a line keeps its own, the rest get examples). */
+export function retypeSegment(segment, type) {
+  if (segment?.type === type) return { ...segment };
+  if (type === 'line') return { type, dx_m: 1.0, dy_m: 0.0 };
+  if (type === 'rotate') return { type, angle_deg: 90.0 };
+  if (type === 'arc') return { type, radius_m: 0.5, angle_deg: 90.0 };
+  return { type: 'hold', duration_s: 1.0 };
+}

@@ -5,7 +5,10 @@
 import { followRun, get, post } from '../lib/api.js';
 import { shortId } from '../lib/format.js';
 import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, progressBar, setProgress, showFieldErrors } from '../lib/dom.js';
-import { comparisonPathToForm, describe, labelOfKey, mapErrorPaths, parseNumberText, setPath } from '../lib/robotform.js';
+import {
+  choicesFor, comparisonPathToForm, describe, getPath, labelOfKey, mapErrorPaths, parseNumberText, retypeLayout, retypeSegment, setPath,
+} from '../lib/robotform.js';
+import { pathSvg, robotSvg, wheelsOf } from '../lib/robotdraw.js';
 
 export const name = 'new';
 
@@ -126,6 +129,7 @@ export default async function render(main, { query, signal }) {
       h('label', { class: 'inline' }, h('input', { type: 'radio', name: 'source', value: 'scenario', checked: !state.edited, onchange: () => { state.edited = false; redraw(); } }), ' As shipped with the scenario'),
       h('label', { class: 'inline' }, h('input', { type: 'radio', name: 'source', value: 'edited', checked: state.edited, onchange: () => { state.edited = true; redraw(); } }), ' Edited below'));
     editorSet.replaceChildren(h('legend', {}, 'Robot and trajectory'), choice);
+    if (!state.edited && state.docs) editorSet.append(drawing());
     if (!state.edited || !state.docs) return;
     const tabs = h('div', { class: 'tabs', role: 'tablist', 'aria-label': 'Editor view' },
       ['form', 'json'].map((v) => h('button', {
@@ -143,6 +147,19 @@ export default async function render(main, { query, signal }) {
       panel.append(h('div', { class: 'columns-2' },
         jsonArea('robot', 'Robot (JSON)'), jsonArea('trajectory', 'Trajectory (JSON)')));
     }
+  }
+
+  /** The scenario's robot from above and its path: what "as shipped" runs. */
+  function drawing() {
+    const { robot, trajectory } = state.docs;
+    const wheels = wheelsOf(robot);
+    const kinds = [...new Set(wheels.map((w) => (w.gammaDeg === 0 ? 'conventional' : Math.abs(w.gammaDeg) === 90 ? 'omni (90° rollers)' : `Mecanum (${Math.abs(w.gammaDeg)}° rollers)`)))];
+    const segments = trajectory?.segments?.length ? `${trajectory.segments.length} segments` : trajectory?.commanded ? `${trajectory.commanded.length} commanded twists` : 'no segments';
+    return h('div', { class: 'scenario-drawing', id: 'scenario-drawing' },
+      h('figure', { id: 'robot-drawing' }, robotSvg(robot),
+        h('figcaption', {}, `${robot?.name || 'robot'}: ${wheels.length} ${kinds.join(', ')} wheels; forward is up, rollers in orange (the roller axis at the contact).`)),
+      h('figure', { id: 'path-drawing' }, pathSvg(trajectory),
+        h('figcaption', {}, `The path from above (x right, y up), ${trajectory?.mode || 'omni'} mode, ${segments}; green: the start.`)));
   }
 
   function jsonArea(which, text) {
@@ -195,6 +212,20 @@ export default async function render(main, { query, signal }) {
     } else if (node.kind === 'boolean') {
       control = h('input', { type: 'checkbox', name: node.path, checked: node.value, 'data-path': node.path });
       control.addEventListener('change', () => setPath(state.docs, node.path, control.checked));
+    } else if (node.kind === 'string' && choicesFor(node.path)) {
+      const options = choicesFor(node.path);
+      control = h('select', { name: node.path, 'data-path': node.path },
+        (options.includes(node.value) ? options : [node.value, ...options]).map((v) => h('option', { value: v }, v)));
+      control.value = node.value;
+      control.addEventListener('change', () => {
+        const parent = node.path.replace(/\.type$/, '');
+        // Another layout or segment type has other fields: the document gets them.
+        if (node.path === 'robot.layout.type') setPath(state.docs, parent, retypeLayout(getPath(state.docs, parent), control.value));
+        else if (/\.segments\[\d+\]\.type$/.test(node.path)) setPath(state.docs, parent, retypeSegment(getPath(state.docs, parent), control.value));
+        else setPath(state.docs, node.path, control.value);
+        redraw();
+        editorSet.querySelector(`select[data-path="${node.path}"]`)?.focus();
+      });
     } else {
       control = h('input', { type: 'text', name: node.path, value: node.value ?? '', 'data-path': node.path });
       control.addEventListener('input', () => setPath(state.docs, node.path, node.kind === 'null' ? parseNumberText(control.value) : control.value));

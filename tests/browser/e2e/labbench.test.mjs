@@ -243,3 +243,65 @@ test('the upload preview plots the whole log before storing, and reads a preambl
   assert.equal(stored.columns.M1, 'M1 [mA]');
   page.assertNoErrors();
 });
+
+test('"As shipped" draws the robot\'s wheels and rollers and the path; the edit form offers layout, segment and mode as selects', async () => {
+  const MECANUM = 'paperC-mecanum-square';
+  const scenario = (await api(server.base, 'GET', `/api/scenarios/${MECANUM}`)).json;
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/new?scenario=${MECANUM}`);
+  await page.locator('#robot-drawing svg').waitFor();
+  const wheels = await page.locator('#robot-drawing g.wheel').evaluateAll((gs) => gs.map((g) => ({
+    motor: g.dataset.motor, x: Number(g.dataset.x), y: Number(g.dataset.y), gamma: Number(g.dataset.gammaDeg), beta: Number(g.dataset.betaDeg),
+    rollers: [...g.querySelectorAll('line.roller')].map((l) => ['x1', 'y1', 'x2', 'y2'].map((a) => Number(l.getAttribute(a)))),
+  })));
+  // MODEL.md 1: M1 front-left (+lx, +ly), M2 front-right, M3 rear-left, M4 rear-right;
+  // the Mecanum layout's rollers γ = (−45°, +45°, +45°, −45°), β = 0.
+  const { lx_m: lx, ly_m: ly } = scenario.robot.layout;
+  assert.deepEqual(wheels.map((w) => [w.motor, w.x, w.y, w.gamma, w.beta]),
+    [['M1', lx, ly, -45, 0], ['M2', lx, -ly, 45, 0], ['M3', -lx, ly, 45, 0], ['M4', -lx, -ly, -45, 0]]);
+  for (const w of wheels) {
+    assert.ok(w.rollers.length >= 3, `${w.motor} draws its rollers`);
+    // Screen (sx, sy) = (−y, −x): each roller line lies along u = cos γ · a + sin γ · d.
+    const g = (w.gamma * Math.PI) / 180;
+    const u = [Math.sin(g), Math.cos(g)]; // d = (1, 0), a = (0, 1) for β = 0
+    for (const [x1, y1, x2, y2] of w.rollers) {
+      const body = [-(y2 - y1), -(x2 - x1)];
+      const cross = body[0] * u[1] - body[1] * u[0];
+      assert.ok(Math.abs(cross) < 1e-9 * Math.hypot(...body) + 1e-12, `${w.motor}: roller along u`);
+    }
+  }
+  // The path drawn spans what a run of the same trajectory drives (its x_m, y_m).
+  const run = await api(server.base, 'POST', '/api/runs', { scenario: MECANUM });
+  await waitFor(server.base, `/api/runs/${run.json.id}`, (r) => r.status === 'done', 120_000);
+  const series = (await api(server.base, 'GET', `/api/runs/${run.json.id}/series?format=json&max_points=2000`)).json.data;
+  const box = await page.locator('#path-drawing svg').evaluate((s) => ({ minX: Number(s.dataset.minX), maxX: Number(s.dataset.maxX), minY: Number(s.dataset.minY), maxY: Number(s.dataset.maxY) }));
+  const near = (a, b, what) => assert.ok(Math.abs(a - b) < 1e-3, `${what}: drawn ${a}, driven ${b}`);
+  near(box.minX, Math.min(...series.x_m), 'min x'); near(box.maxX, Math.max(...series.x_m), 'max x');
+  near(box.minY, Math.min(...series.y_m), 'min y'); near(box.maxY, Math.max(...series.y_m), 'max y');
+  assert.equal(await page.locator('#path-drawing circle.stop').count(), scenario.trajectory.segments.length);
+  await fitsBothWidths(page, 'new-as-shipped-drawing');
+
+  // Edited: the layout type, each segment's type and the mode are selects.
+  await page.getByLabel('Edited below').check();
+  const layoutType = page.locator('select[data-path="robot.layout.type"]');
+  assert.deepEqual(await layoutType.locator('option').allTextContents(), ['mecanum_rect', 'skid_rect', 'omni_x', 'omni_ring']);
+  assert.equal(await layoutType.inputValue(), 'mecanum_rect');
+  assert.equal(await page.locator('select[data-path="trajectory.mode"]').inputValue(), 'omni');
+  assert.equal(await page.locator('select[data-path="trajectory.segments[0].type"]').inputValue(), 'line');
+  // Another layout brings its own fields; the wheels keep their distance from the centre.
+  await layoutType.selectOption('omni_x');
+  const mount = page.locator('input[data-path="robot.layout.mount_radius_m"]');
+  await mount.waitFor();
+  assert.ok(Math.abs(Number(await mount.inputValue()) - Math.hypot(lx, ly)) < 1e-12);
+  assert.equal(await page.locator('input[data-path="robot.layout.lx_m"]').count(), 0);
+  await page.locator('select[data-path="trajectory.segments[3].type"]').selectOption('rotate');
+  assert.equal(await page.locator('input[data-path="trajectory.segments[3].angle_deg"]').count(), 1);
+  const answered = page.waitForResponse((r) => r.url().endsWith('/api/runs') && r.request().method() === 'POST');
+  await page.getByRole('button', { name: 'Launch the run' }).click();
+  const response = await answered;
+  assert.equal(response.status(), 202, await response.text());
+  const sent = JSON.parse(response.request().postData());
+  assert.equal(sent.robot.layout.type, 'omni_x');
+  assert.deepEqual(sent.trajectory.segments[3], { type: 'rotate', angle_deg: 90 });
+  page.assertNoErrors();
+});
