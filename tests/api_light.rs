@@ -133,3 +133,38 @@ async fn dashboard_files_have_an_etag_and_answer_304_to_it() {
     let zipped = get_with(&app, "/app.js", &[("accept-encoding", "gzip")]).await;
     assert_eq!(zipped.headers["content-encoding"], "gzip");
 }
+
+/// The model's description ships in the binary: `/docs/model` is an HTML page with every
+/// section the dashboard's help texts link to, and names no file a user does not have.
+#[tokio::test]
+async fn the_model_description_is_served_at_docs_model() {
+    let app = spawn_app();
+    let page = get_with(&app, "/docs/model", &[]).await;
+    assert_eq!(page.status, 200);
+    assert_eq!(
+        page.headers["content-type"].to_str().unwrap(),
+        "text/html; charset=utf-8"
+    );
+    let html = String::from_utf8(page.body).unwrap();
+    for id in [
+        "frames",
+        "kinematics",
+        "friction",
+        "quasi-static",
+        "dynamic",
+        "trajectories",
+        "validation",
+        "cost",
+        "calibration",
+    ] {
+        assert!(html.contains(&format!("id=\"{id}\"")), "section {id}");
+    }
+    assert!(
+        !html.contains("MODEL.md"),
+        "no reference to a file users lack"
+    );
+    // The same bytes under the file's own name.
+    let file = get_with(&app, "/docs/model.html", &[]).await;
+    assert_eq!(file.status, 200);
+    assert_eq!(file.body, html.as_bytes());
+}

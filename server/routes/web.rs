@@ -28,6 +28,9 @@ pub async fn fallback(req: Request) -> Response {
     }
     let name = match path.trim_start_matches('/') {
         "" => "index.html",
+        // The model described in the project's own words (web/docs/model.html): what the
+        // dashboard's help texts link to.
+        "docs" | "docs/" | "docs/model" => "docs/model.html",
         other => other,
     };
     let Some((data, etag)) = load(name) else {
@@ -123,6 +126,9 @@ mod tests {
         assert!(Assets::get("app.js").is_some());
         assert!(Assets::get("vendor/uplot/uPlot.iife.min.js").is_some());
         assert!(Assets::get("vendor/uplot/LICENSE").is_some());
+        let docs = Assets::get("docs/model.html").expect("web/docs/model.html");
+        let docs = std::str::from_utf8(&docs.data).expect("UTF-8");
+        assert!(docs.contains("id=\"kinematics\""));
     }
 
     #[test]

@@ -154,7 +154,15 @@ export function field(label, control, { unit, hint } = {}) {
   return h('div', { class: 'field' },
     h('label', { for: id }, label),
     h('div', { class: 'control' }, control, unit ? h('span', { class: 'unit', text: unit }) : null),
-    hint ? h('p', { class: 'hint', text: hint }) : null);
+    hint ? h('p', { class: 'hint' }, hint) : null);
+}
+
+/**
+ * A link to a section of the model's description the binary serves (`/docs/model`,
+ * web/docs/model.html), opened beside the page so a form keeps what was typed.
+ */
+export function docLink(section, text = 'how the model works') {
+  return h('a', { href: `/docs/model#${section}`, class: 'doc-link', target: '_blank', rel: 'noopener' }, text);
 }
 
 /** A progress bar with an accessible value. */

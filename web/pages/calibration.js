@@ -6,7 +6,7 @@
 // before and after, overlays of measured and simulated current (and the residual) per
 // motor, and "Use these parameters", which runs the fitted robot.
 import { ApiError, del, get, pollUntil, post } from '../lib/api.js';
-import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
+import { clearFieldErrors, docLink, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
 import { formatNumber, formatTimestamp, shortId } from '../lib/format.js';
 import { PALETTE, timePlot } from '../lib/plot.js';
 import { windowQuery } from '../lib/series.js';
@@ -29,7 +29,7 @@ export default async function render(main, { params, signal }) {
     await renderCalibration(main, id, { signal, cleanups });
   } else {
     main.append(pageHeader('Calibrate: fit the model to what a robot drew'),
-      h('p', { class: 'hint', text: 'Levenberg–Marquardt on the ticked parameters within their bounds; uncertainties from the Jacobian at the optimum (MODEL.md 10).' }));
+      h('p', { class: 'hint' }, 'Levenberg–Marquardt on the ticked parameters within their bounds; uncertainties from the Jacobian at the optimum (', docLink('calibration', 'how the fit works'), ').'));
     await renderForm(main, { signal });
   }
   const list = h('section', { id: 'cal-list', 'aria-labelledby': 'cal-list-title' });

@@ -13,7 +13,7 @@
 // quasi-static) and stay in the store, linked from the table. The mode plan below uses
 // `POST /api/mode-plans`, the only route that chooses a mode per segment.
 import { ApiError, get, pollUntil, post } from '../lib/api.js';
-import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
+import { clearFieldErrors, docLink, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
 import { formatChange, formatNumber, formatPercent, shortId } from '../lib/format.js';
 import { grade, membershipPolyline, parseInput, percentDifference, polylinePath, rankFirings, valueToPx, words } from '../lib/fuzzy.js';
 
@@ -42,7 +42,7 @@ export default async function render(main, { query, signal }) {
 
   main.append(pageHeader('Driving-mode decision'),
     h('p', { class: 'muted' }, 'Paper B chooses between omnidirectional and differential driving with a Mamdani fuzzy system ',
-      '(MODEL.md 8) and compares the modes by the cost C = w', h('sub', {}, 'I'), ' ΣQ + w', h('sub', {}, 'R'), ' Σn + w', h('sub', {}, 'T'), ' T.'));
+      '(', docLink('cost', 'the rules and the cost'), ') and compares the modes by the cost C = w', h('sub', {}, 'I'), ' ΣQ + w', h('sub', {}, 'R'), ' Σn + w', h('sub', {}, 'T'), ' T.'));
 
   const fuzzySection = h('section', { class: 'decision-fuzzy', 'aria-labelledby': 'decision-fuzzy-title' },
     h('h2', { id: 'decision-fuzzy-title' }, 'Fuzzy decision'));

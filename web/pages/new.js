@@ -4,7 +4,7 @@
 // bar per queued run, fed by the runs' event streams, and a link to the result.
 import { followRun, get, post } from '../lib/api.js';
 import { shortId } from '../lib/format.js';
-import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, progressBar, setProgress, showFieldErrors } from '../lib/dom.js';
+import { clearFieldErrors, docLink, emptyState, errorState, field, h, pageHeader, progressBar, setProgress, showFieldErrors } from '../lib/dom.js';
 import {
   choicesFor, comparisonPathToForm, describe, getPath, labelOfKey, mapErrorPaths, parseNumberText, retypeLayout, retypeSegment, setPath,
 } from '../lib/robotform.js';
@@ -76,8 +76,8 @@ export default async function render(main, { query, signal }) {
   const sampleHz = h('input', { type: 'number', name: 'sample_hz', step: 'any', min: '0', 'data-path': 'sample_hz' });
   const label = h('input', { type: 'text', name: 'label', maxlength: '200', 'data-path': 'label' });
   const optionsSet = h('fieldset', {}, h('legend', {}, 'Options'), h('div', { class: 'grid' },
-    field('Model', model, { hint: 'quasi_static: MODEL.md 1-4; dynamic: motor and body dynamics with tracking.' }),
-    field('Friction', friction, { hint: 'seed: the papers\' law; contact: per-wheel contact forces.' }),
+    field('Model', model, { hint: ['quasi_static: the papers\' method (', docLink('quasi-static', 'model'), '); dynamic: motor and body dynamics with tracking (', docLink('dynamic', 'model'), ').'] }),
+    field('Friction', friction, { hint: ['seed: the papers\' law; contact: per-wheel contact forces (', docLink('friction', 'both laws'), ').'] }),
     field('Supply voltage', supply, { unit: 'V', hint: "Empty: the robot's supply_v." }),
     field('Sample rate', sampleHz, { unit: 'Hz' }),
     field('Label', label, { hint: 'Free text to find the run(s) again.' })));

@@ -3,7 +3,7 @@
 // currents, power, cumulative energy, wheel speeds and torques that refetch a
 // downsampled window on every zoom.
 import { followRun, get, post } from '../lib/api.js';
-import { emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
+import { docLink, emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
 import { formatDuration, formatNumber, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
 import { seriesFetcher, timePlot } from '../lib/plot.js';
 import { cumulativeIntegral, pointBudget, windowQuery } from '../lib/series.js';
@@ -252,7 +252,7 @@ function summarySection(s) {
   const totals = h('tr', { dataset: { motor: 'total' } }, h('th', { scope: 'row', class: 'left' }, 'Total'),
     MOTOR_COLUMNS.map(([key]) => h('td', { dataset: { col: key } }, key in t ? formatNumber(t[key], 4) : '—')));
   const table = h('table', { class: 'data summary-table', id: 'summary-table' },
-    h('caption', {}, 'Per motor (mean power = supply voltage · mean |I|, MODEL.md)'), h('thead', {}, head), h('tbody', {}, rows), h('tfoot', {}, totals));
+    h('caption', {}, 'Per motor (mean power = supply voltage · mean |I|, ', docLink('quasi-static', 'the model'), ')'), h('thead', {}, head), h('tbody', {}, rows), h('tfoot', {}, totals));
   const extra = [];
   if (s.cost) {
     const w = s.cost.weights || {};

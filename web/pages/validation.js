@@ -3,7 +3,7 @@
 // Tables 3-6 for it with the measured-vs-simulated overlays per motor; both show Table 7
 // (architectures) built from validations of this browser session or pasted ids.
 import { ApiError, get, post } from '../lib/api.js';
-import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
+import { clearFieldErrors, docLink, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
 import { formatNumber, shortId } from '../lib/format.js';
 import { DASHES, PALETTE, figureLinks, timePlot } from '../lib/plot.js';
 import { windowQuery } from '../lib/series.js';
@@ -201,7 +201,7 @@ async function renderValidation(main, id, { signal, cleanups }) {
       ['simulated_power_w', 'Simulated power [W]', DECIMALS.w],
       ['power_error_pct', 'Power error [%]', DECIMALS.pct],
     ], balanceRows(v)),
-    h('p', { class: 'hint', text: 'Errors are (measured − simulated) / measured · 100 %; power is U · mean|I|. Pearson r is “—” when a series is constant (see the warnings).' })].filter(Boolean));
+    h('p', { class: 'hint' }, 'Errors are (measured − simulated) / measured · 100 %; power is U · mean|I|. Pearson r is “—” when a series is constant (see the warnings). ', docLink('validation', 'How a log is compared'), '.')].filter(Boolean));
   const overlays = h('div', { id: 'overlays' }, h('h2', { text: 'Simulated vs measured current per motor (paper C Figures 12, 17)' }));
   section.append(overlays);
   await renderOverlays(overlays, v, { signal, cleanups });

@@ -305,3 +305,33 @@ test('"As shipped" draws the robot\'s wheels and rollers and the path; the edit 
   assert.deepEqual(sent.trajectory.segments[3], { type: 'rotate', angle_deg: 90 });
   page.assertNoErrors();
 });
+
+test('help texts link to the served model description, whose sections exist; no page names MODEL.md', async () => {
+  const v = await validationOf(doneRun);
+  const page = await newPage(browser.context);
+  const links = new Set();
+  for (const hash of ['#/runs', '#/new', `#/runs/${doneRun}`, '#/comparisons', '#/experiments', '#/validations', `#/validations/${v.id}`, '#/calibrations', '#/decision']) {
+    await openPage(page, server.base, hash);
+    const text = await page.locator('main').innerText();
+    assert.doesNotMatch(text, /MODEL\.md/, `${hash} names a file the user does not have`);
+    for (const href of await page.locator('main a.doc-link').evaluateAll((as) => as.map((a) => a.getAttribute('href')))) links.add(href);
+  }
+  assert.ok(links.size >= 6, [...links].join(' '));
+  await page.goto(`${server.base}/docs/model`);
+  for (const href of links) {
+    assert.match(href, /^\/docs\/model#[\w-]+$/);
+    const id = href.split('#')[1];
+    assert.equal(await page.locator(`section[id="${id}"] h2`).count(), 1, `${href} has its section`);
+  }
+  // Every entry of the table of contents leads to a section.
+  for (const href of await page.locator('.docs-toc a').evaluateAll((as) => as.map((a) => a.getAttribute('href')))) {
+    assert.equal(await page.locator(`section${href}`).count(), 1, href);
+  }
+  await fitsBothWidths(page, 'docs-model');
+  // And the dashboard's navigation leads there.
+  await openPage(page, server.base, '#/runs');
+  await page.getByRole('navigation').getByRole('link', { name: 'Model', exact: true }).click();
+  await page.waitForURL((url) => url.pathname === '/docs/model');
+  assert.equal(await page.locator('h1').textContent(), 'How the model works');
+  page.assertNoErrors();
+});
