@@ -4,7 +4,7 @@
 // so a 10-minute 1 kHz log stays smooth. Drag to zoom, double-click or "Reset" to see
 // everything; the buttons zoom and pan from the keyboard.
 import { h } from './dom.js';
-import { panWindow, zoomWindow } from './series.js';
+import { panWindow, wheelZoom, zoomWindow } from './series.js';
 
 /** Okabe-Ito: distinguishable with the common colour-vision deficiencies. */
 export const PALETTE = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F00', '#56B4E9', '#000000', '#F0E442'];
@@ -79,6 +79,8 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     ],
     cursor: { drag: { x: true, y: false, setScale: false }, ...(group ? { sync: { key: `omnisim-${group}`, scales: ['x', null] } } : {}) },
     hooks: {
+      // A series shown or hidden (by mouse or keyboard): its legend entry says which.
+      setSeries: [(u, k) => legendState(u, k)],
       setSelect: [(u) => {
         if (u.select.width < 4) return;
         const lo = u.posToVal(u.select.left, 'x');
@@ -93,6 +95,42 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   element.uplot = plot;
   showStatus(first);
   area.addEventListener('dblclick', () => reset());
+
+  // Legend entries are switches a keyboard reaches (Tab) and toggles (Enter or Space),
+  // as a click does.
+  const legendRows = [...element.querySelectorAll('.u-legend .u-series')];
+  legendRows.forEach((tr, k) => {
+    if (k === 0) return;
+    tr.tabIndex = 0;
+    tr.setAttribute('role', 'switch');
+    tr.setAttribute('aria-label', `${labels[k - 1]}`);
+    tr.addEventListener('keydown', (e) => {
+      if (e.key !== 'Enter' && e.key !== ' ') return;
+      e.preventDefault();
+      plot.setSeries(k, { show: !plot.series[k].show });
+    });
+    legendState(plot, k);
+  });
+  function legendState(u, k) {
+    const tr = (legendRows || [])[k];
+    if (tr && k > 0) tr.setAttribute('aria-checked', String(Boolean(u.series[k].show)));
+  }
+
+  // The mouse wheel zooms the time axis about the pointer (up: in, down: out); the
+  // windows of a quick spin of the wheel are fetched once, when it pauses.
+  let wheelTimer = null;
+  let wheelView = null;
+  plot.over.addEventListener('wheel', (e) => {
+    if (e.deltaY === 0 || e.ctrlKey) return;
+    e.preventDefault();
+    const base = wheelView || view;
+    const at = plot.posToVal(e.clientX - plot.over.getBoundingClientRect().left, 'x');
+    const [lo, hi] = wheelZoom(base, at, e.deltaY < 0 ? 0.8 : 1.25, full);
+    wheelView = [lo, hi];
+    plot.setScale('x', { min: lo, max: hi });
+    clearTimeout(wheelTimer);
+    wheelTimer = setTimeout(() => { const w = wheelView; wheelView = null; zoomTo(w[0], w[1]); }, 120);
+  }, { passive: false });
 
   const member = { zoomTo: (lo, hi) => zoomTo(lo, hi, { propagate: false }) };
   if (group) {
@@ -157,7 +195,7 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
 
   return {
     element, plot, zoomTo, reset,
-    destroy() { GROUPS.get(group)?.delete(member); resize.disconnect(); controller.abort(); plot.destroy(); },
+    destroy() { clearTimeout(wheelTimer); GROUPS.get(group)?.delete(member); resize.disconnect(); controller.abort(); plot.destroy(); },
   };
 }
 

@@ -48,3 +48,17 @@ export function zoomWindow([from, to], factor, [fullFrom, fullTo]) {
   const half = ((to - from) * factor) / 2;
   return [Math.max(fullFrom, centre - half), Math.min(fullTo, centre + half)];
 }
+
+/**
+ * A window scaled by `factor` about the time `at` (the pointer: it stays where it is on
+ * the axis), kept inside the full range; `at` outside the window scales about the centre.
+ */
+export function wheelZoom([from, to], at, factor, [fullFrom, fullTo]) {
+  const pivot = Number.isFinite(at) && at >= from && at <= to ? at : (from + to) / 2;
+  let lo = pivot - (pivot - from) * factor;
+  let hi = pivot + (to - pivot) * factor;
+  if (hi - lo >= fullTo - fullFrom) return [fullFrom, fullTo];
+  if (lo < fullFrom) { hi += fullFrom - lo; lo = fullFrom; }
+  if (hi > fullTo) { lo -= hi - fullTo; hi = fullTo; }
+  return [lo, hi];
+}

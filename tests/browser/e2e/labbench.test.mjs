@@ -335,3 +335,61 @@ test('help texts link to the served model description, whose sections exist; no 
   assert.equal(await page.locator('h1').textContent(), 'How the model works');
   page.assertNoErrors();
 });
+
+test('plots: legend entries are keyboard switches, the wheel zooms about the pointer for the whole page, the cursor is synchronised', async () => {
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/runs/${doneRun}`);
+  const ids = ['plot-currents', 'plot-power', 'plot-energy', 'plot-wheel-speeds', 'plot-torques'];
+  for (const id of ids) await page.locator(`#${id} canvas`).first().waitFor();
+
+  // Tab from the last toolbar button reaches the legend; Space and Enter toggle a series.
+  const switches = page.locator('#plot-currents .u-legend [role="switch"]');
+  assert.equal(await switches.count(), 4);
+  await page.locator('#plot-currents').getByRole('button', { name: 'PNG' }).focus();
+  await page.keyboard.press('Tab');
+  const shown = (k) => page.evaluate((i) => document.getElementById('plot-currents').uplot.series[i].show, k);
+  assert.equal(await page.evaluate(() => document.activeElement.getAttribute('role')), 'switch');
+  assert.equal(await switches.nth(0).evaluate((el) => el === document.activeElement), true, 'the first series is next in the tab order');
+  assert.equal(await switches.nth(0).getAttribute('aria-checked'), 'true');
+  await page.keyboard.press(' ');
+  assert.equal(await shown(1), false);
+  assert.equal(await switches.nth(0).getAttribute('aria-checked'), 'false');
+  await page.keyboard.press('Tab');
+  await page.keyboard.press('Enter');
+  assert.equal(await shown(2), false);
+  await page.keyboard.press('Shift+Tab');
+  await page.keyboard.press('Enter');
+  assert.equal(await shown(1), true);
+  assert.equal(await switches.nth(0).getAttribute('aria-checked'), 'true');
+  // A mouse click on an entry is reflected the same way.
+  await switches.nth(1).click();
+  assert.equal(await shown(2), true);
+  assert.equal(await switches.nth(1).getAttribute('aria-checked'), 'true');
+
+  // One notch of the wheel over the power plot at a quarter of its width: the window is
+  // 0.8 of the run, the time under the pointer stays under it, every plot follows.
+  await page.locator('#plot-power .u-over').scrollIntoViewIfNeeded();
+  const over = await page.locator('#plot-power .u-over').boundingBox();
+  await page.mouse.move(over.x + over.width * 0.25, over.y + over.height / 2);
+  const before = await page.evaluate(() => { const u = document.getElementById('plot-power').uplot; return { at: u.posToVal(u.cursor.left, 'x'), min: u.scales.x.min, max: u.scales.x.max }; });
+  await page.mouse.wheel(0, -100);
+  await page.waitForFunction((list) => list.every((id) => document.getElementById(id).dataset.from !== undefined
+    && document.getElementById(id).dataset.from === document.getElementById('plot-power').dataset.from), ids);
+  const from = Number(await page.locator('#plot-power').getAttribute('data-from'));
+  const to = Number(await page.locator('#plot-power').getAttribute('data-to'));
+  const span = before.max - before.min;
+  assert.ok(Math.abs((to - from) - 0.8 * span) < 1e-9 * span, `${from}..${to} of ${before.min}..${before.max}`);
+  assert.ok(Math.abs((before.at - from) / (to - from) - (before.at - before.min) / span) < 1e-9, 'the pointer keeps its place on the axis');
+  const scales = await page.evaluate((list) => list.map((id) => { const u = document.getElementById(id).uplot; return [u.scales.x.min, u.scales.x.max]; }), ids);
+  for (const s of scales) assert.deepEqual(s, [from, to]);
+
+  // The cursor over one plot shows at the same time on the others (uPlot cursor.sync).
+  await page.locator('#plot-currents .u-over').scrollIntoViewIfNeeded();
+  const cur = await page.locator('#plot-currents .u-over').boundingBox();
+  await page.mouse.move(cur.x + cur.width * 0.6, cur.y + cur.height / 2);
+  await page.waitForFunction((list) => list.every((id) => document.getElementById(id).uplot.cursor.left > 0), ids);
+  const times = await page.evaluate((list) => list.map((id) => { const u = document.getElementById(id).uplot; return { t: u.posToVal(u.cursor.left, 'x'), px: (u.scales.x.max - u.scales.x.min) / u.over.clientWidth }; }), ids);
+  for (const { t, px } of times) assert.ok(Math.abs(t - times[0].t) <= 1.5 * px, `cursor times ${JSON.stringify(times)}`);
+  assert.ok(Math.abs(times[0].t - (from + 0.6 * (to - from))) <= 2 * times[0].px, 'at the pointer');
+  page.assertNoErrors();
+});

@@ -1,7 +1,7 @@
 // How plots ask for downsampled windows of a series.
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
-import { cumulativeIntegral, panWindow, pointBudget, windowQuery, zoomWindow } from '../../../web/lib/series.js';
+import { cumulativeIntegral, panWindow, pointBudget, wheelZoom, windowQuery, zoomWindow } from '../../../web/lib/series.js';
 
 test('the point budget follows the plot width within bounds', () => {
   assert.equal(pointBudget(800), 1600);
@@ -39,4 +39,19 @@ test('the cumulative integral of a constant power is power times time', () => {
   assert.ok(Math.abs(e[100] - 12) < 1e-12);
   const ramp = cumulativeIntegral([0, 1, 2], [0, 1, 2]);
   assert.deepEqual(Array.from(ramp), [0, 0.5, 2]);
+});
+
+test('a wheel zoom keeps the time under the pointer where it is on the axis, and stays inside the series', () => {
+  const full = [0, 10];
+  const [lo, hi] = wheelZoom([2, 6], 3, 0.5, full);
+  assert.deepEqual([lo, hi], [2.5, 4.5]);
+  // The pointer's fraction of the window is the same before and after.
+  assert.equal((3 - 2) / (6 - 2), (3 - lo) / (hi - lo));
+  // Zooming out past the whole series gives the whole series; near an end it slides inside.
+  assert.deepEqual(wheelZoom([0, 8], 4, 1.5, full), [0, 10]);
+  const [a, b] = wheelZoom([0, 4], 0.5, 1.25, full);
+  assert.equal(a, 0);
+  assert.ok(Math.abs(b - 5) < 1e-12);
+  // A pointer outside the window zooms about the centre.
+  assert.deepEqual(wheelZoom([2, 6], 9, 0.5, full), [3, 5]);
 });
