@@ -393,3 +393,42 @@ test('plots: legend entries are keyboard switches, the wheel zooms about the poi
   assert.ok(Math.abs(times[0].t - (from + 0.6 * (to - from))) <= 2 * times[0].px, 'at the pointer');
   page.assertNoErrors();
 });
+
+test('every page fits 420 px and 1440 px without page-wide scrolling (a screenshot of each)', async () => {
+  const v = await validationOf(doneRun);
+  const run = (await api(server.base, 'GET', `/api/runs/${doneRun}`)).json;
+  const comparison = await api(server.base, 'POST', '/api/comparisons', { scenario: OMNI, robots: [OMNI, 'paperC-mecanum-square'] });
+  const c = await waitFor(server.base, `/api/comparisons/${comparison.json.id}`, (x) => !['queued', 'running'].includes(x.status), 120_000);
+  const calibration = await api(server.base, 'POST', '/api/calibrations', {
+    model: 'quasi_static', objective: 'means',
+    cases: [{ robot: OMNI, measured: { mean_abs_current_a: run.summary.motors.map((m) => 1.05 * m.mean_abs_current_a), uncertainty_a: 0.02 } }],
+    parameters: [{ path: 'friction.mu_roller', min: 0, max: 0.3, start: 0.02 }],
+  });
+  assert.equal(calibration.status, 202, calibration.text);
+  await waitFor(server.base, `/api/calibrations/${calibration.json.id}`, (x) => !['queued', 'running'].includes(x.status), 120_000);
+  const pages = [
+    ['runs', '#/runs', '#runs-table'],
+    ['run', `#/runs/${doneRun}`, '#plot-torques canvas'],
+    ['new', '#/new', '#robot-drawing svg'],
+    ['comparisons', '#/comparisons', '#comparisons-table'],
+    ['comparison-page', `#/comparisons/${c.id}`, '#comparison-verdict'],
+    ['experiments', '#/experiments', '#experiments-table'],
+    ['experiment', `#/experiments?id=${v.experiment_id}`, '#currents-plot canvas'],
+    ['validations', '#/validations', '#validation-form'],
+    ['validation', `#/validations/${v.id}`, '#scatter-plot'],
+    ['calibrations', '#/calibrations', 'main form'],
+    ['calibration', `#/calibrations/${calibration.json.id}`, '#cal-status'],
+    ['decision', '#/decision', '.decision-result'],
+    ['not-found', '#/nowhere', '.error-state'],
+  ];
+  const page = await newPage(browser.context);
+  for (const [name, hash, ready] of pages) {
+    await page.goto(`${server.base}/`);
+    await openPage(page, server.base, hash);
+    await page.locator(ready).first().waitFor();
+    await fitsBothWidths(page, `page-${name}`);
+  }
+  await page.goto(`${server.base}/docs/model`);
+  await fitsBothWidths(page, 'page-docs-model');
+  page.assertNoErrors();
+});
