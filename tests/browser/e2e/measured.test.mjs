@@ -200,7 +200,7 @@ test('a validation runs from the page and its tables equal the API at the displa
   assert.match(await page.locator('[data-key="overlap_s"] .value').textContent(), new RegExp(`^${v.overlap_s.toFixed(3)}`));
   // Overlays, one plot per motor, from the validation's aligned series.
   await page.locator('#overlay-M1 canvas').first().waitFor();
-  assert.equal(await page.locator('#overlays .plot').count(), v.motors.length + 1, 'a plot per motor and the total');
+  assert.equal(await page.locator('#overlays .overlay-grid .plot').count(), v.motors.length + 1, 'a plot per motor and the total');
   mecanumValidation = id;
   await screenshot(page, 'validation');
   page.assertNoErrors();
