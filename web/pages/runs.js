@@ -68,11 +68,12 @@ export default async function render(main, { query, signal }) {
     let tbody = list.querySelector('tbody');
     if (!tbody) {
       tbody = h('tbody');
-      list.append(h('table', { class: 'data', id: 'runs-table' },
+      // The table scrolls in its own box: long labels never widen the page (issue 15).
+      list.append(h('div', { class: 'table-scroll' }, h('table', { class: 'data', id: 'runs-table' },
         h('caption', { text: 'Runs, newest first' }),
         h('thead', {}, h('tr', {}, ['Run', 'Scenario / label', 'Status', 'Progress', 'Created', 'Compute', 'Energy', 'Mean power', ''].map((t, k) =>
           h('th', { scope: 'col', class: k < 3 ? 'left' : null }, t)))),
-        tbody));
+        tbody)));
     }
     for (const run of page.items) tbody.append(row(run));
     list.querySelector('.more')?.remove();
@@ -90,7 +91,7 @@ export default async function render(main, { query, signal }) {
     const tr = h('tr', { dataset: { runId: run.id, status: run.status } },
       h('td', { class: 'left' }, h('a', { href: `#/runs/${run.id}` }, shortId(run.id)),
         run.comparison_id ? h('span', {}, ' · ', h('a', { href: `#/comparisons/${run.comparison_id}` }, 'comparison')) : null),
-      h('td', { class: 'left' }, run.scenario || h('span', { class: 'muted' }, 'inline robot'), run.label ? ` · ${run.label}` : ''),
+      h('td', { class: 'left wrap' }, run.scenario || h('span', { class: 'muted' }, 'inline robot'), run.label ? ` · ${run.label}` : ''),
       h('td', { class: 'left' }, badge),
       h('td', {}, bar),
       h('td', {}, formatTimestamp(run.created_at)),

@@ -56,6 +56,13 @@ export async function fitsBothWidths(page, name) {
     await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
     const { scroll, inner } = await page.evaluate(() => ({ scroll: document.scrollingElement.scrollWidth, inner: window.innerWidth }));
     assert.ok(scroll <= inner, `${name} at ${width} px: scrollWidth ${scroll} > innerWidth ${inner}`);
+    if (width === 1440) {
+      // Nothing clipped at 1440 px: no table needs its own scroll box there.
+      const clipped = await page.evaluate(() => [...document.querySelectorAll('.table-scroll, table.data')]
+        .filter((el) => el.scrollWidth > el.clientWidth + 1 && getComputedStyle(el).overflowX !== 'visible')
+        .map((el) => `${el.id || el.querySelector('table')?.id || el.className}: ${el.scrollWidth} > ${el.clientWidth}`));
+      assert.deepEqual(clipped, [], `${name} at 1440 px`);
+    }
     await screenshot(page, `${name}-${width}`);
   }
   await page.setViewportSize({ width: 1280, height: 900 });
