@@ -57,7 +57,12 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   container.append(element);
 
   let controller = new AbortController();
-  const first = await fetchData({ widthPx: widthOf(area), signal: controller.signal });
+  // Measured once, after a microtask: plots created together (the run page's five) first
+  // all append their elements, so one layout serves every measurement; measuring right
+  // after each append forced a layout per plot (~70 ms on the run page).
+  await Promise.resolve();
+  const width0 = widthOf(area);
+  const first = await fetchData({ widthPx: width0, signal: controller.signal });
   if (!first.x.length) {
     area.append(h('p', { class: 'empty-state', text: 'No samples to plot.' }));
     return { element, plot: null, zoomTo() {}, reset() {}, destroy() {} };
@@ -66,7 +71,7 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   let view = full.slice();
 
   const opts = {
-    width: widthOf(area),
+    width: width0,
     height,
     scales: { x: { time: false } },
     axes: [
@@ -190,7 +195,12 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     a.remove();
   });
 
-  const resize = new ResizeObserver(() => plot.setSize({ width: widthOf(area), height }));
+  // Redrawn only when the width really changed (the observer also reports the first size,
+  // which the plot was drawn at), read from the observer's entry without forcing a layout.
+  const resize = new ResizeObserver((entries) => {
+    const w = Math.max(320, Math.floor(entries[entries.length - 1].contentRect.width || 0));
+    if (w !== plot.width) plot.setSize({ width: w, height });
+  });
   resize.observe(area);
 
   return {
