@@ -4,7 +4,7 @@
 // so a 10-minute 1 kHz log stays smooth. Drag to zoom, double-click or "Reset" to see
 // everything; the buttons zoom and pan from the keyboard.
 import { h } from './dom.js';
-import { panWindow, zoomWindow } from './series.js';
+import { panWindow, wheelZoom, zoomWindow } from './series.js';
 
 /** Okabe-Ito: distinguishable with the common colour-vision deficiencies. */
 export const PALETTE = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F00', '#56B4E9', '#000000', '#F0E442'];
@@ -57,7 +57,12 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   container.append(element);
 
   let controller = new AbortController();
-  const first = await fetchData({ widthPx: widthOf(area), signal: controller.signal });
+  // Measured once, after a microtask: plots created together (the run page's five) first
+  // all append their elements, so one layout serves every measurement; measuring right
+  // after each append forced a layout per plot (~70 ms on the run page).
+  await Promise.resolve();
+  const width0 = widthOf(area);
+  const first = await fetchData({ widthPx: width0, signal: controller.signal });
   if (!first.x.length) {
     area.append(h('p', { class: 'empty-state', text: 'No samples to plot.' }));
     return { element, plot: null, zoomTo() {}, reset() {}, destroy() {} };
@@ -66,7 +71,7 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   let view = full.slice();
 
   const opts = {
-    width: widthOf(area),
+    width: width0,
     height,
     scales: { x: { time: false } },
     axes: [
@@ -79,6 +84,8 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     ],
     cursor: { drag: { x: true, y: false, setScale: false }, ...(group ? { sync: { key: `omnisim-${group}`, scales: ['x', null] } } : {}) },
     hooks: {
+      // A series shown or hidden (by mouse or keyboard): its legend entry says which.
+      setSeries: [(u, k) => legendState(u, k)],
       setSelect: [(u) => {
         if (u.select.width < 4) return;
         const lo = u.posToVal(u.select.left, 'x');
@@ -89,8 +96,46 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     },
   };
   const plot = new window.uPlot(opts, [first.x, ...first.ys], area);
+  // The browser tests read what is drawn (`element.uplot.data`).
+  element.uplot = plot;
   showStatus(first);
   area.addEventListener('dblclick', () => reset());
+
+  // Legend entries are switches a keyboard reaches (Tab) and toggles (Enter or Space),
+  // as a click does.
+  const legendRows = [...element.querySelectorAll('.u-legend .u-series')];
+  legendRows.forEach((tr, k) => {
+    if (k === 0) return;
+    tr.tabIndex = 0;
+    tr.setAttribute('role', 'switch');
+    tr.setAttribute('aria-label', `${labels[k - 1]}`);
+    tr.addEventListener('keydown', (e) => {
+      if (e.key !== 'Enter' && e.key !== ' ') return;
+      e.preventDefault();
+      plot.setSeries(k, { show: !plot.series[k].show });
+    });
+    legendState(plot, k);
+  });
+  function legendState(u, k) {
+    const tr = (legendRows || [])[k];
+    if (tr && k > 0) tr.setAttribute('aria-checked', String(Boolean(u.series[k].show)));
+  }
+
+  // The mouse wheel zooms the time axis about the pointer (up: in, down: out); the
+  // windows of a quick spin of the wheel are fetched once, when it pauses.
+  let wheelTimer = null;
+  let wheelView = null;
+  plot.over.addEventListener('wheel', (e) => {
+    if (e.deltaY === 0 || e.ctrlKey) return;
+    e.preventDefault();
+    const base = wheelView || view;
+    const at = plot.posToVal(e.clientX - plot.over.getBoundingClientRect().left, 'x');
+    const [lo, hi] = wheelZoom(base, at, e.deltaY < 0 ? 0.8 : 1.25, full);
+    wheelView = [lo, hi];
+    plot.setScale('x', { min: lo, max: hi });
+    clearTimeout(wheelTimer);
+    wheelTimer = setTimeout(() => { const w = wheelView; wheelView = null; zoomTo(w[0], w[1]); }, 120);
+  }, { passive: false });
 
   const member = { zoomTo: (lo, hi) => zoomTo(lo, hi, { propagate: false }) };
   if (group) {
@@ -150,12 +195,17 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     a.remove();
   });
 
-  const resize = new ResizeObserver(() => plot.setSize({ width: widthOf(area), height }));
+  // Redrawn only when the width really changed (the observer also reports the first size,
+  // which the plot was drawn at), read from the observer's entry without forcing a layout.
+  const resize = new ResizeObserver((entries) => {
+    const w = Math.max(320, Math.floor(entries[entries.length - 1].contentRect.width || 0));
+    if (w !== plot.width) plot.setSize({ width: w, height });
+  });
   resize.observe(area);
 
   return {
     element, plot, zoomTo, reset,
-    destroy() { GROUPS.get(group)?.delete(member); resize.disconnect(); controller.abort(); plot.destroy(); },
+    destroy() { clearTimeout(wheelTimer); GROUPS.get(group)?.delete(member); resize.disconnect(); controller.abort(); plot.destroy(); },
   };
 }
 
