@@ -20,10 +20,21 @@ fi
 
 cargo fmt --all -- --check
 cargo clippy --all-targets --locked -- -D warnings
+
+# A throwaway PostgreSQL cluster for the tests (issue 18): installed from Debian's
+# packages when missing, started as an unprivileged user when root, removed at exit.
+pg_dir=$(mktemp -d)
+trap 'scripts/pg-test-cluster.sh stop "$pg_dir"' EXIT
+OMNISIM_TEST_PG=$(scripts/pg-test-cluster.sh start "$pg_dir")
+export OMNISIM_TEST_PG
+
 if cargo nextest --version >/dev/null 2>&1; then
   cargo nextest run --all-targets --locked --no-fail-fast
+  # The API tests again, every test server on a database of its own on PostgreSQL.
+  OMNISIM_TEST_STORE=postgres cargo nextest run --locked --no-fail-fast -E 'binary(/^api_/)'
 else
   cargo test --all-targets --locked --no-fail-fast
+  OMNISIM_TEST_STORE=postgres cargo test --locked --no-fail-fast --test 'api_*'
 fi
 # Doc tests are not run by nextest.
 cargo test --doc --locked

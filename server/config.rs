@@ -10,7 +10,9 @@ pub struct ServeConfig {
     /// Address to listen on; port 0 picks a free port (printed on the first stdout line).
     #[arg(long, env = "OMNISIM_ADDR", default_value = "127.0.0.1:8080")]
     pub addr: SocketAddr,
-    /// sqlx SQLite URL, e.g. `sqlite://omnisim.db` (created if missing) or `sqlite::memory:`.
+    /// The store: a sqlx SQLite URL, e.g. `sqlite://omnisim.db` (created if missing) or
+    /// `sqlite::memory:`, or a PostgreSQL one, `postgres://USER:PASSWORD@HOST/DB`, which
+    /// several instances may share (issue 18).
     #[arg(long, env = "OMNISIM_DB", default_value = "sqlite://omnisim.db")]
     pub db: String,
     /// Simulation workers (threads running runs at once); default: the machine's cores.

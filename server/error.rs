@@ -328,6 +328,19 @@ impl From<CsvError> for ApiError {
 
 impl From<sqlx::Error> for ApiError {
     fn from(e: sqlx::Error) -> ApiError {
+        // PostgreSQL refuses a NUL character in text (SQLite stores it): the request's
+        // text is at fault, not the server (a 400, whether in a query or a body).
+        if let sqlx::Error::Database(db) = &e
+            && db.code().as_deref() == Some("22021")
+        {
+            return ApiError::BadRequest {
+                code: "invalid_text",
+                message: "text holding a NUL character (\\u0000) cannot be stored in the \
+                          PostgreSQL store"
+                    .into(),
+                details: json!({ "path": "", "store": "postgres" }),
+            };
+        }
         ApiError::Internal(anyhow::Error::new(e).context("database"))
     }
 }

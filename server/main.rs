@@ -2,7 +2,8 @@
 //! `omnisim simulate FILE|NAME` runs one simulation and prints its SUMMARY as JSON;
 //! `omnisim healthcheck` asks a running server whether it is healthy (for containers);
 //! `omnisim backup FILE` copies the store while a server runs, `omnisim restore FILE`
-//! puts a backup back while none does.
+//! puts a backup back while none does; `omnisim migrate` applies the store's migrations
+//! and exits.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -40,6 +41,13 @@ enum Command {
         /// Seconds to wait for the answer.
         #[arg(long, default_value_t = 3.0)]
         timeout_s: f64,
+    },
+    /// Apply the store's migrations (SQLite or PostgreSQL) and exit; `serve` also
+    /// applies them at start.
+    Migrate {
+        /// sqlx URL of the store: `sqlite://FILE` or `postgres://USER@HOST/DB`.
+        #[arg(long, env = "OMNISIM_DB", default_value = "sqlite://omnisim.db")]
+        db: String,
     },
     /// Copy the store to FILE (a consistent online copy: a server may keep running).
     Backup {
@@ -336,6 +344,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match command {
         Command::Serve(config) => serve(config),
         Command::Healthcheck { addr, timeout_s } => healthcheck(&addr, timeout_s),
+        Command::Migrate { db } => store_command(async move {
+            let store = omnisim::db::Db::connect(&db).await?;
+            let kind = store.store.as_str();
+            store.close().await;
+            println!("migrated the {kind} store {}", omnisim::db::redact(&db));
+            Ok(())
+        }),
         Command::Backup { file, db } => store_command(async move {
             let bytes = omnisim::db::backup(&db, &file).await?;
             println!("backed up {db} to {} ({bytes} bytes)", file.display());

@@ -470,7 +470,7 @@ async fn beyond_the_store_quota_uploads_and_runs_get_507_and_nothing_is_stored()
     // With room for a small log but not for a large one, the large one is refused from
     // its declared length alone.
     let probe = spawn_app();
-    let pool = sqlx::SqlitePool::connect(&probe.db_url).await.unwrap();
+    let pool = probe.pool().await;
     let empty = omnisim::db::used_bytes(&pool).await.unwrap();
     pool.close().await;
     let app = spawn_app_with(|c| c.security.max_store_bytes = Some(empty + 200_000));

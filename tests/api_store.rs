@@ -16,6 +16,9 @@ fn omnisim() -> Command {
 
 #[tokio::test]
 async fn a_second_server_on_the_same_store_is_refused_and_told_the_holder() {
+    if common::sqlite_only("the lock file of a SQLite store; instances share PostgreSQL") {
+        return;
+    }
     let app = spawn_app();
     let second = Application::build(ServeConfig::local(app.db_url.clone())).await;
     let message = format!("{:#}", second.err().expect("the second server is refused"));
@@ -141,6 +144,9 @@ async fn a_damaged_store_is_refused_at_start_with_how_to_recover() {
 
 #[tokio::test]
 async fn backup_while_serving_then_restore_gives_the_same_runs_back() {
+    if common::sqlite_only("omnisim backup/restore copy a SQLite file; PostgreSQL has pg_dump") {
+        return;
+    }
     let app = spawn_app();
     let id = app.done_scenario_run("paperC-omni-square", 100.0).await;
     let before = app.get(&format!("/api/runs/{id}")).await.text;

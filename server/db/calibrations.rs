@@ -1,8 +1,8 @@
 //! The `calibrations` table (issue 14): one row per fit, its request, progress and result.
 
-use sqlx::{FromRow, SqlitePool};
+use sqlx::FromRow;
 
-use super::now;
+use super::{Pool, now};
 
 #[derive(Debug, Clone, FromRow)]
 pub struct CalibrationRow {
@@ -18,15 +18,10 @@ pub struct CalibrationRow {
     pub error: Option<String>,
 }
 
-pub async fn insert(
-    pool: &SqlitePool,
-    id: &str,
-    label: Option<&str>,
-    request: &str,
-) -> sqlx::Result<()> {
+pub async fn insert(pool: &Pool, id: &str, label: Option<&str>, request: &str) -> sqlx::Result<()> {
     sqlx::query(
         "INSERT INTO calibrations (id, created_at, status, label, request) \
-         VALUES (?, ?, 'queued', ?, ?)",
+         VALUES ($1, $2, 'queued', $3, $4)",
     )
     .bind(id)
     .bind(now())
@@ -37,10 +32,10 @@ pub async fn insert(
     Ok(())
 }
 
-pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<CalibrationRow>> {
+pub async fn get(pool: &Pool, id: &str) -> sqlx::Result<Option<CalibrationRow>> {
     sqlx::query_as(
         "SELECT id, created_at, started_at, finished_at, status, label, request, progress, \
-         result, error FROM calibrations WHERE id = ?",
+         result, error FROM calibrations WHERE id = $1",
     )
     .bind(id)
     .fetch_optional(pool)
@@ -49,14 +44,14 @@ pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<Calibration
 
 /// Newest first (UUID v7 ids sort by creation), after the id `before`.
 pub async fn list(
-    pool: &SqlitePool,
+    pool: &Pool,
     before: Option<&str>,
     limit: i64,
 ) -> sqlx::Result<Vec<CalibrationRow>> {
     sqlx::query_as(
         "SELECT id, created_at, started_at, finished_at, status, label, request, progress, \
-         result, error FROM calibrations WHERE (?1 IS NULL OR id < ?1) \
-         ORDER BY id DESC LIMIT ?2",
+         result, error FROM calibrations WHERE ($1 IS NULL OR id < $1) \
+         ORDER BY id DESC LIMIT $2",
     )
     .bind(before)
     .bind(limit)
@@ -65,10 +60,10 @@ pub async fn list(
 }
 
 /// queued → running; false when the row is gone or no longer queued (cancelled).
-pub async fn start(pool: &SqlitePool, id: &str) -> sqlx::Result<bool> {
+pub async fn start(pool: &Pool, id: &str) -> sqlx::Result<bool> {
     let done = sqlx::query(
-        "UPDATE calibrations SET status = 'running', started_at = ? \
-         WHERE id = ? AND status = 'queued'",
+        "UPDATE calibrations SET status = 'running', started_at = $1 \
+         WHERE id = $2 AND status = 'queued'",
     )
     .bind(now())
     .bind(id)
@@ -77,8 +72,8 @@ pub async fn start(pool: &SqlitePool, id: &str) -> sqlx::Result<bool> {
     Ok(done.rows_affected() == 1)
 }
 
-pub async fn set_progress(pool: &SqlitePool, id: &str, progress: &str) -> sqlx::Result<()> {
-    sqlx::query("UPDATE calibrations SET progress = ? WHERE id = ? AND status = 'running'")
+pub async fn set_progress(pool: &Pool, id: &str, progress: &str) -> sqlx::Result<()> {
+    sqlx::query("UPDATE calibrations SET progress = $1 WHERE id = $2 AND status = 'running'")
         .bind(progress)
         .bind(id)
         .execute(pool)
@@ -88,15 +83,15 @@ pub async fn set_progress(pool: &SqlitePool, id: &str, progress: &str) -> sqlx::
 
 /// running (or queued) → a final status with its result or error.
 pub async fn finish(
-    pool: &SqlitePool,
+    pool: &Pool,
     id: &str,
     status: &str,
     result: Option<&str>,
     error: Option<&str>,
 ) -> sqlx::Result<bool> {
     let done = sqlx::query(
-        "UPDATE calibrations SET status = ?, finished_at = ?, result = ?, error = ? \
-         WHERE id = ? AND status IN ('queued', 'running')",
+        "UPDATE calibrations SET status = $1, finished_at = $2, result = $3, error = $4 \
+         WHERE id = $5 AND status IN ('queued', 'running')",
     )
     .bind(status)
     .bind(now())
@@ -108,8 +103,8 @@ pub async fn finish(
     Ok(done.rows_affected() == 1)
 }
 
-pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<bool> {
-    let done = sqlx::query("DELETE FROM calibrations WHERE id = ?")
+pub async fn delete(pool: &Pool, id: &str) -> sqlx::Result<bool> {
+    let done = sqlx::query("DELETE FROM calibrations WHERE id = $1")
         .bind(id)
         .execute(pool)
         .await?;

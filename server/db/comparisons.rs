@@ -1,8 +1,8 @@
 //! The `comparisons` and `comparison_rows` tables: which runs make up a comparison.
 
-use sqlx::{FromRow, SqliteConnection, SqlitePool};
+use sqlx::FromRow;
 
-use super::now;
+use super::{Conn, Pool, now};
 
 #[derive(Debug, Clone, FromRow)]
 pub struct ComparisonRow {
@@ -22,12 +22,12 @@ pub struct RowRef {
 }
 
 pub async fn insert(
-    conn: &mut SqliteConnection,
+    conn: &mut Conn,
     id: &str,
     label: Option<&str>,
     request: &str,
 ) -> sqlx::Result<()> {
-    sqlx::query("INSERT INTO comparisons (id, created_at, label, request) VALUES (?, ?, ?, ?)")
+    sqlx::query("INSERT INTO comparisons (id, created_at, label, request) VALUES ($1, $2, $3, $4)")
         .bind(id)
         .bind(now())
         .bind(label)
@@ -37,14 +37,10 @@ pub async fn insert(
     Ok(())
 }
 
-pub async fn insert_row(
-    conn: &mut SqliteConnection,
-    comparison_id: &str,
-    row: &RowRef,
-) -> sqlx::Result<()> {
+pub async fn insert_row(conn: &mut Conn, comparison_id: &str, row: &RowRef) -> sqlx::Result<()> {
     sqlx::query(
         "INSERT INTO comparison_rows (comparison_id, position, run_id, robot, architecture, mode) \
-         VALUES (?, ?, ?, ?, ?, ?)",
+         VALUES ($1, $2, $3, $4, $5, $6)",
     )
     .bind(comparison_id)
     .bind(row.position)
@@ -57,8 +53,8 @@ pub async fn insert_row(
     Ok(())
 }
 
-pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<ComparisonRow>> {
-    sqlx::query_as("SELECT id, created_at, label, request FROM comparisons WHERE id = ?")
+pub async fn get(pool: &Pool, id: &str) -> sqlx::Result<Option<ComparisonRow>> {
+    sqlx::query_as("SELECT id, created_at, label, request FROM comparisons WHERE id = $1")
         .bind(id)
         .fetch_optional(pool)
         .await
@@ -66,13 +62,13 @@ pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<ComparisonR
 
 /// Comparisons newest first (UUID v7 ids sort by creation), after the id `before`.
 pub async fn list(
-    pool: &SqlitePool,
+    pool: &Pool,
     before: Option<&str>,
     limit: i64,
 ) -> sqlx::Result<Vec<ComparisonRow>> {
     sqlx::query_as(
         "SELECT id, created_at, label, request FROM comparisons \
-         WHERE (?1 IS NULL OR id < ?1) ORDER BY id DESC LIMIT ?2",
+         WHERE ($1 IS NULL OR id < $1) ORDER BY id DESC LIMIT $2",
     )
     .bind(before)
     .bind(limit)
@@ -80,10 +76,10 @@ pub async fn list(
     .await
 }
 
-pub async fn rows(pool: &SqlitePool, id: &str) -> sqlx::Result<Vec<RowRef>> {
+pub async fn rows(pool: &Pool, id: &str) -> sqlx::Result<Vec<RowRef>> {
     sqlx::query_as(
         "SELECT position, run_id, robot, architecture, mode FROM comparison_rows \
-         WHERE comparison_id = ? ORDER BY position",
+         WHERE comparison_id = $1 ORDER BY position",
     )
     .bind(id)
     .fetch_all(pool)
@@ -93,9 +89,9 @@ pub async fn rows(pool: &SqlitePool, id: &str) -> sqlx::Result<Vec<RowRef>> {
 /// Deletes a comparison and its runs (not while one of them is running).
 /// Deletes a comparison and (a cascade) its runs: `None` if there is no such comparison,
 /// else its runs that were still queued and the ids of all its runs.
-pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<Deleted>> {
+pub async fn delete(pool: &Pool, id: &str) -> sqlx::Result<Option<Deleted>> {
     let mut tx = pool.begin().await?;
-    let exists: Option<String> = sqlx::query_scalar("SELECT id FROM comparisons WHERE id = ?")
+    let exists: Option<String> = sqlx::query_scalar("SELECT id FROM comparisons WHERE id = $1")
         .bind(id)
         .fetch_optional(&mut *tx)
         .await?;
@@ -103,16 +99,16 @@ pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<Deleted>
         return Ok(None);
     }
     let queued: i64 = sqlx::query_scalar(
-        "SELECT COUNT(*) FROM runs WHERE comparison_id = ? AND status = 'queued'",
+        "SELECT COUNT(*) FROM runs WHERE comparison_id = $1 AND status = 'queued'",
     )
     .bind(id)
     .fetch_one(&mut *tx)
     .await?;
-    let run_ids: Vec<String> = sqlx::query_scalar("SELECT id FROM runs WHERE comparison_id = ?")
+    let run_ids: Vec<String> = sqlx::query_scalar("SELECT id FROM runs WHERE comparison_id = $1")
         .bind(id)
         .fetch_all(&mut *tx)
         .await?;
-    sqlx::query("DELETE FROM comparisons WHERE id = ?")
+    sqlx::query("DELETE FROM comparisons WHERE id = $1")
         .bind(id)
         .execute(&mut *tx)
         .await?;

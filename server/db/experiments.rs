@@ -1,9 +1,10 @@
 //! The `experiments` tables: a measured log's row, its original bytes in chunks and its
 //! parsed series (one BLOB per channel, the codec of `run_series`); and `validations`.
 
-use sqlx::{FromRow, Sqlite, SqlitePool};
+use sqlx::FromRow;
 
 use super::series::{CODEC, Channel};
+use super::{Placeholders, Pool};
 
 /// The original file is stored in chunks of this size (see the migration).
 pub const FILE_CHUNK_BYTES: usize = 1024 * 1024;
@@ -41,7 +42,7 @@ pub struct NewExperiment {
 
 /// Stores an experiment, its file and its channels in one transaction: all or nothing.
 pub async fn insert(
-    pool: &SqlitePool,
+    pool: &Pool,
     new: &NewExperiment,
     file: &[u8],
     channels: Vec<Channel>,
@@ -49,7 +50,7 @@ pub async fn insert(
     let mut tx = pool.begin().await?;
     let seq: i64 = sqlx::query_scalar(
         "INSERT INTO experiments (id, name, created_at, filename, content_type, size_bytes, \
-         samples, duration_s, meta, parse) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING seq",
+         samples, duration_s, meta, parse) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10) RETURNING seq",
     )
     .bind(&new.id)
     .bind(&new.name)
@@ -66,7 +67,7 @@ pub async fn insert(
     // One chunk per statement: the driver copies each bound BLOB, so only one chunk is
     // ever duplicated at a time.
     for (idx, chunk) in file.chunks(FILE_CHUNK_BYTES).enumerate() {
-        sqlx::query("INSERT INTO experiment_files (experiment_seq, idx, data) VALUES (?, ?, ?)")
+        sqlx::query("INSERT INTO experiment_files (experiment_seq, idx, data) VALUES ($1, $2, $3)")
             .bind(seq)
             .bind(idx as i64)
             .bind(chunk)
@@ -76,7 +77,7 @@ pub async fn insert(
     for (idx, ch) in channels.into_iter().enumerate() {
         sqlx::query(
             "INSERT INTO experiment_series (experiment_seq, idx, name, codec, samples, data) \
-             VALUES (?, ?, ?, ?, ?, ?)",
+             VALUES ($1, $2, $3, $4, $5, $6)",
         )
         .bind(seq)
         .bind(idx as i64)
@@ -91,9 +92,9 @@ pub async fn insert(
     Ok(seq)
 }
 
-pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<ExperimentRow>> {
+pub async fn get(pool: &Pool, id: &str) -> sqlx::Result<Option<ExperimentRow>> {
     sqlx::query_as(sqlx::AssertSqlSafe(format!(
-        "SELECT {COLUMNS} FROM experiments WHERE id = ?"
+        "SELECT {COLUMNS} FROM experiments WHERE id = $1"
     )))
     .bind(id)
     .fetch_optional(pool)
@@ -102,34 +103,35 @@ pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<ExperimentR
 
 /// Newest first; `before` is the cursor (a `seq`).
 pub async fn list(
-    pool: &SqlitePool,
+    pool: &Pool,
     before: Option<i64>,
     limit: i64,
 ) -> sqlx::Result<Vec<ExperimentRow>> {
-    let mut q =
-        sqlx::QueryBuilder::<Sqlite>::new(format!("SELECT {COLUMNS} FROM experiments WHERE 1 = 1"));
-    if let Some(before) = before {
-        q.push(" AND seq < ").push_bind(before);
+    let mut p = Placeholders::default();
+    let mut sql = format!("SELECT {COLUMNS} FROM experiments WHERE 1 = 1");
+    if before.is_some() {
+        sql += &format!(" AND seq < {}", p.take());
     }
-    q.push(" ORDER BY seq DESC LIMIT ").push_bind(limit);
-    q.build_query_as().fetch_all(pool).await
+    sql += &format!(" ORDER BY seq DESC LIMIT {}", p.take());
+    let mut q = sqlx::query_as(sqlx::AssertSqlSafe(sql));
+    if let Some(before) = before {
+        q = q.bind(before);
+    }
+    q.bind(limit).fetch_all(pool).await
 }
 
 /// The original file's chunks, in order.
-pub async fn file_chunks(pool: &SqlitePool, seq: i64) -> sqlx::Result<Vec<Vec<u8>>> {
-    sqlx::query_scalar("SELECT data FROM experiment_files WHERE experiment_seq = ? ORDER BY idx")
+pub async fn file_chunks(pool: &Pool, seq: i64) -> sqlx::Result<Vec<Vec<u8>>> {
+    sqlx::query_scalar("SELECT data FROM experiment_files WHERE experiment_seq = $1 ORDER BY idx")
         .bind(seq)
         .fetch_all(pool)
         .await
 }
 
 /// The raw channels (decode them off the async threads with `series::decode`).
-pub async fn load_raw(
-    pool: &SqlitePool,
-    seq: i64,
-) -> sqlx::Result<Vec<(String, String, i64, Vec<u8>)>> {
+pub async fn load_raw(pool: &Pool, seq: i64) -> sqlx::Result<Vec<(String, String, i64, Vec<u8>)>> {
     sqlx::query_as(
-        "SELECT name, codec, samples, data FROM experiment_series WHERE experiment_seq = ? \
+        "SELECT name, codec, samples, data FROM experiment_series WHERE experiment_seq = $1 \
          ORDER BY idx",
     )
     .bind(seq)
@@ -138,8 +140,8 @@ pub async fn load_raw(
 }
 
 /// Ids of the validations that use an experiment, oldest first.
-pub async fn validations_of(pool: &SqlitePool, seq: i64) -> sqlx::Result<Vec<String>> {
-    sqlx::query_scalar("SELECT id FROM validations WHERE experiment_seq = ? ORDER BY seq")
+pub async fn validations_of(pool: &Pool, seq: i64) -> sqlx::Result<Vec<String>> {
+    sqlx::query_scalar("SELECT id FROM validations WHERE experiment_seq = $1 ORDER BY seq")
         .bind(seq)
         .fetch_all(pool)
         .await
@@ -155,9 +157,9 @@ pub enum Deleted {
 
 /// Deletes an experiment (its file and series go with it); with `cascade`, the
 /// validations that use it too. Checked and done in one transaction.
-pub async fn delete(pool: &SqlitePool, id: &str, cascade: bool) -> sqlx::Result<Deleted> {
+pub async fn delete(pool: &Pool, id: &str, cascade: bool) -> sqlx::Result<Deleted> {
     let mut tx = pool.begin().await?;
-    let Some(seq): Option<i64> = sqlx::query_scalar("SELECT seq FROM experiments WHERE id = ?")
+    let Some(seq): Option<i64> = sqlx::query_scalar("SELECT seq FROM experiments WHERE id = $1")
         .bind(id)
         .fetch_optional(&mut *tx)
         .await?
@@ -165,7 +167,7 @@ pub async fn delete(pool: &SqlitePool, id: &str, cascade: bool) -> sqlx::Result<
         return Ok(Deleted::NotFound);
     };
     let users: Vec<String> =
-        sqlx::query_scalar("SELECT id FROM validations WHERE experiment_seq = ? ORDER BY seq")
+        sqlx::query_scalar("SELECT id FROM validations WHERE experiment_seq = $1 ORDER BY seq")
             .bind(seq)
             .fetch_all(&mut *tx)
             .await?;
@@ -173,12 +175,12 @@ pub async fn delete(pool: &SqlitePool, id: &str, cascade: bool) -> sqlx::Result<
         if !cascade {
             return Ok(Deleted::InUse(users));
         }
-        sqlx::query("DELETE FROM validations WHERE experiment_seq = ?")
+        sqlx::query("DELETE FROM validations WHERE experiment_seq = $1")
             .bind(seq)
             .execute(&mut *tx)
             .await?;
     }
-    sqlx::query("DELETE FROM experiments WHERE seq = ?")
+    sqlx::query("DELETE FROM experiments WHERE seq = $1")
         .bind(seq)
         .execute(&mut *tx)
         .await?;
@@ -204,10 +206,10 @@ pub struct NewValidation<'a> {
 }
 
 /// Stores a validation; false when its experiment was deleted in the meantime.
-pub async fn insert_validation(pool: &SqlitePool, v: &NewValidation<'_>) -> sqlx::Result<bool> {
+pub async fn insert_validation(pool: &Pool, v: &NewValidation<'_>) -> sqlx::Result<bool> {
     let done = sqlx::query(
         "INSERT INTO validations (id, created_at, run_id, experiment_seq, architecture, result) \
-         SELECT ?, ?, ?, seq, ?, ? FROM experiments WHERE seq = ?",
+         SELECT $1, $2, $3, seq, $4, $5 FROM experiments WHERE seq = $6",
     )
     .bind(v.id)
     .bind(super::now())
@@ -222,13 +224,13 @@ pub async fn insert_validation(pool: &SqlitePool, v: &NewValidation<'_>) -> sqlx
 
 /// Validations newest first, after the one with `before_seq` (cursor pages); with `seq`.
 pub async fn list_validations(
-    pool: &SqlitePool,
+    pool: &Pool,
     before_seq: Option<i64>,
     limit: i64,
 ) -> sqlx::Result<Vec<(i64, String)>> {
     sqlx::query_as(
-        "SELECT seq, result FROM validations WHERE (?1 IS NULL OR seq < ?1) \
-         ORDER BY seq DESC LIMIT ?2",
+        "SELECT seq, result FROM validations WHERE ($1 IS NULL OR seq < $1) \
+         ORDER BY seq DESC LIMIT $2",
     )
     .bind(before_seq)
     .bind(limit)
@@ -236,10 +238,10 @@ pub async fn list_validations(
     .await
 }
 
-pub async fn get_validation(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<ValidationRow>> {
+pub async fn get_validation(pool: &Pool, id: &str) -> sqlx::Result<Option<ValidationRow>> {
     sqlx::query_as(
         "SELECT v.id, v.run_id, e.id AS experiment_id, v.architecture, v.result \
-         FROM validations v JOIN experiments e ON e.seq = v.experiment_seq WHERE v.id = ?",
+         FROM validations v JOIN experiments e ON e.seq = v.experiment_seq WHERE v.id = $1",
     )
     .bind(id)
     .fetch_optional(pool)

@@ -1,6 +1,12 @@
-//! The SQLite store, set up once: WAL, foreign keys, busy timeout, migrations at start.
-//! Writes go through a one-connection pool (SQLite has one writer anyway; queuing them in
-//! the pool avoids `SQLITE_BUSY`), reads through a small pool of their own.
+//! The store, set up once: SQLite (the default, embedded) or PostgreSQL (shared by
+//! several instances, issue 18), through sqlx's `Any` driver so that one set of queries
+//! (with `$1` placeholders, which both accept) serves both; the few statements whose SQL
+//! differs ask [`Store`]. Migrations run at start, from `migrations/` for SQLite and
+//! `migrations/postgres/` for PostgreSQL.
+//!
+//! SQLite: WAL, foreign keys, busy timeout; writes go through a one-connection pool
+//! (SQLite has one writer anyway; queuing them in the pool avoids `SQLITE_BUSY`), reads
+//! through a small pool of their own. PostgreSQL: one pool for both.
 
 pub mod calibrations;
 pub mod comparisons;
@@ -13,22 +19,93 @@ use std::str::FromStr;
 use std::time::Duration;
 
 use anyhow::Context;
+use futures_util::future::BoxFuture;
+use sqlx::any::{AnyPoolOptions, AnyTypeInfoKind};
 use sqlx::sqlite::{
     SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,
 };
 
-/// The two pools of one database.
+/// A pool of connections to the store, whichever it is.
+pub type Pool = sqlx::AnyPool;
+/// One connection to the store (a transaction derefs to it).
+pub type Conn = sqlx::AnyConnection;
+
+/// Which engine the store is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Store {
+    Sqlite,
+    Postgres,
+}
+
+impl Store {
+    /// The engine a `--db` URL names: `postgres://` or `postgresql://`, else SQLite.
+    pub fn of_url(url: &str) -> Store {
+        if url.starts_with("postgres://") || url.starts_with("postgresql://") {
+            Store::Postgres
+        } else {
+            Store::Sqlite
+        }
+    }
+
+    /// The engine behind a pool.
+    pub fn of_pool(pool: &Pool) -> Store {
+        Store::of_url(pool.connect_options().database_url.as_str())
+    }
+
+    /// `sqlite` or `postgres`, as `GET /api/health` reports it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Store::Sqlite => "sqlite",
+            Store::Postgres => "postgres",
+        }
+    }
+}
+
+/// The two pools of one database (one pool, twice, on PostgreSQL).
 #[derive(Clone, Debug)]
 pub struct Db {
-    pub writer: SqlitePool,
-    pub reader: SqlitePool,
+    pub writer: Pool,
+    pub reader: Pool,
+    pub store: Store,
 }
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
+static PG_MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations/postgres");
+
+/// Connections to PostgreSQL per instance (its workers, the intake, requests).
+const PG_CONNECTIONS: u32 = 10;
 
 impl Db {
-    /// Opens (creating if missing) and migrates the database at a sqlx SQLite URL.
+    /// Opens (creating if missing) and migrates the database at a sqlx URL: SQLite
+    /// (`sqlite://FILE`, a path, `sqlite::memory:`) or PostgreSQL (`postgres://...`).
     pub async fn connect(url: &str) -> anyhow::Result<Db> {
+        sqlx::any::install_default_drivers();
+        match Store::of_url(url) {
+            Store::Sqlite => Db::connect_sqlite(url).await,
+            Store::Postgres => Db::connect_postgres(url).await,
+        }
+    }
+
+    async fn connect_postgres(url: &str) -> anyhow::Result<Db> {
+        let pool = AnyPoolOptions::new()
+            .max_connections(PG_CONNECTIONS)
+            .acquire_timeout(Duration::from_secs(30))
+            .connect(url)
+            .await
+            .with_context(|| format!("connecting to the PostgreSQL store `{}`", redact(url)))?;
+        // Several instances may start at once: the migrator takes an advisory lock.
+        PG_MIGRATOR
+            .run(&pool)
+            .await
+            .context("applying migrations")?;
+        Ok(Db {
+            writer: pool.clone(),
+            reader: pool,
+            store: Store::Postgres,
+        })
+    }
+
+    async fn connect_sqlite(url: &str) -> anyhow::Result<Db> {
         let options = SqliteConnectOptions::from_str(url)
             .with_context(|| {
                 format!("`{url}` is not a SQLite URL (e.g. sqlite://omnisim.db or sqlite::memory:)")
@@ -37,49 +114,81 @@ impl Db {
             .foreign_keys(true)
             .busy_timeout(Duration::from_secs(10));
         let in_memory = url.contains(":memory:") || url.contains("mode=memory");
+        // The `Any` driver opens SQLite from a URL: the file exists (created here, with
+        // the native driver, which also checks it), the rest is said per connection.
+        let any_url = if url.starts_with("sqlite:") {
+            url.to_string()
+        } else {
+            format!("sqlite:{url}")
+        };
         let db = if in_memory {
             // Each connection to `sqlite::memory:` would be its own database: use one,
             // kept open for the life of the process.
-            let pool = SqlitePoolOptions::new()
+            let pool = AnyPoolOptions::new()
                 .max_connections(1)
                 .min_connections(1)
                 .idle_timeout(None)
                 .max_lifetime(None)
-                .connect_with(options)
+                .after_connect(|conn, _| {
+                    Box::pin(async move {
+                        sqlx::Executor::execute(
+                            &mut *conn,
+                            "PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 10000",
+                        )
+                        .await?;
+                        Ok(())
+                    })
+                })
+                .connect(&any_url)
                 .await
                 .context("opening the in-memory database")?;
             Db {
                 writer: pool.clone(),
                 reader: pool,
+                store: Store::Sqlite,
             }
         } else {
-            let options = options
+            let native = options
                 .journal_mode(SqliteJournalMode::Wal)
-                .synchronous(SqliteSynchronous::Normal)
-                .pragma("journal_size_limit", (64 * 1024 * 1024).to_string())
-                // Checkpoints (and their fsync) run on a background task, not in the
-                // middle of a request's commit: see `checkpoint_loop`.
-                .pragma("wal_autocheckpoint", "0");
-            let writer = SqlitePoolOptions::new()
+                .synchronous(SqliteSynchronous::Normal);
+            {
+                let check = SqlitePoolOptions::new()
+                    .max_connections(1)
+                    .acquire_timeout(Duration::from_secs(30))
+                    .connect_with(native)
+                    .await
+                    .map_err(|e| {
+                        anyhow::anyhow!("opening the database `{url}`: {e}. {}", recovery_hint(url))
+                    })?;
+                let checked = quick_check(&check, url).await;
+                check.close().await;
+                checked?;
+            }
+            let writer = AnyPoolOptions::new()
                 .max_connections(1)
                 .min_connections(1)
                 .acquire_timeout(Duration::from_secs(30))
-                .connect_with(options.clone())
+                .after_connect(sqlite_pragmas)
+                .connect(&any_url)
                 .await
                 .map_err(|e| {
                     anyhow::anyhow!("opening the database `{url}`: {e}. {}", recovery_hint(url))
                 })?;
-            let reader = SqlitePoolOptions::new()
+            let reader = AnyPoolOptions::new()
                 .max_connections(4)
                 .acquire_timeout(Duration::from_secs(30))
-                .connect_with(options)
+                .after_connect(sqlite_pragmas)
+                .connect(&any_url)
                 .await
                 .with_context(|| format!("opening the database `{url}` for reading"))?;
-            let db = Db { writer, reader };
+            let db = Db {
+                writer,
+                reader,
+                store: Store::Sqlite,
+            };
             tokio::spawn(checkpoint_loop(db.reader.clone()));
             db
         };
-        quick_check(&db.writer, url).await?;
         MIGRATOR
             .run(&db.writer)
             .await
@@ -97,6 +206,110 @@ impl Db {
     pub async fn close(&self) {
         self.reader.close().await;
         self.writer.close().await;
+    }
+}
+
+/// The settings of every connection to a SQLite file. Checkpoints (and their fsync) run
+/// on a background task, not in the middle of a request's commit: see `checkpoint_loop`.
+fn sqlite_pragmas(
+    conn: &mut Conn,
+    _meta: sqlx::pool::PoolConnectionMetadata,
+) -> BoxFuture<'_, Result<(), sqlx::Error>> {
+    Box::pin(async move {
+        sqlx::Executor::execute(
+            &mut *conn,
+            "PRAGMA busy_timeout = 10000; PRAGMA foreign_keys = ON; \
+             PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; \
+             PRAGMA journal_size_limit = 67108864; PRAGMA wal_autocheckpoint = 0",
+        )
+        .await?;
+        Ok(())
+    })
+}
+
+/// A PostgreSQL URL without its password, for messages.
+pub fn redact(url: &str) -> String {
+    let Some(scheme_end) = url.find("://").map(|i| i + 3) else {
+        return url.to_string();
+    };
+    let rest = &url[scheme_end..];
+    let authority = rest.find('/').map_or(rest, |i| &rest[..i]);
+    match (authority.rfind('@'), authority.find(':')) {
+        (Some(at), Some(colon)) if colon < at => format!(
+            "{}{}:***{}",
+            &url[..scheme_end],
+            &authority[..colon],
+            &url[scheme_end + at..]
+        ),
+        _ => url.to_string(),
+    }
+}
+
+/// `$1, $2, ...`: the placeholders of one statement, numbered on as they are taken (the
+/// `Any` driver's query builder writes `?`, which PostgreSQL does not take).
+#[derive(Default)]
+pub struct Placeholders(usize);
+
+impl Placeholders {
+    /// The next placeholder.
+    pub fn take(&mut self) -> String {
+        self.0 += 1;
+        format!("${}", self.0)
+    }
+
+    /// `($k, ..., $k+width-1), (...)`: the rows of a multi-row `VALUES`.
+    pub fn rows(&mut self, rows: usize, width: usize) -> String {
+        let mut out = String::with_capacity(rows * width * 6);
+        for r in 0..rows {
+            if r > 0 {
+                out.push_str(", ");
+            }
+            out.push('(');
+            for c in 0..width {
+                if c > 0 {
+                    out.push_str(", ");
+                }
+                out.push_str(&self.take());
+            }
+            out.push(')');
+        }
+        out
+    }
+}
+
+/// A stored flag: an `INTEGER` 0/1 in SQLite, a `BOOLEAN` in PostgreSQL (the `Any`
+/// driver decodes neither as the other).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Flag(pub bool);
+
+impl From<Flag> for bool {
+    fn from(f: Flag) -> bool {
+        f.0
+    }
+}
+
+impl sqlx::Type<sqlx::Any> for Flag {
+    fn type_info() -> sqlx::any::AnyTypeInfo {
+        <bool as sqlx::Type<sqlx::Any>>::type_info()
+    }
+
+    fn compatible(ty: &sqlx::any::AnyTypeInfo) -> bool {
+        matches!(
+            ty.kind(),
+            AnyTypeInfoKind::Bool
+                | AnyTypeInfoKind::SmallInt
+                | AnyTypeInfoKind::Integer
+                | AnyTypeInfoKind::BigInt
+        )
+    }
+}
+
+impl<'r> sqlx::Decode<'r, sqlx::Any> for Flag {
+    fn decode(value: sqlx::any::AnyValueRef<'r>) -> Result<Self, sqlx::error::BoxDynError> {
+        if let Ok(b) = <bool as sqlx::Decode<sqlx::Any>>::decode(value.clone()) {
+            return Ok(Flag(b));
+        }
+        <i64 as sqlx::Decode<sqlx::Any>>::decode(value).map(|i| Flag(i != 0))
     }
 }
 
@@ -129,19 +342,26 @@ async fn quick_check(pool: &SqlitePool, url: &str) -> anyhow::Result<()> {
     )
 }
 
-/// Bytes the store's live pages take (freed pages, which new data reuses, excluded).
-pub async fn used_bytes(pool: &SqlitePool) -> sqlx::Result<u64> {
-    let used: i64 = sqlx::query_scalar(
-        "SELECT (p.page_count - f.freelist_count) * s.page_size \
-         FROM pragma_page_count() p, pragma_freelist_count() f, pragma_page_size() s",
-    )
-    .fetch_one(pool)
-    .await?;
+/// Bytes the store takes: SQLite's live pages (freed pages, which new data reuses,
+/// excluded); PostgreSQL's database size.
+pub async fn used_bytes(pool: &Pool) -> sqlx::Result<u64> {
+    let sql = match Store::of_pool(pool) {
+        Store::Sqlite => {
+            "SELECT (p.page_count - f.freelist_count) * s.page_size \
+             FROM pragma_page_count() p, pragma_freelist_count() f, pragma_page_size() s"
+        }
+        Store::Postgres => "SELECT CAST(pg_database_size(current_database()) AS BIGINT)",
+    };
+    let used: i64 = sqlx::query_scalar(sql).fetch_one(pool).await?;
     Ok(used.max(0) as u64)
 }
 
-/// The database file of a sqlx SQLite URL; `None` for an in-memory database.
+/// The database file of a sqlx SQLite URL; `None` for an in-memory database or a
+/// PostgreSQL store.
 pub fn file_of(url: &str) -> anyhow::Result<Option<std::path::PathBuf>> {
+    if Store::of_url(url) == Store::Postgres {
+        return Ok(None);
+    }
     if url.contains(":memory:") || url.contains("mode=memory") {
         return Ok(None);
     }
@@ -234,6 +454,9 @@ fn try_lock(_file: &std::fs::File) -> std::io::Result<bool> {
 /// while a server writes to it; the copy is checked before it is reported. Returns its
 /// size in bytes.
 pub async fn backup(url: &str, dest: &std::path::Path) -> anyhow::Result<u64> {
+    if Store::of_url(url) == Store::Postgres {
+        anyhow::bail!("back up a PostgreSQL store with pg_dump (and restore it with pg_restore)");
+    }
     if file_of(url)?.is_none() {
         anyhow::bail!("an in-memory database cannot be backed up from another process");
     }
@@ -299,6 +522,9 @@ pub async fn restore(
     url: &str,
     src: &std::path::Path,
 ) -> anyhow::Result<Option<std::path::PathBuf>> {
+    if Store::of_url(url) == Store::Postgres {
+        anyhow::bail!("restore a PostgreSQL store with pg_restore (its backups come from pg_dump)");
+    }
     let Some(db) = file_of(url)? else {
         anyhow::bail!("restore needs a database file, not an in-memory database");
     };
@@ -373,7 +599,7 @@ pub fn now() -> String {
 
 /// Copies the WAL into the database file four times a second. PASSIVE never blocks the
 /// writer; once a checkpoint has caught up, the next write starts the WAL file over.
-async fn checkpoint_loop(reader: SqlitePool) {
+async fn checkpoint_loop(reader: Pool) {
     let mut tick = tokio::time::interval(Duration::from_millis(250));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {

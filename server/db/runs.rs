@@ -1,9 +1,9 @@
 //! The `runs` table: the runs and, through their status, the job queue.
 
-use sqlx::{FromRow, SqlitePool};
+use sqlx::FromRow;
 
-use super::now;
 use super::series::{self, Channel};
+use super::{Conn, Placeholders, Pool, Store, now};
 
 #[derive(Debug, Clone, FromRow)]
 pub struct RunRow {
@@ -38,10 +38,10 @@ pub struct NewRun {
     pub request: String,
 }
 
-pub async fn insert(conn: &mut sqlx::SqliteConnection, run: &NewRun) -> sqlx::Result<i64> {
+pub async fn insert(conn: &mut Conn, run: &NewRun) -> sqlx::Result<i64> {
     sqlx::query_scalar(
         "INSERT INTO runs (id, status, label, scenario, comparison_id, request, created_at) \
-         VALUES (?, 'queued', ?, ?, ?, ?, ?) RETURNING seq",
+         VALUES ($1, 'queued', $2, $3, $4, $5, $6) RETURNING seq",
     )
     .bind(&run.id)
     .bind(&run.label)
@@ -54,39 +54,43 @@ pub async fn insert(conn: &mut sqlx::SqliteConnection, run: &NewRun) -> sqlx::Re
 }
 
 /// Queues several runs in one statement (atomic: all or none).
-pub async fn insert_many(pool: &SqlitePool, new_runs: &[NewRun]) -> sqlx::Result<()> {
+pub async fn insert_many(pool: &Pool, new_runs: &[NewRun]) -> sqlx::Result<()> {
     if new_runs.is_empty() {
         return Ok(());
     }
     let created_at = now();
-    let mut q = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-        "INSERT INTO runs (id, status, label, scenario, comparison_id, request, created_at) ",
+    let sql = format!(
+        "INSERT INTO runs (id, status, label, scenario, comparison_id, request, created_at) \
+         VALUES {}",
+        Placeholders::default().rows(new_runs.len(), 7)
     );
-    q.push_values(new_runs, |mut b, run| {
-        b.push_bind(&run.id)
-            .push_bind("queued")
-            .push_bind(&run.label)
-            .push_bind(&run.scenario)
-            .push_bind(&run.comparison_id)
-            .push_bind(&run.request)
-            .push_bind(&created_at);
-    });
-    q.build().execute(pool).await?;
+    let mut q = sqlx::query(sqlx::AssertSqlSafe(sql));
+    for run in new_runs {
+        q = q
+            .bind(&run.id)
+            .bind("queued")
+            .bind(&run.label)
+            .bind(&run.scenario)
+            .bind(&run.comparison_id)
+            .bind(&run.request)
+            .bind(&created_at);
+    }
+    q.execute(pool).await?;
     Ok(())
 }
 
-pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<RunRow>> {
+pub async fn get(pool: &Pool, id: &str) -> sqlx::Result<Option<RunRow>> {
     sqlx::query_as(sqlx::AssertSqlSafe(format!(
-        "SELECT {COLUMNS} FROM runs WHERE id = ?"
+        "SELECT {COLUMNS} FROM runs WHERE id = $1"
     )))
     .bind(id)
     .fetch_optional(pool)
     .await
 }
 
-pub async fn by_comparison(pool: &SqlitePool, comparison_id: &str) -> sqlx::Result<Vec<RunRow>> {
+pub async fn by_comparison(pool: &Pool, comparison_id: &str) -> sqlx::Result<Vec<RunRow>> {
     sqlx::query_as(sqlx::AssertSqlSafe(format!(
-        "SELECT {COLUMNS} FROM runs WHERE comparison_id = ? ORDER BY seq"
+        "SELECT {COLUMNS} FROM runs WHERE comparison_id = $1 ORDER BY seq"
     )))
     .bind(comparison_id)
     .fetch_all(pool)
@@ -95,25 +99,35 @@ pub async fn by_comparison(pool: &SqlitePool, comparison_id: &str) -> sqlx::Resu
 
 /// Newest first; `before` is the cursor (a `seq`).
 pub async fn list(
-    pool: &SqlitePool,
+    pool: &Pool,
     status: Option<&str>,
     label: Option<&str>,
     before: Option<i64>,
     limit: i64,
 ) -> sqlx::Result<Vec<RunRow>> {
-    let mut q =
-        sqlx::QueryBuilder::<sqlx::Sqlite>::new(format!("SELECT {COLUMNS} FROM runs WHERE 1 = 1"));
+    let mut p = Placeholders::default();
+    let mut sql = format!("SELECT {COLUMNS} FROM runs WHERE 1 = 1");
+    if status.is_some() {
+        sql += &format!(" AND status = {}", p.take());
+    }
+    if label.is_some() {
+        sql += &format!(" AND label = {}", p.take());
+    }
+    if before.is_some() {
+        sql += &format!(" AND seq < {}", p.take());
+    }
+    sql += &format!(" ORDER BY seq DESC LIMIT {}", p.take());
+    let mut q = sqlx::query_as(sqlx::AssertSqlSafe(sql));
     if let Some(status) = status {
-        q.push(" AND status = ").push_bind(status);
+        q = q.bind(status);
     }
     if let Some(label) = label {
-        q.push(" AND label = ").push_bind(label);
+        q = q.bind(label);
     }
     if let Some(before) = before {
-        q.push(" AND seq < ").push_bind(before);
+        q = q.bind(before);
     }
-    q.push(" ORDER BY seq DESC LIMIT ").push_bind(limit);
-    q.build_query_as().fetch_all(pool).await
+    q.bind(limit).fetch_all(pool).await
 }
 
 /// A run a worker took from the queue.
@@ -125,6 +139,7 @@ pub struct Claimed {
     /// 0 for an interactive run, [`SWEEP_PRIORITY`] for a sweep's.
     pub priority: i64,
     /// False for a sweep run that keeps its summary only.
+    #[sqlx(try_from = "super::Flag")]
     pub store_series: bool,
 }
 
@@ -133,12 +148,23 @@ pub const SWEEP_PRIORITY: i64 = 10;
 
 /// Takes the queued run of the lowest priority number (interactive runs before sweep
 /// runs), the oldest among them, and marks it running.
-pub async fn claim_next(pool: &SqlitePool) -> sqlx::Result<Option<Claimed>> {
-    sqlx::query_as(
-        "UPDATE runs SET status = 'running', started_at = ?, progress = 0, attempts = attempts + 1 \
-         WHERE seq = (SELECT seq FROM runs WHERE status = 'queued' ORDER BY priority, seq LIMIT 1) \
-         RETURNING seq, id, request, priority, store_series",
-    )
+pub async fn claim_next(pool: &Pool) -> sqlx::Result<Option<Claimed>> {
+    // PostgreSQL: instances share the queue; `SKIP LOCKED` lets each take another row
+    // instead of waiting for the one a second instance is claiming.
+    let pick = match Store::of_pool(pool) {
+        Store::Sqlite => {
+            "SELECT seq FROM runs WHERE status = 'queued' ORDER BY priority, seq LIMIT 1"
+        }
+        Store::Postgres => {
+            "SELECT seq FROM runs WHERE status = 'queued' ORDER BY priority, seq LIMIT 1 \
+             FOR UPDATE SKIP LOCKED"
+        }
+    };
+    sqlx::query_as(sqlx::AssertSqlSafe(format!(
+        "UPDATE runs SET status = 'running', started_at = $1, progress = 0, attempts = attempts + 1 \
+         WHERE seq = ({pick}) \
+         RETURNING seq, id, request, priority, store_series"
+    )))
     .bind(now())
     .fetch_optional(pool)
     .await
@@ -147,15 +173,15 @@ pub async fn claim_next(pool: &SqlitePool) -> sqlx::Result<Option<Claimed>> {
 /// Stores a finished run's results and series in one transaction; false (and nothing
 /// stored) when the run is no longer running (cancelled or deleted meanwhile).
 pub async fn finish_done(
-    pool: &SqlitePool,
+    pool: &Pool,
     seq: i64,
     summary: &str,
     meta: &str,
     compute_ms: f64,
     channels: Option<&[Channel]>,
 ) -> sqlx::Result<bool> {
-    const DONE: &str = "UPDATE runs SET status = 'done', progress = 1, finished_at = ?, summary = ?, \
-                        result_meta = ?, compute_ms = ? WHERE seq = ? AND status = 'running'";
+    const DONE: &str = "UPDATE runs SET status = 'done', progress = 1, finished_at = $1, summary = $2, \
+                        result_meta = $3, compute_ms = $4 WHERE seq = $5 AND status = 'running'";
     // Summary only (a sweep run with `store_series: false`): one statement, no
     // transaction around it (one round trip to the writer instead of three).
     let Some(channels) = channels else {
@@ -192,14 +218,14 @@ pub async fn finish_done(
 }
 
 pub async fn finish_failed(
-    pool: &SqlitePool,
+    pool: &Pool,
     seq: i64,
     error: &str,
     compute_ms: f64,
 ) -> sqlx::Result<bool> {
     let updated = sqlx::query(
-        "UPDATE runs SET status = 'failed', finished_at = ?, error = ?, compute_ms = ? \
-         WHERE seq = ? AND status = 'running'",
+        "UPDATE runs SET status = 'failed', finished_at = $1, error = $2, compute_ms = $3 \
+         WHERE seq = $4 AND status = 'running'",
     )
     .bind(now())
     .bind(error)
@@ -211,8 +237,8 @@ pub async fn finish_failed(
     Ok(updated == 1)
 }
 
-pub async fn set_progress(pool: &SqlitePool, seq: i64, progress: f64) -> sqlx::Result<()> {
-    sqlx::query("UPDATE runs SET progress = ? WHERE seq = ? AND status = 'running'")
+pub async fn set_progress(pool: &Pool, seq: i64, progress: f64) -> sqlx::Result<()> {
+    sqlx::query("UPDATE runs SET progress = $1 WHERE seq = $2 AND status = 'running'")
         .bind(progress)
         .bind(seq)
         .execute(pool)
@@ -233,10 +259,10 @@ pub enum Cancel {
     Finished(String),
 }
 
-pub async fn cancel(pool: &SqlitePool, id: &str) -> sqlx::Result<Cancel> {
+pub async fn cancel(pool: &Pool, id: &str) -> sqlx::Result<Cancel> {
     let mut tx = pool.begin().await?;
     let row: Option<(String, i64)> =
-        sqlx::query_as("SELECT status, priority FROM runs WHERE id = ?")
+        sqlx::query_as("SELECT status, priority FROM runs WHERE id = $1")
             .bind(id)
             .fetch_optional(&mut *tx)
             .await?;
@@ -244,7 +270,7 @@ pub async fn cancel(pool: &SqlitePool, id: &str) -> sqlx::Result<Cancel> {
     let outcome = match row.as_ref().map(|(s, _)| s.as_str()) {
         None => Cancel::NotFound,
         Some(s @ ("queued" | "running")) => {
-            sqlx::query("UPDATE runs SET status = 'cancelled', finished_at = ? WHERE id = ?")
+            sqlx::query("UPDATE runs SET status = 'cancelled', finished_at = $1 WHERE id = $2")
                 .bind(now())
                 .bind(id)
                 .execute(&mut *tx)
@@ -274,10 +300,10 @@ pub enum Delete {
     InComparison(String),
 }
 
-pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Delete> {
+pub async fn delete(pool: &Pool, id: &str) -> sqlx::Result<Delete> {
     let mut tx = pool.begin().await?;
     let row: Option<(String, Option<String>, i64)> =
-        sqlx::query_as("SELECT status, comparison_id, priority FROM runs WHERE id = ?")
+        sqlx::query_as("SELECT status, comparison_id, priority FROM runs WHERE id = $1")
             .bind(id)
             .fetch_optional(&mut *tx)
             .await?;
@@ -286,7 +312,7 @@ pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Delete> {
         Some((status, _, _)) if status == "running" => Delete::Running,
         Some((_, Some(comparison), _)) => Delete::InComparison(comparison),
         Some((status, None, priority)) => {
-            sqlx::query("DELETE FROM runs WHERE id = ?")
+            sqlx::query("DELETE FROM runs WHERE id = $1")
                 .bind(id)
                 .execute(&mut *tx)
                 .await?;
@@ -301,7 +327,7 @@ pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Delete> {
 }
 
 /// Puts runs a dead process left `running` back in the queue; returns how many.
-pub async fn requeue_running(pool: &SqlitePool) -> sqlx::Result<u64> {
+pub async fn requeue_running(pool: &Pool) -> sqlx::Result<u64> {
     Ok(
         sqlx::query("UPDATE runs SET status = 'queued', progress = 0, started_at = NULL WHERE status = 'running'")
             .execute(pool)
@@ -310,9 +336,9 @@ pub async fn requeue_running(pool: &SqlitePool) -> sqlx::Result<u64> {
     )
 }
 
-pub async fn requeue(pool: &SqlitePool, seq: i64) -> sqlx::Result<bool> {
+pub async fn requeue(pool: &Pool, seq: i64) -> sqlx::Result<bool> {
     Ok(sqlx::query(
-        "UPDATE runs SET status = 'queued', progress = 0, started_at = NULL WHERE seq = ? AND status = 'running'",
+        "UPDATE runs SET status = 'queued', progress = 0, started_at = NULL WHERE seq = $1 AND status = 'running'",
     )
     .bind(seq)
     .execute(pool)
@@ -321,17 +347,18 @@ pub async fn requeue(pool: &SqlitePool, seq: i64) -> sqlx::Result<bool> {
         == 1)
 }
 
-pub async fn count_status(pool: &SqlitePool, status: &str) -> sqlx::Result<i64> {
-    sqlx::query_scalar("SELECT COUNT(*) FROM runs WHERE status = ?")
+pub async fn count_status(pool: &Pool, status: &str) -> sqlx::Result<i64> {
+    sqlx::query_scalar("SELECT COUNT(*) FROM runs WHERE status = $1")
         .bind(status)
         .fetch_one(pool)
         .await
 }
 
 /// Queued runs: (interactive, of sweeps).
-pub async fn count_queued(pool: &SqlitePool) -> sqlx::Result<(i64, i64)> {
+pub async fn count_queued(pool: &Pool) -> sqlx::Result<(i64, i64)> {
     sqlx::query_as(
-        "SELECT COALESCE(SUM(priority = 0), 0), COALESCE(SUM(priority > 0), 0) \
+        "SELECT COALESCE(SUM(CASE WHEN priority = 0 THEN 1 ELSE 0 END), 0), \
+         COALESCE(SUM(CASE WHEN priority > 0 THEN 1 ELSE 0 END), 0) \
          FROM runs WHERE status = 'queued'",
     )
     .fetch_one(pool)
@@ -340,15 +367,17 @@ pub async fn count_queued(pool: &SqlitePool) -> sqlx::Result<(i64, i64)> {
 
 /// What a done run's series needs to be recomputed when it was not stored: whether it
 /// was stored, and the stored request.
-pub async fn series_source(pool: &SqlitePool, seq: i64) -> sqlx::Result<Option<(bool, String)>> {
-    sqlx::query_as("SELECT store_series, request FROM runs WHERE seq = ?")
-        .bind(seq)
-        .fetch_optional(pool)
-        .await
+pub async fn series_source(pool: &Pool, seq: i64) -> sqlx::Result<Option<(bool, String)>> {
+    let row: Option<(super::Flag, String)> =
+        sqlx::query_as("SELECT store_series, request FROM runs WHERE seq = $1")
+            .bind(seq)
+            .fetch_optional(pool)
+            .await?;
+    Ok(row.map(|(stored, request)| (stored.0, request)))
 }
 
-pub async fn seq_of(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<(i64, String)>> {
-    sqlx::query_as("SELECT seq, status FROM runs WHERE id = ?")
+pub async fn seq_of(pool: &Pool, id: &str) -> sqlx::Result<Option<(i64, String)>> {
+    sqlx::query_as("SELECT seq, status FROM runs WHERE id = $1")
         .bind(id)
         .fetch_optional(pool)
         .await

@@ -5,7 +5,9 @@
 //! is LZ4-compressed. A 10 000-sample, 17-channel run takes ~1.4 MB raw, a fraction of it so.
 
 use anyhow::{Context, bail};
-use sqlx::{FromRow, Sqlite, SqliteConnection};
+use sqlx::FromRow;
+
+use super::{Conn, Placeholders, Pool};
 
 use crate::model::series::Series;
 
@@ -124,26 +126,25 @@ pub fn encode(series: &Series) -> Vec<Channel> {
 }
 
 /// Stores the channels of a run in one statement.
-pub async fn insert(
-    conn: &mut SqliteConnection,
-    run_seq: i64,
-    channels: &[Channel],
-) -> sqlx::Result<()> {
+pub async fn insert(conn: &mut Conn, run_seq: i64, channels: &[Channel]) -> sqlx::Result<()> {
     if channels.is_empty() {
         return Ok(());
     }
-    let mut builder = sqlx::QueryBuilder::<Sqlite>::new(
-        "INSERT INTO run_series (run_seq, idx, name, codec, samples, data) ",
+    let sql = format!(
+        "INSERT INTO run_series (run_seq, idx, name, codec, samples, data) VALUES {}",
+        Placeholders::default().rows(channels.len(), 6)
     );
-    builder.push_values(channels.iter().enumerate(), |mut b, (idx, ch)| {
-        b.push_bind(run_seq)
-            .push_bind(idx as i64)
-            .push_bind(ch.name.as_str())
-            .push_bind(CODEC)
-            .push_bind(ch.samples as i64)
-            .push_bind(ch.data.as_slice());
-    });
-    builder.build().execute(conn).await?;
+    let mut q = sqlx::query(sqlx::AssertSqlSafe(sql));
+    for (idx, ch) in channels.iter().enumerate() {
+        q = q
+            .bind(run_seq)
+            .bind(idx as i64)
+            .bind(ch.name.as_str())
+            .bind(CODEC)
+            .bind(ch.samples as i64)
+            .bind(ch.data.as_slice());
+    }
+    q.execute(conn).await?;
     Ok(())
 }
 
@@ -157,11 +158,11 @@ struct ChannelRow {
 
 /// The raw channels of a run (decode them off the async threads with `decode`).
 pub async fn load_raw(
-    pool: &sqlx::SqlitePool,
+    pool: &Pool,
     run_seq: i64,
 ) -> sqlx::Result<Vec<(String, String, i64, Vec<u8>)>> {
     let rows: Vec<ChannelRow> = sqlx::query_as(
-        "SELECT name, codec, samples, data FROM run_series WHERE run_seq = ? ORDER BY idx",
+        "SELECT name, codec, samples, data FROM run_series WHERE run_seq = $1 ORDER BY idx",
     )
     .bind(run_seq)
     .fetch_all(pool)

@@ -2,10 +2,10 @@
 //! ordinary rows of `runs` (the queue), tagged with the sweep's id, a low priority and
 //! their values; a sweep is queued in one transaction with all its runs.
 
-use sqlx::{FromRow, SqlitePool};
+use sqlx::FromRow;
 
-use super::now;
 use super::runs::SWEEP_PRIORITY;
+use super::{Placeholders, Pool, now};
 
 #[derive(Debug, Clone, FromRow)]
 pub struct SweepRow {
@@ -15,6 +15,7 @@ pub struct SweepRow {
     pub request: String,
     pub paths: String,
     pub runs: i64,
+    #[sqlx(try_from = "super::Flag")]
     pub store_series: bool,
     pub cancelled_at: Option<String>,
 }
@@ -45,7 +46,7 @@ const CHUNK: usize = 500;
 
 /// Stores the sweep and queues all its runs, in one transaction (all or none).
 pub async fn insert(
-    pool: &SqlitePool,
+    pool: &Pool,
     sweep: &NewSweep<'_>,
     new_runs: &[NewSweepRun],
 ) -> sqlx::Result<()> {
@@ -53,7 +54,7 @@ pub async fn insert(
     let mut tx = pool.begin().await?;
     sqlx::query(
         "INSERT INTO sweeps (id, created_at, label, request, paths, runs, store_series) \
-         VALUES (?, ?, ?, ?, ?, ?, ?)",
+         VALUES ($1, $2, $3, $4, $5, $6, $7)",
     )
     .bind(sweep.id)
     .bind(&created_at)
@@ -65,32 +66,35 @@ pub async fn insert(
     .execute(&mut *tx)
     .await?;
     for chunk in new_runs.chunks(CHUNK) {
-        let mut q = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
+        let sql = format!(
             "INSERT INTO runs (id, status, label, scenario, request, created_at, priority, \
-             sweep_id, sweep_values, store_series) ",
+             sweep_id, sweep_values, store_series) VALUES {}",
+            Placeholders::default().rows(chunk.len(), 10)
         );
-        q.push_values(chunk, |mut b, run| {
-            b.push_bind(&run.id)
-                .push_bind("queued")
-                .push_bind(&run.label)
-                .push_bind(&run.scenario)
-                .push_bind(&run.request)
-                .push_bind(&created_at)
-                .push_bind(SWEEP_PRIORITY)
-                .push_bind(sweep.id)
-                .push_bind(&run.values)
-                .push_bind(sweep.store_series);
-        });
-        q.build().execute(&mut *tx).await?;
+        let mut q = sqlx::query(sqlx::AssertSqlSafe(sql));
+        for run in chunk {
+            q = q
+                .bind(&run.id)
+                .bind("queued")
+                .bind(&run.label)
+                .bind(&run.scenario)
+                .bind(&run.request)
+                .bind(&created_at)
+                .bind(SWEEP_PRIORITY)
+                .bind(sweep.id)
+                .bind(&run.values)
+                .bind(sweep.store_series);
+        }
+        q.execute(&mut *tx).await?;
     }
     tx.commit().await
 }
 
 const COLUMNS: &str = "id, created_at, label, request, paths, runs, store_series, cancelled_at";
 
-pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<SweepRow>> {
+pub async fn get(pool: &Pool, id: &str) -> sqlx::Result<Option<SweepRow>> {
     sqlx::query_as(sqlx::AssertSqlSafe(format!(
-        "SELECT {COLUMNS} FROM sweeps WHERE id = ?"
+        "SELECT {COLUMNS} FROM sweeps WHERE id = $1"
     )))
     .bind(id)
     .fetch_optional(pool)
@@ -98,19 +102,18 @@ pub async fn get(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<SweepRow>> 
 }
 
 /// Newest first; `before` is the cursor (a sweep id: UUID v7 ids sort by creation).
-pub async fn list(
-    pool: &SqlitePool,
-    before: Option<&str>,
-    limit: i64,
-) -> sqlx::Result<Vec<SweepRow>> {
-    let mut q = sqlx::QueryBuilder::<sqlx::Sqlite>::new(format!(
-        "SELECT {COLUMNS} FROM sweeps WHERE 1 = 1"
-    ));
-    if let Some(before) = before {
-        q.push(" AND id < ").push_bind(before);
+pub async fn list(pool: &Pool, before: Option<&str>, limit: i64) -> sqlx::Result<Vec<SweepRow>> {
+    let mut p = Placeholders::default();
+    let mut sql = format!("SELECT {COLUMNS} FROM sweeps WHERE 1 = 1");
+    if before.is_some() {
+        sql += &format!(" AND id < {}", p.take());
     }
-    q.push(" ORDER BY id DESC LIMIT ").push_bind(limit);
-    q.build_query_as().fetch_all(pool).await
+    sql += &format!(" ORDER BY id DESC LIMIT {}", p.take());
+    let mut q = sqlx::query_as(sqlx::AssertSqlSafe(sql));
+    if let Some(before) = before {
+        q = q.bind(before);
+    }
+    q.bind(limit).fetch_all(pool).await
 }
 
 /// How many of a sweep's runs have each status.
@@ -133,9 +136,9 @@ impl Counts {
     }
 }
 
-pub async fn counts(pool: &SqlitePool, id: &str) -> sqlx::Result<Counts> {
+pub async fn counts(pool: &Pool, id: &str) -> sqlx::Result<Counts> {
     let rows: Vec<(String, i64)> =
-        sqlx::query_as("SELECT status, COUNT(*) FROM runs WHERE sweep_id = ? GROUP BY status")
+        sqlx::query_as("SELECT status, COUNT(*) FROM runs WHERE sweep_id = $1 GROUP BY status")
             .bind(id)
             .fetch_all(pool)
             .await?;
@@ -163,9 +166,9 @@ pub struct SweepRunRow {
 }
 
 /// A sweep's runs in the order they were expanded.
-pub async fn runs_of(pool: &SqlitePool, id: &str) -> sqlx::Result<Vec<SweepRunRow>> {
+pub async fn runs_of(pool: &Pool, id: &str) -> sqlx::Result<Vec<SweepRunRow>> {
     sqlx::query_as(
-        "SELECT id, status, sweep_values, summary, error FROM runs WHERE sweep_id = ? ORDER BY seq",
+        "SELECT id, status, sweep_values, summary, error FROM runs WHERE sweep_id = $1 ORDER BY seq",
     )
     .bind(id)
     .fetch_all(pool)
@@ -182,9 +185,9 @@ pub struct Cancelled {
 /// Cancels a sweep's queued and running runs (a running one stops at its next sample or
 /// its results are dropped, as `POST /api/runs/{id}/cancel` does); None for an unknown
 /// sweep.
-pub async fn cancel(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<Cancelled>> {
+pub async fn cancel(pool: &Pool, id: &str) -> sqlx::Result<Option<Cancelled>> {
     let mut tx = pool.begin().await?;
-    let exists: Option<String> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?")
+    let exists: Option<String> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = $1")
         .bind(id)
         .fetch_optional(&mut *tx)
         .await?;
@@ -193,15 +196,15 @@ pub async fn cancel(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<Cancelle
     }
     let at = now();
     let running: Vec<String> = sqlx::query_scalar(
-        "UPDATE runs SET status = 'cancelled', finished_at = ? \
-         WHERE sweep_id = ? AND status = 'running' RETURNING id",
+        "UPDATE runs SET status = 'cancelled', finished_at = $1 \
+         WHERE sweep_id = $2 AND status = 'running' RETURNING id",
     )
     .bind(&at)
     .bind(id)
     .fetch_all(&mut *tx)
     .await?;
     let queued = sqlx::query(
-        "UPDATE runs SET status = 'cancelled', finished_at = ? WHERE sweep_id = ? AND status = 'queued'",
+        "UPDATE runs SET status = 'cancelled', finished_at = $1 WHERE sweep_id = $2 AND status = 'queued'",
     )
     .bind(&at)
     .bind(id)
@@ -209,7 +212,7 @@ pub async fn cancel(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<Cancelle
     .await?
     .rows_affected();
     if queued > 0 || !running.is_empty() {
-        sqlx::query("UPDATE sweeps SET cancelled_at = ? WHERE id = ?")
+        sqlx::query("UPDATE sweeps SET cancelled_at = $1 WHERE id = $2")
             .bind(&at)
             .bind(id)
             .execute(&mut *tx)
@@ -228,14 +231,14 @@ pub struct Deleted {
 
 /// Deletes a sweep with its runs and their series (running ones are dropped by their
 /// worker, which finds them gone); None for an unknown sweep.
-pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<Deleted>> {
+pub async fn delete(pool: &Pool, id: &str) -> sqlx::Result<Option<Deleted>> {
     let mut tx = pool.begin().await?;
     let rows: Vec<(String, String)> =
-        sqlx::query_as("SELECT id, status FROM runs WHERE sweep_id = ?")
+        sqlx::query_as("SELECT id, status FROM runs WHERE sweep_id = $1")
             .bind(id)
             .fetch_all(&mut *tx)
             .await?;
-    let gone = sqlx::query("DELETE FROM sweeps WHERE id = ?")
+    let gone = sqlx::query("DELETE FROM sweeps WHERE id = $1")
         .bind(id)
         .execute(&mut *tx)
         .await?
@@ -245,7 +248,7 @@ pub async fn delete(pool: &SqlitePool, id: &str) -> sqlx::Result<Option<Deleted>
     }
     // The foreign key cascades to the runs; said here too, so that the store stays right
     // on a connection without foreign keys.
-    sqlx::query("DELETE FROM runs WHERE sweep_id = ?")
+    sqlx::query("DELETE FROM runs WHERE sweep_id = $1")
         .bind(id)
         .execute(&mut *tx)
         .await?;

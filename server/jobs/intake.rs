@@ -2,7 +2,6 @@
 //! multi-row INSERT, by one task. Under load this turns fifty round trips to the single
 //! writer connection into one; a 202 is still only sent once the run is committed.
 
-use sqlx::SqlitePool;
 use tokio::sync::{mpsc, oneshot};
 
 use crate::db::runs::{self, NewRun};
@@ -18,7 +17,7 @@ pub struct Intake {
 }
 
 impl Intake {
-    pub fn start(pool: SqlitePool) -> Intake {
+    pub fn start(pool: crate::db::Pool) -> Intake {
         let (tx, mut rx) = mpsc::channel::<(NewRun, Reply)>(4 * BATCH);
         tokio::spawn(async move {
             while let Some(first) = rx.recv().await {

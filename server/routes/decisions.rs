@@ -211,7 +211,7 @@ pub async fn post_mode_plan(
     let created_at = time::OffsetDateTime::now_utc()
         .format(&time::format_description::well_known::Rfc3339)
         .map_err(|e| ApiError::Internal(e.into()))?;
-    sqlx::query("INSERT INTO mode_plans (id, created_at, request, plan) VALUES (?, ?, ?, ?)")
+    sqlx::query("INSERT INTO mode_plans (id, created_at, request, plan) VALUES ($1, $2, $3, $4)")
         .bind(&id)
         .bind(&created_at)
         .bind(&stored_request)
@@ -228,7 +228,7 @@ pub async fn get_mode_plan(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<Value>> {
-    let row: Option<(String,)> = sqlx::query_as("SELECT plan FROM mode_plans WHERE id = ?")
+    let row: Option<(String,)> = sqlx::query_as("SELECT plan FROM mode_plans WHERE id = $1")
         .bind(&id)
         .fetch_optional(&state.db.reader)
         .await?;

@@ -14,6 +14,8 @@ pub struct Health {
     pub status: String,
     pub version: String,
     pub db: String,
+    /// The store's engine: `sqlite` or `postgres`.
+    pub store: String,
     pub queue: QueueHealth,
 }
 
@@ -46,6 +48,7 @@ pub async fn health(State(state): State<AppState>) -> (StatusCode, Json<Health>)
             status: if db_ok { "ok" } else { "degraded" }.into(),
             version: env!("CARGO_PKG_VERSION").into(),
             db: if db_ok { "ok" } else { "unavailable" }.into(),
+            store: state.db.store.as_str().into(),
             queue: QueueHealth {
                 queued: state.queue.queued(),
                 running: state.queue.running(),

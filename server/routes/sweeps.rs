@@ -159,13 +159,15 @@ pub async fn create_sweep(
     let created_at = time::OffsetDateTime::now_utc()
         .format(&time::format_description::well_known::Rfc3339)
         .map_err(|e| ApiError::Internal(e.into()))?;
-    sqlx::query("INSERT INTO voltage_sweeps (id, created_at, request, result) VALUES (?, ?, ?, ?)")
-        .bind(&id)
-        .bind(&created_at)
-        .bind(&stored_request)
-        .bind(out.to_string())
-        .execute(&state.db.writer)
-        .await?;
+    sqlx::query(
+        "INSERT INTO voltage_sweeps (id, created_at, request, result) VALUES ($1, $2, $3, $4)",
+    )
+    .bind(&id)
+    .bind(&created_at)
+    .bind(&stored_request)
+    .bind(out.to_string())
+    .execute(&state.db.writer)
+    .await?;
     Ok((StatusCode::CREATED, Json(out)))
 }
 
@@ -176,7 +178,7 @@ pub async fn get_sweep(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<Value>> {
-    let row: Option<(String,)> = sqlx::query_as("SELECT result FROM voltage_sweeps WHERE id = ?")
+    let row: Option<(String,)> = sqlx::query_as("SELECT result FROM voltage_sweeps WHERE id = $1")
         .bind(&id)
         .fetch_optional(&state.db.reader)
         .await?;

@@ -1,7 +1,11 @@
 //! The harness of the `api_*` tests: the real server on a random loopback port, with a
-//! fresh SQLite file in a temp dir, and one helper per endpoint.
+//! fresh SQLite file in a temp dir (or, with `OMNISIM_TEST_STORE=postgres`, a fresh
+//! database on the PostgreSQL cluster of `OMNISIM_TEST_PG`), and one helper per endpoint.
 
 #![allow(dead_code)]
+
+#[path = "../support/pg.rs"]
+pub mod pg;
 
 use std::time::{Duration, Instant};
 
@@ -16,6 +20,25 @@ pub struct TestApp {
     shutdown: Option<tokio::sync::oneshot::Sender<()>>,
     thread: Option<std::thread::JoinHandle<()>>,
     _dir: tempfile::TempDir,
+    /// The server's PostgreSQL database, dropped after the server stops (declared after
+    /// `thread`, which `drop` joins first).
+    _pg: Option<pg::TempDatabase>,
+}
+
+/// Whether the harness's servers use PostgreSQL (`OMNISIM_TEST_STORE=postgres`).
+pub fn on_postgres() -> bool {
+    pg::harness_on_postgres()
+}
+
+/// For a test of something only the SQLite store has (its file, lock, `quick_check`,
+/// backups): true, with the reason printed, when the harness runs on PostgreSQL, and
+/// the test returns early.
+pub fn sqlite_only(reason: &str) -> bool {
+    if on_postgres() {
+        eprintln!("skipped on PostgreSQL: {reason}");
+        return true;
+    }
+    false
 }
 
 /// Starts a server with default settings (2 workers).
@@ -26,11 +49,21 @@ pub fn spawn_app() -> TestApp {
 /// Starts a server on its own runtime thread, after `tweak` adjusts its config.
 pub fn spawn_app_with(tweak: impl FnOnce(&mut ServeConfig)) -> TestApp {
     let dir = tempfile::tempdir().expect("a temp dir");
-    let db_url = format!("sqlite://{}", dir.path().join("omnisim.db").display());
-    let mut config = ServeConfig::local(db_url.clone());
+    let pg_db = on_postgres().then(|| {
+        let cluster = pg::cluster_url().expect(
+            "OMNISIM_TEST_STORE=postgres needs OMNISIM_TEST_PG (scripts/test.sh sets both)",
+        );
+        pg::TempDatabase::create(&cluster)
+    });
+    let db_url = match &pg_db {
+        Some(db) => db.url.clone(),
+        None => format!("sqlite://{}", dir.path().join("omnisim.db").display()),
+    };
+    let mut config = ServeConfig::local(db_url);
     config.workers = Some(2);
     config.shutdown_grace_s = 0.5;
     tweak(&mut config);
+    let db_url = config.db.clone();
     let (addr_tx, addr_rx) = std::sync::mpsc::channel();
     let (shutdown_tx, shutdown_rx) = tokio::sync::oneshot::channel::<()>();
     let thread = std::thread::spawn(move || {
@@ -59,6 +92,7 @@ pub fn spawn_app_with(tweak: impl FnOnce(&mut ServeConfig)) -> TestApp {
         shutdown: Some(shutdown_tx),
         thread: Some(thread),
         _dir: dir,
+        _pg: pg_db,
     }
 }
 
@@ -334,11 +368,17 @@ impl TestApp {
         self.post_raw(&path, "text/csv", file.to_vec()).await
     }
 
-    /// Rows of a table, counted in the SQLite file itself (not through the API).
-    pub async fn count_rows(&self, table: &str) -> i64 {
-        let pool = sqlx::SqlitePool::connect(&self.db_url)
+    /// A pool on the server's store itself (not through the API), SQLite or PostgreSQL.
+    pub async fn pool(&self) -> sqlx::AnyPool {
+        sqlx::any::install_default_drivers();
+        sqlx::AnyPool::connect(&self.db_url)
             .await
-            .expect("the test opens the database");
+            .expect("the test opens the database")
+    }
+
+    /// Rows of a table, counted in the store itself (not through the API).
+    pub async fn count_rows(&self, table: &str) -> i64 {
+        let pool = self.pool().await;
         let n: i64 =
             sqlx::query_scalar(sqlx::AssertSqlSafe(format!("SELECT COUNT(*) FROM {table}")))
                 .fetch_one(&pool)
