@@ -37,6 +37,15 @@ pub struct ServeConfig {
     /// is stopped and the request answered 422 `over_budget`.
     #[arg(long, env = "OMNISIM_JOB_TIME_LIMIT_S", default_value_t = 600.0)]
     pub job_time_limit_s: f64,
+    /// PostgreSQL store: how long a claimed run stays this instance's without a renewal,
+    /// seconds (renewed every third of it while the run computes). A run whose instance
+    /// died is taken over by another once its lease has run out.
+    #[arg(long, env = "OMNISIM_LEASE_S", default_value_t = 30.0)]
+    pub lease_s: f64,
+    /// PostgreSQL store: claims a run may have whose lease ran out before it fails (its
+    /// instance died each time it computed it).
+    #[arg(long, env = "OMNISIM_MAX_ATTEMPTS", default_value_t = 3)]
+    pub max_attempts: i64,
     /// Access control, connection timeouts, fair use.
     #[command(flatten)]
     pub security: SecurityConfig,
@@ -54,6 +63,8 @@ impl ServeConfig {
             upload_limit: 64 * 1024 * 1024,
             shutdown_grace_s: 10.0,
             job_time_limit_s: 600.0,
+            lease_s: 30.0,
+            max_attempts: 3,
             security: SecurityConfig::default(),
         }
     }

@@ -39,7 +39,14 @@ impl Application {
         // Before anything reads or re-queues: a second server must not touch the store.
         let lock = StoreLock::acquire(&config.db, &format!("serving {}", config.addr))?;
         let db = Db::connect(&config.db).await?;
-        let requeued = runs::requeue_running(&db.writer).await?;
+        // SQLite: this process owns the store, so a `running` run is one a dead process
+        // left. PostgreSQL: other instances' runs are running; a dead one's come back
+        // when their lease runs out (jobs/shared.rs).
+        let requeued = if db.store == crate::db::Store::Sqlite {
+            runs::requeue_running(&db.writer).await?
+        } else {
+            0
+        };
         if requeued > 0 {
             tracing::warn!(
                 requeued,
@@ -63,10 +70,12 @@ impl Application {
             figures: Arc::default(),
             db,
             queue: Arc::new(
-                Queue::new(config.queue_limit, workers, queued as usize).with_sweeps(
-                    crate::jobs::DEFAULT_SWEEP_QUEUE_LIMIT,
-                    sweep_queued as usize,
-                ),
+                Queue::new(config.queue_limit, workers, queued as usize)
+                    .with_sweeps(
+                        crate::jobs::DEFAULT_SWEEP_QUEUE_LIMIT,
+                        sweep_queued as usize,
+                    )
+                    .with_lease(config.lease_s, config.max_attempts),
             ),
             config: Arc::new(config),
             guard,
@@ -107,6 +116,11 @@ impl Application {
             grace,
         } = self;
         let worker_handles = worker::spawn(&state, workers, state.shutdown.clone());
+        let shared_handles = if state.db.store == crate::db::Store::Postgres {
+            crate::jobs::shared::spawn(&state, state.shutdown.clone())
+        } else {
+            Vec::new()
+        };
         let app = routes::router(state.clone());
         let mut stopping = state.shutdown.clone();
         let shutdown_tx = Arc::new(shutdown_tx);
@@ -123,11 +137,14 @@ impl Application {
         .await;
         let all_workers = futures_util::future::join_all(worker_handles);
         if tokio::time::timeout(grace, all_workers).await.is_err() {
-            let requeued = runs::requeue_running(&state.db.writer).await?;
+            let requeued = runs::requeue_held(&state.db.writer, &state.queue.instance).await?;
             tracing::warn!(
                 requeued,
                 "jobs still running at the end of the grace period are queued again"
             );
+        }
+        for handle in shared_handles {
+            handle.abort();
         }
         state.db.close().await;
         drop(lock);

@@ -146,3 +146,36 @@ CREATE TABLE calibrations (
     result       TEXT,
     error        TEXT
 );
+
+-- Waking and following across instances (LISTEN/NOTIFY): `omnisim_queue` says a run is
+-- queued (workers wake; their poll is the safety net); `omnisim_runs` says a run's status
+-- or progress changed ("STATUS ID PROGRESS", so that SSE on any instance follows it and
+-- a cancel stops the instance computing it) or that it was deleted ("deleted ID", so that
+-- every instance forgets what it keeps in memory of it); `omnisim_experiments` says a log
+-- was deleted. Identical notifications of one transaction are delivered once.
+CREATE FUNCTION omnisim_runs_notify() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+    IF TG_OP = 'DELETE' THEN
+        PERFORM pg_notify('omnisim_runs', 'deleted ' || OLD.id);
+        RETURN OLD;
+    END IF;
+    IF NEW.status = 'queued' THEN
+        PERFORM pg_notify('omnisim_queue', '');
+    END IF;
+    IF TG_OP = 'UPDATE' THEN
+        PERFORM pg_notify('omnisim_runs', NEW.status || ' ' || NEW.id || ' ' || NEW.progress);
+    END IF;
+    RETURN NEW;
+END
+$$;
+CREATE TRIGGER runs_notify AFTER INSERT OR DELETE OR UPDATE OF status, progress ON runs
+    FOR EACH ROW EXECUTE FUNCTION omnisim_runs_notify();
+
+CREATE FUNCTION omnisim_experiments_notify() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+    PERFORM pg_notify('omnisim_experiments', 'deleted ' || OLD.id);
+    RETURN OLD;
+END
+$$;
+CREATE TRIGGER experiments_notify AFTER DELETE ON experiments
+    FOR EACH ROW EXECUTE FUNCTION omnisim_experiments_notify();

@@ -146,28 +146,114 @@ pub struct Claimed {
 /// The priority of sweep runs: claimed after every queued interactive run (priority 0).
 pub const SWEEP_PRIORITY: i64 = 10;
 
+/// Who holds a claimed run and for how long: the lease of a shared (PostgreSQL) queue.
+/// SQLite's queue belongs to one process and has no leases.
+#[derive(Debug, Clone, Copy)]
+pub struct Lease<'a> {
+    /// The instance's id.
+    pub holder: &'a str,
+    pub seconds: f64,
+}
+
 /// Takes the queued run of the lowest priority number (interactive runs before sweep
-/// runs), the oldest among them, and marks it running.
-pub async fn claim_next(pool: &Pool) -> sqlx::Result<Option<Claimed>> {
-    // PostgreSQL: instances share the queue; `SKIP LOCKED` lets each take another row
-    // instead of waiting for the one a second instance is claiming.
-    let pick = match Store::of_pool(pool) {
+/// runs), the oldest among them, and marks it running (on PostgreSQL, leased to the
+/// holder on the store's clock).
+pub async fn claim_next(pool: &Pool, lease: Lease<'_>) -> sqlx::Result<Option<Claimed>> {
+    const RETURNING: &str = "RETURNING seq, id, request, priority, store_series";
+    match Store::of_pool(pool) {
         Store::Sqlite => {
-            "SELECT seq FROM runs WHERE status = 'queued' ORDER BY priority, seq LIMIT 1"
+            sqlx::query_as(sqlx::AssertSqlSafe(format!(
+                "UPDATE runs SET status = 'running', started_at = $1, progress = 0, \
+                 attempts = attempts + 1 WHERE seq = (SELECT seq FROM runs \
+                 WHERE status = 'queued' ORDER BY priority, seq LIMIT 1) {RETURNING}"
+            )))
+            .bind(now())
+            .fetch_optional(pool)
+            .await
         }
+        // Instances share the queue: `SKIP LOCKED` lets each take another row instead of
+        // waiting for the one a second instance is claiming. One statement, so the row
+        // lock lasts only as long as the claim.
         Store::Postgres => {
-            "SELECT seq FROM runs WHERE status = 'queued' ORDER BY priority, seq LIMIT 1 \
-             FOR UPDATE SKIP LOCKED"
+            sqlx::query_as(sqlx::AssertSqlSafe(format!(
+                "UPDATE runs SET status = 'running', started_at = $1, progress = 0, \
+                 attempts = attempts + 1, leased_by = $2, \
+                 leased_until = now() + make_interval(secs => $3) \
+                 WHERE seq = (SELECT seq FROM runs WHERE status = 'queued' \
+                 ORDER BY priority, seq LIMIT 1 FOR UPDATE SKIP LOCKED) {RETURNING}"
+            )))
+            .bind(now())
+            .bind(lease.holder)
+            .bind(lease.seconds)
+            .fetch_optional(pool)
+            .await
         }
-    };
-    sqlx::query_as(sqlx::AssertSqlSafe(format!(
-        "UPDATE runs SET status = 'running', started_at = $1, progress = 0, attempts = attempts + 1 \
-         WHERE seq = ({pick}) \
-         RETURNING seq, id, request, priority, store_series"
-    )))
+    }
+}
+
+/// Extends the holder's lease of a running run; false when the run is no longer its
+/// (finished, cancelled, deleted, or taken over after the lease ran out). Always true on
+/// SQLite.
+pub async fn renew_lease(pool: &Pool, seq: i64, lease: Lease<'_>) -> sqlx::Result<bool> {
+    if Store::of_pool(pool) == Store::Sqlite {
+        return Ok(true);
+    }
+    let renewed = sqlx::query(
+        "UPDATE runs SET leased_until = now() + make_interval(secs => $1) \
+         WHERE seq = $2 AND status = 'running' AND leased_by = $3",
+    )
+    .bind(lease.seconds)
+    .bind(seq)
+    .bind(lease.holder)
+    .execute(pool)
+    .await?
+    .rows_affected();
+    Ok(renewed == 1)
+}
+
+/// A run whose lease ran out (PostgreSQL): queued again, or failed at the limit.
+#[derive(Debug, Clone, FromRow)]
+pub struct Expired {
+    pub id: String,
+    pub status: String,
+    pub priority: i64,
+}
+
+/// Takes back the runs whose lease has run out (their instance died or lost the store):
+/// queued again, or failed with `error` once they have had `max_attempts` claims.
+pub async fn reap_expired(
+    pool: &Pool,
+    max_attempts: i64,
+    error: &str,
+) -> sqlx::Result<Vec<Expired>> {
+    if Store::of_pool(pool) == Store::Sqlite {
+        return Ok(Vec::new());
+    }
+    sqlx::query_as(
+        "UPDATE runs SET \
+         status = CASE WHEN attempts >= $1 THEN 'failed' ELSE 'queued' END, \
+         error = CASE WHEN attempts >= $1 THEN $2 ELSE error END, \
+         finished_at = CASE WHEN attempts >= $1 THEN $3 ELSE NULL END, \
+         started_at = CASE WHEN attempts >= $1 THEN started_at ELSE NULL END, \
+         progress = 0, leased_until = NULL, leased_by = NULL \
+         WHERE seq IN (SELECT seq FROM runs WHERE status = 'running' AND leased_until < now() \
+         FOR UPDATE SKIP LOCKED) \
+         RETURNING id, status, priority",
+    )
+    .bind(max_attempts)
+    .bind(error)
     .bind(now())
-    .fetch_optional(pool)
+    .fetch_all(pool)
     .await
+}
+
+/// `AND leased_by = $N` on PostgreSQL: only the holder of a run's lease stores its end
+/// (an instance that lost its lease while computing drops its results).
+fn held_by(pool: &Pool, n: usize) -> String {
+    match Store::of_pool(pool) {
+        Store::Sqlite => String::new(),
+        Store::Postgres => format!(" AND leased_by = ${n}"),
+    }
 }
 
 /// Stores a finished run's results and series in one transaction; false (and nothing
@@ -175,37 +261,40 @@ pub async fn claim_next(pool: &Pool) -> sqlx::Result<Option<Claimed>> {
 pub async fn finish_done(
     pool: &Pool,
     seq: i64,
+    lease: Lease<'_>,
     summary: &str,
     meta: &str,
     compute_ms: f64,
     channels: Option<&[Channel]>,
 ) -> sqlx::Result<bool> {
-    const DONE: &str = "UPDATE runs SET status = 'done', progress = 1, finished_at = $1, summary = $2, \
-                        result_meta = $3, compute_ms = $4 WHERE seq = $5 AND status = 'running'";
+    let done = format!(
+        "UPDATE runs SET status = 'done', progress = 1, finished_at = $1, summary = $2, \
+         result_meta = $3, compute_ms = $4{} WHERE seq = $5 AND status = 'running'{}",
+        leased_column(pool),
+        held_by(pool, 6)
+    );
+    let shared = Store::of_pool(pool) == Store::Postgres;
+    let statement = |sql: &str| {
+        let q = sqlx::query(sqlx::AssertSqlSafe(sql.to_string()))
+            .bind(now())
+            .bind(summary.to_string())
+            .bind(meta.to_string())
+            .bind(compute_ms)
+            .bind(seq);
+        if shared {
+            q.bind(lease.holder.to_string())
+        } else {
+            q
+        }
+    };
     // Summary only (a sweep run with `store_series: false`): one statement, no
     // transaction around it (one round trip to the writer instead of three).
     let Some(channels) = channels else {
-        let updated = sqlx::query(DONE)
-            .bind(now())
-            .bind(summary)
-            .bind(meta)
-            .bind(compute_ms)
-            .bind(seq)
-            .execute(pool)
-            .await?
-            .rows_affected();
+        let updated = statement(&done).execute(pool).await?.rows_affected();
         return Ok(updated == 1);
     };
     let mut tx = pool.begin().await?;
-    let updated = sqlx::query(DONE)
-        .bind(now())
-        .bind(summary)
-        .bind(meta)
-        .bind(compute_ms)
-        .bind(seq)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
+    let updated = statement(&done).execute(&mut *tx).await?.rows_affected();
     if updated == 0 {
         tx.rollback().await?;
         return Ok(false);
@@ -217,24 +306,36 @@ pub async fn finish_done(
     Ok(true)
 }
 
+/// `, leased_until = NULL` where runs have leases (PostgreSQL).
+fn leased_column(pool: &Pool) -> &'static str {
+    match Store::of_pool(pool) {
+        Store::Sqlite => "",
+        Store::Postgres => ", leased_until = NULL",
+    }
+}
+
 pub async fn finish_failed(
     pool: &Pool,
     seq: i64,
+    lease: Lease<'_>,
     error: &str,
     compute_ms: f64,
 ) -> sqlx::Result<bool> {
-    let updated = sqlx::query(
-        "UPDATE runs SET status = 'failed', finished_at = $1, error = $2, compute_ms = $3 \
-         WHERE seq = $4 AND status = 'running'",
-    )
-    .bind(now())
-    .bind(error)
-    .bind(compute_ms)
-    .bind(seq)
-    .execute(pool)
-    .await?
-    .rows_affected();
-    Ok(updated == 1)
+    let sql = format!(
+        "UPDATE runs SET status = 'failed', finished_at = $1, error = $2, compute_ms = $3{} \
+         WHERE seq = $4 AND status = 'running'{}",
+        leased_column(pool),
+        held_by(pool, 5)
+    );
+    let mut q = sqlx::query(sqlx::AssertSqlSafe(sql))
+        .bind(now())
+        .bind(error)
+        .bind(compute_ms)
+        .bind(seq);
+    if Store::of_pool(pool) == Store::Postgres {
+        q = q.bind(lease.holder);
+    }
+    Ok(q.execute(pool).await?.rows_affected() == 1)
 }
 
 pub async fn set_progress(pool: &Pool, seq: i64, progress: f64) -> sqlx::Result<()> {
@@ -326,7 +427,9 @@ pub async fn delete(pool: &Pool, id: &str) -> sqlx::Result<Delete> {
     Ok(outcome)
 }
 
-/// Puts runs a dead process left `running` back in the queue; returns how many.
+/// Puts runs a dead process left `running` back in the queue; returns how many. SQLite
+/// only (one process owns the store): on PostgreSQL other instances' runs are running,
+/// and a dead instance's come back when their lease runs out.
 pub async fn requeue_running(pool: &Pool) -> sqlx::Result<u64> {
     Ok(
         sqlx::query("UPDATE runs SET status = 'queued', progress = 0, started_at = NULL WHERE status = 'running'")
@@ -336,15 +439,20 @@ pub async fn requeue_running(pool: &Pool) -> sqlx::Result<u64> {
     )
 }
 
-pub async fn requeue(pool: &Pool, seq: i64) -> sqlx::Result<bool> {
+/// Puts this instance's running runs back in the queue (shutting down): on SQLite every
+/// running run, on PostgreSQL those it holds the lease of.
+pub async fn requeue_held(pool: &Pool, holder: &str) -> sqlx::Result<u64> {
+    if Store::of_pool(pool) == Store::Sqlite {
+        return requeue_running(pool).await;
+    }
     Ok(sqlx::query(
-        "UPDATE runs SET status = 'queued', progress = 0, started_at = NULL WHERE seq = $1 AND status = 'running'",
+        "UPDATE runs SET status = 'queued', progress = 0, started_at = NULL, \
+         leased_until = NULL, leased_by = NULL WHERE status = 'running' AND leased_by = $1",
     )
-    .bind(seq)
+    .bind(holder)
     .execute(pool)
     .await?
-    .rows_affected()
-        == 1)
+    .rows_affected())
 }
 
 pub async fn count_status(pool: &Pool, status: &str) -> sqlx::Result<i64> {

@@ -5,6 +5,7 @@
 pub mod calibrations;
 pub mod intake;
 pub mod pool;
+pub mod shared;
 pub mod worker;
 
 use std::collections::HashMap;
@@ -59,6 +60,12 @@ pub struct Queue {
     pub heavy: pool::SimPool,
     /// The progress and stop switch of each run a worker of this process is executing.
     watches: Mutex<HashMap<String, Arc<Watch>>>,
+    /// This instance's id: the holder of the leases it takes on a shared queue.
+    pub instance: String,
+    /// How long a claim on a shared (PostgreSQL) queue lasts without a renewal.
+    pub lease: std::time::Duration,
+    /// Claims a run may have whose lease ran out before it fails.
+    pub max_attempts: i64,
 }
 
 impl Queue {
@@ -76,7 +83,32 @@ impl Queue {
             sims: pool::SimPool::new(workers),
             heavy: pool::SimPool::with_nice("heavy", 1, pool::HEAVY_NICE),
             watches: Mutex::new(HashMap::new()),
+            instance: uuid::Uuid::now_v7().to_string(),
+            lease: std::time::Duration::from_secs(30),
+            max_attempts: 3,
         }
+    }
+
+    /// Sets the lease of claims on a shared queue and the attempts before a run fails.
+    pub fn with_lease(mut self, lease_s: f64, max_attempts: i64) -> Queue {
+        self.lease = std::time::Duration::from_secs_f64(lease_s.clamp(0.1, 86_400.0));
+        self.max_attempts = max_attempts.max(1);
+        self
+    }
+
+    /// The lease this instance takes on the runs it claims.
+    pub fn lease(&self) -> crate::db::runs::Lease<'_> {
+        crate::db::runs::Lease {
+            holder: &self.instance,
+            seconds: self.lease.as_secs_f64(),
+        }
+    }
+
+    /// Sets the queued counts to the store's (a shared queue: other instances claim and
+    /// queue runs too, so this process's own bookkeeping drifts).
+    pub fn resync(&self, queued: usize, sweep_queued: usize) {
+        self.queued.store(queued, Ordering::SeqCst);
+        self.sweep_queued.store(sweep_queued, Ordering::SeqCst);
     }
 
     fn watches(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<Watch>>> {

@@ -69,7 +69,7 @@ async fn worker_loop(state: AppState, mut shutdown: watch::Receiver<bool>) {
 
 /// Runs the oldest queued run, if any.
 pub async fn try_execute_next(state: &AppState) -> anyhow::Result<Outcome> {
-    let Some(claimed) = runs::claim_next(&state.db.writer)
+    let Some(claimed) = runs::claim_next(&state.db.writer, state.queue.lease())
         .await
         .context("claiming a run")?
     else {
@@ -128,6 +128,9 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
     // The dynamic model reports its own progress: an estimate would run ahead of its
     // first report on a loaded machine, reach 0.95 and stay there.
     let estimate = prepared.model != simulation::ModelKind::Dynamic;
+    // A shared queue's lease, renewed while the run computes; lost (another instance took
+    // the run over), the computation stops.
+    let lease = tokio::spawn(renew_lease(state.clone(), claimed.seq, watch.clone()));
     let progress = tokio::spawn(report_progress(
         state.clone(),
         claimed.seq,
@@ -183,6 +186,7 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
         })
         .await;
     progress.abort();
+    lease.abort();
     match computed {
         Ok(Ok(None)) => {
             tracing::info!("run cancelled while running: stopped, nothing stored");
@@ -196,6 +200,7 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
             let stored = runs::finish_done(
                 &state.db.writer,
                 claimed.seq,
+                state.queue.lease(),
                 &c.summary,
                 &c.meta,
                 c.compute_s * 1e3,
@@ -243,11 +248,42 @@ async fn fail(
 ) -> anyhow::Result<Outcome> {
     let body = serde_json::to_string(&e.to_object()).context("error object")?;
     let ms = started.elapsed().as_secs_f64() * 1e3;
-    if runs::finish_failed(&state.db.writer, claimed.seq, &body, ms).await? {
+    if runs::finish_failed(
+        &state.db.writer,
+        claimed.seq,
+        state.queue.lease(),
+        &body,
+        ms,
+    )
+    .await?
+    {
         state.queue.publish(&claimed.id, EventKind::Failed);
         Ok(Outcome::Failed)
     } else {
         Ok(Outcome::Discarded)
+    }
+}
+
+/// Renews the lease of a claimed run every third of its length (PostgreSQL; on SQLite the
+/// renewal is a no-op and this returns). A run whose lease is lost (it was cancelled,
+/// deleted, or taken over after this instance stalled) is stopped.
+async fn renew_lease(state: AppState, seq: i64, watch: Arc<Watch>) {
+    if state.db.store == crate::db::Store::Sqlite {
+        return;
+    }
+    let every = state.queue.lease / 3;
+    loop {
+        tokio::time::sleep(every).await;
+        match runs::renew_lease(&state.db.writer, seq, state.queue.lease()).await {
+            Ok(true) => {}
+            Ok(false) => {
+                tracing::info!(seq, "the run is no longer this instance's: stopped");
+                watch.cancel();
+                return;
+            }
+            // The store does not answer: keep computing, the next renewal may get through.
+            Err(e) => tracing::warn!(error = %e, seq, "renewing a run's lease failed"),
+        }
     }
 }
 

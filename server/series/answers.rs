@@ -134,6 +134,15 @@ impl SeriesCache {
             inner.answers.remove_where(|key| key.0 == seq);
         }
     }
+
+    /// Forgets every run remembered as done (their answers, keyed by a seq never reused,
+    /// are only served again once a lookup finds the run done): for an instance sharing
+    /// its store that may have missed another's deletions.
+    pub fn forget_all(&self) {
+        let mut inner = self.lock();
+        inner.deletions += 1;
+        inner.done.clear();
+    }
 }
 
 #[cfg(test)]

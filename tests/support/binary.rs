@@ -14,9 +14,20 @@ pub struct ServerProcess {
 impl ServerProcess {
     /// `omnisim serve --addr 127.0.0.1:0 --db DB --workers N`, logging warnings to `stderr`.
     pub fn start(db_url: &str, workers: usize, stderr: Stdio) -> ServerProcess {
+        ServerProcess::start_with(db_url, workers, stderr, &[])
+    }
+
+    /// [`ServerProcess::start`] with more flags (e.g. `--lease-s 1`).
+    pub fn start_with(
+        db_url: &str,
+        workers: usize,
+        stderr: Stdio,
+        flags: &[&str],
+    ) -> ServerProcess {
         let mut child = Command::new(env!("CARGO_BIN_EXE_omnisim"))
             .args(["serve", "--addr", "127.0.0.1:0", "--db", db_url])
             .args(["--workers", &workers.to_string()])
+            .args(flags)
             .env("RUST_LOG", "warn")
             .stdout(Stdio::piped())
             .stderr(stderr)
