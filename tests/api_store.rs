@@ -252,3 +252,43 @@ fn spawn_on(db_url: &str) -> TestApp {
     let url = db_url.to_string();
     spawn_app_with(move |c| c.db = url)
 }
+
+/// `GET /api/health` names the store the harness runs on (issue 18).
+#[tokio::test]
+async fn health_names_the_store() {
+    let app = spawn_app();
+    let health = app.get("/api/health").await.json();
+    let want = if on_postgres() { "postgres" } else { "sqlite" };
+    assert_eq!(health["store"], want, "{health}");
+    assert_eq!(health["queue"]["queued"], 0);
+}
+
+/// `omnisim migrate` creates the schema of a new store and exits; a second time it has
+/// nothing to do (issue 18 item 4).
+#[tokio::test]
+async fn migrate_creates_the_schema_and_exits() {
+    let dir = tempfile::tempdir().unwrap();
+    let pg_db = on_postgres()
+        .then(|| common::pg::TempDatabase::create(&common::pg::cluster_url().unwrap()));
+    let url = match &pg_db {
+        Some(db) => db.url.clone(),
+        None => format!("sqlite://{}", dir.path().join("m.db").display()),
+    };
+    for _ in 0..2 {
+        let out = omnisim().args(["migrate", "--db", &url]).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(String::from_utf8_lossy(&out.stdout).contains("migrated the"));
+    }
+    sqlx::any::install_default_drivers();
+    let pool = sqlx::AnyPool::connect(&url).await.unwrap();
+    let runs: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM runs")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    assert_eq!(runs, 0);
+    pool.close().await;
+}

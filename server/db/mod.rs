@@ -618,3 +618,35 @@ async fn checkpoint_loop(reader: Pool) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn placeholders_number_on_across_rows() {
+        let mut p = Placeholders::default();
+        assert_eq!(p.take(), "$1");
+        assert_eq!(p.rows(2, 3), "($2, $3, $4), ($5, $6, $7)");
+        assert_eq!(p.take(), "$8");
+    }
+
+    #[test]
+    fn the_store_is_named_by_the_url_scheme() {
+        assert_eq!(Store::of_url("postgres://u@h/db"), Store::Postgres);
+        assert_eq!(Store::of_url("postgresql://h/db"), Store::Postgres);
+        assert_eq!(Store::of_url("sqlite://omnisim.db"), Store::Sqlite);
+        assert_eq!(Store::of_url("omnisim.db"), Store::Sqlite);
+        assert_eq!(Store::of_url("sqlite::memory:"), Store::Sqlite);
+    }
+
+    #[test]
+    fn a_password_is_not_shown() {
+        assert_eq!(
+            redact("postgres://omnisim:secret@db:5432/omnisim"),
+            "postgres://omnisim:***@db:5432/omnisim"
+        );
+        assert_eq!(redact("postgres://omnisim@db/x"), "postgres://omnisim@db/x");
+        assert_eq!(redact("sqlite://a.db"), "sqlite://a.db");
+    }
+}
