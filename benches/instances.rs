@@ -7,11 +7,13 @@
 //!
 //! `cargo bench --bench instances`. PostgreSQL: the cluster of `OMNISIM_TEST_PG`, else a
 //! throwaway one started with scripts/pg-test-cluster.sh (installed from Debian's
-//! packages when missing). `OMNISIM_BENCH_RUNS` sets the runs per configuration (400).
+//! packages when missing). `OMNISIM_BENCH_RUNS` sets the runs per configuration (400;
+//! a quarter of them, at most 100, measure the claim latency). Without `--bench`
+//! (nextest, `cargo test --benches`) a 20-run smoke test on `OMNISIM_TEST_PG`.
 
 use std::time::{Duration, Instant};
 
-use serde_json::json;
+use serde_json::{Value, json};
 
 #[path = "support/server.rs"]
 mod server;
@@ -71,9 +73,8 @@ async fn count_done(store: &sqlx::AnyPool) -> i64 {
 
 /// Submits `n` runs from 8 clients, round-robin over `bases`, and waits until all are
 /// done: runs per second from the first submission to the last run stored.
-async fn throughput(bases: &[String], store: &sqlx::AnyPool, n: usize) -> f64 {
+async fn throughput(bases: &[String], store: &sqlx::AnyPool, n: usize, body: &Value) -> f64 {
     let client = reqwest::Client::new();
-    let body = json!({"scenario": "paperC-omni-square"});
     let before = count_done(store).await;
     let start = Instant::now();
     let mut clients = Vec::new();
@@ -153,10 +154,16 @@ struct Figures {
 async fn measure(name: &'static str, bases: Vec<String>, url: &str, n: usize) -> Figures {
     sqlx::any::install_default_drivers();
     let store = sqlx::AnyPool::connect(url).await.unwrap();
+    // The paper C square run at its own rate (10 001 samples); coarse for a smoke test.
+    let body = if n < 100 {
+        json!({"scenario": "paperC-omni-square", "sample_hz": 20.0})
+    } else {
+        json!({"scenario": "paperC-omni-square"})
+    };
     // Warm up: connections, page cache, the allocator.
-    throughput(&bases, &store, 20).await;
-    let runs_per_s = throughput(&bases, &store, n).await;
-    let claim_ms = claim_latency(&bases, &store, 60).await;
+    throughput(&bases, &store, 20.min(n), &body).await;
+    let runs_per_s = throughput(&bases, &store, n, &body).await;
+    let claim_ms = claim_latency(&bases, &store, (n / 4).clamp(10, 100)).await;
     store.close().await;
     Figures {
         name,
@@ -175,10 +182,21 @@ fn one_worker(db: &str) -> impl FnOnce(&mut omnisim::config::ServeConfig) + use<
 }
 
 fn main() {
+    // Test runners list tests first (nextest: `--list --format terse`): there are none.
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    // Without `--bench` (`cargo test --benches`): a smoke test of 20 runs, and only on
+    // the test cluster when there is one (no cluster of its own).
+    let quick = !std::env::args().any(|a| a == "--bench");
+    if quick && pg::cluster_url().is_none() {
+        eprintln!("skipped: no OMNISIM_TEST_PG for the smoke test of the instances bench");
+        return;
+    }
     let n: usize = std::env::var("OMNISIM_BENCH_RUNS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(400);
+        .unwrap_or(if quick { 20 } else { 400 });
     let own_cluster = pg::cluster_url().is_none().then(Cluster::start);
     let cluster = pg::cluster_url()
         .or_else(|| own_cluster.as_ref().map(|c| c.url.clone()))
@@ -220,7 +238,10 @@ fn main() {
             n,
         )));
     }
-    println!("paper C square runs ({n} per configuration), one simulation worker per instance");
+    println!(
+        "paper C square runs ({n} per configuration{}), one simulation worker per instance",
+        if n < 100 { ", at 20 Hz" } else { "" }
+    );
     println!(
         "{:30} {:>10} {:>16} {:>16}",
         "configuration", "runs/s", "claim p50 (ms)", "claim p99 (ms)"
