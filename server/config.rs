@@ -10,7 +10,9 @@ pub struct ServeConfig {
     /// Address to listen on; port 0 picks a free port (printed on the first stdout line).
     #[arg(long, env = "OMNISIM_ADDR", default_value = "127.0.0.1:8080")]
     pub addr: SocketAddr,
-    /// sqlx SQLite URL, e.g. `sqlite://omnisim.db` (created if missing) or `sqlite::memory:`.
+    /// The store: a sqlx SQLite URL, e.g. `sqlite://omnisim.db` (created if missing) or
+    /// `sqlite::memory:`, or a PostgreSQL one, `postgres://USER:PASSWORD@HOST/DB`, which
+    /// several instances may share (issue 18).
     #[arg(long, env = "OMNISIM_DB", default_value = "sqlite://omnisim.db")]
     pub db: String,
     /// Simulation workers (threads running runs at once); default: the machine's cores.
@@ -40,6 +42,15 @@ pub struct ServeConfig {
     /// comparison and sweep runs, and each motion of a voltage sweep.
     #[arg(long, env = "OMNISIM_JOB_MEMORY_LIMIT_MB", default_value_t = 2048.0)]
     pub job_memory_limit_mb: f64,
+    /// PostgreSQL store: how long a claimed run stays this instance's without a renewal,
+    /// seconds (renewed every third of it while the run computes). A run whose instance
+    /// died is taken over by another once its lease has run out.
+    #[arg(long, env = "OMNISIM_LEASE_S", default_value_t = 30.0)]
+    pub lease_s: f64,
+    /// PostgreSQL store: claims a run may have whose lease ran out before it fails (its
+    /// instance died each time it computed it).
+    #[arg(long, env = "OMNISIM_MAX_ATTEMPTS", default_value_t = 3)]
+    pub max_attempts: i64,
     /// Access control, connection timeouts, fair use.
     #[command(flatten)]
     pub security: SecurityConfig,
@@ -58,6 +69,8 @@ impl ServeConfig {
             shutdown_grace_s: 10.0,
             job_time_limit_s: 600.0,
             job_memory_limit_mb: 2048.0,
+            lease_s: 30.0,
+            max_attempts: 3,
             security: SecurityConfig::default(),
         }
     }

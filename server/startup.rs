@@ -39,14 +39,27 @@ impl Application {
         // Before anything reads or re-queues: a second server must not touch the store.
         let lock = StoreLock::acquire(&config.db, &format!("serving {}", config.addr))?;
         let db = Db::connect(&config.db).await?;
-        let requeued = runs::requeue_running(&db.writer).await?;
+        // SQLite: this process owns the store, so a `running` run is one a dead process
+        // left. PostgreSQL: other instances' runs are running; a dead one's come back
+        // when their lease runs out (jobs/shared.rs).
+        let requeued = if db.store == crate::db::Store::Sqlite {
+            runs::requeue_running(&db.writer).await?
+        } else {
+            0
+        };
         if requeued > 0 {
             tracing::warn!(
                 requeued,
                 "runs left running by an earlier process are queued again"
             );
         }
-        let requeued_jobs = crate::db::long_jobs::requeue_running(&db.writer).await?;
+        // The same for long jobs; on PostgreSQL they are not leased (yet): a job whose
+        // instance died stays `running` there and can be cancelled.
+        let requeued_jobs = if db.store == crate::db::Store::Sqlite {
+            crate::db::long_jobs::requeue_running(&db.writer).await?
+        } else {
+            0
+        };
         if requeued_jobs > 0 {
             tracing::warn!(
                 requeued_jobs,
@@ -70,10 +83,12 @@ impl Application {
             figures: Arc::default(),
             db,
             queue: Arc::new(
-                Queue::new(config.queue_limit, workers, queued as usize).with_sweeps(
-                    crate::jobs::DEFAULT_SWEEP_QUEUE_LIMIT,
-                    sweep_queued as usize,
-                ),
+                Queue::new(config.queue_limit, workers, queued as usize)
+                    .with_sweeps(
+                        crate::jobs::DEFAULT_SWEEP_QUEUE_LIMIT,
+                        sweep_queued as usize,
+                    )
+                    .with_lease(config.lease_s, config.max_attempts),
             ),
             config: Arc::new(config),
             guard,
@@ -116,13 +131,22 @@ impl Application {
         } = self;
         let worker_handles = worker::spawn(&state, workers, state.shutdown.clone());
         let _long_jobs = crate::jobs::long::spawn(&state, state.shutdown.clone());
-        let resumed = routes::calibrations::resume_unfinished(&state).await?;
-        if resumed > 0 {
-            tracing::warn!(
-                resumed,
-                "calibrations left unfinished by an earlier process are fitted again"
-            );
+        // On PostgreSQL an unfinished calibration may be another instance's: only a
+        // SQLite store (one server per file) fits them again at start.
+        if state.db.store == crate::db::Store::Sqlite {
+            let resumed = routes::calibrations::resume_unfinished(&state).await?;
+            if resumed > 0 {
+                tracing::warn!(
+                    resumed,
+                    "calibrations left unfinished by an earlier process are fitted again"
+                );
+            }
         }
+        let shared_handles = if state.db.store == crate::db::Store::Postgres {
+            crate::jobs::shared::spawn(&state, state.shutdown.clone())
+        } else {
+            Vec::new()
+        };
         let app = routes::router(state.clone());
         let mut stopping = state.shutdown.clone();
         let shutdown_tx = Arc::new(shutdown_tx);
@@ -139,11 +163,14 @@ impl Application {
         .await;
         let all_workers = futures_util::future::join_all(worker_handles);
         if tokio::time::timeout(grace, all_workers).await.is_err() {
-            let requeued = runs::requeue_running(&state.db.writer).await?;
+            let requeued = runs::requeue_held(&state.db.writer, &state.queue.instance).await?;
             tracing::warn!(
                 requeued,
                 "jobs still running at the end of the grace period are queued again"
             );
+        }
+        for handle in shared_handles {
+            handle.abort();
         }
         state.db.close().await;
         drop(lock);

@@ -2,9 +2,9 @@
 //! status and progress. A done job's answer goes into `mode_plans` or `voltage_sweeps`
 //! in the same transaction that marks it done.
 
-use sqlx::{FromRow, SqlitePool};
+use sqlx::FromRow;
 
-use super::now;
+use super::{Pool, Store, now};
 
 pub const MODE_PLAN: &str = "mode_plan";
 pub const VOLTAGE_SWEEP: &str = "voltage_sweep";
@@ -23,10 +23,10 @@ pub struct LongJobRow {
     pub error: Option<String>,
 }
 
-pub async fn insert(pool: &SqlitePool, id: &str, kind: &str, request: &str) -> sqlx::Result<()> {
+pub async fn insert(pool: &Pool, id: &str, kind: &str, request: &str) -> sqlx::Result<()> {
     sqlx::query(
         "INSERT INTO long_jobs (id, kind, status, created_at, request) \
-         VALUES (?, ?, 'queued', ?, ?)",
+         VALUES ($1, $2, 'queued', $3, $4)",
     )
     .bind(id)
     .bind(kind)
@@ -37,10 +37,10 @@ pub async fn insert(pool: &SqlitePool, id: &str, kind: &str, request: &str) -> s
     Ok(())
 }
 
-pub async fn get(pool: &SqlitePool, id: &str, kind: &str) -> sqlx::Result<Option<LongJobRow>> {
+pub async fn get(pool: &Pool, id: &str, kind: &str) -> sqlx::Result<Option<LongJobRow>> {
     sqlx::query_as(
         "SELECT id, kind, status, progress, attempts, created_at, started_at, finished_at, \
-         request, error FROM long_jobs WHERE id = ? AND kind = ?",
+         request, error FROM long_jobs WHERE id = $1 AND kind = $2",
     )
     .bind(id)
     .bind(kind)
@@ -49,20 +49,25 @@ pub async fn get(pool: &SqlitePool, id: &str, kind: &str) -> sqlx::Result<Option
 }
 
 /// The oldest queued job, marked running (one statement: no other claimer can take it).
-pub async fn claim_next(pool: &SqlitePool) -> sqlx::Result<Option<LongJobRow>> {
-    sqlx::query_as(
-        "UPDATE long_jobs SET status = 'running', started_at = ?, attempts = attempts + 1 \
+pub async fn claim_next(pool: &Pool) -> sqlx::Result<Option<LongJobRow>> {
+    // Instances share the table on PostgreSQL: `SKIP LOCKED` lets each take another row.
+    let query = if Store::of_pool(pool) == Store::Postgres {
+        "UPDATE long_jobs SET status = 'running', started_at = $1, attempts = attempts + 1 \
+         WHERE seq = (SELECT seq FROM long_jobs WHERE status = 'queued' ORDER BY seq LIMIT 1 \
+         FOR UPDATE SKIP LOCKED) \
+         RETURNING id, kind, status, progress, attempts, created_at, started_at, finished_at, \
+         request, error"
+    } else {
+        "UPDATE long_jobs SET status = 'running', started_at = $1, attempts = attempts + 1 \
          WHERE seq = (SELECT seq FROM long_jobs WHERE status = 'queued' ORDER BY seq LIMIT 1) \
          RETURNING id, kind, status, progress, attempts, created_at, started_at, finished_at, \
-         request, error",
-    )
-    .bind(now())
-    .fetch_optional(pool)
-    .await
+         request, error"
+    };
+    sqlx::query_as(query).bind(now()).fetch_optional(pool).await
 }
 
-pub async fn set_progress(pool: &SqlitePool, id: &str, progress: f64) -> sqlx::Result<()> {
-    sqlx::query("UPDATE long_jobs SET progress = ? WHERE id = ? AND status = 'running'")
+pub async fn set_progress(pool: &Pool, id: &str, progress: f64) -> sqlx::Result<()> {
+    sqlx::query("UPDATE long_jobs SET progress = $1 WHERE id = $2 AND status = 'running'")
         .bind(progress)
         .bind(id)
         .execute(pool)
@@ -72,13 +77,13 @@ pub async fn set_progress(pool: &SqlitePool, id: &str, progress: f64) -> sqlx::R
 
 /// running → done, with the answer stored in the kind's own table (`mode_plans.plan` or
 /// `voltage_sweeps.result`), in one transaction.
-pub async fn finish_done(pool: &SqlitePool, row: &LongJobRow, answer: &str) -> sqlx::Result<()> {
+pub async fn finish_done(pool: &Pool, row: &LongJobRow, answer: &str) -> sqlx::Result<()> {
     let finished = now();
     let mut tx = pool.begin().await?;
     let insert = if row.kind == MODE_PLAN {
-        "INSERT INTO mode_plans (id, created_at, request, plan) VALUES (?, ?, ?, ?)"
+        "INSERT INTO mode_plans (id, created_at, request, plan) VALUES ($1, $2, $3, $4)"
     } else {
-        "INSERT INTO voltage_sweeps (id, created_at, request, result) VALUES (?, ?, ?, ?)"
+        "INSERT INTO voltage_sweeps (id, created_at, request, result) VALUES ($1, $2, $3, $4)"
     };
     sqlx::query(insert)
         .bind(&row.id)
@@ -87,25 +92,27 @@ pub async fn finish_done(pool: &SqlitePool, row: &LongJobRow, answer: &str) -> s
         .bind(answer)
         .execute(&mut *tx)
         .await?;
-    sqlx::query("UPDATE long_jobs SET status = 'done', progress = 1, finished_at = ? WHERE id = ?")
-        .bind(&finished)
-        .bind(&row.id)
-        .execute(&mut *tx)
-        .await?;
+    sqlx::query(
+        "UPDATE long_jobs SET status = 'done', progress = 1, finished_at = $1 WHERE id = $2",
+    )
+    .bind(&finished)
+    .bind(&row.id)
+    .execute(&mut *tx)
+    .await?;
     tx.commit().await
 }
 
 /// queued or running → `failed` (with its error) or `cancelled`; false when it had
 /// already ended.
 pub async fn finish(
-    pool: &SqlitePool,
+    pool: &Pool,
     id: &str,
     status: &str,
     error: Option<&str>,
 ) -> sqlx::Result<bool> {
     let done = sqlx::query(
-        "UPDATE long_jobs SET status = ?, finished_at = ?, error = ? \
-         WHERE id = ? AND status IN ('queued', 'running')",
+        "UPDATE long_jobs SET status = $1, finished_at = $2, error = $3 \
+         WHERE id = $4 AND status IN ('queued', 'running')",
     )
     .bind(status)
     .bind(now())
@@ -118,7 +125,7 @@ pub async fn finish(
 
 /// Jobs a stopped process left running are queued again (at start; they are re-run
 /// from their stored request, which always gives the same answer).
-pub async fn requeue_running(pool: &SqlitePool) -> sqlx::Result<u64> {
+pub async fn requeue_running(pool: &Pool) -> sqlx::Result<u64> {
     let done = sqlx::query(
         "UPDATE long_jobs SET status = 'queued', started_at = NULL, progress = 0 \
          WHERE status = 'running'",
@@ -129,9 +136,10 @@ pub async fn requeue_running(pool: &SqlitePool) -> sqlx::Result<u64> {
 }
 
 /// Queued and running jobs (for `GET /api/health`).
-pub async fn pending(pool: &SqlitePool) -> sqlx::Result<(i64, i64)> {
+pub async fn pending(pool: &Pool) -> sqlx::Result<(i64, i64)> {
     sqlx::query_as(
-        "SELECT COALESCE(SUM(status = 'queued'), 0), COALESCE(SUM(status = 'running'), 0) \
+        "SELECT CAST(COUNT(CASE WHEN status = 'queued' THEN 1 END) AS BIGINT), \
+         CAST(COUNT(CASE WHEN status = 'running' THEN 1 END) AS BIGINT) \
          FROM long_jobs WHERE status IN ('queued', 'running')",
     )
     .fetch_one(pool)

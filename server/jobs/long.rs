@@ -204,9 +204,9 @@ pub async fn stored_answer(
     kind: &str,
 ) -> Result<Option<Value>, ApiError> {
     let query = if kind == MODE_PLAN {
-        "SELECT plan FROM mode_plans WHERE id = ?"
+        "SELECT plan FROM mode_plans WHERE id = $1"
     } else {
-        "SELECT result FROM voltage_sweeps WHERE id = ?"
+        "SELECT result FROM voltage_sweeps WHERE id = $1"
     };
     let row: Option<(String,)> = sqlx::query_as(query)
         .bind(id)
