@@ -163,7 +163,7 @@ async fn a_client_that_goes_away_cancels_its_job() {
     let start = Instant::now();
     loop {
         let statuses: Vec<(String,)> = {
-            let pool = sqlx::SqlitePool::connect(&app.db_url).await.unwrap();
+            let pool = app.pool().await;
             let rows = sqlx::query_as("SELECT status FROM long_jobs")
                 .fetch_all(&pool)
                 .await
