@@ -102,6 +102,18 @@ pub async fn finish_done(pool: &Pool, row: &LongJobRow, answer: &str) -> sqlx::R
     tx.commit().await
 }
 
+/// A done job's stored answer (`mode_plans.plan` or `voltage_sweeps.result`) as JSON
+/// text; plans and sweeps stored before long jobs existed have no `long_jobs` row.
+pub async fn answer(pool: &Pool, id: &str, kind: &str) -> sqlx::Result<Option<String>> {
+    let query = if kind == MODE_PLAN {
+        "SELECT plan FROM mode_plans WHERE id = $1"
+    } else {
+        "SELECT result FROM voltage_sweeps WHERE id = $1"
+    };
+    let row: Option<(String,)> = sqlx::query_as(query).bind(id).fetch_optional(pool).await?;
+    Ok(row.map(|(text,)| text))
+}
+
 /// queued or running → `failed` (with its error) or `cancelled`; false when it had
 /// already ended.
 pub async fn finish(

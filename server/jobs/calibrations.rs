@@ -16,6 +16,26 @@ pub struct Job {
     pub progress: watch::Sender<Snapshot>,
 }
 
+impl Job {
+    /// A fit not started yet: no progress, not cancelled.
+    pub fn new() -> Job {
+        Job {
+            cancel: AtomicBool::new(false),
+            progress: watch::channel(Snapshot {
+                progress: None,
+                finished: false,
+            })
+            .0,
+        }
+    }
+}
+
+impl Default for Job {
+    fn default() -> Job {
+        Job::new()
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Snapshot {
     pub progress: Option<Progress>,

@@ -203,16 +203,9 @@ pub async fn stored_answer(
     id: &str,
     kind: &str,
 ) -> Result<Option<Value>, ApiError> {
-    let query = if kind == MODE_PLAN {
-        "SELECT plan FROM mode_plans WHERE id = $1"
-    } else {
-        "SELECT result FROM voltage_sweeps WHERE id = $1"
-    };
-    let row: Option<(String,)> = sqlx::query_as(query)
-        .bind(id)
-        .fetch_optional(&state.db.reader)
-        .await?;
-    row.map(|(text,)| serde_json::from_str(&text).map_err(|e| ApiError::Internal(e.into())))
+    long_jobs::answer(&state.db.reader, id, kind)
+        .await?
+        .map(|text| serde_json::from_str(&text).map_err(|e| ApiError::Internal(e.into())))
         .transpose()
 }
 

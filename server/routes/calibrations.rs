@@ -10,7 +10,6 @@
 use std::collections::HashMap;
 use std::convert::Infallible;
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use axum::extract::rejection::QueryRejection;
@@ -20,7 +19,6 @@ use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use serde_json::{Value, json};
-use tokio::sync::watch;
 use tokio_stream::wrappers::ReceiverStream;
 use utoipa::ToSchema;
 
@@ -31,7 +29,7 @@ use crate::analysis::csvlog::ParsedLog;
 use crate::db::calibrations::{self as store, CalibrationRow};
 use crate::db::{experiments, series};
 use crate::error::{ApiError, ErrorBody, Result};
-use crate::jobs::calibrations::{Job, Snapshot};
+use crate::jobs::calibrations::Job;
 use crate::model::error::ModelError;
 use crate::series::logs::trajectory_from_experiment;
 use crate::series::stored::log_from_series;
@@ -94,14 +92,7 @@ pub async fn create_calibration(
                 retry_after_s: 5,
             });
         }
-        let job = Arc::new(Job {
-            cancel: AtomicBool::new(false),
-            progress: watch::channel(Snapshot {
-                progress: None,
-                finished: false,
-            })
-            .0,
-        });
+        let job = Arc::new(Job::new());
         all.insert(id.clone(), job.clone());
         job
     };
@@ -168,14 +159,7 @@ pub async fn resume_unfinished(state: &AppState) -> anyhow::Result<usize> {
         .await;
         match outcome {
             Ok(problem) => {
-                let job = Arc::new(Job {
-                    cancel: AtomicBool::new(false),
-                    progress: watch::channel(Snapshot {
-                        progress: None,
-                        finished: false,
-                    })
-                    .0,
-                });
+                let job = Arc::new(Job::new());
                 state.calibrations.lock().insert(id.clone(), job.clone());
                 tokio::spawn(execute(state.clone(), id, job, problem));
             }
