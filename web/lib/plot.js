@@ -9,6 +9,30 @@ import { panWindow, wheelZoom, zoomWindow } from './series.js';
 /** Okabe-Ito: distinguishable with the common colour-vision deficiencies. */
 export const PALETTE = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F00', '#56B4E9', '#000000', '#F0E442'];
 
+/** The uPlot script (web/vendor/uplot, MIT), preloaded by index.html. */
+const UPLOT_SRC = '/vendor/uplot/uPlot.iife.min.js';
+let uPlotLoading = null;
+
+/**
+ * uPlot once its script has run. index.html only preloads it: the first page to plot
+ * adds the script, so that its evaluation (the largest script, ~60 ms on the loaded test
+ * machine) does not hold up the router and the page's first requests (issue 15: the run
+ * page drawn in 0.5 s). The run page starts it once its series requests are sent.
+ */
+export function uPlotReady() {
+  if (window.uPlot) return Promise.resolve(window.uPlot);
+  if (!uPlotLoading) {
+    uPlotLoading = new Promise((resolve, reject) => {
+      const script = document.createElement('script');
+      script.src = UPLOT_SRC;
+      script.addEventListener('load', () => resolve(window.uPlot), { once: true });
+      script.addEventListener('error', () => { uPlotLoading = null; reject(new Error('the uPlot script did not load')); }, { once: true });
+      document.head.append(script);
+    });
+  }
+  return uPlotLoading;
+}
+
 /** Redraw timings the browser tests read (`window.omnisimPerf`). */
 function record(entry) {
   (window.omnisimPerf ||= []).push(entry);
@@ -62,7 +86,7 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   // after each append forced a layout per plot (~70 ms on the run page).
   await Promise.resolve();
   const width0 = widthOf(area);
-  const first = await fetchData({ widthPx: width0, signal: controller.signal });
+  const [first] = await Promise.all([fetchData({ widthPx: width0, signal: controller.signal }), uPlotReady()]);
   if (!first.x.length) {
     area.append(h('p', { class: 'empty-state', text: 'No samples to plot.' }));
     return { element, plot: null, zoomTo() {}, reset() {}, destroy() {} };

@@ -8,7 +8,7 @@
 import { ApiError, del, get, pollUntil, post } from '../lib/api.js';
 import { clearFieldErrors, docLink, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
 import { formatNumber, formatTimestamp, shortId } from '../lib/format.js';
-import { PALETTE, timePlot } from '../lib/plot.js';
+import { PALETTE, timePlot, uPlotReady } from '../lib/plot.js';
 import { windowQuery } from '../lib/series.js';
 import { mergeSeries } from '../lib/comparisonplot.js';
 import { overlayColumns, overlayMotors } from '../lib/validation.js';
@@ -405,7 +405,7 @@ function makeCostPlot(box) {
   let plot = null;
   const width = () => Math.max(320, Math.floor(box.getBoundingClientRect().width || 640));
   const draw = () => {
-    if (!window.uPlot) return;
+    if (!window.uPlot) { uPlotReady().then(draw, () => {}); return; }
     if (!plot) {
       plot = new window.uPlot({
         width: width(), height: 220,

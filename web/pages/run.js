@@ -5,7 +5,7 @@
 import { followRun, get, post } from '../lib/api.js';
 import { docLink, emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
 import { formatDuration, formatNumber, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
-import { seriesFetcher, timePlot } from '../lib/plot.js';
+import { seriesFetcher, timePlot, uPlotReady } from '../lib/plot.js';
 import { cumulativeIntegral, pointBudget, windowQuery } from '../lib/series.js';
 import { serverFigure } from '../lib/runfigures.js';
 import { equalAspectBox, motorColumns, motorName, windowOf } from '../lib/runview.js';
@@ -15,6 +15,8 @@ export const name = 'run';
 const FINAL = ['done', 'failed', 'cancelled'];
 /** Above this many samples the energy is integrated on the downsampled window instead. */
 const FULL_RESOLUTION_LIMIT = 200_000;
+/** A plot's border and padding on both sides (style.css `.plot`): its drawing area is this much narrower than the page's content. */
+const PLOT_INSET_PX = 26;
 
 /** The per-motor columns of the summary table: key, header (with unit). */
 export const MOTOR_COLUMNS = [
@@ -45,9 +47,13 @@ export default async function render(main, { params, signal }) {
   const content = h('div', { id: 'run-content' });
   main.append(statusBox, content);
 
+  // A done run's series requests leave before anything else is drawn: the status line's
+  // first time stamp alone costs ~0.1 s on the loaded test machine (the first use of Intl
+  // in a page loads its locale data), the summary and the plots' layout as much again.
+  const requests = hasPlots(run) ? seriesRequests(run) : null;
   drawStatus(run);
   if (FINAL.includes(run.status)) {
-    await drawContent(run);
+    await drawContent(run, requests);
   } else {
     csv.hidden = true;
     content.append(h('p', { class: 'loading' }, 'The summary and the plots appear when the run has finished.'));
@@ -109,59 +115,92 @@ export default async function render(main, { params, signal }) {
     }
   }
 
-  async function drawContent(r) {
+  async function drawContent(r, requests) {
+    if (hasPlots(r)) return drawDone(r, requests || seriesRequests(r));
     content.append(optionsSection(r));
-    if (r.status !== 'done' || !r.summary) {
-      if (r.status === 'done') content.append(emptyState('This run has no summary.'));
-      return;
-    }
+    if (r.status === 'done') content.append(emptyState('This run has no summary.'));
+    return undefined;
+  }
+
+  /**
+   * The series requests of a done run's plots, sent now: one for the four plots of stored
+   * columns, one for the energy curve. uPlot's script runs while they are on their way.
+   */
+  function seriesRequests(r) {
+    const s = r.summary;
+    const series = `${url}/series`;
+    // The point budget of the first draw, from the width the plots will have (the page's
+    // content box less a plot's border and padding): the page is not built yet, and a
+    // few pixels either way change nothing drawn.
+    const widthPx = Math.floor(content.getBoundingClientRect().width) - PLOT_INSET_PX;
+    const shared = sharedSeries(series, widthPx);
+    const energy = energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, r.result?.samples);
+    uPlotReady().catch(() => {});
+    return { shared, energy };
+  }
+
+  /**
+   * A done run: the summary, the options and the plots, built while the series requests
+   * are on their way (issue 15: the page drawn in 0.5 s; they left after this work and its
+   * forced layout before). The path figure is asked for once the plots are drawn, so that
+   * the server renders it after the series answers, not beside them.
+   * `performance.mark('run:drawn')` says when every plot is on screen.
+   */
+  async function drawDone(r, { shared, energy }) {
     const s = r.summary;
     const n = s.motors.length;
-    content.prepend(summarySection(s));
+    content.append(summarySection(s), optionsSection(r));
     const fig = (nm) => `${url}/figures/${nm}`;
 
     // The path, to scale: the server's figure, or drawn here from the series if it fails.
+    let plotsDrawn;
+    const drawn = new Promise((resolve) => { plotsDrawn = resolve; });
     const pathBox = h('section', { id: 'run-path' }, h('h2', {}, 'Path'));
     pathBox.append(serverFigure(`${url}/figures/path`, 'Path (to scale)', {
       className: 'path-figure',
       fallback: () => pathFallback(r),
+      after: drawn,
     }));
     content.append(pathBox);
 
     const plotBox = h('section', { id: 'run-plots' }, h('h2', {}, 'Time series'));
     content.append(plotBox);
-    const series = `${url}/series`;
     // Currents and torques are per motor (named by its group, MODEL.md 1), wheel speeds
     // per wheel: a two-motor skid-steer robot has i1, i2 and w1..w4.
     const wheels = Number.isInteger(r.result?.wheels) ? r.result.wheels : n;
     const labels = (prefix, unit) => Array.from({ length: n }, (_, k) => `${motorName(s.motors[k], k)} ${prefix}[${unit}]`);
     const wheelLabels = Array.from({ length: wheels }, (_, k) => `w${k + 1} ω [rad/s]`);
-    // One request per window for all four plots of stored columns (they ask for the same
-    // window and budget on first draw), drawn in parallel; timePlot appends its element
-    // before fetching, so the order on the page stays the one written here.
-    const shared = sharedSeries(series);
-    plots.push(...await Promise.all([
-      timePlot(plotBox, {
-        title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', group: 'run', labels: labels('', 'A'),
-        fetchData: shared(motorColumns('i', n)), figureUrl: fig('currents'),
-      }),
-      timePlot(plotBox, {
-        title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', group: 'run', labels: ['p [W]'],
-        fetchData: shared(['p_w']), figureUrl: fig('power'),
-      }),
-      timePlot(plotBox, {
-        title: s.supply ? 'Cumulative bus energy ∫p dt (signed)' : 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', group: 'run', labels: ['E [J]'],
-        fetchData: energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, plotBox, r.result?.samples), figureUrl: fig('energy'),
-      }),
-      timePlot(plotBox, {
-        title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', group: 'run', labels: wheelLabels,
-        fetchData: shared(motorColumns('w', wheels)), figureUrl: fig('wheel_speeds'),
-      }),
-      timePlot(plotBox, {
-        title: 'Motor torques', yLabel: 'torque [N·m]', id: 'plot-torques', group: 'run', labels: labels('τ ', 'N·m'),
-        fetchData: shared(motorColumns('tau', n)), figureUrl: fig('torques'),
-      }),
-    ]));
+    // One request for all four plots of stored columns on first draw (and per zoom window
+    // after), drawn in parallel; timePlot appends its element before fetching, so the
+    // order on the page stays the one written here.
+    try {
+      plots.push(...await Promise.all([
+        timePlot(plotBox, {
+          title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', group: 'run', labels: labels('', 'A'),
+          fetchData: shared(motorColumns('i', n)), figureUrl: fig('currents'),
+        }),
+        timePlot(plotBox, {
+          title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', group: 'run', labels: ['p [W]'],
+          fetchData: shared(['p_w']), figureUrl: fig('power'),
+        }),
+        timePlot(plotBox, {
+          title: s.supply ? 'Cumulative bus energy ∫p dt (signed)' : 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', group: 'run', labels: ['E [J]'],
+          fetchData: energy.fetchData, figureUrl: fig('energy'),
+        }),
+        timePlot(plotBox, {
+          title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', group: 'run', labels: wheelLabels,
+          fetchData: shared(motorColumns('w', wheels)), figureUrl: fig('wheel_speeds'),
+        }),
+        timePlot(plotBox, {
+          title: 'Motor torques', yLabel: 'torque [N·m]', id: 'plot-torques', group: 'run', labels: labels('τ ', 'N·m'),
+          fetchData: shared(motorColumns('tau', n)), figureUrl: fig('torques'),
+        }),
+      ]));
+      // uPlot draws in a microtask; the frame after it is the page drawn.
+      requestAnimationFrame(() => setTimeout(() => performance.mark('run:drawn')));
+    } finally {
+      plotsDrawn();
+    }
   }
 
   /**
@@ -172,29 +211,36 @@ export default async function render(main, { params, signal }) {
    * `summary.total.energy_j`), kept in memory, and windows are cut from it. Runs longer
    * than FULL_RESOLUTION_LIMIT samples fall back to the downsampled window, said so.
    */
-  function energyFetcher(series, summaryEnergy, box, knownSamples) {
-    let full = null;
+  function energyFetcher(series, summaryEnergy, knownSamples) {
     const note = h('p', { class: 'hint', id: 'energy-note' });
-    return async ({ fromS, toS, widthPx, signal: s }) => {
-      if (!full) {
-        let total = knownSamples;
-        if (!Number.isFinite(total)) {
-          const probe = await fetch(`${series}?format=json&max_points=2`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
-          total = probe.total_samples ?? probe.samples;
-        }
-        if (total <= FULL_RESOLUTION_LIMIT) {
-          // Only the two columns the curve needs, at full resolution (issue 15: a 10 s run's
-          // full 17-column series was 3.16 MB).
-          const body = await fetch(`${series}?format=json&columns=t_s,p_w`, { signal: s, headers: { Accept: 'application/json' } }).then((res) => res.json());
-          const x = body.data.t_s;
-          full = { x, e: Array.from(cumulativeIntegral(x, body.data.p_w)), total };
-          note.textContent = `Integrated in the browser over all ${total.toLocaleString()} samples: ${formatQuantity(full.e[full.e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;
-        } else {
-          full = { approximate: true, total };
-          note.textContent = `Approximate: integrated over the downsampled window (${total.toLocaleString()} samples are too many to load); the summary's energy is ${formatQuantity(summaryEnergy, 'J')}.`;
-        }
-        queueMicrotask(() => box.querySelector('#plot-energy')?.append(note));
+    const json = (res) => {
+      if (!res.ok) return res.json().catch(() => ({})).then((body) => { throw new Error(body?.error?.message || `HTTP ${res.status}`); });
+      return res.json();
+    };
+    // Asked for at once (with the other series requests, before the page is built).
+    const loading = (async () => {
+      let total = knownSamples;
+      if (!Number.isFinite(total)) {
+        const probe = await fetch(`${series}?format=json&max_points=2`, { headers: { Accept: 'application/json' } }).then(json);
+        total = probe.total_samples ?? probe.samples;
       }
+      if (total > FULL_RESOLUTION_LIMIT) {
+        note.textContent = `Approximate: integrated over the downsampled window (${total.toLocaleString()} samples are too many to load); the summary's energy is ${formatQuantity(summaryEnergy, 'J')}.`;
+        return { approximate: true, total };
+      }
+      // Only the two columns the curve needs, at full resolution (issue 15: a 10 s run's
+      // full 17-column series was 3.16 MB).
+      const body = await fetch(`${series}?format=json&columns=t_s,p_w`, { headers: { Accept: 'application/json' } }).then(json);
+      const x = body.data.t_s;
+      const e = Array.from(cumulativeIntegral(x, body.data.p_w));
+      note.textContent = `Integrated in the browser over all ${total.toLocaleString()} samples: ${formatQuantity(e[e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;
+      return { x, e, total };
+    })();
+    loading.catch(() => {}); // the plot reports the error when it asks
+    const fetchData = async ({ fromS, toS, widthPx, signal: s }) => {
+      const full = await loading;
+      if (s?.aborted) throw new DOMException('aborted', 'AbortError');
+      if (!note.isConnected) document.getElementById('plot-energy')?.append(note);
       if (full.approximate) {
         const power = await seriesFetcher(series, ['p_w'])({ fromS, toS, widthPx, signal: s });
         return { x: power.x, ys: [Array.from(cumulativeIntegral(power.x, power.ys[0]))], totalSamples: full.total };
@@ -203,31 +249,54 @@ export default async function render(main, { params, signal }) {
       // A cumulative energy is monotonic: evenly spaced samples lose no peak, but say so.
       return { x: w.x, ys: w.ys, totalSamples: full.total, reduction: 'evenly thinned' };
     };
+    return { fetchData, note };
   }
+}
+
+/** Whether the run page plots this run: done, with a summary. */
+function hasPlots(r) {
+  return r.status === 'done' && Boolean(r.summary);
 }
 
 /**
  * Like `seriesFetcher`, but plots asking for the same window share one request: the
  * series answer carries every column, so the run page's four plots of stored columns
- * cost one request on first draw instead of four. Only the latest answer is kept.
+ * cost one request per window instead of four. The whole series is asked for at once,
+ * with the budget of `widthPx` (the plots' width, known before they exist), and serves
+ * every plot's first draw; a zoom window is asked for with the plot's own width. Only
+ * the latest answer is kept.
  */
-function sharedSeries(url) {
-  let last = null; // { key, promise }
-  return (columns) => async ({ fromS, toS, widthPx, signal }) => {
-    const key = windowQuery({ fromS, toS, widthPx }).toString();
-    if (!last || last.key !== key) {
-      // Not tied to one plot's abort signal: another plot may be waiting on the same answer.
-      const promise = fetch(`${url}?${key}`, { headers: { Accept: 'application/json' } }).then(async (res) => {
-        if (!res.ok) {
-          const body = await res.json().catch(() => ({}));
-          throw new Error(body?.error?.message || `HTTP ${res.status}`);
-        }
-        return res.json();
-      });
-      last = { key, promise };
-      promise.catch(() => { if (last?.promise === promise) last = null; });
+function sharedSeries(url, widthPx) {
+  let last = null; // the latest zoom window: { key, promise }
+  const ask = (key) => {
+    // Not tied to one plot's abort signal: another plot may be waiting on the same answer.
+    const promise = fetch(`${url}?${key}`, { headers: { Accept: 'application/json' } }).then(async (res) => {
+      if (!res.ok) {
+        const body = await res.json().catch(() => ({}));
+        throw new Error(body?.error?.message || `HTTP ${res.status}`);
+      }
+      return res.json();
+    });
+    const entry = { key, promise };
+    promise.catch(() => { if (last === entry) last = null; });
+    return entry;
+  };
+  const wholeKey = windowQuery({ widthPx }).toString();
+  let whole = ask(wholeKey);
+  return (columns) => async ({ fromS, toS, widthPx: plotWidth, signal }) => {
+    const isWhole = fromS === undefined && toS === undefined;
+    let entry;
+    if (isWhole) {
+      // The first draw and every reset: the answer asked for at once (again if it failed).
+      whole = whole || ask(wholeKey);
+      whole.promise.catch(() => { whole = null; });
+      entry = whole;
+    } else {
+      const key = windowQuery({ fromS, toS, widthPx: plotWidth }).toString();
+      if (!last || last.key !== key) last = ask(key);
+      entry = last;
     }
-    const body = await last.promise;
+    const body = await entry.promise;
     if (signal?.aborted) throw new DOMException('aborted', 'AbortError');
     const x = body.data.t_s || [];
     return { x, ys: columns.map((c) => body.data[c] || new Array(x.length).fill(null)), totalSamples: body.total_samples ?? body.samples };

@@ -191,6 +191,34 @@ test('a skid-steer robot is not offered for an omni-only comparison, and runs di
   page.assertNoErrors();
 });
 
+const RUN_PLOTS = ['plot-currents', 'plot-power', 'plot-energy', 'plot-wheel-speeds', 'plot-torques'];
+
+/**
+ * The run page's `run:drawn` mark (ms since navigation), waited for inside the page by a
+ * PerformanceObserver (no polling: Playwright's selector engine, compiled in the page on
+ * its first locator, took ~60 ms of the page's main thread, and each poll a round trip),
+ * with what the page held when the observer saw it: the points each plot draws and
+ * whether the energy note is written.
+ */
+async function drawnMark(page) {
+  return page.evaluate((ids) => new Promise((resolve) => {
+    const seen = () => {
+      const mark = performance.getEntriesByName('run:drawn', 'mark')[0];
+      if (!mark) return false;
+      resolve({
+        ms: mark.startTime,
+        points: ids.map((id) => document.getElementById(id)?.uplot?.data?.[0]?.length ?? 0),
+        note: Boolean(document.getElementById('energy-note')?.textContent),
+      });
+      return true;
+    };
+    if (seen()) return;
+    const observer = new PerformanceObserver(() => { if (seen()) observer.disconnect(); });
+    observer.observe({ type: 'mark' });
+    setTimeout(() => { observer.disconnect(); resolve({ ms: NaN, points: [], note: false, timeout: true }); }, 30_000);
+  }), RUN_PLOTS);
+}
+
 test('a 10 s run page transfers at most 400 kB (compressed, no full-resolution 17-column series), with its draw time recorded', async () => {
   const run = (await api(server.base, 'GET', `/api/runs/${doneRun}`)).json;
   assert.ok(run.summary.duration_s >= 9.9, `a 10 s run: ${run.summary.duration_s}`);
@@ -200,12 +228,15 @@ test('a 10 s run page transfers at most 400 kB (compressed, no full-resolution 1
     const page = await newPage(cold.context);
     const started = Date.now();
     await page.goto(`${server.base}/#/runs/${doneRun}`);
-    for (const id of ['plot-currents', 'plot-power', 'plot-energy', 'plot-wheel-speeds', 'plot-torques']) {
-      await page.locator(`#${id} canvas`).first().waitFor({ timeout: 30_000 });
-    }
+    // Drawn: navigation to the frame after every plot has drawn its data and the energy
+    // curve its note, as the page marks it (`run:drawn`). Until 2026-12-16 this was the
+    // time when the test had seen each condition by polling, 0.1-0.6 s later on the
+    // loaded test machine (Playwright's polling, and its scripts on the page's thread).
+    const drawn = await drawnMark(page);
+    assert.ok(drawn.points.length === RUN_PLOTS.length && drawn.points.every((n) => n > 0) && drawn.note, `everything drawn at the mark: ${JSON.stringify(drawn)}`);
+    for (const id of RUN_PLOTS) await page.locator(`#${id} canvas`).first().waitFor({ timeout: 30_000 });
     await page.locator('#energy-note').waitFor();
-    // Drawn: every plot has its canvas and the energy curve its note (ms since navigation).
-    const drawnMs = await page.evaluate(() => performance.now());
+    const drawnMs = drawn.ms;
     await page.locator('#run-path img, #run-path svg, #run-path .figure-note').first().waitFor({ timeout: 30_000 });
     await page.waitForLoadState('networkidle');
     const wallMs = Date.now() - started;
@@ -218,6 +249,8 @@ test('a 10 s run page transfers at most 400 kB (compressed, no full-resolution 1
         decoded: nav.decodedBodySize + resources.reduce((a, r) => a + r.decodedBodySize, 0),
         requests: resources.map((r) => ({ url: r.name.replace(location.origin, ''), transfer: r.transferSize, decoded: r.decodedBodySize, encoding: r.encodedBodySize < r.decodedBodySize, start: Math.round(r.startTime), wait: Math.round(r.responseStart - r.requestStart), dl: Math.round(r.responseEnd - r.responseStart) })),
         canvases,
+        // The path figure (asked for once the plots are drawn): its answer's arrival.
+        pathMs: Math.round(resources.find((r) => r.name.includes('/figures/path'))?.responseEnd ?? NaN),
       };
     });
     const series = m.requests.filter((r) => r.url.startsWith('/api/') && r.url.includes('/series?'));
@@ -230,12 +263,10 @@ test('a 10 s run page transfers at most 400 kB (compressed, no full-resolution 1
     assert.ok(m.requests.filter((r) => r.decoded > 2000).every((r) => r.encoding || r.url.endsWith('.png')), `compressed: ${JSON.stringify(m.requests)}`);
     // Again in the same tab (files revalidated: 304 by ETag), the draw time of a revisit.
     await page.reload();
-    for (const id of ['plot-currents', 'plot-power', 'plot-energy', 'plot-wheel-speeds', 'plot-torques']) {
-      await page.locator(`#${id} canvas`).first().waitFor({ timeout: 30_000 });
-    }
-    await page.locator('#energy-note').waitFor();
-    const warmMs = await page.evaluate(() => performance.now());
-    recordPerf('run_page_10s', { drawn_ms_revisit: Math.round(warmMs), transferred_bytes: m.bytes, decoded_bytes: m.decoded, requests: m.requests.length, drawn_ms: Math.round(drawnMs), wall_ms: wallMs, budget_bytes: 400_000, target_ms: 500 });
+    const warm = await drawnMark(page);
+    assert.ok(warm.points.length === RUN_PLOTS.length && warm.points.every((n) => n > 0) && warm.note, `everything drawn at the mark: ${JSON.stringify(warm)}`);
+    const warmMs = warm.ms;
+    recordPerf('run_page_10s', { drawn_ms: Math.round(drawnMs), drawn_ms_revisit: Math.round(warmMs), path_ms: m.pathMs, transferred_bytes: m.bytes, decoded_bytes: m.decoded, requests: m.requests.length, wall_ms: wallMs, budget_bytes: 400_000, target_ms: 500 });
     console.log(JSON.stringify(m.requests));
     assert.ok(m.bytes <= 400_000, `a 10 s run page transferred ${m.bytes} bytes`);
     // The energy curve still ends at the summary's energy (integrated over every sample).
