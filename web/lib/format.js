@@ -75,12 +75,40 @@ export function formatBytes(bytes) {
   return unit === 0 ? `${bytes}${NBSP}B` : `${formatNumber(value, 3)}${NBSP}${units[unit]}`;
 }
 
-/** An RFC 3339 time stamp in the reader's locale, to the second. */
+/**
+ * An RFC 3339 time stamp in the reader's time zone, to the second: `2026-12-16 19:37:01`.
+ * Without Intl: a page's first Intl object costs ~0.1 s on the loaded test machine, and
+ * the run page shows its time stamps before its plots (issue 15).
+ */
 export function formatTimestamp(iso) {
   if (!iso) return DASH;
   const date = new Date(iso);
   if (Number.isNaN(date.getTime())) return String(iso);
-  return date.toLocaleString(undefined, { year: 'numeric', month: 'short', day: 'numeric', hour: '2-digit', minute: '2-digit', second: '2-digit' });
+  const two = (n) => String(n).padStart(2, '0');
+  return `${date.getFullYear()}-${two(date.getMonth() + 1)}-${two(date.getDate())} ${two(date.getHours())}:${two(date.getMinutes())}:${two(date.getSeconds())}`;
+}
+
+/** A whole count with its thousands grouped: `10,001` (without Intl, as above). */
+export function formatCount(n) {
+  if (typeof n !== 'number' || !Number.isFinite(n)) return DASH;
+  const r = Math.round(n);
+  return `${r < 0 ? '-' : ''}${String(Math.abs(r)).replace(/\B(?=(\d{3})+(?!\d))/g, ',')}`;
+}
+
+/**
+ * An axis tick `value` with as many decimals as the tick spacing `step` has (`0.25` →
+ * 2): uPlot's own tick labels would use Intl.
+ */
+export function formatTick(value, step) {
+  if (typeof value !== 'number' || !Number.isFinite(value)) return '';
+  let decimals = 0;
+  if (Number.isFinite(step) && step > 0) {
+    const [mantissa, exponent] = step.toExponential().split('e');
+    const fraction = (mantissa.split('.')[1] || '').replace(/0+$/, '').length;
+    decimals = Math.min(10, Math.max(0, fraction - Number(exponent)));
+  }
+  const text = value.toFixed(decimals);
+  return Number(text) === 0 ? (0).toFixed(decimals) : text;
 }
 
 /** The unit of an API field name: `energy_j` → `J`, `mean_power_w` → `W`, `t_s` → `s`. */

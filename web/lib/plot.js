@@ -4,6 +4,7 @@
 // so a 10-minute 1 kHz log stays smooth. Drag to zoom, double-click or "Reset" to see
 // everything; the buttons zoom and pan from the keyboard.
 import { h } from './dom.js';
+import { formatCount, formatTick } from './format.js';
 import { panWindow, wheelZoom, zoomWindow } from './series.js';
 
 /** Okabe-Ito: distinguishable with the common colour-vision deficiencies. */
@@ -55,6 +56,8 @@ export function figureLinks(url) {
  *   says how a shortened series was made, "peaks kept" when absent).
  * - `labels`: one per `ys` entry; `yLabel`/`xLabel` carry units (`current [A]`).
  * - `figureUrl`: the server figure of the same plot, for the SVG/PNG links.
+ * - `width`: the width to draw at first, when the caller knows it (no layout forced to
+ *   measure it; the plot follows its real width as it changes).
  * Returns `{ element, plot, zoomTo(from, to), reset(), destroy() }`.
  */
 /** Plots sharing a `group`: one zoom moves them all, one cursor shows on all (uPlot cursor.sync). */
@@ -63,7 +66,7 @@ const GROUPS = new Map();
 /** Dash patterns by series index: lines that coincide (M1 = M4) stay visible. */
 export const DASHES = [[], [7, 4], [2, 3], [10, 3, 2, 3], [4, 4], [1, 2], [12, 4], [6, 2, 1, 2]];
 
-export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, labels, fetchData, figureUrl, height = 280, id, group }) {
+export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, labels, fetchData, figureUrl, height = 280, id, group, width }) {
   const area = h('div', { class: 'plot-area' });
   const status = h('span', { class: 'plot-status', 'aria-live': 'polite' });
   const buttons = {
@@ -85,7 +88,7 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   // all append their elements, so one layout serves every measurement; measuring right
   // after each append forced a layout per plot (~70 ms on the run page).
   await Promise.resolve();
-  const width0 = widthOf(area);
+  const width0 = Number.isFinite(width) && width > 0 ? Math.max(320, Math.floor(width)) : widthOf(area);
   const [first] = await Promise.all([fetchData({ widthPx: width0, signal: controller.signal }), uPlotReady()]);
   if (!first.x.length) {
     area.append(h('p', { class: 'empty-state', text: 'No samples to plot.' }));
@@ -99,8 +102,8 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     height,
     scales: { x: { time: false } },
     axes: [
-      { label: xLabel, stroke: '#333', grid: { stroke: '#e4e4e4' } },
-      { label: yLabel, stroke: '#333', grid: { stroke: '#e4e4e4' }, size: 60 },
+      { label: xLabel, stroke: '#333', grid: { stroke: '#e4e4e4' }, values: tickLabels },
+      { label: yLabel, stroke: '#333', grid: { stroke: '#e4e4e4' }, size: 60, values: tickLabels },
     ],
     series: [
       { label: xLabel },
@@ -202,8 +205,8 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   function showStatus(data) {
     const n = data.x.length;
     status.textContent = data.totalSamples && data.totalSamples > n
-      ? `${n.toLocaleString()} of ${data.totalSamples.toLocaleString()} samples shown (${data.reduction || 'peaks kept'})`
-      : `${n.toLocaleString()} samples`;
+      ? `${formatCount(n)} of ${formatCount(data.totalSamples)} samples shown (${data.reduction || 'peaks kept'})`
+      : `${formatCount(n)} samples`;
   }
 
   buttons.zoomIn.addEventListener('click', () => zoomTo(...zoomWindow(view, 0.5, full)));
@@ -231,6 +234,11 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     element, plot, zoomTo, reset,
     destroy() { clearTimeout(wheelTimer); GROUPS.get(group)?.delete(member); resize.disconnect(); controller.abort(); plot.destroy(); },
   };
+}
+
+/** uPlot's `axes[].values`: tick labels with the decimals of their spacing, without Intl. */
+function tickLabels(u, splits, axisIdx, space, step) {
+  return splits.map((v) => (v == null ? '' : formatTick(v, step)));
 }
 
 function widthOf(el) {

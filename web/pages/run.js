@@ -4,7 +4,7 @@
 // downsampled window on every zoom.
 import { followRun, get, post } from '../lib/api.js';
 import { docLink, emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
-import { formatDuration, formatNumber, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
+import { formatCount, formatDuration, formatNumber, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
 import { seriesFetcher, timePlot, uPlotReady } from '../lib/plot.js';
 import { cumulativeIntegral, pointBudget, windowQuery } from '../lib/series.js';
 import { serverFigure } from '../lib/runfigures.js';
@@ -136,7 +136,7 @@ export default async function render(main, { params, signal }) {
     const shared = sharedSeries(series, widthPx);
     const energy = energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, r.result?.samples);
     uPlotReady().catch(() => {});
-    return { shared, energy };
+    return { shared, energy, widthPx };
   }
 
   /**
@@ -146,7 +146,7 @@ export default async function render(main, { params, signal }) {
    * the server renders it after the series answers, not beside them.
    * `performance.mark('run:drawn')` says when every plot is on screen.
    */
-  async function drawDone(r, { shared, energy }) {
+  async function drawDone(r, { shared, energy, widthPx }) {
     const s = r.summary;
     const n = s.motors.length;
     content.append(summarySection(s), optionsSection(r));
@@ -176,28 +176,32 @@ export default async function render(main, { params, signal }) {
     try {
       plots.push(...await Promise.all([
         timePlot(plotBox, {
-          title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', group: 'run', labels: labels('', 'A'),
+          title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', group: 'run', width: widthPx, labels: labels('', 'A'),
           fetchData: shared(motorColumns('i', n)), figureUrl: fig('currents'),
         }),
         timePlot(plotBox, {
-          title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', group: 'run', labels: ['p [W]'],
+          title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', group: 'run', width: widthPx, labels: ['p [W]'],
           fetchData: shared(['p_w']), figureUrl: fig('power'),
         }),
         timePlot(plotBox, {
-          title: s.supply ? 'Cumulative bus energy ∫p dt (signed)' : 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', group: 'run', labels: ['E [J]'],
+          title: s.supply ? 'Cumulative bus energy ∫p dt (signed)' : 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', group: 'run', width: widthPx, labels: ['E [J]'],
           fetchData: energy.fetchData, figureUrl: fig('energy'),
         }),
         timePlot(plotBox, {
-          title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', group: 'run', labels: wheelLabels,
+          title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', group: 'run', width: widthPx, labels: wheelLabels,
           fetchData: shared(motorColumns('w', wheels)), figureUrl: fig('wheel_speeds'),
         }),
         timePlot(plotBox, {
-          title: 'Motor torques', yLabel: 'torque [N·m]', id: 'plot-torques', group: 'run', labels: labels('τ ', 'N·m'),
+          title: 'Motor torques', yLabel: 'torque [N·m]', id: 'plot-torques', group: 'run', width: widthPx, labels: labels('τ ', 'N·m'),
           fetchData: shared(motorColumns('tau', n)), figureUrl: fig('torques'),
         }),
       ]));
       // uPlot draws in a microtask; the frame after it is the page drawn.
-      requestAnimationFrame(() => setTimeout(() => performance.mark('run:drawn')));
+      requestAnimationFrame(() => setTimeout(() => {
+        performance.mark('run:drawn');
+        // The legends format with Intl on the first hover: its locale data is loaded now.
+        setTimeout(() => new Intl.NumberFormat().format(0), 50);
+      }));
     } finally {
       plotsDrawn();
     }
@@ -225,7 +229,7 @@ export default async function render(main, { params, signal }) {
         total = probe.total_samples ?? probe.samples;
       }
       if (total > FULL_RESOLUTION_LIMIT) {
-        note.textContent = `Approximate: integrated over the downsampled window (${total.toLocaleString()} samples are too many to load); the summary's energy is ${formatQuantity(summaryEnergy, 'J')}.`;
+        note.textContent = `Approximate: integrated over the downsampled window (${formatCount(total)} samples are too many to load); the summary's energy is ${formatQuantity(summaryEnergy, 'J')}.`;
         return { approximate: true, total };
       }
       // Only the two columns the curve needs, at full resolution (issue 15: a 10 s run's
@@ -233,7 +237,7 @@ export default async function render(main, { params, signal }) {
       const body = await fetch(`${series}?format=json&columns=t_s,p_w`, { headers: { Accept: 'application/json' } }).then(json);
       const x = body.data.t_s;
       const e = Array.from(cumulativeIntegral(x, body.data.p_w));
-      note.textContent = `Integrated in the browser over all ${total.toLocaleString()} samples: ${formatQuantity(e[e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;
+      note.textContent = `Integrated in the browser over all ${formatCount(total)} samples: ${formatQuantity(e[e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;
       return { x, e, total };
     })();
     loading.catch(() => {}); // the plot reports the error when it asks
@@ -349,7 +353,7 @@ function optionsSection(r) {
     ['Driving mode', q.mode || q.trajectory?.mode || '—'],
     ['Supply voltage', q.supply_v != null ? formatQuantity(q.supply_v, 'V') : `${formatQuantity(used.supply_v ?? robot.supply_v, 'V')} (the robot's)`],
     ['Sample rate', formatQuantity(q.sample_hz ?? used.sample_hz, 'Hz')],
-    ['Samples', used.samples != null ? used.samples.toLocaleString() : '—'],
+    ['Samples', used.samples != null ? formatCount(used.samples) : '—'],
   ];
   if (q.label) items.push(['Label', q.label]);
   const warnings = used.warnings || [];

@@ -66,3 +66,41 @@ test('a reduction reads one way: less for a positive one, more for a negative on
   assert.equal(formatReduction(0.01), 'the same');
   assert.equal(formatReduction(Number.NaN), '—');
 });
+
+test('counts group their thousands, without Intl', async () => {
+  const { formatCount } = await import('../../../web/lib/format.js');
+  assert.equal(formatCount(10001), '10,001');
+  assert.equal(formatCount(600000), '600,000');
+  assert.equal(formatCount(999), '999');
+  assert.equal(formatCount(1234567), '1,234,567');
+  assert.equal(formatCount(-1500), '-1,500');
+  assert.equal(formatCount(Number.NaN), '—');
+  // Whatever the runtime's locale does with grouping, the digits are the same number.
+  for (const n of [0, 7, 1000, 65536, 123456789]) assert.equal(Number(formatCount(n).replaceAll(',', '')), n);
+});
+
+test('axis ticks have the decimals of their spacing', async () => {
+  const { formatTick } = await import('../../../web/lib/format.js');
+  assert.equal(formatTick(0.25, 0.25), '0.25');
+  assert.equal(formatTick(0.5, 0.25), '0.50');
+  assert.equal(formatTick(1000, 500), '1000');
+  assert.equal(formatTick(0.30000000000000004, 0.1), '0.3');
+  assert.equal(formatTick(0.0003, 1e-4), '0.0003');
+  assert.equal(formatTick(-1e-17, 0.2), '0.0', 'no "-0.0" at a zero crossing');
+  assert.equal(formatTick(-0.4, 0.2), '-0.4');
+  // Every label of a spacing reads back as its tick, to the spacing.
+  for (const step of [0.05, 0.2, 2.5, 50]) {
+    for (let k = -4; k <= 4; k++) assert.ok(Math.abs(Number(formatTick(k * step, step)) - k * step) < step / 100, `${k} × ${step}`);
+  }
+});
+
+test('time stamps are local, to the second, in one fixed order', async () => {
+  const { formatTimestamp } = await import('../../../web/lib/format.js');
+  const iso = '2026-12-16T19:37:01.355Z';
+  const d = new Date(iso);
+  const two = (n) => String(n).padStart(2, '0');
+  assert.equal(formatTimestamp(iso), `${d.getFullYear()}-${two(d.getMonth() + 1)}-${two(d.getDate())} ${two(d.getHours())}:${two(d.getMinutes())}:${two(d.getSeconds())}`);
+  assert.match(formatTimestamp(iso), /^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d$/);
+  assert.equal(formatTimestamp(null), '—');
+  assert.equal(formatTimestamp('not a time'), 'not a time');
+});
