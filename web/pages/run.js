@@ -172,39 +172,52 @@ export default async function render(main, { params, signal }) {
     const wheelLabels = Array.from({ length: wheels }, (_, k) => `w${k + 1} ω [rad/s]`);
     // One request for all four plots of stored columns on first draw (and per zoom window
     // after), drawn in parallel; timePlot appends its element before fetching, so the
-    // order on the page stays the one written here.
+    // order on the page stays the one written here. The five are first drawn together,
+    // once both answers are in: one layout and paint for all (the plots drawn from the
+    // first answer cost a frame of their own, ~70 ms on the loaded test machine).
+    const both = Promise.allSettled([shared.first, energy.loading]);
+    const together = (fetchData) => {
+      let first = true;
+      return async (args) => {
+        if (first) { first = false; await both; }
+        return fetchData(args);
+      };
+    };
     try {
       plots.push(...await Promise.all([
         timePlot(plotBox, {
           title: 'Motor currents', yLabel: 'current [A]', id: 'plot-currents', group: 'run', width: widthPx, labels: labels('', 'A'),
-          fetchData: shared(motorColumns('i', n)), figureUrl: fig('currents'),
+          fetchData: together(shared(motorColumns('i', n))), figureUrl: fig('currents'),
         }),
         timePlot(plotBox, {
           title: 'Total input power', yLabel: 'power [W]', id: 'plot-power', group: 'run', width: widthPx, labels: ['p [W]'],
-          fetchData: shared(['p_w']), figureUrl: fig('power'),
+          fetchData: together(shared(['p_w'])), figureUrl: fig('power'),
         }),
         timePlot(plotBox, {
           title: s.supply ? 'Cumulative bus energy ∫p dt (signed)' : 'Cumulative energy', yLabel: 'energy [J]', id: 'plot-energy', group: 'run', width: widthPx, labels: ['E [J]'],
-          fetchData: energy.fetchData, figureUrl: fig('energy'),
+          fetchData: together(energy.fetchData), figureUrl: fig('energy'),
         }),
         timePlot(plotBox, {
           title: 'Wheel speeds', yLabel: 'wheel speed [rad/s]', id: 'plot-wheel-speeds', group: 'run', width: widthPx, labels: wheelLabels,
-          fetchData: shared(motorColumns('w', wheels)), figureUrl: fig('wheel_speeds'),
+          fetchData: together(shared(motorColumns('w', wheels))), figureUrl: fig('wheel_speeds'),
         }),
         timePlot(plotBox, {
           title: 'Motor torques', yLabel: 'torque [N·m]', id: 'plot-torques', group: 'run', width: widthPx, labels: labels('τ ', 'N·m'),
-          fetchData: shared(motorColumns('tau', n)), figureUrl: fig('torques'),
+          fetchData: together(shared(motorColumns('tau', n))), figureUrl: fig('torques'),
         }),
       ]));
-      // uPlot draws in a microtask; the frame after it is the page drawn.
-      requestAnimationFrame(() => setTimeout(() => {
-        performance.mark('run:drawn');
-        // The legends format with Intl on the first hover: its locale data is loaded now.
-        setTimeout(() => new Intl.NumberFormat().format(0), 50);
-      }));
-    } finally {
+    } catch (err) {
       plotsDrawn();
+      throw err;
     }
+    // uPlot draws in a microtask; the frame after it is the page drawn. Then the path
+    // figure is asked for, and the legends' Intl (they format with it on the first
+    // hover) loads its locale data.
+    requestAnimationFrame(() => setTimeout(() => {
+      performance.mark('run:drawn');
+      plotsDrawn();
+      setTimeout(() => new Intl.NumberFormat().format(0), 50);
+    }));
   }
 
   /**
@@ -253,7 +266,7 @@ export default async function render(main, { params, signal }) {
       // A cumulative energy is monotonic: evenly spaced samples lose no peak, but say so.
       return { x: w.x, ys: w.ys, totalSamples: full.total, reduction: 'evenly thinned' };
     };
-    return { fetchData, note };
+    return { fetchData, note, loading };
   }
 }
 
@@ -287,7 +300,7 @@ function sharedSeries(url, widthPx) {
   };
   const wholeKey = windowQuery({ widthPx }).toString();
   let whole = ask(wholeKey);
-  return (columns) => async ({ fromS, toS, widthPx: plotWidth, signal }) => {
+  const fetcher = (columns) => async ({ fromS, toS, widthPx: plotWidth, signal }) => {
     const isWhole = fromS === undefined && toS === undefined;
     let entry;
     if (isWhole) {
@@ -305,6 +318,9 @@ function sharedSeries(url, widthPx) {
     const x = body.data.t_s || [];
     return { x, ys: columns.map((c) => body.data[c] || new Array(x.length).fill(null)), totalSamples: body.total_samples ?? body.samples };
   };
+  /** The answer asked for at once. */
+  fetcher.first = whole.promise;
+  return fetcher;
 }
 
 function summarySection(s) {
