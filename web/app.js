@@ -70,6 +70,8 @@ async function navigate() {
     main.replaceChildren(errorState(err.message || String(err)));
   }
   if (mine === generation) document.body.dataset.ready = 'true';
+  // uPlot (preloaded by index.html) runs once the page is drawn and the browser idle.
+  (window.requestIdleCallback || setTimeout)(() => import('./lib/plot.js').then((m) => m.uPlotReady()).catch(() => {}));
 }
 
 window.addEventListener('hashchange', navigate);
