@@ -47,9 +47,9 @@ export default async function render(main, { params, signal }) {
   const content = h('div', { id: 'run-content' });
   main.append(statusBox, content);
 
-  // A done run's series requests leave before anything else is drawn: the status line's
-  // first time stamp alone costs ~0.1 s on the loaded test machine (the first use of Intl
-  // in a page loads its locale data), the summary and the plots' layout as much again.
+  // A done run's series requests leave before anything else is drawn (issue 15: they left
+  // after the status line, the summary and the plots' layout, 0.1-0.2 s later on the
+  // loaded test machine).
   const requests = hasPlots(run) ? seriesRequests(run) : null;
   drawStatus(run);
   if (FINAL.includes(run.status)) {
