@@ -216,7 +216,7 @@ export default async function render(main, { params, signal }) {
     requestAnimationFrame(() => setTimeout(() => {
       performance.mark('run:drawn');
       plotsDrawn();
-      setTimeout(() => new Intl.NumberFormat().format(0), 50);
+      (window.requestIdleCallback || setTimeout)(() => new Intl.NumberFormat().format(0));
     }));
   }
 
