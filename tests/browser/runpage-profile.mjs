@@ -6,7 +6,13 @@
 // style time (CDP Performance.getMetrics) and the long tasks.
 //   OMNISIM_BIN=$PWD/../../target/release/omnisim node runpage-profile.mjs [repeats]
 // WEB_DIRS=dirA,dirB serves each of these dashboards (OMNISIM_WEB_DIR) from a server of
-// its own and alternates between them (a before/after on a noisy machine).
+// its own and alternates between them (a before/after on a noisy machine). MODE=poll
+// waits as the test did before 16 Dec 2026 (locators, polling) instead of for the mark;
+// VERBOSE=1 prints every request, mark and long task of each load.
+// Columns: drawn_ms = when the waiting ended (the test's old figure with MODE=poll);
+// drawn_in_page_ms = when every plot's canvas and the energy note existed (a plot's
+// canvas exists just before uPlot draws on it, so this is earlier than drawn);
+// mark_ms = the page's `run:drawn` (the test's figure now).
 // Not a test: it asserts nothing; it measures.
 import { api, launchBrowser, newPage, startServer, waitFor } from './harness.mjs';
 
