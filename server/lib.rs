@@ -25,3 +25,4 @@ pub mod series;
 pub mod startup;
 pub mod state;
 pub mod telemetry;
+pub mod transport;

@@ -18,8 +18,7 @@ const API_CSP: &str = "default-src 'none'; style-src 'unsafe-inline'; img-src 's
 
 /// Longest request target (path and query) answered, bytes; a longer one is a 414 with
 /// the API.md error body. hyper itself refuses targets over 64 KiB before any middleware
-/// runs, with an empty body: our limit is lower, so every client that can be answered
-/// in JSON is.
+/// runs, with an empty body that `transport::ApiErrorIo` replaces by an error body.
 pub const MAX_URI_BYTES: usize = 16 * 1024;
 /// Most request header fields; more is a 431 with the error body (hyper's own, empty
 /// 431 is raised to [`TRANSPORT_MAX_HEADERS`] so ours answers first).
@@ -27,8 +26,8 @@ pub const MAX_HEADERS: usize = 100;
 /// Largest request header section (names and values), bytes; more is a 431 with the
 /// error body.
 pub const MAX_HEADER_BYTES: usize = 32 * 1024;
-/// hyper's limits, above ours: beyond them hyper answers 414/431 itself, with an empty
-/// body (it has no hook for the body), and closes the connection.
+/// hyper's limits, above ours: beyond them hyper answers 431 itself and closes the
+/// connection (`transport::ApiErrorIo` gives that answer its error body).
 pub const TRANSPORT_MAX_HEADERS: usize = 1000;
 pub const TRANSPORT_MAX_HEADER_BYTES: usize = 256 * 1024;
 
@@ -80,19 +79,23 @@ pub async fn headers(req: Request, next: Next) -> Response {
 }
 
 fn set_headers(headers: &mut HeaderMap, api: bool) {
-    headers.insert(
-        header::X_CONTENT_TYPE_OPTIONS,
-        HeaderValue::from_static("nosniff"),
-    );
-    headers.insert(header::X_FRAME_OPTIONS, HeaderValue::from_static("DENY"));
-    headers.insert(
-        header::REFERRER_POLICY,
-        HeaderValue::from_static("no-referrer"),
-    );
-    headers.insert(
-        header::CONTENT_SECURITY_POLICY,
-        HeaderValue::from_static(if api { API_CSP } else { DASHBOARD_CSP }),
-    );
+    for (name, value) in header_values(api) {
+        headers.insert(name, HeaderValue::from_static(value));
+    }
+}
+
+/// The security headers of an answer from the API (`api`) or of a dashboard page; also
+/// written by `transport` on the answers hyper makes itself.
+pub fn header_values(api: bool) -> [(header::HeaderName, &'static str); 4] {
+    [
+        (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+        (header::X_FRAME_OPTIONS, "DENY"),
+        (header::REFERRER_POLICY, "no-referrer"),
+        (
+            header::CONTENT_SECURITY_POLICY,
+            if api { API_CSP } else { DASHBOARD_CSP },
+        ),
+    ]
 }
 
 pub fn is_api(path: &str) -> bool {

@@ -236,7 +236,9 @@ async fn serve_connections(
                 .max_headers(crate::security::TRANSPORT_MAX_HEADERS)
                 .max_header_size(crate::security::TRANSPORT_MAX_HEADER_BYTES)
                 .keep_alive(true);
-            let conn = builder.serve_connection(TokioIo::new(tcp), service);
+            // hyper's own empty parse-error answers get API.md bodies (see `transport`).
+            let io = TokioIo::new(crate::transport::ApiErrorIo::new(tcp));
+            let conn = builder.serve_connection(io, service);
             let mut conn = std::pin::pin!(conn);
             tokio::select! {
                 result = conn.as_mut() => {

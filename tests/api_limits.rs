@@ -426,3 +426,78 @@ async fn a_run_over_the_memory_budget_is_refused_before_it_is_queued() {
     assert_eq!(app.count_rows("comparisons").await, 0);
     assert_eq!(app.count_rows("long_jobs").await, 0);
 }
+
+/// Sends `bytes` on a fresh connection and reads the answer until the server closes it.
+async fn raw_exchange(app: &TestApp, bytes: &[u8]) -> String {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let addr = app.base.trim_start_matches("http://");
+    let mut socket = tokio::net::TcpStream::connect(addr).await.unwrap();
+    // The server may answer and close before it has read everything (a too-long
+    // target): a failed write is then expected, the answer is what counts.
+    let _ = socket.write_all(bytes).await;
+    let mut answer = Vec::new();
+    let read = tokio::time::timeout(
+        std::time::Duration::from_secs(20),
+        socket.read_to_end(&mut answer),
+    )
+    .await
+    .expect("the server closes the connection after its answer");
+    if answer.is_empty() {
+        read.unwrap();
+    }
+    String::from_utf8(answer).unwrap()
+}
+
+/// Requests hyper refuses before any of our code runs (not HTTP, a target over its
+/// 64 KiB, headers over its 256 KiB) get their status with the API.md error body and
+/// the security headers, like every other answer (issue 16 item 7); the server keeps
+/// answering, and ordinary answers on a kept-alive connection are untouched.
+#[tokio::test]
+async fn requests_hyper_refuses_itself_get_error_bodies_too() {
+    let app = spawn_app();
+    let mut tls_hello = vec![0x16, 0x03, 0x01, 0x02, 0x00, 0x01, 0x00, 0x01, 0xfc, 0x03];
+    tls_hello.extend([0u8; 200]);
+    let huge_target = format!("GET /{} HTTP/1.1\r\nHost: x\r\n\r\n", "a".repeat(70_000));
+    let huge_header = format!(
+        "GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: {}\r\n\r\n",
+        "y".repeat(300_000)
+    );
+    let cases: [(&[u8], u16, &str); 4] = [
+        (&tls_hello, 400, "malformed_request"),
+        (
+            b"GET /api/health HTTP/1.1\r\nno colon here\r\n\r\n",
+            400,
+            "malformed_request",
+        ),
+        (huge_target.as_bytes(), 414, "uri_too_long"),
+        (huge_header.as_bytes(), 431, "headers_too_large"),
+    ];
+    for (bytes, status, code) in cases {
+        let answer = raw_exchange(&app, bytes).await;
+        let (head, body) = answer.split_once("\r\n\r\n").expect("a head and a body");
+        assert!(
+            head.starts_with(&format!("HTTP/1.1 {status} ")),
+            "{code}: {head}"
+        );
+        let head = head.to_ascii_lowercase();
+        assert!(head.contains("content-type: application/json"), "{head}");
+        assert!(head.contains("x-content-type-options: nosniff"), "{head}");
+        let body: Value = serde_json::from_str(body).expect("a JSON body");
+        assert_eq!(body["error"]["code"], code, "{body}");
+        assert!(body["error"]["message"].is_string(), "{body}");
+        assert!(body["error"]["details"].is_object(), "{body}");
+        assert_eq!(app.get("/api/health").await.status, 200);
+    }
+
+    // Two requests on one kept-alive connection: both answered as the router made them.
+    let host = app.base.trim_start_matches("http://");
+    let two = format!(
+        "GET /api/health HTTP/1.1\r\nHost: {host}\r\n\r\nGET /api/runs/nothing HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+    );
+    let answer = raw_exchange(&app, two.as_bytes()).await;
+    assert_eq!(answer.matches("HTTP/1.1 ").count(), 2, "{answer}");
+    assert!(answer.starts_with("HTTP/1.1 200 OK\r\n"), "{answer}");
+    let second = &answer[answer.rfind("HTTP/1.1 ").unwrap()..];
+    assert!(second.starts_with("HTTP/1.1 404"), "{second}");
+    assert!(second.contains("\"code\":\"not_found\""), "{second}");
+}

@@ -218,7 +218,7 @@ fn complete_responses(doc: &mut utoipa::openapi::OpenApi) {
             };
             add(
                 "400",
-                "A malformed request: an unknown or malformed query parameter (`details.path` names it), or a body that is not JSON",
+                "A malformed request: bytes that are not HTTP/1.1 (`malformed_request`), an unknown or malformed query parameter (`details.path` names it), or a body that is not JSON",
             );
             if path != "/api/health" {
                 add(
@@ -233,13 +233,10 @@ fn complete_responses(doc: &mut utoipa::openapi::OpenApi) {
             if path.contains('{') {
                 add("404", "No such resource");
             }
-            add(
-                "414",
-                "The request target (path and query) is over 16 KiB (over 64 KiB hyper answers itself, with an empty body)",
-            );
+            add("414", "The request target (path and query) is over 16 KiB");
             add(
                 "431",
-                "Over 100 header fields or 32 KiB of headers (over 1000 or 256 KiB hyper answers itself, with an empty body)",
+                "Over 100 header fields or 32 KiB of headers (over 256 KiB the connection is closed after the answer)",
             );
             if has_body {
                 add("413", "The body is larger than the limit");
