@@ -242,7 +242,7 @@ mod tests {
             HYPER_400.replace("connection: close", "connection: keep-alive"),
             HYPER_400.replace("content-length: 0", "content-length: 2"),
             // Longer than any answer of hyper's.
-            format!("{}{}", HYPER_400.replace("date: ", &format!("date: {}", "x".repeat(300))), ""),
+            HYPER_400.replace("date: ", &format!("date: {}", "x".repeat(300))),
             // Only part of the head.
             HYPER_400[..30].to_string(),
             String::new(),
