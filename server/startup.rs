@@ -132,7 +132,8 @@ impl Application {
         let worker_handles = worker::spawn(&state, workers, state.shutdown.clone());
         let _long_jobs = crate::jobs::long::spawn(&state, state.shutdown.clone());
         // On PostgreSQL an unfinished calibration may be another instance's: only a
-        // SQLite store (one server per file) fits them again at start.
+        // SQLite store (one server per file) fits them again at start; on PostgreSQL one
+        // whose instance died is taken over once its lease runs out (`spawn_take_over`).
         if state.db.store == crate::db::Store::Sqlite {
             let resumed = routes::calibrations::resume_unfinished(&state).await?;
             if resumed > 0 {
@@ -143,7 +144,9 @@ impl Application {
             }
         }
         let shared_handles = if state.db.store == crate::db::Store::Postgres {
-            crate::jobs::shared::spawn(&state, state.shutdown.clone())
+            let mut handles = crate::jobs::shared::spawn(&state, state.shutdown.clone());
+            handles.push(routes::calibrations::spawn_take_over(&state));
+            handles
         } else {
             Vec::new()
         };

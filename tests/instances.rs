@@ -354,3 +354,227 @@ async fn a_sweep_spreads_over_both_instances_workers() {
     );
     store.close().await;
 }
+
+/// Minutes of dynamic simulation on the long-work thread: three motions at 16 voltages.
+fn heavy_voltage_sweep() -> Value {
+    let voltages: Vec<f64> = (0..16).map(|k| 6.0 + 0.5 * k as f64).collect();
+    json!({
+        "scenarios": ["paperA-mecanum-forward", "paperA-mecanum-lateral", "paperA-mecanum-rotation"],
+        "voltages_v": voltages
+    })
+}
+
+/// A small fit: one published-means case, one parameter. It waits on the long-work
+/// thread behind a running voltage sweep, so it cannot end while the sweep runs.
+fn small_calibration() -> Value {
+    json!({
+        "friction": "contact",
+        "objective": "means",
+        "cases": [{"robot": "paperC-omni-square", "sample_hz": 50.0,
+                   "measured": {"mean_abs_current_a": [0.58, 0.50, 0.48, 0.60], "uncertainty_a": 0.0108}}],
+        "parameters": [{"path": "friction.mu_roller", "min": 0.0, "max": 0.3, "start": 0.04}]
+    })
+}
+
+/// Polls `base + path` until `done(view)` holds, or panics after `timeout`.
+async fn wait_view(
+    client: &reqwest::Client,
+    base: &str,
+    path: &str,
+    timeout: Duration,
+    done: impl Fn(&Value) -> bool,
+) -> Value {
+    let start = Instant::now();
+    loop {
+        let view = get(client, base, path).await;
+        if done(&view) {
+            return view;
+        }
+        assert!(
+            start.elapsed() < timeout,
+            "{path} after {timeout:?}: {view}"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+async fn attempts_of(store: &sqlx::AnyPool, table: &'static str, id: &str) -> i64 {
+    let sql = match table {
+        "long_jobs" => "SELECT attempts FROM long_jobs WHERE id = $1",
+        _ => "SELECT attempts FROM calibrations WHERE id = $1",
+    };
+    sqlx::query_scalar(sql)
+        .bind(id)
+        .fetch_one(store)
+        .await
+        .unwrap()
+}
+
+/// Long jobs and calibrations have leases like runs (issue 16 item 5, issue 18 item 2):
+/// another instance shows a calibration the first is fitting as it is (not as
+/// interrupted), and when the first is killed the other takes over both the voltage sweep
+/// it was running and the calibration it held, once their leases run out.
+#[tokio::test]
+async fn long_jobs_and_calibrations_of_a_killed_instance_are_taken_over() {
+    let Some(cluster) = cluster() else { return };
+    let db = pg::TempDatabase::create(&cluster);
+    let lease = ["--lease-s", "1"];
+    let a = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
+    let client = reqwest::Client::new();
+    let (status, sweep) = post(
+        &client,
+        &a.base,
+        "/api/voltage-sweeps?wait=false",
+        &heavy_voltage_sweep(),
+    )
+    .await;
+    assert_eq!(status, 202, "{sweep}");
+    let sweep_path = format!("/api/voltage-sweeps/{}", sweep["id"].as_str().unwrap());
+    wait_view(
+        &client,
+        &a.base,
+        &sweep_path,
+        Duration::from_secs(60),
+        |v| v["status"] == "running",
+    )
+    .await;
+    let (status, fit) = post(&client, &a.base, "/api/calibrations", &small_calibration()).await;
+    assert_eq!(status, 202, "{fit}");
+    let fit_id = fit["id"].as_str().unwrap().to_string();
+    let fit_path = format!("/api/calibrations/{fit_id}");
+    let store = pool(&db.url).await;
+    let start = Instant::now();
+    while attempts_of(&store, "calibrations", &fit_id).await < 1 {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the fit never started"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+
+    // Seen from a second instance, the fit is running, and stays so.
+    let b = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
+    for _ in 0..3 {
+        let seen = get(&client, &b.base, &fit_path).await;
+        assert_eq!(seen["status"], "running", "{seen}");
+        tokio::time::sleep(Duration::from_millis(300)).await;
+    }
+
+    a.kill_9();
+    // The sweep is taken over (a second claim, by b) ...
+    let start = Instant::now();
+    while attempts_of(&store, "long_jobs", sweep["id"].as_str().unwrap()).await < 2 {
+        let v = get(&client, &b.base, &sweep_path).await;
+        assert!(
+            ["running", "queued"].contains(&v["status"].as_str().unwrap()),
+            "{v}"
+        );
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "not taken over: {v}"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    wait_view(
+        &client,
+        &b.base,
+        &sweep_path,
+        Duration::from_secs(60),
+        |v| v["status"] == "running",
+    )
+    .await;
+    // ... and cancelled there, which frees b's long-work thread for the fit.
+    let (status, cancelled) = post(
+        &client,
+        &b.base,
+        &format!("{sweep_path}/cancel"),
+        &json!({}),
+    )
+    .await;
+    assert_eq!(status, 202, "{cancelled}");
+    let done = wait_view(&client, &b.base, &fit_path, Duration::from_secs(300), |v| {
+        !["queued", "running"].contains(&v["status"].as_str().unwrap())
+    })
+    .await;
+    assert_eq!(done["status"], "done", "{done}");
+    assert_eq!(done["parameters"].as_array().unwrap().len(), 1, "{done}");
+    assert_eq!(
+        attempts_of(&store, "calibrations", &fit_id).await,
+        2,
+        "started by the killed instance, then by the other"
+    );
+    store.close().await;
+}
+
+/// A cancel sent to one instance stops the long job and the calibration another
+/// instance is computing: that instance's next lease renewal finds them ended, and its
+/// long-work thread is free again (a small plan it alone can run then finishes, though
+/// the cancelled sweep had minutes of work left).
+#[tokio::test]
+async fn a_cancel_on_one_instance_stops_the_long_work_of_the_other() {
+    let Some(cluster) = cluster() else { return };
+    let db = pg::TempDatabase::create(&cluster);
+    let lease = ["--lease-s", "1"];
+    let a = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
+    let client = reqwest::Client::new();
+    let (status, sweep) = post(
+        &client,
+        &a.base,
+        "/api/voltage-sweeps?wait=false",
+        &heavy_voltage_sweep(),
+    )
+    .await;
+    assert_eq!(status, 202, "{sweep}");
+    let sweep_path = format!("/api/voltage-sweeps/{}", sweep["id"].as_str().unwrap());
+    wait_view(
+        &client,
+        &a.base,
+        &sweep_path,
+        Duration::from_secs(60),
+        |v| v["status"] == "running",
+    )
+    .await;
+    let (status, fit) = post(&client, &a.base, "/api/calibrations", &small_calibration()).await;
+    assert_eq!(status, 202, "{fit}");
+    let fit_path = format!("/api/calibrations/{}", fit["id"].as_str().unwrap());
+
+    let b = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
+    let (status, view) = post(&client, &b.base, &format!("{fit_path}/cancel"), &json!({})).await;
+    assert_eq!(status, 202, "{view}");
+    let (status, view) = post(
+        &client,
+        &b.base,
+        &format!("{sweep_path}/cancel"),
+        &json!({}),
+    )
+    .await;
+    assert_eq!(status, 202, "{view}");
+    b.kill_9();
+
+    // Only a is left: its long-work thread must be free for a small plan.
+    let plan =
+        json!({"scenario": "paperB-mecanum-square-omni", "precision": 0.5, "maneuverability": 0.8});
+    let response = client
+        .post(format!("{}/api/mode-plans", a.base))
+        .json(&plan)
+        .timeout(Duration::from_secs(90))
+        .send()
+        .await
+        .expect("the plan is answered while the cancelled sweep would still run");
+    assert_eq!(response.status().as_u16(), 201);
+    let swept = get(&client, &a.base, &sweep_path).await;
+    assert_eq!(swept["status"], "cancelled", "{swept}");
+    let fitted = get(&client, &a.base, &fit_path).await;
+    assert_eq!(fitted["status"], "cancelled", "{fitted}");
+    assert!(
+        fitted["parameters"].is_null(),
+        "a cancelled fit stores no result: {fitted}"
+    );
+    let store = pool(&db.url).await;
+    let stored: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM voltage_sweeps")
+        .fetch_one(&store)
+        .await
+        .unwrap();
+    assert_eq!(stored, 0, "the cancelled sweep is not stored");
+    store.close().await;
+}

@@ -2,7 +2,8 @@
 
 use sqlx::FromRow;
 
-use super::{Pool, now};
+use super::runs::Lease;
+use super::{Pool, Store, now};
 
 #[derive(Debug, Clone, FromRow)]
 pub struct CalibrationRow {
@@ -18,17 +19,32 @@ pub struct CalibrationRow {
     pub error: Option<String>,
 }
 
-pub async fn insert(pool: &Pool, id: &str, label: Option<&str>, request: &str) -> sqlx::Result<()> {
-    sqlx::query(
-        "INSERT INTO calibrations (id, created_at, status, label, request) \
-         VALUES ($1, $2, 'queued', $3, $4)",
-    )
-    .bind(id)
-    .bind(now())
-    .bind(label)
-    .bind(request)
-    .execute(pool)
-    .await?;
+/// A queued calibration; on PostgreSQL leased to the instance that will fit it, so that
+/// another takes it over if that instance dies before or while fitting it.
+pub async fn insert(
+    pool: &Pool,
+    id: &str,
+    label: Option<&str>,
+    request: &str,
+    lease: Lease<'_>,
+) -> sqlx::Result<()> {
+    let q = match Store::of_pool(pool) {
+        Store::Sqlite => sqlx::query(
+            "INSERT INTO calibrations (id, created_at, status, label, request) \
+             VALUES ($1, $2, 'queued', $3, $4)",
+        ),
+        Store::Postgres => sqlx::query(
+            "INSERT INTO calibrations (id, created_at, status, label, request, leased_by, \
+             leased_until) VALUES ($1, $2, 'queued', $3, $4, $5, \
+             now() + make_interval(secs => $6))",
+        ),
+    };
+    let q = q.bind(id).bind(now()).bind(label).bind(request);
+    let q = match Store::of_pool(pool) {
+        Store::Sqlite => q,
+        Store::Postgres => q.bind(lease.holder).bind(lease.seconds),
+    };
+    q.execute(pool).await?;
     Ok(())
 }
 
@@ -72,17 +88,104 @@ pub async fn requeue_unfinished(pool: &Pool) -> sqlx::Result<Vec<(String, String
         .await
 }
 
-/// queued → running; false when the row is gone or no longer queued (cancelled).
-pub async fn start(pool: &Pool, id: &str) -> sqlx::Result<bool> {
-    let done = sqlx::query(
-        "UPDATE calibrations SET status = 'running', started_at = $1 \
-         WHERE id = $2 AND status = 'queued'",
-    )
-    .bind(now())
-    .bind(id)
-    .execute(pool)
-    .await?;
+/// queued → running; false when the row is gone or no longer queued (cancelled). On
+/// PostgreSQL the start counts as a claim (`attempts`) and renews the holder's lease.
+pub async fn start(pool: &Pool, id: &str, lease: Lease<'_>) -> sqlx::Result<bool> {
+    let done = match Store::of_pool(pool) {
+        Store::Sqlite => {
+            sqlx::query(
+                "UPDATE calibrations SET status = 'running', started_at = $1 \
+                 WHERE id = $2 AND status = 'queued'",
+            )
+            .bind(now())
+            .bind(id)
+            .execute(pool)
+            .await?
+        }
+        Store::Postgres => {
+            sqlx::query(
+                "UPDATE calibrations SET status = 'running', started_at = $1, \
+                 attempts = attempts + 1, leased_by = $3, \
+                 leased_until = now() + make_interval(secs => $4) \
+                 WHERE id = $2 AND status = 'queued'",
+            )
+            .bind(now())
+            .bind(id)
+            .bind(lease.holder)
+            .bind(lease.seconds)
+            .execute(pool)
+            .await?
+        }
+    };
     Ok(done.rows_affected() == 1)
+}
+
+/// Renews the holder's lease of a calibration it fits and stores its progress (so any
+/// instance can show it); false when it is no longer the holder's (cancelled from any
+/// instance, or taken over). Always true on SQLite, where only the progress is written.
+pub async fn renew_lease(
+    pool: &Pool,
+    id: &str,
+    lease: Lease<'_>,
+    progress: Option<&str>,
+) -> sqlx::Result<bool> {
+    if Store::of_pool(pool) == Store::Sqlite {
+        if let Some(p) = progress {
+            set_progress(pool, id, p).await?;
+        }
+        return Ok(true);
+    }
+    let renewed = sqlx::query(
+        "UPDATE calibrations SET leased_until = now() + make_interval(secs => $1), \
+         progress = COALESCE($2, progress) \
+         WHERE id = $3 AND status IN ('queued', 'running') AND leased_by = $4",
+    )
+    .bind(lease.seconds)
+    .bind(progress)
+    .bind(id)
+    .bind(lease.holder)
+    .execute(pool)
+    .await?
+    .rows_affected();
+    Ok(renewed == 1)
+}
+
+/// Takes over the unfinished calibrations whose lease ran out (PostgreSQL; their instance
+/// died): queued again and leased to `lease.holder`, which fits them, or failed with
+/// `error` once they have had `max_attempts` starts. Gives the taken-over ones as
+/// `(id, request)`. Nothing on SQLite (see [`requeue_unfinished`]).
+pub async fn take_over_expired(
+    pool: &Pool,
+    lease: Lease<'_>,
+    max_attempts: i64,
+    error: &str,
+) -> sqlx::Result<Vec<(String, String)>> {
+    if Store::of_pool(pool) == Store::Sqlite {
+        return Ok(Vec::new());
+    }
+    let rows: Vec<(String, String, String)> = sqlx::query_as(
+        "UPDATE calibrations SET \
+         status = CASE WHEN attempts >= $1 THEN 'failed' ELSE 'queued' END, \
+         error = CASE WHEN attempts >= $1 THEN $2 ELSE error END, \
+         finished_at = CASE WHEN attempts >= $1 THEN $3 ELSE NULL END, \
+         started_at = CASE WHEN attempts >= $1 THEN started_at ELSE NULL END, \
+         leased_by = $4, leased_until = now() + make_interval(secs => $5) \
+         WHERE id IN (SELECT id FROM calibrations WHERE status IN ('queued', 'running') \
+         AND leased_until < now() FOR UPDATE SKIP LOCKED) \
+         RETURNING id, request, status",
+    )
+    .bind(max_attempts)
+    .bind(error)
+    .bind(now())
+    .bind(lease.holder)
+    .bind(lease.seconds)
+    .fetch_all(pool)
+    .await?;
+    Ok(rows
+        .into_iter()
+        .filter(|(_, _, status)| status == "queued")
+        .map(|(id, request, _)| (id, request))
+        .collect())
 }
 
 pub async fn set_progress(pool: &Pool, id: &str, progress: &str) -> sqlx::Result<()> {
@@ -94,25 +197,40 @@ pub async fn set_progress(pool: &Pool, id: &str, progress: &str) -> sqlx::Result
     Ok(())
 }
 
-/// running (or queued) → a final status with its result or error.
+/// running (or queued) → a final status with its result or error. With `holder` (the
+/// fit storing its end) on PostgreSQL, only while the calibration is that instance's;
+/// without (a client's cancel), whoever fits it.
 pub async fn finish(
     pool: &Pool,
     id: &str,
     status: &str,
     result: Option<&str>,
     error: Option<&str>,
+    holder: Option<Lease<'_>>,
 ) -> sqlx::Result<bool> {
-    let done = sqlx::query(
+    let held = match (holder, Store::of_pool(pool)) {
+        (Some(lease), Store::Postgres) => Some(lease.holder),
+        _ => None,
+    };
+    let sql = format!(
         "UPDATE calibrations SET status = $1, finished_at = $2, result = $3, error = $4 \
-         WHERE id = $5 AND status IN ('queued', 'running')",
-    )
-    .bind(status)
-    .bind(now())
-    .bind(result)
-    .bind(error)
-    .bind(id)
-    .execute(pool)
-    .await?;
+         WHERE id = $5 AND status IN ('queued', 'running'){}",
+        if held.is_some() {
+            " AND leased_by = $6"
+        } else {
+            ""
+        }
+    );
+    let mut q = sqlx::query(sqlx::AssertSqlSafe(sql))
+        .bind(status)
+        .bind(now())
+        .bind(result)
+        .bind(error)
+        .bind(id);
+    if let Some(holder) = held {
+        q = q.bind(holder);
+    }
+    let done = q.execute(pool).await?;
     Ok(done.rows_affected() == 1)
 }
 

@@ -4,6 +4,7 @@
 
 use sqlx::FromRow;
 
+use super::runs::Lease;
 use super::{Pool, Store, now};
 
 pub const MODE_PLAN: &str = "mode_plan";
@@ -48,22 +49,109 @@ pub async fn get(pool: &Pool, id: &str, kind: &str) -> sqlx::Result<Option<LongJ
     .await
 }
 
-/// The oldest queued job, marked running (one statement: no other claimer can take it).
-pub async fn claim_next(pool: &Pool) -> sqlx::Result<Option<LongJobRow>> {
-    // Instances share the table on PostgreSQL: `SKIP LOCKED` lets each take another row.
-    let query = if Store::of_pool(pool) == Store::Postgres {
-        "UPDATE long_jobs SET status = 'running', started_at = $1, attempts = attempts + 1 \
-         WHERE seq = (SELECT seq FROM long_jobs WHERE status = 'queued' ORDER BY seq LIMIT 1 \
-         FOR UPDATE SKIP LOCKED) \
-         RETURNING id, kind, status, progress, attempts, created_at, started_at, finished_at, \
-         request, error"
-    } else {
-        "UPDATE long_jobs SET status = 'running', started_at = $1, attempts = attempts + 1 \
-         WHERE seq = (SELECT seq FROM long_jobs WHERE status = 'queued' ORDER BY seq LIMIT 1) \
-         RETURNING id, kind, status, progress, attempts, created_at, started_at, finished_at, \
-         request, error"
-    };
-    sqlx::query_as(query).bind(now()).fetch_optional(pool).await
+/// The oldest queued job, marked running (one statement: no other claimer can take it);
+/// on PostgreSQL leased to the holder on the store's clock, as runs are.
+pub async fn claim_next(pool: &Pool, lease: Lease<'_>) -> sqlx::Result<Option<LongJobRow>> {
+    const RETURNING: &str = "RETURNING id, kind, status, progress, attempts, created_at, \
+         started_at, finished_at, request, error";
+    match Store::of_pool(pool) {
+        Store::Sqlite => {
+            sqlx::query_as(sqlx::AssertSqlSafe(format!(
+                "UPDATE long_jobs SET status = 'running', started_at = $1, \
+                 attempts = attempts + 1 WHERE seq = (SELECT seq FROM long_jobs \
+                 WHERE status = 'queued' ORDER BY seq LIMIT 1) {RETURNING}"
+            )))
+            .bind(now())
+            .fetch_optional(pool)
+            .await
+        }
+        // Instances share the table: `SKIP LOCKED` lets each take another row.
+        Store::Postgres => {
+            sqlx::query_as(sqlx::AssertSqlSafe(format!(
+                "UPDATE long_jobs SET status = 'running', started_at = $1, \
+                 attempts = attempts + 1, leased_by = $2, \
+                 leased_until = now() + make_interval(secs => $3) \
+                 WHERE seq = (SELECT seq FROM long_jobs WHERE status = 'queued' \
+                 ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED) {RETURNING}"
+            )))
+            .bind(now())
+            .bind(lease.holder)
+            .bind(lease.seconds)
+            .fetch_optional(pool)
+            .await
+        }
+    }
+}
+
+/// Extends the holder's lease of a running job and stores its progress; false when the
+/// job is no longer the holder's (cancelled from any instance, or taken over after the
+/// lease ran out). On SQLite only the progress is written, and it is always true.
+pub async fn renew_lease(
+    pool: &Pool,
+    id: &str,
+    lease: Lease<'_>,
+    progress: f64,
+) -> sqlx::Result<bool> {
+    if Store::of_pool(pool) == Store::Sqlite {
+        set_progress(pool, id, progress).await?;
+        return Ok(true);
+    }
+    let renewed = sqlx::query(
+        "UPDATE long_jobs SET leased_until = now() + make_interval(secs => $1), progress = $2 \
+         WHERE id = $3 AND status = 'running' AND leased_by = $4",
+    )
+    .bind(lease.seconds)
+    .bind(progress)
+    .bind(id)
+    .bind(lease.holder)
+    .execute(pool)
+    .await?
+    .rows_affected();
+    Ok(renewed == 1)
+}
+
+/// A job whose lease ran out (PostgreSQL): queued again, or failed at the limit.
+#[derive(Debug, Clone, FromRow)]
+pub struct Expired {
+    pub id: String,
+    pub status: String,
+}
+
+/// Takes back the running jobs whose lease has run out (their instance died): queued
+/// again, or failed with `error` once they have had `max_attempts` claims. Nothing on
+/// SQLite (a stopped process's jobs are queued again at its next start).
+pub async fn reap_expired(
+    pool: &Pool,
+    max_attempts: i64,
+    error: &str,
+) -> sqlx::Result<Vec<Expired>> {
+    if Store::of_pool(pool) == Store::Sqlite {
+        return Ok(Vec::new());
+    }
+    sqlx::query_as(
+        "UPDATE long_jobs SET \
+         status = CASE WHEN attempts >= $1 THEN 'failed' ELSE 'queued' END, \
+         error = CASE WHEN attempts >= $1 THEN $2 ELSE error END, \
+         finished_at = CASE WHEN attempts >= $1 THEN $3 ELSE NULL END, \
+         started_at = CASE WHEN attempts >= $1 THEN started_at ELSE NULL END, \
+         progress = 0, leased_until = NULL, leased_by = NULL \
+         WHERE seq IN (SELECT seq FROM long_jobs WHERE status = 'running' \
+         AND leased_until < now() FOR UPDATE SKIP LOCKED) \
+         RETURNING id, status",
+    )
+    .bind(max_attempts)
+    .bind(error)
+    .bind(now())
+    .fetch_all(pool)
+    .await
+}
+
+/// `AND leased_by = $N` on PostgreSQL: only the holder of a job's lease stores its end.
+fn held_by(pool: &Pool, n: usize) -> String {
+    match Store::of_pool(pool) {
+        Store::Sqlite => String::new(),
+        Store::Postgres => format!(" AND leased_by = ${n}"),
+    }
 }
 
 pub async fn set_progress(pool: &Pool, id: &str, progress: f64) -> sqlx::Result<()> {
@@ -76,10 +164,31 @@ pub async fn set_progress(pool: &Pool, id: &str, progress: f64) -> sqlx::Result<
 }
 
 /// running → done, with the answer stored in the kind's own table (`mode_plans.plan` or
-/// `voltage_sweeps.result`), in one transaction.
-pub async fn finish_done(pool: &Pool, row: &LongJobRow, answer: &str) -> sqlx::Result<()> {
+/// `voltage_sweeps.result`), in one transaction; false (nothing stored) when the job is no
+/// longer running, or on PostgreSQL no longer the holder's.
+pub async fn finish_done(
+    pool: &Pool,
+    row: &LongJobRow,
+    lease: Lease<'_>,
+    answer: &str,
+) -> sqlx::Result<bool> {
     let finished = now();
     let mut tx = pool.begin().await?;
+    let mark = format!(
+        "UPDATE long_jobs SET status = 'done', progress = 1, finished_at = $1 \
+         WHERE id = $2 AND status = 'running'{}",
+        held_by(pool, 3)
+    );
+    let mut q = sqlx::query(sqlx::AssertSqlSafe(mark))
+        .bind(&finished)
+        .bind(&row.id);
+    if Store::of_pool(pool) == Store::Postgres {
+        q = q.bind(lease.holder);
+    }
+    if q.execute(&mut *tx).await?.rows_affected() == 0 {
+        tx.rollback().await?;
+        return Ok(false);
+    }
     let insert = if row.kind == MODE_PLAN {
         "INSERT INTO mode_plans (id, created_at, request, plan) VALUES ($1, $2, $3, $4)"
     } else {
@@ -92,14 +201,8 @@ pub async fn finish_done(pool: &Pool, row: &LongJobRow, answer: &str) -> sqlx::R
         .bind(answer)
         .execute(&mut *tx)
         .await?;
-    sqlx::query(
-        "UPDATE long_jobs SET status = 'done', progress = 1, finished_at = $1 WHERE id = $2",
-    )
-    .bind(&finished)
-    .bind(&row.id)
-    .execute(&mut *tx)
-    .await?;
-    tx.commit().await
+    tx.commit().await?;
+    Ok(true)
 }
 
 /// A done job's stored answer (`mode_plans.plan` or `voltage_sweeps.result`) as JSON
@@ -115,23 +218,32 @@ pub async fn answer(pool: &Pool, id: &str, kind: &str) -> sqlx::Result<Option<St
 }
 
 /// queued or running → `failed` (with its error) or `cancelled`; false when it had
-/// already ended.
+/// already ended. With `holder` (the runner storing its job's end) on PostgreSQL, only
+/// while the job is still that instance's; without (a client's cancel), whoever runs it.
 pub async fn finish(
     pool: &Pool,
     id: &str,
     status: &str,
     error: Option<&str>,
+    holder: Option<Lease<'_>>,
 ) -> sqlx::Result<bool> {
-    let done = sqlx::query(
+    let held = match holder {
+        Some(_) => held_by(pool, 5),
+        None => String::new(),
+    };
+    let sql = format!(
         "UPDATE long_jobs SET status = $1, finished_at = $2, error = $3 \
-         WHERE id = $4 AND status IN ('queued', 'running')",
-    )
-    .bind(status)
-    .bind(now())
-    .bind(error)
-    .bind(id)
-    .execute(pool)
-    .await?;
+         WHERE id = $4 AND status IN ('queued', 'running'){held}"
+    );
+    let mut q = sqlx::query(sqlx::AssertSqlSafe(sql))
+        .bind(status)
+        .bind(now())
+        .bind(error)
+        .bind(id);
+    if let (Some(lease), false) = (holder, held.is_empty()) {
+        q = q.bind(lease.holder);
+    }
+    let done = q.execute(pool).await?;
     Ok(done.rows_affected() == 1)
 }
 

@@ -99,7 +99,9 @@ impl LongJobs {
 /// Cancels a job: a queued one is marked cancelled, a running one is stopped (and then
 /// marked by the runner). False when it had already ended.
 pub async fn cancel(state: &AppState, id: &str) -> Result<bool, ApiError> {
-    if long_jobs::finish(&state.db.writer, id, "cancelled", None).await? {
+    // No holder: a cancel ends the job whichever instance runs it (on PostgreSQL that
+    // instance sees it at its next lease renewal and stops).
+    if long_jobs::finish(&state.db.writer, id, "cancelled", None, None).await? {
         // It was queued or running; a running one must also stop computing.
         state.long_jobs.cancel_running(id);
         state.long_jobs.ended.send(id.to_string()).ok();
@@ -271,7 +273,7 @@ pub fn spawn(state: &AppState, mut shutdown: watch::Receiver<bool>) -> tokio::ta
             if *shutdown.borrow() {
                 return;
             }
-            match long_jobs::claim_next(&state.db.writer).await {
+            match long_jobs::claim_next(&state.db.writer, state.queue.lease()).await {
                 Ok(Some(row)) => {
                     tokio::select! {
                         _ = run_one(&state, row) => {}
@@ -303,16 +305,34 @@ async fn run_one(state: &AppState, row: LongJobRow) {
         .long_jobs
         .lock()
         .insert(row.id.clone(), running.clone());
+    // Writes the progress while it changes and, on a shared (PostgreSQL) store, renews
+    // the job's lease at least every third of it; a lease found lost (a cancel from any
+    // instance, or another instance took the job over) stops the computation.
     let progress = AbortOnDrop({
-        let (state, id, watch) = (state.clone(), row.id.clone(), running.watch.clone());
+        let (state, id, running) = (state.clone(), row.id.clone(), running.clone());
         tokio::spawn(async move {
-            let mut last = -1.0;
+            let shared = state.db.store == crate::db::Store::Postgres;
+            let renew_every = state.queue.lease / 3;
+            let (mut last, mut renewed) = (-1.0, std::time::Instant::now());
             loop {
-                tokio::time::sleep(PROGRESS_EVERY).await;
-                let now = watch.progress();
-                if now != last {
-                    let _ = long_jobs::set_progress(&state.db.writer, &id, now).await;
-                    last = now;
+                tokio::time::sleep(PROGRESS_EVERY.min(renew_every)).await;
+                let now = running.watch.progress();
+                if now == last && !(shared && renewed.elapsed() >= renew_every) {
+                    continue;
+                }
+                match long_jobs::renew_lease(&state.db.writer, &id, state.queue.lease(), now).await
+                {
+                    Ok(true) => (last, renewed) = (now, std::time::Instant::now()),
+                    Ok(false) => {
+                        tracing::info!(job = %id, "the long job is no longer this instance's: stopped");
+                        running.cancelled.store(true, Ordering::SeqCst);
+                        running.watch.cancel();
+                        return;
+                    }
+                    // The store does not answer: keep computing, the next try may get through.
+                    Err(e) => {
+                        tracing::warn!(job = %id, error = %e, "writing a long job's progress failed")
+                    }
                 }
             }
         })
@@ -328,11 +348,17 @@ async fn run_one(state: &AppState, row: LongJobRow) {
         .await;
     drop(progress);
     let stored = match outcome {
-        Ok(Budgeted::Done(Ok(Some(answer)))) => {
-            long_jobs::finish_done(&state.db.writer, &row, &answer.to_string()).await
-        }
+        Ok(Budgeted::Done(Ok(Some(answer)))) => long_jobs::finish_done(
+            &state.db.writer,
+            &row,
+            state.queue.lease(),
+            &answer.to_string(),
+        )
+        .await
+        .map(|_| ()),
         Ok(Budgeted::Done(Ok(None))) if running.cancelled.load(Ordering::SeqCst) => {
-            long_jobs::finish(&state.db.writer, &row.id, "cancelled", None)
+            let lease = Some(state.queue.lease());
+            long_jobs::finish(&state.db.writer, &row.id, "cancelled", None, lease)
                 .await
                 .map(|_| ())
         }
@@ -362,7 +388,8 @@ async fn fail(state: &AppState, id: &str, e: &ApiError) -> sqlx::Result<()> {
         "details": object.details,
     })
     .to_string();
-    long_jobs::finish(&state.db.writer, id, "failed", Some(&text))
+    let lease = Some(state.queue.lease());
+    long_jobs::finish(&state.db.writer, id, "failed", Some(&text), lease)
         .await
         .map(|_| ())
 }

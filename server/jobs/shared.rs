@@ -2,8 +2,9 @@
 //! runs beside its workers. A listener (`LISTEN`) wakes the workers when any instance
 //! queues a run, passes every run's changes to this instance's SSE streams, stops a run
 //! this instance computes when another cancels it, and forgets what memory keeps of a run
-//! or log another instance deleted. A ticker takes back runs whose lease ran out (their
-//! instance died) and keeps the queued counts (429 and health) equal to the store's.
+//! or log another instance deleted. A ticker takes back runs and long jobs whose lease
+//! ran out (their instance died) and keeps the queued counts (429 and health) equal to
+//! the store's.
 
 use std::time::Duration;
 
@@ -13,7 +14,7 @@ use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
 use super::EventKind;
-use crate::db::runs;
+use crate::db::{long_jobs, runs};
 use crate::state::AppState;
 
 /// Starts the listener and the ticker; both stop when `shutdown` turns true.
@@ -126,6 +127,18 @@ async fn tick(state: AppState, mut shutdown: watch::Receiver<bool>) {
         "details": {"attempts": state.queue.max_attempts},
     })
     .to_string();
+    let job_error = json!({
+        "status": 503,
+        "code": "worker_lost",
+        "message": format!(
+            "the job was started {} times and each time its instance stopped answering \
+             before it finished (its lease of {} s ran out); it is not tried again",
+            state.queue.max_attempts,
+            state.queue.lease.as_secs_f64()
+        ),
+        "details": {"attempts": state.queue.max_attempts},
+    })
+    .to_string();
     loop {
         tokio::select! {
             _ = every.tick() => {}
@@ -142,6 +155,19 @@ async fn tick(state: AppState, mut shutdown: watch::Receiver<bool>) {
                 }
             }
             Err(e) => tracing::warn!(error = %e, "looking for expired leases failed"),
+        }
+        // Mode plans and voltage sweeps whose instance died: queued again for any
+        // instance's long-job runner (this one is woken; the others poll every second).
+        match long_jobs::reap_expired(&state.db.writer, state.queue.max_attempts, &job_error).await
+        {
+            Ok(expired) if !expired.is_empty() => {
+                for job in &expired {
+                    tracing::warn!(id = %job.id, status = %job.status, "a long job's lease ran out (its instance stopped): taken back");
+                }
+                state.long_jobs.wake();
+            }
+            Ok(_) => {}
+            Err(e) => tracing::warn!(error = %e, "looking for expired long-job leases failed"),
         }
         if let Ok((queued, sweep_queued)) = runs::count_queued(&state.db.reader).await {
             state.queue.resync(queued as usize, sweep_queued as usize);

@@ -3,9 +3,12 @@
 //! be cancelled; request and result are stored in SQLite.
 //!
 //! The fits running in this process are listed in a process-wide registry keyed by their
-//! UUID (their cancel flag and a `watch` of their progress). A row that the store says is
-//! queued or running but that no fit of this process holds was interrupted by a restart:
-//! it is reported, and stored, as failed.
+//! UUID (their cancel flag and a `watch` of their progress). On SQLite (one server per
+//! file) the unfinished ones are fitted again at start, and a row that the store says is
+//! queued or running but that no fit of this process holds is reported, and stored, as
+//! failed. On PostgreSQL the instance fitting a calibration holds a lease on its row and
+//! renews it with the progress; any instance shows and cancels it, and one whose instance
+//! died is taken over by another when the lease runs out (`spawn_take_over`).
 
 use std::collections::HashMap;
 use std::convert::Infallible;
@@ -97,7 +100,15 @@ pub async fn create_calibration(
         job
     };
     let request = serde_json::to_string(&body).map_err(|e| ApiError::Internal(e.into()))?;
-    if let Err(e) = store::insert(&state.db.writer, &id, body.label.as_deref(), &request).await {
+    if let Err(e) = store::insert(
+        &state.db.writer,
+        &id,
+        body.label.as_deref(),
+        &request,
+        state.queue.lease(),
+    )
+    .await
+    {
         state.calibrations.lock().remove(&id);
         return Err(e.into());
     }
@@ -149,7 +160,14 @@ async fn problem_of(state: &AppState, body: &CalibrationRequest) -> Result<calib
 pub async fn resume_unfinished(state: &AppState) -> anyhow::Result<usize> {
     let unfinished = store::requeue_unfinished(&state.db.writer).await?;
     let count = unfinished.len();
-    for (id, request) in unfinished {
+    fit_again(state, unfinished).await?;
+    Ok(count)
+}
+
+/// Starts fitting queued calibrations `(id, request)` in this process, from their stored
+/// request; one whose log was deleted since fails.
+async fn fit_again(state: &AppState, queued: Vec<(String, String)>) -> anyhow::Result<()> {
+    for (id, request) in queued {
         let outcome = async {
             let body: CalibrationRequest = serde_json::from_str(&request).map_err(|e| {
                 ApiError::Internal(anyhow::Error::new(e).context("a stored calibration"))
@@ -166,11 +184,12 @@ pub async fn resume_unfinished(state: &AppState) -> anyhow::Result<usize> {
             Err(e) => {
                 // A log it names was deleted since: it cannot be fitted again.
                 let error = serde_json::to_string(&e.to_object())?;
-                store::finish(&state.db.writer, &id, "failed", None, Some(&error)).await?;
+                let lease = Some(state.queue.lease());
+                store::finish(&state.db.writer, &id, "failed", None, Some(&error), lease).await?;
             }
         }
     }
-    Ok(count)
+    Ok(())
 }
 
 /// Runs one calibration to its end and stores what came of it.
@@ -189,9 +208,14 @@ async fn run_job(
     job: &Arc<Job>,
     problem: calibration::Problem,
 ) -> anyhow::Result<()> {
-    if !store::start(&state.db.writer, id).await? {
+    if !store::start(&state.db.writer, id, state.queue.lease()).await? {
         return Ok(()); // cancelled while queued
     }
+    let _renewal = AbortOnDrop(tokio::spawn(renew_lease(
+        state.clone(),
+        id.to_string(),
+        job.clone(),
+    )));
     let worker_job = job.clone();
     // On the long-work thread (nice 15), as mode plans and voltage sweeps: a fit of
     // hundreds of model runs never holds a thread that runs need (issue 16 item 2).
@@ -218,17 +242,20 @@ async fn run_job(
     if let Some(p) = &progress {
         store::set_progress(&state.db.writer, id, p).await?;
     }
+    // Only while the fit is still this instance's (PostgreSQL): one taken over after this
+    // instance stalled past its lease is stored by the instance that took it.
+    let lease = Some(state.queue.lease());
     match answer {
         Ok(Ok(Some(result))) => {
             let text = serde_json::to_string(&result)?;
-            store::finish(&state.db.writer, id, "done", Some(&text), None).await?;
+            store::finish(&state.db.writer, id, "done", Some(&text), None, lease).await?;
         }
         Ok(Ok(None)) => {
-            store::finish(&state.db.writer, id, "cancelled", None, None).await?;
+            store::finish(&state.db.writer, id, "cancelled", None, None, lease).await?;
         }
         Ok(Err(e)) => {
             let error = serde_json::to_string(&ApiError::from(e).to_object())?;
-            store::finish(&state.db.writer, id, "failed", None, Some(&error)).await?;
+            store::finish(&state.db.writer, id, "failed", None, Some(&error), lease).await?;
         }
         Err(panicked) => {
             tracing::error!(calibration = %id, "the calibration panicked");
@@ -239,6 +266,7 @@ async fn run_job(
                 "failed",
                 None,
                 Some(&error.to_string()),
+                lease,
             )
             .await?;
         }
@@ -246,14 +274,112 @@ async fn run_job(
     Ok(())
 }
 
+/// Writes a running fit's progress, and on a shared (PostgreSQL) store renews its lease,
+/// every third of the lease (at most every second); a fit found no longer this
+/// instance's (cancelled from another instance, or taken over) is stopped.
+async fn renew_lease(state: AppState, id: String, job: Arc<Job>) {
+    let every = (state.queue.lease / 3).min(Duration::from_secs(1));
+    loop {
+        tokio::time::sleep(every).await;
+        let progress = job
+            .progress
+            .borrow()
+            .progress
+            .and_then(|p| serde_json::to_string(&p).ok());
+        let lease = state.queue.lease();
+        match store::renew_lease(&state.db.writer, &id, lease, progress.as_deref()).await {
+            Ok(true) => {}
+            Ok(false) => {
+                tracing::info!(calibration = %id, "the calibration is no longer this instance's: stopped");
+                job.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+                return;
+            }
+            Err(e) => {
+                tracing::warn!(calibration = %id, error = %e, "renewing a calibration's lease failed")
+            }
+        }
+    }
+}
+
+/// Aborts a task when dropped (a fit's lease renewal, when the fit ends).
+struct AbortOnDrop(tokio::task::JoinHandle<()>);
+
+impl Drop for AbortOnDrop {
+    fn drop(&mut self) {
+        self.0.abort();
+    }
+}
+
+/// On a shared (PostgreSQL) store: every quarter lease (0.2 to 5 s), takes over the
+/// calibrations whose instance died (their lease ran out) and fits them here, from their
+/// stored request. Runs until shutdown.
+pub fn spawn_take_over(state: &AppState) -> tokio::task::JoinHandle<()> {
+    let state = state.clone();
+    tokio::spawn(async move {
+        let period =
+            (state.queue.lease / 4).clamp(Duration::from_millis(200), Duration::from_secs(5));
+        let error = json!({
+            "code": "worker_lost",
+            "message": format!(
+                "the calibration was started {} times and each time its instance stopped \
+                 answering before it finished (its lease of {} s ran out); it is not tried again",
+                state.queue.max_attempts,
+                state.queue.lease.as_secs_f64()
+            ),
+            "details": {"attempts": state.queue.max_attempts},
+        })
+        .to_string();
+        let mut shutdown = state.shutdown.clone();
+        loop {
+            tokio::select! {
+                _ = tokio::time::sleep(period) => {}
+                _ = shutdown.wait_for(|s| *s) => return,
+            }
+            let taken = store::take_over_expired(
+                &state.db.writer,
+                state.queue.lease(),
+                state.queue.max_attempts,
+                &error,
+            )
+            .await;
+            match taken {
+                Ok(taken) => {
+                    for (id, _) in &taken {
+                        tracing::warn!(calibration = %id, "a calibration's lease ran out (its instance stopped): fitted here");
+                    }
+                    if let Err(e) = fit_again(&state, taken).await {
+                        tracing::error!(error = %e, "a taken-over calibration could not be started");
+                    }
+                }
+                Err(e) => {
+                    tracing::warn!(error = %e, "looking for expired calibration leases failed")
+                }
+            }
+        }
+    })
+}
+
 /// What `GET /api/calibrations/{id}` answers: the row, and the result's fields when done.
 async fn view(state: &AppState, row: CalibrationRow) -> Result<Value> {
     let mut row = row;
     let live = state.calibrations.get(&row.id);
-    if matches!(row.status.as_str(), "queued" | "running") && live.is_none() {
-        // No fit of this process holds it: a restart interrupted it.
+    if matches!(row.status.as_str(), "queued" | "running")
+        && live.is_none()
+        && state.db.store == crate::db::Store::Sqlite
+    {
+        // No fit of this process holds it: a restart interrupted it. (On PostgreSQL
+        // another instance may be fitting it; one that died loses its lease, and the
+        // calibration is taken over: `take_over_expired`.)
         let error = json!({"code": "interrupted", "message": "the server stopped during the calibration; submit it again", "details": {}}).to_string();
-        store::finish(&state.db.writer, &row.id, "failed", None, Some(&error)).await?;
+        store::finish(
+            &state.db.writer,
+            &row.id,
+            "failed",
+            None,
+            Some(&error),
+            None,
+        )
+        .await?;
         row = store::get(&state.db.reader, &row.id)
             .await?
             .ok_or_else(|| not_found(&row.id))?;
@@ -356,11 +482,16 @@ pub async fn cancel_calibration(
         .await?
         .ok_or_else(|| not_found(&id))?;
     let live = state.calibrations.get(&id);
-    match (row.status.as_str(), &live) {
-        ("queued" | "running", Some(job)) => {
-            job.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
-            // A queued one never starts: mark it now.
-            store::finish(&state.db.writer, &id, "cancelled", None, None)
+    let shared = state.db.store == crate::db::Store::Postgres;
+    let unfinished = matches!(row.status.as_str(), "queued" | "running");
+    match &live {
+        _ if unfinished && (live.is_some() || shared) => {
+            if let Some(job) = &live {
+                job.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+            // A queued one never starts: mark it now. One another instance fits (shared
+            // store) stops at that instance's next lease renewal, which finds it ended.
+            store::finish(&state.db.writer, &id, "cancelled", None, None, None)
                 .await
                 .map(|_| ())?;
         }
@@ -464,13 +595,18 @@ pub async fn calibration_events(
             }
         }
         // The job has finished (or was not running here): its stored state, once written.
-        for _ in 0..200 {
+        // On a shared (PostgreSQL) store a fit of another instance is followed through
+        // its row, which that instance's lease renewals keep up to date.
+        let shared = state.db.store == crate::db::Store::Postgres;
+        let mut last_progress: Option<String> = None;
+        let mut waited = 0;
+        loop {
             let Ok(Some(row)) = store::get(&state.db.reader, &id).await else {
                 return;
             };
-            if !matches!(row.status.as_str(), "queued" | "running")
-                || state.calibrations.get(&id).is_none()
-            {
+            let here = state.calibrations.get(&id).is_some();
+            let unfinished = matches!(row.status.as_str(), "queued" | "running");
+            if !unfinished || (!here && !shared) {
                 let Ok(v) = view(&state, row).await else {
                     return;
                 };
@@ -484,7 +620,32 @@ pub async fn calibration_events(
                     .await;
                 return;
             }
-            tokio::time::sleep(Duration::from_millis(25)).await;
+            if !here && row.progress.is_some() && row.progress != last_progress {
+                let p: Value = row
+                    .progress
+                    .as_deref()
+                    .and_then(|t| serde_json::from_str(t).ok())
+                    .unwrap_or(Value::Null);
+                let data = json!({
+                    "id": id, "status": row.status, "iteration": p["iteration"],
+                    "cost": p["cost"], "evaluations": p["evaluations"],
+                });
+                let event = Event::default().event("progress").data(data.to_string());
+                if tx.send(Ok(event)).await.is_err() {
+                    return;
+                }
+                last_progress = row.progress;
+            }
+            waited += 1;
+            if here && waited > 200 {
+                return; // finished here 5 s ago and still not stored: give up
+            }
+            let pause = Duration::from_millis(if here { 25 } else { 250 });
+            tokio::select! {
+                _ = tokio::time::sleep(pause) => {}
+                _ = shutdown.changed() => return,
+                _ = tx.closed() => return,
+            }
         }
     });
     let mut response = Sse::new(ReceiverStream::new(rx))
