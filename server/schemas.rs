@@ -82,6 +82,9 @@ pub struct SupplySchema {
     nominal_mean_power_w: f64,
     /// Time average of Σ d_i I_i, A: what one sensor in the supply line reads.
     mean_bus_current_a: f64,
+    /// Time average of Σ d_i I_i over the middle half of the run, A: the steady reading
+    /// of paper A's supply-line sensor (a voltage sweep's `steady_bus_current_a`).
+    steady_bus_current_a: Option<f64>,
     peak_bus_current_a: f64,
     /// Largest real input power U_bus Σ d_i I_i, W.
     peak_input_power_w: f64,

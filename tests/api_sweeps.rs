@@ -767,3 +767,67 @@ async fn the_cli_prints_the_table_the_server_gives() {
     assert!(out.stdout.is_empty());
     assert!(String::from_utf8_lossy(&out.stderr).contains("grid.robot.mass_kg[1]"));
 }
+
+/// A voltage sweep is a parameter sweep over `supply_v` (issue 18 item 3): every point
+/// of `POST /api/voltage-sweeps` is the supply block of the dynamic run a
+/// `POST /api/sweeps` over the same voltages makes, field for field; and the steady
+/// current of each lies within its run's peak.
+#[tokio::test]
+async fn a_voltage_sweep_equals_a_parameter_sweep_over_the_supply_voltage() {
+    let app = spawn_app();
+    let voltages = [6.5, 12.0];
+    let motion = "paperA-mecanum-forward";
+    let sweep = app
+        .post_json(
+            "/api/voltage-sweeps",
+            &json!({"scenarios": [motion], "voltages_v": voltages, "sample_hz": 200.0}),
+        )
+        .await;
+    assert_eq!(sweep.status, 201, "{}", sweep.text);
+    let points = sweep.json()["motions"][0]["points"].clone();
+    let body = json!({
+        "base": {"scenario": motion, "model": "dynamic", "sample_hz": 200.0},
+        "grid": {"supply_v": voltages}
+    });
+    let (id, runs) = post_sweep(&app, &body).await;
+    assert_eq!(runs, voltages.len());
+    let answer: Value =
+        serde_json::from_str(&wait_sweep(&app, &id, Duration::from_secs(120)).await).unwrap();
+    let rows = answer["rows"].as_array().unwrap();
+    for (k, &u) in voltages.iter().enumerate() {
+        let point = &points[k];
+        let row = rows
+            .iter()
+            .find(|r| r["values"]["supply_v"].as_f64() == Some(u))
+            .unwrap_or_else(|| panic!("no row at {u} V: {answer}"));
+        assert_eq!(row["status"], "done", "{row}");
+        let supply = &row["summary"]["supply"];
+        assert_eq!(point["supply_v"], json!(u));
+        for field in [
+            "steady_bus_current_a",
+            "mean_bus_current_a",
+            "peak_bus_current_a",
+            "mean_input_power_w",
+        ] {
+            assert_eq!(
+                point[field], supply[field],
+                "{field} at {u} V: {point} vs {supply}"
+            );
+        }
+        let papers = supply["nominal_mean_power_w"].as_f64().unwrap() / u;
+        assert_eq!(
+            point["mean_abs_current_a"].as_f64().unwrap(),
+            papers,
+            "at {u} V"
+        );
+        let steady = point["steady_bus_current_a"].as_f64().unwrap();
+        assert!(steady.abs() <= point["peak_bus_current_a"].as_f64().unwrap() + 1e-12);
+    }
+    // The table has the same fields as columns, so the dashboard plots them over supply_v.
+    let table = app
+        .get(&format!("/api/sweeps/{id}/table?format=json"))
+        .await;
+    assert_eq!(table.status, 200);
+    let columns = table.json()["columns"].to_string();
+    assert!(columns.contains("supply.steady_bus_current_a"), "{columns}");
+}

@@ -248,6 +248,11 @@ pub struct SupplyReport {
     pub nominal_mean_power_w: f64,
     /// Time average of Σ d_i I_i, A: what one sensor in the supply line reads.
     pub mean_bus_current_a: f64,
+    /// Time average of Σ d_i I_i over the middle half of the run (from 25 % to 75 % of
+    /// its duration), A: the steady reading of paper A's supply-line sensor, which a
+    /// voltage sweep reports per voltage. None in runs stored before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steady_bus_current_a: Option<f64>,
     pub peak_bus_current_a: f64,
     /// Largest real input power U_bus Σ d_i I_i, W (the largest `p_w`).
     #[serde(default)]
@@ -769,6 +774,7 @@ pub fn run_watched(
         },
         nominal_mean_power_w: options.supply_v * mean_abs_total,
         mean_bus_current_a: time_mean(&bus_current_a),
+        steady_bus_current_a: Some(middle_half_mean(t, &bus_current_a)),
         peak_bus_current_a: bus_current_a.iter().fold(0.0, |m, v| f64::max(m, v.abs())),
         peak_input_power_w: series.power_w.iter().copied().fold(0.0, f64::max),
         min_bus_v: series
@@ -870,6 +876,39 @@ pub struct SweepPoint {
     pub mean_input_power_w: f64,
 }
 
+impl SweepPoint {
+    /// A voltage sweep's point is the supply block of the run at that voltage: a voltage
+    /// sweep is a parameter sweep over `supply_v` (`POST /api/sweeps`) that reports these
+    /// summary fields.
+    pub fn of_run(supply_v: f64, supply: &SupplyReport) -> SweepPoint {
+        SweepPoint {
+            supply_v,
+            steady_bus_current_a: supply.steady_bus_current_a.unwrap_or(0.0),
+            mean_bus_current_a: supply.mean_bus_current_a,
+            mean_abs_current_a: supply.nominal_mean_power_w / supply_v,
+            peak_bus_current_a: supply.peak_bus_current_a,
+            mean_input_power_w: supply.mean_input_power_w,
+        }
+    }
+}
+
+/// Time average of `v` over the middle half of `t` (from 25 % to 75 % of the duration),
+/// trapezoidal over the steps whose midpoint lies in it; 0 for a run of no duration.
+fn middle_half_mean(t: &[f64], v: &[f64]) -> f64 {
+    let duration = t.last().copied().unwrap_or(0.0);
+    let (a, b) = (0.25 * duration, 0.75 * duration);
+    let (mut sum, mut span) = (0.0, 0.0);
+    for k in 1..t.len() {
+        let mid = 0.5 * (t[k] + t[k - 1]);
+        if mid >= a && mid <= b {
+            let dt = t[k] - t[k - 1];
+            sum += 0.5 * (v[k] + v[k - 1]) * dt;
+            span += dt;
+        }
+    }
+    if span > 0.0 { sum / span } else { 0.0 }
+}
+
 /// Runs one motion at each supply voltage (the ideal source's, or the regulator's output)
 /// and returns current vs voltage: paper A's forward, lateral and rotation figures, one
 /// call per motion. Paper A drove its robot at a fixed voltage: use `control: open_loop`.
@@ -909,27 +948,7 @@ pub fn voltage_sweep_watched(
         // The point reports its own progress to `watch` and stops when it is cancelled.
         let out = run_watched(robot, trajectory, &options, watch)?;
         let Some(out) = out else { return Ok(None) };
-        let t = &out.series.t_s;
-        let duration = t.last().copied().unwrap_or(0.0);
-        let (a, b) = (0.25 * duration, 0.75 * duration);
-        let mut sum = 0.0;
-        let mut span = 0.0;
-        for k in 1..t.len() {
-            let mid = 0.5 * (t[k] + t[k - 1]);
-            if mid >= a && mid <= b {
-                let dt = t[k] - t[k - 1];
-                sum += 0.5 * (out.bus_current_a[k] + out.bus_current_a[k - 1]) * dt;
-                span += dt;
-            }
-        }
-        points.push(SweepPoint {
-            supply_v,
-            steady_bus_current_a: if span > 0.0 { sum / span } else { 0.0 },
-            mean_bus_current_a: out.supply.mean_bus_current_a,
-            mean_abs_current_a: out.supply.nominal_mean_power_w / supply_v,
-            peak_bus_current_a: out.supply.peak_bus_current_a,
-            mean_input_power_w: out.supply.mean_input_power_w,
-        });
+        points.push(SweepPoint::of_run(supply_v, &out.supply));
     }
     Ok(Some(points))
 }
