@@ -295,3 +295,46 @@ async fn a_calibration_unfinished_at_a_kill_is_fitted_after_the_restart() {
     assert_eq!(done["status"], "done", "{done}");
     assert_eq!(done["parameters"].as_array().unwrap().len(), 1);
 }
+
+/// At most 64 long jobs are queued or running (issue 16 item 2): of 72 submitted at once,
+/// exactly 64 are accepted and the others get 429 `queue_full` with `Retry-After`, even
+/// though they raced (the count and the insert are one statement). Nothing beyond is stored.
+#[tokio::test]
+async fn seventy_two_jobs_at_once_leave_exactly_sixty_four_queued() {
+    let app = spawn_app();
+    let posts = (0..72).map(|_| {
+        app.client
+            .post(app.url("/api/voltage-sweeps?wait=false"))
+            .json(&heavy_sweep())
+            .send()
+    });
+    let answers = futures_util::future::join_all(posts).await;
+    let mut accepted = Vec::new();
+    let mut refused = 0;
+    for answer in answers {
+        let answer = answer.unwrap();
+        match answer.status().as_u16() {
+            202 => accepted.push(answer.json::<Value>().await.unwrap()["id"].clone()),
+            429 => {
+                assert!(answer.headers().contains_key("retry-after"));
+                let body: Value = answer.json().await.unwrap();
+                assert_eq!(body["error"]["code"], "queue_full", "{body}");
+                refused += 1;
+            }
+            other => panic!("status {other}: {}", answer.text().await.unwrap()),
+        }
+    }
+    assert_eq!(accepted.len(), 64, "{refused} refused");
+    assert_eq!(refused, 8);
+    assert_eq!(app.count_rows("long_jobs").await, 64);
+    for id in accepted {
+        let id = id.as_str().unwrap();
+        let answer = app
+            .post_json(&format!("/api/voltage-sweeps/{id}/cancel"), &json!({}))
+            .await;
+        assert_eq!(answer.status, 202, "{}", answer.text);
+    }
+    // Room again.
+    let again = app.post_json("/api/mode-plans", &plan_body()).await;
+    assert_eq!(again.status, 201, "{}", again.text);
+}

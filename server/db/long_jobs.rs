@@ -24,18 +24,38 @@ pub struct LongJobRow {
     pub error: Option<String>,
 }
 
-pub async fn insert(pool: &Pool, id: &str, kind: &str, request: &str) -> sqlx::Result<()> {
-    sqlx::query(
+/// Queues a job unless `limit` jobs are already queued or running (false then). The
+/// count and the insert are one statement, so two requests cannot both take the last
+/// place; on PostgreSQL, where instances insert concurrently, the transaction first takes
+/// an advisory lock that orders them.
+pub async fn insert_within(
+    pool: &Pool,
+    id: &str,
+    kind: &str,
+    request: &str,
+    limit: usize,
+) -> sqlx::Result<bool> {
+    let mut tx = pool.begin().await?;
+    if Store::of_pool(pool) == Store::Postgres {
+        sqlx::query("SELECT CAST(pg_advisory_xact_lock(hashtext('omnisim_long_jobs')) AS TEXT)")
+            .execute(&mut *tx)
+            .await?;
+    }
+    let inserted = sqlx::query(
         "INSERT INTO long_jobs (id, kind, status, created_at, request) \
-         VALUES ($1, $2, 'queued', $3, $4)",
+         SELECT $1, $2, 'queued', $3, $4 \
+         WHERE (SELECT COUNT(*) FROM long_jobs WHERE status IN ('queued', 'running')) < $5",
     )
     .bind(id)
     .bind(kind)
     .bind(now())
     .bind(request)
-    .execute(pool)
-    .await?;
-    Ok(())
+    .bind(limit as i64)
+    .execute(&mut *tx)
+    .await?
+    .rows_affected();
+    tx.commit().await?;
+    Ok(inserted == 1)
 }
 
 pub async fn get(pool: &Pool, id: &str, kind: &str) -> sqlx::Result<Option<LongJobRow>> {

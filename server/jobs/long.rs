@@ -110,9 +110,21 @@ pub async fn cancel(state: &AppState, id: &str) -> Result<bool, ApiError> {
     Ok(false)
 }
 
-/// Queues a job and wakes the runner.
-pub async fn queue(state: &AppState, id: &str, kind: &str, request: &str) -> Result<(), ApiError> {
-    long_jobs::insert(&state.db.writer, id, kind, request).await?;
+/// Queues a job and wakes the runner; a 429 when `limit` jobs are already queued or
+/// running (checked in the same statement as the insert).
+pub async fn queue(
+    state: &AppState,
+    id: &str,
+    kind: &str,
+    request: &str,
+    limit: usize,
+) -> Result<(), ApiError> {
+    if !long_jobs::insert_within(&state.db.writer, id, kind, request, limit).await? {
+        return Err(ApiError::QueueFull {
+            limit,
+            retry_after_s: 5,
+        });
+    }
     state.long_jobs.wake();
     Ok(())
 }

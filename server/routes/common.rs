@@ -166,18 +166,11 @@ pub async fn queue_long_job(
     wait: bool,
 ) -> Result<Response> {
     use crate::jobs::long;
-    let (queued_now, running) = crate::db::long_jobs::pending(&state.db.reader).await?;
-    if (queued_now + running) as usize >= MAX_PENDING_LONG_JOBS {
-        return Err(ApiError::QueueFull {
-            limit: MAX_PENDING_LONG_JOBS,
-            retry_after_s: 5,
-        });
-    }
     let id = uuid::Uuid::now_v7().to_string();
     let location = format!("{location_prefix}/{id}");
     // Subscribe before queueing: the job may end before `wait` starts listening.
     let ended = state.long_jobs.subscribe();
-    long::queue(state, &id, kind, request).await?;
+    long::queue(state, &id, kind, request, MAX_PENDING_LONG_JOBS).await?;
     if !wait {
         return queued(location, id);
     }
