@@ -398,6 +398,28 @@ async fn wait_view(
     }
 }
 
+/// Queues a heavy voltage sweep on `base` and waits until it runs there, then queues a
+/// calibration behind it on the same instance: `(sweep id, calibration id)`.
+async fn sweep_then_fit(client: &reqwest::Client, base: &str) -> (String, String) {
+    let (status, sweep) = post(
+        client,
+        base,
+        "/api/voltage-sweeps?wait=false",
+        &heavy_voltage_sweep(),
+    )
+    .await;
+    assert_eq!(status, 202, "{sweep}");
+    let sweep_id = sweep["id"].as_str().unwrap().to_string();
+    let path = format!("/api/voltage-sweeps/{sweep_id}");
+    wait_view(client, base, &path, Duration::from_secs(60), |v| {
+        v["status"] == "running"
+    })
+    .await;
+    let (status, fit) = post(client, base, "/api/calibrations", &small_calibration()).await;
+    assert_eq!(status, 202, "{fit}");
+    (sweep_id, fit["id"].as_str().unwrap().to_string())
+}
+
 async fn attempts_of(store: &sqlx::AnyPool, table: &'static str, id: &str) -> i64 {
     let sql = match table {
         "long_jobs" => "SELECT attempts FROM long_jobs WHERE id = $1",
@@ -421,26 +443,8 @@ async fn long_jobs_and_calibrations_of_a_killed_instance_are_taken_over() {
     let lease = ["--lease-s", "1"];
     let a = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
     let client = reqwest::Client::new();
-    let (status, sweep) = post(
-        &client,
-        &a.base,
-        "/api/voltage-sweeps?wait=false",
-        &heavy_voltage_sweep(),
-    )
-    .await;
-    assert_eq!(status, 202, "{sweep}");
-    let sweep_path = format!("/api/voltage-sweeps/{}", sweep["id"].as_str().unwrap());
-    wait_view(
-        &client,
-        &a.base,
-        &sweep_path,
-        Duration::from_secs(60),
-        |v| v["status"] == "running",
-    )
-    .await;
-    let (status, fit) = post(&client, &a.base, "/api/calibrations", &small_calibration()).await;
-    assert_eq!(status, 202, "{fit}");
-    let fit_id = fit["id"].as_str().unwrap().to_string();
+    let (sweep_id, fit_id) = sweep_then_fit(&client, &a.base).await;
+    let sweep_path = format!("/api/voltage-sweeps/{sweep_id}");
     let fit_path = format!("/api/calibrations/{fit_id}");
     let store = pool(&db.url).await;
     let start = Instant::now();
@@ -463,7 +467,7 @@ async fn long_jobs_and_calibrations_of_a_killed_instance_are_taken_over() {
     a.kill_9();
     // The sweep is taken over (a second claim, by b) ...
     let start = Instant::now();
-    while attempts_of(&store, "long_jobs", sweep["id"].as_str().unwrap()).await < 2 {
+    while attempts_of(&store, "long_jobs", &sweep_id).await < 2 {
         let v = get(&client, &b.base, &sweep_path).await;
         assert!(
             ["running", "queued"].contains(&v["status"].as_str().unwrap()),
@@ -517,26 +521,9 @@ async fn a_cancel_on_one_instance_stops_the_long_work_of_the_other() {
     let lease = ["--lease-s", "1"];
     let a = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
     let client = reqwest::Client::new();
-    let (status, sweep) = post(
-        &client,
-        &a.base,
-        "/api/voltage-sweeps?wait=false",
-        &heavy_voltage_sweep(),
-    )
-    .await;
-    assert_eq!(status, 202, "{sweep}");
-    let sweep_path = format!("/api/voltage-sweeps/{}", sweep["id"].as_str().unwrap());
-    wait_view(
-        &client,
-        &a.base,
-        &sweep_path,
-        Duration::from_secs(60),
-        |v| v["status"] == "running",
-    )
-    .await;
-    let (status, fit) = post(&client, &a.base, "/api/calibrations", &small_calibration()).await;
-    assert_eq!(status, 202, "{fit}");
-    let fit_path = format!("/api/calibrations/{}", fit["id"].as_str().unwrap());
+    let (sweep_id, fit_id) = sweep_then_fit(&client, &a.base).await;
+    let sweep_path = format!("/api/voltage-sweeps/{sweep_id}");
+    let fit_path = format!("/api/calibrations/{fit_id}");
 
     let b = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
     let (status, view) = post(&client, &b.base, &format!("{fit_path}/cancel"), &json!({})).await;

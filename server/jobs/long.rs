@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use tokio::sync::{Notify, broadcast, watch};
 
+use super::AbortOnDrop;
 use super::pool::Budgeted;
 use crate::db::long_jobs::{self, LongJobRow, MODE_PLAN, VOLTAGE_SWEEP};
 use crate::error::ApiError;
@@ -165,15 +166,6 @@ pub async fn wait(
                 return Err(ApiError::ShuttingDown);
             }
         }
-    }
-}
-
-/// Aborts a task when dropped (the runner's progress writer, when the runner stops).
-struct AbortOnDrop(tokio::task::JoinHandle<()>);
-
-impl Drop for AbortOnDrop {
-    fn drop(&mut self) {
-        self.0.abort();
     }
 }
 

@@ -251,3 +251,13 @@ impl Queue {
         }
     }
 }
+
+/// Aborts a task when dropped: a helper task (progress writer, lease renewal) that must
+/// not outlive the work it serves, however that work ends.
+pub struct AbortOnDrop(pub tokio::task::JoinHandle<()>);
+
+impl Drop for AbortOnDrop {
+    fn drop(&mut self) {
+        self.0.abort();
+    }
+}

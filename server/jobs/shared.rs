@@ -107,38 +107,37 @@ fn on_notification(state: &AppState, channel: &str, payload: &str) {
     }
 }
 
+/// The error a run, long job or calibration gets after `--max-attempts` claims each lost
+/// with its instance, as stored JSON text; long jobs store the HTTP `status` their
+/// waiting client gets.
+pub fn worker_lost_error(state: &AppState, what: &str, status: Option<u16>) -> String {
+    let mut error = json!({
+        "code": "worker_lost",
+        "message": format!(
+            "the {what} was started {} times and each time its instance stopped answering \
+             before it finished (its lease of {} s ran out); it is not tried again",
+            state.queue.max_attempts,
+            state.queue.lease.as_secs_f64()
+        ),
+        "details": {"attempts": state.queue.max_attempts},
+    });
+    if let Some(status) = status {
+        error["status"] = json!(status);
+    }
+    error.to_string()
+}
+
 /// How often the ticker looks for expired leases and recounts the queue: a quarter of
 /// the lease, between 0.2 s and 5 s.
-fn period(lease: Duration) -> Duration {
+pub fn period(lease: Duration) -> Duration {
     (lease / 4).clamp(Duration::from_millis(200), Duration::from_secs(5))
 }
 
 async fn tick(state: AppState, mut shutdown: watch::Receiver<bool>) {
     let mut every = tokio::time::interval(period(state.queue.lease));
     every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-    let error = json!({
-        "code": "worker_lost",
-        "message": format!(
-            "the run was claimed {} times and each time its instance stopped answering \
-             before it finished (its lease of {} s ran out); it is not tried again",
-            state.queue.max_attempts,
-            state.queue.lease.as_secs_f64()
-        ),
-        "details": {"attempts": state.queue.max_attempts},
-    })
-    .to_string();
-    let job_error = json!({
-        "status": 503,
-        "code": "worker_lost",
-        "message": format!(
-            "the job was started {} times and each time its instance stopped answering \
-             before it finished (its lease of {} s ran out); it is not tried again",
-            state.queue.max_attempts,
-            state.queue.lease.as_secs_f64()
-        ),
-        "details": {"attempts": state.queue.max_attempts},
-    })
-    .to_string();
+    let error = worker_lost_error(&state, "run", None);
+    let job_error = worker_lost_error(&state, "job", Some(503));
     loop {
         tokio::select! {
             _ = every.tick() => {}

@@ -32,6 +32,7 @@ use crate::analysis::csvlog::ParsedLog;
 use crate::db::calibrations::{self as store, CalibrationRow};
 use crate::db::{experiments, series};
 use crate::error::{ApiError, ErrorBody, Result};
+use crate::jobs::AbortOnDrop;
 use crate::jobs::calibrations::Job;
 use crate::model::error::ModelError;
 use crate::series::logs::trajectory_from_experiment;
@@ -301,34 +302,14 @@ async fn renew_lease(state: AppState, id: String, job: Arc<Job>) {
     }
 }
 
-/// Aborts a task when dropped (a fit's lease renewal, when the fit ends).
-struct AbortOnDrop(tokio::task::JoinHandle<()>);
-
-impl Drop for AbortOnDrop {
-    fn drop(&mut self) {
-        self.0.abort();
-    }
-}
-
 /// On a shared (PostgreSQL) store: every quarter lease (0.2 to 5 s), takes over the
 /// calibrations whose instance died (their lease ran out) and fits them here, from their
 /// stored request. Runs until shutdown.
 pub fn spawn_take_over(state: &AppState) -> tokio::task::JoinHandle<()> {
     let state = state.clone();
     tokio::spawn(async move {
-        let period =
-            (state.queue.lease / 4).clamp(Duration::from_millis(200), Duration::from_secs(5));
-        let error = json!({
-            "code": "worker_lost",
-            "message": format!(
-                "the calibration was started {} times and each time its instance stopped \
-                 answering before it finished (its lease of {} s ran out); it is not tried again",
-                state.queue.max_attempts,
-                state.queue.lease.as_secs_f64()
-            ),
-            "details": {"attempts": state.queue.max_attempts},
-        })
-        .to_string();
+        let period = crate::jobs::shared::period(state.queue.lease);
+        let error = crate::jobs::shared::worker_lost_error(&state, "calibration", None);
         let mut shutdown = state.shutdown.clone();
         loop {
             tokio::select! {
