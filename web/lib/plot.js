@@ -39,7 +39,7 @@ const GROUPS = new Map();
 /** Dash patterns by series index: lines that coincide (M1 = M4) stay visible. */
 export const DASHES = [[], [7, 4], [2, 3], [10, 3, 2, 3], [4, 4], [1, 2], [12, 4], [6, 2, 1, 2]];
 
-export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, labels, fetchData, figureUrl, height = 280, id, group }) {
+export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, labels, fetchData, figureUrl, height = 280, id, group, scatter = false, noun = 'samples' }) {
   const area = h('div', { class: 'plot-area' });
   const status = h('span', { class: 'plot-status', 'aria-live': 'polite' });
   const buttons = {
@@ -80,7 +80,10 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     ],
     series: [
       { label: xLabel },
-      ...labels.map((label, k) => ({ label, stroke: PALETTE[k % PALETTE.length], width: 1.5, dash: DASHES[k % DASHES.length] })),
+      ...labels.map((label, k) => ({ label, stroke: PALETTE[k % PALETTE.length], width: 1.5, dash: DASHES[k % DASHES.length],
+        // `scatter`: points only (a sweep's runs), never a line joining them.
+        // Later series draw smaller points, so a point on top of another leaves a ring.
+        ...(scatter ? { paths: () => null, points: { show: true, size: Math.max(4, 11 - 2 * (k % 4)), width: 1, fill: PALETTE[k % PALETTE.length] } } : {}) })),
     ],
     cursor: { drag: { x: true, y: false, setScale: false }, ...(group ? { sync: { key: `omnisim-${group}`, scales: ['x', null] } } : {}) },
     hooks: {
@@ -178,8 +181,8 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   function showStatus(data) {
     const n = data.x.length;
     status.textContent = data.totalSamples && data.totalSamples > n
-      ? `${n.toLocaleString()} of ${data.totalSamples.toLocaleString()} samples shown (${data.reduction || 'peaks kept'})`
-      : `${n.toLocaleString()} samples`;
+      ? `${n.toLocaleString()} of ${data.totalSamples.toLocaleString()} ${noun} shown (${data.reduction || 'peaks kept'})`
+      : `${n.toLocaleString()} ${noun}`;
   }
 
   buttons.zoomIn.addEventListener('click', () => zoomTo(...zoomWindow(view, 0.5, full)));
@@ -189,7 +192,7 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   buttons.reset.addEventListener('click', () => reset());
   buttons.png.addEventListener('click', () => {
     // The canvas as drawn: the zoomed window, with the legend's series.
-    const a = h('a', { href: plot.ctx.canvas.toDataURL('image/png'), download: `${(id || title).replace(/[^\w.-]+/g, '_')}_${view[0].toFixed(3)}-${view[1].toFixed(3)}s.png` });
+    const a = h('a', { href: plot.ctx.canvas.toDataURL('image/png'), download: `${(id || title).replace(/[^\w.-]+/g, '_')}_${view[0].toFixed(3)}-${view[1].toFixed(3)}${scatter ? '' : 's'}.png` });
     document.body.append(a);
     a.click();
     a.remove();

@@ -1,0 +1,255 @@
+// The sweeps pages (issue 18 item 3): a grid sweep submitted from the form runs to the
+// end; its table has one row per combination, the plot draws one series per value of the
+// other parameter with exactly the table's values, another y column redraws it, the CSV
+// link answers the table; the list shows the sweep; a bad value is named at its grid row;
+// a larger sweep cancelled from its page ends cancelled and can be deleted.
+import assert from 'node:assert/strict';
+import { after, before, test } from 'node:test';
+import { api, launchBrowser, newPage, openPage, screenshot, startServer, waitFor } from '../harness.mjs';
+
+// Quasi-static (the scenario's model), paper C's omni robot on its square.
+const SCENARIO = 'paperC-omni-square';
+let server;
+let browser;
+
+before(async () => {
+  server = await startServer();
+  browser = await launchBrowser();
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+/** Types a grid row: the k-th row's path and values (rows are added as needed). */
+async function fillRow(page, k, path, values) {
+  const rows = page.locator('#sweep-grid .sweep-row');
+  while (await rows.count() <= k) await page.locator('#sweep-add-row').click();
+  await rows.nth(k).locator('input.sweep-path').fill(path);
+  await rows.nth(k).locator('input.sweep-values').fill(values);
+}
+
+/** The results table as the page shows it: each row's status and exact values by column. */
+async function shownTable(page) {
+  return page.locator('#sweep-table tbody tr').evaluateAll((trs) => trs.map((tr) => ({
+    run: tr.dataset.runId,
+    status: tr.dataset.status,
+    values: Object.fromEntries([...tr.querySelectorAll('td[data-value]')].map((td) => [td.dataset.col, JSON.parse(td.dataset.value)])),
+  })));
+}
+
+/** What the plot draws: each series' label and its (x, y) points. */
+async function plotted(page) {
+  return page.evaluate(() => {
+    const u = document.getElementById('sweep-plot').uplot;
+    return u.series.slice(1).map((s, k) => ({
+      label: s.label,
+      points: u.data[0].map((x, i) => [x, u.data[k + 1][i]]).filter(([, y]) => y !== null && y !== undefined),
+    }));
+  });
+}
+
+/** The points the page's table says the plot must show: y against x, one set per `by` value. */
+function expectedPoints(rows, x, y, by) {
+  const groups = new Map();
+  for (const r of rows.filter((row) => row.status === 'done')) {
+    const key = r.values[by];
+    if (!groups.has(key)) groups.set(key, []);
+    groups.get(key).push([r.values[x], r.values[y]]);
+  }
+  return groups;
+}
+
+const byX = (a, b) => a[0] - b[0] || a[1] - b[1];
+
+test('a 3 × 2 grid from the form: 6 rows, 2 series with the table’s values, another y redraws, CSV, listed', async () => {
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/sweeps/new');
+  await page.locator('select[data-path="base.scenario"]').selectOption(SCENARIO);
+  await page.locator('input[data-path="base.sample_hz"]').fill('100');
+  await page.locator('input[data-path="label"]').fill('e2e grid');
+  await fillRow(page, 0, 'robot.mass_kg', '20, 25, 30');
+  await fillRow(page, 1, 'supply_v', '12, 24');
+  await page.locator('#sweep-planned').filter({ hasText: '3 × 2 = 6 runs' }).waitFor();
+  // The suggestions hold the paths the API takes for this robot.
+  const suggested = await page.locator('#sweep-paths option').evaluateAll((os) => os.map((o) => o.value));
+  for (const p of ['robot.mass_kg', 'supply_v', 'robot.layout.wheel_radius_m']) assert.ok(suggested.includes(p), suggested.join(' '));
+  await screenshot(page, 'sweep-form');
+
+  const answered = page.waitForResponse((r) => r.url().endsWith('/api/sweeps') && r.request().method() === 'POST');
+  await page.locator('#sweep-submit').click();
+  const response = await answered;
+  assert.equal(response.status(), 202, await response.text());
+  const sent = JSON.parse(response.request().postData());
+  assert.equal(JSON.stringify(sent.grid), '{"robot.mass_kg":[20,25,30],"supply_v":[12,24]}');
+  assert.deepEqual(sent.base, { scenario: SCENARIO, sample_hz: 100 });
+  const { id } = await response.json();
+  await page.waitForURL((url) => url.hash === `#/sweeps/${id}`);
+  await page.locator('#sweep-status').filter({ hasText: /^done$/ }).waitFor({ timeout: 120_000 });
+  await page.locator('#sweep-plot canvas').first().waitFor({ timeout: 30_000 });
+  assert.equal(await page.locator('#sweep-cancel').isVisible(), false, 'no Cancel once done');
+
+  // The table: one row per combination, the first path varying slowest.
+  const rows = await shownTable(page);
+  assert.equal(rows.length, 6);
+  assert.deepEqual(rows.map((r) => [r.values['robot.mass_kg'], r.values.supply_v]), [[20, 12], [20, 24], [25, 12], [25, 24], [30, 12], [30, 24]]);
+  assert.ok(rows.every((r) => r.status === 'done'));
+  // What the page shows is what the API's table holds, cell for cell.
+  const { json: table } = await api(server.base, 'GET', `/api/sweeps/${id}/table?format=json`);
+  for (const [k, r] of rows.entries()) {
+    assert.equal(r.run, table.rows[k][0]);
+    for (const [c, v] of Object.entries(r.values)) assert.equal(v, table.rows[k][table.columns.indexOf(c)], c);
+  }
+
+  // The plot: y = the energy against the mass, one series per supply voltage.
+  const y0 = await page.locator('#sweep-y').inputValue();
+  assert.equal(y0, 'total.energy_j');
+  assert.equal(await page.locator('#sweep-x').inputValue(), 'robot.mass_kg');
+  assert.equal(await page.locator('#sweep-by').inputValue(), 'supply_v');
+  const axes = await page.evaluate(() => document.getElementById('sweep-plot').uplot.axes.map((a) => a.label));
+  assert.deepEqual(axes, ['robot.mass_kg [kg]', 'total.energy_j [J]']);
+  const check = async (y) => {
+    const series = await plotted(page);
+    assert.equal(series.length, 2);
+    const expected = expectedPoints(rows, 'robot.mass_kg', y, 'supply_v');
+    assert.deepEqual(series.map((s) => s.label), [...expected.keys()].map((v) => `supply_v = ${v} V`));
+    for (const [k, v] of [...expected.keys()].entries()) {
+      assert.deepEqual(series[k].points.sort(byX), expected.get(v).sort(byX), `${y} at supply_v = ${v}`);
+    }
+    return series;
+  };
+  const before = await check(y0);
+  // Physics that must hold: at one voltage, a heavier robot needs more energy on the same path.
+  for (const s of before) {
+    const ys = s.points.sort(byX).map(([, e]) => e);
+    assert.ok(ys[0] < ys[1] && ys[1] < ys[2], `${s.label}: ${ys}`);
+  }
+  // Another y column: the plot follows it.
+  const y1 = 'M1.peak_current_a';
+  await page.locator('#sweep-y').selectOption(y1);
+  await page.waitForFunction((y) => document.getElementById('sweep-plot')?.dataset.y === y, y1);
+  const after1 = await check(y1);
+  assert.notDeepEqual(after1.map((s) => s.points), before.map((s) => s.points));
+  assert.equal(await page.evaluate(() => document.getElementById('sweep-plot').uplot.axes[1].label), 'M1.peak_current_a [A]');
+  await screenshot(page, 'sweep-done');
+
+  // The CSV link answers the same table as text/csv: a header and 6 rows.
+  const href = await page.locator('#sweep-csv').getAttribute('href');
+  const csv = await page.evaluate(async (u) => { const r = await fetch(u); return { type: r.headers.get('content-type'), text: await r.text() }; }, href);
+  assert.match(csv.type, /^text\/csv/);
+  const lines = csv.text.split('\n').filter((l) => l !== '');
+  assert.equal(lines.length, 7);
+  assert.deepEqual(lines[0].split(','), table.columns);
+
+  // The list shows it, done, with its counts.
+  await openPage(page, server.base, '#/sweeps');
+  const listed = page.locator(`#sweeps-table tr[data-sweep-id="${id}"]`);
+  await listed.waitFor();
+  assert.equal(await listed.getAttribute('data-status'), 'done');
+  assert.equal(await listed.locator('td[data-col="counts"]').textContent(), '6 / 0 / 6');
+  assert.equal(await listed.locator('td[data-col="label"]').textContent(), 'e2e grid');
+  assert.equal(await listed.locator('td[data-col="paths"]').textContent(), 'robot.mass_kg, supply_v');
+  await listed.locator('a').click();
+  await page.waitForURL((url) => url.hash === `#/sweeps/${id}`);
+  page.assertNoErrors();
+});
+
+test('a random sample from the form: n runs inside the range, one series', async () => {
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/sweeps/new');
+  await page.locator('select[data-path="base.scenario"]').selectOption(SCENARIO);
+  await page.locator('input[data-path="base.sample_hz"]').fill('100');
+  await page.locator('input[name="sweep-mode"][value="random"]').check();
+  await page.locator('input[data-path="random.n"]').fill('5');
+  await page.locator('input[data-path="random.seed"]').fill('3');
+  const range = page.locator('#sweep-random .sweep-row').first();
+  await range.locator('input.sweep-path').fill('robot.mass_kg');
+  await range.locator('input.sweep-lo').fill('20');
+  await range.locator('input.sweep-hi').fill('30');
+  await page.locator('#sweep-planned').filter({ hasText: /^5 runs$/ }).waitFor();
+  const answered = page.waitForResponse((r) => r.url().endsWith('/api/sweeps') && r.request().method() === 'POST');
+  await page.locator('#sweep-submit').click();
+  const response = await answered;
+  assert.equal(response.status(), 202, await response.text());
+  assert.deepEqual(JSON.parse(response.request().postData()).random, { n: 5, seed: 3, ranges: { 'robot.mass_kg': [20, 30] } });
+  const { id } = await response.json();
+  await page.waitForURL((url) => url.hash === `#/sweeps/${id}`);
+  await page.locator('#sweep-status').filter({ hasText: /^done$/ }).waitFor({ timeout: 120_000 });
+  await page.locator('#sweep-plot canvas').first().waitFor({ timeout: 30_000 });
+  const rows = await shownTable(page);
+  assert.equal(rows.length, 5);
+  const { json: sweep } = await api(server.base, 'GET', `/api/sweeps/${id}`);
+  assert.deepEqual(rows.map((r) => r.values['robot.mass_kg']), sweep.rows.map((r) => r.values['robot.mass_kg']));
+  for (const r of rows) assert.ok(r.values['robot.mass_kg'] >= 20 && r.values['robot.mass_kg'] <= 30, String(r.values['robot.mass_kg']));
+  assert.equal(await page.locator('#sweep-by').inputValue(), '');
+  const series = await plotted(page);
+  assert.equal(series.length, 1);
+  assert.deepEqual(series[0].points.sort(byX), rows.map((r) => [r.values['robot.mass_kg'], r.values['total.energy_j']]).sort(byX));
+  page.assertNoErrors();
+});
+
+test('a bad value is named at its grid row and nothing is stored; a path given twice is caught before sending', async () => {
+  const page = await newPage(browser.context);
+  const before = (await api(server.base, 'GET', '/api/sweeps')).json.items.length;
+  await openPage(page, server.base, '#/sweeps/new');
+  await fillRow(page, 0, 'supply_v', '12');
+  await fillRow(page, 1, 'robot.mass_kg', '20, -1');
+  await page.locator('#sweep-planned').filter({ hasText: '1 × 2 = 2 runs' }).waitFor();
+  const answered = page.waitForResponse((r) => r.url().endsWith('/api/sweeps') && r.request().method() === 'POST');
+  await page.locator('#sweep-submit').click();
+  assert.equal((await answered).status(), 422);
+  const massRow = page.locator('#sweep-grid .sweep-row').nth(1);
+  const message = massRow.locator('.field-error');
+  await message.waitFor();
+  assert.equal(await message.getAttribute('data-path'), 'grid.robot.mass_kg[1]');
+  assert.match(await message.textContent(), /mass_kg/);
+  assert.equal(await massRow.locator('input.sweep-values').getAttribute('aria-invalid'), 'true');
+  assert.equal(await page.locator('#sweep-grid .sweep-row').nth(0).locator('.field-error').count(), 0, 'the other row is not blamed');
+  assert.equal(await page.locator('.form-error').count(), 0);
+  assert.equal((await api(server.base, 'GET', '/api/sweeps')).json.items.length, before, 'nothing stored');
+
+  // The same path twice: said at the second row, and nothing is sent.
+  await fillRow(page, 1, 'supply_v', '24');
+  let posted = 0;
+  page.on('request', (r) => { if (r.url().endsWith('/api/sweeps') && r.method() === 'POST') posted++; });
+  await page.locator('#sweep-submit').click();
+  const twice = page.locator('#sweep-grid .sweep-row').nth(1).locator('.field-error');
+  await twice.waitFor();
+  assert.match(await twice.textContent(), /given twice/);
+  assert.equal(await page.locator('#sweep-grid .sweep-row').nth(1).locator('input.sweep-path').getAttribute('aria-invalid'), 'true');
+  assert.equal(posted, 0);
+  page.assertNoErrors([/422/]);
+});
+
+test('a larger sweep cancelled from its page ends cancelled; Delete removes it', async () => {
+  // 2000 runs at 1 kHz: far more than finish while the page opens.
+  const supplies = Array.from({ length: 2000 }, (_, k) => 10 + k * 0.005);
+  const created = await api(server.base, 'POST', '/api/sweeps', { base: { scenario: SCENARIO }, grid: { supply_v: supplies }, label: 'e2e cancel' });
+  assert.equal(created.status, 202, created.text);
+  const { id } = created.json;
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/sweeps/${id}`);
+  const cancel = page.locator('#sweep-cancel');
+  await cancel.waitFor();
+  await page.locator('#sweep-progress').waitFor();
+  await cancel.click();
+  await page.locator('#sweep-status').filter({ hasText: /^cancelled$/ }).waitFor({ timeout: 60_000 });
+  const s = await waitFor(server.base, `/api/sweeps/${id}?rows=false`, (x) => x.status === 'cancelled', 60_000);
+  assert.ok(s.cancelled > 0, JSON.stringify(s));
+  assert.equal(s.queued + s.running, 0);
+  assert.equal(await cancel.isVisible(), false);
+  // The results: every row in the table (the first rows drawn), the cancelled ones not plotted.
+  await page.locator('#sweep-table').waitFor({ timeout: 30_000 });
+  assert.match(await page.locator('#sweep-results').textContent(), new RegExp(`${s.runs} runs ×`));
+  if (s.done > 0) assert.match(await page.locator('#sweep-plot-note').textContent(), new RegExp(`not plotted: .*${s.cancelled} cancelled`));
+  await screenshot(page, 'sweep-cancelled');
+
+  // Delete asks once more, then the sweep and its runs are gone.
+  await page.locator('#sweep-delete').click();
+  await page.locator('#sweep-delete').filter({ hasText: `its ${s.runs} runs` }).waitFor();
+  await page.locator('#sweep-delete').click();
+  await page.waitForURL((url) => url.hash === '#/sweeps');
+  assert.equal((await api(server.base, 'GET', `/api/sweeps/${id}`)).status, 404);
+  page.assertNoErrors();
+});
