@@ -73,7 +73,9 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   const opts = {
     width: width0,
     height,
-    scales: { x: { time: false } },
+    // A scatter's y range is that of every point in the x window: uPlot's own looks
+    // between the first indices of the window's ends, and points share x values there.
+    scales: { x: { time: false }, ...(scatter ? { y: { range: scatterRange } } : {}) },
     axes: [
       { label: xLabel, stroke: '#333', grid: { stroke: '#e4e4e4' } },
       { label: yLabel, stroke: '#333', grid: { stroke: '#e4e4e4' }, size: 60 },
@@ -210,6 +212,28 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     element, plot, zoomTo, reset,
     destroy() { clearTimeout(wheelTimer); GROUPS.get(group)?.delete(member); resize.disconnect(); controller.abort(); plot.destroy(); },
   };
+}
+
+/** The y range of a scatter's shown points within the x scale, with a margin. */
+function scatterRange(u) {
+  const xs = u.data[0];
+  const lo = u.scales.x?.min ?? -Infinity;
+  const hi = u.scales.x?.max ?? Infinity;
+  let min = Infinity;
+  let max = -Infinity;
+  for (let s = 1; s < u.data.length; s++) {
+    if (u.series[s]?.show === false) continue;
+    const ys = u.data[s];
+    for (let i = 0; i < xs.length; i++) {
+      const y = ys[i];
+      if (y === null || y === undefined || xs[i] < lo || xs[i] > hi) continue;
+      if (y < min) min = y;
+      if (y > max) max = y;
+    }
+  }
+  if (!(min <= max)) return [0, 1];
+  const pad = (max - min) * 0.08 || Math.abs(max) * 0.05 || 1;
+  return [min - pad, max + pad];
 }
 
 function widthOf(el) {

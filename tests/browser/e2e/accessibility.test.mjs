@@ -7,6 +7,7 @@ import { api, launchBrowser, newPage, openPage, startServer, waitFor } from '../
 let server;
 let browser;
 let runId;
+let sweepId;
 
 before(async () => {
   server = await startServer();
@@ -14,6 +15,9 @@ before(async () => {
   const created = await api(server.base, 'POST', '/api/runs', { scenario: 'paperC-mecanum-square' });
   runId = created.json.id;
   await waitFor(server.base, `/api/runs/${runId}`, (run) => run.status === 'done');
+  const sweep = await api(server.base, 'POST', '/api/sweeps', { base: { scenario: 'paperC-omni-square', sample_hz: 100 }, grid: { 'robot.mass_kg': [20, 30], supply_v: [12, 24] } });
+  sweepId = sweep.json.id;
+  await waitFor(server.base, `/api/sweeps/${sweepId}?rows=false`, (s) => s.status === 'done');
 });
 
 after(async () => {
@@ -65,10 +69,10 @@ function audit() {
   return { problems, checked };
 }
 
-for (const hash of ['#/runs', '#/new', '#/experiments', '#/validations', '#/decision', 'RUN', 'NOPAGE']) {
+for (const hash of ['#/runs', '#/new', '#/sweeps', '#/sweeps/new', '#/experiments', '#/validations', '#/decision', 'RUN', 'SWEEP', 'NOPAGE']) {
   test(`page ${hash}: headings, labels, names and contrast`, async () => {
     const page = await newPage(browser.context);
-    const target = hash === 'RUN' ? `#/runs/${runId}` : hash === 'NOPAGE' ? '#/nowhere' : hash;
+    const target = hash === 'RUN' ? `#/runs/${runId}` : hash === 'SWEEP' ? `#/sweeps/${sweepId}` : hash === 'NOPAGE' ? '#/nowhere' : hash;
     await openPage(page, server.base, target);
     const { problems, checked } = await page.evaluate(audit);
     const allowed = hash === 'NOPAGE' ? problems.filter((p) => p !== 'no h1 in main') : problems;

@@ -413,6 +413,9 @@ test('every page fits 420 px and 1440 px without page-wide scrolling (a screensh
   });
   assert.equal(calibration.status, 202, calibration.text);
   await waitFor(server.base, `/api/calibrations/${calibration.json.id}`, (x) => !['queued', 'running'].includes(x.status), 120_000);
+  const sweep = await api(server.base, 'POST', '/api/sweeps', { base: { scenario: OMNI, sample_hz: 100 }, grid: { 'robot.mass_kg': [20, 30], supply_v: [12, 24] } });
+  assert.equal(sweep.status, 202, sweep.text);
+  await waitFor(server.base, `/api/sweeps/${sweep.json.id}?rows=false`, (x) => !['queued', 'running'].includes(x.status), 120_000);
   const pages = [
     ['runs', '#/runs', '#runs-table'],
     ['run', `#/runs/${doneRun}`, '#plot-torques canvas'],
@@ -426,6 +429,11 @@ test('every page fits 420 px and 1440 px without page-wide scrolling (a screensh
     ['calibrations', '#/calibrations', 'main form'],
     ['calibration', `#/calibrations/${calibration.json.id}`, '#cal-status'],
     ['decision', '#/decision', '.decision-result'],
+    ['sweeps', '#/sweeps', '#sweeps-table'],
+    ['sweep-new', '#/sweeps/new', '#sweep-form .sweep-row'],
+    // Its results table (40 columns, up to 100 000 rows) scrolls in its own box by design
+    // (.sweep-table-box, both ways); the page itself must not.
+    ['sweep', `#/sweeps/${sweep.json.id}`, '#sweep-plot canvas'],
     ['not-found', '#/nowhere', '.error-state'],
   ];
   const page = await newPage(browser.context);

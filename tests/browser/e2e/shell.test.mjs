@@ -48,7 +48,7 @@ test('every page opens from the navigation and shows an empty state on a fresh s
   await openPage(page, server.base, '#/runs');
   await page.getByRole('status').filter({ hasText: 'No runs yet' }).waitFor();
   await screenshot(page, 'runs-empty');
-  for (const [link, hash] of [['New run', '#/new'], ['Comparisons', '#/comparisons'], ['Experiments', '#/experiments'], ['Validation', '#/validations'], ['Decision', '#/decision'], ['Runs', '#/runs']]) {
+  for (const [link, hash] of [['New run', '#/new'], ['Comparisons', '#/comparisons'], ['Sweeps', '#/sweeps'], ['Experiments', '#/experiments'], ['Validation', '#/validations'], ['Decision', '#/decision'], ['Runs', '#/runs']]) {
     await page.getByRole('navigation').getByRole('link', { name: link, exact: true }).click();
     await page.waitForURL((url) => url.hash.startsWith(hash));
     await waitReady(page);

@@ -39,15 +39,24 @@ async function shownTable(page) {
   })));
 }
 
-/** What the plot draws: each series' label and its (x, y) points. */
+/** What the plot draws: each series' label and its (x, y) points, every one inside the axes. */
 async function plotted(page) {
-  return page.evaluate(() => {
+  const { series, scales } = await page.evaluate(() => {
     const u = document.getElementById('sweep-plot').uplot;
-    return u.series.slice(1).map((s, k) => ({
-      label: s.label,
-      points: u.data[0].map((x, i) => [x, u.data[k + 1][i]]).filter(([, y]) => y !== null && y !== undefined),
-    }));
+    return {
+      scales: { x: [u.scales.x.min, u.scales.x.max], y: [u.scales.y.min, u.scales.y.max] },
+      series: u.series.slice(1).map((s, k) => ({
+        label: s.label,
+        points: u.data[0].map((x, i) => [x, u.data[k + 1][i]]).filter(([, y]) => y !== null && y !== undefined),
+      })),
+    };
   });
+  for (const s of series) {
+    for (const [x, y] of s.points) {
+      assert.ok(x >= scales.x[0] && x <= scales.x[1] && y >= scales.y[0] && y <= scales.y[1], `${s.label}: (${x}, ${y}) outside ${JSON.stringify(scales)}`);
+    }
+  }
+  return series;
 }
 
 /** The points the page's table says the plot must show: y against x, one set per `by` value. */
