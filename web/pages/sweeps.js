@@ -159,7 +159,7 @@ async function renderForm(main, { query, signal }) {
   const randomN = h('input', { type: 'text', inputmode: 'numeric', name: 'random-n', 'data-path': 'random.n', value: '100' });
   const randomSeed = h('input', { type: 'text', inputmode: 'numeric', name: 'random-seed', 'data-path': 'random.seed', value: '0' });
   const gridPart = h('div', { class: 'sweep-grid-part' },
-    h('p', { class: 'hint' }, 'One run per combination of the values (the first row varies slowest). Values are separated by commas: numbers, or words such as quasi_static, dynamic.'),
+    h('p', { class: 'hint' }, 'One run per combination of the values (the first row varies slowest); a row with one value sets that field for every run. Values are separated by commas: numbers, or words such as quasi_static, dynamic.'),
     gridBox, h('p', {}, addRow));
   const randomPart = h('div', { class: 'sweep-random-part', hidden: true },
     h('div', { class: 'grid' }, field('Runs', randomN, { hint: '1 to 100 000.' }), field('Seed', randomSeed, { hint: 'The same seed draws the same values.' })),

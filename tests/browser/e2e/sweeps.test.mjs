@@ -231,6 +231,46 @@ test('a bad value is named at its grid row and nothing is stored; a path given t
   page.assertNoErrors([/422/]);
 });
 
+test('a failed run is listed with its error and not plotted', async () => {
+  // A checked run rarely fails (a worker lost past --max-attempts does): the page is shown
+  // a real finished sweep whose second run the answers mark failed, with an error.
+  const created = await api(server.base, 'POST', '/api/sweeps', { base: { scenario: SCENARIO, sample_hz: 100 }, grid: { 'robot.mass_kg': [20, 30], supply_v: [12, 24] } });
+  assert.equal(created.status, 202, created.text);
+  const { id } = created.json;
+  await waitFor(server.base, `/api/sweeps/${id}?rows=false`, (x) => x.status === 'done', 120_000);
+  const error = { code: 'worker_lost', message: 'the run was claimed 3 times by instances that died' };
+  const page = await newPage(browser.context);
+  let failedId;
+  await page.route((url) => url.pathname.startsWith(`/api/sweeps/${id}`), async (route) => {
+    const url = new URL(route.request().url());
+    const response = await route.fetch();
+    const body = await response.json();
+    if (url.pathname.endsWith('/table')) {
+      failedId = body.rows[1][0];
+      body.rows[1] = body.rows[1].map((v, k) => (k === 1 ? 'failed' : k < 2 + 2 ? v : null));
+    } else {
+      body.done -= 1;
+      body.failed += 1;
+      if (body.rows) body.rows[1] = { ...body.rows[1], status: 'failed', summary: null, error };
+    }
+    await route.fulfill({ response, json: body });
+  });
+  await openPage(page, server.base, `#/sweeps/${id}`);
+  await page.locator('#sweep-plot canvas').first().waitFor({ timeout: 30_000 });
+  const row = page.locator(`#sweep-table tr[data-run-id="${failedId}"]`);
+  assert.equal(await row.getAttribute('data-status'), 'failed');
+  assert.equal(await row.locator('td[data-col="error"]').textContent(), error.message);
+  assert.equal(await page.locator('#sweep-table tbody td[data-col="error"]').filter({ hasText: /./ }).count(), 1, 'only the failed row has an error');
+  assert.match(await page.locator('#sweep-plot-note').textContent(), /^3 runs plotted; not plotted: 1 failed/);
+  const rows = await shownTable(page);
+  const failed = rows.find((r) => r.run === failedId);
+  const series = await plotted(page);
+  assert.equal(series.reduce((n, s) => n + s.points.length, 0), 3);
+  const series24 = series.find((s) => s.label === `supply_v = ${failed.values.supply_v} V`);
+  assert.ok(series24.points.every(([x]) => x !== failed.values['robot.mass_kg']), 'the failed run is not plotted');
+  page.assertNoErrors();
+});
+
 test('a larger sweep cancelled from its page ends cancelled; Delete removes it', async () => {
   // 2000 runs at 1 kHz: far more than finish while the page opens.
   const supplies = Array.from({ length: 2000 }, (_, k) => 10 + k * 0.005);
@@ -251,6 +291,10 @@ test('a larger sweep cancelled from its page ends cancelled; Delete removes it',
   // The results: every row in the table (the first rows drawn), the cancelled ones not plotted.
   await page.locator('#sweep-table').waitFor({ timeout: 30_000 });
   assert.match(await page.locator('#sweep-results').textContent(), new RegExp(`${s.runs} runs ×`));
+  // The first 200 rows are drawn; the rest come 200 at a time.
+  assert.equal(await page.locator('#sweep-table tbody tr').count(), 200);
+  await page.locator('#sweep-more-rows').click();
+  assert.equal(await page.locator('#sweep-table tbody tr').count(), 400);
   if (s.done > 0) assert.match(await page.locator('#sweep-plot-note').textContent(), new RegExp(`not plotted: .*${s.cancelled} cancelled`));
   await screenshot(page, 'sweep-cancelled');
 
