@@ -229,8 +229,15 @@ async function renderForm(main, { query, signal }) {
     const entry = { key, box, p, get path() { return p.value; }, get lo() { return low.value; }, get hi() { return high.value; } };
     const sync = () => {
       const path = p.value.trim();
-      if (path) low.dataset.path = `random.ranges.${path}`;
-      else delete low.dataset.path;
+      // The API names the range (`random.ranges.PATH`: lo > hi, a bad path, a value the
+      // core refuses) or one end of it (`…[0]`, `…[1]`).
+      if (path) {
+        low.dataset.path = `random.ranges.${path}`;
+        high.dataset.path = `random.ranges.${path}[1]`;
+      } else {
+        delete low.dataset.path;
+        delete high.dataset.path;
+      }
       update();
     };
     p.addEventListener('input', sync);

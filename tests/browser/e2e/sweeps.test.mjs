@@ -228,6 +228,27 @@ test('a bad value is named at its grid row and nothing is stored; a path given t
   assert.match(await twice.textContent(), /given twice/);
   assert.equal(await page.locator('#sweep-grid .sweep-row').nth(1).locator('input.sweep-path').getAttribute('aria-invalid'), 'true');
   assert.equal(posted, 0);
+
+  // A random range the wrong way round: said at its range row.
+  await page.locator('input[name="sweep-mode"][value="random"]').check();
+  await page.locator('input[data-path="random.n"]').fill('4');
+  const range = page.locator('#sweep-random .sweep-row').first();
+  await range.locator('input.sweep-path').fill('supply_v');
+  await range.locator('input.sweep-lo').fill('14');
+  await range.locator('input.sweep-hi').fill('10');
+  await page.locator('#sweep-submit').click();
+  const wrong = range.locator('.field-error');
+  await wrong.waitFor();
+  assert.equal(await wrong.getAttribute('data-path'), 'random.ranges.supply_v');
+  assert.equal(await range.locator('input.sweep-lo').getAttribute('aria-invalid'), 'true');
+  // A missing high end: at the high field.
+  await range.locator('input.sweep-lo').fill('10');
+  await range.locator('input.sweep-hi').fill('');
+  await page.locator('#sweep-submit').click();
+  await range.locator('input.sweep-hi[aria-invalid="true"]').waitFor();
+  assert.equal(await range.locator('.field-error').getAttribute('data-path'), 'random.ranges.supply_v[1]');
+  assert.equal(posted, 2);
+  assert.equal((await api(server.base, 'GET', '/api/sweeps')).json.items.length, before, 'nothing stored');
   page.assertNoErrors([/422/]);
 });
 
