@@ -70,8 +70,8 @@ export function gridProblems(rows, prefix = 'grid') {
  * The body of `POST /api/sweeps`: `base` (the scenario and the overrides given), then the
  * grid (path → values, in the rows' order: the first varies slowest) or the random sample.
  */
-export function sweepBody({ scenario, overrides = {}, mode = 'grid', rows = [], random = {}, label, storeSeries }) {
-  const base = { scenario };
+export function sweepBody({ scenario, overrides = {}, extraBase = {}, mode = 'grid', rows = [], random = {}, label, storeSeries }) {
+  const base = { ...extraBase, scenario };
   for (const [k, v] of Object.entries(overrides)) if (v !== undefined && v !== '') base[k] = v;
   const body = { base };
   if (mode === 'grid') {
@@ -85,6 +85,39 @@ export function sweepBody({ scenario, overrides = {}, mode = 'grid', rows = [], 
   if (label) body.label = label;
   if (storeSeries) body.store_series = true;
   return body;
+}
+
+/** The base fields the form edits; any other (`robot`, `trajectory`, …) is sent along as it was. */
+export const FORM_BASE_FIELDS = ['scenario', 'model', 'friction', 'supply_v', 'sample_hz'];
+
+/**
+ * The form's contents for an earlier sweep's request (`GET /api/sweeps/ID` `request`), to
+ * start a new sweep from it: `{ scenario, overrides, extraBase, mode, rows, random, label,
+ * storeSeries, dropped }`. A grid value the text cannot hold (a document, a list) drops its
+ * row, named in `dropped`.
+ */
+export function formFromRequest(request) {
+  const base = request?.base || {};
+  const overrides = {};
+  const extraBase = {};
+  for (const [k, v] of Object.entries(base)) {
+    if (k === 'scenario') continue;
+    if (FORM_BASE_FIELDS.includes(k)) overrides[k] = v;
+    else extraBase[k] = v;
+  }
+  const dropped = [];
+  const rows = [];
+  for (const [path, values] of Object.entries(request?.grid || {})) {
+    if (values.some((v) => v === null || typeof v === 'object')) dropped.push(path);
+    else rows.push({ path, values: values.map(String).join(', ') });
+  }
+  const random = request?.random
+    ? { n: request.random.n, seed: request.random.seed, ranges: Object.entries(request.random.ranges || {}).map(([path, [lo, hi]]) => ({ path, lo, hi })) }
+    : null;
+  return {
+    scenario: base.scenario, overrides, extraBase, mode: random ? 'random' : 'grid', rows, random,
+    label: request?.label || '', storeSeries: Boolean(request?.store_series), dropped,
+  };
 }
 
 /** The paths most sweeps vary, offered first in the editor's suggestions. */

@@ -32,6 +32,7 @@ export default async function render(main, { params, signal }) {
   }
   main.append(pageHeader(sweep.label ? `Sweep: ${sweep.label}` : `Sweep ${shortId(id)}`,
     h('a', { class: 'button', href: '#/sweeps' }, 'All sweeps'),
+    h('a', { class: 'button', href: `#/sweeps/new?from=${encodeURIComponent(id)}`, id: 'sweep-again' }, 'New sweep from this one'),
     h('a', { class: 'button', href: '#/sweeps/new' }, 'New sweep')));
 
   const badge = h('span', { class: `status status-${sweep.status}`, id: 'sweep-status', text: sweep.status });

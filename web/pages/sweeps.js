@@ -8,7 +8,9 @@ import { get, post } from '../lib/api.js';
 import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, progressBar, showFieldErrors } from '../lib/dom.js';
 import { formatTimestamp, shortId } from '../lib/format.js';
 import { parseNumberText } from '../lib/robotform.js';
-import { gridProblems, isFinal, parseValues, plannedRuns, plannedText, suggestedPaths, sweepBody, unitOfPath } from '../lib/sweeps.js';
+import {
+  formFromRequest, gridProblems, isFinal, parseValues, plannedRuns, plannedText, suggestedPaths, sweepBody, unitOfPath,
+} from '../lib/sweeps.js';
 
 export const name = 'sweeps';
 
@@ -290,6 +292,7 @@ async function renderForm(main, { query, signal }) {
     const body = sweepBody({
       scenario: scenario.value,
       overrides,
+      extraBase,
       mode,
       rows,
       random: {
@@ -316,9 +319,49 @@ async function renderForm(main, { query, signal }) {
     location.hash = `#/sweeps/${created.id}`;
   });
 
+  // `?from=ID`: the form filled from that sweep's request, to change and launch again.
+  let extraBase = {};
+  const from = query.get('from');
+  let earlier = null;
+  if (from) {
+    try {
+      earlier = formFromRequest((await get(`/api/sweeps/${encodeURIComponent(from)}?rows=false`, { signal })).request);
+    } catch (err) {
+      if (err.name === 'AbortError') return undefined;
+      form.prepend(h('div', { class: 'form-error', role: 'alert' }, `Could not load sweep ${from} to start from: ${err.message}`));
+    }
+  }
+  if (earlier && byName.has(earlier.scenario)) {
+    scenario.value = earlier.scenario;
+    extraBase = earlier.extraBase;
+    const o = earlier.overrides;
+    if (o.model !== undefined) model.value = o.model;
+    if (o.friction !== undefined) friction.value = o.friction;
+    if (o.supply_v !== undefined) supply.value = String(o.supply_v);
+    if (o.sample_hz !== undefined) sampleHz.value = String(o.sample_hz);
+    label.value = earlier.label;
+    storeSeries.checked = earlier.storeSeries;
+    const kept = Object.keys(extraBase);
+    const notes = [`Filled from sweep ${shortId(from)}.`];
+    if (kept.length) notes.push(`Its base's ${kept.join(', ')} ${kept.length === 1 ? 'is' : 'are'} sent as they were (not editable here).`);
+    if (earlier.dropped.length) notes.push(`Left out (values this form cannot show): ${earlier.dropped.join(', ')}.`);
+    form.prepend(h('p', { class: 'hint', id: 'sweep-from' }, notes.join(' ')));
+  } else if (earlier) {
+    form.prepend(h('div', { class: 'form-error', role: 'alert' }, `Sweep ${shortId(from)} has no bundled scenario as its base: this form starts from a scenario.`));
+    earlier = null;
+  }
   fillPaths();
-  makeRow('robot.mass_kg', '');
-  makeRange('robot.mass_kg', '', '');
+  if (earlier?.rows.length) for (const r of earlier.rows) makeRow(r.path, r.values);
+  else makeRow('robot.mass_kg', '');
+  if (earlier?.random) {
+    randomN.value = String(earlier.random.n);
+    randomSeed.value = String(earlier.random.seed ?? 0);
+    for (const r of earlier.random.ranges) makeRange(r.path, String(r.lo), String(r.hi));
+    modeRandom.checked = true;
+    modeRandom.dispatchEvent(new Event('change'));
+  } else {
+    makeRange('robot.mass_kg', '', '');
+  }
   update();
   return undefined;
 }

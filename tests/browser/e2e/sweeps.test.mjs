@@ -151,6 +151,17 @@ test('a 3 × 2 grid from the form: 6 rows, 2 series with the table’s values, a
   assert.equal(lines.length, 7);
   assert.deepEqual(lines[0].split(','), table.columns);
 
+  // "New sweep from this one": the form holds this sweep's request again.
+  await page.locator('#sweep-again').click();
+  await page.waitForURL((url) => url.hash === `#/sweeps/new?from=${id}`);
+  await page.locator('#sweep-from').waitFor();
+  assert.equal(await page.locator('select[data-path="base.scenario"]').inputValue(), SCENARIO);
+  assert.equal(await page.locator('input[data-path="base.sample_hz"]').inputValue(), '100');
+  assert.equal(await page.locator('input[data-path="label"]').inputValue(), 'e2e grid');
+  const again = await page.locator('#sweep-grid .sweep-row').evaluateAll((rs) => rs.map((r) => [r.querySelector('.sweep-path').value, r.querySelector('.sweep-values').value]));
+  assert.deepEqual(again, [['robot.mass_kg', '20, 25, 30'], ['supply_v', '12, 24']]);
+  await page.locator('#sweep-planned').filter({ hasText: '3 × 2 = 6 runs' }).waitFor();
+
   // The list shows it, done, with its counts.
   await openPage(page, server.base, '#/sweeps');
   const listed = page.locator(`#sweeps-table tr[data-sweep-id="${id}"]`);

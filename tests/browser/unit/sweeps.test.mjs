@@ -3,7 +3,7 @@
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
 import {
-  axisLabel, distinctValues, gridProblems, groupablePaths, numericPaths, parseValues, plannedRuns, plannedText, scatterData, seriesLabel,
+  axisLabel, distinctValues, formFromRequest, gridProblems, groupablePaths, numericPaths, parseValues, plannedRuns, plannedText, scatterData, seriesLabel,
   suggestedPaths, sweepBody, unitOfPath,
 } from '../../../web/lib/sweeps.js';
 
@@ -107,4 +107,26 @@ test('the plot has one series per value of the other parameter, each point at it
   const one = scatterData(TABLE, { x: 'supply_v', y: 'duration_s' });
   assert.equal(one.ys.length, 1);
   assert.deepEqual(one.ys[0], [9, 9, 9, 9, 9]);
+});
+
+test('an earlier request fills the form again, and the form sends it back the same', () => {
+  const request = {
+    base: { scenario: 'paperC-omni-square', sample_hz: 100, robot: { mass_kg: 23 } },
+    grid: { 'robot.mass_kg': [20, 25.5], model: ['quasi_static', 'dynamic'], 'trajectory.segments[0]': [{ type: 'line', dx_m: 1 }] },
+    random: null, label: 'again', store_series: true,
+  };
+  const f = formFromRequest(request);
+  assert.deepEqual(f.overrides, { sample_hz: 100 });
+  assert.deepEqual(f.extraBase, { robot: { mass_kg: 23 } });
+  assert.deepEqual(f.rows, [{ path: 'robot.mass_kg', values: '20, 25.5' }, { path: 'model', values: 'quasi_static, dynamic' }]);
+  assert.deepEqual(f.dropped, ['trajectory.segments[0]']);
+  const body = sweepBody({ scenario: f.scenario, overrides: f.overrides, extraBase: f.extraBase, rows: f.rows, label: f.label, storeSeries: f.storeSeries });
+  assert.deepEqual(body, {
+    base: { robot: { mass_kg: 23 }, scenario: 'paperC-omni-square', sample_hz: 100 },
+    grid: { 'robot.mass_kg': [20, 25.5], model: ['quasi_static', 'dynamic'] },
+    label: 'again', store_series: true,
+  });
+  const r = formFromRequest({ base: { scenario: 's' }, grid: null, random: { n: 7, seed: 2, ranges: { supply_v: [10, 14] } } });
+  assert.equal(r.mode, 'random');
+  assert.deepEqual(r.random, { n: 7, seed: 2, ranges: [{ path: 'supply_v', lo: 10, hi: 14 }] });
 });
