@@ -68,6 +68,7 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     return { element, plot: null, zoomTo() {}, reset() {}, destroy() {} };
   }
   const full = [first.x[0], first.x[first.x.length - 1]];
+  const pointSize = first.x.length > 2000 ? 4 : first.x.length > 300 ? 7 : 11;
   let view = full.slice();
 
   const opts = {
@@ -84,8 +85,9 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
       { label: xLabel },
       ...labels.map((label, k) => ({ label, stroke: PALETTE[k % PALETTE.length], width: 1.5, dash: DASHES[k % DASHES.length],
         // `scatter`: points only (a sweep's runs), never a line joining them.
-        // Later series draw smaller points, so a point on top of another leaves a ring.
-        ...(scatter ? { paths: () => null, points: { show: true, size: Math.max(4, 11 - 2 * (k % 4)), width: 1, fill: PALETTE[k % PALETTE.length] } } : {}) })),
+        // Later series draw smaller points, so a point on top of another leaves a ring;
+        // thousands of points are drawn small.
+        ...(scatter ? { paths: () => null, points: { show: true, size: Math.max(3, pointSize - 2 * (k % 4)), width: 1, fill: PALETTE[k % PALETTE.length] } } : {}) })),
     ],
     cursor: { drag: { x: true, y: false, setScale: false }, ...(group ? { sync: { key: `omnisim-${group}`, scales: ['x', null] } } : {}) },
     hooks: {
