@@ -2,7 +2,8 @@
 // end; its table has one row per combination, the plot draws one series per value of the
 // other parameter with exactly the table's values, another y column redraws it, the CSV
 // link answers the table; the list shows the sweep; a bad value is named at its grid row;
-// a larger sweep cancelled from its page ends cancelled and can be deleted.
+// a larger sweep cancelled from its page ends cancelled and can be deleted; the list follows
+// a running sweep until it ends.
 import assert from 'node:assert/strict';
 import { after, before, test } from 'node:test';
 import { api, launchBrowser, newPage, openPage, screenshot, startServer, waitFor } from '../harness.mjs';
@@ -336,5 +337,25 @@ test('a larger sweep cancelled from its page ends cancelled; Delete removes it',
   await page.locator('#sweep-delete').click();
   await page.waitForURL((url) => url.hash === '#/sweeps');
   assert.equal((await api(server.base, 'GET', `/api/sweeps/${id}`)).status, 404);
+  page.assertNoErrors();
+});
+
+test('the list follows a running sweep until it ends', async () => {
+  const supplies = Array.from({ length: 2000 }, (_, k) => 10 + k * 0.005);
+  const created = await api(server.base, 'POST', '/api/sweeps', { base: { scenario: SCENARIO }, grid: { supply_v: supplies }, label: 'e2e list' });
+  assert.equal(created.status, 202, created.text);
+  const { id } = created.json;
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/sweeps');
+  const row = page.locator(`#sweeps-table tr[data-sweep-id="${id}"]`);
+  await row.waitFor();
+  assert.match(await row.getAttribute('data-status'), /^(queued|running)$/);
+  // Cancelled elsewhere (the API): the row says so without a reload.
+  const cancelled = await api(server.base, 'POST', `/api/sweeps/${id}/cancel`, {});
+  assert.equal(cancelled.status, 200, cancelled.text);
+  await page.locator(`#sweeps-table tr[data-sweep-id="${id}"][data-status="cancelled"]`).waitFor({ timeout: 30_000 });
+  const s = (await api(server.base, 'GET', `/api/sweeps/${id}?rows=false`)).json;
+  assert.equal(await page.locator(`#sweeps-table tr[data-sweep-id="${id}"] td[data-col="counts"]`).textContent(), `${s.done} / ${s.failed} / ${s.runs}`);
+  await api(server.base, 'DELETE', `/api/sweeps/${id}`);
   page.assertNoErrors();
 });
