@@ -43,11 +43,11 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   const area = h('div', { class: 'plot-area' });
   const status = h('span', { class: 'plot-status', 'aria-live': 'polite' });
   const buttons = {
-    zoomIn: h('button', { type: 'button', title: 'Zoom in (time)' }, 'Zoom in'),
-    zoomOut: h('button', { type: 'button', title: 'Zoom out (time)' }, 'Zoom out'),
+    zoomIn: h('button', { type: 'button', title: `Zoom in (${scatter ? 'x axis' : 'time'})` }, 'Zoom in'),
+    zoomOut: h('button', { type: 'button', title: `Zoom out (${scatter ? 'x axis' : 'time'})` }, 'Zoom out'),
     left: h('button', { type: 'button', title: 'Pan left', 'aria-label': 'Pan left' }, '←'),
     right: h('button', { type: 'button', title: 'Pan right', 'aria-label': 'Pan right' }, '→'),
-    reset: h('button', { type: 'button', title: 'Show the whole series' }, 'Reset'),
+    reset: h('button', { type: 'button', title: scatter ? 'Show every point' : 'Show the whole series' }, 'Reset'),
     png: h('button', { type: 'button', title: 'Download the plot as shown (the zoomed window) as PNG' }, 'PNG'),
   };
   const element = h('figure', { class: 'plot', id, dataset: { plot: title } },

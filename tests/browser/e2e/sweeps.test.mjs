@@ -229,6 +229,7 @@ test('a bad value is named at its grid row and nothing is stored; a path given t
   assert.equal(await page.locator('#sweep-grid .sweep-row').nth(0).locator('.field-error').count(), 0, 'the other row is not blamed');
   assert.equal(await page.locator('.form-error').count(), 0);
   assert.equal((await api(server.base, 'GET', '/api/sweeps')).json.items.length, before, 'nothing stored');
+  await screenshot(page, 'sweep-form-error');
 
   // The same path twice: said at the second row, and nothing is sent.
   await fillRow(page, 1, 'supply_v', '24');
