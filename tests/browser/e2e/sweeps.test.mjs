@@ -130,7 +130,16 @@ test('a 3 × 2 grid from the form: 6 rows, 2 series with the table’s values, a
     return series;
   };
   const before = await check(y0);
-  // Physics that must hold: at one voltage, a heavier robot needs more energy on the same path.
+  // Physics that must hold (MODEL.md 4, steps 5-6): the quasi-static current does not
+  // depend on the supply, and the input energy is U·∫Σ|I| dt, so at one mass the charge is
+  // the same at 12 and 24 V and every row's energy is its supply times its charge.
+  for (const r of rows) {
+    const v = r.values;
+    assert.ok(Math.abs(v['total.energy_j'] - v.supply_v * v['total.charge_as']) <= 1e-9 * v['total.energy_j'], JSON.stringify(v));
+    const twin = rows.find((o) => o.values['robot.mass_kg'] === v['robot.mass_kg'] && o.values.supply_v !== v.supply_v);
+    assert.ok(Math.abs(twin.values['total.charge_as'] - v['total.charge_as']) <= 1e-12 * v['total.charge_as']);
+  }
+  // And at one voltage, a heavier robot needs more energy on the same path.
   for (const s of before) {
     const ys = s.points.sort(byX).map(([, e]) => e);
     assert.ok(ys[0] < ys[1] && ys[1] < ys[2], `${s.label}: ${ys}`);
