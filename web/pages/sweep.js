@@ -41,12 +41,13 @@ export default async function render(main, { params, signal }) {
   bar.id = 'sweep-progress';
   const cancel = h('button', { type: 'button', class: 'danger', id: 'sweep-cancel' }, 'Cancel');
   const remove = h('button', { type: 'button', class: 'danger', id: 'sweep-delete' }, 'Delete');
+  const partial = h('button', { type: 'button', id: 'sweep-partial' }, 'Show the results so far');
   const note = h('p', { id: 'sweep-note', class: 'muted', 'aria-live': 'polite' });
   const results = h('section', { id: 'sweep-results', 'aria-labelledby': 'sweep-results-title' });
   main.append(
     h('p', { class: 'muted' }, badge, ` · created ${formatTimestamp(sweep.created_at)} · varied: `,
       sweep.paths.map((p, k) => [k ? ', ' : '', h('code', {}, p)]), ` · ${sweep.store_series ? 'series stored' : 'summaries only'}`),
-    h('div', { class: 'actions sweep-live' }, bar, counts, cancel, remove),
+    h('div', { class: 'actions sweep-live' }, bar, counts, cancel, partial, remove),
     note, results);
 
   const show = (s) => {
@@ -57,6 +58,7 @@ export default async function render(main, { params, signal }) {
     counts.textContent = `${s.done + s.failed + s.cancelled} of ${s.runs} finished: ${s.done} done, ${s.failed} failed, ${s.cancelled} cancelled`
       + (s.running ? `, ${s.running} running` : '') + (s.queued ? `, ${s.queued} queued` : '');
     cancel.hidden = isFinal(s.status);
+    partial.hidden = isFinal(s.status);
   };
   show(sweep);
 
@@ -94,13 +96,21 @@ export default async function render(main, { params, signal }) {
   let timer = null;
   let stopped = false;
   cleanups.push(() => { stopped = true; clearTimeout(timer); });
-  const drawn = () => drawResults(results, url, sweep, { signal, cleanups }).catch((err) => {
-    if (err.name !== 'AbortError') results.replaceChildren(errorState(`Could not load the results: ${err.message}`));
-  });
+  // Drawn one at a time (the results so far, then the final ones), the plot's choices kept.
+  const owner = { destroy: null, choice: {} };
+  cleanups.push(() => owner.destroy?.());
+  let drawing = Promise.resolve();
+  const drawn = () => {
+    drawing = drawing.then(() => drawResults(results, url, sweep, { signal, owner })).catch((err) => {
+      if (err.name !== 'AbortError') results.replaceChildren(errorState(`Could not load the results: ${err.message}`));
+    });
+    return drawing;
+  };
+  partial.addEventListener('click', () => { partial.textContent = 'Refresh the results so far'; drawn(); });
   if (isFinal(sweep.status)) {
     await drawn();
   } else {
-    results.append(emptyState('The results table and the plot appear when every run has finished.'));
+    results.append(emptyState('The results table and the plot appear when every run has finished (or now: “Show the results so far”).'));
     const poll = async () => {
       if (stopped) return;
       try {
@@ -117,8 +127,10 @@ export default async function render(main, { params, signal }) {
   return () => { for (const c of cleanups) c(); };
 }
 
-async function drawResults(box, url, sweep, { signal, cleanups }) {
+async function drawResults(box, url, sweep, { signal, owner }) {
   const table = await get(`${url}/table?format=json`, { signal });
+  owner.destroy?.();
+  owner.destroy = null;
   // The errors of failed runs come with the sweep's rows (the table has no error column).
   let errors = new Map();
   if (sweep.failed > 0) {
@@ -141,22 +153,25 @@ async function drawResults(box, url, sweep, { signal, cleanups }) {
     box.append(emptyState(summary.length ? 'No varied parameter is a number: nothing to plot against.' : 'No run has finished: nothing to plot.'));
   } else {
     const ySelect = h('select', { id: 'sweep-y', name: 'y' }, summary.map((c) => h('option', { value: c }, axisLabel(c))));
-    ySelect.value = defaultY(summary);
+    ySelect.value = summary.includes(owner.choice.y) ? owner.choice.y : defaultY(summary);
     const xSelect = h('select', { id: 'sweep-x', name: 'x' }, xs.map((p) => h('option', { value: p }, axisLabel(p))));
+    if (xs.includes(owner.choice.x)) xSelect.value = owner.choice.x;
     const bySelect = h('select', { id: 'sweep-by', name: 'by' });
-    const fillBy = () => {
+    // `keep`: the choice of an earlier drawing of these results ('' = one series).
+    const fillBy = (keep) => {
       const options = groupablePaths(table, paths, xSelect.value);
-      const was = bySelect.value;
+      const was = keep !== undefined ? keep : bySelect.value;
       bySelect.replaceChildren(h('option', { value: '' }, 'one series'), ...options.map((p) => h('option', { value: p }, p)));
       // Two varied parameters: one series per value of the other, unless asked otherwise.
-      bySelect.value = options.includes(was) ? was : paths.length === 2 && options.length === 1 ? options[0] : '';
+      bySelect.value = options.includes(was) || keep === '' ? was : paths.length === 2 && options.length === 1 ? options[0] : '';
     };
-    fillBy();
+    fillBy(owner.choice.by);
     box.append(h('div', { class: 'grid sweep-plot-controls' },
       field('Plot (y)', ySelect), field('against (x)', xSelect), field('one series per value of', bySelect)), plotBox, plotNote);
     let current = null;
     let drawing = Promise.resolve();
     const draw = () => {
+      owner.choice = { y: ySelect.value, x: xSelect.value, by: bySelect.value };
       drawing = drawing.then(async () => {
         current?.destroy();
         current = null;
@@ -186,7 +201,7 @@ async function drawResults(box, url, sweep, { signal, cleanups }) {
     ySelect.addEventListener('change', draw);
     xSelect.addEventListener('change', () => { fillBy(); draw(); });
     bySelect.addEventListener('change', draw);
-    cleanups.push(() => current?.destroy());
+    owner.destroy = () => { current?.destroy(); current = null; };
     await draw();
   }
 
@@ -217,6 +232,8 @@ async function drawResults(box, url, sweep, { signal, cleanups }) {
   };
   more.addEventListener('click', addRows);
   addRows();
+  // Which state of the sweep these results show (the tests wait for the final one).
+  box.dataset.drawn = sweep.status;
 }
 
 function tableRow(table, row, errors) {

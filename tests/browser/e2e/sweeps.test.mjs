@@ -325,6 +325,13 @@ test('a larger sweep cancelled from its page ends cancelled; Delete removes it',
   const cancel = page.locator('#sweep-cancel');
   await cancel.waitFor();
   await page.locator('#sweep-progress').waitFor();
+  // The results so far, while it runs: every run has its row, those not done yet without a summary.
+  await page.locator('#sweep-partial').click();
+  await page.locator('#sweep-table').waitFor({ timeout: 30_000 });
+  assert.equal(await page.locator('#sweep-table tbody tr').count(), 200);
+  const early = await shownTable(page);
+  assert.ok(early.some((r) => r.status !== 'done'), 'some runs are not done yet');
+  for (const r of early) assert.equal(r.values['total.energy_j'] === undefined || r.values['total.energy_j'] === null, r.status !== 'done', JSON.stringify(r));
   await cancel.click();
   await page.locator('#sweep-status').filter({ hasText: /^cancelled$/ }).waitFor({ timeout: 60_000 });
   const s = await waitFor(server.base, `/api/sweeps/${id}?rows=false`, (x) => x.status === 'cancelled', 60_000);
@@ -332,7 +339,7 @@ test('a larger sweep cancelled from its page ends cancelled; Delete removes it',
   assert.equal(s.queued + s.running, 0);
   assert.equal(await cancel.isVisible(), false);
   // The results: every row in the table (the first rows drawn), the cancelled ones not plotted.
-  await page.locator('#sweep-table').waitFor({ timeout: 30_000 });
+  await page.locator('#sweep-results[data-drawn="cancelled"] #sweep-table').waitFor({ timeout: 30_000 });
   assert.match(await page.locator('#sweep-results').textContent(), new RegExp(`${s.runs} runs ×`));
   // The first 200 rows are drawn; the rest come 200 at a time.
   assert.equal(await page.locator('#sweep-table tbody tr').count(), 200);
