@@ -12,6 +12,12 @@ import { api, launchBrowser, newPage, openPage, screenshot, startServer, waitFor
 const SCENARIO = 'paperC-omni-square';
 let server;
 let browser;
+/**
+ * A sweep that is still running seconds after it is queued, on a debug or a release
+ * binary: 2000 runs of 200 000 samples (the 10 s square at 20 kHz), about 100 s of work on
+ * two workers even in release (the sweeps bench does ~400 runs/s of 10 000 samples).
+ */
+const SLOW_SWEEP = { base: { scenario: SCENARIO, sample_hz: 20_000 }, grid: { supply_v: Array.from({ length: 2000 }, (_, k) => 10 + k * 0.005) } };
 
 before(async () => {
   server = await startServer();
@@ -315,9 +321,7 @@ test('a failed run is listed with its error and not plotted', async () => {
 });
 
 test('a larger sweep cancelled from its page ends cancelled; Delete removes it', async () => {
-  // 2000 runs at 1 kHz: far more than finish while the page opens.
-  const supplies = Array.from({ length: 2000 }, (_, k) => 10 + k * 0.005);
-  const created = await api(server.base, 'POST', '/api/sweeps', { base: { scenario: SCENARIO }, grid: { supply_v: supplies }, label: 'e2e cancel' });
+  const created = await api(server.base, 'POST', '/api/sweeps', { ...SLOW_SWEEP, label: 'e2e cancel' });
   assert.equal(created.status, 202, created.text);
   const { id } = created.json;
   const page = await newPage(browser.context);
@@ -358,8 +362,7 @@ test('a larger sweep cancelled from its page ends cancelled; Delete removes it',
 });
 
 test('the list follows a running sweep until it ends', async () => {
-  const supplies = Array.from({ length: 2000 }, (_, k) => 10 + k * 0.005);
-  const created = await api(server.base, 'POST', '/api/sweeps', { base: { scenario: SCENARIO }, grid: { supply_v: supplies }, label: 'e2e list' });
+  const created = await api(server.base, 'POST', '/api/sweeps', { ...SLOW_SWEEP, label: 'e2e list' });
   assert.equal(created.status, 202, created.text);
   const { id } = created.json;
   const page = await newPage(browser.context);
