@@ -3,7 +3,7 @@
 // other parameter with exactly the table's values, another y column redraws it, the CSV
 // link answers the table; the list shows the sweep; a bad value is named at its grid row;
 // a larger sweep cancelled from its page ends cancelled and can be deleted; the list follows
-// a running sweep until it ends.
+// a running sweep until it ends and pages by 20.
 import assert from 'node:assert/strict';
 import { after, before, test } from 'node:test';
 import { api, launchBrowser, newPage, openPage, screenshot, startServer, waitFor } from '../harness.mjs';
@@ -377,5 +377,32 @@ test('the list follows a running sweep until it ends', async () => {
   const s = (await api(server.base, 'GET', `/api/sweeps/${id}?rows=false`)).json;
   assert.equal(await page.locator(`#sweeps-table tr[data-sweep-id="${id}"] td[data-col="counts"]`).textContent(), `${s.done} / ${s.failed} / ${s.runs}`);
   await api(server.base, 'DELETE', `/api/sweeps/${id}`);
+  page.assertNoErrors();
+});
+
+test('the list pages by 20, newest first, as the API lists them', async () => {
+  const listed = async () => {
+    const ids = [];
+    let cursor = null;
+    do {
+      const { json } = await api(server.base, 'GET', `/api/sweeps?limit=500${cursor ? `&cursor=${cursor}` : ''}`);
+      ids.push(...json.items.map((s) => s.id));
+      cursor = json.next_cursor;
+    } while (cursor);
+    return ids;
+  };
+  for (let k = (await listed()).length; k < 23; k++) {
+    const created = await api(server.base, 'POST', '/api/sweeps', { base: { scenario: SCENARIO, sample_hz: 10 }, grid: { supply_v: [12] }, label: `e2e page ${k}` });
+    assert.equal(created.status, 202, created.text);
+  }
+  const all = await listed();
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/sweeps');
+  const ids = () => page.locator('#sweeps-table tbody tr').evaluateAll((trs) => trs.map((tr) => tr.dataset.sweepId));
+  assert.deepEqual(await ids(), all.slice(0, 20));
+  await page.getByRole('button', { name: 'Show older sweeps' }).click();
+  await page.waitForFunction((n) => document.querySelectorAll('#sweeps-table tbody tr').length === n, Math.min(all.length, 40));
+  assert.deepEqual(await ids(), all.slice(0, 40));
+  if (all.length <= 40) assert.equal(await page.getByRole('button', { name: 'Show older sweeps' }).count(), 0);
   page.assertNoErrors();
 });
