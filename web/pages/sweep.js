@@ -1,9 +1,10 @@
 // One sweep (issue 18 item 3), `#/sweeps/ID`: its status and counts, a progress bar while
-// it runs (GET /api/sweeps/ID?rows=false, polled: sweeps have no event stream), Cancel and
-// Delete; once it has ended, the results table (GET /api/sweeps/ID/table?format=json) in
-// its own scroll box with the CSV link, and the plot of any summary column (y) against any
-// varied parameter (x), points only, one series per value of another parameter. Failed
-// runs are listed with their error, not plotted.
+// it runs (GET /api/sweeps/ID?rows=false, polled: sweeps have no event stream), Cancel,
+// Delete, and the results so far on demand; once it has ended, the results table (GET
+// /api/sweeps/ID/table?format=json) in its own scroll box with the CSV link, and the plot
+// of any summary column (y) against any varied parameter (x), points only, one series per
+// value of another parameter. Failed runs are listed with their error, not plotted.
+// "New sweep from this one" opens the form filled from its request.
 import { del, get, post } from '../lib/api.js';
 import { emptyState, errorState, field, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
 import { formatNumber, formatTimestamp, shortId } from '../lib/format.js';
