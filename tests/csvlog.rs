@@ -506,3 +506,54 @@ fn the_current_unit_a_is_accepted_as_documented() {
     assert_eq!(o.current_unit, Some(CurrentUnit::MA));
     assert!(serde_json::from_str::<LogOptions>(r#"{"current_unit": "kA"}"#).is_err());
 }
+
+/// `rostopic echo -p` output: a `%time` column of Unix nanoseconds and `field.` before
+/// every message field. The time is read as ns (as seconds it would lie past the year
+/// 5000) and said so; the steps are the 20 ms the logger wrote, to within the 256 ns an
+/// f64 resolves at 1.7e18.
+#[test]
+fn rostopic_csv_with_nanosecond_unix_time_and_field_prefixes() {
+    let log = parse(
+        "%time,field.header.seq,field.current_m1,field.current_m2\n\
+         1734300000000000000,1,0.5,0.6\n1734300000020000000,2,0.51,0.61\n1734300000040000000,3,0.52,0.62\n",
+    );
+    assert_eq!(log.columns["M1"], "field.current_m1");
+    assert_eq!(log.columns["M2"], "field.current_m2");
+    assert_eq!(log.time_unit, Some(TimeUnit::Ns));
+    for w in log.time_s.windows(2) {
+        assert!((w[1] - w[0] - 0.02).abs() < 1e-6, "{:?}", log.time_s);
+    }
+    assert_eq!(motor(&log, 2), [0.6, 0.61, 0.62]);
+    assert!(
+        log.warnings
+            .iter()
+            .any(|w| w.contains("Unix time in nanoseconds")),
+        "{:?}",
+        log.warnings
+    );
+}
+
+/// Unix milliseconds from a 1 kHz logger (steps of 1, which the ms-step rule alone would
+/// read as seconds) and Unix microseconds: the magnitude of the first stamp tells the unit.
+#[test]
+fn unix_millisecond_and_microsecond_stamps_without_a_unit() {
+    let ms =
+        parse("stamp,I1,I2\n1734300000000,0.1,0.2\n1734300000001,0.1,0.2\n1734300000002,0.1,0.2\n");
+    assert_eq!(ms.time_unit, Some(TimeUnit::Ms));
+    assert!(
+        (ms.time_s[2] - ms.time_s[0] - 0.002).abs() < 1e-6,
+        "{:?}",
+        ms.time_s
+    );
+    let us = parse("t,I1,I2\n1734300000000000,0.1,0.2\n1734300000000500,0.1,0.2\n");
+    assert_eq!(us.time_unit, Some(TimeUnit::Us));
+    assert!(
+        (us.time_s[1] - us.time_s[0] - 0.0005).abs() < 1e-6,
+        "{:?}",
+        us.time_s
+    );
+    // Unix seconds stay seconds.
+    let s = parse("t,I1,I2\n1734300000.00,0.1,0.2\n1734300000.02,0.1,0.2\n");
+    assert_eq!(s.time_unit, None);
+    assert!((s.time_s[1] - s.time_s[0] - 0.02).abs() < 1e-6);
+}

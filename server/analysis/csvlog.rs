@@ -36,6 +36,7 @@ pub enum TimeUnit {
     S,
     Ms,
     Us,
+    Ns,
 }
 
 impl TimeUnit {
@@ -44,6 +45,7 @@ impl TimeUnit {
             TimeUnit::S => 1.0,
             TimeUnit::Ms => 1e-3,
             TimeUnit::Us => 1e-6,
+            TimeUnit::Ns => 1e-9,
         }
     }
 }
@@ -326,7 +328,7 @@ fn split_unit(header: &str) -> (String, Option<String>) {
     for sep in ['_', ' ', '/'] {
         if let Some(a) = h.rfind(sep) {
             let tail = h[a + 1..].to_lowercase();
-            if ["s", "ms", "us", "µs", "a", "ma", "v", "mv", "sec", "msec"].contains(&tail.as_str())
+            if ["s", "ms", "us", "µs", "ns", "a", "ma", "v", "mv", "sec", "msec"].contains(&tail.as_str())
                 && a > 0
             {
                 return (h[..a].trim().to_string(), Some(tail));
@@ -368,6 +370,7 @@ fn unit_kind(unit: &str) -> UnitKind {
         "s" | "sec" | "secs" | "second" | "seconds" => UnitKind::Time(TimeUnit::S),
         "ms" | "msec" | "millis" | "milliseconds" => UnitKind::Time(TimeUnit::Ms),
         "us" | "µs" | "μs" | "usec" | "microseconds" => UnitKind::Time(TimeUnit::Us),
+        "ns" | "nsec" | "nanos" | "nanoseconds" => UnitKind::Time(TimeUnit::Ns),
         "a" | "amp" | "amps" | "ampere" => UnitKind::Current(1.0),
         "ma" => UnitKind::Current(1e-3),
         "µa" | "μa" | "ua" => UnitKind::Current(1e-6),
@@ -549,6 +552,9 @@ const VOCABULARY: &[(&str, Word)] = &[
     ("value", Word::Filler),
     ("val", Word::Filler),
     ("de", Word::Filler),
+    // `rostopic echo -p` prefixes every message field: `field.current_m1`.
+    ("field", Word::Filler),
+    ("data", Word::Filler),
     ("del", Word::Filler),
     ("set", Word::Exclude),
     ("setpoint", Word::Exclude),
@@ -1489,7 +1495,24 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
     if time_unit.is_none() && !clock {
         let t = &data[time_col];
         let step = median(t.windows(2).map(|w| w[1] - w[0]).collect());
-        if (2.0..=1000.0).contains(&step) && t[t.len() - 1] - t[0] >= 1000.0 {
+        // Unix time stamps in ms, µs or ns (a ROS `%time` column is ns): as seconds they
+        // would lie past the year 5000, so the magnitude tells the unit.
+        let first = t[0];
+        let epoch = match first.abs() {
+            s if s >= 1e17 => Some((TimeUnit::Ns, "nanoseconds")),
+            s if s >= 1e14 => Some((TimeUnit::Us, "microseconds")),
+            s if s >= 1e11 => Some((TimeUnit::Ms, "milliseconds")),
+            _ => None,
+        };
+        if let Some((unit, name)) = epoch {
+            let scale = unit.to_seconds();
+            data[time_col].iter_mut().for_each(|v| *v *= scale);
+            time_unit = Some(unit);
+            warnings.push(format!(
+                "the time column `{}` gives no unit and starts at {first}: read as Unix time in {name} (set time_unit to change)",
+                headers[time_index]
+            ));
+        } else if (2.0..=1000.0).contains(&step) && t[t.len() - 1] - t[0] >= 1000.0 {
             data[time_col].iter_mut().for_each(|v| *v *= 1e-3);
             time_unit = Some(TimeUnit::Ms);
             warnings.push(format!(

@@ -53,8 +53,9 @@ pub struct ExperimentMeta {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<String>)]
     pub current_unit: Option<CurrentUnit>,
-    /// `s`, `ms` or `us` (default: from the units row or the header, else s, or ms with a
-    /// warning when the steps look like milliseconds).
+    /// `s`, `ms`, `us` or `ns` (default: from the units row or the header; else Unix time
+    /// stamps are read by their magnitude (ms, µs or ns), other stamps as s, or as ms with
+    /// a warning when the steps look like milliseconds).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<String>)]
     pub time_unit: Option<TimeUnit>,
@@ -354,7 +355,7 @@ fn query_meta(params: UploadParams) -> Result<(ExperimentMeta, Option<String>)> 
         .time_unit
         .map(|v| {
             serde_json::from_value::<TimeUnit>(Value::String(v)).map_err(|_| {
-                ApiError::bad_query("time_unit", "time_unit must be `s`, `ms` or `us`")
+                ApiError::bad_query("time_unit", "time_unit must be `s`, `ms`, `us` or `ns`")
             })
         })
         .transpose()?;
@@ -475,6 +476,7 @@ fn parse_info(log: &ParsedLog) -> ParseInfo {
             TimeUnit::S => "s",
             TimeUnit::Ms => "ms",
             TimeUnit::Us => "us",
+            TimeUnit::Ns => "ns",
         }
         .to_string()
     };

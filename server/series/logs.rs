@@ -38,7 +38,7 @@ pub struct ParseInfo {
 /// The units the file was read in (converted to s and A).
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 pub struct Units {
-    /// `s`, `ms`, `us`, or `clock` for hh:mm:ss time stamps.
+    /// `s`, `ms`, `us`, `ns`, or `clock` for hh:mm:ss time stamps.
     pub time: String,
     /// `A` or `mA`.
     pub current: String,

@@ -352,7 +352,8 @@ function buildUpload(section, { scenarios, onStored }) {
     const unmapped = p.headers.filter((hd) => !Object.values(p.columns).includes(hd));
 
     const timeUnit = h('select', { id: 'time-unit', name: 'time_unit', 'data-path': 'meta.time_unit' },
-      h('option', { value: '' }, `as detected (${detected?.units?.time || p.units.time})`), h('option', { value: 's' }, 's'), h('option', { value: 'ms' }, 'ms'));
+      h('option', { value: '' }, `as detected (${detected?.units?.time || p.units.time})`), h('option', { value: 's' }, 's'), h('option', { value: 'ms' }, 'ms'),
+      h('option', { value: 'us' }, 'µs'), h('option', { value: 'ns' }, 'ns'));
     timeUnit.value = meta.time_unit || '';
     const currentUnit = h('select', { id: 'current-unit', name: 'current_unit', 'data-path': 'meta.current_unit' },
       h('option', { value: '' }, `as detected (${detected?.units?.current || p.units.current})`), h('option', { value: 'A' }, 'A'), h('option', { value: 'mA' }, 'mA'));
