@@ -557,3 +557,32 @@ fn unix_millisecond_and_microsecond_stamps_without_a_unit() {
     assert_eq!(s.time_unit, None);
     assert!((s.time_s[1] - s.time_s[0] - 0.02).abs() < 1e-6);
 }
+
+/// ISO 8601 date-times as pandas and loggers write them (`T` or a space, with or without
+/// a zone, fractional seconds) are time stamps: the steps are the logger's, a zone shifts
+/// every stamp alike, and the day boundary is crossed without a jump.
+#[test]
+fn iso_8601_date_times_are_time_stamps() {
+    let zulu = parse(
+        "timestamp,m1,m2\n2024-12-15T23:59:59.980Z,0.5,0.6\n2024-12-16T00:00:00.000Z,0.5,0.6\n2024-12-16T00:00:00.020Z,0.5,0.6\n",
+    );
+    for w in zulu.time_s.windows(2) {
+        assert!((w[1] - w[0] - 0.02).abs() < 1e-6, "{:?}", zulu.time_s);
+    }
+    // 2024-12-16T00:00:00Z is 20 073 days after 1970-01-01.
+    assert!(
+        (zulu.time_s[1] - 20_073.0 * 86_400.0).abs() < 1e-6,
+        "{:?}",
+        zulu.time_s
+    );
+    let spaced = parse(
+        "time,I1,I2\n2024-12-16 01:00:00.000+01:00,0.5,0.6\n2024-12-16 01:00:00.020+01:00,0.5,0.6\n",
+    );
+    assert!(
+        (spaced.time_s[0] - zulu.time_s[1]).abs() < 1e-6,
+        "the zone is applied"
+    );
+    assert!((spaced.time_s[1] - spaced.time_s[0] - 0.02).abs() < 1e-6);
+    let bad = error("time,I1\n2024-13-01T00:00:00,0.5\n2024-13-01T00:00:01,0.5\n");
+    assert_eq!((bad.line, bad.column), (2, Some(1)), "{bad:?}");
+}

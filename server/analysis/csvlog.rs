@@ -297,6 +297,9 @@ fn parse_number(cell: &str, decimal_comma: bool) -> Option<f64> {
 
 /// `hh:mm:ss(.fff)` or `mm:ss(.fff)` to seconds (decimal comma allowed).
 fn parse_clock(cell: &str) -> Option<f64> {
+    if let Some(t) = parse_date_time(cell) {
+        return Some(t);
+    }
     let parts: Vec<&str> = cell.trim().split(':').collect();
     if parts.len() < 2 || parts.len() > 3 {
         return None;
@@ -310,6 +313,80 @@ fn parse_clock(cell: &str) -> Option<f64> {
         total = total * 60.0 + v;
     }
     Some(total)
+}
+
+/// An ISO 8601 date-time as loggers and pandas write it, `YYYY-MM-DD[T ]hh:mm:ss[.fff]`
+/// with an optional zone (`Z`, `±hh`, `±hh:mm`, `±hhmm`), as seconds since 1970-01-01
+/// UTC. One without a zone is read as UTC: a log's times only count relative to each
+/// other.
+fn parse_date_time(cell: &str) -> Option<f64> {
+    let c = cell.trim();
+    let (date, rest) = (c.get(..10)?, c.get(10..)?);
+    let d = date.as_bytes();
+    if d[4] != b'-' || d[7] != b'-' {
+        return None;
+    }
+    let digits = |s: &str| -> Option<i64> {
+        s.bytes()
+            .all(|b| b.is_ascii_digit())
+            .then(|| s.parse().ok())?
+    };
+    let (year, month, day) = (
+        digits(&date[..4])?,
+        digits(&date[5..7])?,
+        digits(&date[8..10])?,
+    );
+    if !(1..=12).contains(&month) || !(1..=31).contains(&day) {
+        return None;
+    }
+    let mut clock = rest.strip_prefix(['T', 't', ' '])?;
+    let mut offset_s = 0.0;
+    if let Some(t) = clock.strip_suffix(['Z', 'z']) {
+        clock = t;
+    } else if let Some(at) = clock.rfind(['+', '-'])
+        && at >= 5
+    {
+        let zone = clock[at + 1..].replace(':', "");
+        let (h, m) = match zone.len() {
+            2 => (digits(&zone)?, 0),
+            4 => (digits(&zone[..2])?, digits(&zone[2..])?),
+            _ => return None,
+        };
+        let sign = if clock.as_bytes()[at] == b'-' {
+            -1.0
+        } else {
+            1.0
+        };
+        offset_s = sign * (h * 3600 + m * 60) as f64;
+        clock = &clock[..at];
+    }
+    let parts: Vec<&str> = clock.split(':').collect();
+    if parts.len() != 3 {
+        return None;
+    }
+    let (h, m) = (digits(parts[0])?, digits(parts[1])?);
+    let sec = parts[2].replace(',', ".");
+    if !sec.starts_with(|c: char| c.is_ascii_digit()) {
+        return None;
+    }
+    let sec: f64 = sec.parse().ok()?;
+    if h > 24 || m > 59 || !(0.0..61.0).contains(&sec) {
+        return None;
+    }
+    let days = days_from_civil(year, month, day);
+    Some(days as f64 * 86_400.0 + (h * 3600 + m * 60) as f64 + sec - offset_s)
+}
+
+/// Days from 1970-01-01 to a date of the proleptic Gregorian calendar (H. Hinnant's
+/// `days_from_civil`).
+fn days_from_civil(year: i64, month: i64, day: i64) -> i64 {
+    let y = if month <= 2 { year - 1 } else { year };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let mp = (month + 9) % 12;
+    let doy = (153 * mp + 2) / 5 + day - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    era * 146_097 + doe - 719_468
 }
 
 /// The header with its unit cut off, case kept: (`"I1 [mA]"` → (`"I1"`, Some("ma"))); the
@@ -328,7 +405,10 @@ fn split_unit(header: &str) -> (String, Option<String>) {
     for sep in ['_', ' ', '/'] {
         if let Some(a) = h.rfind(sep) {
             let tail = h[a + 1..].to_lowercase();
-            if ["s", "ms", "us", "µs", "ns", "a", "ma", "v", "mv", "sec", "msec"].contains(&tail.as_str())
+            if [
+                "s", "ms", "us", "µs", "ns", "a", "ma", "v", "mv", "sec", "msec",
+            ]
+            .contains(&tail.as_str())
                 && a > 0
             {
                 return (h[..a].trim().to_string(), Some(tail));
@@ -1339,21 +1419,23 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
             let value = if c.role == Role::Time {
                 match parse_number(cell, parser.decimal_comma) {
                     Some(v) if !c.clock => v * c.scale,
-                    _ => match parse_clock(cell) {
-                        Some(v) => {
-                            c.clock = true;
-                            v
-                        }
-                        None => {
-                            return Err(CsvError {
+                    _ => {
+                        match parse_clock(cell) {
+                            Some(v) => {
+                                c.clock = true;
+                                v
+                            }
+                            None => {
+                                return Err(CsvError {
                                 line,
                                 column: Some(c.index + 1),
                                 column_name: Some(c.header.clone()),
                                 message: format!("`{cell}` is not a time"),
-                                expected: "a finite number (or hh:mm:ss.fff)".into(),
+                                expected: "a finite number (or hh:mm:ss.fff, or an ISO 8601 date-time)".into(),
                             });
+                            }
                         }
-                    },
+                    }
                 }
             } else {
                 match parse_number(cell, parser.decimal_comma) {
@@ -1487,7 +1569,7 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
     }
     let clock = parser.columns[time_col].clock;
     if clock {
-        warnings.push("time stamps read as hh:mm:ss clock times".into());
+        warnings.push("time stamps read as hh:mm:ss clock times or ISO 8601 date-times".into());
     }
     let mut time_unit = time_unit;
     // A time column with no unit whose steps look like milliseconds (33.4, 65.4, …: a
