@@ -211,3 +211,57 @@ export function evenIndices(n, max) {
   for (let k = 0; k < max; k++) out.push(Math.round((k * (n - 1)) / (max - 1)));
   return out;
 }
+
+/**
+ * One loader of time windows for all the plots of a validation page. The overlays (one
+ * per motor and the total), the residual and the scatter show the same window, and one
+ * answer of `GET /api/validations/{id}/series?from_s&to_s&max_points` holds every column;
+ * a zoom moves the whole page's plots at once, so their requests are the same and share
+ * one fetch. `fetchWindow(query, signal)` resolves to the answer of one query string;
+ * `first` is the answer already loaded for `firstQuery` (the whole series), which a reset
+ * draws again without a request. `onAnswer(body, window)` is told each answer drawn
+ * (window `null`: the whole series).
+ * `load({ fromS, toS, signal })` resolves to the answer; a new window aborts the fetch
+ * of the one before (its plots asked for the new one too); one caller's abort leaves the
+ * others waiting.
+ */
+export function sharedWindows({ fetchWindow, query, first, onAnswer = () => {} }) {
+  const firstKey = query({}).toString();
+  let current = { key: firstKey, promise: Promise.resolve(first), window: null, told: true };
+  let controller = null;
+  return function load({ fromS, toS, signal } = {}) {
+    const window = fromS === undefined && toS === undefined ? null : [fromS, toS];
+    const key = query(window ? { fromS, toS } : {}).toString();
+    if (key !== current.key) {
+      controller?.abort();
+      if (key === firstKey) {
+        controller = null;
+        current = { key, promise: Promise.resolve(first), window, told: false };
+      } else {
+        controller = new AbortController();
+        const entry = { key, window, told: false };
+        entry.promise = fetchWindow(key, controller.signal).catch((err) => {
+          // Not kept: the same window asked for again is fetched again.
+          if (current === entry) current = { key: null };
+          throw err;
+        });
+        current = entry;
+      }
+    }
+    const entry = current;
+    const answer = entry.promise.then((body) => {
+      if (!entry.told) {
+        entry.told = true;
+        onAnswer(body, entry.window);
+      }
+      return body;
+    });
+    if (!signal) return answer;
+    return new Promise((resolve, reject) => {
+      const aborted = () => reject(new DOMException('aborted', 'AbortError'));
+      if (signal.aborted) { aborted(); return; }
+      signal.addEventListener('abort', aborted, { once: true });
+      answer.then(resolve, reject);
+    });
+  };
+}

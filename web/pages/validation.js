@@ -9,7 +9,7 @@ import { DASHES, PALETTE, figureLinks, timePlot } from '../lib/plot.js';
 import { windowQuery } from '../lib/series.js';
 import {
   addId, agreementRows, architectureRows, balanceRows, buildOptions, evenIndices, mismatchWarnings, overlayColumns, overlayMotors, parseIds, pearson,
-  residuals, runOptionLabel, scatterRange,
+  residuals, runOptionLabel, scatterRange, sharedWindows,
 } from '../lib/validation.js';
 
 export const name = 'validation';
@@ -223,9 +223,13 @@ function numbersTable(id, caption, columns, rows) {
 
 async function renderOverlays(box, v, { signal, cleanups }) {
   const url = `/api/validations/${encodeURIComponent(v.id)}/series`;
+  // One point budget for every plot of the page, from the widest (the residual spans the
+  // box): the plots share each answer (sharedWindows), so they ask for the same thing.
+  const widthPx = Math.max(900, Math.floor(box.getBoundingClientRect().width || 0));
+  const query = (w) => windowQuery({ ...w, widthPx });
   let first;
   try {
-    const response = await fetch(`${url}?${windowQuery({ widthPx: 900 })}`, { signal, headers: { Accept: 'application/json' } });
+    const response = await fetch(`${url}?${query({})}`, { signal, headers: { Accept: 'application/json' } });
     if (response.status === 404) {
       // The run it compared was deleted: the tables stay, the overlays cannot be drawn.
       const body = await response.json().catch(() => ({}));
@@ -251,19 +255,31 @@ async function renderOverlays(box, v, { signal, cleanups }) {
   if (first.lag_s != null) box.append(h('p', { class: 'hint', text: `Aligned after a lag of ${fixed(first.lag_s, DECIMALS.s)} s${first.downsampled ? `; ${Number(first.samples).toLocaleString()} of ${Number(first.total_samples).toLocaleString()} samples shown, peaks kept` : ''}.` }));
   const figures = `/api/validations/${encodeURIComponent(v.id)}/figures`;
   box.append(h('p', { class: 'hint' }, 'Figures for a paper: per motor ', figureLinks(`${figures}/currents`), '; total ', figureLinks(`${figures}/total`), '.'));
+  // A zoom moves every plot of the page to one window: one request serves them all, and
+  // the scatter is redrawn from the same answer.
+  let scatter = null;
+  const full = [first.data.t_s?.[0], first.data.t_s?.at(-1)];
+  const load = sharedWindows({
+    query,
+    first,
+    fetchWindow: async (q, s) => {
+      const response = await fetch(`${url}?${q}`, { signal: s, headers: { Accept: 'application/json' } });
+      if (!response.ok) throw new Error(`HTTP ${response.status}`);
+      return response.json();
+    },
+    onAnswer: (body, window) => {
+      if (!scatter) return;
+      const next = scatterPlot(v, body, motors, window ? { window, zoomed: true } : { window: full, zoomed: false });
+      scatter.replaceWith(next);
+      scatter = next;
+    },
+  });
   const grid = h('div', { class: 'overlay-grid' });
   box.append(grid);
   for (const motor of motors) {
     const cols = overlayColumns(motor);
-    let used = false;
-    const fetchData = async ({ fromS, toS, widthPx, signal: s }) => {
-      let body = first;
-      if (used || fromS !== undefined) {
-        const response = await fetch(`${url}?${windowQuery({ fromS, toS, widthPx })}`, { signal: s, headers: { Accept: 'application/json' } });
-        if (!response.ok) throw new Error(`HTTP ${response.status}`);
-        body = await response.json();
-      }
-      used = true;
+    const fetchData = async ({ fromS, toS, signal: s }) => {
+      const body = await load({ fromS, toS, signal: s });
       const x = body.data.t_s || [];
       return { x, ys: cols.map((c) => body.data[c] || []), totalSamples: body.total_samples ?? body.samples };
     };
@@ -278,24 +294,19 @@ async function renderOverlays(box, v, { signal, cleanups }) {
       grid.append(errorState(`Could not draw ${motor}: ${err.message}`));
     }
   }
-  await renderResiduals(box, v, { url, first, motors, signal, cleanups });
-  box.append(scatterPlot(v, first, motors));
+  await renderResiduals(box, v, { load, motors, cleanups });
+  scatter = scatterPlot(v, first, motors, { window: full, zoomed: false });
+  box.append(scatter);
 }
 
 /**
  * Measured − simulated current per motor over time, in the overlays' time window (the same
- * zoom group): where the model misses, and whether the miss is an offset, a lag or a gain.
+ * zoom group, the same answers): where the model misses, and whether the miss is an
+ * offset, a lag or a gain.
  */
-async function renderResiduals(box, v, { url, first, motors, cleanups }) {
-  let used = false;
-  const fetchData = async ({ fromS, toS, widthPx, signal: s }) => {
-    let body = first;
-    if (used || fromS !== undefined) {
-      const response = await fetch(`${url}?${windowQuery({ fromS, toS, widthPx })}`, { signal: s, headers: { Accept: 'application/json' } });
-      if (!response.ok) throw new Error(`HTTP ${response.status}`);
-      body = await response.json();
-    }
-    used = true;
+async function renderResiduals(box, v, { load, motors, cleanups }) {
+  const fetchData = async ({ fromS, toS, signal: s }) => {
+    const body = await load({ fromS, toS, signal: s });
     const ys = motors.map((m) => {
       const [measured, simulated] = overlayColumns(m).map((c) => body.data[c] || []);
       return residuals(measured, simulated);
@@ -319,16 +330,17 @@ async function renderResiduals(box, v, { url, first, motors, cleanups }) {
  * Measured against simulated current, one point per shown sample, every motor in its
  * colour, on equal axes with the y = x line (perfect agreement). Pearson r per motor is
  * the validation's (all aligned samples, MODEL.md 7); a total-only log's r is computed
- * here from the points drawn and says so.
+ * here from the points drawn and says so. `body` is the answer the overlays draw, of the
+ * time window `[from, to]` (s); a zoomed scatter also gives r of the points it shows.
  */
-function scatterPlot(v, first, motors) {
+function scatterPlot(v, body, motors, { window: [from, to], zoomed }) {
   const NS = 'http://www.w3.org/2000/svg';
   const svg = (tag, attrs = {}) => {
     const el = document.createElementNS(NS, tag);
     for (const [k, val] of Object.entries(attrs)) if (val != null) el.setAttribute(k, String(val));
     return el;
   };
-  const pairs = motors.map((m) => overlayColumns(m).map((c) => first.data[c] || []));
+  const pairs = motors.map((m) => overlayColumns(m).map((c) => body.data[c] || []));
   const [lo, hi] = scatterRange(pairs.flat());
   const size = 360; const left = 56; const bottom = 40; const top = 10; const right = 10;
   const span = size - left - right;
@@ -359,13 +371,19 @@ function scatterPlot(v, first, motors) {
     root.append(g);
     const stored = v.motors?.find((m) => m.motor === motor);
     const r = stored ? stored.pearson : pearson(simulated, measured);
-    const how = stored ? 'all aligned samples' : `the ${Math.min(measured.length, simulated.length).toLocaleString()} points drawn`;
-    legend.append(h('li', { dataset: { motor, r: r == null ? '' : String(r) } },
-      h('span', { class: 'swatch', style: { background: PALETTE[k % PALETTE.length] } }), ` ${motor}: r = ${fixed(r, DECIMALS.pearson)} (${how})`));
+    const n = Math.min(measured.length, simulated.length);
+    const how = stored ? 'all aligned samples' : `the ${n.toLocaleString()} points drawn`;
+    // Zoomed: also r of this window's points (a stored r covers every aligned sample).
+    const here = zoomed && stored ? pearson(simulated, measured) : null;
+    legend.append(h('li', { dataset: { motor, r: r == null ? '' : String(r), windowR: here == null ? '' : String(here) } },
+      h('span', { class: 'swatch', style: { background: PALETTE[k % PALETTE.length] } }), ` ${motor}: r = ${fixed(r, DECIMALS.pearson)} (${how})`,
+      zoomed && stored ? `; ${fixed(here, DECIMALS.pearson)} in this window (${n.toLocaleString()} points)` : ''));
   });
   root.append(svg('line', { id: 'scatter-identity', x1: px(lo), y1: py(lo), x2: px(hi), y2: py(hi), stroke: '#000', 'stroke-width': 1.2, 'stroke-dasharray': DASHES[1].join(' ') }));
-  return h('figure', { class: 'plot scatter-figure', id: 'scatter-plot' },
-    h('figcaption', {}, h('span', { class: 'plot-title', id: 'scatter-title', text: 'Measured vs simulated current (dashed: y = x, perfect agreement)' })),
+  const title = `Measured vs simulated current${zoomed ? `, ${fixed(from, DECIMALS.s)}–${fixed(to, DECIMALS.s)} s` : ''} (dashed: y = x, perfect agreement)`;
+  // `data-from`/`data-to`: the window shown, as the time plots of the page say theirs.
+  return h('figure', { class: 'plot scatter-figure', id: 'scatter-plot', dataset: { from: String(from), to: String(to) } },
+    h('figcaption', {}, h('span', { class: 'plot-title', id: 'scatter-title', text: title })),
     h('div', { class: 'scatter-body' }, root, legend));
 }
 

@@ -3,8 +3,9 @@ import assert from 'node:assert/strict';
 import { test } from 'node:test';
 import {
   addId, agreementRows, architectureRows, balanceRows, buildOptions, errorPct, overlayColumns, overlayMotors, parseIds, parseInput,
-  evenIndices, pearson, residuals, scatterRange,
+  evenIndices, pearson, residuals, scatterRange, sharedWindows,
 } from '../../../web/lib/validation.js';
+import { windowQuery } from '../../../web/lib/series.js';
 
 test('the error is (measured − simulated) / measured', () => {
   assert.ok(Math.abs(errorPct(25.75, 17.88) - 30.563) < 1e-3);
@@ -112,4 +113,66 @@ test('residual = measured − simulated, the scatter range square and padded, ev
   assert.equal(idx[0], 0);
   assert.equal(idx.at(-1), 1000);
   assert.ok(idx.every((v, k) => k === 0 || v - idx[k - 1] === 100));
+});
+
+test('the plots of one zoom share one request; a reset draws the first answer again without one', async () => {
+  const fetched = [];
+  const told = [];
+  const first = { data: { t_s: [0, 10] } };
+  const load = sharedWindows({
+    query: (w) => windowQuery({ ...w, widthPx: 900 }),
+    first,
+    fetchWindow: (q, signal) => {
+      fetched.push({ q, signal });
+      return new Promise((resolve, reject) => {
+        signal.addEventListener('abort', () => reject(new DOMException('aborted', 'AbortError')));
+        setTimeout(() => resolve({ data: { t_s: [Number(new URLSearchParams(q).get('from_s'))] } }), 5);
+      });
+    },
+    onAnswer: (body, window) => told.push([body, window]),
+  });
+  // The first draw of every plot: the answer already loaded.
+  assert.equal(await load({}), first);
+  assert.equal(fetched.length, 0);
+  // Six plots ask for one window at once: one fetch, one answer for all, told once.
+  const six = await Promise.all(Array.from({ length: 6 }, () => load({ fromS: 2.5, toS: 7.5, signal: new AbortController().signal })));
+  assert.equal(fetched.length, 1);
+  assert.match(fetched[0].q, /from_s=2\.500000&to_s=7\.500000/);
+  assert.ok(six.every((b) => b === six[0]) && six[0].data.t_s[0] === 2.5);
+  assert.deepEqual(told, [[six[0], [2.5, 7.5]]]);
+  // A new window aborts the fetch of the one before; its callers see an AbortError.
+  const old = load({ fromS: 3, toS: 4 });
+  const next = load({ fromS: 5, toS: 6 });
+  await assert.rejects(old, { name: 'AbortError' });
+  assert.equal((await next).data.t_s[0], 5);
+  assert.equal(fetched.length, 3);
+  assert.ok(fetched[1].signal.aborted && !fetched[2].signal.aborted);
+  // One caller's abort leaves the others of the same window waiting for the answer.
+  const mine = new AbortController();
+  const a = load({ fromS: 1, toS: 2, signal: mine.signal });
+  const b = load({ fromS: 1, toS: 2 });
+  mine.abort();
+  await assert.rejects(a, { name: 'AbortError' });
+  assert.equal((await b).data.t_s[0], 1);
+  assert.equal(fetched.length, 4);
+  // Reset: the first answer, no request, and the scatter is told to show it again.
+  assert.equal(await load({}), first);
+  assert.equal(fetched.length, 4);
+  assert.deepEqual(told.at(-1), [first, null]);
+});
+
+test('a failed window is not kept: asked again, it is fetched again', async () => {
+  let calls = 0;
+  const load = sharedWindows({
+    query: (w) => windowQuery({ ...w, widthPx: 900 }),
+    first: { data: { t_s: [] } },
+    fetchWindow: async () => {
+      calls += 1;
+      if (calls === 1) throw new Error('HTTP 503');
+      return { data: { t_s: [1] } };
+    },
+  });
+  await assert.rejects(load({ fromS: 1, toS: 2 }), /HTTP 503/);
+  assert.deepEqual((await load({ fromS: 1, toS: 2 })).data.t_s, [1]);
+  assert.equal(calls, 2);
 });
