@@ -81,6 +81,39 @@ for (const hash of ['#/runs', '#/new', '#/sweeps', '#/sweeps/new', '#/experiment
   });
 }
 
+test('a sweep page while it runs: progress, live counts, Cancel and the results so far pass the audit', async () => {
+  // 2000 runs of 200 000 samples: still running seconds after it is queued, even in
+  // release (as e2e/sweeps.test.mjs); cancelled at the end so it frees the workers.
+  const created = await api(server.base, 'POST', '/api/sweeps', {
+    base: { scenario: 'paperC-omni-square', sample_hz: 20_000 }, grid: { supply_v: Array.from({ length: 2000 }, (_, k) => 10 + k * 0.005) }, label: 'a11y running',
+  });
+  assert.equal(created.status, 202, created.text);
+  const { id } = created.json;
+  try {
+    const page = await newPage(browser.context);
+    await openPage(page, server.base, `#/sweeps/${id}`);
+    await page.locator('#sweep-progress').waitFor();
+    await page.locator('#sweep-cancel').waitFor();
+    let { problems, checked } = await page.evaluate(audit);
+    assert.deepEqual(problems, [], `running sweep: ${problems.join('\n')}`);
+    assert.ok(checked > 0);
+    // The progress bar has an accessible name and value.
+    const bar = page.locator('[role="progressbar"]').first();
+    assert.ok(await bar.getAttribute('aria-label'), 'the progress bar is named');
+    assert.ok(await bar.getAttribute('aria-valuenow') !== null);
+    // The results so far: a table of rows, some not done yet.
+    await page.locator('#sweep-partial').click();
+    await page.locator('#sweep-table').waitFor({ timeout: 30_000 });
+    ({ problems, checked } = await page.evaluate(audit));
+    assert.deepEqual(problems, [], `running sweep, results so far: ${problems.join('\n')}`);
+    const s = await api(server.base, 'GET', `/api/sweeps/${id}?rows=false`);
+    assert.ok(['queued', 'running'].includes(s.json.status), `still running when audited: ${s.json.status}`);
+    page.assertNoErrors();
+  } finally {
+    await api(server.base, 'POST', `/api/sweeps/${id}/cancel`, {});
+  }
+});
+
 test('the navigation and a form work from the keyboard alone', async () => {
   const page = await newPage(browser.context);
   await openPage(page, server.base, '#/runs');
