@@ -268,6 +268,7 @@ fn bench_validation(samples: usize) {
     let simulated = Simulated {
         t_s: &t,
         current_a: &sim_currents,
+        duty: None,
     };
     let options = ValidationOptions::default();
     let mut times = Vec::new();

@@ -82,3 +82,84 @@ async fn a_voltage_sweep_draws_more_current_at_higher_voltage_and_is_stored() {
         422
     );
 }
+
+/// MODEL.md 5 over HTTP: a log of one supply-line current is compared with the stored
+/// dynamic run's bus current Σ d_i·I_i. A log made from the run's own series (the `d` and
+/// `i` columns it serves) agrees to the CSV's rounding; the same log against a
+/// quasi-static run of the path (no duty) is compared with Σ|I_i| and disagrees.
+#[tokio::test]
+async fn a_total_only_log_is_compared_with_the_dynamic_runs_bus_current() {
+    let app = spawn_app();
+    let body = json!({"scenario": "paperC-mecanum-square", "model": "dynamic", "sample_hz": 100.0});
+    let id = app.create_run(&body).await;
+    let run: Value =
+        serde_json::from_str(&app.wait_finished(&id, Duration::from_secs(60)).await).unwrap();
+    assert_eq!(run["status"], "done", "{run}");
+    let series = app
+        .get(&format!("/api/runs/{id}/series?format=json"))
+        .await
+        .json();
+    let column = |name: &str| -> Vec<f64> {
+        series["data"][name]
+            .as_array()
+            .unwrap_or_else(|| panic!("no column {name}"))
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let (t, d, i): (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) = (
+        column("t_s"),
+        (1..=4).map(|k| column(&format!("d{k}"))).collect(),
+        (1..=4).map(|k| column(&format!("i{k}"))).collect(),
+    );
+    let mut csv = String::from("time [s],I_bus [A]\n");
+    for (n, t) in t.iter().enumerate() {
+        let bus: f64 = (0..4).map(|k| d[k][n] * i[k][n]).sum();
+        csv.push_str(&format!("{t},{bus}\n"));
+    }
+    let log = app.upload_csv(csv.as_bytes(), "").await;
+    assert_eq!(log.status, 201, "{}", log.text);
+    let log_id = log.json()["id"].as_str().unwrap().to_string();
+    let options = json!({"max_lag_s": 0.0});
+    let v = app
+        .post_json(
+            "/api/validations",
+            &json!({"run_id": id, "experiment_id": log_id, "options": options}),
+        )
+        .await;
+    assert_eq!(v.status, 201, "{}", v.text);
+    let v = v.json();
+    assert!(
+        v["total"]["rmse_a"].as_f64().unwrap() < 1e-6,
+        "{}",
+        v["total"]
+    );
+    assert!(
+        v["total"]["pearson"].as_f64().unwrap() > 0.999_999,
+        "{}",
+        v["total"]
+    );
+
+    let quasi = app
+        .create_run(&json!({"scenario": "paperC-mecanum-square", "sample_hz": 100.0}))
+        .await;
+    app.wait_finished(&quasi, Duration::from_secs(60)).await;
+    let q = app
+        .post_json(
+            "/api/validations",
+            &json!({"run_id": quasi, "experiment_id": log_id, "options": options}),
+        )
+        .await;
+    assert_eq!(q.status, 201, "{}", q.text);
+    let q = q.json();
+    assert!(
+        q["total"]["rmse_a"].as_f64().unwrap() > 0.01,
+        "{}",
+        q["total"]
+    );
+    assert!(
+        q["warnings"].to_string().contains("upper bound"),
+        "{}",
+        q["warnings"]
+    );
+}

@@ -94,6 +94,7 @@ fn validation_recovers_the_lag_and_the_balance_of_a_synthetic_log() {
         &Simulated {
             t_s: &t,
             current_a: &sim,
+            duty: None,
         },
         &log,
         &ValidationOptions::default(),
@@ -331,6 +332,7 @@ fn the_aligned_series_are_what_the_validation_compared() {
     let simulated = Simulated {
         t_s: &t,
         current_a: &sim,
+        duty: None,
     };
     let options = ValidationOptions {
         remove_offset: true,
@@ -359,4 +361,88 @@ fn the_aligned_series_are_what_the_validation_compared() {
     let c = compare(&a.total_simulated_a, &a.total_measured_a);
     assert_eq!(Some(c.agreement), v.total.agreement);
     assert_eq!(c.measured_mean_abs_a, v.total.balance.measured_mean_abs_a);
+}
+
+/// MODEL.md 5: a log's one total current comes from a sensor in the supply line, a bus
+/// current. A dynamic run (it has duties) is compared on Σ d_i·I_i: a log of exactly that
+/// agrees perfectly, signed, regeneration included, and an unsigned sensor (|Σ d_i·I_i|)
+/// is recognised and compared on magnitudes. A quasi-static run (no duty) is compared on
+/// Σ|I_i|, its upper bound, and says so.
+#[test]
+fn a_total_only_log_is_compared_with_the_bus_current_of_a_dynamic_run() {
+    use omnisim::analysis::csvlog::ParsedLog;
+    let dt = 0.002;
+    let t: Vec<f64> = (0..4000).map(|k| k as f64 * dt).collect();
+    // Four motors whose currents reverse, and duties that reverse with them at times.
+    let current: Vec<Vec<f64>> = (0..4)
+        .map(|m| {
+            t.iter()
+                .map(|&t| 0.8 * (1.1 * t + m as f64).sin() + 0.1)
+                .collect()
+        })
+        .collect();
+    let duty: Vec<Vec<f64>> = (0..4)
+        .map(|m| {
+            t.iter()
+                .map(|&t| 0.6 * (0.7 * t + 0.5 * m as f64).cos())
+                .collect()
+        })
+        .collect();
+    let bus: Vec<f64> = (0..t.len())
+        .map(|k| (0..4).map(|m| duty[m][k] * current[m][k]).sum())
+        .collect();
+    assert!(
+        bus.iter().any(|&b| b < -0.05),
+        "the bus current reverses somewhere"
+    );
+    let abs_sum: Vec<f64> = (0..t.len())
+        .map(|k| (0..4).map(|m| current[m][k].abs()).sum())
+        .collect();
+    let options = ValidationOptions {
+        max_lag_s: 0.0,
+        ..ValidationOptions::default()
+    };
+    let log_of = |total: &[f64]| ParsedLog {
+        time_s: t.clone(),
+        total_a: Some(total.to_vec()),
+        ..ParsedLog::default()
+    };
+    let dynamic = Simulated {
+        t_s: &t,
+        current_a: &current,
+        duty: Some(&duty),
+    };
+    let v = validate(&dynamic, &log_of(&bus), &options).unwrap();
+    let total = v.total.agreement.unwrap();
+    assert!(total.rmse_a < 1e-12, "{total:?}");
+    assert!((total.pearson.unwrap() - 1.0).abs() < 1e-12);
+    assert_eq!(v.current_sign, "signed");
+    assert!(
+        v.warnings.iter().any(|w| w.contains("bus current")),
+        "{:?}",
+        v.warnings
+    );
+
+    // An unsigned supply sensor reads |Σ d_i·I_i|: compared on magnitudes, and said so.
+    let unsigned: Vec<f64> = bus.iter().map(|b| b.abs()).collect();
+    let v = validate(&dynamic, &log_of(&unsigned), &options).unwrap();
+    assert!(v.total.agreement.unwrap().rmse_a < 1e-12);
+    assert_eq!(v.current_sign, "magnitude");
+
+    // The same log against a quasi-static run (no duty): Σ|I_i| stands in, which is not
+    // the bus current: the difference shows, and the warning names the upper bound.
+    let quasi_static = Simulated {
+        t_s: &t,
+        current_a: &current,
+        duty: None,
+    };
+    let v = validate(&quasi_static, &log_of(&bus), &options).unwrap();
+    assert!(v.total.agreement.unwrap().rmse_a > 0.1);
+    assert!(
+        v.warnings.iter().any(|w| w.contains("upper bound")),
+        "{:?}",
+        v.warnings
+    );
+    let v = validate(&quasi_static, &log_of(&abs_sum), &options).unwrap();
+    assert!(v.total.agreement.unwrap().rmse_a < 1e-12);
 }

@@ -570,6 +570,7 @@ fn assert_same_matched(case: &Case, options: &ValidationOptions, matching: Optio
     let sim = Simulated {
         t_s: &case.t,
         current_a: &case.sim,
+        duty: None,
     };
     let new = match matching {
         Some(m) => validate_matched(&sim, &case.log, options, m),
@@ -648,6 +649,7 @@ fn a_log_with_one_motor_more_than_the_run_gives_the_reference_result() {
     let sim = Simulated {
         t_s: &c.t,
         current_a: &c.sim,
+        duty: None,
     };
     let e = validate(&sim, &c.log, &ValidationOptions::default()).unwrap_err();
     assert!(e.to_string().contains("M4"), "{e}");

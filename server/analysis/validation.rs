@@ -157,6 +157,33 @@ pub struct Matching {
 pub struct Simulated<'a> {
     pub t_s: &'a [f64],
     pub current_a: &'a [Vec<f64>],
+    /// Per motor, the driver's duty d in [−1, 1] (a dynamic run's `d1..dn`); None for a
+    /// quasi-static run, which has no duty.
+    pub duty: Option<&'a [Vec<f64>]>,
+}
+
+impl Simulated<'_> {
+    /// The simulated side of a log's one total current (MODEL.md 5): a sensor in the
+    /// supply line reads the bus current Σ d_i·I_i, which a dynamic run has; a
+    /// quasi-static run has no duty, so Σ|I_i| (an upper bound of it) stands in. The
+    /// flag says whether it is the bus current.
+    fn total_current(&self) -> (Vec<f64>, bool) {
+        let n = self.t_s.len();
+        match self.duty {
+            Some(duty) if !duty.is_empty() && duty.len() == self.current_a.len() => (
+                (0..n)
+                    .map(|k| {
+                        duty.iter()
+                            .zip(self.current_a)
+                            .map(|(d, i)| d[k] * i[k])
+                            .sum()
+                    })
+                    .collect(),
+                true,
+            ),
+            _ => ((0..n).map(|k| sim_abs_sum(self, k)).collect(), false),
+        }
+    }
 }
 
 fn check_options(o: &ValidationOptions) -> Result<(), ModelError> {
@@ -219,6 +246,10 @@ struct Alignment<'a> {
     measured_total: Option<Cow<'a, [f64]>>,
     /// No motor channel matches: the total is compared.
     total_only: bool,
+    /// A total-only log's simulated side (`Simulated::total_current`, its sign as
+    /// compared) and whether it is compared as magnitudes.
+    simulated_total: Option<Vec<f64>>,
+    total_magnitude: bool,
     lag_s: f64,
     lag_correlation: Option<f64>,
     /// The measured samples compared: those whose lagged time lies within the run.
@@ -545,10 +576,35 @@ fn align<'a>(
             "the log has no current column that matches the run's motors",
         ));
     }
-    if total_only {
-        warnings.push(
-            "the log has only a total current: it is compared with the sum of the simulated |I| (a quasi-static run has no duty cycle, so this is an upper bound of a bus current, MODEL.md 5)".into(),
-        );
+    let (mut simulated_total, mut total_magnitude) = (None, true);
+    if let (true, Some(measured)) = (total_only, measured_total.as_deref()) {
+        let (mut total, bus) = sim.total_current();
+        if bus {
+            warnings.push(
+                "the log has only a total current: it is compared with the simulated bus current Σ d_i·I_i (a supply-line sensor, MODEL.md 5)".into(),
+            );
+            total_magnitude = match options.current_sign {
+                CurrentSign::Signed => false,
+                CurrentSign::Magnitude => true,
+                CurrentSign::Auto => looks_unsigned(measured, &total),
+            };
+            if total_magnitude {
+                total.iter_mut().for_each(|v| *v = v.abs());
+                if options.current_sign == CurrentSign::Magnitude {
+                    measured_total =
+                        measured_total.map(|m| Cow::Owned(m.iter().map(|v| v.abs()).collect()));
+                } else {
+                    warnings.push(
+                        "total: the measured current never goes below its noise while the simulated bus current reverses (regeneration): it is compared with |simulated| (set options.current_sign to `signed` to compare as they are)".into(),
+                    );
+                }
+            }
+        } else {
+            warnings.push(
+                "the log has only a total current: it is compared with the sum of the simulated |I| (a quasi-static run has no duty cycle, so this is an upper bound of a bus current, MODEL.md 5)".into(),
+            );
+        }
+        simulated_total = Some(total);
     }
 
     // The sign: every statistic, the balance and the lag search use the same values.
@@ -586,7 +642,13 @@ fn align<'a>(
         }
         let (s, m) = match measured_total {
             Some(total) if total_only => (
-                interpolate_uniform(sim.t_s, |k| sim_abs_sum(sim, k), start, dt, steps + 1),
+                interpolate_uniform(
+                    sim.t_s,
+                    |k| simulated_total.as_ref().map_or(0.0, |s| s[k].abs()),
+                    start,
+                    dt,
+                    steps + 1,
+                ),
                 interpolate_uniform(&t_meas, |k| total[k].abs(), start, dt, steps + 1),
             ),
             _ => (
@@ -705,6 +767,8 @@ fn align<'a>(
         channels,
         measured_total,
         total_only,
+        simulated_total,
+        total_magnitude,
         lag_s,
         lag_correlation,
         keep,
@@ -742,6 +806,8 @@ pub fn validate_matched(
         channels,
         measured_total,
         total_only,
+        simulated_total,
+        total_magnitude,
         lag_s,
         lag_correlation,
         keep,
@@ -793,7 +859,7 @@ pub fn validate_matched(
     }
     let current_sign = if total_only || channels.iter().all(|c| c.magnitude) {
         if total_only {
-            "magnitude"
+            sign_name(total_magnitude)
         } else {
             sign_name(true)
         }
@@ -805,8 +871,8 @@ pub fn validate_matched(
     let total = match &measured_total {
         Some(total) if total_only => {
             let m = &total[keep.clone()];
-            let sums: Vec<f64> = (0..sim.t_s.len()).map(|k| sim_abs_sum(sim, k)).collect();
-            let c = plan.compare(&[&sums], &[m])[0];
+            let sums = simulated_total.as_deref().unwrap_or_default();
+            let c = plan.compare(&[sums], &[m])[0];
             if c.agreement.pearson.is_none() {
                 warnings.push("Pearson r of the total is undefined: a series is constant".into());
             }
@@ -906,8 +972,8 @@ pub fn aligned_series_matched(
     };
     let (total_measured_a, total_simulated_a) = match &a.measured_total {
         Some(total) if a.total_only => {
-            let sums: Vec<f64> = (0..sim.t_s.len()).map(|k| sim_abs_sum(sim, k)).collect();
-            (total[keep.clone()].to_vec(), a.plan.apply(&sums))
+            let sums = a.simulated_total.as_deref().unwrap_or_default();
+            (total[keep.clone()].to_vec(), a.plan.apply(sums))
         }
         _ => (
             abs_sum(&motors.iter().map(|m| &m.measured_a).collect::<Vec<_>>()),

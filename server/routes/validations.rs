@@ -152,6 +152,7 @@ pub async fn create_validation(
             let simulated = Simulated {
                 t_s: &sim.t_s,
                 current_a: &sim.current_a,
+                duty: sim.reference.as_ref().map(|r| r.duty.as_slice()),
             };
             Ok(validate_matched(&simulated, &log, &options, &matching)?)
         })

@@ -139,6 +139,7 @@ pub async fn aligned_of(state: &AppState, id: &str) -> Result<Aligned> {
             let simulated = Simulated {
                 t_s: &sim.t_s,
                 current_a: &sim.current_a,
+                duty: sim.reference.as_ref().map(|r| r.duty.as_slice()),
             };
             let aligned = aligned_series_matched(&simulated, &log, &options, &matching)?;
             let lag_s = aligned.lag_s;

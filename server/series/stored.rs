@@ -47,6 +47,8 @@ fn series_from_columns(names: &[String], columns: Vec<Vec<f64>>) -> Series {
     let mut s = Series::default();
     let mut wheels: Vec<(usize, Vec<f64>)> = Vec::new();
     let mut currents: Vec<(usize, Vec<f64>)> = Vec::new();
+    let mut duties: Vec<(usize, Vec<f64>)> = Vec::new();
+    let mut reference = crate::model::series::Reference::default();
     for (name, col) in names.iter().zip(columns) {
         let index = |prefix: &str| {
             name.strip_prefix(prefix)
@@ -58,14 +60,27 @@ fn series_from_columns(names: &[String], columns: Vec<Vec<f64>>) -> Series {
             "y_m" => s.y_m = col,
             "theta_rad" => s.theta_rad = col,
             "p_w" => s.power_w = col,
+            "x_ref_m" => reference.x_ref_m = col,
+            "y_ref_m" => reference.y_ref_m = col,
+            "theta_ref_rad" => reference.theta_ref_rad = col,
+            "u_v" => reference.u_v = col,
             _ => {
                 if let Some(k) = index("w") {
                     wheels.push((k, col));
                 } else if let Some(k) = index("i") {
                     currents.push((k, col));
+                } else if let Some(k) = index("d") {
+                    duties.push((k, col));
                 }
             }
         }
+    }
+    // A dynamic run's reference columns and duties (a validation compares a total-only
+    // log with its bus current Σ d_i·I_i, MODEL.md 5).
+    if !duties.is_empty() {
+        duties.sort_by_key(|d| d.0);
+        reference.duty = duties.into_iter().map(|d| d.1).collect();
+        s.reference = Some(reference);
     }
     wheels.sort_by_key(|w| w.0);
     currents.sort_by_key(|c| c.0);

@@ -112,6 +112,7 @@ fn simulated(result: &SimResult) -> Simulated<'_> {
     Simulated {
         t_s: &result.series.t_s,
         current_a: &result.series.current_a,
+        duty: result.series.reference.as_ref().map(|r| r.duty.as_slice()),
     }
 }
 
@@ -929,6 +930,7 @@ fn metrics(
             &Simulated {
                 t_s: &shifted,
                 current_a: &result.series.current_a,
+                duty: result.series.reference.as_ref().map(|r| r.duty.as_slice()),
             },
             &log,
             &options,
