@@ -114,7 +114,7 @@ pub fn worker_lost_error(state: &AppState, what: &str, status: Option<u16>) -> S
     let mut error = json!({
         "code": "worker_lost",
         "message": format!(
-            "the {what} was started {} times and each time its instance stopped answering \
+            "the {what} was claimed {} times and each time its instance stopped answering \
              before it finished (its lease of {} s ran out); it is not tried again",
             state.queue.max_attempts,
             state.queue.lease.as_secs_f64()
