@@ -132,7 +132,8 @@ impl Application {
         let worker_handles = worker::spawn(&state, workers, state.shutdown.clone());
         let _long_jobs = crate::jobs::long::spawn(&state, state.shutdown.clone());
         // On PostgreSQL an unfinished calibration may be another instance's: only a
-        // SQLite store (one server per file) fits them again at start.
+        // SQLite store (one server per file) fits them again at start; on PostgreSQL one
+        // whose instance died is taken over once its lease runs out (`spawn_take_over`).
         if state.db.store == crate::db::Store::Sqlite {
             let resumed = routes::calibrations::resume_unfinished(&state).await?;
             if resumed > 0 {
@@ -143,7 +144,9 @@ impl Application {
             }
         }
         let shared_handles = if state.db.store == crate::db::Store::Postgres {
-            crate::jobs::shared::spawn(&state, state.shutdown.clone())
+            let mut handles = crate::jobs::shared::spawn(&state, state.shutdown.clone());
+            handles.push(routes::calibrations::spawn_take_over(&state));
+            handles
         } else {
             Vec::new()
         };
@@ -236,7 +239,9 @@ async fn serve_connections(
                 .max_headers(crate::security::TRANSPORT_MAX_HEADERS)
                 .max_header_size(crate::security::TRANSPORT_MAX_HEADER_BYTES)
                 .keep_alive(true);
-            let conn = builder.serve_connection(TokioIo::new(tcp), service);
+            // hyper's own empty parse-error answers get API.md bodies (see `transport`).
+            let io = TokioIo::new(crate::transport::ApiErrorIo::new(tcp));
+            let conn = builder.serve_connection(io, service);
             let mut conn = std::pin::pin!(conn);
             tokio::select! {
                 result = conn.as_mut() => {

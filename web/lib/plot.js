@@ -66,15 +66,15 @@ const GROUPS = new Map();
 /** Dash patterns by series index: lines that coincide (M1 = M4) stay visible. */
 export const DASHES = [[], [7, 4], [2, 3], [10, 3, 2, 3], [4, 4], [1, 2], [12, 4], [6, 2, 1, 2]];
 
-export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, labels, fetchData, figureUrl, height = 280, id, group, width }) {
+export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, labels, fetchData, figureUrl, height = 280, id, group, width, scatter = false, noun = 'samples' }) {
   const area = h('div', { class: 'plot-area' });
   const status = h('span', { class: 'plot-status', 'aria-live': 'polite' });
   const buttons = {
-    zoomIn: h('button', { type: 'button', title: 'Zoom in (time)' }, 'Zoom in'),
-    zoomOut: h('button', { type: 'button', title: 'Zoom out (time)' }, 'Zoom out'),
+    zoomIn: h('button', { type: 'button', title: `Zoom in (${scatter ? 'x axis' : 'time'})` }, 'Zoom in'),
+    zoomOut: h('button', { type: 'button', title: `Zoom out (${scatter ? 'x axis' : 'time'})` }, 'Zoom out'),
     left: h('button', { type: 'button', title: 'Pan left', 'aria-label': 'Pan left' }, '←'),
     right: h('button', { type: 'button', title: 'Pan right', 'aria-label': 'Pan right' }, '→'),
-    reset: h('button', { type: 'button', title: 'Show the whole series' }, 'Reset'),
+    reset: h('button', { type: 'button', title: scatter ? 'Show every point' : 'Show the whole series' }, 'Reset'),
     png: h('button', { type: 'button', title: 'Download the plot as shown (the zoomed window) as PNG' }, 'PNG'),
   };
   const element = h('figure', { class: 'plot', id, dataset: { plot: title } },
@@ -95,19 +95,26 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     return { element, plot: null, zoomTo() {}, reset() {}, destroy() {} };
   }
   const full = [first.x[0], first.x[first.x.length - 1]];
+  const pointSize = first.x.length > 2000 ? 4 : first.x.length > 300 ? 7 : 11;
   let view = full.slice();
 
   const opts = {
     width: width0,
     height,
-    scales: { x: { time: false } },
+    // A scatter's y range is that of every point in the x window: uPlot's own looks
+    // between the first indices of the window's ends, and points share x values there.
+    scales: { x: { time: false }, ...(scatter ? { y: { range: scatterRange } } : {}) },
     axes: [
       { label: xLabel, stroke: '#333', grid: { stroke: '#e4e4e4' }, values: tickLabels },
       { label: yLabel, stroke: '#333', grid: { stroke: '#e4e4e4' }, size: 60, values: tickLabels },
     ],
     series: [
       { label: xLabel },
-      ...labels.map((label, k) => ({ label, stroke: PALETTE[k % PALETTE.length], width: 1.5, dash: DASHES[k % DASHES.length] })),
+      ...labels.map((label, k) => ({ label, stroke: PALETTE[k % PALETTE.length], width: 1.5, dash: DASHES[k % DASHES.length],
+        // `scatter`: points only (a sweep's runs), never a line joining them.
+        // Later series draw smaller points, so a point on top of another leaves a ring;
+        // thousands of points are drawn small.
+        ...(scatter ? { paths: () => null, points: { show: true, size: Math.max(3, pointSize - 2 * (k % 4)), width: 1, fill: PALETTE[k % PALETTE.length] } } : {}) })),
     ],
     cursor: { drag: { x: true, y: false, setScale: false }, ...(group ? { sync: { key: `omnisim-${group}`, scales: ['x', null] } } : {}) },
     hooks: {
@@ -205,8 +212,8 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   function showStatus(data) {
     const n = data.x.length;
     status.textContent = data.totalSamples && data.totalSamples > n
-      ? `${formatCount(n)} of ${formatCount(data.totalSamples)} samples shown (${data.reduction || 'peaks kept'})`
-      : `${formatCount(n)} samples`;
+      ? `${formatCount(n)} of ${formatCount(data.totalSamples)} ${noun} shown (${data.reduction || 'peaks kept'})`
+      : `${formatCount(n)} ${noun}`;
   }
 
   buttons.zoomIn.addEventListener('click', () => zoomTo(...zoomWindow(view, 0.5, full)));
@@ -216,7 +223,7 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
   buttons.reset.addEventListener('click', () => reset());
   buttons.png.addEventListener('click', () => {
     // The canvas as drawn: the zoomed window, with the legend's series.
-    const a = h('a', { href: plot.ctx.canvas.toDataURL('image/png'), download: `${(id || title).replace(/[^\w.-]+/g, '_')}_${view[0].toFixed(3)}-${view[1].toFixed(3)}s.png` });
+    const a = h('a', { href: plot.ctx.canvas.toDataURL('image/png'), download: `${(id || title).replace(/[^\w.-]+/g, '_')}_${view[0].toFixed(3)}-${view[1].toFixed(3)}${scatter ? '' : 's'}.png` });
     document.body.append(a);
     a.click();
     a.remove();
@@ -239,6 +246,28 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
 /** uPlot's `axes[].values`: tick labels with the decimals of their spacing, without Intl. */
 function tickLabels(u, splits, axisIdx, space, step) {
   return splits.map((v) => (v == null ? '' : formatTick(v, step)));
+}
+
+/** The y range of a scatter's shown points within the x scale, with a margin. */
+function scatterRange(u) {
+  const xs = u.data[0];
+  const lo = u.scales.x?.min ?? -Infinity;
+  const hi = u.scales.x?.max ?? Infinity;
+  let min = Infinity;
+  let max = -Infinity;
+  for (let s = 1; s < u.data.length; s++) {
+    if (u.series[s]?.show === false) continue;
+    const ys = u.data[s];
+    for (let i = 0; i < xs.length; i++) {
+      const y = ys[i];
+      if (y === null || y === undefined || xs[i] < lo || xs[i] > hi) continue;
+      if (y < min) min = y;
+      if (y > max) max = y;
+    }
+  }
+  if (!(min <= max)) return [0, 1];
+  const pad = (max - min) * 0.08 || Math.abs(max) * 0.05 || 1;
+  return [min - pad, max + pad];
 }
 
 function widthOf(el) {

@@ -7,6 +7,7 @@ import { api, launchBrowser, newPage, openPage, startServer, waitFor } from '../
 let server;
 let browser;
 let runId;
+let sweepId;
 
 before(async () => {
   server = await startServer();
@@ -14,6 +15,9 @@ before(async () => {
   const created = await api(server.base, 'POST', '/api/runs', { scenario: 'paperC-mecanum-square' });
   runId = created.json.id;
   await waitFor(server.base, `/api/runs/${runId}`, (run) => run.status === 'done');
+  const sweep = await api(server.base, 'POST', '/api/sweeps', { base: { scenario: 'paperC-omni-square', sample_hz: 100 }, grid: { 'robot.mass_kg': [20, 30], supply_v: [12, 24] } });
+  sweepId = sweep.json.id;
+  await waitFor(server.base, `/api/sweeps/${sweepId}?rows=false`, (s) => s.status === 'done');
 });
 
 after(async () => {
@@ -65,10 +69,10 @@ function audit() {
   return { problems, checked };
 }
 
-for (const hash of ['#/runs', '#/new', '#/experiments', '#/validations', '#/decision', 'RUN', 'NOPAGE']) {
+for (const hash of ['#/runs', '#/new', '#/sweeps', '#/sweeps/new', '#/experiments', '#/validations', '#/decision', 'RUN', 'SWEEP', 'NOPAGE']) {
   test(`page ${hash}: headings, labels, names and contrast`, async () => {
     const page = await newPage(browser.context);
-    const target = hash === 'RUN' ? `#/runs/${runId}` : hash === 'NOPAGE' ? '#/nowhere' : hash;
+    const target = hash === 'RUN' ? `#/runs/${runId}` : hash === 'SWEEP' ? `#/sweeps/${sweepId}` : hash === 'NOPAGE' ? '#/nowhere' : hash;
     await openPage(page, server.base, target);
     const { problems, checked } = await page.evaluate(audit);
     const allowed = hash === 'NOPAGE' ? problems.filter((p) => p !== 'no h1 in main') : problems;
@@ -76,6 +80,39 @@ for (const hash of ['#/runs', '#/new', '#/experiments', '#/validations', '#/deci
     assert.ok(checked > 0, 'some text was checked');
   });
 }
+
+test('a sweep page while it runs: progress, live counts, Cancel and the results so far pass the audit', async () => {
+  // 2000 runs of 200 000 samples: still running seconds after it is queued, even in
+  // release (as e2e/sweeps.test.mjs); cancelled at the end so it frees the workers.
+  const created = await api(server.base, 'POST', '/api/sweeps', {
+    base: { scenario: 'paperC-omni-square', sample_hz: 20_000 }, grid: { supply_v: Array.from({ length: 2000 }, (_, k) => 10 + k * 0.005) }, label: 'a11y running',
+  });
+  assert.equal(created.status, 202, created.text);
+  const { id } = created.json;
+  try {
+    const page = await newPage(browser.context);
+    await openPage(page, server.base, `#/sweeps/${id}`);
+    await page.locator('#sweep-progress').waitFor();
+    await page.locator('#sweep-cancel').waitFor();
+    let { problems, checked } = await page.evaluate(audit);
+    assert.deepEqual(problems, [], `running sweep: ${problems.join('\n')}`);
+    assert.ok(checked > 0);
+    // The progress bar has an accessible name and value.
+    const bar = page.locator('[role="progressbar"]').first();
+    assert.ok(await bar.getAttribute('aria-label'), 'the progress bar is named');
+    assert.ok(await bar.getAttribute('aria-valuenow') !== null);
+    // The results so far: a table of rows, some not done yet.
+    await page.locator('#sweep-partial').click();
+    await page.locator('#sweep-table').waitFor({ timeout: 30_000 });
+    ({ problems, checked } = await page.evaluate(audit));
+    assert.deepEqual(problems, [], `running sweep, results so far: ${problems.join('\n')}`);
+    const s = await api(server.base, 'GET', `/api/sweeps/${id}?rows=false`);
+    assert.ok(['queued', 'running'].includes(s.json.status), `still running when audited: ${s.json.status}`);
+    page.assertNoErrors();
+  } finally {
+    await api(server.base, 'POST', `/api/sweeps/${id}/cancel`, {});
+  }
+});
 
 test('the navigation and a form work from the keyboard alone', async () => {
   const page = await newPage(browser.context);
