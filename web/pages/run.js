@@ -331,8 +331,12 @@ function summarySection(s) {
     card('Distance', formatQuantity(s.distance_m, 'm')),
     card('Energy U·∫Σ|I| dt', formatQuantity(t.energy_j, 'J')),
     s.supply ? card('Bus energy (signed)', formatQuantity(s.supply.bus_energy_j, 'J')) : null,
-    card('Mean input power', formatQuantity(t.mean_power_w, 'W')),
-    card('Peak input power', formatQuantity(t.peak_power_w, 'W')),
+    // The papers' estimate U·Σ|I| (every run), and for a dynamic run what the bus really
+    // delivered, U_bus·Σ d·I (MODEL.md 5): named apart, never one for the other.
+    card('Mean power U·Σ mean|I|', formatQuantity(t.mean_power_w, 'W')),
+    card('Peak power U·Σ|I|', formatQuantity(t.peak_power_w, 'W')),
+    s.supply ? card('Mean input power (bus)', formatQuantity(s.supply.mean_input_power_w, 'W')) : null,
+    s.supply ? card('Peak input power (bus)', formatQuantity(s.supply.peak_input_power_w, 'W')) : null,
     card('Total mean |I|', formatQuantity(t.mean_abs_current_a, 'A')),
     card('Cost (paper B)', formatNumber(s.cost?.value)));
   const head = h('tr', {}, h('th', { scope: 'col', class: 'left' }, 'Motor'), MOTOR_COLUMNS.map(([, label]) => h('th', { scope: 'col' }, label)));

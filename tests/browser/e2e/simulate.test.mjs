@@ -285,5 +285,12 @@ test('a two-motor dynamic run page names its motors, plots four wheel speeds and
   const cards = await page.locator('#summary-cards').textContent();
   assert.ok(cards.includes('Energy U·∫Σ|I| dt') && cards.includes('Bus energy (signed)'), cards);
   assert.ok(run.summary.supply.bus_energy_j < run.summary.total.energy_j);
+  // Powers too: the estimate U·Σ|I| and the real bus input power, each with its own value.
+  const card = async (label) => page.locator('#summary-cards .card', { has: page.locator('.label', { hasText: label }) }).locator('.value').textContent();
+  const estimate = await card('Mean power U·Σ mean|I|');
+  const bus = await card('Mean input power (bus)');
+  assert.ok(parseFloat(estimate) > 0 && parseFloat(bus) > 0, `${estimate} / ${bus}`);
+  assert.ok(Math.abs(parseFloat(bus) - run.summary.supply.mean_input_power_w) <= 0.01 * Math.abs(run.summary.supply.mean_input_power_w) + 0.01, `${bus} vs ${run.summary.supply.mean_input_power_w}`);
+  assert.notEqual(estimate, bus, 'the estimate and the bus power are not the same figure');
   page.assertNoErrors();
 });
