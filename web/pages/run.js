@@ -28,8 +28,13 @@ export default async function render(main, { params, signal }) {
   const [id] = params;
   const url = `/api/runs/${encodeURIComponent(id)}`;
   let run;
+  // The requests web/boot.js started while the modules loaded, if they are this run's.
+  const prefetched = takePrefetch(url);
   try {
-    run = await get(url, { signal });
+    run = prefetched
+      ? await prefetched.run.catch(() => get(url, { signal }))
+      : await get(url, { signal });
+    if (prefetched) await prefetched.requests.catch(() => {});
   } catch (err) {
     if (err.name === 'AbortError') return undefined;
     main.append(pageHeader('Run'), errorState(err.status === 404 ? `There is no run ${id}.` : `Could not load the run: ${err.message}`,
@@ -133,8 +138,9 @@ export default async function render(main, { params, signal }) {
     // content box less a plot's border and padding): the page is not built yet, and a
     // few pixels either way change nothing drawn.
     const widthPx = Math.floor(content.getBoundingClientRect().width) - PLOT_INSET_PX;
-    const shared = sharedSeries(series, widthPx);
-    const energy = energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, r.result?.samples);
+    const early = r === run ? prefetched : null;
+    const shared = sharedSeries(series, widthPx, early?.shared);
+    const energy = energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, r.result?.samples, early?.energy);
     uPlotReady().catch(() => {});
     return { shared, energy, widthPx };
   }
@@ -228,7 +234,7 @@ export default async function render(main, { params, signal }) {
    * `summary.total.energy_j`), kept in memory, and windows are cut from it. Runs longer
    * than FULL_RESOLUTION_LIMIT samples fall back to the downsampled window, said so.
    */
-  function energyFetcher(series, summaryEnergy, knownSamples) {
+  function energyFetcher(series, summaryEnergy, knownSamples, prefetchedColumns) {
     const note = h('p', { class: 'hint', id: 'energy-note' });
     const json = (res) => {
       if (!res.ok) return res.json().catch(() => ({})).then((body) => { throw new Error(body?.error?.message || `HTTP ${res.status}`); });
@@ -247,7 +253,8 @@ export default async function render(main, { params, signal }) {
       }
       // Only the two columns the curve needs, at full resolution (issue 15: a 10 s run's
       // full 17-column series was 3.16 MB).
-      const body = await fetch(`${series}?format=json&columns=t_s,p_w`, { headers: { Accept: 'application/json' } }).then(json);
+      const ask = () => fetch(`${series}?format=json&columns=t_s,p_w`, { headers: { Accept: 'application/json' } }).then(json);
+      const body = prefetchedColumns ? await prefetchedColumns.catch(ask) : await ask();
       const x = body.data.t_s;
       const e = Array.from(cumulativeIntegral(x, body.data.p_w));
       note.textContent = `Integrated in the browser over all ${formatCount(total)} samples: ${formatQuantity(e[e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;
@@ -270,6 +277,17 @@ export default async function render(main, { params, signal }) {
   }
 }
 
+/**
+ * The requests web/boot.js started for `url` before the modules loaded, taken once (a
+ * later visit of the page asks afresh); null for another page or run.
+ */
+function takePrefetch(url) {
+  const p = window.omnisimPrefetch;
+  if (!p || p.url !== url) return null;
+  window.omnisimPrefetch = null;
+  return p;
+}
+
 /** Whether the run page plots this run: done, with a summary. */
 function hasPlots(r) {
   return r.status === 'done' && Boolean(r.summary);
@@ -283,7 +301,7 @@ function hasPlots(r) {
  * every plot's first draw; a zoom window is asked for with the plot's own width. Only
  * the latest answer is kept.
  */
-function sharedSeries(url, widthPx) {
+function sharedSeries(url, widthPx, prefetched) {
   let last = null; // the latest zoom window: { key, promise }
   const ask = (key) => {
     // Not tied to one plot's abort signal: another plot may be waiting on the same answer.
@@ -299,7 +317,11 @@ function sharedSeries(url, widthPx) {
     return entry;
   };
   const wholeKey = windowQuery({ widthPx }).toString();
-  let whole = ask(wholeKey);
+  // web/boot.js's request for the whole series, when its point budget (from the viewport,
+  // before any layout) is within 10 % of this one: a few pixels change nothing drawn.
+  const budget = pointBudget(widthPx);
+  const close = prefetched && Math.abs(prefetched.maxPoints - budget) <= 0.1 * budget;
+  let whole = close ? { key: wholeKey, promise: prefetched.promise } : ask(wholeKey);
   const fetcher = (columns) => async ({ fromS, toS, widthPx: plotWidth, signal }) => {
     const isWhole = fromS === undefined && toS === undefined;
     let entry;
