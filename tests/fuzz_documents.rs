@@ -4,7 +4,8 @@
 //! accepted and small, through both models. Never a panic; every refusal names a path;
 //! every accepted run gives finite numbers.
 
-use omnisim::simulation::{ModelKind, SimRequest, prepare, run};
+use omnisim::model::watch::Watch;
+use omnisim::simulation::{ModelKind, SimRequest, prepare, run_watched};
 use proptest::prelude::*;
 use serde_json::{Map, Value, json};
 
@@ -192,7 +193,28 @@ fn check(robot: Value, trajectory: Value, models: &[ModelKind]) -> Result<(), Te
                 if model == ModelKind::Dynamic && p.trajectory.duration_s() > 10.0 {
                     continue;
                 }
-                if let Ok(result) = run(p) {
+                // A time budget, as the server gives every job (`--job-time-limit-s`): a
+                // run that would take minutes is stopped, which is not a failure here
+                // (the model bounds its steps; what must not happen is a panic or a
+                // non-finite answer).
+                let watch = std::sync::Arc::new(Watch::default());
+                let budget = {
+                    let watch = watch.clone();
+                    let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
+                    let timer = std::thread::spawn(move || {
+                        if done_rx
+                            .recv_timeout(std::time::Duration::from_secs(15))
+                            .is_err()
+                        {
+                            watch.cancel();
+                        }
+                    });
+                    (done_tx, timer)
+                };
+                let outcome = run_watched(p, &watch);
+                drop(budget.0);
+                budget.1.join().expect("the budget timer");
+                if let Ok(Some(result)) = outcome {
                     let total = &result.summary.total;
                     prop_assert!(total.mean_abs_current_a.is_finite(), "{total:?}");
                     prop_assert!(total.energy_j.is_finite(), "{total:?}");

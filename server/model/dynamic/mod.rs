@@ -657,6 +657,20 @@ pub fn run_watched(
         Some(h) => h,
         None => default_step_s(fastest_mode_per_s(&mut model)),
     };
+    // Bounded work (issue 16): a robot whose fastest mode is extreme (a tiny mass or
+    // inductance beside a strong motor) would need a step so small that the run never
+    // ends; the same limit as for a given `step_s`.
+    let duration_s = trajectory.duration_s();
+    if d.step_s.is_none() && duration_s / h_max > MAX_STEPS {
+        return Err(ModelError::invalid(
+            "robot",
+            format!(
+                "the robot's fastest dynamic mode needs an integration step of {h_max:.3e} s: \
+                 {duration_s:.1} s would take more than {MAX_STEPS:e} steps; check the motor \
+                 and mass fields, or give dynamic.step_s"
+            ),
+        ));
+    }
 
     // The output grid is the quasi-static one: t_k = k / sample_hz, and the end time.
     let ref_cols = reference.sample_columns(options.sample_hz);
