@@ -162,7 +162,17 @@ pub struct Simulated<'a> {
     pub duty: Option<&'a [Vec<f64>]>,
 }
 
-impl Simulated<'_> {
+impl<'a> Simulated<'a> {
+    /// A run's series as the validation reads it: time, motor currents and, for a
+    /// dynamic run, the duties.
+    pub fn of_series(series: &'a crate::model::series::Series) -> Simulated<'a> {
+        Simulated {
+            t_s: &series.t_s,
+            current_a: &series.current_a,
+            duty: series.reference.as_ref().map(|r| r.duty.as_slice()),
+        }
+    }
+
     /// The simulated side of a log's one total current (MODEL.md 5): a sensor in the
     /// supply line reads the bus current Σ d_i·I_i, which a dynamic run has; a
     /// quasi-static run has no duty, so Σ|I_i| (an upper bound of it) stands in. The

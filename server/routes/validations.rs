@@ -149,11 +149,7 @@ pub async fn create_validation(
         .sims
         .run(move || -> Result<_> {
             let log = with_stored_roles(log_from_series(series::decode(raw)?), &parse);
-            let simulated = Simulated {
-                t_s: &sim.t_s,
-                current_a: &sim.current_a,
-                duty: sim.reference.as_ref().map(|r| r.duty.as_slice()),
-            };
+            let simulated = Simulated::of_series(&sim);
             Ok(validate_matched(&simulated, &log, &options, &matching)?)
         })
         .await

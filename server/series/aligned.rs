@@ -136,11 +136,7 @@ pub async fn aligned_of(state: &AppState, id: &str) -> Result<Aligned> {
         .sims
         .run(move || -> Result<Aligned> {
             let log = with_stored_roles(log_from_series(series::decode(raw)?), &parse);
-            let simulated = Simulated {
-                t_s: &sim.t_s,
-                current_a: &sim.current_a,
-                duty: sim.reference.as_ref().map(|r| r.duty.as_slice()),
-            };
+            let simulated = Simulated::of_series(&sim);
             let aligned = aligned_series_matched(&simulated, &log, &options, &matching)?;
             let lag_s = aligned.lag_s;
             let (names, columns) = aligned_columns(aligned);

@@ -109,11 +109,7 @@ fn median_step(t: &[f64]) -> f64 {
 }
 
 fn simulated(result: &SimResult) -> Simulated<'_> {
-    Simulated {
-        t_s: &result.series.t_s,
-        current_a: &result.series.current_a,
-        duty: result.series.reference.as_ref().map(|r| r.duty.as_slice()),
-    }
+    Simulated::of_series(&result.series)
 }
 
 fn motor_name(k: usize) -> String {
