@@ -122,7 +122,7 @@ pub async fn start(pool: &Pool, id: &str, lease: Lease<'_>) -> sqlx::Result<bool
 
 /// Renews the holder's lease of a calibration it fits and stores its progress (so any
 /// instance can show it); false when it is no longer the holder's (cancelled from any
-/// instance, or taken over). Always true on SQLite, where only the progress is written.
+/// instance, or taken over). Always true on SQLite (no leases; nothing is written).
 pub async fn renew_lease(
     pool: &Pool,
     id: &str,
@@ -130,9 +130,6 @@ pub async fn renew_lease(
     progress: Option<&str>,
 ) -> sqlx::Result<bool> {
     if Store::of_pool(pool) == Store::Sqlite {
-        if let Some(p) = progress {
-            set_progress(pool, id, p).await?;
-        }
         return Ok(true);
     }
     let renewed = sqlx::query(

@@ -275,10 +275,15 @@ async fn run_job(
     Ok(())
 }
 
-/// Writes a running fit's progress, and on a shared (PostgreSQL) store renews its lease,
-/// every third of the lease (at most every second); a fit found no longer this
-/// instance's (cancelled from another instance, or taken over) is stopped.
+/// On a shared (PostgreSQL) store, renews a running fit's lease with its progress every
+/// third of the lease (at most every second); a fit found no longer this instance's
+/// (cancelled from another instance, or taken over) is stopped.
 async fn renew_lease(state: AppState, id: String, job: Arc<Job>) {
+    // SQLite: one server per file; the live job serves the progress and the fit's end
+    // stores it, so there is nothing to renew or write meanwhile.
+    if state.db.store == crate::db::Store::Sqlite {
+        return;
+    }
     let every = (state.queue.lease / 3).min(Duration::from_secs(1));
     loop {
         tokio::time::sleep(every).await;
