@@ -119,6 +119,81 @@ async fn a_run_series_gives_only_the_columns_asked_for() {
 }
 
 #[tokio::test]
+async fn the_energy_column_integrates_the_power_of_every_sample_from_the_start() {
+    let app = spawn_app();
+    let id = app.done_scenario_run("paperC-omni-square", 1000.0).await;
+    let run = app.get(&format!("/api/runs/{id}")).await.json();
+    let full = app
+        .get(&format!("/api/runs/{id}/series?columns=t_s,p_w,e_j"))
+        .await;
+    assert_eq!(full.status, 200, "{}", full.text);
+    let full = full.json();
+    assert_eq!(full["columns"], serde_json::json!(["t_s", "p_w", "e_j"]));
+    let col = |body: &serde_json::Value, name: &str| -> Vec<f64> {
+        body["data"][name]
+            .as_array()
+            .unwrap_or_else(|| panic!("no {name}: {body}"))
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let (t, p, e) = (col(&full, "t_s"), col(&full, "p_w"), col(&full, "e_j"));
+    // E(0) = 0, and each step adds the trapezoid of the power over it (MODEL.md 4).
+    assert_eq!(e[0], 0.0);
+    for k in 1..t.len() {
+        let step = 0.5 * (p[k - 1] + p[k]) * (t[k] - t[k - 1]);
+        assert!(
+            (e[k] - e[k - 1] - step).abs() <= 1e-9 * e[k].abs().max(1.0),
+            "step {k}"
+        );
+    }
+    // Its end is the summary's energy.
+    let summary_j = run["summary"]["total"]["energy_j"].as_f64().unwrap();
+    let last = *e.last().unwrap();
+    assert!(
+        (last - summary_j).abs() <= 1e-9 * summary_j,
+        "{last} vs {summary_j}"
+    );
+
+    // A window does not restart at 0: its values are the whole series' at the same times.
+    let window = app
+        .get(&format!(
+            "/api/runs/{id}/series?columns=e_j,t_s&from_s=4&to_s=6"
+        ))
+        .await
+        .json();
+    assert_eq!(window["columns"], serde_json::json!(["t_s", "e_j"]));
+    let (wt, we) = (col(&window, "t_s"), col(&window, "e_j"));
+    assert!(wt[0] >= 4.0 && *wt.last().unwrap() <= 6.0 && we[0] > 0.0);
+    let start = t.iter().position(|&v| v == wt[0]).unwrap();
+    assert_eq!(we, e[start..start + we.len()]);
+
+    // Downsampled, it keeps both ends: the last value is still the summary's energy.
+    let small = app
+        .get(&format!(
+            "/api/runs/{id}/series?columns=t_s,e_j&max_points=200"
+        ))
+        .await
+        .json();
+    assert!(small["samples"].as_u64().unwrap() <= 200);
+    assert_eq!(small["total_samples"], full["total_samples"]);
+    assert_eq!(*col(&small, "e_j").last().unwrap(), last);
+    // Only what was asked for: e_j alone has neither t_s nor p_w.
+    let alone = app
+        .get(&format!("/api/runs/{id}/series?columns=e_j"))
+        .await
+        .json();
+    assert_eq!(alone["columns"], serde_json::json!(["e_j"]));
+    // An unknown column's message names the derived one as available.
+    let unknown = app
+        .get(&format!("/api/runs/{id}/series?columns=t_s,e_kwh"))
+        .await;
+    assert_eq!(unknown.status, 400, "{}", unknown.text);
+    assert_eq!(unknown.error_path(), "columns");
+    assert!(unknown.text.contains("derived e_j"), "{}", unknown.text);
+}
+
+#[tokio::test]
 async fn dashboard_files_have_an_etag_and_answer_304_to_it() {
     let app = spawn_app();
     let first = get_with(&app, "/app.js", &[]).await;

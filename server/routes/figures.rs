@@ -22,6 +22,7 @@ use crate::db::{comparisons, experiments, runs};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::plot::{self, Figure, Format, Line, Panel, PanelFigure, Size};
 use crate::series::decoded::Source;
+use crate::series::energy::with_energy;
 use crate::series::stored::run_source;
 use crate::series::window::Window;
 use crate::state::AppState;
@@ -331,31 +332,6 @@ fn only_columns(
             }
     });
     raw
-}
-
-/// Adds `e_j`, the energy drawn since t = 0: ∫ p_w dt by the trapezoidal rule.
-fn with_energy(mut stored: StoredSeries) -> StoredSeries {
-    if !stored.names.iter().any(|n| n == "p_w") {
-        return stored;
-    }
-    let energy = cumulative_trapezoid(column(&stored, "t_s"), column(&stored, "p_w"));
-    stored.names.push("e_j".into());
-    stored.columns.push(energy);
-    stored
-}
-
-/// `out[k] = Σ_{j<k} (y[j] + y[j+1]) / 2 · (t[j+1] − t[j])`, starting at 0.
-pub fn cumulative_trapezoid(t: &[f64], y: &[f64]) -> Vec<f64> {
-    let n = t.len().min(y.len());
-    let mut out = Vec::with_capacity(n);
-    let mut sum = 0.0;
-    for k in 0..n {
-        if k > 0 {
-            sum += 0.5 * (y[k - 1] + y[k]) * (t[k] - t[k - 1]);
-        }
-        out.push(sum);
-    }
-    out
 }
 
 const TIME: &str = "time [s]";
@@ -749,15 +725,6 @@ fn experiment_figure(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_cumulative_trapezoid_integrates_a_constant_and_a_ramp() {
-        let t = [0.0, 0.5, 1.0, 2.0];
-        let e = cumulative_trapezoid(&t, &[10.0; 4]);
-        assert_eq!(e, vec![0.0, 5.0, 10.0, 20.0]);
-        let e = cumulative_trapezoid(&t, &t);
-        assert!((e[3] - 2.0).abs() < 1e-12);
-    }
 
     #[test]
     fn query_errors_name_the_parameter() {

@@ -24,6 +24,7 @@ use crate::run_request::{CreateRun, StoredRequest, check_memory, resolve, valida
 use crate::series::csv::{self as csvbody, Rows};
 use crate::series::downsample;
 use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
+use crate::series::energy;
 use crate::series::stored::run_source;
 use crate::series::window::Window;
 use crate::state::AppState;
@@ -289,7 +290,9 @@ pub struct SeriesParams {
     /// Only samples at t ≤ `to_s`, s.
     pub to_s: Option<f64>,
     /// Only these columns, comma separated (`t_s,p_w`), in the series' order; JSON only.
-    /// An unknown name is a 400 at `columns`.
+    /// `e_j` adds the energy drawn since t = 0, J (∫ p_w dt, trapezoidal over every
+    /// sample, whatever the window: its last value is the summary's energy). An unknown
+    /// name is a 400 at `columns`.
     pub columns: Option<String>,
 }
 
@@ -397,10 +400,15 @@ pub async fn get_series(
     }
     let body = tokio::task::spawn_blocking(move || {
         let started = std::time::Instant::now();
-        let mut stored = source.series(&kept, decoded_key, window)?;
-        if let Some(only) = &only {
-            stored = pick_columns(stored, only)?;
-        }
+        let stored = match &only {
+            None => source.series(&kept, decoded_key, window)?,
+            // The whole series is read (kept decoded for the next window): the derived
+            // `e_j` integrates from the run's start whatever the window.
+            Some(only) => {
+                let whole = source.shared(&kept, decoded_key, None)?;
+                select_columns(&whole, only, window)?
+            }
+        };
         let decoded = started.elapsed();
         let body = render_json(&id, stored, max_points);
         tracing::debug!(
@@ -419,29 +427,63 @@ pub async fn get_series(
     Ok(series_response(false, body))
 }
 
-/// The named columns of a series, in its own order; 400 at `columns` for a name it lacks.
-fn pick_columns(stored: series::StoredSeries, only: &[String]) -> Result<series::StoredSeries> {
-    if let Some(missing) = only.iter().find(|c| !stored.names.contains(c)) {
+/// The named columns of a series, in its own order, then the derived `e_j` if asked for
+/// (MODEL.md 4: ∫ p_w dt from t = 0, [`energy::with_energy`]), cut to the window; 400 at
+/// `columns` for a name it lacks. Copies only the columns needed.
+fn select_columns(
+    whole: &series::StoredSeries,
+    only: &[String],
+    window: Option<Window>,
+) -> Result<series::StoredSeries> {
+    let has = |name: &str| whole.names.iter().any(|n| n == name);
+    let derivable = has("t_s") && has("p_w");
+    let known = |c: &String| has(c) || (c == energy::ENERGY_COLUMN && derivable);
+    if let Some(missing) = only.iter().find(|c| !known(c)) {
+        let derived = if derivable {
+            format!(" and the derived {}", energy::ENERGY_COLUMN)
+        } else {
+            String::new()
+        };
         return Err(ApiError::bad_query(
             "columns",
             format!(
-                "the series has no column `{missing}`; it has {}",
-                stored.names.join(", ")
+                "the series has no column `{missing}`; it has {}{derived}",
+                whole.names.join(", ")
             ),
         ));
     }
-    let (names, columns) = stored
+    let wants_energy = only.iter().any(|c| c == energy::ENERGY_COLUMN);
+    let needed = |name: &str| {
+        only.iter().any(|c| c == name) || (wants_energy && (name == "t_s" || name == "p_w"))
+    };
+    let (names, columns): (Vec<String>, Vec<Vec<f64>>) = whole
         .names
-        .into_iter()
-        .zip(stored.columns)
-        .filter(|(name, _)| only.contains(name))
+        .iter()
+        .zip(&whole.columns)
+        .filter(|(name, _)| needed(name))
+        .map(|(name, column)| (name.clone(), column.clone()))
         .unzip();
-    Ok(series::StoredSeries { names, columns })
+    let mut picked = series::StoredSeries { names, columns };
+    if wants_energy {
+        let with = energy::with_energy(picked);
+        let (names, columns) = with
+            .names
+            .into_iter()
+            .zip(with.columns)
+            .filter(|(name, _)| only.contains(name))
+            .unzip();
+        picked = series::StoredSeries { names, columns };
+    }
+    Ok(Window::within(window, picked))
 }
 
-/// The column whose peaks downsampling keeps: the total input power.
+/// The column whose peaks downsampling keeps: the total input power, else the energy.
 fn power_column(names: &[String]) -> usize {
-    names.iter().position(|n| n == "p_w").unwrap_or(0)
+    names
+        .iter()
+        .position(|n| n == "p_w")
+        .or_else(|| names.iter().position(|n| n == energy::ENERGY_COLUMN))
+        .unwrap_or(0)
 }
 
 /// The JSON answer of a run's series.

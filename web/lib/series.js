@@ -25,13 +25,6 @@ export function windowQuery({ fromS, toS, fullFromS, fullToS, widthPx, format = 
   return query;
 }
 
-/** Cumulative trapezoid integral of `ys` over `xs` (energy from power). */
-export function cumulativeIntegral(xs, ys) {
-  const out = new Float64Array(xs.length);
-  for (let k = 1; k < xs.length; k++) out[k] = out[k - 1] + 0.5 * (ys[k] + ys[k - 1]) * (xs[k] - xs[k - 1]);
-  return out;
-}
-
 /** A zoomed window moved by `fraction` of its width, kept inside the full range. */
 export function panWindow([from, to], fraction, [fullFrom, fullTo]) {
   const width = to - from;

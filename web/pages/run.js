@@ -5,16 +5,14 @@
 import { followRun, get, post } from '../lib/api.js';
 import { docLink, emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
 import { formatCount, formatDuration, formatNumber, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
-import { seriesFetcher, timePlot, uPlotReady } from '../lib/plot.js';
-import { cumulativeIntegral, pointBudget, windowQuery } from '../lib/series.js';
+import { timePlot, uPlotReady } from '../lib/plot.js';
+import { pointBudget, windowQuery } from '../lib/series.js';
 import { serverFigure } from '../lib/runfigures.js';
-import { equalAspectBox, motorColumns, motorName, windowOf } from '../lib/runview.js';
+import { equalAspectBox, motorColumns, motorName } from '../lib/runview.js';
 
 export const name = 'run';
 
 const FINAL = ['done', 'failed', 'cancelled'];
-/** Above this many samples the energy is integrated on the downsampled window instead. */
-const FULL_RESOLUTION_LIMIT = 200_000;
 /** A plot's border and padding on both sides (style.css `.plot`): its drawing area is this much narrower than the page's content. */
 const PLOT_INSET_PX = 26;
 
@@ -140,7 +138,7 @@ export default async function render(main, { params, signal }) {
     const widthPx = Math.floor(content.getBoundingClientRect().width) - PLOT_INSET_PX;
     const early = r === run ? prefetched : null;
     const shared = sharedSeries(series, widthPx, early?.shared);
-    const energy = energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, r.result?.samples, early?.energy);
+    const energy = energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, widthPx, early?.energy);
     uPlotReady().catch(() => {});
     return { shared, energy, widthPx };
   }
@@ -227,53 +225,48 @@ export default async function render(main, { params, signal }) {
   }
 
   /**
-   * The cumulative energy. Integrating a downsampled window would be approximate (the
-   * peak-keeping samples are unevenly spaced; about 0.1 % low on the paper C square) and
-   * would restart at 0 at a zoomed window's start. So the full-resolution `p_w` is
-   * fetched once, integrated (trapezoid, the summary's own rule: the last value equals
-   * `summary.total.energy_j`), kept in memory, and windows are cut from it. Runs longer
-   * than FULL_RESOLUTION_LIMIT samples fall back to the downsampled window, said so.
+   * The cumulative energy: the series' derived `e_j` column, ∫ p_w dt from t = 0 over every
+   * sample, integrated on the server by the summary's own rule (its last value is the
+   * summary's energy, and a zoom window's energy does not restart at 0), downsampled
+   * like the other columns (issue 15: the full-resolution power is not downloaded to
+   * draw one curve). The whole curve is asked for at once (or taken from web/boot.js).
    */
-  function energyFetcher(series, summaryEnergy, knownSamples, prefetchedColumns) {
+  function energyFetcher(series, summaryEnergy, widthPx, prefetchedEnergy) {
     const note = h('p', { class: 'hint', id: 'energy-note' });
-    const json = (res) => {
-      if (!res.ok) return res.json().catch(() => ({})).then((body) => { throw new Error(body?.error?.message || `HTTP ${res.status}`); });
+    const ask = async (query, signal) => {
+      query.set('columns', 't_s,e_j');
+      const res = await fetch(`${series}?${query}`, { signal, headers: { Accept: 'application/json' } });
+      if (!res.ok) {
+        const body = await res.json().catch(() => ({}));
+        throw new Error(body?.error?.message || `HTTP ${res.status}`);
+      }
       return res.json();
     };
-    // Asked for at once (with the other series requests, before the page is built).
-    const loading = (async () => {
-      let total = knownSamples;
-      if (!Number.isFinite(total)) {
-        const probe = await fetch(`${series}?format=json&max_points=2`, { headers: { Accept: 'application/json' } }).then(json);
-        total = probe.total_samples ?? probe.samples;
-      }
-      if (total > FULL_RESOLUTION_LIMIT) {
-        note.textContent = `Approximate: integrated over the downsampled window (${formatCount(total)} samples are too many to load); the summary's energy is ${formatQuantity(summaryEnergy, 'J')}.`;
-        return { approximate: true, total };
-      }
-      // Only the two columns the curve needs, at full resolution (issue 15: a 10 s run's
-      // full 17-column series was 3.16 MB).
-      const ask = () => fetch(`${series}?format=json&columns=t_s,p_w`, { headers: { Accept: 'application/json' } }).then(json);
-      const body = prefetchedColumns ? await prefetchedColumns.catch(ask) : await ask();
-      const x = body.data.t_s;
-      const e = Array.from(cumulativeIntegral(x, body.data.p_w));
-      note.textContent = `Integrated in the browser over all ${formatCount(total)} samples: ${formatQuantity(e[e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;
-      return { x, e, total };
-    })();
+    const budget = pointBudget(widthPx);
+    const close = prefetchedEnergy && Math.abs(prefetchedEnergy.maxPoints - budget) <= 0.1 * budget;
+    const withNote = (body) => {
+      const e = body.data.e_j;
+      note.textContent = `∫ p dt over all ${formatCount(body.total_samples)} samples, on the server: ${formatQuantity(e[e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;
+      return body;
+    };
+    const wholeAnswer = () => ask(windowQuery({ widthPx })).then(withNote);
+    let loading = close ? prefetchedEnergy.promise.then(withNote).catch(wholeAnswer) : wholeAnswer();
+    const first = loading;
     loading.catch(() => {}); // the plot reports the error when it asks
-    const fetchData = async ({ fromS, toS, widthPx, signal: s }) => {
-      const full = await loading;
+    const fetchData = async ({ fromS, toS, widthPx: plotWidth, signal: s }) => {
+      const isWhole = fromS === undefined && toS === undefined;
+      let body;
+      if (isWhole) {
+        // The first draw and every reset: the answer asked for at once (again if it failed).
+        body = await loading.catch(() => { loading = wholeAnswer(); return loading; });
+      } else {
+        body = await ask(windowQuery({ fromS, toS, widthPx: plotWidth }), s);
+      }
       if (s?.aborted) throw new DOMException('aborted', 'AbortError');
       if (!note.isConnected) document.getElementById('plot-energy')?.append(note);
-      if (full.approximate) {
-        const power = await seriesFetcher(series, ['p_w'])({ fromS, toS, widthPx, signal: s });
-        return { x: power.x, ys: [Array.from(cumulativeIntegral(power.x, power.ys[0]))], totalSamples: full.total };
-      }
-      const w = windowOf(full.x, [full.e], { fromS, toS, maxPoints: pointBudget(widthPx) });
-      // A cumulative energy is monotonic: evenly spaced samples lose no peak, but say so.
-      return { x: w.x, ys: w.ys, totalSamples: full.total, reduction: 'evenly thinned' };
+      return { x: body.data.t_s, ys: [body.data.e_j], totalSamples: body.total_samples };
     };
-    return { fetchData, note, loading };
+    return { fetchData, note, loading: first };
   }
 }
 

@@ -256,7 +256,7 @@ test('a 10 s run page transfers at most 400 kB (compressed, no full-resolution 1
     const series = m.requests.filter((r) => r.url.startsWith('/api/') && r.url.includes('/series?'));
     for (const r of series) {
       const q = new URL(r.url, 'http://x').searchParams;
-      assert.ok(q.has('max_points') || q.get('columns') === 't_s,p_w', `no full 17-column series: ${r.url}`);
+      assert.ok(q.has('max_points'), `every series request downsampled (no full-resolution column): ${r.url}`);
     }
     const seriesUrls = series.map((r) => r.url);
     assert.equal(new Set(seriesUrls).size, seriesUrls.length, `no window fetched twice: ${seriesUrls.join(' ')}`);

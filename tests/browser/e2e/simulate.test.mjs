@@ -189,7 +189,7 @@ test('a run page shows the API summary, draws the plots and zooms with a windowe
   });
   const total = table[s.motors.length];
   for (const key of ['mean_abs_current_a', 'charge_as', 'mean_power_w', 'energy_j']) assert.equal(total.cells[key], formatNumber(s.total[key], 4), `total ${key}`);
-  // The energy plot integrates the full-resolution power: its end equals the summary's energy.
+  // The energy curve integrates the full-resolution power: its end equals the summary's energy.
   const note = await page.locator('#energy-note').textContent();
   const [browserEnergy, summaryEnergy] = [...note.matchAll(/([\d.]+)\u00a0J/g)].map((m) => Number(m[1]));
   assert.ok(Math.abs(browserEnergy - s.total.energy_j) <= s.total.energy_j * 1e-3, note);
@@ -238,8 +238,13 @@ test('a running run updates live to its summary, and a cancelled run says so', a
   assert.equal(await page.locator('#run-status-badge').textContent(), 'done');
   const { json: run } = await api(server.base, 'GET', `/api/runs/${long.id}`);
   assert.equal(await page.locator('#summary-table tr[data-motor="M1"] td[data-col="energy_j"]').textContent(), formatNumber(run.summary.motors[0].energy_j, 4));
-  // Too many samples to integrate in the browser: the energy plot says it is approximate.
-  assert.match(await page.locator('#energy-note').textContent(), /Approximate/);
+  // A million samples: the energy curve is still integrated over every one (on the
+  // server), and ends at the summary's energy.
+  const longNote = await page.locator('#energy-note').textContent();
+  assert.match(longNote, /over all 1,000,001 samples/);
+  const [curveEnd, summaryEnd] = [...longNote.matchAll(/([\d.,]+)\u00a0J/g)].map((m) => m[1]);
+  assert.equal(curveEnd, summaryEnd, longNote);
+  assert.equal(summaryEnd, formatNumber(run.summary.total.energy_j, 4));
   recordPerf('run_page_live', { samples: run.result?.samples, seen_status: status });
 
   // A dynamic run of 300 s of driving and holding (tens of seconds to integrate here),

@@ -1,7 +1,7 @@
 // How plots ask for downsampled windows of a series.
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
-import { cumulativeIntegral, panWindow, pointBudget, wheelZoom, windowQuery, zoomWindow } from '../../../web/lib/series.js';
+import { panWindow, pointBudget, wheelZoom, windowQuery, zoomWindow } from '../../../web/lib/series.js';
 
 test('the point budget follows the plot width within bounds', () => {
   assert.equal(pointBudget(800), 1600);
@@ -29,16 +29,6 @@ test('panning and zooming stay inside the series and keep the width', () => {
   assert.deepEqual(panWindow([0.5, 2.5], -0.5, [0, 10]), [0, 2]);
   assert.deepEqual(zoomWindow([2, 4], 0.5, [0, 10]), [2.5, 3.5]);
   assert.deepEqual(zoomWindow([2, 8], 4, [0, 10]), [0, 10]);
-});
-
-test('the cumulative integral of a constant power is power times time', () => {
-  const t = Array.from({ length: 101 }, (_, k) => k * 0.01);
-  const p = t.map(() => 12);
-  const e = cumulativeIntegral(t, p);
-  assert.equal(e[0], 0);
-  assert.ok(Math.abs(e[100] - 12) < 1e-12);
-  const ramp = cumulativeIntegral([0, 1, 2], [0, 1, 2]);
-  assert.deepEqual(Array.from(ramp), [0, 0.5, 2]);
 });
 
 test('a wheel zoom keeps the time under the pointer where it is on the axis, and stays inside the series', () => {
