@@ -266,7 +266,25 @@ test('a 10 s run page transfers at most 400 kB (compressed, no full-resolution 1
     const warm = await drawnMark(page);
     assert.ok(warm.points.length === RUN_PLOTS.length && warm.points.every((n) => n > 0) && warm.note, `everything drawn at the mark: ${JSON.stringify(warm)}`);
     const warmMs = warm.ms;
-    recordPerf('run_page_10s', { drawn_ms: Math.round(drawnMs), drawn_ms_revisit: Math.round(warmMs), path_ms: m.pathMs, transferred_bytes: m.bytes, decoded_bytes: m.decoded, requests: m.requests.length, wall_ms: wallMs, budget_bytes: 400_000, target_ms: 500 });
+    // A user opening a run's link in the browser they already run: a new tab, nothing of
+    // omnisim's in the HTTP cache (cleared), the browser's own start-up already paid.
+    // Three times: the machine is noisy, and the median is reported.
+    const newTabMs = [];
+    for (let k = 0; k < 3; k++) {
+      const tab = await newPage(cold.context);
+      const cdp = await cold.context.newCDPSession(tab);
+      await cdp.send('Network.clearBrowserCache');
+      await tab.goto(`${server.base}/#/runs/${doneRun}`);
+      const fresh = await drawnMark(tab);
+      assert.ok(fresh.points.length === RUN_PLOTS.length && fresh.points.every((n) => n > 0) && fresh.note, `everything drawn at the mark: ${JSON.stringify(fresh)}`);
+      // Nothing came from the cache: the files and answers were transferred again.
+      const bytes = await tab.evaluate(() => performance.getEntriesByType('resource').reduce((a, r) => a + r.transferSize, 0));
+      assert.ok(bytes > 0.8 * m.bytes, `a new tab with an empty cache transferred ${bytes} of ${m.bytes} bytes`);
+      newTabMs.push(Math.round(fresh.ms));
+      await tab.close();
+    }
+    const newTabMedian = [...newTabMs].sort((a, b) => a - b)[1];
+    recordPerf('run_page_10s', { drawn_ms: Math.round(drawnMs), drawn_ms_revisit: Math.round(warmMs), drawn_ms_new_tab: newTabMs, drawn_ms_new_tab_median: newTabMedian, path_ms: m.pathMs, transferred_bytes: m.bytes, decoded_bytes: m.decoded, requests: m.requests.length, wall_ms: wallMs, budget_bytes: 400_000, target_ms: 500 });
     console.log(JSON.stringify(m.requests));
     assert.ok(m.bytes <= 400_000, `a 10 s run page transferred ${m.bytes} bytes`);
     // The energy curve still ends at the summary's energy (integrated over every sample).
