@@ -155,12 +155,29 @@ export async function timePlot(container, { title, xLabel = 'time [s]', yLabel, 
     if (tr && k > 0) tr.setAttribute('aria-checked', String(Boolean(u.series[k].show)));
   }
 
-  // The mouse wheel zooms the time axis about the pointer (up: in, down: out); the
-  // windows of a quick spin of the wheel are fetched once, when it pauses.
+  // The mouse wheel zooms the time axis about the pointer (up: in, down: out) once the
+  // plot has been clicked, until the pointer leaves it: on its way up or down the page
+  // the wheel scrolls the page, as a reader expects, and the status line says how to
+  // zoom. The windows of a quick spin of the wheel are fetched once, when it pauses.
   let wheelTimer = null;
   let wheelView = null;
+  let wheelZooms = false;
+  let hintTimer = null;
+  plot.over.addEventListener('pointerdown', () => { wheelZooms = true; });
+  plot.over.addEventListener('pointerleave', () => { wheelZooms = false; });
   plot.over.addEventListener('wheel', (e) => {
     if (e.deltaY === 0 || e.ctrlKey) return;
+    if (!wheelZooms) {
+      if (!hintTimer) {
+        const shown = status.textContent;
+        status.textContent = 'Click the plot, then the wheel zooms';
+        hintTimer = setTimeout(() => {
+          hintTimer = null;
+          if (status.textContent === 'Click the plot, then the wheel zooms') status.textContent = shown;
+        }, 2000);
+      }
+      return;
+    }
     e.preventDefault();
     const base = wheelView || view;
     const at = plot.posToVal(e.clientX - plot.over.getBoundingClientRect().left, 'x');

@@ -343,7 +343,7 @@ test('help texts link to the served model description, whose sections exist; no 
   page.assertNoErrors();
 });
 
-test('plots: legend entries are keyboard switches, the wheel zooms about the pointer for the whole page, the cursor is synchronised', async () => {
+test('plots: legend entries are keyboard switches, the wheel zooms about the pointer for the whole page once the plot is clicked (and scrolls the page before), the cursor is synchronised', async () => {
   const page = await newPage(browser.context);
   await openPage(page, server.base, `#/runs/${doneRun}`);
   const ids = ['plot-currents', 'plot-power', 'plot-energy', 'plot-wheel-speeds', 'plot-torques'];
@@ -373,12 +373,25 @@ test('plots: legend entries are keyboard switches, the wheel zooms about the poi
   assert.equal(await shown(2), true);
   assert.equal(await switches.nth(1).getAttribute('aria-checked'), 'true');
 
-  // One notch of the wheel over the power plot at a quarter of its width: the window is
-  // 0.8 of the run, the time under the pointer stays under it, every plot follows.
+  // The wheel over a plot not clicked scrolls the page (no zoom), and the plot says how
+  // to zoom.
   await page.locator('#plot-power .u-over').scrollIntoViewIfNeeded();
-  const over = await page.locator('#plot-power .u-over').boundingBox();
-  await page.mouse.move(over.x + over.width * 0.25, over.y + over.height / 2);
+  let over = await page.locator('#plot-power .u-over').boundingBox();
+  await page.mouse.move(over.x + over.width * 0.5, over.y + over.height / 2);
+  const scrollBefore = await page.evaluate(() => window.scrollY);
+  const spanBefore = await page.evaluate(() => { const u = document.getElementById('plot-power').uplot; return [u.scales.x.min, u.scales.x.max]; });
+  await page.mouse.wheel(0, 100);
+  await page.waitForFunction((y) => window.scrollY > y, scrollBefore);
+  assert.deepEqual(await page.evaluate(() => { const u = document.getElementById('plot-power').uplot; return [u.scales.x.min, u.scales.x.max]; }), spanBefore, 'no zoom');
+  assert.equal(await page.locator('#plot-power .plot-status').textContent(), 'Click the plot, then the wheel zooms');
+
+  // Clicked, one notch of the wheel over the power plot at a quarter of its width: the
+  // window is 0.8 of the run, the time under the pointer stays under it, every plot follows.
+  await page.locator('#plot-power .u-over').scrollIntoViewIfNeeded();
+  over = await page.locator('#plot-power .u-over').boundingBox();
+  await page.mouse.click(over.x + over.width * 0.25, over.y + over.height / 2);
   const before = await page.evaluate(() => { const u = document.getElementById('plot-power').uplot; return { at: u.posToVal(u.cursor.left, 'x'), min: u.scales.x.min, max: u.scales.x.max }; });
+  const scrollClicked = await page.evaluate(() => window.scrollY);
   await page.mouse.wheel(0, -100);
   await page.waitForFunction((list) => list.every((id) => document.getElementById(id).dataset.from !== undefined
     && document.getElementById(id).dataset.from === document.getElementById('plot-power').dataset.from), ids);
@@ -389,6 +402,7 @@ test('plots: legend entries are keyboard switches, the wheel zooms about the poi
   assert.ok(Math.abs((before.at - from) / (to - from) - (before.at - before.min) / span) < 1e-9, 'the pointer keeps its place on the axis');
   const scales = await page.evaluate((list) => list.map((id) => { const u = document.getElementById(id).uplot; return [u.scales.x.min, u.scales.x.max]; }), ids);
   for (const s of scales) assert.deepEqual(s, [from, to]);
+  assert.equal(await page.evaluate(() => window.scrollY), scrollClicked, 'the zooming wheel does not scroll the page');
 
   // The cursor over one plot shows at the same time on the others (uPlot cursor.sync).
   await page.locator('#plot-currents .u-over').scrollIntoViewIfNeeded();

@@ -1,7 +1,7 @@
 // A zoom of a validation page asks the server once (issue 15): the overlays (one per motor
 // and the total), the residual and the scatter all draw the one window answer of
 // `GET /api/validations/{id}/series?from_s&to_s&max_points`, which holds every column. A
-// burst of wheel events makes one request when it pauses, and Reset redraws the answer
+// burst of wheel events (over a clicked plot) makes one request when it pauses, and Reset redraws the answer
 // the page loaded first, without a request.
 import assert from 'node:assert/strict';
 import { after, before, test } from 'node:test';
@@ -119,7 +119,8 @@ test('one zoom of a validation overlay makes one request, and every plot shows i
   requests.length = 0;
   await page.locator('#overlay-M3 .u-over').scrollIntoViewIfNeeded();
   const over = await page.locator('#overlay-M3 .u-over').boundingBox();
-  await page.mouse.move(over.x + over.width * 0.4, over.y + over.height / 2);
+  // Clicked first: the wheel zooms a plot the user has clicked (else it scrolls the page).
+  await page.mouse.click(over.x + over.width * 0.4, over.y + over.height / 2);
   for (let k = 0; k < 8; k++) await page.mouse.wheel(0, -100);
   const wheeled = await allShowSameWindow(page, zoomed.from);
   assert.ok(wheeled.to - wheeled.from < zoomed.to - zoomed.from, `the wheel zoomed in: ${JSON.stringify(wheeled)}`);
