@@ -36,6 +36,28 @@ async fn a_dynamic_run_fills_tracking_and_the_reference_columns() {
     for c in ["x_ref_m", "y_ref_m", "theta_ref_rad", "u_v"] {
         assert!(columns.contains(&c), "{columns:?}");
     }
+    // The derived energy column integrates the sampled bus power (`p_w` of a dynamic run):
+    // it ends within 0.1 % of the bus energy the model integrates over its own steps
+    // (MODEL.md 5; 2e-5 at 200 Hz here).
+    let energy = app
+        .get(&format!(
+            "/api/runs/{id}/series?columns=t_s,e_j&max_points=500"
+        ))
+        .await
+        .json();
+    let e_end = energy["data"]["e_j"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap()
+        .as_f64()
+        .unwrap();
+    let bus_j = run["summary"]["supply"]["bus_energy_j"].as_f64().unwrap();
+    assert!(bus_j > 0.0, "{run}");
+    assert!(
+        (e_end - bus_j).abs() <= 1e-3 * bus_j,
+        "e_j ends at {e_end} J, bus {bus_j} J"
+    );
     // A bad dynamic setting is a 422 at its path, before anything is queued.
     let bad = app.post_json("/api/runs", &json!({"scenario": "paperC-mecanum-square", "model": "dynamic", "dynamic": {"step_s": -1.0}})).await;
     assert_eq!(bad.status, 422, "{}", bad.text);

@@ -291,8 +291,10 @@ pub struct SeriesParams {
     pub to_s: Option<f64>,
     /// Only these columns, comma separated (`t_s,p_w`), in the series' order; JSON only.
     /// `e_j` adds the energy drawn since t = 0, J (∫ p_w dt, trapezoidal over every
-    /// sample, whatever the window: its last value is the summary's energy). An unknown
-    /// name is a 400 at `columns`.
+    /// sample, whatever the window: a quasi-static run's last value is its
+    /// `summary.total.energy_j`; a dynamic run's `p_w` is the bus power, and its last value
+    /// is then close to `supply.bus_energy_j`, which the model integrates over its own
+    /// steps). An unknown name is a 400 at `columns`.
     pub columns: Option<String>,
 }
 

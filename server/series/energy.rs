@@ -1,5 +1,7 @@
 //! The energy drawn since t = 0, `e_j` = ∫ p_w dt (MODEL.md 4: E = ∫ P dt, by the
-//! trapezoidal rule, the summary's own rule, so its last value is the summary's energy):
+//! trapezoidal rule, the summary's own rule, so a quasi-static run's last value is its
+//! `total.energy_j`; a dynamic run's `p_w` is the bus power, whose energy the model also
+//! integrates over its own steps as `supply.bus_energy_j`):
 //! a column derived from the stored `p_w`, for the energy figures and the series answers
 //! that ask for it (`columns=t_s,e_j`). Computed over the whole series before any window
 //! is cut, so a zoom window's energy does not restart at 0.
