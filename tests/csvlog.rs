@@ -586,3 +586,99 @@ fn iso_8601_date_times_are_time_stamps() {
     let bad = error("time,I1\n2024-13-01T00:00:00,0.5\n2024-13-01T00:00:01,0.5\n");
     assert_eq!((bad.line, bad.column), (2, Some(1)), "{bad:?}");
 }
+
+// Files as other tools write them (16 Dec 2026): a LabVIEW `.lvm`, a PicoScope export,
+// VESC Tool's and ArduPilot's time columns, a PX4 battery log.
+
+#[test]
+fn a_labview_measurement_file_skips_both_headers_and_the_comment_column() {
+    let text = "LabVIEW Measurement\t\nWriter_Version\t2\nReader_Version\t2\nSeparator\tTab\nDecimal_Separator\t.\nMulti_Headings\tNo\nX_Columns\tOne\nTime_Pref\tRelative\nOperator\tlab\nDate\t2026/12/16\nTime\t10:00:00.000\n***End_of_Header***\t\n\nChannels\t2\t\nSamples\t3\t3\t\nDate\t2026/12/16\t2026/12/16\t\nX_Dimension\tTime\tTime\t\nX0\t0.0000000000000000E+0\t0.0000000000000000E+0\t\nDelta_X\t0.001000\t0.001000\t\n***End_of_Header***\t\t\t\nX_Value\tCurrent_M1\tCurrent_M2\tComment\n0.000000\t0.500000\t0.600000\n0.001000\t0.510000\t0.610000\n0.002000\t0.520000\t0.620000\n";
+    let log = parse(text);
+    assert_eq!(log.time_s, [0.0, 0.001, 0.002]);
+    assert_eq!(motor(&log, 1), [0.5, 0.51, 0.52]);
+    assert_eq!(motor(&log, 2), [0.6, 0.61, 0.62]);
+    assert_eq!(log.columns["time"], "X_Value");
+    assert!(
+        log.warnings
+            .iter()
+            .any(|w| w.contains("lines 1-20") && w.contains("LabVIEW")),
+        "{:?}",
+        log.warnings
+    );
+}
+
+#[test]
+fn oscilloscope_channels_by_letter_with_a_current_unit_are_motors_in_letter_order() {
+    // PicoScope: names, a units row, a blank line, then the data.
+    let text = "Time,Channel A,Channel B,Channel C,Channel D\r\n(ms),(A),(A),(mA),(A)\r\n\r\n0.0,0.512,0.498,505,0.501\r\n1.0,0.515,0.501,506,0.502\r\n";
+    let log = parse(text);
+    assert_eq!(log.time_s, [0.0, 0.001]);
+    assert_eq!(motor(&log, 1), [0.512, 0.515]);
+    assert_eq!(motor(&log, 2), [0.498, 0.501]);
+    assert!((motor(&log, 3)[0] - 0.505).abs() < 1e-12, "mA column");
+    assert_eq!(motor(&log, 4), [0.501, 0.502]);
+    // A letter without a current unit names nothing: it could be a voltage probe.
+    let volts = parse_log(
+        "Time,Channel A,Channel B\n(ms),(V),(V)\n0,1,2\n".as_bytes(),
+        &LogOptions::default(),
+    );
+    assert!(volts.is_err(), "{volts:?}");
+}
+
+#[test]
+fn time_columns_named_in_their_unit_vesc_ms_today_and_ardupilot_time_us() {
+    let vesc = parse("ms_today;current_m1;current_m2\n36000000;1.5;1.4\n36000010;1.6;1.5\n");
+    assert_eq!(vesc.time_unit, Some(TimeUnit::Ms));
+    assert!(
+        (vesc.time_s[1] - vesc.time_s[0] - 0.010).abs() < 1e-9,
+        "{:?}",
+        vesc.time_s
+    );
+    let ardupilot = parse("TimeUS,M1,M2\n120000000,0.5,0.6\n120020000,0.5,0.6\n");
+    assert_eq!(ardupilot.time_unit, Some(TimeUnit::Us));
+    assert!((ardupilot.time_s[1] - ardupilot.time_s[0] - 0.020).abs() < 1e-9);
+}
+
+#[test]
+fn a_battery_log_has_its_only_current_read_as_the_total_and_microsecond_steps_read_as_such() {
+    // PX4's battery_status as ulog2csv writes it: `timestamp` in µs since boot, no unit.
+    let mut text = String::from("timestamp,voltage_v,current_a,current_average_a,discharged_mah\n");
+    for k in 0..200 {
+        text.push_str(&format!(
+            "{},{:.2},{:.3},2.4,{}\n",
+            5_000_000 + 10_000 * k,
+            16.1,
+            2.5 + 0.001 * k as f64,
+            k
+        ));
+    }
+    let log = parse(&text);
+    assert_eq!(log.columns["total"], "current_a");
+    assert!(log.motors.is_empty());
+    let total = log.total_a.as_ref().unwrap();
+    assert!((total[1] - 2.501).abs() < 1e-12);
+    assert_eq!(log.voltage_v.as_ref().unwrap()[0], 16.1);
+    assert_eq!(log.time_unit, Some(TimeUnit::Us));
+    assert!(
+        (log.time_s[1] - log.time_s[0] - 0.01).abs() < 1e-9,
+        "10 ms steps"
+    );
+    assert!(
+        log.warnings
+            .iter()
+            .any(|w| w.contains("read as the total current")),
+        "{:?}",
+        log.warnings
+    );
+    assert!(
+        log.warnings.iter().any(|w| w.contains("microseconds")),
+        "{:?}",
+        log.warnings
+    );
+    // Two currents that name no motor: neither is taken for the total.
+    let two = parse_log(
+        "t,current,strom\n0,1,2\n1,1,2\n".as_bytes(),
+        &LogOptions::default(),
+    );
+    assert!(two.is_err(), "{two:?}");
+}

@@ -764,6 +764,13 @@ fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Option<&'static 
         "elapsed",
         "ms",
         "millis",
+        "msec",
+        "micros",
+        "usec",
+        // VESC Tool's logs: milliseconds since midnight.
+        "mstoday",
+        // LabVIEW's LVM files: the x column of a time signal, in seconds.
+        "xvalue",
         "stamp",
     ];
     if matches!(kind, UnitKind::Time(_) | UnitKind::Unknown)
@@ -862,6 +869,75 @@ fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Option<&'static 
             let (n, label) = side_channel(corner)?;
             Some((Role::Motor(n), Some(label)))
         }
+        _ => None,
+    }
+}
+
+/// An oscilloscope's or a DAQ's channel by letter (PicoScope: `Channel A`, `Channel B`)
+/// with a current unit: A = M1, B = M2, … The whole header is read (`Channel A` would
+/// otherwise split as `Channel` in amperes).
+fn channel_letter(header: &str, unit: Option<&str>) -> Option<Role> {
+    if !matches!(unit.map(unit_kind), Some(UnitKind::Current(_))) {
+        return None;
+    }
+    let name = if header.contains(['(', '[', '{']) {
+        split_unit(header).0
+    } else {
+        header.to_string()
+    };
+    let ws = words(&name);
+    match ws.as_slice() {
+        [channel, letter] if ["channel", "chan", "ch", "kanal"].contains(&channel.as_str()) => {
+            match letter.as_bytes() {
+                [c @ b'a'..=b'h'] => Some(Role::Motor(usize::from(c - b'a') + 1)),
+                _ => None,
+            }
+        }
+        _ => None,
+    }
+}
+
+/// A current named by no motor, side or total (`current`, `current_a`, `I [A]`, `Strom`):
+/// a log's only such column, when no other names a current, is its total (a battery
+/// monitor's, a power module's: PX4's `battery_status` has `current_a`).
+fn is_generic_current(name: &str, unit: Option<&str>) -> bool {
+    let kind = unit.map(unit_kind).unwrap_or(UnitKind::Unknown);
+    if !matches!(kind, UnitKind::Current(_) | UnitKind::Unknown) {
+        return false;
+    }
+    let mut current = false;
+    for w in words(name) {
+        if w.chars().any(|c| c.is_ascii_digit()) {
+            return false;
+        }
+        match segment(&w) {
+            Some(ws) => {
+                for word in ws {
+                    match word {
+                        Word::Current => current = true,
+                        Word::Filler => {}
+                        _ => return false,
+                    }
+                }
+            }
+            None => return false,
+        }
+    }
+    current
+}
+
+/// The unit a time column's name says (`ms`, `millis`, VESC's `ms_today`, ArduPilot's
+/// `TimeUS`, `micros`), when no unit is written beside it.
+fn time_unit_of_name(name: &str) -> Option<TimeUnit> {
+    let compact: String = name
+        .to_lowercase()
+        .chars()
+        .filter(|c| c.is_alphanumeric())
+        .collect();
+    match compact.as_str() {
+        "ms" | "millis" | "msec" | "mstoday" | "timems" | "timestampms" => Some(TimeUnit::Ms),
+        "us" | "micros" | "usec" | "timeus" | "timestampus" => Some(TimeUnit::Us),
+        "ns" | "nanos" | "timens" | "timestampns" => Some(TimeUnit::Ns),
         _ => None,
     }
 }
@@ -965,6 +1041,12 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
     let header_count = options.header_rows;
     // Enough lines for the header rows and ten data rows.
     let wanted = 12 + header_count.unwrap_or(0).min(1000);
+    // A LabVIEW measurement file (`.lvm`) opens with a file header and a segment header,
+    // each ended by `***End_of_Header***`; the column names follow (`X_Value`, the
+    // channels, `Comment`). Both headers are skipped, and the names are the header row.
+    let mut lvm_headers: Option<(u64, u64)> = None;
+    let mut in_lvm_header = false;
+    let mut lvm_markers = 0;
     while head.len() < wanted {
         let Some(next) = lines.next() else { break };
         line_no += 1;
@@ -972,7 +1054,37 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
         if line_no <= skip {
             continue;
         }
-        let text = read_line(bytes, line_no)?;
+        let mut text = read_line(bytes, line_no)?;
+        if line_no == skip + 1
+            && header_count.is_none()
+            && text
+                .split(['\t', ',', ';'])
+                .next()
+                .is_some_and(|f| f.trim() == "LabVIEW Measurement")
+        {
+            in_lvm_header = true;
+        }
+        if in_lvm_header {
+            let first = text.split(['\t', ',', ';']).next().unwrap_or("").trim();
+            if first.eq_ignore_ascii_case("X_Value") {
+                in_lvm_header = false;
+            } else {
+                if text.trim_start().starts_with("***End_of_Header***") {
+                    lvm_markers += 1;
+                }
+                in_lvm_header = lvm_markers < 2;
+                lvm_headers = Some((skip + 1, line_no));
+                continue;
+            }
+        }
+        // An LVM file's names end with `Comment`, a column the data rows leave out.
+        if lvm_headers.is_some()
+            && head.is_empty()
+            && let Some(cut) = text.rfind(['\t', ',', ';'])
+            && text[cut + 1..].trim().eq_ignore_ascii_case("Comment")
+        {
+            text.truncate(cut);
+        }
         if text.trim().is_empty() || is_comment(&text) {
             buffered_comment += 1;
             if text.trim().is_empty() && !head.is_empty() {
@@ -1013,7 +1125,7 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
     // The data width is the most common among the first lines; the header is the first
     // line of that width (lines before it are a preamble). With `header_rows` given, the
     // header is the first line read.
-    let header_pos = if header_count.is_some() {
+    let header_pos = if header_count.is_some() || lvm_headers.is_some() {
         0
     } else {
         let widths: Vec<usize> = head.iter().map(|(_, t)| width_of(t, &mut fields)).collect();
@@ -1022,6 +1134,11 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
             .position(|(_, t)| width_of(t, &mut fields) == data_width)
             .unwrap_or(0)
     };
+    if let Some((from, to)) = lvm_headers {
+        warnings.push(format!(
+            "lines {from}-{to}: the headers of a LabVIEW measurement file, skipped"
+        ));
+    }
     if header_pos > 0 {
         warnings.push(format!(
             "lines {}-{} before the header were skipped as a preamble",
@@ -1174,7 +1291,9 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
         for n in names {
             let (name, own_unit) = split_unit(n);
             let unit = units[k].clone().or(own_unit);
-            if let Some((role, label)) = detect_role(&name, unit.as_deref()) {
+            let detected = detect_role(&name, unit.as_deref())
+                .or_else(|| channel_letter(n, units[k].as_deref()).map(|r| (r, None)));
+            if let Some((role, label)) = detected {
                 if !roles.iter().any(|(r, _)| *r == role) {
                     roles.push((role, k));
                     if let (Role::Motor(m), Some(l)) = (role, label) {
@@ -1183,6 +1302,28 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 }
                 break;
             }
+        }
+    }
+    if !roles
+        .iter()
+        .any(|(r, _)| matches!(r, Role::Motor(_) | Role::Total))
+    {
+        let generic: Vec<usize> = (0..width)
+            .filter(|&k| !roles.iter().any(|(_, i)| *i == k))
+            .filter(|&k| {
+                std::iter::once(&headers[k]).chain(&aliases[k]).any(|n| {
+                    let (name, own_unit) = split_unit(n);
+                    is_generic_current(&name, units[k].clone().or(own_unit).as_deref())
+                })
+            })
+            .collect();
+        if let [k] = generic[..] {
+            roles.push((Role::Total, k));
+            warnings.push(format!(
+                "column {} (`{}`) is the only current and names no motor: read as the total current",
+                k + 1,
+                headers[k]
+            ));
         }
     }
     if let Some(map) = &options.columns {
@@ -1308,8 +1449,7 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 Some(UnitKind::Time(u)) => Some(u),
                 _ => {
                     let (name, _) = split_unit(&headers[time_index]);
-                    let name = name.to_lowercase();
-                    (name == "ms" || name == "millis").then_some(TimeUnit::Ms)
+                    time_unit_of_name(&name)
                 }
             });
     let current_unit = options.current_unit.or_else(|| {
@@ -1599,6 +1739,14 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
             time_unit = Some(TimeUnit::Ms);
             warnings.push(format!(
                 "the time column `{}` gives no unit and steps by {step} (median): read as milliseconds (set time_unit to `s` if it is seconds)",
+                headers[time_index]
+            ));
+        } else if step > 1000.0 && step <= 1e6 && t[t.len() - 1] - t[0] >= 1e6 {
+            // Steps of 1 ms to 1 s in µs (PX4's `timestamp`, µs since boot).
+            data[time_col].iter_mut().for_each(|v| *v *= 1e-6);
+            time_unit = Some(TimeUnit::Us);
+            warnings.push(format!(
+                "the time column `{}` gives no unit and steps by {step} (median): read as microseconds (set time_unit to `s` if it is seconds)",
                 headers[time_index]
             ));
         } else {
