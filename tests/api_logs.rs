@@ -582,3 +582,78 @@ async fn a_two_channel_log_validates_against_a_two_motor_robot_by_name() {
         assert!(err.abs() < 10.0, "{m}");
     }
 }
+
+#[tokio::test]
+async fn a_log_without_a_time_column_is_stored_at_the_sample_rate_given() {
+    let app = spawn_app();
+    let mut file = String::from("I1(mA),I2(mA),I3(mA),I4(mA)\n");
+    for k in 0..250 {
+        file.push_str(&format!("{},{},{},{}\n", 500 + k % 7, 498, 505, 501));
+    }
+    // Without a rate: the preview says which column is missing and how to give it.
+    let p = preview(&app, "", file.clone().into_bytes()).await.json();
+    assert!(
+        p["unmapped"]["expected"]
+            .as_str()
+            .unwrap()
+            .contains("sample_hz"),
+        "{p}"
+    );
+    // With it, as a query parameter of a raw upload: 250 rows at 50 Hz last 4.98 s.
+    let stored = app
+        .post_raw(
+            "/api/experiments?sample_hz=50&name=arduino",
+            "text/csv",
+            file.clone().into_bytes(),
+        )
+        .await;
+    assert_eq!(stored.status, 201, "{}", stored.text);
+    let stored = stored.json();
+    assert_eq!(stored["samples"], 250);
+    assert!(
+        (stored["duration_s"].as_f64().unwrap() - 249.0 / 50.0).abs() < 1e-9,
+        "{stored}"
+    );
+    let id = stored["id"].as_str().unwrap();
+    let series = app
+        .get(&format!("/api/experiments/{id}/series"))
+        .await
+        .json();
+    assert_eq!(series["data"]["t_s"][1], 0.02);
+    assert_eq!(series["data"]["M1_a"][1], 0.501);
+    // In a multipart upload's meta, and refused where it cannot be a rate.
+    for (meta, path) in [
+        (r#"{"sample_hz": 0}"#, "meta.sample_hz"),
+        (r#"{"sample_hz": -10}"#, "meta.sample_hz"),
+    ] {
+        let (content_type, body) = multipart_body(&[
+            Part {
+                name: "file",
+                filename: Some("a.csv"),
+                content_type: Some("text/csv"),
+                data: file.as_bytes(),
+            },
+            Part {
+                name: "meta",
+                filename: None,
+                content_type: Some("application/json"),
+                data: meta.as_bytes(),
+            },
+        ]);
+        let bad = app.post_raw("/api/experiments", &content_type, body).await;
+        assert_eq!(bad.status, 422, "{}", bad.text);
+        assert_eq!(bad.error_path(), path, "{}", bad.text);
+    }
+    let bad = app
+        .post_raw(
+            "/api/experiments?sample_hz=NaN",
+            "text/csv",
+            file.into_bytes(),
+        )
+        .await;
+    assert_eq!(bad.status, 422, "{}", bad.text);
+    assert_eq!(bad.error_path(), "sample_hz", "{}", bad.text);
+    // Nothing refused was stored: only the one experiment.
+    let list = app.get("/api/experiments").await.json();
+    assert_eq!(list["items"].as_array().unwrap().len(), 1, "{list}");
+}

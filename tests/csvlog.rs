@@ -682,3 +682,29 @@ fn a_battery_log_has_its_only_current_read_as_the_total_and_microsecond_steps_re
     );
     assert!(two.is_err(), "{two:?}");
 }
+
+#[test]
+fn a_file_without_a_time_column_is_read_at_the_sample_rate_given() {
+    // An Arduino's serial monitor dump: currents only, 100 rows a second.
+    let text = "I1(mA),I2(mA),I3(mA),I4(mA)\n512,498,505,501\n515,,506,502\n520,499,507,503\n";
+    let unmapped = parse_log(text.as_bytes(), &LogOptions::default()).unwrap_err();
+    assert!(unmapped.message.contains("no time column"), "{unmapped}");
+    assert!(unmapped.expected.contains("sample_hz"), "{unmapped:?}");
+    let options = LogOptions {
+        sample_hz: Some(100.0),
+        ..LogOptions::default()
+    };
+    let log = parse_log(text.as_bytes(), &options).unwrap();
+    // Row 2 has an empty cell and is dropped, and row 3 keeps its own time slot.
+    assert_eq!(log.time_s, [0.0, 0.02]);
+    assert!((motor(&log, 1)[1] - 0.520).abs() < 1e-12);
+    assert_eq!(log.time_unit, Some(TimeUnit::S));
+    assert!(
+        log.warnings.iter().any(|w| w.contains("k / 100 Hz")),
+        "{:?}",
+        log.warnings
+    );
+    // A file with a time column keeps it: the rate is not used.
+    let timed = parse_log("t [s],M1\n0,1\n0.5,2\n".as_bytes(), &options).unwrap();
+    assert_eq!(timed.time_s, [0.0, 0.5]);
+}

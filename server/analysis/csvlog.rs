@@ -77,6 +77,11 @@ pub struct LogOptions {
     /// Lines at the top of the file to skip before anything else (a preamble).
     #[serde(default)]
     pub skip_rows: Option<usize>,
+    /// Samples per second of a file without a time column (an Arduino's serial dump, a
+    /// DAQ's fixed-rate export): data row k is at t = k / sample_hz, s. Ignored when the
+    /// file has a time column.
+    #[serde(default)]
+    pub sample_hz: Option<f64>,
 }
 
 /// What a column holds.
@@ -962,6 +967,8 @@ struct Column {
     header: String,
     scale: f64,
     clock: bool,
+    /// A time column the file does not have: row k at k × this period, s (`sample_hz`).
+    synthetic_period_s: Option<f64>,
 }
 
 /// The numeric grades the parser needs for one line; an error names line and column.
@@ -1372,14 +1379,25 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
         }
     }
     roles.sort();
+    let has_time = roles.iter().any(|(r, _)| *r == Role::Time);
+    // A file without a time column, read at the rate the user gives.
+    let synthetic_period_s = match options.sample_hz {
+        Some(hz) if !has_time && hz.is_finite() && hz > 0.0 => {
+            warnings.push(format!(
+                "no time column: data row k is read at t = k / {hz} Hz (sample_hz)"
+            ));
+            Some(1.0 / hz)
+        }
+        _ => None,
+    };
     let mut unmapped = None;
-    if !roles.iter().any(|(r, _)| *r == Role::Time) {
+    if !has_time && synthetic_period_s.is_none() {
         unmapped = Some(CsvError {
             line: header_line,
             column: None,
             column_name: None,
             message: format!("no time column among the headers: {}", headers.join(", ")),
-            expected: "a column named like time, t, time_s or t [ms] (or a `columns` mapping)"
+            expected: "a column named like time, t, time_s or t [ms] (or a `columns` mapping, or `sample_hz` for a file without time stamps)"
                 .into(),
         });
     } else if !roles
@@ -1452,6 +1470,12 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                     time_unit_of_name(&name)
                 }
             });
+    // A synthetic time is in seconds already.
+    let time_unit = if synthetic_period_s.is_some() {
+        Some(TimeUnit::S)
+    } else {
+        time_unit
+    };
     let current_unit = options.current_unit.or_else(|| {
         let scales: Vec<Option<f64>> = roles
             .iter()
@@ -1494,9 +1518,24 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 header: headers[index].clone(),
                 scale,
                 clock: false,
+                synthetic_period_s: None,
             }
         })
         .collect();
+    let mut columns = columns;
+    if let Some(period) = synthetic_period_s {
+        columns.insert(
+            0,
+            Column {
+                role: Role::Time,
+                index: usize::MAX,
+                header: String::new(),
+                scale: 1.0,
+                clock: false,
+                synthetic_period_s: Some(period),
+            },
+        );
+    }
     let mut extras: Vec<Extra> = (0..width)
         .filter(|k| !roles.iter().any(|(_, i)| i == k))
         .map(|index| Extra {
@@ -1521,6 +1560,7 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
         .position(|c| c.role == Role::Time)
         .unwrap_or(0);
     let mut skipped_rows: Vec<u64> = Vec::new();
+    let mut rows_seen: u64 = 0;
     let mut last_time: Option<f64> = None;
     let mut row = Vec::new();
     let mut handle = |parser: &mut Parser,
@@ -1549,12 +1589,23 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 ),
             });
         }
+        // Every data row takes its time slot of a fixed-rate file, a skipped one too.
+        let row_number = rows_seen;
+        rows_seen += 1;
         // A row with an empty cell in a used column is a dropped sample: skip, warn.
-        if parser.columns.iter().any(|c| row[c.index].is_empty()) {
+        if parser
+            .columns
+            .iter()
+            .any(|c| c.synthetic_period_s.is_none() && row[c.index].is_empty())
+        {
             skipped_rows.push(line);
             return Ok(());
         }
         for (ci, c) in parser.columns.iter_mut().enumerate() {
+            if let Some(period) = c.synthetic_period_s {
+                data[ci].push(row_number as f64 * period);
+                continue;
+            }
             let cell = &row[c.index];
             let value = if c.role == Role::Time {
                 match parse_number(cell, parser.decimal_comma) {

@@ -66,6 +66,10 @@ pub struct ExperimentMeta {
     /// Lines at the top of the file to skip first.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub skip_rows: Option<usize>,
+    /// Samples per second of a file without a time column, Hz: data row k is at
+    /// t = k / sample_hz (ignored when the file has one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_hz: Option<f64>,
 }
 
 /// The query of a raw `text/csv` upload: `meta`'s fields, `columns` as
@@ -87,6 +91,8 @@ pub struct UploadParams {
     pub header_rows: Option<usize>,
     /// Lines at the top of the file to skip first.
     pub skip_rows: Option<usize>,
+    /// Samples per second of a file without a time column, Hz.
+    pub sample_hz: Option<f64>,
     /// The file name to give the download.
     pub filename: Option<String>,
 }
@@ -385,6 +391,7 @@ fn query_meta(params: UploadParams) -> Result<(ExperimentMeta, Option<String>)> 
             time_unit,
             header_rows: params.header_rows,
             skip_rows: params.skip_rows,
+            sample_hz: params.sample_hz,
         },
         params.filename,
     ))
@@ -429,6 +436,14 @@ fn check_meta(meta: &ExperimentMeta, prefix: &str) -> Result<()> {
         return Err(ApiError::invalid(
             &format!("{prefix}supply_v"),
             format!("must be a finite number > 0, got {v}"),
+        ));
+    }
+    if let Some(hz) = meta.sample_hz
+        && !(hz.is_finite() && hz > 0.0 && hz <= 1e7)
+    {
+        return Err(ApiError::invalid(
+            &format!("{prefix}sample_hz"),
+            format!("must be a finite number > 0 and at most 1e7 Hz, got {hz}"),
         ));
     }
     Ok(())
@@ -559,6 +574,7 @@ fn log_options(meta: &ExperimentMeta) -> LogOptions {
         current_unit: meta.current_unit,
         header_rows: meta.header_rows,
         skip_rows: meta.skip_rows,
+        sample_hz: meta.sample_hz,
     }
 }
 

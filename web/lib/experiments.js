@@ -112,9 +112,10 @@ export function describeCsvError(error) {
 /**
  * The reading options of an upload from the form's texts (API.md Experiments): `skip_rows`
  * (lines before the header) and `header_rows` (names, units, short names; 0 = none), both
- * whole numbers ≥ 0; blank leaves them to detection. Returns `{options, errors: [{path, message}]}`.
+ * whole numbers ≥ 0, and `sample_hz` (Hz, > 0) for a file without a time column; blank
+ * leaves them to detection. Returns `{options, errors: [{path, message}]}`.
  */
-export function readingOptions({ skipRows, headerRows } = {}) {
+export function readingOptions({ skipRows, headerRows, sampleHz } = {}) {
   const options = {};
   const errors = [];
   for (const [text, key, what] of [[skipRows, 'skip_rows', 'lines to skip'], [headerRows, 'header_rows', 'header rows']]) {
@@ -123,6 +124,13 @@ export function readingOptions({ skipRows, headerRows } = {}) {
     const v = Number(s);
     if (!Number.isInteger(v) || v < 0) errors.push({ path: `meta.${key}`, message: `${what} must be a whole number ≥ 0` });
     else options[key] = v;
+  }
+  // The rate of a file without a time column (row k at k / sample_hz).
+  const hz = String(sampleHz ?? '').trim();
+  if (hz !== '') {
+    const v = Number(hz);
+    if (!Number.isFinite(v) || v <= 0) errors.push({ path: 'meta.sample_hz', message: 'the sample rate must be a number > 0 (Hz)' });
+    else options.sample_hz = v;
   }
   return { options, errors };
 }

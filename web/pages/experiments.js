@@ -228,7 +228,7 @@ function table2(caption, headers, rows, id) {
 
 /** The upload form: drop zone and file input → preview → corrected mapping → store. */
 function buildUpload(section, { scenarios, onStored }) {
-  const input = h('input', { type: 'file', id: 'log-file', name: 'file', accept: '.csv,.txt,.tsv,text/csv,text/plain' });
+  const input = h('input', { type: 'file', id: 'log-file', name: 'file', accept: '.csv,.txt,.tsv,.lvm,.dat,text/csv,text/plain' });
   const zone = h('div', { class: 'dropzone', id: 'dropzone', 'aria-describedby': 'dropzone-hint' },
     h('p', {}, h('strong', { text: 'Drop a CSV log here' })),
     h('p', {}, h('label', { for: 'log-file' }, 'or choose a file: '), input),
@@ -239,11 +239,13 @@ function buildUpload(section, { scenarios, onStored }) {
   // gets wrong (a preamble, an odd header) can be read again with them.
   const skipRows = h('input', { type: 'number', id: 'log-skip-rows', name: 'skip_rows', min: 0, step: 1, placeholder: '0', inputmode: 'numeric', 'data-path': 'meta.skip_rows' });
   const headerRows = h('input', { type: 'number', id: 'log-header-rows', name: 'header_rows', min: 0, step: 1, placeholder: 'detected', inputmode: 'numeric', 'data-path': 'meta.header_rows' });
+  const sampleHz = h('input', { type: 'number', id: 'log-sample-hz', name: 'sample_hz', min: 0, step: 'any', placeholder: 'from the time column', inputmode: 'decimal', 'data-path': 'meta.sample_hz' });
   const reread = h('button', { type: 'button', id: 'reread-log', disabled: true }, 'Read the file again');
   const reading = h('form', { id: 'reading-form', class: 'reading', novalidate: true, 'aria-label': 'How to read the file' },
     h('div', { class: 'grid' },
       field('Lines to skip at the top', skipRows, { hint: 'a preamble before the header (default 0)' }),
       field('Header rows', headerRows, { hint: 'names, then units and/or short names; blank = detected, 0 = none' }),
+      field('Sample rate [Hz]', sampleHz, { hint: 'for a file without a time column: row k at k / rate' }),
       h('div', { class: 'field' }, reread)));
   section.append(h('h2', { id: 'upload-title', text: 'Add a measured log' }), zone, reading, status, previewBox);
 
@@ -256,7 +258,7 @@ function buildUpload(section, { scenarios, onStored }) {
   /** The reading options, or null (with the errors shown next to their fields). */
   function readOptions() {
     clearFieldErrors(reading);
-    const { options, errors } = readingOptions({ skipRows: skipRows.value, headerRows: headerRows.value });
+    const { options, errors } = readingOptions({ skipRows: skipRows.value, headerRows: headerRows.value, sampleHz: sampleHz.value });
     if (errors.length) {
       showFieldErrors(reading, { message: errors[0].message, details: { errors } });
       return null;

@@ -59,4 +59,9 @@ test('reading options: blanks left to detection, whole numbers ≥ 0 kept, anyth
     assert.deepEqual(options, {}, bad);
     assert.deepEqual(errors.map((e) => e.path), ['meta.skip_rows', 'meta.header_rows'], bad);
   }
+  // The sample rate of a file without a time column: a number > 0, fractions allowed.
+  assert.deepEqual(readingOptions({ sampleHz: ' 12.5 ' }), { options: { sample_hz: 12.5 }, errors: [] });
+  for (const bad of ['0', '-5', 'fast']) {
+    assert.deepEqual(readingOptions({ sampleHz: bad }).errors.map((e) => e.path), ['meta.sample_hz'], bad);
+  }
 });
