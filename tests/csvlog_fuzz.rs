@@ -22,6 +22,12 @@ fn shapes() -> Vec<Vec<u8>> {
         fixture_head("skid-curL-curR-epoch.csv", 40),
         b"Zeit [ms];I1 [mA];I2 [mA]\r\n0;1,5;2\r\n1;3;4,25\r\n".to_vec(),
         b"# rig\ntime,M1,M2,total,U\n0,1,2,3,12\n0.1,1,2,3,12\n".to_vec(),
+        // A LabVIEW .lvm: two headers, then the names with their `Comment` column.
+        b"LabVIEW Measurement\t\nWriter_Version\t2\nSeparator\tTab\n***End_of_Header***\t\n\nChannels\t2\t\nSamples\t3\t3\t\n***End_of_Header***\t\t\t\nX_Value\tCurrent_M1\tCurrent_M2\tComment\n0.000\t0.5\t0.6\n0.001\t0.51\t0.61\n0.002\t0.52\t0.62\n".to_vec(),
+        // A PicoScope export: a units row, a blank line, channels by letter.
+        b"Time,Channel A,Channel B\r\n(ms),(A),(mA)\r\n\r\n0.0,0.512,498\r\n1.0,0.515,501\r\n2.0,0.52,499\r\n".to_vec(),
+        // A battery log: its only current is the total.
+        b"timestamp,voltage_v,current_a,current_average_a\n0.00,16.1,2.5,2.4\n0.01,16.1,2.6,2.4\n".to_vec(),
     ]
 }
 
@@ -128,6 +134,8 @@ fn options(header_rows: Option<usize>, skip_rows: Option<usize>) -> LogOptions {
     LogOptions {
         header_rows,
         skip_rows,
+        // A rate for files that lose their time column to a mutation (or never had one).
+        sample_hz: header_rows.map(|_| 100.0),
         ..LogOptions::default()
     }
 }
@@ -148,7 +156,7 @@ proptest! {
 
     #[test]
     fn mutated_real_shaped_files_never_panic_and_every_rejection_has_a_line(
-        shape in 0usize..5,
+        shape in 0usize..8,
         mutations in prop::collection::vec(mutation(), 1..6),
         header_rows in prop::option::of(0usize..5),
         skip_rows in prop::option::of(0usize..4),
