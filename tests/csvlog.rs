@@ -708,3 +708,39 @@ fn a_file_without_a_time_column_is_read_at_the_sample_rate_given() {
     let timed = parse_log("t [s],M1\n0,1\n0.5,2\n".as_bytes(), &options).unwrap();
     assert_eq!(timed.time_s, [0.0, 0.5]);
 }
+
+#[test]
+fn a_charge_used_is_no_current_and_motors_numbered_from_zero_are_all_kept() {
+    // ArduPilot's BAT: `Curr` is the current, `CurrTot` the charge used (mAh).
+    let bat = parse("time_s,Curr,CurrTot\n0,2.5,0.0\n0.1,2.6,0.07\n0.2,2.7,0.14\n");
+    assert_eq!(bat.columns["total"], "Curr");
+    assert_eq!(bat.total_a.as_deref(), Some(&[2.5, 2.6, 2.7][..]));
+    let px4 = parse("t,current_a,discharged_mah\n0,2.5,0\n1,2.6,1\n");
+    assert_eq!(px4.columns["total"], "current_a");
+    // `current0, current1`: M1 and M2, in that order, said so; none is dropped.
+    let zero = parse("time_s,current0,current1\n0,0.40,0.50\n0.01,0.41,0.51\n");
+    assert_eq!(motor(&zero, 1), [0.40, 0.41]);
+    assert_eq!(motor(&zero, 2), [0.50, 0.51]);
+    assert_eq!(zero.columns["M1"], "current0");
+    assert!(
+        zero.warnings.iter().any(|w| w.contains("numbered from 0")),
+        "{:?}",
+        zero.warnings
+    );
+    // Numbered from 1, nothing moves.
+    let one = parse("time_s,current1,current2\n0,0.40,0.50\n0.01,0.41,0.51\n");
+    assert_eq!(one.columns["M1"], "current1");
+}
+
+#[test]
+fn a_short_px4_clip_has_its_timestamp_in_microseconds() {
+    let log = parse(
+        "timestamp,voltage_v,current_a,remaining\n25000000,15.8,2.827,0.9\n25020000,15.8,2.745,0.9\n25040000,15.8,2.653,0.9\n",
+    );
+    assert_eq!(log.time_unit, Some(TimeUnit::Us));
+    assert!(
+        (log.time_s[1] - log.time_s[0] - 0.02).abs() < 1e-9,
+        "{:?}",
+        log.time_s
+    );
+}

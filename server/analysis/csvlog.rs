@@ -705,6 +705,19 @@ const VOCABULARY: &[(&str, Word)] = &[
     ("y", Word::Exclude),
     ("z", Word::Exclude),
     ("time", Word::Exclude),
+    // A charge drawn so far is no current (ArduPilot's `CurrTot` and PX4's
+    // `discharged_mah` are mAh used).
+    ("mah", Word::Exclude),
+    ("ah", Word::Exclude),
+    ("charge", Word::Exclude),
+    ("discharged", Word::Exclude),
+    ("consumed", Word::Exclude),
+    ("used", Word::Exclude),
+    ("motors", Word::Motor),
+    ("dc", Word::Filler),
+    ("present", Word::Filler),
+    ("id", Word::Filler),
+    ("iq", Word::Current),
 ];
 
 fn vocabulary(word: &str) -> Option<Word> {
@@ -843,6 +856,10 @@ fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Option<&'static 
     {
         return Some((Role::Voltage, None));
     }
+    // ArduPilot's BAT `CurrTot` / `CTot`: the charge used, mAh, not a total current.
+    if ["currtot", "ctot"].contains(&compact.as_str()) {
+        return None;
+    }
     if unknown || has(Word::Exclude) || !matches!(kind, UnitKind::Current(_) | UnitKind::Unknown) {
         return None;
     }
@@ -858,7 +875,9 @@ fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Option<&'static 
         return None;
     }
     match (numbers.as_slice(), sides.as_slice()) {
-        ([n], _) if (1..=64).contains(n) => Some((Role::Motor(*n), None)),
+        // 0 too: a file numbering its motors from 0 has them all shifted by one after
+        // detection (`current0, current1` → M1, M2).
+        ([n], _) if (0..=64).contains(n) => Some((Role::Motor(*n), None)),
         ([], [s]) if has(Word::Current) || current_unit => {
             let (n, label) = side_channel(*s)?;
             Some((Role::Motor(n), Some(label)))
@@ -1310,6 +1329,17 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 break;
             }
         }
+    }
+    if roles.iter().any(|(r, _)| *r == Role::Motor(0)) {
+        for (r, _) in roles.iter_mut() {
+            if let Role::Motor(n) = r {
+                *n += 1;
+            }
+        }
+        labels = labels.into_iter().map(|(n, l)| (n + 1, l)).collect();
+        warnings.push(
+            "the current columns are numbered from 0: read as M1, M2, … in that order".into(),
+        );
     }
     if !roles
         .iter()
@@ -1792,8 +1822,12 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 "the time column `{}` gives no unit and steps by {step} (median): read as milliseconds (set time_unit to `s` if it is seconds)",
                 headers[time_index]
             ));
-        } else if step > 1000.0 && step <= 1e6 && t[t.len() - 1] - t[0] >= 1e6 {
-            // Steps of 1 ms to 1 s in µs (PX4's `timestamp`, µs since boot).
+        } else if step > 1000.0
+            && step <= 1e6
+            && (t[t.len() - 1] - t[0] >= 1e6 || headers[time_index].trim() == "timestamp")
+        {
+            // Steps of 1 ms to 1 s in µs (PX4's `timestamp`, µs since boot: a short clip
+            // of it too).
             data[time_col].iter_mut().for_each(|v| *v *= 1e-6);
             time_unit = Some(TimeUnit::Us);
             warnings.push(format!(
