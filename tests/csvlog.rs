@@ -744,3 +744,50 @@ fn a_short_px4_clip_has_its_timestamp_in_microseconds() {
         log.time_s
     );
 }
+
+#[test]
+fn spreadsheet_date_times_in_their_locale() {
+    // A German Excel: `;`, decimal commas, day first with dots, `Zeitstempel`.
+    let de = parse(
+        "\u{feff}Zeitstempel;Strom M1 [A];Strom M2 [A]\n16.12.2026 10:00:00,000;0,668;0,782\n16.12.2026 10:00:00,020;0,69;0,756\n",
+    );
+    assert_eq!(de.columns["time"], "Zeitstempel");
+    assert!(
+        (de.time_s[1] - de.time_s[0] - 0.020).abs() < 1e-6,
+        "{:?}",
+        de.time_s
+    );
+    assert!((motor(&de, 1)[1] - 0.69).abs() < 1e-12);
+    // A US Excel: month first, 12-hour clock across noon (11:59:59 AM → 12:00:00 PM).
+    let us = parse(
+        "Timestamp,Motor 1 Current (A),Motor 2 Current (A)\n12/16/2026 11:59:59 AM,0.668,0.782\n12/16/2026 12:00:00 PM,0.69,0.756\n12/16/2026 12:00:01 PM,0.7,0.75\n",
+    );
+    assert_eq!(us.time_s[1] - us.time_s[0], 1.0);
+    assert_eq!(us.time_s[2] - us.time_s[0], 2.0);
+    // The two readings of one moment agree: 16 Dec 2026 10:00, day first or month first.
+    let dmy = parse("Date Time, GMT+01:00;I1 [A]\n16/12/2026 10:00:00;1\n17/12/2026 10:00:00;1\n");
+    let mdy = parse("Date Time, GMT+01:00,I1 [A]\n12/16/2026 10:00:00,1\n12/17/2026 10:00:00,1\n");
+    assert_eq!(dmy.time_s, mdy.time_s);
+    assert_eq!(dmy.time_s[1] - dmy.time_s[0], 86_400.0, "a day apart");
+    // 12 AM is midnight; BenchLink's fraction after a fourth colon.
+    let night = parse("Time,I1\n12/16/26 12:00:00 AM,1\n12/16/26 1:00:00 AM,1\n").time_s;
+    assert_eq!(night[1] - night[0], 3600.0);
+    let benchlink =
+        parse("Time,I1 [A]\n12/16/2026 10:00:00:346,1\n12/16/2026 10:00:01:346,1\n").time_s;
+    assert!((benchlink[1] - benchlink[0] - 1.0).abs() < 1e-9);
+    // Separate date and time columns: the time column is the time, as before.
+    let split = parse("Date,Time,I1 [A]\n16.12.2026,10:00:00,1\n16.12.2026,10:00:01,2\n");
+    assert_eq!(split.columns["time"], "Time");
+    // Not dates: a month 13 both ways round, a 25 o'clock.
+    for bad in [
+        "13/13/2026 10:00:00",
+        "12/16/2026 25:00:00",
+        "16.12.2026 10:61:00",
+    ] {
+        let e = parse_log(
+            format!("Time,I1\n{bad},1\n{bad},2\n").as_bytes(),
+            &LogOptions::default(),
+        );
+        assert!(e.is_err(), "{bad}: {e:?}");
+    }
+}

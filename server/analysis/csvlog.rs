@@ -302,7 +302,7 @@ fn parse_number(cell: &str, decimal_comma: bool) -> Option<f64> {
 
 /// `hh:mm:ss(.fff)` or `mm:ss(.fff)` to seconds (decimal comma allowed).
 fn parse_clock(cell: &str) -> Option<f64> {
-    if let Some(t) = parse_date_time(cell) {
+    if let Some(t) = parse_date_time(cell).or_else(|| parse_local_date_time(cell)) {
         return Some(t);
     }
     let parts: Vec<&str> = cell.trim().split(':').collect();
@@ -318,6 +318,85 @@ fn parse_clock(cell: &str) -> Option<f64> {
         total = total * 60.0 + v;
     }
     Some(total)
+}
+
+/// A date-time as a spreadsheet or a data logger writes it in its locale, as seconds since
+/// 1970-01-01 (read as UTC; only differences count):
+/// - `16.12.2026 10:00:00,020` (day first: the dotted form is European),
+/// - `12/16/2026 11:59:30 AM` or `12/16/26 10:00` (month first, as a US Excel writes it,
+///   unless the first field is over 12: `16/12/2026 10:00:00` is day first),
+/// - the fraction after `.`, `,` or a fourth `:` (BenchLink's `10:00:00:346`), seconds
+///   optional, `AM`/`PM` optional (12 AM is 0 h, 12 PM is 12 h).
+fn parse_local_date_time(cell: &str) -> Option<f64> {
+    let mut parts = cell.split_whitespace();
+    let (date, clock) = (parts.next()?, parts.next()?);
+    let meridiem = match parts.next().map(|m| m.to_ascii_uppercase()) {
+        None => None,
+        Some(m) if m == "AM" || m == "PM" => Some(m == "PM"),
+        Some(_) => return None,
+    };
+    if parts.next().is_some() {
+        return None;
+    }
+    let sep = if date.contains('.') { '.' } else { '/' };
+    let fields: Vec<i64> = date
+        .split(sep)
+        .map(|f| {
+            (!f.is_empty() && f.len() <= 4 && f.bytes().all(|b| b.is_ascii_digit()))
+                .then(|| f.parse().ok())
+                .flatten()
+        })
+        .collect::<Option<_>>()?;
+    let [a, b, year] = fields[..] else {
+        return None;
+    };
+    let year = if year < 100 { 2000 + year } else { year };
+    let (day, month) = if sep == '.' || a > 12 { (a, b) } else { (b, a) };
+    if !(1..=12).contains(&month) || !(1..=31).contains(&day) || !(1970..=9999).contains(&year) {
+        return None;
+    }
+    let pieces: Vec<&str> = clock.split(':').collect();
+    if !(2..=4).contains(&pieces.len()) {
+        return None;
+    }
+    let whole = |p: &str| {
+        (!p.is_empty() && p.len() <= 2 && p.bytes().all(|b| b.is_ascii_digit()))
+            .then(|| p.parse::<i64>().ok())
+            .flatten()
+    };
+    let mut hour = whole(pieces[0])?;
+    let minute = whole(pieces[1])?;
+    let second = match pieces.get(2) {
+        None => 0.0,
+        Some(p) => {
+            let v = parse_number(p, true)?;
+            if !(0.0..61.0).contains(&v) {
+                return None;
+            }
+            v
+        }
+    };
+    let fraction = match pieces.get(3) {
+        None => 0.0,
+        Some(p) if !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()) => {
+            p.parse::<f64>().ok()? / 10f64.powi(p.len() as i32)
+        }
+        Some(_) => return None,
+    };
+    if pieces.len() == 4 && second.fract() != 0.0 {
+        return None;
+    }
+    if let Some(pm) = meridiem {
+        if !(1..=12).contains(&hour) {
+            return None;
+        }
+        hour = hour % 12 + if pm { 12 } else { 0 };
+    }
+    if hour > 23 || minute > 59 {
+        return None;
+    }
+    let days = days_from_civil(year, month, day);
+    Some(days as f64 * 86_400.0 + (hour * 3600 + minute * 60) as f64 + second + fraction)
 }
 
 /// An ISO 8601 date-time as loggers and pandas write it, `YYYY-MM-DD[T ]hh:mm:ss[.fff]`
@@ -789,12 +868,21 @@ fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Option<&'static 
         "mstoday",
         // LabVIEW's LVM files: the x column of a time signal, in seconds.
         "xvalue",
+        "zeitstempel",
+        "horodatage",
+        "datetime",
+        "datumzeit",
+        "datumuhrzeit",
+        "uhrzeit",
+        "starttime",
         "stamp",
     ];
     if matches!(kind, UnitKind::Time(_) | UnitKind::Unknown)
         && (time_names.contains(&compact.as_str())
             || compact.starts_with("time")
-            || compact.starts_with("timestamp"))
+            || compact.starts_with("timestamp")
+            // HOBOware: `Date Time, GMT+01:00`.
+            || compact.starts_with("datetime"))
         && !compact.contains("out")
     {
         return Some((Role::Time, None));
