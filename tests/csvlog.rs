@@ -791,3 +791,69 @@ fn spreadsheet_date_times_in_their_locale() {
         assert!(e.is_err(), "{bad}: {e:?}");
     }
 }
+
+#[test]
+fn plotjuggler_topic_paths_and_a_voltage_logged_less_often() {
+    // PlotJuggler's export of a ROS 2 bag: `__time`, topic paths, the voltage topic
+    // published once in five rows (its other cells empty, a trailing delimiter each).
+    let mut text = String::from(
+        "__time,/motors/front_left/current,/motors/front_right/current,/motors/rear_left/current,/motors/rear_right/current,/battery/voltage\n",
+    );
+    for k in 0..20 {
+        let volts = if k % 5 == 0 {
+            format!("{:.1}", 12.0 - 0.1 * (k / 5) as f64)
+        } else {
+            String::new()
+        };
+        text.push_str(&format!(
+            "{:.6},0.{},0.7,0.6,0.5,{volts}\n",
+            1_765_879_200.0 + 0.01 * k as f64,
+            10 + k
+        ));
+    }
+    let log = parse(&text);
+    assert_eq!(log.samples(), 20, "no row dropped: {:?}", log.warnings);
+    assert_eq!(log.columns["M1"], "/motors/front_left/current");
+    assert_eq!(log.columns["M4"], "/motors/rear_right/current");
+    assert!((motor(&log, 1)[3] - 0.13).abs() < 1e-12);
+    let v = log.voltage_v.as_ref().unwrap();
+    assert_eq!(v[0..5], [12.0; 5], "held until the next value");
+    assert!((v[5] - 11.9).abs() < 1e-12 && (v[9] - 11.9).abs() < 1e-12);
+    assert!(
+        log.warnings
+            .iter()
+            .any(|w| w.contains("16 empty cell(s) of the voltage column")),
+        "{:?}",
+        log.warnings
+    );
+    // A notes column filled once: the header is still the first line, every row kept.
+    let notes = parse("time_s,I1,Note\n0.00,0.5,start\n0.02,0.6,\n0.04,0.7,\n0.06,0.7,\n");
+    assert_eq!(notes.samples(), 4);
+    assert_eq!(notes.columns["M1"], "I1");
+}
+
+#[test]
+fn the_plainest_of_several_unnamed_currents_is_the_total_and_a_leading_bracket_is_a_label() {
+    // PX4 v1.14's battery_status: current_a beside current_filtered_a and current_average_a.
+    let px4 = parse(
+        "timestamp,voltage_v,current_a,current_filtered_a,current_average_a,discharged_mah\n0,16.1,2.5,2.4,2.4,0\n100000,16.1,2.6,2.5,2.4,1\n",
+    );
+    assert_eq!(px4.columns["total"], "current_a");
+    assert!(
+        px4.warnings.iter().any(|w| w.contains("plainest")),
+        "{:?}",
+        px4.warnings
+    );
+    // Dynamixel Wizard: `[ID:001] Present Current(mA)`, the unit in the last brackets.
+    let dxl = parse(
+        "Time(ms),[ID:001] Present Current(mA),[ID:002] Present Current(mA),[ID:001] Present Velocity(rpm)\n0,668.00,782.00,45.8\n32,690.00,756.00,45.8\n",
+    );
+    assert_eq!(dxl.columns["M1"], "[ID:001] Present Current(mA)");
+    assert_eq!(dxl.columns["M2"], "[ID:002] Present Current(mA)");
+    assert!((motor(&dxl, 1)[1] - 0.690).abs() < 1e-12, "mA");
+    assert!((dxl.time_s[1] - 0.032).abs() < 1e-12);
+    assert!(
+        !dxl.columns.contains_key("M3"),
+        "the velocity is no current"
+    );
+}

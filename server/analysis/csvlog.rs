@@ -477,7 +477,11 @@ fn days_from_civil(year: i64, month: i64, day: i64) -> i64 {
 /// unit is lowercase.
 fn split_unit(header: &str) -> (String, Option<String>) {
     let h = header.trim().trim_start_matches('\u{feff}');
-    for (open, close) in [('[', ']'), ('(', ')'), ('{', '}')] {
+    // The brackets that end the header first: in `[ID:001] Present Current(mA)`
+    // (Dynamixel Wizard) the unit is `mA`, and `[ID:001]` a label.
+    let pairs = [('[', ']'), ('(', ')'), ('{', '}')];
+    let ending = pairs.iter().filter(|(_, close)| h.ends_with(*close));
+    for &(open, close) in ending.chain(pairs.iter().filter(|(_, close)| !h.ends_with(*close))) {
         if let (Some(a), Some(b)) = (h.rfind(open), h.rfind(close))
             && a < b
         {
@@ -1099,6 +1103,49 @@ impl Parser {
     }
 }
 
+/// The header line when the data's last column is mostly empty (PlotJuggler's sparse
+/// topics, a notes column filled once): the data rows then mostly end in an empty cell,
+/// their width without it is the most common, and the header and the rows whose last cell
+/// is filled are one wider. Walking back from `first` (the first line of the common
+/// width) over data rows at most one wider, a names row exactly as wide as the rows are
+/// written (empty cells included) is the header; otherwise `first` stays.
+fn names_above_a_mostly_empty_last_column(
+    head: &[(u64, String)],
+    first: usize,
+    data_width: usize,
+    delimiter: u8,
+) -> usize {
+    let mut cells = Vec::new();
+    let mut written_width = |t: &str| {
+        split_fields(t, delimiter, &mut cells);
+        cells.len()
+    };
+    let Some((_, first_text)) = head.get(first) else {
+        return first;
+    };
+    let full = written_width(first_text);
+    if full != data_width + 1 {
+        return first;
+    }
+    let mut k = first;
+    while k > 0 {
+        let text = &head[k - 1].1;
+        split_fields(text, delimiter, &mut cells);
+        let is_data = cells
+            .first()
+            .is_some_and(|c| parse_number(c, false).is_some() || parse_clock(c).is_some());
+        if is_data && cells.len() == full {
+            k -= 1;
+            continue;
+        }
+        if !is_data && cells.len() == full && is_names_row(&cells) {
+            return k - 1;
+        }
+        break;
+    }
+    first
+}
+
 /// Rows of text a preview shows.
 const FIRST_ROWS: usize = 10;
 
@@ -1244,9 +1291,11 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
     } else {
         let widths: Vec<usize> = head.iter().map(|(_, t)| width_of(t, &mut fields)).collect();
         let data_width = modal(&widths).unwrap_or(0);
-        head.iter()
+        let first = head
+            .iter()
             .position(|(_, t)| width_of(t, &mut fields) == data_width)
-            .unwrap_or(0)
+            .unwrap_or(0);
+        names_above_a_mostly_empty_last_column(&head, first, data_width, delimiter)
     };
     if let Some((from, to)) = lvm_headers {
         warnings.push(format!(
@@ -1442,13 +1491,35 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 })
             })
             .collect();
-        if let [k] = generic[..] {
+        // Several: the plainest name (`current_a` beside `current_filtered_a`), if one
+        // has fewer words than every other.
+        let word_count = |k: usize| words(&split_unit(&headers[k]).0).len();
+        let plainest = generic.iter().copied().min_by_key(|&k| word_count(k));
+        let unique = plainest.filter(|&p| {
+            generic
+                .iter()
+                .all(|&k| k == p || word_count(k) > word_count(p))
+        });
+        if let Some(k) = unique {
             roles.push((Role::Total, k));
-            warnings.push(format!(
-                "column {} (`{}`) is the only current and names no motor: read as the total current",
-                k + 1,
-                headers[k]
-            ));
+            warnings.push(if generic.len() == 1 {
+                format!(
+                    "column {} (`{}`) is the only current and names no motor: read as the total current",
+                    k + 1,
+                    headers[k]
+                )
+            } else {
+                format!(
+                    "column {} (`{}`) names no motor and is the plainest of the currents {}: read as the total current",
+                    k + 1,
+                    headers[k],
+                    generic
+                        .iter()
+                        .map(|&g| format!("`{}`", headers[g]))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            });
         }
     }
     if let Some(map) = &options.columns {
@@ -1711,11 +1782,10 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
         let row_number = rows_seen;
         rows_seen += 1;
         // A row with an empty cell in a used column is a dropped sample: skip, warn.
-        if parser
-            .columns
-            .iter()
-            .any(|c| c.synthetic_period_s.is_none() && row[c.index].is_empty())
-        {
+        // An empty voltage cell is held at the value before (below), not a dropped sample.
+        if parser.columns.iter().any(|c| {
+            c.synthetic_period_s.is_none() && c.role != Role::Voltage && row[c.index].is_empty()
+        }) {
             skipped_rows.push(line);
             return Ok(());
         }
@@ -1725,6 +1795,10 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 continue;
             }
             let cell = &row[c.index];
+            if c.role == Role::Voltage && cell.is_empty() {
+                data[ci].push(f64::NAN);
+                continue;
+            }
             let value = if c.role == Role::Time {
                 match parse_number(cell, parser.decimal_comma) {
                     Some(v) if !c.clock => v * c.scale,
@@ -1978,16 +2052,54 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
         .filter(|x| x.bad.is_none())
         .map(|x| (headers[x.index].clone(), x.values))
         .collect();
-    for (c, values) in parser.columns.iter().zip(data) {
-        log.columns.insert(c.role.name(), c.header.clone());
+    for (c, mut values) in parser.columns.iter().zip(data) {
+        if c.synthetic_period_s.is_none() {
+            log.columns.insert(c.role.name(), c.header.clone());
+        }
         match c.role {
             Role::Time => log.time_s = values,
             Role::Motor(n) => log.motors.push((n, values)),
             Role::Total => log.total_a = Some(values),
-            Role::Voltage => log.voltage_v = Some(values),
+            Role::Voltage => {
+                let held = hold_empty_cells(&mut values);
+                if held > 0 {
+                    log.warnings.push(format!(
+                        "{held} empty cell(s) of the voltage column `{}` held at the value before (the first ones at the first value): a voltage logged less often than the currents",
+                        c.header
+                    ));
+                }
+                if values.iter().all(|v| v.is_finite()) {
+                    log.voltage_v = Some(values);
+                } else {
+                    log.columns.remove("voltage");
+                    log.warnings.push(format!(
+                        "the voltage column `{}` has no value: not kept",
+                        c.header
+                    ));
+                }
+            }
         }
     }
     Ok(log)
+}
+
+/// Fills the NaNs (empty cells) of a column with the value before them, and the leading
+/// ones with the first value (sample and hold); returns how many were filled.
+fn hold_empty_cells(values: &mut [f64]) -> usize {
+    let Some(first) = values.iter().copied().find(|v| v.is_finite()) else {
+        return 0;
+    };
+    let mut held = 0;
+    let mut last = first;
+    for v in values.iter_mut() {
+        if v.is_nan() {
+            *v = last;
+            held += 1;
+        } else {
+            last = *v;
+        }
+    }
+    held
 }
 
 fn line_no_of(head: &[(u64, String)], k: usize) -> &u64 {
