@@ -857,3 +857,28 @@ fn the_plainest_of_several_unnamed_currents_is_the_total_and_a_leading_bracket_i
         "the velocity is no current"
     );
 }
+
+#[test]
+fn a_french_excel_csv_in_windows_1252_is_read_with_a_warning() {
+    // `Horodatage;Intensité moteur 1 (A);…` as Excel FR saves it: é is the byte 0xE9.
+    let mut bytes = b"Horodatage;Intensit\xe9 moteur 1 (A);Intensit\xe9 moteur 2 (A)\r\n".to_vec();
+    bytes.extend_from_slice(
+        b"16/12/2026 10:00:00,000;0,668;0,782\r\n16/12/2026 10:00:00,020;0,69;0,756\r\n",
+    );
+    let log = parse_log(&bytes[..], &LogOptions::default()).unwrap();
+    assert_eq!(log.columns["M1"], "Intensité moteur 1 (A)");
+    assert!((log.time_s[1] - log.time_s[0] - 0.02).abs() < 1e-6);
+    assert!((motor(&log, 2)[1] - 0.756).abs() < 1e-12);
+    assert!(
+        log.warnings
+            .iter()
+            .any(|w| w.contains("Windows-1252") && w.contains("line 1")),
+        "{:?}",
+        log.warnings
+    );
+    // Valid UTF-8 says nothing of the kind.
+    let utf8 = parse(
+        "Horodatage;Intensité moteur 1 (A)\n16/12/2026 10:00:00,000;0,5\n16/12/2026 10:00:01,000;0,5\n",
+    );
+    assert!(!utf8.warnings.iter().any(|w| w.contains("Windows-1252")));
+}

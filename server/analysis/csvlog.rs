@@ -649,6 +649,8 @@ const VOCABULARY: &[(&str, Word)] = &[
     ("strom", Word::Current),
     ("corriente", Word::Current),
     ("courant", Word::Current),
+    ("intensité", Word::Current),
+    ("intensite", Word::Current),
     ("corrente", Word::Current),
     ("stroom", Word::Current),
     ("prad", Word::Current),
@@ -1161,6 +1163,23 @@ pub fn preview_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedL
     parse(reader, options, true)
 }
 
+/// Windows-1252 bytes as text (the WHATWG table: 0x80-0x9F as printed there, the five
+/// unassigned ones as the C1 controls, the rest as Latin-1).
+fn windows_1252(bytes: &[u8]) -> String {
+    const HIGH: [char; 32] = [
+        '€', '\u{81}', '‚', 'ƒ', '„', '…', '†', '‡', 'ˆ', '‰', 'Š', '‹', 'Œ', '\u{8d}', 'Ž',
+        '\u{8f}', '\u{90}', '‘', '’', '“', '”', '•', '–', '—', '˜', '™', 'š', '›', 'œ', '\u{9d}',
+        'ž', 'Ÿ',
+    ];
+    bytes
+        .iter()
+        .map(|&b| match b {
+            0x80..=0x9f => HIGH[usize::from(b - 0x80)],
+            _ => char::from(b),
+        })
+        .collect()
+}
+
 /// Numbers for one kept column that is not a role; dropped at its first non-number.
 struct Extra {
     index: usize,
@@ -1175,14 +1194,16 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
     let mut head: Vec<(u64, String)> = Vec::new();
     let mut buffered_comment = 0usize;
     let mut blank_lines: Vec<u64> = Vec::new();
+    // Lines that are not UTF-8 are read as Windows-1252, what a European Excel saves
+    // "CSV (semicolon separated)" in (`Intensité`, `µA`); the first such line is warned of.
+    let first_windows_1252 = std::cell::Cell::new(None::<u64>);
     let read_line = |bytes: Vec<u8>, line_no: u64| -> Result<String, CsvError> {
-        let mut s = String::from_utf8(bytes).map_err(|_| CsvError {
-            line: line_no,
-            column: None,
-            column_name: None,
-            message: "the line is not valid UTF-8 text".into(),
-            expected: "a UTF-8 (or ASCII) text file".into(),
-        })?;
+        let mut s = String::from_utf8(bytes).unwrap_or_else(|e| {
+            if first_windows_1252.get().is_none() {
+                first_windows_1252.set(Some(line_no));
+            }
+            windows_1252(e.as_bytes())
+        });
         if line_no == 1 && s.starts_with('\u{feff}') {
             s.drain(..'\u{feff}'.len_utf8());
         }
@@ -1937,6 +1958,11 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
             }
         )
     };
+    if let Some(line) = first_windows_1252.get() {
+        warnings.push(format!(
+            "the file is not UTF-8 (line {line} is the first that is not): read as Windows-1252, as a European Excel saves CSV"
+        ));
+    }
     if !blank_lines.is_empty() {
         warnings.push(format!(
             "blank line(s) skipped: line {}",
