@@ -882,3 +882,28 @@ fn a_french_excel_csv_in_windows_1252_is_read_with_a_warning() {
     );
     assert!(!utf8.warnings.iter().any(|w| w.contains("Windows-1252")));
 }
+
+#[test]
+fn a_footer_after_the_data_is_skipped_and_a_repeated_header_is_named() {
+    // Statistics rows and an end marker after a blank line, as a logger's export ends.
+    let log = parse(
+        "t [s],I1 [A],I2 [A]\n0,0.5,0.6\n0.1,0.6,0.7\n0.2,0.7,0.8\n\nMean,0.6,0.7\nMax,0.7,0.8\nEnd of data\n",
+    );
+    assert_eq!(log.time_s, [0.0, 0.1, 0.2]);
+    assert_eq!(motor(&log, 2), [0.6, 0.7, 0.8]);
+    assert!(
+        log.warnings
+            .iter()
+            .any(|w| w.contains("lines 6-8 after the data")),
+        "{:?}",
+        log.warnings
+    );
+    // Not data with data after it is still the error it was, at its line.
+    let e = error("t [s],I1 [A]\n0,0.5\n0.1,0.6\nMean,0.6\n0.2,0.7\n");
+    assert_eq!(e.line, 4, "{e}");
+    assert!(e.message.contains("`Mean` is not a time"), "{e}");
+    // Two logs joined (`cat a.csv b.csv`): the repeated header is named.
+    let e = error("t_ms,I1\n0,0.5\n10,0.6\nt_ms,I1\n0,0.5\n10,0.6\n");
+    assert_eq!(e.line, 4, "{e}");
+    assert!(e.message.contains("header repeats"), "{e}");
+}

@@ -1163,6 +1163,15 @@ pub fn preview_log(reader: impl BufRead, options: &LogOptions) -> Result<ParsedL
     parse(reader, options, true)
 }
 
+/// Whether a line reads as a data row: its first cell a number or a time stamp.
+fn looks_like_data(text: &str, delimiter: u8, decimal_comma: bool) -> bool {
+    let mut cells = Vec::new();
+    split_fields(text, delimiter, &mut cells);
+    cells
+        .first()
+        .is_some_and(|c| parse_number(c, decimal_comma).is_some() || parse_clock(c).is_some())
+}
+
 /// Windows-1252 bytes as text (the WHATWG table: 0x80-0x9F as printed there, the five
 /// unassigned ones as the C1 controls, the rest as Latin-1).
 fn windows_1252(bytes: &[u8]) -> String {
@@ -1899,6 +1908,54 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
         last_time = Some(t);
         Ok(())
     };
+    // Lines after the data that are not data (a footer: `Mean,…`, `End of data`) are
+    // skipped with a warning. A line that is not data with data after it stays an error;
+    // the header repeated (two logs joined) says so.
+    let header_text = head
+        .get(header_pos)
+        .map(|(_, t)| t.trim().to_string())
+        .unwrap_or_default();
+    let mut footer: Option<(u64, u64, CsvError)> = None;
+    let mut handle = |parser: &mut Parser,
+                      line: u64,
+                      text: &str,
+                      data: &mut Vec<Vec<f64>>,
+                      extras: &mut Vec<Extra>|
+     -> Result<(), CsvError> {
+        let is_data = looks_like_data(text, parser.delimiter, parser.decimal_comma);
+        if let Some((_, last, _)) = &mut footer {
+            if is_data {
+                return Err(footer.take().map(|(_, _, e)| e).expect("a footer"));
+            }
+            *last = line;
+            return Ok(());
+        }
+        let before = data.first().map_or(0, Vec::len);
+        match handle(parser, line, text, data, extras) {
+            Err(e) if before >= 2 && !is_data => {
+                for column in data.iter_mut() {
+                    column.truncate(before);
+                }
+                for x in extras.iter_mut() {
+                    x.values.truncate(before);
+                }
+                let e = if text.trim() == header_text {
+                    CsvError {
+                        line,
+                        column: None,
+                        column_name: None,
+                        message: "the header repeats here: two logs joined in one file?".into(),
+                        expected: "one log per file (upload each alone)".into(),
+                    }
+                } else {
+                    e
+                };
+                footer = Some((line, line, e));
+                Ok(())
+            }
+            other => other,
+        }
+    };
     for (line, text) in &head[data_start.min(head.len())..] {
         handle(&mut parser, *line, text, &mut data, &mut extras)?;
     }
@@ -1918,6 +1975,13 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
         }
         // A blank line followed by data is a real gap in the file: it is still skipped.
         handle(&mut parser, line_no, &text, &mut data, &mut extras)?;
+    }
+    if let Some((first, last, _)) = footer {
+        warnings.push(if first == last {
+            format!("line {first} after the data is not data (a footer): skipped")
+        } else {
+            format!("lines {first}-{last} after the data are not data (a footer): skipped")
+        });
     }
     let last_header_line = head
         .get(data_start.saturating_sub(1))
