@@ -144,8 +144,11 @@ export default async function render(main, { query, signal }) {
     page.signal.addEventListener('abort', () => inflight?.abort(), { once: true });
 
     function schedule() {
-      // Pending from the change on, so the shown result is never taken for the new inputs.
+      // Pending from the change on, so the shown result is never taken for the new inputs;
+      // an answer still on its way is for the old ones, and is dropped (it used to be shown
+      // and mark the page settled while the new request waited for its debounce).
       section.dataset.pending = 'true';
+      seq += 1;
       if (timer) { clearTimeout(timer); timers.delete(timer); }
       timer = setTimeout(() => { timers.delete(timer); timer = null; decide(); }, DEBOUNCE_MS);
       timers.add(timer);
