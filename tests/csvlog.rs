@@ -907,3 +907,59 @@ fn a_footer_after_the_data_is_skipped_and_a_repeated_header_is_named() {
     assert_eq!(e.line, 4, "{e}");
     assert!(e.message.contains("header repeats"), "{e}");
 }
+
+#[test]
+fn motor_controllers_and_current_sensors_by_their_own_names() {
+    // ODrive: axis0/axis1 Iq, numbered from 0.
+    let odrive = parse(
+        "time,axis0.motor.foc.Iq_measured,axis1.motor.foc.Iq_measured,axis0.vel_estimate,vbus_voltage\n18234.512,0.668,-0.782,2.5,24.0\n18234.522,0.69,-0.756,2.5,24.0\n",
+    );
+    assert_eq!(odrive.columns["M1"], "axis0.motor.foc.Iq_measured");
+    assert_eq!(odrive.columns["M2"], "axis1.motor.foc.Iq_measured");
+    assert_eq!(odrive.columns["voltage"], "vbus_voltage");
+    // PX4 esc_status: esc[0..1].esc_current among the ESCs' other fields.
+    let esc = parse(
+        "timestamp,esc_count,esc[0].esc_rpm,esc[0].esc_current,esc[1].esc_rpm,esc[1].esc_current\n25000000,2,3000,0.668,3000,0.782\n25100000,2,3000,0.69,3000,0.756\n",
+    );
+    assert_eq!(esc.columns["M1"], "esc[0].esc_current");
+    assert_eq!(motor(&esc, 2), [0.782, 0.756]);
+    // VESC Tool: the controller's input current is its total.
+    let vesc = parse(
+        "ms_today;input_voltage;current_motor;current_in;d_axis_current;amp_hours_used\n36000000;24.1;0.668;0.267;0.01;0.001\n36000050;24.1;0.69;0.276;0.01;0.001\n",
+    );
+    assert_eq!(vesc.columns["total"], "current_in");
+    assert!(!vesc.columns.contains_key("M1"));
+    // An INA219 per motor, in mA by the name's suffix.
+    let ina = parse("millis,ina1_mA,ina2_mA\n0,668.0,782.0\n10,690.0,756.0\n");
+    assert!((motor(&ina, 2)[1] - 0.756).abs() < 1e-12);
+    // Four columns all named `Current [A]`: M1..M4 in column order, said so.
+    let same =
+        parse("Time [s],Current [A],Current [A],Current [A],Current [A]\n0,1,2,3,4\n0.1,1,2,3,4\n");
+    for n in 1..=4 {
+        assert_eq!(motor(&same, n)[0], n as f64);
+    }
+    assert!(
+        same.warnings.iter().any(|w| w.contains("all named")),
+        "{:?}",
+        same.warnings
+    );
+}
+
+#[test]
+fn a_32_bit_microsecond_counter_that_wraps_is_unwrapped() {
+    // A Teensy's micros() passes 2^32 − 1 between two rows, 10 ms apart:
+    // (4 294 957 296 + 10 000) mod 2^32 = 0, then 10 000.
+    let log = parse("micros,ina1_mA\n4294947296,668\n4294957296,690\n0,699\n10000,700\n");
+    let t = &log.time_s;
+    for k in 1..t.len() {
+        assert!((t[k] - t[k - 1] - 0.01).abs() < 1e-9, "{t:?}");
+    }
+    assert!(
+        log.warnings.iter().any(|w| w.contains("wrapped around")),
+        "{:?}",
+        log.warnings
+    );
+    // Going back anywhere else is still an error.
+    let e = error("micros,ina1_mA\n2000000000,1\n1000000000,2\n");
+    assert!(e.message.contains("goes back"), "{e}");
+}

@@ -486,6 +486,10 @@ fn split_unit(header: &str) -> (String, Option<String>) {
             && a < b
         {
             let unit = h[a + 1..b].trim().to_lowercase();
+            // An index (`esc[0].esc_current`, PX4) is no unit.
+            if !unit.is_empty() && unit.bytes().all(|c| c.is_ascii_digit()) {
+                continue;
+            }
             let name = format!("{}{}", &h[..a], &h[b + 1..]);
             return (name.trim().to_string(), Some(unit));
         }
@@ -803,6 +807,14 @@ const VOCABULARY: &[(&str, Word)] = &[
     ("present", Word::Filler),
     ("id", Word::Filler),
     ("iq", Word::Current),
+    // PX4's `esc[0].esc_current`, ODrive's `axis0.motor.foc.Iq_measured`, a Teensy's
+    // `ina1_mA` (an INA219 per motor), VESC's `current_in` (the controller's input).
+    ("esc", Word::Motor),
+    ("axis", Word::WeakMotor),
+    ("foc", Word::Filler),
+    ("ina", Word::WeakMotor),
+    ("in", Word::Total),
+    ("input", Word::Total),
 ];
 
 fn vocabulary(word: &str) -> Option<Word> {
@@ -1521,6 +1533,23 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 })
             })
             .collect();
+        // Several with one and the same name (`Current [A]` four times): the motors in
+        // column order, said so.
+        let same_name = generic.len() >= 2
+            && generic
+                .iter()
+                .all(|&k| headers[k].trim() == headers[generic[0]].trim());
+        if same_name {
+            for (n, &k) in generic.iter().enumerate() {
+                roles.push((Role::Motor(n + 1), k));
+            }
+            warnings.push(format!(
+                "{} current columns are all named `{}`: read as M1..M{} in column order",
+                generic.len(),
+                headers[generic[0]].trim(),
+                generic.len()
+            ));
+        }
         // Several: the plainest name (`current_a` beside `current_filtered_a`), if one
         // has fewer words than every other.
         let word_count = |k: usize| words(&split_unit(&headers[k]).0).len();
@@ -1530,7 +1559,7 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 .iter()
                 .all(|&k| k == p || word_count(k) > word_count(p))
         });
-        if let Some(k) = unique {
+        if let Some(k) = unique.filter(|_| !same_name) {
             roles.push((Role::Total, k));
             warnings.push(if generic.len() == 1 {
                 format!(
@@ -1780,6 +1809,8 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
         .unwrap_or(0);
     let mut skipped_rows: Vec<u64> = Vec::new();
     let mut rows_seen: u64 = 0;
+    let mut wrap_offset = 0.0;
+    let mut wrapped_lines: Vec<u64> = Vec::new();
     let mut last_time: Option<f64> = None;
     let mut row = Vec::new();
     let mut handle = |parser: &mut Parser,
@@ -1884,7 +1915,23 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
                 x.values = Vec::new();
             }
         }
-        let t = data[time_col][data[time_col].len() - 1];
+        let last = data[time_col].len() - 1;
+        let raw = data[time_col][last];
+        let mut t = raw + wrap_offset;
+        // A 32-bit counter that wrapped (an Arduino's `micros()` every 71.6 min, `millis()`
+        // every 49.7 days): from the top tenth of its range to the bottom tenth.
+        let wrap = 4_294_967_296.0 * parser.columns[time_col].scale;
+        if let Some(prev) = last_time
+            && t <= prev
+            && !parser.columns[time_col].clock
+            && prev - wrap_offset >= 0.9 * wrap
+            && (0.0..0.1 * wrap).contains(&raw)
+        {
+            wrap_offset += wrap;
+            t += wrap;
+            wrapped_lines.push(line);
+        }
+        data[time_col][last] = t;
         if let Some(prev) = last_time
             && t <= prev
         {
@@ -1975,6 +2022,13 @@ fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<Pa
         }
         // A blank line followed by data is a real gap in the file: it is still skipped.
         handle(&mut parser, line_no, &text, &mut data, &mut extras)?;
+    }
+    if !wrapped_lines.is_empty() {
+        warnings.push(format!(
+            "the time counter wrapped around at 2^32 (a micros() or millis() overflow) {} time(s), first on line {}: unwrapped",
+            wrapped_lines.len(),
+            wrapped_lines[0]
+        ));
     }
     if let Some((first, last, _)) = footer {
         warnings.push(if first == last {
