@@ -963,3 +963,22 @@ fn a_32_bit_microsecond_counter_that_wraps_is_unwrapped() {
     let e = error("micros,ina1_mA\n2000000000,1\n1000000000,2\n");
     assert!(e.message.contains("goes back"), "{e}");
 }
+
+#[test]
+fn an_old_mac_csv_with_carriage_returns_alone_is_read_line_by_line() {
+    let log =
+        parse("\u{feff}time [s],FL [A],FR [A],RL [A],RR [A]\r0,1,2,3,4\r0.1,1.5,2.5,3.5,4.5\r");
+    assert_eq!(log.time_s, [0.0, 0.1]);
+    assert_eq!(motor(&log, 4), [4.0, 4.5]);
+    assert!(
+        log.warnings.iter().any(|w| w.contains("CR alone")),
+        "{:?}",
+        log.warnings
+    );
+    // A bad cell is still named at its line, counted by those line ends.
+    let e = error("time [s],I1 [A]\r0,1\r0.1,x\r");
+    assert_eq!((e.line, e.column), (3, Some(2)), "{e}");
+    // CRLF is as before: no such warning.
+    let crlf = parse("time [s],I1 [A]\r\n0,1\r\n0.1,2\r\n");
+    assert!(!crlf.warnings.iter().any(|w| w.contains("CR alone")));
+}

@@ -33,7 +33,11 @@ fn shapes() -> Vec<Vec<u8>> {
 
 /// A rejection must point into the file: a line between 1 and one past the last.
 fn check(bytes: &[u8], result: Result<omnisim::analysis::csvlog::ParsedLog, CsvError>) {
-    let lines = bytes.split(|&b| b == b'\n').count() as u64;
+    // Lines end with LF, or with CR alone in an old Mac's file (read so by the parser).
+    let lines = bytes
+        .split(|&b| b == b'\n')
+        .count()
+        .max(bytes.split(|&b| b == b'\r').count()) as u64;
     match result {
         Ok(log) => {
             assert!(log.time_s.windows(2).all(|w| w[0] < w[1]));

@@ -1208,7 +1208,53 @@ struct Extra {
     bad: Option<(u64, String)>,
 }
 
-fn parse(reader: impl BufRead, options: &LogOptions, lenient: bool) -> Result<ParsedLog, CsvError> {
+/// [`parse_lines`], after a look at the line ends: a file whose first block has carriage
+/// returns and no line feed ends its lines with CR alone (an old Mac's "CSV (Macintosh)"
+/// from Excel), and is read with each CR as a line end.
+fn parse(
+    mut reader: impl BufRead,
+    options: &LogOptions,
+    lenient: bool,
+) -> Result<ParsedLog, CsvError> {
+    let cr_only = match reader.fill_buf() {
+        Ok(head) => head.contains(&b'\r') && !head.contains(&b'\n'),
+        Err(_) => false, // the read error is met again, and reported at its line, below
+    };
+    if cr_only {
+        let mut log = parse_lines(
+            std::io::BufReader::new(CrAsLineFeed(reader)),
+            options,
+            lenient,
+        )?;
+        log.warnings.insert(
+            0,
+            "the lines end with CR alone (an old Mac's CSV): read as lines".into(),
+        );
+        return Ok(log);
+    }
+    parse_lines(reader, options, lenient)
+}
+
+/// A reader that gives every carriage return as a line feed.
+struct CrAsLineFeed<R>(R);
+
+impl<R: std::io::Read> std::io::Read for CrAsLineFeed<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.0.read(buf)?;
+        for b in &mut buf[..n] {
+            if *b == b'\r' {
+                *b = b'\n';
+            }
+        }
+        Ok(n)
+    }
+}
+
+fn parse_lines(
+    reader: impl BufRead,
+    options: &LogOptions,
+    lenient: bool,
+) -> Result<ParsedLog, CsvError> {
     let mut lines = reader.split(b'\n');
     let mut line_no: u64 = 0;
     // Read up to the first data lines to find the delimiter and the header.
