@@ -715,6 +715,15 @@ fn a_charge_used_is_no_current_and_motors_numbered_from_zero_are_all_kept() {
     let bat = parse("time_s,Curr,CurrTot\n0,2.5,0.0\n0.1,2.6,0.07\n0.2,2.7,0.14\n");
     assert_eq!(bat.columns["total"], "Curr");
     assert_eq!(bat.total_a.as_deref(), Some(&[2.5, 2.6, 2.7][..]));
+    // As mavlogdump writes it, with the battery's instance number beside it.
+    let full = parse(
+        "timestamp,TimeUS,Inst,Volt,VoltR,Curr,CurrTot,EnrgTot,Temp,Res,RemPct
+1765879200.0,60000000,0,15.8,15.9,2.827,0.00,0.00,0,0.01,95
+1765879200.1,60100000,0,15.8,15.9,2.745,0.10,0.01,0,0.01,95
+",
+    );
+    assert_eq!(full.columns["total"], "Curr", "{:?}", full.columns);
+    assert_eq!(full.total_a.as_deref(), Some(&[2.827, 2.745][..]));
     let px4 = parse("t,current_a,discharged_mah\n0,2.5,0\n1,2.6,1\n");
     assert_eq!(px4.columns["total"], "current_a");
     // `current0, current1`: M1 and M2, in that order, said so; none is dropped.

@@ -815,6 +815,9 @@ const VOCABULARY: &[(&str, Word)] = &[
     ("ina", Word::WeakMotor),
     ("in", Word::Total),
     ("input", Word::Total),
+    // ArduPilot's `Inst`: which battery or ESC a row is of (not `in` + `st`).
+    ("inst", Word::Exclude),
+    ("instance", Word::Exclude),
 ];
 
 fn vocabulary(word: &str) -> Option<Word> {
