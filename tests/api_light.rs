@@ -129,14 +129,7 @@ async fn the_energy_column_integrates_the_power_of_every_sample_from_the_start()
     assert_eq!(full.status, 200, "{}", full.text);
     let full = full.json();
     assert_eq!(full["columns"], serde_json::json!(["t_s", "p_w", "e_j"]));
-    let col = |body: &serde_json::Value, name: &str| -> Vec<f64> {
-        body["data"][name]
-            .as_array()
-            .unwrap_or_else(|| panic!("no {name}: {body}"))
-            .iter()
-            .map(|v| v.as_f64().unwrap())
-            .collect()
-    };
+    let col = |body: &serde_json::Value, name: &str| numbers(&body["data"][name]);
     let (t, p, e) = (col(&full, "t_s"), col(&full, "p_w"), col(&full, "e_j"));
     // E(0) = 0, and each step adds the trapezoid of the power over it (MODEL.md 4).
     assert_eq!(e[0], 0.0);

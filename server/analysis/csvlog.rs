@@ -860,8 +860,7 @@ fn segment(text: &str) -> Option<Vec<Word>> {
 /// `cur_left`), also that side's label.
 fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Option<&'static str>)> {
     let kind = unit.map(unit_kind).unwrap_or(UnitKind::Unknown);
-    let lower = name.trim().to_lowercase();
-    let compact: String = lower.chars().filter(|c| c.is_alphanumeric()).collect();
+    let compact = compact(name);
     if compact.is_empty() {
         return None;
     }
@@ -965,7 +964,8 @@ fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Option<&'static 
     {
         return Some((Role::Voltage, None));
     }
-    // ArduPilot's BAT `CurrTot` / `CTot`: the charge used, mAh, not a total current.
+    // ArduPilot's BAT `CurrTot` / `CTot`: the charge used, mAh, not a total current (its
+    // camel case splits it into the words `curr` and `tot` before the vocabulary sees it).
     if ["currtot", "ctot"].contains(&compact.as_str()) {
         return None;
     }
@@ -1059,15 +1059,18 @@ fn is_generic_current(name: &str, unit: Option<&str>) -> bool {
     current
 }
 
+/// A name in lowercase letters and digits only (`Time (ms)` → `timems`).
+fn compact(name: &str) -> String {
+    name.to_lowercase()
+        .chars()
+        .filter(|c| c.is_alphanumeric())
+        .collect()
+}
+
 /// The unit a time column's name says (`ms`, `millis`, VESC's `ms_today`, ArduPilot's
 /// `TimeUS`, `micros`), when no unit is written beside it.
 fn time_unit_of_name(name: &str) -> Option<TimeUnit> {
-    let compact: String = name
-        .to_lowercase()
-        .chars()
-        .filter(|c| c.is_alphanumeric())
-        .collect();
-    match compact.as_str() {
+    match compact(name).as_str() {
         "ms" | "millis" | "msec" | "mstoday" | "timems" | "timestampms" => Some(TimeUnit::Ms),
         "us" | "micros" | "usec" | "timeus" | "timestampus" => Some(TimeUnit::Us),
         "ns" | "nanos" | "timens" | "timestampns" => Some(TimeUnit::Ns),
@@ -1147,18 +1150,13 @@ fn names_above_a_mostly_empty_last_column(
     let mut k = first;
     while k > 0 {
         let text = &head[k - 1].1;
-        split_fields(text, delimiter, &mut cells);
-        let is_data = cells
-            .first()
-            .is_some_and(|c| parse_number(c, false).is_some() || parse_clock(c).is_some());
-        if is_data && cells.len() == full {
-            k -= 1;
-            continue;
+        if written_width(text) != full {
+            break;
         }
-        if !is_data && cells.len() == full && is_names_row(&cells) {
-            return k - 1;
+        if !looks_like_data(text, delimiter, false) {
+            return if is_names_row(&cells) { k - 1 } else { first };
         }
-        break;
+        k -= 1;
     }
     first
 }
@@ -1307,18 +1305,12 @@ fn parse_lines(
             continue;
         }
         let mut text = read_line(bytes, line_no)?;
-        if line_no == skip + 1
-            && header_count.is_none()
-            && text
-                .split(['\t', ',', ';'])
-                .next()
-                .is_some_and(|f| f.trim() == "LabVIEW Measurement")
-        {
+        let first_field = text.split(['\t', ',', ';']).next().unwrap_or("").trim();
+        if line_no == skip + 1 && header_count.is_none() && first_field == "LabVIEW Measurement" {
             in_lvm_header = true;
         }
         if in_lvm_header {
-            let first = text.split(['\t', ',', ';']).next().unwrap_or("").trim();
-            if first.eq_ignore_ascii_case("X_Value") {
+            if first_field.eq_ignore_ascii_case("X_Value") {
                 in_lvm_header = false;
             } else {
                 if text.trim_start().starts_with("***End_of_Header***") {
@@ -1608,7 +1600,9 @@ fn parse_lines(
                 .iter()
                 .all(|&k| k == p || word_count(k) > word_count(p))
         });
-        if let Some(k) = unique.filter(|_| !same_name) {
+        if let Some(k) = unique
+            && !same_name
+        {
             roles.push((Role::Total, k));
             warnings.push(if generic.len() == 1 {
                 format!(
@@ -1862,11 +1856,11 @@ fn parse_lines(
     let mut wrapped_lines: Vec<u64> = Vec::new();
     let mut last_time: Option<f64> = None;
     let mut row = Vec::new();
-    let mut handle = |parser: &mut Parser,
-                      line: u64,
-                      text: &str,
-                      data: &mut Vec<Vec<f64>>,
-                      extras: &mut Vec<Extra>|
+    let mut read_row = |parser: &mut Parser,
+                        line: u64,
+                        text: &str,
+                        data: &mut Vec<Vec<f64>>,
+                        extras: &mut Vec<Extra>|
      -> Result<(), CsvError> {
         split_fields(text, parser.delimiter, &mut row);
         while row.len() > parser.width && row.last().is_some_and(|x| x.is_empty()) {
@@ -2027,7 +2021,7 @@ fn parse_lines(
             return Ok(());
         }
         let before = data.first().map_or(0, Vec::len);
-        match handle(parser, line, text, data, extras) {
+        match read_row(parser, line, text, data, extras) {
             Err(e) if before >= 2 && !is_data => {
                 for column in data.iter_mut() {
                     column.truncate(before);

@@ -404,11 +404,15 @@ pub async fn get_series(
         let started = std::time::Instant::now();
         let stored = match &only {
             None => source.series(&kept, decoded_key, window)?,
-            // The whole series is read (kept decoded for the next window): the derived
-            // `e_j` integrates from the run's start whatever the window.
-            Some(only) => {
+            // The derived `e_j` integrates from the run's start whatever the window: the
+            // whole series is read (kept decoded for the next window), then cut.
+            Some(only) if only.iter().any(|c| c == energy::ENERGY_COLUMN) => {
                 let whole = source.shared(&kept, decoded_key, None)?;
                 select_columns(&whole, only, window)?
+            }
+            Some(only) => {
+                let cut = source.shared(&kept, decoded_key, window)?;
+                select_columns(&cut, only, None)?
             }
         };
         let decoded = started.elapsed();

@@ -283,6 +283,15 @@ pub fn long_trajectory() -> Value {
     })
 }
 
+/// A JSON array of numbers (a series column) as floats.
+pub fn numbers(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("not an array: {v}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
 /// One part of a `multipart/form-data` body.
 pub struct Part<'a> {
     pub name: &'a str,

@@ -233,24 +233,17 @@ export default async function render(main, { params, signal }) {
    */
   function energyFetcher(series, summaryEnergy, widthPx, prefetchedEnergy) {
     const note = h('p', { class: 'hint', id: 'energy-note' });
-    const ask = async (query, signal) => {
+    const ask = (query, signal) => {
       query.set('columns', 't_s,e_j');
-      const res = await fetch(`${series}?${query}`, { signal, headers: { Accept: 'application/json' } });
-      if (!res.ok) {
-        const body = await res.json().catch(() => ({}));
-        throw new Error(body?.error?.message || `HTTP ${res.status}`);
-      }
-      return res.json();
+      return get(`${series}?${query}`, { signal });
     };
-    const budget = pointBudget(widthPx);
-    const close = prefetchedEnergy && Math.abs(prefetchedEnergy.maxPoints - budget) <= 0.1 * budget;
     const withNote = (body) => {
       const e = body.data.e_j;
       note.textContent = `∫ p dt over all ${formatCount(body.total_samples)} samples, on the server: ${formatQuantity(e[e.length - 1], 'J')} (summary: ${formatQuantity(summaryEnergy, 'J')}).`;
       return body;
     };
     const wholeAnswer = () => ask(windowQuery({ widthPx })).then(withNote);
-    let loading = close ? prefetchedEnergy.promise.then(withNote).catch(wholeAnswer) : wholeAnswer();
+    let loading = prefetchedOr(prefetchedEnergy, widthPx, () => ask(windowQuery({ widthPx }))).then(withNote);
     const first = loading;
     loading.catch(() => {}); // the plot reports the error when it asks
     const fetchData = async ({ fromS, toS, widthPx: plotWidth, signal: s }) => {
@@ -281,6 +274,17 @@ function takePrefetch(url) {
   return p;
 }
 
+/**
+ * web/boot.js's answer for a whole series, if it was asked at the point budget of
+ * `widthPx` (from the viewport, before any layout; within 10 %: a few pixels change
+ * nothing drawn), with `ask()` if it failed; otherwise `ask()`.
+ */
+function prefetchedOr(prefetched, widthPx, ask) {
+  const budget = pointBudget(widthPx);
+  if (prefetched && Math.abs(prefetched.maxPoints - budget) <= 0.1 * budget) return prefetched.promise.catch(ask);
+  return ask();
+}
+
 /** Whether the run page plots this run: done, with a summary. */
 function hasPlots(r) {
   return r.status === 'done' && Boolean(r.summary);
@@ -298,23 +302,13 @@ function sharedSeries(url, widthPx, prefetched) {
   let last = null; // the latest zoom window: { key, promise }
   const ask = (key) => {
     // Not tied to one plot's abort signal: another plot may be waiting on the same answer.
-    const promise = fetch(`${url}?${key}`, { headers: { Accept: 'application/json' } }).then(async (res) => {
-      if (!res.ok) {
-        const body = await res.json().catch(() => ({}));
-        throw new Error(body?.error?.message || `HTTP ${res.status}`);
-      }
-      return res.json();
-    });
+    const promise = get(`${url}?${key}`);
     const entry = { key, promise };
     promise.catch(() => { if (last === entry) last = null; });
     return entry;
   };
   const wholeKey = windowQuery({ widthPx }).toString();
-  // web/boot.js's request for the whole series, when its point budget (from the viewport,
-  // before any layout) is within 10 % of this one: a few pixels change nothing drawn.
-  const budget = pointBudget(widthPx);
-  const close = prefetched && Math.abs(prefetched.maxPoints - budget) <= 0.1 * budget;
-  let whole = close ? { key: wholeKey, promise: prefetched.promise } : ask(wholeKey);
+  let whole = { key: wholeKey, promise: prefetchedOr(prefetched, widthPx, () => ask(wholeKey).promise) };
   const fetcher = (columns) => async ({ fromS, toS, widthPx: plotWidth, signal }) => {
     const isWhole = fromS === undefined && toS === undefined;
     let entry;
