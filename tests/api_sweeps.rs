@@ -831,3 +831,38 @@ async fn a_voltage_sweep_equals_a_parameter_sweep_over_the_supply_voltage() {
     let columns = table.json()["columns"].to_string();
     assert!(columns.contains("supply.steady_bus_current_a"), "{columns}");
 }
+
+/// Issue 29 item 9: `GET /api/runs?sweeps=exclude` lists the runs a user made without the
+/// sweep's, `only` the sweep's, the default every run; each run says its sweep.
+#[tokio::test]
+async fn the_runs_list_can_leave_out_or_keep_only_the_runs_of_sweeps() {
+    let app = spawn_app();
+    let own = app.done_scenario_run(SCENARIO, 50.0).await;
+    let (sweep, n) = post_sweep(&app, &grid_body(50.0)).await;
+    wait_sweep(&app, &sweep, Duration::from_secs(120)).await;
+    let ids = |query: &str| {
+        let app = &app;
+        let query = query.to_string();
+        async move {
+            let answer = app.get(&format!("/api/runs?limit=500{query}")).await;
+            assert_eq!(answer.status, 200, "{}", answer.text);
+            answer.json()["items"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|r| (r["id"].as_str().unwrap().to_string(), r["sweep_id"].clone()))
+                .collect::<Vec<_>>()
+        }
+    };
+    let all = ids("").await;
+    assert_eq!(all.len(), n + 1);
+    assert_eq!(ids("&sweeps=include").await, all);
+    let exclude = ids("&sweeps=exclude").await;
+    assert_eq!(exclude, vec![(own.clone(), Value::Null)]);
+    let only = ids("&sweeps=only").await;
+    assert_eq!(only.len(), n);
+    assert!(only.iter().all(|(id, s)| *id != own && *s == json!(sweep)));
+    let bad = app.get("/api/runs?sweeps=some").await;
+    assert_eq!(bad.status, 400, "{}", bad.text);
+    assert_eq!(bad.json()["error"]["details"]["path"], "sweeps");
+}

@@ -8,6 +8,7 @@ import { h, errorState } from './lib/dom.js';
 
 const ROUTES = [
   { pattern: /^\/runs$/, nav: 'runs', load: () => import('./pages/runs.js') },
+  { pattern: /^\/runs\/compare$/, nav: 'runs', load: () => import('./pages/runcompare.js') },
   { pattern: /^\/runs\/([^/]+)$/, nav: 'runs', load: () => import('./pages/run.js') },
   { pattern: /^\/new$/, nav: 'new', load: () => import('./pages/new.js') },
   { pattern: /^\/comparisons$/, nav: 'comparisons', load: () => import('./pages/comparisons.js') },

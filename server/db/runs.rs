@@ -23,10 +23,26 @@ pub struct RunRow {
     pub error: Option<String>,
     pub summary: Option<String>,
     pub result_meta: Option<String>,
+    /// The sweep the run belongs to; None for a run submitted on its own.
+    pub sweep_id: Option<String>,
 }
 
 const COLUMNS: &str = "seq, id, status, label, scenario, comparison_id, request, progress, attempts, \
-                       created_at, started_at, finished_at, compute_ms, error, summary, result_meta";
+                       created_at, started_at, finished_at, compute_ms, error, summary, result_meta, \
+                       sweep_id";
+
+/// Which runs a listing shows, by whether they belong to a sweep (issue 29 item 9: a
+/// sweep's thousands of runs must not bury a user's own).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SweepRuns {
+    /// Every run (the API's default: scripts listing runs see them all, as before).
+    #[default]
+    Include,
+    /// Only runs that belong to no sweep.
+    Exclude,
+    /// Only sweep runs.
+    Only,
+}
 
 /// A run to queue.
 #[derive(Debug, Clone)]
@@ -102,11 +118,17 @@ pub async fn list(
     pool: &Pool,
     status: Option<&str>,
     label: Option<&str>,
+    sweep_runs: SweepRuns,
     before: Option<i64>,
     limit: i64,
 ) -> sqlx::Result<Vec<RunRow>> {
     let mut p = Placeholders::default();
     let mut sql = format!("SELECT {COLUMNS} FROM runs WHERE 1 = 1");
+    match sweep_runs {
+        SweepRuns::Include => {}
+        SweepRuns::Exclude => sql += " AND sweep_id IS NULL",
+        SweepRuns::Only => sql += " AND sweep_id IS NOT NULL",
+    }
     if status.is_some() {
         sql += &format!(" AND status = {}", p.take());
     }

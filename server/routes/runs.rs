@@ -43,6 +43,8 @@ pub struct RunView {
     pub label: Option<String>,
     pub scenario: Option<String>,
     pub comparison_id: Option<String>,
+    /// The parameter sweep the run belongs to (`GET /api/sweeps/{id}`); null otherwise.
+    pub sweep_id: Option<String>,
     /// Attempts so far (more than 1 when a restart re-ran it).
     pub attempts: i64,
     /// Time the simulation took on its thread (simulate, summarise, encode the series), ms.
@@ -76,6 +78,7 @@ impl From<runs::RunRow> for RunView {
             label: r.label,
             scenario: r.scenario,
             comparison_id: r.comparison_id,
+            sweep_id: r.sweep_id,
             attempts: r.attempts,
             compute_ms: r.compute_ms,
             request: raw(r.request),
@@ -163,6 +166,32 @@ pub struct ListParams {
     pub limit: Option<i64>,
     /// `next_cursor` of the previous page.
     pub cursor: Option<String>,
+    /// Runs of parameter sweeps: `include` (default, every run), `exclude` (only runs
+    /// submitted on their own or by a comparison) or `only`.
+    #[param(inline, value_type = Option<SweepRunsParam>)]
+    pub sweeps: Option<String>,
+}
+
+/// The values of `sweeps` (for the OpenAPI document).
+#[derive(ToSchema)]
+#[schema(rename_all = "lowercase")]
+#[allow(dead_code)]
+pub enum SweepRunsParam {
+    Include,
+    Exclude,
+    Only,
+}
+
+fn sweep_runs_param(value: Option<&str>) -> Result<runs::SweepRuns> {
+    match value {
+        None | Some("include") => Ok(runs::SweepRuns::Include),
+        Some("exclude") => Ok(runs::SweepRuns::Exclude),
+        Some("only") => Ok(runs::SweepRuns::Only),
+        Some(_) => Err(ApiError::bad_query(
+            "sweeps",
+            "sweeps must be one of include, exclude, only",
+        )),
+    }
 }
 
 #[derive(Serialize, ToSchema)]
@@ -190,12 +219,14 @@ pub async fn list_runs(
             format!("status must be one of {}", STATUSES.join(", ")),
         ));
     }
+    let sweep_runs = sweep_runs_param(params.sweeps.as_deref())?;
     let limit = page_limit(params.limit, 50, 500)?;
     let before = seq_cursor(params.cursor.as_deref())?;
     let rows = runs::list(
         &state.db.reader,
         params.status.as_deref(),
         params.label.as_deref(),
+        sweep_runs,
         before,
         limit + 1,
     )

@@ -1,5 +1,7 @@
 // Runs: every simulation with its status, live progress (SSE) for queued and running
-// work, filters by status and label, paging, delete.
+// work, filters by status and label, paging, delete. A sweep's runs are hidden unless
+// asked for (issue 29 item 9: 11 000 sweep runs must not bury a user's own), and runs can
+// be ticked and compared side by side (`#/runs/compare?ids=…`).
 import { del, followRun, get } from '../lib/api.js';
 import { emptyState, errorState, field, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
 import { formatDuration, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
@@ -9,23 +11,45 @@ export const name = 'runs';
 /** At most this many live event streams (browsers allow ~6 connections per host). */
 const MAX_STREAMS = 4;
 
+/** At most this many runs compared side by side (one plot's palette). */
+export const MAX_COMPARED = 8;
+
 export default async function render(main, { query, signal }) {
   const status = h('select', { name: 'status' },
     ['', 'queued', 'running', 'done', 'failed', 'cancelled'].map((s) => h('option', { value: s }, s || 'any')));
   status.value = query.get('status') || '';
   const label = h('input', { type: 'search', name: 'label', value: query.get('label') || '', placeholder: 'part of a label' });
+  const sweeps = h('input', { type: 'checkbox', name: 'sweeps', id: 'show-sweep-runs' });
+  sweeps.checked = query.get('sweeps') === 'include';
   const filters = h('form', { class: 'filters grid', role: 'search', 'aria-label': 'Filter runs' },
     field('Status', status), field('Label', label),
+    h('div', { class: 'field checkbox' }, h('label', { for: 'show-sweep-runs' }, sweeps, ' Show the runs of sweeps')),
     h('div', { class: 'field' }, h('button', { type: 'submit' }, 'Filter')));
+  const compare = h('button', { type: 'button', id: 'compare-selected', disabled: true }, 'Compare selected');
+  const compareHint = h('span', { class: 'muted', id: 'compare-hint' }, `Tick 2 to ${MAX_COMPARED} runs to compare them side by side.`);
   const list = h('div', { id: 'runs-list' });
-  main.append(pageHeader('Runs', h('a', { class: 'button primary', href: '#/new' }, 'New run or comparison')), filters, list);
+  main.append(pageHeader('Runs', h('a', { class: 'button primary', href: '#/new' }, 'New run or comparison')), filters,
+    h('p', { class: 'compare-bar' }, compare, ' ', compareHint), list);
 
   filters.addEventListener('submit', (e) => {
     e.preventDefault();
     const q = new URLSearchParams();
     if (status.value) q.set('status', status.value);
     if (label.value.trim()) q.set('label', label.value.trim());
+    if (sweeps.checked) q.set('sweeps', 'include');
     location.hash = `#/runs${q.toString() ? `?${q}` : ''}`;
+  });
+
+  // The ticked runs, in the order they were ticked (the first is the comparison's baseline).
+  const selected = [];
+  const updateCompare = () => {
+    compare.disabled = selected.length < 2 || selected.length > MAX_COMPARED;
+    compare.textContent = selected.length ? `Compare selected (${selected.length})` : 'Compare selected';
+    compareHint.textContent = selected.length > MAX_COMPARED ? `At most ${MAX_COMPARED} runs at once: untick ${selected.length - MAX_COMPARED}.`
+      : `Tick 2 to ${MAX_COMPARED} runs to compare them side by side.`;
+  };
+  compare.addEventListener('click', () => {
+    location.hash = `#/runs/compare?ids=${selected.map(encodeURIComponent).join(',')}`;
   });
 
   const streams = new Map();
@@ -41,7 +65,7 @@ export default async function render(main, { query, signal }) {
     let page = { items: [], next_cursor: cursor };
     try {
       for (let n = 0; n < (needle ? 10 : 1); n++) {
-        const q = new URLSearchParams({ limit: '50' });
+        const q = new URLSearchParams({ limit: '50', sweeps: sweeps.checked ? 'include' : 'exclude' });
         if (status.value) q.set('status', status.value);
         if (page.next_cursor) q.set('cursor', page.next_cursor);
         const next = await get(`/api/runs?${q}`, { signal });
@@ -55,9 +79,10 @@ export default async function render(main, { query, signal }) {
     }
     if (!cursor) list.replaceChildren();
     if (!page.items.length && !cursor) {
-      if (needle || status.value) {
-        list.append(emptyState(`No run matches${needle ? ` the label “${label.value.trim()}”` : ''}${status.value ? `${needle ? ' and' : ''} the status ${status.value}` : ''}.`,
-          h('a', { class: 'button', href: '#/runs' }, 'Show every run')));
+      if (needle || status.value || !sweeps.checked) {
+        const what = [needle ? `the label “${label.value.trim()}”` : '', status.value ? `the status ${status.value}` : ''].filter(Boolean).join(' and ');
+        list.append(emptyState(what ? `No run matches ${what}${sweeps.checked ? '' : ' outside sweeps'}.` : 'No run outside sweeps yet: every stored run belongs to a sweep.',
+          h('a', { class: 'button', href: '#/runs?sweeps=include' }, 'Show every run, with the sweeps’')));
         if (page.next_cursor) list.append(h('p', { class: 'more' }, h('button', { type: 'button', onclick: () => load(page.next_cursor) }, 'Search older runs')));
         return;
       }
@@ -71,7 +96,7 @@ export default async function render(main, { query, signal }) {
       // The table scrolls in its own box: long labels never widen the page (issue 15).
       list.append(h('div', { class: 'table-scroll' }, h('table', { class: 'data', id: 'runs-table' },
         h('caption', { text: 'Runs, newest first' }),
-        h('thead', {}, h('tr', {}, ['Run', 'Scenario / label', 'Status', 'Progress', 'Created', 'Compute', 'Energy', 'Mean power', ''].map((t, k) =>
+        h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, h('span', { class: 'visually-hidden' }, 'Select')), ['Run', 'Scenario / label', 'Status', 'Progress', 'Created', 'Compute', 'Energy', 'Mean power', ''].map((t, k) =>
           h('th', { scope: 'col', class: k < 3 ? 'left' : null }, t)))),
         tbody)));
     }
@@ -88,9 +113,19 @@ export default async function render(main, { query, signal }) {
     const energy = h('td', {}, formatQuantity(run.summary?.total?.energy_j, 'J'));
     const power = h('td', {}, formatQuantity(run.summary?.total?.mean_power_w, 'W'));
     const remove = h('button', { type: 'button', class: 'danger', 'aria-label': `Delete run ${run.id}` }, 'Delete');
+    const tick = h('input', { type: 'checkbox', class: 'select-run', 'aria-label': `Select run ${run.id} to compare` });
+    tick.checked = selected.includes(run.id);
+    tick.addEventListener('change', () => {
+      const at = selected.indexOf(run.id);
+      if (tick.checked && at < 0) selected.push(run.id);
+      if (!tick.checked && at >= 0) selected.splice(at, 1);
+      updateCompare();
+    });
     const tr = h('tr', { dataset: { runId: run.id, status: run.status } },
+      h('td', {}, tick),
       h('td', { class: 'left' }, h('a', { href: `#/runs/${run.id}` }, shortId(run.id)),
-        run.comparison_id ? h('span', {}, ' · ', h('a', { href: `#/comparisons/${run.comparison_id}` }, 'comparison')) : null),
+        run.comparison_id ? h('span', {}, ' · ', h('a', { href: `#/comparisons/${run.comparison_id}` }, 'comparison')) : null,
+        run.sweep_id ? h('span', {}, ' · ', h('a', { href: `#/sweeps/${run.sweep_id}` }, 'sweep')) : null),
       h('td', { class: 'left wrap' }, run.scenario || h('span', { class: 'muted' }, 'inline robot'), run.label ? ` · ${run.label}` : ''),
       h('td', { class: 'left' }, badge),
       h('td', {}, bar),

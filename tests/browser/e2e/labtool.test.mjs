@@ -394,7 +394,7 @@ test('the runs list filters by part of a label and says when no run matches', as
   const page = await newPage(browser.context);
   await openPage(page, server.base, '#/runs?label=TILES');
   await page.locator('#runs-table').waitFor();
-  const labels = await page.locator('#runs-table tbody tr td:nth-child(2)').allTextContents();
+  const labels = await page.locator('#runs-table tbody tr td:nth-child(3)').allTextContents();
   assert.ok(labels.length >= 1 && labels.every((t) => /Floor tiles, morning/.test(t)), labels.join(' | '));
   await openPage(page, server.base, '#/runs?label=no-such-label');
   const empty = await page.locator('#runs-list').textContent();

@@ -108,3 +108,15 @@ test('motors are labelled by their group name with the position, or by the posit
   assert.equal(motorName({ motor: 'M3' }, 2), 'M3');
   assert.equal(motorName(undefined, 5), 'M6');
 });
+
+test('compare runs: the settings that differ are told apart from those every run shares', async () => {
+  const { flatten, settingsDiff } = await import('../../../web/lib/runcompare.js');
+  const flat = flatten({ scenario: 's', robot: { mass_kg: 20, wheels: [{ x_m: 1 }, { x_m: -1 }] }, trajectory: { t_s: [0, 1] } });
+  assert.deepEqual([...flat.entries()], [['scenario', 's'], ['robot.mass_kg', 20], ['robot.wheels[0].x_m', 1], ['robot.wheels[1].x_m', -1], ['trajectory.t_s', [0, 1]]]);
+  const { differ, same } = settingsDiff([
+    { scenario: 's', robot: { mass_kg: 20 }, trajectory: { t_s: [0, 1] } },
+    { scenario: 's', robot: { mass_kg: 30 }, trajectory: { t_s: [0, 1] }, label: 'heavy' },
+  ]);
+  assert.deepEqual(differ, [{ path: 'label', values: [undefined, 'heavy'] }, { path: 'robot.mass_kg', values: [20, 30] }]);
+  assert.deepEqual(same.map((s) => s.path), ['scenario', 'trajectory.t_s']);
+});
