@@ -137,8 +137,13 @@ export default async function render(main, { params, signal }) {
     // few pixels either way change nothing drawn.
     const widthPx = Math.floor(content.getBoundingClientRect().width) - PLOT_INSET_PX;
     const early = r === run ? prefetched : null;
-    const shared = sharedSeries(series, widthPx, early?.shared);
-    const energy = energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, widthPx, early?.energy);
+    // A zoom window is one request for every plot, the energy curve's `e_j` included
+    // (issue 29 item 7), so the union of the plots' columns is asked for by name.
+    const n = s.motors.length;
+    const wheels = Number.isInteger(r.result?.wheels) ? r.result.wheels : n;
+    const windowColumns = ['t_s', ...motorColumns('i', n), 'p_w', ...motorColumns('w', wheels), ...motorColumns('tau', n), 'e_j'];
+    const shared = sharedSeries(series, widthPx, early?.shared, windowColumns);
+    const energy = energyFetcher(series, s.supply ? s.supply.bus_energy_j : s.total.energy_j, widthPx, early?.energy, shared(['e_j']));
     uPlotReady().catch(() => {});
     return { shared, energy, widthPx };
   }
@@ -231,7 +236,7 @@ export default async function render(main, { params, signal }) {
    * like the other columns (issue 15: the full-resolution power is not downloaded to
    * draw one curve). The whole curve is asked for at once (or taken from web/boot.js).
    */
-  function energyFetcher(series, summaryEnergy, widthPx, prefetchedEnergy) {
+  function energyFetcher(series, summaryEnergy, widthPx, prefetchedEnergy, windowFetch) {
     const note = h('p', { class: 'hint', id: 'energy-note' });
     const ask = (query, signal) => {
       query.set('columns', 't_s,e_j');
@@ -253,7 +258,9 @@ export default async function render(main, { params, signal }) {
         // The first draw and every reset: the answer asked for at once (again if it failed).
         body = await loading.catch(() => { loading = wholeAnswer(); return loading; });
       } else {
-        body = await ask(windowQuery({ fromS, toS, widthPx: plotWidth }), s);
+        // A zoom window: the other plots' request, which carries `e_j` too.
+        const answer = await windowFetch({ fromS, toS, widthPx: plotWidth, signal: s });
+        return { ...answer, ys: [answer.ys[0]] };
       }
       if (s?.aborted) throw new DOMException('aborted', 'AbortError');
       if (!note.isConnected) document.getElementById('plot-energy')?.append(note);
@@ -298,12 +305,14 @@ function hasPlots(r) {
  * every plot's first draw; a zoom window is asked for with the plot's own width. Only
  * the latest answer is kept.
  */
-function sharedSeries(url, widthPx, prefetched) {
-  let last = null; // the latest zoom window: { key, promise }
+function sharedSeries(url, widthPx, prefetched, windowColumns) {
+  let last = null; // the latest zoom window: { key, promise, controller }
   const ask = (key) => {
     // Not tied to one plot's abort signal: another plot may be waiting on the same answer.
-    const promise = get(`${url}?${key}`);
-    const entry = { key, promise };
+    // A newer window aborts it (its plots have moved on to the newer one).
+    const controller = new AbortController();
+    const promise = get(`${url}?${key}`, { signal: controller.signal });
+    const entry = { key, promise, controller };
     promise.catch(() => { if (last === entry) last = null; });
     return entry;
   };
@@ -318,8 +327,13 @@ function sharedSeries(url, widthPx, prefetched) {
       whole.promise.catch(() => { whole = null; });
       entry = whole;
     } else {
-      const key = windowQuery({ fromS, toS, widthPx: plotWidth }).toString();
-      if (!last || last.key !== key) last = ask(key);
+      const query = windowQuery({ fromS, toS, widthPx: plotWidth });
+      if (windowColumns) query.set('columns', windowColumns.join(','));
+      const key = query.toString();
+      if (!last || last.key !== key) {
+        last?.controller.abort();
+        last = ask(key);
+      }
       entry = last;
     }
     const body = await entry.promise;
