@@ -9,11 +9,13 @@
 //! `precision` and `maneuverability` inputs are the user's preferences for the whole path.
 //! An `undecided` segment takes the mode of lower cost.
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::cost::CostWeights;
 use crate::analysis::decision::{DEFAULT_MARGIN, Decision, Recommendation, decide};
-use crate::analysis::fuzzy::FuzzySystem;
+use crate::analysis::fuzzy::{FuzzySystem, Rule};
 use crate::model::error::{Checker, ModelError, from_json_value};
 use crate::model::friction::FrictionModel;
 use crate::model::trajectory::{DrivingMode, PoseDoc, Trajectory, TrajectoryDoc};
@@ -64,6 +66,235 @@ pub struct SegmentPlan {
     pub inputs: FuzzyInputs,
     pub decision: Decision,
     pub mode: DrivingMode,
+    /// Why this mode (issue 29 item 8).
+    pub reason: SegmentReason,
+}
+
+/// Why a segment got its mode (issue 29 item 8): the rule that decided and the criteria
+/// whose grades set its strength, the strongest rule for the other mode, every input's
+/// memberships, and whether the choice costs more energy *and* more time than the other
+/// mode on the segment (possible: the user's precision and maneuverability count too).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SegmentReason {
+    /// The criteria (fuzzy inputs, or `cost` for an undecided segment) that decided.
+    pub decided_by: Vec<String>,
+    /// The strongest rule for the chosen mode.
+    pub deciding_rule: Option<RuleFiring>,
+    /// The strongest rule for the other mode.
+    pub strongest_against: Option<RuleFiring>,
+    /// Each input's grade in each of its terms: `{"energy": {"LOW": 0.2, "HIGH": 0}}`.
+    pub memberships: BTreeMap<String, BTreeMap<String, f64>>,
+    /// The chosen mode uses more energy and more time than the other on this segment.
+    pub worse_on_both: bool,
+    /// The same in one sentence.
+    pub text: String,
+}
+
+/// A rule that fired, the mode its consequent favours and its clauses in words.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RuleFiring {
+    pub id: u32,
+    pub strength: f64,
+    pub favours: DrivingMode,
+    /// `maneuverability LOW`, … (the antecedent, in words).
+    pub clauses: Vec<String>,
+    /// The antecedent clauses whose grade is the rule's strength (the binding ones).
+    pub binding: Vec<String>,
+}
+
+/// The mode a rule's consequent favours: omni_drive up or differential_drive down is the
+/// omni mode, the reverse the differential one; a mixed or foreign consequent none.
+fn favours(system: &FuzzySystem, rule: &Rule) -> Option<DrivingMode> {
+    let mut out = None;
+    for cl in &rule.consequent {
+        let up = system.pushes_up(cl)?;
+        let mode = match (cl.variable.as_str(), up) {
+            ("omni_drive", true) | ("differential_drive", false) => DrivingMode::Omni,
+            ("omni_drive", false) | ("differential_drive", true) => DrivingMode::Differential,
+            _ => return None,
+        };
+        if out.is_some_and(|m| m != mode) {
+            return None;
+        }
+        out = Some(mode);
+    }
+    out
+}
+
+fn mode_name(mode: DrivingMode) -> &'static str {
+    match mode {
+        DrivingMode::Omni => "omni",
+        DrivingMode::Differential => "differential",
+    }
+}
+
+fn other(mode: DrivingMode) -> DrivingMode {
+    match mode {
+        DrivingMode::Omni => DrivingMode::Differential,
+        DrivingMode::Differential => DrivingMode::Omni,
+    }
+}
+
+/// The strongest fired rule for `mode` (the first of equals, in rule order).
+fn strongest_for(
+    system: &FuzzySystem,
+    inputs: &[f64],
+    decision: &Decision,
+    mode: DrivingMode,
+) -> Option<RuleFiring> {
+    let mut best: Option<RuleFiring> = None;
+    for (rule, firing) in system.rules.iter().zip(&decision.rules) {
+        if firing.strength <= 0.0 || favours(system, rule) != Some(mode) {
+            continue;
+        }
+        if best.as_ref().is_some_and(|b| b.strength >= firing.strength) {
+            continue;
+        }
+        let grades = system.clause_grades(rule, inputs);
+        let words = |(v, t, _): &(String, String, f64)| format!("{v} {t}");
+        // The rule's strength is its weight times the combined grade: the binding clauses
+        // are those whose grade is the combined one (the min for AND, the max for OR).
+        let combined = firing.strength / rule.weight.max(f64::MIN_POSITIVE);
+        let binding = grades
+            .iter()
+            .filter(|(_, _, g)| (g - combined).abs() <= 1e-9)
+            .map(words)
+            .collect();
+        best = Some(RuleFiring {
+            id: rule.id,
+            strength: firing.strength,
+            favours: mode,
+            clauses: grades.iter().map(words).collect(),
+            binding,
+        });
+    }
+    best
+}
+
+fn percent_less(a: f64, b: f64) -> f64 {
+    if b > 0.0 { (b - a) / b * 100.0 } else { 0.0 }
+}
+
+/// Says why `mode` was chosen on a segment (see [`SegmentReason`]).
+fn explain(
+    system: &FuzzySystem,
+    inputs: &[f64],
+    decision: &Decision,
+    mode: DrivingMode,
+    omni: &PlanFigures,
+    differential: &PlanFigures,
+) -> SegmentReason {
+    let memberships = system
+        .memberships(inputs)
+        .into_iter()
+        .map(|(v, terms)| (v, terms.into_iter().collect()))
+        .collect();
+    let (chosen, alternative) = match mode {
+        DrivingMode::Omni => (omni, differential),
+        DrivingMode::Differential => (differential, omni),
+    };
+    // Strictly more of both, beyond rounding: an equal figure is not "worse".
+    let worse = |a: f64, b: f64| a > b * (1.0 + 1e-9) + 1e-12;
+    let worse_on_both = worse(chosen.energy_j, alternative.energy_j)
+        && worse(chosen.duration_s, alternative.duration_s);
+    let deciding_rule = strongest_for(system, inputs, decision, mode);
+    let strongest_against = strongest_for(system, inputs, decision, other(mode));
+    let (name, other_name) = (mode_name(mode), mode_name(other(mode)));
+    let rule_words = |r: &RuleFiring| {
+        format!(
+            "rule {} ({} → {}) fired at {:.2}",
+            r.id,
+            r.clauses.join(", "),
+            mode_name(r.favours),
+            r.strength
+        )
+    };
+    let (decided_by, mut text) = if decision.recommendation == Recommendation::Undecided {
+        (
+            vec!["cost".to_string()],
+            format!(
+                "{name}: the fuzzy system did not decide ({}), so the mode of lower cost \
+                 ({:.4} against {:.4})",
+                decision.notes.join("; "),
+                chosen.cost,
+                alternative.cost
+            ),
+        )
+    } else {
+        let by: Vec<String> = deciding_rule
+            .as_ref()
+            .map(|r| {
+                let mut v: Vec<String> = r
+                    .binding
+                    .iter()
+                    .filter_map(|c| c.split(' ').next().map(str::to_string))
+                    .collect();
+                v.dedup();
+                v
+            })
+            .unwrap_or_default();
+        // "time = 0.547 (HIGH 0.09)": each binding clause with its input and grade.
+        let value_of = |v: &str| {
+            system
+                .inputs
+                .iter()
+                .zip(inputs)
+                .find(|(var, _)| var.name == v)
+                .map(|(_, x)| *x)
+        };
+        let described: Vec<String> = deciding_rule
+            .as_ref()
+            .map(|r| {
+                r.binding
+                    .iter()
+                    .filter_map(|c| {
+                        let (v, t) = c.split_once(' ')?;
+                        Some(format!("{v} = {:.3} ({t} {:.2})", value_of(v)?, r.strength))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let mut text = match &deciding_rule {
+            Some(r) => format!(
+                "{name}: decided by {} ({})",
+                if described.is_empty() {
+                    "its rules".to_string()
+                } else {
+                    described.join(" and ")
+                },
+                rule_words(r)
+            ),
+            None => format!("{name}: the defuzzified outputs favour it, no single rule for it"),
+        };
+        match (&deciding_rule, &strongest_against) {
+            (Some(d), Some(r)) if d.strength >= r.strength => {
+                text += &format!(", stronger than {}", rule_words(r))
+            }
+            (_, Some(r)) => {
+                text += &format!(
+                    "; {} is weaker than the rules for {name} taken together",
+                    rule_words(r)
+                )
+            }
+            (_, None) => text += &format!(", and no rule for {other_name} fired"),
+        }
+        (by, text)
+    };
+    if worse_on_both {
+        text += &format!(
+            "; {other_name} would use {:.1} % less energy and {:.1} % less time on this segment",
+            percent_less(alternative.energy_j, chosen.energy_j),
+            percent_less(alternative.duration_s, chosen.duration_s)
+        );
+    }
+    SegmentReason {
+        decided_by,
+        deciding_rule,
+        strongest_against,
+        memberships,
+        worse_on_both,
+        text,
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -303,6 +534,16 @@ pub fn plan_watched(
             }
         };
         modes.push(mode);
+        let crisp = [
+            inputs.precision,
+            inputs.energy,
+            inputs.maneuverability,
+            inputs.time,
+        ];
+        let values = system
+            .check_inputs(&named)
+            .unwrap_or_else(|_| crisp.to_vec());
+        let reason = explain(&system, &values, &decision, mode, &omni, &differential);
         segments.push(SegmentPlan {
             segment: i,
             omni,
@@ -310,6 +551,7 @@ pub fn plan_watched(
             inputs,
             decision,
             mode,
+            reason,
         });
     }
     let mixed_trajectory = TrajectoryDoc {
@@ -337,6 +579,19 @@ pub fn plan_watched(
     let mut warnings = mixed_run.warnings.clone();
     warnings.sort();
     warnings.dedup();
+    let worse: Vec<String> = segments
+        .iter()
+        .filter(|s| s.reason.worse_on_both)
+        .map(|s| (s.segment + 1).to_string())
+        .collect();
+    if !worse.is_empty() {
+        warnings.push(format!(
+            "segment{} {} chose a mode that uses more energy and more time than the other there \
+             (the fuzzy rules decided, not the figures: see each segment's reason)",
+            if worse.len() > 1 { "s" } else { "" },
+            worse.join(", ")
+        ));
+    }
     Ok(Some(ModePlan {
         mixed_reduction_pct: ReductionPct {
             vs_differential: reduction(plans.differential.cost),

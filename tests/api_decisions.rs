@@ -5,7 +5,7 @@ mod common;
 use std::time::Duration;
 
 use common::spawn_app;
-use serde_json::json;
+use serde_json::{Value, json};
 
 #[tokio::test]
 async fn cost_of_a_finished_run_matches_the_core_term_by_term() {
@@ -184,4 +184,64 @@ async fn sizing_reproduces_paper_a_and_names_bad_fields() {
         (bad.status, bad.error_path().as_str()),
         (422, "wheel_radius_m")
     );
+}
+
+/// Issue 29 item 8: stored mode plans are listed (newest first, paged) so they can be
+/// reopened, and each segment of a plan says why it got its mode.
+#[tokio::test]
+async fn mode_plans_are_listed_and_each_segment_gives_its_reason() {
+    let app = spawn_app();
+    assert_eq!(app.get("/api/mode-plans").await.json()["items"], json!([]));
+    let mut ids = Vec::new();
+    for (p, m) in [(0.5, 0.5), (0.2, 0.9), (0.9, 0.1)] {
+        let body =
+            json!({"scenario": "paperB-mecanum-square-omni", "precision": p, "maneuverability": m});
+        let answer = app.post_json("/api/mode-plans", &body).await;
+        assert_eq!(answer.status, 201, "{}", answer.text);
+        let plan = answer.json();
+        for s in plan["segments"].as_array().unwrap() {
+            let r = &s["reason"];
+            assert!(
+                r["text"]
+                    .as_str()
+                    .unwrap()
+                    .starts_with(s["mode"].as_str().unwrap()),
+                "{r}"
+            );
+            assert!(r["worse_on_both"].is_boolean());
+            assert!(!r["decided_by"].as_array().unwrap().is_empty(), "{r}");
+            for input in ["precision", "energy", "maneuverability", "time"] {
+                let grades = &r["memberships"][input];
+                assert!(
+                    grades["LOW"].is_number() && grades["HIGH"].is_number(),
+                    "{r}"
+                );
+            }
+        }
+        ids.push(plan["id"].as_str().unwrap().to_string());
+    }
+    let page = app.get("/api/mode-plans?limit=2").await;
+    assert_eq!(page.status, 200, "{}", page.text);
+    let page = page.json();
+    let listed: Vec<&str> = page["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(listed, [ids[2].as_str(), ids[1].as_str()], "newest first");
+    assert_eq!(page["items"][0]["status"], "done");
+    assert_eq!(page["items"][0]["precision"], 0.9);
+    assert_eq!(page["items"][0]["segments"], 4);
+    assert_eq!(page["items"][0]["architecture"], "mecanum");
+    let cursor = page["next_cursor"].as_str().unwrap();
+    let rest = app
+        .get(&format!("/api/mode-plans?limit=2&cursor={cursor}"))
+        .await
+        .json();
+    assert_eq!(rest["items"].as_array().unwrap().len(), 1);
+    assert_eq!(rest["items"][0]["id"], ids[0].as_str());
+    assert_eq!(rest["next_cursor"], Value::Null);
+    let bad = app.get("/api/mode-plans?limit=0").await;
+    assert_eq!(bad.status, 400, "{}", bad.text);
 }

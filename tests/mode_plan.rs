@@ -1,6 +1,7 @@
 //! The mode planner (issue 6): per-segment decisions and the mixed plan.
 
 use omnisim::analysis::cost::{CostForm, CostWeights, cost};
+use omnisim::analysis::decision::Recommendation;
 use omnisim::model::DrivingMode;
 use omnisim::planning::{ModePlanRequest, plan};
 use omnisim::scenarios;
@@ -149,4 +150,111 @@ fn cost_terms_of_a_run_with_known_currents() {
     // The paper's sample sum: 201 samples of 4 equal currents.
     let s = cost(&r.series, CostWeights::default(), CostForm::SampleSum);
     assert!((s.terms.current - 201.0 * 4.0 * current).abs() < 1e-9);
+}
+
+/// Paper B's LOW and HIGH (MODEL.md 8): triangle(0, 0, 0.5) and triangle(0.5, 1, 1).
+fn low(x: f64) -> f64 {
+    (1.0 - 2.0 * x).max(0.0)
+}
+fn high(x: f64) -> f64 {
+    (2.0 * x - 1.0).max(0.0)
+}
+
+/// Issue 29 item 8: each segment says why it got its mode. The memberships are MODEL.md
+/// 8's sets at the segment's inputs; the deciding rule favours the chosen mode and its
+/// binding clauses' grade is its strength; a choice that costs more energy and more time
+/// than the other mode is marked, and the plan warns about it.
+#[test]
+fn every_segment_says_which_criterion_decided_and_marks_a_choice_worse_on_both() {
+    let trajectory = scenarios::find("paperB-mecanum-square-omni")
+        .unwrap()
+        .trajectory;
+    let mut seen_worse = false;
+    for (precision, maneuverability) in [(0.5, 0.5), (0.5, 0.8), (0.9, 0.1), (0.1, 0.9), (0.7, 0.3)]
+    {
+        let p = plan(
+            &request(trajectory.clone(), precision, maneuverability),
+            |_| {},
+        )
+        .unwrap();
+        for s in &p.segments {
+            let r = &s.reason;
+            let inputs = [
+                ("precision", s.inputs.precision),
+                ("energy", s.inputs.energy),
+                ("maneuverability", s.inputs.maneuverability),
+                ("time", s.inputs.time),
+            ];
+            for (name, x) in inputs {
+                let m = &r.memberships[name];
+                assert!(
+                    (m["LOW"] - low(x)).abs() < 1e-12,
+                    "{name} LOW at {x}: {m:?}"
+                );
+                assert!(
+                    (m["HIGH"] - high(x)).abs() < 1e-12,
+                    "{name} HIGH at {x}: {m:?}"
+                );
+            }
+            let (chosen, other) = match s.mode {
+                DrivingMode::Omni => (&s.omni, &s.differential),
+                DrivingMode::Differential => (&s.differential, &s.omni),
+            };
+            let worse = chosen.energy_j > other.energy_j * (1.0 + 1e-9)
+                && chosen.duration_s > other.duration_s * (1.0 + 1e-9);
+            assert_eq!(r.worse_on_both, worse, "segment {}: {r:#?}", s.segment);
+            seen_worse |= worse;
+            if r.worse_on_both {
+                assert!(r.text.contains("less energy and"), "{}", r.text);
+            }
+            let undecided = s.decision.recommendation == Recommendation::Undecided;
+            if undecided {
+                // An undecided segment takes the mode of lower cost (the planner's rule).
+                assert_eq!(r.decided_by, ["cost"]);
+                assert!(chosen.cost <= other.cost, "{r:#?}");
+            }
+            if let Some(rule) = &r.deciding_rule {
+                assert_eq!(rule.favours, s.mode);
+                assert!(!rule.binding.is_empty());
+                for clause in &rule.binding {
+                    let (name, term) = clause.split_once(' ').unwrap();
+                    assert!(
+                        (r.memberships[name][term] - rule.strength).abs() < 1e-9,
+                        "{clause}"
+                    );
+                    assert!(
+                        undecided || r.decided_by.iter().any(|d| d == name),
+                        "{:?} {clause}",
+                        r.decided_by
+                    );
+                }
+                // The firing strength is the one the decision reports for that rule.
+                let fired = s.decision.rules.iter().find(|f| f.id == rule.id).unwrap();
+                assert_eq!(fired.strength, rule.strength);
+            } else {
+                assert!(undecided, "a decided segment names its rule: {r:#?}");
+            }
+            if let Some(against) = &r.strongest_against {
+                assert_ne!(against.favours, s.mode);
+            }
+            assert!(r.text.starts_with(match s.mode {
+                DrivingMode::Omni => "omni: ",
+                DrivingMode::Differential => "differential: ",
+            }));
+        }
+        let flagged = p.segments.iter().any(|s| s.reason.worse_on_both);
+        assert_eq!(
+            flagged,
+            p.warnings
+                .iter()
+                .any(|w| w.contains("more energy and more time")),
+            "{:?}",
+            p.warnings
+        );
+    }
+    // The issue's case: somewhere on the square the preferences outweigh omni's advantage.
+    assert!(
+        seen_worse,
+        "no segment of the square chose a mode worse on both"
+    );
 }

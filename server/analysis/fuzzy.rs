@@ -66,6 +66,16 @@ impl Membership {
         }
     }
 
+    /// The middle of the set's top (where μ = 1): where the term sits in its universe.
+    pub fn peak_x(&self) -> f64 {
+        match *self {
+            Membership::Triangle { points: [_, b, _] } => b,
+            Membership::Trapezoid {
+                points: [_, b, c, _],
+            } => 0.5 * (b + c),
+        }
+    }
+
     fn points(&self) -> Vec<f64> {
         match *self {
             Membership::Triangle { points } => points.to_vec(),
@@ -420,6 +430,42 @@ impl FuzzySystem {
             }
         }
         check.finish()
+    }
+
+    /// Each input's grade in each of its terms at the crisp inputs (in `inputs` order):
+    /// `[(variable, [(term, μ)])]`.
+    pub fn memberships(&self, inputs: &[f64]) -> Vec<(String, Vec<(String, f64)>)> {
+        self.inputs
+            .iter()
+            .zip(inputs)
+            .map(|(v, &x)| {
+                let grades = v.terms.iter().map(|t| (t.name.clone(), t.mf.grade(x)));
+                (v.name.clone(), grades.collect())
+            })
+            .collect()
+    }
+
+    /// The grade of each antecedent clause of `rule` at the crisp inputs, `not` applied:
+    /// `[(variable, term, μ)]` (clauses naming no known term are left out, as in `infer`).
+    pub fn clause_grades(&self, rule: &Rule, inputs: &[f64]) -> Vec<(String, String, f64)> {
+        rule.antecedent
+            .iter()
+            .filter_map(|cl| {
+                let (i, mf) = self.term(&self.inputs, &cl.variable, &cl.term)?;
+                let g = mf.grade(inputs[i]);
+                let g = if cl.not { 1.0 - g } else { g };
+                Some((cl.variable.clone(), cl.term.clone(), g))
+            })
+            .collect()
+    }
+
+    /// Whether a consequent clause pushes its output variable up (its term's top lies in
+    /// the upper half of the universe; `not` flips it). None for an unknown variable/term.
+    pub fn pushes_up(&self, clause: &Clause) -> Option<bool> {
+        let v = self.outputs.iter().find(|v| v.name == clause.variable)?;
+        let t = v.terms.iter().find(|t| t.name == clause.term)?;
+        let up = t.mf.peak_x() > 0.5 * (v.universe[0] + v.universe[1]);
+        Some(up != clause.not)
     }
 
     fn term(&self, vars: &[Variable], variable: &str, term: &str) -> Option<(usize, Membership)> {

@@ -291,3 +291,41 @@ pub async fn pending(pool: &Pool) -> sqlx::Result<(i64, i64)> {
     .fetch_one(pool)
     .await
 }
+
+/// A mode plan in the list (`GET /api/mode-plans`): its request, and its status.
+#[derive(Debug, Clone, FromRow)]
+pub struct ListedPlan {
+    pub id: String,
+    pub created_at: String,
+    pub status: String,
+    pub request: String,
+}
+
+/// Mode plans, newest first (UUID v7 ids sort by creation): the done ones from
+/// `mode_plans` (plans of before the long jobs too), the others from `long_jobs`.
+/// `before`: the last id of the previous page.
+pub async fn list_mode_plans(
+    pool: &Pool,
+    before: Option<&str>,
+    limit: i64,
+) -> sqlx::Result<Vec<ListedPlan>> {
+    let sql = format!(
+        "SELECT id, created_at, status, request FROM ( \
+           SELECT id, created_at, 'done' AS status, request FROM mode_plans \
+           UNION ALL \
+           SELECT id, created_at, status, request FROM long_jobs \
+             WHERE kind = '{MODE_PLAN}' AND status <> 'done' \
+         ) AS plans {} ORDER BY id DESC LIMIT {}",
+        if before.is_some() {
+            "WHERE id < $1"
+        } else {
+            ""
+        },
+        if before.is_some() { "$2" } else { "$1" }
+    );
+    let mut q = sqlx::query_as(sqlx::AssertSqlSafe(sql));
+    if let Some(before) = before {
+        q = q.bind(before);
+    }
+    q.bind(limit).fetch_all(pool).await
+}

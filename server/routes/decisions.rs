@@ -211,6 +211,83 @@ pub async fn post_mode_plan(
     .await
 }
 
+/// `GET /api/mode-plans` parameters.
+#[derive(Debug, serde::Deserialize, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ModePlanListParams {
+    /// Page size, 1..=200 (default 50).
+    pub limit: Option<i64>,
+    /// `next_cursor` of the previous page.
+    pub cursor: Option<String>,
+}
+
+/// One mode plan in the list: what it was asked for, without its tables.
+#[derive(Debug, serde::Serialize, utoipa::ToSchema)]
+pub struct ModePlanItem {
+    pub id: String,
+    /// queued, running, done, failed or cancelled.
+    pub status: String,
+    pub created_at: String,
+    /// The request's preferences, in [0, 1].
+    pub precision: Option<f64>,
+    pub maneuverability: Option<f64>,
+    /// The robot's architecture (mecanum, omni).
+    pub architecture: Option<String>,
+    /// The path's segment count.
+    pub segments: Option<usize>,
+}
+
+#[derive(Debug, serde::Serialize, utoipa::ToSchema)]
+pub struct ModePlanPage {
+    pub items: Vec<ModePlanItem>,
+    /// Pass as `cursor` for the next page; null on the last.
+    pub next_cursor: Option<String>,
+}
+
+/// Stored mode plans, newest first (issue 29 item 8: plans can be reopened).
+#[utoipa::path(get, path = "/api/mode-plans", tag = "decisions", params(ModePlanListParams),
+    responses((status = 200, body = ModePlanPage), (status = 400, body = ErrorBody)))]
+pub async fn list_mode_plans(
+    State(state): State<AppState>,
+    params: std::result::Result<Query<ModePlanListParams>, QueryRejection>,
+) -> Result<Json<ModePlanPage>> {
+    let Query(params) =
+        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
+    let limit = super::common::page_limit(params.limit, 50, 200)?;
+    let rows = crate::db::long_jobs::list_mode_plans(
+        &state.db.reader,
+        params.cursor.as_deref(),
+        limit + 1,
+    )
+    .await?;
+    let more = rows.len() as i64 > limit;
+    let items: Vec<ModePlanItem> = rows
+        .into_iter()
+        .take(limit as usize)
+        .map(|row| {
+            let request: Value = serde_json::from_str(&row.request).unwrap_or(Value::Null);
+            ModePlanItem {
+                id: row.id,
+                status: row.status,
+                created_at: row.created_at,
+                precision: request["precision"].as_f64(),
+                maneuverability: request["maneuverability"].as_f64(),
+                architecture: crate::model::Robot::from_json(&request["robot"])
+                    .ok()
+                    .map(|r| r.architecture.as_str().to_string()),
+                segments: request["trajectory"]["segments"].as_array().map(Vec::len),
+            }
+        })
+        .collect();
+    let next_cursor = if more {
+        items.last().map(|i| i.id.clone())
+    } else {
+        None
+    };
+    Ok(Json(ModePlanPage { items, next_cursor }))
+}
+
 /// A stored mode plan.
 #[utoipa::path(get, path = "/api/mode-plans/{id}", tag = "decisions", params(("id" = String, Path, description = "Mode plan id")),
     responses((status = 200, description = "The plan once done; before, `{id, status, progress, attempts, created_at, started_at, finished_at, error}`", body = Object), (status = 404, body = ErrorBody)))]

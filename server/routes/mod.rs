@@ -131,6 +131,7 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(decisions::post_energy_plan))
         .routes(routes!(decisions::get_energy_plan))
         .routes(routes!(decisions::get_mode_plan))
+        .routes(routes!(decisions::list_mode_plans))
         .routes(routes!(decisions::cancel_mode_plan))
         .routes(routes!(decisions::post_sizing))
         .routes(routes!(sweeps::create_sweep))
