@@ -11,6 +11,9 @@ import {
   mappingProblems, readingOptions, roleLabel, roleUnit, roles, sameMapping,
 } from '../lib/experiments.js';
 import { windowOf } from '../lib/runview.js';
+import {
+  buildLogTrajectory, classifyColumns, guessMotorColumns, guessSources, motorGroupsOf, SOURCES, SPEED_UNITS, speedUnitKind,
+} from '../lib/logsources.js';
 
 export const name = 'experiments';
 
@@ -28,11 +31,18 @@ export default async function render(main, { query, signal }) {
 
   const cleanups = [];
   let scenarios = [];
+  let catalogue = [];
   try {
     scenarios = await get('/api/scenarios', { signal });
   } catch (err) {
     if (err.name === 'AbortError') throw err;
     // The optional scenario select stays a free text field.
+  }
+  try {
+    // The catalogue of real robots (issue 26): "Simulate this log" offers them too.
+    catalogue = await get('/api/robots', { signal });
+  } catch (err) {
+    if (err.name === 'AbortError') throw err;
   }
   buildUpload(uploadSection, { scenarios, onStored: (id) => { location.hash = `#/experiments?id=${encodeURIComponent(id)}`; } });
   await loadList();
@@ -136,7 +146,7 @@ export default async function render(main, { query, signal }) {
       e.warnings?.length ? h('ul', { class: 'warnings' }, e.warnings.map((w) => h('li', { text: w }))) : null,
       h('p', {}, 'Server figure of the currents: ', figureLinks(figureUrl)),
       h('p', {}, h('a', { class: 'button', href: `#/validations?experiment=${encodeURIComponent(e.id)}` }, 'Validate against a run')),
-      (e.kept_columns || []).length ? simulateForm(e, scenarios) : null].filter(Boolean));
+      (e.kept_columns || []).length ? simulateForm(e, scenarios, catalogue) : null].filter(Boolean));
     if (!channels.length) {
       detail.append(emptyState('This log has no current columns to plot.'));
       return;
@@ -161,55 +171,133 @@ export default async function render(main, { query, signal }) {
   }
 }
 
-/** A guess of the kept column that holds a commanded speed: `xsetspeed`, `vx`, `setvel`. */
-function guessColumn(e, role) {
-  const names = (e.column_info || []).filter((c) => (e.kept_columns || []).includes(c.header));
-  const words = { vx: [/x.?set.?speed/i, /^v_?x/i, /cmd.?vx/i], vy: [/y.?set.?speed/i, /^v_?y/i, /cmd.?vy/i], omega: [/set.?vel/i, /rot.*set/i, /omega/i, /^w_?z/i] }[role];
-  for (const re of words) {
-    const hit = names.find((c) => [c.header, ...(c.aliases || [])].some((n) => re.test(n)));
-    if (hit) return hit.header;
-  }
-  return '';
-}
-
-/** “Simulate this log”: a run whose trajectory is the log's own commanded twist. */
-function simulateForm(e, scenarios) {
+/**
+ * “Simulate this log” (issues 26 item 4, 29 item 3): a run of a catalogue robot or a
+ * bundled scenario's robot driven by the log's own motion, from any trajectory source
+ * the API has (`trajectory.from_experiment`: the commanded twist, the odometry's twist,
+ * motor set-points or motor/wheel speeds with their unit, where they are measured and the
+ * gear ratio); the API's errors land next to the control they name.
+ */
+function simulateForm(e, scenarios, catalogue) {
+  const guess = guessSources(e);
+  const classified = new Map(classifyColumns(e).map((c) => [c.header, c]));
+  const unitOf = (hd) => classified.get(hd)?.unit || null;
+  const robots = new Map();
+  for (const r of catalogue) robots.set(`catalogue:${r.name}`, { request: r.name, robot: r.robot, text: `${r.title || r.name} (catalogue ${r.name})` });
+  for (const sc of scenarios) robots.set(`scenario:${sc.name}`, { request: sc.name, robot: sc.robot, text: `${sc.robot?.name || sc.name} (scenario ${sc.name})` });
   const robot = h('select', { id: 'sim-log-robot', 'data-path': 'robot' },
-    scenarios.map((sc) => h('option', { value: sc.name }, `${sc.robot?.name || sc.name} (scenario ${sc.name})`)));
-  if (e.scenario) robot.value = e.scenario;
-  const selects = {};
-  const rows = ['vx', 'vy', 'omega'].map((role) => {
-    const sel = h('select', { id: `sim-log-${role}`, 'data-path': `trajectory.columns.${role}` },
-      h('option', { value: '' }, '— zero —'), e.kept_columns.map((c) => h('option', { value: c }, c)));
-    sel.value = guessColumn(e, role);
-    selects[role] = sel;
-    return field({ vx: 'vx (m/s)', vy: 'vy (m/s)', omega: 'ω (rad/s)' }[role], sel);
-  });
+    catalogue.length ? h('optgroup', { label: 'Catalogue robots (sourced values)' },
+      catalogue.map((r) => h('option', { value: `catalogue:${r.name}` }, robots.get(`catalogue:${r.name}`).text))) : null,
+    scenarios.length ? h('optgroup', { label: 'Bundled scenarios’ robots' },
+      scenarios.map((sc) => h('option', { value: `scenario:${sc.name}` }, robots.get(`scenario:${sc.name}`).text))) : null);
+  const tagged = catalogue.find((r) => [r.name, r.title, r.robot?.name].some((n) => n && e.robot && n.toLowerCase() === String(e.robot).toLowerCase()));
+  if (e.scenario && robots.has(`scenario:${e.scenario}`)) robot.value = `scenario:${e.scenario}`;
+  else if (tagged) robot.value = `catalogue:${tagged.name}`;
+  else if (scenarios.length) robot.value = `scenario:${scenarios[0].name}`;
+  const source = h('select', { id: 'sim-log-source', 'data-path': 'trajectory.source' },
+    Object.entries(SOURCES).filter(([k]) => k !== 'odometry' || guess.odometry).map(([k, text]) => h('option', { value: k }, text)));
+  source.value = guess.preferred;
+  const columnsBox = h('div', { class: 'grid', id: 'sim-log-columns' });
+  const speedUnit = h('select', { id: 'sim-log-speed-unit', 'data-path': 'trajectory.speed_unit' });
+  const at = h('select', { id: 'sim-log-at', 'data-path': 'trajectory.at' },
+    h('option', { value: 'motor' }, 'at the motor shaft (÷ gear ratio)'), h('option', { value: 'wheel' }, 'at the wheel'));
+  const gear = h('input', { type: 'text', inputmode: 'decimal', id: 'sim-log-gear', 'data-path': 'trajectory.gear_ratio', size: 8 });
+  const speedBox = h('div', { class: 'grid', id: 'sim-log-speed-options' },
+    field('Speed unit', speedUnit, { hint: 'm/s: the wheel’s tangential speed, divided by the wheel radius; rpm, rad/s, deg/s: a rotation rate.' }),
+    field('Angular speeds measured', at, { hint: 'For rpm, rad/s and deg/s only.' }),
+    field('Gear ratio', gear, { unit: 'motor : wheel', hint: 'Empty: the robot’s motor.gear_ratio.' }));
   const model = h('select', { id: 'sim-log-model', 'data-path': 'model' }, h('option', { value: 'dynamic' }, 'dynamic'), h('option', { value: 'quasi_static' }, 'quasi-static'));
   const go = h('button', { type: 'submit', class: 'primary', id: 'simulate-log' }, 'Simulate this log');
   const status = h('div', { 'aria-live': 'polite', id: 'simulate-log-status' });
-  const form = h('form', { id: 'simulate-log-form', novalidate: true },
-    h('h3', { text: 'Simulate this log' }),
-    h('p', { class: 'hint', text: 'A run of the chosen robot driven by the log’s own commanded speeds (units from the log); then validate it against this log.' }),
-    h('div', { class: 'grid' }, field('Robot', robot), ...rows, field('Model', model)), h('div', { class: 'actions' }, go), status);
+  const form = h('form', { id: 'simulate-log-form', novalidate: true, 'aria-labelledby': 'simulate-log-title' },
+    h('h3', { id: 'simulate-log-title', text: 'Simulate this log' }),
+    h('p', { class: 'hint', text: 'A run of the chosen robot driven by the log’s own motion (units from the log’s units row or header, or stated below); then validate it against this log.' }),
+    h('div', { class: 'grid' }, field('Robot', robot), field('Trajectory from', source), field('Model', model)),
+    h('fieldset', {}, h('legend', { id: 'sim-log-columns-title' }, 'Columns of the log'), columnsBox, speedBox),
+    h('div', { class: 'actions' }, go), status);
+  let selects = {};
+
+  const unitText = (hd) => (hd ? unitOf(hd) || 'no unit in the log' : '');
+  function columnSelect(role, label, value, hint) {
+    const sel = h('select', { id: `sim-log-${role}`, 'data-path': `trajectory.columns.${role}`, dataset: { role } },
+      h('option', { value: '' }, role in { vx: 1, vy: 1, omega: 1 } ? '— zero —' : '— choose —'), e.kept_columns.map((c) => h('option', { value: c }, c)));
+    sel.value = value || '';
+    const unit = h('span', { class: 'muted column-unit', dataset: { role } }, unitText(sel.value));
+    sel.addEventListener('change', () => { unit.textContent = unitText(sel.value); drawSpeedOptions(); });
+    selects[role] = sel;
+    const f = field(label, sel, { hint });
+    f.querySelector('.control').append(' ', unit);
+    return f;
+  }
+  function drawColumns() {
+    clearFieldErrors(form);
+    selects = {};
+    const src = source.value;
+    if (src === 'commanded_twist' || src === 'odometry') {
+      const picked = src === 'odometry' ? guess.odometry || {} : guess.commanded_twist;
+      columnsBox.replaceChildren(...['vx', 'vy', 'omega'].map((role) => columnSelect(role, { vx: 'vx [m/s]', vy: 'vy [m/s]', omega: 'ω [rad/s]' }[role], picked[role],
+        src === 'odometry' ? 'the odometry’s body velocity' : null)));
+    } else {
+      const groups = motorGroupsOf(robots.get(robot.value)?.robot);
+      const candidates = src === 'motor_setpoints' ? guess.motor_setpoints : guess.motor_speeds;
+      const picked = guessMotorColumns(candidates.length ? candidates : [], groups);
+      columnsBox.replaceChildren(...groups.map((g) => columnSelect(g.label, g.name === g.label ? g.label : `${g.label} (${g.name})`, picked[g.label])),
+        groups.length ? null : h('p', { class: 'hint' }, 'This robot has no driven wheels.'));
+    }
+    drawSpeedOptions();
+  }
+  function drawSpeedOptions() {
+    const perMotor = !(source.value === 'commanded_twist' || source.value === 'odometry');
+    speedBox.hidden = !perMotor;
+    if (!perMotor) return;
+    const chosen = Object.values(selects).map((s) => s.value).filter(Boolean);
+    const stated = [...new Set(chosen.map(unitOf).filter(Boolean))];
+    const unstated = chosen.filter((hd) => !speedUnitKind(unitOf(hd)));
+    const was = speedUnit.value;
+    speedUnit.replaceChildren(
+      h('option', { value: '' }, unstated.length ? '— choose: the log does not say —' : `as the log says (${stated.join(', ') || '—'})`),
+      SPEED_UNITS.map((u) => h('option', { value: u }, u)));
+    speedUnit.value = SPEED_UNITS.includes(was) ? was : '';
+    speedUnit.disabled = chosen.length > 0 && unstated.length === 0;
+    const r = robots.get(robot.value)?.robot;
+    const g = r?.motor?.gear_ratio;
+    gear.placeholder = Number.isFinite(g) ? `robot’s: ${g}` : 'robot’s';
+  }
+  robot.addEventListener('change', () => { if (!['commanded_twist', 'odometry'].includes(source.value)) drawColumns(); else drawSpeedOptions(); });
+  source.addEventListener('change', drawColumns);
+  drawColumns();
+
   form.addEventListener('submit', async (ev) => {
     ev.preventDefault();
-    const columns = {};
-    for (const [role, sel] of Object.entries(selects)) if (sel.value) columns[role] = sel.value;
+    clearFieldErrors(form);
+    const columns = Object.fromEntries(Object.entries(selects).map(([role, sel]) => [role, sel.value]));
+    const units = Object.fromEntries(Object.values(columns).filter(Boolean).map((hd) => [hd, unitOf(hd)]));
+    const { trajectory, errors } = buildLogTrajectory(e.id, {
+      source: source.value, columns, units, speedUnit: speedUnit.value, at: at.value, gearRatio: gear.value,
+    });
+    if (errors.length) {
+      showFieldErrors(form, { message: errors[0].message, details: { errors } });
+      form.querySelector('[aria-invalid="true"]')?.focus();
+      return;
+    }
+    const chosen = robots.get(robot.value);
     go.disabled = true;
     status.replaceChildren(h('p', { class: 'loading', text: 'Starting the run…' }));
     try {
-      const scenario = await get(`/api/scenarios/${encodeURIComponent(robot.value)}`);
-      const run = await post('/api/runs', {
-        robot: scenario.robot, model: model.value, label: `log ${e.name}`,
-        trajectory: { from_experiment: e.id, source: 'commanded_twist', columns },
-      });
-      status.replaceChildren(h('p', { class: 'ok', role: 'status', id: 'simulate-log-started' },
+      const run = await post('/api/runs', { robot: chosen.request, model: model.value, label: `log ${e.name}`, trajectory });
+      status.replaceChildren(h('p', { class: 'ok', role: 'status', id: 'simulate-log-started', dataset: { runId: run.id } },
         'Run started: ', h('a', { href: `#/runs/${run.id}` }, 'follow it'), ', then ',
         h('a', { href: `#/validations?experiment=${encodeURIComponent(e.id)}&run=${encodeURIComponent(run.id)}` }, 'validate it against this log'), '.'));
     } catch (err) {
+      status.replaceChildren();
+      if (err instanceof ApiError) {
+        showFieldErrors(form, err);
+        form.querySelector('[aria-invalid="true"]')?.focus();
+      } else {
+        status.append(h('p', { class: 'field-error', role: 'alert' }, `Could not start the run: ${err.message}`));
+      }
+    } finally {
       go.disabled = false;
-      status.replaceChildren(h('p', { class: 'field-error', role: 'alert' }, `Could not start the run: ${err.message}`));
     }
   });
   return form;
