@@ -2,13 +2,14 @@
 // edited in a generated form (units beside every number, `data-path` = the JSON path, so
 // the API's 4xx lands next to the field it names) or as JSON; options; then one progress
 // bar per queued run, fed by the runs' event streams, and a link to the result.
-import { followRun, get, post } from '../lib/api.js';
+import { ApiError, followRun, get, post } from '../lib/api.js';
 import { shortId } from '../lib/format.js';
 import { clearFieldErrors, docLink, emptyState, errorState, field, h, pageHeader, progressBar, setProgress, showFieldErrors } from '../lib/dom.js';
 import {
   choicesFor, comparisonPathToForm, describe, getPath, labelOfKey, mapErrorPaths, parseNumberText, retypeLayout, retypeSegment, setPath,
 } from '../lib/robotform.js';
 import { pathSvg, robotSvg, wheelsOf } from '../lib/robotdraw.js';
+import { leafPaths, valueSource } from '../lib/robotsources.js';
 
 export const name = 'new';
 
@@ -94,6 +95,7 @@ export default async function render(main, { query, signal }) {
   async function loadScenario(nameToLoad) {
     state.scenario = nameToLoad;
     state.catalogue = null;
+    state.urdf = null;
     const summary = byName.get(nameToLoad);
     sourceNote.textContent = `Source: ${summary.source}`;
     try {
@@ -145,8 +147,9 @@ export default async function render(main, { query, signal }) {
         onclick: () => switchView(v),
       }, v === 'form' ? 'Form' : 'JSON')));
     const panel = h('div', { role: 'tabpanel', 'aria-labelledby': `editor-tab-${state.view}`, class: `editor-${state.view}` });
-    editorSet.append(catalogueChooser(), tabs, panel);
+    editorSet.append(catalogueChooser(), urdfChooser(), tabs, panel);
     if (state.catalogue) editorSet.append(sourcesTable(state.catalogue));
+    if (state.urdf) editorSet.append(urdfReport(state.urdf));
     editorSet.append(h('div', { class: 'scenario-drawing' }, h('figure', { id: 'edited-robot-drawing' }, robotSvg(state.docs.robot),
       h('figcaption', {}, 'The edited robot from above: driven wheels M1..Mn, passive wheels dashed, the centre of mass in green.'))));
     if (state.view === 'form') {
@@ -174,11 +177,71 @@ export default async function render(main, { query, signal }) {
       if (!readJson()) return;
       state.docs.robot = structuredClone(entry.robot);
       state.catalogue = entry;
+      state.urdf = null;
       redraw();
     });
     return field('Start from a catalogue robot', select, {
       hint: catalogue === null ? 'The catalogue could not be loaded.' : 'A real robot with every value sourced (GET /api/robots); edit it below.',
     });
+  }
+
+  /**
+   * Issue 26 item 5: a new robot from a URDF file (`POST /api/robots/from-urdf`): the
+   * answer's robot replaces the one being edited; what URDF could not say (`to_fill`)
+   * and the guesses are listed under it; a refusal (xacro, not XML) sits next to the file
+   * control.
+   */
+  function urdfChooser() {
+    const input = h('input', { type: 'file', id: 'urdf-file', accept: '.urdf,.xml,application/xml,text/xml', 'data-path': 'urdf' });
+    const box = field('New robot from a URDF file', input, {
+      hint: state.urdf ? `${state.urdf.file} loaded. Plain URDF only: expand xacro first (xacro FILE > robot.urdf).` : 'Wheels, radii and masses from a URDF (plain XML; expand xacro first with xacro FILE > robot.urdf).',
+    });
+    const message = h('div', { id: 'urdf-status', 'aria-live': 'polite' });
+    input.addEventListener('change', async () => {
+      const file = input.files?.[0];
+      if (!file) return;
+      if (!readJson()) return;
+      clearFieldErrors(form);
+      message.replaceChildren(h('p', { class: 'loading', text: `Reading ${file.name}…` }));
+      let answer;
+      try {
+        answer = await post('/api/robots/from-urdf', file, { signal });
+      } catch (err) {
+        if (err.name === 'AbortError') return;
+        message.replaceChildren();
+        const where = err instanceof ApiError && err.details?.line ? ` (line ${err.details.line}${err.details.column ? `, column ${err.details.column}` : ''})` : '';
+        showFieldErrors(form, { message: err.message, details: { path: 'urdf', message: err.message } });
+        const shown = form.querySelector('.field-error[data-path="urdf"]');
+        if (shown) shown.textContent = `${file.name} was not imported${where}: ${err.message}`;
+        input.focus();
+        return;
+      }
+      state.docs.robot = answer.robot;
+      state.catalogue = null;
+      state.urdf = { file: file.name, toFill: answer.to_fill || [], guesses: answer.guesses || [] };
+      redraw();
+      editorSet.querySelector('#urdf-file')?.focus();
+    });
+    return h('div', { class: 'urdf-chooser' }, box, message);
+  }
+
+  /** What a URDF import could not say and what it guessed, and every value's source. */
+  function urdfReport(urdf) {
+    const robot = state.docs.robot;
+    return h('section', { id: 'urdf-import', 'aria-labelledby': 'urdf-import-title' },
+      h('h3', { id: 'urdf-import-title', text: `Imported from ${urdf.file}` }),
+      urdf.toFill.length ? h('div', { id: 'urdf-to-fill' }, h('p', {}, h('strong', { text: `To fill in (${urdf.toFill.length}): ` }), 'URDF does not say these; they hold defaults until you give them.'),
+        h('ul', {}, urdf.toFill.map((p) => h('li', { dataset: { path: p } }, h('code', { text: `robot.${p}` }))))) : null,
+      urdf.guesses.length ? h('div', { id: 'urdf-guesses' }, h('p', {}, h('strong', { text: `Guessed (${urdf.guesses.length}):` })),
+        h('ul', {}, urdf.guesses.map((g) => h('li', { text: g })))) : null,
+      h('details', { id: 'urdf-sources', open: true }, h('summary', {}, 'Where each value comes from'),
+        h('div', { class: 'table-scroll' }, h('table', { class: 'data' },
+          h('thead', {}, h('tr', {}, ['Field', 'Value', 'Source'].map((t) => h('th', { scope: 'col', class: 'left' }, t)))),
+          h('tbody', {}, leafPaths(robot).map(({ path, value }) => {
+            const src = valueSource(path, { urdf });
+            return h('tr', { dataset: { path, source: src.label } },
+              h('td', { class: 'left' }, path), h('td', { class: 'left' }, String(value)), h('td', { class: 'left' }, src.label));
+          }))))));
   }
 
   /** Every value of a catalogue robot with where it comes from. */
@@ -277,7 +340,14 @@ export default async function render(main, { query, signal }) {
       control.addEventListener('input', () => setPath(state.docs, node.path, node.kind === 'null' ? parseNumberText(control.value) : control.value));
     }
     control.title = node.path;
-    return field(labelOfKey(node.key), control, { unit: node.unit || (node.kind === 'number' ? '–' : undefined) });
+    const box = field(labelOfKey(node.key), control, { unit: node.unit || (node.kind === 'number' ? '–' : undefined) });
+    // Issue 26 item 5: each robot value says where it comes from (URDF, the catalogue's
+    // source, the scenario, or a default).
+    if (node.path.startsWith('robot.')) {
+      const src = valueSource(node.path.slice('robot.'.length), { catalogue: state.catalogue, urdf: state.urdf, scenario: state.scenario });
+      box.querySelector('.control').append(h('span', { class: `value-source source-${src.kind}`, dataset: { source: src.label }, title: src.detail || src.label }, src.label));
+    }
+    return box;
   }
 
   function drawComparison() {

@@ -7,6 +7,7 @@ import { clearFieldErrors, docLink, emptyState, errorState, field, h, pageHeader
 import { formatNumber, shortId } from '../lib/format.js';
 import { DASHES, PALETTE, figureLinks, timePlot } from '../lib/plot.js';
 import { windowQuery } from '../lib/series.js';
+import { MIN_OVERLAP_FRACTION, overlapOf } from '../lib/logsources.js';
 import {
   addId, agreementRows, architectureRows, balanceRows, buildOptions, evenIndices, mismatchWarnings, overlayColumns, overlayMotors, parseIds, pearson,
   residuals, runOptionLabel, scatterRange, sharedWindows,
@@ -169,6 +170,16 @@ async function renderValidation(main, id, { signal, cleanups }) {
     return;
   }
   remember(v.id, sessionStorage.getItem(`${SESSION_KEY}.${v.id}`) || `${v.architecture || ''} · ${shortId(v.experiment_id)}`);
+  // Issue 29 item 3: the overlap against the longer of log and run ("18 s of 256 s"),
+  // from the log's and the run's own durations; without them, the bare overlap.
+  const span = async (url, pick) => {
+    try { return pick(await get(url, { signal })); } catch (err) { if (err.name === 'AbortError') throw err; return null; }
+  };
+  const [logSpanS, runSpanS] = await Promise.all([
+    span(`/api/experiments/${encodeURIComponent(v.experiment_id)}`, (e) => e.duration_s),
+    span(`/api/runs/${encodeURIComponent(v.run_id)}`, (r) => r.summary?.duration_s),
+  ]);
+  const overlap = overlapOf(v.overlap_s, logSpanS, runSpanS);
   const section = h('section', { id: 'validation-result', dataset: { validationId: v.id } });
   main.append(section);
   section.append(...[
@@ -177,12 +188,15 @@ async function renderValidation(main, id, { signal, cleanups }) {
       v.architecture ? ` · ${v.architecture}` : ''),
     h('div', { class: 'cards', id: 'validation-facts' },
       card('Lag found', `${fixed(v.lag_s, DECIMALS.s)} s`, 'lag_s'),
-      card('Overlap', `${fixed(v.overlap_s, DECIMALS.s)} s`, 'overlap_s'),
+      card('Overlap', overlap.longer_s ? overlap.text : `${fixed(v.overlap_s, DECIMALS.s)} s`, 'overlap_s'),
       v.samples != null ? card('Samples compared', Number(v.samples).toLocaleString(), 'samples') : null,
       v.lag_correlation != null ? card('Correlation at the lag', fixed(v.lag_correlation, 3), 'lag_correlation') : null,
       card('Supply voltage', `${formatNumber(v.options?.supply_v)} V`, 'supply_v'),
       v.current_sign ? card('Currents compared', v.current_sign === 'magnitude' ? '|I| (unsigned sensor)' : v.current_sign, 'current_sign') : null,
       v.offset ? card('Offset taken from', `${fixed(v.offset.window_s[0], 3)}–${fixed(v.offset.window_s[1], 3)} s (${fixed(v.offset.length_s, 3)} s, ${v.offset.samples} samples)`, 'offset') : null),
+    overlap.short ? h('p', { class: 'warnings overlap-warning', id: 'overlap-warning', role: 'note' },
+      `Only ${Math.round(100 * overlap.fraction)} % compared: overlap ${overlap.text} (log ${formatNumber(logSpanS, 4)} s, run ${formatNumber(runSpanS, 4)} s); every figure below is of the overlap. A warning below ${Math.round(100 * MIN_OVERLAP_FRACTION)} % of the longer. `,
+      h('a', { href: `#/experiments?id=${encodeURIComponent(v.experiment_id)}` }, 'Simulate the log’s own motion'), ' to compare all of it.') : null,
     v.warnings?.length ? h('ul', { class: 'warnings', id: 'validation-warnings' }, v.warnings.map((w) => h('li', { text: w }))) : null,
     // A log with only a total current is compared on the total: no empty per-motor table.
     !v.motors?.length ? h('p', { id: 'agreement-total-only', class: 'hint' }, 'The log has only a total current: it is compared on the total (the balance table below), so there is no per-motor agreement table.') : numbersTable('agreement-table', 'Agreement per motor (paper C Tables 3–4)', [

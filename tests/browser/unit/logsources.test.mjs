@@ -93,3 +93,19 @@ test('the overlap is said against the longer of log and run, and short below 80 
   assert.equal(overlapOf(9.8, 10, null).text, '9.8 s of 10 s');
   assert.equal(overlapOf(3, null, undefined).text, '3 s');
 });
+
+import { isUnder, leafPaths, valueSource } from '../../../web/lib/robotsources.js';
+
+test('every robot value has a source: URDF or its default, the catalogue entry, the scenario', () => {
+  const robot = { mass_kg: 1.2, wheels: [{ x_m: 0.1, radius_m: 0.03 }], motor: { kt_nm_per_a: 0.01 } };
+  assert.deepEqual(leafPaths(robot).map((l) => l.path), ['mass_kg', 'wheels[0].x_m', 'wheels[0].radius_m', 'motor.kt_nm_per_a']);
+  const urdf = { file: 'r.urdf', toFill: ['motor', 'wheels[0].radius_m'] };
+  assert.equal(valueSource('mass_kg', { urdf }).label, 'URDF');
+  assert.equal(valueSource('motor.kt_nm_per_a', { urdf }).label, 'default');
+  assert.equal(valueSource('wheels[0].radius_m', { urdf }).label, 'default');
+  assert.ok(isUnder('wheels[0].x_m', 'wheels') && !isUnder('wheels_x', 'wheels'));
+  const catalogue = { name: 'x', sources: [{ path: 'mass_kg', kind: 'manual', source: 'User manual' }] };
+  assert.deepEqual(valueSource('mass_kg', { catalogue }), { kind: 'catalogue', label: 'manual', detail: 'User manual' });
+  assert.equal(valueSource('motor.kt_nm_per_a', { catalogue }).label, 'default');
+  assert.equal(valueSource('mass_kg', { scenario: 'paperC-omni-square' }).label, 'scenario');
+});
