@@ -27,9 +27,14 @@ export function speedUnitKind(unit) {
   return null;
 }
 
-/** The names a kept column goes by (its header and short names), lower-case. */
+/** A header without a unit written after it: `n1 [rpm]` → `n1`, `vx (m/s)` → `vx`. */
+export function bareName(header) {
+  return String(header).replace(/\s*[[({][^\])}]*[\])}]\s*$/, '').trim();
+}
+
+/** The names a kept column goes by (its header and short names), unit-free, lower-case. */
 function namesOf(c) {
-  return [c.header, ...(c.aliases || [])].map((n) => String(n).toLowerCase());
+  return [c.header, ...(c.aliases || [])].map((n) => bareName(n).toLowerCase());
 }
 
 const ODOMETRY = /odom/;
@@ -113,7 +118,7 @@ export function motorGroupsOf(robot) {
 
 /** Whether a column name says a side: `left`/`right`, or a trailing `L`/`R` (`velL`, `w_r`). */
 function sideOf(header) {
-  const s = String(header);
+  const s = bareName(header);
   if (/left/i.test(s) || /(^|[^a-z])l$|[a-z0-9_]L$|_l($|[_/])/.test(s)) return 'left';
   if (/right/i.test(s) || /(^|[^a-z])r$|[a-z0-9_]R$|_r($|[_/])/.test(s)) return 'right';
   return null;
@@ -135,7 +140,7 @@ export function guessMotorColumns(candidates, groups) {
     const side = /^(left|right)$/i.test(g.name) ? g.name.toLowerCase() : null;
     const index = g.label.slice(1);
     const hit = side ? take((c) => sideOf(c) === side)
-      : take((c) => new RegExp(`(^|[^0-9])${index}([^0-9]|$)`).test(c) && !new RegExp(`(^|[^0-9])${index}\\.\\d`).test(c));
+      : take((c) => new RegExp(`(^|[^0-9])${index}([^0-9]|$)`).test(bareName(c)) && !new RegExp(`(^|[^0-9])${index}\\.\\d`).test(bareName(c)));
     if (hit) out[g.label] = hit;
   }
   for (const g of groups) if (!out[g.label] && left.length) out[g.label] = left.shift();
@@ -162,7 +167,10 @@ export function buildLogTrajectory(experimentId, choice) {
   for (const [role, header] of Object.entries(columns)) {
     if (!header) errors.push({ path: `trajectory.columns.${role}`, message: `choose the column of ${role}` });
   }
-  const unstated = Object.values(mapped).filter((hd) => !speedUnitKind(units[hd]));
+  for (const [role, header] of Object.entries(mapped)) {
+    if (units[header] && !speedUnitKind(units[header])) errors.push({ path: `trajectory.columns.${role}`, message: `${header} is in ${units[header]}, not a speed (m/s, rpm, rad/s)` });
+  }
+  const unstated = Object.values(mapped).filter((hd) => !units[hd]);
   if (unstated.length && !speedUnitKind(speedUnit)) {
     errors.push({ path: 'trajectory.speed_unit', message: `the log does not say the unit of ${unstated.join(', ')}: choose m/s, rpm or rad/s` });
   }

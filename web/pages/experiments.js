@@ -241,8 +241,8 @@ function simulateForm(e, scenarios, catalogue) {
       const groups = motorGroupsOf(robots.get(robot.value)?.robot);
       const candidates = src === 'motor_setpoints' ? guess.motor_setpoints : guess.motor_speeds;
       const picked = guessMotorColumns(candidates.length ? candidates : [], groups);
-      columnsBox.replaceChildren(...groups.map((g) => columnSelect(g.label, g.name === g.label ? g.label : `${g.label} (${g.name})`, picked[g.label])),
-        groups.length ? null : h('p', { class: 'hint' }, 'This robot has no driven wheels.'));
+      columnsBox.replaceChildren(...(groups.length ? groups.map((g) => columnSelect(g.label, g.name === g.label ? g.label : `${g.label} (${g.name})`, picked[g.label]))
+        : [h('p', { class: 'hint' }, 'This robot has no driven wheels.')]));
     }
     drawSpeedOptions();
   }
@@ -256,7 +256,7 @@ function simulateForm(e, scenarios, catalogue) {
     const was = speedUnit.value;
     speedUnit.replaceChildren(
       h('option', { value: '' }, unstated.length ? '— choose: the log does not say —' : `as the log says (${stated.join(', ') || '—'})`),
-      SPEED_UNITS.map((u) => h('option', { value: u }, u)));
+      ...SPEED_UNITS.map((u) => h('option', { value: u }, u)));
     speedUnit.value = SPEED_UNITS.includes(was) ? was : '';
     speedUnit.disabled = chosen.length > 0 && unstated.length === 0;
     const r = robots.get(robot.value)?.robot;

@@ -79,6 +79,8 @@ test('the trajectory of a choice: a unit the log does not say must be stated, at
   assert.deepEqual(rpm.trajectory, { from_experiment: 'E', source: 'motor_setpoints', columns: { M1: 'a', M2: 'b' }, at: 'wheel', gear_ratio: 16 });
   const missing = buildLogTrajectory('E', { source: 'motor_speeds', columns: { M1: 'a', M2: '' }, units: { a: 'rpm' }, gearRatio: 'x' });
   assert.deepEqual(missing.errors.map((e) => e.path), ['trajectory.columns.M2', 'trajectory.gear_ratio']);
+  const notSpeed = buildLogTrajectory('E', { source: 'motor_speeds', columns: { M1: 'temp' }, units: { temp: 'degC' }, speedUnit: 'rpm' });
+  assert.deepEqual(notSpeed.errors.map((e) => e.path), ['trajectory.columns.M1']);
   const odom = buildLogTrajectory('E', { source: 'odometry', columns: { vx: '/odom/twist/twist/linear/x', vy: '', omega: '' } });
   assert.deepEqual(odom.trajectory, { from_experiment: 'E', source: 'commanded_twist', columns: { vx: '/odom/twist/twist/linear/x' } });
   assert.equal(buildLogTrajectory('E', { source: 'commanded_twist', columns: { vx: '', vy: '', omega: '' } }).errors.length, 1);
@@ -108,4 +110,14 @@ test('every robot value has a source: URDF or its default, the catalogue entry, 
   assert.deepEqual(valueSource('mass_kg', { catalogue }), { kind: 'catalogue', label: 'manual', detail: 'User manual' });
   assert.equal(valueSource('motor.kt_nm_per_a', { catalogue }).label, 'default');
   assert.equal(valueSource('mass_kg', { scenario: 'paperC-omni-square' }).label, 'scenario');
+});
+
+test('units written after a header do not hide what the column is', async () => {
+  const { bareName } = await import('../../../web/lib/logsources.js');
+  assert.equal(bareName('n1 [rpm]'), 'n1');
+  assert.equal(bareName('odom_vx (m/s)'), 'odom_vx');
+  const g = guessSources(experiment([['n1 [rpm]', 'rpm'], ['n2 [rpm]', 'rpm'], ['odom_vx [m/s]', 'm/s'], ['velL [m/s]', 'm/s']]));
+  assert.deepEqual(g.odometry, { vx: 'odom_vx [m/s]' });
+  assert.deepEqual(guessMotorColumns(['n2 [rpm]', 'n1 [rpm]'], motorGroupsOf({ motors: [{}, {}] })), { M1: 'n1 [rpm]', M2: 'n2 [rpm]' });
+  assert.deepEqual(guessMotorColumns(['velR [m/s]', 'velL [m/s]'], motorGroupsOf({ layout: { type: 'skid_rect', motors: 'per_side' } })), { M1: 'velL [m/s]', M2: 'velR [m/s]' });
 });
