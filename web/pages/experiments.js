@@ -212,7 +212,7 @@ function simulateForm(e, scenarios, catalogue) {
   const form = h('form', { id: 'simulate-log-form', novalidate: true, 'aria-labelledby': 'simulate-log-title' },
     h('h3', { id: 'simulate-log-title', text: 'Simulate this log' }),
     h('p', { class: 'hint', text: 'A run of the chosen robot driven by the log’s own motion (units from the log’s units row or header, or stated below); then validate it against this log.' }),
-    h('div', { class: 'grid' }, field('Robot', robot), field('Trajectory from', source), field('Model', model)),
+    h('div', { class: 'grid sim-log-main' }, field('Robot', robot), field('Trajectory from', source), field('Model', model)),
     h('fieldset', {}, h('legend', { id: 'sim-log-columns-title' }, 'Columns of the log'), columnsBox, speedBox),
     h('div', { class: 'actions' }, go), status);
   let selects = {};

@@ -234,7 +234,7 @@ export default async function render(main, { query, signal }) {
         h('ul', {}, urdf.toFill.map((p) => h('li', { dataset: { path: p } }, h('code', { text: `robot.${p}` }))))) : null,
       urdf.guesses.length ? h('div', { id: 'urdf-guesses' }, h('p', {}, h('strong', { text: `Guessed (${urdf.guesses.length}):` })),
         h('ul', {}, urdf.guesses.map((g) => h('li', { text: g })))) : null,
-      h('details', { id: 'urdf-sources', open: true }, h('summary', {}, 'Where each value comes from'),
+      h('details', { id: 'urdf-sources' }, h('summary', {}, `Where each of the ${leafPaths(robot).length} values comes from (also beside each field)`),
         h('div', { class: 'table-scroll' }, h('table', { class: 'data' },
           h('thead', {}, h('tr', {}, ['Field', 'Value', 'Source'].map((t) => h('th', { scope: 'col', class: 'left' }, t)))),
           h('tbody', {}, leafPaths(robot).map(({ path, value }) => {

@@ -129,3 +129,41 @@ test('the navigation and a form work from the keyboard alone', async () => {
   await page.keyboard.press('Enter');
   await page.waitForURL((url) => url.hash === '#/decision');
 });
+
+// Issues 26 and 29: "Simulate this log" with its per-motor speed controls, and the run
+// form with a robot imported from a URDF file (its sources and badges), pass the audit;
+// the log form works from the keyboard.
+test('the simulate-this-log form and a URDF-imported robot pass the audit', async () => {
+  let csv = 'time,curL,curR,velL,velR\n';
+  for (let k = 0; k <= 40; k++) csv += `${(k * 0.05).toFixed(2)},3.1,3.4,0.4,0.6\n`;
+  const response = await fetch(`${server.base}/api/experiments?name=a11y-husky.csv`, { method: 'POST', headers: { 'Content-Type': 'text/csv' }, body: csv });
+  const e = await response.json();
+  assert.equal(response.status, 201, JSON.stringify(e));
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, `#/experiments?id=${e.id}`);
+  await page.locator('#sim-log-robot').selectOption('catalogue:clearpath-husky');
+  await page.locator('#sim-log-speed-options').waitFor();
+  let { problems } = await page.evaluate(audit);
+  assert.deepEqual(problems, [], `simulate this log: ${problems.join('\n')}`);
+  // From the keyboard: focus the unit, choose m/s with the arrow keys, submit with Enter.
+  await page.locator('#sim-log-speed-unit').focus();
+  await page.keyboard.press('ArrowDown');
+  assert.equal(await page.locator('#sim-log-speed-unit').inputValue(), 'm/s');
+  await page.locator('#simulate-log').focus();
+  const posted = page.waitForResponse((r) => r.url().endsWith('/api/runs') && r.request().method() === 'POST');
+  await page.keyboard.press('Enter');
+  assert.equal((await posted).status(), 202);
+  await page.locator('#simulate-log-started').waitFor();
+
+  const urdf = `<?xml version="1.0"?><robot name="a11y"><link name="base_link"><inertial><mass value="2"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>${
+    [['left', 0.1], ['right', -0.1]].map(([side, y]) => `<joint name="wheel_${side}_joint" type="continuous"><parent link="base_link"/><child link="wheel_${side}"/><origin xyz="0 ${y} 0" rpy="-1.5708 0 0"/><axis xyz="0 0 1"/></joint><link name="wheel_${side}"><collision><geometry><cylinder length="0.02" radius="0.04"/></geometry></collision><inertial><mass value="0.1"/><inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="0.0001"/></inertial></link>`).join('')
+  }<joint name="caster_joint" type="fixed"><parent link="base_link"/><child link="caster"/><origin xyz="-0.1 0 -0.03"/></joint><link name="caster"><collision><geometry><sphere radius="0.01"/></geometry></collision></link></robot>`;
+  await openPage(page, server.base, '#/new');
+  await page.getByLabel('Edited below').check();
+  await page.getByLabel('New robot from a URDF file').setInputFiles({ name: 'a11y.urdf', mimeType: 'application/xml', buffer: Buffer.from(urdf) });
+  await page.locator('#urdf-import').waitFor();
+  await page.locator('#urdf-sources summary').click();
+  ({ problems } = await page.evaluate(audit));
+  assert.deepEqual(problems, [], `URDF import: ${problems.join('\n')}`);
+  page.assertNoErrors();
+});
