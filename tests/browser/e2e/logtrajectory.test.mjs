@@ -6,6 +6,7 @@
 import assert from 'node:assert/strict';
 import { after, before, test } from 'node:test';
 import { api, launchBrowser, newPage, openPage, screenshot, startServer, waitFor } from '../harness.mjs';
+import { formatNumber } from '../../../web/lib/format.js';
 
 let server;
 let browser;
@@ -195,7 +196,7 @@ test('a validation of a 256 s log against a short run says "overlap X s of 256 s
   const warning = page.locator('#overlap-warning');
   await warning.waitFor();
   const pct = Math.round((100 * v.overlap_s) / 256);
-  assert.match(await warning.textContent(), new RegExp(`Only ${pct} % compared: overlap ${m[1]} s of 256 s`));
+  assert.match(await warning.textContent(), new RegExp(`Only ${pct} % compared: overlap ${formatNumber(v.overlap_s, 4)} s of 256 s`));
   assert.match(await warning.textContent(), /below 80 %/);
   await screenshot(page, 'validation-overlap');
 
