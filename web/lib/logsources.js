@@ -9,10 +9,10 @@
 
 /** The sources the form offers, in the API's names (`odometry` posts as a twist). */
 export const SOURCES = {
-  commanded_twist: 'The log’s commanded twist (vx, vy, ω)',
-  odometry: 'The log’s odometry (measured body velocity vx, vy, ω)',
-  motor_setpoints: 'Motor set-points (one column per motor)',
-  motor_speeds: 'Motor or wheel speeds (one column per motor)',
+  commanded_twist: 'Commanded twist (vx, vy, ω)',
+  odometry: 'Odometry (measured vx, vy, ω)',
+  motor_setpoints: 'Motor set-points',
+  motor_speeds: 'Motor or wheel speeds',
 };
 
 /** Units a per-motor speed column may be in (the server's `linear_scale`/`angular_scale`). */

@@ -183,11 +183,11 @@ function simulateForm(e, scenarios, catalogue) {
   const classified = new Map(classifyColumns(e).map((c) => [c.header, c]));
   const unitOf = (hd) => classified.get(hd)?.unit || null;
   const robots = new Map();
-  for (const r of catalogue) robots.set(`catalogue:${r.name}`, { request: r.name, robot: r.robot, text: `${r.title || r.name} (catalogue ${r.name})` });
+  for (const r of catalogue) robots.set(`catalogue:${r.name}`, { request: r.name, robot: r.robot, text: `${r.robot?.name || r.name} (catalogue)`, title: r.title || r.name });
   for (const sc of scenarios) robots.set(`scenario:${sc.name}`, { request: sc.name, robot: sc.robot, text: `${sc.robot?.name || sc.name} (scenario ${sc.name})` });
   const robot = h('select', { id: 'sim-log-robot', 'data-path': 'robot' },
     catalogue.length ? h('optgroup', { label: 'Catalogue robots (sourced values)' },
-      catalogue.map((r) => h('option', { value: `catalogue:${r.name}` }, robots.get(`catalogue:${r.name}`).text))) : null,
+      catalogue.map((r) => h('option', { value: `catalogue:${r.name}`, title: r.title || r.name }, robots.get(`catalogue:${r.name}`).text))) : null,
     scenarios.length ? h('optgroup', { label: 'Bundled scenarios’ robots' },
       scenarios.map((sc) => h('option', { value: `scenario:${sc.name}` }, robots.get(`scenario:${sc.name}`).text))) : null);
   const tagged = catalogue.find((r) => [r.name, r.title, r.robot?.name].some((n) => n && e.robot && n.toLowerCase() === String(e.robot).toLowerCase()));
@@ -200,7 +200,7 @@ function simulateForm(e, scenarios, catalogue) {
   const columnsBox = h('div', { class: 'grid', id: 'sim-log-columns' });
   const speedUnit = h('select', { id: 'sim-log-speed-unit', 'data-path': 'trajectory.speed_unit' });
   const at = h('select', { id: 'sim-log-at', 'data-path': 'trajectory.at' },
-    h('option', { value: 'motor' }, 'at the motor shaft (÷ gear ratio)'), h('option', { value: 'wheel' }, 'at the wheel'));
+    h('option', { value: 'motor' }, 'at the motor (÷ gear)'), h('option', { value: 'wheel' }, 'at the wheel'));
   const gear = h('input', { type: 'text', inputmode: 'decimal', id: 'sim-log-gear', 'data-path': 'trajectory.gear_ratio', size: 8 });
   const speedBox = h('div', { class: 'grid', id: 'sim-log-speed-options' },
     field('Speed unit', speedUnit, { hint: 'm/s: the wheel’s tangential speed, divided by the wheel radius; rpm, rad/s, deg/s: a rotation rate.' }),
@@ -255,7 +255,7 @@ function simulateForm(e, scenarios, catalogue) {
     const unstated = chosen.filter((hd) => !speedUnitKind(unitOf(hd)));
     const was = speedUnit.value;
     speedUnit.replaceChildren(
-      h('option', { value: '' }, unstated.length ? '— choose: the log does not say —' : `as the log says (${stated.join(', ') || '—'})`),
+      h('option', { value: '' }, unstated.length ? '— choose (not in the log) —' : `as the log says (${stated.join(', ') || '—'})`),
       ...SPEED_UNITS.map((u) => h('option', { value: u }, u)));
     speedUnit.value = SPEED_UNITS.includes(was) ? was : '';
     speedUnit.disabled = chosen.length > 0 && unstated.length === 0;
