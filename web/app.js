@@ -21,6 +21,8 @@ const ROUTES = [
   { pattern: /^\/validations\/([^/]+)$/, nav: 'validations', load: () => import('./pages/validation.js') },
   { pattern: /^\/decision$/, nav: 'decision', load: () => import('./pages/decision.js') },
   { pattern: /^\/plans$/, nav: 'plans', load: () => import('./pages/plans.js') },
+  { pattern: /^\/mode-plans$/, nav: 'decision', load: () => import('./pages/modeplan.js') },
+  { pattern: /^\/mode-plans\/([^/]+)$/, nav: 'decision', load: () => import('./pages/modeplan.js') },
   { pattern: /^\/calibrations$/, nav: 'calibrations', load: () => import('./pages/calibration.js') },
   { pattern: /^\/calibrations\/([^/]+)$/, nav: 'calibrations', load: () => import('./pages/calibration.js') },
 ];

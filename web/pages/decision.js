@@ -15,6 +15,7 @@
 import { ApiError, get, pollUntil, post } from '../lib/api.js';
 import { clearFieldErrors, docLink, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
 import { formatChange, formatNumber, formatPercent, shortId } from '../lib/format.js';
+import { planView } from '../lib/modeplan.js';
 import { grade, membershipPolyline, parseInput, percentDifference, polylinePath, rankFirings, valueToPx, words } from '../lib/fuzzy.js';
 
 export const name = 'decision';
@@ -388,7 +389,8 @@ export default async function render(main, { query, signal }) {
           maneuverability: numberOrText(planManeuver.value),
           weights: weightsOf(),
         }, { signal: page.signal });
-        planOut.replaceChildren(planView(plan));
+        planOut.replaceChildren(planView(plan),
+          plan.id ? h('p', {}, 'Stored: ', h('a', { href: `#/mode-plans/${plan.id}`, id: 'mode-plan-link' }, `reopen plan ${shortId(plan.id)}`), ' · ', h('a', { href: '#/mode-plans' }, 'every stored mode plan')) : null);
       } catch (err) {
         if (err.name === 'AbortError') return;
         planOut.replaceChildren();
@@ -457,42 +459,6 @@ function costTable(rows, refusals, costFormValue) {
     parts.push(h('table', { class: 'data decision-cost-table' }, h('caption', {}, 'No mode could be run'), h('tbody', {}, refused)));
   }
   return h('div', {}, parts);
-}
-
-/** The mode plan: per-segment table and the three plans' totals. */
-function planView(plan) {
-  const segRows = (plan.segments || []).map((s) => h('tr', { dataset: { segment: s.segment, mode: s.mode } },
-    h('td', {}, String(s.segment + 1)),
-    h('td', {}, formatNumber(s.omni.energy_j, 4)), h('td', {}, formatNumber(s.omni.duration_s, 4)), h('td', {}, formatNumber(s.omni.cost, 5)),
-    h('td', {}, formatNumber(s.differential.energy_j, 4)), h('td', {}, formatNumber(s.differential.duration_s, 4)), h('td', {}, formatNumber(s.differential.cost, 5)),
-    h('td', {}, formatNumber(s.inputs.energy, 3)), h('td', {}, formatNumber(s.inputs.time, 3)),
-    h('td', {}, s.decision.omni_drive == null ? 'no rule fired' : s.decision.omni_drive.toFixed(DECIMALS)),
-    h('td', {}, s.decision.differential_drive == null ? 'no rule fired' : s.decision.differential_drive.toFixed(DECIMALS)),
-    h('td', { class: 'left' }, s.decision.recommendation),
-    h('th', { scope: 'row', class: 'left' }, h('span', { class: `decision-mode mode-${s.mode}` }, s.mode))));
-  const plans = plan.plans || {};
-  const planRows = ['differential', 'omni', 'mixed'].filter((k) => plans[k]).map((k) => h('tr', { dataset: { plan: k, cost: plans[k].cost } },
-    h('th', { scope: 'row', class: 'left' }, k === 'mixed' ? 'mixed (planned)' : `pure ${k}`),
-    h('td', {}, h('strong', {}, formatNumber(plans[k].cost, 5))),
-    h('td', {}, formatNumber(plans[k].energy_j, 4)),
-    h('td', {}, formatNumber(plans[k].duration_s, 4)),
-    h('td', {}, formatNumber(plans[k].mean_power_w, 4))));
-  const red = plan.mixed_reduction_pct || {};
-  return h('div', {},
-    h('div', { class: 'decision-scroll' }, h('table', { class: 'data decision-plan-segments', id: 'decision-plan-segments' },
-      h('caption', {}, `Segments and the mode chosen for each (plan ${plan.id ? shortId(plan.id) : ''})`),
-      h('thead', {},
-        h('tr', {}, h('th', { scope: 'col' }, ''), h('th', { scope: 'colgroup', colspan: 3 }, 'omni'), h('th', { scope: 'colgroup', colspan: 3 }, 'differential'),
-          h('th', { scope: 'colgroup', colspan: 2 }, 'fuzzy inputs (omni / max)'), h('th', { scope: 'colgroup', colspan: 4 }, 'decision')),
-        h('tr', {}, ['Segment', 'Energy [J]', 'Time [s]', 'Cost', 'Energy [J]', 'Time [s]', 'Cost', 'energy [0–1]', 'time [0–1]', 'omni drive [0–1]', 'differential drive [0–1]', 'Recommendation', 'Mode']
-          .map((label, k) => h('th', { scope: 'col', class: k >= 11 ? 'left' : null }, label)))),
-      h('tbody', {}, segRows))),
-    h('table', { class: 'data decision-plan-totals', id: 'decision-plan-totals' },
-      h('caption', {}, 'Total cost of the plans'),
-      h('thead', {}, h('tr', {}, ['Plan', 'Cost [weighted]', 'Energy [J]', 'Time [s]', 'Mean power [W]'].map((label, k) => h('th', { scope: 'col', class: k === 0 ? 'left' : null }, label)))),
-      h('tbody', {}, planRows)),
-    h('p', { class: 'decision-verdict' }, `The mixed plan costs ${formatChange(-red.vs_differential)} against pure differential and ${formatChange(-red.vs_omni)} against pure omni.`),
-    (plan.warnings || []).length ? h('ul', { class: 'warnings' }, plan.warnings.map((w) => h('li', {}, w))) : null);
 }
 
 /** An SVG of a variable's membership functions with the current value as a vertical line. */

@@ -249,3 +249,43 @@ function assertShown(text, value, what) {
   const decimals = (t.split('.')[1] || '').length;
   assert.ok(Math.abs(n - value) <= 0.5 * 10 ** -decimals + 1e-12, `${what}: shown ${t}, API ${value}`);
 }
+
+test('a mode plan says per segment which criterion decided, marks a choice worse on energy and time, and can be reopened', async () => {
+  const page = await newPage(browser.context);
+  await openPage(page, server.base, '#/decision?scenario=paperB-mecanum-square-omni');
+  await page.getByLabel('Desired precision').fill('0.5');
+  await page.getByLabel('Desired maneuverability').fill('0.5');
+  await page.getByRole('button', { name: 'Plan the mode of each segment' }).click();
+  await page.locator('#decision-plan-totals').waitFor();
+  const rows = await page.$$eval('#decision-plan-segments tbody tr', (trs) => trs.map((tr) => {
+    const why = document.querySelector(`#decision-plan-reasons li[data-segment="${tr.dataset.segment}"]`);
+    return { mode: tr.dataset.mode, worse: Boolean(tr.querySelector('.worse-both')), whyWorse: Boolean(why.querySelector('.worse-both')), decidedBy: why.dataset.decidedBy, why: why.textContent };
+  }));
+  const link = page.locator('#mode-plan-link');
+  const id = (await link.getAttribute('href')).split('/').pop();
+  const plan = (await api(server.base, 'GET', `/api/mode-plans/${id}`)).json;
+  assert.equal(rows.length, plan.segments.length);
+  plan.segments.forEach((s, k) => {
+    const chosen = s[s.mode];
+    const other = s[s.mode === 'omni' ? 'differential' : 'omni'];
+    // The mark is the figures' own comparison, not the server's word alone.
+    assert.equal(rows[k].worse, chosen.energy_j > other.energy_j && chosen.duration_s > other.duration_s, `segment ${k + 1}`);
+    assert.equal(rows[k].whyWorse, rows[k].worse);
+    assert.equal(rows[k].decidedBy, s.reason.decided_by.join(','));
+    assert.match(rows[k].why, new RegExp(`rule ${s.reason.deciding_rule.id} `));
+  });
+  // The issue's case: omni uses less energy and less time on some segment, differential is chosen.
+  assert.ok(rows.some((r) => r.worse && r.mode === 'differential'), JSON.stringify(rows));
+  assert.ok(await page.locator('.decision-plan-result .warnings li').filter({ hasText: 'more energy and more time' }).count() === 1);
+  await screenshot(page, 'decision-plan-reasons');
+
+  // Reopened from its link, and listed among the stored plans.
+  await link.click();
+  await page.waitForFunction(() => document.body.dataset.ready === 'true' && document.querySelector('#decision-plan-segments'));
+  const reopened = await page.$$eval('#decision-plan-segments tbody tr', (trs) => trs.map((tr) => tr.dataset.mode));
+  assert.deepEqual(reopened, plan.segments.map((s) => s.mode));
+  await openPage(page, server.base, '#/mode-plans');
+  await page.locator(`#mode-plans-table tr[data-plan-id="${id}"] a`).click();
+  await page.waitForFunction((pid) => location.hash === `#/mode-plans/${pid}` && document.querySelector('#decision-plan-segments'), id);
+  page.assertNoErrors();
+});
