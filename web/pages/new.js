@@ -446,11 +446,15 @@ export default async function render(main, { query, signal }) {
   async function track(items, href, linkText) {
     const list = h('ul', { class: 'launch-list' });
     const done = h('p', { class: 'launch-done' });
-    progress.replaceChildren(h('h2', {}, items.length > 1 ? `${items.length} runs queued` : 'Run queued'), list, done);
+    const heading = h('h2', { id: 'launch-heading' }, items.length > 1 ? `${items.length} runs queued` : 'Run queued');
+    progress.replaceChildren(heading, list, done);
     let left = items.length;
     let failed = 0;
     const finish = () => {
       if (--left > 0) return;
+      // The heading says what happened, not "queued" any more (issue 29 item 10).
+      heading.textContent = items.length > 1 ? `${items.length} runs finished${failed ? `, ${failed} not done` : ''}`
+        : failed ? 'The run did not finish' : 'Run done';
       done.replaceChildren(
         failed ? h('span', { class: 'warnings' }, `${failed} of ${items.length} did not finish. `) : 'All finished. ',
         h('a', { class: 'button primary', href, id: 'open-result' }, linkText));

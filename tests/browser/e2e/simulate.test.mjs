@@ -65,6 +65,8 @@ test('a comparison launched from the form is followed to 100 % and its page show
   assert.deepEqual(Object.keys(maxBars).sort(), [...created.runs].sort());
   assert.ok(Object.values(maxBars).every((v) => v === 100), JSON.stringify(maxBars));
   assert.match(await page.locator('#launch-progress').textContent(), /All finished/);
+  // The heading says they finished: "queued" would be stale (issue 29 item 10).
+  assert.equal(await page.locator('#launch-heading').textContent(), '2 runs finished');
   recordPerf('comparison_from_form', { runs: created.runs.length, submit_to_all_done_ms: followedMs });
 
   await page.locator('#open-result').click();
