@@ -311,12 +311,8 @@ export function seriesFetcher(url, columns, { transform, timeColumn = 't_s' } = 
   return async ({ fromS, toS, widthPx, signal }) => {
     const { windowQuery } = await import('./series.js');
     const query = windowQuery({ fromS, toS, widthPx });
-    const response = await fetch(`${url}?${query}`, { signal, headers: { Accept: 'application/json' } });
-    if (!response.ok) {
-      const body = await response.json().catch(() => ({}));
-      throw new Error(body?.error?.message || `HTTP ${response.status}`);
-    }
-    const body = await response.json();
+    const { get } = await import('./api.js');
+    const body = await get(`${url}?${query}`, { signal });
     const x = body.data[timeColumn] || [];
     const ys = columns.map((c) => {
       const values = body.data[c] || new Array(x.length).fill(null);

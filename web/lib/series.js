@@ -2,6 +2,10 @@
 // downsampled series that keeps the peaks (`max_points`), never the raw 1 kHz log.
 // Pure functions (unit-tested in Node).
 
+/** A plot's border and padding on both sides (style.css `.plot`): its drawing area is this
+ * much narrower than the page's content (the run page and web/boot.js size by it). */
+export const PLOT_INSET_PX = 26;
+
 /** Points to ask for: about two per horizontal pixel, within sane bounds. */
 export function pointBudget(widthPx, { perPixel = 2, min = 200, max = 8000 } = {}) {
   const width = Number.isFinite(widthPx) && widthPx > 0 ? widthPx : 800;

@@ -712,9 +712,12 @@ async function caseOverlays(box, cal, i, { signal, cleanups }) {
   const fetchBoth = async ({ fromS, toS, widthPx, signal: s }) => {
     const query = windowQuery({ fromS, toS, widthPx });
     const [b, a] = await Promise.all(['before', 'after'].map(async (which) => {
-      const response = await fetch(`${urls[which]}?${query}`, { signal: s, headers: { Accept: 'application/json' } });
-      if (!response.ok) throw new Error(`series of the ${which} validation: HTTP ${response.status}`);
-      return response.json();
+      try {
+        return await get(`${urls[which]}?${query}`, { signal: s });
+      } catch (err) {
+        if (err.name === 'AbortError') throw err;
+        throw new Error(`series of the ${which} validation: ${err.message}`);
+      }
     }));
     return { b, a };
   };

@@ -196,9 +196,9 @@ export default async function render(main, { params, signal }) {
         const query = windowQuery({ fromS, toS, widthPx });
         query.set('columns', 't_s,p_w');
         const answers = await Promise.all(finished.map(async (r) => {
-          const res = await fetch(`/api/runs/${r.run_id}/series?${query}`, { signal: s, headers: { Accept: 'application/json' } });
-          if (!res.ok) throw new Error(`series of ${shortId(r.run_id)}: HTTP ${res.status}`);
-          const b = await res.json();
+          const b = await get(`/api/runs/${r.run_id}/series?${query}`, { signal: s }).catch((err) => {
+            throw err.name === 'AbortError' ? err : new Error(`series of ${shortId(r.run_id)}: ${err.message}`);
+          });
           let x = b.data.t_s || [];
           let y = b.data.p_w || [];
           // Servers without windowed series send everything: cut the window here.

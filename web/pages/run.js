@@ -6,15 +6,13 @@ import { followRun, get, post } from '../lib/api.js';
 import { docLink, emptyState, errorState, h, pageHeader, progressBar, setProgress } from '../lib/dom.js';
 import { formatCount, formatDuration, formatNumber, formatQuantity, formatTimestamp, shortId } from '../lib/format.js';
 import { timePlot, uPlotReady } from '../lib/plot.js';
-import { pointBudget, windowQuery } from '../lib/series.js';
+import { PLOT_INSET_PX, pointBudget, windowQuery } from '../lib/series.js';
 import { serverFigure } from '../lib/runfigures.js';
 import { equalAspectBox, motorColumns, motorName } from '../lib/runview.js';
 
 export const name = 'run';
 
 const FINAL = ['done', 'failed', 'cancelled'];
-/** A plot's border and padding on both sides (style.css `.plot`): its drawing area is this much narrower than the page's content. */
-const PLOT_INSET_PX = 26;
 
 /** The per-motor columns of the summary table: key, header (with unit). */
 export const MOTOR_COLUMNS = [
@@ -409,8 +407,7 @@ function optionsSection(r) {
 /** The path drawn in the browser, to scale, from the downsampled series (if the server figure fails). */
 function pathFallback(r) {
   const box = h('div', { class: 'path-fallback' }, h('p', { class: 'loading' }, 'Loading the path…'));
-  fetch(`/api/runs/${encodeURIComponent(r.id)}/series?format=json&max_points=2000`, { headers: { Accept: 'application/json' } })
-    .then((res) => (res.ok ? res.json() : Promise.reject(new Error(`HTTP ${res.status}`))))
+  get(`/api/runs/${encodeURIComponent(r.id)}/series?format=json&max_points=2000`)
     .then((body) => {
       const d = body.data;
       const refs = d.x_ref_m && d.y_ref_m;

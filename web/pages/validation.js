@@ -243,22 +243,12 @@ async function renderOverlays(box, v, { signal, cleanups }) {
   const query = (w) => windowQuery({ ...w, widthPx });
   let first;
   try {
-    const response = await fetch(`${url}?${query({})}`, { signal, headers: { Accept: 'application/json' } });
-    if (response.status === 404) {
-      // The run it compared was deleted: the tables stay, the overlays cannot be drawn.
-      const body = await response.json().catch(() => ({}));
-      box.append(emptyState(`No series for this validation: ${body?.error?.message || 'not found'}.`));
-      return;
-    }
-    if (!response.ok) {
-      const body = await response.json().catch(() => ({}));
-      box.append(errorState(`Could not load the aligned series: ${body?.error?.message || `HTTP ${response.status}`}`));
-      return;
-    }
-    first = await response.json();
+    first = await get(`${url}?${query({})}`, { signal });
   } catch (err) {
     if (err.name === 'AbortError') throw err;
-    box.append(errorState(`Could not load the aligned series: ${err.message}`));
+    // A 404: the run it compared was deleted; the tables stay, the overlays cannot be drawn.
+    if (err.status === 404) box.append(emptyState(`No series for this validation: ${err.message || 'not found'}.`));
+    else box.append(errorState(`Could not load the aligned series: ${err.message}`));
     return;
   }
   const motors = overlayMotors(first.columns || Object.keys(first.data || {}));
@@ -276,11 +266,7 @@ async function renderOverlays(box, v, { signal, cleanups }) {
   const load = sharedWindows({
     query,
     first,
-    fetchWindow: async (q, s) => {
-      const response = await fetch(`${url}?${q}`, { signal: s, headers: { Accept: 'application/json' } });
-      if (!response.ok) throw new Error(`HTTP ${response.status}`);
-      return response.json();
-    },
+    fetchWindow: (q, s) => get(`${url}?${q}`, { signal: s }),
     onAnswer: (body, window) => {
       if (!scatter) return;
       const next = scatterPlot(v, body, motors, window ? { window, zoomed: true } : { window: full, zoomed: false });
