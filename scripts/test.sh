@@ -29,11 +29,13 @@ OMNISIM_TEST_PG=$(scripts/pg-test-cluster.sh start "$pg_dir")
 export OMNISIM_TEST_PG
 
 if cargo nextest --version >/dev/null 2>&1; then
-  cargo nextest run --all-targets --locked --no-fail-fast
+  # `--run-ignored all`: the tests that need the PostgreSQL cluster started above are
+  # `#[ignore]`d without it (tests/instances.rs), so that a bare `cargo test` says so.
+  cargo nextest run --all-targets --locked --no-fail-fast --run-ignored all
   # The API tests again, every test server on a database of its own on PostgreSQL.
   OMNISIM_TEST_STORE=postgres cargo nextest run --locked --no-fail-fast -E 'binary(/^api_/)'
 else
-  cargo test --all-targets --locked --no-fail-fast
+  cargo test --all-targets --locked --no-fail-fast -- --include-ignored
   OMNISIM_TEST_STORE=postgres cargo test --locked --no-fail-fast --test 'api_*'
 fi
 # Doc tests are not run by nextest.

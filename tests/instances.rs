@@ -15,15 +15,12 @@ use std::time::{Duration, Instant};
 use binary::ServerProcess;
 use serde_json::{Value, json};
 
-/// The test cluster, or None (the test says it was skipped) when there is none.
-fn cluster() -> Option<String> {
-    let url = pg::cluster_url();
-    if url.is_none() {
-        eprintln!(
-            "skipped: no PostgreSQL test cluster (OMNISIM_TEST_PG); scripts/test.sh starts one"
-        );
-    }
-    url
+/// The test cluster. The tests are `#[ignore]`d without one: `scripts/test.sh` starts a
+/// cluster and runs them with `--run-ignored all`; by hand, give `OMNISIM_TEST_PG` and
+/// `--include-ignored` (issue 28: a test that returns early passes without checking).
+fn cluster() -> String {
+    pg::cluster_url()
+        .expect("no PostgreSQL test cluster: set OMNISIM_TEST_PG (scripts/test.sh starts one)")
 }
 
 async fn pool(url: &str) -> sqlx::AnyPool {
@@ -94,8 +91,9 @@ async fn wait_count(pool: &sqlx::AnyPool, sql: &'static str, want: i64, timeout:
 }
 
 #[tokio::test]
+#[ignore = "needs a PostgreSQL test cluster (OMNISIM_TEST_PG); scripts/test.sh runs it"]
 async fn runs_submitted_to_two_instances_all_finish_exactly_once() {
-    let Some(cluster) = cluster() else { return };
+    let cluster = cluster();
     let db = pg::TempDatabase::create(&cluster);
     let a = ServerProcess::start(&db.url, 1, Stdio::inherit());
     let b = ServerProcess::start(&db.url, 1, Stdio::inherit());
@@ -158,8 +156,9 @@ async fn runs_submitted_to_two_instances_all_finish_exactly_once() {
 }
 
 #[tokio::test]
+#[ignore = "needs a PostgreSQL test cluster (OMNISIM_TEST_PG); scripts/test.sh runs it"]
 async fn a_run_of_an_instance_killed_mid_run_is_taken_over_after_its_lease() {
-    let Some(cluster) = cluster() else { return };
+    let cluster = cluster();
     let db = pg::TempDatabase::create(&cluster);
     let lease = ["--lease-s", "1"];
     let a = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
@@ -216,8 +215,9 @@ async fn a_run_of_an_instance_killed_mid_run_is_taken_over_after_its_lease() {
 }
 
 #[tokio::test]
+#[ignore = "needs a PostgreSQL test cluster (OMNISIM_TEST_PG); scripts/test.sh runs it"]
 async fn a_run_whose_instances_keep_dying_fails_at_the_attempt_limit_with_a_clear_error() {
-    let Some(cluster) = cluster() else { return };
+    let cluster = cluster();
     let db = pg::TempDatabase::create(&cluster);
     let flags = ["--lease-s", "1", "--max-attempts", "2"];
     let client = reqwest::Client::new();
@@ -264,8 +264,9 @@ async fn a_run_whose_instances_keep_dying_fails_at_the_attempt_limit_with_a_clea
 }
 
 #[tokio::test]
+#[ignore = "needs a PostgreSQL test cluster (OMNISIM_TEST_PG); scripts/test.sh runs it"]
 async fn sse_on_one_instance_follows_a_run_the_other_computes() {
-    let Some(cluster) = cluster() else { return };
+    let cluster = cluster();
     let db = pg::TempDatabase::create(&cluster);
     // A computes nothing (no workers): whatever progress its stream shows, B computed.
     let a = ServerProcess::start(&db.url, 0, Stdio::inherit());
@@ -314,8 +315,9 @@ async fn sse_on_one_instance_follows_a_run_the_other_computes() {
 }
 
 #[tokio::test]
+#[ignore = "needs a PostgreSQL test cluster (OMNISIM_TEST_PG); scripts/test.sh runs it"]
 async fn a_sweep_spreads_over_both_instances_workers() {
-    let Some(cluster) = cluster() else { return };
+    let cluster = cluster();
     let db = pg::TempDatabase::create(&cluster);
     let a = ServerProcess::start(&db.url, 1, Stdio::inherit());
     let b = ServerProcess::start(&db.url, 1, Stdio::inherit());
@@ -437,8 +439,9 @@ async fn attempts_of(store: &sqlx::AnyPool, table: &'static str, id: &str) -> i6
 /// interrupted), and when the first is killed the other takes over both the voltage sweep
 /// it was running and the calibration it held, once their leases run out.
 #[tokio::test]
+#[ignore = "needs a PostgreSQL test cluster (OMNISIM_TEST_PG); scripts/test.sh runs it"]
 async fn long_jobs_and_calibrations_of_a_killed_instance_are_taken_over() {
-    let Some(cluster) = cluster() else { return };
+    let cluster = cluster();
     let db = pg::TempDatabase::create(&cluster);
     let lease = ["--lease-s", "1"];
     let a = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
@@ -515,8 +518,9 @@ async fn long_jobs_and_calibrations_of_a_killed_instance_are_taken_over() {
 /// long-work thread is free again (a small plan it alone can run then finishes, though
 /// the cancelled sweep had minutes of work left).
 #[tokio::test]
+#[ignore = "needs a PostgreSQL test cluster (OMNISIM_TEST_PG); scripts/test.sh runs it"]
 async fn a_cancel_on_one_instance_stops_the_long_work_of_the_other() {
-    let Some(cluster) = cluster() else { return };
+    let cluster = cluster();
     let db = pg::TempDatabase::create(&cluster);
     let lease = ["--lease-s", "1"];
     let a = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
