@@ -119,10 +119,13 @@ fn warnings_for_blank_trailing_lines_and_dropped_samples() {
     let log = parse(
         "t,M1,M2\n0,1,2\n0.001,1,2\n0.002,,2\n0.003,1,2\n0.004,1,2\n0.006,1,2\n0.007,1,2\n\n\n",
     );
-    assert_eq!(log.samples(), 6, "the row with an empty cell is dropped");
+    // The empty cell is a missing sample of M1 (issue 25): the row is kept and M1 filled
+    // between its own samples at 0.001 s and 0.003 s.
+    assert_eq!(log.samples(), 7);
+    assert!((motor(&log, 1)[2] - 1.0).abs() < 1e-12);
     let w = log.warnings.join(" | ");
     assert!(w.contains("blank line(s) skipped: line 9, 10"), "{w}");
-    assert!(w.contains("empty cell") && w.contains("line 4"), "{w}");
+    assert!(w.contains("missing samples") && w.contains("`M1` 1"), "{w}");
     assert!(w.contains("gap"), "{w}");
 }
 
@@ -154,10 +157,13 @@ fn bad_files_name_the_line_and_column() {
     assert!(e.message.contains("back"), "{e}");
     let e = error("t,M1\n0,1\n0,1\n");
     assert!(e.message.contains("repeats"), "{e}");
-    let e = error("t,M1\n0,1\n1,NaN\n");
-    assert_eq!((e.line, e.column), (3, Some(2)));
-    assert!(e.message.contains("finite"), "{e}");
+    // A `NaN` cell is a missing sample (issue 25); a channel with none at all is refused
+    // at its column.
+    let e = error("t,M1\n0,NaN\n1,NaN\n");
+    assert_eq!((e.line, e.column), (1, Some(2)));
+    assert!(e.message.contains("no sample"), "{e}");
     let e = error("t,M1\n0,inf\n1,1\n");
+    assert!(e.message.contains("finite"), "{e}");
     assert_eq!((e.line, e.column), (2, Some(2)));
     let e = error("t,speed\n0,1\n1,2\n");
     assert!(e.message.contains("no current column"), "{e}");
@@ -695,9 +701,10 @@ fn a_file_without_a_time_column_is_read_at_the_sample_rate_given() {
         ..LogOptions::default()
     };
     let log = parse_log(text.as_bytes(), &options).unwrap();
-    // Row 2 has an empty cell and is dropped, and row 3 keeps its own time slot.
-    assert_eq!(log.time_s, [0.0, 0.02]);
-    assert!((motor(&log, 1)[1] - 0.520).abs() < 1e-12);
+    // Row 2 has an empty cell, a missing sample filled between rows 1 and 3 (issue 25),
+    // and every row keeps its own time slot.
+    assert_eq!(log.time_s, [0.0, 0.01, 0.02]);
+    assert!((motor(&log, 1)[2] - 0.520).abs() < 1e-12);
     assert_eq!(log.time_unit, Some(TimeUnit::S));
     assert!(
         log.warnings.iter().any(|w| w.contains("k / 100 Hz")),

@@ -49,7 +49,8 @@ pub struct ExperimentMeta {
     /// Role (`time`, `M1`..`Mn`, `total`, `voltage`) → header; overrides detection.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub columns: Option<BTreeMap<String, String>>,
-    /// `A` or `mA` (default: from the headers, else A).
+    /// `A`, `mA`, `µA`, or a scale in amperes per count such as `0.01 A` (10 mA counts)
+    /// (default: from the headers, else A).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<String>)]
     pub current_unit: Option<CurrentUnit>,
@@ -85,6 +86,7 @@ pub struct UploadParams {
     pub supply_v: Option<f64>,
     /// `time:t [ms],M1:I1` or `{"time": "t [ms]", "M1": "I1"}`.
     pub columns: Option<String>,
+    /// `A`, `mA`, `µA`, or a scale in amperes per count: `0.01 A` for 10 mA counts.
     pub current_unit: Option<String>,
     pub time_unit: Option<String>,
     /// Rows of the header (names, units, short names); default detected, 0 = none.
@@ -376,10 +378,12 @@ fn query_meta(params: UploadParams) -> Result<(ExperimentMeta, Option<String>)> 
     let current_unit = params
         .current_unit
         .map(|v| {
-            serde_json::from_value::<CurrentUnit>(Value::String(v.clone())).map_err(|_| {
+            CurrentUnit::parse(&v).ok_or_else(|| {
                 ApiError::bad_query(
                     "current_unit",
-                    format!("current_unit must be `A` or `mA`, got `{v}`"),
+                    format!(
+                        "current_unit must be `A`, `mA`, `µA` or a scale such as `0.01 A` (amperes per count), got `{v}`"
+                    ),
                 )
             })
         })
@@ -503,11 +507,7 @@ fn parse_info(log: &ParsedLog) -> ParseInfo {
         }
         .to_string()
     };
-    let current = match log.current_unit.unwrap_or(CurrentUnit::A) {
-        CurrentUnit::A => "A",
-        CurrentUnit::MA => "mA",
-    }
-    .to_string();
+    let current = log.current_unit.unwrap_or(CurrentUnit::A).label();
     ParseInfo {
         columns: log.columns.clone(),
         channels: channel_names(log),
