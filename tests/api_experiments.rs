@@ -299,7 +299,14 @@ fn bad_files() -> Vec<(&'static str, Vec<u8>, u64, Option<u64>)> {
         ),
         ("time backwards", with_row(4, "0.01,1.0,1.0\n"), 6, Some(1)),
         ("time repeats", with_row(1, "0,1.0,1.0\n"), 3, Some(1)),
-        ("NaN", with_row(2, "0.02,1.0,NaN\n"), 4, Some(3)),
+        // A `NaN` cell is a missing sample (issue 25): only a channel with no sample at
+        // all is refused, at its column of the header.
+        (
+            "a channel without a sample",
+            b"time_s,M1 [A],M2 [A]\n0,1.0,NaN\n0.01,1.1,\n0.02,1.2,NaN\n".to_vec(),
+            1,
+            Some(3),
+        ),
         ("inf", with_row(5, "0.05,inf,1.0\n"), 7, Some(2)),
     ]
 }

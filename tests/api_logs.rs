@@ -163,6 +163,23 @@ async fn an_unknown_query_parameter_is_named_in_details_path() {
     assert_eq!(bad.error_path(), "current_unit");
 }
 
+/// `current_unit` takes a scale, amperes per count (issue 25: Kobuki's 10 mA counts), in
+/// the query and in the multipart meta alike.
+#[tokio::test]
+async fn current_unit_takes_a_scale_in_the_query_and_the_meta() {
+    let app = spawn_app();
+    let file = b"t,M1\n0,250\n1,-50\n".to_vec();
+    let p = preview(&app, "?current_unit=0.01%20A", file.clone()).await;
+    assert_eq!(p.status, 200, "{}", p.text);
+    assert_eq!(p.json()["units"]["current"], "0.01 A", "{}", p.text);
+    let meta = json!({"current_unit": "10 mA"});
+    let up = app.upload_multipart("x.csv", &file, Some(&meta)).await;
+    assert_eq!(up.status, 201, "{}", up.text);
+    assert_eq!(up.json()["units"]["current"], "0.01 A", "{}", up.text);
+    let bad = preview(&app, "?current_unit=0%20A", file).await;
+    assert_eq!(bad.error_path(), "current_unit", "{}", bad.text);
+}
+
 async fn done_run(app: &TestApp, body: Value) -> String {
     let id = app.create_run(&body).await;
     let run = app.wait_finished(&id, Duration::from_secs(120)).await;

@@ -6,6 +6,74 @@ use super::Role;
 use super::units::{UnitKind, split_unit, unit_kind};
 use super::words::{Side, Word, compact, segment, words};
 
+/// Names of a time column, compacted (`Time (ms)` is `timems`, read by its start).
+const TIME_NAMES: &[&str] = &[
+    "t",
+    "time",
+    "times",
+    "timestamp",
+    "zeit",
+    "tid",
+    "czas",
+    "tijd",
+    "temps",
+    "tiempo",
+    "tempo",
+    "sec",
+    "seconds",
+    "elapsed",
+    "ms",
+    "millis",
+    "msec",
+    "micros",
+    "usec",
+    // VESC Tool's logs: milliseconds since midnight.
+    "mstoday",
+    // LabVIEW's LVM files: the x column of a time signal, in seconds.
+    "xvalue",
+    "zeitstempel",
+    "horodatage",
+    "datetime",
+    "datumzeit",
+    "datumuhrzeit",
+    "uhrzeit",
+    "starttime",
+    "stamp",
+];
+
+/// Names of a supply voltage column, compacted.
+const VOLTAGE_NAMES: &[&str] = &[
+    "v",
+    "u",
+    "voltage",
+    "vbat",
+    "vbus",
+    "ubus",
+    "ubat",
+    "supplyv",
+    "supply",
+    "uv",
+    "battery",
+    "spannung",
+    "tension",
+    "vin",
+    "vsupply",
+    "batteryvoltage",
+    "busvoltage",
+    // ArduPilot's BAT `Volt`, a flight controller's `vbat`, a robot's `battery`.
+    "volt",
+    "volts",
+    "vbatt",
+    "vbattery",
+    "bat",
+    "batt",
+    "batv",
+    "battv",
+    "batteryv",
+    "batvolt",
+    "battvolt",
+];
+
 /// A column's role from its name and unit; for a motor current named by side (`curL`,
 /// `cur_left`), also that side's label.
 pub(super) fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Option<&'static str>)> {
@@ -17,41 +85,9 @@ pub(super) fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Optio
     if compact.is_empty() {
         return None;
     }
-    let time_names = [
-        "t",
-        "time",
-        "times",
-        "timestamp",
-        "zeit",
-        "tid",
-        "czas",
-        "tijd",
-        "temps",
-        "tiempo",
-        "tempo",
-        "sec",
-        "seconds",
-        "elapsed",
-        "ms",
-        "millis",
-        "msec",
-        "micros",
-        "usec",
-        // VESC Tool's logs: milliseconds since midnight.
-        "mstoday",
-        // LabVIEW's LVM files: the x column of a time signal, in seconds.
-        "xvalue",
-        "zeitstempel",
-        "horodatage",
-        "datetime",
-        "datumzeit",
-        "datumuhrzeit",
-        "uhrzeit",
-        "starttime",
-        "stamp",
-    ];
+
     if matches!(kind, UnitKind::Time(_) | UnitKind::Unknown)
-        && (time_names.contains(&compact.as_str())
+        && (TIME_NAMES.contains(&compact.as_str())
             || compact.starts_with("time")
             || compact.starts_with("timestamp")
             // HOBOware: `Date Time, GMT+01:00`.
@@ -60,37 +96,7 @@ pub(super) fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Optio
     {
         return Some((Role::Time, None));
     }
-    let voltage_names = [
-        "v",
-        "u",
-        "voltage",
-        "vbat",
-        "vbus",
-        "ubus",
-        "ubat",
-        "supplyv",
-        "supply",
-        "uv",
-        "battery",
-        "spannung",
-        "tension",
-        "vin",
-        "vsupply",
-        "batteryvoltage",
-        "busvoltage",
-        // ArduPilot's BAT `Volt`, a flight controller's `vbat`, a robot's `battery`.
-        "volt",
-        "volts",
-        "vbatt",
-        "vbattery",
-        "bat",
-        "batt",
-        "batv",
-        "battv",
-        "batteryv",
-        "batvolt",
-        "battvolt",
-    ];
+
     let parsed = words(name)
         .into_iter()
         .map(|w| {
@@ -122,7 +128,7 @@ pub(super) fn detect_role(name: &str, unit: Option<&str>) -> Option<(Role, Optio
         .collect();
     let channel_named = !numbers.is_empty() || !sides.is_empty();
     if matches!(kind, UnitKind::Voltage(_) | UnitKind::Unknown)
-        && (voltage_names.contains(&compact.as_str())
+        && (VOLTAGE_NAMES.contains(&compact.as_str())
             || compact.contains("voltage")
             || compact.contains("spannung")
             || (matches!(kind, UnitKind::Voltage(_)) && !channel_named))
