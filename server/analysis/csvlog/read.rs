@@ -405,12 +405,14 @@ fn windows_1252(bytes: &[u8]) -> String {
         .collect()
 }
 
-/// A reader that puts a space on every empty line, so that the `csv` reader, which
-/// passes over empty lines without a record, gives one (blank) at its own line, and every
-/// record's position is the physical line it starts on.
+/// A reader that gives the `csv` reader lines it numbers as an editor does: CRLF as LF
+/// (the `csv` reader would count the LF of a CRLF on the next record), and a space on
+/// every empty line, so that it gives a (blank) record there instead of passing over the
+/// line; every record's position is then the physical line it starts on.
 pub(super) struct NoEmptyLines<R> {
     inner: R,
     at_line_start: bool,
+    pending_cr: bool,
     pending: Vec<u8>,
     at: usize,
 }
@@ -420,33 +422,83 @@ impl<R: Read> NoEmptyLines<R> {
         NoEmptyLines {
             inner,
             at_line_start: true,
+            pending_cr: false,
             pending: Vec::new(),
             at: 0,
         }
+    }
+
+    fn push(&mut self, b: u8) {
+        if self.pending_cr {
+            self.pending_cr = false;
+            if b == b'\n' {
+                self.emit(b'\n');
+                return;
+            }
+            self.emit(b'\r');
+        }
+        if b == b'\r' {
+            self.pending_cr = true;
+        } else {
+            self.emit(b);
+        }
+    }
+
+    fn emit(&mut self, b: u8) {
+        if self.at_line_start && (b == b'\n' || b == b'\r') {
+            self.pending.push(b' ');
+        }
+        self.pending.push(b);
+        self.at_line_start = b == b'\n';
     }
 }
 
 impl<R: Read> Read for NoEmptyLines<R> {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        if self.at == self.pending.len() {
+        while self.at == self.pending.len() {
             let mut chunk = vec![0u8; buf.len().clamp(1, 1 << 16)];
             let n = self.inner.read(&mut chunk)?;
             self.pending.clear();
             self.at = 0;
-            for &b in &chunk[..n] {
-                if self.at_line_start && (b == b'\n' || b == b'\r') {
-                    self.pending.push(b' ');
-                }
-                self.pending.push(b);
-                self.at_line_start = b == b'\n';
-            }
             if n == 0 {
-                return Ok(0);
+                if !self.pending_cr {
+                    return Ok(0);
+                }
+                self.pending_cr = false;
+                self.emit(b'\r');
+                break;
+            }
+            for &b in &chunk[..n] {
+                self.push(b);
             }
         }
         let n = buf.len().min(self.pending.len() - self.at);
         buf[..n].copy_from_slice(&self.pending[self.at..self.at + n]);
         self.at += n;
         Ok(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lines_of(text: &str) -> Vec<(u64, Vec<String>)> {
+        let mut source = Source::open(text.as_bytes(), &LogOptions::default()).unwrap();
+        let mut out = Vec::new();
+        while let Some((r, _)) = source.next_record().unwrap() {
+            out.push((r.line, r.fields));
+        }
+        out
+    }
+
+    #[test]
+    fn records_start_on_their_physical_lines() {
+        for text in ["# c\nh;x\n1;2\n\n3;4\n", "# c\r\nh;x\r\n1;2\r\n\r\n3;4\r\n"] {
+            let lines: Vec<u64> = lines_of(text).iter().map(|(l, _)| *l).collect();
+            assert_eq!(lines, [1, 2, 3, 5], "{text:?}");
+        }
+        let quoted = lines_of("\"a\nb\",c\nd,e\n");
+        assert_eq!(quoted[1].0, 3);
     }
 }
