@@ -118,9 +118,6 @@ pub(super) fn is_names_row(cells: &[String]) -> bool {
             .all(|c| parse_number(c, true).is_none() && parse_clock(c).is_none())
 }
 
-/// Words of a header: split on punctuation, camelCase and letter/digit boundaries,
-/// lowercase (`curL` → cur, l; `1st motor current` → 1, st, motor, current).
-
 /// The unit a time column's name says (`ms`, `millis`, VESC's `ms_today`, ArduPilot's
 /// `TimeUS`, `micros`), when no unit is written beside it.
 pub(super) fn time_unit_of_name(name: &str) -> Option<TimeUnit> {
@@ -131,8 +128,6 @@ pub(super) fn time_unit_of_name(name: &str) -> Option<TimeUnit> {
         _ => None,
     }
 }
-
-/// The motor number and name of a side: left = M1, right = M2 (a two-motor robot, one
 
 /// A unit as the answer shows it: `ma` → `mA`, `a` → `A`, `v` → `V`, others as they are.
 pub(super) fn display_unit(u: &str) -> String {
