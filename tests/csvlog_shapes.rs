@@ -362,3 +362,60 @@ fn a_preview_of_an_async_log_has_its_rows_and_warnings() {
     assert!(log.unmapped.is_none());
     assert_eq!(log.first_rows[0][2], "NaN");
 }
+
+/// A typed table (a decoded bag's series, issue 25 item 7) and its own CSV export go
+/// through the same stages and give the same log, missing samples included.
+#[test]
+fn a_typed_table_and_its_csv_export_give_the_same_log() {
+    use omnisim::analysis::csvlog::{TypedTable, parse_table};
+    let nan = f64::NAN;
+    let table = TypedTable {
+        time_header: "time_s".into(),
+        time_s: vec![0.0, 0.1, 0.2, 0.3, 0.4],
+        headers: vec![
+            "/esc/0/current".into(),
+            "/esc/1/current".into(),
+            "/battery/voltage".into(),
+            "/cmd_vel/linear/x".into(),
+        ],
+        columns: vec![
+            vec![1.0, nan, 1.2, 1.3, 1.4],
+            vec![2.0, 2.1, 2.2, nan, 2.4],
+            vec![24.0, nan, nan, 23.9, nan],
+            vec![0.0, 0.1, 0.2, 0.3, 0.4],
+        ],
+    };
+    let mut csv = String::from("time_s");
+    for h in &table.headers {
+        csv.push(',');
+        csv.push_str(h);
+    }
+    csv.push('\n');
+    for k in 0..table.time_s.len() {
+        csv.push_str(&format!("{}", table.time_s[k]));
+        for c in &table.columns {
+            csv.push(',');
+            if c[k].is_finite() {
+                csv.push_str(&format!("{}", c[k]));
+            }
+        }
+        csv.push('\n');
+    }
+    let options = LogOptions::default();
+    let typed = parse_table(&table, &options).unwrap();
+    let text = parse_log(csv.as_bytes(), &options).unwrap();
+    assert_eq!(typed.columns["M1"], "/esc/0/current");
+    assert!((motor(&typed, 1)[1] - 1.1).abs() < 1e-12);
+    assert_eq!(typed.time_s, text.time_s);
+    assert_eq!(typed.motors, text.motors);
+    assert_eq!(typed.voltage_v, text.voltage_v);
+    assert_eq!(typed.columns, text.columns);
+    assert_eq!(typed.column_info, text.column_info);
+    assert_eq!(typed.warnings, text.warnings);
+    assert_eq!(typed.first_rows, text.first_rows);
+    let extra = |log: &ParsedLog| log.extras.clone();
+    assert_eq!(
+        format!("{:?}", extra(&typed)),
+        format!("{:?}", extra(&text))
+    );
+}

@@ -18,7 +18,8 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::common::{name_unknown_parameter, page_limit, parse_query, seq_cursor};
 use crate::analysis::csvlog::{
-    ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, preview_log,
+    ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, parse_table, preview_log,
+    preview_table,
 };
 use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
 use crate::db::series::{Channel, encode_column};
@@ -586,8 +587,8 @@ pub struct UploadFormat {
 
 /// Reads an upload whatever its format (issue 25): CSV (or gzip of CSV) with the user's
 /// options; a ROS 1 bag, MCAP, PX4 ULog or JSON log decoded from the definitions it
-/// carries, bridged to the same table (`logformats::bridge`) and read by the same CSV
-/// pipeline, so a bag and its CSV export give the same experiment. A refusal names the
+/// carries, bridged to the CSV reader's typed table (`logformats::bridge`) and read by
+/// the same stages after the rows, so a bag and its CSV export give the same experiment. A refusal names the
 /// format and what the file holds, never its bytes.
 fn read_upload(
     file: &[u8],
@@ -640,7 +641,11 @@ fn read_upload(
                 sample_hz: None,
                 current_unit: options.current_unit,
             };
-            let mut log = read_csv(bridged.csv.as_bytes(), &table_options)?;
+            let mut log = if preview {
+                preview_table(&bridged.table, &table_options)?
+            } else {
+                parse_table(&bridged.table, &table_options)?
+            };
             let mut notes = vec![format!(
                 "read as {format}: {} topics, {} series; the table's columns are series named topic/field",
                 decoded.topics.len(),

@@ -29,12 +29,14 @@ mod read;
 mod roles;
 mod rows;
 mod time_unit;
+mod typed;
 mod types;
 mod units;
 mod words;
 
 use std::io::BufRead;
 
+pub use typed::{TypedTable, parse_table, preview_table};
 pub use types::{ColumnInfo, CsvError, CurrentUnit, LogOptions, ParsedLog, Role, TimeUnit};
 
 /// At most this many warnings are listed one by one; the rest are counted.
@@ -93,62 +95,121 @@ fn parse_records(
     let head = source.head(options)?;
     let mut warnings = Vec::new();
     let header = header::find(&head, &source, options, &mut warnings)?;
-    let units = units::of_columns(&header, &mut warnings);
-    let assigned = roles::assign(&header, &units, options, &mut warnings)?;
-    let column_info = roles::column_info(&header, &units, &assigned);
     let first_rows = header.first_rows(&head.records, FIRST_ROWS);
-    if let Some(e) = assigned.unmapped.clone() {
+    let mapped = Mapped::new(
+        header,
+        options,
+        source.delimiter as char,
+        first_rows,
+        warnings,
+    )?;
+    if let Some(e) = mapped.assigned.unmapped.clone() {
+        return mapped.unmapped(e, lenient);
+    }
+    let plan = rows::Plan::new(&mapped.header, &mapped.units, &mapped.assigned, options);
+    let table = rows::read_all(&mut source, &head, &mapped.header, plan)?;
+    let mut mapped = mapped;
+    source.finish_warnings(&mut mapped.warnings);
+    mapped.finish(table, options)
+}
+
+/// A table with its header, units and roles: what every format's reader gives the
+/// stages after the rows (CSV text here, a decoded bag's series in [`typed`]).
+struct Mapped {
+    header: header::Header,
+    units: units::Units,
+    assigned: roles::Assigned,
+    column_info: Vec<ColumnInfo>,
+    first_rows: Vec<Vec<String>>,
+    delimiter: char,
+    warnings: Vec<String>,
+}
+
+impl Mapped {
+    /// Units and roles of the header's columns.
+    fn new(
+        header: header::Header,
+        options: &LogOptions,
+        delimiter: char,
+        first_rows: Vec<Vec<String>>,
+        mut warnings: Vec<String>,
+    ) -> Result<Mapped, CsvError> {
+        let units = units::of_columns(&header, &mut warnings);
+        let assigned = roles::assign(&header, &units, options, &mut warnings)?;
+        let column_info = roles::column_info(&header, &units, &assigned);
+        Ok(Mapped {
+            header,
+            units,
+            assigned,
+            column_info,
+            first_rows,
+            delimiter,
+            warnings,
+        })
+    }
+
+    /// A log whose columns cannot be read (no time or no current): the error, or for a
+    /// preview a log with no samples and the reason.
+    fn unmapped(self, e: CsvError, lenient: bool) -> Result<ParsedLog, CsvError> {
         if !lenient {
             return Err(e);
         }
-        return Ok(ParsedLog {
-            columns: assigned.column_map(&header),
-            motor_labels: assigned.labels,
-            delimiter: source.delimiter as char,
-            decimal_comma: header.decimal_comma,
-            warnings,
-            header_rows: header.rows,
-            column_info,
-            first_rows,
+        Ok(ParsedLog {
+            columns: self.assigned.column_map(&self.header),
+            motor_labels: self.assigned.labels,
+            delimiter: self.delimiter,
+            decimal_comma: self.header.decimal_comma,
+            warnings: self.warnings,
+            header_rows: self.header.rows,
+            column_info: self.column_info,
+            first_rows: self.first_rows,
             unmapped: Some(e),
             ..ParsedLog::default()
-        });
+        })
     }
-    let current_unit = options
-        .current_unit
-        .or_else(|| units::detected_current_unit(&assigned.roles, &units.kinds));
-    let plan = rows::Plan::new(&header, &units, &assigned, options);
-    let mut table = rows::read_all(&mut source, &head, &header, plan)?;
-    source.finish_warnings(&mut warnings);
-    table.warnings_into(&mut warnings);
-    let time = time_unit::decide_time_unit(&header, &units, &assigned, options, &table);
-    table.scale_time(time.factor);
-    warnings.extend(time.warning.clone());
-    if table.clock {
-        warnings.push("time stamps read as hh:mm:ss clock times or ISO 8601 date-times".into());
+
+    /// The stages after the rows: the time unit, missing samples, gaps, plausibility.
+    fn finish(
+        mut self,
+        mut table: rows::Table,
+        options: &LogOptions,
+    ) -> Result<ParsedLog, CsvError> {
+        let warnings = &mut self.warnings;
+        table.warnings_into(warnings);
+        let current_unit = options
+            .current_unit
+            .or_else(|| units::detected_current_unit(&self.assigned.roles, &self.units.kinds));
+        let time =
+            time_unit::decide_time_unit(&self.header, &self.units, &self.assigned, options, &table);
+        table.scale_time(time.factor);
+        warnings.extend(time.warning.clone());
+        if table.clock {
+            warnings.push("time stamps read as hh:mm:ss clock times or ISO 8601 date-times".into());
+        }
+        missing::fill(&mut table, &self.header, warnings)?;
+        time_unit::warn_gaps(table.time(), warnings);
+        if current_unit.is_none() {
+            warnings.push(
+                "the current columns give no unit: read as amperes (set current_unit to change)"
+                    .into(),
+            );
+        }
+        let mut log = ParsedLog {
+            delimiter: self.delimiter,
+            decimal_comma: self.header.decimal_comma,
+            time_unit: time.unit,
+            current_unit,
+            header_rows: self.header.rows.clone(),
+            column_info: self.column_info,
+            motor_labels: self.assigned.labels,
+            first_rows: self.first_rows,
+            ..ParsedLog::default()
+        };
+        table.into_log(&self.header, &mut log, warnings);
+        plausible::check(&mut log, &self.header, warnings)?;
+        log.warnings = self.warnings;
+        Ok(log)
     }
-    missing::fill(&mut table, &header, &mut warnings)?;
-    time_unit::warn_gaps(table.time(), &mut warnings);
-    if current_unit.is_none() {
-        warnings.push(
-            "the current columns give no unit: read as amperes (set current_unit to change)".into(),
-        );
-    }
-    let mut log = ParsedLog {
-        delimiter: source.delimiter as char,
-        decimal_comma: header.decimal_comma,
-        time_unit: time.unit,
-        current_unit,
-        header_rows: header.rows.clone(),
-        column_info,
-        motor_labels: assigned.labels.clone(),
-        first_rows,
-        ..ParsedLog::default()
-    };
-    table.into_log(&header, &mut log, &mut warnings);
-    plausible::check(&mut log, &header, &mut warnings)?;
-    log.warnings = warnings;
-    Ok(log)
 }
 
 /// Line numbers as a warning lists them: the first few, then how many more.

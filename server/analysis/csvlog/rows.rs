@@ -175,6 +175,90 @@ pub(super) fn read_all<R: BufRead>(
 }
 
 impl Table {
+    /// A table of values already typed (a decoded bag's series on one time base): the
+    /// plan's columns in A and V, NaN for a missing sample, the time in s; row k is on
+    /// line k + 2 of the table as a CSV export writes it (the header is line 1). Rows
+    /// must be in strictly increasing time, as the rows of a file.
+    pub fn from_values(
+        plan: Plan,
+        header: &Header,
+        time_s: &[f64],
+        values: &[Vec<f64>],
+    ) -> Result<Table, CsvError> {
+        // Column 0 of the header is the time; value column k is header column k + 1.
+        let value_of = |index: usize, row: usize| -> f64 {
+            index
+                .checked_sub(1)
+                .and_then(|k| values.get(k))
+                .and_then(|v| v.get(row))
+                .copied()
+                .filter(|v| v.is_finite())
+                .unwrap_or(f64::NAN)
+        };
+        let time_col = plan
+            .columns
+            .iter()
+            .position(|c| c.role == Role::Time)
+            .unwrap_or(0);
+        let mut data = Vec::with_capacity(plan.columns.len());
+        for c in &plan.columns {
+            data.push(match (c.role, c.synthetic_period_s) {
+                (Role::Time, Some(period)) => {
+                    (0..time_s.len()).map(|k| k as f64 * period).collect()
+                }
+                (Role::Time, None) if c.index == 0 => time_s.to_vec(),
+                _ => (0..time_s.len())
+                    .map(|k| value_of(c.index, k) * c.scale)
+                    .collect(),
+            });
+        }
+        let extras = plan
+            .extras
+            .into_iter()
+            .map(|index| Extra {
+                index,
+                values: (0..time_s.len()).map(|k| value_of(index, k)).collect(),
+                bad: None,
+            })
+            .collect();
+        let lines: Vec<u64> = (0..time_s.len() as u64).map(|k| k + 2).collect();
+        let t = &data[time_col];
+        if let Some(k) = t.windows(2).position(|w| !(w[1] > w[0])) {
+            return Err(CsvError {
+                line: lines[k + 1],
+                column: Some(1),
+                column_name: header.headers.first().cloned(),
+                message: format!("time {} does not increase from {}", t[k + 1], t[k]),
+                expected: "strictly increasing time stamps".into(),
+            });
+        }
+        if t.len() < 2 {
+            return Err(CsvError {
+                line: 2 + t.len() as u64,
+                column: None,
+                column_name: None,
+                message: format!("the table has {} row(s)", t.len()),
+                expected: "at least two data rows".into(),
+            });
+        }
+        Ok(Table {
+            columns: plan.columns,
+            data,
+            extras,
+            time_col,
+            clock: false,
+            lines,
+            time_missing: Vec::new(),
+            wrapped_lines: Vec::new(),
+            footer: None,
+            rows_seen: time_s.len() as u64,
+            width: header.width,
+            delimiter: b',',
+            decimal_comma: false,
+            headers: header.headers.clone(),
+        })
+    }
+
     /// The time stamps (in seconds once `scale_time` ran).
     pub fn time(&self) -> &[f64] {
         &self.data[self.time_col]

@@ -1,21 +1,23 @@
-//! From a decoded binary or JSON log to the CSV reader's pipeline (issue 25): the
+//! From a decoded binary or JSON log to the CSV reader's stages (issue 25): the
 //! selected series on one time base (MODEL.md 7: the mapped current's stamps, else the
-//! fastest topic's; linear interpolation within each series' own span) written as a CSV
-//! table whose headers are the series names, with a `columns` map for the reader. Role
-//! detection, units, the sign, validation and calibration then see a bag exactly as they
-//! see its CSV export.
+//! fastest topic's; linear interpolation within each series' own span) as the reader's
+//! typed table (`csvlog::TypedTable`), whose headers are the series names, with a
+//! `columns` map for the reader. Role detection, units, missing samples, the sign,
+//! validation and calibration then see a bag exactly as they see its CSV export, and
+//! the table is never printed as text to be parsed again.
 
 use std::collections::BTreeMap;
 
 use super::{DecodedLog, FormatError, info_text, suggest_roles, to_table};
+use crate::analysis::csvlog::TypedTable;
 
 /// At most this many series besides the mapped and recognised ones go into the table
 /// (the others stay listed in the preview's topics).
 pub const MAX_EXTRA_SERIES: usize = 200;
 
-/// The table the CSV reader takes, and what was chosen.
+/// The table the CSV reader's stages take, and what was chosen.
 pub struct Bridged {
-    pub csv: String,
+    pub table: TypedTable,
     /// Role → header, for `LogOptions.columns` (`time` is `time_s`).
     pub columns: BTreeMap<String, String>,
     pub warnings: Vec<String>,
@@ -29,15 +31,7 @@ fn is_current_role(role: &str) -> bool {
             .is_some_and(|n| n.parse::<usize>().is_ok_and(|k| k >= 1))
 }
 
-fn quote(name: &str) -> String {
-    if name.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", name.replace('"', "\"\""))
-    } else {
-        name.to_string()
-    }
-}
-
-/// The CSV table of `log`: the user's `columns` (role → series name) where given, else
+/// The typed table of `log`: the user's `columns` (role → series name) where given, else
 /// the recognised roles of common message types; with neither, the CSV reader's own
 /// detection reads the series names (a warning lists the topics, never the bytes).
 pub fn bridge(
@@ -138,12 +132,12 @@ pub fn bridge(
         .filter(|(_, h)| columns.values().any(|n| n == *h))
         .map(|(i, _)| i)
         .collect();
-    let mut csv = String::from("time_s");
-    for h in &headers {
-        csv.push(',');
-        csv.push_str(&quote(h));
-    }
-    csv.push('\n');
+    let mut table = TypedTable {
+        time_header: "time_s".into(),
+        headers: headers.clone(),
+        columns: vec![Vec::new(); values.len()],
+        ..TypedTable::default()
+    };
     let mut kept = 0usize;
     let mut last_t = f64::NEG_INFINITY;
     for (k, t) in t_s.iter().enumerate() {
@@ -152,15 +146,10 @@ pub fn bridge(
         }
         last_t = *t;
         kept += 1;
-        csv.push_str(&format!("{t}"));
-        for col in &values {
-            csv.push(',');
-            let v = col[k];
-            if v.is_finite() {
-                csv.push_str(&format!("{v}"));
-            }
+        table.time_s.push(*t);
+        for (column, col) in table.columns.iter_mut().zip(&values) {
+            column.push(if col[k].is_finite() { col[k] } else { f64::NAN });
         }
-        csv.push('\n');
     }
     let dropped = t_s.len() - kept;
     if dropped > 0 {
@@ -177,7 +166,7 @@ pub fn bridge(
         columns
     };
     Ok(Bridged {
-        csv,
+        table,
         columns,
         warnings,
     })
