@@ -223,7 +223,10 @@ impl Table {
             .collect();
         let lines: Vec<u64> = (0..time_s.len() as u64).map(|k| k + 2).collect();
         let t = &data[time_col];
-        if let Some(k) = t.windows(2).position(|w| !(w[1] > w[0])) {
+        if let Some(k) = t
+            .windows(2)
+            .position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+        {
             return Err(CsvError {
                 line: lines[k + 1],
                 column: Some(1),
