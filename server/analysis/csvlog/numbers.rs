@@ -37,7 +37,8 @@ pub(super) fn parse_number(cell: &str, decimal_comma: bool) -> Option<f64> {
 /// (`na_rep`), MATLAB and ODrive's tools write it.
 pub(super) fn is_missing(cell: &str) -> bool {
     let c = cell.trim();
-    c.is_empty() || ["nan", "-nan", "+nan"].contains(&c.to_ascii_lowercase().as_str())
+    let c = c.strip_prefix(['-', '+']).unwrap_or(c);
+    c.is_empty() || c.eq_ignore_ascii_case("nan")
 }
 
 /// `hh:mm:ss(.fff)` or `mm:ss(.fff)` to seconds (decimal comma allowed), or a date-time.

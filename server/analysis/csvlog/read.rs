@@ -444,6 +444,16 @@ impl<R: Read> NoEmptyLines<R> {
         }
     }
 
+    /// Bytes that hold no line end.
+    fn copy(&mut self, bytes: &[u8]) {
+        if self.pending_cr {
+            self.pending_cr = false;
+            self.emit(b'\r');
+        }
+        self.pending.extend_from_slice(bytes);
+        self.at_line_start = false;
+    }
+
     fn emit(&mut self, b: u8) {
         if self.at_line_start && (b == b'\n' || b == b'\r') {
             self.pending.push(b' ');
@@ -468,8 +478,19 @@ impl<R: Read> Read for NoEmptyLines<R> {
                 self.emit(b'\r');
                 break;
             }
-            for &b in &chunk[..n] {
-                self.push(b);
+            // Only line ends need a look; the bytes between are copied as they are.
+            let mut from = 0;
+            for (k, &b) in chunk[..n].iter().enumerate() {
+                if b == b'\n' || b == b'\r' {
+                    if k > from {
+                        self.copy(&chunk[from..k]);
+                    }
+                    self.push(b);
+                    from = k + 1;
+                }
+            }
+            if n > from {
+                self.copy(&chunk[from..n]);
             }
         }
         let n = buf.len().min(self.pending.len() - self.at);
