@@ -40,7 +40,7 @@ pub struct ParseInfo {
 pub struct Units {
     /// `s`, `ms`, `us`, `ns`, or `clock` for hh:mm:ss time stamps.
     pub time: String,
-    /// `A` or `mA`.
+    /// `A`, `mA`, `µA`, or a scale in amperes per count (`0.01 A`).
     pub current: String,
 }
 

@@ -75,7 +75,7 @@ impl CurrentUnit {
         let t = text.trim();
         let unit = |u: &str| match u {
             "A" | "a" => Some(1.0),
-            "mA" | "ma" | "MA" => Some(1e-3),
+            "mA" | "ma" => Some(1e-3),
             "µA" | "μA" | "uA" | "ua" => Some(1e-6),
             _ => None,
         };
