@@ -172,6 +172,10 @@ fn numpy_savetxt_header_line_names_the_columns() {
         .collect();
     assert_eq!(motor(&log, 2), m2);
     assert!(warned(&log, "comment on line 1"), "{:?}", log.warnings);
+    // A remark as wide as the data names no time: the data stay headerless.
+    let log = parse("# robot run fast\n0 1.5 1.6\n0.01 1.7 1.8\n");
+    assert_eq!(log.columns["time"], "time");
+    assert!(warned(&log, "no header row"), "{:?}", log.warnings);
     // With numpy's delimiter=',' too.
     let log = parse("# t,I1 [mA],I2 [mA]\n0,100,200\n0.01,110,210\n");
     assert_eq!(motor(&log, 1), [0.1, 0.11]);

@@ -5,10 +5,11 @@
 
 use std::io::BufRead;
 
+use super::detect::detect_role;
 use super::numbers::{bad_date, parse_clock, parse_number};
 use super::read::{Head, Record, Source, comment_text, modal};
-use super::units::{is_names_row, is_units_row};
-use super::{CsvError, LogOptions, MAX_COLUMNS};
+use super::units::{is_names_row, is_units_row, split_unit};
+use super::{CsvError, LogOptions, MAX_COLUMNS, Role};
 
 /// The header as found.
 #[derive(Debug, Clone, Default)]
@@ -317,7 +318,8 @@ fn names_of_headerless(
 }
 
 /// Column names from comments above headerless data: the last comment split into
-/// exactly `width` names (numpy.savetxt writes `# ` and the header given), or a legend
+/// exactly `width` names, one of them a time (numpy.savetxt writes `# ` and the header
+/// given), or a legend
 /// of `width` comments numbered 1..width (`% 1: time [s]`, `# column 2 - I1 (A)`).
 /// Returns the names and the lines they came from.
 fn names_from_comments(comments: &[&Record], width: usize) -> Option<(Vec<String>, u64, u64)> {
@@ -337,7 +339,12 @@ fn names_from_comments(comments: &[&Record], width: usize) -> Option<(Vec<String
     let is_name = |c: &String| !c.is_empty() && parse_number(c, true).is_none();
     if let Some(last) = comments.last() {
         let names = strip(last);
-        if names.len() == width && width >= 2 && names.iter().all(is_name) {
+        // One of them must name the time, or it is a remark that splits as wide as the data.
+        let names_time = names.iter().any(|n| {
+            let (name, unit) = split_unit(n);
+            matches!(detect_role(&name, unit.as_deref()), Some((Role::Time, _)))
+        });
+        if names.len() == width && width >= 2 && names.iter().all(is_name) && names_time {
             return Some((names, last.line, last.line));
         }
     }
