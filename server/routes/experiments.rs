@@ -18,7 +18,8 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::common::{name_unknown_parameter, page_limit, parse_query, seq_cursor};
 use crate::analysis::csvlog::{
-    ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, preview_log,
+    ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, parse_table, preview_log,
+    preview_table,
 };
 use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
 use crate::db::series::{Channel, encode_column};
@@ -49,7 +50,8 @@ pub struct ExperimentMeta {
     /// Role (`time`, `M1`..`Mn`, `total`, `voltage`) → header; overrides detection.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub columns: Option<BTreeMap<String, String>>,
-    /// `A` or `mA` (default: from the headers, else A).
+    /// `A`, `mA`, `µA`, or a scale in amperes per count such as `0.01 A` (10 mA counts)
+    /// (default: from the headers, else A).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<String>)]
     pub current_unit: Option<CurrentUnit>,
@@ -85,6 +87,7 @@ pub struct UploadParams {
     pub supply_v: Option<f64>,
     /// `time:t [ms],M1:I1` or `{"time": "t [ms]", "M1": "I1"}`.
     pub columns: Option<String>,
+    /// `A`, `mA`, `µA`, or a scale in amperes per count: `0.01 A` for 10 mA counts.
     pub current_unit: Option<String>,
     pub time_unit: Option<String>,
     /// Rows of the header (names, units, short names); default detected, 0 = none.
@@ -376,10 +379,12 @@ fn query_meta(params: UploadParams) -> Result<(ExperimentMeta, Option<String>)> 
     let current_unit = params
         .current_unit
         .map(|v| {
-            serde_json::from_value::<CurrentUnit>(Value::String(v.clone())).map_err(|_| {
+            CurrentUnit::parse(&v).ok_or_else(|| {
                 ApiError::bad_query(
                     "current_unit",
-                    format!("current_unit must be `A` or `mA`, got `{v}`"),
+                    format!(
+                        "current_unit must be `A`, `mA`, `µA` or a scale such as `0.01 A` (amperes per count), got `{v}`"
+                    ),
                 )
             })
         })
@@ -503,11 +508,7 @@ fn parse_info(log: &ParsedLog) -> ParseInfo {
         }
         .to_string()
     };
-    let current = match log.current_unit.unwrap_or(CurrentUnit::A) {
-        CurrentUnit::A => "A",
-        CurrentUnit::MA => "mA",
-    }
-    .to_string();
+    let current = log.current_unit.unwrap_or(CurrentUnit::A).label();
     ParseInfo {
         columns: log.columns.clone(),
         channels: channel_names(log),
@@ -586,8 +587,8 @@ pub struct UploadFormat {
 
 /// Reads an upload whatever its format (issue 25): CSV (or gzip of CSV) with the user's
 /// options; a ROS 1 bag, MCAP, PX4 ULog or JSON log decoded from the definitions it
-/// carries, bridged to the same table (`logformats::bridge`) and read by the same CSV
-/// pipeline, so a bag and its CSV export give the same experiment. A refusal names the
+/// carries, bridged to the CSV reader's typed table (`logformats::bridge`) and read by
+/// the same stages after the rows, so a bag and its CSV export give the same experiment. A refusal names the
 /// format and what the file holds, never its bytes.
 fn read_upload(
     file: &[u8],
@@ -640,7 +641,11 @@ fn read_upload(
                 sample_hz: None,
                 current_unit: options.current_unit,
             };
-            let mut log = read_csv(bridged.csv.as_bytes(), &table_options)?;
+            let mut log = if preview {
+                preview_table(&bridged.table, &table_options)?
+            } else {
+                parse_table(&bridged.table, &table_options)?
+            };
             let mut notes = vec![format!(
                 "read as {format}: {} topics, {} series; the table's columns are series named topic/field",
                 decoded.topics.len(),
