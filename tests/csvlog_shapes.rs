@@ -264,6 +264,16 @@ fn rostopic_field_prefix_keeps_a_kobuki_battery_a_voltage_and_its_current_counts
     assert!(!log.columns.values().any(|h| h == "field.over_current"));
 }
 
+/// The 0.1 V reading is for counts of 100 to 300 only: a 72 V pack (large AGVs, mowers)
+/// without a unit stays in volts.
+#[test]
+fn a_unitless_72_v_battery_stays_in_volts() {
+    let log = parse("t,M1,battery\n0,1.0,72.4\n0.1,1.1,72.3\n0.2,1.2,72.1\n");
+    assert_eq!(log.columns["voltage"], "battery");
+    assert_eq!(log.voltage_v.as_deref(), Some(&[72.4, 72.3, 72.1][..]));
+    assert!(!warned(&log, "0.1 V"), "{:?}", log.warnings);
+}
+
 #[test]
 fn current_unit_takes_a_scale() {
     assert_eq!(CurrentUnit::parse("A"), Some(CurrentUnit::A));

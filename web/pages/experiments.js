@@ -473,7 +473,12 @@ function buildUpload(section, { scenarios, onStored }) {
       h('option', { value: 'us' }, 'µs'), h('option', { value: 'ns' }, 'ns'));
     timeUnit.value = meta.time_unit || '';
     const currentUnit = h('select', { id: 'current-unit', name: 'current_unit', 'data-path': 'meta.current_unit' },
-      h('option', { value: '' }, `as detected (${detected?.units?.current || p.units.current})`), h('option', { value: 'A' }, 'A'), h('option', { value: 'mA' }, 'mA'));
+      h('option', { value: '' }, `as detected (${detected?.units?.current || p.units.current})`), h('option', { value: 'A' }, 'A'), h('option', { value: 'mA' }, 'mA'), h('option', { value: 'µA' }, 'µA'),
+      // Counts of a driver that reports in steps (Kobuki: 10 mA): the API takes any scale.
+      h('option', { value: '0.01 A' }, '0.01 A counts (10 mA)'), h('option', { value: '0.1 A' }, '0.1 A counts'));
+    if (meta.current_unit && ![...currentUnit.options].some((o) => o.value === meta.current_unit)) {
+      currentUnit.append(h('option', { value: meta.current_unit }, meta.current_unit));
+    }
     currentUnit.value = meta.current_unit || '';
     const nameInput = h('input', { type: 'text', id: 'log-name', name: 'name', value: meta.name ?? (file.name || ''), maxlength: 200, 'data-path': 'meta.name', required: true });
     const robotInput = h('input', { type: 'text', id: 'log-robot', name: 'robot', value: meta.robot || '', 'data-path': 'meta.robot', placeholder: 'e.g. mecanum test platform' });

@@ -5,8 +5,8 @@
 //!   motors draw: the column is named in a warning (kept: a mapping may say so).
 //! - A current that follows a set-point column (`DESIRED_SPEED`, `target_pos`) whose
 //!   name is not a current's is likely the measured value of that set-point: warned.
-//! - A voltage with no unit whose samples all lie within 60..300 is Kobuki's 0.1 V count
-//!   (`field.battery` 165 = 16.5 V): no mobile robot's battery is 60 V or more; read as
+//! - A voltage with no unit whose samples all lie within 100..300 is Kobuki's 0.1 V count
+//!   (`field.battery` 165 = 16.5 V): no mobile robot battery is 100 V or more (a 72 V pack stays volts); read as
 //!   0.1 V, said so.
 
 use super::header::Header;
@@ -19,7 +19,7 @@ pub const MAX_PLAUSIBLE_CURRENT_A: f64 = 200.0;
 /// Pearson r from which a current is said to follow a set-point column.
 const TRACKING_R: f64 = 0.99;
 /// Decivolt counts: a battery voltage with no unit in this range, counts of 0.1 V.
-const DECIVOLT_RANGE: std::ops::RangeInclusive<f64> = 60.0..=300.0;
+const DECIVOLT_RANGE: std::ops::RangeInclusive<f64> = 100.0..=300.0;
 
 /// Words of a set-point, demand or command column.
 const SETPOINT_WORDS: &[&str] = &[
@@ -197,7 +197,7 @@ fn decivolts(log: &mut ParsedLog, warnings: &mut Vec<String>) {
     if unitless && !values.is_empty() && values.iter().all(|v| DECIVOLT_RANGE.contains(v)) {
         values.iter_mut().for_each(|v| *v *= 0.1);
         warnings.push(format!(
-            "the voltage column `{name}` gives no unit and reads 60 to 300: read as counts of 0.1 V (Kobuki's `battery`), no mobile robot's battery being 60 V or more"
+            "the voltage column `{name}` gives no unit and reads 100 to 300: read as counts of 0.1 V (Kobuki's `battery`), no mobile robot battery being 100 V or more"
         ));
     }
 }
