@@ -28,6 +28,7 @@ const ROUTES: &[(&str, &str)] = &[
     ("post", "/api/decisions"),
     ("get", "/api/decisions/system"),
     ("post", "/api/mode-plans"),
+    ("get", "/api/mode-plans"),
     ("get", "/api/mode-plans/{id}"),
     ("post", "/api/mode-plans/{id}/cancel"),
     ("post", "/api/plans/energy"),

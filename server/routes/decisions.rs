@@ -255,6 +255,15 @@ pub async fn list_mode_plans(
     let Query(params) =
         params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let limit = super::common::page_limit(params.limit, 50, 200)?;
+    // The cursor is the last plan id of the previous page (a UUID).
+    if let Some(c) = params.cursor.as_deref()
+        && uuid::Uuid::parse_str(c).is_err()
+    {
+        return Err(ApiError::bad_query(
+            "cursor",
+            "cursor must be the `next_cursor` of a previous page",
+        ));
+    }
     let rows = crate::db::long_jobs::list_mode_plans(
         &state.db.reader,
         params.cursor.as_deref(),
