@@ -8,7 +8,8 @@ use crate::analysis::summary::{Summary, summarize, tracking};
 use crate::model::dynamic::{self, DynamicOptions, DynamicRunOptions, SweepPoint};
 use crate::model::error::{ModelError, from_json_value};
 use crate::model::friction::FrictionModel;
-pub use crate::model::limits::MAX_SAMPLE_MOTORS;
+use crate::model::limits::check_request_number;
+pub use crate::model::limits::{MAX_SAMPLE_HZ, MAX_SAMPLE_MOTORS, MIN_SAMPLE_HZ};
 use crate::model::quasistatic::{self, QuasiStaticOptions};
 use crate::model::robot::Robot;
 use crate::model::series::Series;
@@ -51,8 +52,6 @@ pub struct SimRequest {
 
 /// Default sampling rate, Hz (the papers' logs and the benchmark: 1 kHz).
 pub const DEFAULT_SAMPLE_HZ: f64 = 1000.0;
-/// Highest sampling rate accepted, Hz.
-pub const MAX_SAMPLE_HZ: f64 = 100_000.0;
 /// Most samples one run may produce (memory guard: 10 minutes at 10 kHz).
 pub const MAX_SAMPLES: usize = 6_000_000;
 
@@ -96,15 +95,11 @@ pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
         Trajectory::from_json(&trajectory_value).map_err(|e| e.prefixed("trajectory"))?;
     let supply_v = request.supply_v.unwrap_or(robot.supply_v);
     let sample_hz = request.sample_hz.unwrap_or(DEFAULT_SAMPLE_HZ);
+    // The top-level numbers against the one table every route uses (issue 30 item 3):
+    // a supply of 1.7e308 V gave null energies, a rate of 1e-300 Hz two samples.
     let mut check = crate::model::error::Checker::default();
-    check.positive("supply_v", supply_v);
-    check.positive("sample_hz", sample_hz);
-    if sample_hz > MAX_SAMPLE_HZ {
-        check.fail(
-            "sample_hz",
-            format!("must be at most {MAX_SAMPLE_HZ} Hz, got {sample_hz}"),
-        );
-    }
+    check_request_number("supply_v", "supply_v", supply_v, &mut check);
+    check_request_number("sample_hz", "sample_hz", sample_hz, &mut check);
     check.finish()?;
     let dynamic = request.dynamic.unwrap_or_default();
     dynamic
@@ -138,7 +133,7 @@ pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
     // A skid-steer robot on a sideways path is refused here, before any queueing.
     crate::model::quasistatic::check_drivable(&robot, &trajectory)
         .map_err(|e| e.prefixed("trajectory"))?;
-    Ok(Prepared {
+    let prepared = Prepared {
         robot,
         trajectory,
         model: request.model.unwrap_or_default(),
@@ -146,7 +141,19 @@ pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
         supply_v,
         sample_hz,
         dynamic,
-    })
+    };
+    if prepared.model == ModelKind::Dynamic {
+        check_dynamic(&prepared)?;
+    }
+    Ok(prepared)
+}
+
+/// What the dynamic model would refuse before integrating (MODEL.md 5: a robot whose
+/// fastest mode needs more than `dynamic::MAX_STEPS` steps at its default step), checked
+/// without integrating, so a run beyond it is a 422 at POST instead of a 202 and a failed
+/// run (issue 30 item 3). A voltage sweep calls it at each of its voltages.
+pub fn check_dynamic(p: &Prepared) -> Result<(), ModelError> {
+    dynamic::check_steps(&p.robot, &p.trajectory, &dynamic_options(p))
 }
 
 /// Runs a prepared request.

@@ -501,3 +501,161 @@ async fn requests_hyper_refuses_itself_get_error_bodies_too() {
     assert!(second.starts_with("HTTP/1.1 404"), "{second}");
     assert!(second.contains("\"code\":\"not_found\""), "{second}");
 }
+
+/// Posts `body` to `route` and expects a 422 at `path` that names the range.
+async fn refused_on(app: &TestApp, route: &str, body: &Value, path: &str) {
+    let answer = app.post_json(route, body).await;
+    assert_eq!(answer.status, 422, "{route} {body}: {}", answer.text);
+    assert_eq!(answer.error_path(), path, "{route}: {}", answer.text);
+}
+
+/// Issue 30 item 3: the top-level `supply_v` of 1.7e308 gave a "done" run with null
+/// energy and power, 1e300 an energy of 2.1e301 J, `sample_hz` 1e-300 two samples and a
+/// wrong energy. The same numbers enter through comparisons, sweep grids, voltage sweeps,
+/// validations and experiment metadata: one table (`model/limits.rs`) bounds them all.
+#[tokio::test]
+async fn top_level_supply_and_sample_rate_are_bounded_on_every_route() {
+    let app = spawn_app();
+    let run = |extra: Value| {
+        let mut body = json!({"robot": inline_robot(), "trajectory": square_trajectory()});
+        for (k, v) in extra.as_object().unwrap() {
+            body[k] = v.clone();
+        }
+        body
+    };
+    for (extra, path) in [
+        (json!({"supply_v": 1.7e308}), "supply_v"),
+        (json!({"supply_v": 1e300}), "supply_v"),
+        (json!({"supply_v": 1e-300}), "supply_v"),
+        (json!({"sample_hz": 1e-300}), "sample_hz"),
+        (json!({"sample_hz": 0.5}), "sample_hz"),
+        (json!({"sample_hz": 1e6}), "sample_hz"),
+    ] {
+        let answer = app.post_json("/api/runs", &run(extra.clone())).await;
+        assert_eq!(answer.status, 422, "{extra}: {}", answer.text);
+        assert_eq!(answer.error_path(), path, "{}", answer.text);
+        let message = answer.json()["error"]["message"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        assert!(
+            message.contains(" V") || message.contains(" Hz"),
+            "the message names the unit: {message}"
+        );
+    }
+    // The bounds themselves are accepted.
+    let id = app
+        .create_run(&run(json!({"supply_v": 1e5, "sample_hz": 1.0})))
+        .await;
+    let done: Value = serde_json::from_str(
+        &app.wait_finished(&id, std::time::Duration::from_secs(30))
+            .await,
+    )
+    .unwrap();
+    assert_eq!(done["status"], "done", "{done}");
+    refused_on(
+        &app,
+        "/api/comparisons",
+        &json!({"trajectory": square_trajectory(), "robots": [inline_robot()], "supply_v": 1e300}),
+        "supply_v",
+    )
+    .await;
+    refused_on(
+        &app,
+        "/api/comparisons",
+        &json!({"trajectory": square_trajectory(), "robots": [inline_robot()], "sample_hz": 1e-300}),
+        "sample_hz",
+    )
+    .await;
+    refused_on(
+        &app,
+        "/api/sweeps",
+        &json!({"base": {"scenario": "paperC-omni-square", "sample_hz": 100},
+                "grid": {"supply_v": [12, 1.7e308]}}),
+        "grid.supply_v[1]",
+    )
+    .await;
+    refused_on(
+        &app,
+        "/api/sweeps",
+        &json!({"base": {"scenario": "paperC-omni-square", "sample_hz": 100},
+                "random": {"n": 3, "ranges": {"sample_hz": [1e-300, 1e-299]}}}),
+        "random.ranges.sample_hz",
+    )
+    .await;
+    refused_on(
+        &app,
+        "/api/voltage-sweeps",
+        &json!({"scenarios": ["paperA-mecanum-forward"], "voltages_v": [6.5, 1e-300], "sample_hz": 200.0}),
+        "voltages_v[1]",
+    )
+    .await;
+    refused_on(
+        &app,
+        "/api/voltage-sweeps",
+        &json!({"scenarios": ["paperA-mecanum-forward"], "voltages_v": [6.5], "sample_hz": 1e-300}),
+        "scenarios[0].sample_hz",
+    )
+    .await;
+    let meta = json!({"supply_v": 1e300});
+    let answer = app
+        .upload_multipart("log.csv", b"time_s,M1 [A]\n0,0.1\n0.1,0.2\n", Some(&meta))
+        .await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(answer.error_path(), "meta.supply_v", "{}", answer.text);
+    let answer = app
+        .upload_multipart(
+            "log.csv",
+            b"time_s,M1 [A],M2 [A],M3 [A],M4 [A]\n0,0.1,0.1,0.1,0.1\n0.5,0.2,0.2,0.2,0.2\n1,0.1,0.1,0.1,0.1\n",
+            None,
+        )
+        .await;
+    assert_eq!(answer.status, 201, "{}", answer.text);
+    let experiment_id = answer.json()["id"].as_str().unwrap().to_string();
+    refused_on(
+        &app,
+        "/api/validations",
+        &json!({"run_id": id, "experiment_id": experiment_id, "options": {"supply_v": 1e300}}),
+        "options.supply_v",
+    )
+    .await;
+}
+
+/// A robot whose fastest electrical mode is extreme (1 nH beside 0.94 Ω: τ = 1 ns)
+/// needs ~1e9 steps per second of motion at the dynamic model's default step, beyond its
+/// 2e7. The README promises a 422 at POST; it was a 202 and a run failed later.
+#[tokio::test]
+async fn a_dynamic_run_beyond_the_step_limit_is_refused_at_post() {
+    let app = spawn_app();
+    let mut robot = inline_robot();
+    robot["motor"]["inductance_h"] = json!(1e-9);
+    let body = json!({"robot": robot, "trajectory": square_trajectory(), "model": "dynamic",
+                      "sample_hz": 100});
+    let answer = refused_at(&app, &body, "robot").await;
+    let message = answer["error"]["message"].as_str().unwrap();
+    assert!(message.contains("steps"), "{message}");
+    // A voltage sweep of it too, before it is queued as a long job.
+    refused_on(
+        &app,
+        "/api/voltage-sweeps?wait=false",
+        &json!({"robot": robot, "trajectory": square_trajectory(), "voltages_v": [12.0],
+                "sample_hz": 100}),
+        "robot",
+    )
+    .await;
+    // The quasi-static model has no step: the same robot runs.
+    let mut quasi = body.clone();
+    quasi["model"] = json!("quasi_static");
+    let id = app.create_run(&quasi).await;
+    let done: Value = serde_json::from_str(
+        &app.wait_finished(&id, std::time::Duration::from_secs(30))
+            .await,
+    )
+    .unwrap();
+    assert_eq!(done["status"], "done", "{done}");
+    assert_eq!(
+        app.count_rows("long_jobs").await,
+        0,
+        "nothing refused is queued"
+    );
+}

@@ -126,11 +126,82 @@ pub const ROBOT_FIELDS: &[FieldLimit] = &[
     positive("motor.gear_ratio", 1e-3, 1e6, ""),
     unsigned("motor.rotor_inertia_kgm2", 1e3, "kg·m²"),
     positive("motor.gear_efficiency", 1e-3, 1.0, ""),
-    positive("supply_v", 1e-3, MAX_SUPPLY_V, "V"),
+    positive("supply_v", MIN_SUPPLY_V, MAX_SUPPLY_V, "V"),
 ];
 
 /// Highest supply voltage a document or a voltage sweep may give, V.
 pub const MAX_SUPPLY_V: f64 = 1e5;
+/// Lowest supply voltage, V (1 mV; 1e-300 V gave currents of 0 and a meaningless
+/// efficiency).
+pub const MIN_SUPPLY_V: f64 = 1e-3;
+/// Highest sampling rate of a run, Hz.
+pub const MAX_SAMPLE_HZ: f64 = 100_000.0;
+/// Lowest sampling rate of a run, Hz: below one sample a second, a profiled segment of
+/// a second falls between two samples and the energy ∫ p dt (MODEL.md 4 step 6) is that
+/// of a straight line between them (`sample_hz` 1e-300 gave 2 samples and a wrong energy).
+pub const MIN_SAMPLE_HZ: f64 = 1.0;
+
+/// The numbers of a request that are not inside its robot or trajectory document: the
+/// top-level `supply_v` and `sample_hz` of `POST /api/runs` and of everything that
+/// queues runs through it (comparisons, their rows, sweep grids, voltage sweeps'
+/// `voltages_v[]`), and the `supply_v` of validations and experiment metadata. One table
+/// every route checks through [`check_request_number`], and the OpenAPI schema's bounds.
+pub const REQUEST_FIELDS: &[FieldLimit] = &[
+    positive("supply_v", MIN_SUPPLY_V, MAX_SUPPLY_V, "V"),
+    positive("sample_hz", MIN_SAMPLE_HZ, MAX_SAMPLE_HZ, "Hz"),
+];
+
+/// The limit of a request number by name (`supply_v`, `sample_hz`).
+pub fn request_limit(name: &str) -> &'static FieldLimit {
+    REQUEST_FIELDS
+        .iter()
+        .find(|f| f.path == name)
+        .unwrap_or_else(|| panic!("`{name}` is not in REQUEST_FIELDS"))
+}
+
+/// Checks a request number `x` (the field `name` of [`REQUEST_FIELDS`]) where it enters,
+/// failing at `path` (`supply_v`, `rows[2].supply_v`, `options.supply_v`): it must be
+/// finite, positive and within the field's range. Returns whether it is.
+pub fn check_request_number(name: &str, path: &str, x: f64, check: &mut Checker) -> bool {
+    let limit = request_limit(name);
+    if !(x.is_finite() && x > 0.0) {
+        check.fail(path, format!("must be a finite number > 0, got {x}"));
+        return false;
+    }
+    check_number(limit, path, x, check)
+}
+
+/// The bounds of one number: at least `min_positive` when positive, |x| ≤ `max` (or
+/// x ≤ `max` when unsigned). Signs are the caller's to check.
+fn check_number(field: &FieldLimit, path: &str, x: f64, check: &mut Checker) -> bool {
+    let unit = if field.unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {}", field.unit)
+    };
+    if x > 0.0 && x < field.min_positive {
+        check.fail(
+            path,
+            format!("must be at least {}{unit}, got {x}", field.min_positive),
+        );
+        return false;
+    }
+    let out = if field.signed {
+        x.abs() > field.max
+    } else {
+        x > field.max
+    };
+    if out {
+        let range = if field.signed {
+            format!("within ±{}{unit}", field.max)
+        } else {
+            format!("at most {}{unit}", field.max)
+        };
+        check.fail(path, format!("must be {range}, got {x}"));
+        return false;
+    }
+    true
+}
 
 pub const ROBOT_LISTS: &[ListLimit] = &[
     ListLimit {
@@ -227,32 +298,8 @@ fn check_document(
     for field in fields {
         visit(value, field.path, String::new(), &mut |path, v| {
             let Some(x) = v.as_f64() else { return };
-            let unit = if field.unit.is_empty() {
-                String::new()
-            } else {
-                format!(" {}", field.unit)
-            };
-            if x > 0.0 && x < field.min_positive {
+            if !check_number(field, &path, x, check) {
                 ok = false;
-                check.fail(
-                    path,
-                    format!("must be at least {}{unit}, got {x}", field.min_positive),
-                );
-                return;
-            }
-            let out = if field.signed {
-                x.abs() > field.max
-            } else {
-                x > field.max
-            };
-            if out {
-                ok = false;
-                let range = if field.signed {
-                    format!("within ±{}{unit}", field.max)
-                } else {
-                    format!("at most {}{unit}", field.max)
-                };
-                check.fail(path, format!("must be {range}, got {x}"));
             }
         });
     }

@@ -438,13 +438,16 @@ fn check_meta(meta: &ExperimentMeta, prefix: &str) -> Result<()> {
             "at most 200 characters",
         ));
     }
-    if let Some(v) = meta.supply_v
-        && !(v.is_finite() && v > 0.0)
-    {
-        return Err(ApiError::invalid(
+    if let Some(v) = meta.supply_v {
+        // The range of a run's supply (model/limits.rs): it is the default of validations.
+        let mut check = crate::model::error::Checker::default();
+        crate::model::limits::check_request_number(
+            "supply_v",
             &format!("{prefix}supply_v"),
-            format!("must be a finite number > 0, got {v}"),
-        ));
+            v,
+            &mut check,
+        );
+        check.finish()?;
     }
     if let Some(hz) = meta.sample_hz
         && !(hz.is_finite() && hz > 0.0 && hz <= 1e7)

@@ -12,6 +12,7 @@ use utoipa::ToSchema;
 use crate::db::long_jobs::VOLTAGE_SWEEP;
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::long::{Motion, VoltageSweepJob};
+use crate::model::limits::check_request_number;
 use crate::routes::ApiJson;
 use crate::routes::common::{
     Created, JobParams, cancel_long_job, long_job_view, name_unknown_parameter, queue_long_job,
@@ -125,6 +126,11 @@ pub async fn create_sweep(
     }
     // Checked before queueing, so a bad document is a 422 at its path even with
     // `wait=false`; the sweep itself runs on the long-work thread (jobs/long.rs).
+    let mut check = crate::model::error::Checker::default();
+    for (k, v) in body.voltages_v.iter().enumerate() {
+        check_request_number("supply_v", &format!("voltages_v[{k}]"), *v, &mut check);
+    }
+    check.finish().map_err(ApiError::from)?;
     for (i, (name, r)) in motions.iter().enumerate() {
         let prefix = |e: ApiError| {
             if name == "inline" {
@@ -133,19 +139,14 @@ pub async fn create_sweep(
                 e.prefixed(&format!("scenarios[{i}]"))
             }
         };
-        let prepared = crate::simulation::prepare(r).map_err(|e| prefix(ApiError::from(e)))?;
+        let mut prepared = crate::simulation::prepare(r).map_err(|e| prefix(ApiError::from(e)))?;
         crate::run_request::check_memory(&prepared, state.config.job_memory_limit_mb)
             .map_err(prefix)?;
-    }
-    for (k, v) in body.voltages_v.iter().enumerate() {
-        if !(v.is_finite() && *v > 0.0 && *v <= crate::model::limits::MAX_SUPPLY_V) {
-            return Err(ApiError::invalid(
-                &format!("voltages_v[{k}]"),
-                format!(
-                    "must be a voltage in (0, {}] V",
-                    crate::model::limits::MAX_SUPPLY_V
-                ),
-            ));
+        // Each point is a dynamic run at its voltage: one the model would refuse (too many
+        // steps) is a 422 now, not a failed job later (issue 30 item 3).
+        for v in &body.voltages_v {
+            prepared.supply_v = *v;
+            crate::simulation::check_dynamic(&prepared).map_err(|e| prefix(ApiError::from(e)))?;
         }
     }
     let job = VoltageSweepJob {

@@ -83,7 +83,7 @@ fn resolve_options(given: Option<Value>, default_supply_v: f64) -> Result<Valida
     object
         .entry("supply_v")
         .or_insert_with(|| json!(default_supply_v));
-    serde_path_to_error::deserialize(value).map_err(|e| {
+    let options: ValidationOptions = serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." {
             "options".to_string()
@@ -91,7 +91,17 @@ fn resolve_options(given: Option<Value>, default_supply_v: f64) -> Result<Valida
             format!("options.{path}")
         };
         ApiError::invalid(&path, e.inner().to_string())
-    })
+    })?;
+    // The same range as a run's supply (model/limits.rs, issue 30 item 3).
+    let mut check = crate::model::error::Checker::default();
+    crate::model::limits::check_request_number(
+        "supply_v",
+        "options.supply_v",
+        options.supply_v,
+        &mut check,
+    );
+    check.finish()?;
+    Ok(options)
 }
 
 fn supply_of(json_text: Option<&str>) -> Option<f64> {

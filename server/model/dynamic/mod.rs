@@ -584,6 +584,120 @@ impl System for Model<'_> {
     }
 }
 
+/// The reference the controller follows (MODEL.md 5): the profiled trajectory or its steps.
+fn reference_of(trajectory: &Trajectory, d: &DynamicOptions) -> Trajectory {
+    match d.reference {
+        ReferenceKind::Profiled => trajectory.clone(),
+        ReferenceKind::Step => trajectory.step_reference(),
+    }
+}
+
+/// The model of one run, at rest, before its step is chosen.
+fn new_model<'a>(
+    robot: &Robot,
+    reference: &'a Trajectory,
+    options: &DynamicRunOptions,
+    friction_used: FrictionModel,
+) -> Model<'a> {
+    let d = &options.dynamic;
+    let n = robot.motor_count();
+    let wheels = robot.wheel_count();
+    let radius = |k: usize| robot.wheels[robot.motors[k].wheels[0]].radius_m;
+    let motors: Vec<Motor> = (0..n)
+        .map(|k| Motor::new(&robot.motor, radius(k), d.sign_speed_m_s))
+        .collect();
+    Model {
+        platform: Platform::new(robot, friction_used, d.sign_speed_m_s),
+        motors,
+        controller: Controller {
+            kind: d.control,
+            kp_v_s_per_rad: d.kp_v_s_per_rad,
+            ki_v_per_rad: d.ki_v_per_rad,
+            open_loop_duty: d.open_loop_duty,
+        },
+        supply: Supply::new(&d.supply, options.supply_v),
+        reference,
+        idle_rad_s: (0..n).map(|k| d.sign_speed_m_s / radius(k)).collect(),
+        probe: false,
+        n,
+        ref_t_s: f64::NAN,
+        ref_rates: vec![0.0; n],
+        ref_largest: 0.0,
+        ref_cache: std::array::from_fn(|_| (f64::NAN, 0.0, vec![0.0; n])),
+        ref_next: 0,
+        reset_first: vec![0.0; n],
+        accel_body: [0.0; 2],
+        rates: vec![0.0; wheels],
+        friction_torque: vec![0.0; wheels],
+        normals: vec![0.0; wheels + robot.passive.len()],
+        motor_rates: vec![0.0; n],
+        wheel_torque: vec![0.0; n],
+        duty: vec![0.0; n],
+        bus_part: vec![0.0; n],
+        record: None,
+        recording: false,
+    }
+}
+
+/// The largest integration step, s: `dynamic.step_s`, or the default from the robot's
+/// fastest mode (MODEL.md 5). 422 at `robot` when that default would take more than
+/// [`MAX_STEPS`] steps over `duration_s`.
+fn max_step_s(
+    model: &mut Model<'_>,
+    d: &DynamicOptions,
+    duration_s: f64,
+) -> Result<f64, ModelError> {
+    let h_max = match d.step_s {
+        Some(h) => h,
+        None => default_step_s(fastest_mode_per_s(model)),
+    };
+    // Bounded work (issue 16): a robot whose fastest mode is extreme (a tiny mass or
+    // inductance beside a strong motor) would need a step so small that the run never
+    // ends; the same limit as for a given `step_s`.
+    if d.step_s.is_none() && duration_s / h_max > MAX_STEPS {
+        return Err(ModelError::invalid(
+            "robot",
+            format!(
+                "the robot's fastest dynamic mode needs an integration step of {h_max:.3e} s: \
+                 {duration_s:.1} s would take more than {MAX_STEPS:e} steps; check the motor \
+                 and mass fields, or give dynamic.step_s"
+            ),
+        ));
+    }
+    Ok(h_max)
+}
+
+/// The step check [`run_watched`] makes before it integrates, without integrating: the
+/// default step stays within [`MAX_STEPS`] over the trajectory (issue 30 item 3: a run the
+/// model would refuse is refused before it is queued, not after its 202). The options
+/// are [`DynamicOptions::validate`]'s to check.
+pub fn check_steps(
+    robot: &Robot,
+    trajectory: &Trajectory,
+    options: &DynamicRunOptions,
+) -> Result<(), ModelError> {
+    let d = &options.dynamic;
+    if d.step_s.is_some() {
+        return Ok(());
+    }
+    let (friction_used, _) = effective_model(robot, options.friction);
+    let reference = reference_of(trajectory, d);
+    let mut model = new_model(robot, &reference, options, friction_used);
+    // The largest row sum of |J| bounds its spectral radius from above: when even that
+    // bound keeps within the steps, the eigenvalues (a Schur decomposition that can take
+    // a second in a debug build) are not needed to know the run is accepted.
+    let jac = linearised(&mut model);
+    let bound_per_s = jac
+        .row_iter()
+        .map(|r| r.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let duration_s = trajectory.duration_s();
+    if bound_per_s.is_finite() && duration_s / default_step_s(bound_per_s) <= MAX_STEPS {
+        return Ok(());
+    }
+    max_step_s(&mut model, d, duration_s).map(|_| ())
+}
+
 /// Runs the dynamic model (MODEL.md 5) along `trajectory`.
 pub fn run(
     robot: &Robot,
@@ -611,66 +725,12 @@ pub fn run_watched(
     let mut warnings = Vec::new();
     let (friction_used, note) = effective_model(robot, options.friction);
     warnings.extend(note);
-    let reference = match d.reference {
-        ReferenceKind::Profiled => trajectory.clone(),
-        ReferenceKind::Step => trajectory.step_reference(),
-    };
+    let reference = reference_of(trajectory, d);
+    let mut model = new_model(robot, &reference, options, friction_used);
     let n = robot.motor_count();
     let wheels = robot.wheel_count();
-    let radius = |k: usize| robot.wheels[robot.motors[k].wheels[0]].radius_m;
-    let motors: Vec<Motor> = (0..n)
-        .map(|k| Motor::new(&robot.motor, radius(k), d.sign_speed_m_s))
-        .collect();
-    let mut model = Model {
-        platform: Platform::new(robot, friction_used, d.sign_speed_m_s),
-        motors,
-        controller: Controller {
-            kind: d.control,
-            kp_v_s_per_rad: d.kp_v_s_per_rad,
-            ki_v_per_rad: d.ki_v_per_rad,
-            open_loop_duty: d.open_loop_duty,
-        },
-        supply: Supply::new(&d.supply, options.supply_v),
-        reference: &reference,
-        idle_rad_s: (0..n).map(|k| d.sign_speed_m_s / radius(k)).collect(),
-        probe: false,
-        n,
-        ref_t_s: f64::NAN,
-        ref_rates: vec![0.0; n],
-        ref_largest: 0.0,
-        ref_cache: std::array::from_fn(|_| (f64::NAN, 0.0, vec![0.0; n])),
-        ref_next: 0,
-        reset_first: vec![0.0; n],
-        accel_body: [0.0; 2],
-        rates: vec![0.0; wheels],
-        friction_torque: vec![0.0; wheels],
-        normals: vec![0.0; wheels + robot.passive.len()],
-        motor_rates: vec![0.0; n],
-        wheel_torque: vec![0.0; n],
-        duty: vec![0.0; n],
-        bus_part: vec![0.0; n],
-        record: None,
-        recording: false,
-    };
     let dim = model.dim();
-    let h_max = match d.step_s {
-        Some(h) => h,
-        None => default_step_s(fastest_mode_per_s(&mut model)),
-    };
-    // Bounded work (issue 16): a robot whose fastest mode is extreme (a tiny mass or
-    // inductance beside a strong motor) would need a step so small that the run never
-    // ends; the same limit as for a given `step_s`.
-    let duration_s = trajectory.duration_s();
-    if d.step_s.is_none() && duration_s / h_max > MAX_STEPS {
-        return Err(ModelError::invalid(
-            "robot",
-            format!(
-                "the robot's fastest dynamic mode needs an integration step of {h_max:.3e} s: \
-                 {duration_s:.1} s would take more than {MAX_STEPS:e} steps; check the motor \
-                 and mass fields, or give dynamic.step_s"
-            ),
-        ));
-    }
+    let h_max = max_step_s(&mut model, d, trajectory.duration_s())?;
 
     // The output grid is the quasi-static one: t_k = k / sample_hz, and the end time.
     let ref_cols = reference.sample_columns(options.sample_hz);
@@ -846,6 +906,12 @@ pub fn run_watched(
 /// reference and every regularised sign at its steepest: the fastest mode the step has to
 /// follow, s⁻¹ (central differences, much smaller than v_ε).
 fn fastest_mode_per_s(model: &mut Model<'_>) -> f64 {
+    spectral_radius(&linearised(model))
+}
+
+/// The Jacobian of the rates in the twist, the currents and the integrators at rest
+/// (central differences), the linearisation whose spectral radius sets the step.
+fn linearised(model: &mut Model<'_>) -> nalgebra::DMatrix<f64> {
     let n = model.n;
     let dim = model.dim();
     let vars: Vec<usize> = (TWIST..CURRENT + 2 * n).collect();
@@ -871,7 +937,7 @@ fn fastest_mode_per_s(model: &mut Model<'_>) -> f64 {
     model.probe = false;
     model.ref_t_s = f64::NAN;
     model.accel_body = [0.0; 2];
-    spectral_radius(&jac)
+    jac
 }
 
 /// One point of a voltage sweep (paper A's Figures 9-11).
