@@ -292,3 +292,60 @@ async fn migrate_creates_the_schema_and_exits() {
     assert_eq!(runs, 0);
     pool.close().await;
 }
+
+/// Issue 30 item 4: a symlink or a hard link to the SQLite file let a second server start
+/// on the same store (and recompute the first one's running run): the lock was on the
+/// name `DB.lock`, not on the file.
+#[cfg(unix)]
+#[tokio::test]
+async fn a_second_server_through_a_symlink_or_a_hard_link_is_refused() {
+    if common::sqlite_only("the lock of a SQLite file; instances share PostgreSQL") {
+        return;
+    }
+    let app = spawn_app();
+    // The store's file (a run makes sure it holds data, not just the empty file).
+    app.done_scenario_run("paperC-omni-square", 50.0).await;
+    let db = omnisim::db::file_of(&app.db_url).unwrap().unwrap();
+    let links = tempfile::tempdir().unwrap();
+    let symlink = links.path().join("via-symlink.db");
+    std::os::unix::fs::symlink(&db, &symlink).unwrap();
+    let hard = links.path().join("via-hard-link.db");
+    std::fs::hard_link(&db, &hard).unwrap();
+    for (name, path) in [("symlink", &symlink), ("hard link", &hard)] {
+        let url = format!("sqlite://{}", path.display());
+        let second = Application::build(ServeConfig::local(url.clone())).await;
+        let message = format!(
+            "{:#}",
+            second
+                .err()
+                .unwrap_or_else(|| panic!("a second server through a {name} is refused"))
+        );
+        assert!(
+            message.contains("in use by another omnisim process"),
+            "{name}: {message}"
+        );
+        if name == "symlink" {
+            // The symlink finds the holder's own lock file: it is named.
+            assert!(message.contains(&app.base), "{name}: {message}");
+        } else {
+            assert!(message.contains("hard link"), "{name}: {message}");
+        }
+        // The binary refuses too, and exits non-zero.
+        let out = omnisim()
+            .args(["serve", "--addr", "127.0.0.1:0", "--db", &url])
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{name}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("in use by another omnisim process"),
+            "{name}: {stderr}"
+        );
+    }
+    assert_eq!(app.get("/api/health").await.status, 200);
+    // Once the first server stops, the store opens through either name.
+    drop(app);
+    let url = format!("sqlite://{}", hard.display());
+    let again = Application::build(ServeConfig::local(url)).await;
+    assert!(again.is_ok(), "{:#}", again.err().unwrap());
+}

@@ -372,28 +372,47 @@ pub fn file_of(url: &str) -> anyhow::Result<Option<std::path::PathBuf>> {
     Ok(Some(options.get_filename().to_path_buf()))
 }
 
-/// One server per store: an advisory lock on `DB.lock` (next to the database), held
-/// for the life of the process, with the holder's pid and address in the file.
+/// One server per store: an advisory lock on `DB.lock` (next to the database's canonical
+/// path, so a symlink to the store finds the same lock), held for the life of the process,
+/// with the holder's pid and address in the file; and a `flock` on the database file
+/// itself, which a hard link or a symlink to it cannot escape: `flock` locks the file
+/// (its device and inode), not its name (issue 30 item 4).
 #[derive(Debug)]
 pub struct StoreLock {
     file: std::fs::File,
+    /// The database file, open for the life of the lock (its `flock` is released when it
+    /// closes, after the store's connections have closed: closing another descriptor of
+    /// the file first would drop SQLite's own POSIX locks on it).
+    _database: std::fs::File,
     pub path: std::path::PathBuf,
 }
 
 impl StoreLock {
     /// Takes the lock of the store at `url` (`None` for an in-memory store), or says
-    /// who holds it. `what` describes the holder (e.g. `serving 127.0.0.1:8080`).
+    /// who holds it. `what` describes the holder (e.g. `serving 127.0.0.1:8080`). Creates
+    /// the database file (empty, which SQLite reads as an empty database) when missing, so
+    /// that it can be locked before anything opens it.
     pub fn acquire(url: &str, what: &str) -> anyhow::Result<Option<StoreLock>> {
         let Some(db) = file_of(url)? else {
             return Ok(None);
         };
-        let mut name = db.clone().into_os_string();
-        name.push(".lock");
-        let path = std::path::PathBuf::from(name);
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("creating the folder {}", dir.display()))?;
         }
+        let database = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&db)
+            .with_context(|| format!("opening the store {}", db.display()))?;
+        // The name every path to the file agrees on (symlinks resolved).
+        let canonical = std::fs::canonicalize(&db)
+            .with_context(|| format!("resolving the path of {}", db.display()))?;
+        let mut name = canonical.clone().into_os_string();
+        name.push(".lock");
+        let path = std::path::PathBuf::from(name);
         // No truncate before the lock is ours: the file names the current holder.
         let file = std::fs::OpenOptions::new()
             .read(true)
@@ -402,21 +421,37 @@ impl StoreLock {
             .truncate(false)
             .open(&path)
             .with_context(|| format!("opening the lock file {}", path.display()))?;
-        if !try_lock(&file).with_context(|| format!("locking {}", path.display()))? {
-            let holder = std::fs::read_to_string(&path).unwrap_or_default();
-            let holder = holder.trim();
-            anyhow::bail!(
-                "the store {} is in use by another omnisim process ({}); stop it first, \
+        let in_use = |holder: String| {
+            let holder = holder.trim().to_string();
+            let also = if canonical == db {
+                String::new()
+            } else {
+                format!(", the file {}", canonical.display())
+            };
+            anyhow::anyhow!(
+                "the store {}{also} is in use by another omnisim process ({}); stop it first, \
                  or give this one another --db",
                 db.display(),
                 if holder.is_empty() {
-                    "holder unknown"
+                    "holder unknown".to_string()
                 } else {
                     holder
                 }
-            );
+            )
+        };
+        if !try_lock(&file).with_context(|| format!("locking {}", path.display()))? {
+            return Err(in_use(std::fs::read_to_string(&path).unwrap_or_default()));
         }
-        let lock = StoreLock { file, path };
+        if !try_lock(&database).with_context(|| format!("locking {}", db.display()))? {
+            // Another name of the same file (a hard link): its holder wrote its own
+            // lock file, under the name it was given.
+            return Err(in_use(file_identity(&database)));
+        }
+        let lock = StoreLock {
+            file,
+            _database: database,
+            path,
+        };
         lock.describe(what)?;
         Ok(Some(lock))
     }
@@ -443,6 +478,27 @@ fn try_lock(file: &std::fs::File) -> std::io::Result<bool> {
         Err(rustix::io::Errno::WOULDBLOCK) => Ok(false),
         Err(e) => Err(e.into()),
     }
+}
+
+/// What a refusal can say of a file whose holder's lock file is under another name: its
+/// device and inode, which every hard link shares.
+#[cfg(unix)]
+fn file_identity(file: &std::fs::File) -> String {
+    use std::os::unix::fs::MetadataExt;
+    match file.metadata() {
+        Ok(m) => format!(
+            "holder unknown: another name (a hard link) of this file, device {} inode {}, is \
+             locked",
+            m.dev(),
+            m.ino()
+        ),
+        Err(_) => "holder unknown".to_string(),
+    }
+}
+
+#[cfg(not(unix))]
+fn file_identity(_file: &std::fs::File) -> String {
+    "holder unknown".to_string()
 }
 
 #[cfg(not(target_os = "linux"))]
@@ -563,6 +619,10 @@ pub async fn restore(
     }
     std::fs::File::open(&staging)?.sync_all()?;
     let mut kept = None;
+    // The lock creates an empty file where there was none: that is no store to keep.
+    if std::fs::metadata(&db).is_ok_and(|m| m.len() == 0) {
+        std::fs::remove_file(&db)?;
+    }
     if db.exists() {
         let stamp = now().replace([':', '.'], "");
         let old = with_suffix(&format!(".before-restore-{stamp}"));
