@@ -87,6 +87,16 @@ pub enum ApiError {
         burst: u32,
         retry_after_s: u64,
     },
+    /// 429: this client presented too many wrong access tokens in a short time.
+    #[error(
+        "too many wrong access tokens from this client: at most {burst} at once, then \
+         {per_min} a minute; retry in {retry_after_s} s"
+    )]
+    AuthThrottled {
+        per_min: u32,
+        burst: u32,
+        retry_after_s: u64,
+    },
     /// 507: the store is at its quota (`--max-store-bytes`); nothing was stored.
     #[error("{}", store_full_message(.used_bytes, .limit_bytes, .incoming_bytes))]
     StoreFull {
@@ -220,9 +230,9 @@ impl ApiError {
             ApiError::WithStatus { status, .. } => *status,
             ApiError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Invalid { .. } => StatusCode::UNPROCESSABLE_ENTITY,
-            ApiError::QueueFull { .. } | ApiError::RateLimited { .. } => {
-                StatusCode::TOO_MANY_REQUESTS
-            }
+            ApiError::QueueFull { .. }
+            | ApiError::RateLimited { .. }
+            | ApiError::AuthThrottled { .. } => StatusCode::TOO_MANY_REQUESTS,
             ApiError::StoreFull { .. } => StatusCode::INSUFFICIENT_STORAGE,
             ApiError::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
@@ -246,6 +256,14 @@ impl ApiError {
                 retry_after_s,
             } => (
                 "rate_limited".into(),
+                json!({ "per_min": per_min, "burst": burst, "retry_after_s": retry_after_s }),
+            ),
+            ApiError::AuthThrottled {
+                per_min,
+                burst,
+                retry_after_s,
+            } => (
+                "auth_throttled".into(),
                 json!({ "per_min": per_min, "burst": burst, "retry_after_s": retry_after_s }),
             ),
             ApiError::StoreFull {
@@ -372,7 +390,8 @@ impl IntoResponse for ApiError {
             .into_response();
         match self {
             ApiError::QueueFull { retry_after_s, .. }
-            | ApiError::RateLimited { retry_after_s, .. } => {
+            | ApiError::RateLimited { retry_after_s, .. }
+            | ApiError::AuthThrottled { retry_after_s, .. } => {
                 response
                     .headers_mut()
                     .insert(header::RETRY_AFTER, HeaderValue::from(retry_after_s));

@@ -229,8 +229,17 @@ pub struct Guard {
     /// Lowercase `scheme://host[:port]`.
     origins: Vec<String>,
     limiter: Option<RateLimiter>,
+    /// Wrong tokens per client address (issue 30 item 6): [`AUTH_FAILURE_BURST`] at once,
+    /// then [`AUTH_FAILURES_PER_MIN`] a minute; beyond, 429 with `Retry-After`.
+    auth_failures: RateLimiter,
     pub max_store_bytes: Option<u64>,
 }
+
+/// Wrong access tokens one client address may present at once before it gets 429.
+pub const AUTH_FAILURE_BURST: u32 = 10;
+/// Wrong access tokens a minute one client address may present after its burst (one
+/// every 6 s: a 16-character secret stays out of reach).
+pub const AUTH_FAILURES_PER_MIN: u32 = 10;
 
 impl Guard {
     /// Reads the tokens and decides the policies; refuses a non-loopback address without
@@ -312,6 +321,7 @@ impl Guard {
             hosts,
             origins,
             limiter,
+            auth_failures: RateLimiter::new(AUTH_FAILURES_PER_MIN, AUTH_FAILURE_BURST),
             max_store_bytes: sec.max_store_bytes,
         })
     }
@@ -392,6 +402,25 @@ impl RateLimiter {
         }
     }
 
+    /// Whether `client`'s bucket holds one, without taking it (or in how many seconds).
+    pub fn peek(&self, client: &str) -> Result<(), u64> {
+        let now = std::time::Instant::now();
+        let rate = f64::from(self.per_min) / 60.0;
+        let buckets = self
+            .buckets
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let Some((level, at)) = buckets.get(client) else {
+            return Ok(());
+        };
+        let level = level + now.duration_since(*at).as_secs_f64() * rate;
+        if level >= 1.0 {
+            Ok(())
+        } else {
+            Err(((1.0 - level) / rate).ceil().max(1.0) as u64)
+        }
+    }
+
     /// Takes one write from `client`'s bucket, or says in how many seconds one is back.
     pub fn take(&self, client: &str) -> Result<(), u64> {
         let now = std::time::Instant::now();
@@ -469,24 +498,45 @@ async fn check(
     use serde_json::json;
     let guard = &state.guard;
     let headers = &req.headers;
-    let host = headers
-        .get(header::HOST)
-        .and_then(|v| v.to_str().ok())
-        .map(str::to_string)
-        .or_else(|| req.uri.authority().map(|a| a.to_string()));
+    // One `Host` (RFC 9112 3.2: a request with two is a 400): with two, a check of the
+    // first and a proxy routing by the second would disagree (issue 30 item 6).
+    let host_fields: Vec<&HeaderValue> = headers.get_all(header::HOST).iter().collect();
+    if host_fields.len() > 1 {
+        return Err(ApiError::BadRequest {
+            code: "duplicate_host",
+            message: format!(
+                "the request has {} `Host` header fields; exactly one is accepted",
+                host_fields.len()
+            ),
+            details: json!({ "path": "Host" }),
+        });
+    }
+    let host_header = host_fields
+        .first()
+        .map(|v| v.to_str().unwrap_or("\u{fffd}").to_string());
+    // An absolute-form target (`GET http://evil.example/ HTTP/1.1`) names the host the
+    // request is for (RFC 9112 3.2.2): it passes the same check as the `Host` header.
+    let authority = req.uri.authority().map(|a| a.to_string());
     if !matches!(guard.hosts, HostPolicy::Any) {
-        let ok = host.as_deref().is_some_and(|h| guard.hosts.allows(h));
-        if !ok {
+        let refused = match (&host_header, &authority) {
+            (None, None) => Some(String::new()),
+            (h, a) => [h, a]
+                .into_iter()
+                .flatten()
+                .find(|name| !guard.hosts.allows(name))
+                .cloned(),
+        };
+        if let Some(refused) = refused {
             return Err(ApiError::Forbidden {
                 code: "host_not_allowed",
                 message: format!(
-                    "this server does not answer to the host `{}` (--allowed-hosts)",
-                    host.as_deref().unwrap_or("")
+                    "this server does not answer to the host `{refused}` (--allowed-hosts)"
                 ),
-                details: json!({ "host": host }),
+                details: json!({ "host": refused }),
             });
         }
     }
+    let host = authority.or(host_header);
     let path = req.uri.path();
     if !is_api(path) {
         return Ok(());
@@ -517,9 +567,23 @@ async fn check(
     }
     let mut client = None;
     if guard.requires_tokens() && path != "/api/health" {
+        // Wrong tokens are counted per client address; past the allowance every request
+        // of that client waits, a right token too, so guessing gains nothing.
+        let address = peer
+            .map(|p| format!("ip:{}", p.ip()))
+            .unwrap_or_else(|| "unknown".into());
+        let throttled = |retry_after_s| ApiError::AuthThrottled {
+            per_min: AUTH_FAILURES_PER_MIN,
+            burst: AUTH_FAILURE_BURST,
+            retry_after_s,
+        };
+        guard.auth_failures.peek(&address).map_err(throttled)?;
         let Some(token) = guard.token_of(headers) else {
-            let message = if bearer(headers).is_some() || cookie(headers, "omnisim_token").is_some()
-            {
+            let presented = bearer(headers).is_some() || cookie(headers, "omnisim_token").is_some();
+            if presented {
+                guard.auth_failures.take(&address).map_err(throttled)?;
+            }
+            let message = if presented {
                 "this access token is not valid here"
             } else {
                 "an access token is required: send `Authorization: Bearer TOKEN`"

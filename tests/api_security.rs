@@ -488,3 +488,76 @@ async fn beyond_the_store_quota_uploads_and_runs_get_507_and_nothing_is_stored()
     );
     assert_eq!(app.count_rows("experiments").await, 1);
 }
+
+/// Issue 30 item 6: 300 wrong tokens in 0.3 s got 300 × 401 and no 429. Now one client
+/// address gets `AUTH_FAILURE_BURST` (10) wrong tokens answered 401, then 429 with
+/// `Retry-After`, for every request it sends until the allowance refills, a right token
+/// included (so guessing gains nothing); health stays open.
+#[tokio::test]
+async fn wrong_tokens_are_throttled_after_ten_per_client() {
+    assert_eq!(omnisim::security::AUTH_FAILURE_BURST, 10);
+    let app = spawn_app_with(with_tokens);
+    let get = |token: &str| {
+        app.client
+            .get(app.url("/api/runs"))
+            .bearer_auth(token)
+            .send()
+    };
+    // A right token before any failure is answered, and costs nothing.
+    assert_eq!(get(WRITER).await.unwrap().status(), 200);
+    // No token at all is not a guess: it is not counted.
+    for _ in 0..20 {
+        let answer = app.client.get(app.url("/api/runs")).send().await.unwrap();
+        assert_eq!(answer.status(), 401);
+    }
+    for k in 0..10 {
+        let answer = get(&format!("wrong-token-number-{k:04}")).await.unwrap();
+        assert_eq!(answer.status(), 401, "guess {k}");
+    }
+    let answer = get("wrong-token-number-0010").await.unwrap();
+    assert_eq!(answer.status(), 429);
+    let retry: u64 = answer.headers()["retry-after"]
+        .to_str()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((1..=60).contains(&retry), "{retry}");
+    let body: serde_json::Value = answer.json().await.unwrap();
+    assert_eq!(body["error"]["code"], "auth_throttled", "{body}");
+    assert_eq!(body["error"]["details"]["burst"], 10, "{body}");
+    // Throttled: the right token waits too.
+    assert_eq!(get(WRITER).await.unwrap().status(), 429);
+    // Health needs no token and is never throttled.
+    assert_eq!(app.get("/api/health").await.status, 200);
+}
+
+/// Issue 30 item 6: two `Host` fields (an allowed one first, an evil one second) and an
+/// absolute-form target naming another host passed the Host check, which read only the
+/// first `Host`.
+#[tokio::test]
+async fn two_host_fields_or_an_absolute_form_target_do_not_pass_the_host_check() {
+    let app = spawn_app();
+    let addr = addr_of(&app);
+    let (status, answer) = raw_exchange(
+        &addr,
+        "GET /api/health HTTP/1.1\r\nHost: localhost\r\nHost: rebind.evil.example\r\nConnection: close\r\n\r\n",
+    );
+    assert_eq!(status, 400, "{answer}");
+    assert!(answer.contains("duplicate_host"), "{answer}");
+    for path in ["/api/runs", "/"] {
+        let (status, answer) = raw_exchange(
+            &addr,
+            &format!(
+                "GET http://rebind.evil.example{path} HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"
+            ),
+        );
+        assert_eq!(status, 403, "{path}: {answer}");
+        assert!(answer.contains("host_not_allowed"), "{answer}");
+    }
+    // An absolute-form target of an allowed name is answered like the origin form.
+    let (status, answer) = raw_exchange(
+        &addr,
+        "GET http://localhost/api/health HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n",
+    );
+    assert_eq!(status, 200, "{answer}");
+}
