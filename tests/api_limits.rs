@@ -659,3 +659,47 @@ async fn a_dynamic_run_beyond_the_step_limit_is_refused_at_post() {
         "nothing refused is queued"
     );
 }
+
+/// Issue 30 item 6: a voltage sweep's progress went back to 0 at each of its points (each
+/// run reported its own fraction). Polled while it runs, it only grows, and reaches
+/// past the first point's share (so the polls saw more than one point).
+#[tokio::test]
+async fn a_voltage_sweep_s_progress_never_goes_back() {
+    let app = spawn_app_with(|config| config.job_time_limit_s = 20.0);
+    let answer = app
+        .post_json("/api/voltage-sweeps?wait=false", &heavy_sweep())
+        .await;
+    assert_eq!(answer.status, 202, "{}", answer.text);
+    let id = answer.json()["id"].as_str().unwrap().to_string();
+    let points = 3 * 16;
+    let mut seen: Vec<f64> = Vec::new();
+    let start = std::time::Instant::now();
+    while start.elapsed() < std::time::Duration::from_secs(15) {
+        let view = app.get(&format!("/api/voltage-sweeps/{id}")).await.json();
+        if let Some(p) = view["progress"].as_f64() {
+            seen.push(p);
+        }
+        if view["status"] == "done" || view["status"] == "failed" {
+            break;
+        }
+        if seen.last().is_some_and(|p| *p > 3.0 / points as f64) && seen.len() > 20 {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(25)).await;
+    }
+    let _ = app
+        .post_raw(
+            &format!("/api/voltage-sweeps/{id}/cancel"),
+            "application/json",
+            "",
+        )
+        .await;
+    for w in seen.windows(2) {
+        assert!(w[1] >= w[0], "the progress went back: {seen:?}");
+    }
+    let last = seen.last().copied().unwrap_or(0.0);
+    assert!(
+        last > 1.0 / points as f64,
+        "the sweep must pass its first point for the test to mean anything: {seen:?}"
+    );
+}

@@ -19,7 +19,7 @@ use super::AbortOnDrop;
 use super::pool::Budgeted;
 use crate::db::long_jobs::{self, ENERGY_PLAN, LongJobRow, MODE_PLAN, VOLTAGE_SWEEP};
 use crate::error::ApiError;
-use crate::model::watch::Watch;
+use crate::model::watch::{Span, Watch};
 use crate::planning::{ModePlanRequest, plan_watched};
 use crate::simulation::{SimRequest, voltage_sweep_watched};
 use crate::state::AppState;
@@ -432,15 +432,18 @@ fn compute(kind: &str, id: &str, request: &str, watch: &Watch) -> Result<Option<
             let count = job.motions.len().max(1) as f64;
             let mut motions = Vec::with_capacity(job.motions.len());
             for (i, m) in job.motions.iter().enumerate() {
-                let points =
-                    voltage_sweep_watched(&m.request, &job.voltages_v, watch).map_err(|e| {
-                        // Paths of an inline document stay as they are; a scenario's are its own.
-                        ApiError::from(if m.motion == "inline" {
-                            e
-                        } else {
-                            e.prefixed(&format!("scenarios[{i}]"))
-                        })
-                    })?;
+                // The motion's share of the job: its points report within it.
+                watch.set_span(Span::WHOLE.part(i, job.motions.len()));
+                let points = voltage_sweep_watched(&m.request, &job.voltages_v, watch);
+                watch.set_span(Span::WHOLE);
+                let points = points.map_err(|e| {
+                    // Paths of an inline document stay as they are; a scenario's are its own.
+                    ApiError::from(if m.motion == "inline" {
+                        e
+                    } else {
+                        e.prefixed(&format!("scenarios[{i}]"))
+                    })
+                })?;
                 let Some(points) = points else {
                     return Ok(None);
                 };

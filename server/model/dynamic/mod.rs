@@ -1020,14 +1020,19 @@ pub fn voltage_sweep_watched(
     }
     check.finish()?;
     let mut points = Vec::with_capacity(voltages_v.len());
-    for &supply_v in voltages_v {
+    // Each point reports within its share of the sweep, so the sweep's progress only
+    // grows (it went back to 0 at each point).
+    let whole = watch.span();
+    for (j, &supply_v) in voltages_v.iter().enumerate() {
         let options = DynamicRunOptions {
             supply_v,
             ..*options
         };
+        watch.set_span(whole.part(j, voltages_v.len()));
         // The point reports its own progress to `watch` and stops when it is cancelled.
-        let out = run_watched(robot, trajectory, &options, watch)?;
-        let Some(out) = out else { return Ok(None) };
+        let out = run_watched(robot, trajectory, &options, watch);
+        watch.set_span(whole);
+        let Some(out) = out? else { return Ok(None) };
         points.push(SweepPoint::of_run(supply_v, &out.supply));
     }
     Ok(Some(points))
