@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+use serde_json::{Value, json};
 use utoipa::ToSchema;
 
 #[derive(ToSchema)]
@@ -286,4 +287,150 @@ pub struct CostAnswerSchema {
     terms: serde_json::Value,
     #[schema(value_type = Object)]
     weights: serde_json::Value,
+}
+
+/// The `limit` of each list route: `(path, largest)`, as its handler checks it
+/// (`routes::common::page_limit`: 1..=largest, else 400 at `limit`).
+pub const LIST_LIMITS: &[(&str, i64)] = &[
+    ("/api/runs", 500),
+    ("/api/experiments", 1000),
+    ("/api/validations", 200),
+    ("/api/comparisons", 100),
+    ("/api/calibrations", 100),
+    ("/api/sweeps", 500),
+];
+
+/// What a log's `current_unit` may be: `A`, `mA`, `µA` (and their spellings), or a
+/// positive scale before one of them (`0.01 A`: counts of 10 mA).
+pub const CURRENT_UNIT_PATTERN: &str = r"^\s*([0-9]*[1-9][0-9]*(\.[0-9]+)?|[0-9]*\.[0-9]*[1-9][0-9]*)?\s*(A|a|mA|ma|MA|µA|μA|uA|ua)\s*$";
+
+/// Query parameters whose values are a closed set: `(path suffix, name, values)`.
+const QUERY_ENUMS: &[(&str, &str, &[&str])] = &[
+    ("/series", "format", &["json", "csv"]),
+    ("/figures/{name}", "format", &["svg", "png"]),
+    ("/table", "format", &["json", "csv"]),
+    ("/api/experiments", "time_unit", &["s", "ms", "us", "ns"]),
+    (
+        "/api/experiments/preview",
+        "time_unit",
+        &["s", "ms", "us", "ns"],
+    ),
+];
+
+/// `(create operation's path, its success statuses)`: the OpenAPI links from an
+/// answer's `id` to the get of `{path}/{id}`, so a stateful client (schemathesis)
+/// reaches what it created.
+const CREATE_LINKS: &[(&str, &[&str])] = &[
+    ("/api/runs", &["202"]),
+    ("/api/experiments", &["201"]),
+    ("/api/validations", &["201"]),
+    ("/api/comparisons", &["202"]),
+    ("/api/calibrations", &["202"]),
+    ("/api/sweeps", &["202"]),
+    ("/api/voltage-sweeps", &["202"]),
+    ("/api/mode-plans", &["202"]),
+];
+
+/// Makes the document as strict as the server (issue 30 item 6): the list routes'
+/// `limit` with its bounds, closed sets of query values as enums, `current_unit` as a
+/// pattern, the request numbers of runs, comparisons and voltage sweeps with the ranges
+/// of `model/limits.rs`, and links from each create to the get of what it made.
+/// Works on the document's JSON: utoipa's types do not read back every keyword.
+pub fn tighten(doc: &mut Value) {
+    use crate::model::limits::request_limit;
+    let mut get_ops = std::collections::HashMap::new();
+    if let Some(paths) = doc["paths"].as_object() {
+        for (path, item) in paths {
+            if let Some(id) = item["get"]["operationId"].as_str() {
+                get_ops.insert(path.clone(), id.to_string());
+            }
+        }
+    }
+    let Some(paths) = doc["paths"].as_object_mut() else {
+        return;
+    };
+    for (path, item) in paths.iter_mut() {
+        let Some(item) = item.as_object_mut() else {
+            continue;
+        };
+        for (method, op) in item.iter_mut() {
+            let Some(params) = op["parameters"].as_array_mut() else {
+                continue;
+            };
+            for p in params.iter_mut().filter(|p| p["in"] == "query") {
+                let name = p["name"].as_str().unwrap_or_default().to_string();
+                if name == "limit"
+                    && method == "get"
+                    && let Some((_, max)) = LIST_LIMITS.iter().find(|(route, _)| route == path)
+                {
+                    p["schema"]["minimum"] = json!(1);
+                    p["schema"]["maximum"] = json!(max);
+                }
+                if name == "current_unit" {
+                    p["schema"]["pattern"] = json!(CURRENT_UNIT_PATTERN);
+                }
+                if let Some((_, _, values)) = QUERY_ENUMS
+                    .iter()
+                    .find(|(suffix, n, _)| *n == name && path.ends_with(suffix))
+                {
+                    p["schema"]["enum"] = json!(values);
+                }
+            }
+        }
+    }
+    for (path, statuses) in CREATE_LINKS {
+        let Some(get_id) = get_ops.get(&format!("{path}/{{id}}")).cloned() else {
+            continue;
+        };
+        for status in *statuses {
+            let response = &mut doc["paths"][*path]["post"]["responses"][*status];
+            if response.is_object() {
+                response["links"] = json!({
+                    "GetCreated": {
+                        "operationId": get_id,
+                        "parameters": {"id": "$response.body#/id"},
+                        "description": "The stored object this answer's `id` names",
+                    }
+                });
+            }
+        }
+    }
+    let schemas = &mut doc["components"]["schemas"];
+    let bound = |node: &mut Value, name: &str| {
+        let limit = request_limit(name);
+        node["minimum"] = json!(limit.min_positive);
+        node["maximum"] = json!(limit.max);
+        node["description"] = json!(format!(
+            "{} ({}, within [{}, {}])",
+            node["description"].as_str().unwrap_or(name),
+            limit.unit,
+            limit.min_positive,
+            limit.max
+        ));
+    };
+    for component in ["CreateRun", "CreateComparison", "CreateSweep"] {
+        for name in ["supply_v", "sample_hz"] {
+            let node = &mut schemas[component]["properties"][name];
+            if node.is_object() {
+                bound(node, name);
+            }
+        }
+    }
+    let voltages = &mut schemas["CreateSweep"]["properties"]["voltages_v"]["items"];
+    if voltages.is_object() {
+        bound(voltages, "supply_v");
+    }
+    for component in ["CostRequest", "CostAnswer"] {
+        let node = &mut schemas[component]["properties"]["form"];
+        if node.is_object() {
+            let nullable = node["type"]
+                .as_array()
+                .is_some_and(|t| t.iter().any(|t| t == "null"));
+            node["enum"] = if nullable {
+                json!(["integral", "sample_sum", null])
+            } else {
+                json!(["integral", "sample_sum"])
+            };
+        }
+    }
 }

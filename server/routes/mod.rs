@@ -54,11 +54,11 @@ pub fn router(state: AppState) -> Router {
     let (router, mut openapi) = api_router().with_state(state.clone()).split_for_parts();
     crate::schemas::add_document_limits(&mut openapi);
     complete_responses(&mut openapi);
+    let mut openapi = serde_json::to_value(&openapi).expect("the OpenAPI document serialises");
+    crate::schemas::tighten(&mut openapi);
     let contract = QueryContract::from_doc(&openapi);
     let openapi = OpenApiJson(Arc::new(
-        openapi
-            .to_pretty_json()
-            .expect("the OpenAPI document serialises"),
+        serde_json::to_string_pretty(&openapi).expect("the OpenAPI document serialises"),
     ));
     // Matched routes only (the fallbacks take no parameters to check).
     let router = router.route_layer(axum::middleware::from_fn_with_state(
@@ -287,8 +287,7 @@ pub struct QueryContract(Arc<std::collections::HashMap<Operation, Vec<(String, Q
 type Operation = (String, String);
 
 impl QueryContract {
-    fn from_doc(doc: &utoipa::openapi::OpenApi) -> QueryContract {
-        let value = serde_json::to_value(doc).unwrap_or_default();
+    fn from_doc(value: &serde_json::Value) -> QueryContract {
         let mut map = std::collections::HashMap::new();
         for (path, item) in value["paths"].as_object().into_iter().flatten() {
             for (method, op) in item.as_object().into_iter().flatten() {
