@@ -22,10 +22,12 @@ pub struct ExperimentRow {
     pub duration_s: f64,
     pub meta: String,
     pub parse: String,
+    /// The SHA-256 of the original file (hex); `None` for logs stored before issue 30.
+    pub sha256: Option<String>,
 }
 
 const COLUMNS: &str = "seq, id, name, created_at, filename, content_type, size_bytes, samples, \
-                       duration_s, meta, parse";
+                       duration_s, meta, parse, sha256";
 
 /// An experiment to store.
 pub struct NewExperiment {
@@ -38,6 +40,17 @@ pub struct NewExperiment {
     pub duration_s: f64,
     pub meta: String,
     pub parse: String,
+    /// The SHA-256 of the original file, hex ([`sha256_hex`]).
+    pub sha256: String,
+}
+
+/// The SHA-256 of `bytes` as lowercase hex, as stored with each log.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// Stores an experiment, its file and its channels in one transaction: all or nothing.
@@ -50,7 +63,8 @@ pub async fn insert(
     let mut tx = pool.begin().await?;
     let seq: i64 = sqlx::query_scalar(
         "INSERT INTO experiments (id, name, created_at, filename, content_type, size_bytes, \
-         samples, duration_s, meta, parse) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10) RETURNING seq",
+         samples, duration_s, meta, parse, sha256) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, \
+         $10, $11) RETURNING seq",
     )
     .bind(&new.id)
     .bind(&new.name)
@@ -62,6 +76,7 @@ pub async fn insert(
     .bind(new.duration_s)
     .bind(&new.meta)
     .bind(&new.parse)
+    .bind(&new.sha256)
     .fetch_one(&mut *tx)
     .await?;
     // One chunk per statement: the driver copies each bound BLOB, so only one chunk is

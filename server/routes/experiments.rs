@@ -696,14 +696,19 @@ pub async fn create_experiment(State(state): State<AppState>, req: Request) -> R
     } = received;
     let options = log_options(&meta);
     // Parse and encode off the async threads; the buffer goes there and comes back.
-    let (file, parsed) = tokio::task::spawn_blocking(move || {
+    let (file, parsed, sha256) = tokio::task::spawn_blocking(move || {
         let parsed = read_upload(&file[..], &options, false).map(|(log, _)| {
             let info = parse_info(&log);
             let samples = log.samples();
             let duration_s = log.duration_s();
             (info, samples, duration_s, encode_log(log))
         });
-        (file, parsed)
+        // Checked when the file is served (issue 30 item 6).
+        let sha256 = parsed
+            .is_ok()
+            .then(|| experiments::sha256_hex(&file))
+            .unwrap_or_default();
+        (file, parsed, sha256)
     })
     .await
     .map_err(|e| ApiError::Internal(e.into()))?;
@@ -725,6 +730,7 @@ pub async fn create_experiment(State(state): State<AppState>, req: Request) -> R
         duration_s,
         meta: serde_json::to_string(&meta).map_err(|e| ApiError::Internal(e.into()))?,
         parse: serde_json::to_string(&info).map_err(|e| ApiError::Internal(e.into()))?,
+        sha256,
     };
     experiments::insert(&state.db.writer, &new, &file, channels).await?;
     drop(file);
@@ -966,16 +972,53 @@ pub async fn get_experiment(
 #[utoipa::path(get, path = "/api/experiments/{id}/file", tag = "experiments",
     params(("id" = String, Path, description = "Experiment id")),
     responses((status = 200, description = "The bytes as uploaded", content_type = "text/csv"),
-              (status = 404, body = ErrorBody)))]
+              (status = 404, body = ErrorBody),
+              (status = 500, description = "`stored_file_damaged`: the stored bytes no longer match their size or SHA-256; nothing is served", body = ErrorBody)))]
 pub async fn get_file(State(state): State<AppState>, Path(id): Path<String>) -> Result<Response> {
     let row = find(&state, &id).await?;
     let chunks = experiments::file_chunks(&state.db.reader, row.seq).await?;
     let size: usize = chunks.iter().map(Vec::len).sum();
-    if size as i64 != row.size_bytes {
-        return Err(ApiError::Internal(anyhow::anyhow!(
-            "experiment {id}: the stored file has {size} bytes, expected {}",
-            row.size_bytes
-        )));
+    // A damaged file is reported, never served (issue 30 item 6: a 64-byte overwrite in
+    // a chunk passes SQLite's quick_check): its size and its SHA-256 against the stored ones.
+    let (chunks, actual) = tokio::task::spawn_blocking(move || {
+        use sha2::Digest;
+        let mut hash = sha2::Sha256::new();
+        for c in &chunks {
+            hash.update(c);
+        }
+        let hex: String = hash.finalize().iter().map(|b| format!("{b:02x}")).collect();
+        (chunks, hex)
+    })
+    .await
+    .map_err(|e| ApiError::Internal(e.into()))?;
+    let damaged = size as i64 != row.size_bytes
+        || row
+            .sha256
+            .as_deref()
+            .is_some_and(|expected| expected != actual);
+    if damaged {
+        tracing::error!(experiment = %id, size, expected_size = row.size_bytes,
+            expected_sha256 = ?row.sha256, actual_sha256 = %actual, "a stored log is damaged");
+        return Err(ApiError::WithStatus {
+            status: axum::http::StatusCode::INTERNAL_SERVER_ERROR,
+            code: "stored_file_damaged".into(),
+            message: format!(
+                "the stored file of experiment {id} ({}) is damaged: {size} bytes with SHA-256 \
+                 {actual}, stored as {} bytes with SHA-256 {}; it is not served. Restore the \
+                 store from a backup or upload the log again",
+                row.filename.as_deref().unwrap_or("no name"),
+                row.size_bytes,
+                row.sha256.as_deref().unwrap_or("unknown")
+            ),
+            details: serde_json::json!({
+                "experiment_id": id,
+                "filename": row.filename,
+                "size_bytes": size,
+                "expected_size_bytes": row.size_bytes,
+                "sha256": actual,
+                "expected_sha256": row.sha256,
+            }),
+        });
     }
     let filename = row.filename.clone().unwrap_or_else(|| format!("{id}.csv"));
     let disposition = format!(
