@@ -463,6 +463,7 @@ pub fn stores(method: &axum::http::Method, path: &str) -> bool {
             "/api/runs"
                 | "/api/experiments"
                 | "/api/validations"
+                | "/api/calibrations"
                 | "/api/comparisons"
                 | "/api/voltage-sweeps"
                 | "/api/sweeps"
@@ -620,8 +621,9 @@ async fn check(
             });
         }
     }
-    if let Some(limit) = guard.max_store_bytes.filter(|_| stores(method, path)) {
-        let used = crate::db::used_bytes(&state.db.reader).await?;
+    if guard.max_store_bytes.is_some() && stores(method, path) {
+        // An upload's declared length is charged now; what it really brings is charged
+        // again once read (`check_quota` in the route), so a chunked body counts too.
         let incoming = if path.starts_with("/api/experiments") {
             headers
                 .get(header::CONTENT_LENGTH)
@@ -631,13 +633,29 @@ async fn check(
         } else {
             0
         };
-        if used.saturating_add(incoming) > limit {
-            return Err(ApiError::StoreFull {
-                used_bytes: used,
-                limit_bytes: limit,
-                incoming_bytes: incoming,
-            });
-        }
+        check_quota(state, incoming).await?;
+    }
+    Ok(())
+}
+
+/// 507 `store_full` when the store's live bytes plus `incoming_bytes` (what a request
+/// is about to write: an upload's bytes as read, a sweep's estimated series) pass
+/// `--max-store-bytes` (issue 30 item 2: the quota by the bytes actually written, on
+/// every route that stores). Nothing to check without a quota.
+pub async fn check_quota(
+    state: &crate::state::AppState,
+    incoming_bytes: u64,
+) -> Result<(), crate::error::ApiError> {
+    let Some(limit) = state.guard.max_store_bytes else {
+        return Ok(());
+    };
+    let used = crate::db::used_bytes(&state.db.reader).await?;
+    if used.saturating_add(incoming_bytes) > limit {
+        return Err(crate::error::ApiError::StoreFull {
+            used_bytes: used,
+            limit_bytes: limit,
+            incoming_bytes,
+        });
     }
     Ok(())
 }

@@ -561,3 +561,97 @@ async fn two_host_fields_or_an_absolute_form_target_do_not_pass_the_host_check()
     );
     assert_eq!(status, 200, "{answer}");
 }
+
+/// Issue 30 item 2: three ways around the quota. A chunked upload has no Content-Length
+/// and was counted as 0 bytes (7.4 MB went into a 3 MB quota); a sweep accepted just
+/// under the quota stored all its series (8.29× the quota); calibrations were never
+/// checked. Now the bytes read, the sweep's estimated series and every storing route
+/// are charged before anything is stored.
+#[tokio::test]
+async fn the_quota_counts_chunked_uploads_sweep_series_and_calibrations() {
+    let probe = spawn_app();
+    let pool = probe.pool().await;
+    let empty = omnisim::db::used_bytes(&pool).await.unwrap();
+    pool.close().await;
+    drop(probe);
+    let app = spawn_app_with(|c| c.security.max_store_bytes = Some(empty + 200_000));
+    // A chunked body (`Transfer-Encoding: chunked`, no Content-Length) of 400 kB.
+    let mut big = small_log();
+    big.extend(std::iter::repeat_n(b'\n', 400_000));
+    let mut request = b"POST /api/experiments HTTP/1.1\r\nHost: localhost\r\n\
+        Content-Type: text/csv\r\nTransfer-Encoding: chunked\r\nConnection: close\r\n\r\n"
+        .to_vec();
+    for chunk in big.chunks(16 * 1024) {
+        request.extend(format!("{:x}\r\n", chunk.len()).as_bytes());
+        request.extend(chunk);
+        request.extend(b"\r\n");
+    }
+    request.extend(b"0\r\n\r\n");
+    let addr = addr_of(&app);
+    let (status, text) = tokio::task::spawn_blocking(move || {
+        let mut stream = TcpStream::connect(&addr).expect("connect");
+        stream
+            .set_read_timeout(Some(Duration::from_secs(20)))
+            .unwrap();
+        stream.write_all(&request).unwrap();
+        let mut answer = String::new();
+        stream.read_to_string(&mut answer).unwrap();
+        let status: u16 = answer
+            .split_whitespace()
+            .nth(1)
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0);
+        (status, answer)
+    })
+    .await
+    .unwrap();
+    assert_eq!(status, 507, "{text}");
+    let body = &text[text.find("\r\n\r\n").unwrap() + 4..];
+    let json_start = body.find('{').unwrap();
+    let json_end = body.rfind('}').unwrap();
+    let error: serde_json::Value = serde_json::from_str(&body[json_start..=json_end]).unwrap();
+    assert!(
+        error["error"]["details"]["incoming_bytes"]
+            .as_u64()
+            .unwrap()
+            >= 400_000,
+        "{error}"
+    );
+    assert_eq!(app.count_rows("experiments").await, 0);
+    // A small one fits.
+    let small = app.upload_csv(&small_log(), "").await;
+    assert_eq!(small.status, 201, "{}", small.text);
+
+    // A sweep that stores its series: 6 runs of 20 s at 1 kHz, ~1.2 MB each, far past
+    // the room left, is refused before anything is stored.
+    let sweep = json!({
+        "base": {"scenario": "paperC-omni-square", "sample_hz": 1000},
+        "grid": {"robot.mass_kg": [20, 22, 24], "supply_v": [12, 24]},
+        "store_series": true
+    });
+    let answer = app.post_json("/api/sweeps", &sweep).await;
+    assert_eq!(answer.status, 507, "{}", answer.text);
+    assert_eq!(app.count_rows("sweeps").await, 0);
+    // The same sweep keeping summaries only fits.
+    let mut light = sweep.clone();
+    light["store_series"] = json!(false);
+    let answer = app.post_json("/api/sweeps", &light).await;
+    assert_eq!(answer.status, 202, "{}", answer.text);
+
+    // A full store refuses calibrations too.
+    let full = spawn_app_with(|c| c.security.max_store_bytes = Some(1));
+    let answer = full
+        .post_json(
+            "/api/calibrations",
+            &json!({
+                "objective": "means",
+                "cases": [{"robot": "paperC-omni-square", "sample_hz": 50.0,
+                           "measured": {"mean_abs_current_a": [0.58, 0.50, 0.48, 0.60],
+                                        "uncertainty_a": 0.0108}}],
+                "parameters": [{"path": "friction.mu_roller", "min": 0.0, "max": 0.3}]
+            }),
+        )
+        .await;
+    assert_eq!(answer.status, 507, "{}", answer.text);
+    assert_eq!(full.count_rows("calibrations").await, 0);
+}

@@ -208,6 +208,9 @@ pub struct Expanded {
     pub store_series: bool,
     /// The random sample's seed, when there is one.
     pub seed: Option<u64>,
+    /// What the runs' series will take in the store, bytes, when they are stored
+    /// (`store_series`; estimated before the sweep is accepted, charged to the quota).
+    pub series_bytes: u64,
 }
 
 /// xorshift64* (a documented, fixed generator: the same seed gives the same sample on
@@ -457,6 +460,7 @@ pub fn expand_until(
         (None, None) => Vec::new(),
     };
     let mut runs = Vec::with_capacity(n);
+    let mut series_bytes = 0u64;
     for (k, (values, index)) in combos.into_iter().enumerate() {
         if k % 256 == 0 && stop() {
             return Ok(None);
@@ -481,6 +485,9 @@ pub fn expand_until(
         let prepared = run_request::validate(&request)
             .map_err(|e| run_error(e, &paths, &index, k, &values))?;
         run_request::check_memory(&prepared, memory_limit_mb).map_err(|e| e.prefixed("base"))?;
+        // The stored channels: the series' columns of f64, half the memory estimate (which
+        // counts the series and its encoded copy).
+        series_bytes = series_bytes.saturating_add(run_request::estimated_bytes(&prepared) / 2);
         runs.push((values, request));
     }
     Ok(Some(Expanded {
@@ -490,6 +497,11 @@ pub fn expand_until(
         label: body.label.clone().or(base.label),
         store_series: body.store_series.unwrap_or(false),
         seed: body.random.as_ref().map(|r| r.seed.unwrap_or(0)),
+        series_bytes: if body.store_series.unwrap_or(false) {
+            series_bytes
+        } else {
+            0
+        },
     }))
 }
 
@@ -618,11 +630,18 @@ pub async fn create_param_sweep(
                     })
                 })
                 .collect::<Result<Vec<_>>>()?;
+            // What the sweep writes: each run's row (its request and values, and about
+            // 2 KiB of summary once done), and its series when they are stored.
+            let rows_bytes: u64 = new_runs
+                .iter()
+                .map(|r| (r.request.len() + r.values.len() + SUMMARY_BYTES) as u64)
+                .sum();
             Ok(Some(Prepared {
                 paths: serde_json::to_string(&expanded.paths).map_err(serialised)?,
                 label: expanded.label,
                 store_series: expanded.store_series,
                 new_runs,
+                store_bytes: rows_bytes.saturating_add(expanded.series_bytes),
             }))
         })
         .await
@@ -635,6 +654,8 @@ pub async fn create_param_sweep(
         }
     };
     debug_assert_eq!(prepared.new_runs.len(), n);
+    // Charged before it is accepted: a sweep just under the quota stored 8.29× it.
+    crate::security::check_quota(&state, prepared.store_bytes).await?;
     let id = uuid::Uuid::now_v7().to_string();
     state.queue.reserve_sweep(n)?;
     let stored = sweeps::insert(
@@ -672,7 +693,12 @@ struct Prepared {
     label: Option<String>,
     store_series: bool,
     new_runs: Vec<sweeps::NewSweepRun>,
+    /// What storing it and its results will take, bytes (estimated).
+    store_bytes: u64,
 }
+
+/// A run's stored summary, bytes (about 2 KiB for four motors), charged per sweep run.
+const SUMMARY_BYTES: usize = 2048;
 
 /// An ordered map as a JSON object (serde_json's map would sort it: the order is kept in
 /// the text instead, which is what is stored).

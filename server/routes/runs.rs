@@ -129,6 +129,10 @@ pub async fn create_run(
     // Validation is cheap: a bad robot is a 422 now, not a failed run later.
     let prepared = validate(&request)?;
     check_memory(&prepared, state.config.job_memory_limit_mb)?;
+    // Its stored series (columns of f64: half the memory estimate) charged to the quota
+    // before it is accepted (issue 30 item 2).
+    crate::security::check_quota(&state, crate::run_request::estimated_bytes(&prepared) / 2)
+        .await?;
     let stored = serde_json::to_string(&StoredRequest {
         scenario: body.scenario.as_deref(),
         label: body.label.as_deref(),
