@@ -703,3 +703,87 @@ async fn a_voltage_sweep_s_progress_never_goes_back() {
         "the sweep must pass its first point for the test to mean anything: {seen:?}"
     );
 }
+
+/// Issue 30 item 1: a one-line CSV (`"1,"` repeated) cost ~87× its size before the
+/// reader's 1 024-column check at its header refused it. The upload route counts the
+/// first line's fields before any row is split: 422 at line 1, column 1 025, for the
+/// upload and its preview; a log whose header carries trailing empty columns is not
+/// counted past them.
+#[tokio::test]
+async fn a_first_line_over_the_column_limit_is_refused_before_it_is_split() {
+    let app = spawn_app();
+    let file = "1,".repeat(200_000).into_bytes();
+    for route in ["/api/experiments/preview", "/api/experiments"] {
+        let answer = app.post_raw(route, "text/csv", file.clone()).await;
+        assert_eq!(answer.status, 422, "{route}: {}", answer.text);
+        assert_eq!(answer.error_code(), "invalid_csv", "{}", answer.text);
+        let error = &answer.json()["error"];
+        assert_eq!(error["details"]["line"], 1, "{error}");
+        assert_eq!(error["details"]["column"], 1025, "{error}");
+        assert!(
+            error["message"].as_str().unwrap().contains("first line"),
+            "refused by the first-line count, not after splitting: {error}"
+        );
+    }
+    // A comment line first, then the wide line: the count is on the first line of text.
+    let mut commented = b"# exported by the bench\n".to_vec();
+    commented.extend("0.5;".repeat(5000).as_bytes());
+    let answer = app.upload_csv(&commented, "").await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(
+        answer.json()["error"]["details"]["line"],
+        2,
+        "{}",
+        answer.text
+    );
+    // Quoted delimiters and trailing empty columns are not fields.
+    let mut header = String::from("time_s,\"M1, left [A]\"");
+    header.push_str(&",".repeat(3000));
+    let log = format!("{header}\n0,0.1\n0.1,0.2\n0.2,0.1\n");
+    let answer = app.upload_csv(log.as_bytes(), "").await;
+    assert!(
+        !answer.text.contains("first line"),
+        "trailing empty columns are not counted: {}",
+        answer.text
+    );
+}
+
+/// Issue 30 item 1: a calibration's case count had no cap (each case ~8 MB; 5 000 cases
+/// grew past 4.8 GB), and its memory was never compared with the per-job budget. Now
+/// more than 32 cases is a 422 at `cases` before any log is decoded, and the estimate
+/// (logs, runs' series and motions per thread) is checked against
+/// `--job-memory-limit-mb` like a run's.
+#[tokio::test]
+async fn a_calibration_s_cases_are_counted_and_its_memory_estimated_before_it_is_queued() {
+    let case = json!({"robot": "paperC-omni-square", "sample_hz": 50.0,
+                      "measured": {"mean_abs_current_a": [0.58, 0.50, 0.48, 0.60],
+                                   "uncertainty_a": 0.0108}});
+    let body = |cases: Vec<Value>| {
+        json!({"objective": "means", "friction": "contact", "cases": cases,
+               "parameters": [{"path": "friction.mu_roller", "min": 0.0, "max": 0.3}]})
+    };
+    let app = spawn_app();
+    let answer = app
+        .post_json("/api/calibrations", &body(vec![case.clone(); 33]))
+        .await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(answer.error_path(), "cases", "{}", answer.text);
+    assert!(answer.text.contains("32"), "{}", answer.text);
+    assert_eq!(app.count_rows("calibrations").await, 0);
+    // Within a budget of 1 MiB, one case at 5 kHz (about 11 MB of series) is refused.
+    let small = spawn_app_with(|c| c.job_memory_limit_mb = 1.0);
+    let mut heavy = case.clone();
+    heavy["sample_hz"] = json!(5000.0);
+    let answer = small
+        .post_json("/api/calibrations", &body(vec![heavy]))
+        .await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(answer.error_code(), "over_memory_budget", "{}", answer.text);
+    assert_eq!(answer.error_path(), "cases", "{}", answer.text);
+    assert_eq!(small.count_rows("calibrations").await, 0);
+    // 32 light cases are accepted.
+    let answer = app
+        .post_json("/api/calibrations", &body(vec![case; 32]))
+        .await;
+    assert_eq!(answer.status, 202, "{}", answer.text);
+}

@@ -27,6 +27,10 @@ pub const MAX_SEGMENTS: usize = 10_000;
 pub const MAX_PLAN_SEGMENTS: usize = 1_000;
 /// Most samples of a commanded (t, vx, vy, ω) series.
 pub const MAX_COMMANDED_SAMPLES: usize = 1_000_000;
+/// Most cases of one calibration (issue 30 item 1): each costs its log, its motion and a
+/// run's series per evaluation thread (~8 MB for a 20 s log at 1 kHz); 5 000 cases of a
+/// 0.57 MB body grew past 4.8 GB before this limit.
+pub const MAX_CALIBRATION_CASES: usize = 32;
 /// Longest trajectory, s (11.6 days; the sample cap usually bites first).
 pub const MAX_DURATION_S: f64 = 1e6;
 /// Most (sample, motor) cells of one run's series: the memory of a run is proportional

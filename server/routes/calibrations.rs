@@ -64,6 +64,17 @@ pub async fn create_calibration(
         return Err(ApiError::ShuttingDown);
     }
     check_label(body.label.as_deref(), "label")?;
+    // Counted before any log is decoded (issue 30 item 1: 5 000 cases grew past 4.8 GB).
+    let max_cases = crate::model::limits::MAX_CALIBRATION_CASES;
+    if body.cases.len() > max_cases {
+        return Err(ApiError::invalid(
+            "cases",
+            format!(
+                "has {} cases; at most {max_cases} are accepted",
+                body.cases.len()
+            ),
+        ));
+    }
     // A case's motion from a stored log's commanded columns, as a run takes it
     // (`trajectory.from_experiment`, API.md Runs): resolved to the trajectory document
     // now, so the stored request says what was fitted.
@@ -88,7 +99,27 @@ pub async fn create_calibration(
     }
     let problem = problem_of(&state, &body).await?;
     // A bad case or parameter is a 422 now, not a failed calibration later.
-    calibration::precheck(&problem)?;
+    let need = calibration::precheck_sized(&problem)?;
+    // Its memory against the per-job budget, as a run's is (run_request::check_memory).
+    let limit_mb = state.config.job_memory_limit_mb;
+    let limit = (limit_mb.max(0.0) * 1024.0 * 1024.0) as u64;
+    if need > limit {
+        return Err(ApiError::Invalid {
+            code: "over_memory_budget",
+            message: format!(
+                "cases: this calibration needs about {:.0} MiB (its logs, and a run's series \
+                 and motion per case and thread), more than the server's {limit_mb} MiB per \
+                 job (--job-memory-limit-mb); use fewer cases, a lower sample_hz or fewer \
+                 options.threads",
+                need as f64 / (1024.0 * 1024.0)
+            ),
+            details: serde_json::json!({
+                "path": "cases",
+                "estimated_bytes": need,
+                "limit_bytes": limit,
+            }),
+        });
+    }
     let id = uuid::Uuid::now_v7().to_string();
     let job = {
         let mut all = state.calibrations.lock();

@@ -460,6 +460,64 @@ fn check_meta(meta: &ExperimentMeta, prefix: &str) -> Result<()> {
     Ok(())
 }
 
+/// The column limit of the CSV reader checked on the first line of text (not a `#`
+/// comment) before any row is split (issue 30 item 1): a one-line `1,1,1,...` of 30 MB
+/// cost 2.57 GB before the reader's own check at its header refused it. Counted without
+/// allocating, outside double quotes, for the delimiter that gives the most fields (the
+/// reader's: comma, semicolon, tab), after the `skip_rows` the upload asks to skip; a
+/// line over the limit cannot be a header within it, whatever rows follow.
+fn first_line_width(
+    file: &[u8],
+    skip_rows: usize,
+) -> std::result::Result<(), crate::analysis::csvlog::CsvError> {
+    use crate::analysis::csvlog::{CsvError, MAX_COLUMNS};
+    let file = file.strip_prefix(b"\xef\xbb\xbf").unwrap_or(file);
+    let Some((number, line)) = file
+        .split(|b| *b == b'\n')
+        .enumerate()
+        .skip(skip_rows)
+        .find(|(_, l)| {
+            let t = l.trim_ascii();
+            !t.is_empty() && !t.starts_with(b"#")
+        })
+    else {
+        return Ok(());
+    };
+    let width = [b',', b';', b'\t']
+        .iter()
+        .map(|d| {
+            // Trailing empty columns are the reader's to drop: not counted.
+            let end = line
+                .iter()
+                .rposition(|b| b != d && !b.is_ascii_whitespace())
+                .map_or(0, |k| k + 1);
+            let mut quoted = false;
+            1 + line[..end]
+                .iter()
+                .filter(|b| {
+                    if **b == b'"' {
+                        quoted = !quoted;
+                    }
+                    !quoted && *b == d
+                })
+                .count()
+        })
+        .max()
+        .unwrap_or(1);
+    if width > MAX_COLUMNS {
+        return Err(CsvError {
+            line: number as u64 + 1,
+            column: Some(MAX_COLUMNS + 1),
+            column_name: None,
+            message: format!(
+                "the first line has {width} fields; at most {MAX_COLUMNS} columns are read"
+            ),
+            expected: format!("at most {MAX_COLUMNS} columns"),
+        });
+    }
+    Ok(())
+}
+
 /// The series' column name of a role.
 fn channel_names(log: &ParsedLog) -> Vec<String> {
     let mut names = vec!["t_s".to_string()];
@@ -606,6 +664,10 @@ fn read_upload(
         })
     };
     let refuse = |message: String| ApiError::invalid("file", message);
+    let read_csv = |bytes: &[u8], options: &LogOptions| -> Result<ParsedLog> {
+        first_line_width(bytes, options.skip_rows.unwrap_or(0))?;
+        read_csv(bytes, options)
+    };
     match logformats::detect(file) {
         Format::Csv => Ok((
             read_csv(file, options)?,

@@ -994,8 +994,37 @@ fn groups_of(
 /// valid at both bounds), every case's robot, trajectory and measured means. What the
 /// service does before it queues a calibration.
 pub fn precheck(problem: &Problem) -> Result<(), ModelError> {
+    precheck_sized(problem).map(|_| ())
+}
+
+/// [`precheck`], returning the memory the fit needs, bytes (an estimate made before it is
+/// queued, issue 30 item 1): per case its log's columns and, per evaluation thread, a
+/// run's series and the sampled motion (samples × columns × 8 bytes each).
+pub fn precheck_sized(problem: &Problem) -> Result<u64, ModelError> {
     problem.check()?;
-    setup(problem).map(|_| ())
+    let (_, cases) = setup(problem)?;
+    let threads = match problem.options.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    } as u64;
+    let mut bytes = 0u64;
+    for case in &cases {
+        let p = &case.template;
+        let samples = p.trajectory.sample_count(p.sample_hz) as u64;
+        let columns = 5 + 3 * p.robot.wheel_count() as u64;
+        let motion = 10 * samples;
+        let log = case.log.as_ref().map_or(0, |l| {
+            (l.samples() as u64).saturating_mul(2 + case.motors as u64)
+        });
+        let per_thread = samples.saturating_mul(columns).saturating_add(motion);
+        bytes = bytes.saturating_add(
+            per_thread
+                .saturating_mul(threads)
+                .saturating_add(log)
+                .saturating_mul(8),
+        );
+    }
+    Ok(bytes)
 }
 
 /// Free variables (start values from the documents) and the prepared cases, unrun.
