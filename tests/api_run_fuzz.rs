@@ -131,7 +131,7 @@ async fn check(app: &TestApp, case: &Case) -> Result<bool, String> {
     let mut found = Vec::new();
     nulls(&run["summary"], "summary".into(), &mut found);
     // A quasi-static run has no tracking report (MODEL.md 5 tracks a reference).
-    found.retain(|p| !(p == "summary.tracking" && !case.dynamic));
+    found.retain(|p| p != "summary.tracking" || case.dynamic);
     if !found.is_empty() {
         return Err(format!("done with null figures at {found:?}"));
     }

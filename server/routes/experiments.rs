@@ -768,10 +768,11 @@ pub async fn create_experiment(State(state): State<AppState>, req: Request) -> R
             (info, samples, duration_s, encode_log(log))
         });
         // Checked when the file is served (issue 30 item 6).
-        let sha256 = parsed
-            .is_ok()
-            .then(|| experiments::sha256_hex(&file))
-            .unwrap_or_default();
+        let sha256 = if parsed.is_ok() {
+            experiments::sha256_hex(&file)
+        } else {
+            String::new()
+        };
         (file, parsed, sha256)
     })
     .await
