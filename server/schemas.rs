@@ -366,6 +366,21 @@ pub fn tighten(doc: &mut Value) {
                     p["schema"]["minimum"] = json!(1);
                     p["schema"]["maximum"] = json!(max);
                 }
+                if path.ends_with("/figures/{name}") {
+                    use crate::plot::{MAX_SIDE_PX, MIN_HEIGHT_PX, MIN_WIDTH_PX};
+                    let side = match name.as_str() {
+                        "width_px" => Some(MIN_WIDTH_PX),
+                        "height_px" => Some(MIN_HEIGHT_PX),
+                        _ => None,
+                    };
+                    if let Some(min) = side {
+                        p["schema"]["minimum"] = json!(min);
+                        p["schema"]["maximum"] = json!(MAX_SIDE_PX);
+                    }
+                    if name == "download" {
+                        p["schema"]["enum"] = json!(["1", "true", "0", "false"]);
+                    }
+                }
                 if name == "current_unit" {
                     p["schema"]["pattern"] = json!(CURRENT_UNIT_PATTERN);
                 }
@@ -419,6 +434,21 @@ pub fn tighten(doc: &mut Value) {
     let voltages = &mut schemas["CreateSweep"]["properties"]["voltages_v"]["items"];
     if voltages.is_object() {
         bound(voltages, "supply_v");
+    }
+    // A friction law given as a plain string where the server reads `FrictionModel`
+    // (found by a stateful schemathesis run: `""` was schema-valid).
+    for component in ["CreateSweep", "ModePlanBody"] {
+        let node = &mut schemas[component]["properties"]["friction"];
+        if node.is_object() && node.get("enum").is_none() && node.get("$ref").is_none() {
+            let nullable = node["type"]
+                .as_array()
+                .is_some_and(|t| t.iter().any(|t| t == "null"));
+            node["enum"] = if nullable {
+                json!(["seed", "contact", null])
+            } else {
+                json!(["seed", "contact"])
+            };
+        }
     }
     for component in ["CostRequest", "CostAnswer"] {
         let node = &mut schemas[component]["properties"]["form"];

@@ -87,6 +87,40 @@ async fn closed_query_values_are_enums_and_the_server_takes_exactly_them() {
         assert_eq!(answer.status, 400, "{}", answer.text);
         assert_eq!(answer.error_path(), name, "{}", answer.text);
     }
+    // A figure's sides: the bounds in the document are the server's.
+    let figure = format!("/api/runs/{id}/figures/currents");
+    for name in ["width_px", "height_px"] {
+        let schema = &query_param(&doc, "/api/runs/{id}/figures/{name}", name)["schema"];
+        let (min, max) = (
+            schema["minimum"].as_i64().expect("a minimum"),
+            schema["maximum"].as_i64().expect("a maximum"),
+        );
+        for (value, ok) in [(min, true), (max, true), (min - 1, false), (max + 1, false)] {
+            let answer = app.get_bytes(&format!("{figure}?{name}={value}")).await;
+            assert_eq!(
+                answer.status == 200,
+                ok,
+                "{name}={value}: {}",
+                answer.status
+            );
+        }
+    }
+    let download = &query_param(&doc, "/api/runs/{id}/figures/{name}", "download")["schema"];
+    for v in download["enum"].as_array().expect("download is an enum") {
+        let answer = app
+            .get_bytes(&format!("{figure}?download={}", v.as_str().unwrap()))
+            .await;
+        assert_eq!(answer.status, 200, "download={v}");
+    }
+    assert_eq!(
+        app.get(&format!("{figure}?download=maybe")).await.status,
+        400
+    );
+    for component in ["CreateSweep", "ModePlanBody"] {
+        let friction = &doc["components"]["schemas"][component]["properties"]["friction"];
+        let values = friction["enum"].as_array().expect("friction is an enum");
+        assert!(values.contains(&json!("seed")) && values.contains(&json!("contact")));
+    }
     for path in [
         "/api/experiments/{id}/series",
         "/api/validations/{id}/series",
