@@ -781,6 +781,17 @@ async fn a_calibration_s_cases_are_counted_and_its_memory_estimated_before_it_is
     assert_eq!(answer.error_code(), "over_memory_budget", "{}", answer.text);
     assert_eq!(answer.error_path(), "cases", "{}", answer.text);
     assert_eq!(small.count_rows("calibrations").await, 0);
+    // Its validation options' supply has the run's range too.
+    let mut bad_supply = body(vec![case.clone()]);
+    bad_supply["options"] = json!({"validation": {"supply_v": 1e300}});
+    let answer = app.post_json("/api/calibrations", &bad_supply).await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(
+        answer.error_path(),
+        "options.validation.supply_v",
+        "{}",
+        answer.text
+    );
     // 32 light cases are accepted.
     let answer = app
         .post_json("/api/calibrations", &body(vec![case; 32]))

@@ -447,6 +447,13 @@ impl Problem {
         if self.parameters.is_empty() {
             c.fail("parameters", "give at least one parameter to fit");
         }
+        // The range of a run's supply (model/limits.rs, issue 30 item 3).
+        crate::model::limits::check_request_number(
+            "supply_v",
+            "options.validation.supply_v",
+            self.options.validation.supply_v,
+            &mut c,
+        );
         let (ww, wm) = self.objective.weights();
         if !(ww.is_finite() && wm.is_finite() && ww >= 0.0 && wm >= 0.0 && ww + wm > 0.0) {
             c.fail(
