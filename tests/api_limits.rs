@@ -666,23 +666,25 @@ async fn a_dynamic_run_beyond_the_step_limit_is_refused_at_post() {
 #[tokio::test]
 async fn a_voltage_sweep_s_progress_never_goes_back() {
     let app = spawn_app_with(|config| config.job_time_limit_s = 20.0);
+    let mut sweep = heavy_sweep();
+    sweep["sample_hz"] = json!(200.0);
     let answer = app
-        .post_json("/api/voltage-sweeps?wait=false", &heavy_sweep())
+        .post_json("/api/voltage-sweeps?wait=false", &sweep)
         .await;
     assert_eq!(answer.status, 202, "{}", answer.text);
     let id = answer.json()["id"].as_str().unwrap().to_string();
     let points = 3 * 16;
     let mut seen: Vec<f64> = Vec::new();
     let start = std::time::Instant::now();
-    while start.elapsed() < std::time::Duration::from_secs(15) {
+    // Long enough for a few points on a loaded machine (a point takes 0.3-2 s in a
+    // debug build; the progress is written every 250 ms). No early stop on a value:
+    // before, each point's progress was in 0..1 and would have passed any threshold.
+    while start.elapsed() < std::time::Duration::from_secs(10) {
         let view = app.get(&format!("/api/voltage-sweeps/{id}")).await.json();
         if let Some(p) = view["progress"].as_f64() {
             seen.push(p);
         }
         if view["status"] == "done" || view["status"] == "failed" {
-            break;
-        }
-        if seen.last().is_some_and(|p| *p > 3.0 / points as f64) && seen.len() > 20 {
             break;
         }
         tokio::time::sleep(std::time::Duration::from_millis(25)).await;

@@ -151,6 +151,54 @@ fn no_accepted_run_ends_done_with_a_null_figure() {
         max_shrink_iters: 32,
         ..ProptestConfig::default()
     };
+    // The issue's own inputs first (a fixed corpus), then the random ones.
+    let nominal = Case {
+        dynamic: false,
+        supply_v: None,
+        sample_hz: Some(100.0),
+        mass_kg: 23.0,
+        kt_nm_per_a: 0.573,
+        resistance_ohm: 0.94,
+        v_max_m_s: 0.5,
+    };
+    for case in [
+        Case {
+            supply_v: Some(1.7e308),
+            ..nominal.clone()
+        },
+        Case {
+            supply_v: Some(1e300),
+            ..nominal.clone()
+        },
+        Case {
+            supply_v: Some(f64::MAX),
+            dynamic: true,
+            ..nominal.clone()
+        },
+        Case {
+            sample_hz: Some(1e-300),
+            ..nominal.clone()
+        },
+        Case {
+            sample_hz: Some(1e-300),
+            dynamic: true,
+            ..nominal.clone()
+        },
+        Case {
+            mass_kg: 1e-300,
+            ..nominal.clone()
+        },
+        Case {
+            kt_nm_per_a: 1e300,
+            dynamic: true,
+            ..nominal.clone()
+        },
+        nominal.clone(),
+    ] {
+        if let Err(e) = runtime.block_on(check(&app, &case)) {
+            panic!("{case:?}: {e}");
+        }
+    }
     let accepted = std::cell::Cell::new(0usize);
     let refused = std::cell::Cell::new(0usize);
     let mut runner = proptest::test_runner::TestRunner::new(config);
