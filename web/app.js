@@ -8,6 +8,7 @@ import { h, errorState } from './lib/dom.js';
 
 const ROUTES = [
   { pattern: /^\/runs$/, nav: 'runs', load: () => import('./pages/runs.js') },
+  { pattern: /^\/runs\/compare$/, nav: 'runs', load: () => import('./pages/runcompare.js') },
   { pattern: /^\/runs\/([^/]+)$/, nav: 'runs', load: () => import('./pages/run.js') },
   { pattern: /^\/new$/, nav: 'new', load: () => import('./pages/new.js') },
   { pattern: /^\/comparisons$/, nav: 'comparisons', load: () => import('./pages/comparisons.js') },
@@ -20,6 +21,8 @@ const ROUTES = [
   { pattern: /^\/validations\/([^/]+)$/, nav: 'validations', load: () => import('./pages/validation.js') },
   { pattern: /^\/decision$/, nav: 'decision', load: () => import('./pages/decision.js') },
   { pattern: /^\/plans$/, nav: 'plans', load: () => import('./pages/plans.js') },
+  { pattern: /^\/mode-plans$/, nav: 'decision', load: () => import('./pages/modeplan.js') },
+  { pattern: /^\/mode-plans\/([^/]+)$/, nav: 'decision', load: () => import('./pages/modeplan.js') },
   { pattern: /^\/calibrations$/, nav: 'calibrations', load: () => import('./pages/calibration.js') },
   { pattern: /^\/calibrations\/([^/]+)$/, nav: 'calibrations', load: () => import('./pages/calibration.js') },
 ];
