@@ -298,6 +298,7 @@ pub const LIST_LIMITS: &[(&str, i64)] = &[
     ("/api/comparisons", 100),
     ("/api/calibrations", 100),
     ("/api/sweeps", 500),
+    ("/api/mode-plans", 200),
 ];
 
 /// What a log's `current_unit` may be: `A`, `mA`, `µA` (and their spellings), or a
