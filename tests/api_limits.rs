@@ -501,3 +501,302 @@ async fn requests_hyper_refuses_itself_get_error_bodies_too() {
     assert!(second.starts_with("HTTP/1.1 404"), "{second}");
     assert!(second.contains("\"code\":\"not_found\""), "{second}");
 }
+
+/// Posts `body` to `route` and expects a 422 at `path` that names the range.
+async fn refused_on(app: &TestApp, route: &str, body: &Value, path: &str) {
+    let answer = app.post_json(route, body).await;
+    assert_eq!(answer.status, 422, "{route} {body}: {}", answer.text);
+    assert_eq!(answer.error_path(), path, "{route}: {}", answer.text);
+}
+
+/// Issue 30 item 3: the top-level `supply_v` of 1.7e308 gave a "done" run with null
+/// energy and power, 1e300 an energy of 2.1e301 J, `sample_hz` 1e-300 two samples and a
+/// wrong energy. The same numbers enter through comparisons, sweep grids, voltage sweeps,
+/// validations and experiment metadata: one table (`model/limits.rs`) bounds them all.
+#[tokio::test]
+async fn top_level_supply_and_sample_rate_are_bounded_on_every_route() {
+    let app = spawn_app();
+    let run = |extra: Value| {
+        let mut body = json!({"robot": inline_robot(), "trajectory": square_trajectory()});
+        for (k, v) in extra.as_object().unwrap() {
+            body[k] = v.clone();
+        }
+        body
+    };
+    for (extra, path) in [
+        (json!({"supply_v": 1.7e308}), "supply_v"),
+        (json!({"supply_v": 1e300}), "supply_v"),
+        (json!({"supply_v": 1e-300}), "supply_v"),
+        (json!({"sample_hz": 1e-300}), "sample_hz"),
+        (json!({"sample_hz": 0.5}), "sample_hz"),
+        (json!({"sample_hz": 1e6}), "sample_hz"),
+    ] {
+        let answer = app.post_json("/api/runs", &run(extra.clone())).await;
+        assert_eq!(answer.status, 422, "{extra}: {}", answer.text);
+        assert_eq!(answer.error_path(), path, "{}", answer.text);
+        let message = answer.json()["error"]["message"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        assert!(
+            message.contains(" V") || message.contains(" Hz"),
+            "the message names the unit: {message}"
+        );
+    }
+    // The bounds themselves are accepted.
+    let id = app
+        .create_run(&run(json!({"supply_v": 1e5, "sample_hz": 1.0})))
+        .await;
+    let done: Value = serde_json::from_str(
+        &app.wait_finished(&id, std::time::Duration::from_secs(30))
+            .await,
+    )
+    .unwrap();
+    assert_eq!(done["status"], "done", "{done}");
+    refused_on(
+        &app,
+        "/api/comparisons",
+        &json!({"trajectory": square_trajectory(), "robots": [inline_robot()], "supply_v": 1e300}),
+        "supply_v",
+    )
+    .await;
+    refused_on(
+        &app,
+        "/api/comparisons",
+        &json!({"trajectory": square_trajectory(), "robots": [inline_robot()], "sample_hz": 1e-300}),
+        "sample_hz",
+    )
+    .await;
+    refused_on(
+        &app,
+        "/api/sweeps",
+        &json!({"base": {"scenario": "paperC-omni-square", "sample_hz": 100},
+                "grid": {"supply_v": [12, 1.7e308]}}),
+        "grid.supply_v[1]",
+    )
+    .await;
+    refused_on(
+        &app,
+        "/api/sweeps",
+        &json!({"base": {"scenario": "paperC-omni-square", "sample_hz": 100},
+                "random": {"n": 3, "ranges": {"sample_hz": [1e-300, 1e-299]}}}),
+        "random.ranges.sample_hz",
+    )
+    .await;
+    refused_on(
+        &app,
+        "/api/voltage-sweeps",
+        &json!({"scenarios": ["paperA-mecanum-forward"], "voltages_v": [6.5, 1e-300], "sample_hz": 200.0}),
+        "voltages_v[1]",
+    )
+    .await;
+    refused_on(
+        &app,
+        "/api/voltage-sweeps",
+        &json!({"scenarios": ["paperA-mecanum-forward"], "voltages_v": [6.5], "sample_hz": 1e-300}),
+        "scenarios[0].sample_hz",
+    )
+    .await;
+    let meta = json!({"supply_v": 1e300});
+    let answer = app
+        .upload_multipart("log.csv", b"time_s,M1 [A]\n0,0.1\n0.1,0.2\n", Some(&meta))
+        .await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(answer.error_path(), "meta.supply_v", "{}", answer.text);
+    let answer = app
+        .upload_multipart(
+            "log.csv",
+            b"time_s,M1 [A],M2 [A],M3 [A],M4 [A]\n0,0.1,0.1,0.1,0.1\n0.5,0.2,0.2,0.2,0.2\n1,0.1,0.1,0.1,0.1\n",
+            None,
+        )
+        .await;
+    assert_eq!(answer.status, 201, "{}", answer.text);
+    let experiment_id = answer.json()["id"].as_str().unwrap().to_string();
+    refused_on(
+        &app,
+        "/api/validations",
+        &json!({"run_id": id, "experiment_id": experiment_id, "options": {"supply_v": 1e300}}),
+        "options.supply_v",
+    )
+    .await;
+}
+
+/// A robot whose fastest electrical mode is extreme (1 nH beside 0.94 Ω: τ = 1 ns)
+/// needs ~1e9 steps per second of motion at the dynamic model's default step, beyond its
+/// 2e7. The README promises a 422 at POST; it was a 202 and a run failed later.
+#[tokio::test]
+async fn a_dynamic_run_beyond_the_step_limit_is_refused_at_post() {
+    let app = spawn_app();
+    let mut robot = inline_robot();
+    robot["motor"]["inductance_h"] = json!(1e-9);
+    let body = json!({"robot": robot, "trajectory": square_trajectory(), "model": "dynamic",
+                      "sample_hz": 100});
+    let answer = refused_at(&app, &body, "robot").await;
+    let message = answer["error"]["message"].as_str().unwrap();
+    assert!(message.contains("steps"), "{message}");
+    // A voltage sweep of it too, before it is queued as a long job.
+    refused_on(
+        &app,
+        "/api/voltage-sweeps?wait=false",
+        &json!({"robot": robot, "trajectory": square_trajectory(), "voltages_v": [12.0],
+                "sample_hz": 100}),
+        "robot",
+    )
+    .await;
+    // The quasi-static model has no step: the same robot runs.
+    let mut quasi = body.clone();
+    quasi["model"] = json!("quasi_static");
+    let id = app.create_run(&quasi).await;
+    let done: Value = serde_json::from_str(
+        &app.wait_finished(&id, std::time::Duration::from_secs(30))
+            .await,
+    )
+    .unwrap();
+    assert_eq!(done["status"], "done", "{done}");
+    assert_eq!(
+        app.count_rows("long_jobs").await,
+        0,
+        "nothing refused is queued"
+    );
+}
+
+/// Issue 30 item 6: a voltage sweep's progress went back to 0 at each of its points (each
+/// run reported its own fraction). Polled while it runs, it only grows, and reaches
+/// past the first point's share (so the polls saw more than one point).
+#[tokio::test]
+async fn a_voltage_sweep_s_progress_never_goes_back() {
+    let app = spawn_app_with(|config| config.job_time_limit_s = 20.0);
+    let mut sweep = heavy_sweep();
+    sweep["sample_hz"] = json!(200.0);
+    let answer = app
+        .post_json("/api/voltage-sweeps?wait=false", &sweep)
+        .await;
+    assert_eq!(answer.status, 202, "{}", answer.text);
+    let id = answer.json()["id"].as_str().unwrap().to_string();
+    let points = 3 * 16;
+    let mut seen: Vec<f64> = Vec::new();
+    let start = std::time::Instant::now();
+    // Long enough for a few points on a loaded machine (a point takes 0.3-2 s in a
+    // debug build; the progress is written every 250 ms). No early stop on a value:
+    // before, each point's progress was in 0..1 and would have passed any threshold.
+    while start.elapsed() < std::time::Duration::from_secs(10) {
+        let view = app.get(&format!("/api/voltage-sweeps/{id}")).await.json();
+        if let Some(p) = view["progress"].as_f64() {
+            seen.push(p);
+        }
+        if view["status"] == "done" || view["status"] == "failed" {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(25)).await;
+    }
+    let _ = app
+        .post_raw(
+            &format!("/api/voltage-sweeps/{id}/cancel"),
+            "application/json",
+            "",
+        )
+        .await;
+    for w in seen.windows(2) {
+        assert!(w[1] >= w[0], "the progress went back: {seen:?}");
+    }
+    let last = seen.last().copied().unwrap_or(0.0);
+    assert!(
+        last > 1.0 / points as f64,
+        "the sweep must pass its first point for the test to mean anything: {seen:?}"
+    );
+}
+
+/// Issue 30 item 1: a one-line CSV (`"1,"` repeated) cost ~87× its size before the
+/// reader's 1 024-column check at its header refused it. The upload route counts the
+/// first line's fields before any row is split: 422 at line 1, column 1 025, for the
+/// upload and its preview; a log whose header carries trailing empty columns is not
+/// counted past them.
+#[tokio::test]
+async fn a_first_line_over_the_column_limit_is_refused_before_it_is_split() {
+    let app = spawn_app();
+    let file = "1,".repeat(200_000).into_bytes();
+    for route in ["/api/experiments/preview", "/api/experiments"] {
+        let answer = app.post_raw(route, "text/csv", file.clone()).await;
+        assert_eq!(answer.status, 422, "{route}: {}", answer.text);
+        assert_eq!(answer.error_code(), "invalid_csv", "{}", answer.text);
+        let error = &answer.json()["error"];
+        assert_eq!(error["details"]["line"], 1, "{error}");
+        assert_eq!(error["details"]["column"], 1025, "{error}");
+        assert!(
+            error["message"].as_str().unwrap().contains("first line"),
+            "refused by the first-line count, not after splitting: {error}"
+        );
+    }
+    // A comment line first, then the wide line: the count is on the first line of text.
+    let mut commented = b"# exported by the bench\n".to_vec();
+    commented.extend("0.5;".repeat(5000).as_bytes());
+    let answer = app.upload_csv(&commented, "").await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(
+        answer.json()["error"]["details"]["line"],
+        2,
+        "{}",
+        answer.text
+    );
+    // Quoted delimiters and trailing empty columns are not fields.
+    let mut header = String::from("time_s,\"M1, left [A]\"");
+    header.push_str(&",".repeat(3000));
+    let log = format!("{header}\n0,0.1\n0.1,0.2\n0.2,0.1\n");
+    let answer = app.upload_csv(log.as_bytes(), "").await;
+    assert!(
+        !answer.text.contains("first line"),
+        "trailing empty columns are not counted: {}",
+        answer.text
+    );
+}
+
+/// Issue 30 item 1: a calibration's case count had no cap (each case ~8 MB; 5 000 cases
+/// grew past 4.8 GB), and its memory was never compared with the per-job budget. Now
+/// more than 32 cases is a 422 at `cases` before any log is decoded, and the estimate
+/// (logs, runs' series and motions per thread) is checked against
+/// `--job-memory-limit-mb` like a run's.
+#[tokio::test]
+async fn a_calibration_s_cases_are_counted_and_its_memory_estimated_before_it_is_queued() {
+    let case = json!({"robot": "paperC-omni-square", "sample_hz": 50.0,
+                      "measured": {"mean_abs_current_a": [0.58, 0.50, 0.48, 0.60],
+                                   "uncertainty_a": 0.0108}});
+    let body = |cases: Vec<Value>| {
+        json!({"objective": "means", "friction": "contact", "cases": cases,
+               "parameters": [{"path": "friction.mu_roller", "min": 0.0, "max": 0.3}]})
+    };
+    let app = spawn_app();
+    let answer = app
+        .post_json("/api/calibrations", &body(vec![case.clone(); 33]))
+        .await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(answer.error_path(), "cases", "{}", answer.text);
+    assert!(answer.text.contains("32"), "{}", answer.text);
+    assert_eq!(app.count_rows("calibrations").await, 0);
+    // Within a budget of 1 MiB, one case at 5 kHz (about 11 MB of series) is refused.
+    let small = spawn_app_with(|c| c.job_memory_limit_mb = 1.0);
+    let mut heavy = case.clone();
+    heavy["sample_hz"] = json!(5000.0);
+    let answer = small
+        .post_json("/api/calibrations", &body(vec![heavy]))
+        .await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(answer.error_code(), "over_memory_budget", "{}", answer.text);
+    assert_eq!(answer.error_path(), "cases", "{}", answer.text);
+    assert_eq!(small.count_rows("calibrations").await, 0);
+    // Its validation options' supply has the run's range too.
+    let mut bad_supply = body(vec![case.clone()]);
+    bad_supply["options"] = json!({"validation": {"supply_v": 1e300}});
+    let answer = app.post_json("/api/calibrations", &bad_supply).await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(
+        answer.error_path(),
+        "options.validation.supply_v",
+        "{}",
+        answer.text
+    );
+    // 32 light cases are accepted.
+    let answer = app
+        .post_json("/api/calibrations", &body(vec![case; 32]))
+        .await;
+    assert_eq!(answer.status, 202, "{}", answer.text);
+}

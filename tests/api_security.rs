@@ -488,3 +488,170 @@ async fn beyond_the_store_quota_uploads_and_runs_get_507_and_nothing_is_stored()
     );
     assert_eq!(app.count_rows("experiments").await, 1);
 }
+
+/// Issue 30 item 6: 300 wrong tokens in 0.3 s got 300 × 401 and no 429. Now one client
+/// address gets `AUTH_FAILURE_BURST` (10) wrong tokens answered 401, then 429 with
+/// `Retry-After`, for every request it sends until the allowance refills, a right token
+/// included (so guessing gains nothing); health stays open.
+#[tokio::test]
+async fn wrong_tokens_are_throttled_after_ten_per_client() {
+    assert_eq!(omnisim::security::AUTH_FAILURE_BURST, 10);
+    let app = spawn_app_with(with_tokens);
+    let get = |token: &str| {
+        app.client
+            .get(app.url("/api/runs"))
+            .bearer_auth(token)
+            .send()
+    };
+    // A right token before any failure is answered, and costs nothing.
+    assert_eq!(get(WRITER).await.unwrap().status(), 200);
+    // No token at all is not a guess: it is not counted.
+    for _ in 0..20 {
+        let answer = app.client.get(app.url("/api/runs")).send().await.unwrap();
+        assert_eq!(answer.status(), 401);
+    }
+    for k in 0..10 {
+        let answer = get(&format!("wrong-token-number-{k:04}")).await.unwrap();
+        assert_eq!(answer.status(), 401, "guess {k}");
+    }
+    let answer = get("wrong-token-number-0010").await.unwrap();
+    assert_eq!(answer.status(), 429);
+    let retry: u64 = answer.headers()["retry-after"]
+        .to_str()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((1..=60).contains(&retry), "{retry}");
+    let body: serde_json::Value = answer.json().await.unwrap();
+    assert_eq!(body["error"]["code"], "auth_throttled", "{body}");
+    assert_eq!(body["error"]["details"]["burst"], 10, "{body}");
+    // Throttled: the right token waits too.
+    assert_eq!(get(WRITER).await.unwrap().status(), 429);
+    // Health needs no token and is never throttled.
+    assert_eq!(app.get("/api/health").await.status, 200);
+}
+
+/// Issue 30 item 6: two `Host` fields (an allowed one first, an evil one second) and an
+/// absolute-form target naming another host passed the Host check, which read only the
+/// first `Host`.
+#[tokio::test]
+async fn two_host_fields_or_an_absolute_form_target_do_not_pass_the_host_check() {
+    let app = spawn_app();
+    let addr = addr_of(&app);
+    let (status, answer) = raw_exchange(
+        &addr,
+        "GET /api/health HTTP/1.1\r\nHost: localhost\r\nHost: rebind.evil.example\r\nConnection: close\r\n\r\n",
+    );
+    assert_eq!(status, 400, "{answer}");
+    assert!(answer.contains("duplicate_host"), "{answer}");
+    for path in ["/api/runs", "/"] {
+        let (status, answer) = raw_exchange(
+            &addr,
+            &format!(
+                "GET http://rebind.evil.example{path} HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"
+            ),
+        );
+        assert_eq!(status, 403, "{path}: {answer}");
+        assert!(answer.contains("host_not_allowed"), "{answer}");
+    }
+    // An absolute-form target of an allowed name is answered like the origin form.
+    let (status, answer) = raw_exchange(
+        &addr,
+        "GET http://localhost/api/health HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n",
+    );
+    assert_eq!(status, 200, "{answer}");
+}
+
+/// Issue 30 item 2: three ways around the quota. A chunked upload has no Content-Length
+/// and was counted as 0 bytes (7.4 MB went into a 3 MB quota); a sweep accepted just
+/// under the quota stored all its series (8.29× the quota); calibrations were never
+/// checked. Now the bytes read, the sweep's estimated series and every storing route
+/// are charged before anything is stored.
+#[tokio::test]
+async fn the_quota_counts_chunked_uploads_sweep_series_and_calibrations() {
+    let probe = spawn_app();
+    let pool = probe.pool().await;
+    let empty = omnisim::db::used_bytes(&pool).await.unwrap();
+    pool.close().await;
+    drop(probe);
+    let app = spawn_app_with(|c| c.security.max_store_bytes = Some(empty + 200_000));
+    // A chunked body (`Transfer-Encoding: chunked`, no Content-Length) of 400 kB.
+    let mut big = small_log();
+    big.extend(std::iter::repeat_n(b'\n', 400_000));
+    let mut request = b"POST /api/experiments HTTP/1.1\r\nHost: localhost\r\n\
+        Content-Type: text/csv\r\nTransfer-Encoding: chunked\r\nConnection: close\r\n\r\n"
+        .to_vec();
+    for chunk in big.chunks(16 * 1024) {
+        request.extend(format!("{:x}\r\n", chunk.len()).as_bytes());
+        request.extend(chunk);
+        request.extend(b"\r\n");
+    }
+    request.extend(b"0\r\n\r\n");
+    let addr = addr_of(&app);
+    let (status, text) = tokio::task::spawn_blocking(move || {
+        let mut stream = TcpStream::connect(&addr).expect("connect");
+        stream
+            .set_read_timeout(Some(Duration::from_secs(20)))
+            .unwrap();
+        stream.write_all(&request).unwrap();
+        let mut answer = String::new();
+        stream.read_to_string(&mut answer).unwrap();
+        let status: u16 = answer
+            .split_whitespace()
+            .nth(1)
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0);
+        (status, answer)
+    })
+    .await
+    .unwrap();
+    assert_eq!(status, 507, "{text}");
+    let body = &text[text.find("\r\n\r\n").unwrap() + 4..];
+    let json_start = body.find('{').unwrap();
+    let json_end = body.rfind('}').unwrap();
+    let error: serde_json::Value = serde_json::from_str(&body[json_start..=json_end]).unwrap();
+    assert!(
+        error["error"]["details"]["incoming_bytes"]
+            .as_u64()
+            .unwrap()
+            >= 400_000,
+        "{error}"
+    );
+    assert_eq!(app.count_rows("experiments").await, 0);
+    // A small one fits.
+    let small = app.upload_csv(&small_log(), "").await;
+    assert_eq!(small.status, 201, "{}", small.text);
+
+    // A sweep that stores its series: 6 runs of 20 s at 1 kHz, ~1.2 MB each, far past
+    // the room left, is refused before anything is stored.
+    let sweep = json!({
+        "base": {"scenario": "paperC-omni-square", "sample_hz": 1000},
+        "grid": {"robot.mass_kg": [20, 22, 24], "supply_v": [12, 24]},
+        "store_series": true
+    });
+    let answer = app.post_json("/api/sweeps", &sweep).await;
+    assert_eq!(answer.status, 507, "{}", answer.text);
+    assert_eq!(app.count_rows("sweeps").await, 0);
+    // The same sweep keeping summaries only fits.
+    let mut light = sweep.clone();
+    light["store_series"] = json!(false);
+    let answer = app.post_json("/api/sweeps", &light).await;
+    assert_eq!(answer.status, 202, "{}", answer.text);
+
+    // A full store refuses calibrations too.
+    let full = spawn_app_with(|c| c.security.max_store_bytes = Some(1));
+    let answer = full
+        .post_json(
+            "/api/calibrations",
+            &json!({
+                "objective": "means",
+                "cases": [{"robot": "paperC-omni-square", "sample_hz": 50.0,
+                           "measured": {"mean_abs_current_a": [0.58, 0.50, 0.48, 0.60],
+                                        "uncertainty_a": 0.0108}}],
+                "parameters": [{"path": "friction.mu_roller", "min": 0.0, "max": 0.3}]
+            }),
+        )
+        .await;
+    assert_eq!(answer.status, 507, "{}", answer.text);
+    assert_eq!(full.count_rows("calibrations").await, 0);
+}

@@ -443,13 +443,16 @@ fn check_meta(meta: &ExperimentMeta, prefix: &str) -> Result<()> {
             "at most 200 characters",
         ));
     }
-    if let Some(v) = meta.supply_v
-        && !(v.is_finite() && v > 0.0)
-    {
-        return Err(ApiError::invalid(
+    if let Some(v) = meta.supply_v {
+        // The range of a run's supply (model/limits.rs): it is the default of validations.
+        let mut check = crate::model::error::Checker::default();
+        crate::model::limits::check_request_number(
+            "supply_v",
             &format!("{prefix}supply_v"),
-            format!("must be a finite number > 0, got {v}"),
-        ));
+            v,
+            &mut check,
+        );
+        check.finish()?;
     }
     if let Some(hz) = meta.sample_hz
         && !(hz.is_finite() && hz > 0.0 && hz <= 1e7)
@@ -458,6 +461,64 @@ fn check_meta(meta: &ExperimentMeta, prefix: &str) -> Result<()> {
             &format!("{prefix}sample_hz"),
             format!("must be a finite number > 0 and at most 1e7 Hz, got {hz}"),
         ));
+    }
+    Ok(())
+}
+
+/// The column limit of the CSV reader checked on the first line of text (not a `#`
+/// comment) before any row is split (issue 30 item 1): a one-line `1,1,1,...` of 30 MB
+/// cost 2.57 GB before the reader's own check at its header refused it. Counted without
+/// allocating, outside double quotes, for the delimiter that gives the most fields (the
+/// reader's: comma, semicolon, tab), after the `skip_rows` the upload asks to skip; a
+/// line over the limit cannot be a header within it, whatever rows follow.
+fn first_line_width(
+    file: &[u8],
+    skip_rows: usize,
+) -> std::result::Result<(), crate::analysis::csvlog::CsvError> {
+    use crate::analysis::csvlog::{CsvError, MAX_COLUMNS};
+    let file = file.strip_prefix(b"\xef\xbb\xbf").unwrap_or(file);
+    let Some((number, line)) = file
+        .split(|b| *b == b'\n')
+        .enumerate()
+        .skip(skip_rows)
+        .find(|(_, l)| {
+            let t = l.trim_ascii();
+            !t.is_empty() && !t.starts_with(b"#")
+        })
+    else {
+        return Ok(());
+    };
+    let width = [b',', b';', b'\t']
+        .iter()
+        .map(|d| {
+            // Trailing empty columns are the reader's to drop: not counted.
+            let end = line
+                .iter()
+                .rposition(|b| b != d && !b.is_ascii_whitespace())
+                .map_or(0, |k| k + 1);
+            let mut quoted = false;
+            1 + line[..end]
+                .iter()
+                .filter(|b| {
+                    if **b == b'"' {
+                        quoted = !quoted;
+                    }
+                    !quoted && *b == d
+                })
+                .count()
+        })
+        .max()
+        .unwrap_or(1);
+    if width > MAX_COLUMNS {
+        return Err(CsvError {
+            line: number as u64 + 1,
+            column: Some(MAX_COLUMNS + 1),
+            column_name: None,
+            message: format!(
+                "the first line has {width} fields; at most {MAX_COLUMNS} columns are read"
+            ),
+            expected: format!("at most {MAX_COLUMNS} columns"),
+        });
     }
     Ok(())
 }
@@ -604,6 +665,10 @@ fn read_upload(
         })
     };
     let refuse = |message: String| ApiError::invalid("file", message);
+    let read_csv = |bytes: &[u8], options: &LogOptions| -> Result<ParsedLog> {
+        first_line_width(bytes, options.skip_rows.unwrap_or(0))?;
+        read_csv(bytes, options)
+    };
     match logformats::detect(file) {
         Format::Csv => Ok((
             read_csv(file, options)?,
@@ -696,16 +761,24 @@ pub async fn create_experiment(State(state): State<AppState>, req: Request) -> R
         content_type,
         meta,
     } = received;
+    // The quota by the bytes read, not the declared length (a chunked body has none).
+    crate::security::check_quota(&state, file.len() as u64).await?;
     let options = log_options(&meta);
     // Parse and encode off the async threads; the buffer goes there and comes back.
-    let (file, parsed) = tokio::task::spawn_blocking(move || {
+    let (file, parsed, sha256) = tokio::task::spawn_blocking(move || {
         let parsed = read_upload(&file[..], &options, false).map(|(log, _)| {
             let info = parse_info(&log);
             let samples = log.samples();
             let duration_s = log.duration_s();
             (info, samples, duration_s, encode_log(log))
         });
-        (file, parsed)
+        // Checked when the file is served (issue 30 item 6).
+        let sha256 = if parsed.is_ok() {
+            experiments::sha256_hex(&file)
+        } else {
+            String::new()
+        };
+        (file, parsed, sha256)
     })
     .await
     .map_err(|e| ApiError::Internal(e.into()))?;
@@ -727,6 +800,7 @@ pub async fn create_experiment(State(state): State<AppState>, req: Request) -> R
         duration_s,
         meta: serde_json::to_string(&meta).map_err(|e| ApiError::Internal(e.into()))?,
         parse: serde_json::to_string(&info).map_err(|e| ApiError::Internal(e.into()))?,
+        sha256,
     };
     experiments::insert(&state.db.writer, &new, &file, channels).await?;
     drop(file);
@@ -968,16 +1042,53 @@ pub async fn get_experiment(
 #[utoipa::path(get, path = "/api/experiments/{id}/file", tag = "experiments",
     params(("id" = String, Path, description = "Experiment id")),
     responses((status = 200, description = "The bytes as uploaded", content_type = "text/csv"),
-              (status = 404, body = ErrorBody)))]
+              (status = 404, body = ErrorBody),
+              (status = 500, description = "`stored_file_damaged`: the stored bytes no longer match their size or SHA-256; nothing is served", body = ErrorBody)))]
 pub async fn get_file(State(state): State<AppState>, Path(id): Path<String>) -> Result<Response> {
     let row = find(&state, &id).await?;
     let chunks = experiments::file_chunks(&state.db.reader, row.seq).await?;
     let size: usize = chunks.iter().map(Vec::len).sum();
-    if size as i64 != row.size_bytes {
-        return Err(ApiError::Internal(anyhow::anyhow!(
-            "experiment {id}: the stored file has {size} bytes, expected {}",
-            row.size_bytes
-        )));
+    // A damaged file is reported, never served (issue 30 item 6: a 64-byte overwrite in
+    // a chunk passes SQLite's quick_check): its size and its SHA-256 against the stored ones.
+    let (chunks, actual) = tokio::task::spawn_blocking(move || {
+        use sha2::Digest;
+        let mut hash = sha2::Sha256::new();
+        for c in &chunks {
+            hash.update(c);
+        }
+        let hex: String = hash.finalize().iter().map(|b| format!("{b:02x}")).collect();
+        (chunks, hex)
+    })
+    .await
+    .map_err(|e| ApiError::Internal(e.into()))?;
+    let damaged = size as i64 != row.size_bytes
+        || row
+            .sha256
+            .as_deref()
+            .is_some_and(|expected| expected != actual);
+    if damaged {
+        tracing::error!(experiment = %id, size, expected_size = row.size_bytes,
+            expected_sha256 = ?row.sha256, actual_sha256 = %actual, "a stored log is damaged");
+        return Err(ApiError::WithStatus {
+            status: axum::http::StatusCode::INTERNAL_SERVER_ERROR,
+            code: "stored_file_damaged".into(),
+            message: format!(
+                "the stored file of experiment {id} ({}) is damaged: {size} bytes with SHA-256 \
+                 {actual}, stored as {} bytes with SHA-256 {}; it is not served. Restore the \
+                 store from a backup or upload the log again",
+                row.filename.as_deref().unwrap_or("no name"),
+                row.size_bytes,
+                row.sha256.as_deref().unwrap_or("unknown")
+            ),
+            details: serde_json::json!({
+                "experiment_id": id,
+                "filename": row.filename,
+                "size_bytes": size,
+                "expected_size_bytes": row.size_bytes,
+                "sha256": actual,
+                "expected_sha256": row.sha256,
+            }),
+        });
     }
     let filename = row.filename.clone().unwrap_or_else(|| format!("{id}.csv"));
     let disposition = format!(
