@@ -198,12 +198,13 @@ fn inspect(file: &std::path::Path) -> anyhow::Result<()> {
             Ok(())
         }
         Format::Unknown => anyhow::bail!(
-            "{}: not a log omnisim reads (CSV, ROS 1 bag, MCAP, PX4 ULog, JSON, gzip of these)",
+            "{}: not a log omnisim reads (CSV, ROS 1 bag, MCAP, ROS 2 bag (db3), PX4 ULog, JSON, gzip of these)",
             file.display()
         ),
-        _ => {
-            let log = logformats::decode(&bytes, &DecodeOptions::default())
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
+        format => {
+            let log =
+                omnisim::routes::experiments_db3::decode(&bytes, format, &DecodeOptions::default())
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
             println!("{}", logformats::info_text(&log));
             for (role, series) in logformats::suggest_roles(&log) {
                 println!("  recognised {role:14} {series}");

@@ -578,14 +578,16 @@ async fn receive(state: &AppState, req: Request) -> Result<Received> {
 /// log's topics.
 #[derive(Debug, Clone, Default)]
 pub struct UploadFormat {
-    /// `CSV`, `ROS 1 bag`, `MCAP`, `PX4 ULog`, `JSON lines`, `JSON columns`, `gzip (…)`.
+    /// `CSV`, `ROS 1 bag`, `MCAP`, `ROS 2 bag (db3, SQLite)`, `PX4 ULog`, `JSON lines`,
+    /// `column JSON`, `gzip (…)`.
     pub format: String,
     /// The topics (or ULog messages) of a binary log: name, type, messages, rate, duration.
     pub topics: Vec<crate::analysis::logformats::TopicInfo>,
 }
 
 /// Reads an upload whatever its format (issue 25): CSV (or gzip of CSV) with the user's
-/// options; a ROS 1 bag, MCAP, PX4 ULog or JSON log decoded from the definitions it
+/// options; a ROS 1 bag, MCAP, ROS 2 `.db3` bag, PX4 ULog or JSON log decoded from the
+/// definitions it
 /// carries, bridged to the same table (`logformats::bridge`) and read by the same CSV
 /// pipeline, so a bag and its CSV export give the same experiment. A refusal names the
 /// format and what the file holds, never its bytes.
@@ -624,10 +626,10 @@ fn read_upload(
             ))
         }
         Format::Unknown => Err(refuse(
-            "not a log omnisim reads: the first bytes match none of CSV (text), ROS 1 bag, MCAP, PX4 ULog, JSON lines, column JSON, or gzip of these".into(),
+            "not a log omnisim reads: the first bytes match none of CSV (text), ROS 1 bag, MCAP, ROS 2 bag (db3), PX4 ULog, JSON lines, column JSON, or gzip of these".into(),
         )),
-        _ => {
-            let decoded = logformats::decode(file, &DecodeOptions::default())
+        format => {
+            let decoded = super::experiments_db3::decode(file, format, &DecodeOptions::default())
                 .map_err(|e| refuse(e.to_string()))?;
             let format = decoded.format.name();
             let bridged = logformats::bridge(&decoded, options.columns.as_ref())

@@ -1,6 +1,7 @@
 //! Robot log formats beyond CSV: ROS 1 bags (v2.0), MCAP (ROS 1, ROS 2 CDR and JSON
-//! messages), PX4 ULog, JSON lines and column JSON, and gzip of any of these, read into
-//! named time series.
+//! messages), ROS 2 `.db3` bags (SQLite; the service layer reads the rows, [`db3`] decodes
+//! them), PX4 ULog, JSON lines and column JSON, and gzip of any of these, read into named
+//! time series.
 //!
 //! Series are named the way PlotJuggler names them: the topic, then the field path joined
 //! by `/` (`/wheel_odom/pose/pose/position/x`, `/joint_states/effort[0]`, and for
@@ -20,6 +21,7 @@
 //! Like the rest of `analysis`, nothing here knows about the web server or the database.
 
 mod bridge;
+pub mod db3;
 mod gzip;
 mod json;
 mod mcapfile;
@@ -28,6 +30,7 @@ mod rosmsg;
 mod ulog;
 
 pub use bridge::{Bridged, MAX_EXTRA_SERIES, bridge};
+pub use db3::Db3Decoder;
 
 use std::collections::{HashMap, HashSet};
 use std::fmt;
@@ -265,9 +268,11 @@ fn decode_depth(
                 }),
             };
         }
+        // The SQLite file is opened by the service layer, which owns the database crate,
+        // and its rows decoded by [`Db3Decoder`].
         Format::Ros2Db3 => Err(
-            "ROS 2 .db3 bags (SQLite) are not read here: convert with `ros2 bag convert` to \
-             MCAP, or upload the bag's MCAP storage"
+            "a ROS 2 .db3 bag (SQLite) is read from its tables by the service (`omnisim \
+             inspect`, the upload and the preview), with `Db3Decoder`, not from bytes here"
                 .to_string(),
         ),
         Format::Csv => read_csv(bytes, &mut sink),
