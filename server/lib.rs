@@ -22,6 +22,7 @@ pub mod config;
 pub mod db;
 pub mod error;
 pub mod jobs;
+pub mod rosbag2;
 pub mod routes;
 pub mod run_request;
 pub mod schemas;

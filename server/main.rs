@@ -202,9 +202,8 @@ fn inspect(file: &std::path::Path) -> anyhow::Result<()> {
             file.display()
         ),
         format => {
-            let log =
-                omnisim::routes::experiments_db3::decode(&bytes, format, &DecodeOptions::default())
-                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+            let log = omnisim::rosbag2::decode(&bytes, format, &DecodeOptions::default())
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
             println!("{}", logformats::info_text(&log));
             for (role, series) in logformats::suggest_roles(&log) {
                 println!("  recognised {role:14} {series}");

@@ -13,7 +13,7 @@ use std::time::Duration;
 use omnisim::analysis::logformats::{
     DecodeOptions, DecodedLog, Format, NamedSeries, detect, info_text, suggest_roles,
 };
-use omnisim::routes::experiments_db3::read_db3_async;
+use omnisim::rosbag2::read_db3_async;
 use serde_json::{Value, json};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode};
 use sqlx::{Connection, SqliteConnection};

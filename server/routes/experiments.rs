@@ -629,7 +629,7 @@ fn read_upload(
             "not a log omnisim reads: the first bytes match none of CSV (text), ROS 1 bag, MCAP, ROS 2 bag (db3), PX4 ULog, JSON lines, column JSON, or gzip of these".into(),
         )),
         format => {
-            let decoded = super::experiments_db3::decode(file, format, &DecodeOptions::default())
+            let decoded = crate::rosbag2::decode(file, format, &DecodeOptions::default())
                 .map_err(|e| refuse(e.to_string()))?;
             let format = decoded.format.name();
             let bridged = logformats::bridge(&decoded, options.columns.as_ref())

@@ -7,7 +7,6 @@ pub mod common;
 pub mod comparisons;
 pub mod decisions;
 pub mod experiments;
-pub mod experiments_db3;
 pub mod figures;
 pub mod health;
 pub mod param_sweeps;

@@ -1,5 +1,5 @@
 //! ROS 2 `.db3` bags (issue 25): the SQLite file is read here, in the service layer that
-//! owns sqlx, and its rows are decoded by `analysis::logformats::Db3Decoder` (the analysis
+//! owns sqlx (below the routes: the upload, the preview and `omnisim inspect` share it), and its rows are decoded by `analysis::logformats::Db3Decoder` (the analysis
 //! knows no database crate, `tests/architecture.rs`).
 //!
 //! The bytes are handed to SQLite as an in-memory, read-only database
