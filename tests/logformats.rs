@@ -1371,7 +1371,9 @@ fn detect_by_magic_bytes_only() {
     assert_eq!(detect(&[0x1f, 0x8b, 0, 0]), Format::Unknown);
     let db3 = decode(b"SQLite format 3\0\x10\x00", &opts()).unwrap_err();
     assert_clean_error(&db3, &Format::Ros2Db3);
-    assert!(db3.message.contains("MCAP"), "{db3}");
+    // The bytes alone are not decoded here: the service reads the SQLite tables
+    // (`omnisim::rosbag2`, tests/logformats_db3.rs).
+    assert!(db3.message.contains("by the service"), "{db3}");
     let unknown = decode(b"\x00\x00\x00\x01\xff\x1b[31m", &opts()).unwrap_err();
     assert_clean_error(&unknown, &Format::Unknown);
 }
