@@ -516,6 +516,7 @@ fn ros1_bag_only_keeps_the_selection() {
             "/battery/current".into(),
             "/joint_states/left_wheel/effort".into(),
         ]),
+        ..DecodeOptions::default()
     };
     let log = decode(&sample_bag("lz4"), &only).unwrap();
     let names: Vec<&str> = log.series.iter().map(|s| s.name.as_str()).collect();
@@ -531,7 +532,7 @@ fn ros1_bag_only_keeps_the_selection() {
 
     let few = DecodeOptions {
         max_series: 3,
-        only: None,
+        ..DecodeOptions::default()
     };
     let log = decode(&sample_bag("none"), &few).unwrap();
     assert_eq!(log.series.len(), 3);
@@ -540,6 +541,37 @@ fn ros1_bag_only_keeps_the_selection() {
         "{:?}",
         log.warnings
     );
+
+    // The upload's selection: the recognised types' topics, and the mapped ones; the
+    // std_msgs/Float64 topic is counted, not decoded, unless a mapping names it.
+    let everything = decode(&sample_bag("none"), &opts()).unwrap();
+    let recognised = DecodeOptions {
+        recognised_and: Some(Vec::new()),
+        ..DecodeOptions::default()
+    };
+    let log = decode(&sample_bag("none"), &recognised).unwrap();
+    assert!(
+        !log.series
+            .iter()
+            .any(|s| s.name.starts_with("/motor_current")),
+        "not decoded"
+    );
+    assert_eq!(topic(&log, "/motor_current").messages, 2);
+    assert_eq!(
+        log.series.len() + 1,
+        everything.series.len(),
+        "only /motor_current/data is left out"
+    );
+    assert_eq!(
+        series(&log, "/battery/current"),
+        series(&everything, "/battery/current")
+    );
+    let mapped = DecodeOptions {
+        recognised_and: Some(vec!["/motor_current/data".into()]),
+        ..DecodeOptions::default()
+    };
+    let log = decode(&sample_bag("none"), &mapped).unwrap();
+    assert_eq!(log.series.len(), everything.series.len());
 }
 
 #[test]

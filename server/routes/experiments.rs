@@ -629,8 +629,26 @@ fn read_upload(
             "not a log omnisim reads: the first bytes match none of CSV (text), ROS 1 bag, MCAP, ROS 2 bag (db3), PX4 ULog, JSON lines, column JSON, or gzip of these".into(),
         )),
         format => {
-            let decoded = crate::rosbag2::decode(file, format, &DecodeOptions::default())
+            // One pass that decodes only the recognised types' topics and the mapped ones
+            // (memory bounded by the selection, not the file); a log with no current there
+            // is read again whole, its series names then read as headers.
+            let mapped: Vec<String> = options
+                .columns
+                .iter()
+                .flatten()
+                .filter(|(role, _)| *role != "time")
+                .map(|(_, name)| name.clone())
+                .collect();
+            let selective = DecodeOptions {
+                recognised_and: Some(mapped.clone()),
+                ..DecodeOptions::default()
+            };
+            let mut decoded = crate::rosbag2::decode(file, format.clone(), &selective)
                 .map_err(|e| refuse(e.to_string()))?;
+            if mapped.is_empty() && !logformats::has_recognised_current(&decoded) {
+                decoded = crate::rosbag2::decode(file, format, &DecodeOptions::default())
+                    .map_err(|e| refuse(e.to_string()))?;
+            }
             let format = decoded.format.name();
             let bridged = logformats::bridge(&decoded, options.columns.as_ref())
                 .map_err(|e| refuse(e.to_string()))?;

@@ -113,6 +113,11 @@ pub struct DecodeOptions {
     /// Keep only these series names. Topics none of whose names is selected are counted but
     /// not decoded, so memory is bounded by the selection.
     pub only: Option<Vec<String>>,
+    /// Decode only the topics of the message types recognised without a mapping
+    /// ([`recognised_topic`]) and the topics of these series names (a `columns`
+    /// mapping's); every other topic is counted and listed, not decoded, so memory is
+    /// bounded by the selection, not the file (issue 25). None: every topic.
+    pub recognised_and: Option<Vec<String>>,
 }
 
 impl Default for DecodeOptions {
@@ -120,8 +125,30 @@ impl Default for DecodeOptions {
         DecodeOptions {
             max_series: 2000,
             only: None,
+            recognised_and: None,
         }
     }
+}
+
+/// Whether a topic's type is one [`suggest_roles`] reads without a mapping.
+pub fn recognised_topic(topic: &str, type_name: &str) -> bool {
+    let ty = normalise_type(type_name);
+    match ty.as_str() {
+        "sensor_msgs/BatteryState" | "nav_msgs/Odometry" | "sensor_msgs/JointState" => true,
+        "geometry_msgs/Twist" | "geometry_msgs/TwistStamped" => topic.contains("cmd_vel"),
+        "battery_status" | "esc_status" => true,
+        _ => false,
+    }
+}
+
+/// Whether [`suggest_roles`] finds a current (`total` or `M<k>`) in the log.
+pub fn has_recognised_current(log: &DecodedLog) -> bool {
+    suggest_roles(log).iter().any(|(role, _)| {
+        role == "total"
+            || role
+                .strip_prefix('M')
+                .is_some_and(|k| k.parse::<usize>().is_ok_and(|k| k >= 1))
+    })
 }
 
 /// What is wrong with a file, and in which format it was read.
@@ -631,6 +658,7 @@ struct TopicAcc {
 pub(crate) struct Sink {
     max_series: usize,
     only: Option<HashSet<String>>,
+    recognised_and: Option<Vec<String>>,
     series: Vec<RawSeries>,
     index: HashMap<String, usize>,
     dropped: HashSet<String>,
@@ -647,6 +675,7 @@ impl Sink {
         Sink {
             max_series: options.max_series,
             only: options.only.as_ref().map(|v| v.iter().cloned().collect()),
+            recognised_and: options.recognised_and.clone(),
             series: Vec::new(),
             index: HashMap::new(),
             dropped: HashSet::new(),
@@ -680,10 +709,23 @@ impl Sink {
         i
     }
 
-    /// Whether any series of this topic is wanted (the selection and `max_series`).
+    /// Whether any series of this topic is wanted (the selection and `max_series`). The
+    /// topic is registered first ([`Sink::topic`]): its type decides `recognised_and`.
     pub(crate) fn wants_topic(&self, topic: &str) -> bool {
         if self.max_series == 0 && self.series.is_empty() {
             return false;
+        }
+        if let Some(names) = &self.recognised_and {
+            let type_name = self
+                .topic_index
+                .get(topic)
+                .map_or("", |&i| self.topics[i].info.type_name.as_str());
+            let named = names.iter().any(|n| {
+                n.len() > topic.len() && n.starts_with(topic) && n.as_bytes()[topic.len()] == b'/'
+            });
+            if !named && !recognised_topic(topic, type_name) {
+                return false;
+            }
         }
         match &self.only {
             None => true,
