@@ -7,8 +7,14 @@
 //!    calling `validate` directly, beside one pass of `interpolate` over the same data as
 //!    a baseline. Target: ≤ 200 ms.
 //!
+//! 3. upload a 100 MB ROS 1 bag (issue 25): 4 motor currents at 1 kHz mapped by
+//!    `columns`, and a `sensor_msgs/Imu` topic (~2.7 kHz) nobody selected that fills the
+//!    rest, in uncompressed 1 MB chunks; its time and the server's peak RSS against a
+//!    CSV upload of the same four series on a fresh server of its own.
+//!
 //! `cargo bench --bench experiments` (`OMNISIM_BENCH_ROWS` changes the row count,
-//! `OMNISIM_BENCH_ONLY=upload|validation` runs one part).
+//! `OMNISIM_BENCH_BAG_MB` the bag's size, `OMNISIM_BENCH_ONLY=upload|validation|bag`
+//! runs one part).
 
 #[path = "../tests/support/binary.rs"]
 mod binary;
@@ -239,6 +245,263 @@ fn bench_upload(rows: usize) {
     );
 }
 
+// ---------------------------------------------------------------------------------------
+// A ROS 1 bag (wiki.ros.org/Bags/Format/2.0) written here: records of `name=value` header
+// fields and data; connections and messages in uncompressed chunks; no index (the
+// reader reads front to back).
+
+fn bag_field(out: &mut Vec<u8>, name: &str, value: &[u8]) {
+    out.extend(((name.len() + 1 + value.len()) as u32).to_le_bytes());
+    out.extend(name.as_bytes());
+    out.push(b'=');
+    out.extend(value);
+}
+
+fn bag_record(out: &mut Vec<u8>, fields: &[(&str, &[u8])], data: &[u8]) {
+    let mut header = Vec::new();
+    for (n, v) in fields {
+        bag_field(&mut header, n, v);
+    }
+    out.extend((header.len() as u32).to_le_bytes());
+    out.extend(header);
+    out.extend((data.len() as u32).to_le_bytes());
+    out.extend(data);
+}
+
+const IMU_DEF: &str = "std_msgs/Header header\ngeometry_msgs/Quaternion orientation\n\
+    float64[9] orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\n\
+    float64[9] angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\n\
+    float64[9] linear_acceleration_covariance\n\
+    ================================================================================\n\
+    MSG: std_msgs/Header\nuint32 seq\ntime stamp\nstring frame_id\n\
+    ================================================================================\n\
+    MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n\
+    ================================================================================\n\
+    MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
+
+const CURRENTS_DEF: &str = "float64 m1\nfloat64 m2\nfloat64 m3\nfloat64 m4\n";
+
+/// A bag of about `bytes` bytes whose `/motor_currents` holds the same four series as
+/// `make_log(rows)` (1 kHz, 4 decimals) and whose `/imu` at 2.5 kHz fills the rest.
+fn make_bag(rows: usize, bytes: usize) -> Vec<u8> {
+    let mut out = b"#ROSBAG V2.0\n".to_vec();
+    let mut header = Vec::new();
+    bag_record(
+        &mut header,
+        &[
+            ("op", &[3]),
+            ("index_pos", &0u64.to_le_bytes()),
+            ("conn_count", &2u32.to_le_bytes()),
+            ("chunk_count", &0u32.to_le_bytes()),
+        ],
+        &[],
+    );
+    let pad = 4096usize.saturating_sub(header.len());
+    header.clear();
+    bag_record(
+        &mut header,
+        &[
+            ("op", &[3]),
+            ("index_pos", &0u64.to_le_bytes()),
+            ("conn_count", &2u32.to_le_bytes()),
+            ("chunk_count", &0u32.to_le_bytes()),
+        ],
+        &vec![b' '; pad],
+    );
+    out.extend(header);
+    let connection = |chunk: &mut Vec<u8>, id: u32, topic: &str, ty: &str, def: &str| {
+        let mut data = Vec::new();
+        bag_field(&mut data, "topic", topic.as_bytes());
+        bag_field(&mut data, "type", ty.as_bytes());
+        bag_field(&mut data, "md5sum", b"*");
+        bag_field(&mut data, "message_definition", def.as_bytes());
+        bag_record(
+            chunk,
+            &[
+                ("op", &[7]),
+                ("conn", &id.to_le_bytes()),
+                ("topic", topic.as_bytes()),
+            ],
+            &data,
+        );
+    };
+    let time = |ns: u64| {
+        let mut t = ((ns / 1_000_000_000) as u32).to_le_bytes().to_vec();
+        t.extend(((ns % 1_000_000_000) as u32).to_le_bytes());
+        t
+    };
+    let flush = |out: &mut Vec<u8>, chunk: &mut Vec<u8>| {
+        bag_record(
+            out,
+            &[
+                ("op", &[5]),
+                ("compression", b"none"),
+                ("size", &(chunk.len() as u32).to_le_bytes()),
+            ],
+            chunk,
+        );
+        chunk.clear();
+    };
+    let t0 = 1_700_000_000_000_000_000u64;
+    let mut chunk = Vec::with_capacity(1 << 20);
+    connection(
+        &mut chunk,
+        0,
+        "/motor_currents",
+        "lab_msgs/Currents",
+        CURRENTS_DEF,
+    );
+    connection(&mut chunk, 1, "/imu", "sensor_msgs/Imu", IMU_DEF);
+    // The Imu's share: what the currents leave of `bytes`, spread over their duration.
+    let imu_size = IMU_RECORD_BYTES;
+    let currents_size = rows * (32 + 46);
+    let imu_count = bytes.saturating_sub(currents_size) / imu_size;
+    let per_row = imu_count as f64 / rows.max(1) as f64;
+    let imu_dt_ns = 1e6 / per_row.max(1e-9);
+    let mut imu_sent = 0usize;
+    let mut seq = 0u32;
+    for k in 0..rows {
+        let ns = t0 + k as u64 * 1_000_000;
+        let mut data = Vec::with_capacity(32);
+        for m in 1..=4 {
+            let v = (current_a(k as f64 * 1e-3, m) * 1e4).round() / 1e4;
+            data.extend(v.to_le_bytes());
+        }
+        bag_record(
+            &mut chunk,
+            &[
+                ("op", &[2]),
+                ("conn", &0u32.to_le_bytes()),
+                ("time", &time(ns)),
+            ],
+            &data,
+        );
+        while (imu_sent as f64) < per_row * (k + 1) as f64 {
+            let ins = t0 + (imu_sent as f64 * imu_dt_ns) as u64;
+            let mut data = Vec::with_capacity(imu_size);
+            data.extend(seq.to_le_bytes());
+            data.extend(time(ins));
+            data.extend(3u32.to_le_bytes());
+            data.extend(b"imu");
+            for i in 0..37 {
+                data.extend(((seq as f64) * 1e-3 + i as f64).to_le_bytes());
+            }
+            bag_record(
+                &mut chunk,
+                &[
+                    ("op", &[2]),
+                    ("conn", &1u32.to_le_bytes()),
+                    ("time", &time(ins)),
+                ],
+                &data,
+            );
+            imu_sent += 1;
+            seq = seq.wrapping_add(1);
+        }
+        if chunk.len() >= 1 << 20 {
+            flush(&mut out, &mut chunk);
+        }
+    }
+    if !chunk.is_empty() {
+        flush(&mut out, &mut chunk);
+    }
+    out
+}
+
+/// The Imu's rate in [`make_bag`]'s bag of `rows` current samples and `bytes` bytes.
+fn imu_hz(rows: usize, bytes: usize) -> f64 {
+    let imu_count = bytes.saturating_sub(rows * (32 + 46)) / IMU_RECORD_BYTES;
+    imu_count as f64 / (rows as f64 * 1e-3)
+}
+
+/// One Imu message record: its header (seq, stamp, "imu"), 37 float64 and the record's
+/// own header fields and lengths.
+const IMU_RECORD_BYTES: usize = 4 + 8 + 4 + 3 + 8 * 37 + 46;
+
+/// Uploads a bag with `columns` in the query: the time to the 201 and the answer.
+async fn upload_bag(
+    client: &reqwest::Client,
+    base: &str,
+    file: &[u8],
+) -> (Duration, serde_json::Value) {
+    let columns = r#"{"M1":"/motor_currents/m1","M2":"/motor_currents/m2","M3":"/motor_currents/m3","M4":"/motor_currents/m4"}"#;
+    let query: String = form_urlencoded::byte_serialize(columns.as_bytes()).collect();
+    let start = Instant::now();
+    let response = client
+        .post(format!("{base}/api/experiments?columns={query}"))
+        .header("content-type", "application/octet-stream")
+        .body(file.to_vec())
+        .send()
+        .await
+        .unwrap();
+    let status = response.status();
+    let text = response.text().await.unwrap();
+    let elapsed = start.elapsed();
+    assert_eq!(status.as_u16(), 201, "{}", &text[..text.len().min(2000)]);
+    (elapsed, serde_json::from_str(&text).unwrap())
+}
+
+/// The bag and the CSV of the same series, each on a fresh server (so each peak is its
+/// own), each uploaded 3 times after a warm-up upload.
+fn bench_bag_upload(rows: usize, bag_bytes: usize) {
+    let csv = make_log(rows);
+    let bag = make_bag(rows, bag_bytes);
+    let limit = (bag.len() + (16 << 20)).to_string();
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let client = reqwest::Client::new();
+    let measure = |file: &[u8], is_bag: bool| {
+        let dir = tempfile::tempdir().unwrap();
+        let db = format!("sqlite://{}", dir.path().join("bench.db").display());
+        let process =
+            ServerProcess::start_with(&db, 1, Stdio::inherit(), &["--upload-limit", &limit]);
+        let pid = process.child.id();
+        runtime.block_on(upload(&client, &process.base, &make_log(1000)));
+        let rss_before = status_kb(pid, "VmRSS:") * 1024;
+        let mut times = Vec::new();
+        let mut samples = 0;
+        for _ in 0..3 {
+            let t = if is_bag {
+                let (t, answer) = runtime.block_on(upload_bag(&client, &process.base, file));
+                samples = answer["samples"].as_u64().unwrap_or(0);
+                t
+            } else {
+                runtime.block_on(upload(&client, &process.base, file))
+            };
+            times.push(t);
+        }
+        let peak = status_kb(pid, "VmHWM:") * 1024;
+        drop(process);
+        (median(times), peak, rss_before, samples)
+    };
+    let (csv_time, csv_peak, csv_before, _) = measure(&csv, false);
+    let (bag_time, bag_peak, bag_before, samples) = measure(&bag, true);
+    assert_eq!(samples as usize, rows, "the bag's currents are all read");
+    println!(
+        "upload a ROS 1 bag of {:.1} MB (4 mapped currents at 1 kHz, {rows} samples; an unselected sensor_msgs/Imu at {:.0} Hz fills the rest), against a CSV of the same series ({:.1} MB), each on a fresh server, median of 3:",
+        mb(bag.len() as u64),
+        imu_hz(rows, bag.len()),
+        mb(csv.len() as u64)
+    );
+    println!(
+        "  time: bag {:.0} ms, CSV {:.0} ms ({:.2} x)",
+        ms(bag_time),
+        ms(csv_time),
+        bag_time.as_secs_f64() / csv_time.as_secs_f64()
+    );
+    println!(
+        "  server peak RSS: bag {:.1} MB ({:.2} x the bag; {:.1} MB over its pre-upload RSS), CSV {:.1} MB ({:.1} MB over its pre-upload RSS); bag / CSV peak {:.2} x",
+        mb(bag_peak),
+        bag_peak as f64 / bag.len() as f64,
+        mb(bag_peak.saturating_sub(bag_before)),
+        mb(csv_peak),
+        mb(csv_peak.saturating_sub(csv_before)),
+        bag_peak as f64 / csv_peak as f64
+    );
+}
+
 /// Validations timed (the median of a noisy machine needs more than a few).
 const REPEATS: usize = 11;
 
@@ -346,5 +609,13 @@ fn main() {
     }
     if only.is_empty() || only == "validation" {
         bench_validation(rows);
+    }
+    if only.is_empty() || only == "bag" {
+        let bag_mb: usize = std::env::var("OMNISIM_BENCH_BAG_MB")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(if benching { 100 } else { 2 });
+        // 100 s of currents in the bag (10 s outside a benchmark run).
+        bench_bag_upload(if benching { 100_000 } else { 10_000 }, bag_mb << 20);
     }
 }
