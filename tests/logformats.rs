@@ -1578,3 +1578,118 @@ async fn a_bag_uploaded_as_it_is_gives_the_same_experiment_as_its_csv_export() {
         "{message}"
     );
 }
+
+/// A bag over the 8 MiB at which an upload is spooled to disk: `/motor_current`
+/// (std_msgs/Float64, 50 Hz for 10 s) and an unrecognised `/imu` (`float64[64]`, 2 kHz)
+/// that makes the bulk, in uncompressed and lz4 chunks.
+fn big_bag() -> Vec<u8> {
+    let conns = [
+        Conn {
+            id: 0,
+            topic: "/motor_current",
+            type_name: "std_msgs/Float64",
+            definition: "float64 data\n".into(),
+        },
+        Conn {
+            id: 1,
+            topic: "/imu",
+            type_name: "lab_msgs/Raw",
+            definition: "float64[64] v\n".into(),
+        },
+    ];
+    let mut chunks: Vec<Chunk<'_>> = Vec::new();
+    for second in 0..10u64 {
+        let mut messages = Vec::new();
+        for k in 0..2000u64 {
+            let ns = T0 + second * 1_000_000_000 + k * 500_000;
+            if k % 40 == 0 {
+                let i = second * 50 + k / 40;
+                messages.push((0, ns, (0.5 + 0.25 * i as f64).to_le_bytes().to_vec()));
+            }
+            let data: Vec<u8> = (0..64).flat_map(|j| (j as f64).to_le_bytes()).collect();
+            messages.push((1, ns, data));
+        }
+        chunks.push((if second == 3 { "lz4" } else { "none" }, messages));
+    }
+    write_bag(&conns, &chunks)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_bag_past_the_spool_size_is_read_from_disk_and_stored_whole() {
+    let bag = big_bag();
+    assert!(bag.len() > 9 << 20, "{} bytes", bag.len());
+    // Streamed or from bytes, the same log.
+    let from_bytes = decode(&bag, &opts()).unwrap();
+    let streamed = omnisim::analysis::logformats::decode_ros1_stream(&bag[..], &opts()).unwrap();
+    assert_eq!(from_bytes, streamed);
+
+    let app = common::spawn_app();
+    let columns = "%7B%22M1%22%3A%22%2Fmotor_current%2Fdata%22%7D";
+    let raw = app
+        .post_raw(
+            &format!("/api/experiments?columns={columns}"),
+            "application/octet-stream",
+            bag.clone(),
+        )
+        .await;
+    assert_eq!(raw.status, 201, "{}", raw.text);
+    let meta = serde_json::json!({"columns": {"M1": "/motor_current/data"}});
+    let multipart = app.upload_multipart("run.bag", &bag, Some(&meta)).await;
+    assert_eq!(multipart.status, 201, "{}", multipart.text);
+    for up in [raw, multipart] {
+        let id = up.json()["id"].as_str().unwrap().to_string();
+        assert_eq!(up.json()["samples"], 500, "{}", up.text);
+        let s = app
+            .get(&format!("/api/experiments/{id}/series?format=json"))
+            .await
+            .json();
+        let t = common::numbers(&s["data"]["t_s"]);
+        let m1 = common::numbers(&s["data"]["M1_a"]);
+        assert_eq!(t.len(), 500);
+        for i in [0usize, 1, 199, 499] {
+            assert!((t[i] - 0.02 * i as f64).abs() < 1e-9, "{}", t[i]);
+            assert_eq!(m1[i], 0.5 + 0.25 * i as f64);
+        }
+        // The unselected topic is listed, not decoded (no column of it is kept).
+        let stored = app.get(&format!("/api/experiments/{id}")).await.json();
+        assert!(
+            !stored["kept_columns"].to_string().contains("/imu"),
+            "{}",
+            stored["kept_columns"]
+        );
+        // The original file, stored from the spool a chunk at a time, byte for byte.
+        let file = app.get_bytes(&format!("/api/experiments/{id}/file")).await;
+        assert_eq!(file.status, 200);
+        assert!(file.body == bag, "the stored file differs from the upload");
+    }
+    // The preview reads it from disk too, and lists both topics.
+    let preview = app
+        .post_raw(
+            &format!("/api/experiments/preview?columns={columns}"),
+            "application/octet-stream",
+            bag.clone(),
+        )
+        .await;
+    assert_eq!(preview.status, 200, "{}", preview.text);
+    let p = preview.json();
+    assert_eq!(p["format"], "ROS 1 bag");
+    assert_eq!(p["size_bytes"], bag.len());
+    let imu = p["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["name"] == "/imu")
+        .unwrap();
+    assert_eq!(imu["messages"], 20_000);
+    // Cut inside its last chunk: the messages up to there, and a warning.
+    let cut = &bag[..bag.len() - 300_000];
+    let short = app
+        .post_raw(
+            &format!("/api/experiments/preview?columns={columns}"),
+            "application/octet-stream",
+            cut.to_vec(),
+        )
+        .await;
+    assert_eq!(short.status, 200, "{}", short.text);
+    assert!(short.text.contains("ends inside"), "{}", short.text);
+}

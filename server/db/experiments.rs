@@ -47,6 +47,22 @@ pub async fn insert(
     file: &[u8],
     channels: Vec<Channel>,
 ) -> sqlx::Result<i64> {
+    let chunks = file
+        .chunks(FILE_CHUNK_BYTES)
+        .map(|c| Ok::<_, std::io::Error>(std::borrow::Cow::Borrowed(c)));
+    insert_chunks(pool, new, file.len(), chunks, channels).await
+}
+
+/// [`insert`] with the file given as its chunks (at most [`FILE_CHUNK_BYTES`] each) of
+/// `size` bytes in all, e.g. read one at a time from an upload spooled to disk.
+pub async fn insert_chunks<'a>(
+    pool: &Pool,
+    new: &NewExperiment,
+    size: usize,
+    chunks: impl Iterator<Item = std::io::Result<std::borrow::Cow<'a, [u8]>>>,
+    channels: Vec<Channel>,
+) -> sqlx::Result<i64> {
+    let file_len = size;
     let mut tx = pool.begin().await?;
     let seq: i64 = sqlx::query_scalar(
         "INSERT INTO experiments (id, name, created_at, filename, content_type, size_bytes, \
@@ -57,7 +73,7 @@ pub async fn insert(
     .bind(&new.created_at)
     .bind(&new.filename)
     .bind(&new.content_type)
-    .bind(file.len() as i64)
+    .bind(file_len as i64)
     .bind(new.samples as i64)
     .bind(new.duration_s)
     .bind(&new.meta)
@@ -66,11 +82,12 @@ pub async fn insert(
     .await?;
     // One chunk per statement: the driver copies each bound BLOB, so only one chunk is
     // ever duplicated at a time.
-    for (idx, chunk) in file.chunks(FILE_CHUNK_BYTES).enumerate() {
+    for (idx, chunk) in chunks.enumerate() {
+        let chunk = chunk.map_err(sqlx::Error::Io)?;
         sqlx::query("INSERT INTO experiment_files (experiment_seq, idx, data) VALUES ($1, $2, $3)")
             .bind(seq)
             .bind(idx as i64)
-            .bind(chunk)
+            .bind(chunk.into_owned())
             .execute(&mut *tx)
             .await?;
     }

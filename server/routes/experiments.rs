@@ -4,6 +4,7 @@
 //! into one buffer under the upload limit (not the general body limit), parsed on a
 //! blocking thread, and stored with its parsed series in one transaction.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 
 use axum::body::Body;
@@ -225,15 +226,15 @@ fn content_length(headers: &HeaderMap) -> Option<usize> {
 }
 
 /// Reads a raw body into one buffer of at most `limit` bytes (413 beyond).
-async fn read_body(body: Body, limit: usize, hint: Option<usize>) -> Result<Vec<u8>> {
-    let mut out = Vec::with_capacity(hint.unwrap_or(0).min(limit));
+async fn read_body(body: Body, limit: usize, hint: Option<usize>) -> Result<Spooled> {
+    let mut out = Spooled::new(hint, limit);
     let mut stream = body.into_data_stream();
     while let Some(chunk) = stream.next().await {
         let chunk = chunk.map_err(unreadable)?;
         if out.len() + chunk.len() > limit {
             return Err(ApiError::TooLarge { limit_bytes: limit });
         }
-        out.extend_from_slice(&chunk);
+        out.push(&chunk)?;
     }
     Ok(out)
 }
@@ -248,7 +249,7 @@ fn unreadable(e: impl std::fmt::Display) -> ApiError {
 
 /// The file, its name and content type, and the options, from a multipart body.
 struct Received {
-    file: Vec<u8>,
+    file: Spooled,
     filename: Option<String>,
     content_type: String,
     meta: ExperimentMeta,
@@ -271,7 +272,7 @@ async fn read_multipart(
         .size_limit(multer::SizeLimit::new().whole_stream(limit as u64 + 64 * 1024));
     let mut parts =
         multer::Multipart::with_constraints(body.into_data_stream(), boundary, constraints);
-    let mut file: Option<(Vec<u8>, Option<String>, String)> = None;
+    let mut file: Option<(Spooled, Option<String>, String)> = None;
     let mut meta = ExperimentMeta::default();
     while let Some(mut field) = parts.next_field().await.map_err(multipart_error(limit))? {
         match field.name() {
@@ -288,12 +289,12 @@ async fn read_multipart(
                     .map(|m| m.to_string())
                     .filter(|m| m != "application/octet-stream")
                     .unwrap_or_else(|| "text/csv".to_string());
-                let mut data = Vec::with_capacity(hint.unwrap_or(0).min(limit));
+                let mut data = Spooled::new(hint, limit);
                 while let Some(chunk) = field.chunk().await.map_err(multipart_error(limit))? {
                     if data.len() + chunk.len() > limit {
                         return Err(ApiError::TooLarge { limit_bytes: limit });
                     }
-                    data.extend_from_slice(&chunk);
+                    data.push(&chunk)?;
                 }
                 file = Some((data, filename, part_type));
             }
@@ -592,18 +593,45 @@ pub struct UploadFormat {
 /// pipeline, so a bag and its CSV export give the same experiment. A refusal names the
 /// format and what the file holds, never its bytes.
 fn read_upload(
+    file: &mut Spooled,
+    options: &LogOptions,
+    preview: bool,
+) -> Result<(ParsedLog, UploadFormat)> {
+    use crate::analysis::logformats::{self, Format};
+    // A ROS 1 bag spooled to disk is decoded from there, a chunk at a time (issue 25);
+    // every other file is read into memory, as the readers of those formats take it.
+    if let Spooled::Disk { .. } = file {
+        let head = file.head(64 * 1024).map_err(spool_error)?;
+        if logformats::detect(&head) == Format::Ros1Bag {
+            let decode = |options: &logformats::DecodeOptions| {
+                let reader = file.reader().map_err(|e| logformats::FormatError {
+                    format: Format::Ros1Bag,
+                    message: format!("the spooled upload cannot be read ({e})"),
+                })?;
+                logformats::decode_ros1_stream(reader, options)
+            };
+            return read_binary(decode, options, preview);
+        }
+    }
+    let bytes = file.load().map_err(spool_error)?;
+    read_upload_bytes(bytes, options, preview)
+}
+
+fn read_with(bytes: &[u8], options: &LogOptions, preview: bool) -> Result<ParsedLog> {
+    Ok(if preview {
+        preview_log(bytes, options)?
+    } else {
+        parse_log(bytes, options)?
+    })
+}
+
+fn read_upload_bytes(
     file: &[u8],
     options: &LogOptions,
     preview: bool,
 ) -> Result<(ParsedLog, UploadFormat)> {
-    use crate::analysis::logformats::{self, DecodeOptions, Format};
-    let read_csv = |bytes: &[u8], options: &LogOptions| -> Result<ParsedLog> {
-        Ok(if preview {
-            preview_log(bytes, options)?
-        } else {
-            parse_log(bytes, options)?
-        })
-    };
+    use crate::analysis::logformats::{self, Format};
+    let read_csv = |bytes: &[u8], options: &LogOptions| read_with(bytes, options, preview);
     let refuse = |message: String| ApiError::invalid("file", message);
     match logformats::detect(file) {
         Format::Csv => Ok((
@@ -629,55 +657,185 @@ fn read_upload(
             "not a log omnisim reads: the first bytes match none of CSV (text), ROS 1 bag, MCAP, ROS 2 bag (db3), PX4 ULog, JSON lines, column JSON, or gzip of these".into(),
         )),
         format => {
-            // One pass that decodes only the recognised types' topics and the mapped ones
-            // (memory bounded by the selection, not the file); a log with no current there
-            // is read again whole, its series names then read as headers.
-            let mapped: Vec<String> = options
-                .columns
-                .iter()
-                .flatten()
-                .filter(|(role, _)| *role != "time")
-                .map(|(_, name)| name.clone())
-                .collect();
-            let selective = DecodeOptions {
-                recognised_and: Some(mapped.clone()),
-                ..DecodeOptions::default()
+            let decode = |o: &logformats::DecodeOptions| {
+                crate::rosbag2::decode(file, format.clone(), o)
             };
-            let mut decoded = crate::rosbag2::decode(file, format.clone(), &selective)
-                .map_err(|e| refuse(e.to_string()))?;
-            if mapped.is_empty() && !logformats::has_recognised_current(&decoded) {
-                decoded = crate::rosbag2::decode(file, format, &DecodeOptions::default())
-                    .map_err(|e| refuse(e.to_string()))?;
-            }
-            let format = decoded.format.name();
-            let bridged = logformats::bridge(&decoded, options.columns.as_ref())
-                .map_err(|e| refuse(e.to_string()))?;
-            let table_options = LogOptions {
-                columns: (!bridged.columns.is_empty()).then(|| bridged.columns.clone()),
-                time_unit: Some(TimeUnit::S),
-                header_rows: Some(1),
-                skip_rows: None,
-                sample_hz: None,
-                current_unit: options.current_unit,
-            };
-            let mut log = read_csv(bridged.csv.as_bytes(), &table_options)?;
-            let mut notes = vec![format!(
-                "read as {format}: {} topics, {} series; the table's columns are series named topic/field",
-                decoded.topics.len(),
-                decoded.series.len()
-            )];
-            notes.extend(decoded.warnings.iter().cloned());
-            notes.extend(bridged.warnings);
-            log.warnings.splice(0..0, notes);
-            Ok((
-                log,
-                UploadFormat {
-                    format,
-                    topics: decoded.topics,
-                },
-            ))
+            read_binary(decode, options, preview)
         }
     }
+}
+
+/// A binary log through the CSV pipeline: decoded by `decode` in one pass that keeps only
+/// the recognised types' topics and the mapped ones (memory bounded by the selection, not
+/// the file); a log with no current there is decoded again whole, its series names then
+/// read as headers. Bridged to one table (`logformats::bridge`) and read by the CSV reader.
+fn read_binary(
+    mut decode: impl FnMut(
+        &crate::analysis::logformats::DecodeOptions,
+    ) -> std::result::Result<
+        crate::analysis::logformats::DecodedLog,
+        crate::analysis::logformats::FormatError,
+    >,
+    options: &LogOptions,
+    preview: bool,
+) -> Result<(ParsedLog, UploadFormat)> {
+    use crate::analysis::logformats::{self, DecodeOptions};
+    let refuse = |message: String| ApiError::invalid("file", message);
+    let mapped: Vec<String> = options
+        .columns
+        .iter()
+        .flatten()
+        .filter(|(role, _)| *role != "time")
+        .map(|(_, name)| name.clone())
+        .collect();
+    let selective = DecodeOptions {
+        recognised_and: Some(mapped.clone()),
+        ..DecodeOptions::default()
+    };
+    let mut decoded = decode(&selective).map_err(|e| refuse(e.to_string()))?;
+    if mapped.is_empty() && !logformats::has_recognised_current(&decoded) {
+        decoded = decode(&DecodeOptions::default()).map_err(|e| refuse(e.to_string()))?;
+    }
+    let format = decoded.format.name();
+    let bridged = logformats::bridge(&decoded, options.columns.as_ref())
+        .map_err(|e| refuse(e.to_string()))?;
+    let table_options = LogOptions {
+        columns: (!bridged.columns.is_empty()).then(|| bridged.columns.clone()),
+        time_unit: Some(TimeUnit::S),
+        header_rows: Some(1),
+        skip_rows: None,
+        sample_hz: None,
+        current_unit: options.current_unit,
+    };
+    let mut log = read_with(bridged.csv.as_bytes(), &table_options, preview)?;
+    let mut notes = vec![format!(
+        "read as {format}: {} topics, {} series; the table's columns are series named topic/field",
+        decoded.topics.len(),
+        decoded.series.len()
+    )];
+    notes.extend(decoded.warnings.iter().cloned());
+    notes.extend(bridged.warnings);
+    log.warnings.splice(0..0, notes);
+    Ok((
+        log,
+        UploadFormat {
+            format,
+            topics: decoded.topics,
+        },
+    ))
+}
+
+/// Past this many bytes an upload is spooled to an anonymous temporary file.
+const SPOOL_BYTES: usize = 8 << 20;
+
+/// An upload's file (issue 25): in memory, or past [`SPOOL_BYTES`] in an anonymous
+/// temporary file (`tempfile`: created unlinked, so it is gone when dropped, whatever
+/// happens), from which a ROS 1 bag is decoded and the file stored a chunk at a time.
+#[derive(Debug)]
+enum Spooled {
+    Memory(Vec<u8>),
+    Disk { file: std::fs::File, len: usize },
+}
+
+impl Spooled {
+    fn new(hint: Option<usize>, limit: usize) -> Self {
+        Spooled::Memory(Vec::with_capacity(
+            hint.unwrap_or(0).min(limit).min(SPOOL_BYTES),
+        ))
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Spooled::Memory(v) => v.len(),
+            Spooled::Disk { len, .. } => *len,
+        }
+    }
+
+    /// Appends a piece of the body (a few KB; writes to the page cache).
+    fn push(&mut self, chunk: &[u8]) -> Result<()> {
+        use std::io::Write;
+        match self {
+            Spooled::Memory(v) if v.len() + chunk.len() <= SPOOL_BYTES => {
+                v.extend_from_slice(chunk);
+            }
+            Spooled::Memory(v) => {
+                let mut file = tempfile::tempfile().map_err(spool_error)?;
+                file.write_all(v).map_err(spool_error)?;
+                file.write_all(chunk).map_err(spool_error)?;
+                let len = v.len() + chunk.len();
+                *self = Spooled::Disk { file, len };
+            }
+            Spooled::Disk { file, len } => {
+                file.write_all(chunk).map_err(spool_error)?;
+                *len += chunk.len();
+            }
+        }
+        Ok(())
+    }
+
+    /// The first `n` bytes (fewer if the file is shorter).
+    fn head(&mut self, n: usize) -> std::io::Result<Vec<u8>> {
+        use std::io::Read;
+        let mut out = Vec::new();
+        self.reader()?.take(n as u64).read_to_end(&mut out)?;
+        Ok(out)
+    }
+
+    /// A reader from the start.
+    fn reader(&mut self) -> std::io::Result<Box<dyn std::io::Read + Send + '_>> {
+        use std::io::{Seek, SeekFrom};
+        match self {
+            Spooled::Memory(v) => Ok(Box::new(&v[..])),
+            Spooled::Disk { file, .. } => {
+                file.seek(SeekFrom::Start(0))?;
+                Ok(Box::new(std::io::BufReader::with_capacity(1 << 20, &*file)))
+            }
+        }
+    }
+
+    /// The whole file in memory, for the readers that take bytes.
+    fn load(&mut self) -> std::io::Result<&[u8]> {
+        if let Spooled::Disk { len, .. } = self {
+            use std::io::Read;
+            let mut bytes = Vec::with_capacity(*len);
+            self.reader()?.read_to_end(&mut bytes)?;
+            *self = Spooled::Memory(bytes);
+        }
+        match self {
+            Spooled::Memory(v) => Ok(v),
+            Spooled::Disk { .. } => unreachable!("loaded above"),
+        }
+    }
+
+    /// The file in chunks of `FILE_CHUNK_BYTES`, to store it.
+    fn chunks(&mut self) -> std::io::Result<FileChunks<'_>> {
+        use std::io::Read;
+        let size = experiments::FILE_CHUNK_BYTES;
+        let chunks: FileChunks<'_> = match self {
+            Spooled::Memory(v) => Box::new(
+                v.chunks(size)
+                    .map(|c| Ok::<_, std::io::Error>(Cow::Borrowed(c))),
+            ),
+            Spooled::Disk { .. } => {
+                let mut reader = self.reader()?;
+                Box::new(std::iter::from_fn(move || {
+                    let mut chunk = Vec::with_capacity(size);
+                    match reader.by_ref().take(size as u64).read_to_end(&mut chunk) {
+                        Ok(0) => None,
+                        Ok(_) => Some(Ok(Cow::Owned(chunk))),
+                        Err(e) => Some(Err(e)),
+                    }
+                }))
+            }
+        };
+        Ok(chunks)
+    }
+}
+
+type FileChunks<'a> = Box<dyn Iterator<Item = std::io::Result<Cow<'a, [u8]>>> + Send + 'a>;
+
+fn spool_error(e: std::io::Error) -> ApiError {
+    ApiError::Internal(anyhow::anyhow!("spooling the upload: {e}"))
 }
 
 /// The parser's options from an upload's meta.
@@ -695,7 +853,7 @@ fn log_options(meta: &ExperimentMeta) -> LogOptions {
 /// Upload a measured log.
 #[utoipa::path(post, path = "/api/experiments", tag = "experiments",
     params(UploadParams),
-    request_body(description = "`multipart/form-data` with a `file` part (the CSV) and an optional `meta` part (JSON `ExperimentMeta`), or the CSV itself as `text/csv` with the options as query parameters",
+    request_body(description = "`multipart/form-data` with a `file` part (the log) and an optional `meta` part (JSON `ExperimentMeta`), or the log itself (`text/csv`, `application/octet-stream`, `application/json` or `application/gzip`) with the options as query parameters. The log is read by its magic bytes, whatever its name or media type: CSV, ROS 1 bag, MCAP, ROS 2 bag (db3, SQLite), PX4 ULog, JSON lines, column JSON, or gzip of any of these",
         content((String = "text/csv"), (Object = "multipart/form-data"))),
     responses(
         (status = 201, description = "Stored; `Location` names it", body = ExperimentView),
@@ -714,7 +872,8 @@ pub async fn create_experiment(State(state): State<AppState>, req: Request) -> R
     let options = log_options(&meta);
     // Parse and encode off the async threads; the buffer goes there and comes back.
     let (file, parsed) = tokio::task::spawn_blocking(move || {
-        let parsed = read_upload(&file[..], &options, false).map(|(log, _)| {
+        let mut file = file;
+        let parsed = read_upload(&mut file, &options, false).map(|(log, _)| {
             let info = parse_info(&log);
             let samples = log.samples();
             let duration_s = log.duration_s();
@@ -743,7 +902,10 @@ pub async fn create_experiment(State(state): State<AppState>, req: Request) -> R
         meta: serde_json::to_string(&meta).map_err(|e| ApiError::Internal(e.into()))?,
         parse: serde_json::to_string(&info).map_err(|e| ApiError::Internal(e.into()))?,
     };
-    experiments::insert(&state.db.writer, &new, &file, channels).await?;
+    let mut file = file;
+    let size = file.len();
+    let chunks = file.chunks().map_err(spool_error)?;
+    experiments::insert_chunks(&state.db.writer, &new, size, chunks, channels).await?;
     drop(file);
     let row = experiments::get(&state.db.writer, &id)
         .await?
@@ -766,7 +928,8 @@ const PREVIEW_ROWS: usize = 10;
 #[derive(Debug, Serialize, ToSchema)]
 pub struct ExperimentPreview {
     /// What the file was read as, by its magic bytes (issue 25): `CSV`, `ROS 1 bag`,
-    /// `MCAP`, `PX4 ULog`, `JSON lines`, `JSON columns`, `gzip (…)`.
+    /// `MCAP`, `ROS 2 bag (db3, SQLite)`, `PX4 ULog`, `JSON lines`, `column JSON`,
+    /// `gzip (…)`.
     pub format: String,
     /// A binary log's topics: `[{name, type_name, messages, rate_hz, duration_s}]`.
     #[schema(value_type = Vec<Object>)]
@@ -872,7 +1035,7 @@ fn preview_rows(log: &ParsedLog) -> Vec<BTreeMap<String, f64>> {
 /// Parse a log as an upload would, store nothing, and say what was read.
 #[utoipa::path(post, path = "/api/experiments/preview", tag = "experiments",
     params(UploadParams),
-    request_body(description = "The same body as `POST /api/experiments`: `multipart/form-data` with a `file` part and an optional `meta` part, or the CSV as `text/csv` with the options as query parameters",
+    request_body(description = "The same body as `POST /api/experiments`: `multipart/form-data` with a `file` part and an optional `meta` part, or the log itself with the options as query parameters; any format the upload reads (CSV, ROS 1 bag, MCAP, ROS 2 bag (db3, SQLite), PX4 ULog, JSON lines, column JSON, gzip of these)",
         content((String = "text/csv"), (Object = "multipart/form-data"))),
     responses(
         (status = 200, description = "What the upload would store; nothing is stored", body = ExperimentPreview),
@@ -892,7 +1055,8 @@ pub async fn preview_experiment(
     } = receive(&state, req).await?;
     let options = log_options(&meta);
     let preview = tokio::task::spawn_blocking(move || -> Result<ExperimentPreview> {
-        let (log, format) = read_upload(&file[..], &options, true)?;
+        let mut file = file;
+        let (log, format) = read_upload(&mut file, &options, true)?;
         let info = parse_info(&log);
         Ok(ExperimentPreview {
             format: format.format,

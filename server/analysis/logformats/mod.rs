@@ -314,6 +314,19 @@ fn decode_depth(
     }
 }
 
+/// Reads a ROS 1 bag from a stream, one chunk in memory at a time (an upload spooled to
+/// a file): the same log as [`decode`] of its bytes.
+pub fn decode_ros1_stream(
+    input: impl std::io::Read,
+    options: &DecodeOptions,
+) -> Result<DecodedLog, FormatError> {
+    let mut sink = Sink::new(options);
+    match ros1bag::read_stream(input, &mut sink) {
+        Ok(()) => Ok(sink.finish(Format::Ros1Bag)),
+        Err(m) => Err(FormatError::new(Format::Ros1Bag, m)),
+    }
+}
+
 /// CSV through the CSV log parser (`csvlog::parse_log`, detection of every column as
 /// there): one series per column by its header, in SI units for the roles (s, A, V) and
 /// the file's own unit for the other columns.

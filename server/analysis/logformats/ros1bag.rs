@@ -4,7 +4,8 @@
 //! header (op 3), chunks (op 5, compression `none`, `bz2` or `lz4`, the LZ4 frame format)
 //! holding connection (op 7) and message data (op 2) records; index data (op 4) and chunk
 //! info (op 6) are skipped. Messages are decoded from the definition text each connection
-//! carries.
+//! carries. The file is read from any `Read` one top-level record at a time, so an upload
+//! spooled to disk is decoded without being loaded.
 
 use std::collections::HashMap;
 use std::io::Read;
@@ -129,8 +130,61 @@ fn decompress(mut reader: impl Read, size: usize, what: &str) -> Result<Vec<u8>,
 }
 
 pub(crate) fn read(bytes: &[u8], sink: &mut Sink) -> Result<(), String> {
-    let mut r = Bytes::new(bytes);
-    r.skip(super::ROSBAG_MAGIC.len())?;
+    read_stream(bytes, sink)
+}
+
+/// Reads one top-level record's bytes (its lengths included) from `input` into `buf`:
+/// Ok(false) at the end of the file between records. Only what arrives is allocated, so
+/// a length that lies costs nothing.
+fn read_top_record(input: &mut impl Read, buf: &mut Vec<u8>) -> Result<bool, Stop> {
+    buf.clear();
+    let io = |e: std::io::Error| Stop::Corrupt(format!("the file cannot be read ({e})"));
+    for part in 0..2 {
+        let start = buf.len();
+        input.by_ref().take(4).read_to_end(buf).map_err(io)?;
+        let got = buf.len() - start;
+        if got == 0 && part == 0 {
+            return Ok(false);
+        }
+        if got < 4 {
+            return Err(Stop::Truncated(format!(
+                "4 bytes wanted for a length but only {got} remain (truncated?)"
+            )));
+        }
+        let len = u32::from_le_bytes([buf[start], buf[start + 1], buf[start + 2], buf[start + 3]]);
+        let wanted = len as usize;
+        if wanted > MAX_CHUNK + (1 << 20) {
+            return Err(Stop::Corrupt(format!(
+                "a record claims {wanted} bytes, more than the {MAX_CHUNK} read here"
+            )));
+        }
+        let before = buf.len();
+        input
+            .by_ref()
+            .take(u64::from(len))
+            .read_to_end(buf)
+            .map_err(io)?;
+        let got = buf.len() - before;
+        if got < wanted {
+            return Err(Stop::Truncated(format!(
+                "{wanted} bytes wanted but only {got} remain (truncated?)"
+            )));
+        }
+    }
+    Ok(true)
+}
+
+/// Reads a bag front to back from `input` (after its version line), one top-level record
+/// (a chunk, typically under 1 MB) in memory at a time: memory is bounded by a chunk and
+/// the series kept, not by the file (issue 25).
+pub(crate) fn read_stream(mut input: impl Read, sink: &mut Sink) -> Result<(), String> {
+    let mut magic = [0u8; super::ROSBAG_MAGIC.len()];
+    input
+        .read_exact(&mut magic)
+        .map_err(|_| "the file is cut short inside its version line".to_string())?;
+    if magic != super::ROSBAG_MAGIC {
+        return Err("not a ROS 1 bag (no `#ROSBAG V2.0` line)".into());
+    }
     let mut reader = Reader {
         sink,
         connections: HashMap::new(),
@@ -138,14 +192,28 @@ pub(crate) fn read(bytes: &[u8], sink: &mut Sink) -> Result<(), String> {
     };
     let mut saw_header = false;
     let mut chunks = 0usize;
-    while !r.is_empty() {
-        let at = r.pos();
-        let stop = match next_record(&mut r) {
-            Ok(record) => match reader.record(&record, &mut saw_header, &mut chunks) {
-                Ok(()) => continue,
-                Err(Stop::Corrupt(m)) => Stop::Corrupt(format!("record at byte {at}: {m}")),
-                Err(Stop::Truncated(m)) => Stop::Truncated(format!("record at byte {at}: {m}")),
-            },
+    let mut buf = Vec::new();
+    let mut pos = magic.len();
+    loop {
+        let at = pos;
+        let stop = match read_top_record(&mut input, &mut buf) {
+            Ok(false) => break,
+            Ok(true) => {
+                pos += buf.len();
+                let mut r = Bytes::new(&buf);
+                match next_record(&mut r) {
+                    Ok(record) => match reader.record(&record, &mut saw_header, &mut chunks) {
+                        Ok(()) => continue,
+                        Err(Stop::Corrupt(m)) => Stop::Corrupt(format!("record at byte {at}: {m}")),
+                        Err(Stop::Truncated(m)) => {
+                            Stop::Truncated(format!("record at byte {at}: {m}"))
+                        }
+                    },
+                    Err(Stop::Truncated(m)) | Err(Stop::Corrupt(m)) => {
+                        Stop::Corrupt(format!("record at byte {at}: {m}"))
+                    }
+                }
+            }
             Err(Stop::Truncated(m)) => Stop::Truncated(format!("record at byte {at}: {m}")),
             Err(Stop::Corrupt(m)) => Stop::Corrupt(format!("record at byte {at}: {m}")),
         };
