@@ -177,8 +177,25 @@ enum FrictionArg {
 /// `omnisim inspect FILE`: the format and, for a binary log, `ros2 bag info`-like lines.
 fn inspect(file: &std::path::Path) -> anyhow::Result<()> {
     use omnisim::analysis::logformats::{self, DecodeOptions, Format};
-    let bytes =
-        std::fs::read(file).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", file.display()))?;
+    use std::io::Read;
+    let cannot = |e: std::io::Error| anyhow::anyhow!("cannot read {}: {e}", file.display());
+    // A ROS 1 bag is read from the file a chunk at a time, whatever its size.
+    let mut head = Vec::new();
+    std::fs::File::open(file)
+        .and_then(|f| f.take(64).read_to_end(&mut head))
+        .map_err(cannot)?;
+    if logformats::detect(&head) == Format::Ros1Bag {
+        let reader =
+            std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(file).map_err(cannot)?);
+        let log = logformats::decode_ros1_stream(reader, &DecodeOptions::default())
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        println!("{}", logformats::info_text(&log));
+        for (role, series) in logformats::suggest_roles(&log) {
+            println!("  recognised {role:14} {series}");
+        }
+        return Ok(());
+    }
+    let bytes = std::fs::read(file).map_err(cannot)?;
     match logformats::detect(&bytes) {
         Format::Csv => {
             let log = omnisim::analysis::csvlog::preview_log(

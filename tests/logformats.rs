@@ -1693,3 +1693,38 @@ async fn a_bag_past_the_spool_size_is_read_from_disk_and_stored_whole() {
     assert_eq!(short.status, 200, "{}", short.text);
     assert!(short.text.contains("ends inside"), "{}", short.text);
 }
+
+#[test]
+fn omnisim_inspect_reads_a_bag_from_its_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("robot.bag");
+    std::fs::write(&path, big_bag()).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnisim"))
+        .arg("inspect")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("Format:    ROS 1 bag"), "{text}");
+    assert!(
+        text.contains("/imu") && text.contains("20000 msgs"),
+        "{text}"
+    );
+    assert!(text.contains("/motor_current"), "{text}");
+    // Cut short: what was read, and the warning.
+    let bag = big_bag();
+    std::fs::write(&path, &bag[..bag.len() - 300_000]).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnisim"))
+        .arg("inspect")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    assert!(text.contains("ends inside"), "{text}");
+}

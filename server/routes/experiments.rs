@@ -725,11 +725,11 @@ fn read_binary(
     ))
 }
 
-/// Past this many bytes an upload is spooled to an anonymous temporary file.
+/// Past this many bytes a ROS 1 bag upload is spooled to an anonymous temporary file.
 const SPOOL_BYTES: usize = 8 << 20;
 
-/// An upload's file (issue 25): in memory, or past [`SPOOL_BYTES`] in an anonymous
-/// temporary file (`tempfile`: created unlinked, so it is gone when dropped, whatever
+/// An upload's file (issue 25): in memory, or for a ROS 1 bag past [`SPOOL_BYTES`] in an
+/// anonymous temporary file (`tempfile`: created unlinked, so it is gone when dropped, whatever
 /// happens), from which a ROS 1 bag is decoded and the file stored a chunk at a time.
 #[derive(Debug)]
 enum Spooled {
@@ -739,9 +739,9 @@ enum Spooled {
 
 impl Spooled {
     fn new(hint: Option<usize>, limit: usize) -> Self {
-        Spooled::Memory(Vec::with_capacity(
-            hint.unwrap_or(0).min(limit).min(SPOOL_BYTES),
-        ))
+        // The announced length, as before: pages not written are not resident, and a bag
+        // leaves this buffer for the spool after its first 8 MiB.
+        Spooled::Memory(Vec::with_capacity(hint.unwrap_or(0).min(limit)))
     }
 
     fn len(&self) -> usize {
@@ -755,7 +755,12 @@ impl Spooled {
     fn push(&mut self, chunk: &[u8]) -> Result<()> {
         use std::io::Write;
         match self {
-            Spooled::Memory(v) if v.len() + chunk.len() <= SPOOL_BYTES => {
+            // Only a ROS 1 bag is read from a file; any other format stays in memory, as
+            // its reader takes bytes (a spool would only add a write and a read).
+            Spooled::Memory(v)
+                if v.len() + chunk.len() <= SPOOL_BYTES
+                    || !v.starts_with(crate::analysis::logformats::ROSBAG_MAGIC) =>
+            {
                 v.extend_from_slice(chunk);
             }
             Spooled::Memory(v) => {

@@ -188,7 +188,8 @@ pub(crate) fn clean(text: &str, max: usize) -> String {
     out
 }
 
-const ROSBAG_MAGIC: &[u8] = b"#ROSBAG V2.0\n";
+/// The first line of a ROS 1 bag (format 2.0).
+pub const ROSBAG_MAGIC: &[u8] = b"#ROSBAG V2.0\n";
 const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
 const SQLITE_MAGIC: &[u8] = b"SQLite format 3\0";
 const ULOG_MAGIC: &[u8] = b"ULog\x01\x12\x35";
