@@ -179,16 +179,21 @@ fn inspect(file: &std::path::Path) -> anyhow::Result<()> {
     use omnisim::analysis::logformats::{self, DecodeOptions, Format};
     use std::io::Read;
     let cannot = |e: std::io::Error| anyhow::anyhow!("cannot read {}: {e}", file.display());
-    // A ROS 1 bag is read from the file a chunk at a time, whatever its size.
+    // A ROS 1 bag or MCAP is read from the file a chunk at a time, whatever its size.
     let mut head = Vec::new();
     std::fs::File::open(file)
         .and_then(|f| f.take(64).read_to_end(&mut head))
         .map_err(cannot)?;
-    if logformats::detect(&head) == Format::Ros1Bag {
+    let format = logformats::detect(&head);
+    if matches!(format, Format::Ros1Bag | Format::Mcap) {
         let reader =
             std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(file).map_err(cannot)?);
-        let log = logformats::decode_ros1_stream(reader, &DecodeOptions::default())
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let log = if format == Format::Mcap {
+            logformats::decode_mcap_stream(reader, &DecodeOptions::default())
+        } else {
+            logformats::decode_ros1_stream(reader, &DecodeOptions::default())
+        }
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
         println!("{}", logformats::info_text(&log));
         for (role, series) in logformats::suggest_roles(&log) {
             println!("  recognised {role:14} {series}");

@@ -1683,6 +1683,7 @@ async fn a_bag_past_the_spool_size_is_read_from_disk_and_stored_whole() {
     assert_eq!(imu["messages"], 20_000);
     // Cut inside its last chunk: the messages up to there, and a warning.
     let cut = &bag[..bag.len() - 300_000];
+    assert!(cut.len() > 9 << 20, "past the spool size");
     let short = app
         .post_raw(
             &format!("/api/experiments/preview?columns={columns}"),
@@ -1727,4 +1728,91 @@ fn omnisim_inspect_reads_a_bag_from_its_file() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success());
     assert!(text.contains("ends inside"), "{text}");
+}
+
+/// [`big_bag`]'s two topics as an MCAP file (ros1msg channels, uncompressed chunks).
+fn big_mcap() -> Vec<u8> {
+    let mut w = mcap::WriteOptions::new()
+        .compression(None)
+        .create(std::io::Cursor::new(Vec::new()))
+        .unwrap();
+    let no_meta = Default::default();
+    let float = w
+        .add_schema("std_msgs/Float64", "ros1msg", b"float64 data\n")
+        .unwrap();
+    let raw = w
+        .add_schema("lab_msgs/Raw", "ros1msg", b"float64[64] v\n")
+        .unwrap();
+    let current = w
+        .add_channel(float, "/motor_current", "ros1", &no_meta)
+        .unwrap();
+    let imu = w.add_channel(raw, "/imu", "ros1", &no_meta).unwrap();
+    let mut seq = 0;
+    for k in 0..20_000u64 {
+        let ns = T0 + k * 500_000;
+        let mut put = |ch: u16, data: &[u8]| {
+            seq += 1;
+            w.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: seq,
+                    log_time: ns,
+                    publish_time: ns,
+                },
+                data,
+            )
+            .unwrap();
+        };
+        if k % 40 == 0 {
+            put(current, &(0.5 + 0.25 * (k / 40) as f64).to_le_bytes());
+        }
+        let data: Vec<u8> = (0..64).flat_map(|j| (j as f64).to_le_bytes()).collect();
+        put(imu, &data);
+    }
+    w.finish().unwrap();
+    w.into_inner().into_inner()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_mcap_past_the_spool_size_is_read_from_disk_and_stored_whole() {
+    let file = big_mcap();
+    assert!(file.len() > 9 << 20, "{} bytes", file.len());
+    let from_bytes = decode(&file, &opts()).unwrap();
+    let streamed = omnisim::analysis::logformats::decode_mcap_stream(&file[..], &opts()).unwrap();
+    assert_eq!(from_bytes, streamed);
+    let app = common::spawn_app();
+    let columns = "%7B%22M1%22%3A%22%2Fmotor_current%2Fdata%22%7D";
+    let up = app
+        .post_raw(
+            &format!("/api/experiments?columns={columns}"),
+            "application/octet-stream",
+            file.clone(),
+        )
+        .await;
+    assert_eq!(up.status, 201, "{}", up.text);
+    let id = up.json()["id"].as_str().unwrap().to_string();
+    assert_eq!(up.json()["samples"], 500, "{}", up.text);
+    let s = app
+        .get(&format!("/api/experiments/{id}/series?format=json"))
+        .await
+        .json();
+    let m1 = common::numbers(&s["data"]["M1_a"]);
+    assert_eq!(m1[499], 0.5 + 0.25 * 499.0);
+    let stored = app.get_bytes(&format!("/api/experiments/{id}/file")).await;
+    assert!(
+        stored.body == file,
+        "the stored file differs from the upload"
+    );
+    // Cut short in the middle: the messages up to there, and a warning.
+    let cut = &file[..file.len() - 500_000];
+    assert!(cut.len() > 9 << 20, "past the spool size");
+    let short = app
+        .post_raw(
+            &format!("/api/experiments/preview?columns={columns}"),
+            "application/octet-stream",
+            cut.to_vec(),
+        )
+        .await;
+    assert_eq!(short.status, 200, "{}", short.text);
+    assert!(short.text.contains("ends early"), "{}", short.text);
 }

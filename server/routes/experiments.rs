@@ -598,17 +598,22 @@ fn read_upload(
     preview: bool,
 ) -> Result<(ParsedLog, UploadFormat)> {
     use crate::analysis::logformats::{self, Format};
-    // A ROS 1 bag spooled to disk is decoded from there, a chunk at a time (issue 25);
+    // A ROS 1 bag or MCAP spooled to disk is decoded from there, a chunk at a time (issue 25);
     // every other file is read into memory, as the readers of those formats take it.
     if let Spooled::Disk { .. } = file {
         let head = file.head(64 * 1024).map_err(spool_error)?;
-        if logformats::detect(&head) == Format::Ros1Bag {
+        let format = logformats::detect(&head);
+        if matches!(format, Format::Ros1Bag | Format::Mcap) {
             let decode = |options: &logformats::DecodeOptions| {
                 let reader = file.reader().map_err(|e| logformats::FormatError {
-                    format: Format::Ros1Bag,
+                    format: format.clone(),
                     message: format!("the spooled upload cannot be read ({e})"),
                 })?;
-                logformats::decode_ros1_stream(reader, options)
+                if format == Format::Mcap {
+                    logformats::decode_mcap_stream(reader, options)
+                } else {
+                    logformats::decode_ros1_stream(reader, options)
+                }
             };
             return read_binary(decode, options, preview);
         }
@@ -725,11 +730,18 @@ fn read_binary(
     ))
 }
 
-/// Past this many bytes a ROS 1 bag upload is spooled to an anonymous temporary file.
+/// Past this many bytes a ROS 1 bag or MCAP upload is spooled to an anonymous temporary
+/// file.
 const SPOOL_BYTES: usize = 8 << 20;
 
-/// An upload's file (issue 25): in memory, or for a ROS 1 bag past [`SPOOL_BYTES`] in an
-/// anonymous temporary file (`tempfile`: created unlinked, so it is gone when dropped, whatever
+/// Whether an upload's first bytes are of a format read from a stream (ROS 1 bag, MCAP).
+fn streamable(head: &[u8]) -> bool {
+    use crate::analysis::logformats::{MCAP_MAGIC, ROSBAG_MAGIC};
+    head.starts_with(ROSBAG_MAGIC) || head.starts_with(MCAP_MAGIC)
+}
+
+/// An upload's file (issue 25): in memory, or for a ROS 1 bag or MCAP past [`SPOOL_BYTES`]
+/// in an anonymous temporary file (`tempfile`: created unlinked, so it is gone when dropped, whatever
 /// happens), from which a ROS 1 bag is decoded and the file stored a chunk at a time.
 #[derive(Debug)]
 enum Spooled {
@@ -755,12 +767,10 @@ impl Spooled {
     fn push(&mut self, chunk: &[u8]) -> Result<()> {
         use std::io::Write;
         match self {
-            // Only a ROS 1 bag is read from a file; any other format stays in memory, as
-            // its reader takes bytes (a spool would only add a write and a read).
-            Spooled::Memory(v)
-                if v.len() + chunk.len() <= SPOOL_BYTES
-                    || !v.starts_with(crate::analysis::logformats::ROSBAG_MAGIC) =>
-            {
+            // Only a ROS 1 bag or an MCAP file is read from a file; any other format stays
+            // in memory, as its reader takes bytes (a spool would only add a write and a
+            // read).
+            Spooled::Memory(v) if v.len() + chunk.len() <= SPOOL_BYTES || !streamable(v) => {
                 v.extend_from_slice(chunk);
             }
             Spooled::Memory(v) => {

@@ -4,9 +4,10 @@
 //! `ros1` + `ros1msg` (ROS 1 serialisation), `cdr` + `ros2msg` (ROS 2 CDR), `json` (any
 //! schema or none). Other encodings (protobuf, flatbuffer, ros2idl, …) are counted, not
 //! decoded, with a warning. Time is the message's `header.stamp` when it has one, else its
-//! log time.
+//! log time. Read from bytes or from any `Read` (an upload spooled to disk).
 
 use std::collections::HashMap;
+use std::io::Read;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use mcap::McapError;
@@ -35,21 +36,27 @@ struct SchemaRecord {
 }
 
 pub(crate) fn read(bytes: &[u8], sink: &mut Sink) -> Result<(), String> {
-    match catch_unwind(AssertUnwindSafe(|| read_inner(bytes, sink))) {
+    let limit = bytes.len().saturating_mul(4).clamp(256 << 20, 1 << 30);
+    check_chunk_sizes(bytes, limit)?;
+    read_stream(bytes, limit, sink)
+}
+
+/// Reads an MCAP file front to back from `input` (an upload spooled to disk): the reader
+/// asks for bytes as it needs them, so a chunk at a time is in memory, and no record or
+/// chunk (compressed or not) may claim more than `limit` bytes.
+pub(crate) fn read_stream(input: impl Read, limit: usize, sink: &mut Sink) -> Result<(), String> {
+    match catch_unwind(AssertUnwindSafe(|| read_inner(input, limit, sink))) {
         Ok(result) => result,
         Err(_) => Err("the MCAP reader failed on this file (malformed records)".into()),
     }
 }
 
-fn read_inner(bytes: &[u8], sink: &mut Sink) -> Result<(), String> {
-    let limit = bytes.len().saturating_mul(4).clamp(256 << 20, 1 << 30);
-    check_chunk_sizes(bytes, limit)?;
+fn read_inner(mut input: impl Read, limit: usize, sink: &mut Sink) -> Result<(), String> {
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_record_length_limit(limit)
             .with_skip_end_magic(false),
     );
-    let mut rest = bytes;
     let mut schemas: HashMap<u16, SchemaRecord> = HashMap::new();
     let mut channels: HashMap<u16, Channel> = HashMap::new();
     let mut leaves = Leaves::default();
@@ -60,10 +67,15 @@ fn read_inner(bytes: &[u8], sink: &mut Sink) -> Result<(), String> {
         };
         match event {
             LinearReadEvent::ReadRequest(need) => {
-                let n = need.min(rest.len());
-                reader.insert(n).copy_from_slice(&rest[..n]);
+                let buf = reader.insert(need);
+                let n = loop {
+                    match input.read(buf) {
+                        Ok(n) => break n,
+                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                        Err(e) => return Err(format!("the file cannot be read ({e})")),
+                    }
+                };
                 reader.notify_read(n);
-                rest = &rest[n..];
             }
             LinearReadEvent::Record { data, opcode } => {
                 let record = match mcap::read::parse_record(opcode, data) {

@@ -190,7 +190,8 @@ pub(crate) fn clean(text: &str, max: usize) -> String {
 
 /// The first line of a ROS 1 bag (format 2.0).
 pub const ROSBAG_MAGIC: &[u8] = b"#ROSBAG V2.0\n";
-const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
+/// The first bytes of an MCAP file.
+pub const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
 const SQLITE_MAGIC: &[u8] = b"SQLite format 3\0";
 const ULOG_MAGIC: &[u8] = b"ULog\x01\x12\x35";
 const GZIP_MAGIC: &[u8] = &[0x1f, 0x8b];
@@ -325,6 +326,19 @@ pub fn decode_ros1_stream(
     match ros1bag::read_stream(input, &mut sink) {
         Ok(()) => Ok(sink.finish(Format::Ros1Bag)),
         Err(m) => Err(FormatError::new(Format::Ros1Bag, m)),
+    }
+}
+
+/// Reads an MCAP file from a stream, a chunk in memory at a time (an upload spooled to a
+/// file); no record or chunk may claim more than 256 MiB.
+pub fn decode_mcap_stream(
+    input: impl std::io::Read,
+    options: &DecodeOptions,
+) -> Result<DecodedLog, FormatError> {
+    let mut sink = Sink::new(options);
+    match mcapfile::read_stream(input, 256 << 20, &mut sink) {
+        Ok(()) => Ok(sink.finish(Format::Mcap)),
+        Err(m) => Err(FormatError::new(Format::Mcap, m)),
     }
 }
 
