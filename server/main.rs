@@ -177,8 +177,30 @@ enum FrictionArg {
 /// `omnisim inspect FILE`: the format and, for a binary log, `ros2 bag info`-like lines.
 fn inspect(file: &std::path::Path) -> anyhow::Result<()> {
     use omnisim::analysis::logformats::{self, DecodeOptions, Format};
-    let bytes =
-        std::fs::read(file).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", file.display()))?;
+    use std::io::Read;
+    let cannot = |e: std::io::Error| anyhow::anyhow!("cannot read {}: {e}", file.display());
+    // A ROS 1 bag or MCAP is read from the file a chunk at a time, whatever its size.
+    let mut head = Vec::new();
+    std::fs::File::open(file)
+        .and_then(|f| f.take(64).read_to_end(&mut head))
+        .map_err(cannot)?;
+    let format = logformats::detect(&head);
+    if matches!(format, Format::Ros1Bag | Format::Mcap) {
+        let reader =
+            std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(file).map_err(cannot)?);
+        let log = if format == Format::Mcap {
+            logformats::decode_mcap_stream(reader, &DecodeOptions::default())
+        } else {
+            logformats::decode_ros1_stream(reader, &DecodeOptions::default())
+        }
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        println!("{}", logformats::info_text(&log));
+        for (role, series) in logformats::suggest_roles(&log) {
+            println!("  recognised {role:14} {series}");
+        }
+        return Ok(());
+    }
+    let bytes = std::fs::read(file).map_err(cannot)?;
     match logformats::detect(&bytes) {
         Format::Csv => {
             let log = omnisim::analysis::csvlog::preview_log(
@@ -198,11 +220,11 @@ fn inspect(file: &std::path::Path) -> anyhow::Result<()> {
             Ok(())
         }
         Format::Unknown => anyhow::bail!(
-            "{}: not a log omnisim reads (CSV, ROS 1 bag, MCAP, PX4 ULog, JSON, gzip of these)",
+            "{}: not a log omnisim reads (CSV, ROS 1 bag, MCAP, ROS 2 bag (db3), PX4 ULog, JSON, gzip of these)",
             file.display()
         ),
-        _ => {
-            let log = logformats::decode(&bytes, &DecodeOptions::default())
+        format => {
+            let log = omnisim::rosbag2::decode(&bytes, format, &DecodeOptions::default())
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
             println!("{}", logformats::info_text(&log));
             for (role, series) in logformats::suggest_roles(&log) {

@@ -516,6 +516,7 @@ fn ros1_bag_only_keeps_the_selection() {
             "/battery/current".into(),
             "/joint_states/left_wheel/effort".into(),
         ]),
+        ..DecodeOptions::default()
     };
     let log = decode(&sample_bag("lz4"), &only).unwrap();
     let names: Vec<&str> = log.series.iter().map(|s| s.name.as_str()).collect();
@@ -531,7 +532,7 @@ fn ros1_bag_only_keeps_the_selection() {
 
     let few = DecodeOptions {
         max_series: 3,
-        only: None,
+        ..DecodeOptions::default()
     };
     let log = decode(&sample_bag("none"), &few).unwrap();
     assert_eq!(log.series.len(), 3);
@@ -540,6 +541,37 @@ fn ros1_bag_only_keeps_the_selection() {
         "{:?}",
         log.warnings
     );
+
+    // The upload's selection: the recognised types' topics, and the mapped ones; the
+    // std_msgs/Float64 topic is counted, not decoded, unless a mapping names it.
+    let everything = decode(&sample_bag("none"), &opts()).unwrap();
+    let recognised = DecodeOptions {
+        recognised_and: Some(Vec::new()),
+        ..DecodeOptions::default()
+    };
+    let log = decode(&sample_bag("none"), &recognised).unwrap();
+    assert!(
+        !log.series
+            .iter()
+            .any(|s| s.name.starts_with("/motor_current")),
+        "not decoded"
+    );
+    assert_eq!(topic(&log, "/motor_current").messages, 2);
+    assert_eq!(
+        log.series.len() + 1,
+        everything.series.len(),
+        "only /motor_current/data is left out"
+    );
+    assert_eq!(
+        series(&log, "/battery/current"),
+        series(&everything, "/battery/current")
+    );
+    let mapped = DecodeOptions {
+        recognised_and: Some(vec!["/motor_current/data".into()]),
+        ..DecodeOptions::default()
+    };
+    let log = decode(&sample_bag("none"), &mapped).unwrap();
+    assert_eq!(log.series.len(), everything.series.len());
 }
 
 #[test]
@@ -1371,7 +1403,9 @@ fn detect_by_magic_bytes_only() {
     assert_eq!(detect(&[0x1f, 0x8b, 0, 0]), Format::Unknown);
     let db3 = decode(b"SQLite format 3\0\x10\x00", &opts()).unwrap_err();
     assert_clean_error(&db3, &Format::Ros2Db3);
-    assert!(db3.message.contains("MCAP"), "{db3}");
+    // The bytes alone are not decoded here: the service reads the SQLite tables
+    // (`omnisim::rosbag2`, tests/logformats_db3.rs).
+    assert!(db3.message.contains("by the service"), "{db3}");
     let unknown = decode(b"\x00\x00\x00\x01\xff\x1b[31m", &opts()).unwrap_err();
     assert_clean_error(&unknown, &Format::Unknown);
 }
@@ -1543,4 +1577,242 @@ async fn a_bag_uploaded_as_it_is_gives_the_same_experiment_as_its_csv_export() {
         !message.chars().any(|c| c.is_control() && c != '\n'),
         "{message}"
     );
+}
+
+/// A bag over the 8 MiB at which an upload is spooled to disk: `/motor_current`
+/// (std_msgs/Float64, 50 Hz for 10 s) and an unrecognised `/imu` (`float64[64]`, 2 kHz)
+/// that makes the bulk, in uncompressed and lz4 chunks.
+fn big_bag() -> Vec<u8> {
+    let conns = [
+        Conn {
+            id: 0,
+            topic: "/motor_current",
+            type_name: "std_msgs/Float64",
+            definition: "float64 data\n".into(),
+        },
+        Conn {
+            id: 1,
+            topic: "/imu",
+            type_name: "lab_msgs/Raw",
+            definition: "float64[64] v\n".into(),
+        },
+    ];
+    let mut chunks: Vec<Chunk<'_>> = Vec::new();
+    for second in 0..10u64 {
+        let mut messages = Vec::new();
+        for k in 0..2000u64 {
+            let ns = T0 + second * 1_000_000_000 + k * 500_000;
+            if k % 40 == 0 {
+                let i = second * 50 + k / 40;
+                messages.push((0, ns, (0.5 + 0.25 * i as f64).to_le_bytes().to_vec()));
+            }
+            let data: Vec<u8> = (0..64).flat_map(|j| (j as f64).to_le_bytes()).collect();
+            messages.push((1, ns, data));
+        }
+        chunks.push((if second == 3 { "lz4" } else { "none" }, messages));
+    }
+    write_bag(&conns, &chunks)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_bag_past_the_spool_size_is_read_from_disk_and_stored_whole() {
+    let bag = big_bag();
+    assert!(bag.len() > 9 << 20, "{} bytes", bag.len());
+    // Streamed or from bytes, the same log.
+    let from_bytes = decode(&bag, &opts()).unwrap();
+    let streamed = omnisim::analysis::logformats::decode_ros1_stream(&bag[..], &opts()).unwrap();
+    assert_eq!(from_bytes, streamed);
+
+    let app = common::spawn_app();
+    let columns = "%7B%22M1%22%3A%22%2Fmotor_current%2Fdata%22%7D";
+    let raw = app
+        .post_raw(
+            &format!("/api/experiments?columns={columns}"),
+            "application/octet-stream",
+            bag.clone(),
+        )
+        .await;
+    assert_eq!(raw.status, 201, "{}", raw.text);
+    let meta = serde_json::json!({"columns": {"M1": "/motor_current/data"}});
+    let multipart = app.upload_multipart("run.bag", &bag, Some(&meta)).await;
+    assert_eq!(multipart.status, 201, "{}", multipart.text);
+    for up in [raw, multipart] {
+        let id = up.json()["id"].as_str().unwrap().to_string();
+        assert_eq!(up.json()["samples"], 500, "{}", up.text);
+        let s = app
+            .get(&format!("/api/experiments/{id}/series?format=json"))
+            .await
+            .json();
+        let t = common::numbers(&s["data"]["t_s"]);
+        let m1 = common::numbers(&s["data"]["M1_a"]);
+        assert_eq!(t.len(), 500);
+        for i in [0usize, 1, 199, 499] {
+            assert!((t[i] - 0.02 * i as f64).abs() < 1e-9, "{}", t[i]);
+            assert_eq!(m1[i], 0.5 + 0.25 * i as f64);
+        }
+        // The unselected topic is listed, not decoded (no column of it is kept).
+        let stored = app.get(&format!("/api/experiments/{id}")).await.json();
+        assert!(
+            !stored["kept_columns"].to_string().contains("/imu"),
+            "{}",
+            stored["kept_columns"]
+        );
+        // The original file, stored from the spool a chunk at a time, byte for byte.
+        let file = app.get_bytes(&format!("/api/experiments/{id}/file")).await;
+        assert_eq!(file.status, 200);
+        assert!(file.body == bag, "the stored file differs from the upload");
+    }
+    // The preview reads it from disk too, and lists both topics.
+    let preview = app
+        .post_raw(
+            &format!("/api/experiments/preview?columns={columns}"),
+            "application/octet-stream",
+            bag.clone(),
+        )
+        .await;
+    assert_eq!(preview.status, 200, "{}", preview.text);
+    let p = preview.json();
+    assert_eq!(p["format"], "ROS 1 bag");
+    assert_eq!(p["size_bytes"], bag.len());
+    let imu = p["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["name"] == "/imu")
+        .unwrap();
+    assert_eq!(imu["messages"], 20_000);
+    // Cut inside its last chunk: the messages up to there, and a warning.
+    let cut = &bag[..bag.len() - 300_000];
+    assert!(cut.len() > 9 << 20, "past the spool size");
+    let short = app
+        .post_raw(
+            &format!("/api/experiments/preview?columns={columns}"),
+            "application/octet-stream",
+            cut.to_vec(),
+        )
+        .await;
+    assert_eq!(short.status, 200, "{}", short.text);
+    assert!(short.text.contains("ends inside"), "{}", short.text);
+}
+
+#[test]
+fn omnisim_inspect_reads_a_bag_from_its_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("robot.bag");
+    std::fs::write(&path, big_bag()).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnisim"))
+        .arg("inspect")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("Format:    ROS 1 bag"), "{text}");
+    assert!(
+        text.contains("/imu") && text.contains("20000 msgs"),
+        "{text}"
+    );
+    assert!(text.contains("/motor_current"), "{text}");
+    // Cut short: what was read, and the warning.
+    let bag = big_bag();
+    std::fs::write(&path, &bag[..bag.len() - 300_000]).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnisim"))
+        .arg("inspect")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    assert!(text.contains("ends inside"), "{text}");
+}
+
+/// [`big_bag`]'s two topics as an MCAP file (ros1msg channels, uncompressed chunks).
+fn big_mcap() -> Vec<u8> {
+    let mut w = mcap::WriteOptions::new()
+        .compression(None)
+        .create(std::io::Cursor::new(Vec::new()))
+        .unwrap();
+    let no_meta = Default::default();
+    let float = w
+        .add_schema("std_msgs/Float64", "ros1msg", b"float64 data\n")
+        .unwrap();
+    let raw = w
+        .add_schema("lab_msgs/Raw", "ros1msg", b"float64[64] v\n")
+        .unwrap();
+    let current = w
+        .add_channel(float, "/motor_current", "ros1", &no_meta)
+        .unwrap();
+    let imu = w.add_channel(raw, "/imu", "ros1", &no_meta).unwrap();
+    let mut seq = 0;
+    for k in 0..20_000u64 {
+        let ns = T0 + k * 500_000;
+        let mut put = |ch: u16, data: &[u8]| {
+            seq += 1;
+            w.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: seq,
+                    log_time: ns,
+                    publish_time: ns,
+                },
+                data,
+            )
+            .unwrap();
+        };
+        if k % 40 == 0 {
+            put(current, &(0.5 + 0.25 * (k / 40) as f64).to_le_bytes());
+        }
+        let data: Vec<u8> = (0..64).flat_map(|j| (j as f64).to_le_bytes()).collect();
+        put(imu, &data);
+    }
+    w.finish().unwrap();
+    w.into_inner().into_inner()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_mcap_past_the_spool_size_is_read_from_disk_and_stored_whole() {
+    let file = big_mcap();
+    assert!(file.len() > 9 << 20, "{} bytes", file.len());
+    let from_bytes = decode(&file, &opts()).unwrap();
+    let streamed = omnisim::analysis::logformats::decode_mcap_stream(&file[..], &opts()).unwrap();
+    assert_eq!(from_bytes, streamed);
+    let app = common::spawn_app();
+    let columns = "%7B%22M1%22%3A%22%2Fmotor_current%2Fdata%22%7D";
+    let up = app
+        .post_raw(
+            &format!("/api/experiments?columns={columns}"),
+            "application/octet-stream",
+            file.clone(),
+        )
+        .await;
+    assert_eq!(up.status, 201, "{}", up.text);
+    let id = up.json()["id"].as_str().unwrap().to_string();
+    assert_eq!(up.json()["samples"], 500, "{}", up.text);
+    let s = app
+        .get(&format!("/api/experiments/{id}/series?format=json"))
+        .await
+        .json();
+    let m1 = common::numbers(&s["data"]["M1_a"]);
+    assert_eq!(m1[499], 0.5 + 0.25 * 499.0);
+    let stored = app.get_bytes(&format!("/api/experiments/{id}/file")).await;
+    assert!(
+        stored.body == file,
+        "the stored file differs from the upload"
+    );
+    // Cut short in the middle: the messages up to there, and a warning.
+    let cut = &file[..file.len() - 500_000];
+    assert!(cut.len() > 9 << 20, "past the spool size");
+    let short = app
+        .post_raw(
+            &format!("/api/experiments/preview?columns={columns}"),
+            "application/octet-stream",
+            cut.to_vec(),
+        )
+        .await;
+    assert_eq!(short.status, 200, "{}", short.text);
+    assert!(short.text.contains("ends early"), "{}", short.text);
 }

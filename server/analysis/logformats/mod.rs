@@ -1,6 +1,7 @@
 //! Robot log formats beyond CSV: ROS 1 bags (v2.0), MCAP (ROS 1, ROS 2 CDR and JSON
-//! messages), PX4 ULog, JSON lines and column JSON, and gzip of any of these, read into
-//! named time series.
+//! messages), ROS 2 `.db3` bags (SQLite; the service layer reads the rows, [`db3`] decodes
+//! them), PX4 ULog, JSON lines and column JSON, and gzip of any of these, read into named
+//! time series.
 //!
 //! Series are named the way PlotJuggler names them: the topic, then the field path joined
 //! by `/` (`/wheel_odom/pose/pose/position/x`, `/joint_states/effort[0]`, and for
@@ -20,6 +21,7 @@
 //! Like the rest of `analysis`, nothing here knows about the web server or the database.
 
 mod bridge;
+pub mod db3;
 mod gzip;
 mod json;
 mod mcapfile;
@@ -28,6 +30,7 @@ mod rosmsg;
 mod ulog;
 
 pub use bridge::{Bridged, MAX_EXTRA_SERIES, bridge};
+pub use db3::Db3Decoder;
 
 use std::collections::{HashMap, HashSet};
 use std::fmt;
@@ -110,6 +113,11 @@ pub struct DecodeOptions {
     /// Keep only these series names. Topics none of whose names is selected are counted but
     /// not decoded, so memory is bounded by the selection.
     pub only: Option<Vec<String>>,
+    /// Decode only the topics of the message types recognised without a mapping
+    /// ([`recognised_topic`]) and the topics of these series names (a `columns`
+    /// mapping's); every other topic is counted and listed, not decoded, so memory is
+    /// bounded by the selection, not the file (issue 25). None: every topic.
+    pub recognised_and: Option<Vec<String>>,
 }
 
 impl Default for DecodeOptions {
@@ -117,8 +125,30 @@ impl Default for DecodeOptions {
         DecodeOptions {
             max_series: 2000,
             only: None,
+            recognised_and: None,
         }
     }
+}
+
+/// Whether a topic's type is one [`suggest_roles`] reads without a mapping.
+pub fn recognised_topic(topic: &str, type_name: &str) -> bool {
+    let ty = normalise_type(type_name);
+    match ty.as_str() {
+        "sensor_msgs/BatteryState" | "nav_msgs/Odometry" | "sensor_msgs/JointState" => true,
+        "geometry_msgs/Twist" | "geometry_msgs/TwistStamped" => topic.contains("cmd_vel"),
+        "battery_status" | "esc_status" => true,
+        _ => false,
+    }
+}
+
+/// Whether [`suggest_roles`] finds a current (`total` or `M<k>`) in the log.
+pub fn has_recognised_current(log: &DecodedLog) -> bool {
+    suggest_roles(log).iter().any(|(role, _)| {
+        role == "total"
+            || role
+                .strip_prefix('M')
+                .is_some_and(|k| k.parse::<usize>().is_ok_and(|k| k >= 1))
+    })
 }
 
 /// What is wrong with a file, and in which format it was read.
@@ -158,8 +188,10 @@ pub(crate) fn clean(text: &str, max: usize) -> String {
     out
 }
 
-const ROSBAG_MAGIC: &[u8] = b"#ROSBAG V2.0\n";
-const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
+/// The first line of a ROS 1 bag (format 2.0).
+pub const ROSBAG_MAGIC: &[u8] = b"#ROSBAG V2.0\n";
+/// The first bytes of an MCAP file.
+pub const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
 const SQLITE_MAGIC: &[u8] = b"SQLite format 3\0";
 const ULOG_MAGIC: &[u8] = b"ULog\x01\x12\x35";
 const GZIP_MAGIC: &[u8] = &[0x1f, 0x8b];
@@ -265,9 +297,11 @@ fn decode_depth(
                 }),
             };
         }
+        // The SQLite file is opened by the service layer, which owns the database crate,
+        // and its rows decoded by [`Db3Decoder`].
         Format::Ros2Db3 => Err(
-            "ROS 2 .db3 bags (SQLite) are not read here: convert with `ros2 bag convert` to \
-             MCAP, or upload the bag's MCAP storage"
+            "a ROS 2 .db3 bag (SQLite) is read from its tables by the service (`omnisim \
+             inspect`, the upload and the preview), with `Db3Decoder`, not from bytes here"
                 .to_string(),
         ),
         Format::Csv => read_csv(bytes, &mut sink),
@@ -279,6 +313,32 @@ fn decode_depth(
     match result {
         Ok(()) => Ok(sink.finish(format)),
         Err(m) => Err(FormatError::new(format, m)),
+    }
+}
+
+/// Reads a ROS 1 bag from a stream, one chunk in memory at a time (an upload spooled to
+/// a file): the same log as [`decode`] of its bytes.
+pub fn decode_ros1_stream(
+    input: impl std::io::Read,
+    options: &DecodeOptions,
+) -> Result<DecodedLog, FormatError> {
+    let mut sink = Sink::new(options);
+    match ros1bag::read_stream(input, &mut sink) {
+        Ok(()) => Ok(sink.finish(Format::Ros1Bag)),
+        Err(m) => Err(FormatError::new(Format::Ros1Bag, m)),
+    }
+}
+
+/// Reads an MCAP file from a stream, a chunk in memory at a time (an upload spooled to a
+/// file); no record or chunk may claim more than 256 MiB.
+pub fn decode_mcap_stream(
+    input: impl std::io::Read,
+    options: &DecodeOptions,
+) -> Result<DecodedLog, FormatError> {
+    let mut sink = Sink::new(options);
+    match mcapfile::read_stream(input, 256 << 20, &mut sink) {
+        Ok(()) => Ok(sink.finish(Format::Mcap)),
+        Err(m) => Err(FormatError::new(Format::Mcap, m)),
     }
 }
 
@@ -626,6 +686,7 @@ struct TopicAcc {
 pub(crate) struct Sink {
     max_series: usize,
     only: Option<HashSet<String>>,
+    recognised_and: Option<Vec<String>>,
     series: Vec<RawSeries>,
     index: HashMap<String, usize>,
     dropped: HashSet<String>,
@@ -642,6 +703,7 @@ impl Sink {
         Sink {
             max_series: options.max_series,
             only: options.only.as_ref().map(|v| v.iter().cloned().collect()),
+            recognised_and: options.recognised_and.clone(),
             series: Vec::new(),
             index: HashMap::new(),
             dropped: HashSet::new(),
@@ -675,10 +737,23 @@ impl Sink {
         i
     }
 
-    /// Whether any series of this topic is wanted (the selection and `max_series`).
+    /// Whether any series of this topic is wanted (the selection and `max_series`). The
+    /// topic is registered first ([`Sink::topic`]): its type decides `recognised_and`.
     pub(crate) fn wants_topic(&self, topic: &str) -> bool {
         if self.max_series == 0 && self.series.is_empty() {
             return false;
+        }
+        if let Some(names) = &self.recognised_and {
+            let type_name = self
+                .topic_index
+                .get(topic)
+                .map_or("", |&i| self.topics[i].info.type_name.as_str());
+            let named = names.iter().any(|n| {
+                n.len() > topic.len() && n.starts_with(topic) && n.as_bytes()[topic.len()] == b'/'
+            });
+            if !named && !recognised_topic(topic, type_name) {
+                return false;
+            }
         }
         match &self.only {
             None => true,
