@@ -291,3 +291,61 @@ pub async fn pending(pool: &Pool) -> sqlx::Result<(i64, i64)> {
     .fetch_one(pool)
     .await
 }
+
+/// One job of a kind in a list, newest first, with its stored answer once done.
+#[derive(Debug, Clone, FromRow)]
+pub struct ListedJob {
+    pub seq: i64,
+    pub id: String,
+    pub status: String,
+    pub progress: f64,
+    pub created_at: String,
+    pub finished_at: Option<String>,
+    pub request: String,
+    pub error: Option<String>,
+    /// The stored answer (`voltage_sweeps.result` for energy plans and sweeps).
+    pub answer: Option<String>,
+}
+
+/// Jobs of `kind` (not mode plans: their answers are elsewhere), newest first, those with
+/// `seq` below `before` when given; at most `limit`.
+pub async fn list_kind(
+    pool: &Pool,
+    kind: &str,
+    before: Option<i64>,
+    limit: i64,
+) -> sqlx::Result<Vec<ListedJob>> {
+    sqlx::query_as(
+        "SELECT j.seq, j.id, j.status, j.progress, j.created_at, j.finished_at, j.request, \
+         j.error, v.result AS answer FROM long_jobs j LEFT JOIN voltage_sweeps v ON v.id = j.id \
+         WHERE j.kind = $1 AND ($2 IS NULL OR j.seq < $2) ORDER BY j.seq DESC LIMIT $3",
+    )
+    .bind(kind)
+    .bind(before)
+    .bind(limit)
+    .fetch_all(pool)
+    .await
+}
+
+/// Deletes an ended job of `kind` and its stored answer; false when there is no such job
+/// or it is still queued or running.
+pub async fn delete_ended(pool: &Pool, id: &str, kind: &str) -> sqlx::Result<bool> {
+    let mut tx = pool.begin().await?;
+    let gone = sqlx::query(
+        "DELETE FROM long_jobs WHERE id = $1 AND kind = $2 \
+         AND status IN ('done', 'failed', 'cancelled')",
+    )
+    .bind(id)
+    .bind(kind)
+    .execute(&mut *tx)
+    .await?
+    .rows_affected();
+    if gone == 1 && kind != MODE_PLAN {
+        sqlx::query("DELETE FROM voltage_sweeps WHERE id = $1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+    }
+    tx.commit().await?;
+    Ok(gone == 1)
+}

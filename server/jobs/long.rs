@@ -92,6 +92,12 @@ impl LongJobs {
         }
     }
 
+    /// The progress of a job this process runs, as the computation reports it (the store
+    /// has it up to `PROGRESS_EVERY` later); None when it does not run it.
+    pub fn progress_of(&self, id: &str) -> Option<f64> {
+        self.lock().get(id).map(|job| job.watch.progress())
+    }
+
     fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<Running>>> {
         self.running.lock().unwrap_or_else(|e| e.into_inner())
     }
@@ -413,12 +419,17 @@ fn compute(kind: &str, id: &str, request: &str, watch: &Watch) -> Result<Option<
             Ok(Some(v))
         }
         ENERGY_PLAN => {
-            // MODEL.md 11 (server/optimal): the optimiser reports its progress; it is not
-            // stopped mid-way by a cancel (a front takes well under a second here), the
-            // answer of a cancelled job is dropped.
+            // MODEL.md 11 (server/optimal): the optimiser reports its progress and asks the
+            // watch between pieces, so a cancel (or the time budget) stops it mid-front.
             let request: crate::optimal::PlanRequest =
                 serde_json::from_str(request).map_err(internal)?;
-            let plan = crate::optimal::optimise(&request, &|f| watch.report(f))?;
+            let Some(plan) =
+                crate::optimal::optimise_cancellable(&request, &|f| watch.report(f), &|| {
+                    watch.is_cancelled()
+                })?
+            else {
+                return Ok(None);
+            };
             if watch.is_cancelled() {
                 return Ok(None);
             }

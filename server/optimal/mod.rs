@@ -38,9 +38,11 @@ use crate::model::series::Series;
 use crate::model::trajectory::{
     CommandDoc, Geometry, Limits, SegmentDoc, Trajectory, TrajectoryDoc,
 };
+use crate::model::watch::Watch;
 use crate::simulation::{
-    DEFAULT_SAMPLE_HZ, MAX_SAMPLE_HZ, MAX_SAMPLES, ModelKind, SimRequest, simulate,
+    DEFAULT_SAMPLE_HZ, MAX_SAMPLE_HZ, MAX_SAMPLES, ModelKind, SimRequest, prepare, run_watched,
 };
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The limits of MODEL.md 11.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -126,7 +128,40 @@ pub struct EnergyPlan {
     pub front: Vec<FrontPoint>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamic_check: Option<DynamicCheck>,
+    /// The plan and the baseline as the quasi-static model runs them, thinned for a page:
+    /// speed, pose and each motor's current and bus power.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profiles: Option<PlanProfiles>,
     pub warnings: Vec<String>,
+}
+
+/// Most samples of each profile in [`EnergyPlan::profiles`].
+pub const PROFILE_POINTS: usize = 600;
+
+/// The plan and the section-6 baseline side by side (for the dashboard, issue 27 item 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanProfiles {
+    /// The motors in column order (`current_a[k]`, `power_w[k]`).
+    pub motors: Vec<String>,
+    pub plan: ProfileSeries,
+    pub baseline: ProfileSeries,
+}
+
+/// One profile's quasi-static run, every `stride`-th sample and the last.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct ProfileSeries {
+    pub t_s: Vec<f64>,
+    /// |(vx, vy)| of the commanded twist, m/s.
+    pub speed_m_s: Vec<f64>,
+    pub omega_rad_s: Vec<f64>,
+    pub x_m: Vec<f64>,
+    pub y_m: Vec<f64>,
+    pub theta_rad: Vec<f64>,
+    /// Per motor, the current, A.
+    pub current_a: Vec<Vec<f64>>,
+    /// Per motor, the bus power `Ke φ̇ I + R I²` (MODEL.md 5; clipped at 0 without
+    /// regeneration, as the energy is), W.
+    pub power_w: Vec<Vec<f64>>,
 }
 
 /// Most points a front may ask for.
@@ -324,6 +359,9 @@ struct Profiles<'a> {
     b: Vec<Vec<f64>>,
     solved: bool,
     evaluations: usize,
+    /// True once the caller wants the optimiser stopped: no piece is solved any more (the
+    /// searches then end in a few cheap steps and the caller sees the flag).
+    cancelled: &'a dyn Fn() -> bool,
 }
 
 /// Barrier weights relative to a piece's energy scale.
@@ -334,6 +372,9 @@ impl Profiles<'_> {
     /// Solves every piece at price λ; the total time.
     fn at(&mut self, lambda: f64) -> f64 {
         for (piece, b) in self.pieces.iter().zip(&mut self.b) {
+            if (self.cancelled)() {
+                return self.time();
+            }
             // Warm from the last price at the final barrier weight; where that is slow (the
             // profile has to leave or reach a limit), follow the barrier path down again.
             let warm = self.solved && piece.solve(b, lambda, MU_END, MU_END, 12).1;
@@ -497,6 +538,15 @@ fn evaluate(
     trajectory: &Trajectory,
     warnings: &mut Vec<String>,
 ) -> Result<Figures, ModelError> {
+    evaluate_run(setup, trajectory, warnings).map(|(f, _)| f)
+}
+
+/// [`evaluate`] with the run's series.
+fn evaluate_run(
+    setup: &Setup,
+    trajectory: &Trajectory,
+    warnings: &mut Vec<String>,
+) -> Result<(Figures, Series), ModelError> {
     let options = QuasiStaticOptions {
         friction: setup.friction,
         sample_hz: setup.sample_hz,
@@ -508,11 +558,52 @@ fn evaluate(
             warnings.push(w);
         }
     }
-    Ok(figures(
-        &run.series,
-        &setup.robot,
-        setup.limits.regeneration,
-    ))
+    let f = figures(&run.series, &setup.robot, setup.limits.regeneration);
+    Ok((f, run.series))
+}
+
+/// A run's series thinned to at most [`PROFILE_POINTS`] samples (every k-th and the last),
+/// with the commanded speed and each motor's bus power as [`figures`] integrates it.
+fn profile_series(
+    series: &Series,
+    trajectory: &Trajectory,
+    robot: &Robot,
+    regen: bool,
+) -> ProfileSeries {
+    let n = series.len();
+    if n == 0 {
+        return ProfileSeries::default();
+    }
+    let stride = n.div_ceil(PROFILE_POINTS - 1).max(1);
+    let mut picks: Vec<usize> = (0..n).step_by(stride).collect();
+    if picks.last() != Some(&(n - 1)) {
+        picks.push(n - 1);
+    }
+    let (ke, r) = (robot.motor.ke(), robot.motor.resistance_ohm);
+    let pick = |col: &[f64]| picks.iter().map(|&i| col[i]).collect::<Vec<f64>>();
+    let t_s = pick(&series.t_s);
+    let twists: Vec<[f64; 3]> = t_s.iter().map(|&t| trajectory.twist_at(t)).collect();
+    ProfileSeries {
+        speed_m_s: twists.iter().map(|w| w[0].hypot(w[1])).collect(),
+        omega_rad_s: twists.iter().map(|w| w[2]).collect(),
+        x_m: pick(&series.x_m),
+        y_m: pick(&series.y_m),
+        theta_rad: pick(&series.theta_rad),
+        current_a: series.current_a.iter().map(|c| pick(c)).collect(),
+        power_w: (0..series.current_a.len())
+            .map(|k| {
+                let (current, rate) = (&series.current_a[k], series.motor_wheel_rad_s(k));
+                picks
+                    .iter()
+                    .map(|&i| {
+                        let p = ke * rate[i] * current[i] + r * current[i] * current[i];
+                        if regen { p } else { p.max(0.0) }
+                    })
+                    .collect()
+            })
+            .collect(),
+        t_s,
+    }
 }
 
 /// The profiles as a commanded trajectory document: samples at `sample_hz` and at every
@@ -724,6 +815,18 @@ fn binding(setup: &Setup, fastest: &[Vec<f64>], binds: &[Vec<Bind>]) -> String {
 
 /// The energy-optimal plan of MODEL.md 11. `progress` is called with the fraction done.
 pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyPlan, ModelError> {
+    let plan = optimise_cancellable(request, progress, &|| false)?;
+    Ok(plan.expect("never cancelled"))
+}
+
+/// [`optimise`] that stops once `cancelled()` turns true (None then): it is asked between
+/// the pieces of every solve, so a cancel is seen within one piece's Newton steps
+/// (milliseconds), not at the end of the front.
+pub fn optimise_cancellable(
+    request: &PlanRequest,
+    progress: &dyn Fn(f64),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Option<EnergyPlan>, ModelError> {
     let setup = Setup::new(request)?;
     let mut warnings = setup.warnings.clone();
     progress(0.05);
@@ -773,8 +876,12 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
             .collect(),
         solved: false,
         evaluations: 0,
+        cancelled,
     };
     let t_star = profiles.at(0.0);
+    if cancelled() {
+        return Ok(None);
+    }
     let star = profiles.b.clone();
     let e_star: f64 = setup
         .pieces
@@ -819,12 +926,29 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
     let plan_target = budget.unwrap_or(t_star).min(t_star);
     check_samples(plan_target.max(t_star), setup.sample_hz)?;
     let plan_b = at_time(plan_target, &mut profiles, &mut search);
+    if cancelled() {
+        return Ok(None);
+    }
     let plan_doc = commanded(&setup, &plan_b);
     let plan_traj = Trajectory::from_doc(&plan_doc)?;
     let time_s = plan_traj.duration_s();
-    let plan = evaluate(&setup, &plan_traj, &mut warnings)?;
+    let (plan, plan_series) = evaluate_run(&setup, &plan_traj, &mut warnings)?;
     let base_traj = Trajectory::from_doc(&baseline_doc(&setup, time_s))?;
-    let base = evaluate(&setup, &base_traj, &mut warnings)?;
+    let (base, base_series) = evaluate_run(&setup, &base_traj, &mut warnings)?;
+    let regen = setup.limits.regeneration;
+    let profiles_view = PlanProfiles {
+        motors: (0..plan_series.motor_count())
+            .map(|k| {
+                setup
+                    .robot
+                    .motors
+                    .get(k)
+                    .map_or_else(|| format!("M{}", k + 1), |m| m.name.clone())
+            })
+            .collect(),
+        plan: profile_series(&plan_series, &plan_traj, &setup.robot, regen),
+        baseline: profile_series(&base_series, &base_traj, &setup.robot, regen),
+    };
     progress(0.4);
 
     // The front, from T* down to the fastest time (λ rising, each solve warm).
@@ -838,6 +962,9 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
             t_star - (t_star - fastest_s) * i as f64 / (points - 1) as f64
         };
         let b = at_time(target, &mut profiles, &mut search);
+        if cancelled() {
+            return Ok(None);
+        }
         let traj = Trajectory::from_doc(&commanded(&setup, &b))?;
         let f = evaluate(&setup, &traj, &mut warnings)?;
         front.push(FrontPoint {
@@ -857,7 +984,7 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
                 serde_json::Value::Bool(setup.limits.regeneration),
             );
         }
-        let run = simulate(&SimRequest {
+        let prepared = prepare(&SimRequest {
             robot,
             trajectory: trajectory.clone(),
             model: Some(ModelKind::Dynamic),
@@ -867,6 +994,27 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
             mode: None,
             dynamic: None,
         })?;
+        // The dynamic model stops at its watch: a helper thread carries the caller's
+        // cancel over to it while it integrates.
+        let watch = Watch::default();
+        let finished = AtomicBool::new(false);
+        let run = std::thread::scope(|scope| {
+            scope.spawn(|| {
+                while !finished.load(Ordering::Relaxed) {
+                    if cancelled() {
+                        watch.cancel();
+                        return;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
+            });
+            let run = run_watched(prepared, &watch);
+            finished.store(true, Ordering::Relaxed);
+            run
+        })?;
+        let Some(run) = run else {
+            return Ok(None);
+        };
         run.summary.supply.map(|s| DynamicCheck {
             energy_j: s.bus_energy_j,
             deviation_pct: (s.bus_energy_j - plan.bus_j) / plan.bus_j.abs().max(1e-12) * 100.0,
@@ -874,8 +1022,11 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
     } else {
         None
     };
+    if cancelled() {
+        return Ok(None);
+    }
     progress(1.0);
-    Ok(EnergyPlan {
+    Ok(Some(EnergyPlan {
         energy_j: plan.bus_j,
         time_s,
         papers_estimate_j: plan.papers_j,
@@ -889,8 +1040,9 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
         saving_pct: (base.bus_j - plan.bus_j) / base.bus_j.abs().max(1e-12) * 100.0,
         front,
         dynamic_check,
+        profiles: Some(profiles_view),
         warnings,
-    })
+    }))
 }
 
 fn check_samples(time_s: f64, sample_hz: f64) -> Result<(), ModelError> {

@@ -10,6 +10,7 @@ pub mod experiments;
 pub mod figures;
 pub mod health;
 pub mod param_sweeps;
+pub mod plans;
 pub mod robots;
 pub mod runs;
 pub mod scenarios;
@@ -128,8 +129,15 @@ pub fn api_router() -> OpenApiRouter<AppState> {
         .routes(routes!(decisions::post_decision))
         .routes(routes!(decisions::get_system))
         .routes(routes!(decisions::post_mode_plan))
-        .routes(routes!(decisions::post_energy_plan))
-        .routes(routes!(decisions::get_energy_plan))
+        .routes(routes!(
+            decisions::post_energy_plan,
+            plans::list_energy_plans
+        ))
+        .routes(routes!(
+            decisions::get_energy_plan,
+            plans::delete_energy_plan
+        ))
+        .routes(routes!(plans::energy_plan_events))
         .routes(routes!(decisions::get_mode_plan))
         .routes(routes!(decisions::cancel_mode_plan))
         .routes(routes!(decisions::post_sizing))

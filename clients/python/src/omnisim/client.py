@@ -87,6 +87,9 @@ ROUTES: Dict[Tuple[str, str], str] = {
     ("POST", "/api/mode-plans/{id}/cancel"): "cancel_mode_plan",
     ("POST", "/api/plans/energy"): "create_energy_plan",
     ("GET", "/api/plans/energy/{id}"): "get_energy_plan",
+    ("GET", "/api/plans/energy"): "list_energy_plans",
+    ("DELETE", "/api/plans/energy/{id}"): "delete_energy_plan",
+    ("GET", "/api/plans/energy/{id}/events"): "energy_plan_events",
     ("POST", "/api/voltage-sweeps"): "create_voltage_sweep",
     ("GET", "/api/voltage-sweeps/{id}"): "get_voltage_sweep",
     ("POST", "/api/voltage-sweeps/{id}/cancel"): "cancel_voltage_sweep",
@@ -1044,6 +1047,21 @@ class Client:
     def get_energy_plan(self, plan_id: Id) -> Json:
         """``GET /api/plans/energy/{id}``: the plan, or its status and progress before."""
         return self._request("GET", f"/api/plans/energy/{_seg(_id(plan_id))}")
+
+    def list_energy_plans(self, limit: Optional[int] = None, cursor: Optional[str] = None) -> Json:
+        """``GET /api/plans/energy``: one page ``{"items", "next_cursor"}`` of stored energy
+        plans, newest first."""
+        return self._request("GET", "/api/plans/energy", params=dict(limit=limit, cursor=cursor))
+
+    def delete_energy_plan(self, plan_id: Id) -> Optional[Json]:
+        """``DELETE /api/plans/energy/{id}``: cancels a queued or running plan (its
+        ``{id, status}``), deletes an ended one (None)."""
+        return self._request("DELETE", f"/api/plans/energy/{_seg(_id(plan_id))}")
+
+    def energy_plan_events(self, plan_id: Id) -> Iterator[sse.Event]:
+        """``GET /api/plans/energy/{id}/events``: the raw SSE events of one connection
+        (``progress``, then ``done``, ``failed`` or ``cancelled``)."""
+        return self._events(f"/api/plans/energy/{_seg(_id(plan_id))}/events")
 
     def get_mode_plan(self, plan_id: Id) -> Json:
         """``GET /api/mode-plans/{id}``: the plan, or its status and progress before."""
