@@ -78,6 +78,11 @@ async fn stored_plans_are_listed_with_their_figures_and_profiles() {
         assert!(item["robot"].as_str().unwrap().contains("ecanum"), "{item}");
     }
     assert_eq!(items[0]["requested_time_s"], 13.0);
+    // One path: one key; the robot and the settings to run the profile come with the plan.
+    assert_eq!(items[0]["path_key"], items[1]["path_key"]);
+    assert_eq!(items[0]["path_key"].as_str().unwrap().len(), 16);
+    assert!(plans[0]["robot"]["name"].is_string());
+    assert_eq!(plans[0]["sample_hz"], 100.0);
     let first = app.get("/api/plans/energy?limit=1").await.json();
     assert_eq!(first["items"][0]["id"], plans[1]["id"]);
     let cursor = first["next_cursor"]

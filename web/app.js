@@ -20,6 +20,7 @@ const ROUTES = [
   { pattern: /^\/validations\/([^/]+)$/, nav: 'validations', load: () => import('./pages/validation.js') },
   { pattern: /^\/decision$/, nav: 'decision', load: () => import('./pages/decision.js') },
   { pattern: /^\/plans$/, nav: 'plans', load: () => import('./pages/plans.js') },
+  { pattern: /^\/plans\/([^/]+)$/, nav: 'plans', load: () => import('./pages/plans.js') },
   { pattern: /^\/calibrations$/, nav: 'calibrations', load: () => import('./pages/calibration.js') },
   { pattern: /^\/calibrations\/([^/]+)$/, nav: 'calibrations', load: () => import('./pages/calibration.js') },
 ];

@@ -436,6 +436,15 @@ fn compute(kind: &str, id: &str, request: &str, watch: &Watch) -> Result<Option<
             let mut v = serde_json::to_value(&plan).map_err(internal)?;
             v["id"] = json!(id);
             v["status"] = json!("done");
+            // The robot it was planned for: what a client needs to run the profile.
+            v["robot"] = request.robot;
+            // And how it was evaluated, so that a run of the profile is the same model run.
+            v["friction"] = json!(request.friction);
+            v["sample_hz"] = json!(
+                request
+                    .sample_hz
+                    .unwrap_or(crate::simulation::DEFAULT_SAMPLE_HZ)
+            );
             Ok(Some(v))
         }
         VOLTAGE_SWEEP => {

@@ -34,6 +34,9 @@ pub struct PlanListItem {
     pub robot: Option<String>,
     /// The path's segment count (0 for none).
     pub segments: usize,
+    /// The same for plans on the same path (its mode, start and segments): a hash, to
+    /// group the plans of several robots on one path.
+    pub path_key: String,
     /// The requested budget, s (none: T*).
     pub requested_time_s: Option<f64>,
     /// Once done: the plan's bus energy, J, time, s, T*, s, and saving, %.
@@ -65,7 +68,22 @@ struct RequestHead {
 #[derive(Deserialize, Default)]
 struct PathHead {
     #[serde(default)]
-    segments: Vec<serde::de::IgnoredAny>,
+    mode: Value,
+    #[serde(default)]
+    start: Value,
+    #[serde(default)]
+    segments: Vec<Value>,
+}
+
+impl PathHead {
+    /// FNV-1a of the path's geometry as JSON text (object keys sorted by serde_json).
+    fn key(&self) -> String {
+        let text = json!([self.mode, self.start, self.segments]).to_string();
+        let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        });
+        format!("{hash:016x}")
+    }
 }
 
 #[derive(Deserialize)]
@@ -118,6 +136,7 @@ pub async fn list_energy_plans(
                     .as_ref()
                     .and_then(|r| r.robot["name"].as_str().map(str::to_string)),
                 segments: request.as_ref().map_or(0, |r| r.path.segments.len()),
+                path_key: request.as_ref().map_or_else(String::new, |r| r.path.key()),
                 requested_time_s: request.as_ref().and_then(|r| r.time_s),
                 energy_j: answer.as_ref().map(|a| a.energy_j),
                 time_s: answer.as_ref().map(|a| a.time_s),

@@ -2,10 +2,14 @@
 // budget → each robot's least bus energy and the speed profile that reaches it
 // (`POST /api/plans/energy`), the saving against the section-6 trapezoid at the same
 // time in words, the energy-time front of every robot on one plot with each one's T*
-// marked, and the optimal speed profiles.
-import { ApiError, get, post } from '../lib/api.js';
-import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
-import { formatNumber } from '../lib/format.js';
+// marked, and the optimal speed profiles; below, the stored plans. `#/plans/ID` is one
+// stored plan: its speed against the trapezoid, the path from above with the heading,
+// each motor's current and power on both profiles, the fronts of every robot planned on
+// the same path, "Simulate this profile" and the profile as CSV.
+import { ApiError, del, get, post } from '../lib/api.js';
+import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, progressBar, setProgress, showFieldErrors } from '../lib/dom.js';
+import { formatNumber, formatTimestamp, shortId } from '../lib/format.js';
+import { frontsWithTStar, pairData, pathFigure, profileCsv } from '../lib/plans.js';
 import { timePlot } from '../lib/plot.js';
 
 export const name = 'plans';
@@ -32,7 +36,8 @@ export function frontData(plans) {
   return { x: points.map((p) => p.x), ys: plans.map((_, k) => points.map((p) => (p.k === k ? p.y : null))) };
 }
 
-export default async function render(main, { signal }) {
+export default async function render(main, { params = [], signal }) {
+  if (params[0]) return renderPlan(main, params[0], signal);
   main.append(pageHeader('Energy-optimal motion'),
     h('p', { class: 'muted' }, 'Each robot\'s least bus energy on a path within a time, the speed profile that reaches it, and the energy-time front (MODEL.md 11). The papers compare robots on one imposed trapezoid; here each drives at its own best.'));
   let scenarios;
@@ -63,7 +68,9 @@ export default async function render(main, { signal }) {
     h('fieldset', {}, h('legend', {}, 'Robots (each scenario\'s robot on the chosen path)'), h('div', { class: 'robot-choices' }, robotBoxes)),
     h('div', { class: 'actions' }, submit), status);
   const result = h('section', { id: 'plan-result', 'aria-live': 'polite' });
-  main.append(form, result);
+  const stored = h('section', { id: 'plan-list' });
+  main.append(form, result, stored);
+  const listed = drawList(stored, signal);
   const plots = [];
   form.addEventListener('submit', async (e) => {
     e.preventDefault();
@@ -85,11 +92,12 @@ export default async function render(main, { signal }) {
         const body = { scenario: robot, path: path.trajectory, front: { points: Number(pointsInput.value) || 10 }, sample_hz: 200, dynamic_check: false };
         if (time !== undefined) body.time_s = time;
         const plan = await post('/api/plans/energy', body, { signal });
-        plans.push({ robot, ...plan });
+        plans.push({ ...plan, robot });
         status.replaceChildren(h('p', { class: 'loading', text: `Planned ${plans.length} of ${robots.length}…` }));
       }
       status.replaceChildren();
       await drawResult(result, plans, plots);
+      drawList(stored, signal);
     } catch (err) {
       if (err.name === 'AbortError') return;
       status.replaceChildren();
@@ -99,12 +107,202 @@ export default async function render(main, { signal }) {
       submit.disabled = false;
     }
   });
+  await listed;
   return () => { for (const p of plots) p.destroy(); };
+}
+
+/** The stored plans, newest first, each a link to its page. */
+async function drawList(box, signal) {
+  let page;
+  try {
+    page = await get('/api/plans/energy?limit=100', { signal });
+  } catch (err) {
+    if (err.name === 'AbortError') return;
+    box.replaceChildren(h('h2', {}, 'Stored plans'), errorState(`Could not load the stored plans: ${err.message}`));
+    return;
+  }
+  const rows = page.items.map((p) => h('tr', { dataset: { id: p.id } },
+    h('th', { scope: 'row', class: 'left' }, h('a', { href: `#/plans/${p.id}` }, p.robot || shortId(p.id))),
+    h('td', { class: 'left' }, p.status),
+    h('td', {}, p.energy_j == null ? '–' : formatNumber(p.energy_j, 4)),
+    h('td', {}, p.time_s == null ? '–' : formatNumber(p.time_s, 4)),
+    h('td', {}, p.t_star_s == null ? '–' : formatNumber(p.t_star_s, 4)),
+    h('td', {}, p.saving_pct == null ? '–' : formatNumber(p.saving_pct, 2)),
+    h('td', { class: 'left' }, formatTimestamp(p.created_at))));
+  box.replaceChildren(h('h2', {}, 'Stored plans'),
+    page.items.length
+      ? h('div', { class: 'table-scroll' }, h('table', { class: 'data', id: 'plan-list-table' },
+        h('caption', {}, 'Every plan the server keeps, newest first: open one for its profiles, path, currents and powers'),
+        h('thead', {}, h('tr', {}, ['Robot', 'Status', 'Least energy [J]', 'Time [s]', 'T* [s]', 'Saving [%]', 'Created'].map((t, k) => h('th', { scope: 'col', class: k < 2 || k === 6 ? 'left' : null }, t)))),
+        h('tbody', {}, rows)))
+      : emptyState('No plan stored yet: plan one above.'));
+}
+
+const ENDED = ['done', 'failed', 'cancelled'];
+
+/** `#/plans/ID`: one stored plan; a queued or running one shows its progress (SSE) first. */
+async function renderPlan(main, id, signal) {
+  const plots = [];
+  let source = null;
+  const cleanup = () => { source?.close(); for (const p of plots) p.destroy(); };
+  main.append(pageHeader('Energy plan', h('a', { href: '#/plans' }, 'All plans')));
+  const body = h('section', { id: 'plan-page', dataset: { id } });
+  main.append(body);
+  let plan;
+  try {
+    plan = await get(`/api/plans/energy/${encodeURIComponent(id)}`, { signal });
+  } catch (err) {
+    if (err.name === 'AbortError') throw err;
+    body.append(errorState(err.status === 404 ? `There is no energy plan ${id}.` : `Could not load the plan: ${err.message}`, h('a', { href: '#/plans' }, 'All plans')));
+    return cleanup;
+  }
+  if (ENDED.includes(plan.status)) {
+    await drawEnded(body, plan, plots, signal);
+    return cleanup;
+  }
+  // Queued or running: the page is ready with the progress; the plan is drawn when the
+  // stream says it is done.
+  const bar = progressBar(plan.progress || 0, 'Optimising');
+  const cancel = h('button', { type: 'button', id: 'plan-cancel' }, 'Cancel');
+  const line = h('p', { id: 'plan-progress-text', class: 'loading', text: `The plan is ${plan.status}…` });
+  body.append(line, bar, h('div', { class: 'actions' }, cancel));
+  cancel.addEventListener('click', async () => {
+    cancel.disabled = true;
+    try { await del(`/api/plans/energy/${encodeURIComponent(id)}`); } catch (err) { line.textContent = `Could not cancel: ${err.message}`; }
+  });
+  let ended = false;
+  const finish = (final) => {
+    if (ended || signal.aborted) return;
+    ended = true;
+    source?.close();
+    body.replaceChildren();
+    drawEnded(body, final, plots, signal).catch((err) => { if (err.name !== 'AbortError') body.append(errorState(err.message)); });
+  };
+  source = new EventSource(`/api/plans/energy/${encodeURIComponent(id)}/events`);
+  source.addEventListener('progress', (e) => {
+    const data = JSON.parse(e.data);
+    setProgress(bar, data.progress || 0);
+    line.textContent = `The plan is ${data.status}: ${Math.round(100 * (data.progress || 0))} %`;
+  });
+  for (const kind of ENDED) source.addEventListener(kind, (e) => finish(JSON.parse(e.data)));
+  source.onerror = () => {
+    if (source.readyState === EventSource.CLOSED && !ended) get(`/api/plans/energy/${encodeURIComponent(id)}`, { signal }).then(finish, () => {});
+  };
+  return cleanup;
+}
+
+async function drawEnded(body, plan, plots, signal) {
+  if (plan.status !== 'done') {
+    const message = plan.error?.message ? `: ${plan.error.message}` : '';
+    body.append(errorState(`The plan ${plan.status === 'cancelled' ? 'was cancelled' : 'failed'}${message}`, h('a', { href: '#/plans' }, 'All plans')));
+    return;
+  }
+  await drawPlan(body, plan, plots, signal);
+}
+
+async function drawPlan(box, plan, plots, signal) {
+  const robot = plan.robot?.name || 'the robot';
+  const csv = profileCsv(plan.trajectory);
+  const csvUrl = URL.createObjectURL(new Blob([csv], { type: 'text/csv' }));
+  plots.push({ destroy: () => URL.revokeObjectURL(csvUrl) });
+  const simulate = h('button', { type: 'button', class: 'primary', id: 'plan-simulate', disabled: !plan.robot }, 'Simulate this profile');
+  const simStatus = h('span', { id: 'plan-simulate-status', 'aria-live': 'polite' });
+  const figures = [
+    ['Least energy (bus, MODEL.md 5)', `${formatNumber(plan.energy_j, 4)} J`, 'energy_j'],
+    ['Time', `${formatNumber(plan.time_s, 4)} s`, 'time_s'],
+    ['Trapezoid (section 6) at the same time', `${formatNumber(plan.baseline.energy_j, 4)} J`, 'baseline'],
+    ['Energy-optimal time T*', `${formatNumber(plan.t_star_s, 4)} s`, 't_star_s'],
+    ['Fastest feasible time', `${formatNumber(plan.fastest_s, 4)} s`, 'fastest_s'],
+    ['Papers\' U·Σ|I| estimate (never optimised)', `${formatNumber(plan.papers_estimate_j, 4)} J`, 'papers'],
+  ];
+  if (plan.dynamic_check) figures.push(['Dynamic model\'s bus energy (check)', `${formatNumber(plan.dynamic_check.energy_j, 4)} J (${formatNumber(plan.dynamic_check.deviation_pct, 2)} %)`, 'dynamic']);
+  box.append(
+    h('h2', { id: 'plan-robot' }, robot),
+    h('p', { class: 'plan-saving', id: 'plan-saving', text: `${savingText(plan)}.` }),
+    h('dl', { class: 'plan-figures', id: 'plan-figures' }, figures.flatMap(([k, v, col]) => [h('dt', {}, k), h('dd', { dataset: { col } }, v)])),
+    h('div', { class: 'actions' }, simulate,
+      h('a', { href: csvUrl, download: `energy-plan-${shortId(plan.id)}.csv`, id: 'plan-csv', class: 'button' }, 'Download the profile (CSV)'), simStatus),
+    plan.warnings?.length ? h('ul', { class: 'warnings', id: 'plan-warnings' }, plan.warnings.map((w) => h('li', { text: w }))) : null);
+  simulate.addEventListener('click', async () => {
+    simulate.disabled = true;
+    simStatus.textContent = 'Starting the run…';
+    try {
+      // The plan's own friction model and rate: the run is the quasi-static model's run the
+      // plan's figures come from.
+      const body = { robot: plan.robot, trajectory: plan.trajectory, model: 'quasi_static', label: `energy plan ${shortId(plan.id)}` };
+      if (plan.friction) body.friction = plan.friction;
+      if (plan.sample_hz) body.sample_hz = plan.sample_hz;
+      const run = await post('/api/runs', body);
+      location.hash = `#/runs/${run.id}`;
+    } catch (err) {
+      simStatus.textContent = `Could not start the run: ${err.message}`;
+      simulate.disabled = false;
+    }
+  });
+  const group = `plan-${plan.id}`;
+  if (plan.profiles) {
+    const pr = plan.profiles;
+    const motors = pr.motors;
+    const both = (what) => [...motors.map((m) => `${m} ${what} optimal`), ...motors.map((m) => `${m} ${what} trapezoid`)];
+    const speedBox = h('div', { id: 'plan-speed-box' });
+    const currentBox = h('div', { id: 'plan-current-box' });
+    const powerBox = h('div', { id: 'plan-power-box' });
+    box.append(h('h2', {}, 'Speed: the optimum against the trapezoid'), speedBox,
+      h('h2', {}, 'The path from above, with the heading'), pathFigure(pr),
+      h('h2', {}, 'Current per motor, both profiles'), currentBox,
+      h('h2', {}, 'Bus power per motor, both profiles'), h('p', { class: 'hint', text: 'Ke φ̇ I + R I² per motor (MODEL.md 5): what the energies integrate.' }), powerBox);
+    plots.push(await timePlot(speedBox, {
+      id: 'plan-speed-vs-trapezoid', title: 'speed |v| along the path', yLabel: 'speed [m/s]', group,
+      labels: ['optimal', 'trapezoid (section 6)'], fetchData: async () => pairData(pr, (p) => [p.speed_m_s]),
+    }));
+    plots.push(await timePlot(currentBox, {
+      id: 'plan-current', title: 'motor current', yLabel: 'current [A]', group,
+      labels: both('current'), fetchData: async () => pairData(pr, (p) => p.current_a),
+    }));
+    plots.push(await timePlot(powerBox, {
+      id: 'plan-power', title: 'motor bus power', yLabel: 'power [W]', group,
+      labels: both('power'), fetchData: async () => pairData(pr, (p) => p.power_w),
+    }));
+  } else {
+    box.append(h('p', { class: 'hint', text: 'This plan was stored before plans kept their profiles: plan it again for the speed, path, current and power figures.' }));
+  }
+  await drawFronts(box, plan, plots, signal);
+}
+
+/** The fronts of every done plan on the same path (one per robot, newest), T* marked. */
+async function drawFronts(box, plan, plots, signal) {
+  const frontBox = h('div', { id: 'plan-fronts-box' });
+  const words = h('p', { class: 'hint', id: 'plan-fronts-tstar' });
+  box.append(h('h2', {}, 'Energy-time front of every robot on this path'), words, frontBox);
+  let others = [];
+  try {
+    const page = await get('/api/plans/energy?limit=100', { signal });
+    const mine = page.items.find((p) => p.id === plan.id);
+    const seen = new Set([plan.robot?.name || plan.id]);
+    for (const item of page.items) {
+      if (!mine || item.id === plan.id || item.status !== 'done' || item.path_key !== mine.path_key || seen.has(item.robot || item.id)) continue;
+      seen.add(item.robot || item.id);
+      others.push(get(`/api/plans/energy/${encodeURIComponent(item.id)}`, { signal }));
+    }
+    others = await Promise.all(others);
+  } catch (err) {
+    if (err.name === 'AbortError') throw err;
+    others = [];
+  }
+  const plans = [plan, ...others];
+  const names = plans.map((p) => p.robot?.name || shortId(p.id));
+  words.replaceChildren(...plans.map((p, k) => h('span', { class: 'tstar', dataset: { robot: names[k] } },
+    `${names[k]}: T* = ${formatNumber(p.t_star_s, 4)} s${k < plans.length - 1 ? '; ' : ''}`)));
+  plots.push(await timePlot(frontBox, {
+    id: 'plan-fronts', title: 'least energy against the time', xLabel: 'time [s]', yLabel: 'bus energy [J]',
+    labels: [...names, ...names.map((n) => `${n} T*`)], scatter: true, noun: 'points',
+    fetchData: async () => frontsWithTStar(plans),
+  }));
 }
 
 async function drawResult(box, plans, plots) {
   const rows = plans.map((p) => h('tr', { dataset: { robot: p.robot } },
-    h('th', { scope: 'row', class: 'left' }, p.robot),
+    h('th', { scope: 'row', class: 'left' }, h('a', { href: `#/plans/${p.id}` }, p.robot)),
     h('td', { dataset: { col: 'energy_j' } }, formatNumber(p.energy_j, 4)),
     h('td', { dataset: { col: 'time_s' } }, formatNumber(p.time_s, 4)),
     h('td', { dataset: { col: 'baseline' } }, formatNumber(p.baseline.energy_j, 4)),
@@ -122,10 +320,10 @@ async function drawResult(box, plans, plots) {
   box.append(h('h2', {}, 'Energy-time front'),
     h('p', { class: 'hint', id: 'plan-tstar' }, plans.map((p) => `${p.robot}: T* = ${formatNumber(p.t_star_s, 4)} s`).join('; ')),
     frontBox, h('h2', {}, 'Speed along the path'), speedBox);
-  const front = frontData(plans);
+  const front = frontsWithTStar(plans);
   plots.push(await timePlot(frontBox, {
     id: 'plan-front', title: 'least energy against the time budget', xLabel: 'time [s]', yLabel: 'bus energy [J]',
-    labels: plans.map((p) => p.robot), scatter: true, noun: 'points',
+    labels: [...plans.map((p) => p.robot), ...plans.map((p) => `${p.robot} T*`)], scatter: true, noun: 'points',
     fetchData: async () => front,
   }));
   // Every profile is sampled from t = 0 at the same rate: the longest one's stamps serve all.
