@@ -59,6 +59,7 @@ fn main() {
             friction: scenario.friction,
             sample_hz: Some(1000.0),
             dynamic_check: Some(dynamic),
+            heading: None,
         };
         let single = request(Some(12.0), 0, false);
         let single_s = time(runs, || {

@@ -528,6 +528,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 friction: sc.friction,
                 sample_hz: sc.sample_hz,
                 dynamic_check: None,
+                heading: None,
             };
             let plan = omnisim::optimal::optimise(&request, &|_| {})?;
             if let Some(path) = csv {

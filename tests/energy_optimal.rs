@@ -3,8 +3,9 @@
 //! scenario, checked by the dynamic model, and refusing an infeasible time by naming the
 //! limit that binds.
 
+use omnisim::model::trajectory::DrivingMode;
 use omnisim::model::trajectory::Trajectory;
-use omnisim::optimal::{EnergyLimits, EnergyPlan, PlanRequest, optimise};
+use omnisim::optimal::{EnergyLimits, EnergyPlan, HeadingChoice, PlanRequest, optimise};
 use omnisim::scenarios::{self, Scenario};
 use omnisim::simulation::{ModelKind, SimRequest, simulate};
 use serde_json::json;
@@ -19,6 +20,7 @@ fn request(scenario: &Scenario, time_s: Option<f64>) -> PlanRequest {
         friction: scenario.friction,
         sample_hz: Some(1000.0),
         dynamic_check: Some(false),
+        heading: None,
     }
 }
 
@@ -86,6 +88,7 @@ fn reference_request(time_s: Option<f64>) -> PlanRequest {
         friction: Some(omnisim::model::friction::FrictionModel::Seed),
         sample_hz: Some(1000.0),
         dynamic_check: Some(false),
+        heading: None,
     }
 }
 
@@ -525,4 +528,110 @@ async fn an_energy_plan_is_computed_stored_and_its_profile_runs() {
         .await;
     assert_eq!(bad.status, 422);
     assert_eq!(bad.error_path(), "front.points");
+}
+
+/// Issue 27 item 1: a holonomic robot's heading per segment (held, or facing the direction
+/// of motion with the turns that needs). On paper C's square, for both robots, at 1.25×
+/// and 1.5× the seeds' time and without a budget, the chosen heading is never worse than
+/// either fixed choice (the path's heading held on every side; facing every side) at the
+/// same time, it is the least of the assignments it reports, and the baseline stays the
+/// path's own trapezoid.
+#[test]
+fn the_chosen_heading_is_never_worse_than_a_fixed_one() {
+    for name in ["paperC-omni-square", "paperC-mecanum-square"] {
+        let scenario = scenarios::find(name).unwrap();
+        let seeds = trapezoid_s(&scenario);
+        for budget in [Some(1.25 * seeds), Some(1.5 * seeds), None] {
+            let mut req = request(&scenario, budget);
+            req.front_points = Some(2);
+            let best = optimise(&req, &|_| {}).unwrap();
+            let report = best.heading.as_ref().expect("a heading report");
+            assert_eq!(report.path_modes.len(), 4);
+            let least = report
+                .candidates
+                .iter()
+                .map(|c| c.energy_j)
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(report.candidates[0].energy_j, least);
+            assert_eq!(report.candidates[0].modes, report.modes);
+            let mut fixed = Vec::new();
+            for mode in ["omni", "differential"] {
+                let mut r = req.clone();
+                r.heading = Some(HeadingChoice::Path);
+                r.path["mode"] = json!(mode);
+                match optimise(&r, &|_| {}) {
+                    Ok(plan) => fixed.push((mode, plan)),
+                    Err(e) if e.path() == "time_s" => println!("{name}: {mode} infeasible: {e}"),
+                    Err(e) => panic!("{name} {mode}: {e}"),
+                }
+            }
+            assert!(!fixed.is_empty());
+            for (mode, plan) in &fixed {
+                println!(
+                    "{name} budget {budget:?}: best {:.3} J at {:.2} s ({:?}); {mode} {:.3} J at {:.2} s",
+                    best.energy_j, best.time_s, report.modes, plan.energy_j, plan.time_s
+                );
+                if budget.is_some_and(|t| plan.time_s < t - 1e-6 || best.time_s < t - 1e-6) {
+                    // One of them arrives at its T* before the budget: each at its least.
+                    assert!(best.energy_j <= plan.energy_j * (1.0 + 1e-9));
+                    continue;
+                }
+                assert!(
+                    best.energy_j <= plan.energy_j * (1.0 + 1e-9),
+                    "{name} {budget:?}: best {} J, fixed {mode} {} J",
+                    best.energy_j,
+                    plan.energy_j
+                );
+            }
+            // The baseline is the path's (heading held) trapezoid at the plan's time.
+            let held = fixed.iter().find(|(m, _)| *m == "omni").map(|(_, p)| p);
+            if let Some(held) = held
+                && (held.time_s - best.time_s).abs() < 1e-6
+            {
+                assert!((held.baseline.energy_j - best.baseline.energy_j).abs() < 1e-9);
+            }
+        }
+    }
+}
+
+/// Where the heading pays: a Mecanum robot pays more sideways than forward (MODEL.md 3: its
+/// rollers; paper C's robots run the contact model), so on a long sideways line it turns to
+/// face it (a quarter turn there and one back, as the path restores its heading), while on
+/// a short one the two turns cost more than the sideways surcharge saves. An omni robot
+/// with its wheels at 45° pays about the same either way, so turning is pure cost.
+#[test]
+fn a_mecanum_robot_turns_to_face_a_long_sideways_line_an_omni_robot_does_not() {
+    let path = |dy: f64| {
+        json!({"mode": "omni",
+            "limits": {"v_max_m_s": 0.5, "a_max_m_s2": 1.0, "omega_max_rad_s": 1.0, "alpha_max_rad_s2": 2.0},
+            "segments": [{"type": "line", "dx_m": 0.0, "dy_m": dy}]})
+    };
+    for (name, dy, want) in [
+        ("paperC-mecanum-square", 30.0, DrivingMode::Differential),
+        ("paperC-mecanum-square", 1.0, DrivingMode::Omni),
+        ("paperC-omni-square", 30.0, DrivingMode::Omni),
+        ("paperC-omni-square", 1.0, DrivingMode::Omni),
+    ] {
+        let scenario = scenarios::find(name).unwrap();
+        let mut req = request(&scenario, None);
+        req.front_points = Some(2);
+        req.path = path(dy);
+        let plan = optimise(&req, &|_| {}).unwrap();
+        let report = plan.heading.expect("a heading report");
+        println!("{name} {dy} m: {:?}", report.candidates);
+        assert_eq!(
+            report.modes,
+            vec![want],
+            "{name} {dy} m: {:?}",
+            report.candidates
+        );
+        assert_eq!(report.candidates.len(), 2);
+        // Facing the line: the plan turns (ω ≠ 0 somewhere), holding: it never does.
+        let turns = plan.trajectory["commanded"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c["omega_rad_s"].as_f64().unwrap().abs() > 1e-9);
+        assert_eq!(turns, want == DrivingMode::Differential, "{name} {dy} m");
+    }
 }

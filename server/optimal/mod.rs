@@ -36,7 +36,7 @@ use crate::model::quasistatic::{self, QuasiStaticOptions, check_drivable};
 use crate::model::robot::Robot;
 use crate::model::series::Series;
 use crate::model::trajectory::{
-    CommandDoc, Geometry, Limits, SegmentDoc, Trajectory, TrajectoryDoc,
+    CommandDoc, DrivingMode, Geometry, Limits, Primitive, SegmentDoc, Trajectory, TrajectoryDoc,
 };
 use crate::model::watch::Watch;
 use crate::simulation::{
@@ -85,6 +85,44 @@ pub struct PlanRequest {
     /// Whether to run the dynamic check. Default true.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamic_check: Option<bool>,
+    /// The heading along the path of a holonomic robot: `best` (default) chooses per
+    /// segment between the path's heading held (mode `omni`) and the tangent heading
+    /// (mode `differential`: turn in place to face the line, follow an arc's tangent) by
+    /// least energy; `path` keeps the path's modes. A robot that is not holonomic has one
+    /// way to drive: the path's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading: Option<HeadingChoice>,
+}
+
+/// How the heading (and with it the driving mode) of each segment is set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum HeadingChoice {
+    /// Per segment, the heading of least energy (MODEL.md 11, second bullet).
+    #[default]
+    Best,
+    /// The path's own modes and headings.
+    Path,
+}
+
+/// The heading decision of a plan: the modes chosen per segment and every assignment tried.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HeadingReport {
+    /// Per document segment, the driving mode of the plan (`omni`: heading held,
+    /// `differential`: tangent heading).
+    pub modes: Vec<DrivingMode>,
+    /// Per document segment, the path's own mode.
+    pub path_modes: Vec<DrivingMode>,
+    /// Every assignment evaluated at the plan's budget, least energy first (an infeasible
+    /// one, slower than the budget at its fastest, is left out).
+    pub candidates: Vec<HeadingCandidate>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HeadingCandidate {
+    pub modes: Vec<DrivingMode>,
+    pub energy_j: f64,
+    pub time_s: f64,
 }
 
 /// The section-6 trapezoid at the plan's time.
@@ -128,6 +166,9 @@ pub struct EnergyPlan {
     pub front: Vec<FrontPoint>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamic_check: Option<DynamicCheck>,
+    /// How the heading was chosen (holonomic robots; absent with `heading: path`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading: Option<HeadingReport>,
     /// The plan and the baseline as the quasi-static model runs them, thinned for a page:
     /// speed, pose and each motor's current and bus power.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -193,8 +234,15 @@ struct Setup {
     warnings: Vec<String>,
 }
 
+/// Pieces already built in this plan, by primitive (the heading candidates share most).
+type PieceCache = std::cell::RefCell<Vec<(Primitive, Piece)>>;
+
 impl Setup {
     fn new(request: &PlanRequest) -> Result<Setup, ModelError> {
+        Setup::new_cached(request, &PieceCache::default())
+    }
+
+    fn new_cached(request: &PlanRequest, cache: &PieceCache) -> Result<Setup, ModelError> {
         let robot_doc = crate::catalogue::expand(&request.robot, "robot")?;
         let robot = Robot::from_json(&robot_doc).map_err(|e| e.prefixed("robot"))?;
         let mut doc: TrajectoryDoc =
@@ -292,8 +340,24 @@ impl Setup {
                 limits.omega_max_rad_s,
                 limits.alpha_max_rad_s2,
             );
-            let piece = Piece::new(prim, v_lim, a_lim, rotation, &physics)
-                .map_err(|e| e.prefixed(&format!("path.segments[{}]", prim.segment)))?;
+            let cached = cache
+                .borrow()
+                .iter()
+                .find(|(p, _)| {
+                    p.geometry == prim.geometry
+                        && p.profile == prim.profile
+                        && p.segment == prim.segment
+                })
+                .map(|(_, piece)| piece.clone());
+            let piece = match cached {
+                Some(piece) => piece,
+                None => {
+                    let piece = Piece::new(prim, v_lim, a_lim, rotation, &physics)
+                        .map_err(|e| e.prefixed(&format!("path.segments[{}]", prim.segment)))?;
+                    cache.borrow_mut().push((*prim, piece.clone()));
+                    piece
+                }
+            };
             if piece.misfit > 1e-6 {
                 warnings.push(format!(
                     "segment {}: the quasi-static torques are not affine in (a, v², v) there \
@@ -819,15 +883,227 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
     Ok(plan.expect("never cancelled"))
 }
 
+/// Most segments whose modes are all enumerated (2^n assignments); beyond, one pass of
+/// coordinate descent from the better uniform choice.
+const ENUMERATE_UP_TO: usize = 4;
+
 /// [`optimise`] that stops once `cancelled()` turns true (None then): it is asked between
 /// the pieces of every solve, so a cancel is seen within one piece's Newton steps
 /// (milliseconds), not at the end of the front.
+///
+/// For a holonomic robot with `heading: best`, each segment that moves along a line given
+/// by `dx/dy` or an arc may hold the path's heading (mode `omni`) or face its tangent
+/// (mode `differential`, with the turns in place that needs); every assignment (up to
+/// 2^4; beyond, the better uniform one improved segment by segment) is optimised at the
+/// budget and the least energy wins, so the plan is never worse than any fixed choice at
+/// the same time. The baseline stays the path's own section-6 trapezoid. The front is the
+/// winner's.
 pub fn optimise_cancellable(
     request: &PlanRequest,
     progress: &dyn Fn(f64),
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Option<EnergyPlan>, ModelError> {
-    let setup = Setup::new(request)?;
+    let cache = PieceCache::default();
+    let base = Setup::new_cached(request, &cache)?;
+    let choosable = choosable_segments(&base);
+    if request.heading.unwrap_or_default() == HeadingChoice::Path
+        || !base.robot.is_holonomic()
+        || choosable.is_empty()
+    {
+        return optimise_fixed(base, request, progress, cancelled);
+    }
+    let segments = base.doc.segments.len();
+    let path_modes: Vec<DrivingMode> = (0..segments)
+        .map(|i| {
+            base.doc
+                .modes
+                .as_ref()
+                .and_then(|m| m.get(i).copied())
+                .unwrap_or(base.doc.mode)
+        })
+        .collect();
+    // One assignment at the budget: its energy and time (None: infeasible).
+    let probe = |modes: &[DrivingMode]| -> Result<Option<HeadingCandidate>, ModelError> {
+        // The section-6 trapezoid is the fastest under the speed and acceleration limits
+        // (the current and voltage limits only slow it): slower than the budget, the
+        // assignment is infeasible, known without building its pieces.
+        if let Some(t) = request.time_s {
+            let mut doc = base.doc.clone();
+            doc.modes = Some(modes.to_vec());
+            if Trajectory::from_doc(&doc)?.duration_s() > t * (1.0 + 1e-9) {
+                return Ok(None);
+            }
+        }
+        let r = with_modes(request, &base.doc, modes);
+        let setup = Setup::new_cached(&r, &cache)?;
+        match optimise_with(setup, &r, &|_| {}, cancelled, true) {
+            Ok(Some(plan)) => Ok(Some(HeadingCandidate {
+                modes: modes.to_vec(),
+                energy_j: plan.energy_j,
+                time_s: plan.time_s,
+            })),
+            Ok(None) => Ok(None),
+            Err(e) if e.path() == "time_s" => Ok(None),
+            Err(e) => Err(e),
+        }
+    };
+    let flip = |m: DrivingMode| match m {
+        DrivingMode::Omni => DrivingMode::Differential,
+        DrivingMode::Differential => DrivingMode::Omni,
+    };
+    let mut tried: Vec<HeadingCandidate> = Vec::new();
+    let mut seen: Vec<Vec<DrivingMode>> = Vec::new();
+    let mut consider =
+        |modes: Vec<DrivingMode>, tried: &mut Vec<HeadingCandidate>| -> Result<(), ModelError> {
+            if seen.contains(&modes) {
+                return Ok(());
+            }
+            seen.push(modes.clone());
+            if let Some(c) = probe(&modes)? {
+                tried.push(c);
+            }
+            Ok(())
+        };
+    consider(path_modes.clone(), &mut tried)?;
+    if choosable.len() <= ENUMERATE_UP_TO {
+        for mask in 0..(1usize << choosable.len()) {
+            let mut modes = path_modes.clone();
+            for (bit, &seg) in choosable.iter().enumerate() {
+                if mask & (1 << bit) != 0 {
+                    modes[seg] = flip(modes[seg]);
+                }
+            }
+            consider(modes, &mut tried)?;
+            progress(0.5 * (mask + 1) as f64 / (1usize << choosable.len()) as f64);
+            if cancelled() {
+                return Ok(None);
+            }
+        }
+    } else {
+        for uniform in [DrivingMode::Omni, DrivingMode::Differential] {
+            let mut modes = path_modes.clone();
+            for &seg in &choosable {
+                modes[seg] = uniform;
+            }
+            consider(modes, &mut tried)?;
+        }
+        let least = |tried: &[HeadingCandidate]| {
+            tried
+                .iter()
+                .min_by(|a, b| a.energy_j.total_cmp(&b.energy_j))
+                .map(|c| c.modes.clone())
+        };
+        if let Some(mut current) = least(&tried) {
+            for (k, &seg) in choosable.iter().enumerate() {
+                let mut modes = current.clone();
+                modes[seg] = flip(modes[seg]);
+                consider(modes, &mut tried)?;
+                current = least(&tried).unwrap_or(current);
+                progress(0.5 * (k + 1) as f64 / choosable.len() as f64);
+                if cancelled() {
+                    return Ok(None);
+                }
+            }
+        }
+    }
+    if cancelled() {
+        return Ok(None);
+    }
+    tried.sort_by(|a, b| a.energy_j.total_cmp(&b.energy_j));
+    let Some(best) = tried.first().map(|c| c.modes.clone()) else {
+        // Every assignment is infeasible at the budget: the path's own says why.
+        return optimise_fixed(base, request, progress, cancelled);
+    };
+    let r = with_modes(request, &base.doc, &best);
+    let setup = Setup::new_cached(&r, &cache)?;
+    let later = |f: f64| progress(0.5 + 0.5 * f);
+    let Some(mut plan) = optimise_fixed(setup, &r, &later, cancelled)? else {
+        return Ok(None);
+    };
+    // The baseline is the path's own trapezoid at the plan's time.
+    let base_traj = Trajectory::from_doc(&baseline_doc(&base, plan.time_s))?;
+    let mut warnings = plan.warnings.clone();
+    let (figures, series) = evaluate_run(&base, &base_traj, &mut warnings)?;
+    plan.baseline = Baseline {
+        energy_j: figures.bus_j,
+        time_s: base_traj.duration_s(),
+    };
+    plan.saving_pct = (figures.bus_j - plan.energy_j) / figures.bus_j.abs().max(1e-12) * 100.0;
+    if let Some(p) = &mut plan.profiles {
+        p.baseline = profile_series(&series, &base_traj, &base.robot, base.limits.regeneration);
+    }
+    warnings.retain(|w| !w.starts_with("the heading along each segment is the path's"));
+    if best != path_modes {
+        let changed: Vec<String> = (0..segments)
+            .filter(|&i| best[i] != path_modes[i])
+            .map(|i| format!("{i} ({})", best[i].as_str()))
+            .collect();
+        warnings.push(format!(
+            "the heading differs from the path's on segment(s) {}: `differential` faces the \
+             direction of motion, `omni` holds the heading",
+            changed.join(", ")
+        ));
+    }
+    plan.warnings = warnings;
+    plan.heading = Some(HeadingReport {
+        modes: best,
+        path_modes,
+        candidates: tried,
+    });
+    Ok(Some(plan))
+}
+
+/// The document segments whose heading a holonomic robot may choose: lines given as a
+/// world displacement, and arcs (a `length_m` line is along the heading whatever the mode;
+/// rotations and holds have no heading to choose).
+fn choosable_segments(setup: &Setup) -> Vec<usize> {
+    setup
+        .doc
+        .segments
+        .iter()
+        .enumerate()
+        .filter(|(_, seg)| match **seg {
+            SegmentDoc::Line {
+                length_m: None,
+                dx_m,
+                dy_m,
+            } => dx_m.unwrap_or(0.0).hypot(dy_m.unwrap_or(0.0)) > 0.0,
+            SegmentDoc::Arc { angle_deg, .. } => angle_deg != 0.0,
+            _ => false,
+        })
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// `request` with the path's segments driven in `modes`.
+fn with_modes(request: &PlanRequest, doc: &TrajectoryDoc, modes: &[DrivingMode]) -> PlanRequest {
+    let mut doc = doc.clone();
+    doc.modes = Some(modes.to_vec());
+    let mut r = request.clone();
+    r.path = serde_json::to_value(&doc).expect("a trajectory document serialises");
+    r.heading = Some(HeadingChoice::Path);
+    r
+}
+
+/// The plan with the path's modes as they are.
+fn optimise_fixed(
+    setup: Setup,
+    request: &PlanRequest,
+    progress: &dyn Fn(f64),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Option<EnergyPlan>, ModelError> {
+    optimise_with(setup, request, progress, cancelled, false)
+}
+
+/// `lean`: only the plan's energy and time (a heading candidate): no baseline, front,
+/// profiles or dynamic check.
+fn optimise_with(
+    setup: Setup,
+    request: &PlanRequest,
+    progress: &dyn Fn(f64),
+    cancelled: &(dyn Fn() -> bool + Sync),
+    lean: bool,
+) -> Result<Option<EnergyPlan>, ModelError> {
     let mut warnings = setup.warnings.clone();
     progress(0.05);
 
@@ -933,6 +1209,26 @@ pub fn optimise_cancellable(
     let plan_traj = Trajectory::from_doc(&plan_doc)?;
     let time_s = plan_traj.duration_s();
     let (plan, plan_series) = evaluate_run(&setup, &plan_traj, &mut warnings)?;
+    if lean {
+        return Ok(Some(EnergyPlan {
+            energy_j: plan.bus_j,
+            time_s,
+            papers_estimate_j: plan.papers_j,
+            t_star_s: t_star,
+            fastest_s,
+            trajectory: serde_json::Value::Null,
+            baseline: Baseline {
+                energy_j: f64::NAN,
+                time_s,
+            },
+            saving_pct: f64::NAN,
+            front: Vec::new(),
+            dynamic_check: None,
+            heading: None,
+            profiles: None,
+            warnings,
+        }));
+    }
     let base_traj = Trajectory::from_doc(&baseline_doc(&setup, time_s))?;
     let (base, base_series) = evaluate_run(&setup, &base_traj, &mut warnings)?;
     let regen = setup.limits.regeneration;
@@ -1040,6 +1336,7 @@ pub fn optimise_cancellable(
         saving_pct: (base.bus_j - plan.bus_j) / base.bus_j.abs().max(1e-12) * 100.0,
         front,
         dynamic_check,
+        heading: None,
         profiles: Some(profiles_view),
         warnings,
     }))

@@ -275,6 +275,10 @@ pub struct EnergyPlanBody {
     pub sample_hz: Option<f64>,
     /// Check the optimum with the dynamic model (default true).
     pub dynamic_check: Option<bool>,
+    /// `best` (default): a holonomic robot's heading per segment by least energy (held,
+    /// or facing the direction of motion); `path`: the path's modes as given.
+    #[schema(value_type = Option<String>)]
+    pub heading: Option<crate::optimal::HeadingChoice>,
 }
 
 #[derive(Debug, serde::Deserialize)]
@@ -347,6 +351,7 @@ pub async fn post_energy_plan(
         friction: body.friction.or(scenario.as_ref().and_then(|s| s.friction)),
         sample_hz: body.sample_hz,
         dynamic_check: body.dynamic_check,
+        heading: body.heading,
     };
     // The documents are checked now: a bad robot or path is a 422 here, not a failed job.
     crate::simulation::prepare(&crate::simulation::SimRequest {

@@ -215,6 +215,11 @@ async function drawPlan(box, plan, plots, signal) {
     ['Fastest feasible time', `${formatNumber(plan.fastest_s, 4)} s`, 'fastest_s'],
     ['Papers\' U·Σ|I| estimate (never optimised)', `${formatNumber(plan.papers_estimate_j, 4)} J`, 'papers'],
   ];
+  if (plan.heading) {
+    const words = { omni: 'held', differential: 'facing the motion' };
+    const changed = plan.heading.modes.some((m, i) => m !== plan.heading.path_modes[i]);
+    figures.push(['Heading per segment (chosen by least energy)', `${plan.heading.modes.map((m, i) => `${i}: ${words[m] || m}`).join(', ')}${changed ? ' (not the path\'s)' : ' (the path\'s)'}; ${plan.heading.candidates.length} tried`, 'heading']);
+  }
   if (plan.dynamic_check) figures.push(['Dynamic model\'s bus energy (check)', `${formatNumber(plan.dynamic_check.energy_j, 4)} J (${formatNumber(plan.dynamic_check.deviation_pct, 2)} %)`, 'dynamic']);
   box.append(
     h('h2', { id: 'plan-robot' }, robot),
