@@ -2,13 +2,14 @@
 //! square, both robots, one thread: a 20-point energy-time front ≤ 2 s, a single optimum
 //! (one time budget, no front, no dynamic check) ≤ 0.2 s. The baseline measured in the same
 //! command is one quasi-static simulation of the scenario (10 s at 1 kHz, its own friction
-//! law): the ratios survive a noisy machine. Also timed: the dynamic check alone.
+//! law): the ratios survive a noisy machine. Also timed: the front with the path's heading
+//! only (no heading candidates) and the dynamic check.
 //! `cargo bench --bench optimal`; `OMNISIM_BENCH_RUNS=N` repeats each N times (default 5).
 
 use std::hint::black_box;
 use std::time::Instant;
 
-use omnisim::optimal::{PlanRequest, optimise};
+use omnisim::optimal::{HeadingChoice, PlanRequest, optimise};
 use omnisim::scenarios;
 use omnisim::simulation::simulate;
 
@@ -51,6 +52,7 @@ fn main() {
             black_box(simulate(&scenario.request()).unwrap());
         });
         let request = |time_s: Option<f64>, points: usize, dynamic: bool| PlanRequest {
+            heading: None,
             robot: scenario.robot.clone(),
             path: scenario.trajectory.clone(),
             limits: None,
@@ -59,7 +61,6 @@ fn main() {
             friction: scenario.friction,
             sample_hz: Some(1000.0),
             dynamic_check: Some(dynamic),
-            heading: None,
         };
         let single = request(Some(12.0), 0, false);
         let single_s = time(runs, || {
@@ -69,6 +70,14 @@ fn main() {
         let mut plan = None;
         let front_s = time(runs, || {
             plan = Some(optimise(&front, &|_| {}).unwrap());
+        });
+        // The heading held as the path has it (no candidates: issue 27 before item 1).
+        let held = PlanRequest {
+            heading: Some(HeadingChoice::Path),
+            ..request(None, 20, false)
+        };
+        let held_s = time(runs, || {
+            black_box(optimise(&held, &|_| {}).unwrap());
         });
         let checked = request(Some(12.0), 0, true);
         let checked_s = time(runs.min(3), || {
@@ -91,6 +100,11 @@ fn main() {
             1e3 * front_s,
             front_s / baseline_s,
             if front_s <= 2.0 { "met" } else { "MISSED" }
+        );
+        println!(
+            "  the same, the path's heading only      {:8.2} ms  ({:5.1} × baseline)",
+            1e3 * held_s,
+            held_s / baseline_s
         );
         println!(
             "  single optimum + dynamic check         {:8.2} ms  ({:5.1} × baseline)",

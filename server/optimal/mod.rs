@@ -238,10 +238,6 @@ struct Setup {
 type PieceCache = std::cell::RefCell<Vec<(Primitive, Piece)>>;
 
 impl Setup {
-    fn new(request: &PlanRequest) -> Result<Setup, ModelError> {
-        Setup::new_cached(request, &PieceCache::default())
-    }
-
     fn new_cached(request: &PlanRequest, cache: &PieceCache) -> Result<Setup, ModelError> {
         let robot_doc = crate::catalogue::expand(&request.robot, "robot")?;
         let robot = Robot::from_json(&robot_doc).map_err(|e| e.prefixed("robot"))?;
