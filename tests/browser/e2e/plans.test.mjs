@@ -107,6 +107,9 @@ test('a stored plan\'s page: speed against the trapezoid, the path with the head
   assert.equal(await page.locator('#plan-figures [data-col="baseline"]').textContent(), `${formatNumber(plan.baseline.energy_j, 4)} J`);
   assert.equal(await page.locator('#plan-figures [data-col="t_star_s"]').textContent(), `${formatNumber(plan.t_star_s, 4)} s`);
   assert.equal(await page.locator('#plan-robot').textContent(), plan.robot.name);
+  // The heading decision: on paper C's 1 m sides holding the heading beats facing each side.
+  assert.deepEqual(plan.heading.modes, ['omni', 'omni', 'omni', 'omni']);
+  assert.match(await page.locator('#plan-figures [data-col="heading"]').textContent(), /^0: held, 1: held, 2: held, 3: held \(the path's\); \d+ tried$/);
 
   const drawn = (id) => page.evaluate((el) => {
     const u = document.getElementById(el).uplot;
