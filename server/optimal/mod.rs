@@ -948,20 +948,68 @@ pub fn optimise_cancellable(
         DrivingMode::Differential => DrivingMode::Omni,
     };
     let mut tried: Vec<HeadingCandidate> = Vec::new();
-    let mut seen: Vec<Vec<DrivingMode>> = Vec::new();
+    // The motions tried: two assignments may drive the same (facing a side the robot
+    // already faces is holding its heading there), and are tried once.
+    let mut seen: Vec<Vec<Primitive>> = Vec::new();
     let mut consider =
         |modes: Vec<DrivingMode>, tried: &mut Vec<HeadingCandidate>| -> Result<(), ModelError> {
-            if seen.contains(&modes) {
+            let mut doc = base.doc.clone();
+            doc.modes = Some(modes.clone());
+            let motion = Trajectory::from_doc(&doc)?.primitives().to_vec();
+            if seen.contains(&motion) {
                 return Ok(());
             }
-            seen.push(modes.clone());
+            seen.push(motion);
             if let Some(c) = probe(&modes)? {
                 tried.push(c);
             }
             Ok(())
         };
-    consider(path_modes.clone(), &mut tried)?;
-    if choosable.len() <= ENUMERATE_UP_TO {
+    // Every assignment, when few enough to enumerate.
+    let all: Vec<Vec<DrivingMode>> = if choosable.len() <= ENUMERATE_UP_TO {
+        (0..(1usize << choosable.len()))
+            .map(|mask| {
+                let mut modes = path_modes.clone();
+                for (bit, &seg) in choosable.iter().enumerate() {
+                    if mask & (1 << bit) != 0 {
+                        modes[seg] = flip(modes[seg]);
+                    }
+                }
+                modes
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // With a budget, often one assignment alone is fast enough (its trapezoid within the
+    // budget): it is the plan, solved once.
+    let mut only: Option<Vec<DrivingMode>> = None;
+    if let Some(t) = request.time_s
+        && !all.is_empty()
+    {
+        // Fast enough, and distinct as motions (facing a side the robot already faces
+        // is holding its heading there).
+        let mut fast: Vec<(Vec<DrivingMode>, Vec<Primitive>)> = Vec::new();
+        for modes in &all {
+            let mut doc = base.doc.clone();
+            doc.modes = Some(modes.clone());
+            let trajectory = Trajectory::from_doc(&doc)?;
+            if trajectory.duration_s() <= t * (1.0 + 1e-9)
+                && !fast
+                    .iter()
+                    .any(|(_, p)| p.as_slice() == trajectory.primitives())
+            {
+                fast.push((modes.clone(), trajectory.primitives().to_vec()));
+            }
+        }
+        if fast.len() == 1 {
+            only = fast.pop().map(|(modes, _)| modes);
+        }
+    }
+    if only.is_some() {
+        // Nothing to compare.
+    } else if choosable.len() <= ENUMERATE_UP_TO {
+        consider(path_modes.clone(), &mut tried)?;
         for mask in 0..(1usize << choosable.len()) {
             let mut modes = path_modes.clone();
             for (bit, &seg) in choosable.iter().enumerate() {
@@ -976,6 +1024,7 @@ pub fn optimise_cancellable(
             }
         }
     } else {
+        consider(path_modes.clone(), &mut tried)?;
         for uniform in [DrivingMode::Omni, DrivingMode::Differential] {
             let mut modes = path_modes.clone();
             for &seg in &choosable {
@@ -1006,7 +1055,10 @@ pub fn optimise_cancellable(
         return Ok(None);
     }
     tried.sort_by(|a, b| a.energy_j.total_cmp(&b.energy_j));
-    let Some(best) = tried.first().map(|c| c.modes.clone()) else {
+    let Some(best) = only
+        .clone()
+        .or_else(|| tried.first().map(|c| c.modes.clone()))
+    else {
         // Every assignment is infeasible at the budget: the path's own says why.
         return optimise_fixed(base, request, progress, cancelled);
     };
@@ -1041,6 +1093,13 @@ pub fn optimise_cancellable(
         ));
     }
     plan.warnings = warnings;
+    if only.is_some() {
+        tried = vec![HeadingCandidate {
+            modes: best.clone(),
+            energy_j: plan.energy_j,
+            time_s: plan.time_s,
+        }];
+    }
     plan.heading = Some(HeadingReport {
         modes: best,
         path_modes,
