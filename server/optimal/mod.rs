@@ -20,9 +20,13 @@
 //! - the dynamic check runs the plan through the dynamic model (MODEL.md 5) and compares its
 //!   `supply.bus_energy_j` with the quasi-static figure.
 //!
-//! What it does not do (yet): choose the heading of a holonomic robot along a segment (the
-//! path's heading is kept and the plan says so), flow through smooth corners, or choose the
-//! driving mode per segment (the path's modes are kept).
+//! - a holonomic robot's heading per segment (held, mode `omni`, or facing the motion,
+//!   mode `differential`) is chosen by least energy at the budget (`optimise_cancellable`),
+//!   which is also the driving mode per segment of robots that have both.
+//!
+//! What it does not do (yet): turn while translating (a heading varying along a line),
+//! flow through smooth corners; the front is the winning assignment's, not the lower
+//! envelope over assignments.
 
 pub mod dual;
 pub mod segment;
