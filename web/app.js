@@ -23,6 +23,7 @@ const ROUTES = [
   { pattern: /^\/plans$/, nav: 'plans', load: () => import('./pages/plans.js') },
   { pattern: /^\/mode-plans$/, nav: 'decision', load: () => import('./pages/modeplan.js') },
   { pattern: /^\/mode-plans\/([^/]+)$/, nav: 'decision', load: () => import('./pages/modeplan.js') },
+  { pattern: /^\/plans\/([^/]+)$/, nav: 'plans', load: () => import('./pages/plans.js') },
   { pattern: /^\/calibrations$/, nav: 'calibrations', load: () => import('./pages/calibration.js') },
   { pattern: /^\/calibrations\/([^/]+)$/, nav: 'calibrations', load: () => import('./pages/calibration.js') },
 ];

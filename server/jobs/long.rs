@@ -92,6 +92,12 @@ impl LongJobs {
         }
     }
 
+    /// The progress of a job this process runs, as the computation reports it (the store
+    /// has it up to `PROGRESS_EVERY` later); None when it does not run it.
+    pub fn progress_of(&self, id: &str) -> Option<f64> {
+        self.lock().get(id).map(|job| job.watch.progress())
+    }
+
     fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<Running>>> {
         self.running.lock().unwrap_or_else(|e| e.into_inner())
     }
@@ -413,18 +419,32 @@ fn compute(kind: &str, id: &str, request: &str, watch: &Watch) -> Result<Option<
             Ok(Some(v))
         }
         ENERGY_PLAN => {
-            // MODEL.md 11 (server/optimal): the optimiser reports its progress; it is not
-            // stopped mid-way by a cancel (a front takes well under a second here), the
-            // answer of a cancelled job is dropped.
+            // MODEL.md 11 (server/optimal): the optimiser reports its progress and asks the
+            // watch between pieces, so a cancel (or the time budget) stops it mid-front.
             let request: crate::optimal::PlanRequest =
                 serde_json::from_str(request).map_err(internal)?;
-            let plan = crate::optimal::optimise(&request, &|f| watch.report(f))?;
+            let Some(plan) =
+                crate::optimal::optimise_cancellable(&request, &|f| watch.report(f), &|| {
+                    watch.is_cancelled()
+                })?
+            else {
+                return Ok(None);
+            };
             if watch.is_cancelled() {
                 return Ok(None);
             }
             let mut v = serde_json::to_value(&plan).map_err(internal)?;
             v["id"] = json!(id);
             v["status"] = json!("done");
+            // The robot it was planned for: what a client needs to run the profile.
+            v["robot"] = request.robot;
+            // And how it was evaluated, so that a run of the profile is the same model run.
+            v["friction"] = json!(request.friction);
+            v["sample_hz"] = json!(
+                request
+                    .sample_hz
+                    .unwrap_or(crate::simulation::DEFAULT_SAMPLE_HZ)
+            );
             Ok(Some(v))
         }
         VOLTAGE_SWEEP => {

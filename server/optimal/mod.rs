@@ -20,9 +20,13 @@
 //! - the dynamic check runs the plan through the dynamic model (MODEL.md 5) and compares its
 //!   `supply.bus_energy_j` with the quasi-static figure.
 //!
-//! What it does not do (yet): choose the heading of a holonomic robot along a segment (the
-//! path's heading is kept and the plan says so), flow through smooth corners, or choose the
-//! driving mode per segment (the path's modes are kept).
+//! - a holonomic robot's heading per segment (held, mode `omni`, or facing the motion,
+//!   mode `differential`) is chosen by least energy at the budget (`optimise_cancellable`),
+//!   which is also the driving mode per segment of robots that have both.
+//!
+//! What it does not do (yet): turn while translating (a heading varying along a line),
+//! flow through smooth corners; the front is the winning assignment's, not the lower
+//! envelope over assignments.
 
 pub mod dual;
 pub mod segment;
@@ -36,11 +40,13 @@ use crate::model::quasistatic::{self, QuasiStaticOptions, check_drivable};
 use crate::model::robot::Robot;
 use crate::model::series::Series;
 use crate::model::trajectory::{
-    CommandDoc, Geometry, Limits, SegmentDoc, Trajectory, TrajectoryDoc,
+    CommandDoc, DrivingMode, Geometry, Limits, Primitive, SegmentDoc, Trajectory, TrajectoryDoc,
 };
+use crate::model::watch::Watch;
 use crate::simulation::{
-    DEFAULT_SAMPLE_HZ, MAX_SAMPLE_HZ, MAX_SAMPLES, ModelKind, SimRequest, simulate,
+    DEFAULT_SAMPLE_HZ, MAX_SAMPLE_HZ, MAX_SAMPLES, ModelKind, SimRequest, prepare, run_watched,
 };
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The limits of MODEL.md 11.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -83,6 +89,44 @@ pub struct PlanRequest {
     /// Whether to run the dynamic check. Default true.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamic_check: Option<bool>,
+    /// The heading along the path of a holonomic robot: `best` (default) chooses per
+    /// segment between the path's heading held (mode `omni`) and the tangent heading
+    /// (mode `differential`: turn in place to face the line, follow an arc's tangent) by
+    /// least energy; `path` keeps the path's modes. A robot that is not holonomic has one
+    /// way to drive: the path's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading: Option<HeadingChoice>,
+}
+
+/// How the heading (and with it the driving mode) of each segment is set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum HeadingChoice {
+    /// Per segment, the heading of least energy (MODEL.md 11, second bullet).
+    #[default]
+    Best,
+    /// The path's own modes and headings.
+    Path,
+}
+
+/// The heading decision of a plan: the modes chosen per segment and every assignment tried.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HeadingReport {
+    /// Per document segment, the driving mode of the plan (`omni`: heading held,
+    /// `differential`: tangent heading).
+    pub modes: Vec<DrivingMode>,
+    /// Per document segment, the path's own mode.
+    pub path_modes: Vec<DrivingMode>,
+    /// Every assignment evaluated at the plan's budget, least energy first (an infeasible
+    /// one, slower than the budget at its fastest, is left out).
+    pub candidates: Vec<HeadingCandidate>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HeadingCandidate {
+    pub modes: Vec<DrivingMode>,
+    pub energy_j: f64,
+    pub time_s: f64,
 }
 
 /// The section-6 trapezoid at the plan's time.
@@ -126,7 +170,43 @@ pub struct EnergyPlan {
     pub front: Vec<FrontPoint>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamic_check: Option<DynamicCheck>,
+    /// How the heading was chosen (holonomic robots; absent with `heading: path`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading: Option<HeadingReport>,
+    /// The plan and the baseline as the quasi-static model runs them, thinned for a page:
+    /// speed, pose and each motor's current and bus power.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profiles: Option<PlanProfiles>,
     pub warnings: Vec<String>,
+}
+
+/// Most samples of each profile in [`EnergyPlan::profiles`].
+pub const PROFILE_POINTS: usize = 600;
+
+/// The plan and the section-6 baseline side by side (for the dashboard, issue 27 item 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanProfiles {
+    /// The motors in column order (`current_a[k]`, `power_w[k]`).
+    pub motors: Vec<String>,
+    pub plan: ProfileSeries,
+    pub baseline: ProfileSeries,
+}
+
+/// One profile's quasi-static run, every `stride`-th sample and the last.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct ProfileSeries {
+    pub t_s: Vec<f64>,
+    /// |(vx, vy)| of the commanded twist, m/s.
+    pub speed_m_s: Vec<f64>,
+    pub omega_rad_s: Vec<f64>,
+    pub x_m: Vec<f64>,
+    pub y_m: Vec<f64>,
+    pub theta_rad: Vec<f64>,
+    /// Per motor, the current, A.
+    pub current_a: Vec<Vec<f64>>,
+    /// Per motor, the bus power `Ke φ̇ I + R I²` (MODEL.md 5; clipped at 0 without
+    /// regeneration, as the energy is), W.
+    pub power_w: Vec<Vec<f64>>,
 }
 
 /// Most points a front may ask for.
@@ -158,8 +238,11 @@ struct Setup {
     warnings: Vec<String>,
 }
 
+/// Pieces already built in this plan, by primitive (the heading candidates share most).
+type PieceCache = std::cell::RefCell<Vec<(Primitive, Piece)>>;
+
 impl Setup {
-    fn new(request: &PlanRequest) -> Result<Setup, ModelError> {
+    fn new_cached(request: &PlanRequest, cache: &PieceCache) -> Result<Setup, ModelError> {
         let robot_doc = crate::catalogue::expand(&request.robot, "robot")?;
         let robot = Robot::from_json(&robot_doc).map_err(|e| e.prefixed("robot"))?;
         let mut doc: TrajectoryDoc =
@@ -257,8 +340,24 @@ impl Setup {
                 limits.omega_max_rad_s,
                 limits.alpha_max_rad_s2,
             );
-            let piece = Piece::new(prim, v_lim, a_lim, rotation, &physics)
-                .map_err(|e| e.prefixed(&format!("path.segments[{}]", prim.segment)))?;
+            let cached = cache
+                .borrow()
+                .iter()
+                .find(|(p, _)| {
+                    p.geometry == prim.geometry
+                        && p.profile == prim.profile
+                        && p.segment == prim.segment
+                })
+                .map(|(_, piece)| piece.clone());
+            let piece = match cached {
+                Some(piece) => piece,
+                None => {
+                    let piece = Piece::new(prim, v_lim, a_lim, rotation, &physics)
+                        .map_err(|e| e.prefixed(&format!("path.segments[{}]", prim.segment)))?;
+                    cache.borrow_mut().push((*prim, piece.clone()));
+                    piece
+                }
+            };
             if piece.misfit > 1e-6 {
                 warnings.push(format!(
                     "segment {}: the quasi-static torques are not affine in (a, v², v) there \
@@ -324,6 +423,9 @@ struct Profiles<'a> {
     b: Vec<Vec<f64>>,
     solved: bool,
     evaluations: usize,
+    /// True once the caller wants the optimiser stopped: no piece is solved any more (the
+    /// searches then end in a few cheap steps and the caller sees the flag).
+    cancelled: &'a dyn Fn() -> bool,
 }
 
 /// Barrier weights relative to a piece's energy scale.
@@ -334,6 +436,9 @@ impl Profiles<'_> {
     /// Solves every piece at price λ; the total time.
     fn at(&mut self, lambda: f64) -> f64 {
         for (piece, b) in self.pieces.iter().zip(&mut self.b) {
+            if (self.cancelled)() {
+                return self.time();
+            }
             // Warm from the last price at the final barrier weight; where that is slow (the
             // profile has to leave or reach a limit), follow the barrier path down again.
             let warm = self.solved && piece.solve(b, lambda, MU_END, MU_END, 12).1;
@@ -497,6 +602,15 @@ fn evaluate(
     trajectory: &Trajectory,
     warnings: &mut Vec<String>,
 ) -> Result<Figures, ModelError> {
+    evaluate_run(setup, trajectory, warnings).map(|(f, _)| f)
+}
+
+/// [`evaluate`] with the run's series.
+fn evaluate_run(
+    setup: &Setup,
+    trajectory: &Trajectory,
+    warnings: &mut Vec<String>,
+) -> Result<(Figures, Series), ModelError> {
     let options = QuasiStaticOptions {
         friction: setup.friction,
         sample_hz: setup.sample_hz,
@@ -508,11 +622,52 @@ fn evaluate(
             warnings.push(w);
         }
     }
-    Ok(figures(
-        &run.series,
-        &setup.robot,
-        setup.limits.regeneration,
-    ))
+    let f = figures(&run.series, &setup.robot, setup.limits.regeneration);
+    Ok((f, run.series))
+}
+
+/// A run's series thinned to at most [`PROFILE_POINTS`] samples (every k-th and the last),
+/// with the commanded speed and each motor's bus power as [`figures`] integrates it.
+fn profile_series(
+    series: &Series,
+    trajectory: &Trajectory,
+    robot: &Robot,
+    regen: bool,
+) -> ProfileSeries {
+    let n = series.len();
+    if n == 0 {
+        return ProfileSeries::default();
+    }
+    let stride = n.div_ceil(PROFILE_POINTS - 1).max(1);
+    let mut picks: Vec<usize> = (0..n).step_by(stride).collect();
+    if picks.last() != Some(&(n - 1)) {
+        picks.push(n - 1);
+    }
+    let (ke, r) = (robot.motor.ke(), robot.motor.resistance_ohm);
+    let pick = |col: &[f64]| picks.iter().map(|&i| col[i]).collect::<Vec<f64>>();
+    let t_s = pick(&series.t_s);
+    let twists: Vec<[f64; 3]> = t_s.iter().map(|&t| trajectory.twist_at(t)).collect();
+    ProfileSeries {
+        speed_m_s: twists.iter().map(|w| w[0].hypot(w[1])).collect(),
+        omega_rad_s: twists.iter().map(|w| w[2]).collect(),
+        x_m: pick(&series.x_m),
+        y_m: pick(&series.y_m),
+        theta_rad: pick(&series.theta_rad),
+        current_a: series.current_a.iter().map(|c| pick(c)).collect(),
+        power_w: (0..series.current_a.len())
+            .map(|k| {
+                let (current, rate) = (&series.current_a[k], series.motor_wheel_rad_s(k));
+                picks
+                    .iter()
+                    .map(|&i| {
+                        let p = ke * rate[i] * current[i] + r * current[i] * current[i];
+                        if regen { p } else { p.max(0.0) }
+                    })
+                    .collect()
+            })
+            .collect(),
+        t_s,
+    }
 }
 
 /// The profiles as a commanded trajectory document: samples at `sample_hz` and at every
@@ -724,7 +879,290 @@ fn binding(setup: &Setup, fastest: &[Vec<f64>], binds: &[Vec<Bind>]) -> String {
 
 /// The energy-optimal plan of MODEL.md 11. `progress` is called with the fraction done.
 pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyPlan, ModelError> {
-    let setup = Setup::new(request)?;
+    let plan = optimise_cancellable(request, progress, &|| false)?;
+    Ok(plan.expect("never cancelled"))
+}
+
+/// Most segments whose modes are all enumerated (2^n assignments); beyond, one pass of
+/// coordinate descent from the better uniform choice.
+const ENUMERATE_UP_TO: usize = 4;
+
+/// [`optimise`] that stops once `cancelled()` turns true (None then): it is asked between
+/// the pieces of every solve, so a cancel is seen within one piece's Newton steps
+/// (milliseconds), not at the end of the front.
+///
+/// For a holonomic robot with `heading: best`, each segment that moves along a line given
+/// by `dx/dy` or an arc may hold the path's heading (mode `omni`) or face its tangent
+/// (mode `differential`, with the turns in place that needs); every assignment (up to
+/// 2^4; beyond, the better uniform one improved segment by segment) is optimised at the
+/// budget and the least energy wins, so the plan is never worse than any fixed choice at
+/// the same time. The baseline stays the path's own section-6 trapezoid. The front is the
+/// winner's.
+pub fn optimise_cancellable(
+    request: &PlanRequest,
+    progress: &dyn Fn(f64),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Option<EnergyPlan>, ModelError> {
+    let cache = PieceCache::default();
+    let base = Setup::new_cached(request, &cache)?;
+    let choosable = choosable_segments(&base);
+    if request.heading.unwrap_or_default() == HeadingChoice::Path
+        || !base.robot.is_holonomic()
+        || choosable.is_empty()
+    {
+        return optimise_fixed(base, request, progress, cancelled);
+    }
+    let segments = base.doc.segments.len();
+    let path_modes: Vec<DrivingMode> = (0..segments)
+        .map(|i| {
+            base.doc
+                .modes
+                .as_ref()
+                .and_then(|m| m.get(i).copied())
+                .unwrap_or(base.doc.mode)
+        })
+        .collect();
+    // One assignment at the budget: its energy and time (None: infeasible).
+    let probe = |modes: &[DrivingMode]| -> Result<Option<HeadingCandidate>, ModelError> {
+        // The section-6 trapezoid is the fastest under the speed and acceleration limits
+        // (the current and voltage limits only slow it): slower than the budget, the
+        // assignment is infeasible, known without building its pieces.
+        if let Some(t) = request.time_s {
+            let mut doc = base.doc.clone();
+            doc.modes = Some(modes.to_vec());
+            if Trajectory::from_doc(&doc)?.duration_s() > t * (1.0 + 1e-9) {
+                return Ok(None);
+            }
+        }
+        let r = with_modes(request, &base.doc, modes);
+        let setup = Setup::new_cached(&r, &cache)?;
+        match optimise_with(setup, &r, &|_| {}, cancelled, true) {
+            Ok(Some(plan)) => Ok(Some(HeadingCandidate {
+                modes: modes.to_vec(),
+                energy_j: plan.energy_j,
+                time_s: plan.time_s,
+            })),
+            Ok(None) => Ok(None),
+            Err(e) if e.path() == "time_s" => Ok(None),
+            Err(e) => Err(e),
+        }
+    };
+    let flip = |m: DrivingMode| match m {
+        DrivingMode::Omni => DrivingMode::Differential,
+        DrivingMode::Differential => DrivingMode::Omni,
+    };
+    let mut tried: Vec<HeadingCandidate> = Vec::new();
+    // The motions tried: two assignments may drive the same (facing a side the robot
+    // already faces is holding its heading there), and are tried once.
+    let mut seen: Vec<Vec<Primitive>> = Vec::new();
+    let mut consider =
+        |modes: Vec<DrivingMode>, tried: &mut Vec<HeadingCandidate>| -> Result<(), ModelError> {
+            let mut doc = base.doc.clone();
+            doc.modes = Some(modes.clone());
+            let motion = Trajectory::from_doc(&doc)?.primitives().to_vec();
+            if seen.contains(&motion) {
+                return Ok(());
+            }
+            seen.push(motion);
+            if let Some(c) = probe(&modes)? {
+                tried.push(c);
+            }
+            Ok(())
+        };
+    // Every assignment, when few enough to enumerate.
+    let all: Vec<Vec<DrivingMode>> = if choosable.len() <= ENUMERATE_UP_TO {
+        (0..(1usize << choosable.len()))
+            .map(|mask| {
+                let mut modes = path_modes.clone();
+                for (bit, &seg) in choosable.iter().enumerate() {
+                    if mask & (1 << bit) != 0 {
+                        modes[seg] = flip(modes[seg]);
+                    }
+                }
+                modes
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // With a budget, often one assignment alone is fast enough (its trapezoid within the
+    // budget): it is the plan, solved once.
+    let mut only: Option<Vec<DrivingMode>> = None;
+    if let Some(t) = request.time_s
+        && !all.is_empty()
+    {
+        // Fast enough, and distinct as motions (facing a side the robot already faces
+        // is holding its heading there).
+        let mut fast: Vec<(Vec<DrivingMode>, Vec<Primitive>)> = Vec::new();
+        for modes in &all {
+            let mut doc = base.doc.clone();
+            doc.modes = Some(modes.clone());
+            let trajectory = Trajectory::from_doc(&doc)?;
+            if trajectory.duration_s() <= t * (1.0 + 1e-9)
+                && !fast
+                    .iter()
+                    .any(|(_, p)| p.as_slice() == trajectory.primitives())
+            {
+                fast.push((modes.clone(), trajectory.primitives().to_vec()));
+            }
+        }
+        if fast.len() == 1 {
+            only = fast.pop().map(|(modes, _)| modes);
+        }
+    }
+    if only.is_some() {
+        // Nothing to compare.
+    } else if choosable.len() <= ENUMERATE_UP_TO {
+        consider(path_modes.clone(), &mut tried)?;
+        for mask in 0..(1usize << choosable.len()) {
+            let mut modes = path_modes.clone();
+            for (bit, &seg) in choosable.iter().enumerate() {
+                if mask & (1 << bit) != 0 {
+                    modes[seg] = flip(modes[seg]);
+                }
+            }
+            consider(modes, &mut tried)?;
+            progress(0.5 * (mask + 1) as f64 / (1usize << choosable.len()) as f64);
+            if cancelled() {
+                return Ok(None);
+            }
+        }
+    } else {
+        consider(path_modes.clone(), &mut tried)?;
+        for uniform in [DrivingMode::Omni, DrivingMode::Differential] {
+            let mut modes = path_modes.clone();
+            for &seg in &choosable {
+                modes[seg] = uniform;
+            }
+            consider(modes, &mut tried)?;
+        }
+        let least = |tried: &[HeadingCandidate]| {
+            tried
+                .iter()
+                .min_by(|a, b| a.energy_j.total_cmp(&b.energy_j))
+                .map(|c| c.modes.clone())
+        };
+        if let Some(mut current) = least(&tried) {
+            for (k, &seg) in choosable.iter().enumerate() {
+                let mut modes = current.clone();
+                modes[seg] = flip(modes[seg]);
+                consider(modes, &mut tried)?;
+                current = least(&tried).unwrap_or(current);
+                progress(0.5 * (k + 1) as f64 / choosable.len() as f64);
+                if cancelled() {
+                    return Ok(None);
+                }
+            }
+        }
+    }
+    if cancelled() {
+        return Ok(None);
+    }
+    tried.sort_by(|a, b| a.energy_j.total_cmp(&b.energy_j));
+    let Some(best) = only
+        .clone()
+        .or_else(|| tried.first().map(|c| c.modes.clone()))
+    else {
+        // Every assignment is infeasible at the budget: the path's own says why.
+        return optimise_fixed(base, request, progress, cancelled);
+    };
+    let r = with_modes(request, &base.doc, &best);
+    let setup = Setup::new_cached(&r, &cache)?;
+    let later = |f: f64| progress(0.5 + 0.5 * f);
+    let Some(mut plan) = optimise_fixed(setup, &r, &later, cancelled)? else {
+        return Ok(None);
+    };
+    // The baseline is the path's own trapezoid at the plan's time.
+    let base_traj = Trajectory::from_doc(&baseline_doc(&base, plan.time_s))?;
+    let mut warnings = plan.warnings.clone();
+    let (figures, series) = evaluate_run(&base, &base_traj, &mut warnings)?;
+    plan.baseline = Baseline {
+        energy_j: figures.bus_j,
+        time_s: base_traj.duration_s(),
+    };
+    plan.saving_pct = (figures.bus_j - plan.energy_j) / figures.bus_j.abs().max(1e-12) * 100.0;
+    if let Some(p) = &mut plan.profiles {
+        p.baseline = profile_series(&series, &base_traj, &base.robot, base.limits.regeneration);
+    }
+    warnings.retain(|w| !w.starts_with("the heading along each segment is the path's"));
+    if best != path_modes {
+        let changed: Vec<String> = (0..segments)
+            .filter(|&i| best[i] != path_modes[i])
+            .map(|i| format!("{i} ({})", best[i].as_str()))
+            .collect();
+        warnings.push(format!(
+            "the heading differs from the path's on segment(s) {}: `differential` faces the \
+             direction of motion, `omni` holds the heading",
+            changed.join(", ")
+        ));
+    }
+    plan.warnings = warnings;
+    if only.is_some() {
+        tried = vec![HeadingCandidate {
+            modes: best.clone(),
+            energy_j: plan.energy_j,
+            time_s: plan.time_s,
+        }];
+    }
+    plan.heading = Some(HeadingReport {
+        modes: best,
+        path_modes,
+        candidates: tried,
+    });
+    Ok(Some(plan))
+}
+
+/// The document segments whose heading a holonomic robot may choose: lines given as a
+/// world displacement, and arcs (a `length_m` line is along the heading whatever the mode;
+/// rotations and holds have no heading to choose).
+fn choosable_segments(setup: &Setup) -> Vec<usize> {
+    setup
+        .doc
+        .segments
+        .iter()
+        .enumerate()
+        .filter(|(_, seg)| match **seg {
+            SegmentDoc::Line {
+                length_m: None,
+                dx_m,
+                dy_m,
+            } => dx_m.unwrap_or(0.0).hypot(dy_m.unwrap_or(0.0)) > 0.0,
+            SegmentDoc::Arc { angle_deg, .. } => angle_deg != 0.0,
+            _ => false,
+        })
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// `request` with the path's segments driven in `modes`.
+fn with_modes(request: &PlanRequest, doc: &TrajectoryDoc, modes: &[DrivingMode]) -> PlanRequest {
+    let mut doc = doc.clone();
+    doc.modes = Some(modes.to_vec());
+    let mut r = request.clone();
+    r.path = serde_json::to_value(&doc).expect("a trajectory document serialises");
+    r.heading = Some(HeadingChoice::Path);
+    r
+}
+
+/// The plan with the path's modes as they are.
+fn optimise_fixed(
+    setup: Setup,
+    request: &PlanRequest,
+    progress: &dyn Fn(f64),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Option<EnergyPlan>, ModelError> {
+    optimise_with(setup, request, progress, cancelled, false)
+}
+
+/// `lean`: only the plan's energy and time (a heading candidate): no baseline, front,
+/// profiles or dynamic check.
+fn optimise_with(
+    setup: Setup,
+    request: &PlanRequest,
+    progress: &dyn Fn(f64),
+    cancelled: &(dyn Fn() -> bool + Sync),
+    lean: bool,
+) -> Result<Option<EnergyPlan>, ModelError> {
     let mut warnings = setup.warnings.clone();
     progress(0.05);
 
@@ -773,8 +1211,12 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
             .collect(),
         solved: false,
         evaluations: 0,
+        cancelled,
     };
     let t_star = profiles.at(0.0);
+    if cancelled() {
+        return Ok(None);
+    }
     let star = profiles.b.clone();
     let e_star: f64 = setup
         .pieces
@@ -819,12 +1261,49 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
     let plan_target = budget.unwrap_or(t_star).min(t_star);
     check_samples(plan_target.max(t_star), setup.sample_hz)?;
     let plan_b = at_time(plan_target, &mut profiles, &mut search);
+    if cancelled() {
+        return Ok(None);
+    }
     let plan_doc = commanded(&setup, &plan_b);
     let plan_traj = Trajectory::from_doc(&plan_doc)?;
     let time_s = plan_traj.duration_s();
-    let plan = evaluate(&setup, &plan_traj, &mut warnings)?;
+    let (plan, plan_series) = evaluate_run(&setup, &plan_traj, &mut warnings)?;
+    if lean {
+        return Ok(Some(EnergyPlan {
+            energy_j: plan.bus_j,
+            time_s,
+            papers_estimate_j: plan.papers_j,
+            t_star_s: t_star,
+            fastest_s,
+            trajectory: serde_json::Value::Null,
+            baseline: Baseline {
+                energy_j: f64::NAN,
+                time_s,
+            },
+            saving_pct: f64::NAN,
+            front: Vec::new(),
+            dynamic_check: None,
+            heading: None,
+            profiles: None,
+            warnings,
+        }));
+    }
     let base_traj = Trajectory::from_doc(&baseline_doc(&setup, time_s))?;
-    let base = evaluate(&setup, &base_traj, &mut warnings)?;
+    let (base, base_series) = evaluate_run(&setup, &base_traj, &mut warnings)?;
+    let regen = setup.limits.regeneration;
+    let profiles_view = PlanProfiles {
+        motors: (0..plan_series.motor_count())
+            .map(|k| {
+                setup
+                    .robot
+                    .motors
+                    .get(k)
+                    .map_or_else(|| format!("M{}", k + 1), |m| m.name.clone())
+            })
+            .collect(),
+        plan: profile_series(&plan_series, &plan_traj, &setup.robot, regen),
+        baseline: profile_series(&base_series, &base_traj, &setup.robot, regen),
+    };
     progress(0.4);
 
     // The front, from T* down to the fastest time (λ rising, each solve warm).
@@ -838,6 +1317,9 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
             t_star - (t_star - fastest_s) * i as f64 / (points - 1) as f64
         };
         let b = at_time(target, &mut profiles, &mut search);
+        if cancelled() {
+            return Ok(None);
+        }
         let traj = Trajectory::from_doc(&commanded(&setup, &b))?;
         let f = evaluate(&setup, &traj, &mut warnings)?;
         front.push(FrontPoint {
@@ -857,7 +1339,7 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
                 serde_json::Value::Bool(setup.limits.regeneration),
             );
         }
-        let run = simulate(&SimRequest {
+        let prepared = prepare(&SimRequest {
             robot,
             trajectory: trajectory.clone(),
             model: Some(ModelKind::Dynamic),
@@ -867,6 +1349,27 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
             mode: None,
             dynamic: None,
         })?;
+        // The dynamic model stops at its watch: a helper thread carries the caller's
+        // cancel over to it while it integrates.
+        let watch = Watch::default();
+        let finished = AtomicBool::new(false);
+        let run = std::thread::scope(|scope| {
+            scope.spawn(|| {
+                while !finished.load(Ordering::Relaxed) {
+                    if cancelled() {
+                        watch.cancel();
+                        return;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
+            });
+            let run = run_watched(prepared, &watch);
+            finished.store(true, Ordering::Relaxed);
+            run
+        })?;
+        let Some(run) = run else {
+            return Ok(None);
+        };
         run.summary.supply.map(|s| DynamicCheck {
             energy_j: s.bus_energy_j,
             deviation_pct: (s.bus_energy_j - plan.bus_j) / plan.bus_j.abs().max(1e-12) * 100.0,
@@ -874,8 +1377,11 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
     } else {
         None
     };
+    if cancelled() {
+        return Ok(None);
+    }
     progress(1.0);
-    Ok(EnergyPlan {
+    Ok(Some(EnergyPlan {
         energy_j: plan.bus_j,
         time_s,
         papers_estimate_j: plan.papers_j,
@@ -889,8 +1395,10 @@ pub fn optimise(request: &PlanRequest, progress: &dyn Fn(f64)) -> Result<EnergyP
         saving_pct: (base.bus_j - plan.bus_j) / base.bus_j.abs().max(1e-12) * 100.0,
         front,
         dynamic_check,
+        heading: None,
+        profiles: Some(profiles_view),
         warnings,
-    })
+    }))
 }
 
 fn check_samples(time_s: f64, sample_hz: f64) -> Result<(), ModelError> {
