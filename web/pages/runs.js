@@ -79,7 +79,10 @@ export default async function render(main, { query, signal }) {
     }
     if (!cursor) list.replaceChildren();
     if (!page.items.length && !cursor) {
-      if (needle || status.value || !sweeps.checked) {
+      // Only sweep runs hidden: say so; a store with no run at all gets the first-visit state.
+      const onlySweeps = !needle && !status.value && !sweeps.checked
+        && (await get('/api/runs?limit=1', { signal }).catch(() => ({ items: [] }))).items.length > 0;
+      if (needle || status.value || onlySweeps) {
         const what = [needle ? `the label “${label.value.trim()}”` : '', status.value ? `the status ${status.value}` : ''].filter(Boolean).join(' and ');
         list.append(emptyState(what ? `No run matches ${what}${sweeps.checked ? '' : ' outside sweeps'}.` : 'No run outside sweeps yet: every stored run belongs to a sweep.',
           h('a', { class: 'button', href: '#/runs?sweeps=include' }, 'Show every run, with the sweeps’')));
