@@ -10,7 +10,7 @@ def test_an_invalid_field_names_its_path(omnisim_server):
         omnisim_server.create_run("paperC-omni-square", supply_v=-3)
     e = error.value
     assert (e.status, e.code, e.path) == (422, "invalid_field", "supply_v")
-    assert "greater than zero" in e.message and e.details["errors"][0]["path"] == "supply_v"
+    assert "> 0" in e.message and e.details["errors"][0]["path"] == "supply_v"
     assert str(e).startswith("422 invalid_field at supply_v: ")
 
 

@@ -83,6 +83,7 @@ ROUTES: Dict[Tuple[str, str], str] = {
     ("GET", "/api/sweeps/{id}/table"): "sweep_table",
     # Long jobs: mode plans and voltage sweeps
     ("POST", "/api/mode-plans"): "create_mode_plan",
+    ("GET", "/api/mode-plans"): "list_mode_plans",
     ("GET", "/api/mode-plans/{id}"): "get_mode_plan",
     ("POST", "/api/mode-plans/{id}/cancel"): "cancel_mode_plan",
     ("POST", "/api/plans/energy"): "create_energy_plan",
@@ -533,9 +534,12 @@ class Client:
         label: Optional[str] = None,
         limit: Optional[int] = None,
         cursor: Optional[str] = None,
+        sweeps: Optional[str] = None,
     ) -> Json:
-        """``GET /api/runs``: one page ``{"items", "next_cursor"}``, newest first."""
-        params = dict(status=status, label=label, limit=limit, cursor=cursor)
+        """``GET /api/runs``: one page ``{"items", "next_cursor"}``, newest first.
+        ``sweeps``: ``include`` (the server's default), ``exclude`` or ``only`` the runs of
+        parameter sweeps."""
+        params = dict(status=status, label=label, limit=limit, cursor=cursor, sweeps=sweeps)
         return self._request("GET", "/api/runs", params=params)
 
     def get_run(self, run_id: Id) -> Json:
@@ -1062,6 +1066,12 @@ class Client:
         """``GET /api/plans/energy/{id}/events``: the raw SSE events of one connection
         (``progress``, then ``done``, ``failed`` or ``cancelled``)."""
         return self._events(f"/api/plans/energy/{_seg(_id(plan_id))}/events")
+
+    def list_mode_plans(self, limit: Optional[int] = None, cursor: Optional[str] = None) -> Json:
+        """``GET /api/mode-plans``: one page ``{"items", "next_cursor"}`` of stored mode
+        plans, newest first (each ``{id, status, created_at, precision, maneuverability,
+        architecture, segments}``)."""
+        return self._request("GET", "/api/mode-plans", params=dict(limit=limit, cursor=cursor))
 
     def get_mode_plan(self, plan_id: Id) -> Json:
         """``GET /api/mode-plans/{id}``: the plan, or its status and progress before."""
