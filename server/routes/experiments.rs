@@ -906,7 +906,11 @@ impl Spooled {
             }
             hasher.update(&buffer[..n]);
         }
-        Ok(hasher.finalize().iter().map(|b| format!("{b:02x}")).collect())
+        Ok(hasher
+            .finalize()
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect())
     }
 
     /// The file in chunks of `FILE_CHUNK_BYTES`, to store it.
