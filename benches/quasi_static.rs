@@ -7,11 +7,14 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use omnisim::analysis::{cost::CostWeights, summary::summarize};
+use omnisim::analysis::cost::CostWeights;
+use omnisim::analysis::summary::{SummaryAccumulator, summarize};
 use omnisim::model::friction::FrictionModel;
-use omnisim::model::quasistatic::{QuasiStaticOptions, run};
+use omnisim::model::quasistatic::{
+    DEFAULT_CHUNK_SAMPLES, QuasiStaticOptions, Scratch, run, run_chunked,
+};
 use omnisim::scenarios;
-use omnisim::simulation::{prepare, simulate};
+use omnisim::simulation::{prepare, simulate, simulate_summary};
 
 fn bench(c: &mut Criterion) {
     let scenario = scenarios::find("paperC-mecanum-square").expect("bundled scenario");
@@ -44,8 +47,30 @@ fn bench(c: &mut Criterion) {
             black_box(summarize(&out.series, 12.0, CostWeights::default()))
         })
     });
+    // Issue 31: the summary-only run, in chunks into buffers kept from run to run (what a
+    // sweep's run and `omnisim simulate` without `--csv` do), against the two above: the
+    // whole series then `summarize`.
+    let mut scratch = Scratch::default();
+    group.bench_function("quasi_static_seed_summary_only_chunked", |b| {
+        b.iter(|| {
+            let mut acc = SummaryAccumulator::new(&robot.motors);
+            run_chunked(
+                robot,
+                trajectory,
+                &seed,
+                DEFAULT_CHUNK_SAMPLES,
+                &mut scratch,
+                |chunk| acc.push(chunk),
+            )
+            .unwrap();
+            black_box(acc.finish(12.0, CostWeights::default()))
+        })
+    });
     group.bench_function("simulate_from_json_request", |b| {
         b.iter(|| black_box(simulate(&request).unwrap()))
+    });
+    group.bench_function("simulate_summary_from_json_request", |b| {
+        b.iter(|| black_box(simulate_summary(&request).unwrap()))
     });
     group.finish();
 }

@@ -38,6 +38,50 @@ fn one_run_s(k: usize) -> f64 {
     median(times)
 }
 
+/// One run of the sweep's base as the model core does it (the `quasi_static` bench's
+/// `quasi_static_seed_with_summary` for this scenario: prepared once, the model and its
+/// summary), median of `k`, s.
+fn core_run_s(k: usize) -> f64 {
+    let mut request = omnisim::scenarios::find(SCENARIO).unwrap().request();
+    request.robot["mass_kg"] = json!(25.0);
+    let prepared = omnisim::simulation::prepare(&request).unwrap();
+    let times = (0..k)
+        .map(|_| {
+            let t0 = Instant::now();
+            std::hint::black_box(omnisim::simulation::run(prepared.clone()).unwrap());
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    median(times)
+}
+
+/// CPU time of this process (every thread: the server's workers, its store, this
+/// client), user and system, s; from /proc (Linux's USER_HZ is 100).
+fn process_cpu_s() -> (f64, f64) {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // After the command's closing parenthesis: fields 3.. of proc(5); utime and stime
+    // are fields 14 and 15.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .map(|x| x.parse().unwrap_or(0.0))
+        .collect();
+    (
+        f.get(11).copied().unwrap_or(0.0) / 100.0,
+        f.get(12).copied().unwrap_or(0.0) / 100.0,
+    )
+}
+
+/// A line of /proc/self/status in MiB (`VmHWM`, `VmRSS`).
+fn status_mib(key: &str) -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .unwrap_or_default()
+        .lines()
+        .find_map(|l| l.strip_prefix(key)?.strip_prefix(':'))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
 fn bench(n: usize) {
     let server = Server::start(|_| {});
     let runtime = tokio::runtime::Builder::new_current_thread()
@@ -52,6 +96,7 @@ fn bench(n: usize) {
             .collect();
         let body = json!({"base": {"scenario": SCENARIO}, "grid": {"robot.mass_kg": masses}});
         let t0 = Instant::now();
+        let cpu0 = process_cpu_s();
         let answer = client
             .post(format!("{}/api/sweeps", server.base))
             .json(&body)
@@ -77,6 +122,7 @@ fn bench(n: usize) {
             tokio::time::sleep(Duration::from_millis(50)).await;
         };
         let total_s = t0.elapsed().as_secs_f64();
+        let cpu1 = process_cpu_s();
         assert_eq!(status["done"].as_u64(), Some(n as u64), "{status}");
         let t1 = Instant::now();
         let table = client
@@ -90,6 +136,9 @@ fn bench(n: usize) {
         let table_s = t1.elapsed().as_secs_f64();
         assert_eq!(table.lines().count(), n + 1);
         let one = one_run_s(if n >= 1000 { 200 } else { 10 });
+        let core = core_run_s(if n >= 1000 { 200 } else { 10 });
+        let (user_s, system_s) = (cpu1.0 - cpu0.0, cpu1.1 - cpu0.1);
+        let per_run_ms = 1e3 * (user_s + system_s) / n as f64;
         let baseline = one * n as f64;
         println!(
             "sweep of {n} quasi-static runs ({SCENARIO}, 10 000 samples each, summaries only, \
@@ -118,6 +167,20 @@ fn bench(n: usize) {
             baseline / server.workers as f64,
             server.workers,
             total_s / baseline
+        );
+        println!(
+            "  CPU of the whole process while the sweep ran (queue, workers, store, this \
+             client): {user_s:.2} s user + {system_s:.2} s system = {per_run_ms:.3} ms per run; \
+             baseline, the model core on one run (prepared once, model and summary, the \
+             quasi_static bench's measure): {:.3} ms; per-run CPU / core = {:.2} (target \
+             ≤ 1.3)",
+            core * 1e3,
+            per_run_ms / (core * 1e3)
+        );
+        println!(
+            "  memory: peak RSS {:.0} MiB, RSS after the sweep {:.0} MiB",
+            status_mib("VmHWM"),
+            status_mib("VmRSS")
         );
     });
 }

@@ -12,7 +12,7 @@ use clap::{Parser, Subcommand};
 use omnisim::config::ServeConfig;
 use omnisim::model::friction::FrictionModel;
 use omnisim::scenarios::{self, Scenario};
-use omnisim::simulation::{self, ModelKind, SimResult};
+use omnisim::simulation::{self, ModelKind, SummaryResult};
 
 #[derive(Parser)]
 #[command(
@@ -311,9 +311,8 @@ fn calibrate(file: &std::path::Path) -> anyhow::Result<()> {
 }
 
 fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
-    use omnisim::routes::param_sweeps::{
-        CreateParamSweep, TableInput, build_table, expand, table_csv,
-    };
+    use omnisim::routes::param_sweeps::{CreateParamSweep, csv_cell, csv_quote, flatten_summary};
+    use std::sync::Mutex;
     use std::sync::atomic::{AtomicUsize, Ordering};
     let text =
         std::fs::read_to_string(file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
@@ -321,14 +320,20 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
     let mut de = serde_json::Deserializer::from_str(&text);
     let body: CreateParamSweep = serde_path_to_error::deserialize(&mut de)
         .map_err(|e| anyhow::anyhow!("{}: {}: {}", file.display(), e.path(), e.inner()))?;
-    let expanded = expand(&body).map_err(|e| {
+    let refused = |e: omnisim::error::ApiError| {
         let path = e.to_object().details["path"]
             .as_str()
             .unwrap_or("")
             .to_string();
         anyhow::anyhow!("{} (at `{path}`): {e}", file.display())
-    })?;
-    let n = expanded.runs.len();
+    };
+    // The runs are built one at a time (memory flat in the run count): every run is
+    // checked first, so that a sweep the server would refuse runs nothing here either.
+    let plan = omnisim::routes::param_sweeps::plan(&body).map_err(refused)?;
+    let n = plan.len();
+    for k in 0..n {
+        plan.request(k).map_err(refused)?;
+    }
     let threads = threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
         .clamp(1, 256);
@@ -336,7 +341,11 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
     let next = AtomicUsize::new(0);
     let finished = AtomicUsize::new(0);
     let started = std::time::Instant::now();
-    let mut results: Vec<Option<Result<String, String>>> = (0..n).map(|_| None).collect();
+    // Each run's summary, flattened as the table's: the field names once per distinct
+    // list (a "shape": one for almost every sweep), the numbers per run.
+    let shapes: Mutex<Vec<Vec<String>>> = Mutex::new(Vec::new());
+    type Row = Result<(usize, Box<[f64]>), String>;
+    let mut results: Vec<Option<Row>> = (0..n).map(|_| None).collect();
     std::thread::scope(|scope| {
         let workers: Vec<_> = (0..threads)
             .map(|_| {
@@ -347,10 +356,29 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
                         if k >= n {
                             return mine;
                         }
-                        let outcome = simulation::simulate(&expanded.runs[k].1)
+                        let outcome = plan
+                            .request(k)
                             .map_err(|e| e.to_string())
+                            .and_then(|(_, prepared)| {
+                                simulation::run_summary_watched(prepared, &Default::default())
+                                    .map_err(|e| e.to_string())
+                            })
                             .and_then(|r| {
-                                serde_json::to_string(&r.summary).map_err(|e| e.to_string())
+                                let r = r.expect("a run nobody can cancel is not cancelled");
+                                serde_json::to_value(&r.summary).map_err(|e| e.to_string())
+                            })
+                            .map(|summary| {
+                                let (names, values): (Vec<String>, Vec<f64>) =
+                                    flatten_summary(&summary).into_iter().unzip();
+                                let mut shapes = shapes.lock().expect("shapes");
+                                let shape = match shapes.iter().position(|s| *s == names) {
+                                    Some(i) => i,
+                                    None => {
+                                        shapes.push(names);
+                                        shapes.len() - 1
+                                    }
+                                };
+                                (shape, values.into_boxed_slice())
                             });
                         mine.push((k, outcome));
                         let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
@@ -367,33 +395,61 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
             }
         }
     });
-    let ids: Vec<String> = (0..n).map(|k| k.to_string()).collect();
+    let shapes = shapes.into_inner().expect("shapes");
+    // The table of `GET /api/sweeps/{id}/table?format=csv` (`build_table`, `table_csv`),
+    // written row by row: the summary columns are every done run's fields in the order
+    // they first appear.
+    let mut summary_columns: Vec<String> = Vec::new();
+    let mut position: std::collections::HashMap<String, usize> = Default::default();
+    let mut seen = vec![false; shapes.len()];
     let mut failed = 0;
-    let inputs: Vec<TableInput<'_>> = results
-        .iter()
-        .enumerate()
-        .map(|(k, r)| {
-            let (status, summary) = match r {
-                Some(Ok(s)) => ("done", Some(s.as_str())),
-                Some(Err(e)) => {
-                    failed += 1;
-                    eprintln!("run {k} failed: {e}");
-                    ("failed", None)
+    for (k, r) in results.iter().enumerate() {
+        match r {
+            Some(Ok((shape, _))) => {
+                if !std::mem::replace(&mut seen[*shape], true) {
+                    for name in &shapes[*shape] {
+                        if !position.contains_key(name) {
+                            position.insert(name.clone(), summary_columns.len());
+                            summary_columns.push(name.clone());
+                        }
+                    }
                 }
-                None => ("failed", None),
-            };
-            TableInput {
-                run_id: &ids[k],
-                status,
-                values: expanded.runs[k].0.clone(),
-                summary,
             }
-        })
+            Some(Err(e)) => {
+                failed += 1;
+                eprintln!("run {k} failed: {e}");
+            }
+            None => {}
+        }
+    }
+    let shape_positions: Vec<Vec<usize>> = shapes
+        .iter()
+        .map(|names| names.iter().map(|name| position[name]).collect())
         .collect();
-    let table = build_table(&expanded.paths, &inputs);
     use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    out.write_all(table_csv(&table).as_bytes())?;
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let mut header = vec!["run_id".to_string(), "status".to_string()];
+    header.extend(plan.path_names());
+    header.extend(summary_columns.iter().cloned());
+    let header: Vec<String> = header.iter().map(|c| csv_quote(c)).collect();
+    writeln!(out, "{}", header.join(","))?;
+    let mut summary = vec![serde_json::Value::Null; summary_columns.len()];
+    for (k, r) in results.iter().enumerate() {
+        let status = match r {
+            Some(Ok(_)) => "done",
+            _ => "failed",
+        };
+        let mut cells = vec![csv_quote(&k.to_string()), csv_quote(status)];
+        cells.extend(plan.values(k).iter().map(csv_cell));
+        summary.fill(serde_json::Value::Null);
+        if let Some(Ok((shape, values))) = r {
+            for (&at, x) in shape_positions[*shape].iter().zip(values.iter()) {
+                summary[at] = serde_json::json!(x);
+            }
+        }
+        cells.extend(summary.iter().map(csv_cell));
+        writeln!(out, "{}", cells.join(","))?;
+    }
     out.flush()?;
     if failed > 0 {
         anyhow::bail!("{failed} of {n} runs failed");
@@ -604,11 +660,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             request.supply_v = supply_v.or(request.supply_v);
             request.sample_hz = sample_hz.or(request.sample_hz);
-            let result = simulation::simulate(&request)?;
-            if let Some(path) = csv {
-                let mut file = std::io::BufWriter::new(std::fs::File::create(&path)?);
-                result.series.write_csv(&mut file)?;
-            }
+            // Without `--csv` nobody reads the series: the run keeps its summary only
+            // (quasi-static: computed in chunks, memory flat in the sample count).
+            let result = match csv {
+                Some(path) => {
+                    let result = simulation::simulate(&request)?;
+                    let mut file = std::io::BufWriter::new(std::fs::File::create(&path)?);
+                    result.series.write_csv(&mut file)?;
+                    simulation::SummaryResult::from(result)
+                }
+                None => simulation::simulate_summary(&request)?,
+            };
             if table {
                 emit(table_text(&sc.name, &result))?;
             } else {
@@ -628,7 +690,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-fn table_text(name: &str, r: &SimResult) -> String {
+fn table_text(name: &str, r: &SummaryResult) -> String {
     use std::fmt::Write;
     let s = &r.summary;
     let mut out = String::new();

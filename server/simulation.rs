@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::cost::CostWeights;
-use crate::analysis::summary::{Summary, summarize, tracking};
+use crate::analysis::summary::{Summary, SummaryAccumulator, summarize, tracking};
 use crate::model::dynamic::{self, DynamicOptions, DynamicRunOptions, SweepPoint};
 use crate::model::error::{ModelError, from_json_value};
 use crate::model::friction::FrictionModel;
@@ -217,6 +217,96 @@ fn run_inner(
         sample_hz: p.sample_hz,
         warnings,
     }))
+}
+
+/// A run that keeps its summary only: what [`SimResult`] says but the series.
+#[derive(Debug, Clone)]
+pub struct SummaryResult {
+    pub robot: Robot,
+    pub summary: Summary,
+    pub model: ModelKind,
+    pub friction: FrictionModel,
+    pub supply_v: f64,
+    pub sample_hz: f64,
+    pub warnings: Vec<String>,
+    /// Samples the run computed.
+    pub samples: usize,
+}
+
+impl From<SimResult> for SummaryResult {
+    fn from(r: SimResult) -> SummaryResult {
+        SummaryResult {
+            samples: r.series.len(),
+            robot: r.robot,
+            summary: r.summary,
+            model: r.model,
+            friction: r.friction,
+            supply_v: r.supply_v,
+            sample_hz: r.sample_hz,
+            warnings: r.warnings,
+        }
+    }
+}
+
+thread_local! {
+    /// Each thread's quasi-static chunk buffers, kept from run to run: a sweep's runs
+    /// allocate nothing per sample (their buffers are not given back to the system and
+    /// faulted in again at every run).
+    static SCRATCH: std::cell::RefCell<quasistatic::Scratch> = Default::default();
+}
+
+/// [`run_watched`] for a run whose series nobody keeps (a sweep's runs, `omnisim simulate`
+/// without `--csv`): the quasi-static model computes in chunks of
+/// [`quasistatic::DEFAULT_CHUNK_SAMPLES`] and the summary is accumulated as they come, so
+/// memory does not grow with the sample count. The summary is [`run`]'s, bit for bit.
+/// The dynamic model still keeps its whole series while it runs.
+pub fn run_summary_watched(
+    p: Prepared,
+    watch: &Watch,
+) -> Result<Option<SummaryResult>, ModelError> {
+    match p.model {
+        ModelKind::QuasiStatic => {
+            let options = QuasiStaticOptions {
+                friction: p.friction,
+                sample_hz: p.sample_hz,
+                supply_v: p.supply_v,
+            };
+            let mut summary = SummaryAccumulator::new(&p.robot.motors);
+            let (friction, warnings) = SCRATCH.with(|scratch| {
+                // A run on this thread already holding the buffers (it cannot happen
+                // today) gets its own.
+                let mut fresh = quasistatic::Scratch::default();
+                let mut held = scratch.try_borrow_mut();
+                let scratch = held.as_deref_mut().unwrap_or(&mut fresh);
+                quasistatic::run_chunked(
+                    &p.robot,
+                    &p.trajectory,
+                    &options,
+                    quasistatic::DEFAULT_CHUNK_SAMPLES,
+                    scratch,
+                    |chunk| summary.push(chunk),
+                )
+            })?;
+            watch.report(1.0);
+            Ok(Some(SummaryResult {
+                summary: summary.finish(p.supply_v, CostWeights::default()),
+                samples: summary.samples(),
+                robot: p.robot,
+                model: p.model,
+                friction,
+                supply_v: p.supply_v,
+                sample_hz: p.sample_hz,
+                warnings,
+            }))
+        }
+        ModelKind::Dynamic => Ok(run_watched(p, watch)?.map(SummaryResult::from)),
+    }
+}
+
+/// [`run_summary_watched`] of a request: parses, validates and runs, keeping the summary.
+pub fn simulate_summary(request: &SimRequest) -> Result<SummaryResult, ModelError> {
+    let result = run_summary_watched(prepare(request)?, &Watch::default())?;
+    Ok(result.expect("a run nobody can cancel is not cancelled"))
 }
 
 fn dynamic_options(p: &Prepared) -> DynamicRunOptions {

@@ -179,3 +179,207 @@ pub fn tracking(series: &Series) -> Option<Tracking> {
         max_heading_error_rad,
     })
 }
+
+/// [`summarize`] fed chunk by chunk (a summary-only run holds one chunk of its series,
+/// not the whole): each chunk continues the last (the trapezoids across a chunk boundary
+/// use the previous chunk's last sample). Every integral adds its terms in sample order,
+/// as `summarize` does, so the summary is the same to the last bit.
+#[derive(Debug, Clone)]
+pub struct SummaryAccumulator {
+    motors: Vec<crate::model::robot::MotorGroup>,
+    samples: usize,
+    first_t_s: f64,
+    /// The previous sample: t, x, y, each motor's current, each wheel's rate.
+    last_t_s: f64,
+    last_xy_m: [f64; 2],
+    last_current_a: Vec<f64>,
+    last_wheel_rad_s: Vec<f64>,
+    distance_m: f64,
+    /// Per motor ∫|I| dt, ∫I² dt and max |I|.
+    charge_as: Vec<f64>,
+    square_a2s: Vec<f64>,
+    peak_a: Vec<f64>,
+    /// Per wheel ∫|φ̇| dt, rad.
+    wheel_angle_rad: Vec<f64>,
+    /// max over samples of Σ_k |I_k|, A.
+    peak_abs_sum_a: f64,
+}
+
+/// The value `Iterator::sum` starts from (−0.0 in today's std): an accumulator that
+/// starts there gives the same bits as `.sum()` over the same terms, even for none.
+fn empty_sum() -> f64 {
+    std::iter::empty::<f64>().sum()
+}
+
+impl SummaryAccumulator {
+    /// For a series whose motors are these groups, in column order (their names and
+    /// first wheels; empty means one motor per wheel named M1.., as in
+    /// [`Series::motors`]). The column counts are the first chunk's.
+    pub fn new(motors: &[crate::model::robot::MotorGroup]) -> Self {
+        SummaryAccumulator::sized(motors.to_vec(), 0, 0)
+    }
+
+    fn sized(
+        motors: Vec<crate::model::robot::MotorGroup>,
+        motor_count: usize,
+        wheels: usize,
+    ) -> Self {
+        SummaryAccumulator {
+            motors,
+            samples: 0,
+            first_t_s: 0.0,
+            last_t_s: 0.0,
+            last_xy_m: [0.0; 2],
+            last_current_a: vec![0.0; motor_count],
+            last_wheel_rad_s: vec![0.0; wheels],
+            distance_m: empty_sum(),
+            charge_as: vec![empty_sum(); motor_count],
+            square_a2s: vec![empty_sum(); motor_count],
+            peak_a: vec![0.0; motor_count],
+            wheel_angle_rad: vec![empty_sum(); wheels],
+            peak_abs_sum_a: 0.0,
+        }
+    }
+
+    /// Samples seen so far.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// Adds the next chunk of the series (same columns, the samples after the last).
+    pub fn push(&mut self, chunk: &Series) {
+        let len = chunk.len();
+        if len == 0 {
+            return;
+        }
+        let t = &chunk.t_s;
+        if self.samples == 0 {
+            // The columns are known with the first chunk.
+            let (motors, wheels) = (chunk.current_a.len(), chunk.wheel_rad_s.len());
+            *self = SummaryAccumulator::sized(std::mem::take(&mut self.motors), motors, wheels);
+            self.first_t_s = t[0];
+            self.last_t_s = t[0];
+            self.last_xy_m = [chunk.x_m[0], chunk.y_m[0]];
+            for (last, c) in self.last_current_a.iter_mut().zip(&chunk.current_a) {
+                *last = c[0];
+            }
+            for (last, w) in self.last_wheel_rad_s.iter_mut().zip(&chunk.wheel_rad_s) {
+                *last = w[0];
+            }
+        }
+        // Each trapezoid joins the previous sample to this one: across the boundary from
+        // the last chunk's last sample, then within the chunk (the first chunk's first
+        // sample joins itself: a zero-width term, so it starts at the second).
+        let start = usize::from(self.samples == 0);
+        let (mut x0, mut y0) = (self.last_xy_m[0], self.last_xy_m[1]);
+        for k in start..len {
+            let (x1, y1) = (chunk.x_m[k], chunk.y_m[k]);
+            self.distance_m += (x1 - x0).hypot(y1 - y0);
+            (x0, y0) = (x1, y1);
+        }
+        for (i, current) in chunk.current_a.iter().enumerate() {
+            let (mut t0, mut c0) = (self.last_t_s, self.last_current_a[i]);
+            let (mut charge, mut square) = (self.charge_as[i], self.square_a2s[i]);
+            for k in start..len {
+                let (t1, c1) = (t[k], current[k]);
+                charge += 0.5 * (c0.abs() + c1.abs()) * (t1 - t0);
+                square += 0.5 * (c0 * c0 + c1 * c1) * (t1 - t0);
+                (t0, c0) = (t1, c1);
+            }
+            (self.charge_as[i], self.square_a2s[i]) = (charge, square);
+            self.peak_a[i] = current
+                .iter()
+                .fold(self.peak_a[i], |m, c| f64::max(m, c.abs()));
+            self.last_current_a[i] = current[len - 1];
+        }
+        for (i, rate) in chunk.wheel_rad_s.iter().enumerate() {
+            let (mut t0, mut w0) = (self.last_t_s, self.last_wheel_rad_s[i]);
+            let mut angle = self.wheel_angle_rad[i];
+            for k in start..len {
+                let (t1, w1) = (t[k], rate[k]);
+                angle += 0.5 * (w0.abs() + w1.abs()) * (t1 - t0);
+                (t0, w0) = (t1, w1);
+            }
+            self.wheel_angle_rad[i] = angle;
+            self.last_wheel_rad_s[i] = rate[len - 1];
+        }
+        self.peak_abs_sum_a = (0..len)
+            .map(|k| chunk.current_a.iter().map(|c| c[k].abs()).sum::<f64>())
+            .fold(self.peak_abs_sum_a, f64::max);
+        self.last_t_s = t[len - 1];
+        self.last_xy_m = [chunk.x_m[len - 1], chunk.y_m[len - 1]];
+        self.samples += len;
+    }
+
+    /// The summary of every chunk pushed: [`summarize`] of their concatenation.
+    pub fn finish(&self, supply_v: f64, weights: CostWeights) -> Summary {
+        let duration_s = if self.samples > 0 {
+            self.last_t_s - self.first_t_s
+        } else {
+            0.0
+        };
+        let per_time = |x: f64| {
+            if duration_s > 0.0 {
+                x / duration_s
+            } else {
+                0.0
+            }
+        };
+        // What `Series::motor_name` and `Series::motor_wheel_rad_s` say of motor i.
+        let motors: Vec<MotorSummary> = (0..self.charge_as.len())
+            .map(|i| {
+                let group = self.motors.get(i);
+                let wheel = group.and_then(|m| m.wheels.first().copied()).unwrap_or(i);
+                let charge_as = self.charge_as[i];
+                let mean_abs = per_time(charge_as);
+                MotorSummary {
+                    motor: format!("M{}", i + 1),
+                    name: group.map_or_else(|| format!("M{}", i + 1), |m| m.name.clone()),
+                    mean_abs_current_a: mean_abs,
+                    rms_current_a: per_time(self.square_a2s[i]).sqrt(),
+                    peak_current_a: self.peak_a[i],
+                    charge_as,
+                    revolutions: self
+                        .wheel_angle_rad
+                        .get(wheel)
+                        .copied()
+                        .unwrap_or_else(empty_sum)
+                        / (2.0 * std::f64::consts::PI),
+                    mean_power_w: supply_v * mean_abs,
+                    energy_j: supply_v * charge_as,
+                }
+            })
+            .collect();
+        let total_mean: f64 = motors.iter().map(|m| m.mean_abs_current_a).sum();
+        let charge_as: f64 = motors.iter().map(|m| m.charge_as).sum();
+        let total = TotalSummary {
+            mean_abs_current_a: total_mean,
+            mean_power_w: supply_v * total_mean,
+            peak_power_w: supply_v * self.peak_abs_sum_a,
+            energy_j: supply_v * charge_as,
+            charge_as,
+        };
+        let terms = CostTerms {
+            current: total.charge_as,
+            rotations: self
+                .wheel_angle_rad
+                .iter()
+                .map(|a| a / (2.0 * std::f64::consts::PI))
+                .sum(),
+            time_s: duration_s,
+        };
+        let c = weighted(terms, weights, CostForm::Integral);
+        Summary {
+            duration_s,
+            distance_m: self.distance_m,
+            motors,
+            total,
+            cost: CostSummary {
+                value: c.value,
+                weights,
+            },
+            tracking: None,
+            supply: None,
+        }
+    }
+}

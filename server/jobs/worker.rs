@@ -101,8 +101,9 @@ struct Computed {
     meta: String,
     /// None when the run keeps its summary only.
     channels: Option<Vec<series::Channel>>,
-    /// The series itself, to keep in memory once stored (the run a dashboard opens next).
-    decoded: series::StoredSeries,
+    /// The series itself, to keep in memory once stored (the run a dashboard opens next);
+    /// None when the run keeps its summary only.
+    decoded: Option<series::StoredSeries>,
     /// Time on the simulation thread: simulate, summarise, encode the series.
     compute_s: f64,
 }
@@ -148,23 +149,44 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
         .run(move || {
             let _enter = span.enter();
             let on_thread = Instant::now();
-            let Some(result) = simulation::run_watched(prepared, &watch)? else {
-                return Ok(None);
+            // A run that keeps its summary only (a sweep's, by default) never holds its
+            // series: the model computes in chunks and the summary accumulates.
+            let (computed, channels, decoded) = if store_series {
+                let Some(mut result) = simulation::run_watched(prepared, &watch)? else {
+                    return Ok(None);
+                };
+                // Cancelled while the model ran (a quasi-static run does not look): do
+                // not spend the encoding on results that will be dropped.
+                if watch.is_cancelled() {
+                    return Ok(None);
+                }
+                let channels = series::encode(&result.series);
+                let samples = result.series.len();
+                let run_series = std::mem::take(&mut result.series);
+                let decoded = series::StoredSeries {
+                    names: run_series.column_names(),
+                    columns: run_series.into_columns(),
+                };
+                let mut summary = simulation::SummaryResult::from(result);
+                summary.samples = samples;
+                (summary, Some(channels), Some(decoded))
+            } else {
+                let Some(result) = simulation::run_summary_watched(prepared, &watch)? else {
+                    return Ok(None);
+                };
+                if watch.is_cancelled() {
+                    return Ok(None);
+                }
+                (result, None, None)
             };
-            // Cancelled while the model ran (a quasi-static run does not look): do not
-            // spend the encoding on results that will be dropped.
-            if watch.is_cancelled() {
-                return Ok(None);
-            }
-            // A sweep run that keeps its summary only spends no time encoding.
-            let channels = store_series.then(|| series::encode(&result.series));
+            let result = computed;
             let summary = serde_json::to_string(&result.summary).expect("a summary serialises");
             let meta = json!({
                 "model": result.model,
                 "friction": result.friction,
                 "supply_v": result.supply_v,
                 "sample_hz": result.sample_hz,
-                "samples": result.series.len(),
+                "samples": result.samples,
                 "architecture": result.robot.architecture.as_str(),
                 // Columns w1..wN are per wheel, i1..in per motor (MODEL.md 1).
                 "wheels": result.robot.wheel_count(),
@@ -172,10 +194,6 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
                 "warnings": result.warnings,
             })
             .to_string();
-            let decoded = series::StoredSeries {
-                names: result.series.column_names(),
-                columns: result.series.into_columns(),
-            };
             Ok::<_, crate::model::error::ModelError>(Some(Computed {
                 summary,
                 meta,
@@ -212,15 +230,13 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
                 // Its series can be served without looking the run up again (a sweep run
                 // that keeps its summary only is not kept: 10 000 of them would only churn
                 // the cache).
-                if store_series
+                if let Some(decoded) = c.decoded
                     && state
                         .series_cache
                         .remember_done(&claimed.id, claimed.seq, epoch)
                 {
                     let key = format!("run:{}", claimed.id);
-                    state
-                        .decoded
-                        .put_recent(key, std::sync::Arc::new(c.decoded));
+                    state.decoded.put_recent(key, std::sync::Arc::new(decoded));
                 }
                 tracing::debug!(samples, ms = c.compute_s * 1e3, "run done");
                 state.queue.publish(&claimed.id, EventKind::Done);

@@ -70,12 +70,97 @@ pub fn run(
     trajectory: &Trajectory,
     options: &QuasiStaticOptions,
 ) -> Result<QuasiStaticRun, ModelError> {
-    run_on(
+    let samples = trajectory.sample_count(options.sample_hz);
+    let mut series = Series::with_capacity(robot.wheel_count(), robot.motor_count(), samples);
+    series.motors = robot.motors.clone();
+    if robot.motor.gear_ratio != 1.0 {
+        series.motor_speed_rad_s = (0..robot.motor_count())
+            .map(|_| Vec::with_capacity(samples))
+            .collect();
+    }
+    // The series is appended chunk by chunk: the run holds its output columns and one
+    // chunk of scratch, not the whole sampled motion beside them.
+    let mut scratch = Scratch::default();
+    let (friction_used, warnings) = run_chunked(
         robot,
         trajectory,
-        trajectory.sample_columns(options.sample_hz),
         options,
-    )
+        DEFAULT_CHUNK_SAMPLES,
+        &mut scratch,
+        |chunk| append(&mut series, chunk),
+    )?;
+    Ok(QuasiStaticRun {
+        series,
+        friction_used,
+        warnings,
+    })
+}
+
+/// Samples per chunk of [`run_chunked`]: 4096 samples of ~40 f64 columns is ~1.3 MB of
+/// scratch, reused chunk after chunk (and run after run when the caller keeps it).
+pub const DEFAULT_CHUNK_SAMPLES: usize = 4096;
+
+/// Reusable buffers of [`run_chunked`]: keep one per thread to run many runs without
+/// allocating (a sweep's runs then cost the model's passes, not the allocator's).
+#[derive(Debug, Default)]
+pub struct Scratch {
+    motion: MotionColumns,
+    engine: EngineScratch,
+    chunk: Series,
+}
+
+/// [`run`] in chunks of at most `chunk_samples` samples: the motion is sampled into
+/// `scratch`, the model computes the chunk, and `visit` sees it as a [`Series`] of the
+/// chunk's samples (its `motors` empty: they are the robot's). Memory is independent of
+/// the sample count; the values are those of [`run`], sample for sample.
+pub fn run_chunked(
+    robot: &Robot,
+    trajectory: &Trajectory,
+    options: &QuasiStaticOptions,
+    chunk_samples: usize,
+    scratch: &mut Scratch,
+    mut visit: impl FnMut(&Series),
+) -> Result<(FrictionModel, Vec<String>), ModelError> {
+    let chunk_samples = chunk_samples.max(1);
+    let mut engine = Engine::new(robot, trajectory, options)?;
+    let Scratch {
+        motion,
+        engine: engine_scratch,
+        chunk,
+    } = scratch;
+    motion.clear();
+    trajectory.sample(options.sample_hz, |s| {
+        motion.push(s);
+        if motion.len() == chunk_samples {
+            engine.chunk(motion, engine_scratch, chunk);
+            visit(chunk);
+            motion.clear();
+        }
+    });
+    if !motion.is_empty() {
+        engine.chunk(motion, engine_scratch, chunk);
+        visit(chunk);
+        motion.clear();
+    }
+    Ok(engine.finish())
+}
+
+/// Appends a chunk's columns to `series` (same layout).
+fn append(series: &mut Series, chunk: &Series) {
+    fn extend(to: &mut [Vec<f64>], from: &[Vec<f64>]) {
+        for (a, b) in to.iter_mut().zip(from) {
+            a.extend_from_slice(b);
+        }
+    }
+    series.t_s.extend_from_slice(&chunk.t_s);
+    series.x_m.extend_from_slice(&chunk.x_m);
+    series.y_m.extend_from_slice(&chunk.y_m);
+    series.theta_rad.extend_from_slice(&chunk.theta_rad);
+    extend(&mut series.wheel_rad_s, &chunk.wheel_rad_s);
+    extend(&mut series.torque_nm, &chunk.torque_nm);
+    extend(&mut series.current_a, &chunk.current_a);
+    extend(&mut series.motor_speed_rad_s, &chunk.motor_speed_rad_s);
+    series.power_w.extend_from_slice(&chunk.power_w);
 }
 
 /// [`run`] on `motion`, the trajectory already sampled at `options.sample_hz`
@@ -87,32 +172,130 @@ pub fn run_on(
     motion: MotionColumns,
     options: &QuasiStaticOptions,
 ) -> Result<QuasiStaticRun, ModelError> {
-    check_drivable(robot, trajectory)?;
-    let mut warnings = Vec::new();
-    let (friction_used, note) = effective_model(robot, options.friction);
-    warnings.extend(note);
-
-    let n = robot.wheel_count();
-    let kin = &robot.kinematics;
-    let m = &robot.motor;
-    let (mass, iz, u) = (robot.mass_kg, robot.yaw_inertia_kgm2, options.supply_v);
-
-    // Step 1: the imposed motion, as columns so the passes below vectorise.
     debug_assert_eq!(motion.len(), trajectory.sample_count(options.sample_hz));
-    let len = motion.len();
-    let [vx, vy, omega] = &motion.twist;
-    let [ax, ay] = &motion.accel_body;
+    let mut engine = Engine::new(robot, trajectory, options)?;
+    // One chunk of the whole motion, computed straight into the run's series.
+    let mut series = Series::default();
+    engine.chunk(&motion, &mut EngineScratch::default(), &mut series);
+    series.motors = robot.motors.clone();
+    let (friction_used, warnings) = engine.finish();
+    Ok(QuasiStaticRun {
+        series,
+        friction_used,
+        warnings,
+    })
+}
 
-    // Steps 2-3: the body force F_in + F_f, and (contact model) the direct wheel torques.
-    let mut force: [Vec<f64>; 3] = [
-        ax.iter().map(|a| mass * a).collect(),
-        ay.iter().map(|a| mass * a).collect(),
-        motion.twist_rate[2].iter().map(|a| iz * a).collect(),
-    ];
-    let mut wheel_torque: Vec<Vec<f64>> = Vec::new();
-    match friction_used {
-        FrictionModel::Seed => {
-            let seed = SeedFriction::new(robot);
+/// Per-chunk buffers of the model's passes.
+#[derive(Debug, Default)]
+struct EngineScratch {
+    /// The body force F_in + F_f (x, y, moment).
+    force: [Vec<f64>; 3],
+    /// Contact model: the direct wheel torques, per wheel.
+    wheel_torque: Vec<Vec<f64>>,
+    /// Per wheel, τ_i before the motors sum them.
+    wheel_tau: Vec<Vec<f64>>,
+    /// Passive wheels' forces, per sample (seed model).
+    passive_forces: Vec<[f64; 3]>,
+}
+
+/// What a run keeps between chunks: the robot's constants and the counts for warnings.
+struct Engine<'a> {
+    robot: &'a Robot,
+    friction_used: FrictionModel,
+    warnings: Vec<String>,
+    supply_v: f64,
+    seed: Option<SeedFriction>,
+    passive: PassiveFriction,
+    /// Seed model with passive wheels: their static shares of the load.
+    shares: Vec<f64>,
+    contact: Option<ContactModel>,
+    normals: NormalForces,
+    normal_n: Vec<f64>,
+    rates: Vec<f64>,
+    torque_k: Vec<f64>,
+    over_limit: usize,
+}
+
+impl<'a> Engine<'a> {
+    fn new(
+        robot: &'a Robot,
+        trajectory: &Trajectory,
+        options: &QuasiStaticOptions,
+    ) -> Result<Engine<'a>, ModelError> {
+        check_drivable(robot, trajectory)?;
+        let mut warnings = Vec::new();
+        let (friction_used, note) = effective_model(robot, options.friction);
+        warnings.extend(note);
+        let n = robot.wheel_count();
+        let passive = PassiveFriction::new(robot);
+        let normals = NormalForces::new(robot);
+        let (seed, contact, shares) = match friction_used {
+            FrictionModel::Seed => {
+                let shares = if passive.is_empty() {
+                    Vec::new()
+                } else {
+                    (n..normals.point_count())
+                        .map(|i| normals.static_share(i).max(0.0))
+                        .collect()
+                };
+                (Some(SeedFriction::new(robot)), None, shares)
+            }
+            FrictionModel::Contact => (None, Some(ContactModel::new(robot)), Vec::new()),
+        };
+        let normal_n = normals.at([0.0, 0.0]);
+        Ok(Engine {
+            robot,
+            friction_used,
+            warnings,
+            supply_v: options.supply_v,
+            seed,
+            passive,
+            shares,
+            contact,
+            normals,
+            normal_n,
+            rates: vec![0.0; n],
+            torque_k: vec![0.0; n],
+            over_limit: 0,
+        })
+    }
+
+    /// The run's friction model and warnings, once every chunk is computed.
+    fn finish(mut self) -> (FrictionModel, Vec<String>) {
+        let limit = self.robot.motor.current_limit_a.unwrap_or(f64::INFINITY);
+        if self.over_limit > 0 {
+            self.warnings.push(format!(
+                "the current exceeds the driver's limit of {limit} A in {} motor samples; \
+                 the quasi-static model does not clamp it",
+                self.over_limit
+            ));
+        }
+        (self.friction_used, self.warnings)
+    }
+
+    /// Steps 2-6 on one chunk of sampled motion; `out` is refilled with the chunk's
+    /// series (its buffers reused).
+    fn chunk(&mut self, motion: &MotionColumns, scratch: &mut EngineScratch, out: &mut Series) {
+        let robot = self.robot;
+        let n = robot.wheel_count();
+        let kin = &robot.kinematics;
+        let m = &robot.motor;
+        let (mass, iz, u) = (robot.mass_kg, robot.yaw_inertia_kgm2, self.supply_v);
+
+        // Step 1: the imposed motion, as columns so the passes below vectorise.
+        let len = motion.len();
+        let [vx, vy, omega] = &motion.twist;
+        let [ax, ay] = &motion.accel_body;
+
+        // Steps 2-3: the body force F_in + F_f, and (contact model) the direct wheel
+        // torques.
+        let force = &mut scratch.force;
+        refill(&mut force[0], ax.iter().map(|a| mass * a));
+        refill(&mut force[1], ay.iter().map(|a| mass * a));
+        refill(&mut force[2], motion.twist_rate[2].iter().map(|a| iz * a));
+        let contact_torques = self.contact.is_some();
+        if let Some(seed) = &self.seed {
             let [fx, fy, mz] = seed.magnitudes();
             for (f, v) in force[0].iter_mut().zip(vx) {
                 *f += fx * quasi_static_sign(*v);
@@ -125,145 +308,146 @@ pub fn run_on(
             }
             // Passive wheels have no row in the seed table: their own resistance
             // (MODEL.md 3, passive wheels), at their static shares.
-            let passive = PassiveFriction::new(robot);
-            if !passive.is_empty() {
-                let normals = NormalForces::new(robot);
-                let shares: Vec<f64> = (n..normals.point_count())
-                    .map(|i| normals.static_share(i).max(0.0))
-                    .collect();
-                let forces: Vec<[f64; 3]> = (0..len)
-                    .map(|k| passive.force(motion.twist_at(k), &shares, quasi_static_sign))
-                    .collect();
+            if !self.passive.is_empty() {
+                let forces = &mut scratch.passive_forces;
+                forces.clear();
+                forces.extend((0..len).map(|k| {
+                    self.passive
+                        .force(motion.twist_at(k), &self.shares, quasi_static_sign)
+                }));
                 for (c, column) in force.iter_mut().enumerate() {
-                    for (x, f) in column.iter_mut().zip(&forces) {
+                    for (x, f) in column.iter_mut().zip(forces.iter()) {
                         *x += f[c];
                     }
                 }
             }
         }
-        FrictionModel::Contact => {
-            let contact = ContactModel::new(robot);
-            let passive = PassiveFriction::new(robot);
-            let normals = NormalForces::new(robot);
-            let mut normal_n = normals.at([0.0, 0.0]);
-            let mut rates = vec![0.0; n];
-            let mut torque_k = vec![0.0; n];
-            wheel_torque = vec![vec![0.0; len]; n];
+        if let Some(contact) = &self.contact {
+            let wheel_torque = &mut scratch.wheel_torque;
+            wheel_torque.resize_with(n, Vec::new);
+            for col in wheel_torque.iter_mut() {
+                col.clear();
+                col.resize(len, 0.0);
+            }
             for k in 0..len {
                 let twist = motion.twist_at(k);
-                kin.wheel_rates_into(twist, &mut rates);
-                if normals.has_transfer() {
-                    normals.at_into([ax[k], ay[k]], &mut normal_n);
+                kin.wheel_rates_into(twist, &mut self.rates);
+                if self.normals.has_transfer() {
+                    self.normals.at_into([ax[k], ay[k]], &mut self.normal_n);
                 }
-                let f = contact.terms(twist, &rates, &normal_n, quasi_static_sign, &mut torque_k);
-                // Passive wheels (MODEL.md 3): their load is in `normal_n` after the driven
-                // wheels', their resistance a body force like the contact forces.
-                let p = if passive.is_empty() {
+                let f = contact.terms(
+                    twist,
+                    &self.rates,
+                    &self.normal_n,
+                    quasi_static_sign,
+                    &mut self.torque_k,
+                );
+                // Passive wheels (MODEL.md 3): their load is in `normal_n` after the
+                // driven wheels', their resistance a body force like the contact forces.
+                let p = if self.passive.is_empty() {
                     [0.0; 3]
                 } else {
-                    passive.force(twist, &normal_n[n..], quasi_static_sign)
+                    self.passive
+                        .force(twist, &self.normal_n[n..], quasi_static_sign)
                 };
                 for c in 0..3 {
                     force[c][k] += f[c] + p[c];
                 }
-                for (col, t) in wheel_torque.iter_mut().zip(&torque_k) {
+                for (col, t) in wheel_torque.iter_mut().zip(&self.torque_k) {
                     col[k] = *t;
                 }
             }
         }
-    }
 
-    // Steps 4-5 per wheel, then per motor (MODEL.md 1: a motor's torque is the sum of its
-    // wheels'): τ_i = [Jᵀ F]_i + I_w φ̈_i (+ contact torque), τ_k = Σ_{i∈G_k} τ_i; the
-    // gear of efficiency η asks τ_k / (1 − (1 − η) sgn(τ_k) sgn(φ̇_k)) of the shaft; then
-    // I_k = τ_shaft / Kt + I0 sgn(φ̇_k) + b φ̇_k / Kt (step 5), P = U Σ |I_k| (step 6).
-    let inv_kt = 1.0 / m.kt_nm_per_a;
-    let limit = m.current_limit_a.unwrap_or(f64::INFINITY);
-    let mut over_limit = 0usize;
-    let mut power = vec![0.0; len];
-    let motors = robot.motor_count();
-    let mut series = Series {
-        wheel_rad_s: Vec::with_capacity(n),
-        torque_nm: Vec::with_capacity(motors),
-        current_a: Vec::with_capacity(motors),
-        motors: robot.motors.clone(),
-        ..Series::default()
-    };
-    // Slices of one known length let the compiler drop the bounds checks and vectorise.
-    let [dvx, dvy, domega] = &motion.twist_rate;
-    let (vx, vy, omega) = (&vx[..len], &vy[..len], &omega[..len]);
-    let (dvx, dvy, domega) = (&dvx[..len], &dvy[..len], &domega[..len]);
-    let (fx, fy, mz) = (&force[0][..len], &force[1][..len], &force[2][..len]);
-    let mut wheel_tau: Vec<Vec<f64>> = Vec::with_capacity(n);
-    for i in 0..n {
-        let h = kin.h_rows[i];
-        let j = kin.j_cols[i];
-        let inertia = robot.wheel_inertia_kgm2(i);
-        let rate: Vec<f64> = (0..len)
-            .map(|k| h[0] * vx[k] + h[1] * vy[k] + h[2] * omega[k])
-            .collect();
-        let mut tau: Vec<f64> = (0..len)
-            .map(|k| {
-                let accel = h[0] * dvx[k] + h[1] * dvy[k] + h[2] * domega[k];
-                j[0] * fx[k] + j[1] * fy[k] + j[2] * mz[k] + inertia * accel
-            })
-            .collect();
-        if let Some(direct) = wheel_torque.get(i) {
-            for (t, d) in tau.iter_mut().zip(direct) {
-                *t += d;
+        // Steps 4-5 per wheel, then per motor (MODEL.md 1: a motor's torque is the sum
+        // of its wheels'): τ_i = [Jᵀ F]_i + I_w φ̈_i (+ contact torque),
+        // τ_k = Σ_{i∈G_k} τ_i; the gear of efficiency η asks
+        // τ_k / (1 − (1 − η) sgn(τ_k) sgn(φ̇_k)) of the shaft; then
+        // I_k = τ_shaft / Kt + I0 sgn(φ̇_k) + b φ̇_k / Kt (step 5), P = U Σ |I_k| (step 6).
+        let inv_kt = 1.0 / m.kt_nm_per_a;
+        let limit = m.current_limit_a.unwrap_or(f64::INFINITY);
+        let motors = robot.motor_count();
+        // Slices of one known length let the compiler drop the bounds checks and
+        // vectorise.
+        let [dvx, dvy, domega] = &motion.twist_rate;
+        let (vx, vy, omega) = (&vx[..len], &vy[..len], &omega[..len]);
+        let (dvx, dvy, domega) = (&dvx[..len], &dvy[..len], &domega[..len]);
+        let (fx, fy, mz) = (&force[0][..len], &force[1][..len], &force[2][..len]);
+        out.wheel_rad_s.resize_with(n, Vec::new);
+        scratch.wheel_tau.resize_with(n, Vec::new);
+        for i in 0..n {
+            let h = kin.h_rows[i];
+            let j = kin.j_cols[i];
+            let inertia = robot.wheel_inertia_kgm2(i);
+            refill(
+                &mut out.wheel_rad_s[i],
+                (0..len).map(|k| h[0] * vx[k] + h[1] * vy[k] + h[2] * omega[k]),
+            );
+            let tau = &mut scratch.wheel_tau[i];
+            refill(
+                tau,
+                (0..len).map(|k| {
+                    let accel = h[0] * dvx[k] + h[1] * dvy[k] + h[2] * domega[k];
+                    j[0] * fx[k] + j[1] * fy[k] + j[2] * mz[k] + inertia * accel
+                }),
+            );
+            if contact_torques {
+                for (t, d) in tau.iter_mut().zip(&scratch.wheel_torque[i]) {
+                    *t += d;
+                }
             }
         }
-        series.wheel_rad_s.push(rate);
-        wheel_tau.push(tau);
-    }
-    let mut wheel_tau: Vec<Option<Vec<f64>>> = wheel_tau.into_iter().map(Some).collect();
-    for group in &robot.motors {
-        let mut tau = wheel_tau[group.wheels[0]]
-            .take()
-            .expect("one motor per wheel");
-        for &w in &group.wheels[1..] {
-            let other = wheel_tau[w].take().expect("one motor per wheel");
-            for (t, o) in tau.iter_mut().zip(&other) {
-                *t += o;
+        out.torque_nm.resize_with(motors, Vec::new);
+        out.current_a.resize_with(motors, Vec::new);
+        let geared = m.gear_ratio != 1.0;
+        out.motor_speed_rad_s
+            .resize_with(if geared { motors } else { 0 }, Vec::new);
+        out.power_w.clear();
+        out.power_w.resize(len, 0.0);
+        for (g, group) in robot.motors.iter().enumerate() {
+            let tau = &mut out.torque_nm[g];
+            tau.clear();
+            tau.extend_from_slice(&scratch.wheel_tau[group.wheels[0]]);
+            for &w in &group.wheels[1..] {
+                for (t, o) in tau.iter_mut().zip(&scratch.wheel_tau[w]) {
+                    *t += o;
+                }
+            }
+            let rate = &out.wheel_rad_s[group.wheels[0]];
+            let current = &mut out.current_a[g];
+            refill(
+                current,
+                tau.iter().zip(rate).map(|(t, w)| {
+                    let sign = quasi_static_sign(*w);
+                    m.shaft_torque_nm(*t, sign) * inv_kt
+                        + m.no_load_current_a * sign
+                        + m.viscous_nm_s_per_rad * w * inv_kt
+                }),
+            );
+            for (p, c) in out.power_w.iter_mut().zip(current.iter()) {
+                *p += u * c.abs();
+            }
+            self.over_limit += current.iter().filter(|c| c.abs() > limit).count();
+            if geared {
+                refill(
+                    &mut out.motor_speed_rad_s[g],
+                    rate.iter().map(|w| m.gear_ratio * w),
+                );
             }
         }
-        let rate = &series.wheel_rad_s[group.wheels[0]];
-        let current: Vec<f64> = tau
-            .iter()
-            .zip(rate)
-            .map(|(t, w)| {
-                let sign = quasi_static_sign(*w);
-                m.shaft_torque_nm(*t, sign) * inv_kt
-                    + m.no_load_current_a * sign
-                    + m.viscous_nm_s_per_rad * w * inv_kt
-            })
-            .collect();
-        for (p, c) in power.iter_mut().zip(&current) {
-            *p += u * c.abs();
-        }
-        over_limit += current.iter().filter(|c| c.abs() > limit).count();
-        if m.gear_ratio != 1.0 {
-            series
-                .motor_speed_rad_s
-                .push(rate.iter().map(|w| m.gear_ratio * w).collect());
-        }
-        series.torque_nm.push(tau);
-        series.current_a.push(current);
+        out.t_s.clear();
+        out.t_s.extend_from_slice(&motion.t_s);
+        out.x_m.clear();
+        out.x_m.extend_from_slice(&motion.x_m);
+        out.y_m.clear();
+        out.y_m.extend_from_slice(&motion.y_m);
+        out.theta_rad.clear();
+        out.theta_rad.extend_from_slice(&motion.theta_rad);
     }
-    series.t_s = motion.t_s;
-    series.x_m = motion.x_m;
-    series.y_m = motion.y_m;
-    series.theta_rad = motion.theta_rad;
-    series.power_w = power;
-    if over_limit > 0 {
-        warnings.push(format!(
-            "the current exceeds the driver's limit of {limit} A in {over_limit} motor samples; \
-             the quasi-static model does not clamp it"
-        ));
-    }
-    Ok(QuasiStaticRun {
-        series,
-        friction_used,
-        warnings,
-    })
+}
+
+/// Replaces `column`'s values with `values`, keeping its buffer.
+fn refill(column: &mut Vec<f64>, values: impl Iterator<Item = f64>) {
+    column.clear();
+    column.extend(values);
 }

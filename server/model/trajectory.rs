@@ -377,6 +377,38 @@ impl MotionColumns {
         self.accel_body[1][k] = s.accel_body[1];
     }
 
+    /// Appends one sample (a chunked run refills its buffers this way).
+    #[inline]
+    pub fn push(&mut self, s: &MotionState) {
+        self.t_s.push(s.t_s);
+        self.x_m.push(s.pose[0]);
+        self.y_m.push(s.pose[1]);
+        self.theta_rad.push(s.pose[2]);
+        for c in 0..3 {
+            self.twist[c].push(s.twist[c]);
+            self.twist_rate[c].push(s.twist_rate[c]);
+        }
+        self.accel_body[0].push(s.accel_body[0]);
+        self.accel_body[1].push(s.accel_body[1]);
+    }
+
+    /// Empties every column, keeping the buffers.
+    pub fn clear(&mut self) {
+        for c in [
+            &mut self.t_s,
+            &mut self.x_m,
+            &mut self.y_m,
+            &mut self.theta_rad,
+        ]
+        .into_iter()
+        .chain(&mut self.twist)
+        .chain(&mut self.twist_rate)
+        .chain(&mut self.accel_body)
+        {
+            c.clear();
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.t_s.len()
     }

@@ -397,6 +397,101 @@ pub fn expand_until(
     stop: &dyn Fn() -> bool,
     memory_limit_mb: f64,
 ) -> Result<Option<Expanded>> {
+    let plan = plan(body)?;
+    let mut runs = Vec::with_capacity(plan.len());
+    let mut series_bytes = 0u64;
+    for k in 0..plan.len() {
+        if k % 256 == 0 && stop() {
+            return Ok(None);
+        }
+        let (request, prepared) = plan.request(k)?;
+        run_request::check_memory(&prepared, memory_limit_mb).map_err(|e| e.prefixed("base"))?;
+        // The stored channels: the series' columns of f64, half the memory estimate (which
+        // counts the series and its encoded copy).
+        series_bytes = series_bytes.saturating_add(run_request::estimated_bytes(&prepared) / 2);
+        runs.push((plan.values(k).to_vec(), request));
+    }
+    let Plan {
+        paths,
+        scenario,
+        label,
+        store_series,
+        seed,
+        ..
+    } = plan;
+    Ok(Some(Expanded {
+        paths: paths.into_iter().map(|(p, _, _)| p).collect(),
+        runs,
+        scenario,
+        label,
+        store_series,
+        seed,
+        series_bytes: if store_series { series_bytes } else { 0 },
+    }))
+}
+
+/// A sweep's runs, built one at a time (`omnisim sweep` holds one run's request per
+/// thread, not all of them): the base document, the varied paths and each run's values.
+pub struct Plan {
+    paths: Vec<(String, Vec<Part>, Source)>,
+    template: Value,
+    /// Each run's values and, for a grid, the index of each value in its list.
+    combos: Vec<(Vec<Value>, Vec<usize>)>,
+    pub scenario: Option<String>,
+    pub label: Option<String>,
+    pub store_series: bool,
+    pub seed: Option<u64>,
+}
+
+impl Plan {
+    /// How many runs.
+    pub fn len(&self) -> usize {
+        self.combos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.combos.is_empty()
+    }
+
+    /// The varied paths, in order.
+    pub fn path_names(&self) -> Vec<String> {
+        self.paths.iter().map(|(p, _, _)| p.clone()).collect()
+    }
+
+    /// Run k's values, in path order.
+    pub fn values(&self, k: usize) -> &[Value] {
+        &self.combos[k].0
+    }
+
+    /// Run k's request, checked by the core (the error is [`expand`]'s for that run).
+    pub fn request(&self, k: usize) -> Result<(SimRequest, crate::simulation::Prepared)> {
+        let (values, index) = &self.combos[k];
+        let mut doc = self.template.clone();
+        for ((path, parts, source), value) in self.paths.iter().zip(values) {
+            // A path that does not fit the documents fails for every value alike: the
+            // path is named, not the value.
+            set_path(&mut doc, parts, value.clone())
+                .map_err(|m| ApiError::invalid(&source_path(*source, path), m))?;
+        }
+        let request: SimRequest = serde_path_to_error::deserialize(doc).map_err(|e| {
+            let at = e.path().to_string();
+            run_error(
+                ModelError::invalid(&at, e.inner().to_string()),
+                &self.paths,
+                index,
+                k,
+                values,
+            )
+        })?;
+        let prepared = run_request::validate(&request)
+            .map_err(|e| run_error(e, &self.paths, index, k, values))?;
+        Ok((request, prepared))
+    }
+}
+
+/// A sweep's plan: its base resolved and its runs' values, none of them built yet (see
+/// [`expand`] for the checks and errors).
+pub fn plan(body: &CreateParamSweep) -> Result<Plan> {
     let n = planned_runs(body)?;
     super::common::check_label(body.label.as_deref(), "label")?;
     let paths = varied_paths(body)?;
@@ -417,7 +512,6 @@ pub fn expand_until(
             ),
         ));
     }
-    // Each run's values and, for a grid, the index of each value in its list.
     let combos: Vec<(Vec<Value>, Vec<usize>)> = match (&body.grid, &body.random) {
         (Some(grid), _) => {
             let lists: Vec<&Vec<Value>> = grid.0.iter().map(|(_, v)| v).collect();
@@ -459,50 +553,15 @@ pub fn expand_until(
         }
         (None, None) => Vec::new(),
     };
-    let mut runs = Vec::with_capacity(n);
-    let mut series_bytes = 0u64;
-    for (k, (values, index)) in combos.into_iter().enumerate() {
-        if k % 256 == 0 && stop() {
-            return Ok(None);
-        }
-        let mut doc = template.clone();
-        for ((path, parts, source), value) in paths.iter().zip(&values) {
-            // A path that does not fit the documents fails for every value alike: the
-            // path is named, not the value.
-            set_path(&mut doc, parts, value.clone())
-                .map_err(|m| ApiError::invalid(&source_path(*source, path), m))?;
-        }
-        let request: SimRequest = serde_path_to_error::deserialize(doc).map_err(|e| {
-            let at = e.path().to_string();
-            run_error(
-                ModelError::invalid(&at, e.inner().to_string()),
-                &paths,
-                &index,
-                k,
-                &values,
-            )
-        })?;
-        let prepared = run_request::validate(&request)
-            .map_err(|e| run_error(e, &paths, &index, k, &values))?;
-        run_request::check_memory(&prepared, memory_limit_mb).map_err(|e| e.prefixed("base"))?;
-        // The stored channels: the series' columns of f64, half the memory estimate (which
-        // counts the series and its encoded copy).
-        series_bytes = series_bytes.saturating_add(run_request::estimated_bytes(&prepared) / 2);
-        runs.push((values, request));
-    }
-    Ok(Some(Expanded {
-        paths: paths.into_iter().map(|(p, _, _)| p).collect(),
-        runs,
+    Ok(Plan {
+        paths,
+        template,
+        combos,
         scenario: base.scenario,
         label: body.label.clone().or(base.label),
         store_series: body.store_series.unwrap_or(false),
         seed: body.random.as_ref().map(|r| r.seed.unwrap_or(0)),
-        series_bytes: if body.store_series.unwrap_or(false) {
-            series_bytes
-        } else {
-            0
-        },
-    }))
+    })
 }
 
 /// `grid.robot.mass_kg[2]` (a grid value) or `random.ranges.robot.mass_kg`.
@@ -1096,35 +1155,40 @@ pub fn build_table(paths: &[String], runs: &[TableInput<'_>]) -> Table {
 /// The table as CSV: a header row, then one row per run; numbers in the shortest form
 /// that reads back to the same f64, text quoted when it must be, null empty.
 pub fn table_csv(table: &Table) -> String {
-    fn cell(v: &Value) -> String {
-        match v {
-            Value::Null => String::new(),
-            Value::Number(n) => match n.as_f64() {
-                Some(x) if n.is_f64() => format!("{x}"),
-                _ => n.to_string(),
-            },
-            Value::String(s) => quote(s),
-            Value::Bool(b) => b.to_string(),
-            other => quote(&other.to_string()),
-        }
-    }
-    fn quote(s: &str) -> String {
-        if s.contains([',', '"', '\n', '\r']) {
-            format!("\"{}\"", s.replace('"', "\"\""))
-        } else {
-            s.to_string()
-        }
-    }
     let mut out = String::new();
-    let header: Vec<String> = table.columns.iter().map(|c| quote(c)).collect();
+    let header: Vec<String> = table.columns.iter().map(|c| csv_quote(c)).collect();
     out.push_str(&header.join(","));
     out.push('\n');
     for row in &table.rows {
-        let cells: Vec<String> = row.iter().map(cell).collect();
+        let cells: Vec<String> = row.iter().map(csv_cell).collect();
         out.push_str(&cells.join(","));
         out.push('\n');
     }
     out
+}
+
+/// One cell of [`table_csv`]: a number in the shortest form that reads back to the same
+/// f64, text quoted when it must be, null empty.
+pub fn csv_cell(v: &Value) -> String {
+    match v {
+        Value::Null => String::new(),
+        Value::Number(n) => match n.as_f64() {
+            Some(x) if n.is_f64() => format!("{x}"),
+            _ => n.to_string(),
+        },
+        Value::String(s) => csv_quote(s),
+        Value::Bool(b) => b.to_string(),
+        other => csv_quote(&other.to_string()),
+    }
+}
+
+/// Text as a CSV field of [`table_csv`]: quoted when it holds a comma, quote or newline.
+pub fn csv_quote(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
 }
 
 /// The results table of a sweep, as JSON (`Table`) or CSV.
