@@ -351,6 +351,8 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
             .map(|_| {
                 scope.spawn(|| {
                     let mut mine = Vec::new();
+                    // The model's buffers, kept from run to run on this thread.
+                    let mut scratch = omnisim::model::quasistatic::Scratch::default();
                     loop {
                         let k = next.fetch_add(1, Ordering::SeqCst);
                         if k >= n {
@@ -360,8 +362,12 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
                             .request(k)
                             .map_err(|e| e.to_string())
                             .and_then(|(_, prepared)| {
-                                simulation::run_summary_watched(prepared, &Default::default())
-                                    .map_err(|e| e.to_string())
+                                simulation::run_summary_with(
+                                    prepared,
+                                    &Default::default(),
+                                    &mut scratch,
+                                )
+                                .map_err(|e| e.to_string())
                             })
                             .and_then(|r| {
                                 let r = r.expect("a run nobody can cancel is not cancelled");

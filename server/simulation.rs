@@ -248,13 +248,6 @@ impl From<SimResult> for SummaryResult {
     }
 }
 
-thread_local! {
-    /// Each thread's quasi-static chunk buffers, kept from run to run: a sweep's runs
-    /// allocate nothing per sample (their buffers are not given back to the system and
-    /// faulted in again at every run).
-    static SCRATCH: std::cell::RefCell<quasistatic::Scratch> = Default::default();
-}
-
 /// [`run_watched`] for a run whose series nobody keeps (a sweep's runs, `omnisim simulate`
 /// without `--csv`): the quasi-static model computes in chunks of
 /// [`quasistatic::DEFAULT_CHUNK_SAMPLES`] and the summary is accumulated as they come, so
@@ -264,6 +257,16 @@ pub fn run_summary_watched(
     p: Prepared,
     watch: &Watch,
 ) -> Result<Option<SummaryResult>, ModelError> {
+    run_summary_with(p, watch, &mut quasistatic::Scratch::default())
+}
+
+/// [`run_summary_watched`] in `scratch`'s buffers: a thread that runs many runs (a
+/// sweep's) keeps one and allocates nothing per run for the model's passes.
+pub fn run_summary_with(
+    p: Prepared,
+    watch: &Watch,
+    scratch: &mut quasistatic::Scratch,
+) -> Result<Option<SummaryResult>, ModelError> {
     match p.model {
         ModelKind::QuasiStatic => {
             let options = QuasiStaticOptions {
@@ -272,21 +275,14 @@ pub fn run_summary_watched(
                 supply_v: p.supply_v,
             };
             let mut summary = SummaryAccumulator::new(&p.robot.motors);
-            let (friction, warnings) = SCRATCH.with(|scratch| {
-                // A run on this thread already holding the buffers (it cannot happen
-                // today) gets its own.
-                let mut fresh = quasistatic::Scratch::default();
-                let mut held = scratch.try_borrow_mut();
-                let scratch = held.as_deref_mut().unwrap_or(&mut fresh);
-                quasistatic::run_chunked(
-                    &p.robot,
-                    &p.trajectory,
-                    &options,
-                    quasistatic::DEFAULT_CHUNK_SAMPLES,
-                    scratch,
-                    |chunk| summary.push(chunk),
-                )
-            })?;
+            let (friction, warnings) = quasistatic::run_chunked(
+                &p.robot,
+                &p.trajectory,
+                &options,
+                quasistatic::DEFAULT_CHUNK_SAMPLES,
+                scratch,
+                |chunk| summary.push(chunk),
+            )?;
             watch.report(1.0);
             Ok(Some(SummaryResult {
                 summary: summary.finish(p.supply_v, CostWeights::default()),

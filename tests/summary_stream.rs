@@ -70,37 +70,7 @@ fn chunked(
         acc.push(c);
         match &mut joined {
             None => joined = Some(c.clone()),
-            Some(s) => {
-                let cols: Vec<Vec<f64>> = s
-                    .clone()
-                    .into_columns()
-                    .into_iter()
-                    .zip(c.columns())
-                    .map(|(mut a, b)| {
-                        a.extend_from_slice(b);
-                        a
-                    })
-                    .collect();
-                let mut it = cols.into_iter();
-                s.t_s = it.next().unwrap();
-                s.x_m = it.next().unwrap();
-                s.y_m = it.next().unwrap();
-                s.theta_rad = it.next().unwrap();
-                for w in s.wheel_rad_s.iter_mut() {
-                    *w = it.next().unwrap();
-                }
-                for t in s.torque_nm.iter_mut() {
-                    *t = it.next().unwrap();
-                }
-                for i in s.current_a.iter_mut() {
-                    *i = it.next().unwrap();
-                }
-                s.power_w = it.next().unwrap();
-                for m in s.motor_speed_rad_s.iter_mut() {
-                    *m = it.next().unwrap();
-                }
-                assert!(it.next().is_none());
-            }
+            Some(s) => append(s, c),
         }
     })
     .unwrap();
@@ -112,6 +82,26 @@ fn chunked(
         series,
         json_of(&acc.finish(options.supply_v, CostWeights::default())),
     )
+}
+
+/// `chunk`'s columns after `series`' (the same layout).
+fn append(series: &mut Series, chunk: &Series) {
+    let mut to: Vec<&mut Vec<f64>> = vec![
+        &mut series.t_s,
+        &mut series.x_m,
+        &mut series.y_m,
+        &mut series.theta_rad,
+    ];
+    to.extend(series.wheel_rad_s.iter_mut());
+    to.extend(series.torque_nm.iter_mut());
+    to.extend(series.current_a.iter_mut());
+    to.push(&mut series.power_w);
+    to.extend(series.motor_speed_rad_s.iter_mut());
+    let from = chunk.columns();
+    assert_eq!(to.len(), from.len());
+    for (a, b) in to.into_iter().zip(from) {
+        a.extend_from_slice(b);
+    }
 }
 
 fn check(name: &str, robot: &Robot, trajectory: &Trajectory, friction: FrictionModel) {

@@ -96,9 +96,12 @@ pub fn run(
     })
 }
 
-/// Samples per chunk of [`run_chunked`]: 4096 samples of ~40 f64 columns is ~1.3 MB of
-/// scratch, reused chunk after chunk (and run after run when the caller keeps it).
-pub const DEFAULT_CHUNK_SAMPLES: usize = 4096;
+/// Samples per chunk of [`run_chunked`]: 256 samples of ~40 f64 columns (a four-wheel
+/// robot) is ~80 kB of scratch, reused chunk after chunk (and run after run when the
+/// caller keeps it). Kept under glibc's 128 kB trim threshold, so that even a run with
+/// scratch of its own does not give its buffers back to the system and fault them in
+/// again at the next run.
+pub const DEFAULT_CHUNK_SAMPLES: usize = 256;
 
 /// Reusable buffers of [`run_chunked`]: keep one per thread to run many runs without
 /// allocating (a sweep's runs then cost the model's passes, not the allocator's).
