@@ -410,22 +410,24 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
     let mut seen = vec![false; shapes.len()];
     let mut failed = 0;
     for (k, r) in results.iter().enumerate() {
-        match r {
-            Some(Ok((shape, _))) => {
-                if !std::mem::replace(&mut seen[*shape], true) {
-                    for name in &shapes[*shape] {
-                        if !position.contains_key(name) {
-                            position.insert(name.clone(), summary_columns.len());
-                            summary_columns.push(name.clone());
-                        }
-                    }
-                }
+        if let Some(Err(e)) = r {
+            failed += 1;
+            eprintln!("run {k} failed: {e}");
+        }
+    }
+    let done_shapes = results.iter().filter_map(|r| match r {
+        Some(Ok((shape, _))) => Some(*shape),
+        _ => None,
+    });
+    for shape in done_shapes {
+        if std::mem::replace(&mut seen[shape], true) {
+            continue;
+        }
+        for name in &shapes[shape] {
+            if !position.contains_key(name) {
+                position.insert(name.clone(), summary_columns.len());
+                summary_columns.push(name.clone());
             }
-            Some(Err(e)) => {
-                failed += 1;
-                eprintln!("run {k} failed: {e}");
-            }
-            None => {}
         }
     }
     let shape_positions: Vec<Vec<usize>> = shapes
