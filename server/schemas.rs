@@ -299,6 +299,7 @@ pub const LIST_LIMITS: &[(&str, i64)] = &[
     ("/api/calibrations", 100),
     ("/api/sweeps", 500),
     ("/api/mode-plans", 200),
+    ("/api/plans/energy", 100),
 ];
 
 /// What a log's `current_unit` may be: `A`, `mA`, `µA` (and their spellings), or a
