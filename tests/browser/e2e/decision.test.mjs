@@ -281,11 +281,14 @@ test('a mode plan says per segment which criterion decided, marks a choice worse
 
   // Reopened from its link, and listed among the stored plans.
   await link.click();
-  await page.waitForFunction(() => document.body.dataset.ready === 'true' && document.querySelector('#decision-plan-segments'));
+  // The plan's own page, drawn (the decision page had a table of the same id).
+  await page.waitForFunction((pid) => location.hash === `#/mode-plans/${pid}` && document.getElementById('main').dataset.page === 'mode-plan'
+    && document.body.dataset.ready === 'true' && document.querySelector('#decision-plan-segments'), id);
   const reopened = await page.$$eval('#decision-plan-segments tbody tr', (trs) => trs.map((tr) => tr.dataset.mode));
   assert.deepEqual(reopened, plan.segments.map((s) => s.mode));
   await openPage(page, server.base, '#/mode-plans');
   await page.locator(`#mode-plans-table tr[data-plan-id="${id}"] a`).click();
-  await page.waitForFunction((pid) => location.hash === `#/mode-plans/${pid}` && document.querySelector('#decision-plan-segments'), id);
+  await page.waitForFunction((pid) => location.hash === `#/mode-plans/${pid}` && document.getElementById('main').dataset.page === 'mode-plan'
+    && document.body.dataset.ready === 'true' && document.querySelector('#decision-plan-segments'), id);
   page.assertNoErrors();
 });
