@@ -45,7 +45,10 @@ impl DecodedSeries {
     pub fn with_budgets(windows_bytes: usize, recent_bytes: usize) -> DecodedSeries {
         DecodedSeries {
             caches: Mutex::new(Caches {
-                windows: ByteLru::new(windows_bytes, size_of),
+                // Up to half the budget per series: a 1 M-sample run of four motors
+                // (~170 MB decoded) stays decoded between its zoom windows (issue 29: each
+                // window decoded it again, 5× the zoom of a 10 s run); the total is the same.
+                windows: ByteLru::new(windows_bytes, size_of).with_largest(windows_bytes / 2),
                 recent: ByteLru::new(recent_bytes, size_of),
             }),
         }
@@ -151,12 +154,28 @@ mod tests {
 
     #[test]
     fn the_oldest_series_go_beyond_the_budget() {
-        // 80 bytes each; four fit in 320 (an entry may take a quarter of the budget).
+        // 80 bytes each; four fit in 320.
         let kept = DecodedSeries::with_budgets(4 * 80, 0);
         for k in 0..5 {
             kept.put(format!("run:{k}"), series(10));
         }
         assert!(kept.get("run:0").is_none());
         assert!((1..5).all(|k| kept.get(&format!("run:{k}")).is_some()));
+    }
+
+    #[test]
+    fn a_series_of_up_to_half_the_budget_stays_decoded_and_a_larger_one_does_not() {
+        // A 1 M-sample run is ~1/3 of the 512 MB budget: kept for its next zoom window.
+        let kept = DecodedSeries::with_budgets(1000 * 8, 0);
+        kept.put("run:third".into(), series(333));
+        assert!(kept.get("run:third").is_some());
+        kept.put("run:half".into(), series(500));
+        assert!(kept.get("run:half").is_some(), "half the budget is kept");
+        kept.put("run:more".into(), series(501));
+        assert!(kept.get("run:more").is_none(), "more than half is not");
+        // The total stays within the budget: one more third pushes the oldest out.
+        kept.put("run:next".into(), series(333));
+        assert!(kept.get("run:third").is_none());
+        assert!(kept.get("run:half").is_some() && kept.get("run:next").is_some());
     }
 }

@@ -8,6 +8,8 @@ use std::hash::Hash;
 
 pub struct ByteLru<K, V> {
     budget_bytes: usize,
+    /// The largest entry kept (a quarter of the budget unless [`ByteLru::with_largest`]).
+    largest_bytes: usize,
     size_of: fn(&V) -> usize,
     entries: HashMap<K, V>,
     /// Keys, oldest first.
@@ -19,6 +21,7 @@ impl<K: Hash + Eq + Clone, V: Clone> ByteLru<K, V> {
     pub fn new(budget_bytes: usize, size_of: fn(&V) -> usize) -> ByteLru<K, V> {
         ByteLru {
             budget_bytes,
+            largest_bytes: budget_bytes / 4,
             size_of,
             entries: HashMap::new(),
             order: VecDeque::new(),
@@ -26,9 +29,15 @@ impl<K: Hash + Eq + Clone, V: Clone> ByteLru<K, V> {
         }
     }
 
+    /// Keeps entries up to `largest_bytes` (at most the budget) instead of a quarter of it.
+    pub fn with_largest(mut self, largest_bytes: usize) -> ByteLru<K, V> {
+        self.largest_bytes = largest_bytes.min(self.budget_bytes);
+        self
+    }
+
     /// The largest entry kept.
     pub fn largest_entry_bytes(&self) -> usize {
-        self.budget_bytes / 4
+        self.largest_bytes
     }
 
     /// Bytes held now.
