@@ -505,6 +505,35 @@ fn select_columns(
         ));
     }
     let wants_energy = only.iter().any(|c| c == energy::ENERGY_COLUMN);
+    // A window of a series sorted in time: only its rows are copied, and `e_j` is
+    // integrated from t = 0 to the window's end without a whole-length column (a zoom of a
+    // 1 M-sample run copied every column whole first, issue 29 item 7). The same numbers
+    // as the path below, bit for bit.
+    let time = whole.names.iter().position(|n| n == "t_s");
+    if let (Some(w), Some(t)) = (window, time)
+        && whole.columns[t].is_sorted()
+    {
+        let rows = w.rows(&whole.columns[t]);
+        let mut names = Vec::new();
+        let mut columns = Vec::new();
+        for (name, column) in whole.names.iter().zip(&whole.columns) {
+            if only.contains(name) {
+                names.push(name.clone());
+                columns.push(
+                    column[rows.start.min(column.len())..rows.end.min(column.len())].to_vec(),
+                );
+            }
+        }
+        if wants_energy && let Some(p) = whole.names.iter().position(|n| n == "p_w") {
+            names.push(energy::ENERGY_COLUMN.into());
+            columns.push(energy::cumulative_trapezoid_rows(
+                &whole.columns[t],
+                &whole.columns[p],
+                rows,
+            ));
+        }
+        return Ok(series::StoredSeries { names, columns });
+    }
     let needed = |name: &str| {
         only.iter().any(|c| c == name) || (wants_energy && (name == "t_s" || name == "p_w"))
     };

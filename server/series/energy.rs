@@ -40,9 +40,47 @@ pub fn cumulative_trapezoid(t: &[f64], y: &[f64]) -> Vec<f64> {
     out
 }
 
+/// `cumulative_trapezoid(t, y)[rows]`, bit for bit (the same additions in the same order),
+/// without allocating the rows before the window: a zoom window of a long run needs its
+/// own rows of `e_j` only (issue 29 item 7).
+pub fn cumulative_trapezoid_rows(t: &[f64], y: &[f64], rows: std::ops::Range<usize>) -> Vec<f64> {
+    let n = t.len().min(y.len());
+    let (start, end) = (rows.start.min(n), rows.end.min(n));
+    let mut out = Vec::with_capacity(end.saturating_sub(start));
+    let mut sum = 0.0;
+    for k in 1..start {
+        sum += 0.5 * (y[k - 1] + y[k]) * (t[k] - t[k - 1]);
+    }
+    for k in start..end {
+        if k > 0 {
+            sum += 0.5 * (y[k - 1] + y[k]) * (t[k] - t[k - 1]);
+        }
+        out.push(sum);
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_rows_of_a_window_are_those_of_the_whole_curve_bit_for_bit() {
+        let t: Vec<f64> = (0..1000)
+            .map(|k| k as f64 * 0.001 + (k as f64).sin() * 1e-5)
+            .collect();
+        let y: Vec<f64> = (0..1000).map(|k| 3.0 + (k as f64 * 0.37).cos()).collect();
+        let whole = cumulative_trapezoid(&t, &y);
+        for rows in [0..0, 0..1, 0..1000, 1..2, 17..400, 999..1000, 500..2000] {
+            let end = rows.end.min(1000);
+            let start = rows.start.min(end);
+            assert_eq!(
+                cumulative_trapezoid_rows(&t, &y, rows.clone()),
+                whole[start..end],
+                "{rows:?}"
+            );
+        }
+    }
 
     #[test]
     fn the_cumulative_trapezoid_integrates_a_constant_and_a_ramp() {
