@@ -256,3 +256,22 @@ pub async fn cancel_long_job(
         details: json!({ "id": id, "status": status }),
     })
 }
+
+/// The events a route's task sends on its channel as a `text/event-stream` answer: a
+/// keep-alive comment every 15 s (proxies close idle connections) and `Cache-Control:
+/// no-cache`. Runs', calibrations' and energy plans' event routes answer with it.
+pub fn event_stream_response(
+    events: tokio::sync::mpsc::Receiver<
+        std::result::Result<axum::response::sse::Event, std::convert::Infallible>,
+    >,
+) -> Response {
+    use axum::response::sse::{KeepAlive, Sse};
+    let mut response = Sse::new(tokio_stream::wrappers::ReceiverStream::new(events))
+        .keep_alive(KeepAlive::new().interval(std::time::Duration::from_secs(15)))
+        .into_response();
+    response.headers_mut().insert(
+        axum::http::header::CACHE_CONTROL,
+        axum::http::HeaderValue::from_static("no-cache"),
+    );
+    response
+}
