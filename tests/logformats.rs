@@ -713,62 +713,9 @@ fn table_of_two_topics_at_different_rates() {
 // ---------------------------------------------------------------------------------------
 // MCAP: ros2msg schemas with CDR payloads serialised here, a ros1msg channel, JSON.
 
-/// CDR (XCDR1, little-endian): the 4-byte encapsulation header, then each primitive
-/// aligned to its size from the end of that header.
-struct Cdr(Vec<u8>);
-
-impl Cdr {
-    fn new() -> Self {
-        Cdr(vec![0, 1, 0, 0])
-    }
-    fn align(&mut self, n: usize) {
-        while (self.0.len() - 4) % n != 0 {
-            self.0.push(0);
-        }
-    }
-    fn u8(&mut self, v: u8) -> &mut Self {
-        self.0.push(v);
-        self
-    }
-    fn i32(&mut self, v: i32) -> &mut Self {
-        self.align(4);
-        self.0.extend(v.to_le_bytes());
-        self
-    }
-    fn u32(&mut self, v: u32) -> &mut Self {
-        self.align(4);
-        self.0.extend(v.to_le_bytes());
-        self
-    }
-    fn f32(&mut self, v: f32) -> &mut Self {
-        self.align(4);
-        self.0.extend(v.to_le_bytes());
-        self
-    }
-    fn f64(&mut self, v: f64) -> &mut Self {
-        self.align(8);
-        self.0.extend(v.to_le_bytes());
-        self
-    }
-    fn str(&mut self, s: &str) -> &mut Self {
-        self.u32(s.len() as u32 + 1);
-        self.0.extend(s.as_bytes());
-        self.0.push(0);
-        self
-    }
-    fn header(&mut self, ns: u64, frame: &str) -> &mut Self {
-        self.i32((ns / 1_000_000_000) as i32)
-            .u32((ns % 1_000_000_000) as u32)
-            .str(frame)
-    }
-    fn f64s(&mut self, v: &[f64]) -> &mut Self {
-        self.u32(v.len() as u32);
-        for x in v {
-            self.f64(*x);
-        }
-        self
-    }
-}
+#[path = "support/cdr.rs"]
+mod cdr;
+use cdr::Cdr;
 
 fn ros2_header_def() -> String {
     format!(
@@ -867,7 +814,7 @@ fn write_mcap(compression: Option<mcap::Compression>) -> Vec<u8> {
         // /cmd_vel at 20 Hz for 1 s, stamped; logged 1 ms later.
         let stamp = T0 + k * 50_000_000;
         let mut c = Cdr::new();
-        c.header(stamp, "base_link");
+        c.header(stamp as i64, "base_link");
         c.f64(0.05 * k as f64)
             .f64(0.0)
             .f64(0.0)
@@ -878,7 +825,7 @@ fn write_mcap(compression: Option<mcap::Compression>) -> Vec<u8> {
         if k % 4 == 0 {
             // /battery at 5 Hz.
             let mut c = Cdr::new();
-            c.header(stamp, "");
+            c.header(stamp as i64, "");
             c.f32(12.5)
                 .f32(25.0)
                 .f32(-1.0 - k as f32 / 4.0)
@@ -891,7 +838,7 @@ fn write_mcap(compression: Option<mcap::Compression>) -> Vec<u8> {
             put(&mut w, ch_battery, stamp, &c.0);
             // /joint_states: names (strings) then float64 arrays (aligned to 8).
             let mut c = Cdr::new();
-            c.header(stamp, "x");
+            c.header(stamp as i64, "x");
             c.u32(2).str("left").str("right_w");
             c.f64s(&[0.5, 0.25])
                 .f64s(&[k as f64, -(k as f64)])
