@@ -534,15 +534,10 @@ pub fn plan_watched(
             }
         };
         modes.push(mode);
-        let crisp = [
-            inputs.precision,
-            inputs.energy,
-            inputs.maneuverability,
-            inputs.time,
-        ];
+        // The inputs in the system's order (`decide` has checked them already).
         let values = system
             .check_inputs(&named)
-            .unwrap_or_else(|_| crisp.to_vec());
+            .map_err(|e| e.prefixed("system"))?;
         let reason = explain(&system, &values, &decision, mode, &omni, &differential);
         segments.push(SegmentPlan {
             segment: i,
