@@ -10,6 +10,7 @@ WORKDIR /src
 # Manifests first so the dependency layer is cached across source edits.
 COPY Cargo.toml Cargo.lock ./
 COPY server ./server
+COPY crates ./crates
 COPY migrations ./migrations
 COPY scenarios ./scenarios
 COPY catalogue ./catalogue

@@ -19,7 +19,7 @@ if command -v rustup >/dev/null 2>&1; then
 fi
 
 cargo fmt --all -- --check
-cargo clippy --all-targets --locked -- -D warnings
+cargo clippy --workspace --all-targets --locked -- -D warnings
 
 # A throwaway PostgreSQL cluster for the tests (issue 18): installed from Debian's
 # packages when missing, started as an unprivileged user when root, removed at exit.
@@ -31,15 +31,15 @@ export OMNISIM_TEST_PG
 if cargo nextest --version >/dev/null 2>&1; then
   # `--run-ignored all`: the tests that need the PostgreSQL cluster started above are
   # `#[ignore]`d without it (tests/instances.rs), so that a bare `cargo test` says so.
-  cargo nextest run --all-targets --locked --no-fail-fast --run-ignored all
+  cargo nextest run --workspace --all-targets --locked --no-fail-fast --run-ignored all
   # The API tests again, every test server on a database of its own on PostgreSQL.
   OMNISIM_TEST_STORE=postgres cargo nextest run --locked --no-fail-fast -E 'binary(/^api_/)'
 else
-  cargo test --all-targets --locked --no-fail-fast -- --include-ignored
+  cargo test --workspace --all-targets --locked --no-fail-fast -- --include-ignored
   OMNISIM_TEST_STORE=postgres cargo test --locked --no-fail-fast --test 'api_*'
 fi
 # Doc tests are not run by nextest.
-cargo test --doc --locked
+cargo test --workspace --doc --locked
 
 # The dashboard's tests: unit tests of its JavaScript, and end-to-end tests in Debian's
 # headless Chromium (driven by playwright-core from npm) against the real binary.

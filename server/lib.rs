@@ -1,21 +1,14 @@
 //! omnisim: current, power and energy of four-wheel skid-steer, Mecanum and omni robots.
 //!
-//! `model` and `analysis` are the physics and its evaluation (MODEL.md); they know
-//! nothing of the web or the database. `simulation` runs one request end to end and
-//! `scenarios` holds the bundled experiments of the source papers.
+//! The service: the HTTP API, the store, the queue and the workers around the core crate
+//! (`omnisim-core`: the physics and its evaluation, MODEL.md), re-exported here.
 
-pub mod analysis;
-pub mod catalogue;
-pub mod model;
-/// Energy-optimal motion (MODEL.md 11, issue 27): pure, like `model` and `planning`.
-pub mod optimal;
-pub mod planning;
-/// Figures (plotters), with no web or database types.
-pub mod plot;
-pub mod scenarios;
-pub mod simulation;
-/// URDF import (issue 26 item 3): a robot document from a robot description, pure.
-pub mod urdf;
+// The physics, the analysis and the log readers live in the core crate (`crates/omnisim-core`),
+// which has no web, database or runtime dependency. They are re-exported here so that the
+// service's `crate::model::...` and a user's `omnisim::model::...` name the same items.
+pub use omnisim_core::{
+    analysis, catalogue, model, optimal, planning, plot, scenarios, simulation, urdf,
+};
 
 // The service (issue 3).
 pub mod config;

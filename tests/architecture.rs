@@ -20,8 +20,59 @@ fn sources(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
+/// The service crate's sources.
 fn server() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("server")
+}
+
+/// The core crate's sources (issue 28): the physics, the analysis, the log readers.
+fn core() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/omnisim-core/src")
+}
+
+/// The names of a manifest's `[dependencies]` (not dev-dependencies).
+fn dependencies(manifest: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(manifest).unwrap();
+    let mut names = Vec::new();
+    let mut in_deps = false;
+    for line in text.lines() {
+        let line = line.trim();
+        if line.starts_with('[') {
+            in_deps = line == "[dependencies]"
+                || line.ends_with(".dependencies]") && !line.contains("dev-");
+            continue;
+        }
+        if in_deps && !line.starts_with('#') {
+            if let Some((name, _)) = line.split_once('=') {
+                names.push(name.trim().to_string());
+            }
+        }
+    }
+    names
+}
+
+/// The layer rule is Cargo's: the core crate cannot name the web server, the database or
+/// the runtime because it does not depend on them.
+#[test]
+fn the_core_crate_depends_on_no_web_database_or_runtime_crate() {
+    let manifest = core().parent().unwrap().join("Cargo.toml");
+    let deps = dependencies(&manifest);
+    assert!(deps.contains(&"nalgebra".to_string()), "{deps:?}");
+    let forbidden = [
+        "axum",
+        "sqlx",
+        "tokio",
+        "hyper",
+        "tower",
+        "tower-http",
+        "utoipa",
+        "utoipa-axum",
+    ];
+    let found: Vec<&String> = deps
+        .iter()
+        .filter(|d| forbidden.contains(&d.as_str()))
+        .collect();
+    assert!(found.is_empty(), "the core depends on {found:?}");
 }
 
 /// The code of a file without its comments (a comment may name anything).
@@ -47,16 +98,9 @@ fn the_model_and_the_analysis_know_no_web_database_or_runtime_types() {
         "crate::state",
     ];
     let mut found = Vec::new();
-    let root = server();
-    let mut files = sources(&root.join("model"));
-    files.extend(sources(&root.join("analysis")));
-    files.extend([
-        root.join("simulation.rs"),
-        root.join("planning.rs"),
-        root.join("catalogue.rs"),
-        root.join("urdf.rs"),
-    ]);
-    files.extend(sources(&root.join("optimal")));
+    // Every file of the core crate: the manifest keeps the crates out, this keeps out a
+    // path back into the service (which a dependency cycle would also refuse).
+    let files = sources(&core());
     assert!(files.len() > 20, "{} files", files.len());
     for file in files {
         let text = code(&file);
@@ -69,9 +113,9 @@ fn the_model_and_the_analysis_know_no_web_database_or_runtime_types() {
     assert!(found.is_empty(), "{found:#?}");
 }
 
-/// `use super::x` and `crate::model::x` edges between the top modules of `server/model`.
+/// `use super::x` and `crate::model::x` edges between the top modules of the core's `model`.
 fn model_graph() -> BTreeMap<String, BTreeSet<String>> {
-    let dir = server().join("model");
+    let dir = core().join("model");
     let module_of = |path: &Path| -> String {
         let rel = path.strip_prefix(&dir).unwrap();
         let first = rel
@@ -232,28 +276,29 @@ fn no_process_wide_mutable_state() {
         "run_request.rs: static SCENARIOS",
         "plot/mod.rs: static REGISTERED",
     ];
-    let root = server();
     let mut found = Vec::new();
-    for file in sources(&root) {
-        let rel = file.strip_prefix(&root).unwrap().display().to_string();
-        for line in code(&file).lines() {
-            let line = line.trim();
-            let is_static = line.starts_with("static ") || line.starts_with("pub static ");
-            let mutable = [
-                "OnceLock",
-                "Mutex",
-                "RwLock",
-                "Atomic",
-                "Cell",
-                "static mut",
-            ]
-            .iter()
-            .any(|w| line.contains(w));
-            if is_static && mutable {
-                let name = line.split(':').next().unwrap_or(line);
-                let entry = format!("{rel}: {}", name.trim_start_matches("pub "));
-                if !allowed.contains(&entry.as_str()) {
-                    found.push(entry);
+    for root in [server(), core()] {
+        for file in sources(&root) {
+            let rel = file.strip_prefix(&root).unwrap().display().to_string();
+            for line in code(&file).lines() {
+                let line = line.trim();
+                let is_static = line.starts_with("static ") || line.starts_with("pub static ");
+                let mutable = [
+                    "OnceLock",
+                    "Mutex",
+                    "RwLock",
+                    "Atomic",
+                    "Cell",
+                    "static mut",
+                ]
+                .iter()
+                .any(|w| line.contains(w));
+                if is_static && mutable {
+                    let name = line.split(':').next().unwrap_or(line);
+                    let entry = format!("{rel}: {}", name.trim_start_matches("pub "));
+                    if !allowed.contains(&entry.as_str()) {
+                        found.push(entry);
+                    }
                 }
             }
         }
@@ -265,7 +310,7 @@ fn no_process_wide_mutable_state() {
 /// file or socket of their own: the service decides what they read.
 #[test]
 fn the_file_readers_take_bytes_and_open_nothing() {
-    let root = server();
+    let root = core();
     let mut files = vec![root.join("urdf.rs")];
     files.extend(sources(&root.join("analysis/logformats")));
     let mut found = Vec::new();

@@ -15,7 +15,7 @@ use serde_json::Value;
 use crate::model::error::{ModelError, from_json_str};
 
 #[derive(Embed)]
-#[folder = "catalogue/"]
+#[folder = "../../catalogue/"]
 struct Files;
 
 /// Where one value of a catalogue entry comes from.

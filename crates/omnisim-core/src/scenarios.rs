@@ -10,7 +10,7 @@ use crate::model::friction::FrictionModel;
 use crate::simulation::{ModelKind, SimRequest};
 
 #[derive(Embed)]
-#[folder = "scenarios/"]
+#[folder = "../../scenarios/"]
 struct Files;
 
 /// A scenario file.
