@@ -209,6 +209,16 @@ impl ApiError {
     }
 
     /// A 422 about one field.
+    /// The JSON path of the (first) bad field of a 422 or 404 (`details.path`), if any.
+    pub fn path(&self) -> Option<&str> {
+        match self {
+            ApiError::Invalid { details, .. } | ApiError::NotFound { details, .. } => {
+                details.get("path").and_then(Value::as_str)
+            }
+            _ => None,
+        }
+    }
+
     pub fn invalid(path: &str, message: impl Into<String>) -> ApiError {
         let message = message.into();
         ApiError::Invalid {

@@ -7,7 +7,7 @@
 // which has no web, database or runtime dependency. They are re-exported here so that the
 // service's `crate::model::...` and a user's `omnisim::model::...` name the same items.
 pub use omnisim_core::{
-    analysis, catalogue, model, optimal, planning, plot, scenarios, simulation, urdf,
+    analysis, catalogue, model, optimal, planning, plot, scenarios, simulation, sweep, urdf,
 };
 
 // The service (issue 3).
@@ -23,5 +23,6 @@ pub mod security;
 pub mod series;
 pub mod startup;
 pub mod state;
+pub mod sweep_request;
 pub mod telemetry;
 pub mod transport;

@@ -311,7 +311,8 @@ fn calibrate(file: &std::path::Path) -> anyhow::Result<()> {
 }
 
 fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
-    use omnisim::routes::param_sweeps::{CreateParamSweep, csv_cell, csv_quote, flatten_summary};
+    use omnisim::sweep::{csv_cell, csv_quote, flatten_summary};
+    use omnisim::sweep_request::CreateParamSweep;
     use std::sync::Mutex;
     use std::sync::atomic::{AtomicUsize, Ordering};
     let text =
@@ -321,15 +322,12 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
     let body: CreateParamSweep = serde_path_to_error::deserialize(&mut de)
         .map_err(|e| anyhow::anyhow!("{}: {}: {}", file.display(), e.path(), e.inner()))?;
     let refused = |e: omnisim::error::ApiError| {
-        let path = e.to_object().details["path"]
-            .as_str()
-            .unwrap_or("")
-            .to_string();
+        let path = e.path().unwrap_or("").to_string();
         anyhow::anyhow!("{} (at `{path}`): {e}", file.display())
     };
     // The runs are built one at a time (memory flat in the run count): every run is
     // checked first, so that a sweep the server would refuse runs nothing here either.
-    let plan = omnisim::routes::param_sweeps::plan(&body).map_err(refused)?;
+    let plan = omnisim::sweep_request::plan(&body).map_err(refused)?;
     let n = plan.len();
     for k in 0..n {
         plan.request(k).map_err(refused)?;
@@ -437,7 +435,7 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
     use std::io::Write;
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let mut header = vec!["run_id".to_string(), "status".to_string()];
-    header.extend(plan.path_names());
+    header.extend(plan.runs.path_names());
     header.extend(summary_columns.iter().cloned());
     let header: Vec<String> = header.iter().map(|c| csv_quote(c)).collect();
     writeln!(out, "{}", header.join(","))?;
@@ -448,7 +446,7 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
             _ => "failed",
         };
         let mut cells = vec![csv_quote(&k.to_string()), csv_quote(status)];
-        cells.extend(plan.values(k).iter().map(csv_cell));
+        cells.extend(plan.runs.values(k).iter().map(csv_cell));
         summary.fill(serde_json::Value::Null);
         if let Some(Ok((shape, values))) = r {
             for (&at, x) in shape_positions[*shape].iter().zip(values.iter()) {

@@ -162,17 +162,7 @@ pub fn resolve(body: &CreateRun) -> Result<SimRequest> {
 /// Everything the core can check before running: the documents, the overrides, and that
 /// the robot can drive the trajectory (a skid-steer robot cannot move sideways).
 pub fn validate(request: &SimRequest) -> std::result::Result<simulation::Prepared, ModelError> {
-    let prepared = simulation::prepare(request)?;
-    crate::model::quasistatic::check_drivable(&prepared.robot, &prepared.trajectory).map_err(
-        |e| {
-            if e.path().starts_with("trajectory") {
-                e
-            } else {
-                e.prefixed("trajectory")
-            }
-        },
-    )?;
-    Ok(prepared)
+    simulation::validate(request)
 }
 
 /// The memory a run's series needs, bytes (an estimate made before it is queued): each
@@ -214,4 +204,14 @@ pub fn check_memory(prepared: &simulation::Prepared, limit_mb: f64) -> Result<()
             "limit_bytes": limit,
         }),
     })
+}
+
+/// A label is at most 200 characters (runs, sweeps, comparisons, experiments).
+pub fn check_label(label: Option<&str>, path: &str) -> Result<()> {
+    match label {
+        Some(l) if l.chars().count() > 200 => {
+            Err(ApiError::invalid(path, "must be at most 200 characters"))
+        }
+        _ => Ok(()),
+    }
 }

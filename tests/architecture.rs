@@ -30,8 +30,9 @@ fn core() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/omnisim-core/src")
 }
 
-/// The names of a manifest's `[dependencies]` (not dev-dependencies).
-fn dependencies(manifest: &Path) -> Vec<String> {
+/// The names of a manifest's `[dependencies]` (not dev-dependencies), each with whether
+/// it is optional (behind a feature).
+fn dependencies(manifest: &Path) -> Vec<(String, bool)> {
     let text = std::fs::read_to_string(manifest).unwrap();
     let mut names = Vec::new();
     let mut in_deps = false;
@@ -43,8 +44,9 @@ fn dependencies(manifest: &Path) -> Vec<String> {
             continue;
         }
         if in_deps && !line.starts_with('#') {
-            if let Some((name, _)) = line.split_once('=') {
-                names.push(name.trim().to_string());
+            if let Some((name, spec)) = line.split_once('=') {
+                let optional = spec.replace(' ', "").contains("optional=true");
+                names.push((name.trim().to_string(), optional));
             }
         }
     }
@@ -52,12 +54,13 @@ fn dependencies(manifest: &Path) -> Vec<String> {
 }
 
 /// The layer rule is Cargo's: the core crate cannot name the web server, the database or
-/// the runtime because it does not depend on them.
+/// the runtime because it does not depend on them. utoipa is allowed only as the optional
+/// dependency of the `openapi` feature (schemas of the core's documents, for the service).
 #[test]
 fn the_core_crate_depends_on_no_web_database_or_runtime_crate() {
     let manifest = core().parent().unwrap().join("Cargo.toml");
     let deps = dependencies(&manifest);
-    assert!(deps.contains(&"nalgebra".to_string()), "{deps:?}");
+    assert!(deps.iter().any(|(d, _)| d == "nalgebra"), "{deps:?}");
     let forbidden = [
         "axum",
         "sqlx",
@@ -65,12 +68,11 @@ fn the_core_crate_depends_on_no_web_database_or_runtime_crate() {
         "hyper",
         "tower",
         "tower-http",
-        "utoipa",
         "utoipa-axum",
     ];
-    let found: Vec<&String> = deps
+    let found: Vec<&(String, bool)> = deps
         .iter()
-        .filter(|d| forbidden.contains(&d.as_str()))
+        .filter(|(d, optional)| forbidden.contains(&d.as_str()) || d == "utoipa" && !optional)
         .collect();
     assert!(found.is_empty(), "the core depends on {found:?}");
 }

@@ -13,14 +13,7 @@ use crate::error::{ApiError, Result};
 
 pub use crate::run_request::find_scenario;
 
-pub fn check_label(label: Option<&str>, path: &str) -> Result<()> {
-    match label {
-        Some(l) if l.chars().count() > 200 => {
-            Err(ApiError::invalid(path, "must be at most 200 characters"))
-        }
-        _ => Ok(()),
-    }
-}
+pub use crate::run_request::check_label;
 
 /// Parses a query string into `T`; a bad value is a 400 `bad_query` whose `details.path`
 /// is the parameter's name (axum's `Query` does not say which parameter was bad).

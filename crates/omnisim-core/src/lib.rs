@@ -36,5 +36,7 @@ pub mod planning;
 pub mod plot;
 pub mod scenarios;
 pub mod simulation;
+/// Parameter sweeps: a base request's varied paths expanded run by run, and their table.
+pub mod sweep;
 /// URDF import (issue 26 item 3): a robot document from a robot description.
 pub mod urdf;

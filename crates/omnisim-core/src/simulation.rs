@@ -79,6 +79,23 @@ pub struct Prepared {
     pub dynamic: DynamicOptions,
 }
 
+/// A request checked completely, as a run is before it is queued: [`prepare`] (every
+/// field against `model/limits.rs`) and the trajectory drivable by the robot (MODEL.md 2,
+/// `check_drivable`), the drivability error at `trajectory.…`.
+pub fn validate(request: &SimRequest) -> Result<Prepared, ModelError> {
+    let prepared = prepare(request)?;
+    crate::model::quasistatic::check_drivable(&prepared.robot, &prepared.trajectory).map_err(
+        |e| {
+            if e.path().starts_with("trajectory") {
+                e
+            } else {
+                e.prefixed("trajectory")
+            }
+        },
+    )?;
+    Ok(prepared)
+}
+
 /// Validates a request; error paths are relative to the request (`robot.mass_kg`).
 pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
     // A catalogue motor named by the document (`"motor": {"catalogue": NAME}`), issue 26.
