@@ -13,6 +13,7 @@ use utoipa::ToSchema;
 use crate::error::{ApiError, Result};
 use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
+use crate::model::robot::Robot;
 use crate::model::trajectory::DrivingMode;
 use crate::scenarios::{self, Scenario};
 use crate::simulation::{self, ModelKind, SimRequest};
@@ -213,5 +214,187 @@ pub fn check_label(label: Option<&str>, path: &str) -> Result<()> {
             Err(ApiError::invalid(path, "must be at most 200 characters"))
         }
         _ => Ok(()),
+    }
+}
+
+/// `POST /api/comparisons`: one trajectory, several robots and modes, each a run.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateComparison {
+    /// The trajectory document (or give `scenario`).
+    #[schema(value_type = Option<Object>)]
+    pub trajectory: Option<Value>,
+    /// A bundled scenario whose trajectory (and model, friction, sample rate) to use.
+    pub scenario: Option<String>,
+    /// Robot documents or bundled scenario names (whose robot, model and friction are used).
+    #[schema(value_type = Vec<Object>)]
+    pub robots: Vec<Value>,
+    /// Driving modes to try; default: the trajectory's (`differential` for a
+    /// non-holonomic robot).
+    #[schema(value_type = Option<Vec<crate::schemas::DrivingModeSchema>>)]
+    pub modes: Option<Vec<DrivingMode>>,
+    pub supply_v: Option<f64>,
+    pub sample_hz: Option<f64>,
+    #[schema(value_type = Option<crate::schemas::ModelKindSchema>)]
+    pub model: Option<ModelKind>,
+    #[schema(value_type = Option<crate::schemas::FrictionSchema>)]
+    pub friction: Option<FrictionModel>,
+    pub label: Option<String>,
+}
+
+/// One run of a comparison: which robot, its architecture and mode, and its request.
+pub struct Planned {
+    pub robot: String,
+    pub architecture: String,
+    pub mode: DrivingMode,
+    pub request: SimRequest,
+}
+
+/// Plans the runs of a comparison (`POST /api/comparisons`): one per robot and mode; 404 for an unknown scenario, 422 for a bad document or
+/// a robot that can drive none of the modes.
+pub fn plan_comparison(body: &CreateComparison, memory_limit_mb: f64) -> Result<Vec<Planned>> {
+    if body.robots.is_empty() {
+        return Err(ApiError::invalid("robots", "give at least one robot"));
+    }
+    if body.robots.len() > 64 {
+        return Err(ApiError::invalid("robots", "at most 64 robots"));
+    }
+    let base = body
+        .scenario
+        .as_deref()
+        .map(|n| find_scenario(n, "scenario"))
+        .transpose()?;
+    let trajectory = body
+        .trajectory
+        .clone()
+        .or_else(|| base.as_ref().map(|s| s.trajectory.clone()))
+        .ok_or_else(|| {
+            ApiError::invalid(
+                "trajectory",
+                "give a `trajectory` document or a `scenario` name",
+            )
+        })?;
+    let trajectory_mode: DrivingMode = trajectory
+        .get("mode")
+        .cloned()
+        .map(serde_json::from_value)
+        .transpose()
+        .map_err(|e| ApiError::invalid("trajectory.mode", e.to_string()))?
+        .unwrap_or_default();
+    if let Some(modes) = &body.modes
+        && modes.is_empty()
+    {
+        return Err(ApiError::invalid(
+            "modes",
+            "give at least one mode, or leave `modes` out",
+        ));
+    }
+    let mut planned = Vec::new();
+    for (i, robot_ref) in body.robots.iter().enumerate() {
+        let path = format!("robots[{i}]");
+        let (name, doc, robot_scenario) = match robot_ref {
+            Value::String(name) => {
+                let s = find_scenario(name, &path)?;
+                (name.clone(), s.robot.clone(), Some(s))
+            }
+            Value::Object(obj) => {
+                let name = obj
+                    .get("name")
+                    .and_then(Value::as_str)
+                    .map(str::to_string)
+                    .unwrap_or_else(|| path.clone());
+                (name, robot_ref.clone(), None)
+            }
+            _ => {
+                return Err(ApiError::invalid(
+                    &path,
+                    "must be a robot document or a scenario name",
+                ));
+            }
+        };
+        let robot = Robot::from_json(&doc).map_err(|e| ApiError::from(e.prefixed(&path)))?;
+        let modes: Vec<DrivingMode> = match (&body.modes, robot.is_holonomic()) {
+            (None, true) => vec![trajectory_mode],
+            (None, false) => vec![DrivingMode::Differential],
+            (Some(modes), true) => modes.clone(),
+            (Some(modes), false) => modes
+                .iter()
+                .copied()
+                .filter(|m| *m == DrivingMode::Differential)
+                .collect(),
+        };
+        if modes.is_empty() {
+            return Err(ApiError::invalid(
+                &path,
+                format!(
+                    "this {} robot is not holonomic and drives only in `differential` mode, which `modes` leaves out",
+                    robot.architecture.as_str()
+                ),
+            ));
+        }
+        let option = |f: fn(&crate::scenarios::Scenario) -> Option<f64>| {
+            base.as_ref()
+                .and_then(f)
+                .or_else(|| robot_scenario.as_ref().and_then(f))
+        };
+        for mode in modes {
+            let request = SimRequest {
+                robot: doc.clone(),
+                trajectory: trajectory.clone(),
+                model: body
+                    .model
+                    .or(base.as_ref().and_then(|s| s.model))
+                    .or(robot_scenario.as_ref().and_then(|s| s.model)),
+                friction: body
+                    .friction
+                    .or(base.as_ref().and_then(|s| s.friction))
+                    .or(robot_scenario.as_ref().and_then(|s| s.friction)),
+                supply_v: body.supply_v.or(option(|s| s.supply_v)),
+                sample_hz: body.sample_hz.or(option(|s| s.sample_hz)),
+                mode: Some(mode),
+                dynamic: base
+                    .as_ref()
+                    .and_then(|s| s.dynamic)
+                    .or(robot_scenario.as_ref().and_then(|s| s.dynamic)),
+            };
+            let prepared = validate(&request).map_err(|e| ApiError::from(reroot(e, &path)))?;
+            check_memory(&prepared, memory_limit_mb).map_err(|e| e.prefixed(&path))?;
+            planned.push(Planned {
+                robot: name.clone(),
+                architecture: robot.architecture.as_str().to_string(),
+                mode,
+                request,
+            });
+        }
+    }
+    Ok(planned)
+}
+
+/// A `robot.…` path of a per-run error becomes `robots[i].…`.
+fn reroot(e: ModelError, robot_path: &str) -> ModelError {
+    let fix = |p: String| match p.strip_prefix("robot") {
+        Some(rest) if rest.is_empty() || rest.starts_with('.') || rest.starts_with('[') => {
+            format!("{robot_path}{rest}")
+        }
+        _ => p,
+    };
+    match e {
+        ModelError::Parse { path, message } => ModelError::Parse {
+            path: fix(path),
+            message,
+        },
+        ModelError::NotDrivable { path, message } => ModelError::NotDrivable {
+            path: fix(path),
+            message,
+        },
+        ModelError::Invalid(errors) => ModelError::Invalid(
+            errors
+                .into_iter()
+                .map(|mut f| {
+                    f.path = fix(f.path);
+                    f
+                })
+                .collect(),
+        ),
     }
 }

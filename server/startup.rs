@@ -135,7 +135,7 @@ impl Application {
         // SQLite store (one server per file) fits them again at start; on PostgreSQL one
         // whose instance died is taken over once its lease runs out (`spawn_take_over`).
         if state.db.store == crate::db::Store::Sqlite {
-            let resumed = routes::calibrations::resume_unfinished(&state).await?;
+            let resumed = crate::jobs::calibrations::resume_unfinished(&state).await?;
             if resumed > 0 {
                 tracing::warn!(
                     resumed,
@@ -145,7 +145,7 @@ impl Application {
         }
         let shared_handles = if state.db.store == crate::db::Store::Postgres {
             let mut handles = crate::jobs::shared::spawn(&state, state.shutdown.clone());
-            handles.push(routes::calibrations::spawn_take_over(&state));
+            handles.push(crate::jobs::calibrations::spawn_take_over(&state));
             handles
         } else {
             Vec::new()

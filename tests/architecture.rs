@@ -326,3 +326,67 @@ fn the_file_readers_take_bytes_and_open_nothing() {
     }
     assert!(found.is_empty(), "{found:#?}");
 }
+
+/// Outside `routes/`, only `startup.rs` names the routes, and only `routes::router`: what
+/// the command line, the workers or the store need of a route's work belongs a layer
+/// down (issue 28 item 2: sweep expansion in the core, the calibration runner in
+/// `jobs/calibrations.rs`, comparison planning in `run_request.rs`).
+#[test]
+fn only_startup_names_the_routes_and_only_their_router() {
+    let root = server();
+    let mut found = Vec::new();
+    for file in sources(&root) {
+        let rel = file.strip_prefix(&root).unwrap();
+        if rel.starts_with("routes") {
+            continue;
+        }
+        let text = code(&file);
+        for (at, _) in text.match_indices("routes::") {
+            let rest = &text[at + "routes::".len()..];
+            let allowed = rel == Path::new("startup.rs") && rest.starts_with("router(");
+            if !allowed {
+                let name: String = rest
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
+                found.push(format!("{} names routes::{name}", rel.display()));
+            }
+        }
+    }
+    assert!(found.is_empty(), "{found:#?}");
+}
+
+/// A route module's public items are its handlers (`pub async fn`) and their request and
+/// response types: no public helper function, constant or static (those go a layer down,
+/// or stay private). `mod.rs` (the router) and `common.rs` (the HTTP helpers the
+/// handlers share) are the exceptions.
+#[test]
+fn a_route_module_exports_only_handlers_and_their_types() {
+    let dir = server().join("routes");
+    let files = sources(&dir);
+    assert!(files.len() > 8, "{} route files", files.len());
+    let mut found = Vec::new();
+    for file in files {
+        let name = file.file_name().unwrap().to_string_lossy().to_string();
+        if name == "mod.rs" || name == "common.rs" {
+            continue;
+        }
+        for line in code(&file).lines() {
+            let line = line.trim_start();
+            let exported = [
+                "pub fn ",
+                "pub const ",
+                "pub static ",
+                "pub(crate) fn ",
+                "pub mod ",
+                "pub use ",
+            ]
+            .iter()
+            .any(|p| line.starts_with(p));
+            if exported {
+                found.push(format!("{name}: {}", line.trim_end_matches('{').trim()));
+            }
+        }
+    }
+    assert!(found.is_empty(), "{found:#?}");
+}

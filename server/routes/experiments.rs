@@ -1088,7 +1088,7 @@ pub struct ExperimentPreview {
 }
 
 /// At most this many rows in a preview's `plot`.
-pub const PREVIEW_PLOT_POINTS: usize = 1500;
+const PREVIEW_PLOT_POINTS: usize = 1500;
 
 /// A preview's downsampled series: `columns` (`t_s`, `M1_a`.., `total_a`, `voltage_v`, the
 /// names the stored series will have) and their values; `total_samples` of the whole log.

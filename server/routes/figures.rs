@@ -28,7 +28,7 @@ use crate::series::window::Window;
 use crate::state::AppState;
 
 /// The figures of a run.
-pub const RUN_FIGURES: [&str; 6] = [
+const RUN_FIGURES: [&str; 6] = [
     "path",
     "currents",
     "power",
@@ -37,12 +37,12 @@ pub const RUN_FIGURES: [&str; 6] = [
     "torques",
 ];
 /// The figures of a comparison.
-pub const COMPARISON_FIGURES: [&str; 4] = ["power", "currents", "energy", "path"];
+const COMPARISON_FIGURES: [&str; 4] = ["power", "currents", "energy", "path"];
 /// The figures of an experiment.
-pub const EXPERIMENT_FIGURES: [&str; 1] = ["currents"];
+const EXPERIMENT_FIGURES: [&str; 1] = ["currents"];
 /// Figures of a validation: measured against simulated current per motor (paper C
 /// Figures 12 and 17), and the total.
-pub const VALIDATION_FIGURES: [&str; 2] = ["currents", "total"];
+const VALIDATION_FIGURES: [&str; 2] = ["currents", "total"];
 
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]

@@ -2,21 +2,21 @@
 //! registered through utoipa-axum's `routes!`, so `GET /api/openapi.json` lists exactly
 //! what the router serves.
 
-pub mod calibrations;
-pub mod common;
-pub mod comparisons;
-pub mod decisions;
-pub mod experiments;
-pub mod figures;
-pub mod health;
-pub mod param_sweeps;
-pub mod plans;
-pub mod robots;
-pub mod runs;
-pub mod scenarios;
-pub mod sweeps;
-pub mod validations;
-pub mod web;
+mod calibrations;
+mod common;
+mod comparisons;
+mod decisions;
+mod experiments;
+mod figures;
+mod health;
+mod param_sweeps;
+mod plans;
+mod robots;
+mod runs;
+mod scenarios;
+mod sweeps;
+mod validations;
+mod web;
 
 use std::sync::Arc;
 

@@ -181,7 +181,7 @@ fn ordered_json<V: Serialize>(entries: &[(String, V)]) -> Box<RawValue> {
 }
 
 /// A sweep's status from its runs' counts.
-pub fn status_of(c: &sweeps::Counts, cancelled: bool) -> &'static str {
+fn status_of(c: &sweeps::Counts, cancelled: bool) -> &'static str {
     if c.queued > 0 || c.running > 0 {
         if c.running == 0 && c.finished() == 0 {
             "queued"
