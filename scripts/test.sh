@@ -30,13 +30,15 @@ export OMNISIM_TEST_PG
 
 if cargo nextest --version >/dev/null 2>&1; then
   # `--run-ignored all`: the tests that need the PostgreSQL cluster started above are
-  # `#[ignore]`d without it (tests/instances.rs), so that a bare `cargo test` says so.
+  # `#[ignore]`d without it (tests/service/instances.rs), so that a bare `cargo test` says so.
+  # The integration tests are two binaries (issue 28 item 7): `physics` (no server) and
+  # `service` (the real server: the `api_*` modules, the command line, instances).
   cargo nextest run --workspace --all-targets --locked --no-fail-fast --run-ignored all
   # The API tests again, every test server on a database of its own on PostgreSQL.
-  OMNISIM_TEST_STORE=postgres cargo nextest run --locked --no-fail-fast -E 'binary(/^api_/)'
+  OMNISIM_TEST_STORE=postgres cargo nextest run --locked --no-fail-fast -E 'binary(service) & test(/^api_/)'
 else
   cargo test --workspace --all-targets --locked --no-fail-fast -- --include-ignored
-  OMNISIM_TEST_STORE=postgres cargo test --locked --no-fail-fast --test 'api_*'
+  OMNISIM_TEST_STORE=postgres cargo test --locked --no-fail-fast --test service -- api_
 fi
 # Doc tests are not run by nextest.
 cargo test --workspace --doc --locked

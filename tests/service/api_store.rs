@@ -1,0 +1,351 @@
+//! Issue 16, the store: one server per SQLite file (a second is refused and told who
+//! holds it), a damaged file refused at start with a way to recover, and `omnisim
+//! backup` / `omnisim restore` round-tripping a store, online for the backup.
+
+use crate::common;
+
+use std::process::Command;
+
+use common::*;
+use omnisim::config::ServeConfig;
+use omnisim::startup::Application;
+
+fn omnisim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_omnisim"))
+}
+
+#[tokio::test]
+async fn a_second_server_on_the_same_store_is_refused_and_told_the_holder() {
+    if common::sqlite_only("the lock file of a SQLite store; instances share PostgreSQL") {
+        return;
+    }
+    let app = spawn_app();
+    let second = Application::build(ServeConfig::local(app.db_url.clone())).await;
+    let message = format!("{:#}", second.err().expect("the second server is refused"));
+    assert!(
+        message.contains("in use by another omnisim process"),
+        "{message}"
+    );
+    assert!(
+        message.contains(&format!("pid {}", std::process::id())),
+        "{message}"
+    );
+    assert!(
+        message.contains(&app.base),
+        "names the holder's address: {message}"
+    );
+    // The refused server touched nothing: the first still serves.
+    assert_eq!(app.get("/api/health").await.status, 200);
+    // The binary says the same and exits non-zero.
+    let out = omnisim()
+        .args(["serve", "--addr", "127.0.0.1:0", "--db", &app.db_url])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("in use by another omnisim process"),
+        "{stderr}"
+    );
+}
+
+#[tokio::test]
+async fn the_lock_is_released_when_a_server_stops() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}", dir.path().join("s.db").display());
+    for _ in 0..2 {
+        let app = Application::build(ServeConfig::local(db.clone()))
+            .await
+            .expect("starts: the previous one has stopped");
+        app.run_until(async {}).await.unwrap();
+    }
+    // A server built but never run releases it too.
+    drop(
+        Application::build(ServeConfig::local(db.clone()))
+            .await
+            .unwrap(),
+    );
+    drop(Application::build(ServeConfig::local(db)).await.unwrap());
+}
+
+#[tokio::test]
+async fn in_memory_stores_are_not_locked() {
+    let a = Application::build(ServeConfig::local("sqlite::memory:"))
+        .await
+        .unwrap();
+    let b = Application::build(ServeConfig::local("sqlite::memory:"))
+        .await
+        .expect("two in-memory servers are two stores");
+    drop((a, b));
+}
+
+#[tokio::test]
+async fn a_damaged_store_is_refused_at_start_with_how_to_recover() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("broken.db");
+    let db = format!("sqlite://{}", path.display());
+    {
+        // A real store with some data, stopped cleanly.
+        let app = Application::build(ServeConfig::local(db.clone()))
+            .await
+            .unwrap();
+        app.run_until(async {}).await.unwrap();
+    }
+    let pool = sqlx::SqlitePool::connect(&db).await.unwrap();
+    sqlx::query("CREATE TABLE filler (x BLOB)")
+        .execute(&pool)
+        .await
+        .unwrap();
+    for _ in 0..50 {
+        sqlx::query("INSERT INTO filler VALUES (randomblob(3000))")
+            .execute(&pool)
+            .await
+            .unwrap();
+    }
+    sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
+        .execute(&pool)
+        .await
+        .unwrap();
+    let page_size: i64 = sqlx::query_scalar("PRAGMA page_size")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    let root: i64 = sqlx::query_scalar("SELECT rootpage FROM sqlite_master WHERE name = 'filler'")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    pool.close().await;
+    // Overwrite the filler table's root page (a b-tree page) with garbage.
+    let mut bytes = std::fs::read(&path).unwrap();
+    let start = ((root - 1) * page_size) as usize;
+    for (i, b) in bytes[start..start + page_size as usize]
+        .iter_mut()
+        .enumerate()
+    {
+        *b = (i * 37 % 251) as u8;
+    }
+    std::fs::write(&path, &bytes).unwrap();
+    let refused = Application::build(ServeConfig::local(db.clone())).await;
+    let message = format!("{:#}", refused.err().expect("a damaged store is refused"));
+    assert!(
+        message.contains("damaged") || message.contains("malformed"),
+        "{message}"
+    );
+    assert!(message.contains("omnisim restore"), "{message}");
+
+    // A file that is not a database at all: the same hint.
+    let junk = dir.path().join("junk.db");
+    std::fs::write(&junk, vec![0x5a; 8192]).unwrap();
+    let refused =
+        Application::build(ServeConfig::local(format!("sqlite://{}", junk.display()))).await;
+    let message = format!("{:#}", refused.err().expect("junk is refused"));
+    assert!(message.contains("omnisim restore"), "{message}");
+}
+
+#[tokio::test]
+async fn backup_while_serving_then_restore_gives_the_same_runs_back() {
+    if common::sqlite_only("omnisim backup/restore copy a SQLite file; PostgreSQL has pg_dump") {
+        return;
+    }
+    let app = spawn_app();
+    let id = app.done_scenario_run("paperC-omni-square", 100.0).await;
+    let before = app.get(&format!("/api/runs/{id}")).await.text;
+    let series_before = app
+        .get(&format!("/api/runs/{id}/series?format=csv"))
+        .await
+        .text;
+    let dir = tempfile::tempdir().unwrap();
+    let backup = dir.path().join("omnisim-backup.db");
+    // Online: the server keeps running and holding its lock.
+    let out = omnisim()
+        .args(["backup"])
+        .arg(&backup)
+        .args(["--db", &app.db_url])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("backed up"));
+    assert!(backup.is_file());
+    // A second backup to the same name is refused: a backup is never overwritten.
+    let again = omnisim()
+        .args(["backup"])
+        .arg(&backup)
+        .args(["--db", &app.db_url])
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    // Restoring over a store a server holds is refused.
+    let busy = omnisim()
+        .args(["restore"])
+        .arg(&backup)
+        .args(["--db", &app.db_url])
+        .output()
+        .unwrap();
+    assert!(!busy.status.success());
+    assert!(
+        String::from_utf8_lossy(&busy.stderr).contains("in use by another omnisim process"),
+        "{}",
+        String::from_utf8_lossy(&busy.stderr)
+    );
+    drop(app);
+
+    // Restore into a store that has other content: it is replaced and the old one kept.
+    let target = dir.path().join("restored.db");
+    let target_url = format!("sqlite://{}", target.display());
+    {
+        let app = Application::build(ServeConfig::local(target_url.clone()))
+            .await
+            .unwrap();
+        app.run_until(async {}).await.unwrap();
+    }
+    let out = omnisim()
+        .args(["restore"])
+        .arg(&backup)
+        .args(["--db", &target_url])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("before-restore"), "{stdout}");
+    let kept = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains("before-restore"))
+        .count();
+    assert!(kept >= 1, "the replaced store is kept");
+
+    let restored = spawn_on(&target_url);
+    let after = restored.get(&format!("/api/runs/{id}")).await;
+    assert_eq!(after.status, 200);
+    assert_eq!(after.text, before);
+    let series_after = restored
+        .get(&format!("/api/runs/{id}/series?format=csv"))
+        .await
+        .text;
+    assert_eq!(series_after, series_before);
+
+    // Something that is not a backup is refused and the store is left as it was.
+    drop(restored);
+    let junk = dir.path().join("junk.db");
+    std::fs::write(&junk, b"hello").unwrap();
+    let out = omnisim()
+        .args(["restore"])
+        .arg(&junk)
+        .args(["--db", &target_url])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let restored = spawn_on(&target_url);
+    assert_eq!(restored.get(&format!("/api/runs/{id}")).await.text, before);
+}
+
+/// A server on an existing store (the harness's `spawn_app` always makes a fresh one).
+fn spawn_on(db_url: &str) -> TestApp {
+    let url = db_url.to_string();
+    spawn_app_with(move |c| c.db = url)
+}
+
+/// `GET /api/health` names the store the harness runs on (issue 18).
+#[tokio::test]
+async fn health_names_the_store() {
+    let app = spawn_app();
+    let health = app.get("/api/health").await.json();
+    let want = if on_postgres() { "postgres" } else { "sqlite" };
+    assert_eq!(health["store"], want, "{health}");
+    assert_eq!(health["queue"]["queued"], 0);
+}
+
+/// `omnisim migrate` creates the schema of a new store and exits; a second time it has
+/// nothing to do (issue 18 item 4).
+#[tokio::test]
+async fn migrate_creates_the_schema_and_exits() {
+    let dir = tempfile::tempdir().unwrap();
+    let pg_db = on_postgres()
+        .then(|| common::pg::TempDatabase::create(&common::pg::cluster_url().unwrap()));
+    let url = match &pg_db {
+        Some(db) => db.url.clone(),
+        None => format!("sqlite://{}", dir.path().join("m.db").display()),
+    };
+    for _ in 0..2 {
+        let out = omnisim().args(["migrate", "--db", &url]).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(String::from_utf8_lossy(&out.stdout).contains("migrated the"));
+    }
+    sqlx::any::install_default_drivers();
+    let pool = sqlx::AnyPool::connect(&url).await.unwrap();
+    let runs: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM runs")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    assert_eq!(runs, 0);
+    pool.close().await;
+}
+
+/// Issue 30 item 4: a symlink or a hard link to the SQLite file let a second server start
+/// on the same store (and recompute the first one's running run): the lock was on the
+/// name `DB.lock`, not on the file.
+#[cfg(unix)]
+#[tokio::test]
+async fn a_second_server_through_a_symlink_or_a_hard_link_is_refused() {
+    if common::sqlite_only("the lock of a SQLite file; instances share PostgreSQL") {
+        return;
+    }
+    let app = spawn_app();
+    // The store's file (a run makes sure it holds data, not just the empty file).
+    app.done_scenario_run("paperC-omni-square", 50.0).await;
+    let db = omnisim::db::file_of(&app.db_url).unwrap().unwrap();
+    let links = tempfile::tempdir().unwrap();
+    let symlink = links.path().join("via-symlink.db");
+    std::os::unix::fs::symlink(&db, &symlink).unwrap();
+    let hard = links.path().join("via-hard-link.db");
+    std::fs::hard_link(&db, &hard).unwrap();
+    for (name, path) in [("symlink", &symlink), ("hard link", &hard)] {
+        let url = format!("sqlite://{}", path.display());
+        let second = Application::build(ServeConfig::local(url.clone())).await;
+        let message = format!(
+            "{:#}",
+            second
+                .err()
+                .unwrap_or_else(|| panic!("a second server through a {name} is refused"))
+        );
+        assert!(
+            message.contains("in use by another omnisim process"),
+            "{name}: {message}"
+        );
+        if name == "symlink" {
+            // The symlink finds the holder's own lock file: it is named.
+            assert!(message.contains(&app.base), "{name}: {message}");
+        } else {
+            assert!(message.contains("hard link"), "{name}: {message}");
+        }
+        // The binary refuses too, and exits non-zero.
+        let out = omnisim()
+            .args(["serve", "--addr", "127.0.0.1:0", "--db", &url])
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{name}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("in use by another omnisim process"),
+            "{name}: {stderr}"
+        );
+    }
+    assert_eq!(app.get("/api/health").await.status, 200);
+    // Once the first server stops, the store opens through either name.
+    drop(app);
+    let url = format!("sqlite://{}", hard.display());
+    let again = Application::build(ServeConfig::local(url)).await;
+    assert!(again.is_ok(), "{:#}", again.err().unwrap());
+}
