@@ -2,7 +2,15 @@
 
 use sqlx::FromRow;
 
-use super::runs::Lease;
+use super::lease::{self, Lease, Leased, Reaped};
+
+/// The leased rows of `calibrations`: a queued or running fit is its holder's (a queued
+/// one is leased from its insert, to the instance that will fit it).
+const LEASED: Leased = Leased {
+    table: "calibrations",
+    key: "id",
+    live: "status IN ('queued', 'running')",
+};
 use super::{Pool, Store, now};
 
 #[derive(Debug, Clone, FromRow)]
@@ -103,12 +111,11 @@ pub async fn start(pool: &Pool, id: &str, lease: Lease<'_>) -> sqlx::Result<bool
             .await?
         }
         Store::Postgres => {
-            sqlx::query(
+            sqlx::query(sqlx::AssertSqlSafe(format!(
                 "UPDATE calibrations SET status = 'running', started_at = $1, \
-                 attempts = attempts + 1, leased_by = $3, \
-                 leased_until = now() + make_interval(secs => $4) \
-                 WHERE id = $2 AND status = 'queued'",
-            )
+                 attempts = attempts + 1, {} WHERE id = $2 AND status = 'queued'",
+                lease::take(3, 4)
+            )))
             .bind(now())
             .bind(id)
             .bind(lease.holder)
@@ -129,22 +136,9 @@ pub async fn renew_lease(
     lease: Lease<'_>,
     progress: Option<&str>,
 ) -> sqlx::Result<bool> {
-    if Store::of_pool(pool) == Store::Sqlite {
-        return Ok(true);
-    }
-    let renewed = sqlx::query(
-        "UPDATE calibrations SET leased_until = now() + make_interval(secs => $1), \
-         progress = COALESCE($2, progress) \
-         WHERE id = $3 AND status IN ('queued', 'running') AND leased_by = $4",
-    )
-    .bind(lease.seconds)
-    .bind(progress)
-    .bind(id)
-    .bind(lease.holder)
-    .execute(pool)
-    .await?
-    .rows_affected();
-    Ok(renewed == 1)
+    let set = "progress = COALESCE($2, progress)";
+    let progress = [lease::Bind::MaybeText(progress)];
+    lease::renew(pool, LEASED, lease::Bind::Text(id), set, &progress, lease).await
 }
 
 /// Takes over the unfinished calibrations whose lease ran out (PostgreSQL; their instance
@@ -157,27 +151,10 @@ pub async fn take_over_expired(
     max_attempts: i64,
     error: &str,
 ) -> sqlx::Result<Vec<(String, String)>> {
-    if Store::of_pool(pool) == Store::Sqlite {
-        return Ok(Vec::new());
-    }
-    let rows: Vec<(String, String, String)> = sqlx::query_as(
-        "UPDATE calibrations SET \
-         status = CASE WHEN attempts >= $1 THEN 'failed' ELSE 'queued' END, \
-         error = CASE WHEN attempts >= $1 THEN $2 ELSE error END, \
-         finished_at = CASE WHEN attempts >= $1 THEN $3 ELSE NULL END, \
-         started_at = CASE WHEN attempts >= $1 THEN started_at ELSE NULL END, \
-         leased_by = $4, leased_until = now() + make_interval(secs => $5) \
-         WHERE id IN (SELECT id FROM calibrations WHERE status IN ('queued', 'running') \
-         AND leased_until < now() FOR UPDATE SKIP LOCKED) \
-         RETURNING id, request, status",
-    )
-    .bind(max_attempts)
-    .bind(error)
-    .bind(now())
-    .bind(lease.holder)
-    .bind(lease.seconds)
-    .fetch_all(pool)
-    .await?;
+    let taken = Reaped::TakenOver(lease);
+    let returning = "id, request, status";
+    let rows: Vec<(String, String, String)> =
+        lease::reap_expired(pool, LEASED, taken, returning, max_attempts, error).await?;
     Ok(rows
         .into_iter()
         .filter(|(_, _, status)| status == "queued")

@@ -4,8 +4,15 @@
 
 use sqlx::FromRow;
 
-use super::runs::Lease;
+use super::lease::{self, Lease, Leased, Reaped};
 use super::{Pool, Store, now};
+
+/// The leased rows of `long_jobs`: a running job is its holder's.
+const LEASED: Leased = Leased {
+    table: "long_jobs",
+    key: "id",
+    live: "status = 'running'",
+};
 
 pub const MODE_PLAN: &str = "mode_plan";
 pub const VOLTAGE_SWEEP: &str = "voltage_sweep";
@@ -74,35 +81,9 @@ pub async fn get(pool: &Pool, id: &str, kind: &str) -> sqlx::Result<Option<LongJ
 /// The oldest queued job, marked running (one statement: no other claimer can take it);
 /// on PostgreSQL leased to the holder on the store's clock, as runs are.
 pub async fn claim_next(pool: &Pool, lease: Lease<'_>) -> sqlx::Result<Option<LongJobRow>> {
-    const RETURNING: &str = "RETURNING id, kind, status, progress, attempts, created_at, \
-         started_at, finished_at, request, error";
-    match Store::of_pool(pool) {
-        Store::Sqlite => {
-            sqlx::query_as(sqlx::AssertSqlSafe(format!(
-                "UPDATE long_jobs SET status = 'running', started_at = $1, \
-                 attempts = attempts + 1 WHERE seq = (SELECT seq FROM long_jobs \
-                 WHERE status = 'queued' ORDER BY seq LIMIT 1) {RETURNING}"
-            )))
-            .bind(now())
-            .fetch_optional(pool)
-            .await
-        }
-        // Instances share the table: `SKIP LOCKED` lets each take another row.
-        Store::Postgres => {
-            sqlx::query_as(sqlx::AssertSqlSafe(format!(
-                "UPDATE long_jobs SET status = 'running', started_at = $1, \
-                 attempts = attempts + 1, leased_by = $2, \
-                 leased_until = now() + make_interval(secs => $3) \
-                 WHERE seq = (SELECT seq FROM long_jobs WHERE status = 'queued' \
-                 ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED) {RETURNING}"
-            )))
-            .bind(now())
-            .bind(lease.holder)
-            .bind(lease.seconds)
-            .fetch_optional(pool)
-            .await
-        }
-    }
+    let returning = "id, kind, status, progress, attempts, created_at, started_at, \
+         finished_at, request, error";
+    lease::claim_next(pool, "long_jobs", "", "seq", returning, lease).await
 }
 
 /// Extends the holder's lease of a running job and stores its progress; false when the
@@ -118,18 +99,16 @@ pub async fn renew_lease(
         set_progress(pool, id, progress).await?;
         return Ok(true);
     }
-    let renewed = sqlx::query(
-        "UPDATE long_jobs SET leased_until = now() + make_interval(secs => $1), progress = $2 \
-         WHERE id = $3 AND status = 'running' AND leased_by = $4",
+    let progress = [lease::Bind::Real(progress)];
+    lease::renew(
+        pool,
+        LEASED,
+        lease::Bind::Text(id),
+        "progress = $2",
+        &progress,
+        lease,
     )
-    .bind(lease.seconds)
-    .bind(progress)
-    .bind(id)
-    .bind(lease.holder)
-    .execute(pool)
-    .await?
-    .rows_affected();
-    Ok(renewed == 1)
+    .await
 }
 
 /// A job whose lease ran out (PostgreSQL): queued again, or failed at the limit.
@@ -147,33 +126,15 @@ pub async fn reap_expired(
     max_attempts: i64,
     error: &str,
 ) -> sqlx::Result<Vec<Expired>> {
-    if Store::of_pool(pool) == Store::Sqlite {
-        return Ok(Vec::new());
-    }
-    sqlx::query_as(
-        "UPDATE long_jobs SET \
-         status = CASE WHEN attempts >= $1 THEN 'failed' ELSE 'queued' END, \
-         error = CASE WHEN attempts >= $1 THEN $2 ELSE error END, \
-         finished_at = CASE WHEN attempts >= $1 THEN $3 ELSE NULL END, \
-         started_at = CASE WHEN attempts >= $1 THEN started_at ELSE NULL END, \
-         progress = 0, leased_until = NULL, leased_by = NULL \
-         WHERE seq IN (SELECT seq FROM long_jobs WHERE status = 'running' \
-         AND leased_until < now() FOR UPDATE SKIP LOCKED) \
-         RETURNING id, status",
+    lease::reap_expired(
+        pool,
+        LEASED,
+        Reaped::Released,
+        "id, status",
+        max_attempts,
+        error,
     )
-    .bind(max_attempts)
-    .bind(error)
-    .bind(now())
-    .fetch_all(pool)
     .await
-}
-
-/// `AND leased_by = $N` on PostgreSQL: only the holder of a job's lease stores its end.
-fn held_by(pool: &Pool, n: usize) -> String {
-    match Store::of_pool(pool) {
-        Store::Sqlite => String::new(),
-        Store::Postgres => format!(" AND leased_by = ${n}"),
-    }
 }
 
 pub async fn set_progress(pool: &Pool, id: &str, progress: f64) -> sqlx::Result<()> {
@@ -199,7 +160,7 @@ pub async fn finish_done(
     let mark = format!(
         "UPDATE long_jobs SET status = 'done', progress = 1, finished_at = $1 \
          WHERE id = $2 AND status = 'running'{}",
-        held_by(pool, 3)
+        lease::held_by(pool, 3)
     );
     let mut q = sqlx::query(sqlx::AssertSqlSafe(mark))
         .bind(&finished)
@@ -250,7 +211,7 @@ pub async fn finish(
     holder: Option<Lease<'_>>,
 ) -> sqlx::Result<bool> {
     let held = match holder {
-        Some(_) => held_by(pool, 5),
+        Some(_) => lease::held_by(pool, 5),
         None => String::new(),
     };
     let sql = format!(

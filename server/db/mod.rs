@@ -11,6 +11,7 @@
 pub mod calibrations;
 pub mod comparisons;
 pub mod experiments;
+pub mod lease;
 pub mod long_jobs;
 pub mod runs;
 pub mod series;

@@ -168,69 +168,36 @@ pub struct Claimed {
 /// The priority of sweep runs: claimed after every queued interactive run (priority 0).
 pub const SWEEP_PRIORITY: i64 = 10;
 
-/// Who holds a claimed run and for how long: the lease of a shared (PostgreSQL) queue.
-/// SQLite's queue belongs to one process and has no leases.
-#[derive(Debug, Clone, Copy)]
-pub struct Lease<'a> {
-    /// The instance's id.
-    pub holder: &'a str,
-    pub seconds: f64,
-}
+pub use super::lease::Lease;
+use super::lease::{self, Leased, Reaped};
+
+/// The leased rows of `runs`: a running run is its holder's.
+const LEASED: Leased = Leased {
+    table: "runs",
+    key: "seq",
+    live: "status = 'running'",
+};
 
 /// Takes the queued run of the lowest priority number (interactive runs before sweep
 /// runs), the oldest among them, and marks it running (on PostgreSQL, leased to the
 /// holder on the store's clock).
 pub async fn claim_next(pool: &Pool, lease: Lease<'_>) -> sqlx::Result<Option<Claimed>> {
-    const RETURNING: &str = "RETURNING seq, id, request, priority, store_series";
-    match Store::of_pool(pool) {
-        Store::Sqlite => {
-            sqlx::query_as(sqlx::AssertSqlSafe(format!(
-                "UPDATE runs SET status = 'running', started_at = $1, progress = 0, \
-                 attempts = attempts + 1 WHERE seq = (SELECT seq FROM runs \
-                 WHERE status = 'queued' ORDER BY priority, seq LIMIT 1) {RETURNING}"
-            )))
-            .bind(now())
-            .fetch_optional(pool)
-            .await
-        }
-        // Instances share the queue: `SKIP LOCKED` lets each take another row instead of
-        // waiting for the one a second instance is claiming. One statement, so the row
-        // lock lasts only as long as the claim.
-        Store::Postgres => {
-            sqlx::query_as(sqlx::AssertSqlSafe(format!(
-                "UPDATE runs SET status = 'running', started_at = $1, progress = 0, \
-                 attempts = attempts + 1, leased_by = $2, \
-                 leased_until = now() + make_interval(secs => $3) \
-                 WHERE seq = (SELECT seq FROM runs WHERE status = 'queued' \
-                 ORDER BY priority, seq LIMIT 1 FOR UPDATE SKIP LOCKED) {RETURNING}"
-            )))
-            .bind(now())
-            .bind(lease.holder)
-            .bind(lease.seconds)
-            .fetch_optional(pool)
-            .await
-        }
-    }
+    lease::claim_next(
+        pool,
+        "runs",
+        ", progress = 0",
+        "priority, seq",
+        "seq, id, request, priority, store_series",
+        lease,
+    )
+    .await
 }
 
 /// Extends the holder's lease of a running run; false when the run is no longer its
 /// (finished, cancelled, deleted, or taken over after the lease ran out). Always true on
 /// SQLite.
 pub async fn renew_lease(pool: &Pool, seq: i64, lease: Lease<'_>) -> sqlx::Result<bool> {
-    if Store::of_pool(pool) == Store::Sqlite {
-        return Ok(true);
-    }
-    let renewed = sqlx::query(
-        "UPDATE runs SET leased_until = now() + make_interval(secs => $1) \
-         WHERE seq = $2 AND status = 'running' AND leased_by = $3",
-    )
-    .bind(lease.seconds)
-    .bind(seq)
-    .bind(lease.holder)
-    .execute(pool)
-    .await?
-    .rows_affected();
-    Ok(renewed == 1)
+    lease::renew(pool, LEASED, lease::Bind::Int(seq), "", &[], lease).await
 }
 
 /// A run whose lease ran out (PostgreSQL): queued again, or failed at the limit.
@@ -248,34 +215,16 @@ pub async fn reap_expired(
     max_attempts: i64,
     error: &str,
 ) -> sqlx::Result<Vec<Expired>> {
-    if Store::of_pool(pool) == Store::Sqlite {
-        return Ok(Vec::new());
-    }
-    sqlx::query_as(
-        "UPDATE runs SET \
-         status = CASE WHEN attempts >= $1 THEN 'failed' ELSE 'queued' END, \
-         error = CASE WHEN attempts >= $1 THEN $2 ELSE error END, \
-         finished_at = CASE WHEN attempts >= $1 THEN $3 ELSE NULL END, \
-         started_at = CASE WHEN attempts >= $1 THEN started_at ELSE NULL END, \
-         progress = 0, leased_until = NULL, leased_by = NULL \
-         WHERE seq IN (SELECT seq FROM runs WHERE status = 'running' AND leased_until < now() \
-         FOR UPDATE SKIP LOCKED) \
-         RETURNING id, status, priority",
+    let returning = "id, status, priority";
+    lease::reap_expired(
+        pool,
+        LEASED,
+        Reaped::Released,
+        returning,
+        max_attempts,
+        error,
     )
-    .bind(max_attempts)
-    .bind(error)
-    .bind(now())
-    .fetch_all(pool)
     .await
-}
-
-/// `AND leased_by = $N` on PostgreSQL: only the holder of a run's lease stores its end
-/// (an instance that lost its lease while computing drops its results).
-fn held_by(pool: &Pool, n: usize) -> String {
-    match Store::of_pool(pool) {
-        Store::Sqlite => String::new(),
-        Store::Postgres => format!(" AND leased_by = ${n}"),
-    }
 }
 
 /// Stores a finished run's results and series in one transaction; false (and nothing
@@ -293,7 +242,7 @@ pub async fn finish_done(
         "UPDATE runs SET status = 'done', progress = 1, finished_at = $1, summary = $2, \
          result_meta = $3, compute_ms = $4{} WHERE seq = $5 AND status = 'running'{}",
         leased_column(pool),
-        held_by(pool, 6)
+        lease::held_by(pool, 6)
     );
     let shared = Store::of_pool(pool) == Store::Postgres;
     let statement = |sql: &str| {
@@ -347,7 +296,7 @@ pub async fn finish_failed(
         "UPDATE runs SET status = 'failed', finished_at = $1, error = $2, compute_ms = $3{} \
          WHERE seq = $4 AND status = 'running'{}",
         leased_column(pool),
-        held_by(pool, 5)
+        lease::held_by(pool, 5)
     );
     let mut q = sqlx::query(sqlx::AssertSqlSafe(sql))
         .bind(now())

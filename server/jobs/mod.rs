@@ -98,8 +98,8 @@ impl Queue {
     }
 
     /// The lease this instance takes on the runs it claims.
-    pub fn lease(&self) -> crate::db::runs::Lease<'_> {
-        crate::db::runs::Lease {
+    pub fn lease(&self) -> crate::db::lease::Lease<'_> {
+        crate::db::lease::Lease {
             holder: &self.instance,
             seconds: self.lease.as_secs_f64(),
         }

@@ -288,19 +288,12 @@ async fn renew_lease(state: AppState, seq: i64, watch: Arc<Watch>) {
         return;
     }
     let every = state.queue.lease / 3;
-    loop {
-        tokio::time::sleep(every).await;
-        match runs::renew_lease(&state.db.writer, seq, state.queue.lease()).await {
-            Ok(true) => {}
-            Ok(false) => {
-                tracing::info!(seq, "the run is no longer this instance's: stopped");
-                watch.cancel();
-                return;
-            }
-            // The store does not answer: keep computing, the next renewal may get through.
-            Err(e) => tracing::warn!(error = %e, seq, "renewing a run's lease failed"),
-        }
-    }
+    let renew = || runs::renew_lease(&state.db.writer, seq, state.queue.lease());
+    // The store does not answer: keep computing, the next renewal may get through.
+    let failed = |e| tracing::warn!(error = %e, seq, "renewing a run's lease failed");
+    crate::db::lease::renew_until_lost(every, renew, failed).await;
+    tracing::info!(seq, "the run is no longer this instance's: stopped");
+    watch.cancel();
 }
 
 /// Writes the progress every 250 ms while a long run computes (short runs never write

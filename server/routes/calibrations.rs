@@ -317,26 +317,23 @@ async fn renew_lease(state: AppState, id: String, job: Arc<Job>) {
         return;
     }
     let every = (state.queue.lease / 3).min(Duration::from_secs(1));
-    loop {
-        tokio::time::sleep(every).await;
+    let renew = || {
         let progress = job
             .progress
             .borrow()
             .progress
             .and_then(|p| serde_json::to_string(&p).ok());
-        let lease = state.queue.lease();
-        match store::renew_lease(&state.db.writer, &id, lease, progress.as_deref()).await {
-            Ok(true) => {}
-            Ok(false) => {
-                tracing::info!(calibration = %id, "the calibration is no longer this instance's: stopped");
-                job.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
-                return;
-            }
-            Err(e) => {
-                tracing::warn!(calibration = %id, error = %e, "renewing a calibration's lease failed")
-            }
+        let (state, id) = (&state, &id);
+        async move {
+            let lease = state.queue.lease();
+            store::renew_lease(&state.db.writer, id, lease, progress.as_deref()).await
         }
-    }
+    };
+    let failed =
+        |e| tracing::warn!(calibration = %id, error = %e, "renewing a calibration's lease failed");
+    crate::db::lease::renew_until_lost(every, renew, failed).await;
+    tracing::info!(calibration = %id, "the calibration is no longer this instance's: stopped");
+    job.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
 }
 
 /// On a shared (PostgreSQL) store: every quarter lease (0.2 to 5 s), takes over the
