@@ -27,6 +27,46 @@ pub struct RunRow {
     pub sweep_id: Option<String>,
 }
 
+/// What a done run used and computed beside its summary (`result_meta`, API.md's
+/// `result` of a run): written by the worker, read by the figures and validations.
+/// Fields in the order they are stored (by name), so that a stored run reads as before.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunMeta {
+    /// The robot's architecture (`skid_steer`, `mecanum`, ...).
+    pub architecture: String,
+    pub friction: crate::model::friction::FrictionModel,
+    pub model: crate::simulation::ModelKind,
+    /// The motors in order with the wheels each drives (MODEL.md 1): columns `i1..in`
+    /// are per motor. Absent from runs stored before motor groups (issue 13).
+    #[serde(default)]
+    pub motors: Vec<crate::model::robot::MotorGroup>,
+    pub sample_hz: f64,
+    pub samples: usize,
+    pub supply_v: f64,
+    pub warnings: Vec<String>,
+    /// Wheels, columns `w1..wN`. Absent from runs stored before motor groups.
+    #[serde(default)]
+    pub wheels: usize,
+}
+
+impl RunMeta {
+    /// The stored text.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("a run's meta serialises")
+    }
+}
+
+impl RunRow {
+    /// The run's [`RunMeta`]: None until it is done; an error when what is stored does
+    /// not read as one.
+    pub fn meta(&self) -> serde_json::Result<Option<RunMeta>> {
+        self.result_meta
+            .as_deref()
+            .map(serde_json::from_str)
+            .transpose()
+    }
+}
+
 const COLUMNS: &str = "seq, id, status, label, scenario, comparison_id, request, progress, attempts, \
                        created_at, started_at, finished_at, compute_ms, error, summary, result_meta, \
                        sweep_id";
@@ -460,4 +500,75 @@ pub async fn seq_of(pool: &Pool, id: &str) -> sqlx::Result<Option<(i64, String)>
         .bind(id)
         .fetch_optional(pool)
         .await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::friction::FrictionModel;
+    use crate::model::robot::MotorGroup;
+    use crate::simulation::ModelKind;
+
+    fn meta() -> RunMeta {
+        RunMeta {
+            architecture: "mecanum".into(),
+            friction: FrictionModel::Contact,
+            model: ModelKind::Dynamic,
+            motors: vec![MotorGroup {
+                name: "left".into(),
+                wheels: vec![0, 2],
+            }],
+            sample_hz: 1000.0,
+            samples: 1234,
+            supply_v: 24.5,
+            warnings: vec!["w".into()],
+            wheels: 4,
+        }
+    }
+
+    #[test]
+    fn a_run_meta_is_stored_as_the_json_object_it_replaced() {
+        // The object the worker wrote with `json!` before RunMeta: same text, byte for byte.
+        let m = meta();
+        let before = serde_json::json!({
+            "model": m.model, "friction": m.friction, "supply_v": m.supply_v,
+            "sample_hz": m.sample_hz, "samples": m.samples, "architecture": m.architecture,
+            "wheels": m.wheels, "motors": m.motors, "warnings": m.warnings,
+        })
+        .to_string();
+        assert_eq!(m.to_json(), before);
+    }
+
+    #[test]
+    fn a_run_stored_before_motor_groups_reads_and_a_corrupt_meta_is_an_error() {
+        let old = r#"{"architecture":"skid_steer","friction":"seed","model":"quasi_static",
+            "sample_hz":100.0,"samples":10,"supply_v":12.0,"warnings":[]}"#;
+        let read: RunMeta = serde_json::from_str(old).unwrap();
+        assert!(read.motors.is_empty() && read.wheels == 0);
+        assert_eq!(read.model, ModelKind::QuasiStatic);
+        let mut row = RunRow {
+            seq: 1,
+            id: "r".into(),
+            status: "done".into(),
+            label: None,
+            scenario: None,
+            comparison_id: None,
+            request: "{}".into(),
+            progress: 1.0,
+            attempts: 1,
+            created_at: String::new(),
+            started_at: None,
+            finished_at: None,
+            compute_ms: None,
+            error: None,
+            summary: None,
+            result_meta: Some(meta().to_json()),
+            sweep_id: None,
+        };
+        assert_eq!(row.meta().unwrap(), Some(meta()));
+        row.result_meta = Some(r#"{"architecture": 3}"#.into());
+        assert!(row.meta().is_err());
+        row.result_meta = None;
+        assert_eq!(row.meta().unwrap(), None);
+    }
 }

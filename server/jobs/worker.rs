@@ -6,7 +6,6 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use serde_json::json;
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
 use tracing::Instrument;
@@ -181,19 +180,19 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
             };
             let result = computed;
             let summary = serde_json::to_string(&result.summary).expect("a summary serialises");
-            let meta = json!({
-                "model": result.model,
-                "friction": result.friction,
-                "supply_v": result.supply_v,
-                "sample_hz": result.sample_hz,
-                "samples": result.samples,
-                "architecture": result.robot.architecture.as_str(),
+            let meta = runs::RunMeta {
+                architecture: result.robot.architecture.as_str().to_string(),
+                friction: result.friction,
+                model: result.model,
                 // Columns w1..wN are per wheel, i1..in per motor (MODEL.md 1).
-                "wheels": result.robot.wheel_count(),
-                "motors": result.robot.motors,
-                "warnings": result.warnings,
-            })
-            .to_string();
+                motors: result.robot.motors.clone(),
+                sample_hz: result.sample_hz,
+                samples: result.samples,
+                supply_v: result.supply_v,
+                warnings: result.warnings.clone(),
+                wheels: result.robot.wheel_count(),
+            }
+            .to_json();
             Ok::<_, crate::model::error::ModelError>(Some(Computed {
                 summary,
                 meta,

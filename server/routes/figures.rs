@@ -17,6 +17,7 @@ use serde_json::json;
 use utoipa::IntoParams;
 
 use super::common::parse_query;
+use crate::db::runs::RunMeta;
 use crate::db::series::{self, StoredSeries};
 use crate::db::{comparisons, experiments, runs};
 use crate::error::{ApiError, ErrorBody, Result};
@@ -25,6 +26,7 @@ use crate::series::decoded::Source;
 use crate::series::energy::with_energy;
 use crate::series::stored::run_source;
 use crate::series::window::Window;
+use crate::simulation::ModelKind;
 use crate::state::AppState;
 
 /// The figures of a run.
@@ -185,6 +187,64 @@ fn plot_error(e: plot::PlotError) -> ApiError {
     ApiError::Internal(e.into())
 }
 
+/// What the figure routes differ in beside their data: what a figure is of (`run`:
+/// the cache key's and the file name's prefix, the 404's wording), its figure names, and
+/// whether a rendered figure is cached.
+struct Kind {
+    what: &'static str,
+    names: &'static [&'static str],
+    cached: bool,
+}
+
+/// What a figure is drawn with beside its data: its name and the request's format, size
+/// and window.
+struct Drawing {
+    name: String,
+    format: Format,
+    size: Size,
+    window: Option<Window>,
+}
+
+/// The one skeleton of the figure routes: the query and the figure's name checked, then
+/// `find` (the lookup and status: 404, 409), then, unless cached, `load` (what the figure
+/// draws, read from the store) and `draw` on a blocking thread (a PNG at publication
+/// size is CPU work); answered as SVG or PNG, as an attachment with `download`.
+#[allow(clippy::too_many_arguments)]
+async fn figure<Found, Loaded, LoadFut>(
+    state: &AppState,
+    kind: Kind,
+    id: &str,
+    name: &str,
+    query: Option<&str>,
+    find: impl Future<Output = Result<Found>>,
+    load: impl FnOnce(Found) -> LoadFut,
+    draw: fn(Loaded, &Drawing) -> Result<Vec<u8>>,
+) -> Result<Response>
+where
+    LoadFut: Future<Output = Result<Loaded>>,
+    Loaded: Send + 'static,
+{
+    let request = Request::from_query(query)?;
+    check_name(name, kind.names, kind.what)?;
+    let found = find.await?;
+    let drawing = Drawing {
+        name: name.to_string(),
+        format: request.format,
+        size: request.size,
+        window: request.window,
+    };
+    let render = async {
+        let loaded = load(found).await?;
+        render_blocking(move || draw(loaded, &drawing)).await
+    };
+    let body = if kind.cached {
+        cached(state, request.cache_key(kind.what, id, name), render).await?
+    } else {
+        render.await?
+    };
+    Ok(request.answer(body, &format!("{}-{id}-{name}", kind.what)))
+}
+
 /// A figure of a finished run.
 #[utoipa::path(get, path = "/api/runs/{id}/figures/{name}", tag = "figures",
     params(("id" = String, Path, description = "Run id"),
@@ -202,58 +262,62 @@ pub async fn get_run_figure(
     Path((id, name)): Path<(String, String)>,
     RawQuery(query): RawQuery,
 ) -> Result<Response> {
-    let request = Request::from_query(query.as_deref())?;
-    check_name(&name, &RUN_FIGURES, "run")?;
-    let run = runs::get(&state.db.reader, &id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("run", &id))?;
-    if run.status != "done" {
-        return Err(ApiError::Conflict {
-            code: "run_not_done",
-            message: format!(
-                "the run is {}; its figures exist once it is done",
-                run.status
-            ),
-            details: json!({ "id": id, "status": run.status }),
-        });
-    }
-    let key = request.cache_key("run", &id, &name);
-    let body = cached(&state, key, async {
-        let source = run_source(&state, run.seq, &format!("run:{id}")).await?;
-        let title = run_title(&run);
-        let names = motor_names(&run);
-        let (format, size, window) = (request.format, request.size, request.window);
-        let figure_name = name.clone();
-        render_blocking(move || {
+    let kind = Kind {
+        what: "run",
+        names: &RUN_FIGURES,
+        cached: true,
+    };
+    let find = async {
+        let run = runs::get(&state.db.reader, &id)
+            .await?
+            .ok_or_else(|| ApiError::not_found("run", &id))?;
+        if run.status != "done" {
+            return Err(ApiError::Conflict {
+                code: "run_not_done",
+                message: format!(
+                    "the run is {}; its figures exist once it is done",
+                    run.status
+                ),
+                details: json!({ "id": id, "status": run.status }),
+            });
+        }
+        Ok(run)
+    };
+    let state_ref = &state;
+    let load = |run: runs::RunRow| async move {
+        let source = run_source(state_ref, run.seq, &format!("run:{}", run.id)).await?;
+        let meta = run
+            .meta()
+            .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a run's result")))?
+            .ok_or_else(|| ApiError::Internal(anyhow::anyhow!("a done run without a result")))?;
+        Ok((source, run_title(&run, &meta), motor_names(&meta)))
+    };
+    let q = query.as_deref();
+    figure(
+        &state,
+        kind,
+        &id,
+        &name,
+        q,
+        find,
+        load,
+        |(source, title, names), d| {
             // Stored channels: decode only those the figure draws.
             let stored = match source {
-                Source::Raw(raw) => series::decode(only_columns(raw, &figure_name))?,
+                Source::Raw(raw) => series::decode(only_columns(raw, &d.name))?,
                 Source::Shared(whole) => std::sync::Arc::unwrap_or_clone(whole),
             };
-            let stored = with_energy(stored);
-            let stored = Window::within(window, stored);
-            run_figure(&figure_name, &title, &names, &stored, format, size).map_err(plot_error)
-        })
-        .await
-    })
-    .await?;
-    Ok(request.answer(body, &format!("run-{id}-{name}")))
+            let stored = Window::within(d.window, with_energy(stored));
+            run_figure(&d.name, &title, &names, &stored, d.format, d.size).map_err(plot_error)
+        },
+    )
+    .await
 }
 
 /// The run's motor names in order (MODEL.md 1 groups, `result.motors`); empty for runs
 /// stored before they were recorded.
-fn motor_names(run: &runs::RunRow) -> Vec<String> {
-    run.result_meta
-        .as_deref()
-        .and_then(|m| serde_json::from_str::<serde_json::Value>(m).ok())
-        .and_then(|m| {
-            m["motors"].as_array().map(|list| {
-                list.iter()
-                    .map(|g| g["name"].as_str().unwrap_or_default().to_string())
-                    .collect()
-            })
-        })
-        .unwrap_or_default()
+fn motor_names(meta: &RunMeta) -> Vec<String> {
+    meta.motors.iter().map(|g| g.name.clone()).collect()
 }
 
 /// Motor m's label (from 1): `left (M1)` for a named group, else `M1`.
@@ -265,21 +329,17 @@ fn motor_label(names: &[String], m: u32) -> String {
     }
 }
 
-fn run_title(run: &runs::RunRow) -> String {
-    let model = run
-        .result_meta
-        .as_deref()
-        .and_then(|m| serde_json::from_str::<serde_json::Value>(m).ok())
-        .and_then(|m| m["model"].as_str().map(str::to_string));
+fn run_title(run: &runs::RunRow, meta: &RunMeta) -> String {
     let base = run
         .label
         .clone()
         .or_else(|| run.scenario.clone())
         .unwrap_or_else(|| format!("run {}", &run.id[..run.id.len().min(8)]));
-    match model {
-        Some(m) => format!("{base} ({})", m.replace('_', "-")),
-        None => base,
-    }
+    let model = match meta.model {
+        ModelKind::QuasiStatic => "quasi-static",
+        ModelKind::Dynamic => "dynamic",
+    };
+    format!("{base} ({model})")
 }
 
 /// The column `name`, or an empty one.
@@ -449,59 +509,69 @@ pub async fn get_comparison_figure(
     Path((id, name)): Path<(String, String)>,
     RawQuery(query): RawQuery,
 ) -> Result<Response> {
-    let request = Request::from_query(query.as_deref())?;
-    check_name(&name, &COMPARISON_FIGURES, "comparison")?;
-    comparisons::get(&state.db.reader, &id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("comparison", &id))?;
-    let refs = comparisons::rows(&state.db.reader, &id).await?;
-    let runs: HashMap<String, runs::RunRow> = runs::by_comparison(&state.db.reader, &id)
-        .await?
-        .into_iter()
-        .map(|r| (r.id.clone(), r))
-        .collect();
-    let status = |r: &comparisons::RowRef| runs.get(&r.run_id).map_or("cancelled", |r| &r.status);
-    let done: Vec<&comparisons::RowRef> = refs.iter().filter(|r| status(r) == "done").collect();
-    if refs
-        .iter()
-        .any(|r| matches!(status(r), "queued" | "running"))
-        || done.is_empty()
-    {
-        let statuses: HashMap<&str, &str> = refs
-            .iter()
-            .map(|r| (r.run_id.as_str(), status(r)))
+    let kind = Kind {
+        what: "comparison",
+        names: &COMPARISON_FIGURES,
+        cached: true,
+    };
+    let find = async {
+        comparisons::get(&state.db.reader, &id)
+            .await?
+            .ok_or_else(|| ApiError::not_found("comparison", &id))?;
+        let refs = comparisons::rows(&state.db.reader, &id).await?;
+        let runs: HashMap<String, runs::RunRow> = runs::by_comparison(&state.db.reader, &id)
+            .await?
+            .into_iter()
+            .map(|r| (r.id.clone(), r))
             .collect();
-        return Err(ApiError::Conflict {
-            code: "comparison_not_done",
-            message: "the comparison's figures exist once its runs are finished and one is done"
-                .into(),
-            details: json!({ "id": id, "runs": statuses }),
-        });
-    }
-    let key = request.cache_key("comparison", &id, &name);
-    let body = cached(&state, key, async {
-        let mut loaded = Vec::with_capacity(done.len());
-        for r in &done {
-            let seq = runs[&r.run_id].seq;
-            let label = format!("{} ({}, {})", r.robot, r.architecture, r.mode);
-            loaded.push((label, series::load_raw(&state.db.reader, seq).await?));
+        let status =
+            |r: &comparisons::RowRef| runs.get(&r.run_id).map_or("cancelled", |r| &r.status);
+        let done: Vec<(String, i64)> = refs
+            .iter()
+            .filter(|r| status(r) == "done")
+            .map(|r| {
+                let label = format!("{} ({}, {})", r.robot, r.architecture, r.mode);
+                (label, runs[&r.run_id].seq)
+            })
+            .collect();
+        if refs
+            .iter()
+            .any(|r| matches!(status(r), "queued" | "running"))
+            || done.is_empty()
+        {
+            let statuses: HashMap<&str, &str> = refs
+                .iter()
+                .map(|r| (r.run_id.as_str(), status(r)))
+                .collect();
+            return Err(ApiError::Conflict {
+                code: "comparison_not_done",
+                message:
+                    "the comparison's figures exist once its runs are finished and one is done"
+                        .into(),
+                details: json!({ "id": id, "runs": statuses }),
+            });
         }
-        let (format, size, window) = (request.format, request.size, request.window);
-        let figure_name = name.clone();
-        render_blocking(move || {
-            let mut decoded = Vec::with_capacity(loaded.len());
-            for (label, raw) in loaded {
-                let raw = only_columns(raw, &figure_name);
-                let stored = with_energy(series::decode(raw)?);
-                let stored = Window::within(window, stored);
-                decoded.push((label, stored));
-            }
-            comparison_figure(&figure_name, &decoded, format, size).map_err(plot_error)
-        })
-        .await
+        Ok(done)
+    };
+    let reader = &state.db.reader;
+    let load = |done: Vec<(String, i64)>| async move {
+        let mut loaded = Vec::with_capacity(done.len());
+        for (label, seq) in done {
+            loaded.push((label, series::load_raw(reader, seq).await?));
+        }
+        Ok(loaded)
+    };
+    let q = query.as_deref();
+    figure(&state, kind, &id, &name, q, find, load, |loaded, d| {
+        let mut decoded = Vec::with_capacity(loaded.len());
+        for (label, raw) in loaded {
+            let raw = only_columns(raw, &d.name);
+            let stored = with_energy(series::decode(raw)?);
+            decoded.push((label, Window::within(d.window, stored)));
+        }
+        comparison_figure(&d.name, &decoded, d.format, d.size).map_err(plot_error)
     })
-    .await?;
-    Ok(request.answer(body, &format!("comparison-{id}-{name}")))
+    .await
 }
 
 fn comparison_figure(
@@ -584,25 +654,36 @@ pub async fn get_experiment_figure(
     Path((id, name)): Path<(String, String)>,
     RawQuery(query): RawQuery,
 ) -> Result<Response> {
-    let request = Request::from_query(query.as_deref())?;
-    check_name(&name, &EXPERIMENT_FIGURES, "experiment")?;
-    let row = experiments::get(&state.db.reader, &id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("experiment", &id))?;
-    let key = request.cache_key("experiment", &id, &name);
-    let body = cached(&state, key, async {
-        let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
-        let (format, size, window) = (request.format, request.size, request.window);
-        let title = format!("{}: measured currents", row.name);
-        render_blocking(move || {
-            let stored = series::decode(raw)?;
-            let stored = Window::within(window, stored);
-            experiment_figure(&title, &stored, format, size).map_err(plot_error)
-        })
-        .await
-    })
-    .await?;
-    Ok(request.answer(body, &format!("experiment-{id}-{name}")))
+    let kind = Kind {
+        what: "experiment",
+        names: &EXPERIMENT_FIGURES,
+        cached: true,
+    };
+    let find = async {
+        experiments::get(&state.db.reader, &id)
+            .await?
+            .ok_or_else(|| ApiError::not_found("experiment", &id))
+    };
+    let reader = &state.db.reader;
+    let load = |row: experiments::ExperimentRow| async move {
+        let raw = experiments::load_raw(reader, row.seq).await?;
+        Ok((raw, format!("{}: measured currents", row.name)))
+    };
+    let q = query.as_deref();
+    figure(
+        &state,
+        kind,
+        &id,
+        &name,
+        q,
+        find,
+        load,
+        |(raw, title), d| {
+            let stored = Window::within(d.window, series::decode(raw)?);
+            experiment_figure(&title, &stored, d.format, d.size).map_err(plot_error)
+        },
+    )
+    .await
 }
 
 /// A figure of a validation: what it compared, after lag, offset removal and filter.
@@ -621,23 +702,26 @@ pub async fn get_validation_figure(
     Path((id, name)): Path<(String, String)>,
     RawQuery(query): RawQuery,
 ) -> Result<Response> {
-    let request = Request::from_query(query.as_deref())?;
-    check_name(&name, &VALIDATION_FIGURES, "validation")?;
     // Not cached: the figure must disappear with the run it compares, and aligning again
     // costs what rendering does.
-    let aligned = crate::series::aligned::aligned_of(&state, &id).await?;
-    let (format, size, window) = (request.format, request.size, request.window);
-    let figure_name = name.clone();
-    let body = render_blocking(move || {
+    let kind = Kind {
+        what: "validation",
+        names: &VALIDATION_FIGURES,
+        cached: false,
+    };
+    let find = crate::series::aligned::aligned_of(&state, &id);
+    let load = |aligned| async { Ok(aligned) };
+    let q = query.as_deref();
+    figure(&state, kind, &id, &name, q, find, load, |aligned, d| {
+        let lag_s = aligned.lag_s;
         let stored = StoredSeries {
             names: aligned.names,
             columns: aligned.columns,
         };
-        let stored = Window::within(window, stored);
-        validation_figure(&figure_name, aligned.lag_s, &stored, format, size).map_err(plot_error)
+        let stored = Window::within(d.window, stored);
+        validation_figure(&d.name, lag_s, &stored, d.format, d.size).map_err(plot_error)
     })
-    .await?;
-    Ok(request.answer(body, &format!("validation-{id}-{name}")))
+    .await
 }
 
 fn validation_figure(

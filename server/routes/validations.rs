@@ -104,8 +104,8 @@ fn resolve_options(given: Option<Value>, default_supply_v: f64) -> Result<Valida
     Ok(options)
 }
 
-fn supply_of(json_text: Option<&str>) -> Option<f64> {
-    let v: Value = serde_json::from_str(json_text?).ok()?;
+fn supply_of(json_text: &str) -> Option<f64> {
+    let v: Value = serde_json::from_str(json_text).ok()?;
     v["supply_v"].as_f64().filter(|v| v.is_finite() && *v > 0.0)
 }
 
@@ -135,15 +135,13 @@ pub async fn create_validation(
             message: format!("no run with id `{}`", body.run_id),
             details: json!({ "path": "run_id", "id": body.run_id }),
         })?;
-    let architecture = run
-        .result_meta
-        .as_deref()
-        .and_then(|m| serde_json::from_str::<Value>(m).ok())
-        .and_then(|m| m["architecture"].as_str().map(str::to_string))
-        .unwrap_or_else(|| "unknown".to_string());
-    let default_supply_v = supply_of(Some(&experiment.meta))
-        .or_else(|| supply_of(run.result_meta.as_deref()))
-        .unwrap_or(12.0);
+    // The run is done (`load_done_series`): it has its result.
+    let meta = run
+        .meta()
+        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a run's result")))?
+        .ok_or_else(|| ApiError::Internal(anyhow::anyhow!("a done run without a result")))?;
+    let architecture = meta.architecture.clone();
+    let default_supply_v = supply_of(&experiment.meta).unwrap_or(meta.supply_v);
     let mut given = body.options.unwrap_or_else(|| json!({}));
     let motor_map = take_motor_map(&mut given)?;
     let options = resolve_options(Some(given), default_supply_v)?;
