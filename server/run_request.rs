@@ -13,6 +13,7 @@ use utoipa::ToSchema;
 use crate::error::{ApiError, Result};
 use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
+use crate::model::limits::Label;
 use crate::model::trajectory::DrivingMode;
 use crate::scenarios::{self, Scenario};
 use crate::simulation::{self, ModelKind, SimRequest};
@@ -69,7 +70,8 @@ pub struct CreateRun {
     #[schema(value_type = Option<crate::schemas::DrivingModeSchema>)]
     pub mode: Option<DrivingMode>,
     /// A free label to filter runs by (at most 200 characters).
-    pub label: Option<String>,
+    #[schema(value_type = Option<String>)]
+    pub label: Option<Label>,
     /// Settings of the dynamic model (control, reference, supply, step; MODEL.md 5);
     /// replaces the scenario's. Ignored by the quasi-static model.
     #[schema(value_type = Option<Object>)]

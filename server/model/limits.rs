@@ -17,6 +17,53 @@ use serde_json::{Map, Value, json};
 
 use super::error::Checker;
 
+/// Most characters of a label (of a run, comparison, sweep or calibration).
+pub const MAX_LABEL_CHARS: usize = 200;
+
+/// A free label of a run, comparison, sweep or calibration: at most
+/// [`MAX_LABEL_CHARS`] characters. It parses where the document is read (serde), so a
+/// longer one is refused at its own path (`label`, `base.label`) and no route checks it
+/// again. Serialised as its text.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct Label(String);
+
+/// Why a label is refused; the 422's message at its path.
+pub const LABEL_ERROR: &str = "must be at most 200 characters";
+
+impl Label {
+    pub fn parse(text: String) -> Result<Label, &'static str> {
+        if text.chars().count() > MAX_LABEL_CHARS {
+            return Err(LABEL_ERROR);
+        }
+        Ok(Label(text))
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl TryFrom<String> for Label {
+    type Error = &'static str;
+    fn try_from(text: String) -> Result<Label, &'static str> {
+        Label::parse(text)
+    }
+}
+
+impl From<Label> for String {
+    fn from(label: Label) -> String {
+        label.0
+    }
+}
+
+impl std::ops::Deref for Label {
+    type Target = str;
+    fn deref(&self) -> &str {
+        &self.0
+    }
+}
+
 /// Most wheels a robot may have (and most motor groups). The cost of every model step
 /// grows with it; 64 is eight times the largest platform we know of.
 pub const MAX_WHEELS: usize = 64;
@@ -408,6 +455,25 @@ fn schema_node<'a>(root: &'a mut Value, path: &str) -> &'a mut Value {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_label_of_200_characters_parses_and_one_more_is_refused_at_its_path() {
+        #[derive(Debug, serde::Deserialize)]
+        struct Doc {
+            #[allow(dead_code)]
+            label: Option<Label>,
+        }
+        // Characters, not bytes: 200 two-byte letters are a label.
+        let ok: Doc = serde_json::from_value(json!({"label": "é".repeat(200)})).unwrap();
+        assert_eq!(ok.label.as_deref().map(|l| l.chars().count()), Some(200));
+        let long = json!({"label": "x".repeat(201)});
+        let e = serde_path_to_error::deserialize::<_, Doc>(long).unwrap_err();
+        assert_eq!(e.path().to_string(), "label");
+        assert_eq!(e.inner().to_string(), LABEL_ERROR);
+        // Stored as its text.
+        let label = Label::parse("lab A".into()).unwrap();
+        assert_eq!(serde_json::to_value(&label).unwrap(), json!("lab A"));
+    }
 
     fn errors(value: Value, robot: bool) -> Vec<String> {
         let mut check = Checker::default();

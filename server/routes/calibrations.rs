@@ -25,7 +25,7 @@ use serde_json::{Value, json};
 use utoipa::ToSchema;
 
 use super::ApiJson;
-use super::common::{Created, PageParams, check_label, page_limit, queued};
+use super::common::{Created, PageParams, page_limit, queued};
 use crate::analysis::calibration::{self, CalibrationRequest, Monitor, Progress};
 use crate::analysis::csvlog::ParsedLog;
 use crate::db::calibrations::{self as store, CalibrationRow};
@@ -62,7 +62,6 @@ pub async fn create_calibration(
     if *state.shutdown.borrow() {
         return Err(ApiError::ShuttingDown);
     }
-    check_label(body.label.as_deref(), "label")?;
     // Counted before any log is decoded (issue 30 item 1: 5 000 cases grew past 4.8 GB).
     let max_cases = crate::model::limits::MAX_CALIBRATION_CASES;
     if body.cases.len() > max_cases {

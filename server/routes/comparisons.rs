@@ -13,12 +13,13 @@ use serde_json::{Value, json};
 use utoipa::ToSchema;
 
 use super::ApiJson;
-use super::common::{PageParams, check_label, find_scenario, page_limit};
+use super::common::{PageParams, find_scenario, page_limit};
 use crate::analysis::summary::Summary;
 use crate::db::{comparisons, runs};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
+use crate::model::limits::Label;
 use crate::model::robot::Robot;
 use crate::model::trajectory::DrivingMode;
 use crate::run_request::{self, StoredRequest};
@@ -46,7 +47,8 @@ pub struct CreateComparison {
     pub model: Option<ModelKind>,
     #[schema(value_type = Option<crate::schemas::FrictionSchema>)]
     pub friction: Option<FrictionModel>,
-    pub label: Option<String>,
+    #[schema(value_type = Option<String>)]
+    pub label: Option<Label>,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -326,7 +328,6 @@ pub async fn create_comparison(
     if *state.shutdown.borrow() {
         return Err(ApiError::ShuttingDown);
     }
-    check_label(body.label.as_deref(), "label")?;
     let planned = plan(&body, state.config.job_memory_limit_mb)?;
     let id = uuid::Uuid::now_v7().to_string();
     let request_text = json!({
@@ -345,7 +346,7 @@ pub async fn create_comparison(
         .map_err(|e| ApiError::Internal(e.into()))?;
         new_runs.push(runs::NewRun {
             id: uuid::Uuid::now_v7().to_string(),
-            label: body.label.clone(),
+            label: body.label.clone().map(String::from),
             scenario: None,
             comparison_id: Some(id.clone()),
             request,

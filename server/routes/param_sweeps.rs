@@ -63,7 +63,8 @@ pub struct CreateParamSweep {
     /// recomputed on demand, which is exact: a request always gives the same result).
     pub store_series: Option<bool>,
     /// A label for the sweep and its runs (at most 200 characters).
-    pub label: Option<String>,
+    #[schema(value_type = Option<String>)]
+    pub label: Option<crate::model::limits::Label>,
 }
 
 #[derive(Debug, Deserialize, ToSchema)]
@@ -363,7 +364,6 @@ pub fn resolve_base(base: &Value) -> Result<(CreateRun, SimRequest)> {
         };
         ApiError::invalid(&path, e.inner().to_string())
     })?;
-    super::common::check_label(body.label.as_deref(), "base.label")?;
     if body
         .trajectory
         .as_ref()
@@ -493,7 +493,6 @@ impl Plan {
 /// [`expand`] for the checks and errors).
 pub fn plan(body: &CreateParamSweep) -> Result<Plan> {
     let n = planned_runs(body)?;
-    super::common::check_label(body.label.as_deref(), "label")?;
     let paths = varied_paths(body)?;
     let (base, resolved) = resolve_base(&body.base)?;
     let template = serde_json::to_value(&resolved).map_err(|e| ApiError::Internal(e.into()))?;
@@ -558,7 +557,7 @@ pub fn plan(body: &CreateParamSweep) -> Result<Plan> {
         template,
         combos,
         scenario: base.scenario,
-        label: body.label.clone().or(base.label),
+        label: body.label.clone().or(base.label).map(String::from),
         store_series: body.store_series.unwrap_or(false),
         seed: body.random.as_ref().map(|r| r.seed.unwrap_or(0)),
     })

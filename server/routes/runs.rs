@@ -106,7 +106,6 @@ pub async fn create_run(
     if *state.shutdown.borrow() {
         return Err(ApiError::ShuttingDown);
     }
-    check_label(body.label.as_deref(), "label")?;
     let mut body = body;
     // A trajectory taken from a stored log (issue 12): its commanded series.
     if let Some(t) = &body.trajectory
@@ -145,7 +144,7 @@ pub async fn create_run(
     state.queue.reserve(1)?;
     let new = runs::NewRun {
         id: id.clone(),
-        label: body.label.clone(),
+        label: body.label.clone().map(String::from),
         scenario: body.scenario.clone(),
         comparison_id: None,
         request: stored,

@@ -79,7 +79,7 @@ pub struct CalibrationRequest {
     #[serde(default)]
     pub options: FitOptions,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub label: Option<String>,
+    pub label: Option<crate::model::limits::Label>,
 }
 
 fn default_objective() -> Objective {
