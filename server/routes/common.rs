@@ -1,5 +1,5 @@
 //! What the route modules share that is HTTP (no handlers here): the bundled scenario a
-//! request names, label checks, query strings parsed with the bad parameter named. A route module imports this and the layers below, never
+//! request names, query strings parsed with the bad parameter named. A route module imports this and the layers below, never
 //! another route module.
 
 use axum::http::{StatusCode, header};
@@ -12,15 +12,6 @@ use utoipa::{IntoParams, ToSchema};
 use crate::error::{ApiError, Result};
 
 pub use crate::run_request::find_scenario;
-
-pub fn check_label(label: Option<&str>, path: &str) -> Result<()> {
-    match label {
-        Some(l) if l.chars().count() > 200 => {
-            Err(ApiError::invalid(path, "must be at most 200 characters"))
-        }
-        _ => Ok(()),
-    }
-}
 
 /// Parses a query string into `T`; a bad value is a 400 `bad_query` whose `details.path`
 /// is the parameter's name (axum's `Query` does not say which parameter was bad).
@@ -39,60 +30,20 @@ pub fn parse_query<T: DeserializeOwned>(query: Option<&str>) -> Result<T> {
     })
 }
 
-/// A 400 about the query whose `details.path` is empty names the parameter when serde
-/// said which one it did not know (`unknown field `x``).
-pub fn name_unknown_parameter(e: ApiError) -> ApiError {
-    match e {
-        ApiError::BadRequest {
-            code,
-            message,
-            details,
-        } if details["path"].as_str() == Some("") => {
-            let path = unknown_field(&message);
-            match path {
-                Some(p) => ApiError::BadRequest {
-                    code,
-                    message: format!("unknown query parameter `{p}`: {}", message),
-                    details: json!({ "path": p }),
-                },
-                // `Failed to deserialize query string: header_rows: invalid digit found in
-                // string`: the parameter serde names before its reason (issue 30: the path
-                // was empty).
-                None => match field_of_query_error(&message) {
-                    Some((p, reason)) => ApiError::BadRequest {
-                        code,
-                        message: format!("query parameter `{p}`: {reason}"),
-                        details: json!({ "path": p }),
-                    },
-                    None => ApiError::BadRequest {
-                        code,
-                        message,
-                        details,
-                    },
-                },
-            }
-        }
-        other => other,
+/// The query string parsed as `T` by [`parse_query`]: a bad or unknown parameter is a
+/// 400 `bad_query` whose `details.path` is the parameter serde's path names (not a name
+/// read back out of serde's message).
+pub struct Params<T>(pub T);
+
+impl<T: DeserializeOwned, S: Send + Sync> axum::extract::FromRequestParts<S> for Params<T> {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        _: &S,
+    ) -> Result<Params<T>> {
+        parse_query(parts.uri.query()).map(Params)
     }
-}
-
-fn field_of_query_error(message: &str) -> Option<(String, String)> {
-    let rest = message.strip_prefix("Failed to deserialize query string: ")?;
-    let (name, reason) = rest.split_once(": ")?;
-    let plain = !name.is_empty()
-        && name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.');
-    let reason = match reason {
-        "invalid digit found in string" => "must be a whole number ≥ 0".to_string(),
-        other => other.to_string(),
-    };
-    plain.then(|| (name.to_string(), reason))
-}
-
-fn unknown_field(message: &str) -> Option<String> {
-    let rest = &message[message.find("unknown field `")? + "unknown field `".len()..];
-    Some(rest[..rest.find('`')?].to_string())
 }
 
 /// `limit` and `cursor` of the comparison and calibration lists.

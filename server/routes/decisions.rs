@@ -3,8 +3,7 @@
 //! planner, and paper A's torque sizing.
 
 use axum::Json;
-use axum::extract::rejection::QueryRejection;
-use axum::extract::{Path, Query, State};
+use axum::extract::{Path, State};
 use axum::response::Response;
 use serde::Deserialize;
 use serde_json::{Value, json};
@@ -19,7 +18,7 @@ use crate::model::sizing::{SizingInput, size};
 use crate::planning::ModePlanRequest;
 use crate::routes::ApiJson;
 use crate::routes::common::{
-    Created, JobParams, cancel_long_job, long_job_view, name_unknown_parameter, queue_long_job,
+    Created, JobParams, Params, cancel_long_job, long_job_view, queue_long_job,
 };
 use crate::series::stored::load_done_series;
 use crate::state::AppState;
@@ -159,11 +158,9 @@ pub struct ModePlanBody {
               (status = 404, description = "Unknown scenario", body = ErrorBody), (status = 422, body = ErrorBody)))]
 pub async fn post_mode_plan(
     State(state): State<AppState>,
-    params: std::result::Result<Query<JobParams>, QueryRejection>,
+    Params(params): Params<JobParams>,
     ApiJson(body): ApiJson<ModePlanBody>,
 ) -> Result<Response> {
-    let Query(params) =
-        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let (robot, trajectory) = match (&body.scenario, &body.robot, &body.trajectory) {
         (Some(name), robot, trajectory) => {
             let s = super::common::find_scenario(name, "scenario")?;
@@ -250,10 +247,8 @@ pub struct ModePlanPage {
     responses((status = 200, body = ModePlanPage), (status = 400, body = ErrorBody)))]
 pub async fn list_mode_plans(
     State(state): State<AppState>,
-    params: std::result::Result<Query<ModePlanListParams>, QueryRejection>,
+    Params(params): Params<ModePlanListParams>,
 ) -> Result<Json<ModePlanPage>> {
-    let Query(params) =
-        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let limit = super::common::page_limit(params.limit, 50, 200)?;
     // The cursor is the last plan id of the previous page (a UUID).
     if let Some(c) = params.cursor.as_deref()
@@ -382,11 +377,9 @@ pub struct FrontSpec {
               (status = 429, body = ErrorBody)))]
 pub async fn post_energy_plan(
     State(state): State<AppState>,
-    params: std::result::Result<Query<JobParams>, QueryRejection>,
+    Params(params): Params<JobParams>,
     ApiJson(body): ApiJson<EnergyPlanBody>,
 ) -> Result<Response> {
-    let Query(params) =
-        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let scenario = match &body.scenario {
         Some(name) => Some(super::common::find_scenario(name, "scenario")?),
         None => None,

@@ -8,7 +8,7 @@ use std::borrow::Cow;
 use std::collections::BTreeMap;
 
 use axum::body::Body;
-use axum::extract::{Path, Query, RawQuery, Request, State};
+use axum::extract::{Path, RawQuery, Request, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use bytes::Bytes;
@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
-use super::common::{name_unknown_parameter, page_limit, parse_query, seq_cursor};
+use super::common::{Params, page_limit, parse_query, seq_cursor};
 use crate::analysis::csvlog::{
     ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, parse_table, preview_log,
     preview_table,
@@ -25,8 +25,8 @@ use crate::analysis::csvlog::{
 use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
 use crate::db::series::{Channel, encode_column};
 use crate::error::{ApiError, ErrorBody, Result};
+use crate::series::answer::{ExperimentSeriesJson, Format, SeriesQuery};
 use crate::series::decoded::Source;
-use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
 use crate::series::logs::{ParseInfo, Units};
 use crate::series::stored::KEPT_PREFIX;
 use crate::state::AppState;
@@ -603,9 +603,7 @@ async fn receive(state: &AppState, req: Request) -> Result<Received> {
     }
     let received = match kind {
         Upload::Raw => {
-            let params: UploadParams = Query::try_from_uri(req.uri())
-                .map(|Query(q)| q)
-                .map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
+            let params: UploadParams = parse_query(req.uri().query())?;
             let content_type = req
                 .headers()
                 .get(header::CONTENT_TYPE)
@@ -1219,10 +1217,8 @@ pub struct ListParams {
     responses((status = 200, body = ExperimentList), (status = 400, body = ErrorBody)))]
 pub async fn list_experiments(
     State(state): State<AppState>,
-    params: std::result::Result<Query<ListParams>, axum::extract::rejection::QueryRejection>,
+    Params(params): Params<ListParams>,
 ) -> Result<axum::Json<ExperimentList>> {
-    let Query(params) =
-        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let limit = page_limit(params.limit, 100, 1000)?;
     let before = seq_cursor(params.cursor.as_deref())?;
     let rows = experiments::list(&state.db.reader, before, limit + 1).await?;
@@ -1348,7 +1344,8 @@ pub async fn get_file(State(state): State<AppState>, Path(id): Path<String>) -> 
 #[serde(deny_unknown_fields)]
 pub struct ExperimentSeriesParams {
     /// `json` (default) or `csv`.
-    pub format: Option<String>,
+    #[param(value_type = Option<String>)]
+    pub format: Option<Format>,
     /// At most this many samples, within the window when one is given: the first and
     /// last, every channel's extremes, and the total current's (else the last motor's)
     /// lowest and highest sample in `max_points/2` equal buckets.
@@ -1360,23 +1357,6 @@ pub struct ExperimentSeriesParams {
     /// Also the columns kept as they are (`col:<header>`, in the file's own unit);
     /// default false.
     pub kept_columns: Option<bool>,
-}
-
-/// An experiment's series as JSON.
-#[derive(Serialize, ToSchema)]
-pub struct ExperimentSeriesJson {
-    pub experiment_id: String,
-    /// Samples in this answer.
-    pub samples: usize,
-    /// Samples of the log (of the window, with `from_s`/`to_s`).
-    pub total_samples: usize,
-    /// Whether `max_points` dropped samples.
-    pub downsampled: bool,
-    /// `t_s`, `M1_a`..`Mn_a`, `total_a`, `voltage_v` (those the log has).
-    pub columns: Vec<String>,
-    /// Column name → values, SI units.
-    #[schema(value_type = Object)]
-    pub data: OrderedColumns,
 }
 
 /// The parsed series in SI units.
@@ -1391,66 +1371,23 @@ pub async fn get_experiment_series(
     Path(id): Path<String>,
     RawQuery(query): RawQuery,
 ) -> Result<Response> {
-    let params: ExperimentSeriesParams =
-        parse_query(query.as_deref()).map_err(name_unknown_parameter)?;
-    let csv = wants_csv(params.format.as_deref())?;
-    let window = crate::series::window::Window::from_query(params.from_s, params.to_s)?;
-    let max_points = params.max_points;
-    let with_kept = params.kept_columns.unwrap_or(false);
+    let params: ExperimentSeriesParams = parse_query(query.as_deref())?;
+    let query = SeriesQuery::new(params.format, params.max_points, params.from_s, params.to_s)?;
     let row = find(&state, &id).await?;
     // A log decoded before (for a window or another answer) is read from memory.
-    let key = format!("experiment:{id}");
-    let kept = state.decoded.clone();
-    let source = match kept.get(&key) {
+    let decoded_key = format!("experiment:{id}");
+    let source = match state.decoded.get(&decoded_key) {
         Some(shared) => Source::Shared(shared),
         None => Source::Raw(experiments::load_raw(&state.db.reader, row.seq).await?),
     };
-    let body = tokio::task::spawn_blocking(move || -> Result<Vec<u8>> {
-        let mut stored = source.series(&kept, key, window)?;
-        if !with_kept {
-            let keep: Vec<bool> = stored
-                .names
-                .iter()
-                .map(|n| !n.starts_with(KEPT_PREFIX))
-                .collect();
-            let mut k = 0;
-            stored.names.retain(|_| {
-                k += 1;
-                keep[k - 1]
-            });
-            let mut k = 0;
-            stored.columns.retain(|_| {
-                k += 1;
-                keep[k - 1]
-            });
-        }
-        let key = stored
-            .names
-            .iter()
-            .position(|n| n == "total_a")
-            .or_else(|| stored.names.iter().rposition(|n| n.ends_with("_a")))
-            .unwrap_or(0);
-        series_body(
-            stored.names,
-            stored.columns,
-            key,
-            max_points,
-            csv,
-            |shape| {
-                to_json(&ExperimentSeriesJson {
-                    experiment_id: id,
-                    samples: shape.samples,
-                    total_samples: shape.total_samples,
-                    downsampled: shape.downsampled,
-                    columns: shape.columns,
-                    data: shape.data,
-                })
-            },
-        )
-    })
-    .await
-    .map_err(|e| ApiError::Internal(e.into()))??;
-    Ok(series_response(csv, body))
+    let source = crate::series::answer::Source::Experiment {
+        id,
+        source,
+        decoded: state.decoded.clone(),
+        decoded_key,
+        kept_columns: params.kept_columns.unwrap_or(false),
+    };
+    crate::series::answer::answer(source, query).await
 }
 
 #[derive(Debug, Deserialize, IntoParams)]
@@ -1470,10 +1407,8 @@ pub struct DeleteParams {
 pub async fn delete_experiment(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    params: std::result::Result<Query<DeleteParams>, axum::extract::rejection::QueryRejection>,
+    Params(params): Params<DeleteParams>,
 ) -> Result<StatusCode> {
-    let Query(params) =
-        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     match experiments::delete(&state.db.writer, &id, params.cascade.unwrap_or(false)).await? {
         Deleted::Gone => {
             state.decoded.forget(&format!("experiment:{id}"));

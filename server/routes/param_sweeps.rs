@@ -1024,7 +1024,8 @@ pub async fn delete_param_sweep(
 #[into_params(parameter_in = Query)]
 pub struct TableParams {
     /// `json` (default) or `csv`.
-    pub format: Option<String>,
+    #[param(value_type = Option<String>)]
+    pub format: Option<crate::series::answer::Format>,
 }
 
 /// The results table: the columns and one row per run.
@@ -1203,7 +1204,7 @@ pub async fn get_param_sweep_table(
     RawQuery(query): RawQuery,
 ) -> Result<Response> {
     let params: TableParams = super::common::parse_query(query.as_deref())?;
-    let csv = crate::series::encode::wants_csv(params.format.as_deref())?;
+    let format = params.format.unwrap_or_default();
     let row = sweeps::get(&state.db.reader, &id)
         .await?
         .ok_or_else(|| ApiError::not_found("sweep", &id))?;
@@ -1220,7 +1221,7 @@ pub async fn get_param_sweep_table(
             })
             .collect();
         let table = build_table(&paths, &inputs);
-        if csv {
+        if format.is_csv() {
             Ok(table_csv(&table).into_bytes())
         } else {
             crate::series::encode::to_json(&table)
@@ -1228,7 +1229,7 @@ pub async fn get_param_sweep_table(
     })
     .await
     .map_err(|e| ApiError::Internal(e.into()))??;
-    Ok(crate::series::encode::series_response(csv, body))
+    Ok(crate::series::encode::series_response(format, body))
 }
 
 #[cfg(test)]

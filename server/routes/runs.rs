@@ -15,17 +15,13 @@ use serde_json::value::RawValue;
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::common::{Created, check_label, page_limit, parse_query, queued, seq_cursor};
-use crate::db::{runs, series};
+use super::common::{Created, page_limit, parse_query, queued, seq_cursor};
+use crate::db::runs;
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::EventKind;
 use crate::run_request::{CreateRun, StoredRequest, check_memory, resolve, validate};
-use crate::series::csv::{self as csvbody, Rows};
-use crate::series::downsample;
-use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
-use crate::series::energy;
+use crate::series::answer::{Format, RunSeries, SeriesJson, SeriesQuery, Source, answer};
 use crate::series::stored::run_source;
-use crate::series::window::Window;
 use crate::state::AppState;
 
 /// A run (API.md `GET /api/runs/{id}`).
@@ -324,7 +320,8 @@ pub async fn cancel_run(
 #[into_params(parameter_in = Query)]
 pub struct SeriesParams {
     /// `json` (default) or `csv`.
-    pub format: Option<String>,
+    #[param(value_type = Option<String>)]
+    pub format: Option<Format>,
     /// At most this many samples (at least the ends and every column's extremes), within
     /// the window when one is given.
     pub max_points: Option<usize>,
@@ -342,22 +339,6 @@ pub struct SeriesParams {
     pub columns: Option<String>,
 }
 
-/// A series as JSON: columns by name, in API.md order.
-#[derive(Serialize, ToSchema)]
-pub struct SeriesJson {
-    pub run_id: String,
-    /// Samples in this answer.
-    pub samples: usize,
-    /// Samples of the run.
-    pub total_samples: usize,
-    pub downsampled: bool,
-    /// `t_s, x_m, y_m, theta_rad, w1..wn, tau1..taun, i1..in, p_w`.
-    pub columns: Vec<String>,
-    /// Column name → values.
-    #[schema(value_type = Object)]
-    pub data: OrderedColumns,
-}
-
 /// The time series of a finished run.
 #[utoipa::path(get, path = "/api/runs/{id}/series", tag = "runs",
     params(("id" = String, Path, description = "Run id"), SeriesParams),
@@ -372,8 +353,7 @@ pub async fn get_series(
     RawQuery(query): RawQuery,
 ) -> Result<Response> {
     let params: SeriesParams = parse_query(query.as_deref())?;
-    let csv = wants_csv(params.format.as_deref())?;
-    let window = Window::from_query(params.from_s, params.to_s)?;
+    let query = SeriesQuery::new(params.format, params.max_points, params.from_s, params.to_s)?;
     // A done run stays done until deleted, and a deletion forgets it here: a run seen done
     // before needs no database lookup (the common case of a dashboard re-reading a run).
     let seq = match state.series_cache.done_seq(&id) {
@@ -394,201 +374,27 @@ pub async fn get_series(
             seq
         }
     };
-    let max_points = params.max_points;
-    let key = (seq, csv, max_points);
-    // Only some columns (the dashboard's energy curve needs `t_s` and `p_w`): JSON only,
-    // not cached, like a zoom window.
-    let only: Option<Vec<String>> = params.columns.as_deref().map(|list| {
-        list.split(',')
-            .map(|c| c.trim().to_string())
-            .filter(|c| !c.is_empty())
-            .collect()
-    });
-    if only.is_some() && csv {
-        return Err(ApiError::bad_query(
-            "columns",
-            "columns applies to format=json; a CSV answer has every column",
-        ));
-    }
-    // Zoom windows vary with every request: they are not cached.
-    let cached = (window.is_none() && only.is_none())
-        .then(|| state.series_cache.get(&key))
-        .flatten();
-    if let Some(answer) = cached {
-        return Ok(series_response(csv, answer.body()));
+    let decoded_key = format!("run:{id}");
+    let run = RunSeries::new(
+        id,
+        seq,
+        params.columns.as_deref(),
+        state.series_cache.clone(),
+        &query,
+    )?;
+    if let Some(cached) = run.cached(&query) {
+        return Ok(cached);
     }
     // A series kept decoded in memory (one a worker has just computed, or one decoded for a
-    // zoom window) is read from there; otherwise from the store. Zoom windows are not
-    // cached as answers; a whole series' answer is.
-    let decoded_key = format!("run:{id}");
-    let kept = state.decoded.clone();
+    // zoom window) is read from there; otherwise from the store.
     let source = run_source(&state, seq, &decoded_key).await?;
-    let cache = (window.is_none() && only.is_none()).then(|| state.series_cache.clone());
-    if csv {
-        // Decoded first, so that a corrupt series is a 500, not a cut-off answer; then
-        // streamed as it is formatted.
-        let (stored, rows) = tokio::task::spawn_blocking(move || -> Result<_> {
-            let stored = source.shared(&kept, decoded_key, window)?;
-            let picked =
-                downsample::within(&stored.columns, power_column(&stored.names), max_points);
-            let rows = Rows::new(stored.len(), picked);
-            Ok((stored, rows))
-        })
-        .await
-        .map_err(|e| ApiError::Internal(e.into()))??;
-        let keep_bytes = state.series_cache.largest_entry_bytes();
-        let body = csvbody::stream(stored, rows, keep_bytes, move |blocks| {
-            if let Some(cache) = cache {
-                cache.put(key, blocks);
-            }
-        });
-        return Ok(series_response(true, body));
-    }
-    let body = tokio::task::spawn_blocking(move || {
-        let started = std::time::Instant::now();
-        let stored = match &only {
-            None => source.series(&kept, decoded_key, window)?,
-            // The derived `e_j` integrates from the run's start whatever the window: the
-            // whole series is read (kept decoded for the next window), then cut.
-            Some(only) if only.iter().any(|c| c == energy::ENERGY_COLUMN) => {
-                let whole = source.shared(&kept, decoded_key, None)?;
-                select_columns(&whole, only, window)?
-            }
-            Some(only) => {
-                let cut = source.shared(&kept, decoded_key, window)?;
-                select_columns(&cut, only, None)?
-            }
-        };
-        let decoded = started.elapsed();
-        let body = render_json(&id, stored, max_points);
-        tracing::debug!(
-            decode_ms = decoded.as_secs_f64() * 1e3,
-            render_ms = (started.elapsed() - decoded).as_secs_f64() * 1e3,
-            "series rendered"
-        );
-        body
-    })
-    .await
-    .map_err(|e| ApiError::Internal(e.into()))??;
-    let body = bytes::Bytes::from(body);
-    if let Some(cache) = cache {
-        cache.put(key, body.clone());
-    }
-    Ok(series_response(false, body))
-}
-
-/// The named columns of a series, in its own order, then the derived `e_j` if asked for
-/// (MODEL.md 4: ∫ p_w dt from t = 0, [`energy::with_energy`]), cut to the window; 400 at
-/// `columns` for a name it lacks. Copies only the columns needed.
-fn select_columns(
-    whole: &series::StoredSeries,
-    only: &[String],
-    window: Option<Window>,
-) -> Result<series::StoredSeries> {
-    let has = |name: &str| whole.names.iter().any(|n| n == name);
-    let derivable = has("t_s") && has("p_w");
-    let known = |c: &String| has(c) || (c == energy::ENERGY_COLUMN && derivable);
-    if let Some(missing) = only.iter().find(|c| !known(c)) {
-        let derived = if derivable {
-            format!(" and the derived {}", energy::ENERGY_COLUMN)
-        } else {
-            String::new()
-        };
-        return Err(ApiError::bad_query(
-            "columns",
-            format!(
-                "the series has no column `{missing}`; it has {}{derived}",
-                whole.names.join(", ")
-            ),
-        ));
-    }
-    let wants_energy = only.iter().any(|c| c == energy::ENERGY_COLUMN);
-    // A window of a series sorted in time: only its rows are copied, and `e_j` is
-    // integrated from t = 0 to the window's end without a whole-length column (a zoom of a
-    // 1 M-sample run copied every column whole first, issue 29 item 7). The same numbers
-    // as the path below, bit for bit.
-    let time = whole.names.iter().position(|n| n == "t_s");
-    if let (Some(w), Some(t)) = (window, time)
-        && whole.columns[t].is_sorted()
-    {
-        let rows = w.rows(&whole.columns[t]);
-        let mut names = Vec::new();
-        let mut columns = Vec::new();
-        for (name, column) in whole.names.iter().zip(&whole.columns) {
-            if only.contains(name) {
-                names.push(name.clone());
-                columns.push(
-                    column[rows.start.min(column.len())..rows.end.min(column.len())].to_vec(),
-                );
-            }
-        }
-        if wants_energy && let Some(p) = whole.names.iter().position(|n| n == "p_w") {
-            names.push(energy::ENERGY_COLUMN.into());
-            columns.push(energy::cumulative_trapezoid_rows(
-                &whole.columns[t],
-                &whole.columns[p],
-                rows,
-            ));
-        }
-        return Ok(series::StoredSeries { names, columns });
-    }
-    let needed = |name: &str| {
-        only.iter().any(|c| c == name) || (wants_energy && (name == "t_s" || name == "p_w"))
+    let source = Source::Run {
+        run,
+        source,
+        decoded: state.decoded.clone(),
+        decoded_key,
     };
-    let (names, columns): (Vec<String>, Vec<Vec<f64>>) = whole
-        .names
-        .iter()
-        .zip(&whole.columns)
-        .filter(|(name, _)| needed(name))
-        .map(|(name, column)| (name.clone(), column.clone()))
-        .unzip();
-    let mut picked = series::StoredSeries { names, columns };
-    if wants_energy {
-        let with = energy::with_energy(picked);
-        let (names, columns) = with
-            .names
-            .into_iter()
-            .zip(with.columns)
-            .filter(|(name, _)| only.contains(name))
-            .unzip();
-        picked = series::StoredSeries { names, columns };
-    }
-    Ok(Window::within(window, picked))
-}
-
-/// The column whose peaks downsampling keeps: the total input power, else the energy.
-fn power_column(names: &[String]) -> usize {
-    names
-        .iter()
-        .position(|n| n == "p_w")
-        .or_else(|| names.iter().position(|n| n == energy::ENERGY_COLUMN))
-        .unwrap_or(0)
-}
-
-/// The JSON answer of a run's series.
-fn render_json(
-    id: &str,
-    stored: series::StoredSeries,
-    max_points: Option<usize>,
-) -> Result<Vec<u8>> {
-    let key = power_column(&stored.names);
-    series_body(
-        stored.names,
-        stored.columns,
-        key,
-        max_points,
-        false,
-        |shape| {
-            to_json(&SeriesJson {
-                run_id: id.to_string(),
-                samples: shape.samples,
-                total_samples: shape.total_samples,
-                downsampled: shape.downsampled,
-                columns: shape.columns,
-                data: shape.data,
-            })
-        },
-    )
+    answer(source, query).await
 }
 
 /// Server-Sent Events: `status` first, then `progress` while running, then one final

@@ -2,8 +2,7 @@
 //! model, as paper A's forward, lateral and rotation figures (6.5, 10, 11, 12 V).
 
 use axum::Json;
-use axum::extract::rejection::QueryRejection;
-use axum::extract::{Path, Query, State};
+use axum::extract::{Path, State};
 use axum::response::Response;
 use serde::Deserialize;
 use serde_json::Value;
@@ -15,7 +14,7 @@ use crate::jobs::long::{Motion, VoltageSweepJob};
 use crate::model::limits::check_request_number;
 use crate::routes::ApiJson;
 use crate::routes::common::{
-    Created, JobParams, cancel_long_job, long_job_view, name_unknown_parameter, queue_long_job,
+    Created, JobParams, Params, cancel_long_job, long_job_view, queue_long_job,
 };
 use crate::simulation::{ModelKind, SimRequest};
 use crate::state::AppState;
@@ -56,11 +55,9 @@ pub struct CreateSweep {
               (status = 422, description = "Invalid field; details.path locates it", body = ErrorBody)))]
 pub async fn create_sweep(
     State(state): State<AppState>,
-    params: std::result::Result<Query<JobParams>, QueryRejection>,
+    Params(params): Params<JobParams>,
     ApiJson(body): ApiJson<CreateSweep>,
 ) -> Result<Response> {
-    let Query(params) =
-        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let mut motions: Vec<(String, SimRequest)> = Vec::new();
     for (i, name) in body.scenarios.iter().enumerate() {
         let s = super::common::find_scenario(name, &format!("scenarios[{i}]"))?;

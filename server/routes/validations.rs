@@ -1,7 +1,7 @@
 //! `/api/validations` (a finished run against a measured log, MODEL.md 7, paper C Tables
 //! 3-6) and `/api/reports/architectures` (paper C Table 7 from stored validations).
 
-use axum::extract::{Path, Query, State};
+use axum::extract::{Path, RawQuery, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -9,14 +9,14 @@ use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::common::{name_unknown_parameter, page_limit, seq_cursor};
+use super::common::{Params, page_limit, parse_query, seq_cursor};
 use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
 use crate::analysis::validation::{Matching, Simulated, ValidationOptions, validate_matched};
 use crate::db::experiments::{self, NewValidation};
 use crate::db::{runs, series};
 use crate::error::{ApiError, ErrorBody, Result};
-use crate::series::aligned::{Aligned, aligned_of, motor_names_of, take_motor_map};
-use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
+use crate::series::aligned::{aligned_of, motor_names_of, take_motor_map};
+use crate::series::answer::{Format, SeriesQuery, Source, ValidationSeriesJson, answer};
 use crate::series::logs::with_stored_roles;
 use crate::series::stored::{load_done_series, log_from_series};
 use crate::state::AppState;
@@ -236,13 +236,8 @@ pub struct ValidationPage {
     responses((status = 200, body = ValidationPage), (status = 400, description = "Bad parameter", body = ErrorBody)))]
 pub async fn list_validations(
     State(state): State<AppState>,
-    params: std::result::Result<
-        Query<ListValidationsParams>,
-        axum::extract::rejection::QueryRejection,
-    >,
+    Params(params): Params<ListValidationsParams>,
 ) -> Result<axum::Json<ValidationPage>> {
-    let Query(params) =
-        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let limit = page_limit(params.limit, 50, 200)?;
     let before = seq_cursor(params.cursor.as_deref())?;
     let rows = experiments::list_validations(&state.db.reader, before, limit + 1).await?;
@@ -283,7 +278,8 @@ pub async fn get_validation(
 #[serde(deny_unknown_fields)]
 pub struct ValidationSeriesParams {
     /// `json` (default) or `csv`.
-    pub format: Option<String>,
+    #[param(value_type = Option<String>)]
+    pub format: Option<Format>,
     /// At most this many samples (at least the ends and every column's extremes), within
     /// the window when one is given.
     pub max_points: Option<usize>,
@@ -291,24 +287,6 @@ pub struct ValidationSeriesParams {
     pub from_s: Option<f64>,
     /// Only samples at t ≤ `to_s`, s.
     pub to_s: Option<f64>,
-}
-
-/// The aligned series of a validation as JSON: columns by name, in `columns` order.
-#[derive(Serialize, ToSchema)]
-pub struct ValidationSeriesJson {
-    pub validation_id: String,
-    /// Samples in this answer.
-    pub samples: usize,
-    /// Samples compared by the validation (within the window, when one is given).
-    pub total_samples: usize,
-    pub downsampled: bool,
-    /// Delay of the measurement behind the simulation, s.
-    pub lag_s: f64,
-    /// `t_s, M1_measured_a, M1_simulated_a, ..., total_measured_a, total_simulated_a`.
-    pub columns: Vec<String>,
-    /// Column name → values.
-    #[schema(value_type = Object)]
-    pub data: OrderedColumns,
 }
 
 /// The measured and simulated currents a validation compared, per motor and in total,
@@ -325,52 +303,12 @@ pub struct ValidationSeriesJson {
 pub async fn get_validation_series(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    params: std::result::Result<
-        Query<ValidationSeriesParams>,
-        axum::extract::rejection::QueryRejection,
-    >,
+    RawQuery(query): RawQuery,
 ) -> Result<Response> {
-    let Query(params) =
-        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
-    let csv = wants_csv(params.format.as_deref())?;
-    let window = crate::series::window::Window::from_query(params.from_s, params.to_s)?;
+    let params: ValidationSeriesParams = parse_query(query.as_deref())?;
+    let query = SeriesQuery::new(params.format, params.max_points, params.from_s, params.to_s)?;
     let aligned = aligned_of(&state, &id).await?;
-    let max_points = params.max_points;
-    let body = state
-        .queue
-        .sims
-        .run(move || -> Result<Vec<u8>> {
-            let Aligned {
-                validation_id,
-                lag_s,
-                names,
-                mut columns,
-            } = aligned;
-            // A zoom window: only its rows (by `t_s`, the first column), then downsampled.
-            if let Some(window) = window {
-                let rows = window.rows(&columns[0]);
-                for column in &mut columns {
-                    column.truncate(rows.end);
-                    column.drain(..rows.start);
-                }
-            }
-            // Buckets keep the peaks of the measured total.
-            let key = columns.len() - 2;
-            series_body(names, columns, key, max_points, csv, |shape| {
-                to_json(&ValidationSeriesJson {
-                    validation_id,
-                    samples: shape.samples,
-                    total_samples: shape.total_samples,
-                    downsampled: shape.downsampled,
-                    lag_s,
-                    columns: shape.columns,
-                    data: shape.data,
-                })
-            })
-        })
-        .await
-        .map_err(|e| ApiError::Internal(e.into()))??;
-    Ok(series_response(csv, body))
+    answer(Source::Validation(aligned), query).await
 }
 
 #[derive(Debug, Deserialize, IntoParams)]
@@ -403,13 +341,8 @@ pub struct ArchitecturesReport {
               (status = 404, description = "An unknown validation (`details.id`)", body = ErrorBody)))]
 pub async fn architectures_report(
     State(state): State<AppState>,
-    params: std::result::Result<
-        Query<ArchitecturesParams>,
-        axum::extract::rejection::QueryRejection,
-    >,
+    Params(params): Params<ArchitecturesParams>,
 ) -> Result<axum::Json<ArchitecturesReport>> {
-    let Query(params) =
-        params.map_err(|e| name_unknown_parameter(ApiError::bad_query("", e.body_text())))?;
     let ids: Vec<String> = params
         .validations
         .unwrap_or_default()

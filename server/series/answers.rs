@@ -13,8 +13,8 @@ use bytes::Bytes;
 
 use super::lru::ByteLru;
 
-/// (run seq, CSV?, max_points)
-pub type Key = (i64, bool, Option<usize>);
+/// (run seq, format, max_points)
+pub type Key = (i64, super::answer::Format, Option<usize>);
 
 /// Done runs remembered by id at most; beyond, the map starts over (ids are cheap to look
 /// up again, and this bounds the memory of a server that has served millions of runs).
@@ -148,15 +148,16 @@ impl SeriesCache {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::series::answer::Format;
 
     #[test]
     fn the_cache_stays_within_its_budget_dropping_the_oldest() {
         let cache = SeriesCache::new(100);
         for k in 0..10 {
-            cache.put((k, true, None), Bytes::from(vec![0u8; 20]));
+            cache.put((k, Format::Csv, None), Bytes::from(vec![0u8; 20]));
         }
-        assert!(cache.get(&(0, true, None)).is_none());
-        assert!(cache.get(&(9, true, None)).is_some());
+        assert!(cache.get(&(0, Format::Csv, None)).is_none());
+        assert!(cache.get(&(9, Format::Csv, None)).is_some());
         assert!(cache.lock().answers.bytes() <= 100);
     }
 
@@ -166,16 +167,19 @@ mod tests {
         let epoch = cache.epoch();
         cache.remember_done("a", 7, epoch);
         cache.remember_done("b", 8, epoch);
-        cache.put((7, true, None), Bytes::from_static(b"csv of 7"));
-        cache.put((7, false, Some(10)), Bytes::from_static(b"json of 7"));
-        cache.put((8, true, None), Bytes::from_static(b"csv of 8"));
+        cache.put((7, Format::Csv, None), Bytes::from_static(b"csv of 7"));
+        cache.put(
+            (7, Format::Json, Some(10)),
+            Bytes::from_static(b"json of 7"),
+        );
+        cache.put((8, Format::Csv, None), Bytes::from_static(b"csv of 8"));
         assert_eq!(cache.done_seq("a"), Some(7));
         cache.forget("a");
         assert_eq!(cache.done_seq("a"), None);
-        assert!(cache.get(&(7, true, None)).is_none());
-        assert!(cache.get(&(7, false, Some(10))).is_none());
+        assert!(cache.get(&(7, Format::Csv, None)).is_none());
+        assert!(cache.get(&(7, Format::Json, Some(10))).is_none());
         assert_eq!(cache.done_seq("b"), Some(8));
-        assert!(cache.get(&(8, true, None)).is_some());
+        assert!(cache.get(&(8, Format::Csv, None)).is_some());
         assert_eq!(cache.lock().answers.bytes(), 8);
     }
 

@@ -1,11 +1,12 @@
 //! How a series is answered (runs, logs, validations): its columns as a JSON object in
 //! column order or as CSV, downsampled to at most `max_points` rows, with its content
-//! type; `?format=json|csv`.
+//! type; `?format=json|csv` ([`Format`]).
 
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
+use super::answer::Format;
 use super::csv::{self as csvbody, Rows};
 use super::downsample;
 use crate::error::{ApiError, Result};
@@ -43,12 +44,12 @@ pub fn series_body(
     columns: Vec<Vec<f64>>,
     key: usize,
     max_points: Option<usize>,
-    csv: bool,
+    format: Format,
     json: impl FnOnce(SeriesShape) -> Result<Vec<u8>>,
 ) -> Result<Vec<u8>> {
     let total = columns.first().map_or(0, Vec::len);
     let rows = downsample::within(&columns, key, max_points);
-    if csv {
+    if format == Format::Csv {
         return Ok(csvbody::write(&names, &columns, &Rows::new(total, rows)));
     }
     let data = names
@@ -75,23 +76,10 @@ pub fn to_json<T: Serialize>(body: &T) -> Result<Vec<u8>> {
 }
 
 /// A series answer with its content type.
-pub fn series_response(csv: bool, body: impl Into<axum::body::Body>) -> Response {
-    let content_type = if csv {
-        "text/csv; charset=utf-8"
-    } else {
-        "application/json"
+pub fn series_response(format: Format, body: impl Into<axum::body::Body>) -> Response {
+    let content_type = match format {
+        Format::Csv => "text/csv; charset=utf-8",
+        Format::Json => "application/json",
     };
     ([(header::CONTENT_TYPE, content_type)], body.into()).into_response()
-}
-
-/// `?format=json|csv` (JSON when absent): whether the answer is CSV; 400 otherwise.
-pub fn wants_csv(format: Option<&str>) -> Result<bool> {
-    match format {
-        None | Some("json") => Ok(false),
-        Some("csv") => Ok(true),
-        Some(_) => Err(ApiError::bad_query(
-            "format",
-            "format must be `json` or `csv`",
-        )),
-    }
 }
