@@ -14,25 +14,41 @@ use crate::error::{ApiError, Result};
 pub use crate::run_request::find_scenario;
 
 /// Parses a query string into `T`; a bad value is a 400 `bad_query` whose `details.path`
-/// is the parameter's name (axum's `Query` does not say which parameter was bad).
+/// is the parameter's name, from serde's path (axum's `Query` does not say which
+/// parameter was bad): `bad query parameter `max_points`: invalid digit found in string`.
 pub fn parse_query<T: DeserializeOwned>(query: Option<&str>) -> Result<T> {
+    parse_query_with(query, |path, reason| {
+        format!("bad query parameter `{path}`: {reason}")
+    })
+}
+
+/// [`parse_query`] with the message `says` gives a named parameter's error; a reason
+/// that already names its parameter (`format must be `json` or `csv``, from
+/// `series::answer::Format`) is the message as it is.
+fn parse_query_with<T: DeserializeOwned>(
+    query: Option<&str>,
+    says: impl Fn(&str, &str) -> String,
+) -> Result<T> {
     let query = query.unwrap_or("");
     let de = serde_urlencoded::Deserializer::new(form_urlencoded::parse(query.as_bytes()));
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
+        let reason = e.inner().to_string();
         let message = if path.is_empty() {
-            format!("bad query string: {}", e.inner())
+            format!("bad query string: {reason}")
+        } else if reason.starts_with(&format!("{path} ")) {
+            reason
         } else {
-            format!("bad query parameter `{path}`: {}", e.inner())
+            says(&path, &reason)
         };
         ApiError::bad_query(&path, message)
     })
 }
 
-/// The query string parsed as `T` by [`parse_query`]: a bad or unknown parameter is a
-/// 400 `bad_query` whose `details.path` is the parameter serde's path names (not a name
-/// read back out of serde's message).
+/// The query string parsed as `T`, as axum's `Query` would, but with the bad or unknown
+/// parameter named from serde's path (not read back out of serde's message): a 400
+/// `bad_query` at it, `query parameter `limit`: must be a whole number ≥ 0`.
 pub struct Params<T>(pub T);
 
 impl<T: DeserializeOwned, S: Send + Sync> axum::extract::FromRequestParts<S> for Params<T> {
@@ -42,7 +58,15 @@ impl<T: DeserializeOwned, S: Send + Sync> axum::extract::FromRequestParts<S> for
         parts: &mut axum::http::request::Parts,
         _: &S,
     ) -> Result<Params<T>> {
-        parse_query(parts.uri.query()).map(Params)
+        parse_query_with(parts.uri.query(), |path, reason| {
+            // serde's reason for a negative or fractional count, in plain words.
+            let reason = match reason {
+                "invalid digit found in string" => "must be a whole number ≥ 0",
+                other => other,
+            };
+            format!("query parameter `{path}`: {reason}")
+        })
+        .map(Params)
     }
 }
 

@@ -19,6 +19,7 @@ use crate::db::sweeps;
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::pool::Budgeted;
 use crate::model::error::ModelError;
+use crate::model::limits::Label;
 use crate::run_request::{self, CreateRun, StoredRequest};
 use crate::simulation::SimRequest;
 use crate::state::AppState;
@@ -62,9 +63,10 @@ pub struct CreateParamSweep {
     /// Store each run's series (default false: summaries only; a run's series is
     /// recomputed on demand, which is exact: a request always gives the same result).
     pub store_series: Option<bool>,
+    // Text here, parsed as a `Label` by `plan`: this body is read from its text to keep
+    // the grid's order, and serde_json would add its line and column to the label's error.
     /// A label for the sweep and its runs (at most 200 characters).
-    #[schema(value_type = Option<String>)]
-    pub label: Option<crate::model::limits::Label>,
+    pub label: Option<String>,
 }
 
 #[derive(Debug, Deserialize, ToSchema)]
@@ -493,6 +495,8 @@ impl Plan {
 /// [`expand`] for the checks and errors).
 pub fn plan(body: &CreateParamSweep) -> Result<Plan> {
     let n = planned_runs(body)?;
+    let label = body.label.clone().map(Label::parse).transpose();
+    let label = label.map_err(|m| ApiError::invalid("label", m))?;
     let paths = varied_paths(body)?;
     let (base, resolved) = resolve_base(&body.base)?;
     let template = serde_json::to_value(&resolved).map_err(|e| ApiError::Internal(e.into()))?;
@@ -557,7 +561,7 @@ pub fn plan(body: &CreateParamSweep) -> Result<Plan> {
         template,
         combos,
         scenario: base.scenario,
-        label: body.label.clone().or(base.label).map(String::from),
+        label: label.or(base.label).map(String::from),
         store_series: body.store_series.unwrap_or(false),
         seed: body.random.as_ref().map(|r| r.seed.unwrap_or(0)),
     })

@@ -1,7 +1,7 @@
 //! `/api/validations` (a finished run against a measured log, MODEL.md 7, paper C Tables
 //! 3-6) and `/api/reports/architectures` (paper C Table 7 from stored validations).
 
-use axum::extract::{Path, RawQuery, State};
+use axum::extract::{Path, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
@@ -9,7 +9,7 @@ use serde_json::{Value, json};
 use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
-use super::common::{Params, page_limit, parse_query, seq_cursor};
+use super::common::{Params, page_limit, seq_cursor};
 use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
 use crate::analysis::validation::{Matching, Simulated, ValidationOptions, validate_matched};
 use crate::db::experiments::{self, NewValidation};
@@ -303,9 +303,8 @@ pub struct ValidationSeriesParams {
 pub async fn get_validation_series(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    RawQuery(query): RawQuery,
+    Params(params): Params<ValidationSeriesParams>,
 ) -> Result<Response> {
-    let params: ValidationSeriesParams = parse_query(query.as_deref())?;
     let query = SeriesQuery::new(params.format, params.max_points, params.from_s, params.to_s)?;
     let aligned = aligned_of(&state, &id).await?;
     answer(Source::Validation(aligned), query).await
