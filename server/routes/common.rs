@@ -250,3 +250,68 @@ pub fn event_stream_response(
     );
     response
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::series::answer::{FORMAT_ERROR, Format};
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Q {
+        format: Option<Format>,
+        max_points: Option<usize>,
+    }
+
+    fn refused(e: ApiError) -> (String, String) {
+        let body = e.to_object();
+        (
+            body.details["path"]
+                .as_str()
+                .unwrap_or_default()
+                .to_string(),
+            body.message,
+        )
+    }
+
+    #[test]
+    fn a_bad_or_unknown_parameter_is_named_by_serde_s_path() {
+        let (path, message) = refused(parse_query::<Q>(Some("max_points=-3")).unwrap_err());
+        assert_eq!(path, "max_points");
+        assert_eq!(
+            message,
+            "bad query parameter `max_points`: invalid digit found in string"
+        );
+        // The unknown name comes from the path serde was at, not from its message.
+        let (path, message) = refused(parse_query::<Q>(Some("zz_x=1")).unwrap_err());
+        assert_eq!(path, "zz_x");
+        assert!(message.contains("unknown field `zz_x`"), "{message}");
+        // A reason that names its parameter is the message as it is.
+        let (path, message) = refused(parse_query::<Q>(Some("format=xml")).unwrap_err());
+        assert_eq!((path.as_str(), message.as_str()), ("format", FORMAT_ERROR));
+        let q: Q = parse_query(Some("format=csv&max_points=3")).unwrap();
+        assert_eq!((q.format, q.max_points), (Some(Format::Csv), Some(3)));
+    }
+
+    #[tokio::test]
+    async fn params_keep_the_wording_of_the_routes_that_read_axum_s_query() {
+        use axum::extract::FromRequestParts;
+        let extract = |uri: &'static str| async move {
+            let (mut parts, ()) = axum::http::Request::builder()
+                .uri(uri)
+                .body(())
+                .unwrap()
+                .into_parts();
+            Params::<Q>::from_request_parts(&mut parts, &()).await
+        };
+        let (path, message) = refused(extract("/x?max_points=-1").await.err().unwrap());
+        assert_eq!(path, "max_points");
+        assert_eq!(
+            message,
+            "query parameter `max_points`: must be a whole number ≥ 0"
+        );
+        let Params(q) = extract("/x?max_points=7").await.unwrap();
+        assert_eq!(q.max_points, Some(7));
+    }
+}
