@@ -182,18 +182,13 @@ pub async fn finish(
     error: Option<&str>,
     holder: Option<Lease<'_>>,
 ) -> sqlx::Result<bool> {
-    let held = match (holder, Store::of_pool(pool)) {
-        (Some(lease), Store::Postgres) => Some(lease.holder),
-        _ => None,
+    let held = match holder {
+        Some(_) => lease::held_by(pool, 6),
+        None => String::new(),
     };
     let sql = format!(
         "UPDATE calibrations SET status = $1, finished_at = $2, result = $3, error = $4 \
-         WHERE id = $5 AND status IN ('queued', 'running'){}",
-        if held.is_some() {
-            " AND leased_by = $6"
-        } else {
-            ""
-        }
+         WHERE id = $5 AND status IN ('queued', 'running'){held}"
     );
     let mut q = sqlx::query(sqlx::AssertSqlSafe(sql))
         .bind(status)
@@ -201,8 +196,8 @@ pub async fn finish(
         .bind(result)
         .bind(error)
         .bind(id);
-    if let Some(holder) = held {
-        q = q.bind(holder);
+    if let (Some(lease), false) = (holder, held.is_empty()) {
+        q = q.bind(lease.holder);
     }
     let done = q.execute(pool).await?;
     Ok(done.rows_affected() == 1)
