@@ -20,8 +20,61 @@ fn sources(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
+/// The service crate's sources.
 fn server() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("server")
+}
+
+/// The core crate's sources (issue 28): the physics, the analysis, the log readers.
+fn core() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/omnisim-core/src")
+}
+
+/// The names of a manifest's `[dependencies]` (not dev-dependencies), each with whether
+/// it is optional (behind a feature).
+fn dependencies(manifest: &Path) -> Vec<(String, bool)> {
+    let text = std::fs::read_to_string(manifest).unwrap();
+    let mut names = Vec::new();
+    let mut in_deps = false;
+    for line in text.lines() {
+        let line = line.trim();
+        if line.starts_with('[') {
+            in_deps = line == "[dependencies]"
+                || line.ends_with(".dependencies]") && !line.contains("dev-");
+            continue;
+        }
+        if in_deps && !line.starts_with('#') {
+            if let Some((name, spec)) = line.split_once('=') {
+                let optional = spec.replace(' ', "").contains("optional=true");
+                names.push((name.trim().to_string(), optional));
+            }
+        }
+    }
+    names
+}
+
+/// The layer rule is Cargo's: the core crate cannot name the web server, the database or
+/// the runtime because it does not depend on them. utoipa is allowed only as the optional
+/// dependency of the `openapi` feature (schemas of the core's documents, for the service).
+#[test]
+fn the_core_crate_depends_on_no_web_database_or_runtime_crate() {
+    let manifest = core().parent().unwrap().join("Cargo.toml");
+    let deps = dependencies(&manifest);
+    assert!(deps.iter().any(|(d, _)| d == "nalgebra"), "{deps:?}");
+    let forbidden = [
+        "axum",
+        "sqlx",
+        "tokio",
+        "hyper",
+        "tower",
+        "tower-http",
+        "utoipa-axum",
+    ];
+    let found: Vec<&(String, bool)> = deps
+        .iter()
+        .filter(|(d, optional)| forbidden.contains(&d.as_str()) || d == "utoipa" && !optional)
+        .collect();
+    assert!(found.is_empty(), "the core depends on {found:?}");
 }
 
 /// The code of a file without its comments (a comment may name anything).
@@ -47,16 +100,9 @@ fn the_model_and_the_analysis_know_no_web_database_or_runtime_types() {
         "crate::state",
     ];
     let mut found = Vec::new();
-    let root = server();
-    let mut files = sources(&root.join("model"));
-    files.extend(sources(&root.join("analysis")));
-    files.extend([
-        root.join("simulation.rs"),
-        root.join("planning.rs"),
-        root.join("catalogue.rs"),
-        root.join("urdf.rs"),
-    ]);
-    files.extend(sources(&root.join("optimal")));
+    // Every file of the core crate: the manifest keeps the crates out, this keeps out a
+    // path back into the service (which a dependency cycle would also refuse).
+    let files = sources(&core());
     assert!(files.len() > 20, "{} files", files.len());
     for file in files {
         let text = code(&file);
@@ -69,9 +115,9 @@ fn the_model_and_the_analysis_know_no_web_database_or_runtime_types() {
     assert!(found.is_empty(), "{found:#?}");
 }
 
-/// `use super::x` and `crate::model::x` edges between the top modules of `server/model`.
+/// `use super::x` and `crate::model::x` edges between the top modules of the core's `model`.
 fn model_graph() -> BTreeMap<String, BTreeSet<String>> {
-    let dir = server().join("model");
+    let dir = core().join("model");
     let module_of = |path: &Path| -> String {
         let rel = path.strip_prefix(&dir).unwrap();
         let first = rel
@@ -232,28 +278,29 @@ fn no_process_wide_mutable_state() {
         "run_request.rs: static SCENARIOS",
         "plot/mod.rs: static REGISTERED",
     ];
-    let root = server();
     let mut found = Vec::new();
-    for file in sources(&root) {
-        let rel = file.strip_prefix(&root).unwrap().display().to_string();
-        for line in code(&file).lines() {
-            let line = line.trim();
-            let is_static = line.starts_with("static ") || line.starts_with("pub static ");
-            let mutable = [
-                "OnceLock",
-                "Mutex",
-                "RwLock",
-                "Atomic",
-                "Cell",
-                "static mut",
-            ]
-            .iter()
-            .any(|w| line.contains(w));
-            if is_static && mutable {
-                let name = line.split(':').next().unwrap_or(line);
-                let entry = format!("{rel}: {}", name.trim_start_matches("pub "));
-                if !allowed.contains(&entry.as_str()) {
-                    found.push(entry);
+    for root in [server(), core()] {
+        for file in sources(&root) {
+            let rel = file.strip_prefix(&root).unwrap().display().to_string();
+            for line in code(&file).lines() {
+                let line = line.trim();
+                let is_static = line.starts_with("static ") || line.starts_with("pub static ");
+                let mutable = [
+                    "OnceLock",
+                    "Mutex",
+                    "RwLock",
+                    "Atomic",
+                    "Cell",
+                    "static mut",
+                ]
+                .iter()
+                .any(|w| line.contains(w));
+                if is_static && mutable {
+                    let name = line.split(':').next().unwrap_or(line);
+                    let entry = format!("{rel}: {}", name.trim_start_matches("pub "));
+                    if !allowed.contains(&entry.as_str()) {
+                        found.push(entry);
+                    }
                 }
             }
         }
@@ -265,7 +312,7 @@ fn no_process_wide_mutable_state() {
 /// file or socket of their own: the service decides what they read.
 #[test]
 fn the_file_readers_take_bytes_and_open_nothing() {
-    let root = server();
+    let root = core();
     let mut files = vec![root.join("urdf.rs")];
     files.extend(sources(&root.join("analysis/logformats")));
     let mut found = Vec::new();
@@ -274,6 +321,70 @@ fn the_file_readers_take_bytes_and_open_nothing() {
         for word in ["std::fs", "std::net", "File::open"] {
             if text.contains(word) {
                 found.push(format!("{} uses {word}", file.display()));
+            }
+        }
+    }
+    assert!(found.is_empty(), "{found:#?}");
+}
+
+/// Outside `routes/`, only `startup.rs` names the routes, and only `routes::router`: what
+/// the command line, the workers or the store need of a route's work belongs a layer
+/// down (issue 28 item 2: sweep expansion in the core, the calibration runner in
+/// `jobs/calibrations.rs`, comparison planning in `run_request.rs`).
+#[test]
+fn only_startup_names_the_routes_and_only_their_router() {
+    let root = server();
+    let mut found = Vec::new();
+    for file in sources(&root) {
+        let rel = file.strip_prefix(&root).unwrap();
+        if rel.starts_with("routes") {
+            continue;
+        }
+        let text = code(&file);
+        for (at, _) in text.match_indices("routes::") {
+            let rest = &text[at + "routes::".len()..];
+            let allowed = rel == Path::new("startup.rs") && rest.starts_with("router(");
+            if !allowed {
+                let name: String = rest
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
+                found.push(format!("{} names routes::{name}", rel.display()));
+            }
+        }
+    }
+    assert!(found.is_empty(), "{found:#?}");
+}
+
+/// A route module's public items are its handlers (`pub async fn`) and their request and
+/// response types: no public helper function, constant or static (those go a layer down,
+/// or stay private). `mod.rs` (the router) and `common.rs` (the HTTP helpers the
+/// handlers share) are the exceptions.
+#[test]
+fn a_route_module_exports_only_handlers_and_their_types() {
+    let dir = server().join("routes");
+    let files = sources(&dir);
+    assert!(files.len() > 8, "{} route files", files.len());
+    let mut found = Vec::new();
+    for file in files {
+        let name = file.file_name().unwrap().to_string_lossy().to_string();
+        if name == "mod.rs" || name == "common.rs" {
+            continue;
+        }
+        for line in code(&file).lines() {
+            let line = line.trim_start();
+            let exported = [
+                "pub fn ",
+                "pub const ",
+                "pub static ",
+                "pub(crate) fn ",
+                "pub mod ",
+                "pub use ",
+            ]
+            .iter()
+            .any(|p| line.starts_with(p));
+            if exported {
+                found.push(format!("{name}: {}", line.trim_end_matches('{').trim()));
             }
         }
     }
