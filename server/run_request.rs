@@ -13,6 +13,7 @@ use utoipa::ToSchema;
 use crate::error::{ApiError, Result};
 use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
+use crate::model::limits::Label;
 use crate::model::robot::Robot;
 use crate::model::trajectory::DrivingMode;
 use crate::scenarios::{self, Scenario};
@@ -70,7 +71,8 @@ pub struct CreateRun {
     #[schema(value_type = Option<crate::schemas::DrivingModeSchema>)]
     pub mode: Option<DrivingMode>,
     /// A free label to filter runs by (at most 200 characters).
-    pub label: Option<String>,
+    #[schema(value_type = Option<String>)]
+    pub label: Option<Label>,
     /// Settings of the dynamic model (control, reference, supply, step; MODEL.md 5);
     /// replaces the scenario's. Ignored by the quasi-static model.
     #[schema(value_type = Option<Object>)]
@@ -207,16 +209,6 @@ pub fn check_memory(prepared: &simulation::Prepared, limit_mb: f64) -> Result<()
     })
 }
 
-/// A label is at most 200 characters (runs, sweeps, comparisons, experiments).
-pub fn check_label(label: Option<&str>, path: &str) -> Result<()> {
-    match label {
-        Some(l) if l.chars().count() > 200 => {
-            Err(ApiError::invalid(path, "must be at most 200 characters"))
-        }
-        _ => Ok(()),
-    }
-}
-
 /// `POST /api/comparisons`: one trajectory, several robots and modes, each a run.
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -239,7 +231,8 @@ pub struct CreateComparison {
     pub model: Option<ModelKind>,
     #[schema(value_type = Option<crate::schemas::FrictionSchema>)]
     pub friction: Option<FrictionModel>,
-    pub label: Option<String>,
+    #[schema(value_type = Option<String>)]
+    pub label: Option<Label>,
 }
 
 /// One run of a comparison: which robot, its architecture and mode, and its request.

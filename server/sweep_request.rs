@@ -7,6 +7,7 @@ use serde_json::Value;
 use utoipa::ToSchema;
 
 use crate::error::{ApiError, Result};
+use crate::model::limits::Label;
 use crate::run_request::{self, CreateRun};
 use crate::simulation::{Prepared, SimRequest};
 use crate::sweep::{self, OrderedMap, RandomSpec, SweepError, Varied};
@@ -30,6 +31,8 @@ pub struct CreateParamSweep {
     /// Store each run's series (default false: summaries only; a run's series is
     /// recomputed on demand, which is exact: a request always gives the same result).
     pub store_series: Option<bool>,
+    // Text here, parsed as a `Label` by `plan`: this body is read from its text to keep
+    // the grid's order, and serde_json would add its line and column to the label's error.
     /// A label for the sweep and its runs (at most 200 characters).
     pub label: Option<String>,
 }
@@ -88,7 +91,6 @@ pub fn resolve_base(base: &Value) -> Result<(CreateRun, SimRequest)> {
         };
         ApiError::invalid(&path, e.inner().to_string())
     })?;
-    run_request::check_label(body.label.as_deref(), "base.label")?;
     if body
         .trajectory
         .as_ref()
@@ -189,13 +191,14 @@ pub fn planned_runs(body: &CreateParamSweep) -> Result<usize> {
 /// [`expand`] for the checks and errors).
 pub fn plan(body: &CreateParamSweep) -> Result<Plan> {
     sweep::planned_runs(body.varied())?;
-    run_request::check_label(body.label.as_deref(), "label")?;
+    let label = body.label.clone().map(Label::parse).transpose();
+    let label = label.map_err(|m| ApiError::invalid("label", m))?;
     let (base, resolved) = resolve_base(&body.base)?;
     let template = serde_json::to_value(&resolved).map_err(|e| ApiError::Internal(e.into()))?;
     Ok(Plan {
         runs: sweep::plan(body.varied(), template)?,
         scenario: base.scenario,
-        label: body.label.clone().or(base.label),
+        label: label.or(base.label).map(String::from),
         store_series: body.store_series.unwrap_or(false),
     })
 }

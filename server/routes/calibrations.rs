@@ -23,7 +23,7 @@ use serde_json::{Value, json};
 use utoipa::ToSchema;
 
 use super::ApiJson;
-use super::common::{Created, PageParams, check_label, page_limit, queued};
+use super::common::{Created, PageParams, page_limit, queued};
 use crate::analysis::calibration::CalibrationRequest;
 use crate::db::calibrations::{self as store, CalibrationRow};
 use crate::error::{ApiError, ErrorBody, Result};
@@ -50,7 +50,6 @@ pub async fn create_calibration(
     if *state.shutdown.borrow() {
         return Err(ApiError::ShuttingDown);
     }
-    check_label(body.label.as_deref(), "label")?;
     let id = crate::jobs::calibrations::submit(&state, body).await?;
     queued(format!("/api/calibrations/{id}"), id)
 }

@@ -1,5 +1,5 @@
 //! What the route modules share that is HTTP (no handlers here): the bundled scenario a
-//! request names, label checks, query strings parsed with the bad parameter named. A route module imports this and the layers below, never
+//! request names, query strings parsed with the bad parameter named. A route module imports this and the layers below, never
 //! another route module.
 
 use axum::http::{StatusCode, header};
@@ -13,79 +13,61 @@ use crate::error::{ApiError, Result};
 
 pub use crate::run_request::find_scenario;
 
-pub use crate::run_request::check_label;
-
 /// Parses a query string into `T`; a bad value is a 400 `bad_query` whose `details.path`
-/// is the parameter's name (axum's `Query` does not say which parameter was bad).
+/// is the parameter's name, from serde's path (axum's `Query` does not say which
+/// parameter was bad): `bad query parameter `max_points`: invalid digit found in string`.
 pub fn parse_query<T: DeserializeOwned>(query: Option<&str>) -> Result<T> {
+    parse_query_with(query, |path, reason| {
+        format!("bad query parameter `{path}`: {reason}")
+    })
+}
+
+/// [`parse_query`] with the message `says` gives a named parameter's error; a reason
+/// that already names its parameter (`format must be `json` or `csv``, from
+/// `series::answer::Format`) is the message as it is.
+fn parse_query_with<T: DeserializeOwned>(
+    query: Option<&str>,
+    says: impl Fn(&str, &str) -> String,
+) -> Result<T> {
     let query = query.unwrap_or("");
     let de = serde_urlencoded::Deserializer::new(form_urlencoded::parse(query.as_bytes()));
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let path = if path == "." { String::new() } else { path };
+        let reason = e.inner().to_string();
         let message = if path.is_empty() {
-            format!("bad query string: {}", e.inner())
+            format!("bad query string: {reason}")
+        } else if reason.starts_with(&format!("{path} ")) {
+            reason
         } else {
-            format!("bad query parameter `{path}`: {}", e.inner())
+            says(&path, &reason)
         };
         ApiError::bad_query(&path, message)
     })
 }
 
-/// A 400 about the query whose `details.path` is empty names the parameter when serde
-/// said which one it did not know (`unknown field `x``).
-pub fn name_unknown_parameter(e: ApiError) -> ApiError {
-    match e {
-        ApiError::BadRequest {
-            code,
-            message,
-            details,
-        } if details["path"].as_str() == Some("") => {
-            let path = unknown_field(&message);
-            match path {
-                Some(p) => ApiError::BadRequest {
-                    code,
-                    message: format!("unknown query parameter `{p}`: {}", message),
-                    details: json!({ "path": p }),
-                },
-                // `Failed to deserialize query string: header_rows: invalid digit found in
-                // string`: the parameter serde names before its reason (issue 30: the path
-                // was empty).
-                None => match field_of_query_error(&message) {
-                    Some((p, reason)) => ApiError::BadRequest {
-                        code,
-                        message: format!("query parameter `{p}`: {reason}"),
-                        details: json!({ "path": p }),
-                    },
-                    None => ApiError::BadRequest {
-                        code,
-                        message,
-                        details,
-                    },
-                },
-            }
-        }
-        other => other,
+/// The query string parsed as `T`, as axum's `Query` would, but with the bad or unknown
+/// parameter named from serde's path (not read back out of serde's message): a 400
+/// `bad_query` at it, `query parameter `limit`: must be a whole number ≥ 0`.
+pub struct Params<T>(pub T);
+
+impl<T: DeserializeOwned, S: Send + Sync> axum::extract::FromRequestParts<S> for Params<T> {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        _: &S,
+    ) -> Result<Params<T>> {
+        parse_query_with(parts.uri.query(), |path, reason| {
+            // serde's reason for a negative or fractional count, in plain words.
+            let reason = match reason {
+                "invalid digit found in string" => "must be a whole number ≥ 0",
+                other => other,
+            };
+            format!("query parameter `{path}`: {reason}")
+        })
+        .map(Params)
     }
-}
-
-fn field_of_query_error(message: &str) -> Option<(String, String)> {
-    let rest = message.strip_prefix("Failed to deserialize query string: ")?;
-    let (name, reason) = rest.split_once(": ")?;
-    let plain = !name.is_empty()
-        && name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.');
-    let reason = match reason {
-        "invalid digit found in string" => "must be a whole number ≥ 0".to_string(),
-        other => other.to_string(),
-    };
-    plain.then(|| (name.to_string(), reason))
-}
-
-fn unknown_field(message: &str) -> Option<String> {
-    let rest = &message[message.find("unknown field `")? + "unknown field `".len()..];
-    Some(rest[..rest.find('`')?].to_string())
 }
 
 /// `limit` and `cursor` of the comparison and calibration lists.
@@ -267,4 +249,69 @@ pub fn event_stream_response(
         axum::http::HeaderValue::from_static("no-cache"),
     );
     response
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::series::answer::{FORMAT_ERROR, Format};
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Q {
+        format: Option<Format>,
+        max_points: Option<usize>,
+    }
+
+    fn refused(e: ApiError) -> (String, String) {
+        let body = e.to_object();
+        (
+            body.details["path"]
+                .as_str()
+                .unwrap_or_default()
+                .to_string(),
+            body.message,
+        )
+    }
+
+    #[test]
+    fn a_bad_or_unknown_parameter_is_named_by_serde_s_path() {
+        let (path, message) = refused(parse_query::<Q>(Some("max_points=-3")).unwrap_err());
+        assert_eq!(path, "max_points");
+        assert_eq!(
+            message,
+            "bad query parameter `max_points`: invalid digit found in string"
+        );
+        // The unknown name comes from the path serde was at, not from its message.
+        let (path, message) = refused(parse_query::<Q>(Some("zz_x=1")).unwrap_err());
+        assert_eq!(path, "zz_x");
+        assert!(message.contains("unknown field `zz_x`"), "{message}");
+        // A reason that names its parameter is the message as it is.
+        let (path, message) = refused(parse_query::<Q>(Some("format=xml")).unwrap_err());
+        assert_eq!((path.as_str(), message.as_str()), ("format", FORMAT_ERROR));
+        let q: Q = parse_query(Some("format=csv&max_points=3")).unwrap();
+        assert_eq!((q.format, q.max_points), (Some(Format::Csv), Some(3)));
+    }
+
+    #[tokio::test]
+    async fn params_keep_the_wording_of_the_routes_that_read_axum_s_query() {
+        use axum::extract::FromRequestParts;
+        let extract = |uri: &'static str| async move {
+            let (mut parts, ()) = axum::http::Request::builder()
+                .uri(uri)
+                .body(())
+                .unwrap()
+                .into_parts();
+            Params::<Q>::from_request_parts(&mut parts, &()).await
+        };
+        let (path, message) = refused(extract("/x?max_points=-1").await.err().unwrap());
+        assert_eq!(path, "max_points");
+        assert_eq!(
+            message,
+            "query parameter `max_points`: must be a whole number ≥ 0"
+        );
+        let Params(q) = extract("/x?max_points=7").await.unwrap();
+        assert_eq!(q.max_points, Some(7));
+    }
 }

@@ -13,7 +13,7 @@ use serde_json::{Value, json};
 use utoipa::ToSchema;
 
 use super::ApiJson;
-use super::common::{PageParams, check_label, page_limit};
+use super::common::{PageParams, page_limit};
 use crate::analysis::summary::Summary;
 use crate::db::{comparisons, runs};
 use crate::error::{ApiError, ErrorBody, Result};
@@ -142,7 +142,6 @@ pub async fn create_comparison(
     if *state.shutdown.borrow() {
         return Err(ApiError::ShuttingDown);
     }
-    check_label(body.label.as_deref(), "label")?;
     let planned = run_request::plan_comparison(&body, state.config.job_memory_limit_mb)?;
     let id = uuid::Uuid::now_v7().to_string();
     let request_text = json!({
@@ -161,7 +160,7 @@ pub async fn create_comparison(
         .map_err(|e| ApiError::Internal(e.into()))?;
         new_runs.push(runs::NewRun {
             id: uuid::Uuid::now_v7().to_string(),
-            label: body.label.clone(),
+            label: body.label.clone().map(String::from),
             scenario: None,
             comparison_id: Some(id.clone()),
             request,
