@@ -313,7 +313,7 @@ fn no_process_wide_mutable_state() {
 #[test]
 fn the_file_readers_take_bytes_and_open_nothing() {
     let root = core();
-    let mut files = vec![root.join("urdf.rs")];
+    let mut files = sources(&root.join("urdf"));
     files.extend(sources(&root.join("analysis/logformats")));
     let mut found = Vec::new();
     for file in files {
