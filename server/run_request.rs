@@ -59,16 +59,13 @@ pub struct CreateRun {
     /// A trajectory document.
     #[schema(value_type = Option<Object>)]
     pub trajectory: Option<Value>,
-    #[schema(value_type = Option<crate::schemas::ModelKindSchema>)]
     pub model: Option<ModelKind>,
-    #[schema(value_type = Option<crate::schemas::FrictionSchema>)]
     pub friction: Option<FrictionModel>,
     /// Supply voltage, V (default: the robot's).
     pub supply_v: Option<f64>,
     /// Sampling rate, Hz (default 1000).
     pub sample_hz: Option<f64>,
     /// Replaces the trajectory's driving mode.
-    #[schema(value_type = Option<crate::schemas::DrivingModeSchema>)]
     pub mode: Option<DrivingMode>,
     /// A free label to filter runs by (at most 200 characters).
     #[schema(value_type = Option<String>)]
@@ -223,13 +220,10 @@ pub struct CreateComparison {
     pub robots: Vec<Value>,
     /// Driving modes to try; default: the trajectory's (`differential` for a
     /// non-holonomic robot).
-    #[schema(value_type = Option<Vec<crate::schemas::DrivingModeSchema>>)]
     pub modes: Option<Vec<DrivingMode>>,
     pub supply_v: Option<f64>,
     pub sample_hz: Option<f64>,
-    #[schema(value_type = Option<crate::schemas::ModelKindSchema>)]
     pub model: Option<ModelKind>,
-    #[schema(value_type = Option<crate::schemas::FrictionSchema>)]
     pub friction: Option<FrictionModel>,
     #[schema(value_type = Option<String>)]
     pub label: Option<Label>,

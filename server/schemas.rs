@@ -1,129 +1,13 @@
-//! OpenAPI descriptions of the core's documents, which know nothing of utoipa: the
-//! SUMMARY of API.md and the override enums. Used only in `#[schema(value_type = ...)]`.
+//! What the OpenAPI document adds to the derived schemas: the documents' ranges from
+//! `model::limits`, the list routes' bounds (`tighten`), and the descriptions of answers
+//! the service composes (a stored validation, a run's status, a cost answer). The core's
+//! own documents (SUMMARY, the model, friction and mode enums, a decision) derive their
+//! schemas in the core under its `openapi` feature; nothing of them is copied here.
 
 #![allow(dead_code)]
 
 use serde_json::{Value, json};
 use utoipa::ToSchema;
-
-#[derive(ToSchema)]
-#[schema(as = Summary)]
-/// API.md's SUMMARY of a finished run.
-pub struct SummarySchema {
-    duration_s: f64,
-    distance_m: f64,
-    motors: Vec<MotorSummarySchema>,
-    total: TotalSummarySchema,
-    cost: CostSchema,
-    tracking: Option<TrackingSchema>,
-    /// Dynamic runs only: the real bus energy and input power beside the papers' estimate.
-    supply: Option<SupplySchema>,
-}
-
-#[derive(ToSchema)]
-#[schema(as = MotorSummary)]
-pub struct MotorSummarySchema {
-    /// `M1`, `M2`, ... by position.
-    motor: String,
-    /// The motor's name: its group's (`left`, MODEL.md 1), or `M1`, ... without groups.
-    name: String,
-    mean_abs_current_a: f64,
-    rms_current_a: f64,
-    peak_current_a: f64,
-    charge_as: f64,
-    revolutions: f64,
-    /// supply_v · mean|I|, W.
-    mean_power_w: f64,
-    energy_j: f64,
-}
-
-#[derive(ToSchema)]
-#[schema(as = TotalSummary)]
-pub struct TotalSummarySchema {
-    mean_abs_current_a: f64,
-    /// U · Σ mean|I|, W (MODEL.md 4, both models).
-    mean_power_w: f64,
-    /// U · max Σ|I|, W.
-    peak_power_w: f64,
-    /// ∫ U Σ|I| dt, J (MODEL.md 4, both models; a dynamic run's signed bus energy is
-    /// `supply.bus_energy_j`).
-    energy_j: f64,
-    charge_as: f64,
-}
-
-#[derive(ToSchema)]
-#[schema(as = Cost)]
-pub struct CostSchema {
-    value: f64,
-    #[schema(value_type = Object)]
-    weights: serde_json::Value,
-}
-
-#[derive(ToSchema)]
-#[schema(as = Tracking)]
-pub struct TrackingSchema {
-    rms_error_m: f64,
-    max_error_m: f64,
-    final_error_m: f64,
-    max_heading_error_rad: f64,
-}
-
-/// A dynamic run's supply side (MODEL.md 5): what the bus really delivered, beside the
-/// papers' estimate U·Σ|I|.
-#[derive(ToSchema)]
-#[schema(as = Supply)]
-pub struct SupplySchema {
-    /// The nominal U of the papers' estimate, V.
-    nominal_v: f64,
-    /// ∫ U_bus Σ d_i I_i dt, J.
-    bus_energy_j: f64,
-    /// bus_energy_j / duration: the real mean input power, W.
-    mean_input_power_w: f64,
-    /// U · Σ mean|I_i|: the papers' estimate (an upper bound at duty < 1), W.
-    nominal_mean_power_w: f64,
-    /// Time average of Σ d_i I_i, A: what one sensor in the supply line reads.
-    mean_bus_current_a: f64,
-    /// Time average of Σ d_i I_i over the middle half of the run, A: the steady reading
-    /// of paper A's supply-line sensor (a voltage sweep's `steady_bus_current_a`).
-    steady_bus_current_a: Option<f64>,
-    peak_bus_current_a: f64,
-    /// Largest real input power U_bus Σ d_i I_i, W.
-    peak_input_power_w: f64,
-    min_bus_v: f64,
-    regenerated_j: f64,
-    braking_dissipated_j: f64,
-    /// Battery runs only, J.
-    battery_energy_j: Option<f64>,
-    /// Battery runs only, V.
-    min_battery_v: Option<f64>,
-    /// The largest integration step used, s.
-    step_s: f64,
-}
-
-/// Which model computes the currents (`quasi-static`, the CLI's spelling, is accepted for
-/// `quasi_static`).
-#[derive(ToSchema)]
-#[schema(as = ModelKind, rename_all = "snake_case")]
-pub enum ModelKindSchema {
-    QuasiStatic,
-    Dynamic,
-}
-
-/// Which friction law a run uses.
-#[derive(ToSchema)]
-#[schema(as = FrictionModel, rename_all = "snake_case")]
-pub enum FrictionSchema {
-    Seed,
-    Contact,
-}
-
-/// Holonomic (`omni`) or turn-then-drive (`differential`).
-#[derive(ToSchema)]
-#[schema(as = DrivingMode, rename_all = "snake_case")]
-pub enum DrivingModeSchema {
-    Omni,
-    Differential,
-}
 
 /// Status of a run.
 #[derive(ToSchema)]
@@ -249,29 +133,6 @@ pub struct OffsetSchema {
     /// Channel → the offset subtracted, A.
     #[schema(value_type = Object)]
     removed_a: serde_json::Value,
-}
-
-/// Paper B's fuzzy decision (MODEL.md 8).
-#[derive(ToSchema)]
-#[schema(as = Decision)]
-pub struct DecisionSchema {
-    /// The defuzzified output of the differential-drive rules, 0..1 (null: no rule fired).
-    differential_drive: Option<f64>,
-    /// The defuzzified output of the omni-drive rules, 0..1 (null: no rule fired).
-    omni_drive: Option<f64>,
-    /// `omni`, `differential` or `undecided`.
-    recommendation: String,
-    /// How far apart the two outputs must be for a recommendation (else `undecided`).
-    margin: f64,
-    rules: Vec<RuleStrengthSchema>,
-}
-
-#[derive(ToSchema)]
-#[schema(as = RuleStrength)]
-pub struct RuleStrengthSchema {
-    id: u64,
-    /// The rule's firing strength, 0..1.
-    strength: f64,
 }
 
 /// Paper B's cost of a run (MODEL.md 8).

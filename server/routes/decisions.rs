@@ -93,7 +93,7 @@ pub struct DecisionRequest {
 /// The fuzzy driving-mode decision (MODEL.md 8): both outputs, the recommendation and
 /// each rule's firing strength. Inputs outside their universe are a 422, not a clamp.
 #[utoipa::path(post, path = "/api/decisions", tag = "decisions", request_body = DecisionRequest,
-    responses((status = 200, description = "`{differential_drive, omni_drive, recommendation, margin, rules: [{id, strength}]}`", body = crate::schemas::DecisionSchema),
+    responses((status = 200, description = "`{differential_drive, omni_drive, recommendation, margin, rules: [{id, strength}]}`", body = crate::analysis::decision::Decision),
               (status = 422, body = ErrorBody)))]
 pub async fn post_decision(ApiJson(body): ApiJson<DecisionRequest>) -> Result<Json<Value>> {
     let system = match &body.system {
@@ -351,7 +351,6 @@ pub struct EnergyPlanBody {
     /// `{"points": n}`: the energy-time front from the fastest feasible time to T*.
     #[schema(value_type = Option<Object>)]
     pub front: Option<FrontSpec>,
-    #[schema(value_type = Option<crate::schemas::FrictionSchema>)]
     pub friction: Option<crate::model::friction::FrictionModel>,
     pub sample_hz: Option<f64>,
     /// Check the optimum with the dynamic model (default true).

@@ -234,7 +234,7 @@ pub struct SweepRowView {
     #[schema(value_type = Object)]
     pub values: serde_json::Map<String, Value>,
     /// The run's SUMMARY once done.
-    #[schema(value_type = Option<crate::schemas::SummarySchema>)]
+    #[schema(value_type = Option<crate::analysis::summary::Summary>)]
     pub summary: Option<Box<RawValue>>,
     /// The error of a failed run.
     #[serde(skip_serializing_if = "Option::is_none")]

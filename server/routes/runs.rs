@@ -49,7 +49,7 @@ pub struct RunView {
     pub request: Box<RawValue>,
     #[schema(value_type = Option<crate::error::ErrorObject>)]
     pub error: Option<Box<RawValue>>,
-    #[schema(value_type = Option<crate::schemas::SummarySchema>)]
+    #[schema(value_type = Option<crate::analysis::summary::Summary>)]
     pub summary: Option<Box<RawValue>>,
     /// What the run used: model, friction, supply_v, sample_hz, samples, architecture, warnings.
     #[schema(value_type = Option<Object>)]

@@ -18,6 +18,7 @@ use crate::model::watch::Watch;
 
 /// Which model computes the currents.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum ModelKind {
     /// The papers' method (MODEL.md 4). Also spelled `quasi-static`, as on the CLI.

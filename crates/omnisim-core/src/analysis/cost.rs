@@ -8,6 +8,7 @@ use crate::model::series::Series;
 
 /// Weights of the three terms. Default: 1 each.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CostWeights {
     #[serde(default = "one")]

@@ -10,6 +10,7 @@ use crate::model::error::ModelError;
 pub const DEFAULT_MARGIN: f64 = 0.05;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Recommendation {
     Omni,
@@ -18,6 +19,7 @@ pub enum Recommendation {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Decision {
     /// Crisp differential_drive output in [0, 1]; null when no rule fired for it.
     pub differential_drive: Option<f64>,

@@ -243,6 +243,8 @@ pub struct FuzzySystem {
 
 /// One rule's firing strength.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[cfg_attr(feature = "openapi", schema(as = RuleStrength))]
 pub struct Firing {
     pub id: u32,
     pub strength: f64,

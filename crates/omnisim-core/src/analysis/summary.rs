@@ -11,6 +11,7 @@ use crate::model::dynamic::SupplyReport;
 use crate::model::series::Series;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct MotorSummary {
     /// `M1`, `M2`, … by position.
     pub motor: String,
@@ -28,6 +29,7 @@ pub struct MotorSummary {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct TotalSummary {
     pub mean_abs_current_a: f64,
     /// U · Σ mean|I_k|, W (MODEL.md 4's estimate, both models).
@@ -41,12 +43,15 @@ pub struct TotalSummary {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[cfg_attr(feature = "openapi", schema(as = Cost))]
 pub struct CostSummary {
     pub value: f64,
     pub weights: CostWeights,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Tracking {
     pub rms_error_m: f64,
     pub max_error_m: f64,
@@ -55,6 +60,7 @@ pub struct Tracking {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Summary {
     pub duration_s: f64,
     pub distance_m: f64,

@@ -8,6 +8,7 @@ use super::robot::{Architecture, GRAVITY_M_S2, Robot};
 
 /// Which friction law a run uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum FrictionModel {
     /// The papers' component-wise law (paper B eq. 13-25, paper A eq. 15-27).

@@ -10,6 +10,7 @@ use super::error::{Checker, ModelError, from_json_value};
 
 /// How a robot drives a path (MODEL.md 6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum DrivingMode {
     /// Holonomic: translate along each side with the heading held.

@@ -237,6 +237,8 @@ impl EnergyBalance {
 
 /// The supply block of a dynamic run's SUMMARY (MODEL.md 5: real and nominal, named apart).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[cfg_attr(feature = "openapi", schema(as = Supply))]
 pub struct SupplyReport {
     /// The nominal U of the papers' estimate, V.
     pub nominal_v: f64,
