@@ -42,6 +42,12 @@ pub struct ServeConfig {
     /// comparison and sweep runs, and each motion of a voltage sweep.
     #[arg(long, env = "OMNISIM_JOB_MEMORY_LIMIT_MB", default_value_t = 2048.0)]
     pub job_memory_limit_mb: f64,
+    /// The memory that concurrent uploads, runs and calibrations share, MiB (issue 30
+    /// item 1): each charges its estimate before it allocates; a run waits in the queue
+    /// for room, an upload or calibration waits up to 5 s, then 503 `memory_busy` with
+    /// `Retry-After`. The per-job limit above is at most this.
+    #[arg(long, env = "OMNISIM_MEMORY_BUDGET_MB", default_value_t = 4096.0)]
+    pub memory_budget_mb: f64,
     /// PostgreSQL store: how long a claimed run stays this instance's without a renewal,
     /// seconds (renewed every third of it while the run computes). A run whose instance
     /// died is taken over by another once its lease has run out.
@@ -69,6 +75,7 @@ impl ServeConfig {
             shutdown_grace_s: 10.0,
             job_time_limit_s: 600.0,
             job_memory_limit_mb: 2048.0,
+            memory_budget_mb: 4096.0,
             lease_s: 30.0,
             max_attempts: 3,
             security: SecurityConfig::default(),
@@ -119,6 +126,24 @@ pub struct SecurityConfig {
     /// connection open between requests; then the connection is closed.
     #[arg(long, env = "OMNISIM_IDLE_TIMEOUT_S", default_value_t = 30.0)]
     pub idle_timeout_s: f64,
+    /// Most connections open at once; beyond, a connection may only ask for
+    /// `/api/health` (32 reserved connections) and gets 503 `too_many_connections` for
+    /// anything else. Default: from the open-file limit (raised to its hard limit at
+    /// start), less an eighth (at least 64) for the store's files and the reserve.
+    #[arg(long, env = "OMNISIM_MAX_CONNECTIONS")]
+    pub max_connections: Option<usize>,
+    /// Most connections open at once from one client address; beyond, 429
+    /// `too_many_connections` for all but `/api/health`. 0: no cap (behind a reverse
+    /// proxy every client has the proxy's address).
+    #[arg(long, env = "OMNISIM_MAX_CONNECTIONS_PER_IP", default_value_t = 256)]
+    pub max_connections_per_ip: usize,
+    /// Seconds a request body may take before its pace is checked (`--min-body-rate`).
+    #[arg(long, env = "OMNISIM_BODY_GRACE_S", default_value_t = 10.0)]
+    pub body_grace_s: f64,
+    /// Bytes a second a request body must average once its grace has passed; a slower
+    /// one is cut with 408 `body_too_slow` and the connection closed. 0: no minimum.
+    #[arg(long, env = "OMNISIM_MIN_BODY_RATE", default_value_t = 1024)]
+    pub min_body_rate: u64,
     /// Writes (POST, DELETE) per minute per client (its token, else its IP address);
     /// beyond it 429 with `Retry-After`. 0: no limit.
     #[arg(long, env = "OMNISIM_WRITE_RATE_PER_MIN", default_value_t = 0)]
@@ -141,6 +166,10 @@ impl Default for SecurityConfig {
             allowed_hosts: Vec::new(),
             allowed_origins: Vec::new(),
             idle_timeout_s: 30.0,
+            max_connections: None,
+            max_connections_per_ip: 256,
+            body_grace_s: 10.0,
+            min_body_rate: 1024,
             write_rate_per_min: 0,
             write_burst: 60,
             max_store_bytes: None,

@@ -104,6 +104,20 @@ pub enum ApiError {
         limit_bytes: u64,
         incoming_bytes: u64,
     },
+    /// 503: the process-wide memory budget (`--memory-budget-mb`) has no room for this
+    /// request now; `Retry-After` says when to try again.
+    #[error(
+        "the server's memory budget is in use: this request needs about {} MiB, {} of {} MiB \
+         are held by other uploads, runs and calibrations (--memory-budget-mb); retry in \
+         {retry_after_s} s",
+        .needed_bytes / (1024 * 1024), .used_bytes / (1024 * 1024), .limit_bytes / (1024 * 1024)
+    )]
+    MemoryBusy {
+        needed_bytes: u64,
+        used_bytes: u64,
+        limit_bytes: u64,
+        retry_after_s: u64,
+    },
     /// 503: the server is shutting down and takes no new work.
     #[error("the server is shutting down")]
     ShuttingDown,
@@ -234,7 +248,7 @@ impl ApiError {
             | ApiError::RateLimited { .. }
             | ApiError::AuthThrottled { .. } => StatusCode::TOO_MANY_REQUESTS,
             ApiError::StoreFull { .. } => StatusCode::INSUFFICIENT_STORAGE,
-            ApiError::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::ShuttingDown | ApiError::MemoryBusy { .. } => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -287,6 +301,16 @@ impl ApiError {
             } => (
                 "queue_full".into(),
                 json!({ "queue_limit": limit, "retry_after_s": retry_after_s }),
+            ),
+            ApiError::MemoryBusy {
+                needed_bytes,
+                used_bytes,
+                limit_bytes,
+                retry_after_s,
+            } => (
+                "memory_busy".into(),
+                json!({ "needed_bytes": needed_bytes, "used_bytes": used_bytes,
+                        "limit_bytes": limit_bytes, "retry_after_s": retry_after_s }),
             ),
             ApiError::ShuttingDown => ("shutting_down".into(), json!({})),
             ApiError::Internal(_) => ("internal".into(), json!({})),
@@ -391,7 +415,8 @@ impl IntoResponse for ApiError {
         match self {
             ApiError::QueueFull { retry_after_s, .. }
             | ApiError::RateLimited { retry_after_s, .. }
-            | ApiError::AuthThrottled { retry_after_s, .. } => {
+            | ApiError::AuthThrottled { retry_after_s, .. }
+            | ApiError::MemoryBusy { retry_after_s, .. } => {
                 response
                     .headers_mut()
                     .insert(header::RETRY_AFTER, HeaderValue::from(retry_after_s));

@@ -29,6 +29,8 @@ struct Cli {
     serve: ServeConfig,
 }
 
+// Parsed once at start: the size of `Serve`'s config costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Serve the REST API (the default command).

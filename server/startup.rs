@@ -31,9 +31,17 @@ pub struct Application {
 }
 
 impl Application {
-    pub async fn build(config: ServeConfig) -> anyhow::Result<Application> {
+    pub async fn build(mut config: ServeConfig) -> anyhow::Result<Application> {
+        if !config.memory_budget_mb.is_finite() || config.memory_budget_mb <= 0.0 {
+            anyhow::bail!("--memory-budget-mb must be a positive number of MiB");
+        }
+        // One job never needs more than all the work may share.
+        config.job_memory_limit_mb = config.job_memory_limit_mb.min(config.memory_budget_mb);
         if !config.security.idle_timeout_s.is_finite() || config.security.idle_timeout_s <= 0.0 {
             anyhow::bail!("--idle-timeout-s must be a positive number of seconds");
+        }
+        if !config.security.body_grace_s.is_finite() || config.security.body_grace_s <= 0.0 {
+            anyhow::bail!("--body-grace-s must be a positive number of seconds");
         }
         let guard = Arc::new(crate::security::Guard::from_config(&config)?);
         // Before anything reads or re-queues: a second server must not touch the store.
@@ -76,6 +84,8 @@ impl Application {
         if let (Some(lock), Ok(addr)) = (&lock, listener.local_addr()) {
             lock.describe(&format!("serving http://{addr}"))?;
         }
+        let memory =
+            crate::jobs::memory::MemoryBudget::new((config.memory_budget_mb * 1048576.0) as u64);
         let state = AppState {
             intake: crate::jobs::intake::Intake::start(db.writer.clone()),
             series_cache: Arc::new(crate::series::answers::SeriesCache::new(64 * 1024 * 1024)),
@@ -94,6 +104,7 @@ impl Application {
             guard,
             calibrations: Arc::default(),
             long_jobs: Arc::default(),
+            memory,
             shutdown: shutdown_rx,
         };
         Ok(Application {
@@ -160,7 +171,13 @@ impl Application {
             let _ = signal_tx.send(true);
         });
         let idle = Duration::from_secs_f64(state.config.security.idle_timeout_s.max(0.1));
-        serve_connections(listener, app, idle, async move {
+        let fd_limit = crate::transport::raise_fd_limit();
+        let limits =
+            crate::transport::ConnectionLimits::from_config(&state.config.security, fd_limit);
+        tracing::debug!(?fd_limit, ?limits, "connection limits");
+        let pace = crate::transport::BodyPace::from_config(&state.config.security);
+        let transport = Transport { idle, limits, pace };
+        serve_connections(listener, app, transport, async move {
             let _ = stopping.wait_for(|s| *s).await;
         })
         .await;
@@ -182,23 +199,36 @@ impl Application {
     }
 }
 
+/// What the accept loop holds every connection to.
+struct Transport {
+    /// The header-read and idle keep-alive timeout.
+    idle: Duration,
+    limits: crate::transport::ConnectionLimits,
+    pace: crate::transport::BodyPace,
+}
+
 /// Accepts connections until `stop` completes, then lets every open connection finish
 /// its request and closes it. HTTP/1.1 only, with a header-read timeout that is also the
 /// idle keep-alive timeout: a socket that sends nothing, or its headers too slowly, is
 /// closed after `idle` (thousands of idle sockets would otherwise use up the process's
-/// file descriptors and stop `accept`).
+/// file descriptors and stop `accept`). At most `limits.max_total` connections, and
+/// `limits.per_ip` from one address; beyond, a reserved connection answers health only
+/// (issue 30 item 5). Every request body keeps `pace` or is cut with a 408.
 async fn serve_connections(
     listener: TcpListener,
     app: Router,
-    idle: Duration,
+    transport: Transport,
     stop: impl Future<Output = ()> + Send + 'static,
 ) {
+    use crate::transport::Admission;
     use hyper_util::rt::{TokioIo, TokioTimer};
+    let Transport { idle, limits, pace } = transport;
     let (stop_tx, stop_rx) = watch::channel(false);
     tokio::spawn(async move {
         stop.await;
         let _ = stop_tx.send(true);
     });
+    let connections = crate::transport::Connections::new(limits);
     // Every connection task holds a clone; `closed()` completes when the last is gone.
     let (open_tx, open_rx) = watch::channel(());
     let mut accepting = stop_rx.clone();
@@ -217,6 +247,16 @@ async fn serve_connections(
             },
             _ = async { let _ = accepting.wait_for(|s| *s).await; } => break,
         };
+        let (slot, over) = match connections.admit(peer.ip()) {
+            Admission::Served(slot) => (slot, None),
+            Admission::Reserved(slot, over) => (slot, Some(over)),
+            Admission::Refused(over) => {
+                // The reserve is taken too: a short answer if the socket takes it now.
+                let _ = tcp.try_write(&crate::transport::refused_answer(over));
+                tracing::debug!("connection from {peer} refused: {over:?}");
+                continue;
+            }
+        };
         // TCP_NODELAY: a streamed answer ends with a small chunk that Nagle's algorithm
         // would hold back until the client's delayed ACK (40 ms on Linux).
         if let Err(e) = tcp.set_nodelay(true) {
@@ -226,19 +266,47 @@ async fn serve_connections(
         let mut stopping = stop_rx.clone();
         let open = open_rx.clone();
         tokio::spawn(async move {
-            let service = hyper::service::service_fn(move |mut req: hyper::Request<_>| {
-                req.extensions_mut().insert(ConnectInfo(peer));
-                tower::ServiceExt::oneshot(app.clone(), req)
+            let service = hyper::service::service_fn(move |req: hyper::Request<_>| {
+                let app = app.clone();
+                async move {
+                    // Over a cap: health only, then the connection closes.
+                    if let Some(over) = over {
+                        let health = req.uri().path() == "/api/health"
+                            && matches!(*req.method(), hyper::Method::GET | hyper::Method::HEAD);
+                        if !health {
+                            return Ok::<_, std::convert::Infallible>(over.response());
+                        }
+                    }
+                    let cut = Arc::new(std::sync::atomic::AtomicBool::new(false));
+                    let mut req = req.map(|body| {
+                        axum::body::Body::new(crate::transport::PacedBody::new(
+                            body,
+                            pace,
+                            cut.clone(),
+                        ))
+                    });
+                    req.extensions_mut().insert(ConnectInfo(peer));
+                    let response = tower::ServiceExt::oneshot(app, req).await;
+                    if cut.load(std::sync::atomic::Ordering::Relaxed) {
+                        tracing::debug!("a request body from {peer} was cut: too slow");
+                        return Ok(crate::transport::body_too_slow(pace));
+                    }
+                    response
+                }
             });
             let mut builder = hyper::server::conn::http1::Builder::new();
             builder
                 .timer(TokioTimer::new())
-                .header_read_timeout(idle)
+                .header_read_timeout(if over.is_some() {
+                    idle.min(crate::transport::RESERVED_HEADER_TIMEOUT)
+                } else {
+                    idle
+                })
                 // Above the router's own limits (security::request_size), which answer
                 // 414/431 with an error body; hyper's answers have none.
                 .max_headers(crate::security::TRANSPORT_MAX_HEADERS)
                 .max_header_size(crate::security::TRANSPORT_MAX_HEADER_BYTES)
-                .keep_alive(true);
+                .keep_alive(over.is_none());
             // hyper's own empty parse-error answers get API.md bodies (see `transport`).
             let io = TokioIo::new(crate::transport::ApiErrorIo::new(tcp));
             let conn = builder.serve_connection(io, service);
@@ -254,6 +322,7 @@ async fn serve_connections(
                     let _ = conn.await;
                 }
             }
+            drop(slot);
             drop(open);
         });
     }

@@ -30,6 +30,8 @@ pub struct AppState {
     pub calibrations: Arc<crate::jobs::calibrations::CalibrationJobs>,
     /// The mode plan or voltage sweep this process is running (jobs/long.rs).
     pub long_jobs: Arc<crate::jobs::long::LongJobs>,
+    /// The memory concurrent uploads, runs and calibrations share (jobs/memory.rs).
+    pub memory: Arc<crate::jobs::memory::MemoryBudget>,
     /// Turns true when the server starts shutting down (SSE streams end, workers stop).
     pub shutdown: watch::Receiver<bool>,
 }

@@ -5,6 +5,7 @@
 pub mod calibrations;
 pub mod intake;
 pub mod long;
+pub mod memory;
 pub mod pool;
 pub mod shared;
 pub mod worker;

@@ -17,6 +17,15 @@ pub struct Health {
     /// The store's engine: `sqlite` or `postgres`.
     pub store: String,
     pub queue: QueueHealth,
+    pub memory: MemoryHealth,
+}
+
+/// The process-wide memory budget (`--memory-budget-mb`): what uploads, runs and
+/// calibrations hold of it now.
+#[derive(Serialize, ToSchema)]
+pub struct MemoryHealth {
+    pub limit_bytes: u64,
+    pub used_bytes: u64,
 }
 
 #[derive(Serialize, ToSchema)]
@@ -56,6 +65,10 @@ pub async fn health(State(state): State<AppState>) -> (StatusCode, Json<Health>)
                 limit: state.queue.limit,
                 sweep_queued: state.queue.sweep_queued(),
                 sweep_limit: state.queue.sweep_limit,
+            },
+            memory: MemoryHealth {
+                limit_bytes: state.memory.limit(),
+                used_bytes: state.memory.used(),
             },
         }),
     )

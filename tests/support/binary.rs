@@ -24,10 +24,32 @@ impl ServerProcess {
         stderr: Stdio,
         flags: &[&str],
     ) -> ServerProcess {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_omnisim"))
-            .args(["serve", "--addr", "127.0.0.1:0", "--db", db_url])
-            .args(["--workers", &workers.to_string()])
-            .args(flags)
+        let mut command = Command::new(env!("CARGO_BIN_EXE_omnisim"));
+        command.args(serve_args(db_url, workers, flags));
+        ServerProcess::spawn(command, stderr)
+    }
+
+    /// [`ServerProcess::start_with`] with at most `open_files` file descriptors (soft
+    /// and hard limit, set by `sh -c 'ulimit -n N'` before the binary starts).
+    pub fn start_limited(
+        db_url: &str,
+        workers: usize,
+        stderr: Stdio,
+        flags: &[&str],
+        open_files: u64,
+    ) -> ServerProcess {
+        let mut command = Command::new("sh");
+        command
+            .arg("-c")
+            .arg(format!("ulimit -n {open_files} && exec \"$0\" \"$@\""))
+            .arg(env!("CARGO_BIN_EXE_omnisim"))
+            .args(serve_args(db_url, workers, flags));
+        ServerProcess::spawn(command, stderr)
+    }
+
+    /// Starts `command` (the binary, with `RUST_LOG=warn`) and reads its address.
+    fn spawn(mut command: Command, stderr: Stdio) -> ServerProcess {
+        let mut child = command
             .env("RUST_LOG", "warn")
             .stdout(Stdio::piped())
             .stderr(stderr)
@@ -45,11 +67,27 @@ impl ServerProcess {
         ServerProcess { child, base }
     }
 
+    /// The child's process id (to read `/proc/PID/status`).
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     /// SIGKILL: no shutdown code runs.
     pub fn kill_9(mut self) {
         self.child.kill().expect("kill");
         self.child.wait().expect("reaped");
     }
+}
+
+/// `serve --addr 127.0.0.1:0 --db DB --workers N FLAGS...`.
+fn serve_args(db_url: &str, workers: usize, flags: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = ["serve", "--addr", "127.0.0.1:0", "--db", db_url]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    args.extend(["--workers".to_string(), workers.to_string()]);
+    args.extend(flags.iter().map(|s| s.to_string()));
+    args
 }
 
 impl Drop for ServerProcess {
