@@ -762,6 +762,7 @@ fn store_command(
 }
 
 fn serve(config: ServeConfig) -> anyhow::Result<()> {
+    fixed_mmap_threshold();
     omnisim::telemetry::init();
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -778,6 +779,41 @@ fn serve(config: ServeConfig) -> anyhow::Result<()> {
         tracing::info!(addr = %app.local_addr(), "listening");
         app.run_until(omnisim::startup::shutdown_signal()).await
     })
+}
+
+/// glibc's allocator raises its mmap threshold, up to 32 MiB, each time a large block is
+/// freed, and from then on keeps blocks of that size in its per-thread arenas after they
+/// are freed: four runs of ~200 MB of series, one after the other on two workers, left
+/// the server at 411 MB resident when idle (VmHWM 420 MB), under the memory budget's
+/// accounting but not in fact (issue 30 item 1). A fixed threshold of 1 MiB gives every
+/// block of a series back to the system when it is freed (VmHWM 230 MB, 47 MB once idle,
+/// debug binary). It is read from the environment when the process starts, so `serve`
+/// sets `MALLOC_MMAP_THRESHOLD_` and executes itself again (same pid, same arguments),
+/// unless it is set already (or `GLIBC_TUNABLES` is). Not on other C libraries.
+fn fixed_mmap_threshold() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        use std::os::unix::process::CommandExt;
+        if std::env::var_os("MALLOC_MMAP_THRESHOLD_").is_some()
+            || std::env::var_os("GLIBC_TUNABLES").is_some()
+        {
+            return;
+        }
+        let Ok(exe) = std::env::current_exe() else {
+            return;
+        };
+        let mut args = std::env::args_os();
+        let arg0 = args.next().unwrap_or_else(|| exe.clone().into_os_string());
+        let error = std::process::Command::new(&exe)
+            .arg0(arg0)
+            .args(args)
+            .env("MALLOC_MMAP_THRESHOLD_", "1048576")
+            .exec();
+        // Serve on with glibc's default threshold.
+        eprintln!(
+            "warning: could not set MALLOC_MMAP_THRESHOLD_ ({error}); freed memory may stay resident"
+        );
+    }
 }
 
 /// A minimal HTTP/1.1 GET of /api/health, so a container image needs no curl.

@@ -337,3 +337,256 @@ async fn a_slow_body_above_the_minimum_rate_is_read_whole() {
     .unwrap();
     assert!(status.starts_with("HTTP/1.1 202"), "{status}");
 }
+
+/// `VmHWM` (peak resident set) and `VmRSS` of process `pid`, bytes.
+fn memory_of(pid: u32) -> (u64, u64) {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let field = |name: &str| {
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix(name))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            .map_or(0, |kb| kb * 1024)
+    };
+    (field("VmHWM:"), field("VmRSS:"))
+}
+
+/// A CSV log of four motor currents, about `bytes` long.
+fn csv_log(bytes: usize) -> Vec<u8> {
+    let mut csv = String::from("time,i1,i2,i3,i4\n");
+    let mut k = 0usize;
+    while csv.len() < bytes {
+        let i = |m: usize| 0.5 + ((k * 7 + m * 3) % 11) as f64 * 0.1;
+        csv.push_str(&format!(
+            "{:.3},{:.4},{:.4},{:.4},{:.4}\n",
+            k as f64 * 0.01,
+            i(0),
+            i(1),
+            i(2),
+            i(3)
+        ));
+        k += 1;
+    }
+    csv.into_bytes()
+}
+
+/// A calibration of `cases` copies of paper C's omni case at `sample_hz`.
+fn many_case_calibration(cases: usize, sample_hz: f64) -> serde_json::Value {
+    let case = serde_json::json!({"robot": "paperC-omni-square", "sample_hz": sample_hz,
+        "measured": {"mean_abs_current_a": [0.58, 0.50, 0.48, 0.60], "uncertainty_a": 0.0108}});
+    serde_json::json!({
+        "friction": "contact",
+        "objective": "means",
+        "cases": vec![case; cases],
+        "parameters": [
+            {"path": "friction.mu_roller", "min": 0.0, "max": 0.3, "start": 0.04},
+            {"path": "motor.kt_nm_per_a", "min": 0.2, "max": 1.5}
+        ],
+    })
+}
+
+/// The budget of the memory test, and the bound its process stays under.
+const BUDGET_MB: u64 = 192;
+const RSS_BOUND: u64 = 512 << 20;
+
+/// Issue 30 item 1, from outside: with `--memory-budget-mb 192`, the issue's hostile
+/// requests of at most 2 MiB each, all at once (12 parallel 2 MiB uploads, a one-line
+/// `1,` CSV, 4 runs of ~156 MiB of series each on 2 workers, 3 calibrations of 32
+/// cases), never take the server's peak resident set (`VmHWM`) past 512 MiB; they wait
+/// for room or get 503 `memory_busy` with `Retry-After`, and cancelling the
+/// calibrations gives their memory back within a second.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn hostile_small_requests_keep_the_process_under_its_memory_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}", dir.path().join("m.db").display());
+    let budget = BUDGET_MB.to_string();
+    let server =
+        ServerProcess::start_with(&db, 2, Stdio::inherit(), &["--memory-budget-mb", &budget]);
+    let pid = server.pid();
+    let base = server.base.clone();
+    let client = reqwest::Client::new();
+    let (hwm_before, _) = memory_of(pid);
+    let log = csv_log(2 << 20);
+    let uploads = (0..12).map(|_| {
+        let (client, base, log) = (client.clone(), base.clone(), log.clone());
+        async move {
+            let r = client
+                .post(format!("{base}/api/experiments?name=log"))
+                .header("content-type", "text/csv")
+                .body(log)
+                .send()
+                .await
+                .unwrap();
+            let status = r.status().as_u16();
+            let retry = r.headers().contains_key("retry-after");
+            (status, retry, r.text().await.unwrap())
+        }
+    });
+    let one_line = {
+        let (client, base) = (client.clone(), base.clone());
+        async move {
+            client
+                .post(format!("{base}/api/experiments?name=oneline"))
+                .header("content-type", "text/csv")
+                .body("1,".repeat(1 << 20))
+                .send()
+                .await
+                .unwrap()
+                .status()
+                .as_u16()
+        }
+    };
+    let post_json = |path: &'static str, body: serde_json::Value| {
+        let (client, base) = (client.clone(), base.clone());
+        async move {
+            let r = client
+                .post(format!("{base}{path}"))
+                .json(&body)
+                .send()
+                .await
+                .unwrap();
+            let status = r.status().as_u16();
+            let v: serde_json::Value = r.json().await.unwrap();
+            (status, v)
+        }
+    };
+    let run = serde_json::json!({"scenario": "paperC-omni-square", "sample_hz": 60000});
+    let runs = (0..4).map(|_| post_json("/api/runs", run.clone()));
+    let calibrations =
+        (0..3).map(|_| post_json("/api/calibrations", many_case_calibration(32, 1000.0)));
+    let (uploads, one_line, runs, calibrations) = tokio::join!(
+        futures_util::future::join_all(uploads),
+        one_line,
+        futures_util::future::join_all(runs),
+        futures_util::future::join_all(calibrations),
+    );
+    eprintln!(
+        "uploads {:?}",
+        uploads.iter().map(|u| u.0).collect::<Vec<_>>()
+    );
+    eprintln!("calibrations {calibrations:?}");
+    for (status, retry, text) in &uploads {
+        assert!(
+            *status == 201 || (*status == 503 && *retry && text.contains("memory_busy")),
+            "{status} {text}"
+        );
+    }
+    assert!(
+        uploads.iter().any(|u| u.0 == 201),
+        "some uploads are stored"
+    );
+    assert_eq!(one_line, 422);
+    for (status, v) in &runs {
+        assert_eq!(*status, 202, "{v}");
+    }
+    // The runs wait for room in the queue and all end done.
+    let started = Instant::now();
+    let health = || {
+        let (client, base) = (client.clone(), base.clone());
+        async move {
+            client
+                .get(format!("{base}/api/health"))
+                .send()
+                .await
+                .unwrap()
+                .json::<serde_json::Value>()
+                .await
+                .unwrap()
+        }
+    };
+    for (_, v) in &runs {
+        let id = v["id"].as_str().unwrap();
+        loop {
+            let h = health().await;
+            let used = h["memory"]["used_bytes"].as_u64().unwrap();
+            assert!(used <= BUDGET_MB << 20, "{h}");
+            let r: serde_json::Value = client
+                .get(format!("{base}/api/runs/{id}"))
+                .send()
+                .await
+                .unwrap()
+                .json()
+                .await
+                .unwrap();
+            if r["status"] == "done" {
+                break;
+            }
+            assert!(
+                matches!(r["status"].as_str(), Some("queued" | "running")),
+                "{r}"
+            );
+            assert!(started.elapsed() < Duration::from_secs(300), "{r}");
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
+    }
+    for (status, v) in &calibrations {
+        assert!(
+            *status == 202 || *status == 503 || *status == 429,
+            "{status} {v}"
+        );
+    }
+    // Those accepted, and one more posted now that the runs are done, are cancelled once
+    // running: their memory comes back within a second.
+    let (status, v) = post_json("/api/calibrations", many_case_calibration(32, 1000.0)).await;
+    assert_eq!(status, 202, "{v}");
+    let mut accepted: Vec<String> = calibrations
+        .iter()
+        .filter(|(status, _)| *status == 202)
+        .map(|(_, v)| v["id"].as_str().unwrap().to_string())
+        .collect();
+    accepted.push(v["id"].as_str().unwrap().to_string());
+    let last = accepted.last().unwrap().clone();
+    loop {
+        let c: serde_json::Value = client
+            .get(format!("{base}/api/calibrations/{last}"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        if c["status"] == "running" {
+            break;
+        }
+        assert_eq!(c["status"], "queued", "{c}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let held = health().await["memory"]["used_bytes"].as_u64().unwrap();
+    assert!(held > 0, "a running calibration holds memory");
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    for id in &accepted {
+        let r = client
+            .post(format!("{base}/api/calibrations/{id}/cancel"))
+            .send()
+            .await
+            .unwrap();
+        // One of the first may have finished meanwhile (409); the last runs.
+        let finished = r.status() == 409 && *id != last;
+        assert!(r.status().is_success() || finished, "{:?}", r.status());
+    }
+    let cancelled = Instant::now();
+    loop {
+        let h = health().await;
+        if h["memory"]["used_bytes"] == 0 {
+            break;
+        }
+        assert!(
+            cancelled.elapsed() < Duration::from_secs(1),
+            "memory still held 1 s after the cancels: {h}"
+        );
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    eprintln!(
+        "{} MiB given back {:?} after the cancels",
+        held >> 20,
+        cancelled.elapsed()
+    );
+    let (hwm, rss) = memory_of(pid);
+    eprintln!(
+        "VmHWM {} MiB (before {} MiB), VmRSS {} MiB, budget {BUDGET_MB} MiB",
+        hwm >> 20,
+        hwm_before >> 20,
+        rss >> 20
+    );
+    assert!(hwm <= RSS_BOUND, "peak RSS {} MiB", hwm >> 20);
+}

@@ -123,6 +123,23 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
     };
     let samples = prepared.trajectory.sample_count(prepared.sample_hz);
     let watch = state.queue.watch(&claimed.id);
+    // Its series' memory from the process-wide budget (issue 30 item 1), held until its
+    // results are stored: a run waits here, `running`, while others hold the room. A
+    // summary-only run keeps chunks of 256 samples, not its series.
+    let need = if claimed.store_series {
+        crate::run_request::estimated_bytes(&prepared)
+    } else {
+        1 << 20
+    };
+    let waiting = watch.clone();
+    let Some(_memory) = state
+        .memory
+        .charge_when_free(need, || waiting.is_cancelled() || *state.shutdown.borrow())
+        .await
+    else {
+        tracing::info!("run cancelled while waiting for memory: nothing stored");
+        return Ok(Outcome::Discarded);
+    };
     let queue = state.queue.clone();
     let unwatch_id = claimed.id.clone();
     let _unwatch = scopeguard(move || queue.unwatch(&unwatch_id));

@@ -119,6 +119,12 @@ pub async fn create_calibration(
             }),
         });
     }
+    // And against the memory all work shares (issue 30 item 1), held until the fit ends
+    // or is cancelled: queued fits hold their decoded logs too.
+    let memory = state
+        .memory
+        .charge(need, crate::jobs::memory::REQUEST_WAIT)
+        .await?;
     let id = uuid::Uuid::now_v7().to_string();
     let job = {
         let mut all = state.calibrations.lock();
@@ -145,7 +151,7 @@ pub async fn create_calibration(
         state.calibrations.lock().remove(&id);
         return Err(e.into());
     }
-    tokio::spawn(execute(state.clone(), id.clone(), job, problem));
+    tokio::spawn(execute(state.clone(), id.clone(), job, problem, memory));
     queued(format!("/api/calibrations/{id}"), id)
 }
 
@@ -212,7 +218,22 @@ async fn fit_again(state: &AppState, queued: Vec<(String, String)>) -> anyhow::R
             Ok(problem) => {
                 let job = Arc::new(Job::new());
                 state.calibrations.lock().insert(id.clone(), job.clone());
-                tokio::spawn(execute(state.clone(), id, job, problem));
+                let need = calibration::precheck_sized(&problem).unwrap_or(0);
+                let state = state.clone();
+                tokio::spawn(async move {
+                    // Fitted again once the shared budget has room for it.
+                    let cancel = job.clone();
+                    let memory = state
+                        .memory
+                        .charge_when_free(need, || {
+                            cancel.cancel.load(std::sync::atomic::Ordering::Relaxed)
+                        })
+                        .await;
+                    match memory {
+                        Some(memory) => execute(state, id, job, problem, memory).await,
+                        None => execute_cancelled(&state, &id, &job).await,
+                    }
+                });
             }
             Err(e) => {
                 // A log it names was deleted since: it cannot be fitted again.
@@ -225,9 +246,26 @@ async fn fit_again(state: &AppState, queued: Vec<(String, String)>) -> anyhow::R
     Ok(())
 }
 
-/// Runs one calibration to its end and stores what came of it.
-async fn execute(state: AppState, id: String, job: Arc<Job>, problem: calibration::Problem) {
-    let outcome = run_job(&state, &id, &job, problem).await;
+/// A calibration cancelled before it had memory to run: stored cancelled.
+async fn execute_cancelled(state: &AppState, id: &str, job: &Arc<Job>) {
+    let lease = Some(state.queue.lease());
+    if let Err(e) = store::finish(&state.db.writer, id, "cancelled", None, None, lease).await {
+        tracing::error!(calibration = %id, error = ?e, "calibration could not be stored");
+    }
+    job.progress.send_modify(|s| s.finished = true);
+    state.calibrations.lock().remove(id);
+}
+
+/// Runs one calibration to its end and stores what came of it; its share of the memory
+/// budget goes back as soon as the fit stops (done, failed or cancelled).
+async fn execute(
+    state: AppState,
+    id: String,
+    job: Arc<Job>,
+    problem: calibration::Problem,
+    memory: crate::jobs::memory::Charge,
+) {
+    let outcome = run_job(&state, &id, &job, problem, memory).await;
     if let Err(e) = outcome {
         tracing::error!(calibration = %id, error = ?e, "calibration could not be stored");
     }
@@ -240,6 +278,7 @@ async fn run_job(
     id: &str,
     job: &Arc<Job>,
     problem: calibration::Problem,
+    memory: crate::jobs::memory::Charge,
 ) -> anyhow::Result<()> {
     if !store::start(&state.db.writer, id, state.queue.lease()).await? {
         return Ok(()); // cancelled while queued
@@ -267,6 +306,8 @@ async fn run_job(
             calibration::calibrate(&problem, &monitor)
         })
         .await;
+    // The problem (its logs) and the fit's runs are freed with the thread's closure.
+    drop(memory);
     let progress = job
         .progress
         .borrow()

@@ -637,6 +637,39 @@ async fn receive(state: &AppState, req: Request) -> Result<Received> {
     Ok(received)
 }
 
+/// Memory an upload is charged per byte of its body (issue 30 item 1): reading and
+/// encoding a CSV log peaked at 6.5× its size for 2 MiB and 3.4× for 22 MB (VmHWM of the
+/// debug binary; the one-line `1,` file is refused at its first line, before any row).
+const UPLOAD_MEMORY_FACTOR: u64 = 8;
+
+/// [`receive`] within the process-wide memory budget: its declared length (else the
+/// in-memory part of a spooled body) is charged before the body is read, and what it
+/// turned out to be once read (a chunked body has no length). The charges are held
+/// while the upload is parsed and stored.
+async fn receive_charged(
+    state: &AppState,
+    req: Request,
+) -> Result<(Received, Vec<crate::jobs::memory::Charge>)> {
+    use crate::jobs::memory::REQUEST_WAIT;
+    let budget = state.memory.limit();
+    let need = |bytes: usize| {
+        (bytes as u64)
+            .saturating_mul(UPLOAD_MEMORY_FACTOR)
+            .min(budget)
+    };
+    let declared = content_length(req.headers())
+        .unwrap_or(SPOOL_BYTES)
+        .min(state.config.upload_limit + 64 * 1024);
+    let first = state.memory.charge(need(declared), REQUEST_WAIT).await?;
+    let received = receive(state, req).await?;
+    let more = need(received.file.len()).saturating_sub(first.bytes());
+    let mut charges = vec![first];
+    if more > 0 {
+        charges.push(state.memory.charge(more, REQUEST_WAIT).await?);
+    }
+    Ok((received, charges))
+}
+
 /// What an upload was read as (issue 25): the format by its magic bytes, and a binary
 /// log's topics.
 #[derive(Debug, Clone, Default)]
@@ -968,7 +1001,7 @@ fn log_options(meta: &ExperimentMeta) -> LogOptions {
         (status = 415, body = ErrorBody),
         (status = 422, description = "A bad file: `details` has `line`, `column`, `column_name` and `expected`; or a bad option (`details.path`)", body = ErrorBody)))]
 pub async fn create_experiment(State(state): State<AppState>, req: Request) -> Result<Response> {
-    let received = receive(&state, req).await?;
+    let (received, _memory) = receive_charged(&state, req).await?;
     let Received {
         file,
         filename,
@@ -1163,12 +1196,15 @@ pub async fn preview_experiment(
     State(state): State<AppState>,
     req: Request,
 ) -> Result<axum::Json<ExperimentPreview>> {
-    let Received {
-        file,
-        filename,
-        meta,
-        ..
-    } = receive(&state, req).await?;
+    let (
+        Received {
+            file,
+            filename,
+            meta,
+            ..
+        },
+        _memory,
+    ) = receive_charged(&state, req).await?;
     let options = log_options(&meta);
     let preview = tokio::task::spawn_blocking(move || -> Result<ExperimentPreview> {
         let mut file = file;

@@ -195,8 +195,18 @@ impl Context<'_> {
     }
 
     /// The model runs of every fitted case at `p` (bounded values), in `fitted` order.
+    /// Stops between cases once cancelled (issue 30 item 1: a cancelled fit of 32 cases
+    /// held its memory for the rest of an evaluation, over a second).
     fn runs(&self, p: &[f64]) -> Result<Vec<SimResult>, ModelError> {
-        self.fitted.iter().map(|&c| self.run_case(c, p)).collect()
+        self.fitted
+            .iter()
+            .map(|&c| {
+                if self.monitor.is_cancelled() {
+                    return Err(ModelError::invalid("", "the calibration was cancelled"));
+                }
+                self.run_case(c, p)
+            })
+            .collect()
     }
 
     /// The residuals of every case at `p`, in a fixed order, from the runs at `p`, or at
@@ -305,7 +315,10 @@ impl Context<'_> {
                 Some(Evaluation { r, runs })
             }
             Err(e) => {
-                self.record(e);
+                // A cancelled fit ends `cancelled`, not failed with the stop's error.
+                if !self.monitor.is_cancelled() {
+                    self.record(e);
+                }
                 None
             }
         }
@@ -479,7 +492,11 @@ pub fn calibrate(
 ) -> Result<Option<Calibration>, ModelError> {
     problem.check()?;
     let mut warnings = Vec::new();
-    let (mut ctx, start_results) = prepare(problem, monitor, &mut warnings)?;
+    let prepared = prepare(problem, monitor, &mut warnings);
+    if monitor.is_cancelled() {
+        return Ok(None);
+    }
+    let (mut ctx, start_results) = prepared?;
     let p0: Vec<f64> = ctx.free.iter().map(|f| f.start).collect();
     let fitted_start: Vec<SimResult> = ctx
         .fitted
@@ -1212,6 +1229,10 @@ fn prepare<'a>(
     let p_start: Vec<f64> = ctx.free.iter().map(|f| f.start).collect();
     let mut starts = Vec::new();
     for k in 0..n_cases {
+        // Cancelled: stop between the start runs too (the caller answers `None`).
+        if monitor.is_cancelled() {
+            return Err(ModelError::invalid("", "the calibration was cancelled"));
+        }
         let result = ctx
             .run_case(k, &p_start)
             .map_err(|e| e.prefixed(&format!("cases[{k}]")))?;
