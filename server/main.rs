@@ -787,9 +787,14 @@ fn serve(config: ServeConfig) -> anyhow::Result<()> {
 /// the server at 411 MB resident when idle (VmHWM 420 MB), under the memory budget's
 /// accounting but not in fact (issue 30 item 1). A fixed threshold of 1 MiB gives every
 /// block of a series back to the system when it is freed (VmHWM 230 MB, 47 MB once idle,
-/// debug binary). It is read from the environment when the process starts, so `serve`
-/// sets `MALLOC_MMAP_THRESHOLD_` and executes itself again (same pid, same arguments),
-/// unless it is set already (or `GLIBC_TUNABLES` is). Not on other C libraries.
+/// debug binary). Each thread that allocates also gets an arena of its own, up to 8 per
+/// core: twelve parallel uploads parsed on twelve blocking threads left each arena with
+/// its freed pieces (a peak of 568 MiB once, 380 MiB still resident after, in the test
+/// of a 192 MiB budget on a loaded machine); one arena per core keeps that in bounds.
+/// Both are read from the environment when the process starts, so `serve` sets
+/// `MALLOC_MMAP_THRESHOLD_` and `MALLOC_ARENA_MAX` and executes itself again (same pid,
+/// same arguments), unless the first is set already (or `GLIBC_TUNABLES` is). Not on
+/// other C libraries.
 fn fixed_mmap_threshold() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
@@ -802,12 +807,14 @@ fn fixed_mmap_threshold() {
         let Ok(exe) = std::env::current_exe() else {
             return;
         };
+        let arenas = std::thread::available_parallelism().map_or(2, |n| n.get().max(2));
         let mut args = std::env::args_os();
         let arg0 = args.next().unwrap_or_else(|| exe.clone().into_os_string());
         let error = std::process::Command::new(&exe)
             .arg0(arg0)
             .args(args)
             .env("MALLOC_MMAP_THRESHOLD_", "1048576")
+            .env("MALLOC_ARENA_MAX", arenas.to_string())
             .exec();
         // Serve on with glibc's default threshold.
         eprintln!(

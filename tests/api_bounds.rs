@@ -391,7 +391,7 @@ const RSS_BOUND: u64 = 512 << 20;
 
 /// Issue 30 item 1, from outside: with `--memory-budget-mb 192`, the issue's hostile
 /// requests of at most 2 MiB each, all at once (12 parallel 2 MiB uploads, a one-line
-/// `1,` CSV, 4 runs of ~156 MiB of series each on 2 workers, 3 calibrations of 32
+/// `1,` CSV, 4 runs of ~156 MiB of estimated series each on 2 workers, 3 calibrations of 32
 /// cases), never take the server's peak resident set (`VmHWM`) past 512 MiB; they wait
 /// for room or get 503 `memory_busy` with `Retry-After`, and cancelling the
 /// calibrations gives their memory back within a second.

@@ -125,9 +125,11 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
     let watch = state.queue.watch(&claimed.id);
     // Its series' memory from the process-wide budget (issue 30 item 1), held until its
     // results are stored: a run waits here, `running`, while others hold the room. A
-    // summary-only run keeps chunks of 256 samples, not its series.
+    // summary-only run keeps chunks of 256 samples, not its series. The estimate counts
+    // the series and its encoded copy; a run of 52 MiB estimated peaked 65 MB above the
+    // idle server (VmHWM, debug binary), so the budget is charged 5/4 of it.
     let need = if claimed.store_series {
-        crate::run_request::estimated_bytes(&prepared)
+        crate::run_request::estimated_bytes(&prepared).saturating_mul(5) / 4
     } else {
         1 << 20
     };
