@@ -302,7 +302,20 @@ async fn the_document_lists_the_statuses_the_layers_add() {
     assert!(upload.contains(&"507".to_string()), "{upload:?}");
     // A computation stores nothing: no quota answer; a read is not rate limited.
     assert!(!statuses("/api/decisions", "post").contains(&"507".to_string()));
-    assert!(!statuses("/api/runs", "get").contains(&"429".to_string()));
+    // A read is not rate limited: its 429 is the per-address connection cap's only
+    // (issue 30 item 5), which, like 503 and a body's 408, any route may answer.
+    let read_429 = doc["paths"]["/api/runs"]["get"]["responses"]["429"]["description"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(read_429.contains("too_many_connections"), "{read_429}");
+    assert!(!read_429.contains("write-rate"), "{read_429}");
+    for code in ["408", "503"] {
+        assert!(
+            runs.contains(&code.to_string()),
+            "POST /api/runs lacks {code}"
+        );
+    }
+    assert!(!statuses("/api/runs", "get").contains(&"408".to_string()));
     // Health needs no token.
     assert!(!statuses("/api/health", "get").contains(&"401".to_string()));
     // Error answers point at ErrorBody.

@@ -201,8 +201,9 @@ async fn openapi_json(Extension(doc): Extension<OpenApiJson>) -> impl IntoRespon
 /// handlers can answer, so that it lists all a client can get: 400 for an unknown or
 /// malformed query parameter (`query_contract`), 401 without a valid token, 403 for a
 /// refused `Host`/`Origin` or a read token writing, 404 for an unknown id, 400/413/415/422
-/// for a body, 414/431 for a request target or headers over their limits, 429 for the
-/// write rate, 507 for the storage quota.
+/// for a body (408 for one too slow), 414/431 for a request target or headers over their
+/// limits, 429 for the write rate or the per-address connection cap, 503 for the
+/// server-wide connection cap or the memory budget, 507 for the storage quota.
 fn complete_responses(doc: &mut utoipa::openapi::OpenApi) {
     use utoipa::openapi::{Content, Ref, RefOr, ResponseBuilder};
     let error = |description: &str| {
@@ -263,12 +264,27 @@ fn complete_responses(doc: &mut utoipa::openapi::OpenApi) {
                     "Well-formed but invalid (`details.path` names the field)",
                 );
             }
+            if has_body {
+                add(
+                    "408",
+                    "The body arrived slower than `--min-body-rate` after `--body-grace-s` (`body_too_slow`); the connection is closed",
+                );
+            }
             if method != "get" {
                 add(
                     "429",
-                    "More writes than `--write-rate-per-min` allows (`Retry-After`)",
+                    "More writes than `--write-rate-per-min` allows, or this address holds `--max-connections-per-ip` connections (`too_many_connections`); `Retry-After`",
+                );
+            } else {
+                add(
+                    "429",
+                    "This address holds `--max-connections-per-ip` connections (`too_many_connections`, `Retry-After`)",
                 );
             }
+            add(
+                "503",
+                "The server holds `--max-connections` connections (`too_many_connections`), its memory budget has no room for an upload or calibration (`--memory-budget-mb`: `memory_busy`), or it is shutting down; `Retry-After` when retrying helps",
+            );
             if crate::security::stores(&axum::http::Method::POST, path) && method == "post" {
                 add(
                     "507",
