@@ -13,6 +13,12 @@
 //! `content-length: 0` and `date` and nothing else. Every answer of the router carries at
 //! least the security headers (`security::headers`), so none of them has that shape; a
 //! buffer of any other shape passes through untouched.
+//!
+//! Also what holds slow and numerous clients in bounds (issue 30 item 5), used by the
+//! accept loop in `startup.rs`: [`Connections`] counts the open connections per client
+//! address and in all, and past either cap gives a connection one of a few reserved
+//! slots that answer `GET /api/health` only; [`PacedBody`] cuts a request body that
+//! falls behind its minimum rate, and the loop answers that request 408.
 
 use std::future::Future;
 use std::io;
