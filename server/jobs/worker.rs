@@ -123,10 +123,19 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
     };
     let samples = prepared.trajectory.sample_count(prepared.sample_hz);
     let watch = state.queue.watch(&claimed.id);
+    let queue = state.queue.clone();
+    let unwatch_id = claimed.id.clone();
+    let _unwatch = scopeguard(move || queue.unwatch(&unwatch_id));
+    // The dynamic model reports its own progress: an estimate would run ahead of its
+    // first report on a loaded machine, reach 0.95 and stay there.
+    let estimate = prepared.model != simulation::ModelKind::Dynamic;
+    // A shared queue's lease, renewed while the run computes; lost (another instance took
+    // the run over), the computation stops.
+    let lease = tokio::spawn(renew_lease(state.clone(), claimed.seq, watch.clone()));
     // Its series' memory from the process-wide budget (issue 30 item 1), held until its
-    // results are stored: a run waits here, `running`, while others hold the room. A
-    // summary-only run keeps chunks of 256 samples, not its series. The estimate counts
-    // the series and its encoded copy; a run of 52 MiB estimated peaked 65 MB above the
+    // results are stored: a run waits here, `running` (its lease renewed), while others
+    // hold the room. A summary-only run keeps chunks of 256 samples, not its series.
+    // The estimate counts the series and its encoded copy; a run of 52 MiB estimated peaked 65 MB above the
     // idle server (VmHWM, debug binary), so the budget is charged 5/4 of it.
     let need = if claimed.store_series {
         crate::run_request::estimated_bytes(&prepared).saturating_mul(5) / 4
@@ -139,18 +148,10 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
         .charge_when_free(need, || waiting.is_cancelled() || *state.shutdown.borrow())
         .await
     else {
+        lease.abort();
         tracing::info!("run cancelled while waiting for memory: nothing stored");
         return Ok(Outcome::Discarded);
     };
-    let queue = state.queue.clone();
-    let unwatch_id = claimed.id.clone();
-    let _unwatch = scopeguard(move || queue.unwatch(&unwatch_id));
-    // The dynamic model reports its own progress: an estimate would run ahead of its
-    // first report on a loaded machine, reach 0.95 and stay there.
-    let estimate = prepared.model != simulation::ModelKind::Dynamic;
-    // A shared queue's lease, renewed while the run computes; lost (another instance took
-    // the run over), the computation stops.
-    let lease = tokio::spawn(renew_lease(state.clone(), claimed.seq, watch.clone()));
     let progress = tokio::spawn(report_progress(
         state.clone(),
         claimed.seq,
