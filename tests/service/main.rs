@@ -12,6 +12,7 @@ mod common;
 #[path = "../support/mod.rs"]
 mod support;
 
+mod api_bounds;
 mod api_calibrations;
 mod api_checksums;
 mod api_comparisons;
