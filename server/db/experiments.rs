@@ -3,7 +3,7 @@
 
 use sqlx::FromRow;
 
-use super::series::{CODEC, Channel};
+use super::codec::{CODEC, Channel};
 use super::{Placeholders, Pool};
 
 /// The original file is stored in chunks of this size (see the migration).
@@ -160,7 +160,7 @@ pub async fn file_chunks(pool: &Pool, seq: i64) -> sqlx::Result<Vec<Vec<u8>>> {
         .await
 }
 
-/// The raw channels (decode them off the async threads with `series::decode`).
+/// The raw channels (decode them off the async threads with `codec::decode`).
 pub async fn load_raw(pool: &Pool, seq: i64) -> sqlx::Result<Vec<(String, String, i64, Vec<u8>)>> {
     sqlx::query_as(
         "SELECT name, codec, samples, data FROM experiment_series WHERE experiment_seq = $1 \

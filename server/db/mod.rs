@@ -9,11 +9,11 @@
 //! through a small pool of their own. PostgreSQL: one pool for both.
 
 pub mod calibrations;
+pub mod codec;
 pub mod comparisons;
 pub mod experiments;
 pub mod long_jobs;
 pub mod runs;
-pub mod series;
 pub mod sweeps;
 
 use std::str::FromStr;

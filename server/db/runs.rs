@@ -2,7 +2,7 @@
 
 use sqlx::FromRow;
 
-use super::series::{self, Channel};
+use super::codec::{self, Channel};
 use super::{Conn, Placeholders, Pool, Store, now};
 
 #[derive(Debug, Clone, FromRow)]
@@ -323,7 +323,7 @@ pub async fn finish_done(
     }
     // No earlier attempt can have left series: they are stored in the same transaction
     // that marks the run done, and a done run is never claimed again.
-    series::insert(&mut tx, seq, channels).await?;
+    codec::insert(&mut tx, seq, channels).await?;
     tx.commit().await?;
     Ok(true)
 }

@@ -12,7 +12,7 @@ use tokio::task::JoinHandle;
 use tracing::Instrument;
 
 use super::EventKind;
-use crate::db::{runs, series};
+use crate::db::{codec, runs};
 use crate::error::ApiError;
 use crate::model::watch::Watch;
 use crate::simulation::{self, SimRequest};
@@ -100,10 +100,10 @@ struct Computed {
     summary: String,
     meta: String,
     /// None when the run keeps its summary only.
-    channels: Option<Vec<series::Channel>>,
+    channels: Option<Vec<codec::Channel>>,
     /// The series itself, to keep in memory once stored (the run a dashboard opens next);
     /// None when the run keeps its summary only.
-    decoded: Option<series::StoredSeries>,
+    decoded: Option<codec::StoredSeries>,
     /// Time on the simulation thread: simulate, summarise, encode the series.
     compute_s: f64,
 }
@@ -160,10 +160,10 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
                 if watch.is_cancelled() {
                     return Ok(None);
                 }
-                let channels = series::encode(&result.series);
+                let channels = codec::encode(&result.series);
                 let samples = result.series.len();
                 let run_series = std::mem::take(&mut result.series);
-                let decoded = series::StoredSeries {
+                let decoded = codec::StoredSeries {
                     names: run_series.column_names(),
                     columns: run_series.into_columns(),
                 };

@@ -29,7 +29,7 @@ use super::common::{Created, PageParams, check_label, page_limit, queued};
 use crate::analysis::calibration::{self, CalibrationRequest, Monitor, Progress};
 use crate::analysis::csvlog::ParsedLog;
 use crate::db::calibrations::{self as store, CalibrationRow};
-use crate::db::{experiments, series};
+use crate::db::{codec, experiments};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::AbortOnDrop;
 use crate::jobs::calibrations::Job;
@@ -169,7 +169,7 @@ async fn problem_of(state: &AppState, body: &CalibrationRequest) -> Result<calib
         let log = state
             .queue
             .sims
-            .run(move || series::decode(raw).map(log_from_series))
+            .run(move || codec::decode(raw).map(log_from_series))
             .await
             .map_err(|e| ApiError::Internal(e.into()))?
             .map_err(ApiError::Internal)?;

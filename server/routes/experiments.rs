@@ -22,8 +22,8 @@ use crate::analysis::csvlog::{
     ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, parse_table, preview_log,
     preview_table,
 };
+use crate::db::codec::{Channel, encode_column};
 use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
-use crate::db::series::{Channel, encode_column};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::series::decoded::Source;
 use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};

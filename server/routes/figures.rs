@@ -17,7 +17,7 @@ use serde_json::json;
 use utoipa::IntoParams;
 
 use super::common::parse_query;
-use crate::db::series::{self, StoredSeries};
+use crate::db::codec::{self, StoredSeries};
 use crate::db::{comparisons, experiments, runs};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::plot::{self, Figure, Format, Line, Panel, PanelFigure, Size};
@@ -227,7 +227,7 @@ pub async fn get_run_figure(
         render_blocking(move || {
             // Stored channels: decode only those the figure draws.
             let stored = match source {
-                Source::Raw(raw) => series::decode(only_columns(raw, &figure_name))?,
+                Source::Raw(raw) => codec::decode(only_columns(raw, &figure_name))?,
                 Source::Shared(whole) => std::sync::Arc::unwrap_or_clone(whole),
             };
             let stored = with_energy(stored);
@@ -484,7 +484,7 @@ pub async fn get_comparison_figure(
         for r in &done {
             let seq = runs[&r.run_id].seq;
             let label = format!("{} ({}, {})", r.robot, r.architecture, r.mode);
-            loaded.push((label, series::load_raw(&state.db.reader, seq).await?));
+            loaded.push((label, codec::load_raw(&state.db.reader, seq).await?));
         }
         let (format, size, window) = (request.format, request.size, request.window);
         let figure_name = name.clone();
@@ -492,7 +492,7 @@ pub async fn get_comparison_figure(
             let mut decoded = Vec::with_capacity(loaded.len());
             for (label, raw) in loaded {
                 let raw = only_columns(raw, &figure_name);
-                let stored = with_energy(series::decode(raw)?);
+                let stored = with_energy(codec::decode(raw)?);
                 let stored = Window::within(window, stored);
                 decoded.push((label, stored));
             }
@@ -595,7 +595,7 @@ pub async fn get_experiment_figure(
         let (format, size, window) = (request.format, request.size, request.window);
         let title = format!("{}: measured currents", row.name);
         render_blocking(move || {
-            let stored = series::decode(raw)?;
+            let stored = codec::decode(raw)?;
             let stored = Window::within(window, stored);
             experiment_figure(&title, &stored, format, size).map_err(plot_error)
         })

@@ -16,7 +16,7 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::ApiJson;
 use super::common::{Created, check_label, page_limit, parse_query, queued, seq_cursor};
-use crate::db::{runs, series};
+use crate::db::{codec, runs};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::jobs::EventKind;
 use crate::run_request::{CreateRun, StoredRequest, check_memory, resolve, validate};
@@ -482,10 +482,10 @@ pub async fn get_series(
 /// (MODEL.md 4: ∫ p_w dt from t = 0, [`energy::with_energy`]), cut to the window; 400 at
 /// `columns` for a name it lacks. Copies only the columns needed.
 fn select_columns(
-    whole: &series::StoredSeries,
+    whole: &codec::StoredSeries,
     only: &[String],
     window: Option<Window>,
-) -> Result<series::StoredSeries> {
+) -> Result<codec::StoredSeries> {
     let has = |name: &str| whole.names.iter().any(|n| n == name);
     let derivable = has("t_s") && has("p_w");
     let known = |c: &String| has(c) || (c == energy::ENERGY_COLUMN && derivable);
@@ -531,7 +531,7 @@ fn select_columns(
                 rows,
             ));
         }
-        return Ok(series::StoredSeries { names, columns });
+        return Ok(codec::StoredSeries { names, columns });
     }
     let needed = |name: &str| {
         only.iter().any(|c| c == name) || (wants_energy && (name == "t_s" || name == "p_w"))
@@ -543,7 +543,7 @@ fn select_columns(
         .filter(|(name, _)| needed(name))
         .map(|(name, column)| (name.clone(), column.clone()))
         .unzip();
-    let mut picked = series::StoredSeries { names, columns };
+    let mut picked = codec::StoredSeries { names, columns };
     if wants_energy {
         let with = energy::with_energy(picked);
         let (names, columns) = with
@@ -552,7 +552,7 @@ fn select_columns(
             .zip(with.columns)
             .filter(|(name, _)| only.contains(name))
             .unzip();
-        picked = series::StoredSeries { names, columns };
+        picked = codec::StoredSeries { names, columns };
     }
     Ok(Window::within(window, picked))
 }
@@ -569,7 +569,7 @@ fn power_column(names: &[String]) -> usize {
 /// The JSON answer of a run's series.
 fn render_json(
     id: &str,
-    stored: series::StoredSeries,
+    stored: codec::StoredSeries,
     max_points: Option<usize>,
 ) -> Result<Vec<u8>> {
     let key = power_column(&stored.names);

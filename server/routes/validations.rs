@@ -13,7 +13,7 @@ use super::common::{name_unknown_parameter, page_limit, seq_cursor};
 use crate::analysis::metrics::{ArchitectureRow, Reduction, architecture_table};
 use crate::analysis::validation::{Matching, Simulated, ValidationOptions, validate_matched};
 use crate::db::experiments::{self, NewValidation};
-use crate::db::{runs, series};
+use crate::db::{codec, runs};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::series::aligned::{Aligned, aligned_of, motor_names_of, take_motor_map};
 use crate::series::encode::{OrderedColumns, series_body, series_response, to_json, wants_csv};
@@ -158,7 +158,7 @@ pub async fn create_validation(
         .queue
         .sims
         .run(move || -> Result<_> {
-            let log = with_stored_roles(log_from_series(series::decode(raw)?), &parse);
+            let log = with_stored_roles(log_from_series(codec::decode(raw)?), &parse);
             let simulated = Simulated::of_series(&sim);
             Ok(validate_matched(&simulated, &log, &options, &matching)?)
         })

@@ -10,7 +10,7 @@ use crate::analysis::validation::{
     AlignedSeries, Matching, Simulated, ValidationOptions, aligned_series_matched,
 };
 use crate::db::experiments;
-use crate::db::{runs, series};
+use crate::db::{codec, runs};
 use crate::error::{ApiError, Result};
 use crate::series::logs::with_stored_roles;
 use crate::series::stored::{load_done_series, log_from_series};
@@ -135,7 +135,7 @@ pub async fn aligned_of(state: &AppState, id: &str) -> Result<Aligned> {
         .queue
         .sims
         .run(move || -> Result<Aligned> {
-            let log = with_stored_roles(log_from_series(series::decode(raw)?), &parse);
+            let log = with_stored_roles(log_from_series(codec::decode(raw)?), &parse);
             let simulated = Simulated::of_series(&sim);
             let aligned = aligned_series_matched(&simulated, &log, &options, &matching)?;
             let lag_s = aligned.lag_s;

@@ -16,7 +16,7 @@ use std::sync::Arc;
 use axum::body::Body;
 use bytes::Bytes;
 
-use crate::db::series::StoredSeries;
+use crate::db::codec::StoredSeries;
 
 /// Longest shortest-round-trip f64 (`-2.2250738585072014e-308`, 24 bytes) and its comma.
 const CELL: usize = 25;

@@ -12,7 +12,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 
 use super::lru::ByteLru;
 use super::window::Window;
-use crate::db::series::StoredSeries;
+use crate::db::codec::StoredSeries;
 
 /// Series decoded for a window or an answer.
 const WINDOWS_BUDGET_BYTES: usize = 512 << 20;
@@ -82,7 +82,7 @@ impl DecodedSeries {
     }
 }
 
-/// The stored channels: (name, unit, kind, bytes), as `db::series::load_raw` reads them.
+/// The stored channels: (name, unit, kind, bytes), as `db::codec::load_raw` reads them.
 pub type RawChannels = Vec<(String, String, i64, Vec<u8>)>;
 
 /// Where a request's series comes from: kept decoded, or the stored bytes.
@@ -114,14 +114,14 @@ impl Source {
             (Source::Shared(s), Some(w)) => Arc::new(w.cut(&s)),
             (Source::Shared(s), None) => s,
             (Source::Raw(raw), Some(w)) => {
-                let whole = Arc::new(crate::db::series::decode(raw)?);
+                let whole = Arc::new(crate::db::codec::decode(raw)?);
                 kept.put(key, whole.clone());
                 Arc::new(w.cut(&whole))
             }
             (Source::Raw(raw), None) => {
                 // Kept too: the next answer of another shape (CSV, JSON, downsampled) or
                 // the dashboard's first zoom window needs no second decoding.
-                let whole = Arc::new(crate::db::series::decode(raw)?);
+                let whole = Arc::new(crate::db::codec::decode(raw)?);
                 kept.put(key, whole.clone());
                 whole
             }

@@ -6,7 +6,7 @@
 //! that ask for it (`columns=t_s,e_j`). Computed over the whole series before any window
 //! is cut, so a zoom window's energy does not restart at 0.
 
-use crate::db::series::StoredSeries;
+use crate::db::codec::StoredSeries;
 
 /// The derived column's name.
 pub const ENERGY_COLUMN: &str = "e_j";

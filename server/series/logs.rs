@@ -105,7 +105,7 @@ pub async fn trajectory_from_experiment(
     let info: ParseInfo = serde_json::from_str(&row.parse)
         .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("experiment parse")))?;
     let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
-    let stored = crate::db::series::decode(raw)?;
+    let stored = crate::db::codec::decode(raw)?;
     let robot = robot.cloned();
     let source = spec
         .source

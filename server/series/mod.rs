@@ -1,5 +1,5 @@
 //! The series layer, below the routes and beside the store: what runs, logs and
-//! validations are served as. The stored codec lives in `db::series`; here are the
+//! validations are served as. The stored codec lives in `db::codec`; here are the
 //! decoded series kept in memory ([`decoded`]), the cache of rendered answers
 //! ([`answers`]) with their byte budget ([`lru`]), time windows ([`window`]), downsampling
 //! ([`downsample`]), the derived energy column ([`energy`]), the CSV encoding ([`csv`]) the answers built from them ([`encode`]) and a validation's two sides

@@ -5,8 +5,8 @@
 use serde_json::json;
 
 use crate::analysis::csvlog::ParsedLog;
+use crate::db::codec::{self, StoredSeries};
 use crate::db::runs;
-use crate::db::series::{self, StoredSeries};
 use crate::error::{ApiError, Result};
 use crate::model::series::Series;
 use crate::series::decoded::Source;
@@ -130,7 +130,7 @@ pub async fn run_source(state: &AppState, seq: i64, decoded_key: &str) -> Result
         return Ok(Source::Shared(shared));
     }
     let Some((false, request)) = runs::series_source(&state.db.reader, seq).await? else {
-        return Ok(Source::Raw(series::load_raw(&state.db.reader, seq).await?));
+        return Ok(Source::Raw(codec::load_raw(&state.db.reader, seq).await?));
     };
     let request: SimRequest =
         serde_json::from_str(&request).map_err(|e| ApiError::Internal(e.into()))?;
@@ -140,7 +140,7 @@ pub async fn run_source(state: &AppState, seq: i64, decoded_key: &str) -> Result
         .run(move || simulation::simulate(&request))
         .await
         .map_err(|e| ApiError::Internal(e.into()))??;
-    let shared = std::sync::Arc::new(series::StoredSeries {
+    let shared = std::sync::Arc::new(codec::StoredSeries {
         names: computed.series.column_names(),
         columns: computed.series.into_columns(),
     });

@@ -3,7 +3,7 @@
 
 use std::ops::Range;
 
-use crate::db::series::StoredSeries;
+use crate::db::codec::StoredSeries;
 use crate::error::{ApiError, Result};
 
 /// A time window `[from_s, to_s]` (either end open).
