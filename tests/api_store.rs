@@ -349,3 +349,143 @@ async fn a_second_server_through_a_symlink_or_a_hard_link_is_refused() {
     let again = Application::build(ServeConfig::local(url)).await;
     assert!(again.is_ok(), "{:#}", again.err().unwrap());
 }
+
+/// The columns of a CSV answer, parsed with Rust's correctly rounded `f64` parser.
+fn csv_columns(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines();
+    let names: Vec<String> = lines
+        .next()
+        .expect("a header row")
+        .split(',')
+        .map(String::from)
+        .collect();
+    let mut columns = vec![Vec::new(); names.len()];
+    for line in lines {
+        for (column, cell) in columns.iter_mut().zip(line.split(',')) {
+            column.push(cell.parse::<f64>().expect("a number"));
+        }
+    }
+    (names, columns)
+}
+
+/// The stored bytes of a run's series.
+async fn stored_series_bytes(app: &TestApp, id: &str) -> i64 {
+    let pool = app.pool().await;
+    let bytes: i64 = sqlx::query_scalar(
+        "SELECT CAST(SUM(LENGTH(s.data)) AS BIGINT) FROM run_series s \
+         JOIN runs r ON r.seq = s.run_seq WHERE r.id = $1",
+    )
+    .bind(id)
+    .fetch_one(&pool)
+    .await
+    .unwrap();
+    pool.close().await;
+    bytes
+}
+
+/// Issue 31 item 3: a 10 s paper C square run's series (10 001 samples, 17 channels) is
+/// stored in at most 20 kB (66 kB before): its time grid as a rate, its positions to
+/// 0.1 µm, everything else exact. What the API serves is the computed series: every
+/// column but the positions to the bit, the positions within 0.1 µm (and a run read back
+/// from the store serves the same text as the one kept in memory after its computation).
+#[tokio::test]
+async fn a_stored_ten_second_run_takes_at_most_20_kb_and_serves_the_computed_values() {
+    // A store of the test's own, which outlives the first server.
+    let dir = tempfile::tempdir().unwrap();
+    let own = format!("sqlite://{}", dir.path().join("s.db").display());
+    let app = if on_postgres() {
+        spawn_app()
+    } else {
+        spawn_on(&own)
+    };
+    let id = app.done_scenario_run("paperC-omni-square", 1000.0).await;
+    let bytes = stored_series_bytes(&app, &id).await;
+    assert!(bytes <= 20_000, "the series takes {bytes} bytes");
+    let answer = app.get(&format!("/api/runs/{id}/series?format=csv")).await;
+    assert_eq!(answer.status, 200);
+    let (names, served) = csv_columns(&answer.text);
+    let computed = omnisim::simulation::simulate(&scenario_request("paperC-omni-square", 1000.0))
+        .unwrap()
+        .series;
+    assert_eq!(names, computed.column_names());
+    assert_eq!(served[0].len(), 10_001);
+    for ((name, served), exact) in names.iter().zip(&served).zip(computed.columns()) {
+        if omnisim::db::codec::is_position(name) {
+            let worst = served
+                .iter()
+                .zip(exact)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(worst <= 0.5e-7 * (1.0 + 1e-9), "{name}: off by {worst} m");
+        } else {
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(served), bits(exact), "{name} is served exactly");
+        }
+    }
+    if on_postgres() {
+        return;
+    }
+    // Read back from the store by a new server: the same answer, byte for byte.
+    drop(app);
+    let again = spawn_on(&own);
+    let reread = again
+        .get(&format!("/api/runs/{id}/series?format=csv"))
+        .await;
+    assert_eq!(reread.status, 200);
+    assert!(
+        reread.text == answer.text,
+        "the series read from the store differs from the one served after its computation"
+    );
+}
+
+/// Issue 31 item 3: a store written by the build before `col-v2` still serves its runs:
+/// a run whose channels are `f64le-xor-shuffle-lz4` blobs of the exact computed series (as
+/// that build stored them) serves exactly those values, positions included.
+#[tokio::test]
+async fn a_run_stored_with_the_old_codec_still_serves_its_exact_series() {
+    if common::sqlite_only("restarts a server on the same SQLite file") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}", dir.path().join("old.db").display());
+    let app = spawn_on(&db);
+    let id = app.done_scenario_run("paperC-omni-square", 100.0).await;
+    drop(app);
+    let computed = omnisim::simulation::simulate(&scenario_request("paperC-omni-square", 100.0))
+        .unwrap()
+        .series;
+    {
+        let pool = sqlx::SqlitePool::connect(&db).await.unwrap();
+        let seq: i64 = sqlx::query_scalar("SELECT seq FROM runs WHERE id = ?")
+            .bind(&id)
+            .fetch_one(&pool)
+            .await
+            .unwrap();
+        for (idx, values) in computed.columns().into_iter().enumerate() {
+            let updated = sqlx::query(
+                "UPDATE run_series SET codec = 'f64le-xor-shuffle-lz4', data = ? \
+                 WHERE run_seq = ? AND idx = ?",
+            )
+            .bind(omnisim::db::codec::encode_column(values))
+            .bind(seq)
+            .bind(idx as i64)
+            .execute(&pool)
+            .await
+            .unwrap()
+            .rows_affected();
+            assert_eq!(updated, 1);
+        }
+        pool.close().await;
+    }
+    let app = spawn_on(&db);
+    let answer = app.get(&format!("/api/runs/{id}/series?format=csv")).await;
+    assert_eq!(answer.status, 200, "{}", answer.text);
+    let (names, served) = csv_columns(&answer.text);
+    assert_eq!(names, computed.column_names());
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for ((name, served), exact) in names.iter().zip(&served).zip(computed.columns()) {
+        assert_eq!(bits(served), bits(exact), "{name}");
+    }
+    // The JSON answer and a figure read it too.
+    assert_eq!(app.get(&format!("/api/runs/{id}/series")).await.status, 200);
+}

@@ -3,7 +3,7 @@
 
 use sqlx::FromRow;
 
-use super::codec::{CODEC, Channel};
+use super::codec::Channel;
 use super::{Placeholders, Pool};
 
 /// The original file is stored in chunks of this size (see the migration).
@@ -114,7 +114,7 @@ pub async fn insert_chunks<'a>(
         .bind(seq)
         .bind(idx as i64)
         .bind(ch.name)
-        .bind(CODEC)
+        .bind(ch.codec)
         .bind(ch.samples as i64)
         .bind(ch.data)
         .execute(&mut *tx)

@@ -160,13 +160,9 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
                 if watch.is_cancelled() {
                     return Ok(None);
                 }
-                let channels = codec::encode(&result.series);
                 let samples = result.series.len();
-                let run_series = std::mem::take(&mut result.series);
-                let decoded = codec::StoredSeries {
-                    names: run_series.column_names(),
-                    columns: run_series.into_columns(),
-                };
+                // The series as stored (positions rounded), kept in memory as served.
+                let (channels, decoded) = codec::encode_run(std::mem::take(&mut result.series));
                 let mut summary = simulation::SummaryResult::from(result);
                 summary.samples = samples;
                 (summary, Some(channels), Some(decoded))

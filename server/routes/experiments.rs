@@ -22,7 +22,7 @@ use crate::analysis::csvlog::{
     ColumnInfo, CurrentUnit, LogOptions, ParsedLog, TimeUnit, parse_log, parse_table, preview_log,
     preview_table,
 };
-use crate::db::codec::{Channel, encode_column};
+use crate::db::codec::{Channel, XOR_LZ4, encode_column};
 use crate::db::experiments::{self, Deleted, ExperimentRow, NewExperiment};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::series::decoded::Source;
@@ -552,6 +552,7 @@ fn encode_log(log: ParsedLog) -> Vec<Channel> {
         .zip(columns)
         .map(|(name, values)| Channel {
             name,
+            codec: XOR_LZ4,
             samples: values.len(),
             data: encode_column(&values),
         })

@@ -123,7 +123,9 @@ pub async fn load_done_series(state: &AppState, run_id: &str, path: &str) -> Res
 /// Where a done run's series comes from: kept decoded under `decoded_key`, else its
 /// stored channels, or, for a sweep run that kept its summary only (`store_series:
 /// false`), the series recomputed from its stored request on a simulation thread (exact:
-/// a request always gives the same result) and kept decoded. The caller has checked the
+/// a request always gives the same result; its positions rounded as `col-v2` stores
+/// them, so that it answers what the same run with its series stored answers) and kept
+/// decoded. The caller has checked the
 /// run is done.
 pub async fn run_source(state: &AppState, seq: i64, decoded_key: &str) -> Result<Source> {
     if let Some(shared) = state.decoded.get(decoded_key) {
@@ -134,16 +136,14 @@ pub async fn run_source(state: &AppState, seq: i64, decoded_key: &str) -> Result
     };
     let request: SimRequest =
         serde_json::from_str(&request).map_err(|e| ApiError::Internal(e.into()))?;
+    // Served as a stored run's series would be: its positions rounded as stored.
     let computed = state
         .queue
         .sims
-        .run(move || simulation::simulate(&request))
+        .run(move || simulation::simulate(&request).map(|c| codec::as_stored(c.series)))
         .await
         .map_err(|e| ApiError::Internal(e.into()))??;
-    let shared = std::sync::Arc::new(codec::StoredSeries {
-        names: computed.series.column_names(),
-        columns: computed.series.into_columns(),
-    });
+    let shared = std::sync::Arc::new(computed);
     state.decoded.put(decoded_key.to_string(), shared.clone());
     Ok(Source::Shared(shared))
 }
