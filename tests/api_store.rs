@@ -5,6 +5,7 @@
 mod common;
 
 use std::process::Command;
+use std::time::Duration;
 
 use common::*;
 use omnisim::config::ServeConfig;
@@ -488,4 +489,75 @@ async fn a_run_stored_with_the_old_codec_still_serves_its_exact_series() {
     }
     // The JSON answer and a figure read it too.
     assert_eq!(app.get(&format!("/api/runs/{id}/series")).await.status, 200);
+}
+
+/// Issue 31 item 3: the WAL no longer grows without bound while readers hold snapshots.
+/// A reader holds a read transaction open while 80 MB are written, so no checkpoint can
+/// start the WAL over (it grows past `journal_size_limit`); once the reader is gone the
+/// server's checkpoint loop copies it and cuts it back under the limit, with no further
+/// write to do it (a PASSIVE checkpoint alone left it at its full size).
+#[tokio::test]
+async fn the_wal_goes_back_under_its_limit_once_a_long_reader_is_gone() {
+    if common::sqlite_only("the WAL of a SQLite file") {
+        return;
+    }
+    let app = spawn_app();
+    let wal = {
+        let mut name = omnisim::db::file_of(&app.db_url)
+            .unwrap()
+            .unwrap()
+            .into_os_string();
+        name.push("-wal");
+        std::path::PathBuf::from(name)
+    };
+    let options = <sqlx::sqlite::SqliteConnectOptions as std::str::FromStr>::from_str(&app.db_url)
+        .unwrap()
+        .busy_timeout(Duration::from_secs(30));
+    let pool = sqlx::sqlite::SqlitePoolOptions::new()
+        .max_connections(2)
+        .connect_with(options)
+        .await
+        .unwrap();
+    sqlx::query("CREATE TABLE filler (x BLOB)")
+        .execute(&pool)
+        .await
+        .unwrap();
+    let mut reader = pool.begin().await.unwrap();
+    let _: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM runs")
+        .fetch_one(&mut *reader)
+        .await
+        .unwrap();
+    for _ in 0..80 {
+        sqlx::query("INSERT INTO filler SELECT randomblob(100000) FROM (SELECT 1 UNION ALL SELECT 2 UNION ALL SELECT 3 UNION ALL SELECT 4 UNION ALL SELECT 5 UNION ALL SELECT 6 UNION ALL SELECT 7 UNION ALL SELECT 8 UNION ALL SELECT 9 UNION ALL SELECT 10)")
+            .execute(&pool)
+            .await
+            .unwrap();
+    }
+    let len = || std::fs::metadata(&wal).map_or(0, |m| m.len());
+    assert!(
+        len() > omnisim::db::JOURNAL_SIZE_LIMIT,
+        "the held snapshot kept the WAL from starting over: {} bytes",
+        len()
+    );
+    reader.rollback().await.unwrap();
+    pool.close().await;
+    // The loop runs four times a second (and waits 2 s after a try the reader defeated).
+    let start = std::time::Instant::now();
+    while len() > omnisim::db::JOURNAL_SIZE_LIMIT {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the WAL is still {} bytes",
+            len()
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    // Nothing was lost on the way.
+    let pool = app.pool().await;
+    let rows: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM filler")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    assert_eq!(rows, 800);
+    pool.close().await;
+    assert_eq!(app.get("/api/health").await.status, 200);
 }

@@ -187,7 +187,11 @@ impl Db {
                 reader,
                 store: Store::Sqlite,
             };
-            tokio::spawn(checkpoint_loop(db.reader.clone()));
+            let mut wal = file_of(url)?
+                .context("a SQLite file store has a file")?
+                .into_os_string();
+            wal.push("-wal");
+            tokio::spawn(checkpoint_loop(db.clone(), wal.into()));
             db
         };
         MIGRATOR
@@ -210,6 +214,9 @@ impl Db {
     }
 }
 
+/// How long a statement waits for a lock another connection holds.
+const BUSY_TIMEOUT_MS: u64 = 10_000;
+
 /// The settings of every connection to a SQLite file. Checkpoints (and their fsync) run
 /// on a background task, not in the middle of a request's commit: see `checkpoint_loop`.
 fn sqlite_pragmas(
@@ -217,13 +224,14 @@ fn sqlite_pragmas(
     _meta: sqlx::pool::PoolConnectionMetadata,
 ) -> BoxFuture<'_, Result<(), sqlx::Error>> {
     Box::pin(async move {
-        sqlx::Executor::execute(
-            &mut *conn,
-            "PRAGMA busy_timeout = 10000; PRAGMA foreign_keys = ON; \
+        let pragmas = format!(
+            "PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}; PRAGMA foreign_keys = ON; \
              PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; \
-             PRAGMA journal_size_limit = 67108864; PRAGMA wal_autocheckpoint = 0",
-        )
-        .await?;
+             PRAGMA journal_size_limit = {JOURNAL_SIZE_LIMIT}; PRAGMA wal_autocheckpoint = 0"
+        );
+        sqlx::raw_sql(sqlx::AssertSqlSafe(pragmas))
+            .execute(&mut *conn)
+            .await?;
         Ok(())
     })
 }
@@ -658,26 +666,95 @@ pub fn now() -> String {
     now.format(&format).unwrap_or_default()
 }
 
-/// Copies the WAL into the database file four times a second. PASSIVE never blocks the
-/// writer; once a checkpoint has caught up, the next write starts the WAL file over.
-async fn checkpoint_loop(reader: Pool) {
+/// The size SQLite cuts the WAL file back to when it starts the log over
+/// (`journal_size_limit`), and past which [`checkpoint_loop`] makes it start over.
+pub const JOURNAL_SIZE_LIMIT: u64 = 64 * 1024 * 1024;
+
+/// How long a TRUNCATE checkpoint waits for readers of older snapshots (it holds the
+/// writer meanwhile); after a checkpoint that had to give up, the next waits this many
+/// ticks, so that a long reader (`omnisim backup`, the integrity check) costs the writer
+/// at most a tenth of its time.
+const TRUNCATE_WAIT_MS: u64 = 200;
+const TRUNCATE_BACKOFF_TICKS: u32 = 8;
+
+/// Copies the WAL into the database file four times a second, and keeps the WAL file
+/// bounded. PASSIVE (on a reader connection) never blocks the writer, but it only copies
+/// what no reader still needs and never starts the log over while a reader is reading:
+/// under sustained writes and reads it never completes, and the WAL grew without bound
+/// (868 MB beside a 391 MB store after 5 000 runs, issue 31). So when the WAL file is past
+/// [`JOURNAL_SIZE_LIMIT`], a TRUNCATE checkpoint runs on the writer's own connection: it
+/// waits (the busy timeout, [`TRUNCATE_WAIT_MS`]) only for the readers already reading
+/// older frames, while new readers read the fully copied database file and cannot starve
+/// it, then cuts the WAL file to zero bytes. The writer waits for it as for any write
+/// (tens of milliseconds for 64 MB). Checking the file's size each tick bounds the WAL to
+/// the limit plus what a quarter second of writes adds.
+async fn checkpoint_loop(db: Db, wal: std::path::PathBuf) {
     let mut tick = tokio::time::interval(Duration::from_millis(250));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut backoff = 0u32;
     loop {
         tick.tick().await;
-        if reader.is_closed() {
+        if db.reader.is_closed() || db.writer.is_closed() {
             return;
         }
         if let Err(e) = sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
-            .execute(&reader)
+            .execute(&db.reader)
             .await
         {
-            if reader.is_closed() {
+            if db.reader.is_closed() {
                 return;
             }
             tracing::warn!(error = %e, "WAL checkpoint failed");
         }
+        if backoff > 0 {
+            backoff -= 1;
+            continue;
+        }
+        let size = std::fs::metadata(&wal).map_or(0, |m| m.len());
+        if size <= JOURNAL_SIZE_LIMIT {
+            continue;
+        }
+        match truncate_wal(&db.writer).await {
+            Ok(true) => tracing::debug!(wal_bytes = size, "WAL truncated"),
+            Ok(false) => {
+                backoff = TRUNCATE_BACKOFF_TICKS;
+                tracing::info!(
+                    wal_bytes = size,
+                    "WAL past its limit while a long reader holds an older snapshot: \
+                     truncating it again in 2 s"
+                );
+            }
+            Err(e) => {
+                if db.writer.is_closed() {
+                    return;
+                }
+                backoff = TRUNCATE_BACKOFF_TICKS;
+                tracing::warn!(error = %e, "WAL checkpoint (TRUNCATE) failed");
+            }
+        }
     }
+}
+
+/// `PRAGMA wal_checkpoint(TRUNCATE)` on the writer's connection with a short busy timeout:
+/// true when the WAL was copied and cut to zero bytes, false when a reader of an older
+/// snapshot outlasted the wait.
+async fn truncate_wal(writer: &Pool) -> sqlx::Result<bool> {
+    let mut conn = writer.acquire().await?;
+    sqlx::query(sqlx::AssertSqlSafe(format!(
+        "PRAGMA busy_timeout = {TRUNCATE_WAIT_MS}"
+    )))
+    .execute(&mut *conn)
+    .await?;
+    let done: sqlx::Result<(i64, i64, i64)> = sqlx::query_as("PRAGMA wal_checkpoint(TRUNCATE)")
+        .fetch_one(&mut *conn)
+        .await;
+    // The writer's own timeout back before anything else uses the connection.
+    sqlx::query(sqlx::AssertSqlSafe(format!(
+        "PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}"
+    )))
+    .execute(&mut *conn)
+    .await?;
+    Ok(done?.0 == 0)
 }
 
 #[cfg(test)]
