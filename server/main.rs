@@ -2,7 +2,7 @@
 //! `omnisim simulate FILE|NAME` runs one simulation and prints its SUMMARY as JSON;
 //! `omnisim healthcheck` asks a running server whether it is healthy (for containers);
 //! `omnisim backup FILE` copies the store while a server runs, `omnisim restore FILE`
-//! puts a backup back while none does; `omnisim migrate` applies the store's migrations
+//! puts a backup back while none does, `omnisim check` checks its integrity; `omnisim migrate` applies the store's migrations
 //! and exits.
 
 use std::path::PathBuf;
@@ -53,6 +53,15 @@ enum Command {
     Backup {
         /// The new backup file (must not exist).
         file: PathBuf,
+        /// sqlx SQLite URL of the store.
+        #[arg(long, env = "OMNISIM_DB", default_value = "sqlite://omnisim.db")]
+        db: String,
+    },
+    /// Check the whole SQLite store (`PRAGMA quick_check`, also while a server runs on
+    /// it): exit 0 and print `ok`, or exit 1 saying what is damaged and how to recover.
+    /// A server runs the same check in the background after it starts (`GET
+    /// /api/health`'s `integrity`).
+    Check {
         /// sqlx SQLite URL of the store.
         #[arg(long, env = "OMNISIM_DB", default_value = "sqlite://omnisim.db")]
         db: String,
@@ -503,6 +512,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Backup { file, db } => store_command(async move {
             let bytes = omnisim::db::backup(&db, &file).await?;
             println!("backed up {db} to {} ({bytes} bytes)", file.display());
+            Ok(())
+        }),
+        Command::Check { db } => store_command(async move {
+            omnisim::db::check_store(&db).await?;
+            println!("ok: {db} passes PRAGMA quick_check");
             Ok(())
         }),
         Command::Restore { file, db } => store_command(async move {

@@ -39,6 +39,9 @@ impl Application {
         // Before anything reads or re-queues: a second server must not touch the store.
         let lock = StoreLock::acquire(&config.db, &format!("serving {}", config.addr))?;
         let db = Db::connect(&config.db).await?;
+        // The whole file's check reads every page: in the background, reported by
+        // `GET /api/health`, so that the start takes the same time at any store size.
+        db.spawn_integrity_check(&config.db);
         // SQLite: this process owns the store, so a `running` run is one a dead process
         // left. PostgreSQL: other instances' runs are running; a dead one's come back
         // when their lease runs out (jobs/shared.rs).

@@ -561,3 +561,111 @@ async fn the_wal_goes_back_under_its_limit_once_a_long_reader_is_gone() {
     pool.close().await;
     assert_eq!(app.get("/api/health").await.status, 200);
 }
+
+/// The health's `integrity` field: `ok` once the background check of a sound SQLite store
+/// is done, `not_checked` on PostgreSQL.
+#[tokio::test]
+async fn health_reports_the_integrity_check() {
+    let app = spawn_app();
+    let want = if on_postgres() { "not_checked" } else { "ok" };
+    let start = std::time::Instant::now();
+    loop {
+        let health = app.get("/api/health").await;
+        assert_eq!(health.status, 200, "{}", health.text);
+        let integrity = health.json()["integrity"].as_str().unwrap().to_string();
+        if integrity == want {
+            break;
+        }
+        assert_eq!(integrity, "checking", "{}", health.text);
+        assert!(start.elapsed() < Duration::from_secs(30));
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// Issue 31 item 4: the start no longer reads the whole store. Damage deep inside a
+/// table (a page the start does not read) no longer keeps the server from starting: the
+/// background `quick_check` finds it, `GET /api/health` answers 503 with `integrity:
+/// "damaged: ..."`, and `omnisim check` says the same and how to recover, exiting 1.
+#[tokio::test]
+async fn damage_deep_in_a_table_is_reported_by_health_and_omnisim_check() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("deep.db");
+    let db = format!("sqlite://{}", path.display());
+    {
+        let app = Application::build(ServeConfig::local(db.clone()))
+            .await
+            .unwrap();
+        app.run_until(async {}).await.unwrap();
+    }
+    let ok = omnisim().args(["check", "--db", &db]).output().unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(String::from_utf8_lossy(&ok.stdout).starts_with("ok"));
+    let pool = sqlx::SqlitePool::connect(&db).await.unwrap();
+    sqlx::query("CREATE TABLE filler (x BLOB)")
+        .execute(&pool)
+        .await
+        .unwrap();
+    for _ in 0..50 {
+        sqlx::query("INSERT INTO filler VALUES (randomblob(3000))")
+            .execute(&pool)
+            .await
+            .unwrap();
+    }
+    sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
+        .execute(&pool)
+        .await
+        .unwrap();
+    let page_size: i64 = sqlx::query_scalar("PRAGMA page_size")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    // The last leaf of the table (its last row's page): not on the way to its first row.
+    let last_page: i64 = sqlx::query_scalar("PRAGMA page_count")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    let root: i64 = sqlx::query_scalar("SELECT rootpage FROM sqlite_master WHERE name = 'filler'")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    assert!(last_page > root + 1);
+    pool.close().await;
+    let mut bytes = std::fs::read(&path).unwrap();
+    let start = ((last_page - 1) * page_size) as usize;
+    for (i, b) in bytes[start..start + page_size as usize]
+        .iter_mut()
+        .enumerate()
+    {
+        *b = (i * 37 % 251) as u8;
+    }
+    std::fs::write(&path, &bytes).unwrap();
+
+    let out = omnisim().args(["check", "--db", &db]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("damaged"), "{stderr}");
+    assert!(stderr.contains("omnisim restore"), "{stderr}");
+
+    let app = spawn_on(&db);
+    let start = std::time::Instant::now();
+    let health = loop {
+        let health = app.get("/api/health").await;
+        let integrity = health.json()["integrity"].as_str().unwrap().to_string();
+        if integrity != "checking" {
+            break health;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30));
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert_eq!(health.status, 503, "{}", health.text);
+    let body = health.json();
+    assert_eq!(body["status"], "degraded");
+    assert!(
+        body["integrity"].as_str().unwrap().starts_with("damaged: "),
+        "{body}"
+    );
+}

@@ -11,6 +11,9 @@ pub struct Server {
     /// The simulation workers it runs (the sweep bench's baseline divides by it).
     #[allow(dead_code)] // each bench includes this file on its own; service does not read it
     pub workers: usize,
+    /// Its SQLite file (the store bench watches the WAL beside it).
+    #[allow(dead_code)]
+    pub db: std::path::PathBuf,
     shutdown: Option<tokio::sync::oneshot::Sender<()>>,
     thread: Option<std::thread::JoinHandle<()>>,
     _dir: tempfile::TempDir,
@@ -20,10 +23,23 @@ impl Server {
     /// A server of `ServeConfig::local` as `configure` changes it.
     pub fn start(configure: impl FnOnce(&mut ServeConfig)) -> Server {
         let dir = tempfile::tempdir().unwrap();
-        let mut config = ServeConfig::local(format!(
-            "sqlite://{}",
-            dir.path().join("bench.db").display()
-        ));
+        let url = format!("sqlite://{}", dir.path().join("bench.db").display());
+        Server::start_in(dir, url, configure)
+    }
+
+    /// The same on the store at `url` (kept when the server stops).
+    #[allow(dead_code)]
+    pub fn start_on(url: String, configure: impl FnOnce(&mut ServeConfig)) -> Server {
+        Server::start_in(tempfile::tempdir().unwrap(), url, configure)
+    }
+
+    fn start_in(
+        dir: tempfile::TempDir,
+        url: String,
+        configure: impl FnOnce(&mut ServeConfig),
+    ) -> Server {
+        let db = omnisim::db::file_of(&url).unwrap().unwrap_or_default();
+        let mut config = ServeConfig::local(url);
         configure(&mut config);
         let workers = config.worker_count();
         let (addr_tx, addr_rx) = std::sync::mpsc::channel();
@@ -47,6 +63,7 @@ impl Server {
         Server {
             base: format!("http://{addr}"),
             workers,
+            db,
             shutdown: Some(shutdown_tx),
             thread: Some(thread),
             _dir: dir,

@@ -17,6 +17,7 @@ pub mod runs;
 pub mod sweeps;
 
 use std::str::FromStr;
+use std::sync::{Arc, RwLock};
 use std::time::Duration;
 
 use anyhow::Context;
@@ -68,6 +69,33 @@ pub struct Db {
     pub writer: Pool,
     pub reader: Pool,
     pub store: Store,
+    /// What the integrity check of the store found so far (`GET /api/health`).
+    pub integrity: Arc<RwLock<Integrity>>,
+}
+
+/// What the integrity check of a SQLite file found: `GET /api/health`'s `integrity`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Integrity {
+    /// The background `PRAGMA quick_check` is reading the store.
+    Checking,
+    Ok,
+    /// What `quick_check` reported (its first five lines).
+    Damaged(String),
+    /// No check: PostgreSQL checks its own pages (`pg_amcheck`), an in-memory store
+    /// starts empty.
+    NotChecked,
+}
+
+impl Integrity {
+    /// `checking`, `ok`, `damaged: ...` or `not_checked`.
+    pub fn describe(&self) -> String {
+        match self {
+            Integrity::Checking => "checking".into(),
+            Integrity::Ok => "ok".into(),
+            Integrity::Damaged(what) => format!("damaged: {what}"),
+            Integrity::NotChecked => "not_checked".into(),
+        }
+    }
 }
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
@@ -103,6 +131,7 @@ impl Db {
             writer: pool.clone(),
             reader: pool,
             store: Store::Postgres,
+            integrity: Arc::new(RwLock::new(Integrity::NotChecked)),
         })
     }
 
@@ -147,6 +176,7 @@ impl Db {
                 writer: pool.clone(),
                 reader: pool,
                 store: Store::Sqlite,
+                integrity: Arc::new(RwLock::new(Integrity::NotChecked)),
             }
         } else {
             let native = options
@@ -161,7 +191,7 @@ impl Db {
                     .map_err(|e| {
                         anyhow::anyhow!("opening the database `{url}`: {e}. {}", recovery_hint(url))
                     })?;
-                let checked = quick_check(&check, url).await;
+                let checked = probe(&check, url).await;
                 check.close().await;
                 checked?;
             }
@@ -186,6 +216,9 @@ impl Db {
                 writer,
                 reader,
                 store: Store::Sqlite,
+                // Until `spawn_integrity_check` starts the check: `omnisim migrate` opens
+                // the store without one.
+                integrity: Arc::new(RwLock::new(Integrity::NotChecked)),
             };
             let mut wal = file_of(url)?
                 .context("a SQLite file store has a file")?
@@ -199,6 +232,53 @@ impl Db {
             .await
             .context("applying migrations")?;
         Ok(db)
+    }
+
+    /// The integrity of the store as last checked.
+    pub fn integrity(&self) -> Integrity {
+        self.integrity
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    }
+
+    /// Starts `PRAGMA quick_check` of a SQLite file on a connection of its own, in the
+    /// background: it reads the whole store (~0.05 ms per stored run), which a server
+    /// need not wait for to answer (issue 31 item 4); `integrity` says `checking` until
+    /// it is done, then `ok` or `damaged: ...` (logged as an error). The start itself
+    /// refuses a file whose header, schema or any table's root and first pages do not
+    /// read (see `probe`). Nothing for PostgreSQL or an in-memory store.
+    pub fn spawn_integrity_check(&self, url: &str) {
+        let Ok(Some(_)) = file_of(url) else {
+            return;
+        };
+        let set = {
+            let cell = self.integrity.clone();
+            move |value: Integrity| {
+                *cell
+                    .write()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner) = value;
+            }
+        };
+        set(Integrity::Checking);
+        let url = url.to_string();
+        tokio::spawn(async move {
+            let found = match check(&url).await {
+                Ok(()) => Integrity::Ok,
+                Err(Damage::Damaged(what)) => {
+                    tracing::error!(
+                        "the store is damaged (PRAGMA quick_check: {what}). {}",
+                        recovery_hint(&url)
+                    );
+                    Integrity::Damaged(what)
+                }
+                Err(Damage::Unreadable(e)) => {
+                    tracing::error!("checking the store: {e:#}. {}", recovery_hint(&url));
+                    Integrity::Damaged(format!("{e:#}"))
+                }
+            };
+            set(found);
+        });
     }
 
     pub async fn ping(&self) -> bool {
@@ -331,24 +411,116 @@ fn recovery_hint(url: &str) -> String {
     )
 }
 
-/// `PRAGMA quick_check`: refuses a damaged store before anything writes to it.
-async fn quick_check(pool: &SqlitePool, url: &str) -> anyhow::Result<()> {
+/// What `quick_check` found wrong, or why it could not run.
+enum Damage {
+    /// Its first five lines.
+    Damaged(String),
+    Unreadable(anyhow::Error),
+}
+
+/// `PRAGMA quick_check` on `pool`: the whole file's b-trees, pages and records.
+async fn quick_check_on(pool: &SqlitePool) -> Result<(), Damage> {
     let rows: Vec<String> = sqlx::query_scalar("PRAGMA quick_check")
         .fetch_all(pool)
         .await
-        .map_err(|e| {
-            anyhow::anyhow!("checking the database `{url}`: {e}. {}", recovery_hint(url))
-        })?;
+        .map_err(|e| Damage::Unreadable(e.into()))?;
     if rows.len() == 1 && rows[0] == "ok" {
         return Ok(());
     }
     let shown: Vec<&str> = rows.iter().take(5).map(String::as_str).collect();
-    anyhow::bail!(
-        "the database `{url}` is damaged (PRAGMA quick_check: {}{}). {}",
+    Err(Damage::Damaged(format!(
+        "{}{}",
         shown.join("; "),
-        if rows.len() > 5 { "; ..." } else { "" },
-        recovery_hint(url)
-    )
+        if rows.len() > 5 { "; ..." } else { "" }
+    )))
+}
+
+/// `PRAGMA quick_check`: refuses a damaged file (`omnisim backup`, a backup to restore).
+async fn quick_check(pool: &SqlitePool, url: &str) -> anyhow::Result<()> {
+    match quick_check_on(pool).await {
+        Ok(()) => Ok(()),
+        Err(Damage::Unreadable(e)) => Err(anyhow::anyhow!(
+            "checking the database `{url}`: {e}. {}",
+            recovery_hint(url)
+        )),
+        Err(Damage::Damaged(what)) => Err(anyhow::anyhow!(
+            "the database `{url}` is damaged (PRAGMA quick_check: {what}). {}",
+            recovery_hint(url)
+        )),
+    }
+}
+
+/// `omnisim check` and the server's background check: `quick_check` of the SQLite file
+/// at `url`, on a connection of its own (a server may be running on it).
+async fn check(url: &str) -> Result<(), Damage> {
+    let options = SqliteConnectOptions::from_str(url)
+        .map_err(|e| Damage::Unreadable(e.into()))?
+        .create_if_missing(false)
+        .busy_timeout(Duration::from_secs(30));
+    let pool = SqlitePoolOptions::new()
+        .max_connections(1)
+        .connect_with(options)
+        .await
+        .map_err(|e| Damage::Unreadable(anyhow::anyhow!("opening the database `{url}`: {e}")))?;
+    let checked = quick_check_on(&pool).await.map_err(|damage| match damage {
+        Damage::Unreadable(e) => {
+            Damage::Unreadable(e.context(format!("checking the database `{url}`")))
+        }
+        damaged => damaged,
+    });
+    pool.close().await;
+    checked
+}
+
+/// `omnisim check`: the whole SQLite store's `quick_check` (while a server runs, too);
+/// an error saying what is damaged and how to recover.
+pub async fn check_store(url: &str) -> anyhow::Result<()> {
+    if Store::of_url(url) == Store::Postgres {
+        anyhow::bail!(
+            "PostgreSQL checks its own pages: use pg_amcheck (or `omnisim check` on a SQLite store)"
+        );
+    }
+    let Some(file) = file_of(url)? else {
+        anyhow::bail!("an in-memory database cannot be checked from another process");
+    };
+    if !file.is_file() {
+        anyhow::bail!("no store {}", file.display());
+    }
+    match check(url).await {
+        Ok(()) => Ok(()),
+        Err(Damage::Unreadable(e)) => Err(anyhow::anyhow!("{e:#}. {}", recovery_hint(url))),
+        Err(Damage::Damaged(what)) => Err(anyhow::anyhow!(
+            "the database `{url}` is damaged (PRAGMA quick_check: {what}). {}",
+            recovery_hint(url)
+        )),
+    }
+}
+
+/// What the start checks, in constant time whatever the store holds: the header (the
+/// open), the schema (`sqlite_master`) and, for every table, its root page and the pages
+/// down to its first row. A file that is no database, a truncated or overwritten schema,
+/// or a table whose root is garbage is refused before anything writes to it; damage deep
+/// inside a table is what the background `quick_check` reports (`spawn_integrity_check`).
+async fn probe(pool: &SqlitePool, url: &str) -> anyhow::Result<()> {
+    let damaged = |what: String| {
+        anyhow::anyhow!(
+            "the database `{url}` is damaged ({what}). {}",
+            recovery_hint(url)
+        )
+    };
+    let tables: Vec<String> =
+        sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'")
+            .fetch_all(pool)
+            .await
+            .map_err(|e| damaged(format!("reading the schema: {e}")))?;
+    for table in tables {
+        let sql = format!("SELECT 1 FROM \"{}\" LIMIT 1", table.replace('"', "\"\""));
+        sqlx::query(sqlx::AssertSqlSafe(sql))
+            .fetch_optional(pool)
+            .await
+            .map_err(|e| damaged(format!("reading the table `{table}`: {e}")))?;
+    }
+    Ok(())
 }
 
 /// Bytes the store takes: SQLite's live pages (freed pages, which new data reuses,

@@ -10,10 +10,15 @@ use crate::state::AppState;
 
 #[derive(Serialize, ToSchema)]
 pub struct Health {
-    /// `ok`, or `degraded` when the database does not answer.
+    /// `ok`, or `degraded` when the database does not answer or its integrity check
+    /// found it damaged.
     pub status: String,
     pub version: String,
     pub db: String,
+    /// The store's integrity check (SQLite; it runs in the background after the start):
+    /// `checking`, `ok`, `damaged: ...` (what `PRAGMA quick_check` found), or
+    /// `not_checked` (PostgreSQL, an in-memory store).
+    pub integrity: String,
     /// The store's engine: `sqlite` or `postgres`.
     pub store: String,
     pub queue: QueueHealth,
@@ -34,10 +39,12 @@ pub struct QueueHealth {
 
 /// Health of the service.
 #[utoipa::path(get, path = "/api/health", tag = "meta",
-    responses((status = 200, body = Health), (status = 503, description = "Database down", body = Health)))]
+    responses((status = 200, body = Health), (status = 503, description = "Database down or damaged", body = Health)))]
 pub async fn health(State(state): State<AppState>) -> (StatusCode, Json<Health>) {
     let db_ok = state.db.ping().await;
-    let status = if db_ok {
+    let integrity = state.db.integrity();
+    let healthy = db_ok && !matches!(integrity, crate::db::Integrity::Damaged(_));
+    let status = if healthy {
         StatusCode::OK
     } else {
         StatusCode::SERVICE_UNAVAILABLE
@@ -45,9 +52,10 @@ pub async fn health(State(state): State<AppState>) -> (StatusCode, Json<Health>)
     (
         status,
         Json(Health {
-            status: if db_ok { "ok" } else { "degraded" }.into(),
+            status: if healthy { "ok" } else { "degraded" }.into(),
             version: env!("CARGO_PKG_VERSION").into(),
             db: if db_ok { "ok" } else { "unavailable" }.into(),
+            integrity: integrity.describe(),
             store: state.db.store.as_str().into(),
             queue: QueueHealth {
                 queued: state.queue.queued(),
