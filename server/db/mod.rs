@@ -73,6 +73,9 @@ pub struct Db {
     pub integrity: Arc<RwLock<Integrity>>,
 }
 
+/// How long after the start the background integrity check begins.
+pub const CHECK_DELAY: Duration = Duration::from_millis(250);
+
 /// What the integrity check of a SQLite file found: `GET /api/health`'s `integrity`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Integrity {
@@ -243,7 +246,7 @@ impl Db {
     }
 
     /// Starts `PRAGMA quick_check` of a SQLite file on a connection of its own, in the
-    /// background: it reads the whole store (~0.05 ms per stored run), which a server
+    /// background, [`CHECK_DELAY`] after the start: it reads the whole store (~0.05 ms per stored run), which a server
     /// need not wait for to answer (issue 31 item 4); `integrity` says `checking` until
     /// it is done, then `ok` or `damaged: ...` (logged as an error). The start itself
     /// refuses a file whose header, schema or any table's root and first pages do not
@@ -263,6 +266,9 @@ impl Db {
         set(Integrity::Checking);
         let url = url.to_string();
         tokio::spawn(async move {
+            // After the start: on a small machine the check's reading would otherwise
+            // compete with the start itself (and the first requests) for the cores.
+            tokio::time::sleep(CHECK_DELAY).await;
             let found = match check(&url).await {
                 Ok(()) => Integrity::Ok,
                 Err(Damage::Damaged(what)) => {
