@@ -9,15 +9,16 @@
 //! through a small pool of their own. PostgreSQL: one pool for both.
 
 pub mod calibrations;
+pub mod codec;
 pub mod comparisons;
 pub mod experiments;
 pub mod lease;
 pub mod long_jobs;
 pub mod runs;
-pub mod series;
 pub mod sweeps;
 
 use std::str::FromStr;
+use std::sync::{Arc, RwLock};
 use std::time::Duration;
 
 use anyhow::Context;
@@ -69,6 +70,36 @@ pub struct Db {
     pub writer: Pool,
     pub reader: Pool,
     pub store: Store,
+    /// What the integrity check of the store found so far (`GET /api/health`).
+    pub integrity: Arc<RwLock<Integrity>>,
+}
+
+/// How long after the start the background integrity check begins.
+pub const CHECK_DELAY: Duration = Duration::from_millis(250);
+
+/// What the integrity check of a SQLite file found: `GET /api/health`'s `integrity`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Integrity {
+    /// The background `PRAGMA quick_check` is reading the store.
+    Checking,
+    Ok,
+    /// What `quick_check` reported (its first five lines).
+    Damaged(String),
+    /// No check: PostgreSQL checks its own pages (`pg_amcheck`), an in-memory store
+    /// starts empty.
+    NotChecked,
+}
+
+impl Integrity {
+    /// `checking`, `ok`, `damaged: ...` or `not_checked`.
+    pub fn describe(&self) -> String {
+        match self {
+            Integrity::Checking => "checking".into(),
+            Integrity::Ok => "ok".into(),
+            Integrity::Damaged(what) => format!("damaged: {what}"),
+            Integrity::NotChecked => "not_checked".into(),
+        }
+    }
 }
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
@@ -104,6 +135,7 @@ impl Db {
             writer: pool.clone(),
             reader: pool,
             store: Store::Postgres,
+            integrity: Arc::new(RwLock::new(Integrity::NotChecked)),
         })
     }
 
@@ -148,6 +180,7 @@ impl Db {
                 writer: pool.clone(),
                 reader: pool,
                 store: Store::Sqlite,
+                integrity: Arc::new(RwLock::new(Integrity::NotChecked)),
             }
         } else {
             let native = options
@@ -162,7 +195,7 @@ impl Db {
                     .map_err(|e| {
                         anyhow::anyhow!("opening the database `{url}`: {e}. {}", recovery_hint(url))
                     })?;
-                let checked = quick_check(&check, url).await;
+                let checked = probe(&check, url).await;
                 check.close().await;
                 checked?;
             }
@@ -187,8 +220,15 @@ impl Db {
                 writer,
                 reader,
                 store: Store::Sqlite,
+                // Until `spawn_integrity_check` starts the check: `omnisim migrate` opens
+                // the store without one.
+                integrity: Arc::new(RwLock::new(Integrity::NotChecked)),
             };
-            tokio::spawn(checkpoint_loop(db.reader.clone()));
+            let mut wal = file_of(url)?
+                .context("a SQLite file store has a file")?
+                .into_os_string();
+            wal.push("-wal");
+            tokio::spawn(checkpoint_loop(db.clone(), wal.into()));
             db
         };
         MIGRATOR
@@ -196,6 +236,56 @@ impl Db {
             .await
             .context("applying migrations")?;
         Ok(db)
+    }
+
+    /// The integrity of the store as last checked.
+    pub fn integrity(&self) -> Integrity {
+        self.integrity
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    }
+
+    /// Starts `PRAGMA quick_check` of a SQLite file on a connection of its own, in the
+    /// background, [`CHECK_DELAY`] after the start: it reads the whole store (~0.05 ms per stored run), which a server
+    /// need not wait for to answer (issue 31 item 4); `integrity` says `checking` until
+    /// it is done, then `ok` or `damaged: ...` (logged as an error). The start itself
+    /// refuses a file whose header, schema or any table's root and first pages do not
+    /// read (see `probe`). Nothing for PostgreSQL or an in-memory store.
+    pub fn spawn_integrity_check(&self, url: &str) {
+        let Ok(Some(_)) = file_of(url) else {
+            return;
+        };
+        let set = {
+            let cell = self.integrity.clone();
+            move |value: Integrity| {
+                *cell
+                    .write()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner) = value;
+            }
+        };
+        set(Integrity::Checking);
+        let url = url.to_string();
+        tokio::spawn(async move {
+            // After the start: on a small machine the check's reading would otherwise
+            // compete with the start itself (and the first requests) for the cores.
+            tokio::time::sleep(CHECK_DELAY).await;
+            let found = match check(&url).await {
+                Ok(()) => Integrity::Ok,
+                Err(Damage::Damaged(what)) => {
+                    tracing::error!(
+                        "the store is damaged (PRAGMA quick_check: {what}). {}",
+                        recovery_hint(&url)
+                    );
+                    Integrity::Damaged(what)
+                }
+                Err(Damage::Unreadable(e)) => {
+                    tracing::error!("checking the store: {e:#}. {}", recovery_hint(&url));
+                    Integrity::Damaged(format!("{e:#}"))
+                }
+            };
+            set(found);
+        });
     }
 
     pub async fn ping(&self) -> bool {
@@ -211,6 +301,9 @@ impl Db {
     }
 }
 
+/// How long a statement waits for a lock another connection holds.
+const BUSY_TIMEOUT_MS: u64 = 10_000;
+
 /// The settings of every connection to a SQLite file. Checkpoints (and their fsync) run
 /// on a background task, not in the middle of a request's commit: see `checkpoint_loop`.
 fn sqlite_pragmas(
@@ -218,13 +311,14 @@ fn sqlite_pragmas(
     _meta: sqlx::pool::PoolConnectionMetadata,
 ) -> BoxFuture<'_, Result<(), sqlx::Error>> {
     Box::pin(async move {
-        sqlx::Executor::execute(
-            &mut *conn,
-            "PRAGMA busy_timeout = 10000; PRAGMA foreign_keys = ON; \
+        let pragmas = format!(
+            "PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}; PRAGMA foreign_keys = ON; \
              PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; \
-             PRAGMA journal_size_limit = 67108864; PRAGMA wal_autocheckpoint = 0",
-        )
-        .await?;
+             PRAGMA journal_size_limit = {JOURNAL_SIZE_LIMIT}; PRAGMA wal_autocheckpoint = 0"
+        );
+        sqlx::raw_sql(sqlx::AssertSqlSafe(pragmas))
+            .execute(&mut *conn)
+            .await?;
         Ok(())
     })
 }
@@ -324,24 +418,116 @@ fn recovery_hint(url: &str) -> String {
     )
 }
 
-/// `PRAGMA quick_check`: refuses a damaged store before anything writes to it.
-async fn quick_check(pool: &SqlitePool, url: &str) -> anyhow::Result<()> {
+/// What `quick_check` found wrong, or why it could not run.
+enum Damage {
+    /// Its first five lines.
+    Damaged(String),
+    Unreadable(anyhow::Error),
+}
+
+/// `PRAGMA quick_check` on `pool`: the whole file's b-trees, pages and records.
+async fn quick_check_on(pool: &SqlitePool) -> Result<(), Damage> {
     let rows: Vec<String> = sqlx::query_scalar("PRAGMA quick_check")
         .fetch_all(pool)
         .await
-        .map_err(|e| {
-            anyhow::anyhow!("checking the database `{url}`: {e}. {}", recovery_hint(url))
-        })?;
+        .map_err(|e| Damage::Unreadable(e.into()))?;
     if rows.len() == 1 && rows[0] == "ok" {
         return Ok(());
     }
     let shown: Vec<&str> = rows.iter().take(5).map(String::as_str).collect();
-    anyhow::bail!(
-        "the database `{url}` is damaged (PRAGMA quick_check: {}{}). {}",
+    Err(Damage::Damaged(format!(
+        "{}{}",
         shown.join("; "),
-        if rows.len() > 5 { "; ..." } else { "" },
-        recovery_hint(url)
-    )
+        if rows.len() > 5 { "; ..." } else { "" }
+    )))
+}
+
+/// `PRAGMA quick_check`: refuses a damaged file (`omnisim backup`, a backup to restore).
+async fn quick_check(pool: &SqlitePool, url: &str) -> anyhow::Result<()> {
+    match quick_check_on(pool).await {
+        Ok(()) => Ok(()),
+        Err(Damage::Unreadable(e)) => Err(anyhow::anyhow!(
+            "checking the database `{url}`: {e}. {}",
+            recovery_hint(url)
+        )),
+        Err(Damage::Damaged(what)) => Err(anyhow::anyhow!(
+            "the database `{url}` is damaged (PRAGMA quick_check: {what}). {}",
+            recovery_hint(url)
+        )),
+    }
+}
+
+/// `omnisim check` and the server's background check: `quick_check` of the SQLite file
+/// at `url`, on a connection of its own (a server may be running on it).
+async fn check(url: &str) -> Result<(), Damage> {
+    let options = SqliteConnectOptions::from_str(url)
+        .map_err(|e| Damage::Unreadable(e.into()))?
+        .create_if_missing(false)
+        .busy_timeout(Duration::from_secs(30));
+    let pool = SqlitePoolOptions::new()
+        .max_connections(1)
+        .connect_with(options)
+        .await
+        .map_err(|e| Damage::Unreadable(anyhow::anyhow!("opening the database `{url}`: {e}")))?;
+    let checked = quick_check_on(&pool).await.map_err(|damage| match damage {
+        Damage::Unreadable(e) => {
+            Damage::Unreadable(e.context(format!("checking the database `{url}`")))
+        }
+        damaged => damaged,
+    });
+    pool.close().await;
+    checked
+}
+
+/// `omnisim check`: the whole SQLite store's `quick_check` (while a server runs, too);
+/// an error saying what is damaged and how to recover.
+pub async fn check_store(url: &str) -> anyhow::Result<()> {
+    if Store::of_url(url) == Store::Postgres {
+        anyhow::bail!(
+            "PostgreSQL checks its own pages: use pg_amcheck (or `omnisim check` on a SQLite store)"
+        );
+    }
+    let Some(file) = file_of(url)? else {
+        anyhow::bail!("an in-memory database cannot be checked from another process");
+    };
+    if !file.is_file() {
+        anyhow::bail!("no store {}", file.display());
+    }
+    match check(url).await {
+        Ok(()) => Ok(()),
+        Err(Damage::Unreadable(e)) => Err(anyhow::anyhow!("{e:#}. {}", recovery_hint(url))),
+        Err(Damage::Damaged(what)) => Err(anyhow::anyhow!(
+            "the database `{url}` is damaged (PRAGMA quick_check: {what}). {}",
+            recovery_hint(url)
+        )),
+    }
+}
+
+/// What the start checks, in constant time whatever the store holds: the header (the
+/// open), the schema (`sqlite_master`) and, for every table, its root page and the pages
+/// down to its first row. A file that is no database, a truncated or overwritten schema,
+/// or a table whose root is garbage is refused before anything writes to it; damage deep
+/// inside a table is what the background `quick_check` reports (`spawn_integrity_check`).
+async fn probe(pool: &SqlitePool, url: &str) -> anyhow::Result<()> {
+    let damaged = |what: String| {
+        anyhow::anyhow!(
+            "the database `{url}` is damaged ({what}). {}",
+            recovery_hint(url)
+        )
+    };
+    let tables: Vec<String> =
+        sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'")
+            .fetch_all(pool)
+            .await
+            .map_err(|e| damaged(format!("reading the schema: {e}")))?;
+    for table in tables {
+        let sql = format!("SELECT 1 FROM \"{}\" LIMIT 1", table.replace('"', "\"\""));
+        sqlx::query(sqlx::AssertSqlSafe(sql))
+            .fetch_optional(pool)
+            .await
+            .map_err(|e| damaged(format!("reading the table `{table}`: {e}")))?;
+    }
+    Ok(())
 }
 
 /// Bytes the store takes: SQLite's live pages (freed pages, which new data reuses,
@@ -659,26 +845,95 @@ pub fn now() -> String {
     now.format(&format).unwrap_or_default()
 }
 
-/// Copies the WAL into the database file four times a second. PASSIVE never blocks the
-/// writer; once a checkpoint has caught up, the next write starts the WAL file over.
-async fn checkpoint_loop(reader: Pool) {
+/// The size SQLite cuts the WAL file back to when it starts the log over
+/// (`journal_size_limit`), and past which [`checkpoint_loop`] makes it start over.
+pub const JOURNAL_SIZE_LIMIT: u64 = 64 * 1024 * 1024;
+
+/// How long a TRUNCATE checkpoint waits for readers of older snapshots (it holds the
+/// writer meanwhile); after a checkpoint that had to give up, the next waits this many
+/// ticks, so that a long reader (`omnisim backup`, the integrity check) costs the writer
+/// at most a tenth of its time.
+const TRUNCATE_WAIT_MS: u64 = 200;
+const TRUNCATE_BACKOFF_TICKS: u32 = 8;
+
+/// Copies the WAL into the database file four times a second, and keeps the WAL file
+/// bounded. PASSIVE (on a reader connection) never blocks the writer, but it only copies
+/// what no reader still needs and never starts the log over while a reader is reading:
+/// under sustained writes and reads it never completes, and the WAL grew without bound
+/// (868 MB beside a 391 MB store after 5 000 runs, issue 31). So when the WAL file is past
+/// [`JOURNAL_SIZE_LIMIT`], a TRUNCATE checkpoint runs on the writer's own connection: it
+/// waits (the busy timeout, [`TRUNCATE_WAIT_MS`]) only for the readers already reading
+/// older frames, while new readers read the fully copied database file and cannot starve
+/// it, then cuts the WAL file to zero bytes. The writer waits for it as for any write
+/// (tens of milliseconds for 64 MB). Checking the file's size each tick bounds the WAL to
+/// the limit plus what a quarter second of writes adds.
+async fn checkpoint_loop(db: Db, wal: std::path::PathBuf) {
     let mut tick = tokio::time::interval(Duration::from_millis(250));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut backoff = 0u32;
     loop {
         tick.tick().await;
-        if reader.is_closed() {
+        if db.reader.is_closed() || db.writer.is_closed() {
             return;
         }
         if let Err(e) = sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
-            .execute(&reader)
+            .execute(&db.reader)
             .await
         {
-            if reader.is_closed() {
+            if db.reader.is_closed() {
                 return;
             }
             tracing::warn!(error = %e, "WAL checkpoint failed");
         }
+        if backoff > 0 {
+            backoff -= 1;
+            continue;
+        }
+        let size = std::fs::metadata(&wal).map_or(0, |m| m.len());
+        if size <= JOURNAL_SIZE_LIMIT {
+            continue;
+        }
+        match truncate_wal(&db.writer).await {
+            Ok(true) => tracing::debug!(wal_bytes = size, "WAL truncated"),
+            Ok(false) => {
+                backoff = TRUNCATE_BACKOFF_TICKS;
+                tracing::info!(
+                    wal_bytes = size,
+                    "WAL past its limit while a long reader holds an older snapshot: \
+                     truncating it again in 2 s"
+                );
+            }
+            Err(e) => {
+                if db.writer.is_closed() {
+                    return;
+                }
+                backoff = TRUNCATE_BACKOFF_TICKS;
+                tracing::warn!(error = %e, "WAL checkpoint (TRUNCATE) failed");
+            }
+        }
     }
+}
+
+/// `PRAGMA wal_checkpoint(TRUNCATE)` on the writer's connection with a short busy timeout:
+/// true when the WAL was copied and cut to zero bytes, false when a reader of an older
+/// snapshot outlasted the wait.
+async fn truncate_wal(writer: &Pool) -> sqlx::Result<bool> {
+    let mut conn = writer.acquire().await?;
+    sqlx::query(sqlx::AssertSqlSafe(format!(
+        "PRAGMA busy_timeout = {TRUNCATE_WAIT_MS}"
+    )))
+    .execute(&mut *conn)
+    .await?;
+    let done: sqlx::Result<(i64, i64, i64)> = sqlx::query_as("PRAGMA wal_checkpoint(TRUNCATE)")
+        .fetch_one(&mut *conn)
+        .await;
+    // The writer's own timeout back before anything else uses the connection.
+    sqlx::query(sqlx::AssertSqlSafe(format!(
+        "PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}"
+    )))
+    .execute(&mut *conn)
+    .await?;
+    Ok(done?.0 == 0)
 }
 
 #[cfg(test)]

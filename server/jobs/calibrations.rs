@@ -16,7 +16,7 @@ use tokio::sync::watch;
 use crate::analysis::calibration::{self, CalibrationRequest, Monitor, Progress};
 use crate::analysis::csvlog::ParsedLog;
 use crate::db::calibrations as store;
-use crate::db::{experiments, series};
+use crate::db::{codec, experiments};
 use crate::error::{ApiError, Result};
 use crate::jobs::AbortOnDrop;
 use crate::model::error::ModelError;
@@ -190,7 +190,7 @@ async fn problem_of(state: &AppState, body: &CalibrationRequest) -> Result<calib
         let log = state
             .queue
             .sims
-            .run(move || series::decode(raw).map(log_from_series))
+            .run(move || codec::decode(raw).map(log_from_series))
             .await
             .map_err(|e| ApiError::Internal(e.into()))?
             .map_err(ApiError::Internal)?;

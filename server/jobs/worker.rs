@@ -11,7 +11,7 @@ use tokio::task::JoinHandle;
 use tracing::Instrument;
 
 use super::EventKind;
-use crate::db::{runs, series};
+use crate::db::{codec, runs};
 use crate::error::ApiError;
 use crate::model::watch::Watch;
 use crate::simulation::{self, SimRequest};
@@ -99,10 +99,10 @@ struct Computed {
     summary: String,
     meta: String,
     /// None when the run keeps its summary only.
-    channels: Option<Vec<series::Channel>>,
+    channels: Option<Vec<codec::Channel>>,
     /// The series itself, to keep in memory once stored (the run a dashboard opens next);
     /// None when the run keeps its summary only.
-    decoded: Option<series::StoredSeries>,
+    decoded: Option<codec::StoredSeries>,
     /// Time on the simulation thread: simulate, summarise, encode the series.
     compute_s: f64,
 }
@@ -179,13 +179,9 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
                 if watch.is_cancelled() {
                     return Ok(None);
                 }
-                let channels = series::encode(&result.series);
                 let samples = result.series.len();
-                let run_series = std::mem::take(&mut result.series);
-                let decoded = series::StoredSeries {
-                    names: run_series.column_names(),
-                    columns: run_series.into_columns(),
-                };
+                // The series as stored (positions rounded), kept in memory as served.
+                let (channels, decoded) = codec::encode_run(std::mem::take(&mut result.series));
                 let mut summary = simulation::SummaryResult::from(result);
                 summary.samples = samples;
                 (summary, Some(channels), Some(decoded))

@@ -18,7 +18,7 @@ use utoipa::IntoParams;
 
 use super::common::parse_query;
 use crate::db::runs::RunMeta;
-use crate::db::series::{self, StoredSeries};
+use crate::db::codec::{self, StoredSeries};
 use crate::db::{comparisons, experiments, runs};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::plot::{self, Figure, Format, Line, Panel, PanelFigure, Size};
@@ -304,7 +304,7 @@ pub async fn get_run_figure(
         |(source, title, names), d| {
             // Stored channels: decode only those the figure draws.
             let stored = match source {
-                Source::Raw(raw) => series::decode(only_columns(raw, &d.name))?,
+                Source::Raw(raw) => codec::decode(only_columns(raw, &d.name))?,
                 Source::Shared(whole) => std::sync::Arc::unwrap_or_clone(whole),
             };
             let stored = Window::within(d.window, with_energy(stored));
@@ -557,7 +557,7 @@ pub async fn get_comparison_figure(
     let load = |done: Vec<(String, i64)>| async move {
         let mut loaded = Vec::with_capacity(done.len());
         for (label, seq) in done {
-            loaded.push((label, series::load_raw(reader, seq).await?));
+            loaded.push((label, codec::load_raw(reader, seq).await?));
         }
         Ok(loaded)
     };
@@ -566,7 +566,7 @@ pub async fn get_comparison_figure(
         let mut decoded = Vec::with_capacity(loaded.len());
         for (label, raw) in loaded {
             let raw = only_columns(raw, &d.name);
-            let stored = with_energy(series::decode(raw)?);
+            let stored = with_energy(codec::decode(raw)?);
             decoded.push((label, Window::within(d.window, stored)));
         }
         comparison_figure(&d.name, &decoded, d.format, d.size).map_err(plot_error)
@@ -679,7 +679,7 @@ pub async fn get_experiment_figure(
         find,
         load,
         |(raw, title), d| {
-            let stored = Window::within(d.window, series::decode(raw)?);
+            let stored = Window::within(d.window, codec::decode(raw)?);
             experiment_figure(&title, &stored, d.format, d.size).map_err(plot_error)
         },
     )

@@ -19,7 +19,7 @@ use super::encode::{OrderedColumns, series_body, series_response, to_json};
 use super::energy;
 use super::stored::KEPT_PREFIX;
 use super::window::Window;
-use crate::db::series::StoredSeries;
+use crate::db::codec::StoredSeries;
 use crate::error::{ApiError, Result};
 
 /// `?format=`: how a series is answered (JSON when absent).

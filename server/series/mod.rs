@@ -1,5 +1,5 @@
 //! The series layer, below the routes and beside the store: what runs, logs and
-//! validations are served as. The stored codec lives in `db::series`; here are the
+//! validations are served as. The stored codec lives in `db::codec`; here are the
 //! one answer of a series route ([`answer`]: runs, logs and validations alike), the
 //! decoded series kept in memory ([`decoded`]), the cache of rendered answers
 //! ([`answers`]) with their byte budget ([`lru`]), time windows ([`window`]), downsampling

@@ -5,6 +5,7 @@
 use crate::common;
 
 use std::process::Command;
+use std::time::Duration;
 
 use common::*;
 use omnisim::config::ServeConfig;
@@ -348,4 +349,323 @@ async fn a_second_server_through_a_symlink_or_a_hard_link_is_refused() {
     let url = format!("sqlite://{}", hard.display());
     let again = Application::build(ServeConfig::local(url)).await;
     assert!(again.is_ok(), "{:#}", again.err().unwrap());
+}
+
+/// The columns of a CSV answer, parsed with Rust's correctly rounded `f64` parser.
+fn csv_columns(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines();
+    let names: Vec<String> = lines
+        .next()
+        .expect("a header row")
+        .split(',')
+        .map(String::from)
+        .collect();
+    let mut columns = vec![Vec::new(); names.len()];
+    for line in lines {
+        for (column, cell) in columns.iter_mut().zip(line.split(',')) {
+            column.push(cell.parse::<f64>().expect("a number"));
+        }
+    }
+    (names, columns)
+}
+
+/// The stored bytes of a run's series.
+async fn stored_series_bytes(app: &TestApp, id: &str) -> i64 {
+    let pool = app.pool().await;
+    let bytes: i64 = sqlx::query_scalar(
+        "SELECT CAST(SUM(LENGTH(s.data)) AS BIGINT) FROM run_series s \
+         JOIN runs r ON r.seq = s.run_seq WHERE r.id = $1",
+    )
+    .bind(id)
+    .fetch_one(&pool)
+    .await
+    .unwrap();
+    pool.close().await;
+    bytes
+}
+
+/// Issue 31 item 3: a 10 s paper C square run's series (10 001 samples, 17 channels) is
+/// stored in at most 20 kB (66 kB before): its time grid as a rate, its positions to
+/// 0.1 µm, everything else exact. What the API serves is the computed series: every
+/// column but the positions to the bit, the positions within 0.1 µm (and a run read back
+/// from the store serves the same text as the one kept in memory after its computation).
+#[tokio::test]
+async fn a_stored_ten_second_run_takes_at_most_20_kb_and_serves_the_computed_values() {
+    // A store of the test's own, which outlives the first server.
+    let dir = tempfile::tempdir().unwrap();
+    let own = format!("sqlite://{}", dir.path().join("s.db").display());
+    let app = if on_postgres() {
+        spawn_app()
+    } else {
+        spawn_on(&own)
+    };
+    let id = app.done_scenario_run("paperC-omni-square", 1000.0).await;
+    let bytes = stored_series_bytes(&app, &id).await;
+    assert!(bytes <= 20_000, "the series takes {bytes} bytes");
+    let answer = app.get(&format!("/api/runs/{id}/series?format=csv")).await;
+    assert_eq!(answer.status, 200);
+    let (names, served) = csv_columns(&answer.text);
+    let computed = omnisim::simulation::simulate(&scenario_request("paperC-omni-square", 1000.0))
+        .unwrap()
+        .series;
+    assert_eq!(names, computed.column_names());
+    assert_eq!(served[0].len(), 10_001);
+    for ((name, served), exact) in names.iter().zip(&served).zip(computed.columns()) {
+        if omnisim::db::codec::is_position(name) {
+            let worst = served
+                .iter()
+                .zip(exact)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(worst <= 0.5e-7 * (1.0 + 1e-9), "{name}: off by {worst} m");
+        } else {
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(served), bits(exact), "{name} is served exactly");
+        }
+    }
+    if on_postgres() {
+        return;
+    }
+    // Read back from the store by a new server: the same answer, byte for byte.
+    drop(app);
+    let again = spawn_on(&own);
+    let reread = again
+        .get(&format!("/api/runs/{id}/series?format=csv"))
+        .await;
+    assert_eq!(reread.status, 200);
+    assert!(
+        reread.text == answer.text,
+        "the series read from the store differs from the one served after its computation"
+    );
+}
+
+/// Issue 31 item 3: a store written by the build before `col-v2` still serves its runs:
+/// a run whose channels are `f64le-xor-shuffle-lz4` blobs of the exact computed series (as
+/// that build stored them) serves exactly those values, positions included.
+#[tokio::test]
+async fn a_run_stored_with_the_old_codec_still_serves_its_exact_series() {
+    if common::sqlite_only("restarts a server on the same SQLite file") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}", dir.path().join("old.db").display());
+    let app = spawn_on(&db);
+    let id = app.done_scenario_run("paperC-omni-square", 100.0).await;
+    drop(app);
+    let computed = omnisim::simulation::simulate(&scenario_request("paperC-omni-square", 100.0))
+        .unwrap()
+        .series;
+    {
+        let pool = sqlx::SqlitePool::connect(&db).await.unwrap();
+        let seq: i64 = sqlx::query_scalar("SELECT seq FROM runs WHERE id = ?")
+            .bind(&id)
+            .fetch_one(&pool)
+            .await
+            .unwrap();
+        for (idx, values) in computed.columns().into_iter().enumerate() {
+            let updated = sqlx::query(
+                "UPDATE run_series SET codec = 'f64le-xor-shuffle-lz4', data = ? \
+                 WHERE run_seq = ? AND idx = ?",
+            )
+            .bind(omnisim::db::codec::encode_column(values))
+            .bind(seq)
+            .bind(idx as i64)
+            .execute(&pool)
+            .await
+            .unwrap()
+            .rows_affected();
+            assert_eq!(updated, 1);
+        }
+        pool.close().await;
+    }
+    let app = spawn_on(&db);
+    let answer = app.get(&format!("/api/runs/{id}/series?format=csv")).await;
+    assert_eq!(answer.status, 200, "{}", answer.text);
+    let (names, served) = csv_columns(&answer.text);
+    assert_eq!(names, computed.column_names());
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for ((name, served), exact) in names.iter().zip(&served).zip(computed.columns()) {
+        assert_eq!(bits(served), bits(exact), "{name}");
+    }
+    // The JSON answer and a figure read it too.
+    assert_eq!(app.get(&format!("/api/runs/{id}/series")).await.status, 200);
+}
+
+/// Issue 31 item 3: the WAL no longer grows without bound while readers hold snapshots.
+/// A reader holds a read transaction open while 80 MB are written, so no checkpoint can
+/// start the WAL over (it grows past `journal_size_limit`); once the reader is gone the
+/// server's checkpoint loop copies it and cuts it back under the limit, with no further
+/// write to do it (a PASSIVE checkpoint alone left it at its full size).
+#[tokio::test]
+async fn the_wal_goes_back_under_its_limit_once_a_long_reader_is_gone() {
+    if common::sqlite_only("the WAL of a SQLite file") {
+        return;
+    }
+    let app = spawn_app();
+    let wal = {
+        let mut name = omnisim::db::file_of(&app.db_url)
+            .unwrap()
+            .unwrap()
+            .into_os_string();
+        name.push("-wal");
+        std::path::PathBuf::from(name)
+    };
+    let options = <sqlx::sqlite::SqliteConnectOptions as std::str::FromStr>::from_str(&app.db_url)
+        .unwrap()
+        .busy_timeout(Duration::from_secs(30));
+    let pool = sqlx::sqlite::SqlitePoolOptions::new()
+        .max_connections(2)
+        .connect_with(options)
+        .await
+        .unwrap();
+    sqlx::query("CREATE TABLE filler (x BLOB)")
+        .execute(&pool)
+        .await
+        .unwrap();
+    let mut reader = pool.begin().await.unwrap();
+    let _: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM runs")
+        .fetch_one(&mut *reader)
+        .await
+        .unwrap();
+    for _ in 0..80 {
+        sqlx::query("INSERT INTO filler SELECT randomblob(100000) FROM (SELECT 1 UNION ALL SELECT 2 UNION ALL SELECT 3 UNION ALL SELECT 4 UNION ALL SELECT 5 UNION ALL SELECT 6 UNION ALL SELECT 7 UNION ALL SELECT 8 UNION ALL SELECT 9 UNION ALL SELECT 10)")
+            .execute(&pool)
+            .await
+            .unwrap();
+    }
+    let len = || std::fs::metadata(&wal).map_or(0, |m| m.len());
+    assert!(
+        len() > omnisim::db::JOURNAL_SIZE_LIMIT,
+        "the held snapshot kept the WAL from starting over: {} bytes",
+        len()
+    );
+    reader.rollback().await.unwrap();
+    pool.close().await;
+    // The loop runs four times a second (and waits 2 s after a try the reader defeated).
+    let start = std::time::Instant::now();
+    while len() > omnisim::db::JOURNAL_SIZE_LIMIT {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the WAL is still {} bytes",
+            len()
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    // Nothing was lost on the way.
+    let pool = app.pool().await;
+    let rows: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM filler")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    assert_eq!(rows, 800);
+    pool.close().await;
+    assert_eq!(app.get("/api/health").await.status, 200);
+}
+
+/// The health's `integrity` field: `ok` once the background check of a sound SQLite store
+/// is done, `not_checked` on PostgreSQL.
+#[tokio::test]
+async fn health_reports_the_integrity_check() {
+    let app = spawn_app();
+    let want = if on_postgres() { "not_checked" } else { "ok" };
+    let start = std::time::Instant::now();
+    loop {
+        let health = app.get("/api/health").await;
+        assert_eq!(health.status, 200, "{}", health.text);
+        let integrity = health.json()["integrity"].as_str().unwrap().to_string();
+        if integrity == want {
+            break;
+        }
+        assert_eq!(integrity, "checking", "{}", health.text);
+        assert!(start.elapsed() < Duration::from_secs(30));
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// Issue 31 item 4: the start no longer reads the whole store. Damage deep inside a
+/// table (a page the start does not read) no longer keeps the server from starting: the
+/// background `quick_check` finds it, `GET /api/health` answers 503 with `integrity:
+/// "damaged: ..."`, and `omnisim check` says the same and how to recover, exiting 1.
+#[tokio::test]
+async fn damage_deep_in_a_table_is_reported_by_health_and_omnisim_check() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("deep.db");
+    let db = format!("sqlite://{}", path.display());
+    {
+        let app = Application::build(ServeConfig::local(db.clone()))
+            .await
+            .unwrap();
+        app.run_until(async {}).await.unwrap();
+    }
+    let ok = omnisim().args(["check", "--db", &db]).output().unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(String::from_utf8_lossy(&ok.stdout).starts_with("ok"));
+    let pool = sqlx::SqlitePool::connect(&db).await.unwrap();
+    sqlx::query("CREATE TABLE filler (x BLOB)")
+        .execute(&pool)
+        .await
+        .unwrap();
+    for _ in 0..50 {
+        sqlx::query("INSERT INTO filler VALUES (randomblob(3000))")
+            .execute(&pool)
+            .await
+            .unwrap();
+    }
+    sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
+        .execute(&pool)
+        .await
+        .unwrap();
+    let page_size: i64 = sqlx::query_scalar("PRAGMA page_size")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    // The last leaf of the table (its last row's page): not on the way to its first row.
+    let last_page: i64 = sqlx::query_scalar("PRAGMA page_count")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    let root: i64 = sqlx::query_scalar("SELECT rootpage FROM sqlite_master WHERE name = 'filler'")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    assert!(last_page > root + 1);
+    pool.close().await;
+    let mut bytes = std::fs::read(&path).unwrap();
+    let start = ((last_page - 1) * page_size) as usize;
+    for (i, b) in bytes[start..start + page_size as usize]
+        .iter_mut()
+        .enumerate()
+    {
+        *b = (i * 37 % 251) as u8;
+    }
+    std::fs::write(&path, &bytes).unwrap();
+
+    let out = omnisim().args(["check", "--db", &db]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("damaged"), "{stderr}");
+    assert!(stderr.contains("omnisim restore"), "{stderr}");
+
+    let app = spawn_on(&db);
+    let start = std::time::Instant::now();
+    let health = loop {
+        let health = app.get("/api/health").await;
+        let integrity = health.json()["integrity"].as_str().unwrap().to_string();
+        if integrity != "checking" {
+            break health;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30));
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert_eq!(health.status, 503, "{}", health.text);
+    let body = health.json();
+    assert_eq!(body["status"], "degraded");
+    assert!(
+        body["integrity"].as_str().unwrap().starts_with("damaged: "),
+        "{body}"
+    );
 }
