@@ -2,18 +2,29 @@
 //! lag) of one 10 s, 1 kHz log of the paper C Mecanum square, on one thread: ≤ 0.5 s
 //! with the quasi-static model, ≤ 10 s with the dynamic one. Prints the iterations, the
 //! model evaluations and, as the baseline measured in the same command, the time of one
-//! model evaluation. `cargo bench --bench calibration`; `OMNISIM_BENCH_ONLY=quasi_static`
-//! or `dynamic` runs one model; `OMNISIM_BENCH_RUNS=N` fits each N times (default 5 and 2).
+//! model evaluation.
+//!
+//! Issue 31 item 5 (fewer model evaluations): also paper C's joint fit of the published
+//! means (`tests/data/paperC-joint-fit.json`: three parameters, two with priors, two
+//! passes) and the same with every loss shared and Kt fitted (μr and I0 end at their
+//! lower bounds: the approach to a bound), each with its evaluation count, iterations,
+//! time and why the optimiser stopped. Every problem is fitted by the optimiser before
+//! issue 31 (`Solver::SineMinpack`) and today's (`Solver::Projected`), alternately, in
+//! the same command: the baseline.
+//!
+//! `cargo bench --bench calibration`; `OMNISIM_BENCH_ONLY=quasi_static`, `dynamic` or
+//! `paper_c` runs one part; `OMNISIM_BENCH_RUNS=N` fits each N times (default 5, 2 and 5).
 
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use omnisim::analysis::calibration::{
-    Case, CaseData, FitOptions, Monitor, Objective, ObjectiveKind, ParameterSpec, Problem,
-    apply_path, calibrate,
+    Calibration, CalibrationRequest, Case, CaseData, FitOptions, Monitor, Objective, ObjectiveKind,
+    ParameterSpec, Problem, Solver, apply_path, calibrate,
 };
 use omnisim::analysis::csvlog::{LogOptions, parse_log};
 use omnisim::analysis::validation::ValidationOptions;
+use omnisim::model::error::ModelError;
 use omnisim::model::friction::FrictionModel;
 use omnisim::scenarios;
 use omnisim::simulation::{ModelKind, SimRequest, simulate};
@@ -46,6 +57,42 @@ fn log_of(request: &SimRequest) -> omnisim::analysis::csvlog::ParsedLog {
     }
     parse_log(csv.as_bytes(), &LogOptions::default()).expect("the log parses")
 }
+
+/// Fits `problem` `runs` times with each optimiser, alternating (before, after, before…)
+/// so that the machine's load weighs on both alike: the times and the last fit of each.
+fn fit_both(problem: &Problem, runs: usize) -> [(Vec<f64>, Calibration); 2] {
+    let cancel = AtomicBool::new(false);
+    let on_progress = |_| {};
+    let monitor = Monitor {
+        on_progress: &on_progress,
+        cancel: &cancel,
+    };
+    let solvers = [Solver::SineMinpack, Solver::Projected];
+    let mut times = [Vec::new(), Vec::new()];
+    let mut last = [None, None];
+    for _ in 0..runs {
+        for (k, solver) in solvers.iter().enumerate() {
+            let mut problem = problem.clone();
+            problem.options.solver = *solver;
+            let t0 = Instant::now();
+            let fit = calibrate(&problem, &monitor).unwrap().unwrap();
+            times[k].push(t0.elapsed().as_secs_f64());
+            last[k] = Some(fit);
+        }
+    }
+    let [a, b] = last;
+    let [ta, tb] = times;
+    [
+        (ta, a.expect("at least one run")),
+        (tb, b.expect("at least one run")),
+    ]
+}
+
+/// "before (sine transform, MINPACK)" / "after (projected)".
+const SOLVER_NAMES: [&str; 2] = [
+    "before (sine transform, MINPACK at 30 eps)",
+    "after (projected steps, tol 1e-8)",
+];
 
 fn bench_model(model: ModelKind, runs: usize) {
     let scenario = scenarios::find("paperC-mecanum-square").expect("bundled");
@@ -109,50 +156,105 @@ fn bench_model(model: ModelKind, runs: usize) {
             ..FitOptions::default()
         },
     };
-    let cancel = AtomicBool::new(false);
-    let on_progress = |_| {};
-    let monitor = Monitor {
-        on_progress: &on_progress,
-        cancel: &cancel,
-    };
-    let mut times = Vec::new();
-    let mut last = None;
-    for _ in 0..runs {
-        let t0 = Instant::now();
-        let fit = calibrate(&problem, &monitor).unwrap().unwrap();
-        times.push(t0.elapsed().as_secs_f64());
-        last = Some(fit);
+    println!(
+        "{model:?}: 4-parameter waveform fit of 10 s at 1 kHz, one thread; baseline, one \
+         model evaluation alone: {:.2} ms",
+        1e3 * one_eval_s
+    );
+    for ((times, fit), name) in fit_both(&problem, runs).into_iter().zip(SOLVER_NAMES) {
+        let values: Vec<String> = fit
+            .parameters
+            .iter()
+            .map(|p| {
+                format!(
+                    "{} {:.5} ± {:.1e}",
+                    p.path,
+                    p.value,
+                    p.std_error.unwrap_or(f64::NAN)
+                )
+            })
+            .collect();
+        let t = median(times.clone());
+        println!(
+            "  {name}: median {:.3} s (min {:.3} s, {runs} runs); {} iterations, {} model \
+             evaluations ({:.2} ms each in the fit); fit / evaluation = {:.0}; termination {}",
+            t,
+            times.iter().cloned().fold(f64::INFINITY, f64::min),
+            fit.iterations,
+            fit.evaluations,
+            1e3 * t / fit.evaluations as f64,
+            t / one_eval_s,
+            fit.termination
+        );
+        println!(
+            "    fitted: {} (truth 0.06, 0.08, 0.62, 0.030)",
+            values.join(", ")
+        );
     }
-    let fit = last.expect("at least one run");
-    let values: Vec<String> = fit
-        .parameters
-        .iter()
-        .map(|p| {
-            format!(
-                "{} {:.5} ± {:.1e}",
-                p.path,
-                p.value,
-                p.std_error.unwrap_or(f64::NAN)
-            )
-        })
-        .collect();
-    let t = median(times.clone());
+}
+
+/// Paper C's joint fit of Tables 5-6 (the request the bundled scenarios came from);
+/// `shared`: every loss shared by both robots, no priors, Kt fitted too.
+fn paper_c_problem(shared: bool) -> Problem {
+    let request: CalibrationRequest =
+        serde_json::from_str(include_str!("../tests/data/paperC-joint-fit.json"))
+            .expect("the bundled request parses");
+    let mut problem = request
+        .into_problem(|_, _, path| Err(ModelError::invalid(path, "no log")))
+        .expect("a problem of published means");
+    if shared {
+        for p in &mut problem.parameters {
+            p.shared = Some(true);
+            p.prior = None;
+        }
+        problem.parameters.push(ParameterSpec {
+            shared: Some(true),
+            ..ParameterSpec::new("motor.kt_nm_per_a", 0.2, 1.5, Some(0.573))
+        });
+    }
+    problem.options.threads = 1;
+    problem
+}
+
+fn bench_paper_c(shared: bool, runs: usize) {
+    let problem = paper_c_problem(shared);
     println!(
-        "{model:?}: 4-parameter waveform fit of 10 s at 1 kHz, one thread: median {:.3} s \
-         (min {:.3} s, {runs} runs); {} iterations, {} model evaluations ({:.2} ms each in \
-         the fit); baseline, one model evaluation alone: {:.2} ms; fit / evaluation = {:.0}",
-        t,
-        times.iter().cloned().fold(f64::INFINITY, f64::min),
-        fit.iterations,
-        fit.evaluations,
-        1e3 * t / fit.evaluations as f64,
-        1e3 * one_eval_s,
-        t / one_eval_s
+        "paper C joint fit of Tables 5-6{}, one thread:",
+        if shared {
+            ", every loss shared + Kt (μr, I0 end at their bounds)"
+        } else {
+            " (tests/data/paperC-joint-fit.json)"
+        }
     );
-    println!(
-        "  fitted: {} (truth 0.06, 0.08, 0.62, 0.030)",
-        values.join(", ")
-    );
+    for ((times, fit), name) in fit_both(&problem, runs).into_iter().zip(SOLVER_NAMES) {
+        let values: Vec<String> = fit
+            .parameters
+            .iter()
+            .map(|p| {
+                format!(
+                    "{} ({}) {:.5} ± {:.1e}{}",
+                    p.path,
+                    p.of,
+                    p.value,
+                    p.std_error.unwrap_or(f64::NAN),
+                    if p.at_bound { " at bound" } else { "" }
+                )
+            })
+            .collect();
+        println!(
+            "  {name}: median {:.4} s (min {:.4} s, {runs} runs); {} iterations, {} model \
+             evaluations; cost {:.4} -> {:.6}, verdict {}; termination {}",
+            median(times.clone()),
+            times.iter().cloned().fold(f64::INFINITY, f64::min),
+            fit.iterations,
+            fit.evaluations,
+            fit.cost.start,
+            fit.cost.end,
+            fit.verdict,
+            fit.termination
+        );
+        println!("    fitted: {}", values.join(", "));
+    }
 }
 
 fn main() {
@@ -164,6 +266,8 @@ fn main() {
     // as a smoke test (the dynamic fit takes ~40 s in a debug build).
     if !std::env::args().any(|a| a == "--bench") {
         bench_model(ModelKind::QuasiStatic, 1);
+        bench_paper_c(false, 1);
+        bench_paper_c(true, 1);
         return;
     }
     let only = std::env::var("OMNISIM_BENCH_ONLY").unwrap_or_default();
@@ -172,6 +276,10 @@ fn main() {
         .and_then(|r| r.parse().ok());
     if only.is_empty() || only == "quasi_static" {
         bench_model(ModelKind::QuasiStatic, runs.unwrap_or(5));
+    }
+    if only.is_empty() || only == "paper_c" {
+        bench_paper_c(false, runs.unwrap_or(5));
+        bench_paper_c(true, runs.unwrap_or(5));
     }
     if only.is_empty() || only == "dynamic" {
         bench_model(ModelKind::Dynamic, runs.unwrap_or(2));

@@ -1,21 +1,20 @@
-//! The fit itself (MODEL.md 10): residuals of every case, Levenberg-Marquardt (the
-//! `levenberg-marquardt` crate, a port of MINPACK's lmder) on the transformed
-//! parameters, finite-difference Jacobians evaluated in parallel, then the uncertainty at
-//! the optimum from a central-difference Jacobian in the parameters themselves. What the
-//! fit works on is built in `setup`; each case's before and after in `report`.
+//! The fit itself (MODEL.md 10): residuals of every case, Levenberg-Marquardt on the
+//! bounded parameters with projected steps (`solver`; the sine transform and MINPACK of
+//! before in `minpack`, for the bench), finite-difference Jacobians evaluated in
+//! parallel, then the uncertainty at the optimum from a central-difference Jacobian in
+//! the parameters themselves. What the fit works on is built in `setup`; each case's
+//! before and after in `report`.
 
-use std::cell::Cell;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, DVector, Dyn, Owned};
+use nalgebra::DMatrix;
 use serde_json::Value;
 
-use super::params::{apply_path, at_bound, to_bounded, to_unbounded};
+use super::params::{apply_path, at_bound};
 use super::physical_floor;
 use super::stats::{self, Uncertainty};
-use super::{Calibration, CaseResult, CostRange, FittedParameter, Monitor, Problem, Progress, Tie};
+use super::{Calibration, CaseResult, CostRange, FittedParameter, Monitor, Problem, Solver, Tie};
 use crate::analysis::csvlog::ParsedLog;
 use crate::analysis::metrics::InterpolationPlan;
 use crate::analysis::validation::Simulated;
@@ -25,8 +24,10 @@ use crate::model::robot::Robot;
 use crate::model::trajectory::MotionColumns;
 use crate::simulation::{self, Prepared, SimResult};
 
+mod minpack;
 mod report;
 mod setup;
+mod solver;
 
 use report::{metrics, score};
 use setup::{apply_ties, prepare};
@@ -330,14 +331,6 @@ impl Context<'_> {
         }
     }
 
-    fn bounded(&self, z: &[f64]) -> Vec<f64> {
-        self.free
-            .iter()
-            .zip(z)
-            .map(|(f, z)| to_bounded(*z, f.lo, f.hi))
-            .collect()
-    }
-
     /// Residuals at the points of a finite-difference Jacobian: `points[i]` moves free
     /// variable `moved[i]` from the point whose runs are `base`. A move of the lag or an
     /// offset reuses `base` (the model does not depend on them: the same numbers, without
@@ -394,78 +387,6 @@ struct Evaluation {
     runs: Vec<SimResult>,
 }
 
-/// The optimiser's view: unbounded z, residuals cached at the last z set.
-struct Lm<'a, 'b> {
-    ctx: &'a Context<'b>,
-    z: DVector<f64>,
-    r: Option<DVector<f64>>,
-    /// The model runs behind `r`, reused by the Jacobian's lag and offset columns.
-    runs: Vec<SimResult>,
-    iterations: Cell<usize>,
-    max_iterations: usize,
-}
-
-/// Forward-difference step in z (z of order 1 spans the bounds).
-const Z_STEP: f64 = 1e-6;
-
-impl LeastSquaresProblem<f64, Dyn, Dyn> for Lm<'_, '_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, z: &DVector<f64>) {
-        self.z.copy_from(z);
-        let p = self.ctx.bounded(z.as_slice());
-        let (r, runs) = match self.ctx.try_evaluate(&p) {
-            Some(e) => (Some(DVector::from_vec(e.r)), e.runs),
-            None => (None, Vec::new()),
-        };
-        self.r = r;
-        self.runs = runs;
-    }
-
-    fn params(&self) -> DVector<f64> {
-        self.z.clone()
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
-        self.r.clone()
-    }
-
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let r0 = self.r.as_ref()?;
-        let it = self.iterations.get() + 1;
-        self.iterations.set(it);
-        (self.ctx.monitor.on_progress)(Progress {
-            iteration: it,
-            cost: r0.norm_squared(),
-            evaluations: self.ctx.evaluations.load(Ordering::Relaxed),
-        });
-        if it > self.max_iterations {
-            return None;
-        }
-        let n = self.z.len();
-        let steps: Vec<f64> = (0..n).map(|j| Z_STEP * self.z[j].abs().max(1.0)).collect();
-        let points: Vec<Vec<f64>> = (0..n)
-            .map(|j| {
-                let mut z = self.z.clone();
-                z[j] += steps[j];
-                self.ctx.bounded(z.as_slice())
-            })
-            .collect();
-        let moved: Vec<usize> = (0..n).collect();
-        let columns = self.ctx.columns(&self.runs, &moved, &points);
-        let mut jac = DMatrix::zeros(r0.len(), n);
-        for (j, col) in columns.into_iter().enumerate() {
-            let col = col?;
-            for (i, v) in col.iter().enumerate() {
-                jac[(i, j)] = (v - r0[i]) / steps[j];
-            }
-        }
-        Some(jac)
-    }
-}
-
 /// Runs a calibration. `Ok(None)` when cancelled through `monitor`.
 pub fn calibrate(
     problem: &Problem,
@@ -506,12 +427,7 @@ pub fn calibrate(
     };
     let cost_start = data_cost(&r_start);
 
-    let mut z_from: Vec<f64> = ctx
-        .free
-        .iter()
-        .zip(&p0)
-        .map(|(f, p)| to_unbounded(*p, f.lo, f.hi))
-        .collect();
+    let mut p_from = p0.clone();
     let mut iterations = 0;
     let mut termination = String::new();
     let passes = if waveform && n_prior > 0 { 2 } else { 1 };
@@ -522,33 +438,30 @@ pub fn calibrate(
         r: r_start.clone(),
         runs: fitted_start.clone(),
     };
+    let max_iterations = problem.options.max_iterations;
     for pass in 0..passes {
-        let lm = Lm {
-            ctx: &ctx,
-            z: DVector::from_vec(z_from.clone()),
-            r: Some(DVector::from_vec(std::mem::take(&mut from.r))),
-            runs: std::mem::take(&mut from.runs),
-            iterations: Cell::new(0),
-            max_iterations: problem.options.max_iterations,
+        let start = std::mem::replace(
+            &mut from,
+            Evaluation {
+                r: Vec::new(),
+                runs: Vec::new(),
+            },
+        );
+        let outcome = match problem.options.solver {
+            Solver::Projected => solver::minimise(&ctx, &p_from, start, max_iterations),
+            Solver::SineMinpack => minpack::minimise(&ctx, &p_from, start, max_iterations),
         };
-        // A trust region of about one radian of z: a step then moves a parameter by at
-        // most about half its range, never past a bound and back.
-        let (lm, report) = LevenbergMarquardt::new()
-            .with_stepbound(1.0)
-            .with_patience(problem.options.max_iterations.max(1))
-            .minimize(lm);
         if monitor.is_cancelled() {
             return Ok(None);
         }
-        iterations += lm.iterations.get().min(problem.options.max_iterations);
-        termination = format!("{:?}", report.termination);
-        let z_opt = lm.z.as_slice().to_vec();
-        let p_opt = ctx.bounded(&z_opt);
-        let Some(opt) = ctx.try_evaluate(&p_opt) else {
+        let Some(outcome) = outcome else {
             return finish_error(&ctx, monitor);
         };
-        // MINPACK keeps the best point, but a fit that failed on its first step returns
-        // its start: keep whichever is better under this pass's objective.
+        iterations += outcome.iterations;
+        termination = outcome.termination;
+        let (p_opt, opt) = (outcome.p, outcome.at);
+        // The optimiser keeps the best point, but a fit that failed on its first step
+        // returns its start: keep whichever is better under this pass's objective.
         let total = |r: &[f64]| r.iter().map(|x| x * x).sum::<f64>();
         best = Some(if pass == 0 && total(&opt.r) > total(&r_start) {
             (
@@ -569,12 +482,7 @@ pub fn calibrate(
                 break;
             }
             ctx.prior_scale = sigma;
-            z_from = ctx
-                .free
-                .iter()
-                .zip(p)
-                .map(|(f, p)| to_unbounded(*p, f.lo, f.hi))
-                .collect();
+            p_from = p.clone();
             from = Evaluation {
                 r: ctx.residuals_from(p, &e.runs),
                 runs: e.runs.clone(),

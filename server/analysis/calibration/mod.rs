@@ -1,6 +1,6 @@
 //! Calibration (MODEL.md section 10): fit robot parameters (μ's, I0, R, Kt, b, the
 //! validation lag, sensor offsets) to measured logs or published per-motor mean currents,
-//! by Levenberg-Marquardt on a smooth transform of the bounds, with the uncertainty of
+//! by Levenberg-Marquardt with steps projected onto the bounds, with the uncertainty of
 //! every fitted value from the residual Jacobian at the optimum.
 //!
 //! Pure: the cases arrive parsed (robot documents, trajectories, [`ParsedLog`]s); nothing
@@ -231,6 +231,22 @@ pub struct FitOptions {
     /// Threads for the finite-difference Jacobian; 0 = the machine's cores.
     #[serde(default)]
     pub threads: usize,
+    /// The optimiser. Not part of a request: the calibration bench sets it to measure
+    /// the optimiser of before beside today's on the same problems.
+    #[serde(skip)]
+    pub solver: Solver,
+}
+
+/// Which optimiser a fit runs (issue 31 item 5).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Solver {
+    /// Levenberg-Marquardt on the range-scaled bounded parameters, steps projected onto
+    /// the bounds, scipy's tolerances (1e-8).
+    #[default]
+    Projected,
+    /// The optimiser before issue 31: MINPACK (the `levenberg-marquardt` crate) on
+    /// `p = lo + (hi − lo)(1 + sin z)/2`, at the crate's tolerances of 30 machine epsilons.
+    SineMinpack,
 }
 
 fn one() -> usize {
@@ -251,6 +267,7 @@ impl Default for FitOptions {
             log_mean_uncertainty_a: default_log_uncertainty(),
             max_iterations: default_iterations(),
             threads: 0,
+            solver: Solver::default(),
         }
     }
 }

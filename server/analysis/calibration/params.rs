@@ -1,8 +1,10 @@
 //! Parameter paths and the bounds transform (MODEL.md 10): a fitted value is written into
-//! the robot document at its dotted path, and the optimiser works on an unbounded
-//! variable z with `p = lo + (hi − lo)(1 + sin z)/2` (MINUIT's transform): smooth, within
-//! the bounds, and, unlike a logistic map, never flat far from them, so a long step
-//! towards a bound does not leave the optimiser on a plateau with no gradient.
+//! the robot document at its dotted path. The optimiser of before issue 31 (kept for the
+//! calibration bench, `Solver::SineMinpack`) works on an unbounded variable z with
+//! `p = lo + (hi − lo)(1 + sin z)/2` (MINUIT's transform): smooth, within the bounds,
+//! and, unlike a logistic map, never flat far from them; but flat at them, so a parameter
+//! the data push to a bound crawls towards it (today's optimiser projects its steps
+//! instead, `fit/solver.rs`).
 
 use serde_json::Value;
 
