@@ -77,6 +77,27 @@ impl Server {
     fn rss(&self) -> u64 {
         status_kb(self.process.child.id(), "VmRSS:") * 1024
     }
+
+    /// CPU time the server process has used so far, all its threads (user + system,
+    /// `/proc/PID/stat`): what the machine's other load does not inflate.
+    fn cpu(&self) -> Duration {
+        process_cpu(self.process.child.id())
+    }
+}
+
+/// utime + stime of a process (`/proc/PID/stat` fields 14 and 15, in clock ticks of
+/// 1/100 s); zero where that file does not exist.
+fn process_cpu(pid: u32) -> Duration {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    // The command name (field 2) is in parentheses and may hold spaces: count from ')'.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let fields: Vec<u64> = rest
+        .split_whitespace()
+        .map(|f| f.parse().unwrap_or(0))
+        .collect();
+    // After ')': field 3 is index 0, so utime (14) is index 11 and stime (15) index 12.
+    let ticks = fields.get(11).copied().unwrap_or(0) + fields.get(12).copied().unwrap_or(0);
+    Duration::from_millis(ticks * 10)
 }
 
 fn status_kb(pid: u32, key: &str) -> u64 {
@@ -195,22 +216,30 @@ fn bench_upload(rows: usize) {
     runtime.block_on(upload(&client, &server.base, &make_log(1000)));
     let rss_before = server.rss();
     let peak_before = server.peak_rss();
+    let cpu0 = server.cpu();
     let (first, experiment_id) = runtime.block_on(upload_id(&client, &server.base, &file));
     let peak_after_first = server.peak_rss();
     let mut times = vec![first];
+    let mut cpu = vec![server.cpu().saturating_sub(cpu0)];
     for _ in 0..2 {
+        let before = server.cpu();
         times.push(runtime.block_on(upload(&client, &server.base, &file)));
+        cpu.push(server.cpu().saturating_sub(before));
     }
     let peak = server.peak_rss();
     let run_id = runtime.block_on(finished_run(&client, &server.base));
+    let mut route_cpu = Vec::new();
     let route: Vec<Duration> = (0..5)
         .map(|_| {
-            runtime.block_on(validate_route(
+            let before = server.cpu();
+            let t = runtime.block_on(validate_route(
                 &client,
                 &server.base,
                 &run_id,
                 &experiment_id,
-            ))
+            ));
+            route_cpu.push(server.cpu().saturating_sub(before));
+            t
         })
         .collect();
     let size = file.len() as u64;
@@ -223,6 +252,12 @@ fn bench_upload(rows: usize) {
         ms(first),
         ms(median(times.clone())),
         ms(*times.iter().min().unwrap())
+    );
+    println!(
+        "  server CPU time per upload (all its threads, user + system, what other load does \
+         not inflate): median {:.0} ms, min {:.0} ms",
+        ms(median(cpu.clone())),
+        ms(*cpu.iter().min().unwrap())
     );
     println!(
         "  server peak RSS: {:.1} MB = {:.2} x the file (target <= 5 x); before the upload: \
@@ -239,9 +274,10 @@ fn bench_upload(rows: usize) {
         peak.saturating_sub(rss_before) as f64 / size as f64
     );
     println!(
-        "  POST /api/validations of a 10 s paper C run against this log (load and decode {rows} rows, validate the overlap): median {:.0} ms, min {:.0} ms over 5",
+        "  POST /api/validations of a 10 s paper C run against this log (load and decode {rows} rows, validate the overlap): median {:.0} ms, min {:.0} ms over 5; server CPU time median {:.0} ms",
         ms(median(route.clone())),
-        ms(*route.iter().min().unwrap())
+        ms(*route.iter().min().unwrap()),
+        ms(median(route_cpu))
     );
 }
 
