@@ -17,8 +17,8 @@ use serde_json::json;
 use utoipa::IntoParams;
 
 use super::common::parse_query;
-use crate::db::runs::RunMeta;
 use crate::db::codec::{self, StoredSeries};
+use crate::db::runs::RunMeta;
 use crate::db::{comparisons, experiments, runs};
 use crate::error::{ApiError, ErrorBody, Result};
 use crate::plot::{self, Figure, Format, Line, Panel, PanelFigure, Size};

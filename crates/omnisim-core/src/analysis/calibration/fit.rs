@@ -1,33 +1,37 @@
-//! The fit itself (MODEL.md 10): residuals of every case, Levenberg-Marquardt (the
-//! `levenberg-marquardt` crate, a port of MINPACK's lmder) on the transformed
-//! parameters, finite-difference Jacobians evaluated in parallel, then the uncertainty at
-//! the optimum from a central-difference Jacobian in the parameters themselves.
+//! The fit itself (MODEL.md 10): residuals of every case, Levenberg-Marquardt on the
+//! bounded parameters with projected steps (`solver`; the sine transform and MINPACK of
+//! before in `minpack`, for the bench), finite-difference Jacobians evaluated in
+//! parallel, then the uncertainty at the optimum from a central-difference Jacobian in
+//! the parameters themselves. What the fit works on is built in `setup`; each case's
+//! before and after in `report`.
 
-use std::cell::Cell;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, DVector, Dyn, Owned};
+use nalgebra::DMatrix;
 use serde_json::Value;
 
-use super::params::{
-    apply_path, at_bound, is_lag_path, offset_motor, read_path, to_bounded, to_unbounded,
-};
+use super::params::{apply_path, at_bound};
+use super::physical_floor;
 use super::stats::{self, Uncertainty};
-use super::{BelongsTo, physical_floor};
-use super::{
-    Calibration, CaseData, CaseMetrics, CaseResult, CostRange, FittedParameter, MeansBalance,
-    Monitor, MotorBalance, ParameterSpec, Problem, Progress, Tie,
-};
+use super::{Calibration, CaseResult, CostRange, FittedParameter, Monitor, Problem, Solver, Tie};
 use crate::analysis::csvlog::ParsedLog;
-use crate::analysis::metrics::{InterpolationPlan, balance};
-use crate::analysis::validation::{self, Simulated, ValidationOptions};
+use crate::analysis::metrics::InterpolationPlan;
+use crate::analysis::validation::Simulated;
 use crate::model::error::ModelError;
 use crate::model::friction::FrictionModel;
 use crate::model::robot::Robot;
 use crate::model::trajectory::MotionColumns;
-use crate::simulation::{self, ModelKind, Prepared, SimRequest, SimResult};
+use crate::simulation::{self, Prepared, SimResult};
+
+mod minpack;
+mod report;
+mod setup;
+mod solver;
+
+use report::{metrics, score};
+use setup::{apply_ties, prepare};
+pub use setup::{precheck, precheck_sized};
 
 /// What a fitted parameter acts on.
 #[derive(Debug, Clone)]
@@ -128,15 +132,6 @@ struct Context<'a> {
     evaluations: AtomicUsize,
     /// The first model error met during the fit, reported if the fit fails.
     error: Mutex<Option<ModelError>>,
-}
-
-fn median_step(t: &[f64]) -> f64 {
-    let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    if steps.is_empty() {
-        return 0.0;
-    }
-    let mid = steps.len() / 2;
-    *steps.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
 fn simulated(result: &SimResult) -> Simulated<'_> {
@@ -349,14 +344,6 @@ impl Context<'_> {
         }
     }
 
-    fn bounded(&self, z: &[f64]) -> Vec<f64> {
-        self.free
-            .iter()
-            .zip(z)
-            .map(|(f, z)| to_bounded(*z, f.lo, f.hi))
-            .collect()
-    }
-
     /// Residuals at the points of a finite-difference Jacobian: `points[i]` moves free
     /// variable `moved[i]` from the point whose runs are `base`. A move of the lag or an
     /// offset reuses `base` (the model does not depend on them: the same numbers, without
@@ -413,78 +400,6 @@ struct Evaluation {
     runs: Vec<SimResult>,
 }
 
-/// The optimiser's view: unbounded z, residuals cached at the last z set.
-struct Lm<'a, 'b> {
-    ctx: &'a Context<'b>,
-    z: DVector<f64>,
-    r: Option<DVector<f64>>,
-    /// The model runs behind `r`, reused by the Jacobian's lag and offset columns.
-    runs: Vec<SimResult>,
-    iterations: Cell<usize>,
-    max_iterations: usize,
-}
-
-/// Forward-difference step in z (z of order 1 spans the bounds).
-const Z_STEP: f64 = 1e-6;
-
-impl LeastSquaresProblem<f64, Dyn, Dyn> for Lm<'_, '_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, z: &DVector<f64>) {
-        self.z.copy_from(z);
-        let p = self.ctx.bounded(z.as_slice());
-        let (r, runs) = match self.ctx.try_evaluate(&p) {
-            Some(e) => (Some(DVector::from_vec(e.r)), e.runs),
-            None => (None, Vec::new()),
-        };
-        self.r = r;
-        self.runs = runs;
-    }
-
-    fn params(&self) -> DVector<f64> {
-        self.z.clone()
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
-        self.r.clone()
-    }
-
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let r0 = self.r.as_ref()?;
-        let it = self.iterations.get() + 1;
-        self.iterations.set(it);
-        (self.ctx.monitor.on_progress)(Progress {
-            iteration: it,
-            cost: r0.norm_squared(),
-            evaluations: self.ctx.evaluations.load(Ordering::Relaxed),
-        });
-        if it > self.max_iterations {
-            return None;
-        }
-        let n = self.z.len();
-        let steps: Vec<f64> = (0..n).map(|j| Z_STEP * self.z[j].abs().max(1.0)).collect();
-        let points: Vec<Vec<f64>> = (0..n)
-            .map(|j| {
-                let mut z = self.z.clone();
-                z[j] += steps[j];
-                self.ctx.bounded(z.as_slice())
-            })
-            .collect();
-        let moved: Vec<usize> = (0..n).collect();
-        let columns = self.ctx.columns(&self.runs, &moved, &points);
-        let mut jac = DMatrix::zeros(r0.len(), n);
-        for (j, col) in columns.into_iter().enumerate() {
-            let col = col?;
-            for (i, v) in col.iter().enumerate() {
-                jac[(i, j)] = (v - r0[i]) / steps[j];
-            }
-        }
-        Some(jac)
-    }
-}
-
 /// Runs a calibration. `Ok(None)` when cancelled through `monitor`.
 pub fn calibrate(
     problem: &Problem,
@@ -529,12 +444,7 @@ pub fn calibrate(
     };
     let cost_start = data_cost(&r_start);
 
-    let mut z_from: Vec<f64> = ctx
-        .free
-        .iter()
-        .zip(&p0)
-        .map(|(f, p)| to_unbounded(*p, f.lo, f.hi))
-        .collect();
+    let mut p_from = p0.clone();
     let mut iterations = 0;
     let mut termination = String::new();
     let passes = if waveform && n_prior > 0 { 2 } else { 1 };
@@ -545,33 +455,30 @@ pub fn calibrate(
         r: r_start.clone(),
         runs: fitted_start.clone(),
     };
+    let max_iterations = problem.options.max_iterations;
     for pass in 0..passes {
-        let lm = Lm {
-            ctx: &ctx,
-            z: DVector::from_vec(z_from.clone()),
-            r: Some(DVector::from_vec(std::mem::take(&mut from.r))),
-            runs: std::mem::take(&mut from.runs),
-            iterations: Cell::new(0),
-            max_iterations: problem.options.max_iterations,
+        let start = std::mem::replace(
+            &mut from,
+            Evaluation {
+                r: Vec::new(),
+                runs: Vec::new(),
+            },
+        );
+        let outcome = match problem.options.solver {
+            Solver::Projected => solver::minimise(&ctx, &p_from, start, max_iterations),
+            Solver::SineMinpack => minpack::minimise(&ctx, &p_from, start, max_iterations),
         };
-        // A trust region of about one radian of z: a step then moves a parameter by at
-        // most about half its range, never past a bound and back.
-        let (lm, report) = LevenbergMarquardt::new()
-            .with_stepbound(1.0)
-            .with_patience(problem.options.max_iterations.max(1))
-            .minimize(lm);
         if monitor.is_cancelled() {
             return Ok(None);
         }
-        iterations += lm.iterations.get().min(problem.options.max_iterations);
-        termination = format!("{:?}", report.termination);
-        let z_opt = lm.z.as_slice().to_vec();
-        let p_opt = ctx.bounded(&z_opt);
-        let Some(opt) = ctx.try_evaluate(&p_opt) else {
+        let Some(outcome) = outcome else {
             return finish_error(&ctx, monitor);
         };
-        // MINPACK keeps the best point, but a fit that failed on its first step returns
-        // its start: keep whichever is better under this pass's objective.
+        iterations += outcome.iterations;
+        termination = outcome.termination;
+        let (p_opt, opt) = (outcome.p, outcome.at);
+        // The optimiser keeps the best point, but a fit that failed on its first step
+        // returns its start: keep whichever is better under this pass's objective.
         let total = |r: &[f64]| r.iter().map(|x| x * x).sum::<f64>();
         best = Some(if pass == 0 && total(&opt.r) > total(&r_start) {
             (
@@ -592,12 +499,7 @@ pub fn calibrate(
                 break;
             }
             ctx.prior_scale = sigma;
-            z_from = ctx
-                .free
-                .iter()
-                .zip(p)
-                .map(|(f, p)| to_unbounded(*p, f.lo, f.hi))
-                .collect();
+            p_from = p.clone();
             from = Evaluation {
                 r: ctx.residuals_from(p, &e.runs),
                 runs: e.runs.clone(),
@@ -778,45 +680,6 @@ pub fn calibrate(
     }))
 }
 
-/// (RMSE over the compared channels, A; |mean-current error|, %) of a case's metrics.
-fn score(m: &CaseMetrics) -> (f64, f64) {
-    match m {
-        CaseMetrics::Validation(v) => {
-            let rmse = if v.motors.is_empty() {
-                v.total.agreement.as_ref().map_or(0.0, |a| a.rmse_a)
-            } else {
-                let s: f64 = v.motors.iter().map(|m| m.rmse_a * m.rmse_a).sum();
-                (s / v.motors.len() as f64).sqrt()
-            };
-            (rmse, v.total.balance.current_error_pct.unwrap_or(0.0).abs())
-        }
-        CaseMetrics::Means(b) => {
-            let s: f64 = b
-                .motors
-                .iter()
-                .map(|m| {
-                    let d = m.balance.simulated_mean_abs_a - m.balance.measured_mean_abs_a;
-                    d * d
-                })
-                .sum();
-            (
-                (s / b.motors.len().max(1) as f64).sqrt(),
-                b.total.balance.current_error_pct.unwrap_or(0.0).abs(),
-            )
-        }
-    }
-}
-
-/// Writes every tie's source value into its target (`motor.ke_v_s_per_rad =
-/// motor.kt_nm_per_a`), when the source has a value.
-fn apply_ties(doc: &mut Value, ties: &[Tie]) {
-    for t in ties {
-        if let Some(v) = read_path(doc, &t.source) {
-            let _ = apply_path(doc, &t.target, v);
-        }
-    }
-}
-
 fn finish_error(
     ctx: &Context<'_>,
     monitor: &Monitor<'_>,
@@ -874,534 +737,4 @@ fn jacobian_p(ctx: &Context<'_>, p: &[f64], r: &[f64], runs: &[SimResult]) -> Op
         }
     }
     Some(jac)
-}
-
-/// What each case's floor, motor, wheel type and robot are (MODEL.md 10): names the
-/// documents give, else what they are made of.
-struct CaseKeys {
-    floor: Vec<(String, bool)>,
-    wheel_type: Vec<String>,
-    robot: Vec<(String, bool)>,
-}
-
-impl CaseKeys {
-    fn of(problem: &Problem) -> Result<CaseKeys, ModelError> {
-        let mut keys = CaseKeys {
-            floor: Vec::new(),
-            wheel_type: Vec::new(),
-            robot: Vec::new(),
-        };
-        for (k, case) in problem.cases.iter().enumerate() {
-            let named = |field: &str| case.robot.get(field).and_then(Value::as_str);
-            keys.floor.push(match named("floor") {
-                Some(n) => (n.to_string(), true),
-                None => ("floor".into(), false),
-            });
-            let wheel = match named("wheel_type") {
-                Some(n) => n.to_string(),
-                None => {
-                    let robot = Robot::from_json(&case.robot)
-                        .map_err(|e| e.prefixed(&format!("cases[{k}].robot")))?;
-                    robot.architecture.as_str().to_string()
-                }
-            };
-            keys.wheel_type.push(wheel);
-            keys.robot.push(match named("name") {
-                Some(n) => (n.to_string(), true),
-                None => (case.robot.to_string(), false),
-            });
-        }
-        Ok(keys)
-    }
-
-    /// The motor of case `k`: its name, else its document without the fitted fields.
-    fn motor(problem: &Problem, k: usize) -> (String, bool) {
-        let motor = problem.cases[k].robot.get("motor");
-        if let Some(n) = motor.and_then(|m| m.get("name")).and_then(Value::as_str) {
-            return (n.to_string(), true);
-        }
-        let mut m = motor.cloned().unwrap_or(Value::Null);
-        if let Some(o) = m.as_object_mut() {
-            for p in &problem.parameters {
-                if let Some(leaf) = p.path.strip_prefix("motor.") {
-                    o.remove(leaf);
-                }
-            }
-            for t in &problem.ties {
-                if let Some(leaf) = t.target.strip_prefix("motor.") {
-                    o.remove(leaf);
-                }
-            }
-        }
-        (m.to_string(), false)
-    }
-}
-
-/// Cases sharing one value, what they share (`belongs_to`) and its name (`of`).
-type Group = (Vec<usize>, &'static str, String);
-
-/// The groups of cases that share one value of `spec`, with what they share
-/// (`belongs_to`) and its name (`of`): an explicit `group`, `shared` true (all) or false
-/// (each case), else the cases that share the thing the parameter belongs to.
-fn groups_of(
-    problem: &Problem,
-    spec: &ParameterSpec,
-    keys: &CaseKeys,
-) -> Result<Vec<Group>, ModelError> {
-    let n = problem.cases.len();
-    let names = |cases: &[usize]| {
-        cases
-            .iter()
-            .map(|&c| problem.cases[c].name.as_str())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    if let Some(group) = &spec.group {
-        let mut cases = group.clone();
-        cases.sort_unstable();
-        cases.dedup();
-        let of = names(&cases);
-        return Ok(vec![(cases, "group", of)]);
-    }
-    match spec.shared {
-        Some(true) => return Ok(vec![((0..n).collect(), "shared", "every case".into())]),
-        Some(false) => {
-            return Ok((0..n)
-                .map(|c| (vec![c], "case", problem.cases[c].name.clone()))
-                .collect());
-        }
-        None => {}
-    }
-    let belongs_to = spec
-        .belongs_to
-        .unwrap_or_else(|| BelongsTo::of_path(&spec.path));
-    let key_of = |c: usize| -> (String, bool) {
-        match belongs_to {
-            BelongsTo::Floor => keys.floor[c].clone(),
-            BelongsTo::WheelType => (keys.wheel_type[c].clone(), true),
-            BelongsTo::Robot => keys.robot[c].clone(),
-            BelongsTo::Motor => CaseKeys::motor(problem, c),
-            BelongsTo::Case => (format!("case {c}"), true),
-        }
-    };
-    let mut out: Vec<(String, bool, Vec<usize>)> = Vec::new();
-    for c in 0..n {
-        let (key, named) = key_of(c);
-        match out.iter_mut().find(|(k, _, _)| *k == key) {
-            Some((_, _, cases)) => cases.push(c),
-            None => out.push((key, named, vec![c])),
-        }
-    }
-    let several = out.len() > 1;
-    Ok(out
-        .into_iter()
-        .map(|(key, named, cases)| {
-            let of = match belongs_to {
-                BelongsTo::Case => problem.cases[cases[0]].name.clone(),
-                _ if named => key,
-                _ if several => format!("{} of {}", belongs_to.as_str(), names(&cases)),
-                _ => belongs_to.as_str().replace('_', " "),
-            };
-            (cases, belongs_to.as_str(), of)
-        })
-        .collect())
-}
-
-/// Checks a problem without running the model: its shape, every parameter path (a robot
-/// valid at both bounds), every case's robot, trajectory and measured means. What the
-/// service does before it queues a calibration.
-pub fn precheck(problem: &Problem) -> Result<(), ModelError> {
-    precheck_sized(problem).map(|_| ())
-}
-
-/// [`precheck`], returning the memory the fit needs, bytes (an estimate made before it is
-/// queued, issue 30 item 1): per case its log's columns and, per evaluation thread, a
-/// run's series and the sampled motion (samples × columns × 8 bytes each).
-pub fn precheck_sized(problem: &Problem) -> Result<u64, ModelError> {
-    problem.check()?;
-    let (_, cases) = setup(problem)?;
-    let threads = match problem.options.threads {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        n => n,
-    } as u64;
-    let mut bytes = 0u64;
-    for case in &cases {
-        let p = &case.template;
-        let samples = p.trajectory.sample_count(p.sample_hz) as u64;
-        let columns = 5 + 3 * p.robot.wheel_count() as u64;
-        let motion = 10 * samples;
-        let log = case.log.as_ref().map_or(0, |l| {
-            (l.samples() as u64).saturating_mul(2 + case.motors as u64)
-        });
-        let per_thread = samples.saturating_mul(columns).saturating_add(motion);
-        bytes = bytes.saturating_add(
-            per_thread
-                .saturating_mul(threads)
-                .saturating_add(log)
-                .saturating_mul(8),
-        );
-    }
-    Ok(bytes)
-}
-
-/// Free variables (start values from the documents) and the prepared cases, unrun.
-fn setup(problem: &Problem) -> Result<(Vec<Free>, Vec<PreparedCase>), ModelError> {
-    let validation = problem.options.validation;
-    let groups = CaseKeys::of(problem)?;
-    // Free variables.
-    let mut free = Vec::new();
-    for (i, spec) in problem.parameters.iter().enumerate() {
-        let at = format!("parameters[{i}].path");
-        let role = if is_lag_path(&spec.path) {
-            Role::Lag
-        } else if spec.path.starts_with("offset.") {
-            let m = offset_motor(&spec.path).ok_or_else(|| {
-                ModelError::invalid(
-                    &at,
-                    format!("`{}`: an offset is `offset.M1`..`offset.Mn`", spec.path),
-                )
-            })?;
-            if validation.remove_offset {
-                return Err(ModelError::invalid(
-                    &at,
-                    "fit sensor offsets or remove them (options.validation.remove_offset), not both",
-                ));
-            }
-            Role::Offset(m)
-        } else {
-            Role::Robot(spec.path.clone())
-        };
-        for (cases, belongs_to, of) in groups_of(problem, spec, &groups)? {
-            // A value that only held-out cases would carry cannot be fitted: they keep
-            // their own (a held-out log's lag is the one its validation finds).
-            if cases.iter().all(|&c| problem.cases[c].holdout) {
-                continue;
-            }
-            free.push(Free {
-                spec: i,
-                cases,
-                belongs_to,
-                of,
-                role: role.clone(),
-                lo: spec.min,
-                hi: spec.max,
-                start: f64::NAN,
-                prior: spec.prior.as_ref().map(|p| (p.mean, p.sd)),
-            });
-        }
-    }
-    // Each case's robot as given, then every robot parameter at its start (the path
-    // itself) and at both bounds.
-    for (k, case) in problem.cases.iter().enumerate() {
-        let mut doc = case.robot.clone();
-        apply_ties(&mut doc, &problem.ties);
-        Robot::from_json(&doc).map_err(|e| e.prefixed(&format!("cases[{k}].robot")))?;
-    }
-    for (i, spec) in problem.parameters.iter().enumerate() {
-        if let Some(Role::Robot(path)) = free.iter().find(|f| f.spec == i).map(|f| &f.role) {
-            let mid = spec.start.unwrap_or(0.5 * (spec.min + spec.max));
-            for (k, case) in problem.cases.iter().enumerate() {
-                for (v, field) in [(mid, "path"), (spec.min, "min"), (spec.max, "max")] {
-                    let at = format!("parameters[{i}].{field}");
-                    let mut doc = case.robot.clone();
-                    apply_path(&mut doc, path, v).map_err(|m| ModelError::invalid(&at, m))?;
-                    apply_ties(&mut doc, &problem.ties);
-                    Robot::from_json(&doc).map_err(|e| {
-                        ModelError::invalid(
-                            &at,
-                            format!("at {v}, the robot of cases[{k}] is invalid: {e}"),
-                        )
-                    })?;
-                }
-            }
-        }
-    }
-
-    // Cases, with start values from the documents.
-    let mut cases = Vec::new();
-    for (k, case) in problem.cases.iter().enumerate() {
-        let sample_hz = case.sample_hz.or_else(|| match &case.data {
-            CaseData::Log(log) => {
-                let dt = median_step(&log.time_s);
-                (dt > 0.0).then(|| (1.0 / dt).round().clamp(1.0, 10_000.0))
-            }
-            CaseData::Means(_) => None,
-        });
-        let request = SimRequest {
-            robot: case.robot.clone(),
-            trajectory: case.trajectory.clone(),
-            model: Some(case.model),
-            friction: Some(case.friction),
-            supply_v: case.supply_v,
-            sample_hz,
-            mode: None,
-            dynamic: case.dynamic,
-        };
-        let template =
-            simulation::prepare(&request).map_err(|e| e.prefixed(&format!("cases[{k}]")))?;
-        // Published means are per motor (a two-motor skid-steer robot has two).
-        let motors = template.robot.motor_count();
-        let motion = (template.model == ModelKind::QuasiStatic)
-            .then(|| template.trajectory.sample_columns(template.sample_hz));
-        let (means, log) = match &case.data {
-            CaseData::Means(m) => {
-                if m.mean_abs_current_a.len() != motors {
-                    return Err(ModelError::invalid(
-                        format!("cases[{k}].measured.mean_abs_current_a"),
-                        format!(
-                            "{} means for a robot of {motors} motors",
-                            m.mean_abs_current_a.len()
-                        ),
-                    ));
-                }
-                (
-                    Some(Means {
-                        measured: m.mean_abs_current_a.clone(),
-                        uncertainty: m.uncertainty_a,
-                    }),
-                    None,
-                )
-            }
-            CaseData::Log(log) => (None, Some((**log).clone())),
-        };
-        cases.push(PreparedCase {
-            name: case.name.clone(),
-            experiment_id: case.experiment_id.clone(),
-            doc: case.robot.clone(),
-            template,
-            motion,
-            motors,
-            wave: None,
-            means,
-            log,
-            holdout: case.holdout,
-        });
-    }
-    for f in &mut free {
-        let spec = &problem.parameters[f.spec];
-        let from_doc = match &f.role {
-            Role::Robot(path) => {
-                let mut doc = cases[f.cases[0]].doc.clone();
-                apply_ties(&mut doc, &problem.ties);
-                read_path(&doc, path)
-            }
-            Role::Offset(_) => Some(0.0),
-            Role::Lag => None,
-        };
-        let mid = 0.5 * (f.lo + f.hi);
-        f.start = spec
-            .start
-            .or(from_doc.filter(|v| *v > f.lo && *v < f.hi))
-            .unwrap_or(mid);
-    }
-    Ok((free, cases))
-}
-
-/// Builds the context: free variables, start values, each case's prepared request and
-/// compared samples. Also returns each case's run at the start values.
-fn prepare<'a>(
-    problem: &Problem,
-    monitor: &'a Monitor<'a>,
-    warnings: &mut Vec<String>,
-) -> Result<(Context<'a>, Vec<SimResult>), ModelError> {
-    let n_cases = problem.cases.len();
-    let validation = problem.options.validation;
-    let (free, cases) = setup(problem)?;
-    let fitted = (0..n_cases).filter(|&c| !cases[c].holdout).collect();
-    let mut ctx = Context {
-        cases,
-        fitted,
-        free,
-        ties: problem.ties.clone(),
-        prior_scale: 1.0,
-        weights: problem.objective.weights(),
-        log_uncertainty: problem.options.log_mean_uncertainty_a,
-        threads: match problem.options.threads {
-            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-            n => n,
-        },
-        monitor,
-        evaluations: AtomicUsize::new(0),
-        error: Mutex::new(None),
-    };
-
-    // Runs at the start values; each log is aligned as the validation does.
-    let p_start: Vec<f64> = ctx.free.iter().map(|f| f.start).collect();
-    let mut starts = Vec::new();
-    for k in 0..n_cases {
-        // Cancelled: stop between the start runs too (the caller answers `None`).
-        if monitor.is_cancelled() {
-            return Err(ModelError::invalid("", "the calibration was cancelled"));
-        }
-        let result = ctx
-            .run_case(k, &p_start)
-            .map_err(|e| e.prefixed(&format!("cases[{k}]")))?;
-        for w in &result.warnings {
-            let w = format!("cases[{k}]: {w}");
-            if !warnings.contains(&w) {
-                warnings.push(w);
-            }
-        }
-        let lag_free = ctx
-            .free
-            .iter()
-            .position(|f| matches!(f.role, Role::Lag) && f.applies_to(k));
-        if let Some(log) = &ctx.cases[k].log {
-            let aligned = validation::aligned_series(&simulated(&result), log, &validation)
-                .map_err(|e| e.prefixed(&format!("cases[{k}]")))?;
-            let sim_t = &result.series.t_s;
-            let (t0, t1) = (sim_t[0], *sim_t.last().expect("a run has samples"));
-            let (lag_lo, lag_hi) = match lag_free {
-                Some(j) => (ctx.free[j].lo, ctx.free[j].hi),
-                None => (aligned.lag_s, aligned.lag_s),
-            };
-            let decimate = problem.options.decimate;
-            let keep: Vec<usize> = (0..aligned.t_s.len())
-                .filter(|&i| aligned.t_s[i] - lag_hi >= t0 && aligned.t_s[i] - lag_lo <= t1)
-                .step_by(decimate)
-                .collect();
-            if keep.len() < 2 {
-                return Err(ModelError::invalid(
-                    format!("cases[{k}]"),
-                    "the log and the run overlap in fewer than two samples for every lag within the bounds",
-                ));
-            }
-            let pick = |x: &[f64]| keep.iter().map(|&i| x[i]).collect::<Vec<f64>>();
-            let t_s = pick(&aligned.t_s);
-            let mut channels = Vec::new();
-            for (pos, ch) in aligned.motors.iter().enumerate() {
-                let number = ch
-                    .motor
-                    .strip_prefix('M')
-                    .and_then(|n| n.parse::<usize>().ok())
-                    .unwrap_or(pos + 1);
-                channels.push(WaveChannel {
-                    index: number - 1,
-                    motor: number,
-                    measured: pick(&ch.measured_a),
-                    magnitude: ch.magnitude,
-                });
-            }
-            let total = channels.is_empty().then(|| pick(&aligned.total_measured_a));
-            for f in ctx.free.iter() {
-                if let Role::Offset(m) = f.role
-                    && f.applies_to(k)
-                    && !channels.iter().any(|ch| ch.motor == m)
-                {
-                    return Err(ModelError::invalid(
-                        format!("parameters[{}].path", f.spec),
-                        format!("the log of cases[{k}] has no channel M{m}"),
-                    ));
-                }
-            }
-            let plan = lag_free.is_none().then(|| {
-                InterpolationPlan::from_points(sim_t, t_s.iter().map(|t| t - aligned.lag_s))
-            });
-            if let Some(j) = lag_free
-                && problem.parameters[ctx.free[j].spec].start.is_none()
-            {
-                let f = &mut ctx.free[j];
-                f.start = aligned.lag_s.clamp(f.lo, f.hi);
-                if !(f.start > f.lo && f.start < f.hi) {
-                    f.start = 0.5 * (f.lo + f.hi);
-                }
-            }
-            ctx.cases[k].wave = Some(Wave {
-                t_s,
-                channels,
-                total,
-                total_magnitude: aligned.total_magnitude,
-                fixed_lag_s: aligned.lag_s,
-                plan,
-            });
-        } else if lag_free.is_some() || ctx.weights.0 > 0.0 && ctx.cases[k].means.is_none() {
-            return Err(ModelError::invalid(
-                format!("cases[{k}]"),
-                "the waveform objective and `lag_s` need a measured log",
-            ));
-        }
-        starts.push(result);
-    }
-    // Offsets need a log with that channel in every case they apply to.
-    for f in &ctx.free {
-        if matches!(f.role, Role::Offset(_)) {
-            for k in 0..n_cases {
-                if f.applies_to(k) && ctx.cases[k].wave.is_none() {
-                    return Err(ModelError::invalid(
-                        format!("parameters[{}].path", f.spec),
-                        format!("cases[{k}] has no measured log to offset"),
-                    ));
-                }
-            }
-        }
-    }
-    // A start moved by the alignment (the lag) changes the start runs only through the
-    // interpolation, not the model: the runs above stay valid.
-    Ok((ctx, starts))
-}
-
-/// Before/after metrics of case `c` from its run at `p`.
-fn metrics(
-    ctx: &Context<'_>,
-    c: usize,
-    p: &[f64],
-    result: &SimResult,
-    problem: &Problem,
-) -> Result<CaseMetrics, ModelError> {
-    let case = &ctx.cases[c];
-    let supply = problem.options.validation.supply_v;
-    if let (Some(log), Some(wave)) = (&case.log, &case.wave) {
-        let lag = ctx.lag(c, p).unwrap_or(wave.fixed_lag_s);
-        // The validation with the lag fixed at the fitted (or found) value: the run's
-        // time shifted by it, no search.
-        let shifted: Vec<f64> = result.series.t_s.iter().map(|t| t + lag).collect();
-        let mut log = log.clone();
-        for (m, off) in ctx.offsets(c, p) {
-            if let Some((_, values)) = log.motors.iter_mut().find(|(n, _)| *n == m) {
-                values.iter_mut().for_each(|v| *v -= off);
-            }
-        }
-        let options = ValidationOptions {
-            max_lag_s: 0.0,
-            ..problem.options.validation
-        };
-        let mut v = validation::validate(
-            &Simulated {
-                t_s: &shifted,
-                current_a: &result.series.current_a,
-                duty: result.series.reference.as_ref().map(|r| r.duty.as_slice()),
-            },
-            &log,
-            &options,
-        )
-        .map_err(|e| e.prefixed(&format!("cases[{c}]")))?;
-        v.lag_s = lag;
-        return Ok(CaseMetrics::Validation(Box::new(v)));
-    }
-    let means = case.means.as_ref().expect("a case has a log or means");
-    let mut motors = Vec::new();
-    let (mut ms, mut ss) = (0.0, 0.0);
-    for (k, (m, s)) in means
-        .measured
-        .iter()
-        .zip(&result.summary.motors)
-        .enumerate()
-    {
-        let b = balance(*m, s.mean_abs_current_a, supply);
-        ms += m;
-        ss += s.mean_abs_current_a;
-        motors.push(MotorBalance {
-            motor: motor_name(k),
-            balance: b,
-        });
-    }
-    let b = balance(ms, ss, supply);
-    debug_assert_eq!(case.motors, motors.len());
-    Ok(CaseMetrics::Means(MeansBalance {
-        motors,
-        total: MotorBalance {
-            motor: "total".into(),
-            balance: b,
-        },
-    }))
 }
