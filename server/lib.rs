@@ -15,6 +15,7 @@ pub mod config;
 pub mod db;
 pub mod error;
 pub mod jobs;
+pub mod log_upload;
 pub mod rosbag2;
 pub mod routes;
 pub mod run_request;
