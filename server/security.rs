@@ -471,10 +471,18 @@ pub fn stores(method: &axum::http::Method, path: &str) -> bool {
         )
 }
 
+/// What the guard middleware needs: its policy and counters, and the store (for the
+/// quota). Its own state, not the whole `AppState`: security sits below the state.
+#[derive(Clone)]
+pub struct GuardState {
+    pub guard: std::sync::Arc<Guard>,
+    pub db: crate::db::Db,
+}
+
 /// The checks, in order: `Host` (every request), then for `/api`: `Origin` on writes,
 /// the token (all but `/api/health`), the write rate, the storage quota.
 pub async fn guard(
-    axum::extract::State(state): axum::extract::State<crate::state::AppState>,
+    axum::extract::State(state): axum::extract::State<GuardState>,
     req: Request,
     next: Next,
 ) -> Response {
@@ -484,20 +492,20 @@ pub async fn guard(
         .map(|c| c.0);
     // The body is not `Sync`: check the parts, not the request.
     let (parts, body) = req.into_parts();
-    match check(&state, &parts, peer).await {
+    match check(&state.guard, &state.db, &parts, peer).await {
         Ok(()) => next.run(Request::from_parts(parts, body)).await,
         Err(e) => axum::response::IntoResponse::into_response(e),
     }
 }
 
 async fn check(
-    state: &crate::state::AppState,
+    guard: &Guard,
+    db: &crate::db::Db,
     req: &axum::http::request::Parts,
     peer: Option<std::net::SocketAddr>,
 ) -> Result<(), crate::error::ApiError> {
     use crate::error::ApiError;
     use serde_json::json;
-    let guard = &state.guard;
     let headers = &req.headers;
     // One `Host` (RFC 9112 3.2: a request with two is a 400): with two, a check of the
     // first and a proxy routing by the second would disagree (issue 30 item 6).
@@ -633,7 +641,7 @@ async fn check(
         } else {
             0
         };
-        check_quota(state, incoming).await?;
+        check_quota(guard, db, incoming).await?;
     }
     Ok(())
 }
@@ -643,13 +651,14 @@ async fn check(
 /// `--max-store-bytes` (issue 30 item 2: the quota by the bytes actually written, on
 /// every route that stores). Nothing to check without a quota.
 pub async fn check_quota(
-    state: &crate::state::AppState,
+    guard: &Guard,
+    db: &crate::db::Db,
     incoming_bytes: u64,
 ) -> Result<(), crate::error::ApiError> {
-    let Some(limit) = state.guard.max_store_bytes else {
+    let Some(limit) = guard.max_store_bytes else {
         return Ok(());
     };
-    let used = crate::db::used_bytes(&state.db.reader).await?;
+    let used = crate::db::used_bytes(&db.reader).await?;
     if used.saturating_add(incoming_bytes) > limit {
         return Err(crate::error::ApiError::StoreFull {
             used_bytes: used,

@@ -37,6 +37,15 @@ pub struct AppState {
 }
 
 impl AppState {
+    /// The pieces the series layer reads from.
+    pub fn series_store(&self) -> crate::series::SeriesStore<'_> {
+        crate::series::SeriesStore {
+            db: &self.db,
+            decoded: &self.decoded,
+            sims: &self.queue.sims,
+        }
+    }
+
     /// After a run's deletion is committed: its cached answers and decoded series go too.
     pub fn forget_run(&self, id: &str) {
         self.series_cache.forget(id);

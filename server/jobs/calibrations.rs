@@ -106,7 +106,7 @@ pub async fn submit(state: &AppState, mut body: CalibrationRequest) -> Result<St
                 .or_else(|| crate::catalogue::find_robot(name).map(|r| r.robot)),
             other => Some(other.clone()),
         };
-        let trajectory = trajectory_from_experiment(state, doc, robot.as_ref())
+        let trajectory = trajectory_from_experiment(state.series_store(), doc, robot.as_ref())
             .await
             .map_err(|e| e.prefixed(&format!("cases[{i}]")))?;
         case.trajectory = Some(trajectory);

@@ -59,7 +59,7 @@ pub async fn post_cost(
             ));
         }
     }
-    let s = load_done_series(&state, &body.run_id, "run_id").await?;
+    let s = load_done_series(state.series_store(), &body.run_id, "run_id").await?;
     let c = cost(&s, weights, body.form.unwrap_or_default());
     let mut v = serde_json::to_value(c).map_err(|e| ApiError::Internal(e.into()))?;
     v["run_id"] = json!(body.run_id);

@@ -576,7 +576,7 @@ pub async fn create_experiment(State(state): State<AppState>, req: Request) -> R
         meta,
     } = received;
     // The quota by the bytes read, not the declared length (a chunked body has none).
-    crate::security::check_quota(&state, file.len() as u64).await?;
+    crate::security::check_quota(&state.guard, &state.db, file.len() as u64).await?;
     let options = log_options(&meta);
     // Parse and encode off the async threads; the buffer goes there and comes back.
     let (file, parsed, sha256) = tokio::task::spawn_blocking(move || {

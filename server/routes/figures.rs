@@ -285,7 +285,12 @@ pub async fn get_run_figure(
     };
     let state_ref = &state;
     let load = |run: runs::RunRow| async move {
-        let source = run_source(state_ref, run.seq, &format!("run:{}", run.id)).await?;
+        let source = run_source(
+            state_ref.series_store(),
+            run.seq,
+            &format!("run:{}", run.id),
+        )
+        .await?;
         let meta = run
             .meta()
             .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a run's result")))?
@@ -709,7 +714,7 @@ pub async fn get_validation_figure(
         names: &VALIDATION_FIGURES,
         cached: false,
     };
-    let find = crate::series::aligned::aligned_of(&state, &id);
+    let find = crate::series::aligned::aligned_of(state.series_store(), &id);
     let load = |aligned| async { Ok(aligned) };
     let q = query.as_deref();
     figure(&state, kind, &id, &name, q, find, load, |aligned, d| {

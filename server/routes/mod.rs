@@ -79,7 +79,10 @@ pub fn router(state: AppState) -> Router {
         // Host, Origin, token, rate, quota: inside the request id and the trace, so a
         // refused request is logged with its id like any other.
         .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
+            crate::security::GuardState {
+                guard: state.guard.clone(),
+                db: state.db.clone(),
+            },
             crate::security::guard,
         ))
         .layer(PropagateRequestIdLayer::new(request_id.clone()))

@@ -118,7 +118,7 @@ pub async fn create_param_sweep(
     };
     debug_assert_eq!(prepared.new_runs.len(), n);
     // Charged before it is accepted: a sweep just under the quota stored 8.29× it.
-    crate::security::check_quota(&state, prepared.store_bytes).await?;
+    crate::security::check_quota(&state.guard, &state.db, prepared.store_bytes).await?;
     let id = uuid::Uuid::now_v7().to_string();
     state.queue.reserve_sweep(n)?;
     let stored = sweeps::insert(

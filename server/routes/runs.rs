@@ -118,8 +118,12 @@ pub async fn create_run(
             body.robot_overrides.as_ref(),
             scenario_robot.as_ref(),
         )?;
-        let commanded =
-            crate::series::logs::trajectory_from_experiment(&state, t, robot.as_ref()).await?;
+        let commanded = crate::series::logs::trajectory_from_experiment(
+            state.series_store(),
+            t,
+            robot.as_ref(),
+        )
+        .await?;
         body.trajectory = Some(commanded);
     }
     let request = resolve(&body)?;
@@ -128,8 +132,12 @@ pub async fn create_run(
     check_memory(&prepared, state.config.job_memory_limit_mb)?;
     // Its stored series (columns of f64: half the memory estimate) charged to the quota
     // before it is accepted (issue 30 item 2).
-    crate::security::check_quota(&state, crate::run_request::estimated_bytes(&prepared) / 2)
-        .await?;
+    crate::security::check_quota(
+        &state.guard,
+        &state.db,
+        crate::run_request::estimated_bytes(&prepared) / 2,
+    )
+    .await?;
     let stored = serde_json::to_string(&StoredRequest {
         scenario: body.scenario.as_deref(),
         label: body.label.as_deref(),
@@ -387,7 +395,7 @@ pub async fn get_series(
     }
     // A series kept decoded in memory (one a worker has just computed, or one decoded for a
     // zoom window) is read from there; otherwise from the store.
-    let source = run_source(&state, seq, &decoded_key).await?;
+    let source = run_source(state.series_store(), seq, &decoded_key).await?;
     let source = Source::Run {
         run,
         source,

@@ -127,7 +127,7 @@ pub async fn create_validation(
             message: format!("no experiment with id `{}`", body.experiment_id),
             details: json!({ "path": "experiment_id", "id": body.experiment_id }),
         })?;
-    let sim = load_done_series(&state, &body.run_id, "run_id").await?;
+    let sim = load_done_series(state.series_store(), &body.run_id, "run_id").await?;
     let run = runs::get(&state.db.reader, &body.run_id)
         .await?
         .ok_or_else(|| ApiError::NotFound {
@@ -306,7 +306,7 @@ pub async fn get_validation_series(
     Params(params): Params<ValidationSeriesParams>,
 ) -> Result<Response> {
     let query = SeriesQuery::new(params.format, params.max_points, params.from_s, params.to_s)?;
-    let aligned = aligned_of(&state, &id).await?;
+    let aligned = aligned_of(state.series_store(), &id).await?;
     answer(Source::Validation(aligned), query).await
 }
 

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 
 use serde_json::Value;
 
+use super::SeriesStore;
 use crate::analysis::validation::{
     AlignedSeries, Matching, Simulated, ValidationOptions, aligned_series_matched,
 };
@@ -14,7 +15,6 @@ use crate::db::{codec, runs};
 use crate::error::{ApiError, Result};
 use crate::series::logs::with_stored_roles;
 use crate::series::stored::{load_done_series, log_from_series};
-use crate::state::AppState;
 
 pub type MotorMap = BTreeMap<String, Vec<String>>;
 
@@ -110,8 +110,8 @@ pub struct Aligned {
 
 /// Loads a validation's run and log and aligns them again with the stored options, on the
 /// simulation threads: 404 for an unknown validation, or when its run was deleted.
-pub async fn aligned_of(state: &AppState, id: &str) -> Result<Aligned> {
-    let row = experiments::get_validation(&state.db.reader, id)
+pub async fn aligned_of(store: SeriesStore<'_>, id: &str) -> Result<Aligned> {
+    let row = experiments::get_validation(&store.db.reader, id)
         .await?
         .ok_or_else(|| ApiError::not_found("validation", id))?;
     let stored: Value = serde_json::from_str(&row.result)
@@ -120,19 +120,18 @@ pub async fn aligned_of(state: &AppState, id: &str) -> Result<Aligned> {
     let motor_map = take_motor_map(&mut stored_options)?;
     let options: ValidationOptions = serde_json::from_value(stored_options)
         .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("a validation's options")))?;
-    let experiment = experiments::get(&state.db.reader, &row.experiment_id)
+    let experiment = experiments::get(&store.db.reader, &row.experiment_id)
         .await?
         .ok_or_else(|| ApiError::not_found("validation", id))?;
-    let sim = load_done_series(state, &row.run_id, "run_id").await?;
-    let run = runs::get(&state.db.reader, &row.run_id).await?;
+    let sim = load_done_series(store, &row.run_id, "run_id").await?;
+    let run = runs::get(&store.db.reader, &row.run_id).await?;
     let matching = Matching {
         motor_names: motor_names_of(run.as_ref().and_then(|r| r.summary.as_deref())),
         motor_map,
     };
     let parse = experiment.parse.clone();
-    let raw = experiments::load_raw(&state.db.reader, experiment.seq).await?;
-    state
-        .queue
+    let raw = experiments::load_raw(&store.db.reader, experiment.seq).await?;
+    store
         .sims
         .run(move || -> Result<Aligned> {
             let log = with_stored_roles(log_from_series(codec::decode(raw)?), &parse);

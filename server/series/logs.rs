@@ -9,11 +9,11 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use utoipa::ToSchema;
 
+use super::SeriesStore;
 use super::stored::KEPT_PREFIX;
 use crate::analysis::csvlog::{ColumnInfo, ParsedLog};
 use crate::db::experiments;
 use crate::error::{ApiError, Result};
-use crate::state::AppState;
 
 /// What the parser read, as stored with the experiment.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -82,7 +82,7 @@ struct FromExperiment {
 /// `robot`) through `q̇ = J φ̇ / G`. Units from the log's units row or headers. The
 /// commanded series starts at t = 0 at the log's first complete sample.
 pub async fn trajectory_from_experiment(
-    state: &AppState,
+    store: SeriesStore<'_>,
     doc: &Value,
     robot: Option<&Value>,
 ) -> Result<Value> {
@@ -95,7 +95,7 @@ pub async fn trajectory_from_experiment(
         };
         ApiError::invalid(&path, e.inner().to_string())
     })?;
-    let row = experiments::get(&state.db.reader, &spec.from_experiment)
+    let row = experiments::get(&store.db.reader, &spec.from_experiment)
         .await?
         .ok_or_else(|| ApiError::NotFound {
             code: "not_found",
@@ -104,7 +104,7 @@ pub async fn trajectory_from_experiment(
         })?;
     let info: ParseInfo = serde_json::from_str(&row.parse)
         .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("experiment parse")))?;
-    let raw = experiments::load_raw(&state.db.reader, row.seq).await?;
+    let raw = experiments::load_raw(&store.db.reader, row.seq).await?;
     let stored = crate::db::codec::decode(raw)?;
     let robot = robot.cloned();
     let source = spec

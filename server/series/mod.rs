@@ -20,3 +20,13 @@ pub mod logs;
 pub mod lru;
 pub mod stored;
 pub mod window;
+
+/// What the series layer reads a stored series from: the store, the series it keeps
+/// decoded, and the simulation threads that decode (or recompute) one. Pieces, not the
+/// whole `AppState`: the series layer sits below the state (`AppState::series_store`).
+#[derive(Clone, Copy)]
+pub struct SeriesStore<'a> {
+    pub db: &'a crate::db::Db,
+    pub decoded: &'a std::sync::Arc<decoded::DecodedSeries>,
+    pub sims: &'a crate::jobs::pool::SimPool,
+}

@@ -4,6 +4,7 @@
 
 use serde_json::json;
 
+use super::SeriesStore;
 use crate::analysis::csvlog::ParsedLog;
 use crate::db::codec::{self, StoredSeries};
 use crate::db::runs;
@@ -11,7 +12,6 @@ use crate::error::{ApiError, Result};
 use crate::model::series::Series;
 use crate::series::decoded::Source;
 use crate::simulation::{self, SimRequest};
-use crate::state::AppState;
 
 /// The stored name of a kept column: `col:` and its header.
 pub const KEPT_PREFIX: &str = "col:";
@@ -90,8 +90,8 @@ fn series_from_columns(names: &[String], columns: Vec<Vec<f64>>) -> Series {
 }
 
 /// Loads the series of a finished run: 404 unknown, 409 not done.
-pub async fn load_done_series(state: &AppState, run_id: &str, path: &str) -> Result<Series> {
-    let row = runs::get(&state.db.reader, run_id)
+pub async fn load_done_series(store: SeriesStore<'_>, run_id: &str, path: &str) -> Result<Series> {
+    let row = runs::get(&store.db.reader, run_id)
         .await?
         .ok_or_else(|| ApiError::NotFound {
             code: "not_found",
@@ -109,10 +109,9 @@ pub async fn load_done_series(state: &AppState, run_id: &str, path: &str) -> Res
         });
     }
     let key = format!("run:{run_id}");
-    let source = run_source(state, row.seq, &key).await?;
-    let kept = state.decoded.clone();
-    let stored = state
-        .queue
+    let source = run_source(store, row.seq, &key).await?;
+    let kept = store.decoded.clone();
+    let stored = store
         .sims
         .run(move || source.series(&kept, key, None))
         .await
@@ -127,23 +126,22 @@ pub async fn load_done_series(state: &AppState, run_id: &str, path: &str) -> Res
 /// them, so that it answers what the same run with its series stored answers) and kept
 /// decoded. The caller has checked the
 /// run is done.
-pub async fn run_source(state: &AppState, seq: i64, decoded_key: &str) -> Result<Source> {
-    if let Some(shared) = state.decoded.get(decoded_key) {
+pub async fn run_source(store: SeriesStore<'_>, seq: i64, decoded_key: &str) -> Result<Source> {
+    if let Some(shared) = store.decoded.get(decoded_key) {
         return Ok(Source::Shared(shared));
     }
-    let Some((false, request)) = runs::series_source(&state.db.reader, seq).await? else {
-        return Ok(Source::Raw(codec::load_raw(&state.db.reader, seq).await?));
+    let Some((false, request)) = runs::series_source(&store.db.reader, seq).await? else {
+        return Ok(Source::Raw(codec::load_raw(&store.db.reader, seq).await?));
     };
     let request: SimRequest =
         serde_json::from_str(&request).map_err(|e| ApiError::Internal(e.into()))?;
     // Served as a stored run's series would be: its positions rounded as stored.
-    let computed = state
-        .queue
+    let computed = store
         .sims
         .run(move || simulation::simulate(&request).map(|c| codec::as_stored(c.series)))
         .await
         .map_err(|e| ApiError::Internal(e.into()))??;
     let shared = std::sync::Arc::new(computed);
-    state.decoded.put(decoded_key.to_string(), shared.clone());
+    store.decoded.put(decoded_key.to_string(), shared.clone());
     Ok(Source::Shared(shared))
 }

@@ -390,3 +390,27 @@ fn a_route_module_exports_only_handlers_and_their_types() {
     }
     assert!(found.is_empty(), "{found:#?}");
 }
+
+/// The layers below the state take the pieces they use (`&Db`, a `SeriesStore`, the
+/// guard's own `GuardState`), not the whole `AppState` (issue 28 item 3): no arrow from
+/// the store, the series layer or the security checks up to `state.rs`, and so no circle
+/// through it (`state.rs` holds a `Guard` and the series caches).
+#[test]
+fn the_store_the_series_layer_and_security_do_not_take_the_app_state() {
+    let root = server();
+    let mut files = Vec::new();
+    for dir in ["db", "series"] {
+        files.extend(sources(&root.join(dir)));
+    }
+    files.push(root.join("security.rs"));
+    assert!(files.len() > 15, "{} files", files.len());
+    let found: Vec<String> = files
+        .iter()
+        .filter(|f| {
+            let text = code(f);
+            text.contains("crate::state") || text.contains("AppState")
+        })
+        .map(|f| f.display().to_string())
+        .collect();
+    assert!(found.is_empty(), "{found:#?}");
+}
