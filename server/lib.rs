@@ -16,6 +16,9 @@ pub mod db;
 pub mod error;
 pub mod jobs;
 pub mod log_upload;
+/// The simulation thread pools (runs, and one low-priority thread for long work), below the
+/// series layer and the jobs that both run work on them.
+pub mod pool;
 pub mod rosbag2;
 pub mod routes;
 pub mod run_request;

@@ -143,13 +143,15 @@ impl Application {
             workers,
             grace,
         } = self;
-        let worker_handles = worker::spawn(&state, workers, state.shutdown.clone());
-        let _long_jobs = crate::jobs::long::spawn(&state, state.shutdown.clone());
+        // The job runners take their pieces of the state (jobs::JobContext), not all of it.
+        let jobs = state.jobs();
+        let worker_handles = worker::spawn(&jobs, workers, state.shutdown.clone());
+        let _long_jobs = crate::jobs::long::spawn(&jobs, state.shutdown.clone());
         // On PostgreSQL an unfinished calibration may be another instance's: only a
         // SQLite store (one server per file) fits them again at start; on PostgreSQL one
         // whose instance died is taken over once its lease runs out (`spawn_take_over`).
         if state.db.store == crate::db::Store::Sqlite {
-            let resumed = crate::jobs::calibrations::resume_unfinished(&state).await?;
+            let resumed = crate::jobs::calibrations::resume_unfinished(&jobs).await?;
             if resumed > 0 {
                 tracing::warn!(
                     resumed,
@@ -158,8 +160,8 @@ impl Application {
             }
         }
         let shared_handles = if state.db.store == crate::db::Store::Postgres {
-            let mut handles = crate::jobs::shared::spawn(&state, state.shutdown.clone());
-            handles.push(crate::jobs::calibrations::spawn_take_over(&state));
+            let mut handles = crate::jobs::shared::spawn(&jobs, state.shutdown.clone());
+            handles.push(crate::jobs::calibrations::spawn_take_over(&jobs));
             handles
         } else {
             Vec::new()

@@ -37,6 +37,21 @@ pub struct AppState {
 }
 
 impl AppState {
+    /// The pieces the job runners use.
+    pub fn jobs(&self) -> crate::jobs::JobContext {
+        crate::jobs::JobContext {
+            db: self.db.clone(),
+            queue: self.queue.clone(),
+            config: self.config.clone(),
+            series_cache: self.series_cache.clone(),
+            decoded: self.decoded.clone(),
+            calibrations: self.calibrations.clone(),
+            long_jobs: self.long_jobs.clone(),
+            memory: self.memory.clone(),
+            shutdown: self.shutdown.clone(),
+        }
+    }
+
     /// The pieces the series layer reads from.
     pub fn series_store(&self) -> crate::series::SeriesStore<'_> {
         crate::series::SeriesStore {

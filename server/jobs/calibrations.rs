@@ -19,10 +19,10 @@ use crate::db::calibrations as store;
 use crate::db::{codec, experiments};
 use crate::error::{ApiError, Result};
 use crate::jobs::AbortOnDrop;
+use crate::jobs::JobContext;
 use crate::model::error::ModelError;
 use crate::series::logs::trajectory_from_experiment;
 use crate::series::stored::log_from_series;
-use crate::state::AppState;
 
 /// Most calibrations queued or running at once in this process (429 beyond).
 pub const MAX_ACTIVE: usize = 16;
@@ -59,7 +59,7 @@ pub struct Snapshot {
     pub finished: bool,
 }
 
-/// The fits this process is running or about to run, by id: owned by `AppState`, so
+/// The fits this process is running or about to run, by id: owned by `JobContext`, so
 /// every server (and every test server in one process) has its own.
 #[derive(Default)]
 pub struct CalibrationJobs(Mutex<HashMap<String, Arc<Job>>>);
@@ -77,7 +77,7 @@ impl CalibrationJobs {
 /// Accepts a calibration: its cases' motions resolved, its logs decoded, its problem
 /// built and checked (a bad case or parameter is a 422 now, not a failed fit later), its
 /// memory charged against the per-job budget; then stored as queued and started. The id.
-pub async fn submit(state: &AppState, mut body: CalibrationRequest) -> Result<String> {
+pub async fn submit(state: &JobContext, mut body: CalibrationRequest) -> Result<String> {
     // Counted before any log is decoded (issue 30 item 1: 5 000 cases grew past 4.8 GB).
     let max_cases = crate::model::limits::MAX_CALIBRATION_CASES;
     if body.cases.len() > max_cases {
@@ -172,7 +172,7 @@ pub async fn submit(state: &AppState, mut body: CalibrationRequest) -> Result<St
 
 /// The fit a request asks for: the logs its cases name, decoded, and the problem built
 /// from them (at a POST, and again for a calibration a stopped process left unfinished).
-async fn problem_of(state: &AppState, body: &CalibrationRequest) -> Result<calibration::Problem> {
+async fn problem_of(state: &JobContext, body: &CalibrationRequest) -> Result<calibration::Problem> {
     // The logs the cases name, decoded on a simulation thread.
     let mut logs: HashMap<String, ParsedLog> = HashMap::new();
     for (path, id) in body.experiment_ids() {
@@ -211,7 +211,7 @@ async fn problem_of(state: &AppState, body: &CalibrationRequest) -> Result<calib
 
 /// Calibrations a stopped process left queued or running are fitted again from their
 /// stored request (a fit always gives the same answer): nothing accepted is lost.
-pub async fn resume_unfinished(state: &AppState) -> anyhow::Result<usize> {
+pub async fn resume_unfinished(state: &JobContext) -> anyhow::Result<usize> {
     let unfinished = store::requeue_unfinished(&state.db.writer).await?;
     let count = unfinished.len();
     fit_again(state, unfinished).await?;
@@ -220,7 +220,7 @@ pub async fn resume_unfinished(state: &AppState) -> anyhow::Result<usize> {
 
 /// Starts fitting queued calibrations `(id, request)` in this process, from their stored
 /// request; one whose log was deleted since fails.
-async fn fit_again(state: &AppState, queued: Vec<(String, String)>) -> anyhow::Result<()> {
+async fn fit_again(state: &JobContext, queued: Vec<(String, String)>) -> anyhow::Result<()> {
     for (id, request) in queued {
         let outcome = async {
             let body: CalibrationRequest = serde_json::from_str(&request).map_err(|e| {
@@ -262,7 +262,7 @@ async fn fit_again(state: &AppState, queued: Vec<(String, String)>) -> anyhow::R
 }
 
 /// A calibration cancelled before it had memory to run: stored cancelled.
-async fn execute_cancelled(state: &AppState, id: &str, job: &Arc<Job>) {
+async fn execute_cancelled(state: &JobContext, id: &str, job: &Arc<Job>) {
     let lease = Some(state.queue.lease());
     if let Err(e) = store::finish(&state.db.writer, id, "cancelled", None, None, lease).await {
         tracing::error!(calibration = %id, error = ?e, "calibration could not be stored");
@@ -274,7 +274,7 @@ async fn execute_cancelled(state: &AppState, id: &str, job: &Arc<Job>) {
 /// Runs one calibration to its end and stores what came of it; its share of the memory
 /// budget goes back as soon as the fit stops (done, failed or cancelled).
 async fn execute(
-    state: AppState,
+    state: JobContext,
     id: String,
     job: Arc<Job>,
     problem: calibration::Problem,
@@ -289,7 +289,7 @@ async fn execute(
 }
 
 async fn run_job(
-    state: &AppState,
+    state: &JobContext,
     id: &str,
     job: &Arc<Job>,
     problem: calibration::Problem,
@@ -366,7 +366,7 @@ async fn run_job(
 /// On a shared (PostgreSQL) store, renews a running fit's lease with its progress every
 /// third of the lease (at most every second); a fit found no longer this instance's
 /// (cancelled from another instance, or taken over) is stopped.
-async fn renew_lease(state: AppState, id: String, job: Arc<Job>) {
+async fn renew_lease(state: JobContext, id: String, job: Arc<Job>) {
     // SQLite: one server per file; the live job serves the progress and the fit's end
     // stores it, so there is nothing to renew or write meanwhile.
     if state.db.store == crate::db::Store::Sqlite {
@@ -395,7 +395,7 @@ async fn renew_lease(state: AppState, id: String, job: Arc<Job>) {
 /// On a shared (PostgreSQL) store: every quarter lease (0.2 to 5 s), takes over the
 /// calibrations whose instance died (their lease ran out) and fits them here, from their
 /// stored request. Runs until shutdown.
-pub fn spawn_take_over(state: &AppState) -> tokio::task::JoinHandle<()> {
+pub fn spawn_take_over(state: &JobContext) -> tokio::task::JoinHandle<()> {
     let state = state.clone();
     tokio::spawn(async move {
         let period = crate::jobs::shared::period(state.queue.lease);

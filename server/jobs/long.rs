@@ -16,13 +16,13 @@ use serde_json::{Value, json};
 use tokio::sync::{Notify, broadcast, watch};
 
 use super::AbortOnDrop;
-use super::pool::Budgeted;
 use crate::db::long_jobs::{self, ENERGY_PLAN, LongJobRow, MODE_PLAN, VOLTAGE_SWEEP};
 use crate::error::ApiError;
+use crate::jobs::JobContext;
 use crate::model::watch::{Span, Watch};
 use crate::planning::{ModePlanRequest, plan_watched};
+use crate::pool::Budgeted;
 use crate::simulation::{SimRequest, voltage_sweep_watched};
-use crate::state::AppState;
 
 /// How often a running job's progress is written to the store.
 const PROGRESS_EVERY: Duration = Duration::from_millis(250);
@@ -50,7 +50,7 @@ struct Running {
     cancelled: AtomicBool,
 }
 
-/// The long jobs of this process: owned by `AppState`.
+/// The long jobs of this process: owned by `JobContext`.
 pub struct LongJobs {
     running: Mutex<HashMap<String, Arc<Running>>>,
     wake: Notify,
@@ -105,7 +105,7 @@ impl LongJobs {
 
 /// Cancels a job: a queued one is marked cancelled, a running one is stopped (and then
 /// marked by the runner). False when it had already ended.
-pub async fn cancel(state: &AppState, id: &str) -> Result<bool, ApiError> {
+pub async fn cancel(state: &JobContext, id: &str) -> Result<bool, ApiError> {
     // No holder: a cancel ends the job whichever instance runs it (on PostgreSQL that
     // instance sees it at its next lease renewal and stops).
     if long_jobs::finish(&state.db.writer, id, "cancelled", None, None).await? {
@@ -120,7 +120,7 @@ pub async fn cancel(state: &AppState, id: &str) -> Result<bool, ApiError> {
 /// Queues a job and wakes the runner; a 429 when `limit` jobs are already queued or
 /// running (checked in the same statement as the insert).
 pub async fn queue(
-    state: &AppState,
+    state: &JobContext,
     id: &str,
     kind: &str,
     request: &str,
@@ -141,7 +141,7 @@ pub async fn queue(
 /// Dropping the future (the client went away) cancels the job: it was asked for
 /// synchronously, and nobody will read it.
 pub async fn wait(
-    state: &AppState,
+    state: &JobContext,
     id: &str,
     kind: &str,
     mut ended: broadcast::Receiver<String>,
@@ -176,7 +176,7 @@ pub async fn wait(
 }
 
 struct CancelUnlessEnded {
-    state: AppState,
+    state: JobContext,
     id: String,
     armed: bool,
 }
@@ -195,7 +195,7 @@ impl Drop for CancelUnlessEnded {
 }
 
 /// A done job's stored answer, or its error (failed) as it was raised, or 409 cancelled.
-async fn answer_of(state: &AppState, row: &LongJobRow) -> Result<Value, ApiError> {
+async fn answer_of(state: &JobContext, row: &LongJobRow) -> Result<Value, ApiError> {
     match row.status.as_str() {
         "done" => stored_answer(state, &row.id, &row.kind)
             .await?
@@ -211,7 +211,7 @@ async fn answer_of(state: &AppState, row: &LongJobRow) -> Result<Value, ApiError
 
 /// The stored plan or sweep of a done job.
 pub async fn stored_answer(
-    state: &AppState,
+    state: &JobContext,
     id: &str,
     kind: &str,
 ) -> Result<Option<Value>, ApiError> {
@@ -276,7 +276,10 @@ fn kind_name(kind: &str) -> &'static str {
 /// Starts the runner: one task that claims queued jobs in order and runs each on the
 /// long-work thread. It ends when `shutdown` turns true (a job still running then is
 /// queued again at the next start).
-pub fn spawn(state: &AppState, mut shutdown: watch::Receiver<bool>) -> tokio::task::JoinHandle<()> {
+pub fn spawn(
+    state: &JobContext,
+    mut shutdown: watch::Receiver<bool>,
+) -> tokio::task::JoinHandle<()> {
     let state = state.clone();
     tokio::spawn(async move {
         loop {
@@ -306,7 +309,7 @@ pub fn spawn(state: &AppState, mut shutdown: watch::Receiver<bool>) -> tokio::ta
     })
 }
 
-async fn run_one(state: &AppState, row: LongJobRow) {
+async fn run_one(state: &JobContext, row: LongJobRow) {
     let running = Arc::new(Running {
         watch: Arc::new(Watch::default()),
         cancelled: AtomicBool::new(false),
@@ -386,7 +389,7 @@ async fn run_one(state: &AppState, row: LongJobRow) {
     state.long_jobs.ended.send(row.id).ok();
 }
 
-async fn fail(state: &AppState, id: &str, e: &ApiError) -> sqlx::Result<()> {
+async fn fail(state: &JobContext, id: &str, e: &ApiError) -> sqlx::Result<()> {
     if let ApiError::Internal(cause) = e {
         tracing::error!(job = %id, error = ?cause, "a long job failed");
     }

@@ -6,7 +6,6 @@ pub mod calibrations;
 pub mod intake;
 pub mod long;
 pub mod memory;
-pub mod pool;
 pub mod shared;
 pub mod worker;
 
@@ -39,6 +38,45 @@ pub enum EventKind {
 /// Most queued sweep runs at once (all sweeps together), by default.
 pub const DEFAULT_SWEEP_QUEUE_LIMIT: usize = 200_000;
 
+/// What the job runners (the workers, the long-job runner, the calibrations, the shared
+/// queue's listener and ticker) use: the pieces, not the whole `AppState`, so that the
+/// jobs layer sits below the state (`AppState::jobs` makes one; every field is shared).
+#[derive(Clone)]
+pub struct JobContext {
+    pub db: crate::db::Db,
+    pub queue: Arc<Queue>,
+    pub config: Arc<crate::config::ServeConfig>,
+    /// Rendered series of done runs: a worker forgets a rerun's, the listener a deleted one's.
+    pub series_cache: Arc<crate::series::answers::SeriesCache>,
+    /// Series kept decoded: a worker keeps the one it just computed.
+    pub decoded: Arc<crate::series::decoded::DecodedSeries>,
+    /// The calibrations this process is fitting: their stop switches and progress.
+    pub calibrations: Arc<calibrations::CalibrationJobs>,
+    /// The mode plan or voltage sweep this process is running.
+    pub long_jobs: Arc<long::LongJobs>,
+    /// The memory concurrent uploads, runs and calibrations share.
+    pub memory: Arc<memory::MemoryBudget>,
+    /// Turns true when the server starts shutting down.
+    pub shutdown: tokio::sync::watch::Receiver<bool>,
+}
+
+impl JobContext {
+    /// The pieces the series layer reads from.
+    pub fn series_store(&self) -> crate::series::SeriesStore<'_> {
+        crate::series::SeriesStore {
+            db: &self.db,
+            decoded: &self.decoded,
+            sims: &self.queue.sims,
+        }
+    }
+
+    /// After a run's deletion is committed: its cached answers and decoded series go too.
+    pub fn forget_run(&self, id: &str) {
+        self.series_cache.forget(id);
+        self.decoded.forget(&format!("run:{id}"));
+    }
+}
+
 pub struct Queue {
     /// Runs with status `queued` (the bounded part).
     queued: AtomicUsize,
@@ -56,10 +94,10 @@ pub struct Queue {
     /// progress of a running run (the core reports none while it runs).
     samples_per_s: Mutex<f64>,
     /// The threads that run the simulations.
-    pub sims: pool::SimPool,
+    pub sims: crate::pool::SimPool,
     /// The thread of long synchronous work (voltage sweeps, mode plans), apart from the
     /// simulation threads so that heavy requests never make runs wait (issue 16).
-    pub heavy: pool::SimPool,
+    pub heavy: crate::pool::SimPool,
     /// The progress and stop switch of each run a worker of this process is executing.
     watches: Mutex<HashMap<String, Arc<Watch>>>,
     /// This instance's id: the holder of the leases it takes on a shared queue.
@@ -82,8 +120,8 @@ impl Queue {
             wake: Notify::new(),
             events: broadcast::channel(4096).0,
             samples_per_s: Mutex::new(2.0e6),
-            sims: pool::SimPool::new(workers),
-            heavy: pool::SimPool::with_nice("heavy", 1, pool::HEAVY_NICE),
+            sims: crate::pool::SimPool::new(workers),
+            heavy: crate::pool::SimPool::with_nice("heavy", 1, crate::pool::HEAVY_NICE),
             watches: Mutex::new(HashMap::new()),
             instance: uuid::Uuid::now_v7().to_string(),
             lease: std::time::Duration::from_secs(30),

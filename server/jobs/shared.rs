@@ -15,17 +15,17 @@ use tokio::task::JoinHandle;
 
 use super::EventKind;
 use crate::db::{long_jobs, runs};
-use crate::state::AppState;
+use crate::jobs::JobContext;
 
 /// Starts the listener and the ticker; both stop when `shutdown` turns true.
-pub fn spawn(state: &AppState, shutdown: watch::Receiver<bool>) -> Vec<JoinHandle<()>> {
+pub fn spawn(state: &JobContext, shutdown: watch::Receiver<bool>) -> Vec<JoinHandle<()>> {
     vec![
         tokio::spawn(listen(state.clone(), shutdown.clone())),
         tokio::spawn(tick(state.clone(), shutdown)),
     ]
 }
 
-async fn listen(state: AppState, mut shutdown: watch::Receiver<bool>) {
+async fn listen(state: JobContext, mut shutdown: watch::Receiver<bool>) {
     let mut listener = loop {
         match connect(&state.config.db).await {
             Ok(l) => break l,
@@ -69,7 +69,7 @@ async fn connect(url: &str) -> sqlx::Result<PgListener> {
     Ok(listener)
 }
 
-fn on_notification(state: &AppState, channel: &str, payload: &str) {
+fn on_notification(state: &JobContext, channel: &str, payload: &str) {
     match channel {
         "omnisim_queue" => state.queue.notify(state.queue.workers),
         "omnisim_runs" => {
@@ -110,7 +110,7 @@ fn on_notification(state: &AppState, channel: &str, payload: &str) {
 /// The error a run, long job or calibration gets after `--max-attempts` claims each lost
 /// with its instance, as stored JSON text; long jobs store the HTTP `status` their
 /// waiting client gets.
-pub fn worker_lost_error(state: &AppState, what: &str, status: Option<u16>) -> String {
+pub fn worker_lost_error(state: &JobContext, what: &str, status: Option<u16>) -> String {
     let mut error = json!({
         "code": "worker_lost",
         "message": format!(
@@ -133,7 +133,7 @@ pub fn period(lease: Duration) -> Duration {
     (lease / 4).clamp(Duration::from_millis(200), Duration::from_secs(5))
 }
 
-async fn tick(state: AppState, mut shutdown: watch::Receiver<bool>) {
+async fn tick(state: JobContext, mut shutdown: watch::Receiver<bool>) {
     let mut every = tokio::time::interval(period(state.queue.lease));
     every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let error = worker_lost_error(&state, "run", None);

@@ -13,9 +13,9 @@ use tracing::Instrument;
 use super::EventKind;
 use crate::db::{codec, runs};
 use crate::error::ApiError;
+use crate::jobs::JobContext;
 use crate::model::watch::Watch;
 use crate::simulation::{self, SimRequest};
-use crate::state::AppState;
 
 /// What one turn of the loop did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -32,7 +32,7 @@ pub enum Outcome {
 /// true (after its current run). There is one loop more than threads, so that a thread
 /// finds its next run waiting while a loop stores the previous one (a claimed run may
 /// wait that long for a thread: it shows `running` meanwhile).
-pub fn spawn(state: &AppState, n: usize, shutdown: watch::Receiver<bool>) -> Vec<JoinHandle<()>> {
+pub fn spawn(state: &JobContext, n: usize, shutdown: watch::Receiver<bool>) -> Vec<JoinHandle<()>> {
     let loops = if n == 0 { 0 } else { n + 1 };
     (0..loops)
         .map(|k| {
@@ -43,7 +43,7 @@ pub fn spawn(state: &AppState, n: usize, shutdown: watch::Receiver<bool>) -> Vec
         .collect()
 }
 
-async fn worker_loop(state: AppState, mut shutdown: watch::Receiver<bool>) {
+async fn worker_loop(state: JobContext, mut shutdown: watch::Receiver<bool>) {
     loop {
         if *shutdown.borrow() {
             return;
@@ -67,7 +67,7 @@ async fn worker_loop(state: AppState, mut shutdown: watch::Receiver<bool>) {
 }
 
 /// Runs the oldest queued run, if any.
-pub async fn try_execute_next(state: &AppState) -> anyhow::Result<Outcome> {
+pub async fn try_execute_next(state: &JobContext) -> anyhow::Result<Outcome> {
     let Some(claimed) = runs::claim_next(&state.db.writer, state.queue.lease())
         .await
         .context("claiming a run")?
@@ -107,7 +107,7 @@ struct Computed {
     compute_s: f64,
 }
 
-async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Outcome> {
+async fn execute(state: &JobContext, claimed: runs::Claimed) -> anyhow::Result<Outcome> {
     let started = Instant::now();
     let request: Result<SimRequest, _> = serde_json::from_str(&claimed.request);
     let prepared = match request {
@@ -272,7 +272,7 @@ async fn execute(state: &AppState, claimed: runs::Claimed) -> anyhow::Result<Out
 }
 
 async fn fail(
-    state: &AppState,
+    state: &JobContext,
     claimed: &runs::Claimed,
     e: &ApiError,
     started: Instant,
@@ -298,7 +298,7 @@ async fn fail(
 /// Renews the lease of a claimed run every third of its length (PostgreSQL; on SQLite the
 /// renewal is a no-op and this returns). A run whose lease is lost (it was cancelled,
 /// deleted, or taken over after this instance stalled) is stopped.
-async fn renew_lease(state: AppState, seq: i64, watch: Arc<Watch>) {
+async fn renew_lease(state: JobContext, seq: i64, watch: Arc<Watch>) {
     if state.db.store == crate::db::Store::Sqlite {
         return;
     }
@@ -316,7 +316,7 @@ async fn renew_lease(state: AppState, seq: i64, watch: Arc<Watch>) {
 /// (elapsed time over the expected time, at most 0.95: the quasi-static model reports only
 /// its end).
 async fn report_progress(
-    state: AppState,
+    state: JobContext,
     seq: i64,
     id: String,
     samples: usize,

@@ -50,7 +50,7 @@ pub async fn create_calibration(
     if *state.shutdown.borrow() {
         return Err(ApiError::ShuttingDown);
     }
-    let id = crate::jobs::calibrations::submit(&state, body).await?;
+    let id = crate::jobs::calibrations::submit(&state.jobs(), body).await?;
     queued(format!("/api/calibrations/{id}"), id)
 }
 

@@ -169,11 +169,11 @@ pub async fn queue_long_job(
     let location = format!("{location_prefix}/{id}");
     // Subscribe before queueing: the job may end before `wait` starts listening.
     let ended = state.long_jobs.subscribe();
-    long::queue(state, &id, kind, request, MAX_PENDING_LONG_JOBS).await?;
+    long::queue(&state.jobs(), &id, kind, request, MAX_PENDING_LONG_JOBS).await?;
     if !wait {
         return queued(location, id);
     }
-    let answer = long::wait(state, &id, kind, ended).await?;
+    let answer = long::wait(&state.jobs(), &id, kind, ended).await?;
     let location =
         axum::http::HeaderValue::from_str(&location).map_err(|e| ApiError::Internal(e.into()))?;
     Ok((
@@ -192,7 +192,7 @@ pub async fn long_job_view(
     id: &str,
 ) -> Result<axum::Json<serde_json::Value>> {
     use crate::jobs::long;
-    if let Some(answer) = long::stored_answer(state, id, kind).await? {
+    if let Some(answer) = long::stored_answer(&state.jobs(), id, kind).await? {
         return Ok(axum::Json(answer));
     }
     let row = crate::db::long_jobs::get(&state.db.reader, id, kind)
@@ -212,7 +212,7 @@ pub async fn cancel_long_job(
     use crate::jobs::long;
     let status = match crate::db::long_jobs::get(&state.db.reader, id, kind).await? {
         Some(row) if matches!(row.status.as_str(), "queued" | "running") => {
-            if long::cancel(state, id).await? {
+            if long::cancel(&state.jobs(), id).await? {
                 return Ok((
                     StatusCode::ACCEPTED,
                     axum::Json(json!({"id": id, "status": "cancelled"})),
@@ -222,7 +222,12 @@ pub async fn cancel_long_job(
             "done".to_string() // it ended in between
         }
         Some(row) => row.status,
-        None if long::stored_answer(state, id, kind).await?.is_some() => "done".to_string(),
+        None if long::stored_answer(&state.jobs(), id, kind)
+            .await?
+            .is_some() =>
+        {
+            "done".to_string()
+        }
         None => return Err(ApiError::not_found(what, id)),
     };
     Err(ApiError::Conflict {

@@ -16,7 +16,7 @@ use utoipa::{IntoParams, ToSchema};
 use super::ApiJsonOrdered;
 use crate::db::sweeps;
 use crate::error::{ApiError, ErrorBody, Result};
-use crate::jobs::pool::Budgeted;
+use crate::pool::Budgeted;
 use crate::run_request::StoredRequest;
 use crate::state::AppState;
 use crate::sweep::{Table, TableInput, build_table, table_csv};

@@ -193,7 +193,7 @@ pub async fn energy_plan_events(
     let mut ended = state.long_jobs.subscribe();
     let first = long_jobs::get(&state.db.reader, &id, ENERGY_PLAN).await?;
     if first.is_none()
-        && long::stored_answer(&state, &id, ENERGY_PLAN)
+        && long::stored_answer(&state.jobs(), &id, ENERGY_PLAN)
             .await?
             .is_none()
     {
@@ -214,7 +214,7 @@ pub async fn energy_plan_events(
                 .to_string();
             if !matches!(status.as_str(), "queued" | "running") {
                 let data = match status.as_str() {
-                    "done" => match long::stored_answer(&state, &id, ENERGY_PLAN).await {
+                    "done" => match long::stored_answer(&state.jobs(), &id, ENERGY_PLAN).await {
                         Ok(Some(v)) => v,
                         _ => return,
                     },

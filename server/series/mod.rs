@@ -28,5 +28,5 @@ pub mod window;
 pub struct SeriesStore<'a> {
     pub db: &'a crate::db::Db,
     pub decoded: &'a std::sync::Arc<decoded::DecodedSeries>,
-    pub sims: &'a crate::jobs::pool::SimPool,
+    pub sims: &'a crate::pool::SimPool,
 }

@@ -392,25 +392,105 @@ fn a_route_module_exports_only_handlers_and_their_types() {
 }
 
 /// The layers below the state take the pieces they use (`&Db`, a `SeriesStore`, the
-/// guard's own `GuardState`), not the whole `AppState` (issue 28 item 3): no arrow from
-/// the store, the series layer or the security checks up to `state.rs`, and so no circle
-/// through it (`state.rs` holds a `Guard` and the series caches).
+/// guard's own `GuardState`, the job runners' `JobContext`), not the whole `AppState`
+/// (issue 28 item 3): only the routes, `startup.rs` (which builds it) and `state.rs` name it.
 #[test]
-fn the_store_the_series_layer_and_security_do_not_take_the_app_state() {
+fn only_the_routes_and_startup_take_the_app_state() {
     let root = server();
-    let mut files = Vec::new();
-    for dir in ["db", "series"] {
-        files.extend(sources(&root.join(dir)));
-    }
-    files.push(root.join("security.rs"));
-    assert!(files.len() > 15, "{} files", files.len());
+    let files = sources(&root);
+    assert!(files.len() > 40, "{} files", files.len());
     let found: Vec<String> = files
         .iter()
+        .filter(|f| {
+            let rel = f.strip_prefix(&root).unwrap();
+            !(rel.starts_with("routes")
+                || rel == Path::new("startup.rs")
+                || rel == Path::new("state.rs")
+                || rel == Path::new("main.rs"))
+        })
         .filter(|f| {
             let text = code(f);
             text.contains("crate::state") || text.contains("AppState")
         })
-        .map(|f| f.display().to_string())
+        .map(|f| f.strip_prefix(&root).unwrap().display().to_string())
         .collect();
     assert!(found.is_empty(), "{found:#?}");
+}
+
+/// `crate::x` edges between the service's top modules (`db`, `series`, `jobs`, `state`,
+/// `routes`, ...; the core's re-exported modules left out).
+fn service_graph() -> BTreeMap<String, BTreeSet<String>> {
+    let root = server();
+    let core_modules: BTreeSet<String> = std::fs::read_dir(core())
+        .unwrap()
+        .map(|e| {
+            let name = e.unwrap().file_name().to_string_lossy().to_string();
+            name.trim_end_matches(".rs").to_string()
+        })
+        .collect();
+    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for file in sources(&root) {
+        let rel = file.strip_prefix(&root).unwrap();
+        let from = rel
+            .components()
+            .next()
+            .unwrap()
+            .as_os_str()
+            .to_string_lossy();
+        let from = from.trim_end_matches(".rs").to_string();
+        if from == "main" || from == "lib" {
+            continue;
+        }
+        let text = code(&file);
+        for (at, _) in text.match_indices("crate::") {
+            let name: String = text[at + "crate::".len()..]
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            if name != from && !name.is_empty() && !core_modules.contains(&name) {
+                graph.entry(from.clone()).or_default().insert(name);
+            }
+        }
+    }
+    graph
+}
+
+/// No import circle between the service's top modules (issue 28 item 3: `state.rs` ↔
+/// `jobs/long.rs` ↔ `security.rs` was one): each layer imports only those below it.
+#[test]
+fn the_service_modules_import_each_other_without_a_circle() {
+    let graph = service_graph();
+    assert!(
+        graph.get("state").is_some_and(|d| d.contains("jobs")),
+        "the state holds the jobs' pieces: {graph:?}"
+    );
+    fn visit(
+        node: &str,
+        graph: &BTreeMap<String, BTreeSet<String>>,
+        stack: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+    ) -> Option<Vec<String>> {
+        if let Some(at) = stack.iter().position(|n| n == node) {
+            let mut cycle = stack[at..].to_vec();
+            cycle.push(node.to_string());
+            return Some(cycle);
+        }
+        if done.contains(node) {
+            return None;
+        }
+        stack.push(node.to_string());
+        for next in graph.get(node).into_iter().flatten() {
+            if let Some(c) = visit(next, graph, stack, done) {
+                return Some(c);
+            }
+        }
+        stack.pop();
+        done.insert(node.to_string());
+        None
+    }
+    let mut done = BTreeSet::new();
+    for node in graph.keys() {
+        let cycle = visit(node, &graph, &mut Vec::new(), &mut done);
+        assert!(cycle.is_none(), "a circle: {cycle:?} in {graph:?}");
+    }
 }
