@@ -168,6 +168,21 @@ pub const LIST_LIMITS: &[(&str, i64)] = &[
 pub const CURRENT_UNIT_PATTERN: &str = r"^\s*([0-9]*[1-9][0-9]*(\.[0-9]+)?|[0-9]*\.[0-9]*[1-9][0-9]*)?\s*(A|a|mA|ma|MA|µA|μA|uA|ua)\s*$";
 
 /// Query parameters whose values are a closed set: `(path suffix, name, values)`.
+/// `(list route, the pattern of its cursor)`: a sequence number or a UUID (empty is no cursor).
+const CURSOR_PATTERNS: &[(&str, &str)] = &[
+    ("/api/runs", SEQ_CURSOR),
+    ("/api/experiments", SEQ_CURSOR),
+    ("/api/validations", SEQ_CURSOR),
+    ("/api/plans/energy", SEQ_CURSOR),
+    ("/api/comparisons", UUID_CURSOR),
+    ("/api/calibrations", UUID_CURSOR),
+    ("/api/sweeps", UUID_CURSOR),
+    ("/api/mode-plans", UUID_CURSOR),
+];
+const SEQ_CURSOR: &str = "^[0-9]{0,18}$";
+const UUID_CURSOR: &str =
+    "^([0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12})?$";
+
 const QUERY_ENUMS: &[(&str, &str, &[&str])] = &[
     ("/series", "format", &["json", "csv"]),
     ("/figures/{name}", "format", &["svg", "png"]),
@@ -243,6 +258,18 @@ pub fn tighten(doc: &mut Value) {
                     if name == "download" {
                         p["schema"]["enum"] = json!(["1", "true", "0", "false"]);
                     }
+                }
+                // What a list's cursor is (issue 30 item 6: a stateful schemathesis run sent
+                // any text and read the 400 as a valid request refused): the previous page's
+                // `next_cursor`, a run/log/validation/plan sequence number or an id.
+                if name == "cursor"
+                    && let Some((_, pattern)) = CURSOR_PATTERNS.iter().find(|(p, _)| p == path)
+                {
+                    p["schema"]["pattern"] = json!(pattern);
+                }
+                if name == "status" && path == "/api/runs" {
+                    p["schema"]["enum"] =
+                        json!(["queued", "running", "done", "failed", "cancelled"]);
                 }
                 if name == "current_unit" {
                     p["schema"]["pattern"] = json!(CURRENT_UNIT_PATTERN);

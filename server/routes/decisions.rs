@@ -250,21 +250,10 @@ pub async fn list_mode_plans(
     Params(params): Params<ModePlanListParams>,
 ) -> Result<Json<ModePlanPage>> {
     let limit = super::common::page_limit(params.limit, 50, 200)?;
-    // The cursor is the last plan id of the previous page (a UUID).
-    if let Some(c) = params.cursor.as_deref()
-        && uuid::Uuid::parse_str(c).is_err()
-    {
-        return Err(ApiError::bad_query(
-            "cursor",
-            "cursor must be the `next_cursor` of a previous page",
-        ));
-    }
-    let rows = crate::db::long_jobs::list_mode_plans(
-        &state.db.reader,
-        params.cursor.as_deref(),
-        limit + 1,
-    )
-    .await?;
+    // The cursor is the last plan id of the previous page (a UUID); empty is none, as on
+    // every other list (a stateful fuzzer found `cursor=` refused here alone).
+    let cursor = super::common::uuid_cursor(params.cursor.as_deref())?;
+    let rows = crate::db::long_jobs::list_mode_plans(&state.db.reader, cursor, limit + 1).await?;
     let more = rows.len() as i64 > limit;
     let items: Vec<ModePlanItem> = rows
         .into_iter()
@@ -372,6 +361,7 @@ pub struct FrontSpec {
 #[utoipa::path(post, path = "/api/plans/energy", tag = "decisions", request_body = EnergyPlanBody, params(JobParams),
     responses((status = 201, description = "With `wait=true` (default): the plan `{id, status, energy_j, time_s, papers_estimate_j, t_star_s, fastest_s, trajectory, baseline: {energy_j, time_s}, saving_pct, front: [{time_s, energy_j}], dynamic_check, warnings}`", body = Object),
               (status = 202, description = "With `wait=false`: queued; follow `GET /api/plans/energy/{id}`", body = Created),
+              (status = 404, description = "Unknown scenario (`details.path` = `scenario`)", body = ErrorBody),
               (status = 422, description = "A bad document, or a time below the fastest feasible (the message names the binding limit)", body = ErrorBody),
               (status = 429, body = ErrorBody)))]
 pub async fn post_energy_plan(
