@@ -35,10 +35,10 @@ if cargo nextest --version >/dev/null 2>&1; then
   # `service` (the real server: the `api_*` modules, the command line, instances).
   cargo nextest run --workspace --all-targets --locked --no-fail-fast --run-ignored all
   # The API tests again, every test server on a database of its own on PostgreSQL.
-  OMNISIM_TEST_STORE=postgres cargo nextest run --locked --no-fail-fast -E 'binary(service) & test(/^api_/)'
+  OMNISIM_TEST_STORE=postgres cargo nextest run --locked --no-fail-fast -E 'binary(service) & test(/^api_/) & !test(/::sqlite_only_/)'
 else
   cargo test --workspace --all-targets --locked --no-fail-fast -- --include-ignored
-  OMNISIM_TEST_STORE=postgres cargo test --locked --no-fail-fast --test service -- api_
+  OMNISIM_TEST_STORE=postgres cargo test --locked --no-fail-fast --test service -- api_ --skip ::sqlite_only_
 fi
 # Doc tests are not run by nextest.
 cargo test --workspace --doc --locked

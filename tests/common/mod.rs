@@ -31,14 +31,14 @@ pub fn on_postgres() -> bool {
 }
 
 /// For a test of something only the SQLite store has (its file, lock, `quick_check`,
-/// backups): true, with the reason printed, when the harness runs on PostgreSQL, and
-/// the test returns early.
-pub fn sqlite_only(reason: &str) -> bool {
-    if on_postgres() {
-        eprintln!("skipped on PostgreSQL: {reason}");
-        return true;
-    }
-    false
+/// backups, its WAL): such a test is named `sqlite_only_…` and `scripts/test.sh` leaves it
+/// out of the PostgreSQL pass (`!test(/::sqlite_only_/)`). Reached on PostgreSQL anyway,
+/// it fails with the reason instead of passing without checking anything.
+pub fn sqlite_only(reason: &str) {
+    assert!(
+        !on_postgres(),
+        "a SQLite-only test run on PostgreSQL ({reason}): leave out `sqlite_only_` tests there"
+    );
 }
 
 /// Starts a server with default settings (2 workers).

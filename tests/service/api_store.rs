@@ -16,10 +16,8 @@ fn omnisim() -> Command {
 }
 
 #[tokio::test]
-async fn a_second_server_on_the_same_store_is_refused_and_told_the_holder() {
-    if common::sqlite_only("the lock file of a SQLite store; instances share PostgreSQL") {
-        return;
-    }
+async fn sqlite_only_a_second_server_on_the_same_store_is_refused_and_told_the_holder() {
+    common::sqlite_only("the lock file of a SQLite store; instances share PostgreSQL");
     let app = spawn_app();
     let second = Application::build(ServeConfig::local(app.db_url.clone())).await;
     let message = format!("{:#}", second.err().expect("the second server is refused"));
@@ -144,10 +142,8 @@ async fn a_damaged_store_is_refused_at_start_with_how_to_recover() {
 }
 
 #[tokio::test]
-async fn backup_while_serving_then_restore_gives_the_same_runs_back() {
-    if common::sqlite_only("omnisim backup/restore copy a SQLite file; PostgreSQL has pg_dump") {
-        return;
-    }
+async fn sqlite_only_backup_while_serving_then_restore_gives_the_same_runs_back() {
+    common::sqlite_only("omnisim backup/restore copy a SQLite file; PostgreSQL has pg_dump");
     let app = spawn_app();
     let id = app.done_scenario_run("paperC-omni-square", 100.0).await;
     let before = app.get(&format!("/api/runs/{id}")).await.text;
@@ -299,10 +295,8 @@ async fn migrate_creates_the_schema_and_exits() {
 /// name `DB.lock`, not on the file.
 #[cfg(unix)]
 #[tokio::test]
-async fn a_second_server_through_a_symlink_or_a_hard_link_is_refused() {
-    if common::sqlite_only("the lock of a SQLite file; instances share PostgreSQL") {
-        return;
-    }
+async fn sqlite_only_a_second_server_through_a_symlink_or_a_hard_link_is_refused() {
+    common::sqlite_only("the lock of a SQLite file; instances share PostgreSQL");
     let app = spawn_app();
     // The store's file (a run makes sure it holds data, not just the empty file).
     app.done_scenario_run("paperC-omni-square", 50.0).await;
@@ -443,10 +437,8 @@ async fn a_stored_ten_second_run_takes_at_most_20_kb_and_serves_the_computed_val
 /// a run whose channels are `f64le-xor-shuffle-lz4` blobs of the exact computed series (as
 /// that build stored them) serves exactly those values, positions included.
 #[tokio::test]
-async fn a_run_stored_with_the_old_codec_still_serves_its_exact_series() {
-    if common::sqlite_only("restarts a server on the same SQLite file") {
-        return;
-    }
+async fn sqlite_only_a_run_stored_with_the_old_codec_still_serves_its_exact_series() {
+    common::sqlite_only("restarts a server on the same SQLite file");
     let dir = tempfile::tempdir().unwrap();
     let db = format!("sqlite://{}", dir.path().join("old.db").display());
     let app = spawn_on(&db);
@@ -497,10 +489,8 @@ async fn a_run_stored_with_the_old_codec_still_serves_its_exact_series() {
 /// server's checkpoint loop copies it and cuts it back under the limit, with no further
 /// write to do it (a PASSIVE checkpoint alone left it at its full size).
 #[tokio::test]
-async fn the_wal_goes_back_under_its_limit_once_a_long_reader_is_gone() {
-    if common::sqlite_only("the WAL of a SQLite file") {
-        return;
-    }
+async fn sqlite_only_the_wal_goes_back_under_its_limit_once_a_long_reader_is_gone() {
+    common::sqlite_only("the WAL of a SQLite file");
     let app = spawn_app();
     let wal = {
         let mut name = omnisim::db::file_of(&app.db_url)
