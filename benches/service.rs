@@ -5,8 +5,12 @@
 //! request of a run read from the store, the first request of a run just computed, and
 //! the cached answer, p50 and p99 of each).
 //!
+//! And a run page's zoom (issue 29 item 7, `zoom`): the one window request of every plot
+//! (`columns` of the five plots with `e_j`, `from_s`/`to_s`, `max_points`) on a 1 M-sample
+//! run against the same on a 10 s run (10 001 samples), alternated, both kept decoded.
+//!
 //! `cargo bench --bench service` (set `OMNISIM_BENCH_RUNS` to change the run count,
-//! `OMNISIM_BENCH_ONLY=throughput|latency|csv` to run one part).
+//! `OMNISIM_BENCH_ONLY=throughput|latency|csv|zoom` to run one part).
 
 use std::time::{Duration, Instant};
 
@@ -334,6 +338,85 @@ async fn csv(fresh: usize, evict: usize, repeats: usize) {
     );
 }
 
+/// A run page's zoom window (the plots' one request, `web/pages/run.js`: every column of
+/// the five plots and `e_j`) on a 1 M-sample run and on a 10 s run, request to last byte,
+/// `rounds` of each alternated (so that load on the machine falls on both alike), after
+/// one whole answer and one window each (the series decoded and kept, as on a page that
+/// has drawn). Windows are "Zoom in" of the whole 10 s and pans of it, never the same
+/// twice in a row (window answers are not cached anyway).
+/// (`long_hz` is the long run's sample rate: 100 kHz, 1 000 001 samples, in the bench.)
+async fn zoom(rounds: usize, long_hz: u32) {
+    let server = Server::start(|c| c.queue_limit = 100);
+    let base = server.base.clone();
+    let client = reqwest::Client::new();
+    let mut ids = Vec::new();
+    for body in [
+        json!({"scenario": "paperC-omni-square"}),
+        json!({"scenario": "paperC-omni-square", "sample_hz": long_hz}),
+    ] {
+        let v: Value = client
+            .post(format!("{base}/api/runs"))
+            .json(&body)
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        ids.push(v["id"].as_str().unwrap().to_string());
+    }
+    wait_idle(&client, &base).await;
+    let columns = "t_s,i1,i2,i3,i4,p_w,w1,w2,w3,w4,tau1,tau2,tau3,tau4,e_j";
+    let window = |id: &str, k: usize| {
+        let from = 2.5 + 0.01 * (k % 7) as f64;
+        format!(
+            "{base}/api/runs/{id}/series?format=json&max_points=2000&columns={columns}&from_s={from:.6}&to_s={:.6}",
+            from + 5.0
+        )
+    };
+    let mut samples = Vec::new();
+    for id in &ids {
+        get_bytes(
+            &client,
+            &format!("{base}/api/runs/{id}/series?max_points=2000"),
+        )
+        .await;
+        get_bytes(&client, &window(id, 99)).await;
+        let run: Value = client
+            .get(format!("{base}/api/runs/{id}"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        samples.push(run["result"]["samples"].as_u64().unwrap_or(0));
+    }
+    let (mut short, mut long) = (Vec::new(), Vec::new());
+    let mut bytes = (0, 0);
+    for k in 0..rounds {
+        let (t, n) = get_bytes(&client, &window(&ids[0], k)).await;
+        short.push(t);
+        bytes.0 = n;
+        let (t, n) = get_bytes(&client, &window(&ids[1], k)).await;
+        long.push(t);
+        bytes.1 = n;
+    }
+    let (mut s, mut l) = (short.clone(), long.clone());
+    s.sort();
+    l.sort();
+    let ratio = ms(percentile(&l, 0.5)) / ms(percentile(&s, 0.5));
+    println!(
+        "zoom: a run page's window request (15 columns with e_j, 5 s of 10 s, max_points 2000), request to last byte:\n  {} samples ({} kB) {}\n  {} samples ({} kB) {}\n  ratio of the medians {ratio:.2}x (target <= 2x)",
+        samples[1],
+        bytes.1 / 1000,
+        summary(&mut long),
+        samples[0],
+        bytes.0 / 1000,
+        summary(&mut short),
+    );
+}
+
 fn main() {
     // Test runners list tests first (nextest: `--list --format terse`): there are none.
     if std::env::args().any(|a| a == "--list") {
@@ -366,6 +449,11 @@ fn main() {
             // 60 newer runs (82 MB) push the first ones out of the 64 MB of recent series.
             let (fresh, evict, repeats) = if quick { (2, 2, 4) } else { (40, 60, 400) };
             csv(fresh, evict, repeats).await;
+        }
+        if part("zoom") {
+            // The smoke test's long run is a tenth (the debug build simulates slowly).
+            let (rounds, long_hz) = if quick { (2, 10_000) } else { (41, 100_000) };
+            zoom(rounds, long_hz).await;
         }
     });
 }

@@ -15,7 +15,7 @@ use super::answers::{Key, SeriesCache};
 use super::csv::{self as csvbody, Rows};
 use super::decoded::{self, DecodedSeries};
 use super::downsample;
-use super::encode::{OrderedColumns, series_body, series_response, to_json};
+use super::encode::{OrderedColumns, json_body_of_slices, series_body, series_response, to_json};
 use super::energy;
 use super::stored::KEPT_PREFIX;
 use super::window::Window;
@@ -360,18 +360,27 @@ async fn run_answer(
     let RunSeries { id, columns, .. } = run;
     let body = blocking(move || {
         let started = std::time::Instant::now();
+        // A zoom window: read from the whole series shared, not copied (issue 29 item 7).
+        if let Some(w) = window {
+            let whole = source.shared(&kept, decoded_key, None)?;
+            if let Some(body) = window_json(&id, &whole, columns.as_deref(), w, max_points)? {
+                tracing::debug!(
+                    render_ms = started.elapsed().as_secs_f64() * 1e3,
+                    "series window rendered"
+                );
+                return Ok(body);
+            }
+            return render_run_json(
+                &id,
+                cut_columns(&whole, columns.as_deref(), window)?,
+                max_points,
+            );
+        }
+        // The whole series (kept decoded for the first zoom window), then the asked columns.
+        let whole = source.shared(&kept, decoded_key, None)?;
         let stored = match &columns {
-            None => source.series(&kept, decoded_key, window)?,
-            // The derived `e_j` integrates from the run's start whatever the window: the
-            // whole series is read (kept decoded for the next window), then cut.
-            Some(only) if only.iter().any(|c| c == energy::ENERGY_COLUMN) => {
-                let whole = source.shared(&kept, decoded_key, None)?;
-                select_columns(&whole, only, window)?
-            }
-            Some(only) => {
-                let cut = source.shared(&kept, decoded_key, window)?;
-                select_columns(&cut, only, None)?
-            }
+            None => Arc::unwrap_or_clone(whole),
+            Some(only) => select_columns(&whole, only, None)?,
         };
         let decoded = started.elapsed();
         let body = render_run_json(&id, stored, max_points);
@@ -390,14 +399,84 @@ async fn run_answer(
     Ok(series_response(Format::Json, body))
 }
 
-/// The named columns of a series, in its own order, then the derived `e_j` if asked for
-/// (MODEL.md 4: ∫ p_w dt from t = 0, [`energy::with_energy`]), cut to the window; 400 at
-/// `columns` for a name it lacks. Copies only the columns needed.
-fn select_columns(
+/// The JSON answer of a run's zoom window when its `t_s` is sorted (else None): the asked
+/// columns (every stored one without `columns`) of the window's rows, found by binary
+/// search on `t_s`, downsampled straight from the shared decoded series; only the picked
+/// rows are copied, and `e_j` is integrated from t = 0 to the window's end
+/// ([`energy::cumulative_trapezoid_rows`]). The same bytes as [`cut_columns`] then
+/// [`render_run_json`] (`api_series_cache` compares them).
+fn window_json(
+    id: &str,
     whole: &StoredSeries,
-    only: &[String],
+    only: Option<&[String]>,
+    window: Window,
+    max_points: Option<usize>,
+) -> Result<Option<Vec<u8>>> {
+    if let Some(only) = only {
+        check_columns(whole, only)?;
+    }
+    let Some(t) = whole.names.iter().position(|n| n == "t_s") else {
+        return Ok(None);
+    };
+    if !whole.columns[t].is_sorted() {
+        return Ok(None);
+    }
+    let rows = window.rows(&whole.columns[t]);
+    let asked = |name: &String| only.is_none_or(|o| o.contains(name));
+    let energy = match (only, whole.names.iter().position(|n| n == "p_w")) {
+        (Some(o), Some(p)) if o.iter().any(|c| c == energy::ENERGY_COLUMN) => Some(
+            energy::cumulative_trapezoid_rows(&whole.columns[t], &whole.columns[p], rows.clone()),
+        ),
+        _ => None,
+    };
+    let mut names = Vec::new();
+    let mut columns: Vec<&[f64]> = Vec::new();
+    for (name, column) in whole.names.iter().zip(&whole.columns) {
+        if asked(name) {
+            names.push(name.clone());
+            columns.push(&column[rows.start.min(column.len())..rows.end.min(column.len())]);
+        }
+    }
+    if let Some(e) = &energy {
+        names.push(energy::ENERGY_COLUMN.into());
+        columns.push(e);
+    }
+    let key = power_column(&names);
+    json_body_of_slices(names, &columns, key, max_points, |shape| {
+        to_json(&SeriesJson {
+            run_id: id.to_string(),
+            samples: shape.samples,
+            total_samples: shape.total_samples,
+            downsampled: shape.downsampled,
+            columns: shape.columns,
+            data: shape.data,
+        })
+    })
+    .map(Some)
+}
+
+/// The asked columns of a series cut to `window` (a copy): every column without `columns`.
+fn cut_columns(
+    whole: &StoredSeries,
+    only: Option<&[String]>,
     window: Option<Window>,
 ) -> Result<StoredSeries> {
+    let cut = |w: Option<Window>| match w {
+        Some(w) => w.cut(whole),
+        None => whole.clone(),
+    };
+    match only {
+        // `e_j` integrates from the run's start: cut after.
+        Some(only) if only.iter().any(|c| c == energy::ENERGY_COLUMN) => {
+            select_columns(whole, only, window)
+        }
+        Some(only) => select_columns(&cut(window), only, None),
+        None => Ok(cut(window)),
+    }
+}
+
+/// 400 at `columns` for a name the series lacks (the derived `e_j` needs `t_s` and `p_w`).
+fn check_columns(whole: &StoredSeries, only: &[String]) -> Result<()> {
     let has = |name: &str| whole.names.iter().any(|n| n == name);
     let derivable = has("t_s") && has("p_w");
     let known = |c: &String| has(c) || (c == energy::ENERGY_COLUMN && derivable);
@@ -415,6 +494,18 @@ fn select_columns(
             ),
         ));
     }
+    Ok(())
+}
+
+/// The named columns of a series, in its own order, then the derived `e_j` if asked for
+/// (MODEL.md 4: ∫ p_w dt from t = 0, [`energy::with_energy`]), cut to the window; 400 at
+/// `columns` for a name it lacks. Copies only the columns needed.
+fn select_columns(
+    whole: &StoredSeries,
+    only: &[String],
+    window: Option<Window>,
+) -> Result<StoredSeries> {
+    check_columns(whole, only)?;
     let wants_energy = only.iter().any(|c| c == energy::ENERGY_COLUMN);
     // A window of a series sorted in time: only its rows are copied, and `e_j` is
     // integrated from t = 0 to the window's end without a whole-length column (a zoom of a
@@ -498,4 +589,99 @@ fn render_run_json(id: &str, stored: StoredSeries, max_points: Option<usize>) ->
             })
         },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run's series: sorted times with uneven steps, a power that goes negative (a
+    /// dynamic run's regenerated energy) with one spike.
+    fn series(n: usize) -> StoredSeries {
+        let t: Vec<f64> = (0..n)
+            .map(|k| k as f64 * 1e-3 + (k as f64).sin() * 1e-5)
+            .collect();
+        let i1: Vec<f64> = t.iter().map(|t| (t * 7.0).sin()).collect();
+        let mut p: Vec<f64> = t.iter().map(|t| 2.0 + 5.0 * (t * 3.0).cos()).collect();
+        p[n / 3] = 99.0;
+        let w1: Vec<f64> = t.iter().map(|t| t * t).collect();
+        StoredSeries {
+            names: ["t_s", "i1", "p_w", "w1"].map(String::from).to_vec(),
+            columns: vec![t, i1, p, w1],
+        }
+    }
+
+    /// The reference: every column and `e_j` over the whole series, cut to the window,
+    /// the asked columns kept (the answer before issue 29 item 7), rendered.
+    fn reference(
+        whole: &StoredSeries,
+        only: Option<&[&str]>,
+        w: Window,
+        m: Option<usize>,
+    ) -> Vec<u8> {
+        let cut = w.apply(energy::with_energy(whole.clone()));
+        let keep = |name: &String| {
+            only.map_or(name != energy::ENERGY_COLUMN, |o| {
+                o.contains(&name.as_str())
+            })
+        };
+        let (names, columns) = cut
+            .names
+            .into_iter()
+            .zip(cut.columns)
+            .filter(|(name, _)| keep(name))
+            .unzip();
+        render_run_json("r", StoredSeries { names, columns }, m).unwrap()
+    }
+
+    #[test]
+    fn a_window_from_the_shared_series_is_the_answer_of_its_copied_rows_byte_for_byte() {
+        let whole = series(5000);
+        let windows = [
+            (-1.0, 10.0),
+            (0.0, 0.0),
+            (1.2345, 3.5),
+            (4.9, 9.0),
+            (6.0, 7.0),
+        ];
+        let sets: [Option<&[&str]>; 4] = [
+            None,
+            Some(&["t_s", "i1", "p_w", "w1", "e_j"]),
+            Some(&["t_s", "e_j"]),
+            Some(&["w1", "t_s"]),
+        ];
+        for (from_s, to_s) in windows {
+            let w = Window { from_s, to_s };
+            for only in sets {
+                let asked: Option<Vec<String>> =
+                    only.map(|o| o.iter().map(|c| c.to_string()).collect());
+                for m in [None, Some(1), Some(40), Some(400), Some(100_000)] {
+                    let fast = window_json("r", &whole, asked.as_deref(), w, m)
+                        .unwrap()
+                        .expect("sorted times");
+                    let copied = render_run_json(
+                        "r",
+                        cut_columns(&whole, asked.as_deref(), Some(w)).unwrap(),
+                        m,
+                    )
+                    .unwrap();
+                    assert_eq!(fast, copied, "{w:?} {only:?} {m:?}");
+                    assert_eq!(fast, reference(&whole, only, w, m), "{w:?} {only:?} {m:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_window_of_unsorted_times_is_left_to_the_copy_and_an_unknown_column_is_a_400() {
+        let mut whole = series(100);
+        whole.columns[0].swap(3, 4);
+        let w = Window {
+            from_s: 0.01,
+            to_s: 0.05,
+        };
+        assert!(window_json("r", &whole, None, w, None).unwrap().is_none());
+        let asked = vec!["t_s".to_string(), "nope".to_string()];
+        assert!(window_json("r", &series(100), Some(&asked), w, None).is_err());
+    }
 }

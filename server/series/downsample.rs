@@ -5,12 +5,12 @@
 
 /// The rows of an answer asked for at most `max_points` rows: `None` (all of them) when
 /// there is no limit or every row fits, else [`pick`]'s.
-pub fn within(
-    columns: &[Vec<f64>],
+pub fn within<C: AsRef<[f64]>>(
+    columns: &[C],
     key_column: usize,
     max_points: Option<usize>,
 ) -> Option<Vec<usize>> {
-    let total = columns.first().map_or(0, Vec::len);
+    let total = columns.first().map_or(0, |c| c.as_ref().len());
     max_points
         .filter(|&m| m < total)
         .map(|m| pick(columns, key_column, m))
@@ -18,14 +18,15 @@ pub fn within(
 
 /// Picks at most `max(max_points, forced)` row indices of `columns` (column 0 is time),
 /// where `forced` is the number of distinct extreme rows (at most 2 per column + 2).
-pub fn pick(columns: &[Vec<f64>], key_column: usize, max_points: usize) -> Vec<usize> {
-    let n = columns.first().map_or(0, Vec::len);
+/// Columns are owned or borrowed (a zoom window's rows of a decoded series, not copied).
+pub fn pick<C: AsRef<[f64]>>(columns: &[C], key_column: usize, max_points: usize) -> Vec<usize> {
+    let n = columns.first().map_or(0, |c| c.as_ref().len());
     if n <= max_points.max(2) {
         return (0..n).collect();
     }
     let mut keep = vec![0, n - 1];
     for col in columns.iter().skip(1) {
-        let (lo, hi) = extremes(col, 0, n);
+        let (lo, hi) = extremes(col.as_ref(), 0, n);
         keep.push(lo);
         keep.push(hi);
     }
@@ -34,7 +35,7 @@ pub fn pick(columns: &[Vec<f64>], key_column: usize, max_points: usize) -> Vec<u
     let budget = max_points.saturating_sub(keep.len());
     let buckets = budget / 2;
     if buckets > 0 {
-        let key = &columns[key_column.min(columns.len() - 1)];
+        let key = columns[key_column.min(columns.len() - 1)].as_ref();
         for b in 0..buckets {
             let start = b * n / buckets;
             let end = ((b + 1) * n / buckets).max(start + 1).min(n);

@@ -70,6 +70,38 @@ pub fn series_body(
     })
 }
 
+/// [`series_body`]'s JSON of borrowed columns (a zoom window's rows of a series kept
+/// decoded): downsampled from the slices and only the picked rows copied, where
+/// `series_body` needs every column of the window copied first (issue 29 item 7: the
+/// copy of a 1 M-sample run's 500 000-row window, 15 columns, was most of its zoom).
+/// The same bytes as `series_body` on the same values.
+pub fn json_body_of_slices(
+    names: Vec<String>,
+    columns: &[&[f64]],
+    key: usize,
+    max_points: Option<usize>,
+    json: impl FnOnce(SeriesShape) -> Result<Vec<u8>>,
+) -> Result<Vec<u8>> {
+    let total = columns.first().map_or(0, |c| c.len());
+    let rows = downsample::within(columns, key, max_points);
+    let data = names
+        .iter()
+        .cloned()
+        .zip(columns)
+        .map(|(name, col)| match &rows {
+            Some(rows) => (name, rows.iter().map(|&k| col[k]).collect()),
+            None => (name, col.to_vec()),
+        })
+        .collect();
+    json(SeriesShape {
+        samples: rows.as_ref().map_or(total, Vec::len),
+        total_samples: total,
+        downsampled: rows.is_some(),
+        columns: names,
+        data: OrderedColumns(data),
+    })
+}
+
 /// A JSON body, or a 500 if it cannot be serialised.
 pub fn to_json<T: Serialize>(body: &T) -> Result<Vec<u8>> {
     serde_json::to_vec(body).map_err(|e| ApiError::Internal(e.into()))
