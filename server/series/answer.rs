@@ -17,6 +17,7 @@ use super::decoded::{self, DecodedSeries};
 use super::downsample;
 use super::encode::{OrderedColumns, json_body_of_slices, series_body, series_response, to_json};
 use super::energy;
+use super::extremes::Summary;
 use super::stored::KEPT_PREFIX;
 use super::window::Window;
 use crate::db::codec::StoredSeries;
@@ -362,8 +363,11 @@ async fn run_answer(
         let started = std::time::Instant::now();
         // A zoom window: read from the whole series shared, not copied (issue 29 item 7).
         if let Some(w) = window {
-            let whole = source.shared(&kept, decoded_key, None)?;
-            if let Some(body) = window_json(&id, &whole, columns.as_deref(), w, max_points)? {
+            let whole = source.shared(&kept, decoded_key.clone(), None)?;
+            let summary = kept.summary(&decoded_key, &whole);
+            if let Some(body) =
+                window_json(&id, &whole, &summary, columns.as_deref(), w, max_points)?
+            {
                 tracing::debug!(
                     render_ms = started.elapsed().as_secs_f64() * 1e3,
                     "series window rendered"
@@ -408,6 +412,7 @@ async fn run_answer(
 fn window_json(
     id: &str,
     whole: &StoredSeries,
+    summary: &Summary,
     only: Option<&[String]>,
     window: Window,
     max_points: Option<usize>,
@@ -418,31 +423,68 @@ fn window_json(
     let Some(t) = whole.names.iter().position(|n| n == "t_s") else {
         return Ok(None);
     };
-    if !whole.columns[t].is_sorted() {
+    if !summary.sorted {
         return Ok(None);
     }
     let rows = window.rows(&whole.columns[t]);
     let asked = |name: &String| only.is_none_or(|o| o.contains(name));
-    let energy = match (only, whole.names.iter().position(|n| n == "p_w")) {
-        (Some(o), Some(p)) if o.iter().any(|c| c == energy::ENERGY_COLUMN) => Some(
-            energy::cumulative_trapezoid_rows(&whole.columns[t], &whole.columns[p], rows.clone()),
-        ),
-        _ => None,
+    let wants_energy = only.is_some_and(|o| o.iter().any(|c| c == energy::ENERGY_COLUMN));
+    // Its `e_j` rows: those of the whole curve kept in the summary (the same numbers as
+    // `cumulative_trapezoid_rows`, bit for bit), else integrated up to the window's end.
+    let integrated;
+    let energy: Option<&[f64]> = match (wants_energy, &summary.energy) {
+        (false, _) => None,
+        (true, Some(e)) => Some(&e[rows.start.min(e.len())..rows.end.min(e.len())]),
+        (true, None) => match whole.names.iter().position(|n| n == "p_w") {
+            Some(p) => {
+                integrated = energy::cumulative_trapezoid_rows(
+                    &whole.columns[t],
+                    &whole.columns[p],
+                    rows.clone(),
+                );
+                Some(&integrated)
+            }
+            None => None,
+        },
     };
     let mut names = Vec::new();
     let mut columns: Vec<&[f64]> = Vec::new();
-    for (name, column) in whole.names.iter().zip(&whole.columns) {
+    // The blocks of each answered column: its stored column's, `e_j`'s last.
+    let mut blocks = Vec::new();
+    for (k, (name, column)) in whole.names.iter().zip(&whole.columns).enumerate() {
         if asked(name) {
             names.push(name.clone());
             columns.push(&column[rows.start.min(column.len())..rows.end.min(column.len())]);
+            blocks.push(k);
         }
     }
-    if let Some(e) = &energy {
+    if let Some(e) = energy {
         names.push(energy::ENERGY_COLUMN.into());
         columns.push(e);
+        blocks.push(whole.columns.len());
     }
     let key = power_column(&names);
-    json_body_of_slices(names, &columns, key, max_points, |shape| {
+    let total = columns.first().map_or(0, |c| c.len());
+    let picked = max_points
+        .filter(|&m| m < total)
+        .map(|m| match &summary.blocks {
+            // Every column has the series' length: the window's rows are `rows` of each.
+            Some(kept) if blocks.iter().all(|&b| b < kept.len()) => {
+                let whole_of = |c: usize| -> &[f64] {
+                    match blocks[c] {
+                        b if b < whole.columns.len() => &whole.columns[b],
+                        _ => summary.energy.as_deref().unwrap_or_default(),
+                    }
+                };
+                let off = rows.start;
+                downsample::pick_with(total, columns.len(), key, m, |c, start, end| {
+                    let (lo, hi) = kept[blocks[c]].extremes(whole_of(c), off + start, off + end);
+                    (lo - off, hi - off)
+                })
+            }
+            _ => downsample::pick(&columns, key, m),
+        });
+    json_body_of_slices(names, &columns, picked, |shape| {
         to_json(&SeriesJson {
             run_id: id.to_string(),
             samples: shape.samples,
@@ -637,6 +679,7 @@ mod tests {
     #[test]
     fn a_window_from_the_shared_series_is_the_answer_of_its_copied_rows_byte_for_byte() {
         let whole = series(5000);
+        let summary = Summary::new(&whole);
         let windows = [
             (-1.0, 10.0),
             (0.0, 0.0),
@@ -656,7 +699,7 @@ mod tests {
                 let asked: Option<Vec<String>> =
                     only.map(|o| o.iter().map(|c| c.to_string()).collect());
                 for m in [None, Some(1), Some(40), Some(400), Some(100_000)] {
-                    let fast = window_json("r", &whole, asked.as_deref(), w, m)
+                    let fast = window_json("r", &whole, &summary, asked.as_deref(), w, m)
                         .unwrap()
                         .expect("sorted times");
                     let copied = render_run_json(
@@ -680,8 +723,15 @@ mod tests {
             from_s: 0.01,
             to_s: 0.05,
         };
-        assert!(window_json("r", &whole, None, w, None).unwrap().is_none());
+        let summary = Summary::new(&whole);
+        assert!(
+            window_json("r", &whole, &summary, None, w, None)
+                .unwrap()
+                .is_none()
+        );
         let asked = vec!["t_s".to_string(), "nope".to_string()];
-        assert!(window_json("r", &series(100), Some(&asked), w, None).is_err());
+        let whole = series(100);
+        let summary = Summary::new(&whole);
+        assert!(window_json("r", &whole, &summary, Some(&asked), w, None).is_err());
     }
 }

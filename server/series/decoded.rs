@@ -10,6 +10,7 @@
 
 use std::sync::{Arc, Mutex, MutexGuard};
 
+use super::extremes::Summary;
 use super::lru::ByteLru;
 use super::window::Window;
 use crate::db::codec::StoredSeries;
@@ -20,9 +21,14 @@ const WINDOWS_BUDGET_BYTES: usize = 512 << 20;
 /// before anyone asks (about 47 runs of 10 000 samples).
 const RECENT_BUDGET_BYTES: usize = 64 << 20;
 
+/// The zoom windows' summaries of kept series (their `e_j` and block extremes, about a
+/// sixth of a series' bytes: 10 MB for a 1 M-sample run).
+const SUMMARIES_BUDGET_BYTES: usize = 96 << 20;
+
 struct Caches {
     windows: ByteLru<String, Arc<StoredSeries>>,
     recent: ByteLru<String, Arc<StoredSeries>>,
+    summaries: ByteLru<String, Arc<Summary>>,
 }
 
 /// The decoded series of one server, under `run:ID` and `experiment:ID`.
@@ -50,6 +56,7 @@ impl DecodedSeries {
                 // window decoded it again, 5× the zoom of a 10 s run); the total is the same.
                 windows: ByteLru::new(windows_bytes, size_of).with_largest(windows_bytes / 2),
                 recent: ByteLru::new(recent_bytes, size_of),
+                summaries: ByteLru::new(SUMMARIES_BUDGET_BYTES, |s: &Arc<Summary>| s.bytes()),
             }),
         }
     }
@@ -74,11 +81,25 @@ impl DecodedSeries {
         self.caches().recent.put(key, series);
     }
 
+    /// What zoom windows read beside the series `series` kept under `key` (computed on
+    /// the first window, one pass, then kept: a stored series never changes).
+    pub fn summary(&self, key: &str, series: &StoredSeries) -> Arc<Summary> {
+        if let Some(summary) = self.caches().summaries.get(key) {
+            return summary;
+        }
+        let summary = Arc::new(Summary::new(series));
+        self.caches()
+            .summaries
+            .put(key.to_string(), summary.clone());
+        summary
+    }
+
     /// Forgets `key` (after its series was deleted).
     pub fn forget(&self, key: &str) {
         let mut caches = self.caches();
         caches.windows.remove_where(|k| k == key);
         caches.recent.remove_where(|k| k == key);
+        caches.summaries.remove_where(|k| k == key);
     }
 }
 

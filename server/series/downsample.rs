@@ -3,6 +3,8 @@
 //! the rest of the budget, the samples where the total power `p_w` (the last base column)
 //! is lowest and highest. Returns sorted sample indices.
 
+use super::extremes::scan;
+
 /// The rows of an answer asked for at most `max_points` rows: `None` (all of them) when
 /// there is no limit or every row fits, else [`pick`]'s.
 pub fn within<C: AsRef<[f64]>>(
@@ -21,12 +23,28 @@ pub fn within<C: AsRef<[f64]>>(
 /// Columns are owned or borrowed (a zoom window's rows of a decoded series, not copied).
 pub fn pick<C: AsRef<[f64]>>(columns: &[C], key_column: usize, max_points: usize) -> Vec<usize> {
     let n = columns.first().map_or(0, |c| c.as_ref().len());
+    pick_with(n, columns.len(), key_column, max_points, |c, start, end| {
+        scan(columns[c].as_ref(), start, end)
+    })
+}
+
+/// [`pick`] of `count` columns of `n` rows whose extremes over a range of rows
+/// (`extremes(column, start, end)`: the indices of its smallest and largest value, the
+/// first of equal ones, NaN ignored) come from elsewhere: the blocks kept beside a
+/// decoded series ([`super::extremes::Blocks`]) instead of a scan of the window.
+pub fn pick_with(
+    n: usize,
+    count: usize,
+    key_column: usize,
+    max_points: usize,
+    extremes: impl Fn(usize, usize, usize) -> (usize, usize),
+) -> Vec<usize> {
     if n <= max_points.max(2) {
         return (0..n).collect();
     }
     let mut keep = vec![0, n - 1];
-    for col in columns.iter().skip(1) {
-        let (lo, hi) = extremes(col.as_ref(), 0, n);
+    for c in 1..count {
+        let (lo, hi) = extremes(c, 0, n);
         keep.push(lo);
         keep.push(hi);
     }
@@ -35,7 +53,7 @@ pub fn pick<C: AsRef<[f64]>>(columns: &[C], key_column: usize, max_points: usize
     let budget = max_points.saturating_sub(keep.len());
     let buckets = budget / 2;
     if buckets > 0 {
-        let key = columns[key_column.min(columns.len() - 1)].as_ref();
+        let key = key_column.min(count - 1);
         for b in 0..buckets {
             let start = b * n / buckets;
             let end = ((b + 1) * n / buckets).max(start + 1).min(n);
@@ -47,20 +65,6 @@ pub fn pick<C: AsRef<[f64]>>(columns: &[C], key_column: usize, max_points: usize
         keep.dedup();
     }
     keep
-}
-
-/// Indices of the smallest and the largest value in `col[start..end]` (NaN ignored).
-fn extremes(col: &[f64], start: usize, end: usize) -> (usize, usize) {
-    let (mut lo, mut hi) = (start, start);
-    for k in start..end {
-        if col[k] < col[lo] || col[lo].is_nan() {
-            lo = k;
-        }
-        if col[k] > col[hi] || col[hi].is_nan() {
-            hi = k;
-        }
-    }
-    (lo, hi)
 }
 
 #[cfg(test)]

@@ -75,15 +75,14 @@ pub fn series_body(
 /// `series_body` needs every column of the window copied first (issue 29 item 7: the
 /// copy of a 1 M-sample run's 500 000-row window, 15 columns, was most of its zoom).
 /// The same bytes as `series_body` on the same values.
+/// `rows` are the picked rows (`downsample::within`'s), None for all.
 pub fn json_body_of_slices(
     names: Vec<String>,
     columns: &[&[f64]],
-    key: usize,
-    max_points: Option<usize>,
+    rows: Option<Vec<usize>>,
     json: impl FnOnce(SeriesShape) -> Result<Vec<u8>>,
 ) -> Result<Vec<u8>> {
     let total = columns.first().map_or(0, |c| c.len());
-    let rows = downsample::within(columns, key, max_points);
     let data = names
         .iter()
         .cloned()

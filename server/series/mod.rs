@@ -15,6 +15,7 @@ pub mod decoded;
 pub mod downsample;
 pub mod encode;
 pub mod energy;
+pub mod extremes;
 pub mod figures;
 pub mod logs;
 pub mod lru;
