@@ -169,12 +169,8 @@ mod tests {
         // Ties (a plateau, repeated values), NaN runs at the start, inside and at the end.
         let n = 1000;
         let mut col: Vec<f64> = (0..n).map(|k| ((k * 37) % 11) as f64 - 5.0).collect();
-        for k in 0..70 {
-            col[k] = f64::NAN;
-        }
-        for k in 300..420 {
-            col[k] = f64::NAN;
-        }
+        col[..70].fill(f64::NAN);
+        col[300..420].fill(f64::NAN);
         col[640] = 5.0;
         col[641] = -5.0;
         col[990] = f64::NAN;
