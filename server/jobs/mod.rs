@@ -72,8 +72,7 @@ impl JobContext {
 
     /// After a run's deletion is committed: its cached answers and decoded series go too.
     pub fn forget_run(&self, id: &str) {
-        self.series_cache.forget(id);
-        self.decoded.forget(&format!("run:{id}"));
+        crate::series::forget_run(&self.series_cache, &self.decoded, id);
     }
 }
 

@@ -31,3 +31,10 @@ pub struct SeriesStore<'a> {
     pub decoded: &'a std::sync::Arc<decoded::DecodedSeries>,
     pub sims: &'a crate::pool::SimPool,
 }
+
+/// After a run's deletion is committed: its rendered answers and its decoded series go
+/// (the handlers through `AppState`, the shared queue's listener through `JobContext`).
+pub fn forget_run(answers: &answers::SeriesCache, decoded: &decoded::DecodedSeries, id: &str) {
+    answers.forget(id);
+    decoded.forget(&format!("run:{id}"));
+}

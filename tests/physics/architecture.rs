@@ -154,14 +154,8 @@ fn model_graph() -> BTreeMap<String, BTreeSet<String>> {
     graph
 }
 
-#[test]
-fn the_model_modules_import_each_other_without_a_circle() {
-    let graph = model_graph();
-    assert!(
-        graph.get("robot").is_some_and(|d| d.contains("kinematics")),
-        "the robot is built with its kinematics: {graph:?}"
-    );
-    // Depth-first search for a back edge.
+/// A circle in an import graph, if there is one: a depth-first search for a back edge.
+fn find_circle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
     fn visit(
         node: &str,
         graph: &BTreeMap<String, BTreeSet<String>>,
@@ -187,10 +181,20 @@ fn the_model_modules_import_each_other_without_a_circle() {
         None
     }
     let mut done = BTreeSet::new();
-    for node in graph.keys() {
-        let cycle = visit(node, &graph, &mut Vec::new(), &mut done);
-        assert!(cycle.is_none(), "a circle: {:?} in {graph:?}", cycle);
-    }
+    graph
+        .keys()
+        .find_map(|node| visit(node, graph, &mut Vec::new(), &mut done))
+}
+
+#[test]
+fn the_model_modules_import_each_other_without_a_circle() {
+    let graph = model_graph();
+    assert!(
+        graph.get("robot").is_some_and(|d| d.contains("kinematics")),
+        "the robot is built with its kinematics: {graph:?}"
+    );
+    let cycle = find_circle(&graph);
+    assert!(cycle.is_none(), "a circle: {cycle:?} in {graph:?}");
 }
 
 /// The layers below the routes (the series layer, the store, the workers and the state
@@ -464,33 +468,24 @@ fn the_service_modules_import_each_other_without_a_circle() {
         graph.get("state").is_some_and(|d| d.contains("jobs")),
         "the state holds the jobs' pieces: {graph:?}"
     );
-    fn visit(
-        node: &str,
-        graph: &BTreeMap<String, BTreeSet<String>>,
-        stack: &mut Vec<String>,
-        done: &mut BTreeSet<String>,
-    ) -> Option<Vec<String>> {
-        if let Some(at) = stack.iter().position(|n| n == node) {
-            let mut cycle = stack[at..].to_vec();
-            cycle.push(node.to_string());
-            return Some(cycle);
+    let cycle = find_circle(&graph);
+    assert!(cycle.is_none(), "a circle: {cycle:?} in {graph:?}");
+}
+
+/// The circle search itself finds a circle, so the two tests above can fail.
+#[test]
+fn the_circle_search_finds_a_circle_and_none_in_a_chain() {
+    let graph = |edges: &[(&str, &str)]| {
+        let mut g: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+        for (a, b) in edges {
+            g.entry(a.to_string()).or_default().insert(b.to_string());
         }
-        if done.contains(node) {
-            return None;
-        }
-        stack.push(node.to_string());
-        for next in graph.get(node).into_iter().flatten() {
-            if let Some(c) = visit(next, graph, stack, done) {
-                return Some(c);
-            }
-        }
-        stack.pop();
-        done.insert(node.to_string());
+        g
+    };
+    let circle = find_circle(&graph(&[("a", "b"), ("b", "c"), ("c", "a")]));
+    assert_eq!(circle.map(|c| c.len()), Some(4));
+    assert_eq!(
+        find_circle(&graph(&[("a", "b"), ("b", "c"), ("a", "c")])),
         None
-    }
-    let mut done = BTreeSet::new();
-    for node in graph.keys() {
-        let cycle = visit(node, &graph, &mut Vec::new(), &mut done);
-        assert!(cycle.is_none(), "a circle: {cycle:?} in {graph:?}");
-    }
+    );
 }
