@@ -360,8 +360,9 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
             .map(|_| {
                 scope.spawn(|| {
                     let mut mine = Vec::new();
-                    // The model's buffers, kept from run to run on this thread.
-                    let mut scratch = omnisim::model::quasistatic::Scratch::default();
+                    // The model's buffers, kept from run to run on this thread, with
+                    // the sampled motion while consecutive runs share it.
+                    let mut scratch = omnisim::model::quasistatic::Scratch::caching_motion();
                     loop {
                         let k = next.fetch_add(1, Ordering::SeqCst);
                         if k >= n {

@@ -11,7 +11,7 @@ use omnisim::model::friction::FrictionModel;
 use omnisim::model::quasistatic::{self, QuasiStaticOptions, Scratch};
 use omnisim::model::robot::Robot;
 use omnisim::model::series::Series;
-use omnisim::model::trajectory::Trajectory;
+use omnisim::model::trajectory::{DrivingMode, Trajectory};
 use omnisim::scenarios;
 use omnisim::simulation::{ModelKind, SimRequest, simulate, simulate_summary};
 use serde_json::{Value, json};
@@ -221,4 +221,165 @@ fn the_driver_s_limit_is_counted_over_every_chunk() {
         quasistatic::run_chunked(&skid, &diff, &options, 333, &mut Scratch::default(), |_| {})
             .unwrap();
     assert_eq!(limit_warning(&warnings), expected);
+}
+
+/// A series of `len` samples with `motors` current columns and `wheels` rate columns of
+/// signed, sign-changing values on an irregular time grid (a pseudo-random sequence, so
+/// no two columns are alike).
+fn synthetic_series(len: usize, motors: usize, wheels: usize) -> Series {
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut series = Series::with_capacity(wheels, motors, len);
+    let mut t = 0.0;
+    for k in 0..len {
+        series.t_s.push(t);
+        t += 1e-3 * (1.0 + next());
+        series.x_m.push(k as f64 * 1e-3 + 1e-4 * next());
+        series.y_m.push(1e-4 * next());
+        series.theta_rad.push(0.0);
+        for c in &mut series.current_a {
+            c.push(3.0 * next());
+        }
+        for c in &mut series.torque_nm {
+            c.push(next());
+        }
+        for w in &mut series.wheel_rad_s {
+            w.push(20.0 * next());
+        }
+        series.power_w.push(0.0);
+    }
+    series
+}
+
+/// The rows `range` of `series`, as a chunk.
+fn rows(series: &Series, range: std::ops::Range<usize>) -> Series {
+    let cut = |c: &Vec<f64>| c[range.clone()].to_vec();
+    Series {
+        t_s: cut(&series.t_s),
+        x_m: cut(&series.x_m),
+        y_m: cut(&series.y_m),
+        theta_rad: cut(&series.theta_rad),
+        wheel_rad_s: series.wheel_rad_s.iter().map(cut).collect(),
+        torque_nm: series.torque_nm.iter().map(cut).collect(),
+        current_a: series.current_a.iter().map(cut).collect(),
+        power_w: cut(&series.power_w),
+        ..Series::default()
+    }
+}
+
+/// The accumulator integrates its columns several at a time: with more motors and wheels
+/// than one pass takes (6 and 7 here, and 1 to 5), any chunking still gives
+/// `summarize`'s bits.
+#[test]
+fn many_motors_and_wheels_accumulate_to_the_one_pass_summary_bit_for_bit() {
+    for (motors, wheels) in [(1, 1), (2, 3), (4, 4), (5, 5), (6, 7)] {
+        let series = synthetic_series(1000, motors, wheels);
+        let whole = json_of(&summarize(&series, 24.0, CostWeights::default()));
+        for chunk in [1, 3, 256, 999, 1000, 4096] {
+            let mut acc = SummaryAccumulator::new(&[]);
+            for start in (0..series.len()).step_by(chunk) {
+                acc.push(&rows(&series, start..(start + chunk).min(series.len())));
+            }
+            let streamed = json_of(&acc.finish(24.0, CostWeights::default()));
+            assert_eq!(
+                streamed, whole,
+                "{motors} motors, {wheels} wheels, chunk {chunk}"
+            );
+        }
+    }
+}
+
+/// A scratch that keeps the sampled motion between runs (sweeps) gives every run the
+/// summary of a fresh run: when consecutive runs share the trajectory and rate (the
+/// cached motion is used), when the trajectory, its mode or the rate changes (it is
+/// sampled again), when only a zero's sign differs (0.0 and −0.0 are not the same bits),
+/// and for a run too long to keep (it streams).
+#[test]
+fn a_scratch_that_keeps_the_motion_gives_every_run_a_fresh_run_s_summary() {
+    let mut requests: Vec<(String, SimRequest)> = Vec::new();
+    // Consecutive runs change the robot only, the trajectory only (another scenario at
+    // the same rate, or the same path driven in another mode), or the rate only.
+    for hz in [1000.0, 777.0] {
+        for sc in scenarios::all().into_iter().take(4) {
+            for (mass, mode) in [
+                (20.0, None),
+                (35.5, None),
+                (35.5, Some(DrivingMode::Differential)),
+            ] {
+                let mut r = sc.request();
+                r.model = Some(ModelKind::QuasiStatic);
+                r.sample_hz = Some(hz);
+                r.mode = mode;
+                r.robot["mass_kg"] = json!(mass);
+                requests.push((format!("{} {mass} {mode:?} {hz}", sc.name), r));
+            }
+        }
+    }
+    // The same path from a start of −0.0 and of 0.0, then one over the cache's length.
+    let mut zero = requests[0].1.clone();
+    zero.trajectory["start"] = json!({"x_m": 0.0, "y_m": 0.0, "theta_deg": 0.0});
+    let mut negative = zero.clone();
+    negative.trajectory["start"]["theta_deg"] = json!(-0.0);
+    requests.push(("start 0.0".into(), zero.clone()));
+    requests.push(("start -0.0".into(), negative));
+    requests.push(("start 0.0 again".into(), zero.clone()));
+    let mut slower = zero;
+    slower.sample_hz = Some(777.0);
+    requests.push(("start 0.0 at 777 Hz".into(), slower));
+    let mut long = requests[0].1.clone();
+    long.sample_hz = Some(20_000.0);
+    requests.push(("long".into(), long));
+    requests.push(requests[0].clone());
+
+    let mut scratch = Scratch::caching_motion();
+    for (name, request) in &requests {
+        let prepared = omnisim::simulation::prepare(request).unwrap();
+        let samples = prepared.trajectory.sample_count(prepared.sample_hz);
+        if name == "long" {
+            assert!(samples > quasistatic::MOTION_CACHE_MAX_SAMPLES, "{samples}");
+        }
+        let cached =
+            omnisim::simulation::run_summary_with(prepared, &Default::default(), &mut scratch)
+                .unwrap()
+                .unwrap();
+        let fresh = simulate_summary(request).unwrap();
+        assert_eq!(json_of(&cached.summary), json_of(&fresh.summary), "{name}");
+        assert_eq!(cached.samples, fresh.samples, "{name}");
+        assert_eq!(cached.warnings, fresh.warnings, "{name}");
+    }
+}
+
+/// Bit-for-bit equality of trajectories: a copy is the same, a different zero's sign or
+/// a different number is not.
+#[test]
+fn trajectories_are_the_same_only_to_the_last_bit() {
+    let square = Trajectory::from_json(&json!({"mode": "differential",
+        "segments": [{"type": "line", "dx_m": 1.0, "dy_m": 0.0},
+                     {"type": "rotate", "angle_deg": 90.0},
+                     {"type": "arc", "radius_m": 0.5, "angle_deg": 45.0}]}))
+    .unwrap();
+    assert!(square.same_bits(&square.clone()));
+    let at = |theta: f64| {
+        Trajectory::from_json(
+            &json!({"start": {"x_m": 0.0, "y_m": 0.0, "theta_deg": theta},
+            "segments": [{"type": "line", "dx_m": 1.0, "dy_m": 0.0}]}),
+        )
+        .unwrap()
+    };
+    assert!(at(0.0).same_bits(&at(0.0)));
+    assert!(!at(0.0).same_bits(&at(-0.0)));
+    assert!(!at(0.0).same_bits(&at(1e-300)));
+    let line = |mode: &str| {
+        Trajectory::from_json(&json!({"mode": mode,
+            "segments": [{"type": "line", "dx_m": 1.0, "dy_m": 0.0}]}))
+        .unwrap()
+    };
+    assert!(line("omni").same_bits(&line("omni")));
+    assert!(!line("omni").same_bits(&line("differential")));
+    assert!(!line("omni").same_bits(&square));
 }

@@ -217,6 +217,77 @@ fn empty_sum() -> f64 {
     std::iter::empty::<f64>().sum()
 }
 
+/// Trapezoid sums of up to four columns in one pass over samples `start..`: `abs[j]`
+/// gets ½(|x₀| + |x₁|)·Δt and `squares[j]` (when given) ½(x₀² + x₁²)·Δt for every pair of
+/// successive samples, the pair across the chunk boundary joining `last_t_s`/`last[j]`
+/// to the first sample. `last[j]` becomes the column's last value.
+fn integrate_columns(
+    t: &[f64],
+    start: usize,
+    last_t_s: f64,
+    columns: &[Vec<f64>],
+    last: &mut [f64],
+    abs: &mut [f64],
+    squares: Option<&mut [f64]>,
+) {
+    match columns.len() {
+        1 => integrate_n::<1>(t, start, last_t_s, columns, last, abs, squares),
+        2 => integrate_n::<2>(t, start, last_t_s, columns, last, abs, squares),
+        3 => integrate_n::<3>(t, start, last_t_s, columns, last, abs, squares),
+        4 => integrate_n::<4>(t, start, last_t_s, columns, last, abs, squares),
+        n => unreachable!("integrate_columns takes 1 to 4 columns, not {n}"),
+    }
+}
+
+/// [`integrate_columns`] for `N` columns: fixed-size arrays keep the `2N` running sums
+/// in registers.
+fn integrate_n<const N: usize>(
+    t: &[f64],
+    start: usize,
+    last_t_s: f64,
+    columns: &[Vec<f64>],
+    last: &mut [f64],
+    abs: &mut [f64],
+    squares: Option<&mut [f64]>,
+) {
+    let len = t.len();
+    let x: [&[f64]; N] = std::array::from_fn(|j| &columns[j][..len]);
+    let mut x0: [f64; N] = std::array::from_fn(|j| last[j]);
+    let mut a: [f64; N] = std::array::from_fn(|j| abs[j]);
+    let mut t0 = last_t_s;
+    match squares {
+        Some(squares) => {
+            let mut q: [f64; N] = std::array::from_fn(|j| squares[j]);
+            for k in start..len {
+                let dt = t[k] - t0;
+                for j in 0..N {
+                    let (v0, v1) = (x0[j], x[j][k]);
+                    a[j] += 0.5 * (v0.abs() + v1.abs()) * dt;
+                    q[j] += 0.5 * (v0 * v0 + v1 * v1) * dt;
+                    x0[j] = v1;
+                }
+                t0 = t[k];
+            }
+            squares[..N].copy_from_slice(&q);
+        }
+        None => {
+            for k in start..len {
+                let dt = t[k] - t0;
+                for j in 0..N {
+                    let (v0, v1) = (x0[j], x[j][k]);
+                    a[j] += 0.5 * (v0.abs() + v1.abs()) * dt;
+                    x0[j] = v1;
+                }
+                t0 = t[k];
+            }
+        }
+    }
+    abs[..N].copy_from_slice(&a);
+    for j in 0..N {
+        last[j] = x[j][len - 1];
+    }
+}
+
 impl SummaryAccumulator {
     /// For a series whose motors are these groups, in column order (their names and
     /// first wheels; empty means one motor per wheel named M1.., as in
@@ -283,31 +354,38 @@ impl SummaryAccumulator {
             self.distance_m += (x1 - x0).hypot(y1 - y0);
             (x0, y0) = (x1, y1);
         }
-        for (i, current) in chunk.current_a.iter().enumerate() {
-            let (mut t0, mut c0) = (self.last_t_s, self.last_current_a[i]);
-            let (mut charge, mut square) = (self.charge_as[i], self.square_a2s[i]);
-            for k in start..len {
-                let (t1, c1) = (t[k], current[k]);
-                charge += 0.5 * (c0.abs() + c1.abs()) * (t1 - t0);
-                square += 0.5 * (c0 * c0 + c1 * c1) * (t1 - t0);
-                (t0, c0) = (t1, c1);
+        // Every motor's ∫|I| dt and ∫I² dt and every wheel's ∫|φ̇| dt, four columns per
+        // pass: each integral is still one chain of additions in sample order (so the
+        // same bits as `summarize`), but four chains side by side overlap their latency
+        // instead of waiting for one addition after another.
+        let last_t_s = self.last_t_s;
+        for (group, columns) in chunk.current_a.chunks(4).enumerate() {
+            let at = group * 4..group * 4 + columns.len();
+            let peaks = &mut self.peak_a[at.clone()];
+            for (peak, current) in peaks.iter_mut().zip(columns) {
+                *peak = current.iter().fold(*peak, |m, c| f64::max(m, c.abs()));
             }
-            (self.charge_as[i], self.square_a2s[i]) = (charge, square);
-            self.peak_a[i] = current
-                .iter()
-                .fold(self.peak_a[i], |m, c| f64::max(m, c.abs()));
-            self.last_current_a[i] = current[len - 1];
+            integrate_columns(
+                &t[..len],
+                start,
+                last_t_s,
+                columns,
+                &mut self.last_current_a[at.clone()],
+                &mut self.charge_as[at.clone()],
+                Some(&mut self.square_a2s[at]),
+            );
         }
-        for (i, rate) in chunk.wheel_rad_s.iter().enumerate() {
-            let (mut t0, mut w0) = (self.last_t_s, self.last_wheel_rad_s[i]);
-            let mut angle = self.wheel_angle_rad[i];
-            for k in start..len {
-                let (t1, w1) = (t[k], rate[k]);
-                angle += 0.5 * (w0.abs() + w1.abs()) * (t1 - t0);
-                (t0, w0) = (t1, w1);
-            }
-            self.wheel_angle_rad[i] = angle;
-            self.last_wheel_rad_s[i] = rate[len - 1];
+        for (group, columns) in chunk.wheel_rad_s.chunks(4).enumerate() {
+            let at = group * 4..group * 4 + columns.len();
+            integrate_columns(
+                &t[..len],
+                start,
+                last_t_s,
+                columns,
+                &mut self.last_wheel_rad_s[at.clone()],
+                &mut self.wheel_angle_rad[at],
+                None,
+            );
         }
         self.peak_abs_sum_a = (0..len)
             .map(|k| chunk.current_a.iter().map(|c| c[k].abs()).sum::<f64>())

@@ -10,7 +10,7 @@ use super::friction::{
 };
 use super::robot::Robot;
 use super::series::Series;
-use super::trajectory::{MotionColumns, Trajectory};
+use super::trajectory::{MotionColumns, MotionView, Trajectory};
 
 /// Options of one quasi-static run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -110,6 +110,37 @@ pub struct Scratch {
     motion: MotionColumns,
     engine: EngineScratch,
     chunk: Series,
+    /// [`Scratch::caching_motion`]: the last run's trajectory sampled whole.
+    motion_cache: Option<MotionCache>,
+}
+
+/// The whole sampled motion of the last run of a [`Scratch`] that caches it, and what it
+/// was sampled from.
+#[derive(Debug, Default)]
+struct MotionCache {
+    /// `None` until a run fills it.
+    trajectory: Option<Trajectory>,
+    sample_hz_bits: u64,
+    motion: MotionColumns,
+}
+
+/// Longest run whose sampled motion a caching [`Scratch`] keeps: 2^17 samples of 13 f64
+/// columns, 13.6 MB per thread (about 131 s at 1 kHz). Longer runs stream as with any
+/// scratch, so memory stays bounded whatever the sample count.
+pub const MOTION_CACHE_MAX_SAMPLES: usize = 1 << 17;
+
+impl Scratch {
+    /// Scratch for many runs of which consecutive ones often share their trajectory and
+    /// rate (a sweep over the robot): the motion is sampled once and kept while they do
+    /// (trajectory sampling was about a fifth of such a run's time), compared to the
+    /// last bit with [`Trajectory::same_bits`]. Runs longer than
+    /// [`MOTION_CACHE_MAX_SAMPLES`] are not kept. The values are the streamed run's.
+    pub fn caching_motion() -> Scratch {
+        Scratch {
+            motion_cache: Some(MotionCache::default()),
+            ..Scratch::default()
+        }
+    }
 }
 
 /// [`run`] in chunks of at most `chunk_samples` samples: the motion is sampled into
@@ -130,18 +161,43 @@ pub fn run_chunked(
         motion,
         engine: engine_scratch,
         chunk,
+        motion_cache,
     } = scratch;
+    let samples = trajectory.sample_count(options.sample_hz);
+    if let Some(cache) = motion_cache
+        && samples <= MOTION_CACHE_MAX_SAMPLES
+    {
+        let hz_bits = options.sample_hz.to_bits();
+        let hit = cache.sample_hz_bits == hz_bits
+            && cache
+                .trajectory
+                .as_ref()
+                .is_some_and(|t| t.same_bits(trajectory));
+        if !hit {
+            cache.motion.clear();
+            trajectory.sample(options.sample_hz, |s| cache.motion.push(s));
+            cache.trajectory = Some(trajectory.clone());
+            cache.sample_hz_bits = hz_bits;
+        }
+        let whole = &cache.motion;
+        for start in (0..whole.len()).step_by(chunk_samples) {
+            let end = (start + chunk_samples).min(whole.len());
+            engine.chunk(whole.view(start..end), engine_scratch, chunk);
+            visit(chunk);
+        }
+        return Ok(engine.finish());
+    }
     motion.clear();
     trajectory.sample(options.sample_hz, |s| {
         motion.push(s);
         if motion.len() == chunk_samples {
-            engine.chunk(motion, engine_scratch, chunk);
+            engine.chunk(motion.view(0..chunk_samples), engine_scratch, chunk);
             visit(chunk);
             motion.clear();
         }
     });
     if !motion.is_empty() {
-        engine.chunk(motion, engine_scratch, chunk);
+        engine.chunk(motion.view(0..motion.len()), engine_scratch, chunk);
         visit(chunk);
         motion.clear();
     }
@@ -179,7 +235,11 @@ pub fn run_on(
     let mut engine = Engine::new(robot, trajectory, options)?;
     // One chunk of the whole motion, computed straight into the run's series.
     let mut series = Series::default();
-    engine.chunk(&motion, &mut EngineScratch::default(), &mut series);
+    engine.chunk(
+        motion.view(0..motion.len()),
+        &mut EngineScratch::default(),
+        &mut series,
+    );
     series.motors = robot.motors.clone();
     let (friction_used, warnings) = engine.finish();
     Ok(QuasiStaticRun {
@@ -279,7 +339,7 @@ impl<'a> Engine<'a> {
 
     /// Steps 2-6 on one chunk of sampled motion; `out` is refilled with the chunk's
     /// series (its buffers reused).
-    fn chunk(&mut self, motion: &MotionColumns, scratch: &mut EngineScratch, out: &mut Series) {
+    fn chunk(&mut self, motion: MotionView<'_>, scratch: &mut EngineScratch, out: &mut Series) {
         let robot = self.robot;
         let n = robot.wheel_count();
         let kin = &robot.kinematics;
@@ -288,8 +348,8 @@ impl<'a> Engine<'a> {
 
         // Step 1: the imposed motion, as columns so the passes below vectorise.
         let len = motion.len();
-        let [vx, vy, omega] = &motion.twist;
-        let [ax, ay] = &motion.accel_body;
+        let [vx, vy, omega] = motion.twist;
+        let [ax, ay] = motion.accel_body;
 
         // Steps 2-3: the body force F_in + F_f, and (contact model) the direct wheel
         // torques.
@@ -372,7 +432,7 @@ impl<'a> Engine<'a> {
         let motors = robot.motor_count();
         // Slices of one known length let the compiler drop the bounds checks and
         // vectorise.
-        let [dvx, dvy, domega] = &motion.twist_rate;
+        let [dvx, dvy, domega] = motion.twist_rate;
         let (vx, vy, omega) = (&vx[..len], &vy[..len], &omega[..len]);
         let (dvx, dvy, domega) = (&dvx[..len], &dvy[..len], &domega[..len]);
         let (fx, fy, mz) = (&force[0][..len], &force[1][..len], &force[2][..len]);
@@ -439,13 +499,13 @@ impl<'a> Engine<'a> {
             }
         }
         out.t_s.clear();
-        out.t_s.extend_from_slice(&motion.t_s);
+        out.t_s.extend_from_slice(motion.t_s);
         out.x_m.clear();
-        out.x_m.extend_from_slice(&motion.x_m);
+        out.x_m.extend_from_slice(motion.x_m);
         out.y_m.clear();
-        out.y_m.extend_from_slice(&motion.y_m);
+        out.y_m.extend_from_slice(motion.y_m);
         out.theta_rad.clear();
-        out.theta_rad.extend_from_slice(&motion.theta_rad);
+        out.theta_rad.extend_from_slice(motion.theta_rad);
     }
 }
 

@@ -425,6 +425,54 @@ impl MotionColumns {
     }
 }
 
+impl MotionColumns {
+    /// Samples `range` of the columns, borrowed.
+    pub fn view<'a>(&'a self, range: std::ops::Range<usize>) -> MotionView<'a> {
+        fn cut<'a>(c: &'a [f64], range: &std::ops::Range<usize>) -> &'a [f64] {
+            &c[range.clone()]
+        }
+        let cut = |c: &'a Vec<f64>| cut(c, &range);
+        MotionView {
+            t_s: cut(&self.t_s),
+            x_m: cut(&self.x_m),
+            y_m: cut(&self.y_m),
+            theta_rad: cut(&self.theta_rad),
+            twist: self.twist.each_ref().map(cut),
+            twist_rate: self.twist_rate.each_ref().map(cut),
+            accel_body: self.accel_body.each_ref().map(cut),
+        }
+    }
+}
+
+/// A run of consecutive samples of [`MotionColumns`] (what the quasi-static model
+/// computes one chunk from): every slice has the same length.
+#[derive(Debug, Clone, Copy)]
+pub struct MotionView<'a> {
+    pub t_s: &'a [f64],
+    pub x_m: &'a [f64],
+    pub y_m: &'a [f64],
+    pub theta_rad: &'a [f64],
+    pub twist: [&'a [f64]; 3],
+    pub twist_rate: [&'a [f64]; 3],
+    pub accel_body: [&'a [f64]; 2],
+}
+
+impl MotionView<'_> {
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    /// The body twist at sample k.
+    #[inline]
+    pub fn twist_at(&self, k: usize) -> [f64; 3] {
+        [self.twist[0][k], self.twist[1][k], self.twist[2][k]]
+    }
+}
+
 /// A validated trajectory, ready to sample.
 #[derive(Debug, Clone)]
 pub struct Trajectory {
@@ -438,6 +486,91 @@ enum Kind {
     Profiled(Vec<Primitive>),
     /// Commanded samples (t, vx, vy, ω), strictly increasing t.
     Commanded(Vec<[f64; 4]>),
+}
+
+impl Trajectory {
+    /// Whether `other` is this trajectory to the last bit of every number (so sampling
+    /// both at one rate gives the same bits: `==` on f64 would take 0.0 for −0.0). What
+    /// lets a sweep whose runs share a trajectory sample it once.
+    pub fn same_bits(&self, other: &Trajectory) -> bool {
+        let start = |t: &Trajectory| t.start.map(f64::to_bits);
+        if self.mode != other.mode || start(self) != start(other) {
+            return false;
+        }
+        match (&self.kind, &other.kind) {
+            (Kind::Profiled(a), Kind::Profiled(b)) => {
+                a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.words() == q.words())
+            }
+            (Kind::Commanded(a), Kind::Commanded(b)) => {
+                a.len() == b.len()
+                    && a.iter()
+                        .zip(b)
+                        .all(|(p, q)| p.map(f64::to_bits) == q.map(f64::to_bits))
+            }
+            _ => false,
+        }
+    }
+}
+
+impl Primitive {
+    /// Every number of the primitive as bits, and its geometry's kind (for
+    /// [`Trajectory::same_bits`]).
+    fn words(&self) -> [u64; 16] {
+        let mut w = [0u64; 16];
+        let p = &self.profile;
+        let head = [
+            self.t0_s,
+            self.duration_s,
+            p.distance,
+            p.peak_speed,
+            p.accel,
+            p.accel_time_s,
+            p.cruise_time_s,
+        ];
+        for (slot, x) in w.iter_mut().zip(head) {
+            *slot = x.to_bits();
+        }
+        w[7] = self.segment as u64;
+        let (kind, numbers): (u64, [f64; 7]) = match self.geometry {
+            Geometry::Translate {
+                start,
+                dir,
+                heading,
+                body_dir,
+            } => (
+                0,
+                [
+                    start[0],
+                    start[1],
+                    dir[0],
+                    dir[1],
+                    heading,
+                    body_dir[0],
+                    body_dir[1],
+                ],
+            ),
+            Geometry::Rotate { pos, heading, sign } => {
+                (1, [pos[0], pos[1], heading, sign, 0.0, 0.0, 0.0])
+            }
+            Geometry::Arc {
+                center,
+                radius,
+                phi0,
+                sign,
+                heading,
+                follow_tangent,
+            } => (
+                2 + u64::from(follow_tangent),
+                [center[0], center[1], radius, phi0, sign, heading, 0.0],
+            ),
+            Geometry::Hold { pos, heading } => (4, [pos[0], pos[1], heading, 0.0, 0.0, 0.0, 0.0]),
+        };
+        w[8] = kind;
+        for (slot, x) in w[9..16].iter_mut().zip(numbers) {
+            *slot = x.to_bits();
+        }
+        w
+    }
 }
 
 impl Trajectory {
