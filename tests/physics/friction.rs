@@ -180,6 +180,92 @@ proptest! {
     }
 }
 
+/// A speed for the column-form check: ordinary values, and the edges of the quasi-static
+/// sign (zeros of both signs, the deadband's edge and just inside it).
+fn edgy_speed(scale: f64) -> impl Strategy<Value = f64> {
+    prop_oneof![
+        4 => -scale..scale,
+        1 => Just(0.0),
+        1 => Just(-0.0),
+        1 => Just(omnisim::model::friction::SPEED_DEADBAND),
+        1 => Just(-omnisim::model::friction::SPEED_DEADBAND),
+        1 => Just(0.5e-6),
+    ]
+}
+
+proptest! {
+    /// The quasi-static model computes the contact law a chunk at a time, wheel after
+    /// wheel (`add_quasi_static_columns`): each sample's torques and body force are
+    /// `terms`'s at that sample to the last bit, with static loads or one column each.
+    #[test]
+    fn the_contact_law_over_a_chunk_is_terms_at_every_sample_bit_for_bit(
+        wheels in prop::collection::vec(wheel_strategy(), 3..6),
+        twists in prop::collection::vec([edgy_speed(1.0), edgy_speed(1.0), edgy_speed(2.0)], 1..40),
+        normals in prop::collection::vec(0.0..50.0f64, 6),
+        transfer in prop::bool::ANY,
+        mu in [0.01..0.1f64, 0.05..0.5f64, 0.01..0.1f64, 0.0..0.01f64],
+    ) {
+        use omnisim::model::friction::{WheelLoads, quasi_static_sign};
+        let kin = Kinematics::new(&wheels);
+        let n = wheels.len();
+        let robot = Robot {
+            passive: Vec::new(),
+            name: "random".into(),
+            mass_kg: 10.0,
+            yaw_inertia_kgm2: 1.0,
+            com_offset_m: [0.0, 0.0],
+            com_height_m: 0.0,
+            friction: omnisim::model::robot::FrictionParams {
+                mu_rolling: mu[0], mu_sliding: mu[1], mu_roller: mu[2], viscous_nm_s_per_rad: mu[3],
+                mu_caster: 0.0,
+            },
+            motor: serde_json::from_value(json!({"kt_nm_per_a": 0.5})).unwrap(),
+            supply_v: 12.0,
+            architecture: omnisim::model::robot::Architecture::Mixed,
+            kinematics: kin,
+            motors: (0..n)
+                .map(|i| omnisim::model::robot::MotorGroup { name: format!("M{}", i + 1), wheels: vec![i] })
+                .collect(),
+            reach: nalgebra::Matrix3::identity(),
+            motion_rank: 3,
+            wheels,
+        };
+        let contact = ContactModel::new(&robot);
+        let len = twists.len();
+        let column = |c: usize| twists.iter().map(|t| t[c]).collect::<Vec<f64>>();
+        let (vx, vy, omega) = (column(0), column(1), column(2));
+        let rates: Vec<Vec<f64>> = (0..n)
+            .map(|i| twists.iter().map(|t| robot.kinematics.wheel_rates(*t)[i]).collect())
+            .collect();
+        // Per-sample loads: the static ones scaled by a different factor each sample.
+        let load = |i: usize, k: usize| {
+            if transfer { normals[i] * (0.5 + k as f64 / len as f64) } else { normals[i] }
+        };
+        let load_columns: Vec<Vec<f64>> =
+            (0..n).map(|i| (0..len).map(|k| load(i, k)).collect()).collect();
+        let loads = if transfer {
+            WheelLoads::PerSample(&load_columns)
+        } else {
+            WheelLoads::Static(&normals)
+        };
+        let mut torque = vec![Vec::new(); n];
+        let mut body = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
+        contact.add_quasi_static_columns([&vx, &vy, &omega], &rates, loads, &mut torque, &mut body);
+        for (k, twist) in twists.iter().enumerate() {
+            let rates_k: Vec<f64> = rates.iter().map(|r| r[k]).collect();
+            let normals_k: Vec<f64> = (0..n).map(|i| load(i, k)).collect();
+            let mut torques_k = vec![0.0; n];
+            let f = contact.terms(*twist, &rates_k, &normals_k, quasi_static_sign, &mut torques_k);
+            for c in 0..3 {
+                prop_assert_eq!(body[c][k].to_bits(), f[c].to_bits(), "force {} at {}", c, k);
+            }
+            for i in 0..n {
+                prop_assert_eq!(torque[i][k].to_bits(), torques_k[i].to_bits(), "wheel {} at {}", i, k);
+            }
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------
 // Passive wheels (issue 26, MODEL.md 3): casters and ball casters carry their share of
 // the weight and add their rolling resistance; they are not driven and have no row of H.

@@ -399,6 +399,125 @@ impl ContactModel {
     }
 }
 
+/// The normal forces of a chunk of samples for [`ContactModel::add_quasi_static_columns`]:
+/// the static ones (no load transfer), or one column per contact point.
+#[derive(Debug, Clone, Copy)]
+pub enum WheelLoads<'a> {
+    Static(&'a [f64]),
+    PerSample(&'a [Vec<f64>]),
+}
+
+impl ContactModel {
+    /// [`ContactModel::terms`] with the quasi-static sign over a chunk of samples, wheel
+    /// after wheel instead of sample after sample: for wheel i, `torque[i]` gets the
+    /// direct torques and `body` (one column per component, the chunk's length, summed
+    /// from 0.0) gets its contact forces added. The same arithmetic in the same order as
+    /// `terms` (each sample's body force sums the wheels in order), so the same bits; the
+    /// loops run over samples, which the compiler can keep in registers and vectorise.
+    pub fn add_quasi_static_columns(
+        &self,
+        twist: [&[f64]; 3],
+        wheel_rates: &[Vec<f64>],
+        loads: WheelLoads<'_>,
+        torque: &mut [Vec<f64>],
+        body: &mut [Vec<f64>; 3],
+    ) {
+        let len = twist[0].len();
+        for (i, w) in self.wheels.iter().enumerate() {
+            let rates = &wheel_rates[i][..len];
+            let out = &mut torque[i];
+            out.clear();
+            out.resize(len, 0.0);
+            match loads {
+                WheelLoads::Static(n) => {
+                    let n = n[i];
+                    self.wheel_columns(w, |_| n, twist, rates, out, body);
+                }
+                WheelLoads::PerSample(columns) => {
+                    let n = &columns[i][..len];
+                    self.wheel_columns(w, |k| n[k], twist, rates, out, body);
+                }
+            }
+        }
+    }
+
+    /// One wheel's share of [`ContactModel::add_quasi_static_columns`], with its normal
+    /// force at sample k `load(k)`.
+    #[inline(always)]
+    fn wheel_columns(
+        &self,
+        w: &ContactWheel,
+        load: impl Fn(usize) -> f64,
+        twist: [&[f64]; 3],
+        rates: &[f64],
+        torque: &mut [f64],
+        body: &mut [Vec<f64>; 3],
+    ) {
+        let len = rates.len();
+        let (vx, vy, omega) = (&twist[0][..len], &twist[1][..len], &twist[2][..len]);
+        let torque = &mut torque[..len];
+        let [bx, by, bm] = body;
+        let (bx, by, bm) = (&mut bx[..len], &mut by[..len], &mut bm[..len]);
+        let sign = quasi_static_sign;
+        // The expressions of `terms`, term for term.
+        if w.conventional {
+            for k in 0..len {
+                let (n, rate) = (load(k), rates[k]);
+                let v = [vx[k] - omega[k] * w.y_m, vy[k] + omega[k] * w.x_m];
+                torque[k] = self.mu_rolling * n * w.radius_m * sign(rate)
+                    + self.viscous_nm_s_per_rad * rate;
+                let slip = w.axle[0] * v[0] + w.axle[1] * v[1];
+                let c = self.mu_sliding * n * sign(slip);
+                let force = [c * w.axle[0], c * w.axle[1]];
+                bx[k] += force[0];
+                by[k] += force[1];
+                bm[k] += w.x_m * force[1] - w.y_m * force[0];
+            }
+        } else {
+            for k in 0..len {
+                let (n, rate) = (load(k), rates[k]);
+                let v = [vx[k] - omega[k] * w.y_m, vy[k] + omega[k] * w.x_m];
+                let mut t = self.mu_rolling * n * w.radius_m * sign(rate)
+                    + self.viscous_nm_s_per_rad * rate;
+                let rel = [
+                    v[0] - w.radius_m * rate * w.drive[0],
+                    v[1] - w.radius_m * rate * w.drive[1],
+                ];
+                let s = w.roll[0] * rel[0] + w.roll[1] * rel[1];
+                let c = self.mu_roller * n * sign(s);
+                t -= w.lever_m * c;
+                torque[k] = t;
+                let force = [c * w.roll[0], c * w.roll[1]];
+                bx[k] += force[0];
+                by[k] += force[1];
+                bm[k] += w.x_m * force[1] - w.y_m * force[0];
+            }
+        }
+    }
+}
+
+impl NormalForces {
+    /// [`NormalForces::at_into`] for a chunk of body accelerations: `out[i]` becomes
+    /// contact point i's normal-force column (the same arithmetic, sample for sample).
+    pub fn columns_into(&self, ax: &[f64], ay: &[f64], out: &mut Vec<Vec<f64>>) {
+        let len = ax.len();
+        let ay = &ay[..len];
+        out.resize_with(self.static_n.len(), Vec::new);
+        for ((o, &s), t) in out
+            .iter_mut()
+            .zip(&self.static_n)
+            .zip(&self.transfer_per_moment)
+        {
+            o.clear();
+            o.extend((0..len).map(|k| {
+                let mx = self.mass_kg * ax[k] * self.com_height_m;
+                let my = self.mass_kg * ay[k] * self.com_height_m;
+                (s + t[0] * mx + t[1] * my).max(0.0)
+            }));
+        }
+    }
+}
+
 /// The exact sign used by the quasi-static model, with the round-off deadband.
 pub fn quasi_static_sign(v: f64) -> f64 {
     sgn_q(v)

@@ -5,8 +5,8 @@ use serde::{Deserialize, Serialize};
 
 use super::error::ModelError;
 use super::friction::{
-    ContactModel, FrictionModel, NormalForces, PassiveFriction, SeedFriction, effective_model,
-    quasi_static_sign,
+    ContactModel, FrictionModel, NormalForces, PassiveFriction, SeedFriction, WheelLoads,
+    effective_model, quasi_static_sign,
 };
 use super::robot::Robot;
 use super::series::Series;
@@ -256,6 +256,10 @@ struct EngineScratch {
     force: [Vec<f64>; 3],
     /// Contact model: the direct wheel torques, per wheel.
     wheel_torque: Vec<Vec<f64>>,
+    /// Contact model: the contact forces summed over the wheels (x, y, moment).
+    contact_force: [Vec<f64>; 3],
+    /// Contact model with load transfer: each contact point's normal force.
+    normal_n: Vec<Vec<f64>>,
     /// Per wheel, τ_i before the motors sum them.
     wheel_tau: Vec<Vec<f64>>,
     /// Passive wheels' forces, per sample (seed model).
@@ -275,8 +279,8 @@ struct Engine<'a> {
     contact: Option<ContactModel>,
     normals: NormalForces,
     normal_n: Vec<f64>,
-    rates: Vec<f64>,
-    torque_k: Vec<f64>,
+    /// The passive wheels' normal forces at one sample.
+    passive_n: Vec<f64>,
     over_limit: usize,
 }
 
@@ -318,8 +322,7 @@ impl<'a> Engine<'a> {
             contact,
             normals,
             normal_n,
-            rates: vec![0.0; n],
-            torque_k: vec![0.0; n],
+            passive_n: Vec::new(),
             over_limit: 0,
         })
     }
@@ -350,6 +353,7 @@ impl<'a> Engine<'a> {
         let len = motion.len();
         let [vx, vy, omega] = motion.twist;
         let [ax, ay] = motion.accel_body;
+        let (vx, vy, omega) = (&vx[..len], &vy[..len], &omega[..len]);
 
         // Steps 2-3: the body force F_in + F_f, and (contact model) the direct wheel
         // torques.
@@ -385,39 +389,58 @@ impl<'a> Engine<'a> {
                 }
             }
         }
+        // The wheel rates φ̇ = H q̇ (MODEL.md 2), which the contact law needs.
+        out.wheel_rad_s.resize_with(n, Vec::new);
+        for (rates, h) in out.wheel_rad_s.iter_mut().zip(&kin.h_rows) {
+            refill(
+                rates,
+                (0..len).map(|k| h[0] * vx[k] + h[1] * vy[k] + h[2] * omega[k]),
+            );
+        }
         if let Some(contact) = &self.contact {
-            let wheel_torque = &mut scratch.wheel_torque;
-            wheel_torque.resize_with(n, Vec::new);
-            for col in wheel_torque.iter_mut() {
-                col.clear();
-                col.resize(len, 0.0);
+            // Wheel by wheel over the chunk (`add_quasi_static_columns`): each sample's
+            // contact force sums the wheels in order from 0.0, as `terms` does.
+            let transfer = self.normals.has_transfer();
+            if transfer {
+                self.normals
+                    .columns_into(&ax[..len], &ay[..len], &mut scratch.normal_n);
             }
+            let loads = if transfer {
+                WheelLoads::PerSample(&scratch.normal_n)
+            } else {
+                WheelLoads::Static(&self.normal_n)
+            };
+            scratch.wheel_torque.resize_with(n, Vec::new);
+            let body = &mut scratch.contact_force;
+            for column in body.iter_mut() {
+                column.clear();
+                column.resize(len, 0.0);
+            }
+            contact.add_quasi_static_columns(
+                [vx, vy, omega],
+                &out.wheel_rad_s,
+                loads,
+                &mut scratch.wheel_torque,
+                body,
+            );
+            // Passive wheels (MODEL.md 3): their load after the driven wheels', their
+            // resistance a body force like the contact forces.
+            let points = self.normals.point_count();
             for k in 0..len {
-                let twist = motion.twist_at(k);
-                kin.wheel_rates_into(twist, &mut self.rates);
-                if self.normals.has_transfer() {
-                    self.normals.at_into([ax[k], ay[k]], &mut self.normal_n);
-                }
-                let f = contact.terms(
-                    twist,
-                    &self.rates,
-                    &self.normal_n,
-                    quasi_static_sign,
-                    &mut self.torque_k,
-                );
-                // Passive wheels (MODEL.md 3): their load is in `normal_n` after the
-                // driven wheels', their resistance a body force like the contact forces.
                 let p = if self.passive.is_empty() {
                     [0.0; 3]
                 } else {
+                    let passive_n = &mut self.passive_n;
+                    passive_n.clear();
+                    passive_n.extend((n..points).map(|i| match loads {
+                        WheelLoads::Static(n) => n[i],
+                        WheelLoads::PerSample(columns) => columns[i][k],
+                    }));
                     self.passive
-                        .force(twist, &self.normal_n[n..], quasi_static_sign)
+                        .force(motion.twist_at(k), passive_n, quasi_static_sign)
                 };
                 for c in 0..3 {
-                    force[c][k] += f[c] + p[c];
-                }
-                for (col, t) in wheel_torque.iter_mut().zip(&self.torque_k) {
-                    col[k] = *t;
+                    force[c][k] += body[c][k] + p[c];
                 }
             }
         }
@@ -433,19 +456,13 @@ impl<'a> Engine<'a> {
         // Slices of one known length let the compiler drop the bounds checks and
         // vectorise.
         let [dvx, dvy, domega] = motion.twist_rate;
-        let (vx, vy, omega) = (&vx[..len], &vy[..len], &omega[..len]);
         let (dvx, dvy, domega) = (&dvx[..len], &dvy[..len], &domega[..len]);
         let (fx, fy, mz) = (&force[0][..len], &force[1][..len], &force[2][..len]);
-        out.wheel_rad_s.resize_with(n, Vec::new);
         scratch.wheel_tau.resize_with(n, Vec::new);
         for i in 0..n {
             let h = kin.h_rows[i];
             let j = kin.j_cols[i];
             let inertia = robot.wheel_inertia_kgm2(i);
-            refill(
-                &mut out.wheel_rad_s[i],
-                (0..len).map(|k| h[0] * vx[k] + h[1] * vy[k] + h[2] * omega[k]),
-            );
             let tau = &mut scratch.wheel_tau[i];
             refill(
                 tau,
