@@ -383,3 +383,39 @@ fn trajectories_are_the_same_only_to_the_last_bit() {
     assert!(!line("omni").same_bits(&line("differential")));
     assert!(!line("omni").same_bits(&square));
 }
+
+/// Peaks are found four samples at a time: with zeros of both signs and a NaN among the
+/// currents the accumulated summary is still `summarize`'s, number for number (compared
+/// by their `Debug` text, which tells −0.0 and NaN apart).
+#[test]
+fn peaks_over_signed_zeros_and_nan_are_the_one_pass_peaks() {
+    let mut series = synthetic_series(300, 4, 4);
+    for (i, current) in series.current_a.iter_mut().enumerate() {
+        for (k, c) in current.iter_mut().enumerate() {
+            match (k + i) % 7 {
+                0 => *c = -0.0,
+                1 => *c = 0.0,
+                _ => {}
+            }
+        }
+    }
+    series.current_a[2][150] = f64::NAN;
+    let mut quiet = synthetic_series(40, 2, 2);
+    for current in &mut quiet.current_a {
+        current
+            .iter_mut()
+            .enumerate()
+            .for_each(|(k, c)| *c = if k % 2 == 0 { -0.0 } else { 0.0 });
+    }
+    for series in [series, quiet] {
+        let whole = format!("{:?}", summarize(&series, 12.0, CostWeights::default()));
+        for chunk in [1, 5, 64, 300] {
+            let mut acc = SummaryAccumulator::new(&[]);
+            for start in (0..series.len()).step_by(chunk) {
+                acc.push(&rows(&series, start..(start + chunk).min(series.len())));
+            }
+            let streamed = format!("{:?}", acc.finish(12.0, CostWeights::default()));
+            assert_eq!(streamed, whole, "chunk {chunk}");
+        }
+    }
+}

@@ -209,12 +209,32 @@ pub struct SummaryAccumulator {
     wheel_angle_rad: Vec<f64>,
     /// max over samples of Σ_k |I_k|, A.
     peak_abs_sum_a: f64,
+    /// The last chunk's Σ_k |I_k| per sample (a buffer kept between chunks).
+    abs_sum_a: Vec<f64>,
 }
 
 /// The value `Iterator::sum` starts from (−0.0 in today's std): an accumulator that
 /// starts there gives the same bits as `.sum()` over the same terms, even for none.
 fn empty_sum() -> f64 {
     std::iter::empty::<f64>().sum()
+}
+
+/// max(`init`, max |x|) over `xs`, four running maxima side by side. Every value is |x|
+/// (≥ +0.0, or NaN, which `f64::max` passes over) and `init` is such a maximum, so the
+/// order of comparisons cannot change the result: the same bits as a fold in order.
+fn max_abs(init: f64, xs: &[f64]) -> f64 {
+    let mut lanes = [init; 4];
+    let mut quads = xs.chunks_exact(4);
+    for quad in &mut quads {
+        for (lane, x) in lanes.iter_mut().zip(quad) {
+            *lane = f64::max(*lane, x.abs());
+        }
+    }
+    let peak = f64::max(f64::max(lanes[0], lanes[1]), f64::max(lanes[2], lanes[3]));
+    quads
+        .remainder()
+        .iter()
+        .fold(peak, |m, x| f64::max(m, x.abs()))
 }
 
 /// Trapezoid sums of up to four columns in one pass over samples `start..`: `abs[j]`
@@ -315,6 +335,7 @@ impl SummaryAccumulator {
             peak_a: vec![0.0; motor_count],
             wheel_angle_rad: vec![empty_sum(); wheels],
             peak_abs_sum_a: 0.0,
+            abs_sum_a: Vec::new(),
         }
     }
 
@@ -363,7 +384,7 @@ impl SummaryAccumulator {
             let at = group * 4..group * 4 + columns.len();
             let peaks = &mut self.peak_a[at.clone()];
             for (peak, current) in peaks.iter_mut().zip(columns) {
-                *peak = current.iter().fold(*peak, |m, c| f64::max(m, c.abs()));
+                *peak = max_abs(*peak, current);
             }
             integrate_columns(
                 &t[..len],
@@ -387,9 +408,19 @@ impl SummaryAccumulator {
                 None,
             );
         }
-        self.peak_abs_sum_a = (0..len)
-            .map(|k| chunk.current_a.iter().map(|c| c[k].abs()).sum::<f64>())
-            .fold(self.peak_abs_sum_a, f64::max);
+        // Σ_k |I_k| per sample, summed motor after motor from the start of `.sum()` (the
+        // order `summarize` adds them in), then its largest in sample order.
+        let abs_sum = &mut self.abs_sum_a;
+        abs_sum.clear();
+        abs_sum.resize(len, empty_sum());
+        for current in &chunk.current_a {
+            for (sum, c) in abs_sum.iter_mut().zip(&current[..len]) {
+                *sum += c.abs();
+            }
+        }
+        self.peak_abs_sum_a = abs_sum
+            .iter()
+            .fold(self.peak_abs_sum_a, |m, s| f64::max(m, *s));
         self.last_t_s = t[len - 1];
         self.last_xy_m = [chunk.x_m[len - 1], chunk.y_m[len - 1]];
         self.samples += len;
