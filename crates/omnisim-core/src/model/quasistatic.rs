@@ -425,22 +425,29 @@ impl<'a> Engine<'a> {
             );
             // Passive wheels (MODEL.md 3): their load after the driven wheels', their
             // resistance a body force like the contact forces.
-            let points = self.normals.point_count();
-            for k in 0..len {
-                let p = if self.passive.is_empty() {
-                    [0.0; 3]
-                } else {
+            if self.passive.is_empty() {
+                // `+ 0.0` as in the sum with the passive wheels' (zero) force: it turns a
+                // −0.0 into +0.0, as the per-sample form did.
+                for (column, contact) in force.iter_mut().zip(body.iter()) {
+                    for (f, b) in column[..len].iter_mut().zip(&contact[..len]) {
+                        *f += b + 0.0;
+                    }
+                }
+            } else {
+                let points = self.normals.point_count();
+                for k in 0..len {
                     let passive_n = &mut self.passive_n;
                     passive_n.clear();
                     passive_n.extend((n..points).map(|i| match loads {
                         WheelLoads::Static(n) => n[i],
                         WheelLoads::PerSample(columns) => columns[i][k],
                     }));
-                    self.passive
-                        .force(motion.twist_at(k), passive_n, quasi_static_sign)
-                };
-                for c in 0..3 {
-                    force[c][k] += body[c][k] + p[c];
+                    let p = self
+                        .passive
+                        .force(motion.twist_at(k), passive_n, quasi_static_sign);
+                    for c in 0..3 {
+                        force[c][k] += body[c][k] + p[c];
+                    }
                 }
             }
         }
@@ -507,7 +514,9 @@ impl<'a> Engine<'a> {
             for (p, c) in out.power_w.iter_mut().zip(current.iter()) {
                 *p += u * c.abs();
             }
-            self.over_limit += current.iter().filter(|c| c.abs() > limit).count();
+            if limit.is_finite() {
+                self.over_limit += current.iter().filter(|c| c.abs() > limit).count();
+            }
             if geared {
                 refill(
                     &mut out.motor_speed_rad_s[g],
