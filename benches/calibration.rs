@@ -13,14 +13,20 @@
 //! the same command: the baseline.
 //!
 //! `cargo bench --bench calibration`; `OMNISIM_BENCH_ONLY=quasi_static`, `dynamic` or
-//! `paper_c` runs one part; `OMNISIM_BENCH_RUNS=N` fits each N times (default 5, 2 and 5).
+//! `paper_c` runs one part (`scipy`: scipy's `least_squares` on the same residual
+//! functions, with its model runs against ours; `OMNISIM_BENCH_SCIPY_QUICK=1` leaves the
+//! dynamic fit out); `OMNISIM_BENCH_RUNS=N` fits each N times (default 5, 2 and 5).
 
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Command, Stdio};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use serde_json::{Value, json};
+
 use omnisim::analysis::calibration::{
     Calibration, CalibrationRequest, Case, CaseData, FitOptions, Monitor, Objective, ObjectiveKind,
-    ParameterSpec, Problem, Solver, apply_path, calibrate,
+    ParameterSpec, Problem, ResidualFunction, Solver, apply_path, calibrate,
 };
 use omnisim::analysis::csvlog::{LogOptions, parse_log};
 use omnisim::analysis::validation::ValidationOptions;
@@ -94,7 +100,9 @@ const SOLVER_NAMES: [&str; 2] = [
     "after (projected steps, tol 1e-8)",
 ];
 
-fn bench_model(model: ModelKind, runs: usize) {
+/// The 4-parameter waveform fit of one 10 s, 1 kHz log of the paper C Mecanum square
+/// (a simulated log of known parameters) and the start request.
+fn waveform_problem(model: ModelKind) -> (Problem, SimRequest) {
     let scenario = scenarios::find("paperC-mecanum-square").expect("bundled");
     let mut truth = scenario.request();
     truth.model = Some(model);
@@ -108,19 +116,10 @@ fn bench_model(model: ModelKind, runs: usize) {
         apply_path(&mut truth.robot, path, v).unwrap();
     }
     let log = log_of(&truth);
-    // Baseline: one model evaluation at the start values.
     let mut start = scenario.request();
     start.model = Some(model);
     start.friction = Some(FrictionModel::Contact);
     start.sample_hz = Some(1000.0);
-    let evals: Vec<f64> = (0..if model == ModelKind::Dynamic { 5 } else { 20 })
-        .map(|_| {
-            let t0 = Instant::now();
-            std::hint::black_box(simulate(&start).unwrap());
-            t0.elapsed().as_secs_f64()
-        })
-        .collect();
-    let one_eval_s = median(evals);
     let param = |path: &str, min: f64, max: f64, start: f64| ParameterSpec {
         shared: Some(true),
         ..ParameterSpec::new(path, min, max, Some(start))
@@ -156,6 +155,20 @@ fn bench_model(model: ModelKind, runs: usize) {
             ..FitOptions::default()
         },
     };
+    (problem, start)
+}
+
+fn bench_model(model: ModelKind, runs: usize) {
+    let (problem, start) = waveform_problem(model);
+    // Baseline: one model evaluation at the start values.
+    let evals: Vec<f64> = (0..if model == ModelKind::Dynamic { 5 } else { 20 })
+        .map(|_| {
+            let t0 = Instant::now();
+            std::hint::black_box(simulate(&start).unwrap());
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    let one_eval_s = median(evals);
     println!(
         "{model:?}: 4-parameter waveform fit of 10 s at 1 kHz, one thread; baseline, one \
          model evaluation alone: {:.2} ms",
@@ -257,6 +270,130 @@ fn bench_paper_c(shared: bool, runs: usize) {
     }
 }
 
+/// scipy's `least_squares` (trf, 2-point Jacobian, tolerances 1e-8 as ours) on the
+/// problem's own residual function ([`ResidualFunction`]), through
+/// `benches/scipy_least_squares.py` on pipes: the model runs it needed (the start's
+/// counted as ours counts them), its data cost Σr² at its end, and its status. `None`
+/// when Python or scipy is missing.
+fn scipy_fit(problem: &Problem, x_scale: Value) -> Option<(usize, usize, f64, String)> {
+    let cancel = AtomicBool::new(false);
+    let on_progress = |_| {};
+    let monitor = Monitor {
+        on_progress: &on_progress,
+        cancel: &cancel,
+    };
+    let f = ResidualFunction::new(problem, &monitor).unwrap().unwrap();
+    let python = std::env::var("OMNISIM_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/benches/scipy_least_squares.py"
+    );
+    let mut child = Command::new(&python)
+        .arg(script)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .ok()?;
+    let mut to = child.stdin.take().unwrap();
+    let mut from = BufReader::new(child.stdout.take().unwrap());
+    let (lower, upper) = f.bounds();
+    writeln!(
+        to,
+        "{}",
+        json!({"x0": f.start(), "lower": lower, "upper": upper, "x_scale": x_scale})
+    )
+    .ok()?;
+    let mut calls = 0;
+    loop {
+        let mut line = String::new();
+        if from.read_line(&mut line).ok()? == 0 {
+            // Python ended without an answer: scipy is not installed.
+            child.wait().ok();
+            return None;
+        }
+        let message: Value = serde_json::from_str(&line).unwrap();
+        if message["done"] == json!(true) {
+            let x: Vec<f64> = serde_json::from_value(message["x"].clone()).unwrap();
+            let runs = f.model_runs();
+            let r = f
+                .residuals(&x)
+                .expect("scipy's end is a point the model runs at");
+            let cost: f64 = r[..f.data_count(&r)].iter().map(|v| v * v).sum();
+            child.wait().ok();
+            return Some((
+                runs,
+                calls,
+                cost,
+                format!(
+                    "nfev {} + njev {}; status {} ({})",
+                    message["nfev"],
+                    message["njev"],
+                    message["status"],
+                    message["message"].as_str().unwrap_or("")
+                ),
+            ));
+        }
+        calls += 1;
+        let x: Vec<f64> = serde_json::from_value(message["x"].clone()).unwrap();
+        writeln!(to, "{}", json!({"r": f.residuals(&x)})).ok()?;
+    }
+}
+
+/// Issue 31 item 5: our fit's model runs against scipy's on each problem of this bench.
+fn bench_scipy() {
+    let problems = [
+        (
+            "quasi-static waveform (4 parameters)",
+            waveform_problem(ModelKind::QuasiStatic).0,
+        ),
+        (
+            "paper C means (tests/data/paperC-joint-fit.json)",
+            paper_c_problem(false),
+        ),
+        (
+            "paper C means, every loss shared + Kt",
+            paper_c_problem(true),
+        ),
+        (
+            "dynamic waveform (4 parameters)",
+            waveform_problem(ModelKind::Dynamic).0,
+        ),
+    ];
+    let only_quick = std::env::var("OMNISIM_BENCH_SCIPY_QUICK").is_ok();
+    for (name, problem) in problems {
+        if only_quick && name.starts_with("dynamic") {
+            continue;
+        }
+        let cancel = AtomicBool::new(false);
+        let on_progress = |_| {};
+        let monitor = Monitor {
+            on_progress: &on_progress,
+            cancel: &cancel,
+        };
+        let ours = calibrate(&problem, &monitor).unwrap().unwrap();
+        println!("{name}:");
+        println!(
+            "  omnisim (projected LM): {} model runs, {} iterations, data cost {:.6e}, {}",
+            ours.evaluations, ours.iterations, ours.cost.end, ours.termination
+        );
+        for x_scale in [json!(1.0), json!("jac")] {
+            match scipy_fit(&problem, x_scale.clone()) {
+                Some((runs, calls, cost, how)) => println!(
+                    "  scipy least_squares trf, x_scale {x_scale}: {runs} model runs ({calls} \
+                     residual calls), data cost {cost:.6e}, {how}; omnisim/scipy runs = {:.2}",
+                    ours.evaluations as f64 / runs as f64
+                ),
+                None => {
+                    println!(
+                        "  scipy: not available (python3 -m pip install scipy, or set OMNISIM_PYTHON)"
+                    );
+                    return;
+                }
+            }
+        }
+    }
+}
+
 fn main() {
     // Test runners list tests first (nextest: `--list --format terse`): there are none.
     if std::env::args().any(|a| a == "--list") {
@@ -283,5 +420,8 @@ fn main() {
     }
     if only.is_empty() || only == "dynamic" {
         bench_model(ModelKind::Dynamic, runs.unwrap_or(2));
+    }
+    if only == "scipy" {
+        bench_scipy();
     }
 }

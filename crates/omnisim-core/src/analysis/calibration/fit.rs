@@ -680,6 +680,93 @@ pub fn calibrate(
     }))
 }
 
+/// The fit's objective as a plain function of the free variables, for running another
+/// optimiser on exactly the problem [`calibrate`] solves (the calibration bench runs
+/// scipy's `least_squares` on it, issue 31 item 5): their names, start values and bounds,
+/// the residuals at any point (the data's, then the priors' at the first pass's scale)
+/// and how many model runs were made, counted as [`Calibration::evaluations`] counts
+/// them (the start's included).
+pub struct ResidualFunction<'a> {
+    ctx: Context<'a>,
+    start_runs: usize,
+}
+
+impl<'a> ResidualFunction<'a> {
+    /// The problem's residual function; `None` when cancelled while preparing.
+    pub fn new(
+        problem: &Problem,
+        monitor: &'a Monitor<'a>,
+    ) -> Result<Option<ResidualFunction<'a>>, ModelError> {
+        problem.check()?;
+        let mut warnings = Vec::new();
+        let prepared = prepare(problem, monitor, &mut warnings);
+        if monitor.is_cancelled() {
+            return Ok(None);
+        }
+        let (mut ctx, start_results) = prepared?;
+        // The prior scale of `calibrate`'s first pass.
+        let n_prior = ctx.prior_count();
+        let waveform =
+            ctx.weights.0 > 0.0 && ctx.fitted.iter().any(|&c| ctx.cases[c].wave.is_some());
+        if waveform && n_prior > 0 {
+            let p0: Vec<f64> = ctx.free.iter().map(|f| f.start).collect();
+            let fitted: Vec<SimResult> = ctx
+                .fitted
+                .iter()
+                .map(|&c| start_results[c].clone())
+                .collect();
+            let r = ctx.residuals_from(&p0, &fitted);
+            let n = (r.len() - n_prior).max(1);
+            let data: f64 = r[..r.len() - n_prior].iter().map(|x| x * x).sum();
+            ctx.prior_scale = (data / n as f64).sqrt().max(1e-9);
+        }
+        let start_runs = ctx.evaluations.load(Ordering::Relaxed);
+        Ok(Some(ResidualFunction { ctx, start_runs }))
+    }
+
+    /// The free variables as the fit's report names them.
+    pub fn names(&self) -> Vec<String> {
+        self.ctx
+            .free
+            .iter()
+            .map(|f| format!("{} ({})", f.belongs_to, f.of))
+            .collect()
+    }
+
+    pub fn start(&self) -> Vec<f64> {
+        self.ctx.free.iter().map(|f| f.start).collect()
+    }
+
+    /// (lower, upper) bounds.
+    pub fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (
+            self.ctx.free.iter().map(|f| f.lo).collect(),
+            self.ctx.free.iter().map(|f| f.hi).collect(),
+        )
+    }
+
+    /// The residuals at `p` (one model run per fitted case), or `None` when the model
+    /// failed there or gave a non-finite current.
+    pub fn residuals(&self, p: &[f64]) -> Option<Vec<f64>> {
+        self.ctx.try_residuals(p)
+    }
+
+    /// How many of the residuals are the data's (the priors' follow).
+    pub fn data_count(&self, residuals: &[f64]) -> usize {
+        residuals.len() - self.ctx.prior_count()
+    }
+
+    /// Model runs so far, the start's included.
+    pub fn model_runs(&self) -> usize {
+        self.ctx.evaluations.load(Ordering::Relaxed)
+    }
+
+    /// Model runs made before any [`ResidualFunction::residuals`] call (the start's).
+    pub fn start_runs(&self) -> usize {
+        self.start_runs
+    }
+}
+
 fn finish_error(
     ctx: &Context<'_>,
     monitor: &Monitor<'_>,

@@ -24,7 +24,7 @@ use crate::model::error::{Checker, ModelError};
 use crate::model::friction::FrictionModel;
 use crate::simulation::ModelKind;
 
-pub use fit::{calibrate, precheck, precheck_sized};
+pub use fit::{ResidualFunction, calibrate, precheck, precheck_sized};
 use params::physical_floor;
 pub use params::{apply_path, is_lag_path, offset_motor, read_path};
 pub use request::{CalibrationRequest, CaseRequest};
