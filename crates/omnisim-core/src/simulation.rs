@@ -293,6 +293,10 @@ pub fn run_summary_with(
                 supply_v: p.supply_v,
             };
             let mut summary = SummaryAccumulator::new(&p.robot.motors);
+            // A sweep's runs on one sampled motion share its path length.
+            if let Some(distance_m) = scratch.cached_path_length_m(&p.trajectory, p.sample_hz) {
+                summary = summary.with_distance_m(distance_m);
+            }
             let (friction, warnings) = quasistatic::run_chunked(
                 &p.robot,
                 &p.trajectory,

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::cost::{CostForm, CostTerms, CostWeights, duration, integrate_abs, weighted};
 use crate::model::dynamic::SupplyReport;
 use crate::model::series::Series;
+use crate::model::trajectory::path_length_m;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -113,12 +114,7 @@ pub fn summarize(series: &Series, supply_v: f64, weights: CostWeights) -> Summar
         })
         .collect();
     let total_mean: f64 = motors.iter().map(|m| m.mean_abs_current_a).sum();
-    let distance_m = series
-        .x_m
-        .windows(2)
-        .zip(series.y_m.windows(2))
-        .map(|(x, y)| (x[1] - x[0]).hypot(y[1] - y[0]))
-        .sum();
+    let distance_m = path_length_m(&series.x_m, &series.y_m);
     let charge_as: f64 = motors.iter().map(|m| m.charge_as).sum();
     let peak_abs_sum = (0..series.len())
         .map(|k| series.current_a.iter().map(|c| c[k].abs()).sum::<f64>())
@@ -201,6 +197,9 @@ pub struct SummaryAccumulator {
     last_current_a: Vec<f64>,
     last_wheel_rad_s: Vec<f64>,
     distance_m: f64,
+    /// The path's length when the caller knows it ([`SummaryAccumulator::with_distance_m`]):
+    /// then the chunks' positions are not summed again.
+    known_distance_m: Option<f64>,
     /// Per motor ∫|I| dt, ∫I² dt and max |I|.
     charge_as: Vec<f64>,
     square_a2s: Vec<f64>,
@@ -330,6 +329,7 @@ impl SummaryAccumulator {
             last_current_a: vec![0.0; motor_count],
             last_wheel_rad_s: vec![0.0; wheels],
             distance_m: empty_sum(),
+            known_distance_m: None,
             charge_as: vec![empty_sum(); motor_count],
             square_a2s: vec![empty_sum(); motor_count],
             peak_a: vec![0.0; motor_count],
@@ -337,6 +337,14 @@ impl SummaryAccumulator {
             peak_abs_sum_a: 0.0,
             abs_sum_a: Vec::new(),
         }
+    }
+
+    /// The same accumulator, told the path's length of the series to come (a sweep's
+    /// runs share their sampled motion: `quasistatic::Scratch::cached_path_length_m`). It
+    /// must be [`path_length_m`] of the whole series' positions.
+    pub fn with_distance_m(mut self, distance_m: f64) -> Self {
+        self.known_distance_m = Some(distance_m);
+        self
     }
 
     /// Samples seen so far.
@@ -354,7 +362,9 @@ impl SummaryAccumulator {
         if self.samples == 0 {
             // The columns are known with the first chunk.
             let (motors, wheels) = (chunk.current_a.len(), chunk.wheel_rad_s.len());
+            let known = self.known_distance_m;
             *self = SummaryAccumulator::sized(std::mem::take(&mut self.motors), motors, wheels);
+            self.known_distance_m = known;
             self.first_t_s = t[0];
             self.last_t_s = t[0];
             self.last_xy_m = [chunk.x_m[0], chunk.y_m[0]];
@@ -369,11 +379,13 @@ impl SummaryAccumulator {
         // the last chunk's last sample, then within the chunk (the first chunk's first
         // sample joins itself: a zero-width term, so it starts at the second).
         let start = usize::from(self.samples == 0);
-        let (mut x0, mut y0) = (self.last_xy_m[0], self.last_xy_m[1]);
-        for k in start..len {
-            let (x1, y1) = (chunk.x_m[k], chunk.y_m[k]);
-            self.distance_m += (x1 - x0).hypot(y1 - y0);
-            (x0, y0) = (x1, y1);
+        if self.known_distance_m.is_none() {
+            let (mut x0, mut y0) = (self.last_xy_m[0], self.last_xy_m[1]);
+            for k in start..len {
+                let (x1, y1) = (chunk.x_m[k], chunk.y_m[k]);
+                self.distance_m += (x1 - x0).hypot(y1 - y0);
+                (x0, y0) = (x1, y1);
+            }
         }
         // Every motor's ∫|I| dt and ∫I² dt and every wheel's ∫|φ̇| dt, four columns per
         // pass: each integral is still one chain of additions in sample order (so the
@@ -486,7 +498,7 @@ impl SummaryAccumulator {
         let c = weighted(terms, weights, CostForm::Integral);
         Summary {
             duration_s,
-            distance_m: self.distance_m,
+            distance_m: self.known_distance_m.unwrap_or(self.distance_m),
             motors,
             total,
             cost: CostSummary {

@@ -10,7 +10,7 @@ use super::friction::{
 };
 use super::robot::Robot;
 use super::series::Series;
-use super::trajectory::{MotionColumns, MotionView, Trajectory};
+use super::trajectory::{MotionColumns, MotionView, Trajectory, path_length_m};
 
 /// Options of one quasi-static run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -122,6 +122,8 @@ struct MotionCache {
     trajectory: Option<Trajectory>,
     sample_hz_bits: u64,
     motion: MotionColumns,
+    /// [`path_length_m`] of `motion`'s positions.
+    path_length_m: f64,
 }
 
 /// Longest run whose sampled motion a caching [`Scratch`] keeps: 2^17 samples of 13 f64
@@ -129,7 +131,28 @@ struct MotionCache {
 /// scratch, so memory stays bounded whatever the sample count.
 pub const MOTION_CACHE_MAX_SAMPLES: usize = 1 << 17;
 
+impl MotionCache {
+    /// Whether it holds `trajectory` sampled at `sample_hz`, both to the last bit.
+    fn holds(&self, trajectory: &Trajectory, sample_hz: f64) -> bool {
+        self.sample_hz_bits == sample_hz.to_bits()
+            && self
+                .trajectory
+                .as_ref()
+                .is_some_and(|t| t.same_bits(trajectory))
+    }
+}
+
 impl Scratch {
+    /// The path length of `trajectory` sampled at `sample_hz` (the summary's
+    /// `distance_m`) when this scratch holds that motion already: the next run on it
+    /// need not sum its positions again.
+    pub fn cached_path_length_m(&self, trajectory: &Trajectory, sample_hz: f64) -> Option<f64> {
+        let cache = self.motion_cache.as_ref()?;
+        cache
+            .holds(trajectory, sample_hz)
+            .then_some(cache.path_length_m)
+    }
+
     /// Scratch for many runs of which consecutive ones often share their trajectory and
     /// rate (a sweep over the robot): the motion is sampled once and kept while they do
     /// (trajectory sampling was about a fifth of such a run's time), compared to the
@@ -167,17 +190,12 @@ pub fn run_chunked(
     if let Some(cache) = motion_cache
         && samples <= MOTION_CACHE_MAX_SAMPLES
     {
-        let hz_bits = options.sample_hz.to_bits();
-        let hit = cache.sample_hz_bits == hz_bits
-            && cache
-                .trajectory
-                .as_ref()
-                .is_some_and(|t| t.same_bits(trajectory));
-        if !hit {
+        if !cache.holds(trajectory, options.sample_hz) {
             cache.motion.clear();
             trajectory.sample(options.sample_hz, |s| cache.motion.push(s));
             cache.trajectory = Some(trajectory.clone());
-            cache.sample_hz_bits = hz_bits;
+            cache.sample_hz_bits = options.sample_hz.to_bits();
+            cache.path_length_m = path_length_m(&cache.motion.x_m, &cache.motion.y_m);
         }
         let whole = &cache.motion;
         for start in (0..whole.len()).step_by(chunk_samples) {

@@ -444,6 +444,15 @@ impl MotionColumns {
     }
 }
 
+/// The length of the path through the points (x, y), m: Σ of the segments' lengths in
+/// order, from `.sum()`'s start (the run summary's `distance_m`).
+pub fn path_length_m(x_m: &[f64], y_m: &[f64]) -> f64 {
+    x_m.windows(2)
+        .zip(y_m.windows(2))
+        .map(|(x, y)| (x[1] - x[0]).hypot(y[1] - y[0]))
+        .sum()
+}
+
 /// A run of consecutive samples of [`MotionColumns`] (what the quasi-static model
 /// computes one chunk from): every slice has the same length.
 #[derive(Debug, Clone, Copy)]
