@@ -39,10 +39,10 @@ pub struct ServeConfig {
     pub job_time_limit_s: f64,
     /// The most memory one run may need for its series, MiB (estimated from its samples
     /// and columns before it is queued: 422 `over_memory_budget` beyond). Applies to runs,
-    /// comparison and sweep runs, and each motion of a voltage sweep.
+    /// comparison and sweep runs, each motion of a voltage sweep and a mode or energy plan's run.
     #[arg(long, env = "OMNISIM_JOB_MEMORY_LIMIT_MB", default_value_t = 2048.0)]
     pub job_memory_limit_mb: f64,
-    /// The memory that concurrent uploads, runs and calibrations share, MiB (issue 30
+    /// The memory that concurrent uploads, runs, calibrations and long jobs share, MiB (issue 30
     /// item 1): each charges its estimate before it allocates; a run waits in the queue
     /// for room, an upload or calibration waits up to 5 s, then 503 `memory_busy` with
     /// `Retry-After`. The per-job limit above is at most this.

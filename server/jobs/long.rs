@@ -350,6 +350,32 @@ async fn run_one(state: &JobContext, row: LongJobRow) {
             }
         })
     });
+    // Its memory from the process-wide budget (issue 30 item 1), as a run's: charged
+    // before it allocates, held until it ends (done, failed or cancelled). It waits here,
+    // `running` at progress 0 (its lease renewed), while other work holds the room.
+    let need = memory_need(&row.kind, &row.request).saturating_mul(5) / 4;
+    let waiting = running.clone();
+    let Some(memory) = state
+        .memory
+        .charge_when_free(need.max(1 << 20), || {
+            waiting.watch.is_cancelled() || *state.shutdown.borrow()
+        })
+        .await
+    else {
+        drop(progress);
+        // Cancelled while it waited (a shutdown leaves it to be queued again at start).
+        if running.cancelled.load(Ordering::SeqCst) {
+            let lease = Some(state.queue.lease());
+            if let Err(e) =
+                long_jobs::finish(&state.db.writer, &row.id, "cancelled", None, lease).await
+            {
+                tracing::error!(job = %row.id, error = %e, "a long job's end could not be stored");
+            }
+        }
+        state.long_jobs.lock().remove(&row.id);
+        state.long_jobs.ended.send(row.id).ok();
+        return;
+    };
     let budget = state.config.job_time_limit();
     let (kind, id, request) = (row.kind.clone(), row.id.clone(), row.request.clone());
     let outcome = state
@@ -360,6 +386,7 @@ async fn run_one(state: &JobContext, row: LongJobRow) {
         })
         .await;
     drop(progress);
+    drop(memory);
     let stored = match outcome {
         Ok(Budgeted::Done(Ok(Some(answer)))) => long_jobs::finish_done(
             &state.db.writer,
@@ -405,6 +432,104 @@ async fn fail(state: &JobContext, id: &str, e: &ApiError) -> sqlx::Result<()> {
     long_jobs::finish(&state.db.writer, id, "failed", Some(&text), lease)
         .await
         .map(|_| ())
+}
+
+/// What a long job holds in memory at once, bytes (issue 30 item 1), estimated from its
+/// stored request as a run's series are (`run_request::estimated_bytes`): a voltage sweep
+/// runs one dynamic run at a time, so its largest motion's; a mode plan one quasi-static
+/// run of the whole path at a time; an energy plan its dynamic check (or a quasi-static
+/// evaluation) of the path, stretched to its time budget when that is longer. 0 when the
+/// request does not prepare: the job then fails with its own error, before allocating.
+pub fn memory_need(kind: &str, request: &str) -> u64 {
+    use crate::simulation::{ModelKind, prepare};
+    let estimate = |r: &SimRequest| {
+        prepare(r)
+            .map(|p| {
+                (
+                    crate::run_request::estimated_bytes(&p),
+                    p.trajectory.duration_s(),
+                )
+            })
+            .ok()
+    };
+    match kind {
+        VOLTAGE_SWEEP => serde_json::from_str::<VoltageSweepJob>(request)
+            .ok()
+            .and_then(|job| {
+                job.motions
+                    .iter()
+                    .filter_map(|m| estimate(&m.request).map(|(b, _)| b))
+                    .max()
+            })
+            .unwrap_or(0),
+        MODE_PLAN => serde_json::from_str::<ModePlanRequest>(request)
+            .ok()
+            .and_then(|r| {
+                estimate(&SimRequest {
+                    robot: r.robot,
+                    trajectory: r.trajectory,
+                    model: Some(ModelKind::QuasiStatic),
+                    friction: r.friction,
+                    supply_v: r.supply_v,
+                    sample_hz: r.sample_hz,
+                    mode: None,
+                    dynamic: None,
+                })
+            })
+            .map_or(0, |(b, _)| b),
+        ENERGY_PLAN => serde_json::from_str::<crate::optimal::PlanRequest>(request)
+            .ok()
+            .and_then(|r| {
+                let model = if r.dynamic_check.unwrap_or(true) {
+                    ModelKind::Dynamic
+                } else {
+                    ModelKind::QuasiStatic
+                };
+                let (bytes, duration_s) = estimate(&SimRequest {
+                    robot: r.robot,
+                    trajectory: r.path,
+                    model: Some(model),
+                    friction: r.friction,
+                    supply_v: None,
+                    sample_hz: r.sample_hz,
+                    mode: None,
+                    dynamic: None,
+                })?;
+                let stretch = match r.time_s {
+                    Some(t) if duration_s > 0.0 && t > duration_s => t / duration_s,
+                    _ => 1.0,
+                };
+                Some((bytes as f64 * stretch) as u64)
+            })
+            .unwrap_or(0),
+        _ => 0,
+    }
+}
+
+/// 422 `over_memory_budget` when a long job would hold more at once than the server's
+/// per-job limit (`--job-memory-limit-mb`, at most the shared `--memory-budget-mb`):
+/// checked at POST, before it is queued, as a run's series are.
+pub fn check_memory(kind: &str, request: &str, limit_mb: f64) -> Result<(), ApiError> {
+    let need = memory_need(kind, request);
+    let limit = (limit_mb.max(0.0) * 1024.0 * 1024.0) as u64;
+    if need <= limit {
+        return Ok(());
+    }
+    Err(ApiError::Invalid {
+        code: "over_memory_budget",
+        message: format!(
+            "sample_hz: this {} holds about {:.0} MiB at once (one run's series), more \
+             than the server's {limit_mb} MiB per job (--job-memory-limit-mb); lower \
+             sample_hz or shorten the path",
+            kind_name(kind),
+            need as f64 / (1024.0 * 1024.0)
+        ),
+        details: json!({
+            "path": "sample_hz",
+            "estimated_bytes": need,
+            "limit_bytes": limit,
+        }),
+    })
 }
 
 /// Runs one job to its answer (`None`: stopped by its watch). On the long-work thread.

@@ -169,6 +169,8 @@ pub async fn queue_long_job(
     let location = format!("{location_prefix}/{id}");
     // Subscribe before queueing: the job may end before `wait` starts listening.
     let ended = state.long_jobs.subscribe();
+    // One motion (one run) larger than a job may hold is a 422 now, not a wait forever.
+    long::check_memory(kind, request, state.config.job_memory_limit_mb)?;
     long::queue(&state.jobs(), &id, kind, request, MAX_PENDING_LONG_JOBS).await?;
     if !wait {
         return queued(location, id);

@@ -589,3 +589,135 @@ async fn hostile_small_requests_keep_the_process_under_its_memory_bound() {
     );
     assert!(hwm <= RSS_BOUND, "peak RSS {} MiB", hwm >> 20);
 }
+
+/// Issue 30 item 1 for long jobs, from outside: a voltage sweep charges the shared budget
+/// (`--memory-budget-mb 64`) before it allocates, so it waits (`running`, progress 0)
+/// while a stalled upload holds the room, runs once that is gone, and shows its charge
+/// in `/api/health`; a mode plan or an energy plan whose one run would need more than the
+/// whole budget is a 422 `over_memory_budget` at POST, not a job.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn long_jobs_charge_the_shared_memory_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = format!("sqlite://{}", dir.path().join("l.db").display());
+    let server = ServerProcess::start_with(
+        &db,
+        2,
+        Stdio::inherit(),
+        &["--memory-budget-mb", "64", "--body-grace-s", "600"],
+    );
+    let base = server.base.clone();
+    let client = reqwest::Client::new();
+    let get = |path: String| {
+        let (client, base) = (client.clone(), base.clone());
+        async move {
+            client
+                .get(format!("{base}{path}"))
+                .send()
+                .await
+                .unwrap()
+                .json::<serde_json::Value>()
+                .await
+                .unwrap()
+        }
+    };
+    let post = |path: &'static str, body: serde_json::Value| {
+        let (client, base) = (client.clone(), base.clone());
+        async move {
+            let r = client
+                .post(format!("{base}{path}"))
+                .json(&body)
+                .send()
+                .await
+                .unwrap();
+            (
+                r.status().as_u16(),
+                r.json::<serde_json::Value>().await.unwrap(),
+            )
+        }
+    };
+    let used = || async {
+        get("/api/health".into()).await["memory"]["used_bytes"]
+            .as_u64()
+            .unwrap()
+    };
+
+    // One run of either would need more than the whole 64 MiB (10 s at 50 kHz: 500 000
+    // samples of 17 or 21 columns, twice): refused before it is queued.
+    let plan = serde_json::json!({"scenario": "paperB-mecanum-square-omni", "precision": 0.5,
+        "maneuverability": 0.5, "sample_hz": 50000.0});
+    let (status, v) = post("/api/mode-plans?wait=false", plan).await;
+    assert_eq!(
+        (status, v["error"]["code"].as_str()),
+        (422, Some("over_memory_budget")),
+        "{v}"
+    );
+    assert_eq!(v["error"]["details"]["path"], "sample_hz", "{v}");
+    assert!(
+        v["error"]["details"]["estimated_bytes"].as_u64().unwrap() > 64 << 20,
+        "{v}"
+    );
+    let energy =
+        serde_json::json!({"scenario": "paperB-mecanum-square-omni", "sample_hz": 50000.0});
+    let (status, v) = post("/api/plans/energy?wait=false", energy).await;
+    assert_eq!(
+        (status, v["error"]["code"].as_str()),
+        (422, Some("over_memory_budget")),
+        "{v}"
+    );
+
+    // An upload that promises 7.6 MB and stalls (within a long body grace) holds 8× its
+    // Content-Length, ~61 MB of the 64 MiB, until its client goes away.
+    let mut upload = TcpStream::connect(addr_of(&server)).unwrap();
+    let head = "POST /api/experiments?name=hold HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: text/csv\r\nContent-Length: 7600000\r\n\r\ntime,i1\n";
+    upload.write_all(head.as_bytes()).unwrap();
+    let mut held = 0;
+    for _ in 0..50 {
+        held = used().await;
+        if held > 0 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+
+    assert!(held > 40 << 20, "the upload holds 8× its length: {held}");
+    // A sweep of one motion at 5 kHz (~7.6 MB of series, charged 5/4 of it) does not fit
+    // beside it: it waits, running at progress 0, and is not done while the room is held
+    // (unbudgeted, it was done within 3 s).
+    let sweep = serde_json::json!({"scenarios": ["paperA-mecanum-forward"], "voltages_v": [12.0],
+        "sample_hz": 5000.0});
+    let (status, v) = post("/api/voltage-sweeps?wait=false", sweep).await;
+    assert_eq!(status, 202, "{v}");
+    let sweep_id = v["id"].as_str().unwrap().to_string();
+    let started = Instant::now();
+    while started.elapsed() < Duration::from_secs(8) {
+        let s = get(format!("/api/voltage-sweeps/{sweep_id}")).await;
+        assert!(
+            matches!(s["status"].as_str(), Some("queued" | "running")) && s["progress"] == 0.0,
+            "the sweep waits for memory while the upload holds it: {s}"
+        );
+        tokio::time::sleep(Duration::from_millis(250)).await;
+    }
+    assert!(used().await <= 64 << 20);
+    // The upload's client goes away: its charge comes back and the sweep runs.
+    drop(upload);
+    // Then it runs, its charge visible in the health answer, and ends done.
+    let mut most = 0u64;
+    loop {
+        let s = get(format!("/api/voltage-sweeps/{sweep_id}")).await;
+        if s["motions"].is_array() {
+            break;
+        }
+        assert!(
+            matches!(s["status"].as_str(), Some("queued" | "running")),
+            "{s}"
+        );
+        most = most.max(used().await);
+        assert!(started.elapsed() < Duration::from_secs(180), "{s}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(
+        most >= 8 << 20,
+        "the running sweep's charge shows in /api/health: {most}"
+    );
+    assert_eq!(used().await, 0, "and goes back when it is done");
+}
