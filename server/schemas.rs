@@ -183,6 +183,10 @@ const SEQ_CURSOR: &str = "^[0-9]{0,18}$";
 const UUID_CURSOR: &str =
     "^([0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12})?$";
 
+/// An upload's `columns` query: `role:header` pairs (the JSON object form is accepted too).
+const COLUMNS_PATTERN: &str =
+    "^(time|total|voltage|M[1-9][0-9]?):[^,]+(,(time|total|voltage|M[1-9][0-9]?):[^,]+)*$";
+
 const QUERY_ENUMS: &[(&str, &str, &[&str])] = &[
     ("/series", "format", &["json", "csv"]),
     ("/figures/{name}", "format", &["svg", "png"]),
@@ -274,6 +278,31 @@ pub fn tighten(doc: &mut Value) {
                 if name == "current_unit" {
                     p["schema"]["pattern"] = json!(CURRENT_UNIT_PATTERN);
                 }
+                // Counts read as machine integers: a larger number does not parse (a 400).
+                if matches!(name.as_str(), "max_points" | "header_rows" | "skip_rows")
+                    && p["schema"].get("maximum").is_none()
+                {
+                    p["schema"]["maximum"] = json!(u32::MAX);
+                }
+                // An upload's options as query parameters (a stateful schemathesis run
+                // sent any text as `columns` and read its 400 as a valid request refused).
+                if path.starts_with("/api/experiments") && method == "post" {
+                    let said = p["description"].as_str().unwrap_or_default().to_string();
+                    p["description"] =
+                        json!(format!(
+                        "{said} Raw uploads only: a multipart upload takes its options in the \
+                         `meta` part, and one with query options is a 400 (a rule between \
+                         the body's type and the query that OpenAPI cannot state)."
+                    ).trim_start());
+                    if name == "columns" {
+                        p["schema"]["pattern"] = json!(COLUMNS_PATTERN);
+                    }
+                    if name == "supply_v" || name == "sample_hz" {
+                        let limit = request_limit(&name);
+                        p["schema"]["minimum"] = json!(limit.min_positive);
+                        p["schema"]["maximum"] = json!(limit.max);
+                    }
+                }
                 if let Some((_, _, values)) = QUERY_ENUMS
                     .iter()
                     .find(|(suffix, n, _)| *n == name && path.ends_with(suffix))
@@ -315,7 +344,9 @@ pub fn tighten(doc: &mut Value) {
     };
     for component in ["CreateRun", "CreateComparison", "CreateSweep"] {
         for name in ["supply_v", "sample_hz"] {
-            let node = &mut schemas[component]["properties"][name];
+            let Some(node) = property(schemas, component, name) else {
+                continue;
+            };
             if node.is_object() {
                 bound(node, name);
             }
@@ -328,7 +359,9 @@ pub fn tighten(doc: &mut Value) {
     // A friction law given as a plain string where the server reads `FrictionModel`
     // (found by a stateful schemathesis run: `""` was schema-valid).
     for component in ["CreateSweep", "ModePlanBody"] {
-        let node = &mut schemas[component]["properties"]["friction"];
+        let Some(node) = property(schemas, component, "friction") else {
+            continue;
+        };
         if node.is_object() && node.get("enum").is_none() && node.get("$ref").is_none() {
             let nullable = node["type"]
                 .as_array()
@@ -340,8 +373,11 @@ pub fn tighten(doc: &mut Value) {
             };
         }
     }
+    tighten_bodies(schemas);
     for component in ["CostRequest", "CostAnswer"] {
-        let node = &mut schemas[component]["properties"]["form"];
+        let Some(node) = property(schemas, component, "form") else {
+            continue;
+        };
         if node.is_object() {
             let nullable = node["type"]
                 .as_array()
@@ -352,5 +388,143 @@ pub fn tighten(doc: &mut Value) {
                 json!(["integral", "sample_sum"])
             };
         }
+    }
+    tighten_upload(doc);
+}
+
+/// A component's property schema, if the component declares it (indexing a
+/// `serde_json::Value` mutably inserts a `null` for a missing key, and a `null` schema
+/// admits anything: `CreateSweep.supply_v` was one).
+fn property<'a>(schemas: &'a mut Value, component: &str, name: &str) -> Option<&'a mut Value> {
+    schemas
+        .get_mut(component)?
+        .get_mut("properties")?
+        .get_mut(name)
+}
+
+/// The JSON bodies as strict as the server reads them (issue 30 item 6; a stateful
+/// schemathesis run found `{}` and `{"voltages_v": []}` schema-valid and refused): the
+/// bundled scenario names as enums, what a body needs as `anyOf` of `required` sets
+/// (a scenario, or the inline documents), the voltage list's length, the request numbers
+/// of plans with the ranges of `model/limits.rs`, and an energy plan's `front`.
+fn tighten_bodies(schemas: &mut Value) {
+    use crate::model::limits::request_limit;
+    let names: Vec<String> = crate::scenarios::all()
+        .into_iter()
+        .map(|s| s.name)
+        .collect();
+    for component in [
+        "CreateRun",
+        "CreateComparison",
+        "ModePlanBody",
+        "EnergyPlanBody",
+    ] {
+        let Some(node) = property(schemas, component, "scenario") else {
+            continue;
+        };
+        if node.is_object() {
+            node["enum"] = json!(
+                names
+                    .iter()
+                    .map(|n| json!(n))
+                    .chain([Value::Null])
+                    .collect::<Vec<_>>()
+            );
+        }
+    }
+    let items = &mut schemas["CreateSweep"]["properties"]["scenarios"];
+    if items.is_object() {
+        items["items"]["enum"] = json!(names);
+        items["maxItems"] = json!(crate::model::limits::MAX_VOLTAGE_SWEEP_RUNS);
+    }
+    let voltages = &mut schemas["CreateSweep"]["properties"]["voltages_v"];
+    if voltages.is_object() {
+        voltages["minItems"] = json!(1);
+        voltages["maxItems"] = json!(crate::model::limits::MAX_VOLTAGE_SWEEP_RUNS);
+        voltages["description"] = json!(format!(
+            "Supply voltages, V (at least one; motions × voltages at most {}, a rule the \
+             schema cannot state: 422 at `voltages_v` beyond).",
+            crate::model::limits::MAX_VOLTAGE_SWEEP_RUNS
+        ));
+    }
+    let object = json!({"type": "object"});
+    let scenario =
+        json!({"required": ["scenario"], "properties": {"scenario": {"type": "string"}}});
+    let inline = |a: &str, b: &str| json!({"required": [a, b], "properties": {a: object.clone(), b: object.clone()}});
+    let needs = [
+        (
+            "CreateSweep",
+            json!([
+                {"required": ["scenarios"], "properties": {"scenarios": {"minItems": 1}}},
+                inline("robot", "trajectory"),
+            ]),
+        ),
+        (
+            "ModePlanBody",
+            json!([scenario, inline("robot", "trajectory")]),
+        ),
+        (
+            "EnergyPlanBody",
+            json!([
+                scenario,
+                {"required": ["robot", "path"], "properties": {"robot": object, "path": object}},
+                inline("robot", "trajectory"),
+            ]),
+        ),
+    ];
+    for (component, any_of) in needs {
+        if schemas[component].is_object() {
+            schemas[component]["anyOf"] = any_of;
+        }
+    }
+    for component in ["ModePlanBody", "EnergyPlanBody"] {
+        for name in ["supply_v", "sample_hz"] {
+            let Some(node) = property(schemas, component, name) else {
+                continue;
+            };
+            if node.is_object() {
+                let limit = request_limit(name);
+                node["minimum"] = json!(limit.min_positive);
+                node["maximum"] = json!(limit.max);
+                node["description"] = json!(format!(
+                    "{name} ({}, within [{}, {}])",
+                    limit.unit, limit.min_positive, limit.max
+                ));
+            }
+        }
+    }
+    let plan = &mut schemas["EnergyPlanBody"]["properties"];
+    if plan.is_object() {
+        plan["front"] = json!({
+            "description": "`{\"points\": n}`: the energy-time front from the fastest feasible time to T*.",
+            "type": ["object", "null"],
+            "additionalProperties": false,
+            "required": ["points"],
+            "properties": {"points": {"type": "integer", "minimum": 2, "maximum": 200}},
+        });
+        plan["time_s"]["exclusiveMinimum"] = json!(0);
+        plan["time_s"]["maximum"] = json!(1e6);
+        plan["heading"]["enum"] = json!(["best", "path", null]);
+    }
+}
+
+/// The upload's multipart body: a `file` part (required: without it a 400) and a `meta`
+/// part sent as JSON (`ExperimentMeta`).
+fn tighten_upload(doc: &mut Value) {
+    let raw = &mut doc["paths"]["/api/experiments"]["post"]["requestBody"]["content"]["text/csv"]["schema"];
+    if raw.is_object() {
+        raw["minLength"] = json!(1);
+    }
+    let multipart = &mut doc["paths"]["/api/experiments"]["post"]["requestBody"]["content"]["multipart/form-data"];
+    if multipart.is_object() {
+        // Parts other than these two are refused (400).
+        if let Some(form) = doc["components"]["schemas"].get_mut("UploadForm") {
+            form["additionalProperties"] = json!(false);
+        }
+        let multipart = &mut doc["paths"]["/api/experiments"]["post"]["requestBody"]["content"]["multipart/form-data"];
+        multipart["encoding"] = json!({
+            "file": {"contentType": "application/octet-stream"},
+            "meta": {"contentType": "application/json"},
+        });
     }
 }

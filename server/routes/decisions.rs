@@ -81,9 +81,12 @@ pub struct DecisionRequest {
     #[serde(default)]
     #[schema(value_type = Object)]
     pub inputs: Option<std::collections::BTreeMap<String, f64>>,
-    /// Replaces paper B's fuzzy system (same shape as `GET /api/decisions/system`).
+    /// Replaces paper B's fuzzy system (same shape as `GET /api/decisions/system`). Beyond
+    /// its shape the server checks what a schema cannot state: every clause names a
+    /// variable and term of the system, names are unique, each universe is `[min, max]`
+    /// with min < max and holds its terms' points, which do not decrease (422 at the path).
     #[serde(default)]
-    #[schema(value_type = Object)]
+    #[schema(value_type = Option<crate::analysis::fuzzy::FuzzySystem>)]
     pub system: Option<Value>,
     /// The recommendation is `undecided` when the outputs differ by less (default 0.05).
     #[serde(default)]
@@ -121,7 +124,7 @@ pub async fn post_decision(ApiJson(body): ApiJson<DecisionRequest>) -> Result<Js
 
 /// Paper B's fuzzy system as data (MODEL.md 8), to read or to edit and send back.
 #[utoipa::path(get, path = "/api/decisions/system", tag = "decisions",
-    responses((status = 200, description = "The default Mamdani system", body = Object)))]
+    responses((status = 200, description = "The default Mamdani system", body = crate::analysis::fuzzy::FuzzySystem)))]
 pub async fn get_system() -> Json<FuzzySystem> {
     Json(FuzzySystem::paper_b())
 }
@@ -131,19 +134,26 @@ pub async fn get_system() -> Json<FuzzySystem> {
 pub struct ModePlanBody {
     /// A bundled scenario for robot and trajectory (or give both).
     pub scenario: Option<String>,
-    #[schema(value_type = Object)]
+    /// A robot document (give it with `trajectory`, or a `scenario`).
+    #[schema(value_type = Option<Object>)]
     pub robot: Option<Value>,
-    #[schema(value_type = Object)]
+    #[schema(value_type = Option<Object>)]
     pub trajectory: Option<Value>,
+    /// Desired precision in [0, 1].
+    #[schema(minimum = 0.0, maximum = 1.0)]
     pub precision: f64,
+    /// Desired maneuverability in [0, 1].
+    #[schema(minimum = 0.0, maximum = 1.0)]
     pub maneuverability: f64,
-    #[schema(value_type = String)]
+    #[schema(value_type = Option<String>)]
     pub friction: Option<crate::model::FrictionModel>,
     pub supply_v: Option<f64>,
     pub sample_hz: Option<f64>,
-    #[schema(value_type = Object)]
+    /// The cost's weights, each ≥ 0 (default 1 each).
+    #[schema(value_type = Option<Object>)]
     pub weights: Option<CostWeights>,
-    #[schema(value_type = Object)]
+    /// Replaces paper B's fuzzy system (as `DecisionRequest.system`).
+    #[schema(value_type = Option<crate::analysis::fuzzy::FuzzySystem>)]
     pub system: Option<Value>,
     pub margin: Option<f64>,
 }

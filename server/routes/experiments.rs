@@ -544,6 +544,20 @@ async fn receive_charged(
     Ok((received, charges))
 }
 
+/// The multipart form of an upload, as the OpenAPI document describes it.
+#[derive(ToSchema)]
+#[allow(dead_code)]
+pub struct UploadForm {
+    /// The log: CSV, ROS 1 bag, MCAP, ROS 2 bag (db3), PX4 ULog, JSON lines, column JSON,
+    /// or gzip of these, read by its magic bytes. Beyond its format the server checks
+    /// what a schema cannot state (a CSV's header and columns, increasing time stamps):
+    /// 422 with `details.line`/`column` for a bad file.
+    #[schema(value_type = String, format = Binary)]
+    file: Vec<u8>,
+    /// The options, as JSON.
+    meta: Option<ExperimentMeta>,
+}
+
 /// The parser's options from an upload's meta.
 fn log_options(meta: &ExperimentMeta) -> LogOptions {
     LogOptions {
@@ -560,7 +574,7 @@ fn log_options(meta: &ExperimentMeta) -> LogOptions {
 #[utoipa::path(post, path = "/api/experiments", tag = "experiments",
     params(UploadParams),
     request_body(description = "`multipart/form-data` with a `file` part (the log) and an optional `meta` part (JSON `ExperimentMeta`), or the log itself (`text/csv`, `application/octet-stream`, `application/json` or `application/gzip`) with the options as query parameters. The log is read by its magic bytes, whatever its name or media type: CSV, ROS 1 bag, MCAP, ROS 2 bag (db3, SQLite), PX4 ULog, JSON lines, column JSON, or gzip of any of these",
-        content((String = "text/csv"), (Object = "multipart/form-data"))),
+        content((String = "text/csv"), (UploadForm = "multipart/form-data"))),
     responses(
         (status = 201, description = "Stored; `Location` names it", body = ExperimentView),
         (status = 400, body = ErrorBody),
@@ -752,7 +766,7 @@ fn preview_rows(log: &ParsedLog) -> Vec<BTreeMap<String, f64>> {
 #[utoipa::path(post, path = "/api/experiments/preview", tag = "experiments",
     params(UploadParams),
     request_body(description = "The same body as `POST /api/experiments`: `multipart/form-data` with a `file` part and an optional `meta` part, or the log itself with the options as query parameters; any format the upload reads (CSV, ROS 1 bag, MCAP, ROS 2 bag (db3, SQLite), PX4 ULog, JSON lines, column JSON, gzip of these)",
-        content((String = "text/csv"), (Object = "multipart/form-data"))),
+        content((String = "text/csv"), (UploadForm = "multipart/form-data"))),
     responses(
         (status = 200, description = "What the upload would store; nothing is stored", body = ExperimentPreview),
         (status = 400, body = ErrorBody),
@@ -957,7 +971,8 @@ pub struct ExperimentSeriesParams {
     pub max_points: Option<usize>,
     /// Only samples at t ≥ `from_s`, s.
     pub from_s: Option<f64>,
-    /// Only samples at t ≤ `to_s`, s.
+    /// Only samples at t ≤ `to_s`, s. With both, `from_s` must not exceed `to_s`: a rule
+    /// between two parameters that OpenAPI cannot state (400 `bad_query` at `from_s`).
     pub to_s: Option<f64>,
     /// Also the columns kept as they are (`col:<header>`, in the file's own unit);
     /// default false.

@@ -60,7 +60,8 @@ pub struct FigureParams {
     pub height_px: Option<i64>,
     /// Only samples at t ≥ `from_s`, s (cumulative energy still counts from t = 0).
     pub from_s: Option<f64>,
-    /// Only samples at t ≤ `to_s`, s.
+    /// Only samples at t ≤ `to_s`, s. With both, `from_s` must not exceed `to_s`: a rule
+    /// between two parameters that OpenAPI cannot state (400 `bad_query` at `from_s`).
     pub to_s: Option<f64>,
 }
 

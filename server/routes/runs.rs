@@ -336,7 +336,8 @@ pub struct SeriesParams {
     /// Only samples at t ≥ `from_s`, s (a zoom window; the window's first and last samples
     /// are kept by `max_points`).
     pub from_s: Option<f64>,
-    /// Only samples at t ≤ `to_s`, s.
+    /// Only samples at t ≤ `to_s`, s. With both, `from_s` must not exceed `to_s`: a rule
+    /// between two parameters that OpenAPI cannot state (400 `bad_query` at `from_s`).
     pub to_s: Option<f64>,
     /// Only these columns, comma separated (`t_s,p_w`), in the series' order; JSON only.
     /// `e_j` adds the energy drawn since t = 0, J (∫ p_w dt, trapezoidal over every

@@ -20,7 +20,7 @@ use crate::simulation::{ModelKind, SimRequest};
 use crate::state::AppState;
 
 /// Most runs one sweep may ask for (motions × voltages).
-const MAX_SWEEP_RUNS: usize = 64;
+const MAX_SWEEP_RUNS: usize = crate::model::limits::MAX_VOLTAGE_SWEEP_RUNS;
 
 #[derive(Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]

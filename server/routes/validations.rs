@@ -285,7 +285,8 @@ pub struct ValidationSeriesParams {
     pub max_points: Option<usize>,
     /// Only samples at t ≥ `from_s`, s (a zoom window, as on a run's series).
     pub from_s: Option<f64>,
-    /// Only samples at t ≤ `to_s`, s.
+    /// Only samples at t ≤ `to_s`, s. With both, `from_s` must not exceed `to_s`: a rule
+    /// between two parameters that OpenAPI cannot state (400 `bad_query` at `from_s`).
     pub to_s: Option<f64>,
 }
 

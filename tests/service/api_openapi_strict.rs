@@ -239,3 +239,134 @@ async fn every_create_links_to_the_get_of_what_it_made() {
     let answer = app.get(&format!("/api/runs/{id}")).await;
     assert_eq!(answer.status, 200, "{}", answer.text);
 }
+
+/// Whether `body` satisfies one of the `anyOf` `required` sets of `schema` (the keys
+/// present and not null).
+fn meets_any_of(schema: &Value, body: &Value) -> bool {
+    schema["anyOf"].as_array().unwrap().iter().any(|branch| {
+        branch["required"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|k| !body[k.as_str().unwrap()].is_null())
+    })
+}
+
+/// Issue 30 item 6, what a stateful schemathesis run found typed loosely: the bodies
+/// `{}` of an energy plan, `{"voltages_v": []}`, a free-form fuzzy `system`, and the
+/// multipart upload without its `file`. The document now refuses each as the server
+/// does, and still admits what the server takes.
+#[tokio::test]
+async fn the_bodies_are_typed_as_strictly_as_the_server_reads_them() {
+    let app = spawn_app();
+    let doc = document(&app).await;
+    let schemas = &doc["components"]["schemas"];
+    // No property is a `null` schema (which admits anything: `CreateSweep.supply_v` was).
+    for (component, schema) in schemas.as_object().unwrap() {
+        for (name, node) in schema["properties"].as_object().into_iter().flatten() {
+            assert!(!node.is_null(), "{component}.{name} is a null schema");
+        }
+    }
+    // What a body needs: a scenario, or the inline documents.
+    for (component, path, refused, taken) in [
+        (
+            "EnergyPlanBody",
+            "/api/plans/energy?wait=false",
+            json!({}),
+            json!({"scenario": "paperC-omni-square"}),
+        ),
+        (
+            "ModePlanBody",
+            "/api/mode-plans?wait=false",
+            json!({"precision": 0.5, "maneuverability": 0.5}),
+            json!({"scenario": "paperB-mecanum-square-omni", "precision": 0.5, "maneuverability": 0.5}),
+        ),
+        (
+            "CreateSweep",
+            "/api/voltage-sweeps?wait=false",
+            json!({"voltages_v": [12.0]}),
+            json!({"scenarios": ["paperA-mecanum-forward"], "voltages_v": [12.0], "sample_hz": 100.0}),
+        ),
+    ] {
+        let schema = &schemas[component];
+        assert!(!meets_any_of(schema, &refused), "{component}: {schema}");
+        let answer = app.post_json(path, &refused).await;
+        assert_eq!(answer.status, 422, "{component} {refused}: {}", answer.text);
+        assert!(meets_any_of(schema, &taken), "{component}: {schema}");
+        let answer = app.post_json(path, &taken).await;
+        assert_eq!(answer.status, 202, "{component} {taken}: {}", answer.text);
+        let names = schema["properties"]["scenario"]["enum"]
+            .as_array()
+            .or(schema["properties"]["scenarios"]["items"]["enum"].as_array())
+            .unwrap_or_else(|| panic!("{component}: the scenario names as an enum"));
+        assert!(names.iter().any(|n| n == "paperC-omni-square"), "{names:?}");
+    }
+    // The voltages: at least one, at most the runs one sweep may hold.
+    let voltages = &schemas["CreateSweep"]["properties"]["voltages_v"];
+    assert_eq!(voltages["minItems"], 1, "{voltages}");
+    let max = voltages["maxItems"].as_u64().unwrap() as usize;
+    for (list, status) in [(vec![], 422), (vec![12.0; max + 1], 422)] {
+        let body = json!({"scenarios": ["paperA-mecanum-forward"], "voltages_v": list});
+        let answer = app.post_json("/api/voltage-sweeps?wait=false", &body).await;
+        assert_eq!(answer.status, status, "{}", answer.text);
+        assert_eq!(answer.error_path(), "voltages_v", "{}", answer.text);
+    }
+    // The fuzzy system: its shape, the one `GET /api/decisions/system` answers.
+    let paper_b = app.get("/api/decisions/system").await.json();
+    for component in ["DecisionRequest", "ModePlanBody"] {
+        let node = serde_json::to_string(&schemas[component]["properties"]["system"]).unwrap();
+        assert!(
+            node.contains("#/components/schemas/FuzzySystem"),
+            "{component}: {node}"
+        );
+    }
+    let system = &schemas["FuzzySystem"];
+    let required: Vec<&str> = system["required"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k.as_str().unwrap())
+        .collect();
+    assert_eq!(required, ["inputs", "outputs", "rules"], "{system}");
+    for key in paper_b.as_object().unwrap().keys() {
+        assert!(system["properties"][key].is_object(), "{key} is documented");
+    }
+    assert_eq!(system["additionalProperties"], false, "{system}");
+    let body = json!({"system": paper_b, "precision": 0.5, "energy": 0.5, "maneuverability": 0.5, "time": 0.5});
+    assert_eq!(app.post_json("/api/decisions", &body).await.status, 200);
+    let body = json!({"system": {"inputs": []}});
+    assert_eq!(app.post_json("/api/decisions", &body).await.status, 422);
+    // The multipart upload: a `file` part is required (without it a 422), `meta` is JSON.
+    let multipart =
+        &doc["paths"]["/api/experiments"]["post"]["requestBody"]["content"]["multipart/form-data"];
+    let form = match multipart["schema"]["$ref"].as_str() {
+        Some(r) => &schemas[r.rsplit('/').next().unwrap()],
+        None => &multipart["schema"],
+    };
+    assert_eq!(form["required"], json!(["file"]), "{form}");
+    assert_eq!(form["additionalProperties"], false, "{form}");
+    assert_eq!(
+        multipart["encoding"]["meta"]["contentType"],
+        "application/json"
+    );
+    let answer = app
+        .post_raw(
+            "/api/experiments",
+            "multipart/form-data; boundary=b",
+            "--b\r\nContent-Disposition: form-data; name=\"meta\"\r\n\r\n{}\r\n--b--\r\n",
+        )
+        .await;
+    assert_eq!(answer.status, 422, "{}", answer.text);
+    assert_eq!(answer.error_path(), "file", "{}", answer.text);
+    // `from_s > to_s` cannot be stated in OpenAPI: the description says it.
+    for path in ["/api/runs/{id}/series", "/api/runs/{id}/figures/{name}"] {
+        let to = query_param(&doc, path, "to_s");
+        assert!(
+            to["description"]
+                .as_str()
+                .unwrap()
+                .contains("must not exceed"),
+            "{path}: {to}"
+        );
+    }
+}

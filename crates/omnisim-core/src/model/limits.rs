@@ -85,6 +85,9 @@ pub const MAX_DURATION_S: f64 = 1e6;
 /// about 800 MB of columns).
 pub const MAX_SAMPLE_MOTORS: usize = 24_000_000;
 
+/// Most runs one voltage sweep may ask for (motions × voltages).
+pub const MAX_VOLTAGE_SWEEP_RUNS: usize = 64;
+
 /// One numeric field: its path in the document (`[]` stands for every element of a
 /// list), the largest magnitude it may have, whether it may be negative, and its unit.
 #[derive(Debug, Clone, Copy)]
