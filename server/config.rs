@@ -132,7 +132,7 @@ pub struct SecurityConfig {
     /// start), less an eighth (at least 64) for the store's files and the reserve.
     #[arg(long, env = "OMNISIM_MAX_CONNECTIONS")]
     pub max_connections: Option<usize>,
-    /// Most connections open at once from one client address; beyond, 429
+    /// Most connections open at once from one client address (IPv6: its /64); beyond, 429
     /// `too_many_connections` for all but `/api/health`. 0: no cap (behind a reverse
     /// proxy every client has the proxy's address).
     #[arg(long, env = "OMNISIM_MAX_CONNECTIONS_PER_IP", default_value_t = 256)]

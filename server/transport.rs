@@ -317,6 +317,20 @@ fn finish_transport_answer(response: &mut axum::response::Response, retry_after_
     }
 }
 
+/// The address a client's connections are counted under (`--max-connections-per-ip`):
+/// an IPv4 address (or an IPv4-mapped IPv6 one) as it is, an IPv6 address by its /64, the
+/// prefix one subscriber or host is usually given, so that one client cannot take a slot
+/// per address of its own /64.
+pub fn client_key(ip: std::net::IpAddr) -> std::net::IpAddr {
+    match ip {
+        std::net::IpAddr::V4(_) => ip,
+        std::net::IpAddr::V6(v6) => match v6.to_ipv4_mapped() {
+            Some(v4) => v4.into(),
+            None => std::net::Ipv6Addr::from(v6.to_bits() & !u128::from(u64::MAX)).into(),
+        },
+    }
+}
+
 /// The open connections, per client address (one table per accept loop).
 #[derive(Debug)]
 pub struct Connections {
@@ -363,6 +377,7 @@ impl Connections {
     }
 
     pub fn admit(self: &std::sync::Arc<Self>, ip: std::net::IpAddr) -> Admission {
+        let ip = client_key(ip);
         let limits = self.limits;
         let mut open = self.open();
         let from_ip = open.per_ip.get(&ip).copied().unwrap_or(0);
@@ -672,6 +687,55 @@ mod tests {
         drop(a1);
         assert_eq!(table.counts(), (2, 0));
         assert!(matches!(table.admit(a), Admission::Served(_)));
+    }
+
+    #[test]
+    fn ipv6_clients_share_the_cap_of_their_64_and_ipv4_keeps_its_address() {
+        let ip = |s: &str| s.parse::<std::net::IpAddr>().unwrap();
+        // Every address of one /64 counts as one client, another /64 as another.
+        assert_eq!(client_key(ip("2001:db8:1:2:aaaa::1")), ip("2001:db8:1:2::"));
+        assert_eq!(
+            client_key(ip("2001:db8:1:2:ffff:ffff:ffff:ffff")),
+            ip("2001:db8:1:2::")
+        );
+        assert_eq!(client_key(ip("2001:db8:1:3::1")), ip("2001:db8:1:3::"));
+        // IPv4, and IPv4 mapped into IPv6 (a dual-stack socket), by the full address.
+        assert_eq!(client_key(ip("10.0.0.1")), ip("10.0.0.1"));
+        assert_eq!(client_key(ip("::ffff:10.0.0.1")), ip("10.0.0.1"));
+        assert_ne!(
+            client_key(ip("::ffff:10.0.0.2")),
+            client_key(ip("10.0.0.1"))
+        );
+        let table = Connections::new(ConnectionLimits {
+            max_total: 10,
+            per_ip: 2,
+            reserved: 0,
+        });
+        let a = table.admit(ip("2001:db8:1:2::1"));
+        let b = table.admit(ip("2001:db8:1:2::2"));
+        assert!(matches!(a, Admission::Served(_)) && matches!(b, Admission::Served(_)));
+        // A third address of the same /64 is over the cap; one of another /64 is not.
+        assert!(matches!(
+            table.admit(ip("2001:db8:1:2:dead:beef::3")),
+            Admission::Refused(OverCap::PerIp { limit: 2 })
+        ));
+        assert!(matches!(
+            table.admit(ip("2001:db8:1:3::1")),
+            Admission::Served(_)
+        ));
+        // A mapped IPv4 client and the same plain IPv4 client share one count.
+        let c = table.admit(ip("::ffff:192.0.2.7"));
+        let d = table.admit(ip("192.0.2.7"));
+        assert!(matches!(c, Admission::Served(_)) && matches!(d, Admission::Served(_)));
+        assert!(matches!(
+            table.admit(ip("192.0.2.7")),
+            Admission::Refused(OverCap::PerIp { .. })
+        ));
+        drop(a);
+        assert!(matches!(
+            table.admit(ip("2001:db8:1:2::99")),
+            Admission::Served(_)
+        ));
     }
 
     #[test]
