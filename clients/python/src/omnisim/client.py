@@ -179,7 +179,14 @@ def _error_of(response: httpx.Response) -> OmnisimError:
         except ValueError:
             pass
     try:
-        error = response.json()["error"]
+        body = response.json()
+        if response.status_code == 503 and isinstance(body, dict) and "integrity" in body:
+            # A degraded health answer: the health itself, not an error object.
+            return OmnisimError(
+                503, "degraded", f"the server is degraded: db {body.get('db')}, "
+                f"integrity {body.get('integrity')}", None, {"health": body}, retry_after
+            )
+        error = body["error"]
         details = error.get("details") or {}
         path = details.get("path") if isinstance(details, dict) else None
         return OmnisimError(
@@ -290,7 +297,10 @@ class Client:
 
     ``url`` defaults to ``$OMNISIM_URL``, else ``http://127.0.0.1:8080``; ``token`` (a
     bearer token, for a server started with tokens) to ``$OMNISIM_TOKEN``. ``timeout`` is
-    each request's, in seconds. Every method raises ``OmnisimError`` for an error answer.
+    each request's, in seconds. A 503 ``memory_busy`` (the server's shared memory budget
+    is full for now) is sent again after its ``Retry-After`` (at most
+    ``max_retry_wait`` seconds each), up to ``memory_retries`` times; then, as for any
+    other error answer (a 408 ``body_too_slow`` included), ``OmnisimError`` is raised.
     Answers are the API's JSON as plain dicts and lists (API.md gives their fields).
     """
 
@@ -301,7 +311,11 @@ class Client:
         timeout: float = 30,
         *,
         transport: Optional[httpx.BaseTransport] = None,
+        memory_retries: int = 3,
+        max_retry_wait: float = 30.0,
     ) -> None:
+        self.memory_retries = max(0, int(memory_retries))
+        self.max_retry_wait = max(0.0, float(max_retry_wait))
         self.url = (url or os.environ.get("OMNISIM_URL") or DEFAULT_URL).rstrip("/")
         token = token if token is not None else os.environ.get("OMNISIM_TOKEN")
         self.timeout = timeout
@@ -340,25 +354,48 @@ class Client:
         timeout: Any = httpx.USE_CLIENT_DEFAULT,
         expect: str = "json",
     ) -> Any:
-        try:
-            response = self._http.request(
-                method,
-                path,
-                params=_params(params),
-                json=json,
-                content=content,
-                files=files,
-                headers=headers,
-                timeout=timeout,
-            )
-        except httpx.TimeoutException as exc:
-            raise OmnisimError(None, "timeout", f"{method} {path}: {exc or 'timed out'}") from exc
-        except httpx.TransportError as exc:
-            raise OmnisimError(
-                None, "connection_error", f"{method} {self.url}{path}: {exc}"
-            ) from exc
-        if response.status_code >= 400:
-            raise _error_of(response)
+        retries = 0
+        while True:
+            try:
+                response = self._http.request(
+                    method,
+                    path,
+                    params=_params(params),
+                    json=json,
+                    content=content,
+                    files=files,
+                    headers=headers,
+                    timeout=timeout,
+                )
+            except httpx.TimeoutException as exc:
+                raise OmnisimError(None, "timeout", f"{method} {path}: {exc or 'timed out'}") from exc
+            except httpx.TransportError as exc:
+                raise OmnisimError(
+                    None, "connection_error", f"{method} {self.url}{path}: {exc}"
+                ) from exc
+            if response.status_code < 400:
+                break
+            error = _error_of(response)
+            # The server's memory is taken by other work for now: the same request (its
+            # body is bytes, sent whole again) gets room once that work ends.
+            if error.status == 503 and error.code == "memory_busy":
+                if retries < self.memory_retries:
+                    retries += 1
+                    wait = error.retry_after if error.retry_after is not None else 1.0
+                    time.sleep(min(max(wait, 0.0), self.max_retry_wait))
+                    continue
+                if retries:
+                    error.message += (
+                        f" (still busy after {retries} retries; retry later, or ask the "
+                        "server's operator for a larger --memory-budget-mb)"
+                    )
+            elif error.status == 408 and error.code == "body_too_slow":
+                error.message += (
+                    " (the request body reached the server slower than its minimum rate, "
+                    "--min-body-rate; nothing was stored: send it again over a faster link)"
+                )
+            error.retries = retries
+            raise error
         if expect == "json":
             return response.json() if response.content else None
         if expect == "bytes":
@@ -439,8 +476,29 @@ class Client:
     # ------------------------------------------------------------------ service
 
     def health(self) -> Json:
-        """``GET /api/health``: status, version, store and queue counts."""
-        return self._request("GET", "/api/health")
+        """``GET /api/health``: ``status`` (``ok`` or ``degraded``), ``version``, ``db``,
+        ``integrity`` (the store's check: ``checking``, ``ok``, ``damaged: ...`` or
+        ``not_checked``), ``store``, ``queue`` counts and ``memory`` (``{limit_bytes,
+        used_bytes}`` of the shared memory budget). A degraded server answers 503 with the
+        same fields: they are returned, not raised."""
+        try:
+            return self._request("GET", "/api/health")
+        except OmnisimError as e:
+            if e.status == 503 and isinstance(e.details.get("health"), dict):
+                return e.details["health"]
+            raise
+
+    def integrity(self) -> str:
+        """The store's integrity check, from ``health()``: ``checking``, ``ok``,
+        ``damaged: ...`` or ``not_checked`` (PostgreSQL, an in-memory store)."""
+        return str(self.health()["integrity"])
+
+    def memory(self) -> Json:
+        """The server's shared memory budget, from ``health()``: ``{limit_bytes,
+        used_bytes, free_bytes}``."""
+        memory = dict(self.health()["memory"])
+        memory["free_bytes"] = max(0, int(memory["limit_bytes"]) - int(memory["used_bytes"]))
+        return memory
 
     def openapi(self) -> Json:
         """``GET /api/openapi.json``: the OpenAPI document of every route."""

@@ -13,7 +13,8 @@ class OmnisimError(Exception):
     (``invalid_field``, ``not_found``, ...), ``message`` its human sentence and ``path``
     its ``details.path`` (the JSON path of a bad field or the query parameter), when it
     gives one. ``details`` is the whole ``details`` object; ``retry_after`` the
-    ``Retry-After`` header of a 429, in seconds. Without an answer, ``code`` is
+    ``Retry-After`` header of a 429 or a 503 ``memory_busy``, in seconds (the client
+    retries the latter itself, ``retries`` times, before it raises). Without an answer, ``code`` is
     ``connection_error`` or ``timeout``.
     """
 
@@ -33,6 +34,9 @@ class OmnisimError(Exception):
         self.path = path
         self.details: Dict[str, Any] = details or {}
         self.retry_after = retry_after
+        #: How many times the request was sent again before this answer (503
+        #: ``memory_busy`` is retried after its ``Retry-After``).
+        self.retries = 0
         #: For a job that ``Client.wait`` saw fail or be cancelled: its final object.
         self.result: Optional[Dict[str, Any]] = None
 
