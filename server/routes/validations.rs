@@ -31,7 +31,8 @@ pub struct CreateValidation {
     /// `{"max_lag_s": 0.5, "remove_offset": false, "idle_window_s": [start, end],
     /// "filter_window_s": 0, "supply_v": V, "current_sign": "auto" | "signed" |
     /// "magnitude", "motor_map": {"left": ["M1", "M3"], "M2": "right", ...}}`;
-    /// `supply_v` defaults to the experiment's, then the run's, then 12 V. `motor_map`
+    /// `supply_v` defaults to the experiment's (its `supply_v`), else the run's (every done
+    /// run has the supply it was simulated at). `motor_map`
     /// pairs log channels (`M1`, a side label, or a header) with the run's motors (by
     /// name or `M<k>`; several motors' currents add).
     #[serde(default)]

@@ -370,3 +370,44 @@ async fn the_bodies_are_typed_as_strictly_as_the_server_reads_them() {
         );
     }
 }
+
+/// A validation's `supply_v` defaults to the experiment's, else the run's: every done run
+/// has one, so the 12 V fallback the description named cannot happen and is not named.
+#[tokio::test]
+async fn a_validation_s_supply_defaults_to_the_run_s_and_the_document_names_no_other_fallback() {
+    let app = spawn_app();
+    let doc = document(&app).await;
+    let options = &doc["components"]["schemas"]["CreateValidation"]["properties"]["options"];
+    let said = options["description"].as_str().unwrap();
+    assert!(said.contains("the run's"), "{said}");
+    assert!(
+        !said.contains("12 V"),
+        "no fallback beyond the run's: {said}"
+    );
+    let id = app
+        .create_run(
+            &json!({"scenario": "paperC-omni-square", "sample_hz": 200.0, "supply_v": 10.5}),
+        )
+        .await;
+    let run = app
+        .wait_finished(&id, std::time::Duration::from_secs(60))
+        .await;
+    assert!(run.contains("\"status\":\"done\""), "{run}");
+    let log = "time_s,M1 [A],M2 [A],M3 [A],M4 [A]\n0,0.5,0.5,0.5,0.5\n1,0.5,0.5,0.5,0.5\n2,0.5,0.5,0.5,0.5\n";
+    let upload = app.upload_csv(log.as_bytes(), "").await;
+    assert_eq!(upload.status, 201, "{}", upload.text);
+    let experiment = upload.json()["id"].as_str().unwrap().to_string();
+    let answer = app
+        .post_json(
+            "/api/validations",
+            &json!({"run_id": id, "experiment_id": experiment}),
+        )
+        .await;
+    assert_eq!(answer.status, 201, "{}", answer.text);
+    assert_eq!(
+        answer.json()["options"]["supply_v"],
+        10.5,
+        "{}",
+        answer.text
+    );
+}

@@ -18,7 +18,7 @@ export function parseInput(text) {
 
 /**
  * The `options` of `POST /api/validations` from the form's texts: what is blank is left
- * to the server's defaults (supply voltage: the experiment's, then the run's, then 12 V).
+ * to the server's defaults (supply voltage: the experiment's, else the run's).
  * Returns `{options, errors: [{path, message}]}`.
  */
 export function buildOptions({ maxLagS, removeOffset, idleFromS, idleToS, filterWindowS, supplyV } = {}) {
