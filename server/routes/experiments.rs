@@ -451,11 +451,13 @@ fn check_meta(meta: &ExperimentMeta, prefix: &str) -> Result<()> {
         check.finish()?;
     }
     if let Some(hz) = meta.sample_hz
-        && !(hz.is_finite() && hz > 0.0 && hz <= 1e7)
+        && !(hz.is_finite() && (1e-3..=1e7).contains(&hz))
     {
+        // Below a row per 1 000 s the stamps run off any log's scale (1e-300 Hz read
+        // three rows as 2e300 s).
         return Err(ApiError::invalid(
             &format!("{prefix}sample_hz"),
-            format!("must be a finite number > 0 and at most 1e7 Hz, got {hz}"),
+            format!("must be a number from 0.001 to 1e7 Hz, got {hz}"),
         ));
     }
     Ok(())

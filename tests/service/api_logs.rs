@@ -634,6 +634,10 @@ async fn a_log_without_a_time_column_is_stored_at_the_sample_rate_given() {
     for (meta, path) in [
         (r#"{"sample_hz": 0}"#, "meta.sample_hz"),
         (r#"{"sample_hz": -10}"#, "meta.sample_hz"),
+        // Below a row per 1 000 s (1e-300 read three rows as 2e300 s), and above 1e7.
+        (r#"{"sample_hz": 1e-300}"#, "meta.sample_hz"),
+        (r#"{"sample_hz": 0.0009}"#, "meta.sample_hz"),
+        (r#"{"sample_hz": 1e9}"#, "meta.sample_hz"),
     ] {
         let (content_type, body) = multipart_body(&[
             Part {

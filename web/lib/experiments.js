@@ -45,10 +45,11 @@ export function cleanMapping(mapping) {
  * What is wrong with a mapping before it is sent: no time column, no current column, or
  * one header under two roles. Returns a list of messages (empty when fine).
  */
-export function mappingProblems(mapping) {
+export function mappingProblems(mapping, { sampleHz } = {}) {
   const m = cleanMapping(mapping);
   const problems = [];
-  if (!m.time) problems.push('Choose the time column.');
+  // A file without a time column is read at the sample rate given (row k at k / rate).
+  if (!m.time && !(Number(sampleHz) > 0)) problems.push('Choose the time column, or give the sample rate above (a file without one).');
   if (!Object.keys(m).some((r) => /^M\d+$/.test(r) || r === 'total')) problems.push('Choose at least one current column (a motor or the total).');
   const seen = new Map();
   for (const [role, header] of Object.entries(m)) {

@@ -3,6 +3,7 @@
 // (any summary column against any varied parameter, one series per value of another).
 // Pure functions, unit-tested in Node (tests/browser/unit/sweeps.test.mjs).
 import { unitOfField } from './format.js';
+import { parseNumberText } from './robotform.js';
 
 /** Most series the plot splits into: a parameter with more values is not offered as "series by". */
 export const MAX_SERIES = 12;
@@ -52,7 +53,8 @@ export function plannedText({ sizes, runs }) {
 /**
  * Problems the form can see before sending, as `{path, message}` at the path the form
  * marks: `PREFIX.#KEY` (the path input of the row with that key) for a row with values but
- * no path and for the second row of a path given twice; `PREFIX` for no path or too many.
+ * no path and for the second row of a path given twice; `PREFIX.PATH` (the row's values)
+ * for a number's path with a value that is not a number; `PREFIX` for no path or too many.
  */
 export function gridProblems(rows, prefix = 'grid') {
   const problems = [];
@@ -75,7 +77,8 @@ export function gridProblems(rows, prefix = 'grid') {
     const bad = parseValues(r.values).filter((v) => typeof v !== 'number');
     if (bad.length) {
       const name = path.split('.').pop();
-      problems.push({ path: `${prefix}.#${r.key}`, message: `${name} must be a number (not “${bad[0]}”): give numbers separated by commas, e.g. 20, 25, 30.` });
+      // At the row's values (their field's path is PREFIX.PATH), not at its path.
+      problems.push({ path: `${prefix}.${path}`, message: `${name} must be a number (not “${bad[0]}”): give numbers separated by commas, e.g. 20, 25, 30.` });
     }
   });
   if (seen.size > MAX_SWEEP_PATHS) problems.push({ path: prefix, message: `At most ${MAX_SWEEP_PATHS} parameters, got ${seen.size}.` });
@@ -102,6 +105,20 @@ export function sweepBody({ scenario, overrides = {}, extraBase = {}, mode = 'gr
   if (label) body.label = label;
   if (storeSeries) body.store_series = true;
   return body;
+}
+
+/**
+ * The base run's typed numbers (`supply_v`, `sample_hz`: `{name: text}`) that are not
+ * numbers, as problems at `base.NAME` in words (not the server's "invalid type: string").
+ */
+export function baseNumberProblems(texts, labels = {}) {
+  const problems = [];
+  for (const [name, text] of Object.entries(texts)) {
+    const s = String(text ?? '').trim();
+    if (s === '' || Number.isFinite(parseNumberText(s))) continue;
+    problems.push({ path: `base.${name}`, message: `${labels[name] || name} must be a number (not “${s}”)` });
+  }
+  return problems;
 }
 
 /** The base fields the form edits; any other (`robot`, `trajectory`, …) is sent along as it was. */

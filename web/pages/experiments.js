@@ -3,7 +3,7 @@
 // the column mapping and units, store it (multipart `file` + `meta`), and browse the
 // stored logs with their currents plotted on a windowed series.
 import { ApiError, del, get, post } from '../lib/api.js';
-import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, showFieldErrors } from '../lib/dom.js';
+import { clearFieldErrors, emptyState, errorState, field, fieldForPath, h, pageHeader, showFieldErrors } from '../lib/dom.js';
 import { formatBytes, formatDuration, formatNumber, formatTimestamp } from '../lib/format.js';
 import { figureLinks, seriesFetcher, timePlot } from '../lib/plot.js';
 import {
@@ -432,6 +432,19 @@ function buildUpload(section, { scenarios, onStored }) {
   }
 
   function showError(err, what) {
+    // An option the server refused (`meta.sample_hz` above its limit, `meta.supply_v`, a
+    // column): said under its own field, announced there (issue 29 item 10: the sample
+    // rate's error showed in the box above the preview, away from its field).
+    const path = err instanceof ApiError ? err.details?.path : null;
+    const home = typeof path === 'string' && path
+      ? [reading, previewBox.querySelector('#preview-form')].find((f) => f && fieldForPath(f, path))
+      : null;
+    if (home) {
+      status.replaceChildren();
+      showFieldErrors(home, err);
+      home.querySelector('[aria-invalid="true"]')?.focus();
+      return;
+    }
     const text = err instanceof ApiError && err.code === 'invalid_csv' ? describeCsvError(err)
       : err instanceof ApiError && err.status === 404 && err.code === 'no_route' ? 'This server has no preview route (POST /api/experiments/preview); store the file directly to see how it is read.'
         : err.message;
@@ -540,7 +553,7 @@ function buildUpload(section, { scenarios, onStored }) {
     function checkMapping() {
       const columns = {};
       for (const [role, select] of Object.entries(selects)) columns[role] = select.value;
-      const list = mappingProblems(columns);
+      const list = mappingProblems(columns, { sampleHz: sampleHz.value.trim() });
       problems.replaceChildren(...list.map((m) => h('p', { class: 'field-error', role: 'alert', text: m })));
       return list.length === 0;
     }

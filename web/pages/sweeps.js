@@ -9,7 +9,7 @@ import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, progres
 import { formatTimestamp, shortId } from '../lib/format.js';
 import { parseNumberText } from '../lib/robotform.js';
 import {
-  formFromRequest, gridProblems, isFinal, parseValues, plannedRuns, plannedText, suggestedPaths, sweepBody, unitOfPath,
+  baseNumberProblems, formFromRequest, gridProblems, isFinal, parseValues, plannedRuns, plannedText, suggestedPaths, sweepBody, unitOfPath,
 } from '../lib/sweeps.js';
 
 export const name = 'sweeps';
@@ -277,7 +277,10 @@ async function renderForm(main, { query, signal }) {
     e.preventDefault();
     clearFieldErrors(form);
     const mode = random() ? 'random' : 'grid';
-    const problems = mode === 'grid' ? gridProblems(rows, 'grid') : gridProblems(ranges, 'random.ranges');
+    const problems = [
+      ...baseNumberProblems({ supply_v: supply.value, sample_hz: sampleHz.value }, { supply_v: 'The supply voltage', sample_hz: 'The sample rate' }),
+      ...(mode === 'grid' ? gridProblems(rows, 'grid') : gridProblems(ranges, 'random.ranges')),
+    ];
     if (problems.length) {
       showFieldErrors(form, { message: problems[0].message, details: { errors: problems } });
       (form.querySelector('[aria-invalid="true"]') || form.querySelector('.form-error'))?.focus?.();

@@ -29,6 +29,10 @@ test('a mapping needs time and a current, each header once', () => {
   assert.equal(mappingProblems({ M1: 'a' }).length, 1);
   assert.match(mappingProblems({ time: 't', voltage: 'u' })[0], /current/);
   assert.match(mappingProblems({ time: 't', M1: 'a', M2: 'a' })[0], /both M1 and M2/);
+  // Issue 29 item 10: a sample rate stands in for the time column (row k at k / rate).
+  assert.deepEqual(mappingProblems({ M1: 'a' }, { sampleHz: '100' }), []);
+  assert.match(mappingProblems({ M1: 'a' }, { sampleHz: '' })[0], /time column, or give the sample rate/);
+  assert.equal(mappingProblems({ M1: 'a' }, { sampleHz: '0' }).length, 1);
   assert.equal(sameMapping({ time: 't', M1: '' }, { time: 't' }), true);
   assert.equal(sameMapping({ time: 't', M1: 'a' }, { time: 't' }), false);
 });

@@ -3,7 +3,7 @@
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
 import {
-  axisLabel, distinctValues, formFromRequest, gridProblems, groupablePaths, numericPaths, parseValues, plannedRuns, plannedText, scatterData, seriesLabel,
+  axisLabel, baseNumberProblems, distinctValues, formFromRequest, gridProblems, groupablePaths, numericPaths, parseValues, plannedRuns, plannedText, scatterData, seriesLabel,
   suggestedPaths, sweepBody, unitOfPath,
 } from '../../../web/lib/sweeps.js';
 
@@ -137,6 +137,12 @@ test('issue 29: a number path with text values is said in words at its row', () 
     { key: 2, path: 'model', values: 'quasi_static, dynamic' },
     { key: 3, path: 'supply_v', values: '12, 24' },
   ]);
-  assert.deepEqual(problems.map((p) => p.path), ['grid.#1']);
+  assert.deepEqual(problems.map((p) => p.path), ['grid.robot.mass_kg']);
   assert.match(problems[0].message, /^mass_kg must be a number \(not “a”\)/);
+});
+
+test('issue 29 item 10: the base run\'s numbers that are not numbers are said in words at their field', () => {
+  assert.deepEqual(baseNumberProblems({ supply_v: '12', sample_hz: '' }), []);
+  const problems = baseNumberProblems({ supply_v: '', sample_hz: 'abc' }, { sample_hz: 'The sample rate' });
+  assert.deepEqual(problems, [{ path: 'base.sample_hz', message: 'The sample rate must be a number (not “abc”)' }]);
 });
