@@ -35,16 +35,31 @@ export function isNumericPath(path) {
   return /^mu_/.test(last) || /(_kg|_m|_m_s|_m_s2|_v|_a|_hz|_s|_ohm|_h|_deg|_rad_s|_rad_s2|_kgm2|_nm_per_a|_v_s_per_rad|_nm_s_per_rad|ratio|efficiency|count)$/.test(last);
 }
 
-/** The run count a grid plans (the product of its value counts), and its factors. */
+/**
+ * The run count a grid plans (the product of its value counts), and its factors. A
+ * number's path counts its numbers only: `a, b` for robot.mass_kg plans no run (issue 29
+ * item 10: it counted as 2), and `notNumbers` names the first such value.
+ */
 export function plannedRuns(rows) {
-  const sizes = rows.filter((r) => r.path.trim() !== '').map((r) => parseValues(r.values).length);
+  const notNumbers = [];
+  const sizes = rows.filter((r) => r.path.trim() !== '').map((r) => {
+    const values = parseValues(r.values);
+    if (!isNumericPath(r.path.trim())) return values.length;
+    const bad = values.filter((v) => typeof v !== 'number');
+    if (bad.length) notNumbers.push({ path: r.path.trim(), value: bad[0] });
+    return values.length - bad.length;
+  });
   const runs = sizes.length ? sizes.reduce((a, b) => a * b, 1) : 0;
-  return { sizes, runs };
+  return notNumbers.length ? { sizes, runs, notNumbers } : { sizes, runs };
 }
 
 /** `3 × 2 = 6 runs` (or `6 runs` for one parameter). */
-export function plannedText({ sizes, runs }) {
+export function plannedText({ sizes, runs, notNumbers }) {
   if (!sizes.length) return 'No parameter yet: add a path and its values.';
+  if (notNumbers?.length) {
+    const { path, value } = notNumbers[0];
+    return `${path.split('.').pop()} must be a number (not “${value}”): no runs planned until it is.`;
+  }
   const count = `${runs.toLocaleString('en')} run${runs === 1 ? '' : 's'}`;
   const text = sizes.length > 1 ? `${sizes.join(' × ')} = ${count}` : count;
   return runs > MAX_SWEEP_RUNS ? `${text}: more than the ${MAX_SWEEP_RUNS.toLocaleString('en')} one sweep may hold` : text;

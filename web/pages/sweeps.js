@@ -9,7 +9,7 @@ import { clearFieldErrors, emptyState, errorState, field, h, pageHeader, progres
 import { formatTimestamp, shortId } from '../lib/format.js';
 import { parseNumberText } from '../lib/robotform.js';
 import {
-  baseNumberProblems, formFromRequest, gridProblems, isFinal, parseValues, plannedRuns, plannedText, suggestedPaths, sweepBody, unitOfPath,
+  baseNumberProblems, formFromRequest, gridProblems, isFinal, isNumericPath, parseValues, plannedRuns, plannedText, suggestedPaths, sweepBody, unitOfPath,
 } from '../lib/sweeps.js';
 
 export const name = 'sweeps';
@@ -202,7 +202,9 @@ async function renderForm(main, { query, signal }) {
       // The API names a value as grid.PATH[k] and a path as grid.PATH: both land here.
       v.dataset.path = `grid.${path}`;
       if (!path) delete v.dataset.path;
-      const n = parseValues(v.value).length;
+      const values = parseValues(v.value);
+      // A number's path counts its numbers only (`a, b` is not 2 values of a mass).
+      const n = isNumericPath(path) ? values.filter((x) => typeof x === 'number').length : values.length;
       count.textContent = `${n} value${n === 1 ? '' : 's'}`;
       unit.textContent = unitOfPath(path);
       update();

@@ -24,6 +24,11 @@ test('the planned run count is the product of the rows’ value counts', () => {
   assert.equal(plannedText(planned), '3 × 2 = 6 runs');
   assert.equal(plannedText(plannedRuns([{ path: 'supply_v', values: '12' }])), '1 run');
   assert.equal(plannedRuns([{ path: 'supply_v', values: '' }]).runs, 0);
+  // Issue 29 item 10: words for a number's path are not runs.
+  const words = plannedRuns([{ path: 'robot.mass_kg', values: 'a, b' }]);
+  assert.deepEqual(words, { sizes: [0], runs: 0, notNumbers: [{ path: 'robot.mass_kg', value: 'a' }] });
+  assert.equal(plannedText(words), 'mass_kg must be a number (not “a”): no runs planned until it is.');
+  assert.deepEqual(plannedRuns([{ path: 'model', values: 'quasi_static, dynamic' }]), { sizes: [2], runs: 2 });
   const big = plannedRuns([{ path: 'a', values: Array(1000).fill(1).join(',') }, { path: 'b', values: Array(101).fill(1).join(',') }]);
   assert.equal(big.runs, 101_000);
   assert.match(plannedText(big), /more than the 100,000/);
