@@ -31,7 +31,8 @@ pub struct CreateValidation {
     /// `{"max_lag_s": 0.5, "remove_offset": false, "idle_window_s": [start, end],
     /// "filter_window_s": 0, "supply_v": V, "current_sign": "auto" | "signed" |
     /// "magnitude", "motor_map": {"left": ["M1", "M3"], "M2": "right", ...}}`;
-    /// `supply_v` defaults to the experiment's, then the run's, then 12 V. `motor_map`
+    /// `supply_v` defaults to the experiment's (its `supply_v`), else the run's (every done
+    /// run has the supply it was simulated at). `motor_map`
     /// pairs log channels (`M1`, a side label, or a header) with the run's motors (by
     /// name or `M<k>`; several motors' currents add).
     #[serde(default)]
@@ -285,7 +286,8 @@ pub struct ValidationSeriesParams {
     pub max_points: Option<usize>,
     /// Only samples at t ≥ `from_s`, s (a zoom window, as on a run's series).
     pub from_s: Option<f64>,
-    /// Only samples at t ≤ `to_s`, s.
+    /// Only samples at t ≤ `to_s`, s. With both, `from_s` must not exceed `to_s`: a rule
+    /// between two parameters that OpenAPI cannot state (400 `bad_query` at `from_s`).
     pub to_s: Option<f64>,
 }
 

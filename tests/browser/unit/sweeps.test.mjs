@@ -3,7 +3,7 @@
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
 import {
-  axisLabel, distinctValues, formFromRequest, gridProblems, groupablePaths, numericPaths, parseValues, plannedRuns, plannedText, scatterData, seriesLabel,
+  axisLabel, baseNumberProblems, distinctValues, formFromRequest, gridProblems, groupablePaths, numericPaths, parseValues, plannedRuns, plannedText, scatterData, seriesLabel,
   suggestedPaths, sweepBody, unitOfPath,
 } from '../../../web/lib/sweeps.js';
 
@@ -24,6 +24,11 @@ test('the planned run count is the product of the rows’ value counts', () => {
   assert.equal(plannedText(planned), '3 × 2 = 6 runs');
   assert.equal(plannedText(plannedRuns([{ path: 'supply_v', values: '12' }])), '1 run');
   assert.equal(plannedRuns([{ path: 'supply_v', values: '' }]).runs, 0);
+  // Issue 29 item 10: words for a number's path are not runs.
+  const words = plannedRuns([{ path: 'robot.mass_kg', values: 'a, b' }]);
+  assert.deepEqual(words, { sizes: [0], runs: 0, notNumbers: [{ path: 'robot.mass_kg', value: 'a' }] });
+  assert.equal(plannedText(words), 'mass_kg must be a number (not “a”): no runs planned until it is.');
+  assert.deepEqual(plannedRuns([{ path: 'model', values: 'quasi_static, dynamic' }]), { sizes: [2], runs: 2 });
   const big = plannedRuns([{ path: 'a', values: Array(1000).fill(1).join(',') }, { path: 'b', values: Array(101).fill(1).join(',') }]);
   assert.equal(big.runs, 101_000);
   assert.match(plannedText(big), /more than the 100,000/);
@@ -137,6 +142,12 @@ test('issue 29: a number path with text values is said in words at its row', () 
     { key: 2, path: 'model', values: 'quasi_static, dynamic' },
     { key: 3, path: 'supply_v', values: '12, 24' },
   ]);
-  assert.deepEqual(problems.map((p) => p.path), ['grid.#1']);
+  assert.deepEqual(problems.map((p) => p.path), ['grid.robot.mass_kg']);
   assert.match(problems[0].message, /^mass_kg must be a number \(not “a”\)/);
+});
+
+test('issue 29 item 10: the base run\'s numbers that are not numbers are said in words at their field', () => {
+  assert.deepEqual(baseNumberProblems({ supply_v: '12', sample_hz: '' }), []);
+  const problems = baseNumberProblems({ supply_v: '', sample_hz: 'abc' }, { sample_hz: 'The sample rate' });
+  assert.deepEqual(problems, [{ path: 'base.sample_hz', message: 'The sample rate must be a number (not “abc”)' }]);
 });
