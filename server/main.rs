@@ -341,7 +341,7 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
     let plan = omnisim::sweep_request::plan(&body).map_err(refused)?;
     let n = plan.len();
     for k in 0..n {
-        plan.request(k).map_err(refused)?;
+        plan.prepared(k).map_err(refused)?;
     }
     let threads = threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
@@ -368,9 +368,9 @@ fn sweep(file: &std::path::Path, threads: Option<usize>) -> anyhow::Result<()> {
                             return mine;
                         }
                         let outcome = plan
-                            .request(k)
+                            .prepared(k)
                             .map_err(|e| e.to_string())
-                            .and_then(|(_, prepared)| {
+                            .and_then(|prepared| {
                                 simulation::run_summary_with(
                                     prepared,
                                     &Default::default(),

@@ -180,6 +180,12 @@ impl Plan {
     pub fn request(&self, k: usize) -> Result<(SimRequest, Prepared)> {
         Ok(self.runs.request(k)?)
     }
+
+    /// Run k checked and prepared, as [`Plan::request`] (the same errors), without its
+    /// whole request: what `omnisim sweep` runs.
+    pub fn prepared(&self, k: usize) -> Result<Prepared> {
+        Ok(self.runs.prepared(k)?)
+    }
 }
 
 /// The sizes of a sweep checked without expanding it; its run count.

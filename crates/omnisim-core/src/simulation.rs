@@ -82,35 +82,50 @@ pub struct Prepared {
 
 /// A request checked completely, as a run is before it is queued: [`prepare`] (every
 /// field against `model/limits.rs`) and the trajectory drivable by the robot (MODEL.md 2,
-/// `check_drivable`), the drivability error at `trajectory.…`.
+/// `check_drivable`, which [`prepare`] already runs: its error at `trajectory.…`).
 pub fn validate(request: &SimRequest) -> Result<Prepared, ModelError> {
-    let prepared = prepare(request)?;
-    crate::model::quasistatic::check_drivable(&prepared.robot, &prepared.trajectory).map_err(
-        |e| {
-            if e.path().starts_with("trajectory") {
-                e
-            } else {
-                e.prefixed("trajectory")
-            }
-        },
-    )?;
-    Ok(prepared)
+    prepare(request)
+}
+
+/// The request's robot document parsed (a catalogue motor expanded), [`prepare`]'s first
+/// step; error paths at `robot.…`.
+pub fn parse_robot(request: &SimRequest) -> Result<Robot, ModelError> {
+    // A catalogue motor named by the document (`"motor": {"catalogue": NAME}`), issue 26.
+    let robot_doc = crate::catalogue::expand(&request.robot, "robot")?;
+    Robot::from_json(&robot_doc).map_err(|e| e.prefixed("robot"))
+}
+
+/// The request's trajectory document parsed with its `mode` override, [`prepare`]'s
+/// second step; error paths at `trajectory.…`.
+pub fn parse_trajectory(request: &SimRequest) -> Result<Trajectory, ModelError> {
+    let parsed = match (request.mode, request.trajectory.as_object()) {
+        (Some(mode), Some(obj)) => {
+            let mut obj = obj.clone();
+            obj.insert(
+                "mode".into(),
+                serde_json::to_value(mode).expect("mode serialises"),
+            );
+            Trajectory::from_json(&serde_json::Value::Object(obj))
+        }
+        _ => Trajectory::from_json(&request.trajectory),
+    };
+    parsed.map_err(|e| e.prefixed("trajectory"))
 }
 
 /// Validates a request; error paths are relative to the request (`robot.mass_kg`).
 pub fn prepare(request: &SimRequest) -> Result<Prepared, ModelError> {
-    // A catalogue motor named by the document (`"motor": {"catalogue": NAME}`), issue 26.
-    let robot_doc = crate::catalogue::expand(&request.robot, "robot")?;
-    let robot = Robot::from_json(&robot_doc).map_err(|e| e.prefixed("robot"))?;
-    let mut trajectory_value = request.trajectory.clone();
-    if let (Some(mode), Some(obj)) = (request.mode, trajectory_value.as_object_mut()) {
-        obj.insert(
-            "mode".into(),
-            serde_json::to_value(mode).expect("mode serialises"),
-        );
-    }
-    let trajectory =
-        Trajectory::from_json(&trajectory_value).map_err(|e| e.prefixed("trajectory"))?;
+    prepare_parsed(request, parse_robot(request)?, parse_trajectory(request)?)
+}
+
+/// [`prepare`] with the request's documents already parsed ([`parse_robot`] and
+/// [`parse_trajectory`] of this request, or of one whose documents are the same): a sweep
+/// that varies only some of a request parses the others once. The checks and errors that
+/// follow the parsing are [`prepare`]'s.
+pub fn prepare_parsed(
+    request: &SimRequest,
+    robot: Robot,
+    trajectory: Trajectory,
+) -> Result<Prepared, ModelError> {
     let supply_v = request.supply_v.unwrap_or(robot.supply_v);
     let sample_hz = request.sample_hz.unwrap_or(DEFAULT_SAMPLE_HZ);
     // The top-level numbers against the one table every route uses (issue 30 item 3):

@@ -8,6 +8,8 @@ use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::{Value, json};
 
 use crate::model::error::ModelError;
+use crate::model::robot::Robot;
+use crate::model::trajectory::Trajectory;
 use crate::simulation::{self, Prepared, SimRequest};
 
 /// Most runs one sweep may expand into (checked on the grid's product before expanding).
@@ -350,6 +352,12 @@ pub struct Plan {
     combos: Vec<(Vec<Value>, Vec<usize>)>,
     /// The random sample's seed, when there is one.
     pub seed: Option<u64>,
+    /// The base's robot parsed once, when it parses and no path goes into it: every run
+    /// has the same robot document, so it is parsed once, not once per run.
+    base_robot: Option<Robot>,
+    /// The base's trajectory parsed once (with its `mode`), when it parses and no path
+    /// goes into it or into `mode`.
+    base_trajectory: Option<Trajectory>,
 }
 
 impl Plan {
@@ -374,8 +382,47 @@ impl Plan {
 
     /// Run k's request, checked by the core (the error is [`expand`]'s for that run).
     pub fn request(&self, k: usize) -> Result<(SimRequest, Prepared), SweepError> {
+        let (mut request, prepared) = self.build(k)?;
+        // The documents left out of the run's deserialisation (the base's, unchanged).
+        if self.base_robot.is_some() {
+            request.robot = self.template["robot"].clone();
+        }
+        if self.base_trajectory.is_some() {
+            request.trajectory = self.template["trajectory"].clone();
+        }
+        Ok((request, prepared))
+    }
+
+    /// Run k checked and prepared as [`Plan::request`] does it (the same result and
+    /// error), without building its whole request: what `omnisim sweep` runs.
+    pub fn prepared(&self, k: usize) -> Result<Prepared, SweepError> {
+        Ok(self.build(k)?.1)
+    }
+
+    /// Run k's request with the documents that no path goes into (and that parse) left
+    /// null, and its prepared inputs: the varied values set in the base and deserialised
+    /// (a robot or trajectory document no path goes into is the base's, already parsed),
+    /// then [`simulation::prepare_parsed`]'s checks. The errors are those of
+    /// deserialising and validating the whole request: a null document deserialises as
+    /// any other, and the parse it skips is one that succeeded on the same document.
+    fn build(&self, k: usize) -> Result<(SimRequest, Prepared), SweepError> {
         let (values, index) = &self.combos[k];
-        let mut doc = self.template.clone();
+        let mut doc = match &self.template {
+            Value::Object(template) => Value::Object(
+                template
+                    .iter()
+                    .map(|(key, v)| {
+                        let cached = match key.as_str() {
+                            "robot" => self.base_robot.is_some(),
+                            "trajectory" => self.base_trajectory.is_some(),
+                            _ => false,
+                        };
+                        (key.clone(), if cached { Value::Null } else { v.clone() })
+                    })
+                    .collect(),
+            ),
+            other => other.clone(),
+        };
         for ((path, parts, source), value) in self.paths.iter().zip(values) {
             // A path that does not fit the documents fails for every value alike: the
             // path is named, not the value.
@@ -392,8 +439,16 @@ impl Plan {
                 values,
             )
         })?;
-        let prepared = simulation::validate(&request)
-            .map_err(|e| run_error(e, &self.paths, index, k, values))?;
+        let fail = |e| run_error(e, &self.paths, index, k, values);
+        let robot = match &self.base_robot {
+            Some(robot) => robot.clone(),
+            None => simulation::parse_robot(&request).map_err(fail)?,
+        };
+        let trajectory = match &self.base_trajectory {
+            Some(trajectory) => trajectory.clone(),
+            None => simulation::parse_trajectory(&request).map_err(fail)?,
+        };
+        let prepared = simulation::prepare_parsed(&request, robot, trajectory).map_err(fail)?;
         Ok((request, prepared))
     }
 }
@@ -469,11 +524,29 @@ pub fn plan(varied: Varied<'_>, template: Value) -> Result<Plan, SweepError> {
         }
         (None, None) => Vec::new(),
     };
+    // The documents no path goes into, parsed once (None when they do not parse: each
+    // run then parses them and fails with its own error).
+    let varies = |roots: &[&str]| {
+        paths.iter().any(|(_, parts, _)| {
+            matches!(parts.first(), Some(Part::Key(root)) if roots.contains(&root.as_str()))
+        })
+    };
+    let base: Option<SimRequest> = serde_json::from_value(template.clone()).ok();
+    let base_robot = base
+        .as_ref()
+        .filter(|_| !varies(&["robot"]))
+        .and_then(|b| simulation::parse_robot(b).ok());
+    let base_trajectory = base
+        .as_ref()
+        .filter(|_| !varies(&["trajectory", "mode"]))
+        .and_then(|b| simulation::parse_trajectory(b).ok());
     Ok(Plan {
         paths,
         template,
         combos,
         seed: varied.random.map(|r| r.seed.unwrap_or(0)),
+        base_robot,
+        base_trajectory,
     })
 }
 
