@@ -199,9 +199,13 @@ impl Db {
                 check.close().await;
                 checked?;
             }
+            // No ping before each use (sqlx's default): a connection to a local file does
+            // not go away unseen, and the ping is one more round trip to the connection's
+            // thread per statement (issue 31 item 1: a sweep run's claim and store).
             let writer = AnyPoolOptions::new()
                 .max_connections(1)
                 .min_connections(1)
+                .test_before_acquire(false)
                 .acquire_timeout(Duration::from_secs(30))
                 .after_connect(sqlite_pragmas)
                 .connect(&any_url)
@@ -211,6 +215,7 @@ impl Db {
                 })?;
             let reader = AnyPoolOptions::new()
                 .max_connections(4)
+                .test_before_acquire(false)
                 .acquire_timeout(Duration::from_secs(30))
                 .after_connect(sqlite_pragmas)
                 .connect(&any_url)

@@ -41,8 +41,11 @@ pub struct NewSweepRun {
     pub values: String,
 }
 
-/// Rows per INSERT statement (9 bound values each, far below SQLite's bind limit).
-const CHUNK: usize = 500;
+/// Rows per INSERT statement (10 bound values each). Small: sqlx looks each bound value
+/// up by name among the statement's (SQLite's `sqlite3_bind_parameter_name`, a linear
+/// search), so a statement's binding costs its values squared: 4 % of a 3 000-run sweep's
+/// CPU at 500 rows.
+const CHUNK: usize = 20;
 
 /// Stores the sweep and queues all its runs, in one transaction (all or none).
 pub async fn insert(
