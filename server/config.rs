@@ -57,6 +57,14 @@ pub struct ServeConfig {
     /// instance died each time it computed it).
     #[arg(long, env = "OMNISIM_MAX_ATTEMPTS", default_value_t = 3)]
     pub max_attempts: i64,
+    /// Most summary-only runs of one sweep a worker claims at once, computes one after
+    /// the other on its thread and stores in one statement (issue 31 item 1: the store's
+    /// and the queue's cost per run shared by the batch); a batch also holds at most
+    /// ~50 ms of the sweep's runs as timed so far, and a sweep's first run is claimed
+    /// alone. 1 claims every run on its own.
+    #[arg(long, env = "OMNISIM_SWEEP_BATCH", default_value_t = 32,
+          value_parser = clap::value_parser!(u64).range(1..=1024))]
+    pub sweep_batch: u64,
     /// Access control, connection timeouts, fair use.
     #[command(flatten)]
     pub security: SecurityConfig,
@@ -78,6 +86,7 @@ impl ServeConfig {
             memory_budget_mb: 4096.0,
             lease_s: 30.0,
             max_attempts: 3,
+            sweep_batch: 32,
             security: SecurityConfig::default(),
         }
     }

@@ -203,7 +203,12 @@ pub struct Claimed {
     /// False for a sweep run that keeps its summary only.
     #[sqlx(try_from = "super::Flag")]
     pub store_series: bool,
+    /// The sweep it belongs to; None for a run submitted on its own.
+    pub sweep_id: Option<String>,
 }
+
+/// The columns of a [`Claimed`] run.
+const CLAIMED: &str = "seq, id, request, priority, store_series, sweep_id";
 
 /// The priority of sweep runs: claimed after every queued interactive run (priority 0).
 pub const SWEEP_PRIORITY: i64 = 10;
@@ -227,10 +232,85 @@ pub async fn claim_next(pool: &Pool, lease: Lease<'_>) -> sqlx::Result<Option<Cl
         "runs",
         ", progress = 0",
         "priority, seq",
-        "seq, id, request, priority, store_series",
+        CLAIMED,
         lease,
     )
     .await
+}
+
+/// Claims up to `n` more queued runs of `head`'s sweep after it (same priority, by seq),
+/// marked running as [`claim_next`] marks one, in one statement: the runs a worker
+/// computes one after the other on one thread and stores in one statement (a sweep's
+/// summary-only runs, issue 31 item 1). In seq order; on PostgreSQL leased to the
+/// holder, skipping rows another instance is claiming. Empty for a run of no sweep.
+pub async fn claim_following(
+    pool: &Pool,
+    head: &Claimed,
+    n: usize,
+    lease: Lease<'_>,
+) -> sqlx::Result<Vec<Claimed>> {
+    let Some(sweep_id) = head.sweep_id.as_deref() else {
+        return Ok(Vec::new());
+    };
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let shared = Store::of_pool(pool) == Store::Postgres;
+    // SQLite walks `runs_by_sweep` (sweep_id, status, then the rowid: seq) from the head
+    // on, in seq order, and stops after n rows.
+    let (lease_set, lock, first) = if shared {
+        (
+            format!(", {}", lease::take(2, 3)),
+            " FOR UPDATE SKIP LOCKED",
+            4,
+        )
+    } else {
+        (String::new(), "", 2)
+    };
+    let mut p = Placeholders(first - 1);
+    let (sweep, priority, after, limit) = (p.take(), p.take(), p.take(), p.take());
+    let sql = format!(
+        "UPDATE runs SET status = 'running', started_at = $1, progress = 0, \
+         attempts = attempts + 1{lease_set} WHERE seq IN (SELECT seq FROM runs \
+         WHERE sweep_id = {sweep} AND status = 'queued' AND priority = {priority} \
+         AND seq > {after} ORDER BY seq LIMIT {limit}{lock}) RETURNING {CLAIMED}"
+    );
+    let mut q = sqlx::query_as(sqlx::AssertSqlSafe(sql)).bind(now());
+    if shared {
+        q = q.bind(lease.holder).bind(lease.seconds);
+    }
+    let mut claimed: Vec<Claimed> = q
+        .bind(sweep_id)
+        .bind(head.priority)
+        .bind(head.seq)
+        .bind(n as i64)
+        .fetch_all(pool)
+        .await?;
+    claimed.sort_by_key(|c| c.seq);
+    Ok(claimed)
+}
+
+/// Extends the holder's leases of running runs `seqs` in one statement; gives the seqs
+/// still the holder's (the others finished, were cancelled or deleted, or were taken
+/// over). All of them on SQLite, where nothing is written.
+pub async fn renew_leases(pool: &Pool, seqs: &[i64], lease: Lease<'_>) -> sqlx::Result<Vec<i64>> {
+    if Store::of_pool(pool) == Store::Sqlite || seqs.is_empty() {
+        return Ok(seqs.to_vec());
+    }
+    let mut p = Placeholders(2);
+    let list: Vec<String> = seqs.iter().map(|_| p.take()).collect();
+    let sql = format!(
+        "UPDATE runs SET leased_until = now() + make_interval(secs => $1) \
+         WHERE leased_by = $2 AND status = 'running' AND seq IN ({}) RETURNING seq",
+        list.join(", ")
+    );
+    let mut q = sqlx::query_scalar(sqlx::AssertSqlSafe(sql))
+        .bind(lease.seconds)
+        .bind(lease.holder);
+    for seq in seqs {
+        q = q.bind(*seq);
+    }
+    q.fetch_all(pool).await
 }
 
 /// Extends the holder's lease of a running run; false when the run is no longer its
@@ -315,6 +395,90 @@ pub async fn finish_done(
     codec::insert(&mut tx, seq, channels).await?;
     tx.commit().await?;
     Ok(true)
+}
+
+/// One run's results, summary only, for [`finish_done_many`].
+#[derive(Debug, Clone, Copy)]
+pub struct Done<'a> {
+    pub seq: i64,
+    pub summary: &'a str,
+    pub meta: &'a str,
+    pub compute_ms: f64,
+}
+
+/// Rows per statement of [`finish_done_many`] (4 bound values each; see `sweeps::CHUNK`
+/// for why not more).
+const DONE_CHUNK: usize = 64;
+
+/// Stores several runs' summaries (runs that keep no series) as [`finish_done`] stores
+/// one, in one statement per 64 runs (one transaction); gives the seqs stored (a run
+/// no longer running, or on PostgreSQL no longer the holder's, is left as it is).
+pub async fn finish_done_many(
+    pool: &Pool,
+    done: &[Done<'_>],
+    lease: Lease<'_>,
+) -> sqlx::Result<Vec<i64>> {
+    if done.is_empty() {
+        return Ok(Vec::new());
+    }
+    let shared = Store::of_pool(pool) == Store::Postgres;
+    let finished_at = now();
+    let mut stored = Vec::with_capacity(done.len());
+    let chunks = done.chunks(DONE_CHUNK);
+    let mut tx = if chunks.len() > 1 {
+        Some(pool.begin().await?)
+    } else {
+        None
+    };
+    for chunk in done.chunks(DONE_CHUNK) {
+        let mut p = Placeholders(if shared { 2 } else { 1 });
+        // The types said once, so that PostgreSQL reads the VALUES as the columns'.
+        let rows: Vec<String> = chunk
+            .iter()
+            .map(|_| {
+                format!(
+                    "(CAST({} AS BIGINT), {}, {}, CAST({} AS DOUBLE PRECISION))",
+                    p.take(),
+                    p.take(),
+                    p.take(),
+                    p.take()
+                )
+            })
+            .collect();
+        let sql = format!(
+            "WITH v (k, summary_v, meta_v, ms_v) AS (VALUES {}) \
+             UPDATE runs SET status = 'done', progress = 1, finished_at = $1, \
+             summary = v.summary_v, result_meta = v.meta_v, compute_ms = v.ms_v{} \
+             FROM v WHERE runs.seq = v.k AND runs.status = 'running'{} RETURNING seq",
+            rows.join(", "),
+            leased_column(pool),
+            if shared {
+                " AND runs.leased_by = $2"
+            } else {
+                ""
+            },
+        );
+        let mut q = sqlx::query_scalar(sqlx::AssertSqlSafe(sql)).bind(finished_at.clone());
+        if shared {
+            q = q.bind(lease.holder);
+        }
+        for d in chunk {
+            q = q
+                .bind(d.seq)
+                .bind(d.summary)
+                .bind(d.meta)
+                .bind(d.compute_ms);
+        }
+        let seqs: Vec<i64> = match tx.as_mut() {
+            Some(tx) => q.fetch_all(&mut **tx).await?,
+            None => q.fetch_all(pool).await?,
+        };
+        stored.extend(seqs);
+    }
+    if let Some(tx) = tx {
+        tx.commit().await?;
+    }
+    Ok(stored)
 }
 
 /// `, leased_until = NULL` where runs have leases (PostgreSQL).

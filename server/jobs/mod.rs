@@ -105,7 +105,15 @@ pub struct Queue {
     pub lease: std::time::Duration,
     /// Claims a run may have whose lease ran out before it fails.
     pub max_attempts: i64,
+    /// Each sweep's time per run on a simulation thread so far (a moving estimate, s):
+    /// how many of its runs a worker claims at once ([`Queue::sweep_batch`]).
+    sweep_run_s: Mutex<HashMap<String, f64>>,
 }
+
+/// The work a batch of sweep runs holds at most, as its sweep's runs were timed so far:
+/// an interactive run queued behind it waits at most about this long for a thread, and
+/// the runs of a batch wait as long in `running` before they compute.
+pub const SWEEP_BATCH_S: f64 = 0.05;
 
 impl Queue {
     pub fn new(limit: usize, workers: usize, queued_now: usize) -> Queue {
@@ -125,6 +133,7 @@ impl Queue {
             instance: uuid::Uuid::now_v7().to_string(),
             lease: std::time::Duration::from_secs(30),
             max_attempts: 3,
+            sweep_run_s: Mutex::new(HashMap::new()),
         }
     }
 
@@ -148,6 +157,39 @@ impl Queue {
     pub fn resync(&self, queued: usize, sweep_queued: usize) {
         self.queued.store(queued, Ordering::SeqCst);
         self.sweep_queued.store(sweep_queued, Ordering::SeqCst);
+    }
+
+    /// How many runs of sweep `id` to claim at once: [`SWEEP_BATCH_S`] of its runs as
+    /// timed so far, between 1 and `max`; 1 until one of them has been timed.
+    pub fn sweep_batch(&self, id: &str, max: usize) -> usize {
+        let per_run_s = self
+            .sweep_run_s
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(id)
+            .copied();
+        match per_run_s {
+            Some(s) if s > 0.0 => ((SWEEP_BATCH_S / s) as usize).clamp(1, max.max(1)),
+            Some(_) => max.max(1),
+            None => 1,
+        }
+    }
+
+    /// A run of sweep `id` took `seconds` on its thread (the mean of a batch's).
+    fn observe_sweep_run(&self, id: &str, seconds: f64) {
+        let mut map = self.sweep_run_s.lock().unwrap_or_else(|e| e.into_inner());
+        // Sweeps come and go: the estimates of finished ones need not stay.
+        if map.len() >= 256 && !map.contains_key(id) {
+            map.clear();
+        }
+        let s = map.entry(id.to_string()).or_insert(seconds);
+        // The slower of the two counts fully at once: a batch never holds much more than
+        // its target even when the sweep's runs get longer.
+        *s = if seconds > *s {
+            seconds
+        } else {
+            0.7 * *s + 0.3 * seconds
+        };
     }
 
     fn watches(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<Watch>>> {

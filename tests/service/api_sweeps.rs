@@ -865,3 +865,193 @@ async fn the_runs_list_can_leave_out_or_keep_only_the_runs_of_sweeps() {
     assert_eq!(bad.status, 400, "{}", bad.text);
     assert_eq!(bad.json()["error"]["details"]["path"], "sweeps");
 }
+
+/// A sweep of `n` runs of the mass at 20 Hz (tiny runs: their claim and store are most of
+/// their cost, what batches are for), summaries only.
+fn tiny_mass_sweep(n: usize, sample_hz: f64) -> (Value, Vec<f64>) {
+    let masses: Vec<f64> = (0..n).map(|k| 20.0 + 0.01 * k as f64).collect();
+    let body = json!({"base": {"scenario": SCENARIO, "sample_hz": sample_hz},
+                      "grid": {"robot.mass_kg": masses}});
+    (body, masses)
+}
+
+/// The most runs of a sweep that one claim statement took (they share its `started_at`).
+async fn largest_claim(app: &TestApp, raw: &RawSweep) -> usize {
+    let mut started = std::collections::HashMap::<String, usize>::new();
+    for row in &raw.rows {
+        let run = app.get_run(&row.run_id).await;
+        assert_eq!(run["attempts"], 1, "{run}");
+        *started
+            .entry(run["started_at"].as_str().unwrap().to_string())
+            .or_default() += 1;
+    }
+    started.into_values().max().unwrap_or(0)
+}
+
+/// Issue 31 item 1: a worker claims a sweep's summary-only runs in batches (one claim
+/// statement, one store statement for many runs); each run stores what it stores when
+/// claimed on its own, byte for byte: the core's summary.
+#[tokio::test]
+async fn batches_of_a_sweep_store_what_one_run_per_claim_stores() {
+    let (body, masses) = tiny_mass_sweep(60, 20.0);
+    let mut largest = Vec::new();
+    let mut tables = Vec::new();
+    for batch in [1, 32] {
+        let app = spawn_app_with(|c| {
+            c.workers = Some(1);
+            c.sweep_batch = batch;
+        });
+        let (id, n) = post_sweep(&app, &body).await;
+        assert_eq!(n, 60);
+        let text = wait_sweep(&app, &id, Duration::from_secs(120)).await;
+        let raw: RawSweep = serde_json::from_str(&text).unwrap();
+        for (row, m) in raw.rows.iter().zip(&masses) {
+            assert_eq!(row.status, "done");
+            let mut request = scenario_request(SCENARIO, 20.0);
+            request.robot["mass_kg"] = json!(m);
+            assert_eq!(row.summary.as_ref().unwrap().get(), core_summary(&request));
+        }
+        largest.push(largest_claim(&app, &raw).await);
+        let table = app
+            .get(&format!("/api/sweeps/{id}/table?format=csv"))
+            .await
+            .text;
+        let without_ids: Vec<String> = table
+            .lines()
+            .map(|l| l.split_once(',').unwrap().1.to_string())
+            .collect();
+        tables.push(without_ids);
+    }
+    assert_eq!(tables[0], tables[1]);
+    // One run per claim: at most the two worker loops' claims in one millisecond.
+    assert!(largest[0] <= 2, "one run per claim, yet {largest:?}");
+    assert!(largest[1] >= 4, "no batch was claimed: {largest:?}");
+}
+
+/// Cancelling a sweep while batches of its runs are claimed: nothing is left running or
+/// queued, and no run of it is stored done after the cancel answered (a batch's runs
+/// computed meanwhile are dropped).
+#[tokio::test]
+async fn cancelling_a_sweep_drops_its_claimed_batches() {
+    let app = spawn_app_with(|c| c.workers = Some(1));
+    let (body, _) = tiny_mass_sweep(3000, 200.0);
+    let (id, n) = post_sweep(&app, &body).await;
+    let start = Instant::now();
+    loop {
+        let s = sweep_state(&app, &id).await;
+        if s["done"].as_i64().unwrap() >= 40 {
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "{s}");
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    let answer = app
+        .post_raw(&format!("/api/sweeps/{id}/cancel"), "application/json", "")
+        .await;
+    assert_eq!(answer.status, 200, "{}", answer.text);
+    let cancelled = answer.json();
+    assert_eq!(cancelled["queued"], 0, "{cancelled}");
+    assert_eq!(cancelled["running"], 0, "{cancelled}");
+    let done = cancelled["done"].as_i64().unwrap();
+    assert!(
+        done < n as i64 - 100,
+        "finished before the cancel: {cancelled}"
+    );
+    // The worker stops: it runs nothing within a second.
+    let start = Instant::now();
+    while app.get("/api/health").await.json()["queue"]["running"] != 0 {
+        assert!(
+            start.elapsed() < Duration::from_secs(1),
+            "a worker is still running the cancelled sweep's runs"
+        );
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let after = sweep_state(&app, &id).await;
+    assert_eq!(after["done"], done, "stored after the cancel: {after}");
+    assert_eq!(after["cancelled"], n as i64 - done, "{after}");
+}
+
+/// A kill -9 while batches of a summary-only sweep are claimed: the runs claimed and not
+/// stored are run again after the restart, and every run ends done once with the core's
+/// summary.
+#[tokio::test]
+async fn a_batched_sweep_survives_a_kill_9_and_reruns_its_claimed_batch() {
+    let dir = tempfile::tempdir().unwrap();
+    let db_url = format!("sqlite://{}", dir.path().join("batches.db").display());
+    let client = reqwest::Client::new();
+    let server = binary::ServerProcess::start(&db_url, 1, Stdio::null());
+    let (body, masses) = tiny_mass_sweep(400, 200.0);
+    let created: Value = client
+        .post(format!("{}/api/sweeps", server.base))
+        .json(&body)
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let id = created["id"].as_str().unwrap().to_string();
+    let state = |base: String| {
+        let client = client.clone();
+        let id = id.clone();
+        async move {
+            client
+                .get(format!("{base}/api/sweeps/{id}?rows=false"))
+                .send()
+                .await
+                .unwrap()
+                .json::<Value>()
+                .await
+                .unwrap()
+        }
+    };
+    let start = Instant::now();
+    loop {
+        let s = state(server.base.clone()).await;
+        // More runs `running` than the worker's two loops hold one at a time: a batch.
+        if s["done"].as_i64().unwrap() >= 20 && s["running"].as_i64().unwrap() >= 3 {
+            assert!(s["queued"].as_i64().unwrap() > 0, "finished: {s}");
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "no batch: {s}");
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    server.kill_9();
+    let server = binary::ServerProcess::start(&db_url, 2, Stdio::null());
+    let start = Instant::now();
+    let text = loop {
+        let s = state(server.base.clone()).await;
+        if s["queued"] == 0 && s["running"] == 0 {
+            break client
+                .get(format!("{}/api/sweeps/{id}", server.base))
+                .send()
+                .await
+                .unwrap()
+                .text()
+                .await
+                .unwrap();
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "{s}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    let raw: RawSweep = serde_json::from_str(&text).unwrap();
+    assert_eq!(raw.rows.len(), 400);
+    for (row, m) in raw.rows.iter().zip(&masses) {
+        assert_eq!(row.status, "done", "{}", row.run_id);
+        let mut request = scenario_request(SCENARIO, 200.0);
+        request.robot["mass_kg"] = json!(m);
+        assert_eq!(row.summary.as_ref().unwrap().get(), core_summary(&request));
+    }
+    let pool = sqlx::SqlitePool::connect(&db_url).await.unwrap();
+    let rerun: i64 =
+        sqlx::query_scalar("SELECT COUNT(*) FROM runs WHERE sweep_id = ? AND attempts = 2")
+            .bind(&id)
+            .fetch_one(&pool)
+            .await
+            .unwrap();
+    assert!(
+        rerun >= 2,
+        "a claimed batch was not run again: {rerun} runs"
+    );
+    pool.close().await;
+}
