@@ -355,6 +355,62 @@ async fn a_sweep_spreads_over_both_instances_workers() {
     store.close().await;
 }
 
+/// Issue 31 item 1: an instance killed while it holds batches of a summary-only sweep's
+/// runs (claimed in one statement, leased together): once their leases run out the other
+/// instance runs them again, and every run ends done exactly once.
+#[tokio::test]
+#[ignore = "needs a PostgreSQL test cluster (OMNISIM_TEST_PG); scripts/test.sh runs it"]
+async fn a_batch_of_sweep_runs_of_a_killed_instance_is_taken_over_after_its_leases() {
+    let cluster = cluster();
+    let db = pg::TempDatabase::create(&cluster);
+    let lease = ["--lease-s", "1"];
+    let a = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
+    let client = reqwest::Client::new();
+    let masses: Vec<f64> = (0..400).map(|k| 20.0 + 0.01 * k as f64).collect();
+    let body = json!({"base": {"scenario": "paperC-omni-square", "sample_hz": 200.0},
+                      "grid": {"robot.mass_kg": masses}});
+    let (status, created) = post(&client, &a.base, "/api/sweeps", &body).await;
+    assert_eq!(status, 202, "{created}");
+    let id = created["id"].as_str().unwrap().to_string();
+    let path = format!("/api/sweeps/{id}?rows=false");
+    let start = Instant::now();
+    loop {
+        let s = get(&client, &a.base, &path).await;
+        // More runs `running` than the worker's two loops hold one at a time: a batch.
+        if s["done"].as_i64().unwrap() >= 20 && s["running"].as_i64().unwrap() >= 3 {
+            assert!(s["queued"].as_i64().unwrap() > 0, "finished: {s}");
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "no batch: {s}");
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    a.kill_9();
+    let b = ServerProcess::start_with(&db.url, 1, Stdio::inherit(), &lease);
+    let start = Instant::now();
+    loop {
+        let s = get(&client, &b.base, &path).await;
+        if s["status"] == "done" {
+            assert_eq!(s["done"], 400, "{s}");
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(180), "{s}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let store = pool(&db.url).await;
+    let rerun: i64 = sqlx::query_scalar(
+        "SELECT COUNT(*) FROM runs WHERE sweep_id = $1 AND status = 'done' AND attempts = 2",
+    )
+    .bind(&id)
+    .fetch_one(&store)
+    .await
+    .unwrap();
+    assert!(
+        rerun >= 2,
+        "the killed instance's batch was not run again: {rerun}"
+    );
+    store.close().await;
+}
+
 /// Minutes of dynamic simulation on the long-work thread: three motions at 16 voltages.
 fn heavy_voltage_sweep() -> Value {
     let voltages: Vec<f64> = (0..16).map(|k| 6.0 + 0.5 * k as f64).collect();
