@@ -377,7 +377,9 @@ async fn execute_batch(state: &JobContext, batch: Vec<runs::Claimed>) -> anyhow:
         .sims
         .run(move || {
             let _enter = span.enter();
-            let mut scratch = crate::model::quasistatic::Scratch::default();
+            // One set of model buffers for the batch, keeping the sampled motion while
+            // its runs share it (a sweep over the robot samples its path once a batch).
+            let mut scratch = crate::model::quasistatic::Scratch::caching_motion();
             let mut parsed = Parsed::default();
             requests
                 .iter()

@@ -191,6 +191,8 @@ pub fn run_chunked(
         && samples <= MOTION_CACHE_MAX_SAMPLES
     {
         if !cache.holds(trajectory, options.sample_hz) {
+            // Forgotten first: a sampling that does not finish leaves no stale key.
+            cache.trajectory = None;
             cache.motion.clear();
             trajectory.sample(options.sample_hz, |s| cache.motion.push(s));
             cache.trajectory = Some(trajectory.clone());
