@@ -153,7 +153,8 @@ pub struct SecurityConfig {
     /// one is cut with 408 `body_too_slow` and the connection closed. 0: no minimum.
     #[arg(long, env = "OMNISIM_MIN_BODY_RATE", default_value_t = 1024)]
     pub min_body_rate: u64,
-    /// Writes (POST, DELETE) per minute per client (its token, else its IP address);
+    /// Writes (POST, DELETE) per minute per client (its token, else its IP address, an
+    /// IPv6 one by its /64);
     /// beyond it 429 with `Retry-After`. 0: no limit.
     #[arg(long, env = "OMNISIM_WRITE_RATE_PER_MIN", default_value_t = 0)]
     pub write_rate_per_min: u32,

@@ -578,9 +578,7 @@ async fn check(
     if guard.requires_tokens() && path != "/api/health" {
         // Wrong tokens are counted per client address; past the allowance every request
         // of that client waits, a right token too, so guessing gains nothing.
-        let address = peer
-            .map(|p| format!("ip:{}", p.ip()))
-            .unwrap_or_else(|| "unknown".into());
+        let address = peer_client(peer);
         let throttled = |retry_after_s| ApiError::AuthThrottled {
             per_min: AUTH_FAILURES_PER_MIN,
             burst: AUTH_FAILURE_BURST,
@@ -617,10 +615,7 @@ async fn check(
         return Ok(());
     }
     if let Some(limiter) = &guard.limiter {
-        let client = client.unwrap_or_else(|| {
-            peer.map(|p| format!("ip:{}", p.ip()))
-                .unwrap_or_else(|| "unknown".into())
-        });
+        let client = client.unwrap_or_else(|| peer_client(peer));
         if let Err(retry_after_s) = limiter.take(&client) {
             return Err(ApiError::RateLimited {
                 per_min: limiter.per_min,
@@ -667,6 +662,26 @@ pub async fn check_quota(
         });
     }
     Ok(())
+}
+
+/// The address a client is counted under: its connections (`--max-connections-per-ip`),
+/// its writes (`--rate-limit`) and its wrong tokens. An IPv4 address (or an IPv4-mapped
+/// IPv6 one) as it is, an IPv6 address by its /64, the prefix one subscriber or host is
+/// usually given, so that one client cannot take a slot per address of its own /64.
+pub fn client_key(ip: std::net::IpAddr) -> std::net::IpAddr {
+    match ip {
+        std::net::IpAddr::V4(_) => ip,
+        std::net::IpAddr::V6(v6) => match v6.to_ipv4_mapped() {
+            Some(v4) => v4.into(),
+            None => std::net::Ipv6Addr::from(v6.to_bits() & !u128::from(u64::MAX)).into(),
+        },
+    }
+}
+
+/// The throttles' name of a client without a token: `ip:` and its [`client_key`].
+fn peer_client(peer: Option<std::net::SocketAddr>) -> String {
+    peer.map(|p| format!("ip:{}", client_key(p.ip())))
+        .unwrap_or_else(|| "unknown".into())
 }
 
 #[cfg(test)]
@@ -721,5 +736,34 @@ mod tests {
         assert!((1..=2).contains(&retry), "{retry}");
         // Another client has its own bucket.
         assert_eq!(limiter.take("b"), Ok(()));
+    }
+
+    /// The write rate and the wrong-token throttle count an IPv6 client by its /64, as
+    /// the connection cap does: a new address of the same /64 is the same client.
+    #[test]
+    fn the_throttles_count_an_ipv6_client_by_its_64() {
+        let at = |a: &str| Some(a.parse::<std::net::SocketAddr>().unwrap());
+        let limiter = RateLimiter::new(60, 1);
+        assert_eq!(
+            limiter.take(&peer_client(at("[2001:db8:1:2::1]:4000"))),
+            Ok(())
+        );
+        assert!(
+            limiter
+                .take(&peer_client(at("[2001:db8:1:2::ffff]:4001")))
+                .is_err()
+        );
+        assert_eq!(
+            limiter.take(&peer_client(at("[2001:db8:1:3::1]:4000"))),
+            Ok(())
+        );
+        assert_eq!(limiter.take(&peer_client(at("10.0.0.1:4000"))), Ok(()));
+        assert!(
+            limiter
+                .take(&peer_client(at("[::ffff:10.0.0.1]:4000")))
+                .is_err()
+        );
+        assert_eq!(limiter.take(&peer_client(at("10.0.0.2:4000"))), Ok(()));
+        assert_eq!(peer_client(None), "unknown");
     }
 }

@@ -317,20 +317,6 @@ fn finish_transport_answer(response: &mut axum::response::Response, retry_after_
     }
 }
 
-/// The address a client's connections are counted under (`--max-connections-per-ip`):
-/// an IPv4 address (or an IPv4-mapped IPv6 one) as it is, an IPv6 address by its /64, the
-/// prefix one subscriber or host is usually given, so that one client cannot take a slot
-/// per address of its own /64.
-pub fn client_key(ip: std::net::IpAddr) -> std::net::IpAddr {
-    match ip {
-        std::net::IpAddr::V4(_) => ip,
-        std::net::IpAddr::V6(v6) => match v6.to_ipv4_mapped() {
-            Some(v4) => v4.into(),
-            None => std::net::Ipv6Addr::from(v6.to_bits() & !u128::from(u64::MAX)).into(),
-        },
-    }
-}
-
 /// The open connections, per client address (one table per accept loop).
 #[derive(Debug)]
 pub struct Connections {
@@ -377,7 +363,7 @@ impl Connections {
     }
 
     pub fn admit(self: &std::sync::Arc<Self>, ip: std::net::IpAddr) -> Admission {
-        let ip = client_key(ip);
+        let ip = crate::security::client_key(ip);
         let limits = self.limits;
         let mut open = self.open();
         let from_ip = open.per_ip.get(&ip).copied().unwrap_or(0);
@@ -586,6 +572,7 @@ pub fn refused_answer(over: OverCap) -> Vec<u8> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::security::client_key;
 
     const HYPER_400: &str = "HTTP/1.1 400 Bad Request\r\nconnection: close\r\ncontent-length: 0\r\ndate: Wed, 16 Dec 2026 19:34:56 GMT\r\n\r\n";
 
