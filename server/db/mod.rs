@@ -854,84 +854,104 @@ pub fn now() -> String {
 /// (`journal_size_limit`), and past which [`checkpoint_loop`] makes it start over.
 pub const JOURNAL_SIZE_LIMIT: u64 = 64 * 1024 * 1024;
 
-/// How long a TRUNCATE checkpoint waits for readers of older snapshots (it holds the
-/// writer meanwhile); after a checkpoint that had to give up, the next waits this many
-/// ticks, so that a long reader (`omnisim backup`, the integrity check) costs the writer
-/// at most a tenth of its time.
-const TRUNCATE_WAIT_MS: u64 = 200;
-const TRUNCATE_BACKOFF_TICKS: u32 = 8;
+/// How long a RESTART or TRUNCATE checkpoint waits for readers of older snapshots (it
+/// holds the writer meanwhile); after a checkpoint that had to give up, the next waits
+/// this many ticks, so that a long reader (`omnisim backup`, the integrity check) costs
+/// the writer at most a tenth of its time.
+const RESET_WAIT_MS: u64 = 200;
+const RESET_BACKOFF_TICKS: u32 = 8;
 
 /// Copies the WAL into the database file four times a second, and keeps the WAL file
 /// bounded. PASSIVE (on a reader connection) never blocks the writer, but it only copies
 /// what no reader still needs and never starts the log over while a reader is reading:
 /// under sustained writes and reads it never completes, and the WAL grew without bound
 /// (868 MB beside a 391 MB store after 5 000 runs, issue 31). So when the WAL file is past
-/// [`JOURNAL_SIZE_LIMIT`], a TRUNCATE checkpoint runs on the writer's own connection: it
-/// waits (the busy timeout, [`TRUNCATE_WAIT_MS`]) only for the readers already reading
-/// older frames, while new readers read the fully copied database file and cannot starve
-/// it, then cuts the WAL file to zero bytes. The writer waits for it as for any write
-/// (tens of milliseconds for 64 MB). Checking the file's size each tick bounds the WAL to
-/// the limit plus what a quarter second of writes adds.
+/// [`JOURNAL_SIZE_LIMIT`], a RESTART checkpoint runs on the writer's own connection: it
+/// waits (the busy timeout, [`RESET_WAIT_MS`]) only for the readers already reading older
+/// frames, while new readers read the fully copied database file and cannot starve it,
+/// and the next write starts the log over at the file's beginning, cutting the file back
+/// to the limit (`journal_size_limit`). The writer waits for it as for any write: about
+/// 10 ms under load where TRUNCATE, which also cuts the file to zero bytes, held it 45-48
+/// ms and put a POST's p99 at 31-37 ms (`cargo bench --bench service`). Once the writes
+/// stop (no new frame in a tick, every frame copied), a TRUNCATE brings a WAL file of
+/// more than half the limit back to zero bytes: it costs nobody then. Checking the file's
+/// size each tick bounds the WAL to the limit plus what a quarter second of writes adds.
 async fn checkpoint_loop(db: Db, wal: std::path::PathBuf) {
     let mut tick = tokio::time::interval(Duration::from_millis(250));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut backoff = 0u32;
+    // The WAL's frame count at the last tick (PASSIVE's second figure).
+    let mut last_frames = None;
     loop {
         tick.tick().await;
         if db.reader.is_closed() || db.writer.is_closed() {
             return;
         }
-        if let Err(e) = sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
-            .execute(&db.reader)
-            .await
-        {
-            if db.reader.is_closed() {
-                return;
+        let passive: sqlx::Result<(i64, i64, i64)> =
+            sqlx::query_as("PRAGMA wal_checkpoint(PASSIVE)")
+                .fetch_one(&db.reader)
+                .await;
+        let frames = match passive {
+            Ok((_, frames, copied)) => Some((frames, copied)),
+            Err(e) => {
+                if db.reader.is_closed() {
+                    return;
+                }
+                tracing::warn!(error = %e, "WAL checkpoint failed");
+                None
             }
-            tracing::warn!(error = %e, "WAL checkpoint failed");
-        }
+        };
+        // Idle: every frame copied and none added since the last tick.
+        let idle = matches!((frames, last_frames), (Some((f, c)), Some(l)) if f == c && f == l);
+        last_frames = frames.map(|(f, _)| f);
         if backoff > 0 {
             backoff -= 1;
             continue;
         }
         let size = std::fs::metadata(&wal).map_or(0, |m| m.len());
-        if size <= JOURNAL_SIZE_LIMIT {
+        let mode = if idle && size > JOURNAL_SIZE_LIMIT / 2 {
+            "TRUNCATE"
+        } else if size > JOURNAL_SIZE_LIMIT {
+            "RESTART"
+        } else {
             continue;
-        }
-        match truncate_wal(&db.writer).await {
-            Ok(true) => tracing::debug!(wal_bytes = size, "WAL truncated"),
+        };
+        match reset_wal(&db.writer, mode).await {
+            Ok(true) => tracing::debug!(wal_bytes = size, mode, "WAL started over"),
             Ok(false) => {
-                backoff = TRUNCATE_BACKOFF_TICKS;
+                backoff = RESET_BACKOFF_TICKS;
                 tracing::info!(
                     wal_bytes = size,
                     "WAL past its limit while a long reader holds an older snapshot: \
-                     truncating it again in 2 s"
+                     starting it over again in 2 s"
                 );
             }
             Err(e) => {
                 if db.writer.is_closed() {
                     return;
                 }
-                backoff = TRUNCATE_BACKOFF_TICKS;
-                tracing::warn!(error = %e, "WAL checkpoint (TRUNCATE) failed");
+                backoff = RESET_BACKOFF_TICKS;
+                tracing::warn!(error = %e, mode, "WAL checkpoint failed");
             }
         }
     }
 }
 
-/// `PRAGMA wal_checkpoint(TRUNCATE)` on the writer's connection with a short busy timeout:
-/// true when the WAL was copied and cut to zero bytes, false when a reader of an older
-/// snapshot outlasted the wait.
-async fn truncate_wal(writer: &Pool) -> sqlx::Result<bool> {
+/// `PRAGMA wal_checkpoint(MODE)` (RESTART or TRUNCATE) on the writer's connection with a
+/// short busy timeout: true when the WAL was copied and starts over, false when a reader
+/// of an older snapshot outlasted the wait.
+async fn reset_wal(writer: &Pool, mode: &str) -> sqlx::Result<bool> {
     let mut conn = writer.acquire().await?;
     sqlx::query(sqlx::AssertSqlSafe(format!(
-        "PRAGMA busy_timeout = {TRUNCATE_WAIT_MS}"
+        "PRAGMA busy_timeout = {RESET_WAIT_MS}"
     )))
     .execute(&mut *conn)
     .await?;
-    let done: sqlx::Result<(i64, i64, i64)> = sqlx::query_as("PRAGMA wal_checkpoint(TRUNCATE)")
-        .fetch_one(&mut *conn)
-        .await;
+    let done: sqlx::Result<(i64, i64, i64)> = sqlx::query_as(sqlx::AssertSqlSafe(format!(
+        "PRAGMA wal_checkpoint({mode})"
+    )))
+    .fetch_one(&mut *conn)
+    .await;
     // The writer's own timeout back before anything else uses the connection.
     sqlx::query(sqlx::AssertSqlSafe(format!(
         "PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}"
