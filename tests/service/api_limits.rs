@@ -677,12 +677,16 @@ async fn a_voltage_sweep_s_progress_never_goes_back() {
     let mut seen: Vec<f64> = Vec::new();
     let start = std::time::Instant::now();
     // Watched for 10 s from its first progress (a point takes 0.3-2 s in a debug build;
-    // the progress is written every 250 ms), at most 60 s in all: on a loaded machine the
-    // long-work thread (nice 15) may not start at once. No early stop on a value: before,
-    // each point's progress was in 0..1 and would have passed any threshold.
+    // the progress is written every 250 ms), and on until it has passed two points, at
+    // most 60 s in all: on a loaded machine the long-work thread (nice 15) may not start
+    // at once, nor finish a point within 10 s. No early stop on a value alone: before,
+    // each point's progress was in 0..1 and would have passed any threshold within the
+    // first point; the 10 s still watch across points.
     let mut running_since: Option<std::time::Instant> = None;
+    let passed_two_points = |seen: &[f64]| seen.last().is_some_and(|p| *p > 2.0 / points as f64);
     while start.elapsed() < std::time::Duration::from_secs(60)
-        && running_since.is_none_or(|t| t.elapsed() < std::time::Duration::from_secs(10))
+        && (running_since.is_none_or(|t| t.elapsed() < std::time::Duration::from_secs(10))
+            || !passed_two_points(&seen))
     {
         let view = app.get(&format!("/api/voltage-sweeps/{id}")).await.json();
         if let Some(p) = view["progress"].as_f64() {

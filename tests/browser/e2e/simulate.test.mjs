@@ -235,8 +235,10 @@ test('a running run updates live to its summary, and a cancelled run says so', a
     assert.ok(['queued', 'running'].includes(status), status);
     assert.equal(await page.locator('#run-status [role="progressbar"]').count(), 1);
   }
-  await page.locator('#summary-table').waitFor({ timeout: 60_000 });
-  await page.locator('#plot-energy canvas').first().waitFor({ timeout: 60_000 });
+  // A few seconds in a debug build; up to a minute and more with the machine's two cores
+  // busy with other builds.
+  await page.locator('#summary-table').waitFor({ timeout: 120_000 });
+  await page.locator('#plot-energy canvas').first().waitFor({ timeout: 120_000 });
   assert.equal(await page.locator('#run-status-badge').textContent(), 'done');
   const { json: run } = await api(server.base, 'GET', `/api/runs/${long.id}`);
   assert.equal(await page.locator('#summary-table tr[data-motor="M1"] td[data-col="energy_j"]').textContent(), formatNumber(run.summary.motors[0].energy_j, 4));
