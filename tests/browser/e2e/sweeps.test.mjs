@@ -341,14 +341,20 @@ test('a larger sweep cancelled from its page ends cancelled; Delete removes it',
   assert.ok(early.some((r) => r.status !== 'done'), 'some runs are not done yet');
   for (const r of early) assert.equal(r.values['total.energy_j'] === undefined || r.values['total.energy_j'] === null, r.status !== 'done', JSON.stringify(r));
   await cancel.click();
-  // The server's word first, then the page's: a failure says which of the two lagged.
-  const s = await waitFor(server.base, `/api/sweeps/${id}?rows=false`, (x) => x.status === 'cancelled', 60_000);
+  // The server's word first, then the page's: a failure says which of the two lagged,
+  // what the page showed and what it said under the buttons (a cancel that failed).
+  const pageState = async () => `the page says ${await page.locator('#sweep-status').textContent()}, `
+    + `its note "${await page.locator('#sweep-note').textContent()}"`;
+  let s;
+  try {
+    s = await waitFor(server.base, `/api/sweeps/${id}?rows=false`, (x) => x.status === 'cancelled', 60_000);
+  } catch (err) {
+    throw new Error(`${err.message}; ${await pageState()}`);
+  }
   try {
     await page.locator('#sweep-status').filter({ hasText: /^cancelled$/ }).waitFor({ timeout: 60_000 });
   } catch (err) {
-    const shown = await page.locator('#sweep-status').textContent();
-    const note = await page.locator('#sweep-note, .note').allTextContents().catch(() => []);
-    throw new Error(`the server says cancelled but the page still says ${shown} (notes: ${JSON.stringify(note)}): ${err.message}`);
+    throw new Error(`the server says cancelled but ${await pageState()}: ${err.message}`);
   }
   assert.ok(s.cancelled > 0, JSON.stringify(s));
   assert.equal(s.queued + s.running, 0);
