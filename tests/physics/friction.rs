@@ -128,6 +128,39 @@ fn wheel_strategy() -> impl Strategy<Value = Wheel> {
         })
 }
 
+/// A robot on `wheels` (each its own motor) with the friction coefficients `mu` (μr, μs,
+/// μroller, viscous), for the contact law's property tests.
+fn random_robot(wheels: Vec<Wheel>, mu: [f64; 4]) -> Robot {
+    Robot {
+        passive: Vec::new(),
+        name: "random".into(),
+        mass_kg: 10.0,
+        yaw_inertia_kgm2: 1.0,
+        com_offset_m: [0.0, 0.0],
+        com_height_m: 0.0,
+        friction: omnisim::model::robot::FrictionParams {
+            mu_rolling: mu[0],
+            mu_sliding: mu[1],
+            mu_roller: mu[2],
+            viscous_nm_s_per_rad: mu[3],
+            mu_caster: 0.0,
+        },
+        motor: serde_json::from_value(json!({"kt_nm_per_a": 0.5})).unwrap(),
+        supply_v: 12.0,
+        architecture: omnisim::model::robot::Architecture::Mixed,
+        kinematics: Kinematics::new(&wheels),
+        motors: (0..wheels.len())
+            .map(|i| omnisim::model::robot::MotorGroup {
+                name: format!("M{}", i + 1),
+                wheels: vec![i],
+            })
+            .collect(),
+        reach: nalgebra::Matrix3::identity(),
+        motion_rank: 3,
+        wheels,
+    }
+}
+
 proptest! {
     /// MODEL.md 3: the power supplied against friction is exactly
     /// Σ (μr N r |φ̇| + μroller N |s| + μs N |a·v|) (+ viscous b φ̇²).
@@ -138,30 +171,8 @@ proptest! {
         normals in prop::collection::vec(1.0..50.0f64, 6),
         mu in [0.01..0.1f64, 0.05..0.5f64, 0.01..0.1f64, 0.0..0.01f64],
     ) {
-        let kin = Kinematics::new(&wheels);
-        prop_assume!(kin.rank == 3);
-        let robot = Robot {
-            passive: Vec::new(),
-            name: "random".into(),
-            mass_kg: 10.0,
-            yaw_inertia_kgm2: 1.0,
-            com_offset_m: [0.0, 0.0],
-            com_height_m: 0.0,
-            friction: omnisim::model::robot::FrictionParams {
-                mu_rolling: mu[0], mu_sliding: mu[1], mu_roller: mu[2], viscous_nm_s_per_rad: mu[3],
-                mu_caster: 0.0,
-            },
-            motor: serde_json::from_value(json!({"kt_nm_per_a": 0.5})).unwrap(),
-            supply_v: 12.0,
-            architecture: omnisim::model::robot::Architecture::Mixed,
-            kinematics: kin,
-            motors: (0..wheels.len())
-                .map(|i| omnisim::model::robot::MotorGroup { name: format!("M{}", i + 1), wheels: vec![i] })
-                .collect(),
-            reach: nalgebra::Matrix3::identity(),
-            motion_rank: 3,
-            wheels,
-        };
+        prop_assume!(Kinematics::new(&wheels).rank == 3);
+        let robot = random_robot(wheels, mu);
         let rates = robot.kinematics.wheel_rates(twist);
         let mut torques = vec![0.0; robot.wheel_count()];
         let force = ContactModel::new(&robot).terms(twist, &rates, &normals, sgn, &mut torques);
@@ -206,30 +217,8 @@ proptest! {
         mu in [0.01..0.1f64, 0.05..0.5f64, 0.01..0.1f64, 0.0..0.01f64],
     ) {
         use omnisim::model::friction::{WheelLoads, quasi_static_sign};
-        let kin = Kinematics::new(&wheels);
         let n = wheels.len();
-        let robot = Robot {
-            passive: Vec::new(),
-            name: "random".into(),
-            mass_kg: 10.0,
-            yaw_inertia_kgm2: 1.0,
-            com_offset_m: [0.0, 0.0],
-            com_height_m: 0.0,
-            friction: omnisim::model::robot::FrictionParams {
-                mu_rolling: mu[0], mu_sliding: mu[1], mu_roller: mu[2], viscous_nm_s_per_rad: mu[3],
-                mu_caster: 0.0,
-            },
-            motor: serde_json::from_value(json!({"kt_nm_per_a": 0.5})).unwrap(),
-            supply_v: 12.0,
-            architecture: omnisim::model::robot::Architecture::Mixed,
-            kinematics: kin,
-            motors: (0..n)
-                .map(|i| omnisim::model::robot::MotorGroup { name: format!("M{}", i + 1), wheels: vec![i] })
-                .collect(),
-            reach: nalgebra::Matrix3::identity(),
-            motion_rank: 3,
-            wheels,
-        };
+        let robot = random_robot(wheels, mu);
         let contact = ContactModel::new(&robot);
         let len = twists.len();
         let column = |c: usize| twists.iter().map(|t| t[c]).collect::<Vec<f64>>();

@@ -272,6 +272,19 @@ fn rows(series: &Series, range: std::ops::Range<usize>) -> Series {
     }
 }
 
+/// The summary of `series` accumulated `chunk` rows at a time, at `supply_v`.
+fn accumulated(
+    series: &Series,
+    chunk: usize,
+    supply_v: f64,
+) -> omnisim::analysis::summary::Summary {
+    let mut acc = SummaryAccumulator::new(&[]);
+    for start in (0..series.len()).step_by(chunk) {
+        acc.push(&rows(series, start..(start + chunk).min(series.len())));
+    }
+    acc.finish(supply_v, CostWeights::default())
+}
+
 /// The accumulator integrates its columns several at a time: with more motors and wheels
 /// than one pass takes (6 and 7 here, and 1 to 5), any chunking still gives
 /// `summarize`'s bits.
@@ -281,11 +294,7 @@ fn many_motors_and_wheels_accumulate_to_the_one_pass_summary_bit_for_bit() {
         let series = synthetic_series(1000, motors, wheels);
         let whole = json_of(&summarize(&series, 24.0, CostWeights::default()));
         for chunk in [1, 3, 256, 999, 1000, 4096] {
-            let mut acc = SummaryAccumulator::new(&[]);
-            for start in (0..series.len()).step_by(chunk) {
-                acc.push(&rows(&series, start..(start + chunk).min(series.len())));
-            }
-            let streamed = json_of(&acc.finish(24.0, CostWeights::default()));
+            let streamed = json_of(&accumulated(&series, chunk, 24.0));
             assert_eq!(
                 streamed, whole,
                 "{motors} motors, {wheels} wheels, chunk {chunk}"
@@ -410,11 +419,7 @@ fn peaks_over_signed_zeros_and_nan_are_the_one_pass_peaks() {
     for series in [series, quiet] {
         let whole = format!("{:?}", summarize(&series, 12.0, CostWeights::default()));
         for chunk in [1, 5, 64, 300] {
-            let mut acc = SummaryAccumulator::new(&[]);
-            for start in (0..series.len()).step_by(chunk) {
-                acc.push(&rows(&series, start..(start + chunk).min(series.len())));
-            }
-            let streamed = format!("{:?}", acc.finish(12.0, CostWeights::default()));
+            let streamed = format!("{:?}", accumulated(&series, chunk, 12.0));
             assert_eq!(streamed, whole, "chunk {chunk}");
         }
     }

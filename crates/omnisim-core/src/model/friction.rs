@@ -459,7 +459,10 @@ impl ContactModel {
         let [bx, by, bm] = body;
         let (bx, by, bm) = (&mut bx[..len], &mut by[..len], &mut bm[..len]);
         let sign = quasi_static_sign;
-        // The expressions of `terms`, term for term.
+        // The expressions of `terms`, term for term, written out again with the wheel's
+        // kind outside the loop: one per-wheel function shared with `terms`, its branch on
+        // the kind inside the loop, gave the same bits but a sweep 10-20 % slower (it no
+        // longer vectorised). The proptest in tests/physics/friction.rs holds them equal.
         if w.conventional {
             for k in 0..len {
                 let (n, rate) = (load(k), rates[k]);
